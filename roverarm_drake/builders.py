@@ -1,0 +1,114 @@
+"""Builder functions: a scenario in, a wired and named Drake Diagram out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder, System
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
+
+from roverarm_drake.control import ConfigurationControlLaw
+from roverarm_drake.scenario import Scenario
+from roverarm_drake.systems.configuration_controller import ConfigurationController
+from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
+from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
+
+#: Ports every plant block offers, kinematic or multibody.
+PLANT_OUTPUTS = ("configuration", "end_effector_position", "rear_axle_lateral_speed")
+#: Controller outputs that the diagram logs.
+CONTROLLER_LOGS = ("command", "task", "nonholonomic_residual", "jacobian_determinant")
+
+
+@dataclass
+class RoverArmDiagram:
+    """A built diagram and the handles callers need.
+
+    Attributes:
+        diagram: the root Diagram.
+        source: the TaskTrajectorySource.
+        controller: the ConfigurationController.
+        plant: the plant block (kinematic, or a multibody Diagram with the same ports).
+        loggers: one VectorLogSink per logged signal, by signal name
+            (``configuration``, ``end_effector_position``, ``rear_axle_lateral_speed``,
+            ``desired_task``, ``command``, ``task``, ``nonholonomic_residual``,
+            ``jacobian_determinant``).
+    """
+
+    diagram: Diagram
+    source: TaskTrajectorySource
+    controller: ConfigurationController
+    plant: System
+    loggers: dict[str, VectorLogSink] = field(default_factory=dict)
+
+
+def make_task_trajectory(scenario: Scenario) -> PiecewisePolynomial:
+    """Eq. 30 for the scenario: from the start's task vector to the targets over ``motion.duration``."""
+    law = ConfigurationControlLaw(scenario.geometry, scenario.tasks)
+    initial = law.task_vector(np.asarray(scenario.initial_configuration, float))
+    target = np.array([*scenario.motion.end_effector_target, *scenario.motion.extra_task_target], float)
+    return straight_line_task_trajectory(initial, target, scenario.motion.duration)
+
+
+def make_controller(scenario: Scenario) -> ConfigurationController:
+    """The scenario's ConfigurationController (geometry, tasks, weights and gains)."""
+    return ConfigurationController(scenario.geometry, scenario.tasks, scenario.control_weights)
+
+
+def make_kinematic_plant(scenario: Scenario) -> NonholonomicRoverArmPlant:
+    """The kinematic plant, starting at the scenario's initial configuration."""
+    return NonholonomicRoverArmPlant(scenario.geometry, np.asarray(scenario.initial_configuration, float))
+
+
+def build_rover_arm_diagram(
+    scenario: Scenario,
+    plant: System | None = None,
+    *,
+    log_period: float | None = None,
+    name: str = "rover_arm_configuration_control",
+    builder: DiagramBuilder | None = None,
+) -> RoverArmDiagram:
+    """Wire source, controller and plant in a DiagramBuilder, with loggers.
+
+    Args:
+        scenario: a validated scenario.
+        plant: any block with an input port ``command`` and output ports
+            ``configuration``, ``end_effector_position``, ``rear_axle_lateral_speed``;
+            the kinematic plant when None.
+        log_period: logger period (s); the scenario's ``log_period`` when None.
+        name: the root diagram's name.
+        builder: a builder to add to (e.g. one holding a MultibodyPlant and SceneGraph).
+
+    Returns:
+        The built diagram and its parts.
+    """
+    builder = builder or DiagramBuilder()
+    plant = plant or make_kinematic_plant(scenario)
+    source = builder.AddNamedSystem("task_trajectory_source", TaskTrajectorySource(make_task_trajectory(scenario)))
+    controller = builder.AddNamedSystem("configuration_controller", make_controller(scenario))
+    if not plant.get_name():
+        plant.set_name("plant")
+    builder.AddSystem(plant)
+    builder.Connect(source.GetOutputPort("desired_task"), controller.GetInputPort("desired_task"))
+    builder.Connect(source.GetOutputPort("desired_task_rate"), controller.GetInputPort("desired_task_rate"))
+    builder.Connect(plant.GetOutputPort("configuration"), controller.GetInputPort("configuration"))
+    builder.Connect(controller.GetOutputPort("command"), plant.GetInputPort("command"))
+
+    period = scenario.log_period if log_period is None else log_period
+    ports = {port: plant.GetOutputPort(port) for port in PLANT_OUTPUTS}
+    ports["desired_task"] = source.GetOutputPort("desired_task")
+    ports.update({port: controller.GetOutputPort(port) for port in CONTROLLER_LOGS})
+    loggers = {}
+    for signal, port in ports.items():
+        logger = LogVectorOutput(port, builder, publish_period=period)
+        logger.set_name(f"log_{signal}")
+        loggers[signal] = logger
+    diagram = builder.Build()
+    diagram.set_name(name)
+    return RoverArmDiagram(diagram, source, controller, plant, loggers)
+
+
+def make_kinematic_diagram(scenario: Scenario, **kwargs) -> RoverArmDiagram:
+    """The paper's diagram: source, controller and the kinematic non-holonomic plant."""
+    return build_rover_arm_diagram(scenario, make_kinematic_plant(scenario), **kwargs)

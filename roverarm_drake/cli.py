@@ -1,0 +1,130 @@
+"""The ``roverarm-drake`` command line: ``simulate`` and ``diagrams``.
+
+Exit status: 0 on success, 1 when a simulation stopped early (its outputs are
+still written, the reason is in ``summary.json``), 2 on bad input (one line
+on stderr naming the field; nothing is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from roverarm_drake.builders import make_kinematic_diagram
+from roverarm_drake.graphs import export_diagram_graph, graphviz_available
+from roverarm_drake.results import summarize, write_summary_json, write_trajectory_csv
+from roverarm_drake.scenario import ScenarioError, builtin_scenario_names, load_scenario, resolve_scenario_path
+from roverarm_drake.simulation import simulate
+
+#: Plants the CLI can simulate, and the builder of each diagram.
+PLANTS = {"kinematic": make_kinematic_diagram}
+
+
+class UsageError(Exception):
+    """Bad input found by the CLI itself (not the scenario)."""
+
+
+def _output_folder(path: str) -> Path:
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"--out: {path!r} exists and is not a folder")
+    return folder
+
+
+def _scenario_name(name_or_path: str) -> str:
+    return resolve_scenario_path(name_or_path).stem
+
+
+def _print_summary(summary: dict, folder: Path) -> None:
+    def mm(value: float | None) -> str:
+        return "n/a" if value is None else f"{value * 1e3:.6f} mm"
+
+    motion_end, final = summary["at_motion_end"], summary["at_final_time"]
+    lines = [
+        f"scenario {summary['scenario']} ({summary['plant']} plant, {summary['integration_scheme']}): "
+        + ("success" if summary["success"] else f"FAILED, {summary['failure_reason']}"),
+        f"  end-effector error at t = tau: {mm(motion_end and motion_end['end_effector_error'])}, "
+        f"at t = {summary['final_time']:g} s: {mm(final['end_effector_error'])}",
+        f"  largest distance from the straight line: {mm(summary['max_path_deviation_from_straight_line'])}",
+        f"  largest |non-holonomic residual|: {summary['max_abs_nonholonomic_residual']:.3g} m/s, "
+        f"largest |rear-axle lateral speed|: {summary['max_abs_rear_axle_lateral_speed']:.3g} m/s",
+        f"  wall time {summary['wall_time']:.3f} s ({summary['real_time_factor']:.1f}x real time), "
+        f"{summary['num_steps']} steps",
+        f"  outputs in {folder}",
+    ]
+    print("\n".join(lines))
+
+
+def _command_simulate(arguments: argparse.Namespace) -> int:
+    scenario = load_scenario(arguments.scenario)
+    name = _scenario_name(arguments.scenario)
+    folder = _output_folder(arguments.out)
+    if arguments.duration is not None and not arguments.duration > 0:
+        raise UsageError(f"--duration: must be > 0 s, got {arguments.duration}")
+    make_diagram = PLANTS[arguments.plant]
+    result = simulate(
+        scenario, name=name, plant=arguments.plant, duration=arguments.duration, make_diagram=make_diagram
+    )
+    folder.mkdir(parents=True, exist_ok=True)
+    write_trajectory_csv(result, folder / "trajectory.csv")
+    summary = summarize(result)
+    write_summary_json(summary, folder / "summary.json")
+    if not arguments.no_figures:
+        # Local import: matplotlib is only needed when figures are drawn.
+        from roverarm_drake.plotting import plot_figures
+
+        plot_figures(result, folder)
+    export_diagram_graph(make_diagram(scenario).diagram, folder / "diagram")
+    _print_summary(summary, folder)
+    if not result.success:
+        print(f"roverarm-drake: simulation stopped early: {result.failure_reason}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _command_diagrams(arguments: argparse.Namespace) -> int:
+    folder = _output_folder(arguments.out)
+    scenario = load_scenario("paper")
+    for plant, make_diagram in PLANTS.items():
+        for path in export_diagram_graph(make_diagram(scenario).diagram, folder / f"{plant}_diagram"):
+            print(f"wrote {path}")
+    if not graphviz_available():
+        print("Graphviz 'dot' is not installed: wrote .dot files only (apt-get install graphviz for .svg)")
+    return 0
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``roverarm-drake``."""
+    parser = argparse.ArgumentParser(
+        prog="roverarm-drake", description="Configuration control of rover-mounted manipulators on Drake."
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+    sim = commands.add_parser("simulate", help="simulate a scenario and write its outputs")
+    sim.add_argument(
+        "scenario", help=f"a scenario YAML file, or a built-in name ({', '.join(builtin_scenario_names())})"
+    )
+    sim.add_argument("--out", required=True, help="output folder (created if missing)")
+    sim.add_argument("--plant", choices=sorted(PLANTS), default="kinematic", help="which plant to drive")
+    sim.add_argument("--duration", type=float, help="simulated time (s); default: the scenario's")
+    sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sim.set_defaults(run=_command_simulate)
+    graphs = commands.add_parser("diagrams", help="write the block diagrams' graphs (.dot, and .svg with Graphviz)")
+    graphs.add_argument("--out", default="diagrams", help="output folder (default: diagrams)")
+    graphs.set_defaults(run=_command_diagrams)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    arguments = make_parser().parse_args(argv)
+    try:
+        return arguments.run(arguments)
+    except (ScenarioError, UsageError) as error:
+        print(f"roverarm-drake: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,201 @@
+"""Kinematics of a car-like rover carrying an n-link planar arm.
+
+One module serves the controller, the plants, the tests and the plots.
+
+Configuration ``q = [x_f, y_f, phi, theta_1, ..., theta_n]`` (m, m, rad, rad...):
+``(x_f, y_f)`` is the front-axle midpoint P in the world frame W, ``phi`` the
+rover heading, ``theta_k`` the arm joint angles (joint 1 at P, relative to the
+rover's main axis; joint k relative to link k-1). The rover length ``l`` runs
+from the rear-axle midpoint R to P.
+
+Every function that takes ``q`` is written with numpy operations only, so it
+also runs on object arrays of ``AutoDiffXd`` (or ``Expression``); the tests
+check each analytic Jacobian against autodiff of the position functions.
+The controls conversion (eq. 8 and its inverse) works on floats.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Index of x_f, y_f and phi in the configuration vector.
+X_F, Y_F, PHI = 0, 1, 2
+#: Number of rover coordinates before the arm joints.
+NUM_ROVER_COORDINATES = 3
+
+
+@dataclass(frozen=True)
+class RoverArmGeometry:
+    """Lengths of the rover and of its arm (m).
+
+    Attributes:
+        rover_length: ``l``, from the rear-axle midpoint R to the front-axle
+            midpoint P, where the arm is mounted.
+        link_lengths: ``l_1 .. l_n`` of the planar arm, n >= 1.
+    """
+
+    rover_length: float
+    link_lengths: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "link_lengths", tuple(float(x) for x in self.link_lengths))
+        object.__setattr__(self, "rover_length", float(self.rover_length))
+        if not np.isfinite(self.rover_length) or self.rover_length <= 0:
+            raise ValueError(f"robot.rover_length must be a finite number > 0, got {self.rover_length}")
+        if len(self.link_lengths) < 1:
+            raise ValueError("robot.link_lengths must hold at least one link length")
+        lengths = np.asarray(self.link_lengths)
+        if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
+            raise ValueError(f"robot.link_lengths must be finite numbers > 0, got {list(self.link_lengths)}")
+
+    @property
+    def num_links(self) -> int:
+        """n, the number of arm links (and joints)."""
+        return len(self.link_lengths)
+
+    @property
+    def num_configurations(self) -> int:
+        """n + 3, the size of ``q``."""
+        return self.num_links + NUM_ROVER_COORDINATES
+
+    @property
+    def reach(self) -> float:
+        """Sum of the link lengths: the arm's largest reach from P (m)."""
+        return float(sum(self.link_lengths))
+
+
+def absolute_link_angles(q: np.ndarray) -> np.ndarray:
+    """Angle of each link in the world frame, ``phi + theta_1 + ... + theta_j`` (rad)."""
+    q = np.asarray(q)
+    return q[PHI] + np.cumsum(q[NUM_ROVER_COORDINATES:])
+
+
+def _reverse_cumsum(x: np.ndarray) -> np.ndarray:
+    """``out[k] = sum(x[k:])``: the contribution of links k..n to joint k."""
+    return np.cumsum(x[::-1])[::-1]
+
+
+def arm_points(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    """World positions of P, of each joint after the first, and of the tip, shape (n + 1, 2), m."""
+    q = np.asarray(q)
+    angles = absolute_link_angles(q)
+    lengths = np.asarray(geometry.link_lengths)
+    x = np.concatenate([[q[X_F]], q[X_F] + np.cumsum(lengths * np.cos(angles))])
+    y = np.concatenate([[q[Y_F]], q[Y_F] + np.cumsum(lengths * np.sin(angles))])
+    return np.column_stack([x, y])
+
+
+def end_effector_position(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    """Arm tip ``p_WE = [x_e, y_e]`` in the world frame (eq. 11), m."""
+    q = np.asarray(q)
+    angles = absolute_link_angles(q)
+    lengths = np.asarray(geometry.link_lengths)
+    return np.array([q[X_F] + lengths @ np.cos(angles), q[Y_F] + lengths @ np.sin(angles)])
+
+
+def end_effector_in_vehicle_frame(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    """Arm tip ``[x_hat_e, y_hat_e]`` in the vehicle frame V at P (eq. 10), m.
+
+    ``x_hat_e`` is the determinant of the paper's square Jacobian (ERRATA item 6):
+    the configuration is singular when the tip lies on V's lateral axis.
+    """
+    q = np.asarray(q)
+    angles = np.cumsum(q[NUM_ROVER_COORDINATES:])
+    lengths = np.asarray(geometry.link_lengths)
+    return np.array([lengths @ np.cos(angles), lengths @ np.sin(angles)])
+
+
+def rear_axle_position(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    """Rear-axle midpoint ``p_WR = [x_r, y_r]`` (eq. 3), m."""
+    q = np.asarray(q)
+    length = geometry.rover_length
+    return np.array([q[X_F] - length * np.cos(q[PHI]), q[Y_F] - length * np.sin(q[PHI])])
+
+
+def end_effector_jacobian(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    """``J_m = d p_WE / dq``, shape (2, n + 3) (eq. 13 as corrected in ERRATA item 3)."""
+    q = np.asarray(q)
+    angles = absolute_link_angles(q)
+    lengths = np.asarray(geometry.link_lengths)
+    dx = _reverse_cumsum(-lengths * np.sin(angles))
+    dy = _reverse_cumsum(lengths * np.cos(angles))
+    n = geometry.num_links
+    jacobian = np.zeros((2, n + NUM_ROVER_COORDINATES), dtype=dx.dtype)
+    jacobian[0, X_F] = 1.0
+    jacobian[1, Y_F] = 1.0
+    jacobian[0, PHI] = dx[0]
+    jacobian[1, PHI] = dy[0]
+    jacobian[0, NUM_ROVER_COORDINATES:] = dx
+    jacobian[1, NUM_ROVER_COORDINATES:] = dy
+    return jacobian
+
+
+def nonholonomic_row(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    """The no-side-slip row ``[sin phi, -cos phi, l, 0 ... 0]`` (eq. 6), shape (n + 3,).
+
+    Its product with ``qdot`` is zero for every motion the rover can make.
+    """
+    q = np.asarray(q)
+    row = np.zeros(geometry.num_configurations, dtype=np.result_type(q.dtype, float))
+    row[X_F] = np.sin(q[PHI])
+    row[Y_F] = -np.cos(q[PHI])
+    row[PHI] = geometry.rover_length
+    return row
+
+
+def rover_rates_from_controls(phi: float, speed: float, steering_angle: float, rover_length: float) -> np.ndarray:
+    """Eq. 8: ``[xdot_f, ydot_f, phidot]`` from front-wheel speed ``v`` (m/s) and steering ``gamma`` (rad)."""
+    heading = phi + steering_angle
+    return np.array(
+        [
+            speed * np.cos(heading),
+            speed * np.sin(heading),
+            speed * np.sin(steering_angle) / rover_length,
+        ]
+    )
+
+
+def controls_from_rover_rates(
+    phi: float,
+    rover_rates: np.ndarray,
+    rover_length: float,
+    previous_steering_angle: float = 0.0,
+    speed_deadband: float = 1e-9,
+) -> tuple[float, float]:
+    """Front-wheel speed ``v`` and steering ``gamma`` for rover rates (eq. 9, generalised).
+
+    The rates the rover can make, for heading ``phi``, are ``s a + w n_`` for P
+    (``a`` the main axis, ``n_`` the lateral axis) with ``phidot = w / l``.
+    The solved rates need not lie exactly in that set, so ``w`` is the
+    nearest feasible one in the metric ``(xdot_f, ydot_f, l phidot)``: the
+    mean of P's lateral speed and ``l phidot``. Then ``v cos gamma = s`` and
+    ``v sin gamma = w`` with ``gamma`` in (-pi/2, pi/2]:
+    ``v < 0`` drives backwards. Below ``speed_deadband`` (m/s) the rover is at
+    rest, ``v = 0`` and ``gamma`` keeps ``previous_steering_angle``.
+
+    Returns:
+        ``(v, gamma)`` in m/s and rad.
+    """
+    xdot, ydot, phidot = (float(x) for x in rover_rates)
+    cos_phi, sin_phi = np.cos(phi), np.sin(phi)
+    forward = xdot * cos_phi + ydot * sin_phi
+    lateral = 0.5 * ((-xdot * sin_phi + ydot * cos_phi) + rover_length * phidot)
+    magnitude = float(np.hypot(forward, lateral))
+    if magnitude < speed_deadband:
+        return 0.0, float(previous_steering_angle)
+    if forward == 0.0:
+        return lateral, float(np.pi / 2)
+    steering = float(np.arctan(lateral / forward))
+    return float(np.copysign(magnitude, forward)), steering
+
+
+def rear_axle_lateral_speed(phi: float, rover_rates: np.ndarray, rover_length: float) -> float:
+    """Sideways speed of the rear-axle midpoint R, positive to the rover's left (m/s).
+
+    It is minus the non-holonomic residual ``xdot_f sin phi - ydot_f cos phi + l phidot``:
+    zero when the rear wheels do not slip.
+    """
+    xdot, ydot, phidot = rover_rates[0], rover_rates[1], rover_rates[2]
+    return -(xdot * np.sin(phi) - ydot * np.cos(phi) + rover_length * phidot)

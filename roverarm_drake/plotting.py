@@ -1,0 +1,118 @@
+"""Figures of a run: the paper's Figures 3a-3d (in the paper's cm and degrees), and the controls."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from roverarm_drake.kinematics import RoverArmGeometry, arm_points, rear_axle_position
+from roverarm_drake.results import trajectory_columns
+from roverarm_drake.simulation import SimulationResult
+
+CM = 100.0  # m -> cm, for figures compared with the paper
+#: Figure file names, by figure.
+FIGURE_FILES = {
+    "3a": "fig3a_end_effector_path.png",
+    "3b": "fig3b_extra_tasks.png",
+    "3c": "fig3c_rover_path.png",
+    "3d": "fig3d_joint_angles.png",
+    "controls": "rover_controls.png",
+}
+
+
+def _task_scale(unit: str) -> tuple[float, str]:
+    return (np.degrees(1.0), "deg") if unit == "rad" else (CM, "cm")
+
+
+def draw_rover_arm(axes, q: np.ndarray, geometry: RoverArmGeometry, color: str, label: str | None = None) -> None:
+    """Draw the rover (R to P, as a bar with axle ticks) and the arm at ``q``, in cm."""
+    rear, points = rear_axle_position(q, geometry) * CM, arm_points(q, geometry) * CM
+    front = points[0]
+    lateral = np.array([-np.sin(q[2]), np.cos(q[2])]) * 0.25 * geometry.rover_length * CM
+    for axle in (rear, front):
+        axes.plot(*np.column_stack([axle - lateral, axle + lateral]), color=color, lw=3, alpha=0.5)
+    axes.plot(*np.column_stack([rear, front]), color=color, lw=5, alpha=0.35, label=label)
+    axes.plot(points[:, 0], points[:, 1], "-o", color=color, lw=1.5, ms=3)
+
+
+def plot_figures(result: SimulationResult, folder: Path) -> list[Path]:
+    """Write the run's figures into ``folder``; returns the paths written."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    columns = trajectory_columns(result)
+    scenario = result.scenario
+    geometry = scenario.geometry
+    t = columns["t"]
+    q = result.signals["configuration"]
+    title = f"{result.scenario_name} ({result.plant} plant)"
+    written = []
+
+    def save(figure, key: str) -> None:
+        figure.suptitle(title, fontsize=9)
+        figure.tight_layout()
+        path = folder / FIGURE_FILES[key]
+        figure.savefig(path, dpi=110)
+        written.append(path)
+
+    # 3a: end-effector path.
+    figure = Figure(figsize=(5.5, 5))
+    axes = figure.subplots()
+    axes.plot(columns["x_e_desired"] * CM, columns["y_e_desired"] * CM, "k--", lw=1, label="desired (eq. 30)")
+    axes.plot(columns["x_e"] * CM, columns["y_e"] * CM, "C0", lw=2, label="end-effector E")
+    if len(q):
+        draw_rover_arm(axes, q[0], geometry, "C2", "start")
+        draw_rover_arm(axes, q[-1], geometry, "C3", "end")
+    axes.set(xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3a: end-effector path", aspect="equal")
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    save(figure, "3a")
+
+    # 3b: extra tasks (the paper's phi and psi).
+    figure = Figure(figsize=(6, 4))
+    axes = figure.subplots()
+    for k, task in enumerate(scenario.extra_tasks):
+        scale, unit = _task_scale(task.unit)
+        axes.plot(t, columns[f"z_{k + 1}"] * scale, f"C{k}", lw=2, label=f"z_{k + 1} = {task.label} ({unit})")
+        axes.plot(t, columns[f"z_{k + 1}_desired"] * scale, f"C{k}--", lw=1)
+    axes.set(xlabel="t (s)", ylabel="task value", title="Fig. 3b: extra tasks (dashed: desired)")
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    save(figure, "3b")
+
+    # 3c: rover front midpoint path.
+    figure = Figure(figsize=(5.5, 5))
+    axes = figure.subplots()
+    axes.plot(columns["x_f"] * CM, columns["y_f"] * CM, "C1", lw=2, label="front midpoint P")
+    if len(q):
+        rear = np.array([rear_axle_position(row, geometry) for row in q]) * CM
+        axes.plot(rear[:, 0], rear[:, 1], "C4", lw=1, label="rear midpoint R")
+        draw_rover_arm(axes, q[0], geometry, "C2", "start")
+        draw_rover_arm(axes, q[-1], geometry, "C3", "end")
+    axes.set(xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3c: rover path", aspect="equal")
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    save(figure, "3c")
+
+    # 3d: joint angles.
+    figure = Figure(figsize=(6, 4))
+    axes = figure.subplots()
+    for k in range(geometry.num_links):
+        axes.plot(t, np.degrees(columns[f"theta_{k + 1}"]), lw=2, label=f"theta_{k + 1}")
+    axes.set(xlabel="t (s)", ylabel="angle (deg)", title="Fig. 3d: arm joint angles")
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    save(figure, "3d")
+
+    # Rover controls v and gamma (eq. 9).
+    figure = Figure(figsize=(6, 5))
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    top.plot(t, columns["v"] * CM, "C0", lw=2)
+    top.set(ylabel="v (cm/s)", title="Rover controls")
+    bottom.plot(t, np.degrees(columns["gamma"]), "C1", lw=2)
+    bottom.set(xlabel="t (s)", ylabel="gamma (deg)")
+    for axes in (top, bottom):
+        axes.grid(alpha=0.3)
+    save(figure, "controls")
+    return written

@@ -1,0 +1,135 @@
+"""What a run writes: the trajectory table, the summary metrics, and the files."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from roverarm_drake.simulation import SimulationResult
+
+
+def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
+    """The ``trajectory.csv`` columns, in order (DESIGN.md section 4), SI units."""
+    signals = result.signals
+    n = result.scenario.geometry.num_links
+    r = len(result.scenario.extra_tasks)
+    q, ee, desired = signals["configuration"], signals["end_effector_position"], signals["desired_task"]
+    command, task = signals["command"], signals["task"]
+    columns = {"t": result.times, "x_f": q[:, 0], "y_f": q[:, 1], "phi": q[:, 2]}
+    columns.update({f"theta_{k + 1}": q[:, 3 + k] for k in range(n)})
+    columns.update({"x_e": ee[:, 0], "y_e": ee[:, 1], "x_e_desired": desired[:, 0], "y_e_desired": desired[:, 1]})
+    columns.update({"v": command[:, 0], "gamma": command[:, 1]})
+    columns["rear_axle_lateral_speed"] = signals["rear_axle_lateral_speed"][:, 0]
+    columns.update({f"z_{k + 1}": task[:, 2 + k] for k in range(r)})
+    columns.update({f"z_{k + 1}_desired": desired[:, 2 + k] for k in range(r)})
+    return columns
+
+
+def distance_from_segment(points: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Distance of each row of ``points`` (N, 2) from the segment ``start``-``end`` (m)."""
+    direction = end - start
+    length_squared = float(direction @ direction)
+    if length_squared == 0.0:
+        return np.linalg.norm(points - start, axis=1)
+    along = np.clip((points - start) @ direction / length_squared, 0.0, 1.0)
+    return np.linalg.norm(points - (start + along[:, None] * direction), axis=1)
+
+
+def _max_abs(values: np.ndarray) -> float | None:
+    return float(np.max(np.abs(values))) if values.size else None
+
+
+def summarize(result: SimulationResult) -> dict:
+    """The ``summary.json`` content: errors, residuals, bookkeeping (SI units)."""
+    scenario = result.scenario
+    signals = result.signals
+    target = np.array([*scenario.motion.end_effector_target, *scenario.motion.extra_task_target])
+    ee = signals["end_effector_position"]
+    desired = signals["desired_task"]
+    start = desired[0, :2] if len(desired) else target[:2]
+
+    def task_errors(task: np.ndarray | None) -> dict | None:
+        if task is None:
+            return None
+        return {
+            "end_effector_error": float(np.linalg.norm(task[:2] - target[:2])),
+            "extra_task_errors": [float(x) for x in task[2:] - target[2:]],
+            "task": [float(x) for x in task],
+        }
+
+    return {
+        "scenario": result.scenario_name,
+        "plant": result.plant,
+        "success": result.success,
+        "failure_reason": result.failure_reason,
+        "units": "SI: m, rad, s",
+        "simulation_duration": scenario.simulation_duration,
+        "final_time": result.final_time,
+        "motion_duration": scenario.motion.duration,
+        "num_links": scenario.geometry.num_links,
+        "extra_tasks": [task.label for task in scenario.extra_tasks],
+        "target_task": target.tolist(),
+        "at_motion_end": task_errors(result.motion_end_task),
+        "at_final_time": task_errors(result.final_task),
+        "max_end_effector_tracking_error": _max_abs(np.linalg.norm(ee - desired[:, :2], axis=1)),
+        "max_path_deviation_from_straight_line": _max_abs(distance_from_segment(ee, start, target[:2])),
+        "max_abs_nonholonomic_residual": _max_abs(signals["nonholonomic_residual"]),
+        "max_abs_rear_axle_lateral_speed": _max_abs(signals["rear_axle_lateral_speed"]),
+        "min_abs_jacobian_determinant": (
+            float(np.min(np.abs(signals["jacobian_determinant"]))) if len(result.times) else None
+        ),
+        "max_abs_speed": _max_abs(signals["command"][:, 0]),
+        "max_abs_steering_angle": _max_abs(signals["command"][:, 1]),
+        "integration_scheme": scenario.simulator_config.integration_scheme,
+        "num_steps": result.num_steps,
+        "num_derivative_evaluations": result.num_derivative_evaluations,
+        "wall_time": result.wall_time,
+        "real_time_factor": result.real_time_factor,
+        "num_samples": len(result.times),
+    }
+
+
+def _replace_atomically(path: Path, write) -> None:
+    """Write through a temporary file in the same folder, then rename: no half-written file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w", newline="") as stream:
+            write(stream)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def write_trajectory_csv(result: SimulationResult, path: Path) -> None:
+    """``trajectory.csv``: one row per logged sample, full double precision."""
+    columns = trajectory_columns(result)
+
+    def write(stream) -> None:
+        writer = csv.writer(stream)
+        writer.writerow(columns)
+        for row in zip(*columns.values(), strict=True):
+            writer.writerow(repr(float(x)) for x in row)
+
+    _replace_atomically(Path(path), write)
+
+
+def write_summary_json(summary: dict, path: Path) -> None:
+    """``summary.json``, indented."""
+    _replace_atomically(Path(path), lambda stream: json.dump(summary, stream, indent=2, allow_nan=True))
+
+
+def read_trajectory_csv(path: Path) -> dict[str, np.ndarray]:
+    """Read a ``trajectory.csv`` back into named columns."""
+    with open(path, newline="") as stream:
+        reader = csv.reader(stream)
+        header = next(reader)
+        rows = np.array([[float(x) for x in row] for row in reader])
+    rows = rows.reshape(-1, len(header))
+    return {name: rows[:, k] for k, name in enumerate(header)}

@@ -1,0 +1,1 @@
+"""The package's LeafSystems, one a module."""

@@ -1,0 +1,83 @@
+"""TaskTrajectorySource: the desired task vector and its rate, from a Drake Trajectory."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, EventStatus, LeafSystem
+from pydrake.trajectories import PiecewisePolynomial, Trajectory
+
+
+#: Period (s) of an event meant to fire only once.
+_ONCE = 1e9
+
+
+def straight_line_task_trajectory(
+    initial_task: np.ndarray, target_task: np.ndarray, duration: float, start_time: float = 0.0
+) -> PiecewisePolynomial:
+    """Eq. 30: every task coordinate moves on a straight line from ``initial_task``
+    to ``target_task`` over ``duration`` seconds (held by the source afterwards)."""
+    if not duration > 0:
+        raise ValueError(f"motion.duration must be > 0 s, got {duration}")
+    samples = np.column_stack([np.asarray(initial_task, float), np.asarray(target_task, float)])
+    return PiecewisePolynomial.FirstOrderHold([start_time, start_time + duration], samples)
+
+
+class TaskTrajectorySource(LeafSystem):
+    """Desired task ``X_d(t)`` and rate ``Xdot_d(t)`` from any Drake ``Trajectory``.
+
+    Inside ``[start_time, end_time]`` of the trajectory the outputs are its value and
+    first derivative; outside they hold the end value with zero rate, so a
+    motion ends at rest (eq. 30: "then hold").
+
+    The rate jumps at ``end_time``. A discrete update event at ``end_time``
+    flips one discrete state (``motion_finished``) so that the integrator step
+    that ends there still sees the motion's rate and the step that starts
+    there sees zero: neither step straddles the jump.
+
+    Output ports:
+        desired_task: ``X_d = [x_e, y_e, z_1 .. z_r]`` (m, m, task units), size 2 + r.
+        desired_task_rate: ``Xdot_d``, same size, per second.
+    """
+
+    def __init__(self, trajectory: Trajectory) -> None:
+        super().__init__()
+        if trajectory.cols() != 1:
+            raise ValueError(f"the task trajectory must be a column vector, got {trajectory.cols()} columns")
+        self._trajectory = trajectory.Clone()
+        self._rate = trajectory.MakeDerivative(1)
+        size = trajectory.rows()
+        self._finished_index = self.DeclareDiscreteState(1)
+        # A periodic event whose period is far beyond any simulation fires once, at end_time.
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=_ONCE, offset_sec=trajectory.end_time(), update=self._finish_motion
+        )
+        time_and_state = {self.time_ticket(), self.xd_ticket()}
+        self._desired_task_port = self.DeclareVectorOutputPort(
+            "desired_task", size, self._calc_desired_task, prerequisites_of_calc=time_and_state
+        )
+        self._desired_task_rate_port = self.DeclareVectorOutputPort(
+            "desired_task_rate", size, self._calc_desired_task_rate, prerequisites_of_calc=time_and_state
+        )
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """A copy of the task trajectory."""
+        return self._trajectory.Clone()
+
+    def _clamped_time(self, context: Context) -> float:
+        return min(max(context.get_time(), self._trajectory.start_time()), self._trajectory.end_time())
+
+    def _calc_desired_task(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._trajectory.value(self._clamped_time(context))[:, 0])
+
+    def _calc_desired_task_rate(self, context: Context, output: BasicVector) -> None:
+        time = context.get_time()
+        finished = context.get_discrete_state(self._finished_index).GetAtIndex(0) > 0
+        if not finished and self._trajectory.start_time() <= time <= self._trajectory.end_time():
+            output.SetFromVector(self._rate.value(time)[:, 0])
+        else:
+            output.SetZero()
+
+    def _finish_motion(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
+        discrete_state.get_mutable_vector(self._finished_index).SetAtIndex(0, 1.0)
+        return EventStatus.Succeeded()
