@@ -58,7 +58,9 @@ def make_controller(scenario: Scenario) -> ConfigurationController:
 
 def make_kinematic_plant(scenario: Scenario) -> NonholonomicRoverArmPlant:
     """The kinematic plant, starting at the scenario's initial configuration."""
-    return NonholonomicRoverArmPlant(scenario.geometry, np.asarray(scenario.initial_configuration, float))
+    plant = NonholonomicRoverArmPlant(scenario.geometry, np.asarray(scenario.initial_configuration, float))
+    plant.set_name("nonholonomic_rover_arm_plant")
+    return plant
 
 
 def build_rover_arm_diagram(

@@ -185,7 +185,8 @@ def controls_from_rover_rates(
     magnitude = float(np.hypot(forward, lateral))
     if magnitude < speed_deadband:
         return 0.0, float(previous_steering_angle)
-    if forward == 0.0:
+    if abs(forward) <= 1e-12 * magnitude:
+        # Front wheels across the main axis: only gamma = +pi/2 is in the range, v carries the sign.
         return lateral, float(np.pi / 2)
     steering = float(np.arctan(lateral / forward))
     return float(np.copysign(magnitude, forward)), steering

@@ -37,8 +37,8 @@ def draw_rover_arm(axes, q: np.ndarray, geometry: RoverArmGeometry, color: str, 
     axes.plot(points[:, 0], points[:, 1], "-o", color=color, lw=1.5, ms=3)
 
 
-def plot_figures(result: SimulationResult, folder: Path) -> list[Path]:
-    """Write the run's figures into ``folder``; returns the paths written."""
+def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> list[Path]:
+    """Write the run's figures into ``folder`` (file names after ``prefix``); returns the paths written."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     columns = trajectory_columns(result)
@@ -52,7 +52,7 @@ def plot_figures(result: SimulationResult, folder: Path) -> list[Path]:
     def save(figure, key: str) -> None:
         figure.suptitle(title, fontsize=9)
         figure.tight_layout()
-        path = folder / FIGURE_FILES[key]
+        path = folder / f"{prefix}{FIGURE_FILES[key]}"
         figure.savefig(path, dpi=110)
         written.append(path)
 

@@ -157,10 +157,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return parse_scenario(path.read_text())
 
 
-def _vector(values: object, name: str, size: int | None = None, nonnegative: bool = False) -> np.ndarray:
+def _vector(values: object, name: str, size: int | None = None, nonnegative: bool = False, why: str = "") -> np.ndarray:
     array = np.asarray(values, dtype=float)
     if size is not None and array.shape != (size,):
-        raise ScenarioError(f"{name}: expected {size} entries, got {array.size}")
+        raise ScenarioError(f"{name}: expected {size} entries{f' ({why})' if why else ''}, got {array.size}")
     if not np.all(np.isfinite(array)):
         raise ScenarioError(f"{name}: entries must be finite numbers (no NaN or inf), got {array.tolist()}")
     if nonnegative and np.any(array < 0):
@@ -189,7 +189,9 @@ def validate_scenario(scenario: Scenario) -> None:
     geometry = scenario.geometry
     n, r = geometry.num_links, len(scenario.extra_tasks)
 
-    _vector(scenario.initial_configuration, "initial_configuration", n + 3)
+    per_link = f"one per robot.link_lengths entry, n = {n}"
+    per_task = f"one per extra_tasks entry, r = {r}"
+    _vector(scenario.initial_configuration, "initial_configuration", n + 3, why=f"x_f, y_f, phi and {per_link}")
     for k, task in enumerate(scenario.extra_tasks):
         try:
             task.validate(geometry)
@@ -199,15 +201,17 @@ def validate_scenario(scenario: Scenario) -> None:
     motion = scenario.motion
     _positive(motion.duration, "motion.duration")
     _vector(motion.end_effector_target, "motion.end_effector_target", 2)
-    _vector(motion.extra_task_target, "motion.extra_task_target", r)
+    _vector(motion.extra_task_target, "motion.extra_task_target", r, why=per_task)
 
     weights = scenario.weights
     _vector(weights.rover_rates, "weights.rover_rates", 3, nonnegative=True)
-    _vector(weights.arm_rates, "weights.arm_rates", n, nonnegative=True)
+    _vector(weights.arm_rates, "weights.arm_rates", n, nonnegative=True, why=per_link)
     _vector([weights.nonholonomic], "weights.nonholonomic", 1, nonnegative=True)
     _vector(weights.end_effector, "weights.end_effector", 2, nonnegative=True)
-    _vector(weights.extra_tasks, "weights.extra_tasks", r, nonnegative=True)
-    gains = _vector(scenario.feedback_gains, "feedback_gains", r + 3, nonnegative=True)
+    _vector(weights.extra_tasks, "weights.extra_tasks", r, nonnegative=True, why=per_task)
+    gains = _vector(
+        scenario.feedback_gains, "feedback_gains", r + 3, nonnegative=True, why=f"rows of J: 3 + {per_task}"
+    )
     if gains[0] != 0:
         raise ScenarioError(
             f"feedback_gains[0]: the non-holonomic row has no position to correct; must be 0, got {gains[0]}"

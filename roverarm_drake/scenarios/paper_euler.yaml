@@ -1,6 +1,6 @@
-# The paper's own integration: fixed-step explicit Euler at 0.01 s. The simulation of section 3 of Seraji's "Motion control of rover-mounted
-# manipulators" (see ERRATA.md item 9), in SI units: a 20 cm rover with a
-# two-link arm (10 cm links), rover heading and elbow angle as extra tasks.
+# The simulation of section 3 of Seraji's "Motion control of rover-mounted
+# manipulators" (see ERRATA.md item 9) with the paper's own integrator:
+# fixed-step explicit Euler at Delta t = 0.01 s. Otherwise as paper.yaml.
 robot:
   rover_length: 0.20            # l, rear-axle midpoint R to front-axle midpoint P (m)
   link_lengths: [0.10, 0.10]    # l_1, l_2 (m)

@@ -6,7 +6,6 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, EventStatus, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial, Trajectory
 
-
 #: Period (s) of an event meant to fire only once.
 _ONCE = 1e9
 

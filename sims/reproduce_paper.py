@@ -1,0 +1,33 @@
+"""Reproduce the simulation of section 3 of the paper, with the paper's Euler and with RK3.
+
+Run:  python sims/reproduce_paper.py [--out results/reproduction]
+Writes each run's trajectory.csv, summary.json and Figures 3a-3d, and prints
+the reproduction table that the README shows.
+"""
+
+import argparse
+from pathlib import Path
+
+from roverarm_drake.plotting import plot_figures
+from roverarm_drake.reproduction import format_table, run_reproduction
+from roverarm_drake.results import summarize, write_summary_json, write_trajectory_csv
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="results/reproduction", help="output folder")
+    parser.add_argument("--no-figures", action="store_true", help="skip the figures")
+    arguments = parser.parse_args()
+    rows = []
+    for result, row in run_reproduction():
+        folder = Path(arguments.out) / result.scenario_name
+        write_trajectory_csv(result, folder / "trajectory.csv")
+        write_summary_json(summarize(result), folder / "summary.json")
+        if not arguments.no_figures:
+            plot_figures(result, folder)
+        rows.append(row)
+    print(format_table(rows))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,137 @@
+"""The command line, run as a user runs it: outputs, determinism, bad input, failures midway."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from roverarm_drake.results import read_trajectory_csv
+
+from .conftest import REPO, SCENARIOS
+
+PAPER_COLUMNS = (
+    "t,x_f,y_f,phi,theta_1,theta_2,x_e,y_e,x_e_desired,y_e_desired,v,gamma,rear_axle_lateral_speed,"
+    "z_1,z_2,z_1_desired,z_2_desired"
+)
+SYSTEMS = ("task_trajectory_source", "configuration_controller", "nonholonomic_rover_arm_plant")
+
+
+def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "roverarm_drake", *args], capture_output=True, text=True, cwd=cwd, timeout=300
+    )
+
+
+@pytest.fixture(scope="module")
+def paper_outputs(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("paper")
+    completed = run_cli("simulate", "paper", "--out", str(folder))
+    assert completed.returncode == 0, completed.stderr
+    return folder
+
+
+def test_simulate_writes_the_contracted_outputs(paper_outputs):
+    header = (paper_outputs / "trajectory.csv").read_text().splitlines()[0]
+    assert header == PAPER_COLUMNS
+    columns = read_trajectory_csv(paper_outputs / "trajectory.csv")
+    np.testing.assert_allclose(columns["t"], np.arange(301) * 0.01, atol=1e-12)
+    np.testing.assert_allclose([columns["x_e"][-1], columns["y_e"][-1]], [0.6518, 0.45], atol=1e-8)
+    summary = json.loads((paper_outputs / "summary.json").read_text())
+    assert summary["scenario"] == "paper" and summary["plant"] == "kinematic" and summary["success"]
+    assert summary["at_motion_end"]["end_effector_error"] < 1e-5  # 0.01 mm, RK3 at accuracy 1e-6
+    assert summary["max_abs_nonholonomic_residual"] < 1e-14
+    assert summary["wall_time"] > 0
+    for figure in ("fig3a_end_effector_path", "fig3b_extra_tasks", "fig3c_rover_path", "fig3d_joint_angles"):
+        assert (paper_outputs / f"{figure}.png").stat().st_size > 10_000, figure
+    graph = (paper_outputs / "diagram.dot").read_text()
+    for system in SYSTEMS:
+        assert f"name={system}" in graph, system
+
+
+def test_two_runs_write_identical_trajectories(paper_outputs, tmp_path):
+    completed = run_cli("simulate", "paper", "--out", str(tmp_path), "--no-figures")
+    assert completed.returncode == 0, completed.stderr
+    assert (tmp_path / "trajectory.csv").read_bytes() == (paper_outputs / "trajectory.csv").read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("link_lengths: [0.10, 0.10]", "link_lengths: [0.10, 0.10, 0.10]", "initial_configuration"),
+        ("!ElbowAngle {joint: 2}", "!Wrist {joint: 2}", "Wrist"),
+        ("nonholonomic: 1.0", "nonholonomic: -1.0", "weights.nonholonomic"),
+        ("feedback_gains: [0.0,", "feedback_gains: [1.0,", "feedback_gains[0]"),
+        ("log_period: 0.01", "log_period: 0.01\ncolour: red", "colour"),
+    ],
+)
+def test_bad_input_is_one_line_and_loses_nothing(paper_yaml, tmp_path, old, new, field):
+    scenario = tmp_path / "bad.yaml"
+    scenario.write_text(paper_yaml.replace(old, new, 1))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "trajectory.csv").write_text("an earlier run\n")
+    (out / "notes.txt").write_text("keep me\n")
+    completed = run_cli("simulate", str(scenario), "--out", str(out))
+    assert completed.returncode == 2
+    assert "Traceback" not in completed.stderr
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], completed.stderr
+    assert (out / "trajectory.csv").read_text() == "an earlier run\n"
+    assert sorted(path.name for path in out.iterdir()) == ["notes.txt", "trajectory.csv"]
+
+
+def test_unknown_scenario_name_and_bad_options(tmp_path):
+    completed = run_cli("simulate", "nowhere", "--out", str(tmp_path))
+    assert completed.returncode == 2 and "paper" in completed.stderr and "Traceback" not in completed.stderr
+    completed = run_cli("simulate", "paper", "--out", str(tmp_path), "--plant", "hovercraft")
+    assert completed.returncode == 2 and "--plant" in completed.stderr
+    completed = run_cli("simulate", "paper", "--out", str(tmp_path), "--duration", "-1")
+    assert completed.returncode == 2 and "--duration" in completed.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_run_that_fails_midway_writes_what_it_computed(paper_yaml, tmp_path):
+    """The tip is driven onto the vehicle's lateral axis with W_v = 0: J turns singular near t = 0.86 s."""
+    text = paper_yaml.replace("end_effector_target: [0.6518, 0.45]", "end_effector_target: [0.40, 0.21]")
+    text = text.replace("extra_task_target: [0.5235987756, 1.5707963268]", "extra_task_target: [0.0, 0.5235987756]")
+    scenario = tmp_path / "crossing.yaml"
+    scenario.write_text(text)
+    completed = run_cli("simulate", str(scenario), "--out", str(tmp_path / "out"), "--no-figures")
+    assert completed.returncode == 1
+    assert "singular" in completed.stderr and "Traceback" not in completed.stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["success"] is False and "singular" in summary["failure_reason"]
+    assert 0.5 < summary["final_time"] < 1.0
+    columns = read_trajectory_csv(tmp_path / "out" / "trajectory.csv")
+    assert 50 < len(columns["t"]) <= 101
+    assert columns["t"][-1] <= summary["final_time"]
+    # The tip approached the lateral axis: the last logged determinant is small but the rates were finite.
+    assert np.all(np.isfinite(columns["v"]))
+
+
+def test_diagrams_command_regenerates_the_committed_graphs(tmp_path):
+    completed = run_cli("diagrams", "--out", str(tmp_path))
+    assert completed.returncode == 0, completed.stderr
+    for generated in sorted(tmp_path.glob("*.dot")):
+        committed = REPO / "diagrams" / generated.name
+        assert committed.read_text() == generated.read_text(), f"diagrams/{generated.name} is stale"
+    graph = (tmp_path / "kinematic_diagram.dot").read_text()
+    assert all(f"name={system}" in graph for system in SYSTEMS)
+    if "Graphviz 'dot' is not installed" not in completed.stdout:
+        assert (tmp_path / "kinematic_diagram.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_every_shipped_scenario_runs_briefly(tmp_path):
+    for path in sorted(SCENARIOS.glob("*.yaml")):
+        out = tmp_path / path.stem
+        completed = run_cli("simulate", str(path), "--out", str(out), "--duration", "0.2", "--no-figures")
+        assert completed.returncode == 0, (path.name, completed.stderr)
+        columns = read_trajectory_csv(out / "trajectory.csv")
+        np.testing.assert_allclose(columns["t"][-1], 0.2, atol=1e-12, err_msg=path.name)
+        tracking = np.hypot(columns["x_e"] - columns["x_e_desired"], columns["y_e"] - columns["y_e_desired"])
+        assert np.max(tracking) < 1e-3, path.name

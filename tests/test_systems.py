@@ -1,0 +1,170 @@
+"""Each LeafSystem against its own contract, with fixed inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from pydrake.systems.analysis import Simulator
+
+from roverarm_drake.control import ControlWeights, SingularJacobianError
+from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position, rover_rates_from_controls
+from roverarm_drake.systems.configuration_controller import ConfigurationController
+from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
+from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
+from roverarm_drake.tasks import ElbowAngle, JointAngle, RoverHeading
+
+GEOMETRY = RoverArmGeometry(0.2, (0.1, 0.1))
+TASKS = [RoverHeading(), ElbowAngle(2)]
+Q0 = np.array([0.30, 0.15, 0.0, np.radians(-75), np.radians(150)])
+PAPER_WEIGHTS = ControlWeights(np.zeros(5), np.ones(5), np.array([0, 0.1, 0.1, 0, 0]))
+
+
+def fixed_controller(weights=PAPER_WEIGHTS, q=Q0, desired=None, rate=None, tasks=TASKS):
+    controller = ConfigurationController(GEOMETRY, tasks, weights)
+    context = controller.CreateDefaultContext()
+    law = controller.law
+    desired = law.task_vector(q) + 0.01 if desired is None else desired
+    rate = np.array([0.3, 0.3, 0.5, 1.0][: law.num_tasks]) if rate is None else rate
+    controller.GetInputPort("configuration").FixValue(context, q)
+    controller.GetInputPort("desired_task").FixValue(context, desired)
+    controller.GetInputPort("desired_task_rate").FixValue(context, rate)
+    return controller, context, desired, rate
+
+
+def test_plant_derivatives_follow_eq8():
+    plant = NonholonomicRoverArmPlant(GEOMETRY, Q0)
+    context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        q = rng.uniform(-2, 2, 5)
+        command = rng.uniform(-1, 1, 4)
+        plant.set_configuration(context, q)
+        plant.GetInputPort("command").FixValue(context, command)
+        derivatives = plant.EvalTimeDerivatives(context).CopyToVector()
+        expected_rover = [
+            command[0] * np.cos(q[2] + command[1]),
+            command[0] * np.sin(q[2] + command[1]),
+            command[0] * np.sin(command[1]) / GEOMETRY.rover_length,
+        ]
+        assert_allclose(derivatives[:3], expected_rover, atol=1e-15)
+        assert_allclose(derivatives[3:], command[2:], atol=0)
+        assert_allclose(plant.GetOutputPort("configuration").Eval(context), q, atol=0)
+        assert_allclose(
+            plant.GetOutputPort("end_effector_position").Eval(context), end_effector_position(q, GEOMETRY), atol=0
+        )
+        assert abs(plant.GetOutputPort("rear_axle_lateral_speed").Eval(context)[0]) < 1e-15
+
+
+def test_plant_has_no_direct_feedthrough_to_its_state_outputs():
+    plant = NonholonomicRoverArmPlant(GEOMETRY, Q0)
+    command = plant.GetInputPort("command").get_index()
+    for name in ("configuration", "end_effector_position"):
+        assert not plant.HasDirectFeedthrough(command, plant.GetOutputPort(name).get_index()), name
+    assert plant.HasDirectFeedthrough(command, plant.GetOutputPort("rear_axle_lateral_speed").get_index())
+
+
+def test_controller_has_direct_feedthrough_from_configuration_to_command():
+    controller, _, _, _ = fixed_controller()
+    q_index = controller.GetInputPort("configuration").get_index()
+    command = controller.GetOutputPort("command").get_index()
+    assert controller.HasDirectFeedthrough(q_index, command)
+    assert controller.HasDirectFeedthrough(controller.GetInputPort("desired_task_rate").get_index(), command)
+
+
+def test_square_controller_solves_j_qdot_equals_rhs():
+    controller, context, desired, rate = fixed_controller()
+    law = controller.law
+    qdot = controller.GetOutputPort("configuration_rate").Eval(context)
+    rhs = np.concatenate([[0.0], rate + PAPER_WEIGHTS.gains[1:] * (desired - law.task_vector(Q0))])
+    assert_allclose(law.jacobian(Q0) @ qdot, rhs, atol=1e-14)
+    assert abs(controller.GetOutputPort("nonholonomic_residual").Eval(context)[0]) < 1e-15
+    tip_x = 0.1 * np.cos(Q0[3]) + 0.1 * np.cos(Q0[3] + Q0[4])
+    assert_allclose(controller.GetOutputPort("jacobian_determinant").Eval(context)[0], tip_x, rtol=1e-12)
+
+
+def test_command_reproduces_the_solved_rates_through_eq8():
+    controller, context, _, _ = fixed_controller()
+    qdot = controller.GetOutputPort("configuration_rate").Eval(context)
+    command = controller.GetOutputPort("command").Eval(context)
+    assert_allclose(rover_rates_from_controls(Q0[2], command[0], command[1], 0.2), qdot[:3], atol=1e-14)
+    assert_allclose(command[2:], qdot[3:], atol=0)
+
+
+def test_damped_controller_minimises_the_weighted_cost():
+    """With W_v > 0, eq. 24 is the least-squares solution of the stacked, weighted system."""
+    weights = ControlWeights(np.array([0.5, 0.5, 0.1, 0.01, 0.02]), np.array([10, 1, 2, 0.5, 0.3]), PAPER_WEIGHTS.gains)
+    controller, context, desired, rate = fixed_controller(weights)
+    law = controller.law
+    rhs = np.concatenate([[0.0], rate + weights.gains[1:] * (desired - law.task_vector(Q0))])
+    stacked = np.vstack([np.sqrt(weights.task)[:, None] * law.jacobian(Q0), np.diag(np.sqrt(weights.velocity))])
+    expected, *_ = np.linalg.lstsq(stacked, np.concatenate([np.sqrt(weights.task) * rhs, np.zeros(5)]), rcond=None)
+    assert_allclose(controller.GetOutputPort("configuration_rate").Eval(context), expected, atol=1e-12)
+
+
+def test_non_square_task_set_with_damping():
+    """One extra task on a two-link arm: J is 4 x 5, solvable only with W_v > 0."""
+    weights = ControlWeights(np.full(5, 1e-3), np.ones(4), np.zeros(4))
+    controller, context, _, _ = fixed_controller(weights, tasks=[JointAngle(1)])
+    qdot = controller.GetOutputPort("configuration_rate").Eval(context)
+    assert qdot.shape == (5,) and np.all(np.isfinite(qdot))
+    with pytest.raises(ValueError, match="square"):
+        ConfigurationController(GEOMETRY, [JointAngle(1)], ControlWeights(np.zeros(5), np.ones(4), np.zeros(4)))
+
+
+def test_weights_change_on_a_live_context():
+    controller, context, _, _ = fixed_controller()
+    before = controller.GetOutputPort("command").Eval(context).copy()
+    damped = ControlWeights(np.full(5, 10.0), np.ones(5), PAPER_WEIGHTS.gains)
+    controller.set_weights(context, damped)
+    after = controller.GetOutputPort("command").Eval(context)
+    assert_allclose(controller.weights(context).velocity, damped.velocity)
+    assert np.linalg.norm(after[2:]) < 0.5 * np.linalg.norm(before[2:])
+    with pytest.raises(ValueError, match="gains"):
+        controller.set_weights(context, ControlWeights(np.zeros(5), np.ones(5), np.array([0.1, 0, 0, 0, 0])))
+
+
+def test_singular_jacobian_without_damping_raises():
+    q = Q0.copy()
+    # Tip on the vehicle's lateral axis: l1 cos(th1) + l2 cos(th1 + th2) = 0 with th2 = 150 deg at th1 = -165 deg.
+    q[3] = np.radians(-165)
+    controller, context, _, _ = fixed_controller(q=q)
+    with pytest.raises(SingularJacobianError, match="det J"):
+        controller.GetOutputPort("command").Eval(context)
+
+
+def test_steering_angle_is_kept_while_at_rest():
+    controller, context, _, _ = fixed_controller()
+    moving = controller.GetOutputPort("command").Eval(context).copy()
+    context.SetDiscreteState(np.array([moving[1]]))
+    # At the target with zero desired rate the rover stops: v = 0 and gamma holds.
+    controller.GetInputPort("desired_task").FixValue(context, controller.law.task_vector(Q0))
+    controller.GetInputPort("desired_task_rate").FixValue(context, np.zeros(4))
+    resting = controller.GetOutputPort("command").Eval(context)
+    assert resting[0] == 0.0
+    assert resting[1] == moving[1]
+
+
+def test_trajectory_source_follows_eq30_then_holds():
+    start, target = np.array([0.0, 1.0, 2.0]), np.array([1.0, 3.0, 2.5])
+    source = TaskTrajectorySource(straight_line_task_trajectory(start, target, 2.0))
+    simulator = Simulator(source)
+    context = simulator.get_mutable_context()
+    simulator.AdvanceTo(0.5)
+    assert_allclose(source.GetOutputPort("desired_task").Eval(context), start + 0.25 * (target - start), atol=1e-15)
+    assert_allclose(source.GetOutputPort("desired_task_rate").Eval(context), (target - start) / 2.0, atol=1e-15)
+    simulator.AdvanceTo(2.0)
+    # At t = tau the step that ends there still sees the motion's rate (the left limit) ...
+    assert_allclose(source.GetOutputPort("desired_task").Eval(context), target, atol=1e-15)
+    assert_allclose(source.GetOutputPort("desired_task_rate").Eval(context), (target - start) / 2.0, atol=1e-15)
+    # ... and once the end-of-motion event has run, every later step sees zero.
+    simulator.AdvanceTo(2.0 + 1e-9)
+    assert_allclose(source.GetOutputPort("desired_task_rate").Eval(context), 0.0, atol=0)
+    simulator.AdvanceTo(5.0)
+    assert_allclose(source.GetOutputPort("desired_task").Eval(context), target, atol=1e-15)
+    assert_allclose(source.GetOutputPort("desired_task_rate").Eval(context), 0.0, atol=0)
+
+
+def test_trajectory_source_rejects_a_zero_duration():
+    with pytest.raises(ValueError, match=r"motion\.duration"):
+        straight_line_task_trajectory(np.zeros(2), np.ones(2), 0.0)
