@@ -119,7 +119,10 @@ def test_diagrams_command_regenerates_the_committed_graphs(tmp_path):
     assert completed.returncode == 0, completed.stderr
     for generated in sorted(tmp_path.glob("*.dot")):
         committed = REPO / "diagrams" / generated.name
-        assert committed.read_text() == generated.read_text(), f"diagrams/{generated.name} is stale"
+        # Drake writes the edges in an order that varies between processes: compare the lines as a set.
+        assert sorted(committed.read_text().splitlines()) == sorted(generated.read_text().splitlines()), (
+            f"diagrams/{generated.name} is stale: run roverarm-drake diagrams --out diagrams"
+        )
     graph = (tmp_path / "kinematic_diagram.dot").read_text()
     assert all(f"name={system}" in graph for system in SYSTEMS)
     if "Graphviz 'dot' is not installed" not in completed.stdout:
