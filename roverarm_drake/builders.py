@@ -10,15 +10,26 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
 from roverarm_drake.control import ConfigurationControlLaw
+from roverarm_drake.plan import ControlPlan, make_control_plan
 from roverarm_drake.scenario import Scenario
 from roverarm_drake.systems.configuration_controller import ConfigurationController
+from roverarm_drake.systems.phased_task_source import PhasedTaskSource
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
 
 #: Ports every plant block offers, kinematic or multibody.
 PLANT_OUTPUTS = ("configuration", "end_effector_position", "rear_axle_lateral_speed")
 #: Controller outputs that the diagram logs.
-CONTROLLER_LOGS = ("command", "task", "nonholonomic_residual", "jacobian_determinant")
+CONTROLLER_LOGS = (
+    "command",
+    "task",
+    "nonholonomic_residual",
+    "jacobian_determinant",
+    "singularity_measure",
+    "damping",
+    "limit_scaling",
+    "active_phase",
+)
 
 
 @dataclass
@@ -27,33 +38,53 @@ class RoverArmDiagram:
 
     Attributes:
         diagram: the root Diagram.
-        source: the TaskTrajectorySource.
+        source: the TaskTrajectorySource (a PhasedTaskSource when the scenario has phases).
         controller: the ConfigurationController.
         plant: the plant block (kinematic, or a multibody Diagram with the same ports).
         loggers: one VectorLogSink per logged signal, by signal name
             (``configuration``, ``end_effector_position``, ``rear_axle_lateral_speed``,
-            ``desired_task``, ``command``, ``task``, ``nonholonomic_residual``,
-            ``jacobian_determinant``).
+            ``desired_task``, and the controller's outputs in ``CONTROLLER_LOGS``).
     """
 
     diagram: Diagram
-    source: TaskTrajectorySource
+    source: TaskTrajectorySource | PhasedTaskSource
     controller: ConfigurationController
     plant: System
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
 
 
+def _initial_task(scenario: Scenario, plan: ControlPlan) -> np.ndarray:
+    law = ConfigurationControlLaw(scenario.geometry, plan.tasks)
+    return law.task_vector(np.asarray(scenario.initial_configuration, float))
+
+
 def make_task_trajectory(scenario: Scenario) -> PiecewisePolynomial:
     """Eq. 30 for the scenario: from the start's task vector to the targets over ``motion.duration``."""
-    law = ConfigurationControlLaw(scenario.geometry, scenario.tasks)
-    initial = law.task_vector(np.asarray(scenario.initial_configuration, float))
-    target = np.array([*scenario.motion.end_effector_target, *scenario.motion.extra_task_target], float)
-    return straight_line_task_trajectory(initial, target, scenario.motion.duration)
+    plan = make_control_plan(scenario)
+    motion = plan.phase_motions[0]
+    return straight_line_task_trajectory(_initial_task(scenario, plan), motion.target, motion.duration)
+
+
+def make_task_source(scenario: Scenario) -> TaskTrajectorySource | PhasedTaskSource:
+    """A TaskTrajectorySource for one motion; a PhasedTaskSource when the scenario has phases."""
+    if not scenario.phases:
+        return TaskTrajectorySource(make_task_trajectory(scenario))
+    plan = make_control_plan(scenario)
+    return PhasedTaskSource(plan.phase_motions, _initial_task(scenario, plan))
 
 
 def make_controller(scenario: Scenario) -> ConfigurationController:
-    """The scenario's ConfigurationController (geometry, tasks, weights and gains)."""
-    return ConfigurationController(scenario.geometry, scenario.tasks, scenario.control_weights)
+    """The scenario's ConfigurationController: tasks, weights and gains of every phase, limits, solver."""
+    plan = make_control_plan(scenario)
+    return ConfigurationController(
+        scenario.geometry,
+        plan.tasks,
+        plan.phase_weights[0],
+        weight_schedule=plan.weight_schedule,
+        robustness=plan.robustness,
+        limits=plan.limits,
+        solver=plan.solver,
+    )
 
 
 def make_kinematic_plant(scenario: Scenario) -> NonholonomicRoverArmPlant:
@@ -87,8 +118,10 @@ def build_rover_arm_diagram(
     """
     builder = builder or DiagramBuilder()
     plant = plant or make_kinematic_plant(scenario)
-    source = builder.AddNamedSystem("task_trajectory_source", TaskTrajectorySource(make_task_trajectory(scenario)))
+    source = builder.AddNamedSystem("task_trajectory_source", make_task_source(scenario))
     controller = builder.AddNamedSystem("configuration_controller", make_controller(scenario))
+    if isinstance(source, PhasedTaskSource):
+        builder.Connect(controller.GetOutputPort("task"), source.GetInputPort("task"))
     if not plant.get_name():
         plant.set_name("plant")
     builder.AddSystem(plant)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.graphs import export_diagram_graph, graphviz_available
-from roverarm_drake.results import summarize, write_summary_json, write_trajectory_csv
+from roverarm_drake.results import summarize, write_diagnostics_csv, write_summary_json, write_trajectory_csv
 from roverarm_drake.scenario import ScenarioError, builtin_scenario_names, load_scenario, resolve_scenario_path
 from roverarm_drake.simulation import simulate
 
@@ -69,6 +69,7 @@ def _command_simulate(arguments: argparse.Namespace) -> int:
     )
     folder.mkdir(parents=True, exist_ok=True)
     write_trajectory_csv(result, folder / "trajectory.csv")
+    write_diagnostics_csv(result, folder / "diagnostics.csv")
     summary = summarize(result)
     write_summary_json(summary, folder / "summary.json")
     if not arguments.no_figures:

@@ -47,18 +47,75 @@ class ControlWeights:
 
 
 @dataclass(frozen=True)
+class SingularityRobustness:
+    """Damping that grows as ``J`` nears a singularity, zero far from it.
+
+    ``lambda^2 = max_damping (1 - (sigma_min / threshold)^2)`` while the
+    smallest singular value ``sigma_min`` of ``J`` is below ``threshold``
+    (Nakamura and Hanafusa's singularity-robust inverse, with Chiaverini's
+    schedule); ``lambda^2 I`` is added to ``W_v``.
+
+    Attributes:
+        threshold: ``sigma_min`` below which damping starts (J's mixed units: m and 1).
+        max_damping: ``lambda^2`` at ``sigma_min = 0``.
+    """
+
+    threshold: float
+    max_damping: float
+
+    def damping(self, smallest_singular_value: float) -> float:
+        """``lambda^2`` for this ``sigma_min``."""
+        if smallest_singular_value >= self.threshold:
+            return 0.0
+        return self.max_damping * (1.0 - (smallest_singular_value / self.threshold) ** 2)
+
+
+@dataclass(frozen=True)
 class RateSolution:
     """What one solve of eq. 25 yields.
 
     Attributes:
         configuration_rate: ``qdot``, size n + 3.
         nonholonomic_residual: ``[sin phi, -cos phi, l, 0..] . qdot`` (m/s).
-        jacobian_determinant: ``det J`` when square, else ``sqrt(det(J J^T))``.
+        jacobian_determinant: ``det J`` when square, else ``sqrt(det(J J^T))`` (active rows).
+        singularity_measure: smallest singular value of ``J`` (active rows).
+        damping: the singularity-robust ``lambda^2`` used (0 far from singularities).
     """
 
     configuration_rate: np.ndarray
     nonholonomic_residual: float
     jacobian_determinant: float
+    singularity_measure: float
+    damping: float
+
+
+@dataclass(frozen=True)
+class ActiveSystem:
+    """The weighted linear system of one solve: rows of ``J`` with a positive task weight.
+
+    Attributes:
+        full_jacobian: all 3 + r rows of ``J``.
+        jacobian: the active rows.
+        rhs: ``Xdot_d + K (X_d - X)`` of the active rows.
+        task_weights: ``W_t`` of the active rows.
+    """
+
+    full_jacobian: np.ndarray
+    jacobian: np.ndarray
+    rhs: np.ndarray
+    task_weights: np.ndarray
+
+    def nonholonomic_residual(self, rates: np.ndarray) -> float:
+        """``[sin phi, -cos phi, l, 0..] . qdot`` (m/s)."""
+        return float(self.full_jacobian[NONHOLONOMIC_ROW] @ rates)
+
+
+def jacobian_measures(jacobian: np.ndarray) -> tuple[float, float]:
+    """``(det J, sigma_min)``; for a non-square ``J``, ``sqrt(det(J J^T))`` stands for ``det J``."""
+    singular_values = np.linalg.svd(jacobian, compute_uv=False)
+    if jacobian.shape[0] == jacobian.shape[1]:
+        return float(np.linalg.det(jacobian)), float(singular_values[-1])
+    return float(np.prod(singular_values)), float(singular_values[-1])
 
 
 class ConfigurationControlLaw:
@@ -67,8 +124,9 @@ class ConfigurationControlLaw:
     Args:
         geometry: rover and arm lengths.
         tasks: the ``r`` extra tasks, in row order.
-        singular_tolerance: with ``W_v = 0`` and a square ``J``, a solve at
-            ``|det J|`` below this raises :class:`SingularJacobianError`.
+        singular_tolerance: with ``W_v = 0`` and no damping, a solve where the
+            smallest singular value of ``J`` is below this raises
+            :class:`SingularJacobianError`.
     """
 
     def __init__(
@@ -119,45 +177,64 @@ class ConfigurationControlLaw:
         rhs[1:] = np.asarray(desired_task_rate) + np.asarray(gains)[1:] * error
         return rhs
 
+    def active_system(
+        self, q: np.ndarray, desired_task: np.ndarray, desired_task_rate: np.ndarray, weights: ControlWeights
+    ) -> ActiveSystem:
+        """The rows of ``J`` and ``rhs`` whose task weight is positive, at ``q``."""
+        full_jacobian = self.jacobian(q)
+        rhs = self.right_hand_side(q, desired_task, desired_task_rate, weights.gains)
+        active = weights.task > 0
+        return ActiveSystem(full_jacobian, full_jacobian[active], rhs[active], weights.task[active])
+
     def solve(
         self,
         q: np.ndarray,
         desired_task: np.ndarray,
         desired_task_rate: np.ndarray,
         weights: ControlWeights,
+        robustness: SingularityRobustness | None = None,
     ) -> RateSolution:
         """Eq. 25: ``qdot = (J^T W_t J + W_v)^-1 J^T W_t (Xdot_d + K (X_d - X))``.
 
-        With ``W_v = 0`` and a square ``J`` it solves ``J qdot = rhs`` directly:
-        the normal equations would square the condition number.
+        Rows whose task weight is zero drop out (a task switched off in a
+        phase). With ``W_v = 0``, no damping and a square ``J`` of the remaining
+        rows it solves ``J qdot = rhs`` directly: the normal equations would
+        square the condition number. With ``robustness``, ``lambda^2 I`` is
+        added to ``W_v`` as the smallest singular value of ``J`` falls below
+        its threshold.
 
         Raises:
-            SingularJacobianError: ``W_v = 0``, ``J`` square and ``|det J|`` below
-                ``singular_tolerance``.
+            SingularJacobianError: no damping and ``J`` singular (smallest
+                singular value below ``singular_tolerance``) or not square.
         """
         q = np.asarray(q, dtype=float)
-        jacobian = self.jacobian(q)
-        rhs = self.right_hand_side(q, desired_task, desired_task_rate, weights.gains)
-        undamped = not np.any(weights.velocity)
-        if self.is_square:
-            determinant = float(np.linalg.det(jacobian))
-        else:
-            determinant = float(np.sqrt(max(np.linalg.det(jacobian @ jacobian.T), 0.0)))
-        if undamped and self.is_square:
-            if not abs(determinant) >= self.singular_tolerance:
-                tip = end_effector_in_vehicle_frame(q, self.geometry)
-                raise SingularJacobianError(
-                    f"singular Jacobian (det J = {determinant:.3g}) with W_v = 0 at q = "
-                    f"{np.array2string(q, precision=5, separator=', ')}; "
-                    f"tip in vehicle frame {np.array2string(tip, precision=5)} m"
-                )
+        system = self.active_system(q, desired_task, desired_task_rate, weights)
+        jacobian, rhs = system.jacobian, system.rhs
+        determinant, measure = jacobian_measures(jacobian)
+        square = jacobian.shape[0] == jacobian.shape[1]
+        damping = robustness.damping(measure) if robustness is not None else 0.0
+        if not np.any(weights.velocity) and damping == 0.0:
+            if not square or not measure >= self.singular_tolerance:
+                raise SingularJacobianError(self._singular_message(q, jacobian, measure, determinant))
             rates = np.linalg.solve(jacobian, rhs)
         else:
-            weighted_transpose = jacobian.T * weights.task
-            normal_matrix = weighted_transpose @ jacobian + np.diag(weights.velocity)
+            weighted_transpose = jacobian.T * system.task_weights
+            normal_matrix = weighted_transpose @ jacobian + np.diag(weights.velocity + damping)
             rates = np.linalg.solve(normal_matrix, weighted_transpose @ rhs)
-        residual = float(jacobian[NONHOLONOMIC_ROW] @ rates)
-        return RateSolution(rates, residual, determinant)
+        return RateSolution(rates, system.nonholonomic_residual(rates), determinant, measure, damping)
+
+    def _singular_message(self, q: np.ndarray, jacobian: np.ndarray, measure: float, determinant: float) -> str:
+        tip = end_effector_in_vehicle_frame(q, self.geometry)
+        where = (
+            f"at q = {np.array2string(q, precision=5, separator=', ')}; "
+            f"tip in vehicle frame {np.array2string(tip, precision=5)} m"
+        )
+        if jacobian.shape[0] != jacobian.shape[1]:
+            return f"J has {jacobian.shape[0]} active rows for {jacobian.shape[1]} unknowns with W_v = 0 {where}"
+        return (
+            f"singular Jacobian (smallest singular value {measure:.3g}, det J = {determinant:.3g}) "
+            f"with W_v = 0 and no singularity-robust damping {where}"
+        )
 
 
 def split_rates(configuration_rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -72,7 +72,7 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
     # 3b: extra tasks (the paper's phi and psi).
     figure = Figure(figsize=(6, 4))
     axes = figure.subplots()
-    for k, task in enumerate(scenario.extra_tasks):
+    for k, task in enumerate(result.tasks):
         scale, unit = _task_scale(task.unit)
         axes.plot(t, columns[f"z_{k + 1}"] * scale, f"C{k}", lw=2, label=f"z_{k + 1} = {task.label} ({unit})")
         axes.plot(t, columns[f"z_{k + 1}_desired"] * scale, f"C{k}--", lw=1)

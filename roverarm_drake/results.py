@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from roverarm_drake.plan import PhaseMotion, make_control_plan
 from roverarm_drake.simulation import SimulationResult
 
 
@@ -17,7 +18,7 @@ def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
     """The ``trajectory.csv`` columns, in order (DESIGN.md section 4), SI units."""
     signals = result.signals
     n = result.scenario.geometry.num_links
-    r = len(result.scenario.extra_tasks)
+    r = len(result.tasks)
     q, ee, desired = signals["configuration"], signals["end_effector_position"], signals["desired_task"]
     command, task = signals["command"], signals["task"]
     columns = {"t": result.times, "x_f": q[:, 0], "y_f": q[:, 1], "phi": q[:, 2]}
@@ -44,24 +45,49 @@ def _max_abs(values: np.ndarray) -> float | None:
     return float(np.max(np.abs(values))) if values.size else None
 
 
+def speed_sign_changes(speeds: np.ndarray, deadband: float = 1e-6) -> int:
+    """How often the front-wheel speed ``v`` changes sign, ignoring ``|v| <= deadband`` (m/s)."""
+    signs = np.sign(speeds[np.abs(speeds) > deadband])
+    return int(np.count_nonzero(np.diff(signs)))
+
+
+def _task_errors(task: np.ndarray | None, motion: PhaseMotion) -> dict | None:
+    """Errors of the active entries of ``task`` against ``motion``'s targets (None for inactive tasks)."""
+    if task is None:
+        return None
+    errors = task - motion.target
+    return {
+        "end_effector_error": float(np.linalg.norm(errors[:2])),
+        "extra_task_errors": [float(e) if a else None for e, a in zip(errors[2:], motion.active[2:], strict=True)],
+        "max_abs_active_task_error": float(np.max(np.abs(errors[motion.active]))),
+        "task": [float(x) for x in task],
+    }
+
+
 def summarize(result: SimulationResult) -> dict:
-    """The ``summary.json`` content: errors, residuals, bookkeeping (SI units)."""
+    """The ``summary.json`` content: errors, residuals, limits, bookkeeping (SI units)."""
     scenario = result.scenario
     signals = result.signals
-    target = np.array([*scenario.motion.end_effector_target, *scenario.motion.extra_task_target])
+    motions = make_control_plan(scenario).phase_motions
+    first, last = motions[0], motions[-1]
     ee = signals["end_effector_position"]
     desired = signals["desired_task"]
-    start = desired[0, :2] if len(desired) else target[:2]
+    start = desired[0, :2] if len(desired) else first.target[:2]
+    command = signals["command"]
+    has_samples = len(result.times) > 0
 
-    def task_errors(task: np.ndarray | None) -> dict | None:
-        if task is None:
-            return None
-        return {
-            "end_effector_error": float(np.linalg.norm(task[:2] - target[:2])),
-            "extra_task_errors": [float(x) for x in task[2:] - target[2:]],
-            "task": [float(x) for x in task],
+    def extreme(signal: str, reduce=np.max, column: int = 0) -> float | None:
+        return float(reduce(signals[signal][:, column])) if has_samples else None
+
+    phases = [
+        {
+            "start_time": motion.start_time,
+            "extra_tasks": [t.label for t, a in zip(result.tasks, motion.active[2:], strict=True) if a],
+            "target_task": motion.target.tolist(),
+            "at_phase_end": _task_errors(task, motion),
         }
-
+        for motion, task in zip(motions, result.phase_end_tasks, strict=True)
+    ]
     return {
         "scenario": result.scenario_name,
         "plant": result.plant,
@@ -72,25 +98,46 @@ def summarize(result: SimulationResult) -> dict:
         "final_time": result.final_time,
         "motion_duration": scenario.motion.duration,
         "num_links": scenario.geometry.num_links,
-        "extra_tasks": [task.label for task in scenario.extra_tasks],
-        "target_task": target.tolist(),
-        "at_motion_end": task_errors(result.motion_end_task),
-        "at_final_time": task_errors(result.final_task),
+        "extra_tasks": [task.label for task in result.tasks],
+        "target_task": last.target.tolist(),
+        "at_motion_end": _task_errors(result.motion_end_task, first),
+        "at_final_time": _task_errors(result.final_task, last),
+        "phases": phases,
         "max_end_effector_tracking_error": _max_abs(np.linalg.norm(ee - desired[:, :2], axis=1)),
-        "max_path_deviation_from_straight_line": _max_abs(distance_from_segment(ee, start, target[:2])),
+        "max_path_deviation_from_straight_line": _max_abs(distance_from_segment(ee, start, first.target[:2])),
         "max_abs_nonholonomic_residual": _max_abs(signals["nonholonomic_residual"]),
         "max_abs_rear_axle_lateral_speed": _max_abs(signals["rear_axle_lateral_speed"]),
-        "min_abs_jacobian_determinant": (
-            float(np.min(np.abs(signals["jacobian_determinant"]))) if len(result.times) else None
-        ),
-        "max_abs_speed": _max_abs(signals["command"][:, 0]),
-        "max_abs_steering_angle": _max_abs(signals["command"][:, 1]),
+        "min_abs_jacobian_determinant": extreme("jacobian_determinant", lambda x: np.min(np.abs(x))),
+        "min_singularity_measure": extreme("singularity_measure", np.min),
+        "max_damping": extreme("damping", np.max),
+        "min_limit_scaling": extreme("limit_scaling", np.min),
+        "steering_clipped_samples": int(np.count_nonzero(signals["limit_scaling"][:, 1])),
+        "max_abs_speed": _max_abs(command[:, 0]),
+        "max_abs_steering_angle": _max_abs(command[:, 1]),
+        "max_abs_joint_rate": _max_abs(command[:, 2:]),
+        "speed_sign_changes": speed_sign_changes(command[:, 0]),
+        "controller_solver": scenario.controller.solver,
         "integration_scheme": scenario.simulator_config.integration_scheme,
         "num_steps": result.num_steps,
         "num_derivative_evaluations": result.num_derivative_evaluations,
         "wall_time": result.wall_time,
         "real_time_factor": result.real_time_factor,
         "num_samples": len(result.times),
+    }
+
+
+def diagnostics_columns(result: SimulationResult) -> dict[str, np.ndarray]:
+    """The ``diagnostics.csv`` columns: the controller's diagnostics, one row per log sample."""
+    signals = result.signals
+    return {
+        "t": result.times,
+        "nonholonomic_residual": signals["nonholonomic_residual"][:, 0],
+        "jacobian_determinant": signals["jacobian_determinant"][:, 0],
+        "singularity_measure": signals["singularity_measure"][:, 0],
+        "damping": signals["damping"][:, 0],
+        "limit_scaling": signals["limit_scaling"][:, 0],
+        "steering_clipped": signals["limit_scaling"][:, 1],
+        "active_phase": signals["active_phase"][:, 0],
     }
 
 
@@ -109,7 +156,16 @@ def _replace_atomically(path: Path, write) -> None:
 
 def write_trajectory_csv(result: SimulationResult, path: Path) -> None:
     """``trajectory.csv``: one row per logged sample, full double precision."""
-    columns = trajectory_columns(result)
+    write_columns_csv(trajectory_columns(result), path)
+
+
+def write_diagnostics_csv(result: SimulationResult, path: Path) -> None:
+    """``diagnostics.csv``: the controller's diagnostics per logged sample."""
+    write_columns_csv(diagnostics_columns(result), path)
+
+
+def write_columns_csv(columns: dict[str, np.ndarray], path: Path) -> None:
+    """Named columns of equal length as CSV, full double precision."""
 
     def write(stream) -> None:
         writer = csv.writer(stream)

@@ -18,7 +18,7 @@ import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
-from roverarm_drake.control import ConfigurationControlLaw, ControlWeights
+from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, jacobian_measures
 from roverarm_drake.kinematics import RoverArmGeometry
 from roverarm_drake.tasks import TASK_TYPES, ExtraTask
 
@@ -61,8 +61,50 @@ class WeightsConfig:
 
 
 @dataclass
+class SingularityRobustConfig:
+    """Damping ``lambda^2 = max_damping (1 - (sigma_min / threshold)^2)`` below ``threshold``."""
+
+    threshold: float = 0.02
+    max_damping: float = 1e-3
+
+
+@dataclass
+class ControllerConfig:
+    """How the controller solves: ``solver`` ``dls`` (eq. 25, then scaling into the limits)
+    or ``qp`` (limits as inequalities); optional singularity-robust damping."""
+
+    solver: str = "dls"
+    singularity_robust: SingularityRobustConfig | None = None
+
+
+@dataclass
+class LimitsConfig:
+    """Rover and arm limits (SI); a missing key means no limit."""
+
+    max_speed: float | None = None
+    max_steering_angle: float | None = None
+    max_joint_rates: list[float] | None = None
+    joint_lower: list[float] | None = None
+    joint_upper: list[float] | None = None
+    position_horizon: float = 0.1
+
+
+@dataclass
+class PhaseConfig:
+    """A later phase of the run, from ``start_time`` (s): new targets, and optionally new
+    extra tasks, weights and gains (both required when the tasks change)."""
+
+    start_time: float = field(default=math.nan, metadata=_REQUIRED)
+    motion: MotionConfig = field(default_factory=MotionConfig, metadata=_REQUIRED)
+    extra_tasks: list[ExtraTaskConfig] | None = None
+    weights: WeightsConfig | None = None
+    feedback_gains: list[float] | None = None
+
+
+@dataclass
 class Scenario:
-    """One simulation: robot, start, tasks, motion, weights, gains, integrator."""
+    """One simulation: robot, start, tasks, motion, weights, gains, integrator;
+    optionally controller settings, limits and later phases."""
 
     robot: RobotConfig = field(default_factory=RobotConfig, metadata=_REQUIRED)
     initial_configuration: list[float] = field(default_factory=list, metadata=_REQUIRED)
@@ -73,6 +115,9 @@ class Scenario:
     simulator_config: SimulatorConfig = field(default_factory=SimulatorConfig, metadata=_REQUIRED)
     simulation_duration: float = field(default=math.nan, metadata=_REQUIRED)
     log_period: float = field(default=math.nan, metadata=_REQUIRED)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    limits: LimitsConfig | None = None
+    phases: list[PhaseConfig] = field(default_factory=list)
 
     @property
     def geometry(self) -> RoverArmGeometry:
@@ -99,16 +144,36 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
+def _nested_schema(annotation: object) -> tuple[type | None, bool]:
+    """The dataclass inside ``annotation`` (``X``, ``X | None``, ``list[X]``), and whether it is a list."""
+    if dataclasses.is_dataclass(annotation):
+        return annotation, False
+    arguments = [a for a in typing.get_args(annotation) if a is not type(None)]
+    if typing.get_origin(annotation) is list and arguments and dataclasses.is_dataclass(arguments[0]):
+        return arguments[0], True
+    if len(arguments) == 1 and dataclasses.is_dataclass(arguments[0]):
+        return arguments[0], False
+    return None, False
+
+
 def _check_required(raw: object, schema: type, path: str) -> None:
-    """Every field marked required must be present in the YAML mapping."""
+    """Every field marked required must be present in the YAML mapping (nested ones too)."""
     if not isinstance(raw, dict):
         raise ScenarioError(f"{path or 'scenario'}: expected a mapping of keys, got {type(raw).__name__}")
     for item in dataclasses.fields(schema):
         name = f"{path}.{item.name}" if path else item.name
         if item.metadata.get("required") and item.name not in raw:
             raise ScenarioError(f"{name}: required key is missing")
-        if item.name in raw and dataclasses.is_dataclass(item.type) and item.type is not SimulatorConfig:
-            _check_required(raw[item.name], item.type, name)
+        nested, is_list = _nested_schema(item.type)
+        if item.name not in raw or raw[item.name] is None or nested in (None, SimulatorConfig):
+            continue
+        if is_list:
+            if not isinstance(raw[item.name], list):
+                raise ScenarioError(f"{name}: expected a list, got {type(raw[item.name]).__name__}")
+            for k, entry in enumerate(raw[item.name]):
+                _check_required(entry, nested, f"{name}[{k}]")
+        else:
+            _check_required(raw[item.name], nested, name)
 
 
 def builtin_scenario_names() -> list[str]:
@@ -173,6 +238,117 @@ def _positive(value: float, name: str) -> None:
         raise ScenarioError(f"{name}: must be a finite number > 0, got {value}")
 
 
+def _validate_stage(
+    prefix: str,
+    geometry: RoverArmGeometry,
+    tasks: list[ExtraTask],
+    motion: MotionConfig,
+    weights: WeightsConfig,
+    gains: list[float],
+) -> None:
+    """The tasks, motion, weights and gains of the base scenario (``prefix`` "") or of one phase."""
+    n, r = geometry.num_links, len(tasks)
+    per_link = f"one per robot.link_lengths entry, n = {n}"
+    per_task = f"one per {prefix}extra_tasks entry, r = {r}"
+    for k, task in enumerate(tasks):
+        try:
+            task.validate(geometry)
+        except ValueError as error:
+            raise ScenarioError(f"{prefix}extra_tasks[{k}]: {error}") from None
+    _positive(motion.duration, f"{prefix}motion.duration")
+    _vector(motion.end_effector_target, f"{prefix}motion.end_effector_target", 2)
+    _vector(motion.extra_task_target, f"{prefix}motion.extra_task_target", r, why=per_task)
+    _vector(weights.rover_rates, f"{prefix}weights.rover_rates", 3, nonnegative=True)
+    _vector(weights.arm_rates, f"{prefix}weights.arm_rates", n, nonnegative=True, why=per_link)
+    _vector([weights.nonholonomic], f"{prefix}weights.nonholonomic", 1, nonnegative=True)
+    _vector(weights.end_effector, f"{prefix}weights.end_effector", 2, nonnegative=True)
+    _vector(weights.extra_tasks, f"{prefix}weights.extra_tasks", r, nonnegative=True, why=per_task)
+    gain_values = _vector(gains, f"{prefix}feedback_gains", r + 3, nonnegative=True, why=f"rows of J: 3 + {per_task}")
+    if gain_values[0] != 0:
+        raise ScenarioError(
+            f"{prefix}feedback_gains[0]: the non-holonomic row has no position to correct; "
+            f"must be 0, got {gain_values[0]}"
+        )
+    if not any(weights.rover_rates) and not any(weights.arm_rates):
+        if r != n:
+            raise ScenarioError(
+                f"{prefix}extra_tasks: with zero rover_rates and arm_rates weights (W_v = 0) J must be square, "
+                f"so an arm of {n} links needs exactly {n} extra tasks, got {r}"
+            )
+        if weights.nonholonomic <= 0 or min([*weights.end_effector, *weights.extra_tasks]) <= 0:
+            raise ScenarioError(
+                f"{prefix}weights: with W_v = 0 every task weight (nonholonomic, end_effector, extra_tasks) must be > 0"
+            )
+
+
+def _validate_phases(scenario: Scenario) -> None:
+    """Start times in order and inside the run; each phase's sizes against its own task set."""
+    geometry = scenario.geometry
+    tasks, weights, gains = list(scenario.extra_tasks), scenario.weights, scenario.feedback_gains
+    previous_start = 0.0
+    for k, phase in enumerate(scenario.phases):
+        prefix = f"phases[{k}]."
+        _positive(phase.start_time, f"{prefix}start_time")
+        if phase.start_time <= previous_start:
+            raise ScenarioError(
+                f"{prefix}start_time: phases must start in time order, after {previous_start} s; got {phase.start_time}"
+            )
+        if phase.start_time >= scenario.simulation_duration:
+            raise ScenarioError(
+                f"{prefix}start_time: must be before simulation_duration ({scenario.simulation_duration} s), "
+                f"got {phase.start_time}"
+            )
+        previous_start = phase.start_time
+        changed = phase.extra_tasks is not None and list(phase.extra_tasks) != tasks
+        if changed and (phase.weights is None or phase.feedback_gains is None):
+            missing = "weights" if phase.weights is None else "feedback_gains"
+            raise ScenarioError(f"{prefix}{missing}: required when the phase changes extra_tasks")
+        tasks = list(phase.extra_tasks) if phase.extra_tasks is not None else tasks
+        weights = phase.weights or weights
+        gains = phase.feedback_gains if phase.feedback_gains is not None else gains
+        _validate_stage(prefix, geometry, tasks, phase.motion, weights, gains)
+
+
+def _validate_limits(limits: LimitsConfig, n: int, initial_configuration: list[float]) -> None:
+    if limits.max_speed is not None:
+        _positive(limits.max_speed, "limits.max_speed")
+    if limits.max_steering_angle is not None and not 0 < limits.max_steering_angle < math.pi / 2:
+        raise ScenarioError(f"limits.max_steering_angle: must be in (0, pi/2) rad, got {limits.max_steering_angle}")
+    if limits.max_joint_rates is not None:
+        rates = _vector(limits.max_joint_rates, "limits.max_joint_rates", n, why="one per arm joint")
+        if np.any(rates <= 0):
+            raise ScenarioError(f"limits.max_joint_rates: entries must be > 0 rad/s, got {rates.tolist()}")
+    _positive(limits.position_horizon, "limits.position_horizon")
+    theta = np.asarray(initial_configuration[3:], float)
+    lower = upper = None
+    if limits.joint_lower is not None:
+        lower = _vector(limits.joint_lower, "limits.joint_lower", n, why="one per arm joint")
+        if np.any(theta < lower):
+            raise ScenarioError(
+                f"limits.joint_lower: the initial joint angles {theta.tolist()} are below it ({lower.tolist()})"
+            )
+    if limits.joint_upper is not None:
+        upper = _vector(limits.joint_upper, "limits.joint_upper", n, why="one per arm joint")
+        if np.any(theta > upper):
+            raise ScenarioError(
+                f"limits.joint_upper: the initial joint angles {theta.tolist()} are above it ({upper.tolist()})"
+            )
+    if lower is not None and upper is not None and np.any(lower >= upper):
+        raise ScenarioError(
+            f"limits.joint_lower: must be below limits.joint_upper entry by entry, got {lower.tolist()} "
+            f"and {upper.tolist()}"
+        )
+
+
+def _validate_controller(config: ControllerConfig) -> None:
+    if config.solver not in ("dls", "qp"):
+        raise ScenarioError(f"controller.solver: {config.solver!r} is not one of dls, qp")
+    robust = config.singularity_robust
+    if robust is not None:
+        _positive(robust.threshold, "controller.singularity_robust.threshold")
+        _positive(robust.max_damping, "controller.singularity_robust.max_damping")
+
+
 def validate_scenario(scenario: Scenario) -> None:
     """Check every size, sign and value of ``scenario``.
 
@@ -187,46 +363,16 @@ def validate_scenario(scenario: Scenario) -> None:
     if np.any(lengths <= 0):
         raise ScenarioError(f"robot.link_lengths: entries must be > 0 m, got {lengths.tolist()}")
     geometry = scenario.geometry
-    n, r = geometry.num_links, len(scenario.extra_tasks)
-
-    per_link = f"one per robot.link_lengths entry, n = {n}"
-    per_task = f"one per extra_tasks entry, r = {r}"
-    _vector(scenario.initial_configuration, "initial_configuration", n + 3, why=f"x_f, y_f, phi and {per_link}")
-    for k, task in enumerate(scenario.extra_tasks):
-        try:
-            task.validate(geometry)
-        except ValueError as error:
-            raise ScenarioError(f"extra_tasks[{k}]: {error}") from None
-
-    motion = scenario.motion
-    _positive(motion.duration, "motion.duration")
-    _vector(motion.end_effector_target, "motion.end_effector_target", 2)
-    _vector(motion.extra_task_target, "motion.extra_task_target", r, why=per_task)
-
-    weights = scenario.weights
-    _vector(weights.rover_rates, "weights.rover_rates", 3, nonnegative=True)
-    _vector(weights.arm_rates, "weights.arm_rates", n, nonnegative=True, why=per_link)
-    _vector([weights.nonholonomic], "weights.nonholonomic", 1, nonnegative=True)
-    _vector(weights.end_effector, "weights.end_effector", 2, nonnegative=True)
-    _vector(weights.extra_tasks, "weights.extra_tasks", r, nonnegative=True, why=per_task)
-    gains = _vector(
-        scenario.feedback_gains, "feedback_gains", r + 3, nonnegative=True, why=f"rows of J: 3 + {per_task}"
+    n = geometry.num_links
+    _vector(
+        scenario.initial_configuration,
+        "initial_configuration",
+        n + 3,
+        why=f"x_f, y_f, phi and one per robot.link_lengths entry, n = {n}",
     )
-    if gains[0] != 0:
-        raise ScenarioError(
-            f"feedback_gains[0]: the non-holonomic row has no position to correct; must be 0, got {gains[0]}"
-        )
-    control = scenario.control_weights
-    if not np.any(control.velocity):
-        if r != n:
-            raise ScenarioError(
-                f"extra_tasks: with zero rover_rates and arm_rates weights (W_v = 0) J must be square, "
-                f"so an arm of {n} links needs exactly {n} extra tasks, got {r}"
-            )
-        if np.any(control.task <= 0):
-            raise ScenarioError(
-                "weights: with W_v = 0 every task weight (nonholonomic, end_effector, extra_tasks) must be > 0"
-            )
+    _validate_stage(
+        "", geometry, list(scenario.extra_tasks), scenario.motion, scenario.weights, scenario.feedback_gains
+    )
 
     config = scenario.simulator_config
     schemes = GetIntegrationSchemes()
@@ -243,12 +389,18 @@ def validate_scenario(scenario: Scenario) -> None:
             f"log_period: must not exceed simulation_duration ({scenario.simulation_duration} s), "
             f"got {scenario.log_period}"
         )
+    _validate_controller(scenario.controller)
+    if scenario.limits is not None:
+        _validate_limits(scenario.limits, n, scenario.initial_configuration)
+    _validate_phases(scenario)
 
-    law = ConfigurationControlLaw(geometry, scenario.tasks)
-    if not np.any(control.velocity):
-        determinant = np.linalg.det(law.jacobian(np.asarray(scenario.initial_configuration, float)))
-        if abs(determinant) < law.singular_tolerance:
+    control = scenario.control_weights
+    if not np.any(control.velocity) and scenario.controller.singularity_robust is None:
+        law = ConfigurationControlLaw(geometry, scenario.tasks)
+        determinant, measure = jacobian_measures(law.jacobian(np.asarray(scenario.initial_configuration, float)))
+        if measure < law.singular_tolerance:
             raise ScenarioError(
                 f"initial_configuration: J is singular at the start (det J = {determinant:.3g}) and W_v = 0; "
-                "move the arm tip off the rover's lateral axis or add rover_rates / arm_rates damping"
+                "move the arm tip off the rover's lateral axis, add rover_rates / arm_rates damping "
+                "or controller.singularity_robust"
             )

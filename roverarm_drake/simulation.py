@@ -17,6 +17,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.scenario import Scenario
+from roverarm_drake.tasks import ExtraTask
 
 
 @dataclass
@@ -29,8 +30,11 @@ class SimulationResult:
         scenario: the scenario that ran.
         times: sample times (s), one per ``log_period`` from t = 0.
         signals: logged signal name -> array of shape (num_samples, size).
+        tasks: the extra tasks of the task vector (with phases: of all phases).
         motion_end_task: task vector ``[x_e, y_e, z..]`` at t = ``motion.duration``
             (None if the run failed before).
+        phase_end_tasks: task vector at the end of each phase (just before the next one
+            starts, or at the last time), None where the run failed before.
         final_task: task vector at the last simulated time.
         final_time: last simulated time (s).
         success: whether the run reached ``simulation_duration``.
@@ -45,7 +49,9 @@ class SimulationResult:
     scenario: Scenario
     times: np.ndarray
     signals: dict[str, np.ndarray]
+    tasks: tuple[ExtraTask, ...]
     motion_end_task: np.ndarray | None
+    phase_end_tasks: list[np.ndarray | None]
     final_task: np.ndarray
     final_time: float
     success: bool
@@ -89,17 +95,19 @@ def simulate(
     task_port = built.controller.GetOutputPort("task")
     end_time = scenario.simulation_duration if duration is None else duration
 
-    motion_end_task = None
+    # Stop at the end of the first motion and at each phase's end to read the task there.
+    phase_ends = [phase.start_time for phase in scenario.phases] + [end_time]
+    checkpoints = sorted({min(scenario.motion.duration, end_time), *(min(t, end_time) for t in phase_ends)})
+    tasks_at: dict[float, np.ndarray] = {}
     failure_reason = None
     wall_time = 0.0
     try:
         simulator.Initialize()
-        for checkpoint in (min(scenario.motion.duration, end_time), end_time):
+        for checkpoint in checkpoints:
             start = time.perf_counter()
             simulator.AdvanceTo(checkpoint)
             wall_time += time.perf_counter() - start
-            if checkpoint == scenario.motion.duration:
-                motion_end_task = task_port.Eval(controller_context).copy()
+            tasks_at[checkpoint] = task_port.Eval(controller_context).copy()
             state = root.get_continuous_state_vector().CopyToVector()
             if not np.all(np.isfinite(state)):
                 raise FloatingPointError(f"the state is no longer finite at t = {root.get_time():.4f} s")
@@ -121,7 +129,9 @@ def simulate(
         scenario=scenario,
         times=times,
         signals=signals,
-        motion_end_task=motion_end_task,
+        tasks=built.controller.law.tasks,
+        motion_end_task=tasks_at.get(scenario.motion.duration),
+        phase_end_tasks=[tasks_at.get(min(t, end_time)) for t in phase_ends],
         final_task=final_task,
         final_time=root.get_time(),
         success=failure_reason is None,

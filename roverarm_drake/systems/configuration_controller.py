@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import Value
@@ -15,9 +17,30 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, RateSolution, split_rates
-from roverarm_drake.kinematics import PHI, RoverArmGeometry, controls_from_rover_rates
+from roverarm_drake.control import (
+    ConfigurationControlLaw,
+    ControlWeights,
+    RateSolution,
+    SingularityRobustness,
+    split_rates,
+)
+from roverarm_drake.control_qp import solve_limited_rates
+from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI, RoverArmGeometry, controls_from_rover_rates
+from roverarm_drake.limits import LimitedCommand, RateLimits, limit_command
+from roverarm_drake.systems.events import declare_discrete_update_at
 from roverarm_drake.tasks import ExtraTask
+
+#: Ways to solve for the rates: eq. 25 then scaling into the limits, or the limits inside a QP.
+SOLVERS = ("dls", "qp")
+
+
+@dataclass(frozen=True)
+class _Solved:
+    """Cached result of one evaluation: the rates, the limited command, the driving direction."""
+
+    solution: RateSolution
+    limited: LimitedCommand
+    direction: int
 
 
 class ConfigurationController(LeafSystem):
@@ -27,12 +50,17 @@ class ConfigurationController(LeafSystem):
     ``qdot = (J^T W_t J + W_v)^-1 J^T W_t (Xdot_d + K (X_d - X))`` (directly
     ``J qdot = rhs`` when ``W_v = 0`` and ``J`` is square), then converts the
     rover rates to front-wheel speed and steering angle (eq. 9, generalised to
-    reverse driving; see :func:`~roverarm_drake.kinematics.controls_from_rover_rates`).
+    reverse driving; see :func:`~roverarm_drake.kinematics.controls_from_rover_rates`)
+    and keeps the command inside the limits (:mod:`roverarm_drake.limits`).
+    With ``solver="qp"`` the same weighted problem is solved with the limits as
+    inequalities (:mod:`roverarm_drake.control_qp`).
 
-    ``W_v``, ``W_t`` and ``K`` are numeric parameters of the context: change them
-    on a live context between ``AdvanceTo`` calls with :meth:`set_weights`.
-    One discrete state holds the last steering angle, kept while the rover is
-    at rest (updated once per simulator step).
+    ``W_v``, ``W_t`` and ``K`` are numeric parameters of the context, one set
+    per phase: change them on a live context between ``AdvanceTo`` calls with
+    :meth:`set_weights`. Phases start at the times of ``weight_schedule``; a
+    task whose weight is zero in a phase is switched off there. Discrete
+    state holds the active phase, the last steering angle (kept while the
+    rover is at rest) and the driving direction (for the QP's hysteresis).
 
     Input ports:
         configuration: ``q = [x_f, y_f, phi, theta_1..n]`` (m, rad), size n + 3.
@@ -40,11 +68,16 @@ class ConfigurationController(LeafSystem):
         desired_task_rate: ``Xdot_d``, size 2 + r.
 
     Output ports:
-        command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s), size 2 + n.
-        configuration_rate: the solved ``qdot``, size n + 3.
+        command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s), size 2 + n, inside the limits.
+        configuration_rate: the solved ``qdot`` before the limits, size n + 3.
         task: the actual task vector ``X(q)``, size 2 + r.
         nonholonomic_residual: ``[sin phi, -cos phi, l, 0..] . qdot`` (m/s), size 1.
         jacobian_determinant: ``det J`` (``sqrt(det J J^T)`` if not square), size 1.
+        singularity_measure: smallest singular value of ``J``, size 1.
+        damping: singularity-robust ``lambda^2`` in use (0 far from singularities), size 1.
+        limit_scaling: ``[alpha, steering_clipped]``: the factor the limits put on
+            ``v`` and ``thetadot`` (1 when none is reached), and 1 if ``gamma`` was clipped, size 2.
+        active_phase: index of the active phase (0 before the first switch), size 1.
     """
 
     def __init__(
@@ -52,66 +85,80 @@ class ConfigurationController(LeafSystem):
         geometry: RoverArmGeometry,
         tasks: Sequence[ExtraTask],
         weights: ControlWeights,
+        *,
+        weight_schedule: Sequence[tuple[float, ControlWeights]] = (),
+        robustness: SingularityRobustness | None = None,
+        limits: RateLimits | None = None,
+        solver: str = "dls",
         speed_deadband: float = 1e-9,
         singular_tolerance: float = 1e-6,
     ) -> None:
         super().__init__()
+        if solver not in SOLVERS:
+            raise ValueError(f"controller.solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
         self._law = ConfigurationControlLaw(geometry, tasks, singular_tolerance)
+        self._robustness = robustness
+        self._limits = limits or RateLimits()
+        self._solver = solver
         self._speed_deadband = speed_deadband
         law = self._law
-        self._check_weights(weights)
+        start_times = [time for time, _ in weight_schedule]
+        if any(t <= 0 for t in start_times) or any(b <= a for a, b in itertools.pairwise(start_times)):
+            raise ValueError(f"phases: start times must be > 0 and increasing, got {start_times}")
+        phase_weights = [weights, *(w for _, w in weight_schedule)]
+        for phase, phase_weight in enumerate(phase_weights):
+            self._check_weights(phase_weight, f"phase {phase}: " if weight_schedule else "")
 
         self._configuration_port = self.DeclareVectorInputPort("configuration", geometry.num_configurations)
         self._desired_task_port = self.DeclareVectorInputPort("desired_task", law.num_tasks)
         self._desired_task_rate_port = self.DeclareVectorInputPort("desired_task_rate", law.num_tasks)
 
-        self._velocity_weights_index = self.DeclareNumericParameter(BasicVector(weights.velocity))
-        self._task_weights_index = self.DeclareNumericParameter(BasicVector(weights.task))
-        self._gains_index = self.DeclareNumericParameter(BasicVector(weights.gains))
+        self._parameter_indices = [
+            tuple(self.DeclareNumericParameter(BasicVector(v)) for v in (w.velocity, w.task, w.gains))
+            for w in phase_weights
+        ]
         self._steering_memory_index = self.DeclareDiscreteState(1)
-        self.DeclarePerStepDiscreteUpdateEvent(self._remember_steering_angle)
+        self._direction_index = self.DeclareDiscreteState(np.ones(1))
+        self._phase_index = self.DeclareDiscreteState(1)
+        self.DeclarePerStepDiscreteUpdateEvent(self._remember_steering_and_direction)
+        for phase, time in enumerate(start_times, start=1):
+            declare_discrete_update_at(self, time, self._make_phase_switch(phase))
 
         inputs = {
             self._configuration_port.ticket(),
             self._desired_task_port.ticket(),
             self._desired_task_rate_port.ticket(),
         }
-        self._solution_cache = self.DeclareCacheEntry(
-            "rate solution of eq. 25",
-            ValueProducer(allocate=Value[object]().Clone, calc=self._calc_solution),
-            prerequisites_of_calc=inputs | {self.all_parameters_ticket()},
+        self._solved_cache = self.DeclareCacheEntry(
+            "rates of eq. 25 and the limited command",
+            ValueProducer(allocate=Value[object]().Clone, calc=self._calc_solved),
+            prerequisites_of_calc=inputs | {self.all_parameters_ticket(), self.xd_ticket()},
         )
-        solution_ticket = {self._solution_cache.ticket()}
-        n = geometry.num_links
-        self.DeclareVectorOutputPort(
-            "command",
-            2 + n,
-            self._calc_command,
-            prerequisites_of_calc=solution_ticket | {self._configuration_port.ticket(), self.xd_ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "configuration_rate",
-            geometry.num_configurations,
-            lambda context, out: out.SetFromVector(self._solution(context).configuration_rate),
-            prerequisites_of_calc=solution_ticket,
-        )
+        solved = {self._solved_cache.ticket()}
+
+        def solution_output(name: str, size: int, value) -> None:
+            self.DeclareVectorOutputPort(
+                name, size, lambda context, out: out.SetFromVector(value(self._solved(context))), solved
+            )
+
+        solution_output("command", 2 + geometry.num_links, lambda s: s.limited.command)
+        solution_output("configuration_rate", geometry.num_configurations, lambda s: s.solution.configuration_rate)
         self.DeclareVectorOutputPort(
             "task",
             law.num_tasks,
             lambda context, out: out.SetFromVector(law.task_vector(self._configuration_port.Eval(context))),
             prerequisites_of_calc={self._configuration_port.ticket()},
         )
+        solution_output("nonholonomic_residual", 1, lambda s: [s.solution.nonholonomic_residual])
+        solution_output("jacobian_determinant", 1, lambda s: [s.solution.jacobian_determinant])
+        solution_output("singularity_measure", 1, lambda s: [s.solution.singularity_measure])
+        solution_output("damping", 1, lambda s: [s.solution.damping])
+        solution_output("limit_scaling", 2, lambda s: [s.limited.scaling, float(s.limited.steering_clipped)])
         self.DeclareVectorOutputPort(
-            "nonholonomic_residual",
+            "active_phase",
             1,
-            lambda context, out: out.SetAtIndex(0, self._solution(context).nonholonomic_residual),
-            prerequisites_of_calc=solution_ticket,
-        )
-        self.DeclareVectorOutputPort(
-            "jacobian_determinant",
-            1,
-            lambda context, out: out.SetAtIndex(0, self._solution(context).jacobian_determinant),
-            prerequisites_of_calc=solution_ticket,
+            lambda context, out: out.SetAtIndex(0, self._active_phase(context)),
+            prerequisites_of_calc={self.xd_ticket()},
         )
 
     @property
@@ -119,7 +166,27 @@ class ConfigurationController(LeafSystem):
         """The control law: geometry, tasks, task vector and Jacobian."""
         return self._law
 
-    def _check_weights(self, weights: ControlWeights) -> None:
+    @property
+    def num_phases(self) -> int:
+        """Number of phases (1 without a schedule)."""
+        return len(self._parameter_indices)
+
+    @property
+    def limits(self) -> RateLimits:
+        """The rover and arm limits."""
+        return self._limits
+
+    @property
+    def solver(self) -> str:
+        """``"dls"`` or ``"qp"``."""
+        return self._solver
+
+    @property
+    def robustness(self) -> SingularityRobustness | None:
+        """The singularity-robust damping schedule, or None."""
+        return self._robustness
+
+    def _check_weights(self, weights: ControlWeights, where: str = "") -> None:
         law = self._law
         sizes = {
             "velocity": (weights.velocity, law.geometry.num_configurations),
@@ -129,65 +196,79 @@ class ConfigurationController(LeafSystem):
         for name, (values, size) in sizes.items():
             values = np.asarray(values, float)
             if values.shape != (size,):
-                raise ValueError(f"weights.{name} must have {size} entries, got {values.shape}")
+                raise ValueError(f"{where}weights.{name} must have {size} entries, got {values.shape}")
             if not np.all(np.isfinite(values)) or np.any(values < 0):
-                raise ValueError(f"weights.{name} must be finite and >= 0, got {values.tolist()}")
+                raise ValueError(f"{where}weights.{name} must be finite and >= 0, got {values.tolist()}")
         if weights.gains[0] != 0:
-            raise ValueError("feedback_gains[0] (the non-holonomic row) must be 0: the constraint is not integrable")
-        if not np.any(weights.velocity):
-            if not law.is_square:
-                raise ValueError(
-                    f"with W_v = 0 the Jacobian must be square: {law.num_rows} rows for "
-                    f"{law.geometry.num_configurations} unknowns; use {law.geometry.num_links} extra_tasks "
-                    "or give weights.rover_rates / weights.arm_rates a positive entry"
-                )
-            if np.any(weights.task <= 0):
-                raise ValueError("with W_v = 0 every task weight must be > 0")
+            raise ValueError(f"{where}feedback_gains[0] (the non-holonomic row) must be 0: it is not integrable")
+        active_rows = int(np.count_nonzero(weights.task))
+        if not np.any(weights.velocity) and self._robustness is None and active_rows != law.geometry.num_configurations:
+            raise ValueError(
+                f"{where}with W_v = 0 the Jacobian must be square: {active_rows} rows with a positive weight "
+                f"for {law.geometry.num_configurations} unknowns; give W_v a positive entry or change the tasks"
+            )
 
-    def weights(self, context: Context) -> ControlWeights:
-        """The weights and gains in this controller's ``context``."""
-        return ControlWeights(
-            velocity=context.get_numeric_parameter(self._velocity_weights_index).CopyToVector(),
-            task=context.get_numeric_parameter(self._task_weights_index).CopyToVector(),
-            gains=context.get_numeric_parameter(self._gains_index).CopyToVector(),
-        )
+    def _active_phase(self, context: Context) -> int:
+        return int(context.get_discrete_state(self._phase_index).GetAtIndex(0))
 
-    def set_weights(self, context: Context, weights: ControlWeights) -> None:
-        """Replace the weights and gains in this controller's ``context`` (on-line retuning).
+    def _resolve_phase(self, context: Context, phase: int | None) -> int:
+        phase = self._active_phase(context) if phase is None else phase
+        if not 0 <= phase < self.num_phases:
+            raise ValueError(f"phase must be in 0..{self.num_phases - 1}, got {phase}")
+        return phase
+
+    def weights(self, context: Context, phase: int | None = None) -> ControlWeights:
+        """The weights and gains of ``phase`` (default: the active one) in this controller's ``context``."""
+        indices = self._parameter_indices[self._resolve_phase(context, phase)]
+        velocity, task, gains = (context.get_numeric_parameter(i).CopyToVector() for i in indices)
+        return ControlWeights(velocity=velocity, task=task, gains=gains)
+
+    def set_weights(self, context: Context, weights: ControlWeights, phase: int | None = None) -> None:
+        """Replace the weights and gains of ``phase`` (default: the active one): on-line retuning.
 
         Raises:
             ValueError: wrong sizes, negative entries, or ``W_v = 0`` on a non-square ``J``.
         """
         self._check_weights(weights)
-        context.get_mutable_numeric_parameter(self._velocity_weights_index).SetFromVector(weights.velocity)
-        context.get_mutable_numeric_parameter(self._task_weights_index).SetFromVector(weights.task)
-        context.get_mutable_numeric_parameter(self._gains_index).SetFromVector(weights.gains)
+        indices = self._parameter_indices[self._resolve_phase(context, phase)]
+        for index, values in zip(indices, (weights.velocity, weights.task, weights.gains), strict=True):
+            context.get_mutable_numeric_parameter(index).SetFromVector(values)
 
-    def _solution(self, context: Context) -> RateSolution:
-        return self._solution_cache.Eval(context)
+    def _solved(self, context: Context) -> _Solved:
+        return self._solved_cache.Eval(context)
 
-    def _calc_solution(self, context: Context, value) -> None:
-        solution = self._law.solve(
-            self._configuration_port.Eval(context),
-            self._desired_task_port.Eval(context),
-            self._desired_task_rate_port.Eval(context),
-            self.weights(context),
-        )
-        value.set_value(solution)
-
-    def _calc_command(self, context: Context, output: BasicVector) -> None:
-        rover_rates, arm_rates = split_rates(self._solution(context).configuration_rate)
-        phi = self._configuration_port.Eval(context)[PHI]
-        previous = context.get_discrete_state(self._steering_memory_index).GetAtIndex(0)
+    def _calc_solved(self, context: Context, value) -> None:
+        q = self._configuration_port.Eval(context)
+        desired = self._desired_task_port.Eval(context)
+        desired_rate = self._desired_task_rate_port.Eval(context)
+        weights = self.weights(context)
+        direction = int(context.get_discrete_state(self._direction_index).GetAtIndex(0))
+        if self._solver == "qp":
+            solution, direction = solve_limited_rates(
+                self._law, q, desired, desired_rate, weights, self._limits, direction
+            )
+        else:
+            solution = self._law.solve(q, desired, desired_rate, weights, self._robustness)
+        rover_rates, arm_rates = split_rates(solution.configuration_rate)
+        previous_steering = context.get_discrete_state(self._steering_memory_index).GetAtIndex(0)
         speed, steering = controls_from_rover_rates(
-            phi, rover_rates, self._law.geometry.rover_length, previous, self._speed_deadband
+            q[PHI], rover_rates, self._law.geometry.rover_length, previous_steering, self._speed_deadband
         )
-        output.SetAtIndex(0, speed)
-        output.SetAtIndex(1, steering)
-        for k, rate in enumerate(arm_rates):
-            output.SetAtIndex(2 + k, rate)
+        if speed != 0.0:
+            direction = 1 if speed > 0 else -1
+        command = np.concatenate([[speed, steering], arm_rates])
+        limited = limit_command(command, q[NUM_ROVER_COORDINATES:], self._limits)
+        value.set_value(_Solved(solution, limited, direction))
 
-    def _remember_steering_angle(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
-        steering = self.get_output_port(0).Eval(context)[1]
-        discrete_state.get_mutable_vector(self._steering_memory_index).SetAtIndex(0, steering)
+    def _remember_steering_and_direction(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
+        solved = self._solved(context)
+        discrete_state.get_mutable_vector(self._steering_memory_index).SetAtIndex(0, solved.limited.command[1])
+        discrete_state.get_mutable_vector(self._direction_index).SetAtIndex(0, solved.direction)
         return EventStatus.Succeeded()
+
+    def _make_phase_switch(self, phase: int):
+        def switch(context: Context, discrete_state: DiscreteValues) -> EventStatus:
+            discrete_state.get_mutable_vector(self._phase_index).SetAtIndex(0, phase)
+            return EventStatus.Succeeded()
+
+        return switch

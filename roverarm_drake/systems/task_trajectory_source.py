@@ -6,8 +6,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, EventStatus, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial, Trajectory
 
-#: Period (s) of an event meant to fire only once.
-_ONCE = 1e9
+from roverarm_drake.systems.events import declare_discrete_update_at
 
 
 def straight_line_task_trajectory(
@@ -46,10 +45,7 @@ class TaskTrajectorySource(LeafSystem):
         self._rate = trajectory.MakeDerivative(1)
         size = trajectory.rows()
         self._finished_index = self.DeclareDiscreteState(1)
-        # A periodic event whose period is far beyond any simulation fires once, at end_time.
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=_ONCE, offset_sec=trajectory.end_time(), update=self._finish_motion
-        )
+        declare_discrete_update_at(self, trajectory.end_time(), self._finish_motion)
         time_and_state = {self.time_ticket(), self.xd_ticket()}
         self._desired_task_port = self.DeclareVectorOutputPort(
             "desired_task", size, self._calc_desired_task, prerequisites_of_calc=time_and_state

@@ -1,0 +1,125 @@
+"""The same weighted problem as eq. 25, solved as a QP with the limits as inequalities.
+
+Minimise ``|J qdot - rhs|^2_{W_t} + |qdot|^2_{W_v}`` subject to
+
+- the non-holonomic row as an equality (the rover cannot slip sideways),
+- the steering cone ``|w| <= tan(gamma_max) d s`` for P's forward speed ``s``
+  and lateral speed ``w``, with the driving direction ``d = +1`` (forward) or
+  ``-1`` (reverse): the set of feasible rover rates is two convex cones, so
+  the QP is solved once per direction and the cheaper one is taken, with
+  hysteresis so the rover does not chatter between the two near ``v = 0``,
+- the speed limit as a polygon around the arc of feasible headings,
+- joint rate bounds from the rate and position limits (see :mod:`roverarm_drake.limits`).
+
+Built on Drake's ``MathematicalProgram`` with its default solver.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.solvers import MathematicalProgram, Solve
+
+from roverarm_drake.control import (
+    NONHOLONOMIC_ROW,
+    ActiveSystem,
+    ConfigurationControlLaw,
+    ControlWeights,
+    RateSolution,
+    jacobian_measures,
+)
+from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI
+from roverarm_drake.limits import RateLimits
+
+#: A direction switch needs the other direction's cost lower by this fraction (hysteresis).
+DIRECTION_HYSTERESIS = 0.05
+#: Regularisation that makes the QP strictly convex when W_v = 0 (1/s^2 units of the cost).
+_REGULARISATION = 1e-10
+_SPEED_POLYGON_SIDES = 8
+
+
+class InfeasibleRatesError(RuntimeError):
+    """No rates satisfy the limits (for example a joint already outside its position limits)."""
+
+
+def _solve_direction(
+    system: ActiveSystem,
+    velocity_weights: np.ndarray,
+    phi: float,
+    theta: np.ndarray,
+    limits: RateLimits,
+    direction: int,
+) -> tuple[np.ndarray, float] | None:
+    """The QP with the rover driving in ``direction`` (+1 forward, -1 reverse); None if infeasible."""
+    jacobian, rhs, task_weights = system.jacobian, system.rhs, system.task_weights
+    size = jacobian.shape[1]
+    program = MathematicalProgram()
+    rates = program.NewContinuousVariables(size, "qdot")
+    weighted_transpose = jacobian.T * task_weights
+    hessian = 2.0 * (weighted_transpose @ jacobian + np.diag(velocity_weights) + _REGULARISATION * np.eye(size))
+    program.AddQuadraticCost(hessian, -2.0 * weighted_transpose @ rhs, float(rhs @ (task_weights * rhs)), rates, True)
+    program.AddLinearEqualityConstraint(system.full_jacobian[NONHOLONOMIC_ROW][np.newaxis, :], [0.0], rates)
+
+    forward = np.zeros(size)
+    forward[:2] = [math.cos(phi), math.sin(phi)]
+    lateral = np.zeros(size)
+    lateral[:2] = [-math.sin(phi), math.cos(phi)]
+    rows = []
+    if limits.max_steering_angle < math.pi / 2:
+        slope = math.tan(limits.max_steering_angle)
+        rows += [-direction * forward, lateral - slope * direction * forward, -lateral - slope * direction * forward]
+        bounds = [0.0, 0.0, 0.0]
+        if math.isfinite(limits.max_speed):
+            # Tangents to the speed circle across the arc of feasible headings; the few per mil
+            # the polygon's corners allow above max_speed are scaled away by limit_command.
+            for angle in np.linspace(-limits.max_steering_angle, limits.max_steering_angle, _SPEED_POLYGON_SIDES + 1):
+                rows.append(direction * math.cos(angle) * forward + math.sin(angle) * lateral)
+                bounds.append(limits.max_speed)
+    else:
+        rows = [forward, -forward, lateral, -lateral] if math.isfinite(limits.max_speed) else []
+        bounds = [limits.max_speed] * len(rows)
+    if rows:
+        program.AddLinearConstraint(np.array(rows), np.full(len(rows), -np.inf), np.array(bounds), rates)
+    lower_rate, upper_rate = limits.joint_rate_bounds(theta)
+    program.AddBoundingBoxConstraint(lower_rate, upper_rate, rates[NUM_ROVER_COORDINATES:])
+    result = Solve(program)
+    if not result.is_success():
+        return None
+    return result.GetSolution(rates), float(result.get_optimal_cost())
+
+
+def solve_limited_rates(
+    law: ConfigurationControlLaw,
+    q: np.ndarray,
+    desired_task: np.ndarray,
+    desired_task_rate: np.ndarray,
+    weights: ControlWeights,
+    limits: RateLimits,
+    previous_direction: int = 1,
+) -> tuple[RateSolution, int]:
+    """The constrained counterpart of :meth:`ConfigurationControlLaw.solve`.
+
+    With a steering limit both driving directions are solved; the other one
+    is taken only when it costs at least ``DIRECTION_HYSTERESIS`` less.
+
+    Returns:
+        The solution and the driving direction chosen (+1 forward, -1 reverse).
+
+    Raises:
+        InfeasibleRatesError: no direction admits rates inside the limits.
+    """
+    q = np.asarray(q, dtype=float)
+    system = law.active_system(q, desired_task, desired_task_rate, weights)
+    arguments = (system, weights.velocity, q[PHI], q[NUM_ROVER_COORDINATES:], limits)
+    direction = previous_direction
+    chosen = _solve_direction(*arguments, direction)
+    if limits.max_steering_angle < math.pi / 2:
+        other = _solve_direction(*arguments, -direction)
+        if other is not None and (chosen is None or other[1] < (1.0 - DIRECTION_HYSTERESIS) * chosen[1]):
+            chosen, direction = other, -direction
+    if chosen is None:
+        raise InfeasibleRatesError(f"no rates satisfy the limits at q = {np.array2string(q, precision=5)}")
+    rates = chosen[0]
+    determinant, measure = jacobian_measures(system.jacobian)
+    return RateSolution(rates, system.nonholonomic_residual(rates), determinant, measure, 0.0), direction

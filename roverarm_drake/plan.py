@@ -1,0 +1,126 @@
+"""From a validated scenario to what the systems take: tasks, per-phase weights and motions, limits.
+
+A scenario with phases may switch extra tasks on and off. The controller and
+the source then work on the union of every phase's tasks (in order of first
+appearance); in each phase a task outside that phase's list has weight and
+gain zero, so its row drops out of ``J``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from roverarm_drake.control import ControlWeights, SingularityRobustness
+from roverarm_drake.limits import RateLimits
+from roverarm_drake.scenario import MotionConfig, Scenario, WeightsConfig
+from roverarm_drake.tasks import ExtraTask
+
+
+@dataclass(frozen=True)
+class PhaseMotion:
+    """The straight-line motion of one phase (eq. 30), over the union of tasks.
+
+    Attributes:
+        start_time: when the phase starts (s).
+        duration: how long its motion lasts (s).
+        target: ``[x_e, y_e, z_1..z_r]`` targets; entries of inactive tasks are unused.
+        active: which entries the phase drives (the end effector always).
+    """
+
+    start_time: float
+    duration: float
+    target: np.ndarray
+    active: np.ndarray
+
+
+@dataclass(frozen=True)
+class ControlPlan:
+    """Everything the source and controller need, resolved from a scenario.
+
+    Attributes:
+        tasks: the union of the extra tasks of all phases.
+        phase_weights: one ``ControlWeights`` per phase over the union.
+        phase_motions: one ``PhaseMotion`` per phase.
+        robustness: singularity-robust damping, or None.
+        limits: rover and arm limits.
+        solver: ``"dls"`` or ``"qp"``.
+    """
+
+    tasks: tuple[ExtraTask, ...]
+    phase_weights: tuple[ControlWeights, ...]
+    phase_motions: tuple[PhaseMotion, ...]
+    robustness: SingularityRobustness | None
+    limits: RateLimits
+    solver: str
+
+    @property
+    def weight_schedule(self) -> list[tuple[float, ControlWeights]]:
+        """``(start_time, weights)`` of the phases after the first."""
+        return [(m.start_time, w) for m, w in zip(self.phase_motions[1:], self.phase_weights[1:], strict=True)]
+
+
+def _rate_limits(scenario: Scenario) -> RateLimits:
+    limits = scenario.limits
+    if limits is None:
+        return RateLimits()
+
+    def array(values: list[float] | None) -> np.ndarray | None:
+        return None if values is None else np.asarray(values, float)
+
+    return RateLimits(
+        max_speed=math.inf if limits.max_speed is None else limits.max_speed,
+        max_steering_angle=math.pi / 2 if limits.max_steering_angle is None else limits.max_steering_angle,
+        max_joint_rates=array(limits.max_joint_rates),
+        joint_lower=array(limits.joint_lower),
+        joint_upper=array(limits.joint_upper),
+        position_horizon=limits.position_horizon,
+    )
+
+
+def make_control_plan(scenario: Scenario) -> ControlPlan:
+    """Resolve the phases of a validated scenario over the union of its tasks."""
+    stages: list[tuple[float, list[ExtraTask], MotionConfig, WeightsConfig, list[float]]] = []
+    tasks, weights, gains = list(scenario.extra_tasks), scenario.weights, scenario.feedback_gains
+    stages.append((0.0, tasks, scenario.motion, weights, gains))
+    for phase in scenario.phases:
+        tasks = list(phase.extra_tasks) if phase.extra_tasks is not None else tasks
+        weights = phase.weights or weights
+        gains = phase.feedback_gains if phase.feedback_gains is not None else gains
+        stages.append((phase.start_time, tasks, phase.motion, weights, gains))
+
+    union: list[ExtraTask] = []
+    for _, stage_tasks, *_ in stages:
+        union.extend(task for task in stage_tasks if task not in union)
+
+    phase_weights, phase_motions = [], []
+    for start_time, stage_tasks, motion, stage_weights, stage_gains in stages:
+        slots = [union.index(task) for task in stage_tasks]
+        task_weights = np.zeros(3 + len(union))
+        task_weights[:3] = [stage_weights.nonholonomic, *stage_weights.end_effector]
+        row_gains = np.zeros(3 + len(union))
+        row_gains[:3] = stage_gains[:3]
+        target = np.zeros(2 + len(union))
+        target[:2] = motion.end_effector_target
+        active = np.zeros(2 + len(union), bool)
+        active[:2] = True
+        for k, slot in enumerate(slots):
+            task_weights[3 + slot] = stage_weights.extra_tasks[k]
+            row_gains[3 + slot] = stage_gains[3 + k]
+            target[2 + slot] = motion.extra_task_target[k]
+            active[2 + slot] = True
+        velocity = np.array([*stage_weights.rover_rates, *stage_weights.arm_rates], float)
+        phase_weights.append(ControlWeights(velocity, task_weights, row_gains))
+        phase_motions.append(PhaseMotion(start_time, motion.duration, target, active))
+
+    robust = scenario.controller.singularity_robust
+    return ControlPlan(
+        tasks=tuple(union),
+        phase_weights=tuple(phase_weights),
+        phase_motions=tuple(phase_motions),
+        robustness=None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping),
+        limits=_rate_limits(scenario),
+        solver=scenario.controller.solver,
+    )

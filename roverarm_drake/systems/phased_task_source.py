@@ -1,0 +1,88 @@
+"""PhasedTaskSource: desired task motions that change at phase switches during one run."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, EventStatus, LeafSystem
+
+from roverarm_drake.plan import PhaseMotion
+from roverarm_drake.systems.events import declare_discrete_update_at
+
+
+class PhasedTaskSource(LeafSystem):
+    """Straight-line task motions (eq. 30), one per phase, switched by timed events.
+
+    Phase k starts at ``start_time_k`` from where phase k-1's desired motion
+    stands then, and moves its active entries to its targets over its
+    duration, then holds. A task that becomes active in phase k starts from
+    its actual value, read from the ``task`` input at the switch. Between
+    switches the outputs depend only on time and discrete state (no direct
+    feedthrough from ``task``).
+
+    Input ports:
+        task: the actual task vector ``X(q)`` (size 2 + r), sampled at switches.
+
+    Output ports:
+        desired_task: ``X_d = [x_e, y_e, z_1..r]``, size 2 + r.
+        desired_task_rate: ``Xdot_d``, same size.
+    """
+
+    def __init__(self, motions: Sequence[PhaseMotion], initial_task: np.ndarray) -> None:
+        super().__init__()
+        self._motions = tuple(motions)
+        size = len(initial_task)
+        self._task_port = self.DeclareVectorInputPort("task", size)
+        self._start_index = self.DeclareDiscreteState(np.asarray(initial_task, float))
+        self._phase_index = self.DeclareDiscreteState(1)
+        self._finished_index = self.DeclareDiscreteState(1)
+        ends = [m.start_time for m in self._motions[1:]] + [np.inf]
+        for phase, (motion, next_start) in enumerate(zip(self._motions, ends, strict=True)):
+            if phase > 0:
+                declare_discrete_update_at(self, motion.start_time, self._make_switch(phase))
+            if motion.start_time + motion.duration < next_start:
+                declare_discrete_update_at(self, motion.start_time + motion.duration, self._finish)
+        time_and_state = {self.time_ticket(), self.xd_ticket()}
+        self.DeclareVectorOutputPort("desired_task", size, self._calc_desired_task, time_and_state)
+        self.DeclareVectorOutputPort("desired_task_rate", size, self._calc_desired_task_rate, time_and_state)
+
+    def _phase(self, context: Context) -> tuple[PhaseMotion, np.ndarray]:
+        phase = int(context.get_discrete_state(self._phase_index).GetAtIndex(0))
+        return self._motions[phase], context.get_discrete_state(self._start_index).CopyToVector()
+
+    @staticmethod
+    def _desired(motion: PhaseMotion, start: np.ndarray, time: float) -> np.ndarray:
+        progress = min(max((time - motion.start_time) / motion.duration, 0.0), 1.0)
+        return np.where(motion.active, start + progress * (motion.target - start), start)
+
+    def _calc_desired_task(self, context: Context, output: BasicVector) -> None:
+        motion, start = self._phase(context)
+        output.SetFromVector(self._desired(motion, start, context.get_time()))
+
+    def _calc_desired_task_rate(self, context: Context, output: BasicVector) -> None:
+        motion, start = self._phase(context)
+        finished = context.get_discrete_state(self._finished_index).GetAtIndex(0) > 0
+        time = context.get_time()
+        if finished or not motion.start_time <= time <= motion.start_time + motion.duration:
+            output.SetZero()
+            return
+        output.SetFromVector(np.where(motion.active, (motion.target - start) / motion.duration, 0.0))
+
+    def _make_switch(self, phase: int):
+        def switch(context: Context, discrete_state: DiscreteValues) -> EventStatus:
+            previous, start = self._phase(context)
+            desired = self._desired(previous, start, context.get_time())
+            actual = self._task_port.Eval(context)
+            discrete_state.get_mutable_vector(self._start_index).SetFromVector(
+                np.where(previous.active, desired, actual)
+            )
+            discrete_state.get_mutable_vector(self._phase_index).SetAtIndex(0, phase)
+            discrete_state.get_mutable_vector(self._finished_index).SetAtIndex(0, 0.0)
+            return EventStatus.Succeeded()
+
+        return switch
+
+    def _finish(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
+        discrete_state.get_mutable_vector(self._finished_index).SetAtIndex(0, 1.0)
+        return EventStatus.Succeeded()
