@@ -32,8 +32,11 @@ from roverarm_drake.control import (
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI
 from roverarm_drake.limits import RateLimits
 
-#: A direction switch needs the other direction's cost lower by this fraction (hysteresis).
+#: A direction switch needs the other direction's cost lower by this fraction (hysteresis) ...
 DIRECTION_HYSTERESIS = 0.05
+#: ... and a forward speed of P of at least this much (m/s): slower corrections wait in the
+#: current direction instead of reversing the rover back and forth near v = 0.
+DIRECTION_SWITCH_SPEED = 1e-3
 #: Regularisation that makes the QP strictly convex when W_v = 0 (1/s^2 units of the cost).
 _REGULARISATION = 1e-10
 _SPEED_POLYGON_SIDES = 8
@@ -101,7 +104,8 @@ def solve_limited_rates(
     """The constrained counterpart of :meth:`ConfigurationControlLaw.solve`.
 
     With a steering limit both driving directions are solved; the other one
-    is taken only when it costs at least ``DIRECTION_HYSTERESIS`` less.
+    is taken only when it costs at least ``DIRECTION_HYSTERESIS`` less and
+    moves P faster than ``DIRECTION_SWITCH_SPEED``.
 
     Returns:
         The solution and the driving direction chosen (+1 forward, -1 reverse).
@@ -116,7 +120,13 @@ def solve_limited_rates(
     chosen = _solve_direction(*arguments, direction)
     if limits.max_steering_angle < math.pi / 2:
         other = _solve_direction(*arguments, -direction)
-        if other is not None and (chosen is None or other[1] < (1.0 - DIRECTION_HYSTERESIS) * chosen[1]):
+        if other is not None and (
+            chosen is None
+            or (
+                other[1] < (1.0 - DIRECTION_HYSTERESIS) * chosen[1]
+                and abs(math.cos(q[PHI]) * other[0][0] + math.sin(q[PHI]) * other[0][1]) > DIRECTION_SWITCH_SPEED
+            )
+        ):
             chosen, direction = other, -direction
     if chosen is None:
         raise InfeasibleRatesError(f"no rates satisfy the limits at q = {np.array2string(q, precision=5)}")

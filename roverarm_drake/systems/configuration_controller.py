@@ -24,7 +24,7 @@ from roverarm_drake.control import (
     SingularityRobustness,
     split_rates,
 )
-from roverarm_drake.control_qp import solve_limited_rates
+from roverarm_drake.control_qp import DIRECTION_SWITCH_SPEED, solve_limited_rates
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI, RoverArmGeometry, controls_from_rover_rates
 from roverarm_drake.limits import LimitedCommand, RateLimits, limit_command
 from roverarm_drake.systems.events import declare_discrete_update_at
@@ -52,6 +52,8 @@ class ConfigurationController(LeafSystem):
     rover rates to front-wheel speed and steering angle (eq. 9, generalised to
     reverse driving; see :func:`~roverarm_drake.kinematics.controls_from_rover_rates`)
     and keeps the command inside the limits (:mod:`roverarm_drake.limits`).
+    The rover reverses its driving direction only at a speed above
+    ``DIRECTION_SWITCH_SPEED`` (1 mm/s); a slower reversal waits at ``v = 0``.
     With ``solver="qp"`` the same weighted problem is solved with the limits as
     inequalities (:mod:`roverarm_drake.control_qp`).
 
@@ -254,6 +256,9 @@ class ConfigurationController(LeafSystem):
         speed, steering = controls_from_rover_rates(
             q[PHI], rover_rates, self._law.geometry.rover_length, previous_steering, self._speed_deadband
         )
+        if speed * direction < 0 and abs(speed) < DIRECTION_SWITCH_SPEED:
+            # A slow reversal waits (v = 0): no chattering between forward and reverse near v = 0.
+            speed, steering = 0.0, previous_steering
         if speed != 0.0:
             direction = 1 if speed > 0 else -1
         command = np.concatenate([[speed, steering], arm_rates])
