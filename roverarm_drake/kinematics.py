@@ -132,6 +132,33 @@ def end_effector_jacobian(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarr
     return jacobian
 
 
+def arm_jacobian(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    """``J_a = d p_WE / d theta``: the arm-joint columns of :func:`end_effector_jacobian`, shape (2, n), m/rad.
+
+    Column k is the tip velocity per unit rate of joint k alone,
+    ``perp(r_k) = [-r_k,y, r_k,x]`` with ``r_k`` the vector from joint k to the tip.
+    """
+    return end_effector_jacobian(q, geometry)[:, NUM_ROVER_COORDINATES:]
+
+
+def arm_jacobian_derivatives(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    """``dJ_a / dq_i`` for every coordinate of ``q``, shape (n + 3, 2, n), m/rad^2.
+
+    The analytic second derivatives of the planar tip position: with ``r_k``
+    the vector from joint k to the tip (world frame), ``dJ_a[:, k] / d theta_m
+    = -r_max(k, m)``; phi turns every link, ``dJ_a[:, k] / d phi = -r_k``;
+    ``x_f`` and ``y_f`` do not enter ``J_a`` (zero slices).
+    """
+    jacobian = arm_jacobian(q, geometry)
+    n = geometry.num_links
+    to_tip = np.array([jacobian[1], -jacobian[0]])  # r_k as columns, shape (2, n)
+    later = np.maximum.outer(np.arange(n), np.arange(n))  # [m, k] -> max(k, m)
+    derivatives = np.zeros((geometry.num_configurations, 2, n), dtype=to_tip.dtype)
+    derivatives[PHI] = -to_tip
+    derivatives[NUM_ROVER_COORDINATES:] = np.transpose(-to_tip[:, later], (1, 0, 2))
+    return derivatives
+
+
 def nonholonomic_row(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
     """The no-side-slip row ``[sin phi, -cos phi, l, 0 ... 0]`` (eq. 6), shape (n + 3,).
 

@@ -23,7 +23,9 @@ FIGURE_FILES = {
 
 
 def _task_scale(unit: str) -> tuple[float, str]:
-    return (np.degrees(1.0), "deg") if unit == "rad" else (CM, "cm")
+    """Scale and label of a task unit in the figures: rad in deg, m in cm, m^2 in cm^2, others as they are."""
+    scales = {"rad": (np.degrees(1.0), "deg"), "m": (CM, "cm"), "m^2": (CM**2, "cm^2")}
+    return scales.get(unit, (1.0, unit))
 
 
 def draw_rover_arm(axes, q: np.ndarray, geometry: RoverArmGeometry, color: str, label: str | None = None) -> None:
