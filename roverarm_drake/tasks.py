@@ -122,7 +122,7 @@ class ElbowAngle(_JointTask):
 def _sparse_row(geometry: RoverArmGeometry, entries: dict[int, object]) -> np.ndarray:
     """A Jacobian row, shape (n + 3,), with ``entries`` (index -> value) and zeros elsewhere.
 
-    The row is of object dtype when an entry is (an ``AutoDiffXd``), float otherwise.
+    The row has object dtype when an entry is an ``AutoDiffXd``, float dtype otherwise.
     """
     dtype = np.result_type(float, *(np.asarray(entry).dtype for entry in entries.values()))
     row = np.zeros(geometry.num_configurations, dtype=dtype)
