@@ -45,6 +45,10 @@ def _max_abs(values: np.ndarray) -> float | None:
     return float(np.max(np.abs(values))) if values.size else None
 
 
+#: Largest error of every active task (m or rad) for ``targets_reached`` in the summary.
+TARGET_TOLERANCE = 1e-3
+
+
 def speed_sign_changes(speeds: np.ndarray, deadband: float = 1e-6) -> int:
     """How often the front-wheel speed ``v`` changes sign, ignoring ``|v| <= deadband`` (m/s)."""
     signs = np.sign(speeds[np.abs(speeds) > deadband])
@@ -88,6 +92,7 @@ def summarize(result: SimulationResult) -> dict:
         }
         for motion, task in zip(motions, result.phase_end_tasks, strict=True)
     ]
+    final = _task_errors(result.final_task, last)
     return {
         "scenario": result.scenario_name,
         "plant": result.plant,
@@ -101,7 +106,9 @@ def summarize(result: SimulationResult) -> dict:
         "extra_tasks": [task.label for task in result.tasks],
         "target_task": last.target.tolist(),
         "at_motion_end": _task_errors(result.motion_end_task, first),
-        "at_final_time": _task_errors(result.final_task, last),
+        "at_final_time": final,
+        "targets_reached": bool(final is not None and final["max_abs_active_task_error"] <= TARGET_TOLERANCE),
+        "target_tolerance": TARGET_TOLERANCE,
         "phases": phases,
         "max_end_effector_tracking_error": _max_abs(np.linalg.norm(ee - desired[:, :2], axis=1)),
         "max_path_deviation_from_straight_line": _max_abs(distance_from_segment(ee, start, first.target[:2])),

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from roverarm_drake.results import read_trajectory_csv
+from roverarm_drake.scenario import load_scenario
 
 from .conftest import REPO, SCENARIOS
 
@@ -136,5 +137,12 @@ def test_every_shipped_scenario_runs_briefly(tmp_path):
         assert completed.returncode == 0, (path.name, completed.stderr)
         columns = read_trajectory_csv(out / "trajectory.csv")
         np.testing.assert_allclose(columns["t"][-1], 0.2, atol=1e-12, err_msg=path.name)
-        tracking = np.hypot(columns["x_e"] - columns["x_e_desired"], columns["y_e"] - columns["y_e_desired"])
-        assert np.max(tracking) < 1e-3, path.name
+        limits = load_scenario(path).limits
+        if limits is None:
+            tracking = np.hypot(columns["x_e"] - columns["x_e_desired"], columns["y_e"] - columns["y_e_desired"])
+            assert np.max(tracking) < 1e-3, path.name
+        else:
+            if limits.max_steering_angle is not None:
+                assert np.max(np.abs(columns["gamma"])) <= limits.max_steering_angle + 1e-9, path.name
+            if limits.max_speed is not None:
+                assert np.max(np.abs(columns["v"])) <= limits.max_speed * (1 + 1e-9), path.name

@@ -1,0 +1,189 @@
+"""Issue 4 capabilities on simulation outputs: phases, on-line retuning, singularity
+robustness, limits (scaling and QP), reverse driving."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from roverarm_drake.builders import make_kinematic_diagram
+from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, SingularityRobustness
+from roverarm_drake.control_qp import solve_limited_rates
+from roverarm_drake.kinematics import RoverArmGeometry, controls_from_rover_rates, rover_rates_from_controls
+from roverarm_drake.limits import RateLimits, limit_command
+from roverarm_drake.results import speed_sign_changes, summarize
+from roverarm_drake.scenario import load_scenario
+from roverarm_drake.simulation import simulate
+from roverarm_drake.tasks import ElbowAngle, RoverHeading
+
+from .conftest import SCENARIOS
+
+
+def run(name: str):
+    result = simulate(load_scenario(SCENARIOS / f"{name}.yaml"), name=name)
+    return result, summarize(result)
+
+
+@pytest.fixture(scope="module")
+def phases():
+    return run("phases")
+
+
+def test_each_phase_reaches_its_new_targets(phases):
+    result, summary = phases
+    assert result.success, result.failure_reason
+    assert [p["start_time"] for p in summary["phases"]] == [0.0, 2.0, 4.5]
+    assert summary["phases"][1]["extra_tasks"] == ["ElbowAngle(joint=2)", "JointAngle(joint=1)"]
+    for phase in summary["phases"]:
+        # RK3 at accuracy 1e-6 and K = 2/s over at least a second after each motion.
+        assert phase["at_phase_end"]["max_abs_active_task_error"] < 1e-6, phase
+    # The switches happened in the diagram at the scheduled times.
+    active = result.signals["active_phase"][:, 0]
+    assert_allclose(result.times[np.argmax(active >= 1)], 2.01, atol=1e-9)
+    assert_allclose(result.times[np.argmax(active >= 2)], 4.51, atol=1e-9)
+
+
+def test_a_freed_task_is_no_longer_held(phases):
+    """In phase 1 the heading is not a task: it moves although its last target (30 deg) stands."""
+    result, summary = phases
+    heading = result.signals["task"][:, 2]
+    in_phase_1 = (result.times > 2.0) & (result.times < 4.5)
+    assert np.ptp(heading[in_phase_1]) > 0.05
+    assert summary["phases"][1]["at_phase_end"]["extra_task_errors"][0] is None
+
+
+def test_weights_retuned_from_python_between_advances():
+    """Paper with Euler: at t = tau, raise K from 0.1 to 2 on the end-effector rows.
+    After tau the tip error follows Euler's e_{k+1} = (1 - K dt) e_k."""
+    scenario = load_scenario("paper_euler")
+    built = make_kinematic_diagram(scenario)
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    context = built.controller.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    ee_context = built.plant.GetMyContextFromRoot(simulator.get_context())
+    target = np.array(scenario.motion.end_effector_target)
+    simulator.AdvanceTo(1.0)
+    error_at_tau = np.linalg.norm(built.plant.GetOutputPort("end_effector_position").Eval(ee_context) - target)
+    weights = built.controller.weights(context)
+    built.controller.set_weights(context, ControlWeights(weights.velocity, weights.task, 20.0 * weights.gains))
+    assert_allclose(built.controller.weights(context).gains, [0, 2, 2, 0, 0])
+    simulator.AdvanceTo(3.0)
+    error_end = np.linalg.norm(built.plant.GetOutputPort("end_effector_position").Eval(ee_context) - target)
+    assert_allclose(error_end / error_at_tau, (1 - 2.0 * 0.01) ** 200, rtol=0.05)
+
+
+@pytest.fixture(scope="module")
+def crossing():
+    return run("singularity_crossing"), run("singularity_crossing_undamped")
+
+
+def test_undamped_crossing_stops_naming_time_and_configuration(crossing):
+    _, (result, summary) = crossing
+    assert not result.success
+    assert "stopped at t = 0.86" in result.failure_reason and "q = [" in result.failure_reason
+    assert 80 <= len(result.times) <= 87
+    assert summary["max_abs_joint_rate"] > 10.0  # rates blow up as J turns singular
+
+
+def test_singularity_robust_mode_completes_with_bounded_rates(crossing):
+    (result, summary), (_, undamped) = crossing
+    assert result.success, result.failure_reason
+    assert summary["max_abs_joint_rate"] < 2.5 < undamped["max_abs_joint_rate"] / 4
+    assert summary["max_damping"] > 0
+    assert summary["min_singularity_measure"] > 0.005
+    damping = result.signals["damping"][:, 0]
+    assert damping[0] == 0.0  # far from the singularity W_v stays zero
+
+
+def test_singularity_robust_solve_equals_the_exact_one_far_from_singularities():
+    geometry = RoverArmGeometry(0.2, (0.1, 0.1))
+    law = ConfigurationControlLaw(geometry, [RoverHeading(), ElbowAngle(2)])
+    q = np.array([0.3, 0.15, 0.0, -1.3089969390, 2.6179938780])
+    weights = ControlWeights(np.zeros(5), np.ones(5), np.zeros(5))
+    desired, rate = law.task_vector(q), np.array([0.3, 0.3, 0.5, 1.0])
+    exact = law.solve(q, desired, rate, weights)
+    robust = law.solve(q, desired, rate, weights, SingularityRobustness(0.02, 1e-3))
+    assert robust.damping == 0.0
+    assert_allclose(robust.configuration_rate, exact.configuration_rate, atol=0)
+
+
+@pytest.fixture(scope="module")
+def limited():
+    return run("limits"), run("limits_qp")
+
+
+@pytest.mark.parametrize("which", [0, 1], ids=["scaling", "qp"])
+def test_limits_hold(limited, which):
+    result, summary = limited[which]
+    assert result.success, result.failure_reason
+    command = result.signals["command"]
+    assert np.max(np.abs(command[:, 1])) <= 0.3490658504 + 1e-6
+    assert np.max(np.abs(command[:, 0])) <= 0.3 * (1 + 1e-9)
+    assert np.max(np.abs(command[:, 2:])) <= 4.0 * (1 + 1e-9)
+    # Unlimited, the paper's motion starts at 27.8 deg and 0.35 m/s: the limits were active.
+    assert np.max(np.abs(command[:, 1])) > 0.3490658504 - 1e-6
+    assert summary["at_final_time"]["end_effector_error"] < 0.01
+
+
+def test_scaling_keeps_the_direction_of_the_command():
+    limits = RateLimits(max_speed=0.3, max_joint_rates=np.array([1.0, 1.0]))
+    command = np.array([0.6, 0.2, 0.5, -1.5])
+    limited = limit_command(command, np.zeros(2), limits)
+    # The speed (0.6 against 0.3) is the tighter limit: everything moves at half speed.
+    assert_allclose(limited.scaling, 0.5)
+    assert_allclose(limited.command[[0, 2, 3]], 0.5 * command[[0, 2, 3]])
+    assert limited.command[1] == command[1] and not limited.steering_clipped
+
+
+def _weighted_cost(law, q, desired, rate, weights, rates):
+    system = law.active_system(q, desired, rate, weights)
+    residual = system.jacobian @ rates - system.rhs
+    return float(residual @ (system.task_weights * residual) + rates @ (weights.velocity * rates))
+
+
+def test_qp_equals_dls_when_no_limit_is_active_and_beats_scaling_when_one_is():
+    geometry = RoverArmGeometry(0.2, (0.1, 0.1))
+    law = ConfigurationControlLaw(geometry, [RoverHeading(), ElbowAngle(2)])
+    q = np.array([0.3, 0.15, 0.0, -1.3089969390, 2.6179938780])
+    weights = ControlWeights(np.zeros(5), np.ones(5), np.zeros(5))
+    desired, rate = law.task_vector(q), np.array([0.3, 0.3, 0.5, 1.0])
+    exact = law.solve(q, desired, rate, weights).configuration_rate
+    loose = RateLimits(max_speed=10.0, max_steering_angle=1.5, max_joint_rates=np.array([50.0, 50.0]))
+    qp, direction = solve_limited_rates(law, q, desired, rate, weights, loose)
+    assert direction == 1
+    assert_allclose(qp.configuration_rate, exact, atol=1e-6)
+
+    tight = RateLimits(max_speed=0.3, max_steering_angle=0.35, max_joint_rates=np.array([0.8, 0.8]))
+    qp, _ = solve_limited_rates(law, q, desired, rate, weights, tight)
+    speed, steering = controls_from_rover_rates(q[2], qp.configuration_rate[:3], 0.2)
+    assert abs(steering) <= 0.35 + 1e-6 and abs(speed) <= 0.3 * 1.01
+    assert np.all(np.abs(qp.configuration_rate[3:]) <= 0.8 + 1e-6)
+    # The scaled DLS command, as rates, is feasible for the QP: the QP costs no more.
+    v, gamma = controls_from_rover_rates(q[2], exact[:3], 0.2)
+    scaled = limit_command(np.array([v, gamma, *exact[3:]]), q[3:], tight).command
+    scaled_rates = np.concatenate([rover_rates_from_controls(q[2], scaled[0], scaled[1], 0.2), scaled[2:]])
+    qp_cost = _weighted_cost(law, q, desired, rate, weights, qp.configuration_rate)
+    assert qp_cost <= _weighted_cost(law, q, desired, rate, weights, scaled_rates) + 1e-9
+
+
+@pytest.mark.parametrize("solver", ["dls", "qp"])
+def test_reverse_driving_reaches_a_target_behind_without_chattering(solver):
+    scenario = load_scenario(SCENARIOS / "reverse.yaml")
+    scenario = copy.copy(scenario)
+    scenario.controller = copy.copy(scenario.controller)
+    scenario.controller.solver = solver
+    result = simulate(scenario, name=f"reverse_{solver}")
+    summary = summarize(result)
+    assert result.success, result.failure_reason
+    speed, steering = result.signals["command"][:, 0], result.signals["command"][:, 1]
+    moving = result.times <= scenario.motion.duration
+    assert np.min(speed[moving]) < -0.2  # backwards, up to 0.25 m/s
+    assert np.all(speed[moving] <= 1e-3)  # and never forwards faster than the switch speed
+    assert np.max(np.abs(steering)) <= 0.09 + 1e-6
+    assert np.max(np.abs(steering[moving & (speed < -0.05)])) > 0.09 - 1e-6  # the limit binds in reverse
+    assert speed_sign_changes(speed) <= 1
+    assert summary["at_final_time"]["end_effector_error"] < 2e-3
