@@ -118,3 +118,49 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
         axes.grid(alpha=0.3)
     save(figure, "controls")
     return written
+
+
+def plot_run_comparison(
+    results: dict[str, SimulationResult], path: Path, title: str, limits: dict[str, float] | None = None
+) -> Path:
+    """Speed, steering angle, largest joint rate and smallest singular value of ``J`` of several runs.
+
+    Args:
+        results: label -> run.
+        path: the PNG to write.
+        title: the figure's title.
+        limits: optional ``max_speed`` (m/s), ``max_steering_angle`` (rad), ``max_joint_rate`` (rad/s)
+            drawn as dashed lines.
+    """
+    limits = limits or {}
+    figure = Figure(figsize=(9, 6))
+    axes = figure.subplots(2, 2, sharex=True).ravel()
+    for k, (label, result) in enumerate(results.items()):
+        command = result.signals["command"]
+        t = result.times
+        style = {"color": f"C{k}", "lw": 1.8, "label": label}
+        axes[0].plot(t, command[:, 0] * CM, **style)
+        axes[1].plot(t, np.degrees(command[:, 1]), **style)
+        axes[2].plot(t, np.max(np.abs(command[:, 2:]), axis=1), **style)
+        axes[3].plot(t, result.signals["singularity_measure"][:, 0], **style)
+    for key, index, scale in (
+        ("max_speed", 0, CM),
+        ("max_steering_angle", 1, np.degrees(1.0)),
+        ("max_joint_rate", 2, 1),
+    ):
+        if key in limits:
+            for sign in (1, -1) if index < 2 else (1,):
+                axes[index].axhline(sign * limits[key] * scale, color="k", ls="--", lw=1)
+    labels = ["v (cm/s)", "gamma (deg)", "max |thetadot_k| (rad/s)", "smallest singular value of J"]
+    for ax, label in zip(axes, labels, strict=True):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[2:]:
+        ax.set_xlabel("t (s)")
+    axes[0].legend(fontsize=8)
+    figure.suptitle(title, fontsize=10)
+    figure.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=110)
+    return path

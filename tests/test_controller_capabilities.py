@@ -187,3 +187,12 @@ def test_reverse_driving_reaches_a_target_behind_without_chattering(solver):
     assert np.max(np.abs(steering[moving & (speed < -0.05)])) > 0.09 - 1e-6  # the limit binds in reverse
     assert speed_sign_changes(speed) <= 1
     assert summary["at_final_time"]["end_effector_error"] < 2e-3
+
+
+def test_shipped_manipulability_scenario_climbs_to_the_maximum():
+    result, summary = run("manipulability")
+    assert result.success, result.failure_reason
+    final = summary["at_final_time"]
+    assert 0.01 - final["task"][3] < 1e-5  # within 0.1 % of l1 l2 = 0.01 m^2
+    assert final["end_effector_error"] < 1e-6
+    assert abs(np.degrees(result.signals["configuration"][-1][4]) - 90.0) < 2.0

@@ -1,0 +1,130 @@
+"""Run the controller-capability scenarios and print the README's table (and draw its figures).
+
+Run:  python sims/capabilities.py [--figures docs/figures]
+
+One row per capability: on-line task switching (phases.yaml), singularity
+robustness (singularity_crossing*.yaml), limits by scaling and as a QP
+(limits*.yaml), reverse driving (reverse.yaml, both solvers).
+"""
+
+import argparse
+import copy
+import math
+from pathlib import Path
+
+from roverarm_drake.plotting import plot_figures, plot_run_comparison
+from roverarm_drake.results import summarize
+from roverarm_drake.scenario import load_scenario
+from roverarm_drake.simulation import simulate
+
+SCENARIOS = Path(__file__).parent / "scenarios"
+
+
+def run(name: str, solver: str | None = None):
+    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+    if solver is not None:
+        scenario = copy.copy(scenario)
+        scenario.controller = copy.copy(scenario.controller)
+        scenario.controller.solver = solver
+    result = simulate(scenario, name=name if solver is None else f"{name} ({solver})")
+    return result, summarize(result)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--figures", type=Path, help="also draw the figures into this folder")
+    arguments = parser.parse_args()
+    rows = []
+
+    phases, phases_summary = run("phases")
+    errors = ", ".join(f"{p['at_phase_end']['max_abs_active_task_error']:.1e}" for p in phases_summary["phases"])
+    rows.append(
+        (
+            "task and weight switches at 2 s and 4.5 s",
+            "phases.yaml",
+            "phases_fig3b_extra_tasks.png",
+            f"largest active-task error at the end of each of the 3 phases: {errors}",
+        )
+    )
+
+    damped, damped_summary = run("singularity_crossing")
+    undamped, undamped_summary = run("singularity_crossing_undamped")
+    rows.append(
+        (
+            "singularity robustness",
+            "singularity_crossing.yaml, singularity_crossing_undamped.yaml",
+            "singularity_crossing.png",
+            f"largest joint rate {damped_summary['max_abs_joint_rate']:.2f} rad/s with the robust mode "
+            f"(smallest singular value {damped_summary['min_singularity_measure']:.4f}, completes); "
+            f"{undamped_summary['max_abs_joint_rate']:.1f} rad/s without, "
+            f"{undamped_summary['failure_reason'].split(':')[0]}",
+        )
+    )
+
+    paper, _ = run("paper")
+    scaled, scaled_summary = run("limits")
+    qp, qp_summary = run("limits_qp")
+    for label, summary in (("limits, scaling (dls)", scaled_summary), ("limits, QP", qp_summary)):
+        rows.append(
+            (
+                label,
+                "limits.yaml" if "dls" in label else "limits_qp.yaml",
+                "limits.png",
+                f"largest abs gamma {math.degrees(summary['max_abs_steering_angle']):.2f} deg (limit 20), "
+                f"abs v {summary['max_abs_speed']:.3f} m/s (limit 0.3), abs thetadot "
+                f"{summary['max_abs_joint_rate']:.2f} rad/s (limit 4); E error at 3 s "
+                f"{summary['at_final_time']['end_effector_error'] * 1e3:.1f} mm",
+            )
+        )
+
+    reverse = {solver: run("reverse", solver) for solver in ("dls", "qp")}
+    for solver, (result, summary) in reverse.items():
+        rows.append(
+            (
+                f"reverse driving ({solver})",
+                "reverse.yaml",
+                "reverse_fig3c_rover_path.png",
+                f"min v {result.signals['command'][:, 0].min():.3f} m/s, largest abs gamma "
+                f"{summary['max_abs_steering_angle']:.4f} rad (limit 0.09), "
+                f"{summary['speed_sign_changes']} sign changes of v, E error at 4 s "
+                f"{summary['at_final_time']['end_effector_error'] * 1e3:.2f} mm",
+            )
+        )
+
+    manipulability, manipulability_summary = run("manipulability")
+    final = manipulability_summary["at_final_time"]
+    theta_2 = math.degrees(manipulability.signals["configuration"][-1][4])
+    rows.append(
+        (
+            "task library: manipulability by gradient projection",
+            "manipulability.yaml",
+            "manipulability_fig3b_extra_tasks.png",
+            f"w = {final['task'][3]:.7f} m^2 at 5 s (maximum 0.01), elbow at {theta_2:.2f} deg, "
+            f"E error {final['end_effector_error']:.1e} m",
+        )
+    )
+
+    print("| capability | scenario | figure | the number that proves it |")
+    print("|---|---|---|---|")
+    for capability, scenario, figure, number in rows:
+        print(f"| {capability} | `{scenario}` | `{figure}` | {number} |")
+
+    if arguments.figures:
+        plot_figures(phases, arguments.figures, prefix="phases_")
+        plot_figures(reverse["dls"][0], arguments.figures, prefix="reverse_")
+        plot_figures(manipulability, arguments.figures, prefix="manipulability_")
+        plot_run_comparison(
+            {"robust mode": damped, "W_v = 0 (stops)": undamped},
+            arguments.figures / "singularity_crossing.png",
+            "Singularity crossing",
+        )
+        plot_run_comparison(
+            {"no limits (paper)": paper, "scaling": scaled, "QP": qp},
+            arguments.figures / "limits.png",
+            "Limits",
+            {"max_speed": 0.3, "max_steering_angle": math.radians(20), "max_joint_rate": 4.0},
+        )
+
+
+if __name__ == "__main__":
+    main()
