@@ -4,22 +4,31 @@ The stacked Jacobian ``J`` has ``3 + r`` rows in this order: the non-holonomic
 row, the two end-effector rows, the ``r`` extra-task rows. Its task vector
 ``X = [x_e, y_e, z_1 .. z_r]`` has no entry for the non-holonomic row, which is
 not integrable; the right-hand side of that row is always zero.
+
+This is the controller's hot path (it runs at every derivative evaluation),
+so :class:`ConfigurationControlLaw` builds what does not depend on ``q`` once:
+the rows of affine tasks and their offsets. The singularity
+diagnostics are computed only when asked for (the loggers ask once per log
+period), except where a decision needs them.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from scipy.linalg import lapack
 
 from roverarm_drake.kinematics import (
     NUM_ROVER_COORDINATES,
     RoverArmGeometry,
     end_effector_in_vehicle_frame,
-    end_effector_jacobian,
-    end_effector_position,
+    end_effector_position_and_jacobian,
     nonholonomic_row,
+    write_end_effector_jacobian,
 )
 from roverarm_drake.tasks import ExtraTask
 
@@ -44,6 +53,22 @@ class ControlWeights:
     velocity: np.ndarray
     task: np.ndarray
     gains: np.ndarray
+
+    @cached_property
+    def active_rows(self) -> np.ndarray | None:
+        """Rows with a positive task weight, or None when all are (no selection needed)."""
+        active = np.asarray(self.task) > 0
+        return None if active.all() else active
+
+    @cached_property
+    def undamped(self) -> bool:
+        """Whether ``W_v = 0``."""
+        return not np.any(self.velocity)
+
+    @cached_property
+    def velocity_diagonal(self) -> np.ndarray:
+        """``diag(W_v)`` as a matrix."""
+        return np.diag(np.asarray(self.velocity, float))
 
 
 @dataclass(frozen=True)
@@ -70,23 +95,64 @@ class SingularityRobustness:
         return self.max_damping * (1.0 - (smallest_singular_value / self.threshold) ** 2)
 
 
-@dataclass(frozen=True)
+def hadamard_ratio(jacobian: np.ndarray, lu_factors: np.ndarray | None = None) -> float:
+    """``|det J| / prod(|row_i|)`` of a square ``J``: 1 for orthogonal rows, 0 when singular.
+
+    A scale-free closeness-to-singularity test, nearly free given the LU factors
+    of ``J`` (``lu_factors``, as LAPACK's ``dgesv`` returns them), used to stop
+    an undamped solve; the diagnostics report the smallest singular value.
+    """
+    if lu_factors is None:
+        lu_factors = lapack.dgetrf(jacobian)[0]
+    return abs(float(lu_factors.diagonal().prod())) / math.sqrt(float((jacobian * jacobian).sum(axis=1).prod()))
+
+
 class RateSolution:
-    """What one solve of eq. 25 yields.
+    """What one solve of eq. 25 yields; the diagnostics are computed on demand.
 
     Attributes:
         configuration_rate: ``qdot``, size n + 3.
-        nonholonomic_residual: ``[sin phi, -cos phi, l, 0..] . qdot`` (m/s).
-        jacobian_determinant: ``det J`` when square, else ``sqrt(det(J J^T))`` (active rows).
-        singularity_measure: smallest singular value of ``J`` (active rows).
+        full_jacobian: all rows of ``J`` at the solve's ``q``.
+        jacobian: the active rows of ``J`` the solve used.
         damping: the singularity-robust ``lambda^2`` used (0 far from singularities).
     """
 
-    configuration_rate: np.ndarray
-    nonholonomic_residual: float
-    jacobian_determinant: float
-    singularity_measure: float
-    damping: float
+    def __init__(
+        self,
+        configuration_rate: np.ndarray,
+        full_jacobian: np.ndarray,
+        jacobian: np.ndarray | None = None,
+        damping: float = 0.0,
+        singular_values: np.ndarray | None = None,
+    ) -> None:
+        self.configuration_rate = configuration_rate
+        self.full_jacobian = full_jacobian
+        self.jacobian = full_jacobian if jacobian is None else jacobian
+        self.damping = damping
+        if singular_values is not None:
+            self.__dict__["singular_values"] = singular_values
+
+    @cached_property
+    def nonholonomic_residual(self) -> float:
+        """``[sin phi, -cos phi, l, 0..] . qdot`` (m/s)."""
+        return float(self.full_jacobian[NONHOLONOMIC_ROW] @ self.configuration_rate)
+
+    @cached_property
+    def singular_values(self) -> np.ndarray:
+        """Singular values of the active ``J``, largest first."""
+        return np.linalg.svd(self.jacobian, compute_uv=False)
+
+    @property
+    def singularity_measure(self) -> float:
+        """Smallest singular value of the active ``J``."""
+        return float(self.singular_values[-1])
+
+    @cached_property
+    def jacobian_determinant(self) -> float:
+        """``det J`` when square, else ``sqrt(det(J J^T))`` (the product of the singular values)."""
+        if self.jacobian.shape[0] == self.jacobian.shape[1]:
+            return float(np.linalg.det(self.jacobian))
+        return float(np.prod(self.singular_values))
 
 
 @dataclass(frozen=True)
@@ -105,18 +171,6 @@ class ActiveSystem:
     rhs: np.ndarray
     task_weights: np.ndarray
 
-    def nonholonomic_residual(self, rates: np.ndarray) -> float:
-        """``[sin phi, -cos phi, l, 0..] . qdot`` (m/s)."""
-        return float(self.full_jacobian[NONHOLONOMIC_ROW] @ rates)
-
-
-def jacobian_measures(jacobian: np.ndarray) -> tuple[float, float]:
-    """``(det J, sigma_min)``; for a non-square ``J``, ``sqrt(det(J J^T))`` stands for ``det J``."""
-    singular_values = np.linalg.svd(jacobian, compute_uv=False)
-    if jacobian.shape[0] == jacobian.shape[1]:
-        return float(np.linalg.det(jacobian)), float(singular_values[-1])
-    return float(np.prod(singular_values)), float(singular_values[-1])
-
 
 class ConfigurationControlLaw:
     """Stacks the rows of ``J`` for one arm and one set of extra tasks, and solves eq. 25.
@@ -125,7 +179,7 @@ class ConfigurationControlLaw:
         geometry: rover and arm lengths.
         tasks: the ``r`` extra tasks, in row order.
         singular_tolerance: with ``W_v = 0`` and no damping, a solve where the
-            smallest singular value of ``J`` is below this raises
+            Hadamard ratio of ``J`` (:func:`hadamard_ratio`) is below this raises
             :class:`SingularJacobianError`.
     """
 
@@ -140,6 +194,18 @@ class ConfigurationControlLaw:
         self.geometry = geometry
         self.tasks = tuple(tasks)
         self.singular_tolerance = singular_tolerance
+        size = geometry.num_configurations
+        # Rows and offsets of the affine tasks, z = c + A q; the others are evaluated per call.
+        self._affine = np.array([k for k, t in enumerate(self.tasks) if t.affine], dtype=int)
+        self._affine_slots = 2 + self._affine  # their entries in the task vector
+        self._general = [k for k, t in enumerate(self.tasks) if not t.affine]
+        zero = np.zeros(size)
+        rows = [self.tasks[k].jacobian(zero, geometry) for k in self._affine]
+        self._affine_rows = np.array(rows).reshape(len(rows), size)
+        self._affine_offsets = np.array([self.tasks[k].value(zero, geometry) for k in self._affine], float)
+        # J with its constant rows, those of the affine tasks, filled in.
+        self._jacobian_template = np.zeros((self.num_rows, size))
+        self._jacobian_template[3 + self._affine] = self._affine_rows
 
     @property
     def num_tasks(self) -> int:
@@ -157,33 +223,49 @@ class ConfigurationControlLaw:
         return self.num_rows == self.geometry.num_configurations
 
     def task_vector(self, q: np.ndarray) -> np.ndarray:
-        """``X = [x_e, y_e, z_1 .. z_r]`` at ``q``."""
+        """``X = [x_e, y_e, z_1 .. z_r]`` at ``q`` (also for AutoDiffXd arrays)."""
+        q = np.asarray(q)
+        position, _ = end_effector_position_and_jacobian(q, self.geometry)
         values = [task.value(q, self.geometry) for task in self.tasks]
-        return np.concatenate([end_effector_position(q, self.geometry), np.array(values, dtype=np.asarray(q).dtype)])
+        return np.concatenate([position, np.array(values, dtype=q.dtype)])
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """The stacked ``J``, shape (3 + r, n + 3)."""
-        rows = [nonholonomic_row(q, self.geometry)[np.newaxis, :], end_effector_jacobian(q, self.geometry)]
-        rows.extend(task.jacobian(q, self.geometry)[np.newaxis, :] for task in self.tasks)
-        return np.vstack(rows)
+        """The stacked ``J``, shape (3 + r, n + 3), at float ``q``."""
+        return self._task_and_jacobian(np.asarray(q, float))[1]
+
+    def _task_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        jacobian = self._jacobian_template.copy()
+        nonholonomic_row(q, self.geometry, out=jacobian[NONHOLONOMIC_ROW])
+        task = np.empty(self.num_tasks)
+        task[:2] = write_end_effector_jacobian(q, self.geometry, jacobian[1:3])
+        task[self._affine_slots] = self._affine_offsets + self._affine_rows @ q
+        for k in self._general:
+            task[2 + k] = self.tasks[k].value(q, self.geometry)
+            jacobian[3 + k] = self.tasks[k].jacobian(q, self.geometry)
+        return task, jacobian
 
     def right_hand_side(
         self, q: np.ndarray, desired_task: np.ndarray, desired_task_rate: np.ndarray, gains: np.ndarray
     ) -> np.ndarray:
         """``Xdot_d + K (X_d - X)`` with the non-holonomic entry zero (size 3 + r)."""
-        error = np.asarray(desired_task) - self.task_vector(q)
+        task, _ = self._task_and_jacobian(np.asarray(q, float))
+        return self._rhs(task, desired_task, desired_task_rate, gains)
+
+    def _rhs(self, task: np.ndarray, desired_task, desired_task_rate, gains) -> np.ndarray:
         rhs = np.empty(self.num_rows)
         rhs[NONHOLONOMIC_ROW] = 0.0
-        rhs[1:] = np.asarray(desired_task_rate) + np.asarray(gains)[1:] * error
+        rhs[1:] = desired_task_rate + gains[1:] * (desired_task - task)
         return rhs
 
     def active_system(
         self, q: np.ndarray, desired_task: np.ndarray, desired_task_rate: np.ndarray, weights: ControlWeights
     ) -> ActiveSystem:
         """The rows of ``J`` and ``rhs`` whose task weight is positive, at ``q``."""
-        full_jacobian = self.jacobian(q)
-        rhs = self.right_hand_side(q, desired_task, desired_task_rate, weights.gains)
-        active = weights.task > 0
+        task, full_jacobian = self._task_and_jacobian(np.asarray(q, float))
+        rhs = self._rhs(task, desired_task, desired_task_rate, weights.gains)
+        active = weights.active_rows
+        if active is None:
+            return ActiveSystem(full_jacobian, full_jacobian, rhs, weights.task)
         return ActiveSystem(full_jacobian, full_jacobian[active], rhs[active], weights.task[active])
 
     def solve(
@@ -204,26 +286,38 @@ class ConfigurationControlLaw:
         its threshold.
 
         Raises:
-            SingularJacobianError: no damping and ``J`` singular (smallest
-                singular value below ``singular_tolerance``) or not square.
+            SingularJacobianError: no damping and ``J`` singular (Hadamard ratio
+                below ``singular_tolerance``) or not square.
         """
         q = np.asarray(q, dtype=float)
-        system = self.active_system(q, desired_task, desired_task_rate, weights)
-        jacobian, rhs = system.jacobian, system.rhs
-        determinant, measure = jacobian_measures(jacobian)
-        square = jacobian.shape[0] == jacobian.shape[1]
-        damping = robustness.damping(measure) if robustness is not None else 0.0
-        if not np.any(weights.velocity) and damping == 0.0:
-            if not square or not measure >= self.singular_tolerance:
-                raise SingularJacobianError(self._singular_message(q, jacobian, measure, determinant))
-            rates = np.linalg.solve(jacobian, rhs)
+        task, full_jacobian = self._task_and_jacobian(q)
+        rhs = self._rhs(task, desired_task, desired_task_rate, weights.gains)
+        jacobian, task_weights, active = full_jacobian, weights.task, weights.active_rows
+        if active is not None:
+            jacobian, rhs, task_weights = full_jacobian[active], rhs[active], task_weights[active]
+        singular_values = None
+        damping = 0.0
+        if robustness is not None:
+            singular_values = np.linalg.svd(jacobian, compute_uv=False)
+            damping = robustness.damping(float(singular_values[-1]))
+        if weights.undamped and damping == 0.0:
+            # LAPACK directly: numpy.linalg.solve costs several times more on these small systems.
+            if jacobian.shape[0] != jacobian.shape[1]:
+                raise SingularJacobianError(self._singular_message(q, jacobian))
+            lu_factors, _, rates, info = lapack.dgesv(jacobian, rhs)
+            if info != 0 or not hadamard_ratio(jacobian, lu_factors) >= self.singular_tolerance:
+                raise SingularJacobianError(self._singular_message(q, jacobian))
         else:
-            weighted_transpose = jacobian.T * system.task_weights
-            normal_matrix = weighted_transpose @ jacobian + np.diag(weights.velocity + damping)
-            rates = np.linalg.solve(normal_matrix, weighted_transpose @ rhs)
-        return RateSolution(rates, system.nonholonomic_residual(rates), determinant, measure, damping)
+            weighted_transpose = jacobian.T * task_weights
+            normal_matrix = weighted_transpose @ jacobian + weights.velocity_diagonal
+            if damping:
+                normal_matrix += damping * np.eye(len(q))
+            _, rates, info = lapack.dposv(normal_matrix, weighted_transpose @ rhs)
+            if info != 0:
+                raise SingularJacobianError(self._singular_message(q, jacobian))
+        return RateSolution(rates, full_jacobian, jacobian, damping, singular_values)
 
-    def _singular_message(self, q: np.ndarray, jacobian: np.ndarray, measure: float, determinant: float) -> str:
+    def _singular_message(self, q: np.ndarray, jacobian: np.ndarray) -> str:
         tip = end_effector_in_vehicle_frame(q, self.geometry)
         where = (
             f"at q = {np.array2string(q, precision=5, separator=', ')}; "
@@ -231,9 +325,10 @@ class ConfigurationControlLaw:
         )
         if jacobian.shape[0] != jacobian.shape[1]:
             return f"J has {jacobian.shape[0]} active rows for {jacobian.shape[1]} unknowns with W_v = 0 {where}"
+        diagnostics = RateSolution(np.zeros(len(q)), jacobian)
         return (
-            f"singular Jacobian (smallest singular value {measure:.3g}, det J = {determinant:.3g}) "
-            f"with W_v = 0 and no singularity-robust damping {where}"
+            f"singular Jacobian (smallest singular value {diagnostics.singularity_measure:.3g}, "
+            f"det J = {diagnostics.jacobian_determinant:.3g}) with W_v = 0 and no singularity-robust damping {where}"
         )
 
 

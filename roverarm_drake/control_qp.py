@@ -27,7 +27,6 @@ from roverarm_drake.control import (
     ConfigurationControlLaw,
     ControlWeights,
     RateSolution,
-    jacobian_measures,
 )
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI
 from roverarm_drake.limits import RateLimits
@@ -131,5 +130,4 @@ def solve_limited_rates(
     if chosen is None:
         raise InfeasibleRatesError(f"no rates satisfy the limits at q = {np.array2string(q, precision=5)}")
     rates = chosen[0]
-    determinant, measure = jacobian_measures(system.jacobian)
-    return RateSolution(rates, system.nonholonomic_residual(rates), determinant, measure, 0.0), direction
+    return RateSolution(rates, system.full_jacobian, system.jacobian), direction

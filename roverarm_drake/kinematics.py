@@ -16,7 +16,10 @@ The controls conversion (eq. 8 and its inverse) works on floats.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
+from itertools import accumulate
 
 import numpy as np
 
@@ -60,6 +63,11 @@ class RoverArmGeometry:
         """n + 3, the size of ``q``."""
         return self.num_links + NUM_ROVER_COORDINATES
 
+    @cached_property
+    def link_length_array(self) -> np.ndarray:
+        """``[l_1 .. l_n]`` as an array (m), built once."""
+        return np.array(self.link_lengths)
+
     @property
     def reach(self) -> float:
         """Sum of the link lengths: the arm's largest reach from P (m)."""
@@ -87,12 +95,61 @@ def arm_points(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
     return np.column_stack([x, y])
 
 
+def end_effector_position_and_jacobian(q: np.ndarray, geometry: RoverArmGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """Arm tip ``p_WE`` (eq. 11, m) and ``J_m = d p_WE / dq`` (eq. 13 as corrected in ERRATA item 3,
+    shape (2, n + 3)), from one evaluation of the links' sines and cosines.
+
+    With ``r_k = sum_{j >= k} l_j [cos, sin](phi + theta_1 + .. + theta_j)``, the vector from
+    joint k to the tip, ``p_WE = P + r_1`` and the columns of ``phi`` and of joint k are
+    ``perp(r_1)`` and ``perp(r_k)``, ``perp([x, y]) = [-y, x]``.
+
+    Float arrays take a scalar fast path (:func:`write_end_effector_jacobian`, the
+    controller's hot path); object arrays (AutoDiffXd, Expression) the numpy form
+    below. The tests hold the two equal.
+    """
+    q = np.asarray(q)
+    if q.dtype == np.float64:
+        jacobian = np.empty((2, geometry.num_configurations))
+        return write_end_effector_jacobian(q, geometry, jacobian), jacobian
+    angles = q[PHI] + np.cumsum(q[NUM_ROVER_COORDINATES:])
+    steps = geometry.link_length_array * np.array([np.cos(angles), np.sin(angles)])
+    to_tip = np.cumsum(steps[:, ::-1], axis=1)[:, ::-1]
+    position = q[:2] + to_tip[:, 0]
+    jacobian = np.zeros((2, geometry.num_configurations), dtype=to_tip.dtype)
+    jacobian[0, X_F] = 1.0
+    jacobian[1, Y_F] = 1.0
+    jacobian[0, PHI:] = -np.concatenate([to_tip[1, :1], to_tip[1]])
+    jacobian[1, PHI:] = np.concatenate([to_tip[0, :1], to_tip[0]])
+    return position, jacobian
+
+
+def write_end_effector_jacobian(q: np.ndarray, geometry: RoverArmGeometry, jacobian: np.ndarray) -> np.ndarray:
+    """Float fast path of :func:`end_effector_position_and_jacobian`: writes ``J_m`` into ``jacobian``
+    (a (2, n + 3) float array or view) and returns ``p_WE``.
+
+    Scalar ``math`` in a Python loop: for the arm sizes of interest this is
+    several times faster than a dozen numpy calls on tiny arrays.
+    """
+    angle = float(q[PHI])
+    x_steps, y_steps = [], []
+    for theta, length in zip(q[NUM_ROVER_COORDINATES:].tolist(), geometry.link_lengths, strict=True):
+        angle += theta
+        x_steps.append(length * math.cos(angle))
+        y_steps.append(length * math.sin(angle))
+    to_tip_x = list(accumulate(reversed(x_steps)))[::-1]
+    to_tip_y = list(accumulate(reversed(y_steps)))[::-1]
+    jacobian[:, :PHI] = ((1.0, 0.0), (0.0, 1.0))
+    jacobian[0, PHI] = -to_tip_y[0]
+    jacobian[1, PHI] = to_tip_x[0]
+    jacobian[0, NUM_ROVER_COORDINATES:] = to_tip_y
+    jacobian[0, NUM_ROVER_COORDINATES:] *= -1.0
+    jacobian[1, NUM_ROVER_COORDINATES:] = to_tip_x
+    return np.array([q[X_F] + to_tip_x[0], q[Y_F] + to_tip_y[0]])
+
+
 def end_effector_position(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
     """Arm tip ``p_WE = [x_e, y_e]`` in the world frame (eq. 11), m."""
-    q = np.asarray(q)
-    angles = absolute_link_angles(q)
-    lengths = np.asarray(geometry.link_lengths)
-    return np.array([q[X_F] + lengths @ np.cos(angles), q[Y_F] + lengths @ np.sin(angles)])
+    return end_effector_position_and_jacobian(q, geometry)[0]
 
 
 def end_effector_in_vehicle_frame(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
@@ -116,20 +173,7 @@ def rear_axle_position(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
 
 def end_effector_jacobian(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
     """``J_m = d p_WE / dq``, shape (2, n + 3) (eq. 13 as corrected in ERRATA item 3)."""
-    q = np.asarray(q)
-    angles = absolute_link_angles(q)
-    lengths = np.asarray(geometry.link_lengths)
-    dx = _reverse_cumsum(-lengths * np.sin(angles))
-    dy = _reverse_cumsum(lengths * np.cos(angles))
-    n = geometry.num_links
-    jacobian = np.zeros((2, n + NUM_ROVER_COORDINATES), dtype=dx.dtype)
-    jacobian[0, X_F] = 1.0
-    jacobian[1, Y_F] = 1.0
-    jacobian[0, PHI] = dx[0]
-    jacobian[1, PHI] = dy[0]
-    jacobian[0, NUM_ROVER_COORDINATES:] = dx
-    jacobian[1, NUM_ROVER_COORDINATES:] = dy
-    return jacobian
+    return end_effector_position_and_jacobian(q, geometry)[1]
 
 
 def arm_jacobian(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
@@ -159,12 +203,16 @@ def arm_jacobian_derivatives(q: np.ndarray, geometry: RoverArmGeometry) -> np.nd
     return derivatives
 
 
-def nonholonomic_row(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+def nonholonomic_row(q: np.ndarray, geometry: RoverArmGeometry, out: np.ndarray | None = None) -> np.ndarray:
     """The no-side-slip row ``[sin phi, -cos phi, l, 0 ... 0]`` (eq. 6), shape (n + 3,).
 
     Its product with ``qdot`` is zero for every motion the rover can make.
+    With ``out`` (a zeroed row of a float array) it is written there.
     """
     q = np.asarray(q)
+    if out is not None:
+        out[X_F], out[Y_F], out[PHI] = math.sin(q[PHI]), -math.cos(q[PHI]), geometry.rover_length
+        return out
     row = np.zeros(geometry.num_configurations, dtype=np.result_type(q.dtype, float))
     row[X_F] = np.sin(q[PHI])
     row[Y_F] = -np.cos(q[PHI])
@@ -177,9 +225,9 @@ def rover_rates_from_controls(phi: float, speed: float, steering_angle: float, r
     heading = phi + steering_angle
     return np.array(
         [
-            speed * np.cos(heading),
-            speed * np.sin(heading),
-            speed * np.sin(steering_angle) / rover_length,
+            speed * math.cos(heading),
+            speed * math.sin(heading),
+            speed * math.sin(steering_angle) / rover_length,
         ]
     )
 
@@ -205,18 +253,17 @@ def controls_from_rover_rates(
     Returns:
         ``(v, gamma)`` in m/s and rad.
     """
-    xdot, ydot, phidot = (float(x) for x in rover_rates)
-    cos_phi, sin_phi = np.cos(phi), np.sin(phi)
+    xdot, ydot, phidot = float(rover_rates[0]), float(rover_rates[1]), float(rover_rates[2])
+    cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     forward = xdot * cos_phi + ydot * sin_phi
     lateral = 0.5 * ((-xdot * sin_phi + ydot * cos_phi) + rover_length * phidot)
-    magnitude = float(np.hypot(forward, lateral))
+    magnitude = math.hypot(forward, lateral)
     if magnitude < speed_deadband:
         return 0.0, float(previous_steering_angle)
     if abs(forward) <= 1e-12 * magnitude:
         # Front wheels across the main axis: only gamma = +pi/2 is in the range, v carries the sign.
         return lateral, float(np.pi / 2)
-    steering = float(np.arctan(lateral / forward))
-    return float(np.copysign(magnitude, forward)), steering
+    return math.copysign(magnitude, forward), math.atan(lateral / forward)
 
 
 def rear_axle_lateral_speed(phi: float, rover_rates: np.ndarray, rover_length: float) -> float:

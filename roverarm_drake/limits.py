@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -36,6 +37,17 @@ class RateLimits:
     joint_upper: np.ndarray | None = None
     position_horizon: float = 0.1
 
+    @property
+    def unlimited(self) -> bool:
+        """Whether no limit is set (the command passes through unchanged)."""
+        return (
+            math.isinf(self.max_speed)
+            and self.max_steering_angle >= math.pi / 2
+            and self.max_joint_rates is None
+            and self.joint_lower is None
+            and self.joint_upper is None
+        )
+
     def joint_rate_bounds(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds on ``thetadot`` (rad/s) from the rate and position limits at ``theta``."""
         n = len(theta)
@@ -48,8 +60,7 @@ class RateLimits:
         return lower, upper
 
 
-@dataclass(frozen=True)
-class LimitedCommand:
+class LimitedCommand(NamedTuple):
     """A command after the limits.
 
     Attributes:

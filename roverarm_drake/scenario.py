@@ -18,7 +18,7 @@ import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
-from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, jacobian_measures
+from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, RateSolution, hadamard_ratio
 from roverarm_drake.kinematics import RoverArmGeometry
 from roverarm_drake.tasks import TASK_TYPES, ExtraTask
 
@@ -397,8 +397,9 @@ def validate_scenario(scenario: Scenario) -> None:
     control = scenario.control_weights
     if not np.any(control.velocity) and scenario.controller.singularity_robust is None:
         law = ConfigurationControlLaw(geometry, scenario.tasks)
-        determinant, measure = jacobian_measures(law.jacobian(np.asarray(scenario.initial_configuration, float)))
-        if measure < law.singular_tolerance:
+        jacobian = law.jacobian(np.asarray(scenario.initial_configuration, float))
+        if hadamard_ratio(jacobian) < law.singular_tolerance:
+            determinant = RateSolution(np.zeros(n + 3), jacobian).jacobian_determinant
             raise ScenarioError(
                 f"initial_configuration: J is singular at the start (det J = {determinant:.3g}) and W_v = 0; "
                 "move the arm tip off the rover's lateral axis, add rover_rates / arm_rates damping "

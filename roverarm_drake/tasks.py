@@ -39,9 +39,12 @@ class ExtraTask(abc.ABC):
     Attributes:
         unit: ``"rad"``, ``"m"``, ``"m^2"`` or ``"1"`` (dimensionless); figures
             show rad in degrees, m in cm, m^2 in cm^2 and ``"1"`` as is.
+        affine: True only if ``g(q) = c + J q`` with a constant ``J``; the control
+            law then builds the row once and evaluates ``g`` as ``c + J q``.
     """
 
     unit: str = "rad"
+    affine: bool = False
 
     @abc.abstractmethod
     def value(self, q: np.ndarray, geometry: RoverArmGeometry):
@@ -80,6 +83,8 @@ class _JointTask(ExtraTask):
 class RoverHeading(ExtraTask):
     """``z = phi``, the rover heading (rad)."""
 
+    affine = True
+
     def value(self, q, geometry):
         return q[PHI]
 
@@ -92,6 +97,8 @@ class RoverHeading(ExtraTask):
 @dataclass
 class JointAngle(_JointTask):
     """``z = theta_k``, one arm joint angle (rad)."""
+
+    affine = True
 
     joint: int = 1
 
@@ -107,6 +114,8 @@ class JointAngle(_JointTask):
 @dataclass
 class ElbowAngle(_JointTask):
     """``z = psi = pi - theta_k``, the inner angle between links k-1 and k (rad, eq. 26)."""
+
+    affine = True
 
     joint: int = 2
 
@@ -143,6 +152,8 @@ class RoverPosition(ExtraTask):
     Attributes:
         axis: ``"x"`` or ``"y"``.
     """
+
+    affine = True
 
     axis: str = "x"
     unit = "m"

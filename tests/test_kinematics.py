@@ -14,6 +14,7 @@ from roverarm_drake.kinematics import (
     end_effector_in_vehicle_frame,
     end_effector_jacobian,
     end_effector_position,
+    end_effector_position_and_jacobian,
     nonholonomic_row,
     rear_axle_lateral_speed,
     rear_axle_position,
@@ -129,3 +130,13 @@ def test_rear_axle_lateral_speed_is_the_sideways_velocity_of_r():
 def test_geometry_rejects_bad_lengths(rover_length, links, field):
     with pytest.raises(ValueError, match=field):
         RoverArmGeometry(rover_length, links)
+
+
+@pytest.mark.parametrize("geometry", GEOMETRIES, ids=lambda g: f"n={g.num_links}")
+def test_float_fast_path_equals_the_numpy_form(geometry):
+    """The scalar fast path of end_effector_position_and_jacobian against its numpy (object-array) form."""
+    for q in random_configurations(geometry, 10, seed=7):
+        fast_position, fast_jacobian = end_effector_position_and_jacobian(q, geometry)
+        generic_position, generic_jacobian = end_effector_position_and_jacobian(InitializeAutoDiff(q)[:, 0], geometry)
+        assert_allclose(fast_position, ExtractValue(generic_position)[:, 0], atol=1e-15)
+        assert_allclose(fast_jacobian, ExtractValue(generic_jacobian), atol=1e-15)

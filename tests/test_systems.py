@@ -136,7 +136,7 @@ def test_singular_jacobian_without_damping_raises():
 def test_steering_angle_is_kept_while_at_rest():
     controller, context, _, _ = fixed_controller()
     moving = controller.GetOutputPort("command").Eval(context).copy()
-    context.SetDiscreteState(0, [moving[1]])  # group 0: the steering memory
+    context.SetDiscreteState(0, [moving[1], 1.0])  # group 0: [steering memory, direction]
     # At the target with zero desired rate the rover stops: v = 0 and gamma holds.
     controller.GetInputPort("desired_task").FixValue(context, controller.law.task_vector(Q0))
     controller.GetInputPort("desired_task_rate").FixValue(context, np.zeros(4))

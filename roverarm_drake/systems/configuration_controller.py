@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import Value
@@ -34,8 +34,7 @@ from roverarm_drake.tasks import ExtraTask
 SOLVERS = ("dls", "qp")
 
 
-@dataclass(frozen=True)
-class _Solved:
+class _Solved(NamedTuple):
     """Cached result of one evaluation: the rates, the limited command, the driving direction."""
 
     solution: RateSolution
@@ -119,8 +118,8 @@ class ConfigurationController(LeafSystem):
             tuple(self.DeclareNumericParameter(BasicVector(v)) for v in (w.velocity, w.task, w.gains))
             for w in phase_weights
         ]
-        self._steering_memory_index = self.DeclareDiscreteState(1)
-        self._direction_index = self.DeclareDiscreteState(np.ones(1))
+        # [last steering angle, driving direction]: read together on the hot path.
+        self._memory_index = self.DeclareDiscreteState(np.array([0.0, 1.0]))
         self._phase_index = self.DeclareDiscreteState(1)
         self.DeclarePerStepDiscreteUpdateEvent(self._remember_steering_and_direction)
         for phase, time in enumerate(start_times, start=1):
@@ -131,10 +130,17 @@ class ConfigurationController(LeafSystem):
             self._desired_task_port.ticket(),
             self._desired_task_rate_port.ticket(),
         }
+        # The active phase's weights change only with the parameters or the phase: cached apart.
+        self._weights_cache = self.DeclareCacheEntry(
+            "weights of the active phase",
+            ValueProducer(allocate=Value[object]().Clone, calc=self._calc_active_weights),
+            prerequisites_of_calc={self.all_parameters_ticket(), self.discrete_state_ticket(self._phase_index)},
+        )
         self._solved_cache = self.DeclareCacheEntry(
             "rates of eq. 25 and the limited command",
             ValueProducer(allocate=Value[object]().Clone, calc=self._calc_solved),
-            prerequisites_of_calc=inputs | {self.all_parameters_ticket(), self.xd_ticket()},
+            prerequisites_of_calc=inputs
+            | {self._weights_cache.ticket(), self.discrete_state_ticket(self._memory_index)},
         )
         solved = {self._solved_cache.ticket()}
 
@@ -239,12 +245,15 @@ class ConfigurationController(LeafSystem):
     def _solved(self, context: Context) -> _Solved:
         return self._solved_cache.Eval(context)
 
+    def _calc_active_weights(self, context: Context, value) -> None:
+        value.set_value(self.weights(context))
+
     def _calc_solved(self, context: Context, value) -> None:
         q = self._configuration_port.Eval(context)
         desired = self._desired_task_port.Eval(context)
         desired_rate = self._desired_task_rate_port.Eval(context)
-        weights = self.weights(context)
-        direction = int(context.get_discrete_state(self._direction_index).GetAtIndex(0))
+        weights = self._weights_cache.Eval(context)
+        previous_steering, direction = context.get_discrete_state(self._memory_index).value().tolist()
         if self._solver == "qp":
             solution, direction = solve_limited_rates(
                 self._law, q, desired, desired_rate, weights, self._limits, direction
@@ -252,7 +261,6 @@ class ConfigurationController(LeafSystem):
         else:
             solution = self._law.solve(q, desired, desired_rate, weights, self._robustness)
         rover_rates, arm_rates = split_rates(solution.configuration_rate)
-        previous_steering = context.get_discrete_state(self._steering_memory_index).GetAtIndex(0)
         speed, steering = controls_from_rover_rates(
             q[PHI], rover_rates, self._law.geometry.rover_length, previous_steering, self._speed_deadband
         )
@@ -261,14 +269,20 @@ class ConfigurationController(LeafSystem):
             speed, steering = 0.0, previous_steering
         if speed != 0.0:
             direction = 1 if speed > 0 else -1
-        command = np.concatenate([[speed, steering], arm_rates])
-        limited = limit_command(command, q[NUM_ROVER_COORDINATES:], self._limits)
-        value.set_value(_Solved(solution, limited, direction))
+        command = np.empty(len(arm_rates) + 2)
+        command[0], command[1] = speed, steering
+        command[2:] = arm_rates
+        if self._limits.unlimited:
+            limited = LimitedCommand(command, 1.0, False)
+        else:
+            limited = limit_command(command, q[NUM_ROVER_COORDINATES:], self._limits)
+        value.set_value(_Solved(solution, limited, int(direction)))
 
     def _remember_steering_and_direction(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
         solved = self._solved(context)
-        discrete_state.get_mutable_vector(self._steering_memory_index).SetAtIndex(0, solved.limited.command[1])
-        discrete_state.get_mutable_vector(self._direction_index).SetAtIndex(0, solved.direction)
+        discrete_state.get_mutable_vector(self._memory_index).SetFromVector(
+            [solved.limited.command[1], solved.direction]
+        )
         return EventStatus.Succeeded()
 
     def _make_phase_switch(self, phase: int):
