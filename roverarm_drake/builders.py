@@ -33,7 +33,8 @@ class RoverArmDiagram:
         loggers: one VectorLogSink per logged signal, by signal name
             (``configuration``, ``end_effector_position``, ``rear_axle_lateral_speed``,
             ``desired_task``, ``command``, ``task``, ``nonholonomic_residual``,
-            ``jacobian_determinant``).
+            ``jacobian_determinant``; a multibody diagram adds its plant's extra outputs).
+        visualizer: the MeshcatVisualizer, when a Meshcat was given.
     """
 
     diagram: Diagram
@@ -41,14 +42,18 @@ class RoverArmDiagram:
     controller: ConfigurationController
     plant: System
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
+    visualizer: System | None = None
 
 
 def make_task_trajectory(scenario: Scenario) -> PiecewisePolynomial:
-    """Eq. 30 for the scenario: from the start's task vector to the targets over ``motion.duration``."""
+    """Eq. 30 for the scenario: from the start's task vector to the targets over ``motion.duration``,
+    with the scenario's ``motion.time_scaling``."""
     law = ConfigurationControlLaw(scenario.geometry, scenario.tasks)
     initial = law.task_vector(np.asarray(scenario.initial_configuration, float))
     target = np.array([*scenario.motion.end_effector_target, *scenario.motion.extra_task_target], float)
-    return straight_line_task_trajectory(initial, target, scenario.motion.duration)
+    return straight_line_task_trajectory(
+        initial, target, scenario.motion.duration, time_scaling=scenario.motion.time_scaling
+    )
 
 
 def make_controller(scenario: Scenario) -> ConfigurationController:
@@ -80,7 +85,7 @@ def build_rover_arm_diagram(
             the kinematic plant when None.
         log_period: logger period (s); the scenario's ``log_period`` when None.
         name: the root diagram's name.
-        builder: a builder to add to (e.g. one holding a MultibodyPlant and SceneGraph).
+        builder: a builder to add to (e.g. one that already holds ``plant`` and a visualizer).
 
     Returns:
         The built diagram and its parts.
@@ -91,7 +96,9 @@ def build_rover_arm_diagram(
     controller = builder.AddNamedSystem("configuration_controller", make_controller(scenario))
     if not plant.get_name():
         plant.set_name("plant")
-    builder.AddSystem(plant)
+    if not any(system is plant for system in builder.GetSystems()):
+        # A caller may have added the plant already, to wire a visualizer or loggers to its other ports.
+        builder.AddSystem(plant)
     builder.Connect(source.GetOutputPort("desired_task"), controller.GetInputPort("desired_task"))
     builder.Connect(source.GetOutputPort("desired_task_rate"), controller.GetInputPort("desired_task_rate"))
     builder.Connect(plant.GetOutputPort("configuration"), controller.GetInputPort("configuration"))

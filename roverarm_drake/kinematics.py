@@ -200,3 +200,33 @@ def rear_axle_lateral_speed(phi: float, rover_rates: np.ndarray, rover_length: f
     """
     xdot, ydot, phidot = rover_rates[0], rover_rates[1], rover_rates[2]
     return -(xdot * np.sin(phi) - ydot * np.cos(phi) + rover_length * phidot)
+
+
+def ackermann_front_wheels(
+    speed: float, steering_angle: float, rover_length: float, track_width: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Steering angles and ground speeds of the left and right front wheels (Ackermann).
+
+    Eq. 8 gives P the velocity ``v (cos gamma, sin gamma)`` in the vehicle frame and
+    the rover the rate ``phidot = v sin(gamma) / l``; a front wheel at ``(0, s)``
+    (``s = +w/2`` left, ``-w/2`` right) then moves with
+    ``(v / l) (l cos gamma - s sin gamma, l sin gamma)``. Each wheel points along
+    its own velocity, so neither tyre slips sideways and the rear axle turns
+    about the same point (its speed sign flips when it would point backwards).
+
+    Args:
+        speed: ``v``, P's speed (m/s).
+        steering_angle: ``gamma`` (rad), in (-pi/2, pi/2].
+        rover_length: ``l`` (m).
+        track_width: lateral distance between the front wheel centres (m).
+
+    Returns:
+        ``(angles, speeds)``: ``[left, right]`` steering angles (rad) and ground
+        speeds (m/s) of the wheel centres.
+    """
+    offsets = np.array([0.5 * track_width, -0.5 * track_width])
+    forward = rover_length * np.cos(steering_angle) - offsets * np.sin(steering_angle)
+    lateral = np.full(2, rover_length * np.sin(steering_angle))
+    angles = np.arctan2(lateral * np.sign(forward + (forward == 0)), np.abs(forward))
+    speeds = np.sign(forward + (forward == 0)) * np.hypot(forward, lateral) * speed / rover_length
+    return angles, speeds

@@ -20,12 +20,15 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights
 from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.multibody.config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
 from roverarm_drake.tasks import TASK_TYPES, ExtraTask
 
 #: A task entry of a scenario: one of the tagged task kinds (``!RoverHeading {}``...).
 ExtraTaskConfig = typing.Union[TASK_TYPES]  # noqa: UP007 - yaml_load_typed reads typing.Union
 
 _REQUIRED = {"required": True}
+#: Time scalings of the straight-line motion (``motion.time_scaling``).
+TIME_SCALINGS = ("linear", "quintic")
 
 
 class ScenarioError(ValueError):
@@ -42,11 +45,17 @@ class RobotConfig:
 
 @dataclass
 class MotionConfig:
-    """Eq. 30: straight lines in task space from the start over ``duration`` (s), then hold."""
+    """Eq. 30: straight lines in task space from the start over ``duration`` (s), then hold.
+
+    ``time_scaling`` (optional) is how the motion runs along its line: ``linear``
+    (the paper's constant rate, a step of speed at both ends) or ``quintic``
+    (``10 s^3 - 15 s^4 + 6 s^5``: zero rate and acceleration at both ends).
+    """
 
     duration: float = field(default=math.nan, metadata=_REQUIRED)
     end_effector_target: list[float] = field(default_factory=list, metadata=_REQUIRED)
     extra_task_target: list[float] = field(default_factory=list, metadata=_REQUIRED)
+    time_scaling: str = "linear"
 
 
 @dataclass
@@ -73,6 +82,7 @@ class Scenario:
     simulator_config: SimulatorConfig = field(default_factory=SimulatorConfig, metadata=_REQUIRED)
     simulation_duration: float = field(default=math.nan, metadata=_REQUIRED)
     log_period: float = field(default=math.nan, metadata=_REQUIRED)
+    multibody: MultibodyConfig = field(default_factory=MultibodyConfig)
 
     @property
     def geometry(self) -> RoverArmGeometry:
@@ -202,6 +212,10 @@ def validate_scenario(scenario: Scenario) -> None:
     _positive(motion.duration, "motion.duration")
     _vector(motion.end_effector_target, "motion.end_effector_target", 2)
     _vector(motion.extra_task_target, "motion.extra_task_target", r, why=per_task)
+    if motion.time_scaling not in TIME_SCALINGS:
+        raise ScenarioError(
+            f"motion.time_scaling: {motion.time_scaling!r} is not one of {', '.join(TIME_SCALINGS)}"
+        )
 
     weights = scenario.weights
     _vector(weights.rover_rates, "weights.rover_rates", 3, nonnegative=True)
@@ -243,6 +257,11 @@ def validate_scenario(scenario: Scenario) -> None:
             f"log_period: must not exceed simulation_duration ({scenario.simulation_duration} s), "
             f"got {scenario.log_period}"
         )
+
+    try:
+        validate_multibody_config(scenario.multibody)
+    except MultibodyConfigError as error:
+        raise ScenarioError(str(error)) from None
 
     law = ConfigurationControlLaw(geometry, scenario.tasks)
     if not np.any(control.velocity):

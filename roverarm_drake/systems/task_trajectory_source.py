@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from pydrake.polynomial import Polynomial
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, EventStatus, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial, Trajectory
 
@@ -10,15 +11,43 @@ from pydrake.trajectories import PiecewisePolynomial, Trajectory
 _ONCE = 1e9
 
 
+#: Coefficients of the quintic time scaling ``s(u) = 10 u^3 - 15 u^4 + 6 u^5``, u in [0, 1], lowest first.
+QUINTIC = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)
+
+
 def straight_line_task_trajectory(
-    initial_task: np.ndarray, target_task: np.ndarray, duration: float, start_time: float = 0.0
+    initial_task: np.ndarray,
+    target_task: np.ndarray,
+    duration: float,
+    start_time: float = 0.0,
+    time_scaling: str = "linear",
 ) -> PiecewisePolynomial:
     """Eq. 30: every task coordinate moves on a straight line from ``initial_task``
-    to ``target_task`` over ``duration`` seconds (held by the source afterwards)."""
+    to ``target_task`` over ``duration`` seconds (held by the source afterwards).
+
+    ``time_scaling`` is how it runs along the line: ``linear`` (the paper's
+    constant rate, which jumps at both ends) or ``quintic``
+    (``X_0 + (X_1 - X_0) s(t / duration)`` with ``s(u) = 10 u^3 - 15 u^4 + 6 u^5``:
+    value, rate and acceleration continuous, rate and acceleration zero at both
+    ends, peak rate 1.875 times the linear one). Either is one exact polynomial
+    segment.
+    """
     if not duration > 0:
         raise ValueError(f"motion.duration must be > 0 s, got {duration}")
-    samples = np.column_stack([np.asarray(initial_task, float), np.asarray(target_task, float)])
-    return PiecewisePolynomial.FirstOrderHold([start_time, start_time + duration], samples)
+    initial, target = np.asarray(initial_task, float), np.asarray(target_task, float)
+    breaks = [start_time, start_time + duration]
+    if time_scaling == "linear":
+        return PiecewisePolynomial.FirstOrderHold(breaks, np.column_stack([initial, target]))
+    if time_scaling != "quintic":
+        raise ValueError(f"motion.time_scaling must be linear or quintic, got {time_scaling!r}")
+    # PiecewisePolynomial segments are polynomials of the time since the segment's start.
+    scale = duration ** -np.arange(len(QUINTIC))
+    polynomials = np.empty((initial.size, 1), dtype=object)
+    for k, (a, b) in enumerate(zip(initial, target, strict=True)):
+        coefficients = (b - a) * np.asarray(QUINTIC) * scale
+        coefficients[0] = a
+        polynomials[k, 0] = Polynomial(coefficients)
+    return PiecewisePolynomial([polynomials], breaks)
 
 
 class TaskTrajectorySource(LeafSystem):

@@ -1,0 +1,51 @@
+"""The full multibody diagram: trajectory source, the unchanged controller, the physical rover."""
+
+from __future__ import annotations
+
+from pydrake.geometry import Meshcat
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from roverarm_drake.builders import RoverArmDiagram, build_rover_arm_diagram, make_task_trajectory
+from roverarm_drake.multibody.plant import EXTRA_OUTPUTS, make_multibody_plant
+from roverarm_drake.scenario import Scenario
+
+
+def make_multibody_diagram(
+    scenario: Scenario, *, meshcat: Meshcat | None = None, log_period: float | None = None, **kwargs
+) -> RoverArmDiagram:
+    """Source, :class:`~roverarm_drake.ConfigurationController` and the multibody plant block.
+
+    Args:
+        scenario: a validated scenario (its ``multibody:`` section, or the defaults).
+        meshcat: when given, a MeshcatVisualizer draws the rover live there, with
+            the desired end-effector path as a line.
+        log_period: logger period (s); the scenario's when None.
+        kwargs: passed to :func:`~roverarm_drake.build_rover_arm_diagram` (``name``).
+
+    Returns:
+        The built diagram; its loggers also hold ``rear_axle_forward_speed`` and ``chassis_tilt``.
+
+    Raises:
+        ScenarioError: the geometry and the ``multibody:`` section do not fit together.
+    """
+    builder = DiagramBuilder()
+    rover = make_multibody_plant(scenario)
+    plant = builder.AddSystem(rover.diagram)
+    period = scenario.log_period if log_period is None else log_period
+    extra = {}
+    for signal in EXTRA_OUTPUTS:
+        extra[signal] = LogVectorOutput(plant.GetOutputPort(signal), builder, publish_period=period)
+        extra[signal].set_name(f"log_{signal}")
+    visualizer = None
+    if meshcat is not None:
+        # Local import: visualization is only needed with a Meshcat.
+        from roverarm_drake.visualization import add_meshcat_visualizer
+
+        visualizer = add_meshcat_visualizer(
+            builder, plant.GetOutputPort("query_object"), meshcat, make_task_trajectory(scenario)
+        )
+    built = build_rover_arm_diagram(scenario, plant, builder=builder, log_period=log_period, **kwargs)
+    built.loggers.update(extra)
+    built.visualizer = visualizer
+    return built

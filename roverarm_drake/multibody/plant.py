@@ -1,0 +1,156 @@
+"""The multibody plant block: a Diagram around a MultibodyPlant with the kinematic plant's ports.
+
+:func:`make_multibody_plant` parses the generated model (:mod:`~roverarm_drake.multibody.model`),
+adds the chassis's floating joint, sets the scenario's initial configuration as
+the default state, and wires the set-point block (command -> PD set-points of
+the actuators inside the plant) and the measurement block (state -> the
+contract's outputs) around it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import SceneGraph
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import RpyFloatingJoint
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ZeroOrderHold
+
+from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, RoverArmGeometry
+from roverarm_drake.multibody.config import MultibodyConfig, MultibodyConfigError
+from roverarm_drake.multibody.model import FRONT_SIDES, ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
+from roverarm_drake.scenario import Scenario, ScenarioError
+from roverarm_drake.systems.rover_arm_measurement import RoverArmMeasurement, StateLayout
+from roverarm_drake.systems.wheel_and_arm_setpoints import ActuatorSlots, WheelAndArmSetpoints
+
+#: The plant block's name in a diagram.
+PLANT_NAME = "multibody_rover_arm_plant"
+#: Outputs the block offers beyond the kinematic plant's contract.
+EXTRA_OUTPUTS = ("rear_axle_forward_speed", "chassis_tilt")
+
+
+@dataclass
+class MultibodyRoverArm:
+    """The plant block and its parts.
+
+    Attributes:
+        diagram: the block; input ``command``; outputs ``configuration``,
+            ``end_effector_position``, ``rear_axle_lateral_speed`` (the contract),
+            ``rear_axle_forward_speed``, ``chassis_tilt``, ``multibody_state``, ``query_object``.
+        plant: the MultibodyPlant inside.
+        scene_graph: its SceneGraph.
+        setpoints: the WheelAndArmSetpoints block.
+        measurement: the RoverArmMeasurement block.
+    """
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    setpoints: WheelAndArmSetpoints
+    measurement: RoverArmMeasurement
+
+
+def check_multibody_scenario(scenario: Scenario) -> None:
+    """The checks that need both the geometry and the ``multibody:`` section.
+
+    Raises:
+        ScenarioError: one line naming the field.
+    """
+    try:
+        check_model_geometry(scenario.geometry, scenario.multibody)
+    except MultibodyConfigError as error:
+        raise ScenarioError(str(error)) from None
+
+
+def _plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
+    return MultibodyPlantConfig(
+        time_step=config.time_step,
+        discrete_contact_approximation=config.discrete_contact_approximation,
+        contact_model=config.contact_model,
+    )
+
+
+def _set_initial_configuration(plant: MultibodyPlant, geometry: RoverArmGeometry, q0: np.ndarray, radius: float):
+    floating = plant.GetJointByName("chassis_floating")
+    floating.set_default_angles([0.0, 0.0, q0[2]])
+    floating.set_default_translation([q0[0], q0[1], radius])
+    for k in range(geometry.num_links):
+        plant.GetJointByName(f"arm_joint_{k + 1}").set_default_angle(q0[NUM_ROVER_COORDINATES + k])
+
+
+def _actuator_slots(plant: MultibodyPlant, geometry: RoverArmGeometry) -> ActuatorSlots:
+    order = [plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices()]
+    return ActuatorSlots(
+        steering=tuple(order.index(f"front_{side}_steering") for side in FRONT_SIDES),
+        drive=tuple(order.index(f"front_{side}_drive") for side in FRONT_SIDES),
+        arm=tuple(order.index(f"arm_joint_{k + 1}") for k in range(geometry.num_links)),
+        num_actuators=len(order),
+    )
+
+
+def _state_layout(plant: MultibodyPlant, geometry: RoverArmGeometry) -> StateLayout:
+    floating = plant.GetJointByName("chassis_floating")
+    tip = plant.GetFrameByName("end_effector")
+    return StateLayout(
+        floating_position_start=floating.position_start(),
+        floating_velocity_start=floating.velocity_start(),
+        arm_position_starts=tuple(
+            plant.GetJointByName(f"arm_joint_{k + 1}").position_start() for k in range(geometry.num_links)
+        ),
+        num_positions=plant.num_positions(),
+        end_effector_body=int(tip.body().index()),
+        p_LE=tuple(tip.GetFixedPoseInBodyFrame().translation()),
+    )
+
+
+def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
+    """The physical rover-mounted arm of ``scenario`` as one block with the kinematic plant's ports.
+
+    Raises:
+        ScenarioError: the geometry and the ``multibody:`` section do not fit together.
+    """
+    check_multibody_scenario(scenario)
+    geometry, config = scenario.geometry, scenario.multibody
+    q0 = np.asarray(scenario.initial_configuration, float)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(_plant_config(config), builder)
+    parser = Parser(plant)
+    parser.AddModelsFromString(rover_arm_sdf(geometry, config), "sdf")
+    parser.AddModelsFromString(ground_sdf(config), "sdf")
+    plant.AddJoint(RpyFloatingJoint("chassis_floating", plant.world_frame(), plant.GetFrameByName("P")))
+    plant.Finalize()
+    _set_initial_configuration(plant, geometry, q0, config.wheel_radius)
+
+    rover = plant.GetModelInstanceByName(ROVER_MODEL)
+    setpoints = builder.AddNamedSystem(
+        "wheel_and_arm_setpoints",
+        WheelAndArmSetpoints(
+            geometry,
+            _actuator_slots(plant, geometry),
+            config.track_width,
+            config.wheel_radius,
+            config.time_step,
+            q0[NUM_ROVER_COORDINATES:],
+        ),
+    )
+    measurement = builder.AddNamedSystem(
+        "rover_arm_measurement", RoverArmMeasurement(geometry, _state_layout(plant, geometry), config.tip_over_angle)
+    )
+    builder.Connect(setpoints.GetOutputPort("desired_state"), plant.get_desired_state_input_port(rover))
+    builder.Connect(plant.get_state_output_port(), measurement.GetInputPort("multibody_state"))
+    builder.Connect(plant.get_body_poses_output_port(), measurement.GetInputPort("body_poses"))
+    # The low-level controller samples its command once per plant step (a digital servo loop): the
+    # set-points then need no second evaluation of the controller within a step.
+    hold = builder.AddNamedSystem("command_sample_and_hold", ZeroOrderHold(config.time_step, 2 + geometry.num_links))
+    builder.Connect(hold.get_output_port(), setpoints.GetInputPort("command"))
+    builder.ExportInput(hold.get_input_port(), "command")
+    for name in ("configuration", "end_effector_position", "rear_axle_lateral_speed", *EXTRA_OUTPUTS):
+        builder.ExportOutput(measurement.GetOutputPort(name), name)
+    builder.ExportOutput(plant.get_state_output_port(), "multibody_state")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+    diagram = builder.Build()
+    diagram.set_name(PLANT_NAME)
+    return MultibodyRoverArm(diagram, plant, scene_graph, setpoints, measurement)

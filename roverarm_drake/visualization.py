@@ -1,0 +1,58 @@
+"""Meshcat: draw a diagram's SceneGraph, the desired end-effector path, and record animations.
+
+Pass a Meshcat in (``pydrake.geometry.StartMeshcat()``); no function here starts one.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba
+from pydrake.systems.framework import DiagramBuilder, OutputPort
+from pydrake.trajectories import Trajectory
+
+#: Meshcat path of the desired end-effector line.
+DESIRED_PATH = "desired_end_effector_path"
+
+
+def desired_path_points(trajectory: Trajectory, height: float, num_points: int = 101) -> np.ndarray:
+    """The desired end-effector path ``(x_e, y_e)`` at ``height``, shape (3, num_points) (m)."""
+    times = np.linspace(trajectory.start_time(), trajectory.end_time(), num_points)
+    xy = np.column_stack([trajectory.value(t)[:2, 0] for t in times])
+    return np.vstack([xy, np.full(num_points, height)])
+
+
+def add_meshcat_visualizer(
+    builder: DiagramBuilder,
+    query_object_port: OutputPort,
+    meshcat: Meshcat,
+    task_trajectory: Trajectory,
+    line_height: float | None = None,
+) -> MeshcatVisualizer:
+    """Add a MeshcatVisualizer of the illustration geometry and draw the desired path as a line.
+
+    Args:
+        builder: the builder holding ``query_object_port``'s system.
+        query_object_port: a SceneGraph's ``query`` output (or one exported from a plant block).
+        meshcat: where to draw.
+        task_trajectory: the desired task trajectory; its first two rows are the tip's path.
+        line_height: height of the line (m); on the ground when None.
+    """
+    meshcat.Delete()
+    meshcat.SetLine(
+        DESIRED_PATH,
+        desired_path_points(task_trajectory, 0.001 if line_height is None else line_height),
+        line_width=3.0,
+        rgba=Rgba(0.85, 0.1, 0.1, 1.0),
+    )
+    params = MeshcatVisualizerParams()
+    return MeshcatVisualizer.AddToBuilder(builder, query_object_port, meshcat, params)
+
+
+def write_static_html(meshcat: Meshcat, path: Path) -> Path:
+    """Write Meshcat's self-contained HTML (scene and recorded animation; no internet needed)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(meshcat.StaticHtml())
+    return path
