@@ -1,4 +1,4 @@
-"""The ``roverarm-drake`` command line: ``simulate`` and ``diagrams``.
+"""The ``roverarm-drake`` command line: ``simulate``, ``compare`` and ``diagrams``.
 
 Exit status: 0 on success, 1 when a simulation stopped early (its outputs are
 still written, the reason is in ``summary.json``), 2 on bad input (one line
@@ -14,12 +14,14 @@ from pathlib import Path
 
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.graphs import export_diagram_graph, graphviz_available
+from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
 from roverarm_drake.results import summarize, write_summary_json, write_trajectory_csv
-from roverarm_drake.scenario import ScenarioError, builtin_scenario_names, load_scenario, resolve_scenario_path
-from roverarm_drake.simulation import simulate
+from roverarm_drake.scenario import Scenario, ScenarioError, builtin_scenario_names, load_scenario, resolve_scenario_path
+from roverarm_drake.simulation import SimulationResult, simulate
 
 #: Plants the CLI can simulate, and the builder of each diagram.
-PLANTS = {"kinematic": make_kinematic_diagram}
+PLANTS = {"kinematic": make_kinematic_diagram, "multibody": make_multibody_diagram}
 
 
 class UsageError(Exception):
@@ -52,34 +54,106 @@ def _print_summary(summary: dict, folder: Path) -> None:
         f"largest |rear-axle lateral speed|: {summary['max_abs_rear_axle_lateral_speed']:.3g} m/s",
         f"  wall time {summary['wall_time']:.3f} s ({summary['real_time_factor']:.1f}x real time), "
         f"{summary['num_steps']} steps",
-        f"  outputs in {folder}",
     ]
+    multibody = summary.get("multibody")
+    if multibody:
+        ratio = multibody["max_rear_axle_lateral_slip_ratio"]
+        lines.append(
+            f"  rear-axle lateral / forward speed after 0.1 s: {'n/a' if ratio is None else f'{ratio:.3%}'}, "
+            f"largest chassis tilt {multibody['max_abs_chassis_tilt']:.3g} rad"
+        )
+    lines.append(f"  outputs in {folder}")
     print("\n".join(lines))
+
+
+def _check_duration(duration: float | None) -> None:
+    if duration is not None and not duration > 0:
+        raise UsageError(f"--duration: must be > 0 s, got {duration}")
+
+
+def _run_plant(
+    scenario: Scenario, name: str, plant: str, duration: float | None, html: Path | None = None
+) -> SimulationResult:
+    """Simulate on one plant; with ``html``, record the run in Meshcat and write it as one HTML file."""
+    if html is None:
+        return simulate(scenario, name=name, plant=plant, duration=duration, make_diagram=PLANTS[plant])
+    # Local imports: Meshcat is only started for --html.
+    from pydrake.geometry import StartMeshcat
+
+    from roverarm_drake.visualization import write_static_html
+
+    meshcat = StartMeshcat()
+    built = []
+
+    def make_recorded_diagram(scenario: Scenario):
+        built.append(make_multibody_diagram(scenario, meshcat=meshcat))
+        built[-1].visualizer.StartRecording()
+        return built[-1]
+
+    result = simulate(scenario, name=name, plant=plant, duration=duration, make_diagram=make_recorded_diagram)
+    visualizer = built[-1].visualizer
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
+    write_static_html(meshcat, html)
+    return result
+
+
+def _write_outputs(result: SimulationResult, folder: Path, figures: bool) -> dict:
+    folder.mkdir(parents=True, exist_ok=True)
+    write_trajectory_csv(result, folder / "trajectory.csv")
+    summary = summarize(result)
+    write_summary_json(summary, folder / "summary.json")
+    if figures:
+        # Local import: matplotlib is only needed when figures are drawn.
+        from roverarm_drake.plotting import plot_figures
+
+        plot_figures(result, folder)
+    export_diagram_graph(PLANTS[result.plant](result.scenario).diagram, folder / "diagram")
+    _print_summary(summary, folder)
+    return summary
 
 
 def _command_simulate(arguments: argparse.Namespace) -> int:
     scenario = load_scenario(arguments.scenario)
     name = _scenario_name(arguments.scenario)
     folder = _output_folder(arguments.out)
-    if arguments.duration is not None and not arguments.duration > 0:
-        raise UsageError(f"--duration: must be > 0 s, got {arguments.duration}")
-    make_diagram = PLANTS[arguments.plant]
-    result = simulate(
-        scenario, name=name, plant=arguments.plant, duration=arguments.duration, make_diagram=make_diagram
-    )
-    folder.mkdir(parents=True, exist_ok=True)
-    write_trajectory_csv(result, folder / "trajectory.csv")
-    summary = summarize(result)
-    write_summary_json(summary, folder / "summary.json")
-    if not arguments.no_figures:
-        # Local import: matplotlib is only needed when figures are drawn.
-        from roverarm_drake.plotting import plot_figures
-
-        plot_figures(result, folder)
-    export_diagram_graph(make_diagram(scenario).diagram, folder / "diagram")
-    _print_summary(summary, folder)
+    _check_duration(arguments.duration)
+    html = Path(arguments.html) if arguments.html else None
+    if html is not None:
+        if arguments.plant != "multibody":
+            raise UsageError("--html: needs --plant multibody (the kinematic plant has no geometry to draw)")
+        if html.exists() and html.is_dir():
+            raise UsageError(f"--html: {arguments.html!r} is a folder, expected a file name")
+    if arguments.plant == "multibody":
+        check_multibody_scenario(scenario)
+    result = _run_plant(scenario, name, arguments.plant, arguments.duration, html)
+    _write_outputs(result, folder, not arguments.no_figures)
+    if html is not None:
+        print(f"  animation in {html}")
     if not result.success:
         print(f"roverarm-drake: simulation stopped early: {result.failure_reason}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _command_compare(arguments: argparse.Namespace) -> int:
+    # Local import: matplotlib is only needed here.
+    from roverarm_drake.comparison import comparison_table, plot_comparison
+
+    scenario = load_scenario(arguments.scenario)
+    name = _scenario_name(arguments.scenario)
+    folder = _output_folder(arguments.out)
+    _check_duration(arguments.duration)
+    check_multibody_scenario(scenario)
+    results = {plant: _run_plant(scenario, name, plant, arguments.duration) for plant in PLANTS}
+    summaries = {plant: _write_outputs(result, folder / plant, False) for plant, result in results.items()}
+    figure = plot_comparison(results, folder / "comparison.png")
+    table = comparison_table(summaries)
+    (folder / "comparison.md").write_text(f"# {name}: kinematic and multibody plants\n\n{table}")
+    print(table + f"wrote {figure} and {folder / 'comparison.md'}")
+    failed = [f"{plant}: {result.failure_reason}" for plant, result in results.items() if not result.success]
+    if failed:
+        print(f"roverarm-drake: simulation stopped early: {'; '.join(failed)}", file=sys.stderr)
         return 1
     return 0
 
@@ -90,6 +164,9 @@ def _command_diagrams(arguments: argparse.Namespace) -> int:
     for plant, make_diagram in PLANTS.items():
         for path in export_diagram_graph(make_diagram(scenario).diagram, folder / f"{plant}_diagram"):
             print(f"wrote {path}")
+    # Inside the multibody plant block: MultibodyPlant, SceneGraph, set-points and measurement.
+    for path in export_diagram_graph(make_multibody_plant(scenario).diagram, folder / "multibody_plant_block"):
+        print(f"wrote {path}")
     if not graphviz_available():
         print("Graphviz 'dot' is not installed: wrote .dot files only (apt-get install graphviz for .svg)")
     return 0
@@ -109,7 +186,15 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument("--plant", choices=sorted(PLANTS), default="kinematic", help="which plant to drive")
     sim.add_argument("--duration", type=float, help="simulated time (s); default: the scenario's")
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sim.add_argument(
+        "--html", metavar="FILE", help="record the run in Meshcat into a self-contained HTML animation (multibody)"
+    )
     sim.set_defaults(run=_command_simulate)
+    compare = commands.add_parser("compare", help="run both plants and plot them over each other")
+    compare.add_argument("scenario", help="a scenario YAML file, or a built-in name")
+    compare.add_argument("--out", required=True, help="output folder: kinematic/, multibody/, comparison.png, .md")
+    compare.add_argument("--duration", type=float, help="simulated time (s); default: the scenario's")
+    compare.set_defaults(run=_command_compare)
     graphs = commands.add_parser("diagrams", help="write the block diagrams' graphs (.dot, and .svg with Graphviz)")
     graphs.add_argument("--out", default="diagrams", help="output folder (default: diagrams)")
     graphs.set_defaults(run=_command_diagrams)

@@ -44,6 +44,47 @@ def _max_abs(values: np.ndarray) -> float | None:
     return float(np.max(np.abs(values))) if values.size else None
 
 
+#: Slip is judged after the rover settled on its wheels (s) ...
+SLIP_SETTLING_TIME = 0.1
+#: ... and, as a ratio, only where R moves at least this fraction of its peak forward speed.
+SLIP_MOVING_FRACTION = 0.1
+
+
+def multibody_metrics(result: SimulationResult) -> dict:
+    """Extra ``summary.json`` entries of a run whose plant reports R's forward speed and the chassis tilt.
+
+    Keys: ``peak_rear_axle_forward_speed`` (m/s); ``max_abs_rear_axle_lateral_speed_after_settling``
+    (m/s, t >= 0.1 s) and its ratio to the peak forward speed; ``max_rear_axle_lateral_slip_ratio``:
+    the largest ``|lateral| / |forward|`` at t >= 0.1 s while R moves at >= 10 % of its peak
+    forward speed; ``max_abs_chassis_tilt`` (rad); ``time_step`` (s).
+    """
+    signals, times = result.signals, result.times
+    lateral = signals["rear_axle_lateral_speed"][:, 0]
+    forward = signals["rear_axle_forward_speed"][:, 0]
+    settled = times >= SLIP_SETTLING_TIME
+    peak = _max_abs(forward) or 0.0
+    moving = settled & (np.abs(forward) >= SLIP_MOVING_FRACTION * peak) & (np.abs(forward) > 0)
+    after = _max_abs(lateral[settled])
+    return {
+        "time_step": result.scenario.multibody.time_step,
+        "discrete_contact_approximation": result.scenario.multibody.discrete_contact_approximation,
+        "peak_rear_axle_forward_speed": peak,
+        "max_abs_rear_axle_lateral_speed_after_settling": after,
+        "lateral_speed_after_settling_over_peak_forward_speed": (after / peak) if after is not None and peak else None,
+        "max_rear_axle_lateral_slip_ratio": (
+            float(np.max(np.abs(lateral[moving]) / np.abs(forward[moving]))) if np.any(moving) else None
+        ),
+        "max_abs_chassis_tilt": _max_abs(signals["chassis_tilt"]),
+    }
+
+
+def _error_at(times: np.ndarray, errors: np.ndarray, time: float) -> float | None:
+    """``errors`` at the logged sample nearest to ``time`` (None when not logged)."""
+    if not len(times) or time > times[-1] + 1e-9:
+        return None
+    return float(errors[int(np.argmin(np.abs(times - time)))])
+
+
 def summarize(result: SimulationResult) -> dict:
     """The ``summary.json`` content: errors, residuals, bookkeeping (SI units)."""
     scenario = result.scenario
@@ -52,6 +93,9 @@ def summarize(result: SimulationResult) -> dict:
     ee = signals["end_effector_position"]
     desired = signals["desired_task"]
     start = desired[0, :2] if len(desired) else target[:2]
+    tracking = np.linalg.norm(ee - desired[:, :2], axis=1)
+    during_motion = result.times <= scenario.motion.duration + 1e-9
+    target_error = np.linalg.norm(ee - target[:2], axis=1)
 
     def task_errors(task: np.ndarray | None) -> dict | None:
         if task is None:
@@ -62,7 +106,7 @@ def summarize(result: SimulationResult) -> dict:
             "task": [float(x) for x in task],
         }
 
-    return {
+    summary = {
         "scenario": result.scenario_name,
         "plant": result.plant,
         "success": result.success,
@@ -76,7 +120,9 @@ def summarize(result: SimulationResult) -> dict:
         "target_task": target.tolist(),
         "at_motion_end": task_errors(result.motion_end_task),
         "at_final_time": task_errors(result.final_task),
-        "max_end_effector_tracking_error": _max_abs(np.linalg.norm(ee - desired[:, :2], axis=1)),
+        "max_end_effector_tracking_error": _max_abs(tracking),
+        "max_end_effector_tracking_error_during_motion": _max_abs(tracking[during_motion]),
+        "end_effector_error_1s_after_motion": _error_at(result.times, target_error, scenario.motion.duration + 1.0),
         "max_path_deviation_from_straight_line": _max_abs(distance_from_segment(ee, start, target[:2])),
         "max_abs_nonholonomic_residual": _max_abs(signals["nonholonomic_residual"]),
         "max_abs_rear_axle_lateral_speed": _max_abs(signals["rear_axle_lateral_speed"]),
@@ -92,6 +138,9 @@ def summarize(result: SimulationResult) -> dict:
         "real_time_factor": result.real_time_factor,
         "num_samples": len(result.times),
     }
+    if "rear_axle_forward_speed" in signals:
+        summary["multibody"] = multibody_metrics(result)
+    return summary
 
 
 def _replace_atomically(path: Path, write) -> None:

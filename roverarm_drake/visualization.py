@@ -37,15 +37,15 @@ def add_meshcat_visualizer(
         query_object_port: a SceneGraph's ``query`` output (or one exported from a plant block).
         meshcat: where to draw.
         task_trajectory: the desired task trajectory; its first two rows are the tip's path.
-        line_height: height of the line (m); on the ground when None.
+        line_height: height of the line (m), e.g. the arm's plane; on the ground when None.
     """
     meshcat.Delete()
-    meshcat.SetLine(
-        DESIRED_PATH,
-        desired_path_points(task_trajectory, 0.001 if line_height is None else line_height),
-        line_width=3.0,
-        rgba=Rgba(0.85, 0.1, 0.1, 1.0),
-    )
+    points = desired_path_points(task_trajectory, 0.001 if line_height is None else line_height)
+    meshcat.SetLine(DESIRED_PATH, points, line_width=3.0, rgba=Rgba(0.85, 0.1, 0.1, 1.0))
+    # Look at the motion from behind and above its start, close enough to see the rover (m).
+    middle = points.mean(axis=1)
+    span = max(float(np.ptp(points[0])), float(np.ptp(points[1])), 0.2)
+    meshcat.SetCameraPose(middle + span * np.array([-0.9, -1.6, 1.3]), middle)
     params = MeshcatVisualizerParams()
     return MeshcatVisualizer.AddToBuilder(builder, query_object_port, meshcat, params)
 

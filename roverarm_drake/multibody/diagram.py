@@ -43,7 +43,11 @@ def make_multibody_diagram(
         from roverarm_drake.visualization import add_meshcat_visualizer
 
         visualizer = add_meshcat_visualizer(
-            builder, plant.GetOutputPort("query_object"), meshcat, make_task_trajectory(scenario)
+            builder,
+            plant.GetOutputPort("query_object"),
+            meshcat,
+            make_task_trajectory(scenario),
+            line_height=scenario.multibody.arm_height,
         )
     built = build_rover_arm_diagram(scenario, plant, builder=builder, log_period=log_period, **kwargs)
     built.loggers.update(extra)

@@ -1,0 +1,89 @@
+"""Both plants over each other: one figure (paths, tracking error, slip) and one Markdown table."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from roverarm_drake.kinematics import rear_axle_position
+from roverarm_drake.simulation import SimulationResult
+
+MM, CM = 1e3, 1e2
+#: Rows of the comparison table: (summary key path, label, scale, format).
+TABLE_ROWS = (
+    (("end_effector_error_1s_after_motion",), "E error 1 s after the motion (mm)", MM, ".3g"),
+    (("max_end_effector_tracking_error_during_motion",), "largest tracking error during the motion (mm)", MM, ".3g"),
+    (("max_path_deviation_from_straight_line",), "largest distance from the straight line (mm)", MM, ".3g"),
+    (("max_abs_rear_axle_lateral_speed",), "largest abs rear-axle lateral speed (mm/s)", MM, ".3g"),
+    (("multibody", "peak_rear_axle_forward_speed"), "peak rear-axle forward speed (mm/s)", MM, ".4g"),
+    (
+        ("multibody", "max_rear_axle_lateral_slip_ratio"),
+        "largest lateral / forward speed of R after 0.1 s (%)",
+        100.0,
+        ".3g",
+    ),
+    (("multibody", "max_abs_chassis_tilt"), "largest chassis roll or pitch (deg)", float(np.degrees(1.0)), ".3g"),
+    (("num_steps",), "simulator steps", 1.0, "d"),
+    (("wall_time",), "wall time (s)", 1.0, ".3g"),
+    (("real_time_factor",), "real-time factor (simulated s per wall s)", 1.0, ".3g"),
+)
+
+
+def _lookup(summary: dict, path: tuple[str, ...]):
+    value = summary
+    for key in path:
+        if not isinstance(value, dict) or key not in value:
+            return None
+        value = value[key]
+    return value
+
+
+def comparison_table(summaries: dict[str, dict]) -> str:
+    """A Markdown table with one column per plant (``summaries``: plant -> summary.json content)."""
+    plants = list(summaries)
+    lines = ["| | " + " | ".join(plants) + " |", "|---|" + "---|" * len(plants)]
+    for path, label, scale, fmt in TABLE_ROWS:
+        cells = []
+        for plant in plants:
+            value = _lookup(summaries[plant], path)
+            cells.append("n/a" if value is None else format(int(value) if fmt == "d" else value * scale, fmt))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_comparison(results: dict[str, SimulationResult], path: Path) -> Path:
+    """Draw the runs over each other (cm, mm, s): end-effector path, tracking error, rover path, slip."""
+    figure = Figure(figsize=(11, 8.5))
+    (paths, error), (rover, slip) = figure.subplots(2, 2)
+    for k, (plant, result) in enumerate(results.items()):
+        color, style = f"C{k}", "-" if k == 0 else "--"
+        signals, t = result.signals, result.times
+        ee, desired, q = signals["end_effector_position"], signals["desired_task"], signals["configuration"]
+        if k == 0:
+            paths.plot(desired[:, 0] * CM, desired[:, 1] * CM, "k:", lw=1, label="desired")
+        paths.plot(ee[:, 0] * CM, ee[:, 1] * CM, color, ls=style, lw=2, label=plant)
+        error.semilogy(t, np.maximum(np.linalg.norm(ee - desired[:, :2], axis=1) * MM, 1e-6), color, ls=style, label=plant)
+        rear = np.array([rear_axle_position(row, result.scenario.geometry) for row in q]) * CM
+        rover.plot(q[:, 0] * CM, q[:, 1] * CM, color, ls=style, lw=2, label=f"P, {plant}")
+        rover.plot(rear[:, 0], rear[:, 1], color, ls=style, lw=1, alpha=0.6, label=f"R, {plant}")
+        slip.plot(t, signals["rear_axle_lateral_speed"][:, 0] * MM, color, ls=style, label=f"lateral, {plant}")
+        if "rear_axle_forward_speed" in signals:
+            slip.plot(t, 0.01 * np.abs(signals["rear_axle_forward_speed"][:, 0]) * MM, "C3:", label="1 % of forward")
+            slip.plot(t, -0.01 * np.abs(signals["rear_axle_forward_speed"][:, 0]) * MM, "C3:")
+    tau = next(iter(results.values())).scenario.motion.duration
+    paths.set(xlabel="x (cm)", ylabel="y (cm)", title="end-effector path", aspect="equal")
+    error.axvline(tau, color="grey", lw=0.8)
+    error.set(xlabel="t (s)", ylabel="|E - E_desired| (mm)", title="tracking error (motion ends at the grey line)")
+    rover.set(xlabel="x (cm)", ylabel="y (cm)", title="rover path: front P and rear R midpoints", aspect="equal")
+    slip.set(xlabel="t (s)", ylabel="mm/s", title="rear-axle lateral speed (slip)")
+    for axes in (paths, error, rover, slip):
+        axes.grid(alpha=0.3)
+        axes.legend(fontsize=7)
+    figure.suptitle(f"{next(iter(results.values())).scenario_name}: kinematic and multibody plants", fontsize=10)
+    figure.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=100)
+    return path
