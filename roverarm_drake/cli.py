@@ -17,7 +17,13 @@ from roverarm_drake.graphs import export_diagram_graph, graphviz_available
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
 from roverarm_drake.results import summarize, write_summary_json, write_trajectory_csv
-from roverarm_drake.scenario import Scenario, ScenarioError, builtin_scenario_names, load_scenario, resolve_scenario_path
+from roverarm_drake.scenario import (
+    Scenario,
+    ScenarioError,
+    builtin_scenario_names,
+    load_scenario,
+    resolve_scenario_path,
+)
 from roverarm_drake.simulation import SimulationResult, simulate
 
 #: Plants the CLI can simulate, and the builder of each diagram.

@@ -64,7 +64,8 @@ def plot_comparison(results: dict[str, SimulationResult], path: Path) -> Path:
         if k == 0:
             paths.plot(desired[:, 0] * CM, desired[:, 1] * CM, "k:", lw=1, label="desired")
         paths.plot(ee[:, 0] * CM, ee[:, 1] * CM, color, ls=style, lw=2, label=plant)
-        error.semilogy(t, np.maximum(np.linalg.norm(ee - desired[:, :2], axis=1) * MM, 1e-6), color, ls=style, label=plant)
+        tracking = np.maximum(np.linalg.norm(ee - desired[:, :2], axis=1) * MM, 1e-6)
+        error.semilogy(t, tracking, color, ls=style, label=plant)
         rear = np.array([rear_axle_position(row, result.scenario.geometry) for row in q]) * CM
         rover.plot(q[:, 0] * CM, q[:, 1] * CM, color, ls=style, lw=2, label=f"P, {plant}")
         rover.plot(rear[:, 0], rear[:, 1], color, ls=style, lw=1, alpha=0.6, label=f"R, {plant}")

@@ -213,9 +213,7 @@ def validate_scenario(scenario: Scenario) -> None:
     _vector(motion.end_effector_target, "motion.end_effector_target", 2)
     _vector(motion.extra_task_target, "motion.extra_task_target", r, why=per_task)
     if motion.time_scaling not in TIME_SCALINGS:
-        raise ScenarioError(
-            f"motion.time_scaling: {motion.time_scaling!r} is not one of {', '.join(TIME_SCALINGS)}"
-        )
+        raise ScenarioError(f"motion.time_scaling: {motion.time_scaling!r} is not one of {', '.join(TIME_SCALINGS)}")
 
     weights = scenario.weights
     _vector(weights.rover_rates, "weights.rover_rates", 3, nonnegative=True)

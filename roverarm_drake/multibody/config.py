@@ -5,7 +5,6 @@ Every value is SI (m, kg, s, rad; gains in N m / rad and N m s / rad).
 with one line naming the field.
 """
 
-
 import math
 from dataclasses import dataclass, field
 

@@ -236,13 +236,14 @@ def rover_arm_sdf(geometry: RoverArmGeometry, config: MultibodyConfig) -> str:
             + f'      <visual name="{link}_visual">\n        <pose>{link_length / 2:.6g} 0 0 0 0 0</pose>\n'
             f"        <geometry><box><size>{link_length:.6g} {LINK_WIDTH} {LINK_THICKNESS}</size></box></geometry>\n"
             f"        <material><diffuse>{0.2 + 0.15 * (k % 2):.2g} 0.45 0.85 1</diffuse></material>\n"
-            "      </visual>\n"
-            + "    </link>\n"
+            "      </visual>\n" + "    </link>\n"
         )
         parts.append(_revolute(f"arm_joint_{k}", parent, link, "0 0 1", config.arm_gains))
         parent, x = link, x + link_length
     tip = f"{size.link_lengths[-1]:.6g} 0 0 0 0 0"
-    parts.append(f'    <frame name="end_effector" attached_to="{parent}"><pose relative_to="{parent}">{tip}</pose></frame>\n')
+    parts.append(
+        f'    <frame name="end_effector" attached_to="{parent}"><pose relative_to="{parent}">{tip}</pose></frame>\n'
+    )
     parts.append("  </model>\n</sdf>\n")
     return "".join(parts)
 

@@ -60,7 +60,9 @@ class WheelAndArmSetpoints(LeafSystem):
         n = geometry.num_links
         initial_arm_angles = np.asarray(initial_arm_angles, float)
         if initial_arm_angles.shape != (n,) or len(slots.arm) != n:
-            raise ValueError(f"expected {n} arm joints, got {initial_arm_angles.shape} angles and {len(slots.arm)} slots")
+            raise ValueError(
+                f"expected {n} arm joints, got {initial_arm_angles.shape} angles and {len(slots.arm)} slots"
+            )
         self._geometry = geometry
         self._slots = slots
         self._track_width = float(track_width)
@@ -85,9 +87,7 @@ class WheelAndArmSetpoints(LeafSystem):
     def _calc_desired_state(self, context: Context, output: BasicVector) -> None:
         command = self._command_port.Eval(context)
         slots, m = self._slots, self._slots.num_actuators
-        angles, speeds = ackermann_front_wheels(
-            command[0], command[1], self._geometry.rover_length, self._track_width
-        )
+        angles, speeds = ackermann_front_wheels(command[0], command[1], self._geometry.rover_length, self._track_width)
         desired = np.zeros(2 * m)
         desired[list(slots.steering)] = angles
         desired[[m + k for k in slots.drive]] = speeds / self._wheel_radius
