@@ -1,0 +1,199 @@
+"""The multibody variant: the model, its two LeafSystems, the plant block's contract, the full paper run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from pydrake.systems.analysis import Simulator
+
+from roverarm_drake.builders import make_kinematic_diagram
+from roverarm_drake.kinematics import ackermann_front_wheels, end_effector_position
+from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.plant import PLANT_NAME, make_multibody_plant
+from roverarm_drake.results import summarize
+from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
+from roverarm_drake.simulation import simulate
+from roverarm_drake.systems.configuration_controller import ConfigurationController
+from roverarm_drake.systems.rover_arm_measurement import RoverDivergedError
+from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
+
+from .conftest import SCENARIOS
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("paper_multibody")
+
+
+@pytest.fixture(scope="module")
+def paper_multibody(scenario):
+    """The one full multibody run of the suite (about 2 s of wall time on 2 cores)."""
+    return simulate(scenario, name="paper_multibody", plant="multibody", make_diagram=make_multibody_diagram)
+
+
+@pytest.fixture(scope="module")
+def paper_multibody_kinematic(scenario):
+    return simulate(scenario, name="paper_multibody")
+
+
+def test_the_same_controller_class_with_the_same_parameters_drives_both_plants(scenario):
+    kinematic, multibody = make_kinematic_diagram(scenario), make_multibody_diagram(scenario)
+    assert type(kinematic.controller) is ConfigurationController
+    assert type(multibody.controller) is type(kinematic.controller)
+    contexts = [built.controller.CreateDefaultContext() for built in (kinematic, multibody)]
+    weights = [
+        built.controller.weights(context) for built, context in zip((kinematic, multibody), contexts, strict=True)
+    ]
+    for name in ("velocity", "task", "gains"):
+        assert_allclose(getattr(weights[1], name), getattr(weights[0], name), atol=0, err_msg=name)
+    assert multibody.controller.law.geometry == kinematic.controller.law.geometry
+    assert multibody.controller.law.tasks == kinematic.controller.law.tasks
+    assert kinematic.plant.get_name() == "nonholonomic_rover_arm_plant"
+    assert multibody.plant.get_name() == PLANT_NAME
+    for built in (kinematic, multibody):
+        assert built.diagram.GetSubsystemByName("configuration_controller") is built.controller
+
+
+def test_plant_block_has_the_kinematic_plants_ports(scenario):
+    block = make_multibody_plant(scenario).diagram
+    kinematic = make_kinematic_diagram(scenario).plant
+    command = block.GetInputPort("command")
+    assert command.size() == kinematic.GetInputPort("command").size() == 4
+    for name in ("configuration", "end_effector_position", "rear_axle_lateral_speed"):
+        assert block.GetOutputPort(name).size() == kinematic.GetOutputPort(name).size(), name
+        # The contract's outputs are measured from the state: no direct feedthrough from the command.
+        assert not block.HasDirectFeedthrough(command.get_index(), block.GetOutputPort(name).get_index()), name
+
+
+def test_plant_block_starts_at_the_initial_configuration(scenario):
+    block = make_multibody_plant(scenario).diagram
+    context = block.CreateDefaultContext()
+    q0 = np.asarray(scenario.initial_configuration)
+    assert_allclose(block.GetOutputPort("configuration").Eval(context), q0, atol=1e-12)
+    # The tip from the MultibodyPlant's kinematics agrees with kinematics.py at rest on flat ground.
+    expected = end_effector_position(q0, scenario.geometry)
+    assert_allclose(block.GetOutputPort("end_effector_position").Eval(context), expected, atol=1e-12)
+    assert_allclose(block.GetOutputPort("rear_axle_lateral_speed").Eval(context), [0.0], atol=0)
+
+
+def test_setpoints_are_ackermann_angles_wheel_speeds_and_integrated_arm_rates(scenario):
+    rover = make_multibody_plant(scenario)
+    setpoints, plant = rover.setpoints, rover.plant
+    context = setpoints.CreateDefaultContext()
+    speed, steering, arm_rates = 0.3, 0.4, np.array([1.0, -0.5])
+    setpoints.GetInputPort("command").FixValue(context, [speed, steering, *arm_rates])
+    desired = setpoints.GetOutputPort("desired_state").Eval(context)
+    names = [plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices()]
+    m = len(names)
+    q_d = dict(zip(names, desired[:m], strict=True))
+    v_d = dict(zip(names, desired[m:], strict=True))
+    config, length = scenario.multibody, scenario.geometry.rover_length
+    half_track = config.track_width / 2
+    # Ackermann: each front wheel's axle line passes through the one turning centre on the rear axle line,
+    # at l / tan(gamma) to the left of R.
+    centre = length / np.tan(steering)
+    for side, offset in (("left", half_track), ("right", -half_track)):
+        angle = q_d[f"front_{side}_steering"]
+        assert_allclose(offset + length / np.tan(angle), centre, rtol=1e-12, err_msg=side)
+        # Each wheel rolls at its own speed: the turning rate times its distance from the centre.
+        rate = speed * np.sin(steering) / length
+        ground_speed = rate * np.hypot(length, centre - offset)
+        assert_allclose(v_d[f"front_{side}_drive"] * config.wheel_radius, ground_speed, rtol=1e-12, err_msg=side)
+    assert q_d["front_left_steering"] > steering > q_d["front_right_steering"]  # inner wheel turns more
+    assert_allclose([v_d["arm_joint_1"], v_d["arm_joint_2"]], arm_rates, atol=0)
+    assert_allclose([q_d["arm_joint_1"], q_d["arm_joint_2"]], scenario.initial_configuration[3:], atol=0)
+    # One step of the plant's period later, the arm set-points have moved by thetadot * time_step.
+    updated = setpoints.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector()
+    assert_allclose(updated, np.asarray(scenario.initial_configuration[3:]) + config.time_step * arm_rates, atol=1e-15)
+
+
+def test_ackermann_straight_ahead_and_reverse():
+    angles, speeds = ackermann_front_wheels(0.2, 0.0, 0.2, 0.14)
+    assert_allclose(angles, 0.0, atol=0)
+    assert_allclose(speeds, 0.2, atol=0)
+    angles_back, speeds_back = ackermann_front_wheels(-0.2, 0.3, 0.2, 0.14)
+    assert_allclose(angles_back, ackermann_front_wheels(0.2, 0.3, 0.2, 0.14)[0], atol=0)
+    assert np.all(speeds_back < 0)
+
+
+def test_measurement_stops_a_non_finite_state(scenario):
+    rover = make_multibody_plant(scenario)
+    measurement = rover.measurement
+    context = measurement.CreateDefaultContext()
+    state = rover.plant.GetPositionsAndVelocities(rover.plant.CreateDefaultContext())
+    state[0] = np.nan
+    measurement.GetInputPort("multibody_state").FixValue(context, state)
+    with pytest.raises(RoverDivergedError, match="no longer finite"):
+        measurement.GetOutputPort("configuration").Eval(context)
+
+
+def test_quintic_time_scaling_is_smooth_and_ends_at_rest():
+    start, target, duration = np.array([0.0, 1.0, 2.0]), np.array([1.0, 3.0, 2.5]), 2.0
+    trajectory = straight_line_task_trajectory(start, target, duration, time_scaling="quintic")
+    rate, acceleration = trajectory.MakeDerivative(1), trajectory.MakeDerivative(2)
+    assert_allclose(trajectory.value(0.0)[:, 0], start, atol=1e-15)
+    assert_allclose(trajectory.value(duration)[:, 0], target, atol=1e-14)
+    assert_allclose(trajectory.value(duration / 2)[:, 0], (start + target) / 2, atol=1e-14)
+    for time in (0.0, duration):
+        assert_allclose(rate.value(time)[:, 0], 0.0, atol=1e-14, err_msg=f"rate at {time}")
+        assert_allclose(acceleration.value(time)[:, 0], 0.0, atol=1e-13, err_msg=f"acceleration at {time}")
+    assert_allclose(rate.value(duration / 2)[:, 0], 1.875 * (target - start) / duration, rtol=1e-13)
+    # The source: value and rate continuous across the end of the motion (the hold starts at rest).
+    source = TaskTrajectorySource(trajectory)
+    simulator = Simulator(source)
+    context = simulator.get_mutable_context()
+    simulator.AdvanceTo(duration - 1e-6)
+    before = source.GetOutputPort("desired_task").Eval(context).copy()
+    rate_before = source.GetOutputPort("desired_task_rate").Eval(context).copy()
+    simulator.AdvanceTo(duration + 1e-6)
+    assert_allclose(source.GetOutputPort("desired_task").Eval(context), before, atol=1e-12)
+    assert_allclose(source.GetOutputPort("desired_task_rate").Eval(context), 0.0, atol=0)
+    assert_allclose(rate_before, 0.0, atol=1e-10)
+    # Samples on a fine grid: no jump of value or rate anywhere inside the motion.
+    times = np.linspace(0.0, duration, 2001)
+    values = np.array([trajectory.value(t)[:, 0] for t in times])
+    rates = np.array([rate.value(t)[:, 0] for t in times])
+    assert np.max(np.abs(np.diff(values, axis=0))) < 2e-3 and np.max(np.abs(np.diff(rates, axis=0))) < 3e-3
+
+
+def test_linear_stays_the_default(paper):
+    assert paper.motion.time_scaling == "linear"
+    with pytest.raises(ScenarioError, match=r"motion\.time_scaling"):
+        parse_scenario(
+            (SCENARIOS / "paper.yaml").read_text().replace("duration: 1.0", "duration: 1.0\n  time_scaling: cubic")
+        )
+
+
+def test_paper_multibody_meets_the_issues_numbers(paper_multibody):
+    """Thresholds at half the issue's limits (2 mm, 1 cm, 1 %), as a margin."""
+    result = paper_multibody
+    assert result.success, result.failure_reason
+    summary = summarize(result)
+    assert summary["end_effector_error_1s_after_motion"] < 1e-3
+    assert summary["max_end_effector_tracking_error_during_motion"] < 5e-3
+    multibody = summary["multibody"]
+    assert multibody["max_rear_axle_lateral_slip_ratio"] < 0.005
+    assert multibody["lateral_speed_after_settling_over_peak_forward_speed"] < 0.005
+    assert multibody["peak_rear_axle_forward_speed"] > 0.1  # it did drive: the ratio is not 0 / 0
+    assert multibody["max_abs_chassis_tilt"] < np.radians(1.0)
+    # The end-effector reaches the task targets (heading and elbow angle too).
+    target = np.array([*result.scenario.motion.end_effector_target, *result.scenario.motion.extra_task_target])
+    assert_allclose(result.final_task, target, atol=1e-3)
+
+
+def test_multibody_rover_follows_the_kinematic_rover(paper_multibody, paper_multibody_kinematic):
+    """Same scenario, both plants: P's path and the heading within 2 mm / 0.1 deg of the bicycle model."""
+    assert_allclose(paper_multibody.times, paper_multibody_kinematic.times, atol=1e-9)
+    q_m, q_k = paper_multibody.signals["configuration"], paper_multibody_kinematic.signals["configuration"]
+    assert np.max(np.linalg.norm(q_m[:, :2] - q_k[:, :2], axis=1)) < 2e-3
+    assert np.max(np.abs(q_m[:, 2] - q_k[:, 2])) < np.radians(0.1)
+
+
+def test_rear_axle_slip_comes_from_contact_not_from_a_constraint(scenario):
+    """With almost no friction the rear wheels skid sideways: nothing else holds the rear axle."""
+    text = (SCENARIOS / "paper_multibody.yaml").read_text().replace("friction: 1.0 ", "friction: 0.001 ")
+    slippery = parse_scenario(text)
+    result = simulate(slippery, plant="multibody", make_diagram=make_multibody_diagram, duration=1.0)
+    grip = summarize(result)["multibody"]
+    assert grip["max_rear_axle_lateral_slip_ratio"] > 0.05

@@ -1,0 +1,149 @@
+"""The multibody plant through the command line: outputs, Meshcat HTML in headless Chromium, compare, bad input."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from roverarm_drake.results import read_trajectory_csv
+
+from .conftest import SCENARIOS
+from .test_cli import PAPER_COLUMNS, run_cli
+
+MULTIBODY_YAML = (SCENARIOS / "paper_multibody.yaml").read_text()
+
+
+def write_scenario(folder: Path, text: str) -> Path:
+    path = folder / "scenario.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def multibody_outputs(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("multibody")
+    completed = run_cli(
+        "simulate", "paper_multibody", "--plant", "multibody", "--duration", "0.5", "--out", str(folder / "out"),
+        "--html", str(folder / "animation.html"), "--no-figures",
+    )  # fmt: skip
+    assert completed.returncode == 0, completed.stderr
+    return folder
+
+
+def test_multibody_run_writes_the_kinematic_runs_columns(multibody_outputs):
+    out = multibody_outputs / "out"
+    assert (out / "trajectory.csv").read_text().splitlines()[0] == PAPER_COLUMNS
+    columns = read_trajectory_csv(out / "trajectory.csv")
+    np.testing.assert_allclose(columns["t"], np.arange(51) * 0.01, atol=1e-12)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["plant"] == "multibody" and summary["success"]
+    assert summary["multibody"]["time_step"] == 0.001
+    assert "name=multibody_rover_arm_plant" in (out / "diagram.dot").read_text()
+
+
+def test_html_animation_is_self_contained_and_renders_in_headless_chromium(multibody_outputs):
+    html = (multibody_outputs / "animation.html").read_text()
+    assert "<html" in html.lower() and len(html) > 100_000  # the scene and the recording are embedded
+    # Self-contained: no script or style is fetched from the network.
+    assert not re.search(r"<script[^>]*\bsrc=", html, flags=re.I), "a script is loaded from elsewhere"
+    assert not re.search(r"<link[^>]*\bhref=[\"']?(https?:)?//", html, flags=re.I), "a stylesheet is fetched"
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        pytest.skip("Debian's chromium is not installed (.ci/run installs it)")
+    screenshot = multibody_outputs / "screenshot.png"
+    with tempfile.TemporaryDirectory() as profile:
+        completed = subprocess.run(
+            [
+                chromium, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+                "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                "--no-first-run", f"--user-data-dir={profile}", "--window-size=800,600",
+                "--virtual-time-budget=5000", f"--screenshot={screenshot}",
+                (multibody_outputs / "animation.html").as_uri(),
+            ],
+            capture_output=True, text=True, timeout=180,
+        )  # fmt: skip
+    assert completed.returncode == 0 and screenshot.exists(), completed.stderr[-2000:]
+    from matplotlib.image import imread
+
+    pixels = imread(screenshot)[..., :3]
+    # Not blank: the ground, the sky and the orange chassis give many colours and a spread of brightness.
+    assert pixels.std() > 0.02
+    assert len(np.unique((pixels * 255).astype(np.uint8).reshape(-1, 3), axis=0)) > 50
+    orange = (pixels[..., 0] > 0.7) & (pixels[..., 1] > 0.4) & (pixels[..., 1] < 0.75) & (pixels[..., 2] < 0.35)
+    assert orange.sum() > 100, "the chassis is not in view"
+    red = (pixels[..., 0] > 0.6) & (pixels[..., 1] < 0.3) & (pixels[..., 2] < 0.3)
+    assert red.sum() > 20, "the desired end-effector path (a red line) is not drawn"
+
+
+def test_compare_runs_both_plants_and_plots_them(tmp_path):
+    completed = run_cli("compare", "paper_multibody", "--duration", "0.6", "--out", str(tmp_path))
+    assert completed.returncode == 0, completed.stderr
+    headers = [
+        (tmp_path / plant / "trajectory.csv").read_text().splitlines()[0] for plant in ("kinematic", "multibody")
+    ]
+    assert headers[0] == headers[1] == PAPER_COLUMNS
+    assert (tmp_path / "comparison.png").stat().st_size > 20_000
+    table = (tmp_path / "comparison.md").read_text()
+    assert "| | kinematic | multibody |" in table and "real-time factor" in table
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("chassis_mass: 1.0 ", "chassis_mass: 0.0 ", "multibody.chassis_mass"),
+        ("wheel_mass: 0.05 ", "wheel_mass: -0.05 ", "multibody.wheel_mass"),
+        ("friction: 1.0 ", "friction: 0.0 ", "multibody.friction"),
+        ("time_step: 0.001 ", "time_step: 0.0 ", "multibody.time_step"),
+        ("discrete_contact_approximation: sap", "discrete_contact_approximation: tamsi", "tamsi"),
+        ("arm_gains: {p: 5.0, d: 0.2}", "arm_gains: {p: -5.0, d: 0.2}", "multibody.arm_gains.p"),
+        ("arm_height: 0.09 ", "arm_height: 0.05 ", "multibody.arm_height"),
+        ("wheel_radius: 0.03 ", "wheel_radius: 0.11 ", "multibody.wheel_radius"),
+        ("tip_over_angle: 0.7853981634", "tip_over_angle: 0.7853981634\n  colour: red", "colour"),
+    ],
+)
+def test_bad_multibody_input_is_one_line_and_loses_nothing(tmp_path, old, new, field):
+    assert old in MULTIBODY_YAML, old
+    scenario = write_scenario(tmp_path, MULTIBODY_YAML.replace(old, new, 1))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me\n")
+    completed = run_cli(
+        "simulate", str(scenario), "--plant", "multibody", "--out", str(out), "--html", str(out / "a.html")
+    )
+    assert completed.returncode == 2, completed.stderr
+    assert "Traceback" not in completed.stderr
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], completed.stderr
+    assert sorted(path.name for path in out.iterdir()) == ["notes.txt"]
+
+
+def test_html_needs_the_multibody_plant(tmp_path):
+    completed = run_cli("simulate", "paper", "--out", str(tmp_path / "out"), "--html", str(tmp_path / "a.html"))
+    assert completed.returncode == 2 and "--html" in completed.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_rover_that_tips_over_stops_and_keeps_its_trajectory(tmp_path):
+    """Two 3 kg links held out sideways on a 1 kg chassis: it rolls over within the first half second."""
+    text = MULTIBODY_YAML.replace("arm_link_mass: 0.05", "arm_link_mass: 3.0")
+    text = text.replace("[0.30, 0.15, 0.0, -1.3089969390, 2.6179938780]", "[0.30, 0.15, 0.0, -1.3962634016, 0.0]")
+    scenario = write_scenario(tmp_path, text)
+    completed = run_cli(
+        "simulate", str(scenario), "--plant", "multibody", "--out", str(tmp_path / "out"), "--no-figures"
+    )
+    assert completed.returncode == 1, completed.stderr
+    assert "tipped over" in completed.stderr and "Traceback" not in completed.stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["success"] is False and "tipped over" in summary["failure_reason"]
+    assert "multibody.tip_over_angle" in summary["failure_reason"]
+    assert 0.0 < summary["final_time"] < 1.0
+    columns = read_trajectory_csv(tmp_path / "out" / "trajectory.csv")
+    assert len(columns["t"]) > 1 and columns["t"][-1] <= summary["final_time"]
+    assert np.all(np.isfinite(columns["x_f"]))
