@@ -46,3 +46,9 @@ def test_three_link_arm_reaches_its_targets(three_link):
     np.testing.assert_allclose(three_link.motion_end_task, target, atol=1e-5)
     np.testing.assert_allclose(three_link.final_task, target, atol=1e-6)
     assert np.max(np.abs(three_link.signals["nonholonomic_residual"])) < 1e-14
+
+
+def test_multibody_live_script_runs_briefly():
+    completed = run_script("multibody_live.py", "--duration", "0.2", "--realtime-rate", "0")
+    assert completed.returncode == 0, completed.stderr
+    assert "end-effector at x_e" in completed.stdout
