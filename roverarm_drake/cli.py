@@ -50,8 +50,14 @@ def _print_summary(summary: dict, folder: Path) -> None:
         return "n/a" if value is None else f"{value * 1e3:.6f} mm"
 
     motion_end, final = summary["at_motion_end"], summary["at_final_time"]
+    multibody = summary.get("multibody")
+    stepping = (
+        f"{multibody['discrete_contact_approximation']}, {multibody['time_step'] * 1e3:g} ms step"
+        if multibody
+        else summary["integration_scheme"]
+    )
     lines = [
-        f"scenario {summary['scenario']} ({summary['plant']} plant, {summary['integration_scheme']}): "
+        f"scenario {summary['scenario']} ({summary['plant']} plant, {stepping}): "
         + ("success" if summary["success"] else f"FAILED, {summary['failure_reason']}"),
         f"  end-effector error at t = tau: {mm(motion_end and motion_end['end_effector_error'])}, "
         f"at t = {summary['final_time']:g} s: {mm(final['end_effector_error'])}",
@@ -61,7 +67,6 @@ def _print_summary(summary: dict, folder: Path) -> None:
         f"  wall time {summary['wall_time']:.3f} s ({summary['real_time_factor']:.1f}x real time), "
         f"{summary['num_steps']} steps",
     ]
-    multibody = summary.get("multibody")
     if multibody:
         ratio = multibody["max_rear_axle_lateral_slip_ratio"]
         lines.append(

@@ -88,3 +88,45 @@ def plot_comparison(results: dict[str, SimulationResult], path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=100)
     return path
+
+
+#: The issue's requirements for a multibody run: (label, requirement, summary key path, scale, unit).
+REQUIREMENT_ROWS = (
+    (
+        "E distance from the target 1 s after the motion ends",
+        "< 2 mm",
+        ("end_effector_error_1s_after_motion",),
+        MM,
+        "mm",
+    ),
+    (
+        "largest tracking error during the motion",
+        "< 1 cm",
+        ("max_end_effector_tracking_error_during_motion",),
+        MM,
+        "mm",
+    ),
+    (
+        "largest rear-axle lateral / forward speed after 0.1 s, while R moves",
+        "< 1 %",
+        ("multibody", "max_rear_axle_lateral_slip_ratio"),
+        100.0,
+        "%",
+    ),
+    (
+        "largest rear-axle lateral speed after 0.1 s / peak forward speed",
+        "< 1 %",
+        ("multibody", "lateral_speed_after_settling_over_peak_forward_speed"),
+        100.0,
+        "%",
+    ),
+)
+
+
+def requirements_rows(summary: dict) -> list[str]:
+    """Markdown rows ``| quantity | required | measured |`` of the issue's numbers for one multibody run."""
+    rows = []
+    for label, required, path, scale, unit in REQUIREMENT_ROWS:
+        value = _lookup(summary, path)
+        rows.append(f"| {label} | {required} | {'n/a' if value is None else f'{value * scale:.3g}'} {unit} |")
+    return rows
