@@ -9,6 +9,9 @@ public API, by job:
 - LeafSystems: :class:`TaskTrajectorySource`, :class:`ConfigurationController`,
   :class:`NonholonomicRoverArmPlant`
 - scenarios, builders, simulation and outputs.
+- the physical rover: :mod:`roverarm_drake.multibody` (:func:`make_multibody_plant`,
+  :func:`make_multibody_diagram`, :class:`MultibodyConfig`), Meshcat in
+  :mod:`roverarm_drake.visualization`.
 """
 
 from roverarm_drake.builders import (
@@ -21,6 +24,9 @@ from roverarm_drake.builders import (
 )
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, RateSolution, SingularJacobianError
 from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.multibody.config import MultibodyConfig
+from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.plant import make_multibody_plant
 from roverarm_drake.results import summarize, trajectory_columns, write_summary_json, write_trajectory_csv
 from roverarm_drake.scenario import Scenario, ScenarioError, load_scenario, parse_scenario, validate_scenario
 from roverarm_drake.simulation import SimulationResult, simulate
@@ -36,6 +42,7 @@ __all__ = [
     "ElbowAngle",
     "ExtraTask",
     "JointAngle",
+    "MultibodyConfig",
     "NonholonomicRoverArmPlant",
     "RateSolution",
     "RoverArmDiagram",
@@ -51,6 +58,8 @@ __all__ = [
     "make_controller",
     "make_kinematic_diagram",
     "make_kinematic_plant",
+    "make_multibody_diagram",
+    "make_multibody_plant",
     "make_task_trajectory",
     "parse_scenario",
     "simulate",

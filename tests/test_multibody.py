@@ -206,3 +206,55 @@ def test_readme_table_states_the_current_numbers(paper_multibody):
     readme = (SCENARIOS.parents[1] / "README.md").read_text().splitlines()
     for row in requirements_rows(summarize(paper_multibody)):
         assert row in readme, f"README.md is stale, expected the row: {row}"
+
+
+ONE_LINK = """
+robot: {rover_length: 0.3, link_lengths: [0.15]}
+initial_configuration: [0.0, 0.0, 0.2, 0.5]
+extra_tasks: [!RoverHeading {}]
+motion: {duration: 1.0, time_scaling: quintic, end_effector_target: [0.3, 0.1], extra_task_target: [0.3]}
+weights: {rover_rates: [0, 0, 0], arm_rates: [0], nonholonomic: 1, end_effector: [1, 1], extra_tasks: [1]}
+feedback_gains: [0, 5, 5, 5]
+simulator_config: {integration_scheme: runge_kutta3, max_step_size: 0.01, accuracy: 1.0e-6, use_error_control: true}
+simulation_duration: 1.5
+log_period: 0.01
+"""
+
+
+@pytest.mark.parametrize("name", ["one_link", "three_link"])
+def test_the_model_is_generated_for_any_number_of_links(name):
+    scenario = parse_scenario(ONE_LINK) if name == "one_link" else load_scenario(name)
+    rover = make_multibody_plant(scenario)
+    n = scenario.geometry.num_links
+    assert rover.plant.num_actuators() == 4 + n  # two steering, two drive, n arm joints
+    config = scenario.multibody
+    expected_mass = config.chassis_mass + 4 * config.wheel_mass + 2 * config.steering_knuckle_mass
+    expected_mass += n * config.arm_link_mass
+    context = rover.plant.CreateDefaultContext()
+    instance = rover.plant.GetModelInstanceByName("rover_arm")
+    assert_allclose(rover.plant.CalcTotalMass(context, [instance]), expected_mass, rtol=1e-12)
+    block_context = rover.diagram.CreateDefaultContext()
+    q0 = np.asarray(scenario.initial_configuration)
+    assert_allclose(rover.diagram.GetOutputPort("configuration").Eval(block_context), q0, atol=1e-12)
+    tip = rover.diagram.GetOutputPort("end_effector_position").Eval(block_context)
+    assert_allclose(tip, end_effector_position(q0, scenario.geometry), atol=1e-12)
+
+
+def test_one_link_arm_on_the_physical_rover_reaches_its_target():
+    scenario = parse_scenario(ONE_LINK)
+    result = simulate(scenario, plant="multibody", make_diagram=make_multibody_diagram)
+    assert result.success, result.failure_reason
+    target = np.array([*scenario.motion.end_effector_target, *scenario.motion.extra_task_target])
+    assert_allclose(result.final_task, target, atol=2e-3)
+
+
+def test_setpoints_feed_the_command_through_and_the_measurement_does_not(scenario):
+    rover = make_multibody_plant(scenario)
+    setpoints, measurement = rover.setpoints, rover.measurement
+    assert setpoints.HasDirectFeedthrough(
+        setpoints.GetInputPort("command").get_index(), setpoints.GetOutputPort("desired_state").get_index()
+    )
+    state = measurement.GetInputPort("multibody_state").get_index()
+    assert measurement.HasDirectFeedthrough(state, measurement.GetOutputPort("configuration").get_index())
+    poses = measurement.GetInputPort("body_poses").get_index()
+    assert not measurement.HasDirectFeedthrough(poses, measurement.GetOutputPort("configuration").get_index())
