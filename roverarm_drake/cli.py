@@ -1,4 +1,4 @@
-"""The ``roverarm-drake`` command line: ``simulate``, ``compare`` and ``diagrams``.
+"""The ``roverarm-drake`` command line: ``simulate``, ``compare``, ``model`` and ``diagrams``.
 
 Exit status: 0 on success, 1 when a simulation stopped early (its outputs are
 still written, the reason is in ``summary.json``), 2 on bad input (one line
@@ -169,6 +169,27 @@ def _command_compare(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _command_model(arguments: argparse.Namespace) -> int:
+    # Local import: only this command prints the model.
+    from roverarm_drake.multibody.model import ground_sdf, rover_arm_sdf
+
+    scenario = load_scenario(arguments.scenario)
+    check_multibody_scenario(scenario)
+    text = rover_arm_sdf(scenario.geometry, scenario.multibody)
+    if arguments.ground:
+        text = ground_sdf(scenario.multibody)
+    if arguments.out is None:
+        sys.stdout.write(text)
+        return 0
+    path = Path(arguments.out)
+    if path.is_dir():
+        raise UsageError(f"--out: {arguments.out!r} is a folder, expected a file name")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    print(f"wrote {path}")
+    return 0
+
+
 def _command_diagrams(arguments: argparse.Namespace) -> int:
     folder = _output_folder(arguments.out)
     scenario = load_scenario("paper")
@@ -206,6 +227,11 @@ def make_parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", required=True, help="output folder: kinematic/, multibody/, comparison.png, .md")
     compare.add_argument("--duration", type=float, help="simulated time (s); default: the scenario's")
     compare.set_defaults(run=_command_compare)
+    model = commands.add_parser("model", help="write the multibody rover's SDFormat model of a scenario")
+    model.add_argument("scenario", help="a scenario YAML file, or a built-in name")
+    model.add_argument("--out", help="output file (default: standard output)")
+    model.add_argument("--ground", action="store_true", help="the ground's model instead of the rover's")
+    model.set_defaults(run=_command_model)
     graphs = commands.add_parser("diagrams", help="write the block diagrams' graphs (.dot, and .svg with Graphviz)")
     graphs.add_argument("--out", default="diagrams", help="output folder (default: diagrams)")
     graphs.set_defaults(run=_command_diagrams)

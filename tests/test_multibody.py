@@ -258,3 +258,17 @@ def test_setpoints_feed_the_command_through_and_the_measurement_does_not(scenari
     assert measurement.HasDirectFeedthrough(state, measurement.GetOutputPort("configuration").get_index())
     poses = measurement.GetInputPort("body_poses").get_index()
     assert not measurement.HasDirectFeedthrough(poses, measurement.GetOutputPort("configuration").get_index())
+
+
+@pytest.mark.parametrize(
+    ("file", "args"), [("paper_multibody_rover.sdf", ()), ("ground.sdf", ("--ground",))], ids=["rover", "ground"]
+)
+def test_the_shipped_model_files_are_what_the_generator_writes(tmp_path, file, args):
+    from .test_cli import run_cli
+
+    completed = run_cli("model", "paper_multibody", *args, "--out", str(tmp_path / file))
+    assert completed.returncode == 0, completed.stderr
+    committed = SCENARIOS.parents[1] / "roverarm_drake" / "multibody" / "models" / file
+    assert committed.read_text() == (tmp_path / file).read_text(), (
+        f"{committed} is stale: roverarm-drake model paper_multibody {' '.join(args)} --out {committed}"
+    )
