@@ -43,7 +43,9 @@ class RoverArmDiagram:
         plant: the plant block (kinematic, or a multibody Diagram with the same ports).
         loggers: one VectorLogSink per logged signal, by signal name
             (``configuration``, ``end_effector_position``, ``rear_axle_lateral_speed``,
-            ``desired_task``, and the controller's outputs in ``CONTROLLER_LOGS``).
+            ``desired_task``, and the controller's outputs in ``CONTROLLER_LOGS``; a multibody
+            diagram adds its plant's extra outputs).
+        visualizer: the MeshcatVisualizer, when a Meshcat was given.
     """
 
     diagram: Diagram
@@ -51,6 +53,7 @@ class RoverArmDiagram:
     controller: ConfigurationController
     plant: System
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
+    visualizer: System | None = None
 
 
 def _initial_task(scenario: Scenario, plan: ControlPlan) -> np.ndarray:
@@ -59,10 +62,13 @@ def _initial_task(scenario: Scenario, plan: ControlPlan) -> np.ndarray:
 
 
 def make_task_trajectory(scenario: Scenario) -> PiecewisePolynomial:
-    """Eq. 30 for the scenario: from the start's task vector to the targets over ``motion.duration``."""
+    """Eq. 30 for the scenario: from the start's task vector to the targets over ``motion.duration``,
+    with the scenario's ``motion.time_scaling``."""
     plan = make_control_plan(scenario)
     motion = plan.phase_motions[0]
-    return straight_line_task_trajectory(_initial_task(scenario, plan), motion.target, motion.duration)
+    return straight_line_task_trajectory(
+        _initial_task(scenario, plan), motion.target, motion.duration, time_scaling=motion.time_scaling
+    )
 
 
 def make_task_source(scenario: Scenario) -> TaskTrajectorySource | PhasedTaskSource:
@@ -111,7 +117,7 @@ def build_rover_arm_diagram(
             the kinematic plant when None.
         log_period: logger period (s); the scenario's ``log_period`` when None.
         name: the root diagram's name.
-        builder: a builder to add to (e.g. one holding a MultibodyPlant and SceneGraph).
+        builder: a builder to add to (e.g. one that already holds ``plant`` and a visualizer).
 
     Returns:
         The built diagram and its parts.
@@ -124,7 +130,9 @@ def build_rover_arm_diagram(
         builder.Connect(controller.GetOutputPort("task"), source.GetInputPort("task"))
     if not plant.get_name():
         plant.set_name("plant")
-    builder.AddSystem(plant)
+    if not any(system is plant for system in builder.GetSystems()):
+        # A caller may have added the plant already, to wire a visualizer or loggers to its other ports.
+        builder.AddSystem(plant)
     builder.Connect(source.GetOutputPort("desired_task"), controller.GetInputPort("desired_task"))
     builder.Connect(source.GetOutputPort("desired_task_rate"), controller.GetInputPort("desired_task_rate"))
     builder.Connect(plant.GetOutputPort("configuration"), controller.GetInputPort("configuration"))

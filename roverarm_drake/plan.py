@@ -28,12 +28,14 @@ class PhaseMotion:
         duration: how long its motion lasts (s).
         target: ``[x_e, y_e, z_1..z_r]`` targets; entries of inactive tasks are unused.
         active: which entries the phase drives (the end effector always).
+        time_scaling: ``linear`` or ``quintic`` progress along the line.
     """
 
     start_time: float
     duration: float
     target: np.ndarray
     active: np.ndarray
+    time_scaling: str = "linear"
 
 
 @dataclass(frozen=True)
@@ -113,7 +115,7 @@ def make_control_plan(scenario: Scenario) -> ControlPlan:
             active[2 + slot] = True
         velocity = np.array([*stage_weights.rover_rates, *stage_weights.arm_rates], float)
         phase_weights.append(ControlWeights(velocity, task_weights, row_gains))
-        phase_motions.append(PhaseMotion(start_time, motion.duration, target, active))
+        phase_motions.append(PhaseMotion(start_time, motion.duration, target, active, motion.time_scaling))
 
     robust = scenario.controller.singularity_robust
     return ControlPlan(

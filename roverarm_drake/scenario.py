@@ -20,12 +20,15 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, RateSolution, hadamard_ratio
 from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.multibody.config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
 from roverarm_drake.tasks import TASK_TYPES, ExtraTask
 
 #: A task entry of a scenario: one of the tagged task kinds (``!RoverHeading {}``...).
 ExtraTaskConfig = typing.Union[TASK_TYPES]  # noqa: UP007 - yaml_load_typed reads typing.Union
 
 _REQUIRED = {"required": True}
+#: Time scalings of the straight-line motion (``motion.time_scaling``).
+TIME_SCALINGS = ("linear", "quintic")
 
 
 class ScenarioError(ValueError):
@@ -42,11 +45,17 @@ class RobotConfig:
 
 @dataclass
 class MotionConfig:
-    """Eq. 30: straight lines in task space from the start over ``duration`` (s), then hold."""
+    """Eq. 30: straight lines in task space from the start over ``duration`` (s), then hold.
+
+    ``time_scaling`` (optional) is how the motion runs along its line: ``linear``
+    (the paper's constant rate, a step of speed at both ends) or ``quintic``
+    (``10 s^3 - 15 s^4 + 6 s^5``: zero rate and acceleration at both ends).
+    """
 
     duration: float = field(default=math.nan, metadata=_REQUIRED)
     end_effector_target: list[float] = field(default_factory=list, metadata=_REQUIRED)
     extra_task_target: list[float] = field(default_factory=list, metadata=_REQUIRED)
+    time_scaling: str = "linear"
 
 
 @dataclass
@@ -118,6 +127,7 @@ class Scenario:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     limits: LimitsConfig | None = None
     phases: list[PhaseConfig] = field(default_factory=list)
+    multibody: MultibodyConfig = field(default_factory=MultibodyConfig)
 
     @property
     def geometry(self) -> RoverArmGeometry:
@@ -258,6 +268,10 @@ def _validate_stage(
     _positive(motion.duration, f"{prefix}motion.duration")
     _vector(motion.end_effector_target, f"{prefix}motion.end_effector_target", 2)
     _vector(motion.extra_task_target, f"{prefix}motion.extra_task_target", r, why=per_task)
+    if motion.time_scaling not in TIME_SCALINGS:
+        raise ScenarioError(
+            f"{prefix}motion.time_scaling: {motion.time_scaling!r} is not one of {', '.join(TIME_SCALINGS)}"
+        )
     _vector(weights.rover_rates, f"{prefix}weights.rover_rates", 3, nonnegative=True)
     _vector(weights.arm_rates, f"{prefix}weights.arm_rates", n, nonnegative=True, why=per_link)
     _vector([weights.nonholonomic], f"{prefix}weights.nonholonomic", 1, nonnegative=True)
@@ -393,6 +407,10 @@ def validate_scenario(scenario: Scenario) -> None:
     if scenario.limits is not None:
         _validate_limits(scenario.limits, n, scenario.initial_configuration)
     _validate_phases(scenario)
+    try:
+        validate_multibody_config(scenario.multibody)
+    except MultibodyConfigError as error:
+        raise ScenarioError(str(error)) from None
 
     control = scenario.control_weights
     if not np.any(control.velocity) and scenario.controller.singularity_robust is None:

@@ -9,10 +9,12 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Even
 
 from roverarm_drake.plan import PhaseMotion
 from roverarm_drake.systems.events import declare_discrete_update_at
+from roverarm_drake.systems.task_trajectory_source import time_scaling_progress
 
 
 class PhasedTaskSource(LeafSystem):
-    """Straight-line task motions (eq. 30), one per phase, switched by timed events.
+    """Straight-line task motions (eq. 30, with each phase's time scaling), one per phase,
+    switched by timed events.
 
     Phase k starts at ``start_time_k`` from where phase k-1's desired motion
     stands then, and moves its active entries to its targets over its
@@ -52,8 +54,12 @@ class PhasedTaskSource(LeafSystem):
         return self._motions[phase], context.get_discrete_state(self._start_index).CopyToVector()
 
     @staticmethod
-    def _desired(motion: PhaseMotion, start: np.ndarray, time: float) -> np.ndarray:
-        progress = min(max((time - motion.start_time) / motion.duration, 0.0), 1.0)
+    def _progress(motion: PhaseMotion, time: float) -> tuple[float, float]:
+        fraction = min(max((time - motion.start_time) / motion.duration, 0.0), 1.0)
+        return time_scaling_progress(motion.time_scaling, fraction)
+
+    def _desired(self, motion: PhaseMotion, start: np.ndarray, time: float) -> np.ndarray:
+        progress, _ = self._progress(motion, time)
         return np.where(motion.active, start + progress * (motion.target - start), start)
 
     def _calc_desired_task(self, context: Context, output: BasicVector) -> None:
@@ -67,7 +73,8 @@ class PhasedTaskSource(LeafSystem):
         if finished or not motion.start_time <= time <= motion.start_time + motion.duration:
             output.SetZero()
             return
-        output.SetFromVector(np.where(motion.active, (motion.target - start) / motion.duration, 0.0))
+        _, rate = self._progress(motion, time)
+        output.SetFromVector(np.where(motion.active, rate * (motion.target - start) / motion.duration, 0.0))
 
     def _make_switch(self, phase: int):
         def switch(context: Context, discrete_state: DiscreteValues) -> EventStatus:
