@@ -90,6 +90,7 @@ def make_controller(scenario: Scenario) -> ConfigurationController:
         robustness=plan.robustness,
         limits=plan.limits,
         solver=plan.solver,
+        sample_period=plan.sample_period,
     )
 
 

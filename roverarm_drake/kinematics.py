@@ -298,9 +298,12 @@ def ackermann_front_wheels(
         ``(angles, speeds)``: ``[left, right]`` steering angles (rad) and ground
         speeds (m/s) of the wheel centres.
     """
-    offsets = np.array([0.5 * track_width, -0.5 * track_width])
-    forward = rover_length * np.cos(steering_angle) - offsets * np.sin(steering_angle)
-    lateral = np.full(2, rover_length * np.sin(steering_angle))
-    angles = np.arctan2(lateral * np.sign(forward + (forward == 0)), np.abs(forward))
-    speeds = np.sign(forward + (forward == 0)) * np.hypot(forward, lateral) * speed / rover_length
-    return angles, speeds
+    angles, speeds = [], []
+    cos_gamma, sin_gamma = math.cos(steering_angle), math.sin(steering_angle)
+    lateral = rover_length * sin_gamma
+    for offset in (0.5 * track_width, -0.5 * track_width):
+        forward = rover_length * cos_gamma - offset * sin_gamma
+        direction = -1.0 if forward < 0 else 1.0
+        angles.append(math.atan2(lateral * direction, abs(forward)))
+        speeds.append(direction * math.hypot(forward, lateral) * speed / rover_length)
+    return np.array(angles), np.array(speeds)

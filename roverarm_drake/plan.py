@@ -49,6 +49,7 @@ class ControlPlan:
         robustness: singularity-robust damping, or None.
         limits: rover and arm limits.
         solver: ``"dls"`` or ``"qp"``.
+        sample_period: the controller's sample period (s), or None.
     """
 
     tasks: tuple[ExtraTask, ...]
@@ -57,6 +58,7 @@ class ControlPlan:
     robustness: SingularityRobustness | None
     limits: RateLimits
     solver: str
+    sample_period: float | None = None
 
     @property
     def weight_schedule(self) -> list[tuple[float, ControlWeights]]:
@@ -125,4 +127,5 @@ def make_control_plan(scenario: Scenario) -> ControlPlan:
         robustness=None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping),
         limits=_rate_limits(scenario),
         solver=scenario.controller.solver,
+        sample_period=scenario.controller.sample_period,
     )

@@ -80,10 +80,13 @@ class SingularityRobustConfig:
 @dataclass
 class ControllerConfig:
     """How the controller solves: ``solver`` ``dls`` (eq. 25, then scaling into the limits)
-    or ``qp`` (limits as inequalities); optional singularity-robust damping."""
+    or ``qp`` (limits as inequalities); optional singularity-robust damping; optional
+    ``sample_period`` (s) of a digital implementation: the multibody block samples the
+    command at that period, and the controller's memory follows those samples."""
 
     solver: str = "dls"
     singularity_robust: SingularityRobustConfig | None = None
+    sample_period: float | None = None
 
 
 @dataclass
@@ -357,6 +360,8 @@ def _validate_limits(limits: LimitsConfig, n: int, initial_configuration: list[f
 def _validate_controller(config: ControllerConfig) -> None:
     if config.solver not in ("dls", "qp"):
         raise ScenarioError(f"controller.solver: {config.solver!r} is not one of dls, qp")
+    if config.sample_period is not None:
+        _positive(config.sample_period, "controller.sample_period")
     robust = config.singularity_robust
     if robust is not None:
         _positive(robust.threshold, "controller.singularity_robust.threshold")

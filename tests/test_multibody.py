@@ -10,6 +10,7 @@ from pydrake.systems.analysis import Simulator
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.kinematics import ackermann_front_wheels, end_effector_position
 from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.model import ROVER_MODEL
 from roverarm_drake.multibody.plant import PLANT_NAME, make_multibody_plant
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
@@ -78,12 +79,17 @@ def test_plant_block_starts_at_the_initial_configuration(scenario):
 
 
 def test_setpoints_are_ackermann_angles_wheel_speeds_and_integrated_arm_rates(scenario):
+    """The sampled set-points, placed in the plant's desired state, then the arm angles one plant step on."""
     rover = make_multibody_plant(scenario)
-    setpoints, plant = rover.setpoints, rover.plant
-    context = setpoints.CreateDefaultContext()
+    block, plant = rover.diagram, rover.plant
+    context = block.CreateDefaultContext()
     speed, steering, arm_rates = 0.3, 0.4, np.array([1.0, -0.5])
-    setpoints.GetInputPort("command").FixValue(context, [speed, steering, *arm_rates])
-    desired = setpoints.GetOutputPort("desired_state").Eval(context)
+    block.GetInputPort("command").FixValue(context, [speed, steering, *arm_rates])
+    simulator = Simulator(block, context)
+    simulator.AdvanceTo(0.0)  # the sample at t = 0
+    plant_context = plant.GetMyContextFromRoot(context)
+    rover_instance = plant.GetModelInstanceByName(ROVER_MODEL)
+    desired = plant.get_desired_state_input_port(rover_instance).Eval(plant_context)
     names = [plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices()]
     m = len(names)
     q_d = dict(zip(names, desired[:m], strict=True))
@@ -100,12 +106,17 @@ def test_setpoints_are_ackermann_angles_wheel_speeds_and_integrated_arm_rates(sc
         rate = speed * np.sin(steering) / length
         ground_speed = rate * np.hypot(length, centre - offset)
         assert_allclose(v_d[f"front_{side}_drive"] * config.wheel_radius, ground_speed, rtol=1e-12, err_msg=side)
+        assert v_d[f"front_{side}_steering"] == 0.0 and q_d[f"front_{side}_drive"] == 0.0
     assert q_d["front_left_steering"] > steering > q_d["front_right_steering"]  # inner wheel turns more
     assert_allclose([v_d["arm_joint_1"], v_d["arm_joint_2"]], arm_rates, atol=0)
     assert_allclose([q_d["arm_joint_1"], q_d["arm_joint_2"]], scenario.initial_configuration[3:], atol=0)
-    # One step of the plant's period later, the arm set-points have moved by thetadot * time_step.
-    updated = setpoints.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector()
-    assert_allclose(updated, np.asarray(scenario.initial_configuration[3:]) + config.time_step * arm_rates, atol=1e-15)
+    # At t = 3 h the integrator has made its updates at 0, h and 2 h; the one at 0 saw the
+    # set-points from before the first sample (zero), so the arm set-points moved by 2 h thetadot.
+    simulator.AdvanceTo(3 * config.time_step)
+    desired = plant.get_desired_state_input_port(rover_instance).Eval(plant_context)
+    q_d = dict(zip(names, desired[:m], strict=True))
+    expected = np.asarray(scenario.initial_configuration[3:]) + 2 * config.time_step * arm_rates
+    assert_allclose([q_d["arm_joint_1"], q_d["arm_joint_2"]], expected, atol=1e-15)
 
 
 def test_ackermann_straight_ahead_and_reverse():
@@ -248,12 +259,12 @@ def test_one_link_arm_on_the_physical_rover_reaches_its_target():
     assert_allclose(result.final_task, target, atol=2e-3)
 
 
-def test_setpoints_feed_the_command_through_and_the_measurement_does_not(scenario):
+def test_setpoints_sample_the_command_and_the_measurement_reads_the_state(scenario):
     rover = make_multibody_plant(scenario)
     setpoints, measurement = rover.setpoints, rover.measurement
-    assert setpoints.HasDirectFeedthrough(
-        setpoints.GetInputPort("command").get_index(), setpoints.GetOutputPort("desired_state").get_index()
-    )
+    command = setpoints.GetInputPort("command").get_index()
+    for name in ("wheel_setpoints", "arm_rate_setpoints"):  # a sampled servo loop: no feedthrough
+        assert not setpoints.HasDirectFeedthrough(command, setpoints.GetOutputPort(name).get_index()), name
     state = measurement.GetInputPort("multibody_state").get_index()
     assert measurement.HasDirectFeedthrough(state, measurement.GetOutputPort("configuration").get_index())
     poses = measurement.GetInputPort("body_poses").get_index()

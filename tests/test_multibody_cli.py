@@ -41,7 +41,7 @@ def test_multibody_run_writes_the_kinematic_runs_columns(multibody_outputs):
     out = multibody_outputs / "out"
     assert (out / "trajectory.csv").read_text().splitlines()[0] == PAPER_COLUMNS
     columns = read_trajectory_csv(out / "trajectory.csv")
-    np.testing.assert_allclose(columns["t"], np.arange(51) * 0.01, atol=1e-12)
+    np.testing.assert_allclose(columns["t"], np.arange(26) * 0.02, atol=1e-12)  # log_period 0.02 s
     summary = json.loads((out / "summary.json").read_text())
     assert summary["plant"] == "multibody" and summary["success"]
     assert summary["multibody"]["time_step"] == 0.001

@@ -17,7 +17,13 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import RpyFloatingJoint
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ZeroOrderHold
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    DiscreteTimeIntegrator,
+    MatrixGain,
+    Multiplexer,
+)
 
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, RoverArmGeometry
 from roverarm_drake.multibody.config import MultibodyConfig, MultibodyConfigError
@@ -125,28 +131,36 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     _set_initial_configuration(plant, geometry, q0, config.wheel_radius)
 
     rover = plant.GetModelInstanceByName(ROVER_MODEL)
+    # The low-level controller samples its command once per plant step, or at the controller's
+    # sample period when the scenario sets one (a digital servo loop). Between samples only C++
+    # runs: the arm angle set-points integrate the held rates at the plant's step, and a 0/1
+    # matrix places every set-point in the plant's desired-state order.
+    slots = _actuator_slots(plant, geometry)
+    n = geometry.num_links
+    sample_period = scenario.controller.sample_period or config.time_step
     setpoints = builder.AddNamedSystem(
         "wheel_and_arm_setpoints",
-        WheelAndArmSetpoints(
-            geometry,
-            _actuator_slots(plant, geometry),
-            config.track_width,
-            config.wheel_radius,
-            config.time_step,
-            q0[NUM_ROVER_COORDINATES:],
-        ),
+        WheelAndArmSetpoints(geometry, config.track_width, config.wheel_radius, sample_period),
     )
+    arm_integral = builder.AddNamedSystem("arm_rate_integrator", DiscreteTimeIntegrator(n, config.time_step))
+    initial_arm = builder.AddNamedSystem("initial_arm_angles", ConstantVectorSource(q0[NUM_ROVER_COORDINATES:]))
+    arm_angles = builder.AddNamedSystem("arm_angle_setpoints", Adder(2, n))
+    stacked = builder.AddNamedSystem("setpoints", Multiplexer([4, n, n]))
+    placement = builder.AddNamedSystem("desired_state_order", MatrixGain(slots.desired_state_matrix()))
+    builder.Connect(setpoints.GetOutputPort("arm_rate_setpoints"), arm_integral.get_input_port())
+    builder.Connect(initial_arm.get_output_port(), arm_angles.get_input_port(0))
+    builder.Connect(arm_integral.get_output_port(), arm_angles.get_input_port(1))
+    builder.Connect(setpoints.GetOutputPort("wheel_setpoints"), stacked.get_input_port(0))
+    builder.Connect(setpoints.GetOutputPort("arm_rate_setpoints"), stacked.get_input_port(1))
+    builder.Connect(arm_angles.get_output_port(), stacked.get_input_port(2))
+    builder.Connect(stacked.get_output_port(0), placement.get_input_port())
+    builder.Connect(placement.get_output_port(), plant.get_desired_state_input_port(rover))
     measurement = builder.AddNamedSystem(
         "rover_arm_measurement", RoverArmMeasurement(geometry, _state_layout(plant, geometry), config.tip_over_angle)
     )
-    builder.Connect(setpoints.GetOutputPort("desired_state"), plant.get_desired_state_input_port(rover))
     builder.Connect(plant.get_state_output_port(), measurement.GetInputPort("multibody_state"))
     builder.Connect(plant.get_body_poses_output_port(), measurement.GetInputPort("body_poses"))
-    # The low-level controller samples its command once per plant step (a digital servo loop): the
-    # set-points then need no second evaluation of the controller within a step.
-    hold = builder.AddNamedSystem("command_sample_and_hold", ZeroOrderHold(config.time_step, 2 + geometry.num_links))
-    builder.Connect(hold.get_output_port(), setpoints.GetInputPort("command"))
-    builder.ExportInput(hold.get_input_port(), "command")
+    builder.ExportInput(setpoints.GetInputPort("command"), "command")
     for name in ("configuration", "end_effector_position", "rear_axle_lateral_speed", *EXTRA_OUTPUTS):
         builder.ExportOutput(measurement.GetOutputPort(name), name)
     builder.ExportOutput(plant.get_state_output_port(), "multibody_state")

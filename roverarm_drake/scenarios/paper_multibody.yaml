@@ -4,8 +4,9 @@
 # rover cannot jump to full speed at t = 0, so the straight lines run with a
 # quintic time scaling (zero rate and acceleration at both ends) over 2 s
 # instead of 1 s at constant rate; the drift correction K is 5/s instead of
-# 0.1/s, to take up what wheels, contact and servo loops add. It also runs
-# with the kinematic plant.
+# 0.1/s, to take up what wheels, contact and servo loops add. The controller
+# is sampled at 100 Hz (the plant steps at 1 kHz) and the run logged at 50 Hz.
+# It also runs with the kinematic plant.
 robot:
   rover_length: 0.20            # l, rear-axle midpoint R to front-axle midpoint P (m)
   link_lengths: [0.10, 0.10]    # l_1, l_2 (m)
@@ -29,8 +30,10 @@ simulator_config:                # used by the kinematic plant; the multibody pl
   max_step_size: 0.01
   accuracy: 1.0e-6
   use_error_control: true
+controller:
+  sample_period: 0.01            # s: the multibody block samples the command at 100 Hz
 simulation_duration: 3.0         # tau + 1 s
-log_period: 0.01
+log_period: 0.02
 multibody:                       # every key optional; these are the defaults
   time_step: 0.001               # s, MultibodyPlant discrete step
   discrete_contact_approximation: sap   # sap | lagged | similar (tamsi ignores PD gains)

@@ -56,6 +56,10 @@ class ConfigurationController(LeafSystem):
     With ``solver="qp"`` the same weighted problem is solved with the limits as
     inequalities (:mod:`roverarm_drake.control_qp`).
 
+    With ``sample_period`` the discrete memory updates at that period (the rate at
+    which a digital implementation samples the command, as the multibody block
+    does) instead of once per integrator step.
+
     ``W_v``, ``W_t`` and ``K`` are numeric parameters of the context, one set
     per phase: change them on a live context between ``AdvanceTo`` calls with
     :meth:`set_weights`. Phases start at the times of ``weight_schedule``; a
@@ -93,6 +97,7 @@ class ConfigurationController(LeafSystem):
         solver: str = "dls",
         speed_deadband: float = 1e-9,
         singular_tolerance: float = 1e-6,
+        sample_period: float | None = None,
     ) -> None:
         super().__init__()
         if solver not in SOLVERS:
@@ -121,7 +126,15 @@ class ConfigurationController(LeafSystem):
         # [last steering angle, driving direction]: read together on the hot path.
         self._memory_index = self.DeclareDiscreteState(np.array([0.0, 1.0]))
         self._phase_index = self.DeclareDiscreteState(1)
-        self.DeclarePerStepDiscreteUpdateEvent(self._remember_steering_and_direction)
+        if sample_period is None:
+            self.DeclarePerStepDiscreteUpdateEvent(self._remember_steering_and_direction)
+        elif not sample_period > 0:
+            raise ValueError(f"controller.sample_period must be > 0 s, got {sample_period}")
+        else:
+            # A sampled (digital) implementation: the memory follows the command samples, and the
+            # controller is not solved at plant steps between them just to refresh it.
+            self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0, self._remember_steering_and_direction)
+        self._sample_period = sample_period
         for phase, time in enumerate(start_times, start=1):
             declare_discrete_update_at(self, time, self._make_phase_switch(phase))
 
@@ -130,17 +143,17 @@ class ConfigurationController(LeafSystem):
             self._desired_task_port.ticket(),
             self._desired_task_rate_port.ticket(),
         }
-        # The active phase's weights change only with the parameters or the phase: cached apart.
+        # The weights of every phase change only with the parameters: cached apart (a discrete
+        # update of the diagram would invalidate anything that depends on the phase index too).
         self._weights_cache = self.DeclareCacheEntry(
-            "weights of the active phase",
-            ValueProducer(allocate=Value[object]().Clone, calc=self._calc_active_weights),
-            prerequisites_of_calc={self.all_parameters_ticket(), self.discrete_state_ticket(self._phase_index)},
+            "weights of every phase",
+            ValueProducer(allocate=Value[object]().Clone, calc=self._calc_phase_weights),
+            prerequisites_of_calc={self.all_parameters_ticket()},
         )
         self._solved_cache = self.DeclareCacheEntry(
             "rates of eq. 25 and the limited command",
             ValueProducer(allocate=Value[object]().Clone, calc=self._calc_solved),
-            prerequisites_of_calc=inputs
-            | {self._weights_cache.ticket(), self.discrete_state_ticket(self._memory_index)},
+            prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
         )
         solved = {self._solved_cache.ticket()}
 
@@ -183,6 +196,11 @@ class ConfigurationController(LeafSystem):
     def limits(self) -> RateLimits:
         """The rover and arm limits."""
         return self._limits
+
+    @property
+    def sample_period(self) -> float | None:
+        """The period of the memory update (s), or None for once per integrator step."""
+        return self._sample_period
 
     @property
     def solver(self) -> str:
@@ -245,14 +263,14 @@ class ConfigurationController(LeafSystem):
     def _solved(self, context: Context) -> _Solved:
         return self._solved_cache.Eval(context)
 
-    def _calc_active_weights(self, context: Context, value) -> None:
-        value.set_value(self.weights(context))
+    def _calc_phase_weights(self, context: Context, value) -> None:
+        value.set_value(tuple(self.weights(context, phase) for phase in range(self.num_phases)))
 
     def _calc_solved(self, context: Context, value) -> None:
         q = self._configuration_port.Eval(context)
         desired = self._desired_task_port.Eval(context)
         desired_rate = self._desired_task_rate_port.Eval(context)
-        weights = self._weights_cache.Eval(context)
+        weights = self._weights_cache.Eval(context)[self._active_phase(context)]
         previous_steering, direction = context.get_discrete_state(self._memory_index).value().tolist()
         if self._solver == "qp":
             solution, direction = solve_limited_rates(

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from roverarm_drake.kinematics import RoverArmGeometry
 
@@ -70,7 +70,8 @@ class RoverArmMeasurement(LeafSystem):
         self._geometry = geometry
         self._layout = layout
         self._tip_over_angle = float(tip_over_angle)
-        self._p_PR = np.array([-geometry.rover_length, 0.0, 0.0])
+        self._rover_length = geometry.rover_length
+        self._arm_slots = np.array(layout.arm_position_starts)
         self._state_port = self.DeclareVectorInputPort("multibody_state", 2 * layout.num_positions)
         self._poses_port = self.DeclareAbstractInputPort("body_poses", Value[list[RigidTransform]]([]))
         state = {self._state_port.ticket()}
@@ -83,17 +84,24 @@ class RoverArmMeasurement(LeafSystem):
             self._calc_end_effector_position,
             prerequisites_of_calc={self._poses_port.ticket()},
         )
+        # Both speeds come from one rotation of the chassis velocity: cached once per state.
+        self._rear_axle_cache = self.DeclareCacheEntry(
+            "rear-axle velocity in the chassis axes",
+            ValueProducer(allocate=Value[object]().Clone, calc=self._calc_rear_axle_velocity),
+            prerequisites_of_calc=state,
+        )
+        rear_axle = {self._rear_axle_cache.ticket()}
         self.DeclareVectorOutputPort(
             "rear_axle_lateral_speed",
             1,
-            lambda context, out: out.SetAtIndex(0, self._rear_axle_velocity(context)[1]),
-            prerequisites_of_calc=state,
+            lambda context, out: out.SetAtIndex(0, self._rear_axle_cache.Eval(context)[1]),
+            prerequisites_of_calc=rear_axle,
         )
         self.DeclareVectorOutputPort(
             "rear_axle_forward_speed",
             1,
-            lambda context, out: out.SetAtIndex(0, self._rear_axle_velocity(context)[0]),
-            prerequisites_of_calc=state,
+            lambda context, out: out.SetAtIndex(0, self._rear_axle_cache.Eval(context)[0]),
+            prerequisites_of_calc=rear_axle,
         )
         self.DeclareVectorOutputPort(
             "chassis_tilt", 2, lambda context, out: out.SetFromVector(self._floating(context)[0][:2]), state
@@ -119,17 +127,20 @@ class RoverArmMeasurement(LeafSystem):
                 f"{np.degrees(np.max(tilt)):.1f} deg exceeds multibody.tip_over_angle "
                 f"({np.degrees(self._tip_over_angle):.1f} deg)"
             )
-        arm = x[list(self._layout.arm_position_starts)]
+        arm = x[self._arm_slots]
         output.SetFromVector(np.concatenate([p_WP[:2], [rpy[2]], arm]))
 
     def _calc_end_effector_position(self, context: Context, output: BasicVector) -> None:
         X_WL = self._poses_port.Eval(context)[self._layout.end_effector_body]
         output.SetFromVector((X_WL @ np.asarray(self._layout.p_LE))[:2])
 
-    def _rear_axle_velocity(self, context: Context) -> np.ndarray:
+    def _calc_rear_axle_velocity(self, context: Context, value) -> None:
         """``[forward, lateral]`` speed of R along the chassis axes (m/s)."""
         rpy, _, velocity = self._floating(context)
         R_WC = RollPitchYaw(rpy).ToRotationMatrix().matrix()
         w_WC, v_WP = velocity[:3], velocity[3:]
-        v_WR = v_WP + np.cross(w_WC, R_WC @ self._p_PR)
-        return np.array([R_WC[:, 0] @ v_WR, R_WC[:, 1] @ v_WR])
+        # v_WR = v_WP + w_WC x p_PR with p_PR = -l Cx: along Cx the cross term vanishes, and
+        # along Cy it is -l (w_WC . Cz) (no numpy.cross: it costs more than all the rest here).
+        forward = float(R_WC[:, 0] @ v_WP)
+        lateral = float(R_WC[:, 1] @ v_WP) - self._rover_length * float(w_WC @ R_WC[:, 2])
+        value.set_value(np.array([forward, lateral]))
