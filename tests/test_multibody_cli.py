@@ -48,6 +48,31 @@ def test_multibody_run_writes_the_kinematic_runs_columns(multibody_outputs):
     assert "name=multibody_rover_arm_plant" in (out / "diagram.dot").read_text()
 
 
+def _headless_screenshot(chromium: str, page: Path, screenshot: Path, attempts: int = 3):
+    """Headless Chromium's screenshot of ``page``. Now and then a headless start hangs (seen here about
+    once in ten full runs, never twice in a row): each attempt gets a fresh profile and 60 s."""
+
+    def attempt() -> subprocess.CompletedProcess:
+        with tempfile.TemporaryDirectory() as profile:
+            return subprocess.run(
+                [
+                    chromium, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+                    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                    "--disable-dev-shm-usage", "--no-first-run", f"--user-data-dir={profile}",
+                    "--window-size=800,600", "--virtual-time-budget=5000", f"--screenshot={screenshot}",
+                    page.as_uri(),
+                ],
+                capture_output=True, text=True, timeout=60,
+            )  # fmt: skip
+
+    for _ in range(attempts - 1):
+        try:
+            return attempt()
+        except subprocess.TimeoutExpired:
+            continue
+    return attempt()
+
+
 def test_html_animation_is_self_contained_and_renders_in_headless_chromium(multibody_outputs):
     html = (multibody_outputs / "animation.html").read_text()
     assert "<html" in html.lower() and len(html) > 100_000  # the scene and the recording are embedded
@@ -58,17 +83,7 @@ def test_html_animation_is_self_contained_and_renders_in_headless_chromium(multi
     if chromium is None:
         pytest.skip("Debian's chromium is not installed (.ci/run installs it)")
     screenshot = multibody_outputs / "screenshot.png"
-    with tempfile.TemporaryDirectory() as profile:
-        completed = subprocess.run(
-            [
-                chromium, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--no-first-run", f"--user-data-dir={profile}", "--window-size=800,600",
-                "--virtual-time-budget=5000", f"--screenshot={screenshot}",
-                (multibody_outputs / "animation.html").as_uri(),
-            ],
-            capture_output=True, text=True, timeout=180,
-        )  # fmt: skip
+    completed = _headless_screenshot(chromium, multibody_outputs / "animation.html", screenshot)
     assert completed.returncode == 0 and screenshot.exists(), completed.stderr[-2000:]
     from matplotlib.image import imread
 
