@@ -49,8 +49,8 @@ def test_multibody_run_writes_the_kinematic_runs_columns(multibody_outputs):
 
 
 def _headless_screenshot(chromium: str, page: Path, screenshot: Path, attempts: int = 3):
-    """Headless Chromium's screenshot of ``page``. Now and then a headless start hangs (seen here about
-    once in ten full runs, never twice in a row): each attempt gets a fresh profile and 60 s."""
+    """Headless Chromium's screenshot of ``page``. Now and then a headless start hangs (seen here
+    twice in six full runs): each attempt gets a fresh profile and 60 s."""
 
     def attempt() -> subprocess.CompletedProcess:
         with tempfile.TemporaryDirectory() as profile:
