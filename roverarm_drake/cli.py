@@ -1,4 +1,4 @@
-"""The ``roverarm-drake`` command line: ``simulate`` and ``diagrams``.
+"""The ``roverarm-drake`` command line: ``simulate``, ``diagrams`` and ``bench``.
 
 Exit status: 0 on success, 1 when a simulation stopped early (its outputs are
 still written, the reason is in ``summary.json``), 2 on bad input (one line
@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from roverarm_drake.bench import BenchSettings, run_benchmark
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.graphs import export_diagram_graph, graphviz_available
 from roverarm_drake.results import summarize, write_diagnostics_csv, write_summary_json, write_trajectory_csv
@@ -96,6 +97,18 @@ def _command_diagrams(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _command_bench(arguments: argparse.Namespace) -> int:
+    folder = _output_folder(arguments.out)
+    settings = BenchSettings.quick_settings() if arguments.quick else BenchSettings()
+    # Local import: the report draws with matplotlib.
+    from roverarm_drake.bench_report import JSON_NAME, PLOT_NAME, write_report
+
+    data = run_benchmark(settings, progress=lambda message: print(message, file=sys.stderr, flush=True))
+    print(write_report(data, folder))
+    print(f"wrote {folder / JSON_NAME} and {folder / PLOT_NAME}")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     """The argument parser of ``roverarm-drake``."""
     parser = argparse.ArgumentParser(
@@ -114,6 +127,10 @@ def make_parser() -> argparse.ArgumentParser:
     graphs = commands.add_parser("diagrams", help="write the block diagrams' graphs (.dot, and .svg with Graphviz)")
     graphs.add_argument("--out", default="diagrams", help="output folder (default: diagrams)")
     graphs.set_defaults(run=_command_diagrams)
+    bench = commands.add_parser("bench", help="measure the controller, the diagram and simulations; write bench.json")
+    bench.add_argument("--out", required=True, help="output folder (created if missing)")
+    bench.add_argument("--quick", action="store_true", help="few repeats and a tiny sweep (for tests, not numbers)")
+    bench.set_defaults(run=_command_bench)
     return parser
 
 

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position
+from roverarm_drake import sweep
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import ScenarioError, parse_scenario
 from roverarm_drake.simulation import simulate
@@ -84,44 +83,29 @@ def test_bad_limits_and_phases_get_one_line_naming_the_field(text, old, new, fie
     assert "\n" not in str(error.value)
 
 
-TEMPLATE = """
-robot: {{rover_length: {rover_length}, link_lengths: {links}}}
-initial_configuration: {q0}
-extra_tasks: {tasks}
-motion: {{duration: 1.0, end_effector_target: {ee_target}, extra_task_target: {task_target}}}
-weights: {{rover_rates: [0, 0, 0], arm_rates: {zeros}, nonholonomic: 1, end_effector: [1, 1], extra_tasks: {ones}}}
-feedback_gains: {gains}
-simulator_config: {{integration_scheme: runge_kutta3, max_step_size: 0.01, accuracy: 1.0e-6, use_error_control: true}}
-simulation_duration: 3.0
-log_period: 0.05
-"""
-
-
 @st.composite
 def reaching_scenarios(draw):
-    """A random rover-arm (1 to 3 links) reaching a random nearby target, W_v = 0, square J."""
-    n = draw(st.integers(1, 3))
-    links = [draw(st.floats(0.05, 0.2)) for _ in range(n)]
-    rover_length = draw(st.floats(0.1, 0.4))
-    angle = st.floats(-2.5, 2.5)
-    q0 = [draw(st.floats(-1, 1)), draw(st.floats(-1, 1)), draw(angle), *[draw(angle) for _ in range(n)]]
-    geometry = RoverArmGeometry(rover_length, tuple(links))
-    tasks = ["!RoverHeading {}"] + [f"!ElbowAngle {{joint: {k}}}" for k in range(2, n + 1)]
-    heading_target = q0[2] + draw(st.floats(-0.5, 0.5))
-    elbow_targets = [np.pi - q0[2 + k] + draw(st.floats(-0.3, 0.3)) for k in range(2, n + 1)]
-    offset = np.array([draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3))])
-    ee_target = (end_effector_position(np.array(q0), geometry) + offset).tolist()
-    return TEMPLATE.format(
+    """A random rover-arm (1 to 3 links) reaching a random nearby target, W_v = 0, square J.
+
+    The same fields and ranges as :func:`roverarm_drake.sweep.random_reaching_task`, drawn by hypothesis.
+    """
+    n = draw(st.integers(1, sweep.MAX_LINKS))
+    links = tuple(draw(st.floats(*sweep.LINK_LENGTH_RANGE)) for _ in range(n))
+    rover_length = draw(st.floats(*sweep.ROVER_LENGTH_RANGE))
+    position, angle = st.floats(*sweep.POSITION_RANGE), st.floats(*sweep.ANGLE_RANGE)
+    q0 = (draw(position), draw(position), draw(angle), *(draw(angle) for _ in range(n)))
+    task = sweep.ReachingTask(
         rover_length=rover_length,
-        links=links,
-        q0=q0,
-        tasks="[" + ", ".join(tasks) + "]",
-        ee_target=ee_target,
-        task_target=[heading_target, *elbow_targets],
-        zeros=[0] * n,
-        ones=[1] * n,
-        gains=[0, 1, 1, *([1] * n)],
+        link_lengths=links,
+        initial_configuration=q0,
+        heading_offset=draw(st.floats(*sweep.HEADING_OFFSET_RANGE)),
+        elbow_offsets=tuple(draw(st.floats(*sweep.ELBOW_OFFSET_RANGE)) for _ in range(n - 1)),
+        end_effector_offset=(
+            draw(st.floats(*sweep.END_EFFECTOR_OFFSET_RANGE)),
+            draw(st.floats(*sweep.END_EFFECTOR_OFFSET_RANGE)),
+        ),
     )
+    return sweep.reaching_scenario_yaml(task)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])

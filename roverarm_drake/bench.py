@@ -1,0 +1,423 @@
+"""The benchmark behind ``roverarm-drake bench``: measuring, nothing else.
+
+Every figure is the median of repeated runs with their min and max, and all
+figures of one :func:`run_benchmark` come from the same process, so their
+ratios hold on a noisy machine. Port and derivative evaluations are timed on
+a live context whose input or state changes through the proper API before
+each call (cycling between two values), so the cache is invalidated and a
+cache hit is never what is timed; the cached evaluation is measured too, to
+show the difference. Reporting (table, targets, plot, JSON) is in
+:mod:`roverarm_drake.bench_report`.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import platform
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.solvers import MathematicalProgram, Solve
+
+from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
+from roverarm_drake.control import ConfigurationControlLaw, ControlWeights
+from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.plain_loop import PlainClosedLoop
+from roverarm_drake.results import summarize
+from roverarm_drake.scenario import Scenario, builtin_scenario_names, load_scenario
+from roverarm_drake.simulation import simulate
+from roverarm_drake.sweep import default_workers, random_reaching_scenarios, run_sweep
+from roverarm_drake.systems.configuration_controller import ConfigurationController
+from roverarm_drake.tasks import ElbowAngle, RoverHeading
+from roverarm_drake.timing import Candidate, Figure, time_call, time_candidates
+
+#: Arm sizes of the controller-step figures.
+LINK_COUNTS = (2, 3, 5, 7, 10, 20)
+#: The kinematic paper scenarios run to their 3 s.
+PAPER_SCENARIOS = ("paper", "paper_euler")
+#: Time of the closed-loop derivative evaluation (s): inside the paper's motion.
+DERIVATIVE_TIME = 0.5
+#: The derivative of the diagram and of the plain function must agree to this.
+DERIVATIVE_TOLERANCE = 1e-12
+#: Rate bounds of the bounded QP are this many times the solution's largest rate, plus 1: never active.
+QP_BOUND_FACTOR = 10.0
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """How long and how often to measure.
+
+    Attributes:
+        link_counts: arm sizes n of the controller-step figures.
+        repeats: repeats of each per-call figure.
+        batch_seconds: length of one repeat of a per-call figure (s).
+        simulation_repeats: runs of each kinematic paper scenario.
+        multibody_repeats: runs of the multibody paper scenario.
+        sweep_count: random reaching tasks in the sweep.
+        sweep_duration: simulated time of each (s).
+        sweep_repeats: runs of the sweep, serial and parallel alternately.
+        sweep_seed: seed of the reaching tasks.
+        workers: processes of the parallel sweep.
+        quick: the few-repeats, tiny-sweep setting of the test.
+    """
+
+    link_counts: tuple[int, ...] = LINK_COUNTS
+    repeats: int = 15
+    batch_seconds: float = 0.02
+    simulation_repeats: int = 5
+    multibody_repeats: int = 3
+    sweep_count: int = 100
+    sweep_duration: float = 3.0
+    sweep_repeats: int = 3
+    sweep_seed: int = 0
+    workers: int = field(default_factory=default_workers)
+    quick: bool = False
+
+    @classmethod
+    def quick_settings(cls) -> BenchSettings:
+        """Few repeats and a tiny sweep: for the test, not for numbers."""
+        return cls(
+            repeats=3,
+            batch_seconds=0.002,
+            simulation_repeats=1,
+            multibody_repeats=1,
+            sweep_count=4,
+            sweep_duration=1.0,
+            sweep_repeats=1,
+            quick=True,
+        )
+
+
+def machine_info() -> dict[str, object]:
+    """CPU count and model, platform, Python, Drake and numpy versions, the measured package's path."""
+    model = platform.processor() or "unknown"
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        names = [
+            line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines() if line.startswith("model name")
+        ]
+        model = names[0] if names else model
+    return {
+        "cpu_count": os.cpu_count(),
+        "cpu_model": model,
+        "platform": platform.platform(),
+        "python": sys.version.split()[0],
+        "drake": importlib.metadata.version("drake"),
+        "numpy": np.__version__,
+        "package": str(Path(__file__).resolve().parent),
+        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+
+
+@dataclass(frozen=True)
+class ControllerCase:
+    """A square controller for n links and two inputs to alternate between.
+
+    Attributes:
+        law: the control law (tasks: heading and elbow angles 2..n).
+        weights: ``W_v = 0``, ``W_t = I``, ``K = diag(0, 1, ..)``.
+        configurations: two non-singular configurations.
+        desired_task: ``X_d``, size n + 2.
+        desired_task_rate: ``Xdot_d``, size n + 2.
+    """
+
+    law: ConfigurationControlLaw
+    weights: ControlWeights
+    configurations: tuple[np.ndarray, np.ndarray]
+    desired_task: np.ndarray
+    desired_task_rate: np.ndarray
+
+    def make_controller(self) -> ConfigurationController:
+        """The ConfigurationController of this case."""
+        return ConfigurationController(self.law.geometry, self.law.tasks, self.weights)
+
+
+def controller_case(num_links: int) -> ControllerCase:
+    """The controller step for ``num_links`` links with a square ``J``, far from singularities.
+
+    The arm (20 cm rover, 10 cm links) points forward in a zigzag, so the tip's
+    vehicle-frame x (``det J`` up to scale) stays well away from zero.
+    """
+    n = num_links
+    geometry = RoverArmGeometry(0.2, (0.1,) * n)
+    law = ConfigurationControlLaw(geometry, [RoverHeading()] + [ElbowAngle(k) for k in range(2, n + 1)])
+    weights = ControlWeights(np.zeros(n + 3), np.ones(n + 3), np.array([0.0, 1.0, 1.0, *([1.0] * n)]))
+    zigzag = 0.4 * (-1.0) ** np.arange(n)
+    first = np.array([0.3, 0.15, 0.1, *zigzag])
+    second = first + 1e-3 * np.arange(1, n + 4)
+    desired_task = law.task_vector(first) + 0.01
+    desired_task_rate = np.linspace(0.05, 0.15, n + 2)
+    return ControllerCase(law, weights, (first, second), desired_task, desired_task_rate)
+
+
+def _qp_step(case: ControllerCase, q: np.ndarray, bounds: np.ndarray | None) -> tuple[np.ndarray, str]:
+    """The step as the QP a user would otherwise write: a fresh MathematicalProgram, Drake's default solver.
+
+    ``min |J qdot - rhs|^2_{W_t}`` (``J`` square and non-singular: no regularisation
+    needed), with ``|qdot_i| <= bounds_i`` as a bounding box when ``bounds`` is given.
+    """
+    system = case.law.active_system(q, case.desired_task, case.desired_task_rate, case.weights)
+    program = MathematicalProgram()
+    rates = program.NewContinuousVariables(system.jacobian.shape[1], "qdot")
+    scale = np.sqrt(system.task_weights)
+    program.Add2NormSquaredCost(scale[:, np.newaxis] * system.jacobian, scale * system.rhs, rates)
+    if bounds is not None:
+        program.AddBoundingBoxConstraint(-bounds, bounds, rates)
+    result = Solve(program)
+    if not result.is_success():
+        raise RuntimeError(f"the benchmark QP failed: {result.get_solution_result()}")
+    return result.GetSolution(rates), result.get_solver_id().name()
+
+
+def measure_controller_step(num_links: int, settings: BenchSettings) -> dict[str, object]:
+    """Pure solve, command-port evaluation and both QPs of one step, for ``num_links`` links (us per call).
+
+    Raises:
+        RuntimeError: the port does not change with its input (a cache hit would be timed),
+            or a QP disagrees with eq. 25.
+    """
+    case = controller_case(num_links)
+    law, weights = case.law, case.weights
+    pure = [law.solve(q, case.desired_task, case.desired_task_rate, weights) for q in case.configurations]
+    if min(s.singularity_measure for s in pure) < 1e-3:
+        raise RuntimeError(f"the n = {num_links} benchmark configuration is too close to a singularity")
+
+    controller = case.make_controller()
+    context = controller.CreateDefaultContext()
+    fixed = controller.GetInputPort("configuration").FixValue(context, case.configurations[0])
+    controller.GetInputPort("desired_task").FixValue(context, case.desired_task)
+    controller.GetInputPort("desired_task_rate").FixValue(context, case.desired_task_rate)
+    command = controller.GetOutputPort("command")
+
+    def set_configuration(q: np.ndarray) -> None:
+        # GetMutableData notifies the dependents of the input: the cached solve is invalidated.
+        fixed.GetMutableData().get_mutable_value().SetFromVector(q)
+
+    def evaluate_port(q: np.ndarray) -> None:
+        set_configuration(q)
+        command.Eval(context)
+
+    commands = []
+    for q in case.configurations:
+        evaluate_port(q)
+        commands.append(command.Eval(context).copy())
+    if np.array_equal(commands[0], commands[1]):
+        raise RuntimeError("the command port did not change with its input: the timing would be a cache hit")
+
+    bounds = QP_BOUND_FACTOR * np.max(np.abs([s.configuration_rate for s in pure]), axis=0) + 1.0
+    solvers, qp_errors = {}, {}
+    for label, box in (("qp_unconstrained", None), ("qp_bounded", bounds)):
+        solutions = [_qp_step(case, q, box) for q in case.configurations]
+        solvers[label] = solutions[0][1]
+        qp_errors[label] = max(
+            float(np.max(np.abs(rates - s.configuration_rate))) for (rates, _), s in zip(solutions, pure, strict=True)
+        )
+    if max(qp_errors.values()) > 1e-6:
+        raise RuntimeError(f"the QP does not reproduce eq. 25 for n = {num_links}: {qp_errors}")
+
+    configurations = case.configurations
+    figures = time_candidates(
+        {
+            "pure_solve": Candidate(
+                lambda q: law.solve(q, case.desired_task, case.desired_task_rate, weights), configurations
+            ),
+            "port_evaluation": Candidate(evaluate_port, configurations),
+            "input_update_only": Candidate(set_configuration, configurations),
+            "port_evaluation_cached": Candidate(lambda _: command.Eval(context), configurations[:1]),
+            "qp_unconstrained": Candidate(lambda q: _qp_step(case, q, None), configurations),
+            "qp_bounded": Candidate(lambda q: _qp_step(case, q, bounds), configurations),
+        },
+        repeats=settings.repeats,
+        batch_seconds=settings.batch_seconds,
+    )
+    return {
+        "num_links": num_links,
+        "figures": figures,
+        "qp_solvers": solvers,
+        "qp_max_abs_rate_difference": qp_errors,
+        "singularity_measure": min(s.singularity_measure for s in pure),
+    }
+
+
+def measure_closed_loop(settings: BenchSettings) -> dict[str, object]:
+    """One closed-loop derivative evaluation of the kinematic paper diagram against the plain numpy function.
+
+    The diagram's figure is ``SetContinuousState`` (alternating between two
+    states, which invalidates every cache downstream) then ``EvalTimeDerivatives``
+    on the root context at t = :data:`DERIVATIVE_TIME`, with the other state at its default.
+
+    Raises:
+        RuntimeError: the two disagree by more than :data:`DERIVATIVE_TOLERANCE`.
+    """
+    scenario = load_scenario("paper")
+    diagram = make_kinematic_diagram(scenario).diagram
+    context = diagram.CreateDefaultContext()
+    context.SetTime(DERIVATIVE_TIME)
+    plain = PlainClosedLoop(scenario)
+    first = np.asarray(scenario.initial_configuration, float)
+    states = (first, first + np.array([0.01, -0.02, 0.05, 0.03, -0.04]))
+
+    def evaluate_diagram(x: np.ndarray) -> object:
+        context.SetContinuousState(x)
+        return diagram.EvalTimeDerivatives(context)
+
+    difference = 0.0
+    derivatives = []
+    for x in states:
+        derivative = evaluate_diagram(x).CopyToVector()
+        derivatives.append(derivative)
+        difference = max(difference, float(np.max(np.abs(derivative - plain.time_derivatives(DERIVATIVE_TIME, x)))))
+    if difference > DERIVATIVE_TOLERANCE or np.array_equal(*derivatives):
+        raise RuntimeError(f"diagram and plain derivatives differ by {difference:.3g} (or do not change with x)")
+
+    figures = time_candidates(
+        {
+            "diagram": Candidate(evaluate_diagram, states),
+            "plain": Candidate(lambda x: plain.time_derivatives(DERIVATIVE_TIME, x), states),
+            "state_update_only": Candidate(context.SetContinuousState, states),
+            "diagram_cached": Candidate(lambda _: diagram.EvalTimeDerivatives(context), states[:1]),
+        },
+        repeats=settings.repeats,
+        batch_seconds=settings.batch_seconds,
+    )
+    return {"time": DERIVATIVE_TIME, "figures": figures, "max_abs_difference": difference}
+
+
+def _simulation_figures(
+    name: str, repeats: int, plant: str = "kinematic", make_diagram: Callable[[Scenario], RoverArmDiagram] | None = None
+) -> dict[str, object]:
+    """Wall time (of ``AdvanceTo``), real-time factor, steps and derivative evaluations of full runs."""
+    scenario = load_scenario(name)
+    results = [simulate(scenario, name=name, plant=plant, make_diagram=make_diagram) for _ in range(repeats)]
+    last = results[-1]
+    config = scenario.simulator_config
+    scheme = config.integration_scheme + (
+        f" (error control, accuracy {config.accuracy:g})"
+        if config.use_error_control
+        else f" (fixed {config.max_step_size:g} s)"
+    )
+    return {
+        "scenario": name,
+        "plant": plant,
+        "integrator": scheme,
+        "success": all(r.success for r in results),
+        "failure_reason": last.failure_reason,
+        "simulated_time": last.final_time,
+        "wall_time": Figure.from_samples([r.wall_time for r in results], "s"),
+        "real_time_factor": Figure.from_samples([r.real_time_factor for r in results], "x"),
+        "num_steps": last.num_steps,
+        "num_derivative_evaluations": last.num_derivative_evaluations,
+        "summary_multibody": summarize(last).get("multibody"),
+    }
+
+
+def measure_paper_simulations(settings: BenchSettings) -> list[dict[str, object]]:
+    """The kinematic paper scenario to 3 s, with RK3 at 1e-6 and with the paper's Euler at 0.01 s."""
+    return [_simulation_figures(name, settings.simulation_repeats) for name in PAPER_SCENARIOS]
+
+
+def measure_multibody(
+    settings: BenchSettings, plants: dict[str, Callable[[Scenario], RoverArmDiagram]] | None = None
+) -> dict[str, object]:
+    """Real-time factor of the multibody paper scenario's full run, or why it is not available.
+
+    Args:
+        settings: the repeats.
+        plants: plant name -> diagram builder; the CLI's ``PLANTS`` registry when None.
+    """
+    if plants is None:
+        # Local import: the CLI imports this module.
+        from roverarm_drake.cli import PLANTS
+
+        plants = PLANTS
+    missing = []
+    if "multibody" not in plants:
+        missing.append(f"no 'multibody' plant in roverarm_drake.cli.PLANTS (plants: {', '.join(sorted(plants))})")
+    if "paper_multibody" not in builtin_scenario_names():
+        missing.append("no built-in scenario 'paper_multibody'")
+    if missing:
+        return {"available": False, "reason": "; ".join(missing)}
+    figures = _simulation_figures("paper_multibody", settings.multibody_repeats, "multibody", plants["multibody"])
+    multibody = figures.pop("summary_multibody") or {}
+    figures["time_step"] = multibody.get("time_step")
+    return {"available": True, **figures}
+
+
+def measure_sweep(settings: BenchSettings) -> dict[str, object]:
+    """Simulations per second of the random reaching sweep, in one process and in ``workers`` processes.
+
+    Serial and parallel runs alternate, repeat by repeat; the pool is started
+    inside the timed region (a user pays for it too).
+    """
+    texts = random_reaching_scenarios(settings.sweep_count, settings.sweep_seed, settings.sweep_duration)
+    rates: dict[str, list[float]] = {"serial": [], "parallel": []}
+    outcomes = {}
+    for _ in range(settings.sweep_repeats):
+        for label, workers in (("serial", 1), ("parallel", settings.workers)):
+            seconds, outcomes[label] = time_call(lambda w=workers: run_sweep(texts, w))
+            rates[label].append(len(texts) / seconds)
+    serial, parallel = outcomes["serial"], outcomes["parallel"]
+    return {
+        "count": len(texts),
+        "seed": settings.sweep_seed,
+        "simulated_time_each": settings.sweep_duration,
+        "workers": settings.workers,
+        "serial": Figure.from_samples(rates["serial"], "1/s"),
+        "parallel": Figure.from_samples(rates["parallel"], "1/s"),
+        "completed": sum(o.success for o in serial),
+        "failures": dict(Counter(o.failure_kind for o in serial if not o.success)),
+        "targets_reached": sum(o.targets_reached for o in serial),
+        "same_outcomes_serial_and_parallel": serial == parallel,
+        "total_steps": sum(o.num_steps for o in serial),
+        "total_simulated_time": sum(o.final_time for o in serial),
+    }
+
+
+def _plain(value: object) -> object:
+    """``value`` with every Figure as a dict, for JSON."""
+    if isinstance(value, Figure):
+        return value.as_dict()
+    if isinstance(value, dict):
+        return {key: _plain(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(item) for item in value]
+    return value
+
+
+def run_benchmark(settings: BenchSettings, progress: Callable[[str], object] | None = None) -> dict[str, object]:
+    """Every figure of the benchmark, in one process, as plain JSON-ready data.
+
+    Args:
+        settings: how long and how often to measure.
+        progress: called with a short message before each part (e.g. ``print``), or None.
+    """
+    say = progress or (lambda message: None)
+    say("controller step ...")
+    controller = [measure_controller_step(n, settings) for n in settings.link_counts]
+    say("closed-loop derivative ...")
+    closed_loop = measure_closed_loop(settings)
+    say("paper simulations ...")
+    simulations = measure_paper_simulations(settings)
+    say("multibody ...")
+    multibody = measure_multibody(settings)
+    say(f"sweep of {settings.sweep_count} reaching tasks ...")
+    sweep = measure_sweep(settings)
+    for run in simulations:
+        run.pop("summary_multibody")
+    return _plain(
+        {
+            "machine": machine_info(),
+            "settings": asdict(settings),
+            "controller_step": controller,
+            "closed_loop_derivative": closed_loop,
+            "paper_simulations": simulations,
+            "multibody": multibody,
+            "sweep": sweep,
+        }
+    )

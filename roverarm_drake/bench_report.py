@@ -1,0 +1,286 @@
+"""Reporting of ``roverarm-drake bench``: ratios, targets, markdown tables, the plot, ``bench.json``.
+
+Works on the plain data of :func:`roverarm_drake.bench.run_benchmark` (figures as
+dicts with ``median``, ``min``, ``max`` and ``unit``). Ratios are of medians.
+The targets are information: met or not, nothing here fails on a timing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+#: File names written into the output folder.
+JSON_NAME = "bench.json"
+PLOT_NAME = "controller_step_vs_n.png"
+TABLE_NAME = "bench.md"
+
+
+@dataclass(frozen=True)
+class Target:
+    """A performance target of issue 5 and what was measured.
+
+    Attributes:
+        name: short key.
+        description: the target in words.
+        measured: the measured value in words, or why it was not measured.
+        met: whether it is met; None when not measured.
+    """
+
+    name: str
+    description: str
+    measured: str
+    met: bool | None
+
+
+def _median(figure: dict) -> float:
+    return float(figure["median"])
+
+
+def _ratio(numerator: dict, denominator: dict) -> float:
+    return _median(numerator) / _median(denominator)
+
+
+def controller_ratios(step: dict) -> dict[str, float]:
+    """QP / ours (ours: the port evaluation and the pure solve), and port minus pure solve (us)."""
+    f = step["figures"]
+    return {
+        "qp_bounded_over_port": _ratio(f["qp_bounded"], f["port_evaluation"]),
+        "qp_bounded_over_pure": _ratio(f["qp_bounded"], f["pure_solve"]),
+        "qp_unconstrained_over_port": _ratio(f["qp_unconstrained"], f["port_evaluation"]),
+        "qp_unconstrained_over_pure": _ratio(f["qp_unconstrained"], f["pure_solve"]),
+        "port_minus_pure_us": _median(f["port_evaluation"]) - _median(f["pure_solve"]),
+    }
+
+
+def add_ratios(data: dict) -> dict:
+    """``data`` with the ratios of every comparison added (in place), and the targets."""
+    for step in data["controller_step"]:
+        step["ratios"] = controller_ratios(step)
+    loop = data["closed_loop_derivative"]
+    loop["ratio_diagram_over_plain"] = _ratio(loop["figures"]["diagram"], loop["figures"]["plain"])
+    sweep = data["sweep"]
+    sweep["speed_up"] = _ratio(sweep["parallel"], sweep["serial"])
+    data["targets"] = [vars(target) for target in evaluate_targets(data)]
+    return data
+
+
+def evaluate_targets(data: dict) -> list[Target]:
+    """The targets of issue 5 on this machine, each with its measured value."""
+    steps = {step["num_links"]: step for step in data["controller_step"]}
+    loop = data["closed_loop_derivative"]
+    targets = []
+    ratio = _ratio(loop["figures"]["diagram"], loop["figures"]["plain"])
+    targets.append(
+        Target(
+            "closed_loop", "closed-loop derivative: diagram <= 2x the plain numpy function", f"{ratio:.2f}x", ratio <= 2
+        )
+    )
+    if 2 in steps:
+        above = controller_ratios(steps[2])["port_minus_pure_us"]
+        targets.append(
+            Target(
+                "port_overhead_n2",
+                "controller n = 2: port evaluation <= 10 us above the pure solve",
+                f"{above:.1f} us above",
+                above <= 10,
+            )
+        )
+    if 20 in steps:
+        port = _median(steps[20]["figures"]["port_evaluation"])
+        targets.append(Target("port_n20", "controller n = 20: port evaluation < 100 us", f"{port:.1f} us", port < 100))
+    worst_n, worst = min(
+        ((n, controller_ratios(step)["qp_bounded_over_port"]) for n, step in steps.items()), key=lambda item: item[1]
+    )
+    targets.append(
+        Target(
+            "vs_bounded_qp",
+            "controller port evaluation >= 5x faster than the bounded QP, every n",
+            f"smallest ratio {worst:.2f}x (n = {worst_n})",
+            worst >= 5,
+        )
+    )
+    multibody = data["multibody"]
+    if multibody["available"]:
+        factor = _median(multibody["real_time_factor"])
+        step = multibody.get("time_step")
+        at_1ms = step is not None and math.isclose(step, 1e-3)
+        where = f"at a {step * 1e3:g} ms step" if step is not None else "time step unknown"
+        targets.append(
+            Target(
+                "multibody",
+                "multibody paper scenario >= 5x real time at a 1 ms step",
+                f"{factor:.2f}x real time {where}",
+                bool(factor >= 5 and at_1ms and multibody["success"]),
+            )
+        )
+    else:
+        targets.append(
+            Target(
+                "multibody",
+                "multibody paper scenario >= 5x real time at a 1 ms step",
+                f"not measured: {multibody['reason']}",
+                None,
+            )
+        )
+    sweep = data["sweep"]
+    speed_up = _ratio(sweep["parallel"], sweep["serial"])
+    targets.append(
+        Target(
+            "sweep",
+            f"sweep: {sweep['workers']} processes >= 1.7x the throughput of one",
+            f"{speed_up:.2f}x",
+            speed_up >= 1.7,
+        )
+    )
+    return targets
+
+
+def _cell(figure: dict, digits: int = 1) -> str:
+    """``median (min-max)``."""
+    return f"{figure['median']:.{digits}f} ({figure['min']:.{digits}f}-{figure['max']:.{digits}f})"
+
+
+def markdown_tables(data: dict) -> str:
+    """The benchmark's tables in markdown (medians with min-max over the repeats)."""
+    machine = data["machine"]
+    lines = [
+        f"Machine: {machine['cpu_count']} cores, {machine['cpu_model']}; Python {machine['python']}, "
+        f"Drake {machine['drake']}, numpy {machine['numpy']}; {machine['date_utc']}"
+        + (" (quick setting: not for numbers)" if data["settings"]["quick"] else ""),
+        "",
+        "Controller step, microseconds per call, median (min-max); ratios of medians, ours = port evaluation:",
+        "",
+        "| n | pure solve | port evaluation | port - pure | QP unconstrained | QP bounded "
+        "| bounded QP / port | bounded QP / pure | unconstrained QP / port |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for step in data["controller_step"]:
+        f, r = step["figures"], step["ratios"]
+        lines.append(
+            f"| {step['num_links']} | {_cell(f['pure_solve'])} | {_cell(f['port_evaluation'])} "
+            f"| {r['port_minus_pure_us']:.1f} | {_cell(f['qp_unconstrained'])} | {_cell(f['qp_bounded'])} "
+            f"| {r['qp_bounded_over_port']:.2f} | {r['qp_bounded_over_pure']:.2f} "
+            f"| {r['qp_unconstrained_over_port']:.2f} |"
+        )
+    first = data["controller_step"][0]
+    solvers = ", ".join(f"{label}: {name}" for label, name in first["qp_solvers"].items())
+    cached = ", ".join(
+        f"n = {s['num_links']}: {s['figures']['port_evaluation_cached']['median']:.2f}" for s in data["controller_step"]
+    )
+    update = ", ".join(
+        f"n = {s['num_links']}: {s['figures']['input_update_only']['median']:.2f}" for s in data["controller_step"]
+    )
+    lines += [
+        "",
+        f"Drake's default solver picked {solvers}. The port evaluation includes changing the "
+        f"configuration input (alone, us: {update}); a cached evaluation with no change costs (us) {cached}.",
+        "",
+    ]
+    loop = data["closed_loop_derivative"]
+    lf = loop["figures"]
+    lines += [
+        "Closed-loop derivative evaluation of the kinematic paper diagram, microseconds per call:",
+        "",
+        "| diagram (SetContinuousState + EvalTimeDerivatives) | plain numpy function | diagram / plain "
+        "| state update alone | cached | max abs difference |",
+        "|---|---|---|---|---|---|",
+        f"| {_cell(lf['diagram'])} | {_cell(lf['plain'])} | {loop['ratio_diagram_over_plain']:.2f} "
+        f"| {_cell(lf['state_update_only'], 2)} | {_cell(lf['diagram_cached'], 2)} "
+        f"| {loop['max_abs_difference']:.1e} |",
+        "",
+        "Full simulations (wall time of AdvanceTo), median (min-max):",
+        "",
+        "| scenario | plant | integrator | simulated (s) | wall time (s) | real-time factor | steps "
+        "| derivative evaluations |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    runs = list(data["paper_simulations"])
+    multibody = data["multibody"]
+    if multibody["available"]:
+        runs.append(multibody)
+    for run in runs:
+        lines.append(
+            f"| {run['scenario']} | {run['plant']} | {run['integrator']} | {run['simulated_time']:g} "
+            f"| {_cell(run['wall_time'], 3)} | {_cell(run['real_time_factor'])} | {run['num_steps']} "
+            f"| {run['num_derivative_evaluations']} |"
+        )
+    if not multibody["available"]:
+        lines += ["", f"Multibody paper scenario: not measured ({multibody['reason']})."]
+    sweep = data["sweep"]
+    failures = ", ".join(f"{count} stopped: {kind}" for kind, count in sweep["failures"].items())
+    lines += [
+        "",
+        f"Sweep of {sweep['count']} random reaching tasks (seed {sweep['seed']}, 1-3 links, "
+        f"{sweep['simulated_time_each']:g} s each, RK3 at 1e-6): {sweep['completed']} ran to the end "
+        f"({failures or 'no failures'}; {sweep['total_simulated_time']:.1f} s simulated in all), "
+        f"{sweep['targets_reached']} reached their targets"
+        + ("" if sweep["same_outcomes_serial_and_parallel"] else " (serial and parallel outcomes DIFFER)")
+        + ".",
+        "",
+        "| processes | simulations per second | speed-up |",
+        "|---|---|---|",
+        f"| 1 | {_cell(sweep['serial'], 2)} | 1 |",
+        f"| {sweep['workers']} | {_cell(sweep['parallel'], 2)} | {sweep['speed_up']:.2f} |",
+        "",
+        "Targets (information, not tests):",
+        "",
+        "| target | measured | met |",
+        "|---|---|---|",
+    ]
+    for target in data["targets"]:
+        met = {True: "yes", False: "**no**", None: "not measured"}[target["met"]]
+        lines.append(f"| {target['description']} | {target['measured']} | {met} |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_controller_step(data: dict, path: Path) -> Path:
+    """Controller step time against n (log y): pure solve, port evaluation and both QPs, min-max bars."""
+    # Local import: matplotlib is only needed for the plot.
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = data["controller_step"]
+    n = [step["num_links"] for step in steps]
+    figure, axes = plt.subplots(figsize=(6.4, 4.2))
+    for key, label, marker in (
+        ("pure_solve", "pure solve (ConfigurationControlLaw.solve)", "o"),
+        ("port_evaluation", "command port evaluation (live context)", "s"),
+        ("qp_unconstrained", "MathematicalProgram QP, unconstrained", "^"),
+        ("qp_bounded", "MathematicalProgram QP, rate bounds", "v"),
+    ):
+        medians = [step["figures"][key]["median"] for step in steps]
+        low = [m - step["figures"][key]["min"] for m, step in zip(medians, steps, strict=True)]
+        high = [step["figures"][key]["max"] - m for m, step in zip(medians, steps, strict=True)]
+        axes.errorbar(n, medians, yerr=[low, high], marker=marker, capsize=3, label=label)
+    axes.set_yscale("log")
+    axes.set_xlabel("arm links n (J is (n + 3) x (n + 3))")
+    axes.set_ylabel("time per controller step (us)")
+    axes.set_xticks(n)
+    axes.grid(True, which="both", alpha=0.3)
+    axes.legend(fontsize=8)
+    axes.set_title(f"controller step, median and min-max of {steps[0]['figures']['pure_solve']['repeats']} repeats")
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path
+
+
+def write_report(data: dict, folder: Path) -> str:
+    """Add ratios and targets to ``data``; write ``bench.json``, ``bench.md`` and the plot into ``folder``.
+
+    Returns:
+        The markdown tables.
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    add_ratios(data)
+    tables = markdown_tables(data)
+    (folder / JSON_NAME).write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    (folder / TABLE_NAME).write_text(tables)
+    plot_controller_step(data, folder / PLOT_NAME)
+    return tables

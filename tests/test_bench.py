@@ -1,0 +1,176 @@
+"""``roverarm-drake bench``: it runs and writes well-formed outputs; what it compares is the same computation.
+
+No test here looks at a timing value beyond its being a positive number.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from roverarm_drake.bench import LINK_COUNTS, BenchSettings, controller_case, measure_multibody
+from roverarm_drake.builders import make_kinematic_diagram
+from roverarm_drake.plain_loop import PlainClosedLoop
+from roverarm_drake.scenario import load_scenario, parse_scenario
+from roverarm_drake.sweep import random_reaching_scenarios, run_sweep
+from roverarm_drake.timing import Candidate, Figure, time_candidates
+
+from .conftest import REPO
+
+
+def _figures(value: object, path: str = ""):
+    """Every figure dict (one with a ``median``) inside ``value``, with where it is."""
+    if isinstance(value, dict):
+        if "median" in value:
+            yield path, value
+        else:
+            for key, item in value.items():
+                yield from _figures(item, f"{path}.{key}")
+    elif isinstance(value, list):
+        for k, item in enumerate(value):
+            yield from _figures(item, f"{path}[{k}]")
+
+
+@pytest.fixture(scope="module")
+def quick_bench(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("bench")
+    environment = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    completed = subprocess.run(
+        [sys.executable, "-m", "roverarm_drake", "bench", "--out", str(folder), "--quick"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=environment,
+    )
+    assert completed.returncode == 0, completed.stderr
+    assert "| target | measured | met |" in completed.stdout
+    return folder
+
+
+def test_quick_bench_writes_well_formed_json(quick_bench):
+    data = json.loads((quick_bench / "bench.json").read_text())
+    assert set(data) >= {
+        "machine",
+        "settings",
+        "controller_step",
+        "closed_loop_derivative",
+        "paper_simulations",
+        "multibody",
+        "sweep",
+        "targets",
+    }
+    machine = data["machine"]
+    assert machine["cpu_count"] == os.cpu_count()
+    assert {"python", "drake", "numpy"} <= set(machine)
+    assert Path(machine["package"]) == REPO / "roverarm_drake", "the bench measured another tree"
+    assert data["settings"]["quick"] is True
+
+    figures = list(_figures(data))
+    assert len(figures) > 30
+    for where, figure in figures:
+        assert figure["unit"], where
+        assert 0 < figure["min"] <= figure["median"] <= figure["max"] < math.inf, where
+        assert figure["repeats"] >= 1 and figure["batch"] >= 1, where
+
+    assert [step["num_links"] for step in data["controller_step"]] == list(LINK_COUNTS)
+    for step in data["controller_step"]:
+        assert set(step["figures"]) >= {"pure_solve", "port_evaluation", "qp_unconstrained", "qp_bounded"}
+        assert all(isinstance(name, str) and name for name in step["qp_solvers"].values())
+        assert all(ratio > 0 for key, ratio in step["ratios"].items() if key != "port_minus_pure_us")
+    loop = data["closed_loop_derivative"]
+    assert loop["max_abs_difference"] <= 1e-12 and loop["ratio_diagram_over_plain"] > 0
+    assert [run["scenario"] for run in data["paper_simulations"]] == ["paper", "paper_euler"]
+    for run in data["paper_simulations"]:
+        assert run["success"] and run["num_steps"] > 0 and run["num_derivative_evaluations"] >= run["num_steps"]
+    multibody = data["multibody"]
+    assert multibody["available"] or multibody["reason"]
+    sweep = data["sweep"]
+    assert sweep["count"] == BenchSettings.quick_settings().sweep_count
+    assert 0 <= sweep["targets_reached"] <= sweep["completed"] <= sweep["count"]
+    assert sweep["same_outcomes_serial_and_parallel"] and sweep["speed_up"] > 0
+    assert {target["name"] for target in data["targets"]} == {
+        "closed_loop",
+        "port_overhead_n2",
+        "port_n20",
+        "vs_bounded_qp",
+        "multibody",
+        "sweep",
+    }
+    assert all(target["met"] in (True, False, None) and target["measured"] for target in data["targets"])
+
+
+def test_quick_bench_draws_the_plot_and_writes_the_table(quick_bench):
+    plot = quick_bench / "controller_step_vs_n.png"
+    assert plot.stat().st_size > 10_000
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "| n | pure solve | port evaluation |" in (quick_bench / "bench.md").read_text()
+
+
+@pytest.mark.parametrize("time", [0.0, 0.5, 1.0, 2.5])
+def test_plain_function_equals_the_diagram_derivative(time):
+    scenario = load_scenario("paper")
+    diagram = make_kinematic_diagram(scenario).diagram
+    context = diagram.CreateDefaultContext()
+    plain = PlainClosedLoop(scenario)
+    rng = np.random.default_rng(7)
+    start = np.asarray(scenario.initial_configuration, float)
+    for x in (start, start + 0.05 * rng.standard_normal(start.size)):
+        context.SetTime(time)
+        context.SetContinuousState(x)
+        derivative = diagram.EvalTimeDerivatives(context).CopyToVector()
+        np.testing.assert_allclose(plain.time_derivatives(time, x), derivative, rtol=0, atol=1e-12)
+
+
+def test_plain_function_refuses_what_it_does_not_model():
+    with pytest.raises(ValueError, match="no limits"):
+        PlainClosedLoop(load_scenario("limits"))
+
+
+def test_sweep_generator_is_reproducible_and_its_scenarios_validate():
+    first = random_reaching_scenarios(6, seed=3)
+    assert first == random_reaching_scenarios(6, seed=3)
+    assert first != random_reaching_scenarios(6, seed=4)
+    assert len(set(first)) == 6
+    links = set()
+    for text in first:
+        scenario = parse_scenario(text)
+        links.add(scenario.geometry.num_links)
+        assert 1 <= scenario.geometry.num_links <= 3
+        assert scenario.simulator_config.integration_scheme == "runge_kutta3"
+    assert len(links) > 1
+
+
+def test_sweep_runs_alike_in_one_and_in_two_processes():
+    texts = random_reaching_scenarios(2, seed=1, simulation_duration=0.5)
+    assert run_sweep(texts, 1) == run_sweep(texts, 2)
+
+
+def test_multibody_figure_says_why_when_not_available():
+    result = measure_multibody(BenchSettings.quick_settings(), plants={"kinematic": make_kinematic_diagram})
+    assert result["available"] is False
+    assert "multibody" in result["reason"]
+
+
+def test_controller_cases_are_square_and_far_from_singular():
+    for n in LINK_COUNTS:
+        case = controller_case(n)
+        jacobian = case.law.jacobian(case.configurations[0])
+        assert jacobian.shape == (n + 3, n + 3)
+        assert np.linalg.svd(jacobian, compute_uv=False)[-1] > 1e-3
+
+
+def test_time_candidates_give_positive_figures():
+    figures = time_candidates(
+        {"sum": Candidate(sum, [[1, 2], [3, 4]]), "abs": Candidate(abs, [-1.0])}, repeats=3, batch_seconds=1e-4
+    )
+    for figure in figures.values():
+        assert figure.repeats == 3 and figure.batch >= 1 and 0 < figure.min <= figure.median <= figure.max
+    assert figures["sum"].batch % 2 == 0
+    assert Figure.from_samples([3.0, 1.0, 2.0], "us").as_dict()["median"] == 2.0
