@@ -22,7 +22,6 @@ from roverarm_drake.control import (
     ControlWeights,
     RateSolution,
     SingularityRobustness,
-    split_rates,
 )
 from roverarm_drake.control_qp import DIRECTION_SWITCH_SPEED, solve_limited_rates
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI, RoverArmGeometry, controls_from_rover_rates
@@ -270,26 +269,33 @@ class ConfigurationController(LeafSystem):
         q = self._configuration_port.Eval(context)
         desired = self._desired_task_port.Eval(context)
         desired_rate = self._desired_task_rate_port.Eval(context)
-        weights = self._weights_cache.Eval(context)[self._active_phase(context)]
-        previous_steering, direction = context.get_discrete_state(self._memory_index).value().tolist()
+        phases = self._weights_cache.Eval(context)
+        weights = phases[self._active_phase(context)] if len(phases) > 1 else phases[0]
+        memory = None
         if self._solver == "qp":
+            memory = context.get_discrete_state(self._memory_index).value().tolist()
             solution, direction = solve_limited_rates(
-                self._law, q, desired, desired_rate, weights, self._limits, direction
+                self._law, q, desired, desired_rate, weights, self._limits, int(memory[1])
             )
         else:
             solution = self._law.solve(q, desired, desired_rate, weights, self._robustness)
-        rover_rates, arm_rates = split_rates(solution.configuration_rate)
+        rates = solution.configuration_rate
         speed, steering = controls_from_rover_rates(
-            q[PHI], rover_rates, self._law.geometry.rover_length, previous_steering, self._speed_deadband
+            q[PHI], rates[:NUM_ROVER_COORDINATES], self._law.geometry.rover_length, 0.0, self._speed_deadband
         )
-        if speed * direction < 0 and abs(speed) < DIRECTION_SWITCH_SPEED:
-            # A slow reversal waits (v = 0): no chattering between forward and reverse near v = 0.
-            speed, steering = 0.0, previous_steering
+        if abs(speed) < DIRECTION_SWITCH_SPEED:
+            # Near rest the memory decides (read only then: the hot path skips it). At rest gamma
+            # keeps its last value; a slow reversal waits at v = 0, so the rover does not chatter
+            # between forward and reverse near v = 0.
+            memory = memory or context.get_discrete_state(self._memory_index).value().tolist()
+            previous_steering, direction = memory
+            if speed == 0.0 or speed * direction < 0:
+                speed, steering = 0.0, previous_steering
         if speed != 0.0:
             direction = 1 if speed > 0 else -1
-        command = np.empty(len(arm_rates) + 2)
+        command = np.empty(len(rates) - 1)
         command[0], command[1] = speed, steering
-        command[2:] = arm_rates
+        command[2:] = rates[NUM_ROVER_COORDINATES:]
         if self._limits.unlimited:
             limited = LimitedCommand(command, 1.0, False)
         else:
