@@ -51,6 +51,16 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
     title = f"{result.scenario_name} ({result.plant} plant)"
     written = []
 
+    def finish(axes, **settings) -> None:
+        axes.set(**settings)
+        axes.grid(alpha=0.3)
+        axes.legend(fontsize=8)
+
+    def draw_start_and_end(axes) -> None:
+        if len(q):
+            draw_rover_arm(axes, q[0], geometry, "C2", "start")
+            draw_rover_arm(axes, q[-1], geometry, "C3", "end")
+
     def save(figure, key: str) -> None:
         figure.suptitle(title, fontsize=9)
         figure.tight_layout()
@@ -63,12 +73,8 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
     axes = figure.subplots()
     axes.plot(columns["x_e_desired"] * CM, columns["y_e_desired"] * CM, "k--", lw=1, label="desired (eq. 30)")
     axes.plot(columns["x_e"] * CM, columns["y_e"] * CM, "C0", lw=2, label="end-effector E")
-    if len(q):
-        draw_rover_arm(axes, q[0], geometry, "C2", "start")
-        draw_rover_arm(axes, q[-1], geometry, "C3", "end")
-    axes.set(xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3a: end-effector path", aspect="equal")
-    axes.grid(alpha=0.3)
-    axes.legend(fontsize=8)
+    draw_start_and_end(axes)
+    finish(axes, xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3a: end-effector path", aspect="equal")
     save(figure, "3a")
 
     # 3b: extra tasks (the paper's phi and psi).
@@ -78,9 +84,7 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
         scale, unit = _task_scale(task.unit)
         axes.plot(t, columns[f"z_{k + 1}"] * scale, f"C{k}", lw=2, label=f"z_{k + 1} = {task.label} ({unit})")
         axes.plot(t, columns[f"z_{k + 1}_desired"] * scale, f"C{k}--", lw=1)
-    axes.set(xlabel="t (s)", ylabel="task value", title="Fig. 3b: extra tasks (dashed: desired)")
-    axes.grid(alpha=0.3)
-    axes.legend(fontsize=8)
+    finish(axes, xlabel="t (s)", ylabel="task value", title="Fig. 3b: extra tasks (dashed: desired)")
     save(figure, "3b")
 
     # 3c: rover front midpoint path.
@@ -90,11 +94,8 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
     if len(q):
         rear = np.array([rear_axle_position(row, geometry) for row in q]) * CM
         axes.plot(rear[:, 0], rear[:, 1], "C4", lw=1, label="rear midpoint R")
-        draw_rover_arm(axes, q[0], geometry, "C2", "start")
-        draw_rover_arm(axes, q[-1], geometry, "C3", "end")
-    axes.set(xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3c: rover path", aspect="equal")
-    axes.grid(alpha=0.3)
-    axes.legend(fontsize=8)
+    draw_start_and_end(axes)
+    finish(axes, xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3c: rover path", aspect="equal")
     save(figure, "3c")
 
     # 3d: joint angles.
@@ -102,9 +103,7 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
     axes = figure.subplots()
     for k in range(geometry.num_links):
         axes.plot(t, np.degrees(columns[f"theta_{k + 1}"]), lw=2, label=f"theta_{k + 1}")
-    axes.set(xlabel="t (s)", ylabel="angle (deg)", title="Fig. 3d: arm joint angles")
-    axes.grid(alpha=0.3)
-    axes.legend(fontsize=8)
+    finish(axes, xlabel="t (s)", ylabel="angle (deg)", title="Fig. 3d: arm joint angles")
     save(figure, "3d")
 
     # Rover controls v and gamma (eq. 9).

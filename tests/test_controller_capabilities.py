@@ -99,12 +99,17 @@ def test_singularity_robust_mode_completes_with_bounded_rates(crossing):
     assert damping[0] == 0.0  # far from the singularity W_v stays zero
 
 
-def test_singularity_robust_solve_equals_the_exact_one_far_from_singularities():
-    geometry = RoverArmGeometry(0.2, (0.1, 0.1))
-    law = ConfigurationControlLaw(geometry, [RoverHeading(), ElbowAngle(2)])
+@pytest.fixture
+def paper_step():
+    """One controller step at the paper's start: the law, q, W_v = 0 weights, desired task and rate."""
+    law = ConfigurationControlLaw(RoverArmGeometry(0.2, (0.1, 0.1)), [RoverHeading(), ElbowAngle(2)])
     q = np.array([0.3, 0.15, 0.0, -1.3089969390, 2.6179938780])
     weights = ControlWeights(np.zeros(5), np.ones(5), np.zeros(5))
-    desired, rate = law.task_vector(q), np.array([0.3, 0.3, 0.5, 1.0])
+    return law, q, weights, law.task_vector(q), np.array([0.3, 0.3, 0.5, 1.0])
+
+
+def test_singularity_robust_solve_equals_the_exact_one_far_from_singularities(paper_step):
+    law, q, weights, desired, rate = paper_step
     exact = law.solve(q, desired, rate, weights)
     robust = law.solve(q, desired, rate, weights, SingularityRobustness(0.02, 1e-3))
     assert robust.damping == 0.0
@@ -145,12 +150,8 @@ def _weighted_cost(law, q, desired, rate, weights, rates):
     return float(residual @ (system.task_weights * residual) + rates @ (weights.velocity * rates))
 
 
-def test_qp_equals_dls_when_no_limit_is_active_and_beats_scaling_when_one_is():
-    geometry = RoverArmGeometry(0.2, (0.1, 0.1))
-    law = ConfigurationControlLaw(geometry, [RoverHeading(), ElbowAngle(2)])
-    q = np.array([0.3, 0.15, 0.0, -1.3089969390, 2.6179938780])
-    weights = ControlWeights(np.zeros(5), np.ones(5), np.zeros(5))
-    desired, rate = law.task_vector(q), np.array([0.3, 0.3, 0.5, 1.0])
+def test_qp_equals_dls_when_no_limit_is_active_and_beats_scaling_when_one_is(paper_step):
+    law, q, weights, desired, rate = paper_step
     exact = law.solve(q, desired, rate, weights).configuration_rate
     loose = RateLimits(max_speed=10.0, max_steering_angle=1.5, max_joint_rates=np.array([50.0, 50.0]))
     qp, direction = solve_limited_rates(law, q, desired, rate, weights, loose)
