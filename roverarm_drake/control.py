@@ -206,6 +206,11 @@ class ConfigurationControlLaw:
         # J with its constant rows, those of the affine tasks, filled in.
         self._jacobian_template = np.zeros((self.num_rows, size))
         self._jacobian_template[3 + self._affine] = self._affine_rows
+        # Squared norms of the rows that do not change with q: the non-holonomic row
+        # ([sin, -cos, l]: 1 + l^2) and the affine task rows (for the Hadamard ratio).
+        self._fixed_row_norms_squared = (1.0 + geometry.rover_length**2) * float(
+            np.prod(np.sum(self._affine_rows**2, axis=1))
+        )
 
     @property
     def num_tasks(self) -> int:
@@ -305,7 +310,10 @@ class ConfigurationControlLaw:
             if jacobian.shape[0] != jacobian.shape[1]:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
             lu_factors, _, rates, info = lapack.dgesv(jacobian, rhs)
-            if info != 0 or not hadamard_ratio(jacobian, lu_factors) >= self.singular_tolerance:
+            ratio = (
+                self._hadamard_ratio(jacobian, lu_factors) if active is None else hadamard_ratio(jacobian, lu_factors)
+            )
+            if info != 0 or not ratio >= self.singular_tolerance:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
         else:
             weighted_transpose = jacobian.T * task_weights
@@ -316,6 +324,13 @@ class ConfigurationControlLaw:
             if info != 0:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
         return RateSolution(rates, full_jacobian, jacobian, damping, singular_values)
+
+    def _hadamard_ratio(self, jacobian: np.ndarray, lu_factors: np.ndarray) -> float:
+        """:func:`hadamard_ratio` of the full square ``J`` (every row active), with the norms of its
+        fixed rows known: only the end-effector and general task rows are summed."""
+        varying = jacobian[1:3] if not self._general else jacobian[[1, 2, *(3 + k for k in self._general)]]
+        norms_squared = self._fixed_row_norms_squared * float(np.einsum("ij,ij->i", varying, varying).prod())
+        return abs(float(lu_factors.diagonal().prod())) / math.sqrt(norms_squared)
 
     def _singular_message(self, q: np.ndarray, jacobian: np.ndarray) -> str:
         tip = end_effector_in_vehicle_frame(q, self.geometry)

@@ -130,21 +130,21 @@ def write_end_effector_jacobian(q: np.ndarray, geometry: RoverArmGeometry, jacob
     Scalar ``math`` in a Python loop: for the arm sizes of interest this is
     several times faster than a dozen numpy calls on tiny arrays.
     """
-    angle = float(q[PHI])
+    values = q.tolist()
+    angle = values[PHI]
     x_steps, y_steps = [], []
-    for theta, length in zip(q[NUM_ROVER_COORDINATES:].tolist(), geometry.link_lengths, strict=True):
+    for theta, length in zip(values[NUM_ROVER_COORDINATES:], geometry.link_lengths, strict=True):
         angle += theta
         x_steps.append(length * math.cos(angle))
         y_steps.append(length * math.sin(angle))
     to_tip_x = list(accumulate(reversed(x_steps)))[::-1]
     to_tip_y = list(accumulate(reversed(y_steps)))[::-1]
-    jacobian[:, :PHI] = ((1.0, 0.0), (0.0, 1.0))
-    jacobian[0, PHI] = -to_tip_y[0]
-    jacobian[1, PHI] = to_tip_x[0]
-    jacobian[0, NUM_ROVER_COORDINATES:] = to_tip_y
-    jacobian[0, NUM_ROVER_COORDINATES:] *= -1.0
-    jacobian[1, NUM_ROVER_COORDINATES:] = to_tip_x
-    return np.array([q[X_F] + to_tip_x[0], q[Y_F] + to_tip_y[0]])
+    # Columns x_f, y_f, phi, theta_1..n in one assignment (each numpy call costs here).
+    jacobian[:] = (
+        (1.0, 0.0, -to_tip_y[0], *[-y for y in to_tip_y]),
+        (0.0, 1.0, to_tip_x[0], *to_tip_x),
+    )
+    return np.array((values[X_F] + to_tip_x[0], values[Y_F] + to_tip_y[0]))
 
 
 def end_effector_position(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:

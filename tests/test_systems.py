@@ -168,3 +168,18 @@ def test_trajectory_source_follows_eq30_then_holds():
 def test_trajectory_source_rejects_a_zero_duration():
     with pytest.raises(ValueError, match=r"motion\.duration"):
         straight_line_task_trajectory(np.zeros(2), np.ones(2), 0.0)
+
+
+def test_hadamard_ratio_with_known_row_norms_equals_the_generic_one():
+    from scipy.linalg import lapack
+
+    from roverarm_drake.control import ConfigurationControlLaw, hadamard_ratio
+    from roverarm_drake.tasks import Manipulability
+
+    rng = np.random.default_rng(3)
+    for tasks in ([RoverHeading(), ElbowAngle(2)], [Manipulability(), JointAngle(1)]):
+        law = ConfigurationControlLaw(GEOMETRY, tasks)
+        for q in rng.uniform(-2, 2, size=(5, 5)):
+            jacobian = law.jacobian(q)
+            lu_factors = lapack.dgetrf(jacobian)[0]
+            assert_allclose(law._hadamard_ratio(jacobian, lu_factors), hadamard_ratio(jacobian), rtol=1e-12)
