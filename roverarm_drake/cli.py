@@ -8,6 +8,8 @@ on stderr naming the field; nothing is written).
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -35,10 +37,17 @@ class UsageError(Exception):
     """Bad input found by the CLI itself (not the scenario)."""
 
 
-def _output_folder(path: str) -> Path:
+def _output_folder(path: str, option: str = "--out") -> Path:
+    """The folder, created if missing and checked writable before anything runs."""
     folder = Path(path)
     if folder.exists() and not folder.is_dir():
-        raise UsageError(f"--out: {path!r} exists and is not a folder")
+        raise UsageError(f"{option}: {path!r} exists and is not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UsageError(f"{option}: cannot create the folder {path!r}: {error.strerror}") from None
+    if not os.access(folder, os.W_OK):
+        raise UsageError(f"{option}: the folder {path!r} is not writable")
     return folder
 
 
@@ -79,8 +88,8 @@ def _print_summary(summary: dict, folder: Path) -> None:
 
 
 def _check_duration(duration: float | None) -> None:
-    if duration is not None and not duration > 0:
-        raise UsageError(f"--duration: must be > 0 s, got {duration}")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise UsageError(f"--duration: must be a finite number > 0 s, got {duration}")
 
 
 def _run_plant(
@@ -129,7 +138,6 @@ def _write_outputs(result: SimulationResult, folder: Path, figures: bool) -> dic
 def _command_simulate(arguments: argparse.Namespace) -> int:
     scenario = load_scenario(arguments.scenario)
     name = _scenario_name(arguments.scenario)
-    folder = _output_folder(arguments.out)
     _check_duration(arguments.duration)
     html = Path(arguments.html) if arguments.html else None
     if html is not None:
@@ -139,6 +147,9 @@ def _command_simulate(arguments: argparse.Namespace) -> int:
             raise UsageError(f"--html: {arguments.html!r} is a folder, expected a file name")
     if arguments.plant == "multibody":
         check_multibody_scenario(scenario)
+    folder = _output_folder(arguments.out)
+    if html is not None:
+        _output_folder(str(html.parent), "--html")
     result = _run_plant(scenario, name, arguments.plant, arguments.duration, html)
     _write_outputs(result, folder, not arguments.no_figures)
     if html is not None:
@@ -155,9 +166,9 @@ def _command_compare(arguments: argparse.Namespace) -> int:
 
     scenario = load_scenario(arguments.scenario)
     name = _scenario_name(arguments.scenario)
-    folder = _output_folder(arguments.out)
     _check_duration(arguments.duration)
     check_multibody_scenario(scenario)
+    folder = _output_folder(arguments.out)
     results = {plant: _run_plant(scenario, name, plant, arguments.duration) for plant in PLANTS}
     summaries = {plant: _write_outputs(result, folder / plant, False) for plant, result in results.items()}
     figure = plot_comparison(results, folder / "comparison.png")

@@ -201,6 +201,9 @@ def _replace_atomically(path: Path, write) -> None:
     """Write through a temporary file in the same folder, then rename: no half-written file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes it 0600; the file gets what open() would give
     try:
         with os.fdopen(handle, "w", newline="") as stream:
             write(stream)

@@ -169,24 +169,89 @@ def _nested_schema(annotation: object) -> tuple[type | None, bool]:
     return None, False
 
 
-def _check_required(raw: object, schema: type, path: str) -> None:
-    """Every field marked required must be present in the YAML mapping (nested ones too)."""
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _check_value(value: object, annotation: object, name: str) -> None:
+    """Scalars and lists of numbers: the right kind of YAML value, or one line naming the field."""
+    optional = type(None) in typing.get_args(annotation)
+    if value is None and optional:
+        return
+    arguments = [a for a in typing.get_args(annotation) if a is not type(None)]
+    kind = arguments[0] if optional and len(arguments) == 1 else annotation
+    if kind is float and not _is_number(value):
+        raise ScenarioError(f"{name}: expected a number, got {value!r}")
+    if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
+        raise ScenarioError(f"{name}: expected an integer, got {value!r}")
+    if kind is str and not isinstance(value, str):
+        raise ScenarioError(f"{name}: expected a string, got {value!r}")
+    numbers = isinstance(value, list) and all(_is_number(v) for v in value)
+    if typing.get_origin(kind) is list and typing.get_args(kind) == (float,) and not numbers:
+        raise ScenarioError(f"{name}: expected a list of numbers, got {value!r}")
+
+
+def _is_task_list(annotation: object) -> bool:
+    """Whether ``annotation`` is ``list[ExtraTaskConfig]`` (or that ``| None``)."""
+    options = [a for a in typing.get_args(annotation) if a is not type(None)]
+    if type(None) in typing.get_args(annotation) and len(options) == 1:
+        annotation = options[0]
+    return typing.get_origin(annotation) is list and typing.get_args(annotation) == (ExtraTaskConfig,)
+
+
+def _check_task_entry(raw: object, name: str) -> None:
+    """One tagged extra task: a known tag and that task's own keys."""
+    kinds = {kind.__name__: kind for kind in TASK_TYPES}
+    tag = raw.get("_tag", "") if isinstance(raw, dict) else ""
+    kind = kinds.get(tag.lstrip("!"))
+    if kind is None:
+        shown = tag or "an untagged entry"
+        raise ScenarioError(f"{name}: unknown task {shown} (allowed: {', '.join('!' + k for k in kinds)})")
+    _check_keys({key: value for key, value in raw.items() if key != "_tag"}, kind, name)
+
+
+def _check_keys(raw: object, schema: type, path: str) -> None:
+    """Unknown and missing keys, and the kind of each value, with the field's path in the message.
+
+    ``yaml_load_typed`` checks the same, but its messages do not name nested fields.
+    """
     if not isinstance(raw, dict):
         raise ScenarioError(f"{path or 'scenario'}: expected a mapping of keys, got {type(raw).__name__}")
-    for item in dataclasses.fields(schema):
+    fields = {item.name: item for item in dataclasses.fields(schema)}
+    for key in raw:
+        if key not in fields:
+            where = f"{path}.{key}" if path else str(key)
+            raise ScenarioError(f"{where}: unknown key (allowed: {', '.join(fields)})")
+    hints = typing.get_type_hints(schema)
+    for item in fields.values():
         name = f"{path}.{item.name}" if path else item.name
         if item.metadata.get("required") and item.name not in raw:
             raise ScenarioError(f"{name}: required key is missing")
-        nested, is_list = _nested_schema(item.type)
-        if item.name not in raw or raw[item.name] is None or nested in (None, SimulatorConfig):
+        if item.name not in raw:
             continue
-        if is_list:
-            if not isinstance(raw[item.name], list):
-                raise ScenarioError(f"{name}: expected a list, got {type(raw[item.name]).__name__}")
-            for k, entry in enumerate(raw[item.name]):
-                _check_required(entry, nested, f"{name}[{k}]")
+        value, annotation = raw[item.name], hints[item.name]
+        if annotation is SimulatorConfig:
+            continue
+        if _is_task_list(annotation):
+            if value is None:
+                continue
+            if not isinstance(value, list):
+                raise ScenarioError(f"{name}: expected a list of tagged tasks, got {value!r}")
+            for k, entry in enumerate(value):
+                _check_task_entry(entry, f"{name}[{k}]")
+            continue
+        nested, is_list = _nested_schema(annotation)
+        if nested is None:
+            _check_value(value, annotation, name)
+        elif value is None:
+            continue
+        elif is_list:
+            if not isinstance(value, list):
+                raise ScenarioError(f"{name}: expected a list, got {type(value).__name__}")
+            for k, entry in enumerate(value):
+                _check_keys(entry, nested, f"{name}[{k}]")
         else:
-            _check_required(raw[item.name], nested, name)
+            _check_keys(value, nested, name)
 
 
 def builtin_scenario_names() -> list[str]:
@@ -220,10 +285,10 @@ def parse_scenario(text: str) -> Scenario:
         raw = yaml_load(data=text)
     except yaml.YAMLError as error:
         raise ScenarioError(f"scenario: invalid YAML: {_one_line(error)}") from None
-    _check_required(raw, Scenario, "")
+    _check_keys(raw, Scenario, "")
     try:
         scenario = yaml_load_typed(schema=Scenario, data=text)
-    except RuntimeError as error:
+    except (RuntimeError, TypeError, ValueError) as error:
         raise ScenarioError(f"scenario: {_one_line(error)}") from None
     validate_scenario(scenario)
     return scenario
@@ -267,7 +332,8 @@ def _validate_stage(
         try:
             task.validate(geometry)
         except ValueError as error:
-            raise ScenarioError(f"{prefix}extra_tasks[{k}]: {error}") from None
+            message = str(error).removeprefix("extra_tasks: ")
+            raise ScenarioError(f"{prefix}extra_tasks[{k}]: {message}") from None
     _positive(motion.duration, f"{prefix}motion.duration")
     _vector(motion.end_effector_target, f"{prefix}motion.end_effector_target", 2)
     _vector(motion.extra_task_target, f"{prefix}motion.extra_task_target", r, why=per_task)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -146,3 +147,44 @@ def test_every_shipped_scenario_runs_briefly(tmp_path):
                 assert np.max(np.abs(columns["gamma"])) <= limits.max_steering_angle + 1e-9, path.name
             if limits.max_speed is not None:
                 assert np.max(np.abs(columns["v"])) <= limits.max_speed * (1 + 1e-9), path.name
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("link_lengths: [0.10, 0.10]", "link_lengths: 0.1", "robot.link_lengths"),
+        ("rover_length: 0.20", "rover_length: abc", "robot.rover_length"),
+        ("nonholonomic: 1.0", "nonholonomic: 1.0\n  bogus: 2", "weights.bogus"),
+        ("!ElbowAngle {joint: 2}", "!Wrist {joint: 2}", "extra_tasks[1]"),
+        ("!ElbowAngle {joint: 2}", "!ElbowAngle {joint: two}", "extra_tasks[1].joint"),
+    ],
+)
+def test_wrong_kinds_of_values_name_their_field(paper_yaml, tmp_path, old, new, field):
+    scenario = tmp_path / "bad.yaml"
+    scenario.write_text(paper_yaml.replace(old, new, 1))
+    completed = run_cli("simulate", str(scenario), "--out", str(tmp_path / "out"))
+    assert completed.returncode == 2 and "Traceback" not in completed.stderr, completed.stderr
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], completed.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_unusable_output_folders_and_durations_are_refused_before_running(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder\n")
+    for out, option in ((blocker, "--out"), (blocker / "sub", "--out")):
+        completed = run_cli("simulate", "paper", "--out", str(out), "--no-figures")
+        assert completed.returncode == 2 and option in completed.stderr, completed.stderr
+        assert "Traceback" not in completed.stderr
+    completed = run_cli("simulate", "paper", "--out", str(tmp_path / "o"), "--duration", "inf")
+    assert completed.returncode == 2 and "--duration" in completed.stderr
+    assert blocker.read_text() == "not a folder\n" and not (tmp_path / "o").exists()
+
+
+def test_written_files_have_the_usual_permissions(paper_outputs):
+    """Written through a temporary file, yet with the mode open() would give under the umask."""
+    umask = os.umask(0)
+    os.umask(umask)
+    for name in ("trajectory.csv", "summary.json", "diagnostics.csv"):
+        mode = (paper_outputs / name).stat().st_mode & 0o777
+        assert mode == 0o666 & ~umask, f"{name}: {oct(mode)}"

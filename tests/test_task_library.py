@@ -324,7 +324,7 @@ def test_manipulability_on_a_one_link_arm_is_a_scenario_error(paper_yaml):
         "  extra_tasks: [1.0, 1.0]", "  extra_tasks: [1.0]"
     )
     text = text.replace("feedback_gains: [0.0, 0.1, 0.1, 0.0, 0.0]", "feedback_gains: [0.0, 0.1, 0.1, 0.0]")
-    with pytest.raises(ScenarioError, match=r"extra_tasks\[0\]: extra_tasks: Manipulability needs robot.link_lengths"):
+    with pytest.raises(ScenarioError, match=r"extra_tasks\[0\]: Manipulability needs robot.link_lengths"):
         parse_scenario(text)
 
 
