@@ -28,10 +28,11 @@ from pydrake.solvers import MathematicalProgram, Solve
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights
 from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.plain_loop import PlainClosedLoop
 from roverarm_drake.results import summarize
-from roverarm_drake.scenario import Scenario, builtin_scenario_names, load_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.scenario import Scenario, load_scenario
+from roverarm_drake.simulation import integrator_label, simulate
 from roverarm_drake.sweep import default_workers, random_reaching_scenarios, run_sweep
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.tasks import ElbowAngle, RoverHeading
@@ -296,16 +297,10 @@ def _simulation_figures(
     scenario = load_scenario(name)
     results = [simulate(scenario, name=name, plant=plant, make_diagram=make_diagram) for _ in range(repeats)]
     last = results[-1]
-    config = scenario.simulator_config
-    scheme = config.integration_scheme + (
-        f" (error control, accuracy {config.accuracy:g})"
-        if config.use_error_control
-        else f" (fixed {config.max_step_size:g} s)"
-    )
     return {
         "scenario": name,
         "plant": plant,
-        "integrator": scheme,
+        "integrator": integrator_label(scenario, plant),
         "success": all(r.success for r in results),
         "failure_reason": last.failure_reason,
         "simulated_time": last.final_time,
@@ -322,31 +317,11 @@ def measure_paper_simulations(settings: BenchSettings) -> list[dict[str, object]
     return [_simulation_figures(name, settings.simulation_repeats) for name in PAPER_SCENARIOS]
 
 
-def measure_multibody(
-    settings: BenchSettings, plants: dict[str, Callable[[Scenario], RoverArmDiagram]] | None = None
-) -> dict[str, object]:
-    """Real-time factor of the multibody paper scenario's full run, or why it is not available.
-
-    Args:
-        settings: the repeats.
-        plants: plant name -> diagram builder; the CLI's ``PLANTS`` registry when None.
-    """
-    if plants is None:
-        # Local import: the CLI imports this module.
-        from roverarm_drake.cli import PLANTS
-
-        plants = PLANTS
-    missing = []
-    if "multibody" not in plants:
-        missing.append(f"no 'multibody' plant in roverarm_drake.cli.PLANTS (plants: {', '.join(sorted(plants))})")
-    if "paper_multibody" not in builtin_scenario_names():
-        missing.append("no built-in scenario 'paper_multibody'")
-    if missing:
-        return {"available": False, "reason": "; ".join(missing)}
-    figures = _simulation_figures("paper_multibody", settings.multibody_repeats, "multibody", plants["multibody"])
-    multibody = figures.pop("summary_multibody") or {}
-    figures["time_step"] = multibody.get("time_step")
-    return {"available": True, **figures}
+def measure_multibody(settings: BenchSettings) -> dict[str, object]:
+    """Real-time factor of the multibody paper scenario's full run (at its own plant step)."""
+    figures = _simulation_figures("paper_multibody", settings.multibody_repeats, "multibody", make_multibody_diagram)
+    figures["time_step"] = figures.pop("summary_multibody")["time_step"]
+    return figures
 
 
 def measure_sweep(settings: BenchSettings) -> dict[str, object]:

@@ -103,28 +103,15 @@ def evaluate_targets(data: dict) -> list[Target]:
         )
     )
     multibody = data["multibody"]
-    if multibody["available"]:
-        factor = _median(multibody["real_time_factor"])
-        step = multibody.get("time_step")
-        at_1ms = step is not None and math.isclose(step, 1e-3)
-        where = f"at a {step * 1e3:g} ms step" if step is not None else "time step unknown"
-        targets.append(
-            Target(
-                "multibody",
-                "multibody paper scenario >= 5x real time at a 1 ms step",
-                f"{factor:.2f}x real time {where}",
-                bool(factor >= 5 and at_1ms and multibody["success"]),
-            )
+    factor, step = _median(multibody["real_time_factor"]), multibody["time_step"]
+    targets.append(
+        Target(
+            "multibody",
+            "multibody paper scenario >= 5x real time at a 1 ms step",
+            f"{factor:.2f}x real time at a {step * 1e3:g} ms step",
+            bool(factor >= 5 and math.isclose(step, 1e-3) and multibody["success"]),
         )
-    else:
-        targets.append(
-            Target(
-                "multibody",
-                "multibody paper scenario >= 5x real time at a 1 ms step",
-                f"not measured: {multibody['reason']}",
-                None,
-            )
-        )
+    )
     sweep = data["sweep"]
     speed_up = _ratio(sweep["parallel"], sweep["serial"])
     targets.append(
@@ -197,18 +184,12 @@ def markdown_tables(data: dict) -> str:
         "| derivative evaluations |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    runs = list(data["paper_simulations"])
-    multibody = data["multibody"]
-    if multibody["available"]:
-        runs.append(multibody)
-    for run in runs:
+    for run in [*data["paper_simulations"], data["multibody"]]:
         lines.append(
             f"| {run['scenario']} | {run['plant']} | {run['integrator']} | {run['simulated_time']:g} "
             f"| {_cell(run['wall_time'], 3)} | {_cell(run['real_time_factor'])} | {run['num_steps']} "
             f"| {run['num_derivative_evaluations']} |"
         )
-    if not multibody["available"]:
-        lines += ["", f"Multibody paper scenario: not measured ({multibody['reason']})."]
     sweep = data["sweep"]
     failures = ", ".join(f"{count} stopped: {kind}" for kind, count in sweep["failures"].items())
     lines += [

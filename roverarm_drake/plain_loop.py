@@ -22,6 +22,7 @@ from roverarm_drake.control import ConfigurationControlLaw, split_rates
 from roverarm_drake.kinematics import PHI, controls_from_rover_rates, rover_rates_from_controls
 from roverarm_drake.plan import make_control_plan
 from roverarm_drake.scenario import Scenario
+from roverarm_drake.systems.task_trajectory_source import time_scaling_progress
 
 
 @dataclass(frozen=True)
@@ -33,19 +34,22 @@ class StraightLineMotion:
         target: task vector at ``start_time + duration``.
         duration: of the motion (s), > 0.
         start_time: when the motion starts (s).
+        time_scaling: ``linear`` or ``quintic`` progress along the line.
     """
 
     start: np.ndarray
     target: np.ndarray
     duration: float
     start_time: float = 0.0
+    time_scaling: str = "linear"
 
     def at(self, time: float) -> tuple[np.ndarray, np.ndarray]:
         """``(X_d, Xdot_d)`` at ``time``: the rate is the line's inside the motion (ends included), else zero."""
-        rate = (self.target - self.start) / self.duration
-        elapsed = min(max(time - self.start_time, 0.0), self.duration)
+        fraction = min(max((time - self.start_time) / self.duration, 0.0), 1.0)
+        progress, progress_rate = time_scaling_progress(self.time_scaling, fraction)
         inside = 0.0 <= time - self.start_time <= self.duration
-        return self.start + rate * elapsed, rate if inside else np.zeros_like(rate)
+        rate = progress_rate * (self.target - self.start) / self.duration
+        return self.start + progress * (self.target - self.start), rate if inside else np.zeros_like(rate)
 
 
 class PlainClosedLoop:
@@ -64,7 +68,7 @@ class PlainClosedLoop:
         self.robustness = plan.robustness
         motion = plan.phase_motions[0]
         start = self.law.task_vector(np.asarray(scenario.initial_configuration, float))
-        self.motion = StraightLineMotion(start, motion.target, motion.duration, motion.start_time)
+        self.motion = StraightLineMotion(start, motion.target, motion.duration, motion.start_time, motion.time_scaling)
 
     def time_derivatives(self, time: float, configuration: np.ndarray) -> np.ndarray:
         """``qdot`` at ``(time, q)``: eq. 30, eq. 25, eq. 9, then eq. 8 as the plant integrates it."""

@@ -10,7 +10,7 @@ import numpy as np
 
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import load_scenario
-from roverarm_drake.simulation import SimulationResult, simulate
+from roverarm_drake.simulation import SimulationResult, integrator_label, simulate
 
 #: The two runs of the paper's case: the paper's fixed-step Euler, and error-controlled RK3.
 PAPER_SCENARIOS = ("paper_euler", "paper")
@@ -26,12 +26,7 @@ def reproduction_row(result: SimulationResult) -> dict[str, float | str]:
     """The table's numbers for one run (SI inside, mm and deg for the table)."""
     summary = summarize(result)
     motion_end = np.asarray(summary["at_motion_end"]["task"])
-    config = result.scenario.simulator_config
-    integrator = config.integration_scheme + (
-        f" (error control, accuracy {config.accuracy:g})"
-        if config.use_error_control
-        else f" (fixed {config.max_step_size:g} s)"
-    )
+    integrator = integrator_label(result.scenario, result.plant)
     return {
         "scenario": result.scenario_name,
         "integrator": integrator,

@@ -66,6 +66,20 @@ class SimulationResult:
         return self.final_time / self.wall_time if self.wall_time > 0 else math.inf
 
 
+def integrator_label(scenario: Scenario, plant: str) -> str:
+    """How a run advances time: the integrator of a kinematic run, the plant's step of a multibody one."""
+    if plant == "multibody":
+        config = scenario.multibody
+        return f"discrete MultibodyPlant ({config.discrete_contact_approximation}, step {config.time_step:g} s)"
+    config = scenario.simulator_config
+    control = (
+        f"error control, accuracy {config.accuracy:g}"
+        if config.use_error_control
+        else f"fixed {config.max_step_size:g} s"
+    )
+    return f"{config.integration_scheme} ({control})"
+
+
 def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 

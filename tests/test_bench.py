@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from roverarm_drake.bench import LINK_COUNTS, BenchSettings, controller_case, measure_multibody
+from roverarm_drake.bench import LINK_COUNTS, BenchSettings, controller_case
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.plain_loop import PlainClosedLoop
 from roverarm_drake.scenario import load_scenario, parse_scenario
@@ -90,7 +90,7 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     for run in data["paper_simulations"]:
         assert run["success"] and run["num_steps"] > 0 and run["num_derivative_evaluations"] >= run["num_steps"]
     multibody = data["multibody"]
-    assert multibody["available"] or multibody["reason"]
+    assert multibody["success"] and multibody["time_step"] == 1e-3 and multibody["num_steps"] > 0
     sweep = data["sweep"]
     assert sweep["count"] == BenchSettings.quick_settings().sweep_count
     assert 0 <= sweep["targets_reached"] <= sweep["completed"] <= sweep["count"]
@@ -150,12 +150,6 @@ def test_sweep_generator_is_reproducible_and_its_scenarios_validate():
 def test_sweep_runs_alike_in_one_and_in_two_processes():
     texts = random_reaching_scenarios(2, seed=1, simulation_duration=0.5)
     assert run_sweep(texts, 1) == run_sweep(texts, 2)
-
-
-def test_multibody_figure_says_why_when_not_available():
-    result = measure_multibody(BenchSettings.quick_settings(), plants={"kinematic": make_kinematic_diagram})
-    assert result["available"] is False
-    assert "multibody" in result["reason"]
 
 
 def test_controller_cases_are_square_and_far_from_singular():

@@ -227,7 +227,9 @@ class ConfigurationController(LeafSystem):
         if weights.gains[0] != 0:
             raise ValueError(f"{where}feedback_gains[0] (the non-holonomic row) must be 0: it is not integrable")
         active_rows = int(np.count_nonzero(weights.task))
-        if not np.any(weights.velocity) and self._robustness is None and active_rows != law.geometry.num_configurations:
+        # Even with singularity-robust damping: far from singularities it is zero, and a
+        # non-square J with W_v = 0 has no unique solution there.
+        if not np.any(weights.velocity) and active_rows != law.geometry.num_configurations:
             raise ValueError(
                 f"{where}with W_v = 0 the Jacobian must be square: {active_rows} rows with a positive weight "
                 f"for {law.geometry.num_configurations} unknowns; give W_v a positive entry or change the tasks"
