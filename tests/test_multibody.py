@@ -29,7 +29,7 @@ def scenario():
 
 @pytest.fixture(scope="module")
 def paper_multibody(scenario):
-    """The one full multibody run of the suite (about 2 s of wall time on 2 cores)."""
+    """The one full multibody run of the suite (about 0.6 s of wall time on 2 cores)."""
     return simulate(scenario, name="paper_multibody", plant="multibody", make_diagram=make_multibody_diagram)
 
 
@@ -50,6 +50,9 @@ def test_the_same_controller_class_with_the_same_parameters_drives_both_plants(s
         assert_allclose(getattr(weights[1], name), getattr(weights[0], name), atol=0, err_msg=name)
     assert multibody.controller.law.geometry == kinematic.controller.law.geometry
     assert multibody.controller.law.tasks == kinematic.controller.law.tasks
+    for setting in ("limits", "solver", "sample_period", "robustness", "num_phases"):
+        assert getattr(multibody.controller, setting) == getattr(kinematic.controller, setting), setting
+    assert multibody.controller.sample_period == scenario.controller.sample_period
     assert kinematic.plant.get_name() == "nonholonomic_rover_arm_plant"
     assert multibody.plant.get_name() == PLANT_NAME
     for built in (kinematic, multibody):

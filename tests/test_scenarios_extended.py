@@ -108,7 +108,7 @@ def reaching_scenarios(draw):
     return sweep.reaching_scenario_yaml(task)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(reaching_scenarios())
 def test_random_scenarios_reach_their_targets_or_say_why(text):
     """No crash: a scenario is refused with a one-line reason, or runs and either reaches

@@ -50,7 +50,7 @@ class RoverArmMeasurement(LeafSystem):
 
     A state that is no longer finite, or a chassis that rolls or pitches beyond
     ``tip_over_angle``, raises :class:`RoverDivergedError` from ``configuration``
-    (evaluated by the controller at every step): the simulation stops there with
+    (evaluated at every controller sample and log sample): the simulation stops there with
     a clear reason, and the logs up to then are kept.
 
     Input ports:
