@@ -77,6 +77,20 @@ def main() -> None:
             )
         )
 
+    limited_joints = {solver: run("joint_limits", solver) for solver in ("qp", "dls")}
+    for solver, (result, summary) in limited_joints.items():
+        final = summary["at_final_time"]
+        rows.append(
+            (
+                f"joint position limits ({solver})",
+                "joint_limits.yaml",
+                "-",
+                f"min theta_2 {result.signals['configuration'][:, 4].min():.6f} rad (limit 2.0); E error at 3 s "
+                f"{final['end_effector_error'] * 1e3:.4f} mm; elbow error {final['extra_task_errors'][1]:.3f} rad "
+                f"(the infeasible part); smallest scaling {summary['min_limit_scaling']:.2g}",
+            )
+        )
+
     reverse = {solver: run("reverse", solver) for solver in ("dls", "qp")}
     for solver, (result, summary) in reverse.items():
         rows.append(

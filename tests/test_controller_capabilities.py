@@ -197,3 +197,25 @@ def test_shipped_manipulability_scenario_climbs_to_the_maximum():
     assert 0.01 - final["task"][3] < 1e-5  # within 0.1 % of l1 l2 = 0.01 m^2
     assert final["end_effector_error"] < 1e-6
     assert abs(np.degrees(result.signals["configuration"][-1][4]) - 90.0) < 2.0
+
+
+@pytest.mark.parametrize("solver", ["qp", "dls"])
+def test_joint_position_limits_hold_and_the_qp_trades_off_only_the_infeasible_task(solver):
+    """theta_2 in [2.0, 3.0] rad against an elbow target at theta_2 = 1.57 rad."""
+    scenario = copy.copy(load_scenario(SCENARIOS / "joint_limits.yaml"))
+    scenario.controller = copy.copy(scenario.controller)
+    scenario.controller.solver = solver
+    result = simulate(scenario, name=f"joint_limits_{solver}")
+    summary = summarize(result)
+    assert result.success, result.failure_reason
+    theta_2 = result.signals["configuration"][:, 4]
+    assert np.min(theta_2) >= 2.0 - 1e-6 and np.max(theta_2) <= 3.0 + 1e-6
+    final = summary["at_final_time"]
+    if solver == "qp":
+        assert final["end_effector_error"] < 1e-5
+        assert abs(final["extra_task_errors"][0]) < 1e-6  # the heading reaches 30 deg
+        assert_allclose(final["extra_task_errors"][1], (np.pi - 2.0) - np.pi / 2, atol=1e-5)  # elbow at its limit
+    else:
+        # Scaling keeps the direction of the command, so at the limit the whole motion stops.
+        assert summary["min_limit_scaling"] < 1e-6
+        assert final["end_effector_error"] > 0.05 and not summary["targets_reached"]
