@@ -21,7 +21,7 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, RateSolution, hadamard_ratio
 from roverarm_drake.kinematics import RoverArmGeometry
 from roverarm_drake.multibody.config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
-from roverarm_drake.tasks import TASK_TYPES, ExtraTask
+from roverarm_drake.tasks import TASK_TYPES, ExtraTask, HeadingToward
 
 #: A task entry of a scenario: one of the tagged task kinds (``!RoverHeading {}``...).
 ExtraTaskConfig = typing.Union[TASK_TYPES]  # noqa: UP007 - yaml_load_typed reads typing.Union
@@ -290,8 +290,26 @@ def parse_scenario(text: str) -> Scenario:
         scenario = yaml_load_typed(schema=Scenario, data=text)
     except (RuntimeError, TypeError, ValueError) as error:
         raise ScenarioError(f"scenario: {_one_line(error)}") from None
+    _aim_headings_at_the_targets(scenario)
     validate_scenario(scenario)
     return scenario
+
+
+def _aim_headings_at_the_targets(scenario: Scenario) -> None:
+    """``!HeadingToward {}`` without a ``target`` faces its stage's end-effector target."""
+
+    def filled(tasks: list[ExtraTask], motion: MotionConfig) -> list[ExtraTask]:
+        return [
+            HeadingToward(target=list(motion.end_effector_target))
+            if isinstance(task, HeadingToward) and not np.all(np.isfinite(np.asarray(task.target, float)))
+            else task
+            for task in tasks
+        ]
+
+    scenario.extra_tasks = filled(scenario.extra_tasks, scenario.motion)
+    for phase in scenario.phases:
+        if phase.extra_tasks is not None:
+            phase.extra_tasks = filled(phase.extra_tasks, phase.motion)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

@@ -186,6 +186,9 @@ class HeadingToward(ExtraTask):
     ``[-dy / rho^2, dx / rho^2, 1, 0 .. 0]`` with ``(dx, dy) = target - P``,
     ``rho = |target - P|``; it is undefined when P is on the target.
 
+    In a scenario, ``!HeadingToward {}`` without a ``target`` faces the end-effector
+    target of its motion (the rover heads toward where the arm must reach).
+
     Attributes:
         target: ``[x_t, y_t]``, the world point to face (m).
     """

@@ -420,3 +420,15 @@ def test_closed_loop_elbow_side_keeps_the_elbow_on_its_side(paper_yaml):
     theta_2 = result.signals["configuration"][:, 4]
     assert np.all((theta_2 > 0) & (theta_2 < np.pi))  # the elbow never crosses over
     assert_allclose(theta_2[-1], np.pi - np.arcsin(0.9), atol=1e-5)  # the branch of the start, 150 deg
+
+
+def test_heading_toward_without_a_target_faces_the_end_effector_target(paper_yaml):
+    text = paper_yaml.replace("!RoverHeading {}", "!HeadingToward {}").replace(
+        "extra_task_target: [0.5235987756, 1.5707963268]", "extra_task_target: [0.0, 1.5707963268]"
+    )
+    scenario = parse_scenario(text)
+    assert scenario.extra_tasks[0] == HeadingToward(target=[0.6518, 0.45])
+    result = simulate(scenario, name="heading_toward_target")
+    x_f, y_f, phi = result.signals["configuration"][-1][:3]
+    assert result.success, result.failure_reason
+    assert_allclose(phi, np.arctan2(0.45 - y_f, 0.6518 - x_f), atol=1e-6)  # the rover faces the tip's target
