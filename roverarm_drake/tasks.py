@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.optimize import minimize
 
 from roverarm_drake.kinematics import (
     NUM_ROVER_COORDINATES,
@@ -306,7 +307,7 @@ def maximize_manipulability(geometry: RoverArmGeometry, gradient_tolerance: floa
 
     ``w`` does not depend on ``theta_1``, which is returned as 0.
     For n = 2 it is ``l_1 l_2`` at ``theta_2 = 90 deg`` (or -90 deg). For n >= 3 it is
-    found numerically: BFGS ascent with backtracking on ``w`` over
+    found numerically: ``scipy.optimize.minimize`` (BFGS) of ``-w`` over
     ``theta_2 .. theta_n`` (the only angles ``w`` depends on), with the analytic
     gradient, from a few deterministic starts, until the gradient's norm is
     below ``gradient_tolerance`` times the reach (m).
@@ -323,36 +324,21 @@ def maximize_manipulability(geometry: RoverArmGeometry, gradient_tolerance: floa
     starts = [np.full(n - 1, np.pi / 2), np.pi / 2 * (-1.0) ** np.arange(n - 1), np.full(n - 1, 2 * np.pi / n)]
     starts += list(np.random.default_rng(0).uniform(-np.pi, np.pi, size=(4, n - 1)))
 
-    def value_and_gradient(angles: np.ndarray) -> tuple[float, np.ndarray]:
+    def negative_value_and_gradient(angles: np.ndarray) -> tuple[float, np.ndarray]:
         q = np.concatenate([np.zeros(first), angles])
-        return float(task.value(q, geometry)), task.jacobian(q, geometry)[first:]
+        return -float(task.value(q, geometry)), -task.jacobian(q, geometry)[first:]
 
     best, best_angles = 0.0, starts[0]
-    for angles in starts:
-        current, gradient = value_and_gradient(angles)
-        inverse_hessian = np.eye(n - 1) / geometry.reach**2  # of -w, rad^2 / m^2
-        for _ in range(500):
-            if np.linalg.norm(gradient) < gradient_tolerance * geometry.reach:
-                break
-            direction = inverse_hessian @ gradient
-            if direction @ gradient <= 0:
-                inverse_hessian, direction = np.eye(n - 1) / geometry.reach**2, gradient / geometry.reach**2
-            step = 1.0
-            while step > 1e-12:
-                trial_value, trial_gradient = value_and_gradient(angles + step * direction)
-                if trial_value >= current + 1e-4 * step * (direction @ gradient):
-                    break
-                step *= 0.5
-            else:
-                break
-            s_k, y_k = step * direction, gradient - trial_gradient  # y of the minimised -w
-            if s_k @ y_k > 0:
-                rho = 1.0 / (s_k @ y_k)
-                update = np.eye(n - 1) - rho * np.outer(s_k, y_k)
-                inverse_hessian = update @ inverse_hessian @ update.T + rho * np.outer(s_k, s_k)
-            angles, current, gradient = angles + s_k, trial_value, trial_gradient
-        if current > best:
-            best, best_angles = current, angles
+    for start in starts:
+        solution = minimize(
+            negative_value_and_gradient,
+            start,
+            jac=True,
+            method="BFGS",
+            options={"gtol": gradient_tolerance * geometry.reach, "maxiter": 500},
+        )
+        if -solution.fun > best:
+            best, best_angles = -float(solution.fun), solution.x
     return best, np.concatenate([[0.0], best_angles])
 
 
