@@ -130,7 +130,7 @@ def _write_outputs(result: SimulationResult, folder: Path, figures: bool) -> dic
         from roverarm_drake.plotting import plot_figures
 
         plot_figures(result, folder)
-    export_diagram_graph(PLANTS[result.plant](result.scenario).diagram, folder / "diagram")
+    export_diagram_graph(result.diagram, folder / "diagram")
     _print_summary(summary, folder)
     return summary
 

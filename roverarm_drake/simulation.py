@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import Diagram
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.scenario import Scenario
@@ -42,6 +43,7 @@ class SimulationResult:
         wall_time: seconds spent in ``AdvanceTo``.
         num_steps: integrator steps taken.
         num_derivative_evaluations: derivative evaluations of the integrator.
+        diagram: the root Diagram that ran.
     """
 
     scenario_name: str
@@ -59,6 +61,7 @@ class SimulationResult:
     wall_time: float
     num_steps: int
     num_derivative_evaluations: int
+    diagram: Diagram
 
     @property
     def real_time_factor(self) -> float:
@@ -153,4 +156,5 @@ def simulate(
         wall_time=wall_time,
         num_steps=simulator.get_num_steps_taken(),
         num_derivative_evaluations=integrator.get_num_derivative_evaluations(),
+        diagram=built.diagram,
     )
