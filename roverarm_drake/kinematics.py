@@ -85,14 +85,20 @@ def _reverse_cumsum(x: np.ndarray) -> np.ndarray:
     return np.cumsum(x[::-1])[::-1]
 
 
+def link_vectors(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    """Each link as a world vector, ``l_j [cos, sin](phi + theta_1 + .. + theta_j)``, shape (2, n), m.
+
+    The one forward-kinematics formula that the positions and the numpy Jacobian build on.
+    """
+    angles = absolute_link_angles(q)
+    return geometry.link_length_array * np.array([np.cos(angles), np.sin(angles)])
+
+
 def arm_points(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
     """World positions of P, of each joint after the first, and of the tip, shape (n + 1, 2), m."""
     q = np.asarray(q)
-    angles = absolute_link_angles(q)
-    lengths = np.asarray(geometry.link_lengths)
-    x = np.concatenate([[q[X_F]], q[X_F] + np.cumsum(lengths * np.cos(angles))])
-    y = np.concatenate([[q[Y_F]], q[Y_F] + np.cumsum(lengths * np.sin(angles))])
-    return np.column_stack([x, y])
+    joints = q[:2, np.newaxis] + np.cumsum(link_vectors(q, geometry), axis=1)
+    return np.column_stack([q[:2], joints]).T
 
 
 def end_effector_position_and_jacobian(q: np.ndarray, geometry: RoverArmGeometry) -> tuple[np.ndarray, np.ndarray]:
@@ -111,9 +117,7 @@ def end_effector_position_and_jacobian(q: np.ndarray, geometry: RoverArmGeometry
     if q.dtype == np.float64:
         jacobian = np.empty((2, geometry.num_configurations))
         return write_end_effector_jacobian(q, geometry, jacobian), jacobian
-    angles = q[PHI] + np.cumsum(q[NUM_ROVER_COORDINATES:])
-    steps = geometry.link_length_array * np.array([np.cos(angles), np.sin(angles)])
-    to_tip = np.cumsum(steps[:, ::-1], axis=1)[:, ::-1]
+    to_tip = np.cumsum(link_vectors(q, geometry)[:, ::-1], axis=1)[:, ::-1]
     position = q[:2] + to_tip[:, 0]
     jacobian = np.zeros((2, geometry.num_configurations), dtype=to_tip.dtype)
     jacobian[0, X_F] = 1.0
@@ -159,9 +163,8 @@ def end_effector_in_vehicle_frame(q: np.ndarray, geometry: RoverArmGeometry) -> 
     the configuration is singular when the tip lies on V's lateral axis.
     """
     q = np.asarray(q)
-    angles = np.cumsum(q[NUM_ROVER_COORDINATES:])
-    lengths = np.asarray(geometry.link_lengths)
-    return np.array([lengths @ np.cos(angles), lengths @ np.sin(angles)])
+    in_vehicle_frame = np.concatenate([np.zeros(NUM_ROVER_COORDINATES, dtype=q.dtype), q[NUM_ROVER_COORDINATES:]])
+    return link_vectors(in_vehicle_frame, geometry).sum(axis=1)
 
 
 def rear_axle_position(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:

@@ -10,6 +10,7 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from roverarm_drake.control import ConfigurationControlLaw
 from roverarm_drake.kinematics import (
     RoverArmGeometry,
+    arm_points,
     controls_from_rover_rates,
     end_effector_in_vehicle_frame,
     end_effector_jacobian,
@@ -140,3 +141,13 @@ def test_float_fast_path_equals_the_numpy_form(geometry):
         generic_position, generic_jacobian = end_effector_position_and_jacobian(InitializeAutoDiff(q)[:, 0], geometry)
         assert_allclose(fast_position, ExtractValue(generic_position)[:, 0], atol=1e-15)
         assert_allclose(fast_jacobian, ExtractValue(generic_jacobian), atol=1e-15)
+
+
+@pytest.mark.parametrize("geometry", GEOMETRIES, ids=lambda g: f"n={g.num_links}")
+def test_arm_points_run_from_p_to_the_tip_link_by_link(geometry):
+    for q in random_configurations(geometry, 5, seed=8):
+        points = arm_points(q, geometry)
+        assert points.shape == (geometry.num_links + 1, 2)
+        assert_allclose(points[0], q[:2], atol=0)
+        assert_allclose(points[-1], end_effector_position(q, geometry), atol=1e-15)
+        assert_allclose(np.linalg.norm(np.diff(points, axis=0), axis=1), geometry.link_lengths, atol=1e-15)
