@@ -47,6 +47,8 @@ def _max_abs(values: np.ndarray) -> float | None:
 
 #: Largest error of every active task (m or rad) for ``targets_reached`` in the summary.
 TARGET_TOLERANCE = 1e-3
+#: A smallest singular value of J below this counts as near a singularity in ``why_targets_not_reached``.
+NEAR_SINGULAR = 0.01
 
 
 def speed_sign_changes(speeds: np.ndarray, deadband: float = 1e-6) -> int:
@@ -109,6 +111,40 @@ def _error_at(times: np.ndarray, errors: np.ndarray, time: float) -> float | Non
     return float(errors[int(np.argmin(np.abs(times - time)))])
 
 
+def _why_not_reached(result: SimulationResult) -> list[str]:
+    """Evidence in the logs of what kept a run that ended from its targets: active limits, damping."""
+    signals, scenario = result.signals, result.scenario
+    command, theta = signals["command"], signals["configuration"][:, 3:]
+    reasons = []
+    scaling = signals["limit_scaling"]
+    if len(scaling) and np.min(scaling[:, 0]) < 1.0:
+        reasons.append(f"rate limits scaled the command down to {np.min(scaling[:, 0]):.3g} of the solved rates")
+    if np.any(scaling[:, 1]):
+        reasons.append(f"the steering angle was clipped at its limit in {int(np.count_nonzero(scaling[:, 1]))} samples")
+    limits = make_control_plan(scenario).limits
+    at_limit = {
+        "speed": np.abs(command[:, 0]) >= (1 - 1e-6) * limits.max_speed,
+        "steering angle": np.abs(command[:, 1]) >= limits.max_steering_angle - 1e-6,
+    }
+    if limits.max_joint_rates is not None:
+        at_limit["joint rate"] = np.any(np.abs(command[:, 2:]) >= (1 - 1e-6) * limits.max_joint_rates, axis=1)
+    for bound in (limits.joint_lower, limits.joint_upper):
+        if bound is not None:
+            at_limit["joint position"] = at_limit.get("joint position", False) | np.any(
+                np.abs(theta - bound) <= 1e-6, axis=1
+            )
+    for name, samples in at_limit.items():
+        if np.any(samples):
+            reasons.append(f"the {name} was at its limit in {int(np.count_nonzero(samples))} samples")
+    damping = signals["damping"]
+    if len(damping) and np.max(damping) > 0:
+        reasons.append(f"singularity-robust damping was active (largest lambda^2 {np.max(damping):.3g})")
+    measure = signals["singularity_measure"]
+    if len(measure) and np.min(measure) < NEAR_SINGULAR:
+        reasons.append(f"J came close to a singularity (smallest singular value {np.min(measure):.3g})")
+    return reasons
+
+
 def summarize(result: SimulationResult) -> dict:
     """The ``summary.json`` content: errors, residuals, limits, bookkeeping (SI units)."""
     scenario = result.scenario
@@ -137,6 +173,7 @@ def summarize(result: SimulationResult) -> dict:
         for motion, task in zip(motions, result.phase_end_tasks, strict=True)
     ]
     final = _task_errors(result.final_task, last)
+    reached = bool(final is not None and final["max_abs_active_task_error"] <= TARGET_TOLERANCE)
     summary = {
         "scenario": result.scenario_name,
         "plant": result.plant,
@@ -151,7 +188,8 @@ def summarize(result: SimulationResult) -> dict:
         "target_task": last.target.tolist(),
         "at_motion_end": _task_errors(result.motion_end_task, first),
         "at_final_time": final,
-        "targets_reached": bool(final is not None and final["max_abs_active_task_error"] <= TARGET_TOLERANCE),
+        "targets_reached": reached,
+        "why_targets_not_reached": [] if reached or not result.success else _why_not_reached(result),
         "target_tolerance": TARGET_TOLERANCE,
         "phases": phases,
         "max_end_effector_tracking_error": _max_abs(tracking),

@@ -170,6 +170,13 @@ def _nested_schema(annotation: object) -> tuple[type | None, bool]:
 
 
 def _is_number(value: object) -> bool:
+    if isinstance(value, str):
+        # YAML 1.1 reads 1e-05 (no dot) as a string; yaml_load_typed reads it as the number it is.
+        try:
+            float(value)
+        except ValueError:
+            return False
+        return True
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 

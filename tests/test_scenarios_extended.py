@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from roverarm_drake import sweep
@@ -124,3 +124,43 @@ def test_random_scenarios_reach_their_targets_or_say_why(text):
         assert summary["targets_reached"], (summary["at_final_time"], text)
     else:
         assert summary["failure_reason"] and "stopped at t =" in summary["failure_reason"]
+
+
+@st.composite
+def controlled_reaching_scenarios(draw):
+    """The random reaching tasks above, with random controller settings and limits on top, and a
+    fixed-step RK3 (error control at 1e-6 can take very many steps where the QP's solution kinks)."""
+    text = draw(reaching_scenarios()).replace("use_error_control: true", "use_error_control: false")
+    solver = draw(st.sampled_from(["dls", "qp"]))
+    robust = draw(st.booleans())
+    lines = [f"controller: {{solver: {solver}"]
+    if robust:
+        lines[0] += ", singularity_robust: {threshold: 0.02, max_damping: 1.0e-3}"
+    lines[0] += "}"
+    limits = []
+    if draw(st.booleans()):
+        limits.append(f"max_steering_angle: {draw(st.floats(0.2, 1.4))!r}")
+    if draw(st.booleans()):
+        limits.append(f"max_speed: {draw(st.floats(0.05, 1.0))!r}")
+    if limits:
+        lines.append("limits: {" + ", ".join(limits) + "}")
+    return text + "\n".join(lines) + "\n"
+
+
+@settings(max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(controlled_reaching_scenarios())
+def test_random_controlled_scenarios_reach_their_targets_or_say_why(text):
+    """With limits, robust damping and either solver: no crash; a run that ends without reaching its
+    targets names what held it back (an active limit or damping) in the summary."""
+    try:
+        scenario = parse_scenario(text)
+    except ScenarioError as error:
+        assert "\n" not in str(error) and ":" in str(error)
+        return
+    result = simulate(scenario, name="random_controlled", duration=2.0)
+    summary = summarize(result)
+    event("stopped" if not result.success else ("reached" if summary["targets_reached"] else "explained"))
+    if not result.success:
+        assert summary["failure_reason"] and "stopped at t =" in summary["failure_reason"]
+    elif not summary["targets_reached"]:
+        assert summary["why_targets_not_reached"], (summary["at_final_time"], text)
