@@ -65,10 +65,14 @@ def test_two_runs_write_identical_trajectories(paper_outputs, tmp_path):
     ("old", "new", "field"),
     [
         ("link_lengths: [0.10, 0.10]", "link_lengths: [0.10, 0.10, 0.10]", "initial_configuration"),
-        ("!ElbowAngle {joint: 2}", "!Wrist {joint: 2}", "Wrist"),
+        ("!ElbowAngle {joint: 2}", "!Wrist {joint: 2}", "extra_tasks[1]: unknown task !Wrist"),
         ("nonholonomic: 1.0", "nonholonomic: -1.0", "weights.nonholonomic"),
         ("feedback_gains: [0.0,", "feedback_gains: [1.0,", "feedback_gains[0]"),
         ("log_period: 0.01", "log_period: 0.01\ncolour: red", "colour"),
+        ("link_lengths: [0.10, 0.10]", "link_lengths: 0.1", "robot.link_lengths"),
+        ("rover_length: 0.20", "rover_length: abc", "robot.rover_length"),
+        ("nonholonomic: 1.0", "nonholonomic: 1.0\n  bogus: 2", "weights.bogus"),
+        ("!ElbowAngle {joint: 2}", "!ElbowAngle {joint: two}", "extra_tasks[1].joint"),
     ],
 )
 def test_bad_input_is_one_line_and_loses_nothing(paper_yaml, tmp_path, old, new, field):
@@ -147,26 +151,6 @@ def test_every_shipped_scenario_runs_briefly(tmp_path):
                 assert np.max(np.abs(columns["gamma"])) <= limits.max_steering_angle + 1e-9, path.name
             if limits.max_speed is not None:
                 assert np.max(np.abs(columns["v"])) <= limits.max_speed * (1 + 1e-9), path.name
-
-
-@pytest.mark.parametrize(
-    ("old", "new", "field"),
-    [
-        ("link_lengths: [0.10, 0.10]", "link_lengths: 0.1", "robot.link_lengths"),
-        ("rover_length: 0.20", "rover_length: abc", "robot.rover_length"),
-        ("nonholonomic: 1.0", "nonholonomic: 1.0\n  bogus: 2", "weights.bogus"),
-        ("!ElbowAngle {joint: 2}", "!Wrist {joint: 2}", "extra_tasks[1]"),
-        ("!ElbowAngle {joint: 2}", "!ElbowAngle {joint: two}", "extra_tasks[1].joint"),
-    ],
-)
-def test_wrong_kinds_of_values_name_their_field(paper_yaml, tmp_path, old, new, field):
-    scenario = tmp_path / "bad.yaml"
-    scenario.write_text(paper_yaml.replace(old, new, 1))
-    completed = run_cli("simulate", str(scenario), "--out", str(tmp_path / "out"))
-    assert completed.returncode == 2 and "Traceback" not in completed.stderr, completed.stderr
-    lines = completed.stderr.strip().splitlines()
-    assert len(lines) == 1 and field in lines[0], completed.stderr
-    assert not (tmp_path / "out").exists()
 
 
 def test_unusable_output_folders_and_durations_are_refused_before_running(tmp_path):
