@@ -253,6 +253,14 @@ def controls_from_rover_rates(
     ``v < 0`` drives backwards. Below ``speed_deadband`` (m/s) the rover is at
     rest, ``v = 0`` and ``gamma`` keeps ``previous_steering_angle``.
 
+    Args:
+        phi: heading (rad).
+        rover_rates: ``[xdot_f, ydot_f, phidot]``; only the first three entries are read, so a
+            whole ``qdot`` may be passed.
+        rover_length: ``l`` (m).
+        previous_steering_angle: ``gamma`` to keep at rest (rad).
+        speed_deadband: speed below which the rover is at rest (m/s).
+
     Returns:
         ``(v, gamma)`` in m/s and rad.
     """

@@ -106,6 +106,8 @@ class ConfigurationController(LeafSystem):
         self._limits = limits or RateLimits()
         self._solver = solver
         self._speed_deadband = speed_deadband
+        self._rover_length = geometry.rover_length
+        self._limits_off = self._limits.unlimited
         law = self._law
         start_times = [time for time, _ in weight_schedule]
         if any(t <= 0 for t in start_times) or any(b <= a for a, b in itertools.pairwise(start_times)):
@@ -161,7 +163,14 @@ class ConfigurationController(LeafSystem):
                 name, size, lambda context, out: out.SetFromVector(value(self._solved(context))), solved
             )
 
-        solution_output("command", 2 + geometry.num_links, lambda s: s.limited.command)
+        # The command, the hot path, is computed in its own port (one call into Python, not two);
+        # the other outputs share the cache entry, evaluated at log times.
+        self._command_port = self.DeclareVectorOutputPort(
+            "command",
+            2 + geometry.num_links,
+            lambda context, out: out.SetFromVector(self._compute(context)[1]),
+            prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
+        )
         solution_output("configuration_rate", geometry.num_configurations, lambda s: s.solution.configuration_rate)
         self.DeclareVectorOutputPort(
             "task",
@@ -268,6 +277,12 @@ class ConfigurationController(LeafSystem):
         value.set_value(tuple(self.weights(context, phase) for phase in range(self.num_phases)))
 
     def _calc_solved(self, context: Context, value) -> None:
+        solution, command, scaling, clipped, direction = self._compute(context)
+        value.set_value(_Solved(solution, LimitedCommand(command, scaling, clipped), direction))
+
+    def _compute(self, context: Context) -> tuple[RateSolution, np.ndarray, float, bool, int]:
+        """``(solution, command, limit scaling, steering clipped, direction)``: a plain tuple, as the
+        command port (the hot path) needs only the command."""
         q = self._configuration_port.Eval(context)
         desired = self._desired_task_port.Eval(context)
         desired_rate = self._desired_task_rate_port.Eval(context)
@@ -282,9 +297,7 @@ class ConfigurationController(LeafSystem):
         else:
             solution = self._law.solve(q, desired, desired_rate, weights, self._robustness)
         rates = solution.configuration_rate
-        speed, steering = controls_from_rover_rates(
-            q[PHI], rates[:NUM_ROVER_COORDINATES], self._law.geometry.rover_length, 0.0, self._speed_deadband
-        )
+        speed, steering = controls_from_rover_rates(q[PHI], rates, self._rover_length, 0.0, self._speed_deadband)
         if abs(speed) < DIRECTION_SWITCH_SPEED:
             # Near rest the memory decides (read only then: the hot path skips it). At rest gamma
             # keeps its last value; a slow reversal waits at v = 0, so the rover does not chatter
@@ -295,20 +308,20 @@ class ConfigurationController(LeafSystem):
                 speed, steering = 0.0, previous_steering
         if speed != 0.0:
             direction = 1 if speed > 0 else -1
-        command = np.empty(len(rates) - 1)
+        # [v, gamma, thetadot]: the arm rates are rates[3:], so copy rates[1:] and overwrite two entries.
+        command = rates[1:].copy()
         command[0], command[1] = speed, steering
-        command[2:] = rates[NUM_ROVER_COORDINATES:]
-        if self._limits.unlimited:
-            limited = LimitedCommand(command, 1.0, False)
-        else:
-            limited = limit_command(command, q[NUM_ROVER_COORDINATES:], self._limits)
-        value.set_value(_Solved(solution, limited, int(direction)))
+        if self._limits_off:
+            return solution, command, 1.0, False, int(direction)
+        limited = limit_command(command, q[NUM_ROVER_COORDINATES:], self._limits)
+        return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
 
     def _remember_steering_and_direction(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
-        solved = self._solved(context)
-        discrete_state.get_mutable_vector(self._memory_index).SetFromVector(
-            [solved.limited.command[1], solved.direction]
-        )
+        # From the command port's (cached) value: the direction is the sign of v, kept at rest.
+        speed, steering = self._command_port.Eval(context)[:2]
+        memory = discrete_state.get_mutable_vector(self._memory_index)
+        direction = memory.GetAtIndex(1) if speed == 0.0 else (1.0 if speed > 0 else -1.0)
+        memory.SetFromVector([steering, direction])
         return EventStatus.Succeeded()
 
     def _make_phase_switch(self, phase: int):
