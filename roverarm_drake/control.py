@@ -18,6 +18,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import lapack
@@ -155,8 +156,7 @@ class RateSolution:
         return float(np.prod(self.singular_values))
 
 
-@dataclass(frozen=True)
-class ActiveSystem:
+class ActiveSystem(NamedTuple):
     """The weighted linear system of one solve: rows of ``J`` with a positive task weight.
 
     Attributes:
@@ -295,11 +295,7 @@ class ConfigurationControlLaw:
                 below ``singular_tolerance``) or not square.
         """
         q = np.asarray(q, dtype=float)
-        task, full_jacobian = self._task_and_jacobian(q)
-        rhs = self._rhs(task, desired_task, desired_task_rate, weights.gains)
-        jacobian, task_weights, active = full_jacobian, weights.task, weights.active_rows
-        if active is not None:
-            jacobian, rhs, task_weights = full_jacobian[active], rhs[active], task_weights[active]
+        full_jacobian, jacobian, rhs, task_weights = self.active_system(q, desired_task, desired_task_rate, weights)
         singular_values = None
         damping = 0.0
         if robustness is not None:
@@ -311,7 +307,9 @@ class ConfigurationControlLaw:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
             lu_factors, _, rates, info = lapack.dgesv(jacobian, rhs)
             ratio = (
-                self._hadamard_ratio(jacobian, lu_factors) if active is None else hadamard_ratio(jacobian, lu_factors)
+                self._hadamard_ratio(jacobian, lu_factors)
+                if weights.active_rows is None
+                else hadamard_ratio(jacobian, lu_factors)
             )
             if info != 0 or not ratio >= self.singular_tolerance:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
