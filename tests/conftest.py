@@ -31,3 +31,11 @@ def paper_rk3(paper) -> SimulationResult:
 @pytest.fixture(scope="session")
 def paper_euler() -> SimulationResult:
     return simulate(load_scenario("paper_euler"), name="paper_euler")
+
+
+def assert_one_line_error(completed, field: str) -> None:
+    """A refused CLI run: exit status 2, no traceback, one line on stderr naming ``field``."""
+    assert completed.returncode == 2, completed.stderr
+    assert "Traceback" not in completed.stderr
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], completed.stderr

@@ -14,7 +14,7 @@ import pytest
 from roverarm_drake.results import read_trajectory_csv
 from roverarm_drake.scenario import load_scenario
 
-from .conftest import REPO, SCENARIOS
+from .conftest import REPO, SCENARIOS, assert_one_line_error
 
 PAPER_COLUMNS = (
     "t,x_f,y_f,phi,theta_1,theta_2,x_e,y_e,x_e_desired,y_e_desired,v,gamma,rear_axle_lateral_speed,"
@@ -83,10 +83,7 @@ def test_bad_input_is_one_line_and_loses_nothing(paper_yaml, tmp_path, old, new,
     (out / "trajectory.csv").write_text("an earlier run\n")
     (out / "notes.txt").write_text("keep me\n")
     completed = run_cli("simulate", str(scenario), "--out", str(out))
-    assert completed.returncode == 2
-    assert "Traceback" not in completed.stderr
-    lines = completed.stderr.strip().splitlines()
-    assert len(lines) == 1 and field in lines[0], completed.stderr
+    assert_one_line_error(completed, field)
     assert (out / "trajectory.csv").read_text() == "an earlier run\n"
     assert sorted(path.name for path in out.iterdir()) == ["notes.txt", "trajectory.csv"]
 

@@ -14,7 +14,7 @@ import pytest
 
 from roverarm_drake.results import read_trajectory_csv
 
-from .conftest import SCENARIOS
+from .conftest import SCENARIOS, assert_one_line_error
 from .test_cli import PAPER_COLUMNS, run_cli
 
 MULTIBODY_YAML = (SCENARIOS / "paper_multibody.yaml").read_text()
@@ -132,10 +132,7 @@ def test_bad_multibody_input_is_one_line_and_loses_nothing(tmp_path, old, new, f
     completed = run_cli(
         "simulate", str(scenario), "--plant", "multibody", "--out", str(out), "--html", str(out / "a.html")
     )
-    assert completed.returncode == 2, completed.stderr
-    assert "Traceback" not in completed.stderr
-    lines = completed.stderr.strip().splitlines()
-    assert len(lines) == 1 and field in lines[0], completed.stderr
+    assert_one_line_error(completed, field)
     assert sorted(path.name for path in out.iterdir()) == ["notes.txt"]
 
 
