@@ -15,6 +15,7 @@ period), except where a decision needs them.
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -105,7 +106,16 @@ def hadamard_ratio(jacobian: np.ndarray, lu_factors: np.ndarray | None = None) -
     """
     if lu_factors is None:
         lu_factors = lapack.dgetrf(jacobian)[0]
-    return abs(float(lu_factors.diagonal().prod())) / math.sqrt(float((jacobian * jacobian).sum(axis=1).prod()))
+    return _ratio_from_rows(lu_factors, jacobian.tolist())
+
+
+def _ratio_from_rows(lu_factors: np.ndarray, rows: list[list[float]], other_rows_norms_squared: float = 1.0) -> float:
+    """:func:`hadamard_ratio` from the LU factors and the rows of ``J`` as lists; the squared norms of
+    rows not in ``rows`` multiply as ``other_rows_norms_squared``. Scalar math: numpy reductions
+    cost more than the whole sum on rows this short."""
+    determinant = math.prod(lu_factors.diagonal().tolist())
+    norms_squared = other_rows_norms_squared * math.prod(sum(map(operator.mul, row, row)) for row in rows)
+    return abs(determinant) / math.sqrt(norms_squared)
 
 
 class RateSolution:
@@ -211,6 +221,8 @@ class ConfigurationControlLaw:
         self._fixed_row_norms_squared = (1.0 + geometry.rover_length**2) * float(
             np.prod(np.sum(self._affine_rows**2, axis=1))
         )
+        # The others: the end-effector rows and those of the general tasks (a slice when there are none).
+        self._varying_rows = slice(1, 3) if not self._general else [1, 2, *(3 + k for k in self._general)]
 
     @property
     def num_tasks(self) -> int:
@@ -326,9 +338,7 @@ class ConfigurationControlLaw:
     def _hadamard_ratio(self, jacobian: np.ndarray, lu_factors: np.ndarray) -> float:
         """:func:`hadamard_ratio` of the full square ``J`` (every row active), with the norms of its
         fixed rows known: only the end-effector and general task rows are summed."""
-        varying = jacobian[1:3] if not self._general else jacobian[[1, 2, *(3 + k for k in self._general)]]
-        norms_squared = self._fixed_row_norms_squared * float(np.einsum("ij,ij->i", varying, varying).prod())
-        return abs(float(lu_factors.diagonal().prod())) / math.sqrt(norms_squared)
+        return _ratio_from_rows(lu_factors, jacobian[self._varying_rows].tolist(), self._fixed_row_norms_squared)
 
     def _singular_message(self, q: np.ndarray, jacobian: np.ndarray) -> str:
         tip = end_effector_in_vehicle_frame(q, self.geometry)
@@ -343,6 +353,14 @@ class ConfigurationControlLaw:
             f"singular Jacobian (smallest singular value {diagnostics.singularity_measure:.3g}, "
             f"det J = {diagnostics.jacobian_determinant:.3g}) with W_v = 0 and no singularity-robust damping {where}"
         )
+
+
+def command_from_rates(speed: float, steering_angle: float, configuration_rate: np.ndarray) -> np.ndarray:
+    """The command ``[v, gamma, thetadot_1..n]``: the rover's controls and the arm rates of ``qdot``."""
+    # The arm rates are qdot[3:]: copy qdot[1:] and overwrite two entries (one allocation).
+    command = configuration_rate[1:].copy()
+    command[0], command[1] = speed, steering_angle
+    return command
 
 
 def split_rates(configuration_rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

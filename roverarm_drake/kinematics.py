@@ -116,7 +116,7 @@ def end_effector_position_and_jacobian(q: np.ndarray, geometry: RoverArmGeometry
     q = np.asarray(q)
     if q.dtype == np.float64:
         jacobian = np.empty((2, geometry.num_configurations))
-        return write_end_effector_jacobian(q, geometry, jacobian), jacobian
+        return np.array(write_end_effector_jacobian(q, geometry, jacobian)), jacobian
     to_tip = np.cumsum(link_vectors(q, geometry)[:, ::-1], axis=1)[:, ::-1]
     position = q[:2] + to_tip[:, 0]
     jacobian = np.zeros((2, geometry.num_configurations), dtype=to_tip.dtype)
@@ -127,12 +127,13 @@ def end_effector_position_and_jacobian(q: np.ndarray, geometry: RoverArmGeometry
     return position, jacobian
 
 
-def write_end_effector_jacobian(q: np.ndarray, geometry: RoverArmGeometry, jacobian: np.ndarray) -> np.ndarray:
+def write_end_effector_jacobian(q: np.ndarray, geometry: RoverArmGeometry, jacobian: np.ndarray) -> tuple[float, float]:
     """Float fast path of :func:`end_effector_position_and_jacobian`: writes ``J_m`` into ``jacobian``
-    (a (2, n + 3) float array or view) and returns ``p_WE``.
+    (a (2, n + 3) float array or view) and returns ``p_WE`` as ``(x_e, y_e)``.
 
-    Scalar ``math`` in a Python loop: for the arm sizes of interest this is
-    several times faster than a dozen numpy calls on tiny arrays.
+    Scalar ``math`` in a Python loop and one flat assignment: for the arm sizes
+    of interest this is several times faster than a dozen numpy calls on tiny
+    arrays (the controller's hot path).
     """
     values = q.tolist()
     angle = values[PHI]
@@ -143,12 +144,9 @@ def write_end_effector_jacobian(q: np.ndarray, geometry: RoverArmGeometry, jacob
         y_steps.append(length * math.sin(angle))
     to_tip_x = list(accumulate(reversed(x_steps)))[::-1]
     to_tip_y = list(accumulate(reversed(y_steps)))[::-1]
-    # Columns x_f, y_f, phi, theta_1..n in one assignment (each numpy call costs here).
-    jacobian[:] = (
-        (1.0, 0.0, -to_tip_y[0], *[-y for y in to_tip_y]),
-        (0.0, 1.0, to_tip_x[0], *to_tip_x),
-    )
-    return np.array((values[X_F] + to_tip_x[0], values[Y_F] + to_tip_y[0]))
+    # Columns x_f, y_f, phi, theta_1..n of both rows; .flat writes through any view.
+    jacobian.flat[:] = [1.0, 0.0, -to_tip_y[0], *[-y for y in to_tip_y], 0.0, 1.0, to_tip_x[0], *to_tip_x]
+    return values[X_F] + to_tip_x[0], values[Y_F] + to_tip_y[0]
 
 
 def end_effector_position(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
@@ -223,15 +221,26 @@ def nonholonomic_row(q: np.ndarray, geometry: RoverArmGeometry, out: np.ndarray 
     return row
 
 
+def configuration_rate_from_command(phi: float, command: np.ndarray, rover_length: float) -> np.ndarray:
+    """``qdot`` from the command ``[v, gamma, thetadot_1..n]``: eq. 8 for the rover, the arm rates as they are.
+
+    What the kinematic plant integrates (one array from scalars: it runs at every derivative).
+    """
+    speed, steering_angle, *arm_rates = command.tolist()
+    return np.array((*_rover_rates(phi, speed, steering_angle, rover_length), *arm_rates))
+
+
 def rover_rates_from_controls(phi: float, speed: float, steering_angle: float, rover_length: float) -> np.ndarray:
     """Eq. 8: ``[xdot_f, ydot_f, phidot]`` from front-wheel speed ``v`` (m/s) and steering ``gamma`` (rad)."""
+    return np.array(_rover_rates(phi, speed, steering_angle, rover_length))
+
+
+def _rover_rates(phi: float, speed: float, steering_angle: float, rover_length: float) -> tuple[float, float, float]:
     heading = phi + steering_angle
-    return np.array(
-        [
-            speed * math.cos(heading),
-            speed * math.sin(heading),
-            speed * math.sin(steering_angle) / rover_length,
-        ]
+    return (
+        speed * math.cos(heading),
+        speed * math.sin(heading),
+        speed * math.sin(steering_angle) / rover_length,
     )
 
 

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from roverarm_drake.control import ConfigurationControlLaw, split_rates
-from roverarm_drake.kinematics import PHI, controls_from_rover_rates, rover_rates_from_controls
+from roverarm_drake.control import ConfigurationControlLaw, command_from_rates
+from roverarm_drake.kinematics import PHI, configuration_rate_from_command, controls_from_rover_rates
 from roverarm_drake.plan import make_control_plan
 from roverarm_drake.scenario import Scenario
 from roverarm_drake.systems.task_trajectory_source import time_scaling_progress
@@ -75,7 +75,7 @@ class PlainClosedLoop:
         q = np.asarray(configuration, float)
         desired, desired_rate = self.motion.at(time)
         solution = self.law.solve(q, desired, desired_rate, self.weights, self.robustness)
-        rover_rates, arm_rates = split_rates(solution.configuration_rate)
+        rates = solution.configuration_rate
         rover_length = self.law.geometry.rover_length
-        speed, steering = controls_from_rover_rates(q[PHI], rover_rates, rover_length)
-        return np.concatenate([rover_rates_from_controls(q[PHI], speed, steering, rover_length), arm_rates])
+        speed, steering = controls_from_rover_rates(q[PHI], rates, rover_length)
+        return configuration_rate_from_command(q[PHI], command_from_rates(speed, steering, rates), rover_length)

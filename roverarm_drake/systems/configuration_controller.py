@@ -22,6 +22,7 @@ from roverarm_drake.control import (
     ControlWeights,
     RateSolution,
     SingularityRobustness,
+    command_from_rates,
 )
 from roverarm_drake.control_qp import DIRECTION_SWITCH_SPEED, solve_limited_rates
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI, RoverArmGeometry, controls_from_rover_rates
@@ -105,6 +106,7 @@ class ConfigurationController(LeafSystem):
         self._robustness = robustness
         self._limits = limits or RateLimits()
         self._solver = solver
+        self._solver_is_qp = solver == "qp"
         self._speed_deadband = speed_deadband
         self._rover_length = geometry.rover_length
         self._limits_off = self._limits.unlimited
@@ -113,6 +115,7 @@ class ConfigurationController(LeafSystem):
         if any(t <= 0 for t in start_times) or any(b <= a for a, b in itertools.pairwise(start_times)):
             raise ValueError(f"phases: start times must be > 0 and increasing, got {start_times}")
         phase_weights = [weights, *(w for _, w in weight_schedule)]
+        self._single_phase = len(phase_weights) == 1
         for phase, phase_weight in enumerate(phase_weights):
             self._check_weights(phase_weight, f"phase {phase}: " if weight_schedule else "")
 
@@ -286,10 +289,11 @@ class ConfigurationController(LeafSystem):
         q = self._configuration_port.Eval(context)
         desired = self._desired_task_port.Eval(context)
         desired_rate = self._desired_task_rate_port.Eval(context)
-        phases = self._weights_cache.Eval(context)
-        weights = phases[self._active_phase(context)] if len(phases) > 1 else phases[0]
+        # EvalAbstract then get_value: cheaper than Eval, which dispatches on the value's type.
+        phases = self._weights_cache.EvalAbstract(context).get_value()
+        weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
         memory = None
-        if self._solver == "qp":
+        if self._solver_is_qp:
             memory = context.get_discrete_state(self._memory_index).value().tolist()
             solution, direction = solve_limited_rates(
                 self._law, q, desired, desired_rate, weights, self._limits, int(memory[1])
@@ -308,9 +312,7 @@ class ConfigurationController(LeafSystem):
                 speed, steering = 0.0, previous_steering
         if speed != 0.0:
             direction = 1 if speed > 0 else -1
-        # [v, gamma, thetadot]: the arm rates are rates[3:], so copy rates[1:] and overwrite two entries.
-        command = rates[1:].copy()
-        command[0], command[1] = speed, steering
+        command = command_from_rates(speed, steering, rates)
         if self._limits_off:
             return solution, command, 1.0, False, int(direction)
         limited = limit_command(command, q[NUM_ROVER_COORDINATES:], self._limits)

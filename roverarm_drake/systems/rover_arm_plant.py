@@ -8,9 +8,9 @@ from pydrake.systems.framework import BasicVector, Context, ContinuousState, Lea
 from roverarm_drake.kinematics import (
     PHI,
     RoverArmGeometry,
+    configuration_rate_from_command,
     end_effector_position,
     rear_axle_lateral_speed,
-    rover_rates_from_controls,
 )
 
 
@@ -72,16 +72,14 @@ class NonholonomicRoverArmPlant(LeafSystem):
     def _configuration(context: Context) -> np.ndarray:
         return context.get_continuous_state_vector().CopyToVector()
 
-    def _rover_rates(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
-        command = self._command_port.Eval(context)
-        phi = context.get_continuous_state_vector()[PHI]
-        return rover_rates_from_controls(phi, command[0], command[1], self._geometry.rover_length), command[2:]
+    def _configuration_rate(self, context: Context) -> np.ndarray:
+        phi = context.get_continuous_state_vector().GetAtIndex(PHI)
+        return configuration_rate_from_command(phi, self._command_port.Eval(context), self._geometry.rover_length)
 
     def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
-        rover_rates, arm_rates = self._rover_rates(context)
-        derivatives.get_mutable_vector().SetFromVector(np.concatenate([rover_rates, arm_rates]))
+        derivatives.get_mutable_vector().SetFromVector(self._configuration_rate(context))
 
     def _calc_rear_axle_lateral_speed(self, context: Context, output: BasicVector) -> None:
-        rover_rates, _ = self._rover_rates(context)
-        phi = context.get_continuous_state_vector()[PHI]
-        output.SetAtIndex(0, rear_axle_lateral_speed(phi, rover_rates, self._geometry.rover_length))
+        phi = context.get_continuous_state_vector().GetAtIndex(PHI)
+        rates = self._configuration_rate(context)
+        output.SetAtIndex(0, rear_axle_lateral_speed(phi, rates, self._geometry.rover_length))

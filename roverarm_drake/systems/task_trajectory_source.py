@@ -71,7 +71,8 @@ class TaskTrajectorySource(LeafSystem):
     The rate jumps at ``end_time``. A discrete update event at ``end_time``
     flips one discrete state (``motion_finished``) so that the integrator step
     that ends there still sees the motion's rate and the step that starts
-    there sees zero: neither step straddles the jump.
+    there sees zero: neither step straddles the jump. (The state is read only
+    at ``end_time`` itself; before it the rate is the motion's, after it zero.)
 
     Output ports:
         desired_task: ``X_d = [x_e, y_e, z_1 .. z_r]`` (m, m, task units), size 2 + r.
@@ -84,6 +85,8 @@ class TaskTrajectorySource(LeafSystem):
             raise ValueError(f"the task trajectory must be a column vector, got {trajectory.cols()} columns")
         self._trajectory = trajectory.Clone()
         self._rate = trajectory.MakeDerivative(1)
+        # As floats: the calc functions run at every derivative evaluation.
+        self._start_time, self._end_time = trajectory.start_time(), trajectory.end_time()
         size = trajectory.rows()
         self._finished_index = self.DeclareDiscreteState(1)
         declare_discrete_update_at(self, trajectory.end_time(), self._finish_motion)
@@ -100,19 +103,19 @@ class TaskTrajectorySource(LeafSystem):
         """A copy of the task trajectory."""
         return self._trajectory.Clone()
 
-    def _clamped_time(self, context: Context) -> float:
-        return min(max(context.get_time(), self._trajectory.start_time()), self._trajectory.end_time())
-
     def _calc_desired_task(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._trajectory.value(self._clamped_time(context))[:, 0])
+        time = min(max(context.get_time(), self._start_time), self._end_time)
+        output.SetFromVector(self._trajectory.value(time)[:, 0])
 
     def _calc_desired_task_rate(self, context: Context, output: BasicVector) -> None:
         time = context.get_time()
-        finished = context.get_discrete_state(self._finished_index).GetAtIndex(0) > 0
-        if not finished and self._trajectory.start_time() <= time <= self._trajectory.end_time():
+        if self._start_time <= time < self._end_time or (time == self._end_time and not self._finished(context)):
             output.SetFromVector(self._rate.value(time)[:, 0])
         else:
             output.SetZero()
+
+    def _finished(self, context: Context) -> bool:
+        return context.get_discrete_state(self._finished_index).GetAtIndex(0) > 0
 
     def _finish_motion(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
         discrete_state.get_mutable_vector(self._finished_index).SetAtIndex(0, 1.0)
