@@ -83,7 +83,7 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     for step in data["controller_step"]:
         assert set(step["figures"]) >= {"pure_solve", "port_evaluation", "qp_unconstrained", "qp_bounded"}
         assert all(isinstance(name, str) and name for name in step["qp_solvers"].values())
-        assert all(ratio > 0 for key, ratio in step["ratios"].items() if key != "port_minus_pure_us")
+        assert all(ratio > 0 for key, ratio in step["ratios"].items() if not key.endswith("_us"))
     loop = data["closed_loop_derivative"]
     assert loop["max_abs_difference"] <= 1e-12 and loop["ratio_diagram_over_plain"] > 0
     assert [run["scenario"] for run in data["paper_simulations"]] == ["paper", "paper_euler"]
