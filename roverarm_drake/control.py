@@ -204,10 +204,14 @@ class ConfigurationControlLaw:
         self.geometry = geometry
         self.tasks = tuple(tasks)
         self.singular_tolerance = singular_tolerance
+        self._num_tasks, self._num_rows = 2 + len(self.tasks), 3 + len(self.tasks)
         size = geometry.num_configurations
         # Rows and offsets of the affine tasks, z = c + A q; the others are evaluated per call.
         self._affine = np.array([k for k, t in enumerate(self.tasks) if t.affine], dtype=int)
-        self._affine_slots = 2 + self._affine  # their entries in the task vector
+        # Their entries in the task vector: a slice when contiguous (the usual case), cheaper to assign.
+        slots = 2 + self._affine
+        contiguous = len(slots) > 0 and np.array_equal(slots, np.arange(slots[0], slots[0] + len(slots)))
+        self._affine_slots = slice(int(slots[0]), int(slots[-1]) + 1) if contiguous else slots
         self._general = [k for k, t in enumerate(self.tasks) if not t.affine]
         zero = np.zeros(size)
         rows = [self.tasks[k].jacobian(zero, geometry) for k in self._affine]
@@ -253,8 +257,8 @@ class ConfigurationControlLaw:
     def _task_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         jacobian = self._jacobian_template.copy()
         nonholonomic_row(q, self.geometry, out=jacobian[NONHOLONOMIC_ROW])
-        task = np.empty(self.num_tasks)
-        task[:2] = write_end_effector_jacobian(q, self.geometry, jacobian[1:3])
+        task = np.empty(self._num_tasks)
+        task[0], task[1] = write_end_effector_jacobian(q, self.geometry, jacobian[1:3])
         task[self._affine_slots] = self._affine_offsets + self._affine_rows @ q
         for k in self._general:
             task[2 + k] = self.tasks[k].value(q, self.geometry)
@@ -269,7 +273,7 @@ class ConfigurationControlLaw:
         return self._rhs(task, desired_task, desired_task_rate, gains)
 
     def _rhs(self, task: np.ndarray, desired_task, desired_task_rate, gains) -> np.ndarray:
-        rhs = np.empty(self.num_rows)
+        rhs = np.empty(self._num_rows)
         rhs[NONHOLONOMIC_ROW] = 0.0
         rhs[1:] = desired_task_rate + gains[1:] * (desired_task - task)
         return rhs

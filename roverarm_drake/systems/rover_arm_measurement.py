@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,20 +116,20 @@ class RoverArmMeasurement(LeafSystem):
         return x[start : start + 3], x[start + 3 : start + 6], x[velocity_start : velocity_start + 6]
 
     def _calc_configuration(self, context: Context, output: BasicVector) -> None:
+        # Scalars and one array: this runs at every controller and log sample.
         x = self._state_port.Eval(context)
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             raise RoverDivergedError(f"the multibody state is no longer finite at t = {context.get_time():.4f} s")
-        rpy, p_WP, _ = self._floating(context)
-        tilt = np.abs(rpy[:2])
-        if np.max(tilt) > self._tip_over_angle:
-            axis = "roll" if tilt[0] >= tilt[1] else "pitch"
+        start = self._layout.floating_position_start
+        roll, pitch, yaw, x_f, y_f = x[start : start + 5].tolist()
+        if max(abs(roll), abs(pitch)) > self._tip_over_angle:
+            axis, tilt = ("roll", abs(roll)) if abs(roll) >= abs(pitch) else ("pitch", abs(pitch))
             raise RoverDivergedError(
                 f"the rover tipped over at t = {context.get_time():.4f} s: chassis {axis} "
-                f"{np.degrees(np.max(tilt)):.1f} deg exceeds multibody.tip_over_angle "
-                f"({np.degrees(self._tip_over_angle):.1f} deg)"
+                f"{math.degrees(tilt):.1f} deg exceeds multibody.tip_over_angle "
+                f"({math.degrees(self._tip_over_angle):.1f} deg)"
             )
-        arm = x[self._arm_slots]
-        output.SetFromVector(np.concatenate([p_WP[:2], [rpy[2]], arm]))
+        output.SetFromVector([x_f, y_f, yaw, *x[self._arm_slots].tolist()])
 
     def _calc_end_effector_position(self, context: Context, output: BasicVector) -> None:
         X_WL = self._poses_port.Eval(context)[self._layout.end_effector_body]
