@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from roverarm_drake.bench import LINK_COUNTS, BenchSettings, controller_case
+from roverarm_drake.bench_report import controller_ratios, evaluate_targets
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.plain_loop import PlainClosedLoop
 from roverarm_drake.scenario import load_scenario, parse_scenario
@@ -168,3 +169,38 @@ def test_time_candidates_give_positive_figures():
         assert figure.repeats == 3 and figure.batch >= 1 and 0 < figure.min <= figure.median <= figure.max
     assert figures["sum"].batch % 2 == 0
     assert Figure.from_samples([3.0, 1.0, 2.0], "us").as_dict()["median"] == 2.0
+
+
+def _synthetic_step(n: int, pure: float, port: float, update: float, qp_bounded: float) -> dict:
+    def figure(value: float) -> dict:
+        return {"median": value, "min": value, "max": value, "unit": "us"}
+
+    names = {"pure_solve": pure, "port_evaluation": port, "input_update_only": update}
+    names |= {"qp_unconstrained": 2 * pure, "qp_bounded": qp_bounded}
+    return {"num_links": n, "figures": {name: figure(value) for name, value in names.items()}}
+
+
+def test_targets_score_the_port_net_of_the_input_change_and_the_qp_against_the_solve():
+    steps = [_synthetic_step(2, 12.0, 23.0, 1.5, 61.0), _synthetic_step(20, 24.0, 36.0, 1.5, 250.0)]
+    ratios = controller_ratios(steps[0])
+    assert ratios["port_minus_pure_us"] == pytest.approx(11.0, abs=1e-12)
+    assert ratios["port_net_minus_pure_us"] == pytest.approx(9.5, abs=1e-12)
+    assert ratios["qp_bounded_over_pure"] == pytest.approx(61.0 / 12.0, rel=1e-12)
+    data = {
+        "controller_step": steps,
+        "closed_loop_derivative": {"figures": {"diagram": {"median": 30.0}, "plain": {"median": 16.0}}},
+        "multibody": {"real_time_factor": {"median": 5.2}, "time_step": 1e-3, "success": True},
+        "sweep": {"parallel": {"median": 29.0}, "serial": {"median": 16.0}, "workers": 2},
+    }
+    met = {target.name: target.met for target in evaluate_targets(data)}
+    assert met == {
+        "closed_loop": True,  # 1.875x
+        "port_overhead_n2": True,  # 9.5 us net, 11.0 as timed
+        "port_n20": True,
+        "vs_bounded_qp": True,  # 5.08x the pure solve at n = 2 (2.65x the port)
+        "multibody": True,
+        "sweep": True,  # 1.81x
+    }
+    steps[0] = _synthetic_step(2, 12.0, 23.0, 0.5, 59.0)  # 10.5 us net; 4.92x
+    met = {target.name: target.met for target in evaluate_targets(data)}
+    assert not met["port_overhead_n2"] and not met["vs_bounded_qp"]
