@@ -72,10 +72,15 @@ def check_multibody_scenario(scenario: Scenario) -> None:
 
 
 def _plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
+    # Unsampled output ports: nothing here reads the plant's contact results or reaction
+    # forces, which sampled ports compute and store at every step (about 15 % of a run).
+    # The step is then a plain discrete update, simultaneous with the servo loop's samples:
+    # a sample at t reads the state at t and acts from the next plant step on.
     return MultibodyPlantConfig(
         time_step=config.time_step,
         discrete_contact_approximation=config.discrete_contact_approximation,
         contact_model=config.contact_model,
+        use_sampled_output_ports=False,
     )
 
 

@@ -1,0 +1,62 @@
+"""Where the multibody paper scenario's time goes: the plant block alone, the whole diagram, and
+the controller's sample period and the log period varied. Prints a markdown table (medians of 3 runs).
+
+Run:  python sims/multibody_time_budget.py
+"""
+
+import dataclasses
+import statistics
+import time
+
+from pydrake.systems.analysis import Simulator
+
+from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.plant import make_multibody_plant
+from roverarm_drake.results import summarize
+from roverarm_drake.scenario import Scenario, load_scenario
+from roverarm_drake.simulation import simulate
+
+REPEATS = 3
+
+
+def plant_block_alone(scenario: Scenario) -> float:
+    """Wall time per plant step (ms) of the plant block under a fixed command, over 1 s."""
+    block = make_multibody_plant(scenario).diagram
+    samples = []
+    for _ in range(REPEATS):
+        context = block.CreateDefaultContext()
+        block.get_input_port(0).FixValue(context, [0.05, 0.1, 0.0, 0.0])
+        simulator = Simulator(block, context)
+        simulator.Initialize()
+        start = time.perf_counter()
+        simulator.AdvanceTo(1.0)
+        samples.append((time.perf_counter() - start) / round(1.0 / scenario.multibody.time_step) * 1e3)
+    return statistics.median(samples)
+
+
+def whole_run(scenario: Scenario) -> tuple[float, float, float]:
+    """``(ms per plant step, real-time factor, largest tracking error in mm)`` of full runs."""
+    results = [
+        simulate(scenario, name="paper_multibody", plant="multibody", make_diagram=make_multibody_diagram)
+        for _ in range(REPEATS)
+    ]
+    wall = statistics.median(r.wall_time for r in results)
+    error = summarize(results[-1])["max_end_effector_tracking_error_during_motion"]
+    return wall / results[-1].num_steps * 1e3, results[-1].final_time / wall, error * 1e3
+
+
+def main() -> None:
+    scenario = load_scenario("paper_multibody")
+    print(f"plant block alone, fixed command: {plant_block_alone(scenario):.3f} ms per step\n")
+    print("| controller sample period | log period | ms per plant step | real-time factor | tracking error (mm) |")
+    print("|---|---|---|---|---|")
+    variants = [(0.01, 0.02), (0.005, 0.02), (0.001, 0.02), (0.01, 0.01)]
+    for sample_period, log_period in variants:
+        controller = dataclasses.replace(scenario.controller, sample_period=sample_period)
+        variant = dataclasses.replace(scenario, controller=controller, log_period=log_period)
+        per_step, factor, error = whole_run(variant)
+        print(f"| {sample_period * 1e3:g} ms | {log_period * 1e3:g} ms | {per_step:.3f} | {factor:.2f} | {error:.3g} |")
+
+
+if __name__ == "__main__":
+    main()
