@@ -92,7 +92,7 @@ def evaluate_targets(data: dict) -> list[Target]:
         targets.append(
             Target(
                 "port_overhead_n2",
-                "controller n = 2: port evaluation <= 10 us above the pure solve",
+                "controller n = 2: port evaluation, net of the input change, <= 10 us above the pure solve",
                 f"{above:.1f} us above ({ratios['port_minus_pure_us']:.1f} with the input change)",
                 above <= 10,
             )

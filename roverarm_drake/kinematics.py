@@ -134,7 +134,12 @@ def write_end_effector_jacobian(q: np.ndarray, geometry: RoverArmGeometry, jacob
     Scalar ``math`` in a Python loop and one flat assignment: for the arm sizes
     of interest this is several times faster than a dozen numpy calls on tiny
     arrays (the controller's hot path).
+
+    Raises:
+        ValueError: ``jacobian`` is not (2, n + 3) (a flat write would fill it wrongly, silently).
     """
+    if jacobian.shape != (2, geometry.num_configurations):
+        raise ValueError(f"jacobian must have shape (2, {geometry.num_configurations}), got {jacobian.shape}")
     values = q.tolist()
     angle = values[PHI]
     x_steps, y_steps = [], []

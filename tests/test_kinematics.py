@@ -20,6 +20,7 @@ from roverarm_drake.kinematics import (
     rear_axle_lateral_speed,
     rear_axle_position,
     rover_rates_from_controls,
+    write_end_effector_jacobian,
 )
 from roverarm_drake.tasks import ElbowAngle, JointAngle, RoverHeading
 
@@ -151,3 +152,17 @@ def test_arm_points_run_from_p_to_the_tip_link_by_link(geometry):
         assert_allclose(points[0], q[:2], atol=0)
         assert_allclose(points[-1], end_effector_position(q, geometry), atol=1e-15)
         assert_allclose(np.linalg.norm(np.diff(points, axis=0), axis=1), geometry.link_lengths, atol=1e-15)
+
+
+def test_fast_jacobian_writes_through_a_strided_view_and_refuses_a_wrong_shape():
+    geometry = RoverArmGeometry(0.2, (0.1, 0.15, 0.05))
+    q = np.array([0.3, -0.2, 0.4, 0.5, -1.0, 0.7])
+    expected_position, expected_jacobian = end_effector_position_and_jacobian(q, geometry)  # a fresh array
+    storage = np.zeros((6, 6))
+    position = write_end_effector_jacobian(q, geometry, storage[::3])  # rows 0 and 3: not contiguous
+    assert_allclose(position, expected_position, rtol=0, atol=0)
+    assert_allclose(storage[::3], expected_jacobian, rtol=0, atol=0)
+    assert not storage[[1, 2, 4, 5]].any()
+    for shape in [(2, 7), (12,), (3, 6)]:
+        with pytest.raises(ValueError, match=r"jacobian must have shape \(2, 6\)"):
+            write_end_effector_jacobian(q, geometry, np.zeros(shape))

@@ -72,10 +72,11 @@ def check_multibody_scenario(scenario: Scenario) -> None:
 
 
 def _plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
-    # Unsampled output ports: nothing here reads the plant's contact results or reaction
-    # forces, which sampled ports compute and store at every step (about 15 % of a run).
-    # The step is then a plain discrete update, simultaneous with the servo loop's samples:
-    # a sample at t reads the state at t and acts from the next plant step on.
+    # Unsampled output ports: nothing here reads the reaction forces and contact results that
+    # sampled ports compute and store as abstract state at every step (an unrestricted update);
+    # without them the run is about 15 % faster. The step is then a plain discrete update,
+    # simultaneous with the servo loop's samples: a sample at t reads the state before the
+    # plant's step at t and acts from the next step on.
     return MultibodyPlantConfig(
         time_step=config.time_step,
         discrete_contact_approximation=config.discrete_contact_approximation,
