@@ -25,7 +25,6 @@ import numpy as np
 from scipy.linalg import lapack
 
 from roverarm_drake.kinematics import (
-    NUM_ROVER_COORDINATES,
     RoverArmGeometry,
     end_effector_in_vehicle_frame,
     end_effector_position_and_jacobian,
@@ -365,8 +364,3 @@ def command_from_rates(speed: float, steering_angle: float, configuration_rate: 
     command = configuration_rate[1:].copy()
     command[0], command[1] = speed, steering_angle
     return command
-
-
-def split_rates(configuration_rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(pdot, thetadot)``: rover rates (3) and arm joint rates (n) of ``qdot``."""
-    return configuration_rate[:NUM_ROVER_COORDINATES], configuration_rate[NUM_ROVER_COORDINATES:]
