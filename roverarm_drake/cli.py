@@ -1,8 +1,9 @@
 """The ``roverarm-drake`` command line: ``simulate``, ``compare``, ``model``, ``diagrams`` and ``bench``.
 
-Exit status: 0 on success, 1 when a simulation stopped early (its outputs are
-still written, the reason is in ``summary.json``), 2 on bad input (one line
-on stderr naming the field; nothing is written).
+Exit status: 0 when every run is a success (completed, targets reached and, on
+the multibody plant, slip within ``multibody.max_slip_ratio``); 1 when a run is
+not (its outputs are still written, the reason is in ``summary.json`` and on
+stdout); 2 on bad input (one line on stderr naming the field; nothing is written).
 """
 
 from __future__ import annotations
@@ -14,8 +15,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from roverarm_drake.bench import BenchSettings, run_benchmark
-from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.graphs import export_diagram_graph, graphviz_available
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
@@ -27,10 +29,7 @@ from roverarm_drake.scenario import (
     load_scenario,
     resolve_scenario_path,
 )
-from roverarm_drake.simulation import SimulationResult, simulate
-
-#: Plants the CLI can simulate, and the builder of each diagram.
-PLANTS = {"kinematic": make_kinematic_diagram, "multibody": make_multibody_diagram}
+from roverarm_drake.simulation import PLANTS, SimulationResult, simulate
 
 
 class UsageError(Exception):
@@ -57,7 +56,15 @@ def _scenario_name(name_or_path: str) -> str:
 
 def _print_summary(summary: dict, folder: Path) -> None:
     def mm(value: float | None) -> str:
-        return "n/a" if value is None else f"{value * 1e3:.6f} mm"
+        if value is None:
+            return "n/a"
+        return f"{value * 1e3:.6f} mm" if abs(value) < 1e3 else f"{value * 1e3:.3e} mm"
+
+    def phase_note(key: str) -> str:
+        phase, count = summary[f"{key}_phase"], len(summary["phases"])
+        if count < 2 or phase is None:
+            return ""
+        return f" (phase {phase + 1} of {count}, each against its own line and target)"
 
     motion_end, final = summary["at_motion_end"], summary["at_final_time"]
     multibody = summary.get("multibody")
@@ -66,25 +73,44 @@ def _print_summary(summary: dict, folder: Path) -> None:
         if multibody
         else summary["integration_scheme"]
     )
+    factor = summary["real_time_factor"]
     lines = [
         f"scenario {summary['scenario']} ({summary['plant']} plant, {stepping}): "
         + ("success" if summary["success"] else f"FAILED, {summary['failure_reason']}"),
         f"  end-effector error at t = tau: {mm(motion_end and motion_end['end_effector_error'])}, "
-        f"at t = {summary['final_time']:g} s: {mm(final['end_effector_error'])}",
-        f"  largest distance from the straight line: {mm(summary['max_path_deviation_from_straight_line'])}",
-        f"  largest |non-holonomic residual|: {summary['max_abs_nonholonomic_residual']:.3g} m/s, "
-        f"largest |rear-axle lateral speed|: {summary['max_abs_rear_axle_lateral_speed']:.3g} m/s",
-        f"  wall time {summary['wall_time']:.3f} s ({summary['real_time_factor']:.1f}x real time), "
-        f"{summary['num_steps']} steps",
+        f"at t = {summary['final_time']:g} s: {mm(final and final['end_effector_error'])}",
+        f"  end-effector error 1 s after the motion: {mm(summary['end_effector_error_1s_after_motion'])}"
+        + phase_note("end_effector_error_1s_after_motion"),
+        f"  largest distance from the straight line: {mm(summary['max_path_deviation_from_straight_line'])}"
+        + phase_note("max_path_deviation_from_straight_line"),
+        f"  largest |non-holonomic residual|: {_number(summary['max_abs_nonholonomic_residual'])} m/s, "
+        f"largest |rear-axle lateral speed|: {_number(summary['max_abs_rear_axle_lateral_speed'])} m/s",
+        f"  wall time {summary['wall_time']:.3f} s ("
+        + ("real-time factor n/a" if factor is None else f"{factor:.1f}x real time")
+        + f"), {summary['num_steps']} steps",
     ]
     if multibody:
         ratio = multibody["max_rear_axle_lateral_slip_ratio"]
         lines.append(
-            f"  rear-axle lateral / forward speed after 0.1 s: {'n/a' if ratio is None else f'{ratio:.3%}'}, "
-            f"largest chassis tilt {multibody['max_abs_chassis_tilt']:.3g} rad"
+            f"  rear-axle lateral / forward speed after 0.1 s: {'n/a' if ratio is None else f'{ratio:.3%}'} "
+            f"(threshold {multibody['max_slip_ratio']:.3%}), "
+            f"largest chassis tilt {_number(multibody['max_abs_chassis_tilt'])} rad"
         )
+    if not summary["completed"]:
+        lines.append(f"  stopped early: {summary['stop_reason']}")
+    if not summary["targets_reached"]:
+        lines.append(f"  targets not reached (tolerance {summary['target_tolerance']:g} m or rad):")
+        lines.extend(f"    - {reason}" for reason in summary["why_targets_not_reached"])
     lines.append(f"  outputs in {folder}")
     print("\n".join(lines))
+
+
+def _one_line(text: object) -> str:
+    return " ".join(str(text).split())
+
+
+def _number(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.3g}"
 
 
 def _check_duration(duration: float | None) -> None:
@@ -97,7 +123,7 @@ def _run_plant(
 ) -> SimulationResult:
     """Simulate on one plant; with ``html``, record the run in Meshcat and write it as one HTML file."""
     if html is None:
-        return simulate(scenario, name=name, plant=plant, duration=duration, make_diagram=PLANTS[plant])
+        return simulate(scenario, name=name, plant=plant, duration=duration)
     # Local imports: Meshcat is only started for --html.
     from pydrake.geometry import StartMeshcat
 
@@ -129,7 +155,11 @@ def _write_outputs(result: SimulationResult, folder: Path, figures: bool) -> dic
         # Local import: matplotlib is only needed when figures are drawn.
         from roverarm_drake.plotting import plot_figures
 
-        plot_figures(result, folder)
+        try:
+            with np.errstate(all="ignore"):
+                plot_figures(result, folder)
+        except (OverflowError, ValueError, FloatingPointError) as error:
+            print(f"  figures skipped: matplotlib cannot draw these values ({_one_line(error)[:80]})")
     export_diagram_graph(result.diagram, folder / "diagram")
     _print_summary(summary, folder)
     return summary
@@ -155,7 +185,7 @@ def _command_simulate(arguments: argparse.Namespace) -> int:
     if html is not None:
         print(f"  animation in {html}")
     if not result.success:
-        print(f"roverarm-drake: simulation stopped early: {result.failure_reason}", file=sys.stderr)
+        print(f"roverarm-drake: {name} on the {result.plant} plant: {result.failure_reason}", file=sys.stderr)
         return 1
     return 0
 
@@ -177,7 +207,7 @@ def _command_compare(arguments: argparse.Namespace) -> int:
     print(table + f"wrote {figure} and {folder / 'comparison.md'}")
     failed = [f"{plant}: {result.failure_reason}" for plant, result in results.items() if not result.success]
     if failed:
-        print(f"roverarm-drake: simulation stopped early: {'; '.join(failed)}", file=sys.stderr)
+        print(f"roverarm-drake: not a success: {'; '.join(failed)}", file=sys.stderr)
         return 1
     return 0
 

@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from roverarm_drake.kinematics import RoverArmGeometry, arm_points, rear_axle_position
-from roverarm_drake.results import trajectory_columns
+from roverarm_drake.results import task_column_names, trajectory_columns
 from roverarm_drake.simulation import SimulationResult
 
 CM = 100.0  # m -> cm, for figures compared with the paper
@@ -80,10 +80,10 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
     # 3b: extra tasks (the paper's phi and psi).
     figure = Figure(figsize=(6, 4))
     axes = figure.subplots()
-    for k, task in enumerate(result.tasks):
+    for k, (task, name) in enumerate(zip(result.tasks, task_column_names(result.tasks), strict=True)):
         scale, unit = _task_scale(task.unit)
-        axes.plot(t, columns[f"z_{k + 1}"] * scale, f"C{k}", lw=2, label=f"z_{k + 1} = {task.label} ({unit})")
-        axes.plot(t, columns[f"z_{k + 1}_desired"] * scale, f"C{k}--", lw=1)
+        axes.plot(t, columns[name] * scale, f"C{k}", lw=2, label=f"{task.label} ({unit})")
+        axes.plot(t, columns[f"{name}_desired"] * scale, f"C{k}--", lw=1)
     finish(axes, xlabel="t (s)", ylabel="task value", title="Fig. 3b: extra tasks (dashed: desired)")
     save(figure, "3b")
 

@@ -1,33 +1,76 @@
-"""What a run writes: the trajectory table, the summary metrics, and the files."""
+"""What a run writes: the trajectory table, the summary metrics and verdict, and the files.
+
+``trajectory.csv`` columns, in order (SI units: m, rad, s):
+``t``; ``x_f, y_f, phi`` (front-axle midpoint P and heading); ``theta_1..theta_n``;
+``x_e, y_e`` (the plant's end-effector position) and ``x_e_desired, y_e_desired``;
+``v, gamma`` (front-wheel speed and steering angle); ``rear_axle_lateral_speed``;
+then one column per extra task, named after the task (see :func:`task_column_names`,
+e.g. ``RoverHeading``, ``ElbowAngle_2``), in the task vector's order, followed by the
+same names with ``_desired``.
+
+The end-effector error of the summary is always the distance of the plant's
+``end_effector_position`` output from the target: eq. 11 on the kinematic plant,
+the arm tip's pose (so with the chassis's roll and pitch) on the multibody plant.
+``planar_end_effector_error`` is eq. 11 on the measured configuration, the
+quantity the controller regulates; the two differ only on the multibody plant.
+"""
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
+import math
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from roverarm_drake.plan import PhaseMotion, make_control_plan
-from roverarm_drake.simulation import SimulationResult
+from roverarm_drake.scenario import Scenario
+from roverarm_drake.tasks import ExtraTask
+
+if TYPE_CHECKING:
+    from roverarm_drake.simulation import SimulationResult
+
+
+def _task_base_name(task: ExtraTask) -> str:
+    parts = [type(task).__name__]
+    if dataclasses.is_dataclass(task):
+        for item in dataclasses.fields(task):
+            value = getattr(task, item.name)
+            if isinstance(value, int | str) and not isinstance(value, bool):
+                parts.append(str(value))
+    return "_".join(parts)
+
+
+def task_column_names(tasks: tuple[ExtraTask, ...] | list[ExtraTask]) -> list[str]:
+    """Column names of the extra tasks: the task's class, then its integer or text settings.
+
+    For example ``RoverHeading``, ``ElbowAngle_2`` (joint 2), ``RoverPosition_x``. Tasks
+    that would share a name get ``_task<k>`` (their place in the task vector, from 1).
+    """
+    bases = [_task_base_name(task) for task in tasks]
+    return [base if bases.count(base) == 1 else f"{base}_task{k + 1}" for k, base in enumerate(bases)]
 
 
 def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
-    """The ``trajectory.csv`` columns, in order (DESIGN.md section 4), SI units."""
+    """The ``trajectory.csv`` columns, in order (listed in the module docstring), SI units."""
     signals = result.signals
     n = result.scenario.geometry.num_links
-    r = len(result.tasks)
     q, ee, desired = signals["configuration"], signals["end_effector_position"], signals["desired_task"]
     command, task = signals["command"], signals["task"]
+    names = task_column_names(result.tasks)
     columns = {"t": result.times, "x_f": q[:, 0], "y_f": q[:, 1], "phi": q[:, 2]}
     columns.update({f"theta_{k + 1}": q[:, 3 + k] for k in range(n)})
     columns.update({"x_e": ee[:, 0], "y_e": ee[:, 1], "x_e_desired": desired[:, 0], "y_e_desired": desired[:, 1]})
     columns.update({"v": command[:, 0], "gamma": command[:, 1]})
     columns["rear_axle_lateral_speed"] = signals["rear_axle_lateral_speed"][:, 0]
-    columns.update({f"z_{k + 1}": task[:, 2 + k] for k in range(r)})
-    columns.update({f"z_{k + 1}_desired": desired[:, 2 + k] for k in range(r)})
+    columns.update({name: task[:, 2 + k] for k, name in enumerate(names)})
+    columns.update({f"{name}_desired": desired[:, 2 + k] for k, name in enumerate(names)})
     return columns
 
 
@@ -49,6 +92,22 @@ def _max_abs(values: np.ndarray) -> float | None:
 TARGET_TOLERANCE = 1e-3
 #: A smallest singular value of J below this counts as near a singularity in ``why_targets_not_reached``.
 NEAR_SINGULAR = 0.01
+#: A configuration or command entry beyond this magnitude (m, rad, m/s, rad/s) means the run diverged.
+DIVERGED = 1e6
+
+
+def integrator_label(scenario: Scenario, plant: str) -> str:
+    """How a run advances time: the integrator of a kinematic run, the plant's step of a multibody one."""
+    if plant == "multibody":
+        config = scenario.multibody
+        return f"discrete MultibodyPlant ({config.discrete_contact_approximation}, step {config.time_step:g} s)"
+    config = scenario.simulator_config
+    control = (
+        f"error control, accuracy {config.accuracy:g}"
+        if config.use_error_control
+        else f"fixed {config.max_step_size:g} s"
+    )
+    return f"{config.integration_scheme} ({control})"
 
 
 def speed_sign_changes(speeds: np.ndarray, deadband: float = 1e-6) -> int:
@@ -57,16 +116,23 @@ def speed_sign_changes(speeds: np.ndarray, deadband: float = 1e-6) -> int:
     return int(np.count_nonzero(np.diff(signs)))
 
 
-def _task_errors(task: np.ndarray | None, motion: PhaseMotion) -> dict | None:
-    """Errors of the active entries of ``task`` against ``motion``'s targets (None for inactive tasks)."""
-    if task is None:
+def _task_errors(task: np.ndarray | None, position: np.ndarray | None, motion: PhaseMotion) -> dict | None:
+    """Errors at one instant against ``motion``'s targets (None when the run did not get there).
+
+    ``task`` is the controller's task vector (eq. 11 on the measured ``q`` for E),
+    ``position`` the plant's end-effector position.
+    """
+    if task is None or position is None:
         return None
     errors = task - motion.target
+    errors_of_plant = np.concatenate([position - motion.target[:2], errors[2:]])
     return {
-        "end_effector_error": float(np.linalg.norm(errors[:2])),
+        "end_effector_error": float(np.linalg.norm(errors_of_plant[:2])),
+        "planar_end_effector_error": float(np.linalg.norm(errors[:2])),
         "extra_task_errors": [float(e) if a else None for e, a in zip(errors[2:], motion.active[2:], strict=True)],
-        "max_abs_active_task_error": float(np.max(np.abs(errors[motion.active]))),
+        "max_abs_active_task_error": float(np.max(np.abs(errors_of_plant[motion.active]))),
         "task": [float(x) for x in task],
+        "end_effector_position": [float(x) for x in position],
     }
 
 
@@ -82,7 +148,8 @@ def multibody_metrics(result: SimulationResult) -> dict:
     Keys: ``peak_rear_axle_forward_speed`` (m/s); ``max_abs_rear_axle_lateral_speed_after_settling``
     (m/s, t >= 0.1 s) and its ratio to the peak forward speed; ``max_rear_axle_lateral_slip_ratio``:
     the largest ``|lateral| / |forward|`` at t >= 0.1 s while R moves at >= 10 % of its peak
-    forward speed; ``max_abs_chassis_tilt`` (rad); ``time_step`` (s).
+    forward speed; ``max_slip_ratio``: the scenario's threshold on it (``multibody.max_slip_ratio``)
+    and ``slip_within_threshold``; ``max_abs_chassis_tilt`` (rad); ``time_step`` (s).
     """
     signals, times = result.signals, result.times
     lateral = signals["rear_axle_lateral_speed"][:, 0]
@@ -91,15 +158,17 @@ def multibody_metrics(result: SimulationResult) -> dict:
     peak = _max_abs(forward) or 0.0
     moving = settled & (np.abs(forward) >= SLIP_MOVING_FRACTION * peak) & (np.abs(forward) > 0)
     after = _max_abs(lateral[settled])
+    ratio = float(np.max(np.abs(lateral[moving]) / np.abs(forward[moving]))) if np.any(moving) else None
+    threshold = result.scenario.multibody.max_slip_ratio
     return {
         "time_step": result.scenario.multibody.time_step,
         "discrete_contact_approximation": result.scenario.multibody.discrete_contact_approximation,
         "peak_rear_axle_forward_speed": peak,
         "max_abs_rear_axle_lateral_speed_after_settling": after,
         "lateral_speed_after_settling_over_peak_forward_speed": (after / peak) if after is not None and peak else None,
-        "max_rear_axle_lateral_slip_ratio": (
-            float(np.max(np.abs(lateral[moving]) / np.abs(forward[moving]))) if np.any(moving) else None
-        ),
+        "max_rear_axle_lateral_slip_ratio": ratio,
+        "max_slip_ratio": threshold,
+        "slip_within_threshold": ratio is None or ratio <= threshold,
         "max_abs_chassis_tilt": _max_abs(signals["chassis_tilt"]),
     }
 
@@ -111,17 +180,51 @@ def _error_at(times: np.ndarray, errors: np.ndarray, time: float) -> float | Non
     return float(errors[int(np.argmin(np.abs(times - time)))])
 
 
-def _why_not_reached(result: SimulationResult) -> list[str]:
-    """Evidence in the logs of what kept a run that ended from its targets: active limits, damping."""
+def _why_not_reached(result: SimulationResult, final: dict | None) -> list[str]:
+    """What kept a run from its targets: the stop, an unfinished motion, limits, damping, the plant.
+
+    Never empty: when nothing in the logs explains it, the last entry states the error left.
+    """
     signals, scenario = result.signals, result.scenario
     command, theta = signals["command"], signals["configuration"][:, 3:]
+    plan = make_control_plan(scenario)
     reasons = []
+    if not result.completed:
+        reasons.append(f"the run stopped early ({result.stop_reason})")
+    for signal in ("configuration", "command"):
+        beyond = np.flatnonzero(np.any(np.abs(signals[signal]) > DIVERGED, axis=1))
+        if beyond.size:
+            reasons.append(
+                f"the run diverged: the {signal} exceeded {DIVERGED:g} (SI) at t = {result.times[beyond[0]]:g} s "
+                f"and reached {np.max(np.abs(signals[signal])):.3g}"
+            )
+            break
+    config = scenario.simulator_config
+    largest_gain = max(float(np.max(weights.gains)) for weights in plan.phase_weights)
+    euler = config.integration_scheme == "explicit_euler" and not config.use_error_control
+    if euler and largest_gain * config.max_step_size > 2:
+        reasons.append(
+            f"explicit Euler at a fixed {config.max_step_size:g} s step with a feedback gain of "
+            f"{largest_gain:g} 1/s: K dt = {largest_gain * config.max_step_size:g} > 2 makes the error grow"
+        )
+    last = plan.phase_motions[-1]
+    if last.start_time + last.duration > result.final_time + 1e-9:
+        reasons.append(
+            f"the motion ends at t = {last.start_time + last.duration:g} s, after the run's end "
+            f"at t = {result.final_time:g} s"
+        )
+    period = scenario.controller.sample_period
+    if result.plant == "multibody" and period is not None and period >= result.final_time:
+        reasons.append(
+            f"controller.sample_period ({period:g} s) is not shorter than the run ({result.final_time:g} s): "
+            "the plant held the command of t = 0"
+        )
     scaling = signals["limit_scaling"]
     if len(scaling) and np.min(scaling[:, 0]) < 1.0:
         reasons.append(f"rate limits scaled the command down to {np.min(scaling[:, 0]):.3g} of the solved rates")
     if np.any(scaling[:, 1]):
         reasons.append(f"the steering angle was clipped at its limit in {int(np.count_nonzero(scaling[:, 1]))} samples")
-    limits = make_control_plan(scenario).limits
+    limits = plan.limits
     at_limit = {
         "speed": np.abs(command[:, 0]) >= (1 - 1e-6) * limits.max_speed,
         "steering angle": np.abs(command[:, 1]) >= limits.max_steering_angle - 1e-6,
@@ -142,60 +245,207 @@ def _why_not_reached(result: SimulationResult) -> list[str]:
     measure = signals["singularity_measure"]
     if len(measure) and np.min(measure) < NEAR_SINGULAR:
         reasons.append(f"J came close to a singularity (smallest singular value {np.min(measure):.3g})")
+    if final is not None and final["end_effector_error"] > TARGET_TOLERANCE >= final["planar_end_effector_error"]:
+        reasons.append(
+            f"the plant's end effector is {final['end_effector_error']:.3g} m from the target while the "
+            f"controller's planar model of it is within {TARGET_TOLERANCE:g} m"
+        )
+    if "rear_axle_forward_speed" in signals and len(command):
+        commanded, moved = _max_abs(command[:, 0]), _max_abs(signals["rear_axle_forward_speed"][:, 0])
+        if commanded and moved < 0.5 * commanded:
+            reasons.append(
+                f"the multibody rover did not follow the command: its rear axle moved at most {moved:.3g} m/s "
+                f"while the command asked for up to {commanded:.3g} m/s"
+            )
+    if final is None:
+        reasons.append("no task was measured at the final time")
+    else:
+        reasons.append(
+            f"largest active task error at t = {result.final_time:g} s: {final['max_abs_active_task_error']:.3g} "
+            f"(tolerance {TARGET_TOLERANCE:g} m or rad)"
+        )
     return reasons
 
 
+@dataclass(frozen=True)
+class Verdict:
+    """How a run ended.
+
+    Attributes:
+        completed: the run reached its end time with every logged signal finite.
+        targets_reached: every active task of the last phase ended within ``TARGET_TOLERANCE``.
+        slip_within_threshold: multibody: the rear-axle slip ratio stayed within
+            ``multibody.max_slip_ratio``; None on the kinematic plant.
+        success: completed, targets reached, and slip within the threshold.
+        failure_reason: None on success, else the first reason it is not one.
+        why_targets_not_reached: the evidence, empty when the targets were reached.
+    """
+
+    completed: bool
+    targets_reached: bool
+    slip_within_threshold: bool | None
+    success: bool
+    failure_reason: str | None
+    why_targets_not_reached: tuple[str, ...]
+
+
+def _final_errors(result: SimulationResult) -> dict | None:
+    return _task_errors(result.final_task, result.final_position, make_control_plan(result.scenario).phase_motions[-1])
+
+
+def assess(result: SimulationResult) -> Verdict:
+    """The verdict of a run: completed, targets reached, slip within its threshold."""
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverged run's norms overflow to inf: reported as such
+        return _assess(result)
+
+
+def _assess(result: SimulationResult) -> Verdict:
+    final = _final_errors(result)
+    reached = bool(
+        final is not None
+        and np.isfinite(final["max_abs_active_task_error"])
+        and final["max_abs_active_task_error"] <= TARGET_TOLERANCE
+    )
+    slip = multibody_metrics(result) if "rear_axle_forward_speed" in result.signals else None
+    slip_ok = None if slip is None else bool(slip["slip_within_threshold"])
+    why = () if reached else tuple(_why_not_reached(result, final))
+    if not result.completed:
+        reason = result.stop_reason
+    elif not reached:
+        reason = f"targets not reached: {why[0]}"
+    elif slip_ok is False:
+        reason = (
+            f"rear-axle slip {slip['max_rear_axle_lateral_slip_ratio']:.3%} exceeds multibody.max_slip_ratio "
+            f"({slip['max_slip_ratio']:.3%})"
+        )
+    else:
+        reason = None
+    return Verdict(result.completed, reached, slip_ok, reason is None, reason, why)
+
+
+def _phase_metrics(result: SimulationResult, motions: tuple[PhaseMotion, ...]) -> list[dict]:
+    """Per phase: the largest distance of E from the phase's own straight line, and E's error
+    against the phase's target 1 s after its motion ends (when that is still inside the phase)."""
+    times, ee = result.times, result.signals["end_effector_position"]
+    desired = result.signals["desired_task"]
+    ends = [m.start_time for m in motions[1:]] + [math.inf]
+    metrics = []
+    for motion, next_start in zip(motions, ends, strict=True):
+        inside = (times >= motion.start_time - 1e-9) & (times < next_start - 1e-9)
+        entry: dict = {"motion_end_time": motion.start_time + motion.duration}
+        if np.any(inside):
+            start = desired[np.flatnonzero(inside)[0], :2]
+            entry["max_path_deviation_from_straight_line"] = _max_abs(
+                distance_from_segment(ee[inside], start, motion.target[:2])
+            )
+            entry["line_start"] = [float(x) for x in start]
+        else:
+            entry["max_path_deviation_from_straight_line"] = None
+            entry["max_path_deviation_from_straight_line_null_reason"] = "the run ended before this phase"
+        later = motion.start_time + motion.duration + 1.0
+        error = np.linalg.norm(ee - motion.target[:2], axis=1)
+        entry["end_effector_error_1s_after_motion"] = _error_at(times, error, later) if later <= next_start else None
+        if entry["end_effector_error_1s_after_motion"] is None:
+            entry["end_effector_error_1s_after_motion_null_reason"] = (
+                f"the next phase starts before t = {later:g} s" if later > next_start else f"t = {later:g} s not logged"
+            )
+        metrics.append(entry)
+    return metrics
+
+
+def _worst(phases: list[dict], key: str) -> tuple[float | None, int | None]:
+    values = [(phase["metrics"][key], k) for k, phase in enumerate(phases) if phase["metrics"][key] is not None]
+    return max(values) if values else (None, None)
+
+
+#: What the summary's names mean (written into ``summary.json`` as ``definitions``).
+DEFINITIONS = {
+    "end_effector_error": "distance of the plant's end_effector_position output from the target (m); on the "
+    "multibody plant from the arm tip's pose",
+    "planar_end_effector_error": "distance of eq. 11 on the measured configuration from the target (m), what the "
+    "controller regulates; equals end_effector_error on the kinematic plant",
+    "completed": "the run reached its end time with every logged signal finite",
+    "targets_reached": "every active task of the last phase within target_tolerance (m or rad) at the final time, "
+    "E measured as end_effector_error per axis",
+    "success": "completed and targets_reached and (multibody) slip_within_threshold",
+    "phases": "per phase: its own straight line (from the desired E at the phase start to its target) and target",
+}
+
+
 def summarize(result: SimulationResult) -> dict:
-    """The ``summary.json`` content: errors, residuals, limits, bookkeeping (SI units)."""
+    """The ``summary.json`` content: verdict, errors, residuals, limits, bookkeeping (SI units).
+
+    Every float is finite or None; a None that stands for a value that could not be
+    computed has a ``<key>_null_reason`` beside it (see :func:`strict_json_values`).
+    """
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverged run's norms overflow to inf: reported as such
+        return strict_json_values(_summary(result))
+
+
+def _summary(result: SimulationResult) -> dict:
     scenario = result.scenario
     signals = result.signals
     motions = make_control_plan(scenario).phase_motions
     first, last = motions[0], motions[-1]
     ee = signals["end_effector_position"]
     desired = signals["desired_task"]
-    start = desired[0, :2] if len(desired) else first.target[:2]
     command = signals["command"]
     has_samples = len(result.times) > 0
     tracking = np.linalg.norm(ee - desired[:, :2], axis=1)
-    during_motion = result.times <= scenario.motion.duration + 1e-9
-    target_error = np.linalg.norm(ee - first.target[:2], axis=1)
+    during_motion = np.zeros(len(result.times), bool)
+    for motion in motions:
+        during_motion |= (result.times >= motion.start_time - 1e-9) & (
+            result.times <= motion.start_time + motion.duration + 1e-9
+        )
+    verdict = assess(result)
 
     def extreme(signal: str, reduce=np.max, column: int = 0) -> float | None:
         return float(reduce(signals[signal][:, column])) if has_samples else None
 
+    phase_metrics = _phase_metrics(result, motions)
     phases = [
         {
             "start_time": motion.start_time,
             "extra_tasks": [t.label for t, a in zip(result.tasks, motion.active[2:], strict=True) if a],
             "target_task": motion.target.tolist(),
-            "at_phase_end": _task_errors(task, motion),
+            "at_phase_end": _task_errors(task, position, motion),
+            "metrics": metrics,
         }
-        for motion, task in zip(motions, result.phase_end_tasks, strict=True)
+        for motion, task, position, metrics in zip(
+            motions, result.phase_end_tasks, result.phase_end_positions, phase_metrics, strict=True
+        )
     ]
-    final = _task_errors(result.final_task, last)
-    reached = bool(final is not None and final["max_abs_active_task_error"] <= TARGET_TOLERANCE)
+    deviation, deviation_phase = _worst(phases, "max_path_deviation_from_straight_line")
+    settled, settled_phase = _worst(phases, "end_effector_error_1s_after_motion")
+    multibody = result.plant == "multibody"
     summary = {
         "scenario": result.scenario_name,
         "plant": result.plant,
-        "success": result.success,
-        "failure_reason": result.failure_reason,
+        "success": verdict.success,
+        "failure_reason": verdict.failure_reason,
+        "completed": verdict.completed,
+        "stop_reason": result.stop_reason,
+        "targets_reached": verdict.targets_reached,
+        "target_tolerance": TARGET_TOLERANCE,
+        "why_targets_not_reached": list(verdict.why_targets_not_reached),
         "units": "SI: m, rad, s",
+        "definitions": DEFINITIONS,
         "simulation_duration": scenario.simulation_duration,
         "final_time": result.final_time,
         "motion_duration": scenario.motion.duration,
         "num_links": scenario.geometry.num_links,
         "extra_tasks": [task.label for task in result.tasks],
+        "extra_task_columns": task_column_names(result.tasks),
         "target_task": last.target.tolist(),
-        "at_motion_end": _task_errors(result.motion_end_task, first),
-        "at_final_time": final,
-        "targets_reached": reached,
-        "why_targets_not_reached": [] if reached or not result.success else _why_not_reached(result),
-        "target_tolerance": TARGET_TOLERANCE,
+        "at_motion_end": _task_errors(result.motion_end_task, result.motion_end_position, first),
+        "at_final_time": _final_errors(result),
         "phases": phases,
         "max_end_effector_tracking_error": _max_abs(tracking),
         "max_end_effector_tracking_error_during_motion": _max_abs(tracking[during_motion]),
-        "end_effector_error_1s_after_motion": _error_at(result.times, target_error, scenario.motion.duration + 1.0),
-        "max_path_deviation_from_straight_line": _max_abs(distance_from_segment(ee, start, first.target[:2])),
+        "end_effector_error_1s_after_motion": settled,
+        "end_effector_error_1s_after_motion_phase": settled_phase,
+        "max_path_deviation_from_straight_line": deviation,
+        "max_path_deviation_from_straight_line_phase": deviation_phase,
         "max_abs_nonholonomic_residual": _max_abs(signals["nonholonomic_residual"]),
         "max_abs_rear_axle_lateral_speed": _max_abs(signals["rear_axle_lateral_speed"]),
         "min_abs_jacobian_determinant": extreme("jacobian_determinant", lambda x: np.min(np.abs(x))),
@@ -208,16 +458,57 @@ def summarize(result: SimulationResult) -> dict:
         "max_abs_joint_rate": _max_abs(command[:, 2:]),
         "speed_sign_changes": speed_sign_changes(command[:, 0]),
         "controller_solver": scenario.controller.solver,
-        "integration_scheme": scenario.simulator_config.integration_scheme,
+        "time_stepping": integrator_label(scenario, result.plant),
+        "integration_scheme": None if multibody else scenario.simulator_config.integration_scheme,
         "num_steps": result.num_steps,
         "num_derivative_evaluations": result.num_derivative_evaluations,
         "wall_time": result.wall_time,
         "real_time_factor": result.real_time_factor,
         "num_samples": len(result.times),
     }
+    if multibody:
+        summary["integration_scheme_null_reason"] = (
+            "no integrator ran: the multibody diagram has discrete state only and advances by the plant's step"
+        )
+    if summary["real_time_factor"] is None:
+        summary["real_time_factor_null_reason"] = "no wall time was measured"
     if "rear_axle_forward_speed" in signals:
         summary["multibody"] = multibody_metrics(result)
     return summary
+
+
+def strict_json_values(value, key: str = "value"):
+    """A copy of ``value`` (dicts, lists, numbers) in which every non-finite float is None.
+
+    In a dict, ``<key>_null_reason`` beside the key says what the value was; a list with a
+    non-finite entry gets one for the whole list.
+    """
+    if isinstance(value, dict):
+        cleaned = {}
+        for name, item in value.items():
+            cleaned[name] = strict_json_values(item, name)
+            if _has_non_finite(item) and f"{name}_null_reason" not in value:
+                cleaned[f"{name}_null_reason"] = f"not finite ({_non_finite_text(item)})"
+        return cleaned
+    if isinstance(value, list | tuple):
+        return [strict_json_values(item, key) for item in value]
+    if isinstance(value, float | np.floating) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _has_non_finite(value) -> bool:
+    if isinstance(value, float | np.floating):
+        return not math.isfinite(value)
+    if isinstance(value, list | tuple):
+        return any(_has_non_finite(item) for item in value)
+    return False
+
+
+def _non_finite_text(value) -> str:
+    if isinstance(value, list | tuple):
+        return "an entry was " + next(_non_finite_text(item) for item in value if _has_non_finite(item))
+    return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
 
 
 def diagnostics_columns(result: SimulationResult) -> dict[str, np.ndarray]:
@@ -274,8 +565,8 @@ def write_columns_csv(columns: dict[str, np.ndarray], path: Path) -> None:
 
 
 def write_summary_json(summary: dict, path: Path) -> None:
-    """``summary.json``, indented."""
-    _replace_atomically(Path(path), lambda stream: json.dump(summary, stream, indent=2, allow_nan=True))
+    """``summary.json``, indented, strict JSON (raises ``ValueError`` on a NaN or infinity)."""
+    _replace_atomically(Path(path), lambda stream: json.dump(summary, stream, indent=2, allow_nan=False))
 
 
 def read_trajectory_csv(path: Path) -> dict[str, np.ndarray]:

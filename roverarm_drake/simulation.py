@@ -2,23 +2,37 @@
 
 A simulation that fails midway (a singular Jacobian with no damping, a
 diverging plant) does not raise: the result keeps every logged sample up to
-the failure and says why in ``failure_reason``.
+the failure and says why in ``stop_reason``. Every logged signal is scanned
+after the run: the logs end before the first sample where any signal is not
+finite, and the run counts as stopped there (``completed`` False). The result's
+``success`` is the run's verdict (:func:`~roverarm_drake.results.assess`): it
+completed, reached its targets and, on the multibody plant, kept its rear axle
+within the slip threshold.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
+from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.results import assess
+from roverarm_drake.results import integrator_label as integrator_label
 from roverarm_drake.scenario import Scenario
+from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.tasks import ExtraTask
+
+#: The plants :func:`simulate` can drive, and the builder of each one's diagram.
+PLANTS: dict[str, Callable[[Scenario], RoverArmDiagram]] = {
+    "kinematic": make_kinematic_diagram,
+    "multibody": make_multibody_diagram,
+}
 
 
 @dataclass
@@ -29,17 +43,27 @@ class SimulationResult:
         scenario_name: the scenario's name (file stem or built-in name).
         plant: ``"kinematic"`` or ``"multibody"``.
         scenario: the scenario that ran.
-        times: sample times (s), one per ``log_period`` from t = 0.
-        signals: logged signal name -> array of shape (num_samples, size).
+        times: sample times (s), one per ``log_period`` from t = 0, up to the last
+            sample where every logged signal is finite.
+        signals: logged signal name -> array of shape (num_samples, size), all finite.
         tasks: the extra tasks of the task vector (with phases: of all phases).
         motion_end_task: task vector ``[x_e, y_e, z..]`` at t = ``motion.duration``
             (None if the run failed before).
         phase_end_tasks: task vector at the end of each phase (just before the next one
             starts, or at the last time), None where the run failed before.
-        final_task: task vector at the last simulated time.
-        final_time: last simulated time (s).
-        success: whether the run reached ``simulation_duration``.
-        failure_reason: why it stopped early, or None.
+        motion_end_position, phase_end_positions, final_position: the plant's
+            ``end_effector_position`` output (m) at the same instants as the task vectors.
+        final_task: task vector at the last simulated time (at the last logged
+            sample when the run stopped early).
+        final_time: last simulated time (s); when the logs were cut at a
+            non-finite value, the time of the last finite sample.
+        completed: whether the run reached its end time with every logged signal finite.
+        stop_reason: why it stopped early (with the time, and the signal when one
+            stopped being finite), or None.
+        success: the verdict: completed, every active task within
+            ``results.TARGET_TOLERANCE`` of its target at the end and, on the multibody
+            plant, the rear-axle slip within ``multibody.max_slip_ratio``.
+        failure_reason: None on success, else the first reason it is not one.
         wall_time: seconds spent in ``AdvanceTo``.
         num_steps: integrator steps taken.
         num_derivative_evaluations: derivative evaluations of the integrator.
@@ -55,36 +79,53 @@ class SimulationResult:
     motion_end_task: np.ndarray | None
     phase_end_tasks: list[np.ndarray | None]
     final_task: np.ndarray
+    motion_end_position: np.ndarray | None
+    phase_end_positions: list[np.ndarray | None]
+    final_position: np.ndarray
     final_time: float
-    success: bool
-    failure_reason: str | None
+    completed: bool
+    stop_reason: str | None
     wall_time: float
     num_steps: int
     num_derivative_evaluations: int
     diagram: Diagram
+    success: bool = field(init=False)
+    failure_reason: str | None = field(init=False)
+
+    def __post_init__(self) -> None:
+        verdict = assess(self)
+        self.success, self.failure_reason = verdict.success, verdict.failure_reason
 
     @property
-    def real_time_factor(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        return self.final_time / self.wall_time if self.wall_time > 0 else math.inf
+    def real_time_factor(self) -> float | None:
+        """Simulated seconds per wall-clock second; None when no wall time was measured."""
+        return self.final_time / self.wall_time if self.wall_time > 0 else None
 
-
-def integrator_label(scenario: Scenario, plant: str) -> str:
-    """How a run advances time: the integrator of a kinematic run, the plant's step of a multibody one."""
-    if plant == "multibody":
-        config = scenario.multibody
-        return f"discrete MultibodyPlant ({config.discrete_contact_approximation}, step {config.time_step:g} s)"
-    config = scenario.simulator_config
-    control = (
-        f"error control, accuracy {config.accuracy:g}"
-        if config.use_error_control
-        else f"fixed {config.max_step_size:g} s"
-    )
-    return f"{config.integration_scheme} ({control})"
+    def __repr__(self) -> str:
+        verdict = "success" if self.success else f"failed: {self.failure_reason}"
+        return (
+            f"SimulationResult({self.scenario_name!r}, {self.plant} plant, {len(self.times)} samples "
+            f"to t = {self.final_time:g} s, {verdict})"
+        )
 
 
 def _one_line(text: object) -> str:
     return " ".join(str(text).split())
+
+
+def first_non_finite(times: np.ndarray, signals: dict[str, np.ndarray]) -> tuple[int, str] | None:
+    """The first sample index where a logged signal is not finite, and that signal's name; None if all are."""
+    found = None
+    for signal, values in signals.items():
+        bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+        if bad.size and (found is None or bad[0] < found[0]):
+            found = (int(bad[0]), signal)
+    return found
+
+
+def _plant_kind(built: RoverArmDiagram) -> str:
+    """Which plant a built diagram drives."""
+    return "kinematic" if isinstance(built.plant, NonholonomicRoverArmPlant) else "multibody"
 
 
 def simulate(
@@ -100,22 +141,36 @@ def simulate(
     Args:
         scenario: a validated scenario.
         name: the scenario's name, for the summary.
-        plant: label of the plant, for the summary.
+        plant: which plant to drive, ``"kinematic"`` or ``"multibody"`` (see ``PLANTS``).
         duration: simulated time (s); the scenario's ``simulation_duration`` when None.
-        make_diagram: builds the diagram; :func:`make_kinematic_diagram` when None.
+        make_diagram: builds the diagram instead of ``PLANTS[plant]`` (for example with a
+            Meshcat); it must build a diagram around the plant that ``plant`` names.
+
+    Raises:
+        ValueError: ``plant`` is not one of ``PLANTS``, or ``make_diagram`` built the other plant.
     """
-    built = (make_diagram or make_kinematic_diagram)(scenario)
+    if plant not in PLANTS:
+        raise ValueError(f"plant: {plant!r} is not one of {', '.join(PLANTS)}")
+    built = (make_diagram or PLANTS[plant])(scenario)
+    if _plant_kind(built) != plant:
+        raise ValueError(f"plant: {plant!r} contradicts make_diagram, which built the {_plant_kind(built)} plant")
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     root = simulator.get_mutable_context()
     controller_context = built.controller.GetMyContextFromRoot(root)
     task_port = built.controller.GetOutputPort("task")
+    plant_context = built.plant.GetMyContextFromRoot(root)
+    position_port = built.plant.GetOutputPort("end_effector_position")
+
+    def read_task_and_position() -> tuple[np.ndarray, np.ndarray]:
+        return task_port.Eval(controller_context).copy(), position_port.Eval(plant_context).copy()
+
     end_time = scenario.simulation_duration if duration is None else duration
 
     # Stop at the end of the first motion and at each phase's end to read the task there.
     phase_ends = [phase.start_time for phase in scenario.phases] + [end_time]
     checkpoints = sorted({min(scenario.motion.duration, end_time), *(min(t, end_time) for t in phase_ends)})
-    tasks_at: dict[float, np.ndarray] = {}
+    tasks_at: dict[float, tuple[np.ndarray, np.ndarray]] = {}
     failure_reason = None
     wall_time = 0.0
     try:
@@ -124,7 +179,7 @@ def simulate(
             start = time.perf_counter()
             simulator.AdvanceTo(checkpoint)
             wall_time += time.perf_counter() - start
-            tasks_at[checkpoint] = task_port.Eval(controller_context).copy()
+            tasks_at[checkpoint] = read_task_and_position()
             state = root.get_continuous_state_vector().CopyToVector()
             if not np.all(np.isfinite(state)):
                 raise FloatingPointError(f"the state is no longer finite at t = {root.get_time():.4f} s")
@@ -135,10 +190,28 @@ def simulate(
     count = min(log.num_samples() for log in logs.values())
     times = next(iter(logs.values())).sample_times()[:count].copy()
     signals = {signal: log.data()[:, :count].T.copy() for signal, log in logs.items()}
+    final_time = root.get_time()
     try:
-        final_task = task_port.Eval(controller_context).copy()
+        final_task, final_position = read_task_and_position()
     except RuntimeError:
         final_task = signals["task"][-1] if count else np.full(task_port.size(), np.nan)
+        final_position = signals["end_effector_position"][-1] if count else np.full(2, np.nan)
+    cut = first_non_finite(times, signals)
+    if cut is not None:
+        # The logs end at the last finite sample; a task read after that point is dropped.
+        index, signal = cut
+        reason = f"stopped at t = {times[index]:.4f} s: the logged signal {signal!r} is no longer finite"
+        failure_reason = failure_reason if failure_reason is not None and root.get_time() <= times[index] else reason
+        times = times[:index]
+        signals = {name: values[:index] for name, values in signals.items()}
+        final_time = float(times[-1]) if index else 0.0
+        final_task = signals["task"][-1] if index else np.full(task_port.size(), np.nan)
+        final_position = signals["end_effector_position"][-1] if index else np.full(2, np.nan)
+        tasks_at = {t: read for t, read in tasks_at.items() if t <= final_time and np.all(np.isfinite(read[0]))}
+
+    def at(when: float, part: int) -> np.ndarray | None:
+        return tasks_at[when][part] if when in tasks_at else None
+
     integrator = simulator.get_integrator()
     return SimulationResult(
         scenario_name=name,
@@ -147,12 +220,15 @@ def simulate(
         times=times,
         signals=signals,
         tasks=built.controller.law.tasks,
-        motion_end_task=tasks_at.get(scenario.motion.duration),
-        phase_end_tasks=[tasks_at.get(min(t, end_time)) for t in phase_ends],
+        motion_end_task=at(scenario.motion.duration, 0),
+        phase_end_tasks=[at(min(t, end_time), 0) for t in phase_ends],
         final_task=final_task,
-        final_time=root.get_time(),
-        success=failure_reason is None,
-        failure_reason=failure_reason,
+        motion_end_position=at(scenario.motion.duration, 1),
+        phase_end_positions=[at(min(t, end_time), 1) for t in phase_ends],
+        final_position=final_position,
+        final_time=final_time,
+        completed=failure_reason is None,
+        stop_reason=failure_reason,
         wall_time=wall_time,
         num_steps=simulator.get_num_steps_taken(),
         num_derivative_evaluations=integrator.get_num_derivative_evaluations(),

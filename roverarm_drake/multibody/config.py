@@ -52,6 +52,9 @@ class MultibodyConfig:
         drive_gains: PD gains of the two front wheel drives (``p = 0`` makes a speed loop).
         arm_gains: PD gains of every arm joint.
         tip_over_angle: the run stops when the chassis rolls or pitches beyond this (rad).
+        max_slip_ratio: a run whose rear axle slips sideways by more than this fraction
+            of its forward speed (``max_rear_axle_lateral_slip_ratio`` in the summary) is
+            not a success; in (0, 1].
     """
 
     time_step: float = 1e-3
@@ -70,6 +73,7 @@ class MultibodyConfig:
     drive_gains: PdGains = field(default_factory=lambda: PdGains(0.0, 1.0))
     arm_gains: PdGains = field(default_factory=lambda: PdGains(5.0, 0.2))
     tip_over_angle: float = 0.7853981634
+    max_slip_ratio: float = 0.01
 
 
 def _positive(value: float, name: str) -> None:
@@ -100,6 +104,7 @@ def validate_multibody_config(config: MultibodyConfig) -> None:
         "track_width",
         "arm_height",
         "tip_over_angle",
+        "max_slip_ratio",
     ):
         _positive(getattr(config, name), name)
     if config.time_step > 0.01:
@@ -115,6 +120,8 @@ def validate_multibody_config(config: MultibodyConfig) -> None:
         )
     if config.tip_over_angle >= math.pi / 2:
         raise MultibodyConfigError(f"multibody.tip_over_angle: must be < pi/2 rad, got {config.tip_over_angle}")
+    if config.max_slip_ratio > 1:
+        raise MultibodyConfigError(f"multibody.max_slip_ratio: must be in (0, 1], got {config.max_slip_ratio}")
     if config.track_width <= config.wheel_width:
         raise MultibodyConfigError(
             f"multibody.track_width: must exceed wheel_width ({config.wheel_width} m), got {config.track_width}"

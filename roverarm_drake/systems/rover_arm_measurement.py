@@ -126,8 +126,8 @@ class RoverArmMeasurement(LeafSystem):
             axis, tilt = ("roll", abs(roll)) if abs(roll) >= abs(pitch) else ("pitch", abs(pitch))
             raise RoverDivergedError(
                 f"the rover tipped over at t = {context.get_time():.4f} s: chassis {axis} "
-                f"{math.degrees(tilt):.1f} deg exceeds multibody.tip_over_angle "
-                f"({math.degrees(self._tip_over_angle):.1f} deg)"
+                f"{math.degrees(tilt):.6g} deg exceeds multibody.tip_over_angle "
+                f"({math.degrees(self._tip_over_angle):.6g} deg)"
             )
         output.SetFromVector([x_f, y_f, yaw, *x[self._arm_slots].tolist()])
 
