@@ -260,9 +260,13 @@ def _why_not_reached(result: SimulationResult, final: dict | None) -> list[str]:
     if final is None:
         reasons.append("no task was measured at the final time")
     else:
+        names = ["x_e", "y_e", *task_column_names(result.tasks)]
+        errors = np.concatenate([final["end_effector_position"], final["task"][2:]]) - last.target
+        active = last.active
+        worst = int(np.flatnonzero(active)[np.argmax(np.abs(errors[active]))])
         reasons.append(
             f"largest active task error at t = {result.final_time:g} s: {final['max_abs_active_task_error']:.3g} "
-            f"(tolerance {TARGET_TOLERANCE:g} m or rad)"
+            f"in {names[worst]} (tolerance {TARGET_TOLERANCE:g} m or rad)"
         )
     return reasons
 
@@ -309,17 +313,17 @@ def _assess(result: SimulationResult) -> Verdict:
     slip = multibody_metrics(result) if "rear_axle_forward_speed" in result.signals else None
     slip_ok = None if slip is None else bool(slip["slip_within_threshold"])
     why = () if reached else tuple(_why_not_reached(result, final))
+    reasons = []
     if not result.completed:
-        reason = result.stop_reason
+        reasons.append(result.stop_reason)
     elif not reached:
-        reason = f"targets not reached: {why[0]}"
-    elif slip_ok is False:
-        reason = (
+        reasons.append(f"targets not reached: {why[0]}")
+    if slip_ok is False:
+        reasons.append(
             f"rear-axle slip {slip['max_rear_axle_lateral_slip_ratio']:.3%} exceeds multibody.max_slip_ratio "
             f"({slip['max_slip_ratio']:.3%})"
         )
-    else:
-        reason = None
+    reason = "; ".join(reasons) if reasons else None
     return Verdict(result.completed, reached, slip_ok, reason is None, reason, why)
 
 

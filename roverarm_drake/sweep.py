@@ -172,7 +172,7 @@ def run_reaching_scenario(text: str) -> SweepOutcome:
     """Parse, build and simulate one scenario (the diagram is built in the calling process)."""
     result = simulate(parse_scenario(text), name="sweep")
     targets_reached = bool(summarize(result)["targets_reached"])
-    return SweepOutcome(result.success, targets_reached, result.num_steps, result.final_time, result.failure_reason)
+    return SweepOutcome(result.completed, targets_reached, result.num_steps, result.final_time, result.stop_reason)
 
 
 def run_sweep(texts: Sequence[str], max_workers: int = 1) -> list[SweepOutcome]:

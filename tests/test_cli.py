@@ -18,7 +18,7 @@ from .conftest import REPO, SCENARIOS, assert_one_line_error
 
 PAPER_COLUMNS = (
     "t,x_f,y_f,phi,theta_1,theta_2,x_e,y_e,x_e_desired,y_e_desired,v,gamma,rear_axle_lateral_speed,"
-    "z_1,z_2,z_1_desired,z_2_desired"
+    "RoverHeading,ElbowAngle_2,RoverHeading_desired,ElbowAngle_2_desired"
 )
 SYSTEMS = ("task_trajectory_source", "configuration_controller", "nonholonomic_rover_arm_plant")
 
@@ -136,7 +136,11 @@ def test_every_shipped_scenario_runs_briefly(tmp_path):
     for path in sorted(SCENARIOS.glob("*.yaml")):
         out = tmp_path / path.stem
         completed = run_cli("simulate", str(path), "--out", str(out), "--duration", "0.2", "--no-figures")
-        assert completed.returncode == 0, (path.name, completed.stderr)
+        # Every shipped motion lasts longer than 0.2 s: the run completes, the targets are not reached.
+        assert completed.returncode == 1, (path.name, completed.stderr)
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["completed"] and not summary["success"], path.name
+        assert "after the run's end at t = 0.2 s" in summary["why_targets_not_reached"][0], path.name
         columns = read_trajectory_csv(out / "trajectory.csv")
         np.testing.assert_allclose(columns["t"][-1], 0.2, atol=1e-12, err_msg=path.name)
         limits = load_scenario(path).limits

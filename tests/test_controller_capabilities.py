@@ -83,7 +83,7 @@ def crossing():
 
 def test_undamped_crossing_stops_naming_time_and_configuration(crossing):
     _, (result, summary) = crossing
-    assert not result.success
+    assert not result.success and not result.completed
     assert "stopped at t = 0.86" in result.failure_reason and "q = [" in result.failure_reason
     assert 80 <= len(result.times) <= 87
     assert summary["max_abs_joint_rate"] > 10.0  # rates blow up as J turns singular
@@ -91,7 +91,7 @@ def test_undamped_crossing_stops_naming_time_and_configuration(crossing):
 
 def test_singularity_robust_mode_completes_with_bounded_rates(crossing):
     (result, summary), (_, undamped) = crossing
-    assert result.success, result.failure_reason
+    assert result.completed, result.stop_reason
     assert summary["max_abs_joint_rate"] < 2.5 < undamped["max_abs_joint_rate"] / 4
     assert summary["max_damping"] > 0
     assert summary["min_singularity_measure"] > 0.005
@@ -124,7 +124,7 @@ def limited():
 @pytest.mark.parametrize("which", [0, 1], ids=["scaling", "qp"])
 def test_limits_hold(limited, which):
     result, summary = limited[which]
-    assert result.success, result.failure_reason
+    assert result.completed, result.stop_reason
     command = result.signals["command"]
     assert np.max(np.abs(command[:, 1])) <= 0.3490658504 + 1e-6
     assert np.max(np.abs(command[:, 0])) <= 0.3 * (1 + 1e-9)
@@ -179,7 +179,7 @@ def test_reverse_driving_reaches_a_target_behind_without_chattering(solver):
     scenario.controller.solver = solver
     result = simulate(scenario, name=f"reverse_{solver}")
     summary = summarize(result)
-    assert result.success, result.failure_reason
+    assert result.completed, result.stop_reason
     speed, steering = result.signals["command"][:, 0], result.signals["command"][:, 1]
     moving = result.times <= scenario.motion.duration
     assert np.min(speed[moving]) < -0.2  # backwards, up to 0.25 m/s
@@ -207,7 +207,8 @@ def test_joint_position_limits_hold_and_the_qp_trades_off_only_the_infeasible_ta
     scenario.controller.solver = solver
     result = simulate(scenario, name=f"joint_limits_{solver}")
     summary = summarize(result)
-    assert result.success, result.failure_reason
+    assert result.completed, result.stop_reason
+    assert not result.success  # the elbow target lies beyond the joint limit
     theta_2 = result.signals["configuration"][:, 4]
     assert np.min(theta_2) >= 2.0 - 1e-6 and np.max(theta_2) <= 3.0 + 1e-6
     final = summary["at_final_time"]

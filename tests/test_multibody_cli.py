@@ -33,7 +33,7 @@ def multibody_outputs(tmp_path_factory) -> Path:
         "simulate", "paper_multibody", "--plant", "multibody", "--duration", "0.5", "--out", str(folder / "out"),
         "--html", str(folder / "animation.html"), "--no-figures",
     )  # fmt: skip
-    assert completed.returncode == 0, completed.stderr
+    assert completed.returncode == 1, completed.stderr  # the motion lasts 2 s: targets not reached at 0.5 s
     return folder
 
 
@@ -43,7 +43,7 @@ def test_multibody_run_writes_the_kinematic_runs_columns(multibody_outputs):
     columns = read_trajectory_csv(out / "trajectory.csv")
     np.testing.assert_allclose(columns["t"], np.arange(26) * 0.02, atol=1e-12)  # log_period 0.02 s
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["plant"] == "multibody" and summary["success"]
+    assert summary["plant"] == "multibody" and summary["completed"] and not summary["targets_reached"]
     assert summary["multibody"]["time_step"] == 0.001
     assert "name=multibody_rover_arm_plant" in (out / "diagram.dot").read_text()
 
@@ -99,7 +99,7 @@ def test_html_animation_is_self_contained_and_renders_in_headless_chromium(multi
 
 def test_compare_runs_both_plants_and_plots_them(tmp_path):
     completed = run_cli("compare", "paper_multibody", "--duration", "0.6", "--out", str(tmp_path))
-    assert completed.returncode == 0, completed.stderr
+    assert completed.returncode == 1, completed.stderr  # the motion lasts 2 s: targets not reached at 0.6 s
     headers = [
         (tmp_path / plant / "trajectory.csv").read_text().splitlines()[0] for plant in ("kinematic", "multibody")
     ]

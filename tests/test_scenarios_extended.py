@@ -120,7 +120,8 @@ def test_random_scenarios_reach_their_targets_or_say_why(text):
         return
     result = simulate(scenario, name="random")
     summary = summarize(result)
-    if result.success:
+    assert summary["success"] == (result.completed and summary["targets_reached"])
+    if result.completed:
         assert summary["targets_reached"], (summary["at_final_time"], text)
     else:
         assert summary["failure_reason"] and "stopped at t =" in summary["failure_reason"]
@@ -159,8 +160,9 @@ def test_random_controlled_scenarios_reach_their_targets_or_say_why(text):
         return
     result = simulate(scenario, name="random_controlled", duration=2.0)
     summary = summarize(result)
-    event("stopped" if not result.success else ("reached" if summary["targets_reached"] else "explained"))
-    if not result.success:
-        assert summary["failure_reason"] and "stopped at t =" in summary["failure_reason"]
+    event("stopped" if not result.completed else ("reached" if summary["targets_reached"] else "explained"))
+    assert summary["success"] == (result.completed and summary["targets_reached"])
+    if not result.completed:
+        assert summary["stop_reason"] and "stopped at t =" in summary["stop_reason"]
     elif not summary["targets_reached"]:
         assert summary["why_targets_not_reached"], (summary["at_final_time"], text)

@@ -1,0 +1,241 @@
+"""Outputs that never lie: verdicts, strict JSON, non-finite runs, per-phase metrics, plant choice, columns."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from roverarm_drake.builders import make_kinematic_diagram
+from roverarm_drake.results import TARGET_TOLERANCE, read_trajectory_csv, summarize, task_column_names
+from roverarm_drake.scenario import load_scenario
+from roverarm_drake.simulation import simulate
+from roverarm_drake.tasks import ElbowAngle, HeadingToward, JointAngle, RoverHeading, RoverPosition
+
+from .conftest import SCENARIOS, assert_one_line_error
+from .test_cli import run_cli
+
+EULER_YAML = (SCENARIOS / "paper_euler.yaml").read_text()
+MULTIBODY_YAML = (SCENARIOS / "paper_multibody.yaml").read_text()
+#: The paper with Euler at 0.01 s and K = 1000 1/s: K dt = 10, the error grows tenfold per step.
+UNSTABLE_EULER = EULER_YAML.replace(
+    "feedback_gains: [0.0, 0.1, 0.1, 0.0, 0.0]", "feedback_gains: [0.0, 1000.0, 1000.0, 0.0, 0.0]"
+)
+
+
+def strict_json(path: Path) -> dict:
+    """The file parsed as strict JSON: NaN, Infinity and -Infinity are refused."""
+
+    def refuse(constant: str):
+        raise ValueError(f"{path.name} holds {constant}")
+
+    return json.loads(path.read_text(), parse_constant=refuse)
+
+
+def write(folder: Path, text: str, name: str = "scenario.yaml") -> Path:
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def test_a_run_that_stops_at_a_singularity_says_why_in_strict_json(tmp_path):
+    completed = run_cli("simulate", "singularity_crossing_undamped", "--out", str(tmp_path), "--no-figures")
+    assert completed.returncode == 1 and "Traceback" not in completed.stderr
+    summary = strict_json(tmp_path / "summary.json")
+    assert summary["success"] is False and summary["completed"] is False
+    assert "singular" in summary["stop_reason"] and summary["failure_reason"] == summary["stop_reason"]
+    assert summary["why_targets_not_reached"] and "stopped early" in summary["why_targets_not_reached"][0]
+    assert "stopped early: " in completed.stdout and "targets not reached" in completed.stdout
+    assert "inf" not in completed.stdout.lower()
+    factor = summary["real_time_factor"]
+    assert (factor is None and summary["real_time_factor_null_reason"]) or (factor > 0 and math.isfinite(factor))
+
+
+def test_a_diverging_euler_run_is_cut_at_its_first_non_finite_sample(tmp_path):
+    scenario = write(tmp_path, UNSTABLE_EULER.replace("simulation_duration: 3.0", "simulation_duration: 6.0"))
+    completed = run_cli("simulate", str(scenario), "--out", str(tmp_path / "out"))
+    assert completed.returncode == 1 and "Traceback" not in completed.stderr, completed.stderr
+    summary = strict_json(tmp_path / "out" / "summary.json")
+    assert summary["success"] is False and summary["completed"] is False
+    stop = re.fullmatch(
+        r"stopped at t = ([0-9.]+) s: the logged signal '(\w+)' is no longer finite", summary["stop_reason"]
+    )
+    assert stop, summary["stop_reason"]
+    stop_time = float(stop.group(1))
+    assert 0 < stop_time < 6.0
+    columns = read_trajectory_csv(tmp_path / "out" / "trajectory.csv")
+    assert columns["t"][-1] < stop_time and np.isclose(columns["t"][-1], summary["final_time"], atol=1e-12)
+    assert all(np.all(np.isfinite(values)) for values in columns.values())
+    assert any("K dt = 10 > 2" in reason for reason in summary["why_targets_not_reached"])
+    assert any("diverged" in reason for reason in summary["why_targets_not_reached"])
+    # The figures come from the finite part, or one line says they were skipped.
+    drawn = (tmp_path / "out" / "fig3a_end_effector_path.png").exists()
+    assert drawn or "figures skipped" in completed.stdout
+
+
+def test_a_run_that_diverges_without_a_nan_is_not_a_success(tmp_path):
+    """In 3 s the unstable Euler run reaches 1e295 m/s but stays finite: it is a failure all the same."""
+    result = simulate(load_scenario(write(tmp_path, UNSTABLE_EULER)), name="unstable")
+    assert result.completed and not result.success
+    assert "diverged" in result.failure_reason
+    summary = summarize(result)
+    json.dumps(summary, allow_nan=False)
+    # |E - target| overflows to infinity: null, with the reason beside it.
+    final = summary["at_final_time"]
+    assert final["end_effector_error"] is None and "Infinity" in final["end_effector_error_null_reason"]
+
+
+def test_phased_metrics_use_each_phase_line_and_target(tmp_path):
+    result = simulate(load_scenario("phases"), name="phases")
+    summary = summarize(result)
+    phases = summary["phases"]
+    assert len(phases) == 3 and result.success
+    for phase in phases:
+        # RK3 at accuracy 1e-6 follows each phase's own straight line to within a micrometre.
+        assert phase["metrics"]["max_path_deviation_from_straight_line"] < 1e-6
+    worst = max(phase["metrics"]["max_path_deviation_from_straight_line"] for phase in phases)
+    assert summary["max_path_deviation_from_straight_line"] == worst
+    # 1 s after each motion: phase 0 at 2 s, phase 1 at 4.5 s, phase 2 at 7 s, each against its own target.
+    for phase in phases:
+        assert phase["metrics"]["end_effector_error_1s_after_motion"] < 1e-6
+    # Against the first phase's line instead, the later phases are far off it: what the old metric reported.
+    times, ee = result.times, result.signals["end_effector_position"]
+    first = np.array(phases[0]["metrics"]["line_start"]), np.array(phases[0]["target_task"][:2])
+    later = ee[times >= 2.0]
+    direction = (first[1] - first[0]) / np.linalg.norm(first[1] - first[0])
+    offsets = later - first[0]
+    assert np.max(np.abs(offsets[:, 0] * direction[1] - offsets[:, 1] * direction[0])) > 0.1
+
+    completed = run_cli("simulate", "phases", "--out", str(tmp_path), "--no-figures")
+    assert completed.returncode == 0, completed.stderr
+    line = next(x for x in completed.stdout.splitlines() if "largest distance from the straight line" in x)
+    millimetres = float(re.search(r"line: ([0-9.e+-]+) mm", line).group(1))
+    assert millimetres < 1e-3 and "of 3, each against its own line and target" in line
+    header = (tmp_path / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header[-6:] == [
+        "RoverHeading",
+        "ElbowAngle_2",
+        "JointAngle_1",
+        "RoverHeading_desired",
+        "ElbowAngle_2_desired",
+        "JointAngle_1_desired",
+    ]
+
+
+def test_task_columns_are_named_after_their_tasks_and_unique():
+    names = task_column_names(
+        [RoverHeading(), ElbowAngle(joint=2), JointAngle(joint=1), RoverPosition(axis="y"), HeadingToward([1.0, 0.0])]
+    )
+    assert names == ["RoverHeading", "ElbowAngle_2", "JointAngle_1", "RoverPosition_y", "HeadingToward"]
+    twice = task_column_names([HeadingToward([1.0, 0.0]), HeadingToward([0.0, 1.0])])
+    assert twice == ["HeadingToward_task1", "HeadingToward_task2"]
+
+
+def test_the_plant_argument_chooses_the_plant_and_a_contradiction_raises():
+    scenario = load_scenario("paper_multibody")
+    result = simulate(scenario, plant="multibody", duration=0.05)
+    assert result.plant == "multibody" and "rear_axle_forward_speed" in result.signals
+    assert "chassis_tilt" in result.signals and result.completed
+    with pytest.raises(ValueError, match="contradicts make_diagram"):
+        simulate(scenario, plant="multibody", duration=0.05, make_diagram=make_kinematic_diagram)
+    with pytest.raises(ValueError, match="plant: 'rigid' is not one of kinematic, multibody"):
+        simulate(scenario, plant="rigid", duration=0.05)
+
+
+@pytest.fixture(scope="module")
+def paper_multibody_run():
+    return simulate(load_scenario("paper_multibody"), name="paper_multibody", plant="multibody")
+
+
+def test_multibody_end_effector_error_has_one_definition(paper_multibody_run):
+    result = paper_multibody_run
+    summary = summarize(result)
+    assert summary["success"], summary["failure_reason"]
+    final = summary["at_final_time"]
+    target = np.array(summary["target_task"][:2])
+    # The end-effector error is the plant's end_effector_position (the tip's pose) against the target ...
+    np.testing.assert_allclose(final["end_effector_position"], result.signals["end_effector_position"][-1], atol=1e-12)
+    np.testing.assert_allclose(
+        final["end_effector_error"], np.linalg.norm(result.signals["end_effector_position"][-1] - target), rtol=1e-9
+    )
+    # ... and the controller's planar model of it (eq. 11 on the measured q) has its own name.
+    np.testing.assert_allclose(
+        final["planar_end_effector_error"], np.linalg.norm(result.signals["task"][-1][:2] - target), rtol=1e-9
+    )
+    assert final["end_effector_error"] != final["planar_end_effector_error"]
+    # 1 s after the motion (t = 3 s, the last sample) both metrics name the same quantity.
+    np.testing.assert_allclose(summary["end_effector_error_1s_after_motion"], final["end_effector_error"], rtol=1e-9)
+    assert summary["integration_scheme"] is None and summary["num_derivative_evaluations"] == 0
+    assert "discrete MultibodyPlant" in summary["time_stepping"] and summary["integration_scheme_null_reason"]
+    assert summary["multibody"]["max_slip_ratio"] == 0.01 and summary["multibody"]["slip_within_threshold"]
+
+
+def test_a_multibody_run_that_slips_is_not_a_success(tmp_path):
+    """The paper's own settings on the multibody plant: the rear axle slips sideways by tens of percent."""
+    result = simulate(load_scenario("paper"), name="paper", plant="multibody")
+    summary = summarize(result)
+    ratio = summary["multibody"]["max_rear_axle_lateral_slip_ratio"]
+    assert ratio > 0.1 and summary["multibody"]["slip_within_threshold"] is False
+    assert not result.success and "exceeds multibody.max_slip_ratio (1.000%)" in result.failure_reason
+    # The threshold is the scenario's: above the measured slip, slip alone no longer fails the run.
+    loose = load_scenario("paper")
+    loose = dataclasses.replace(loose, multibody=dataclasses.replace(loose.multibody, max_slip_ratio=0.9))
+    assert summarize(simulate(loose, plant="multibody"))["multibody"]["slip_within_threshold"] is True
+
+
+@pytest.mark.parametrize("value", ["0.0", "1.5", "-0.01"])
+def test_a_slip_threshold_outside_0_1_is_refused(tmp_path, value):
+    scenario = write(tmp_path, MULTIBODY_YAML.replace("multibody:", f"multibody:\n  max_slip_ratio: {value}", 1))
+    completed = run_cli("simulate", str(scenario), "--plant", "multibody", "--out", str(tmp_path / "out"))
+    assert_one_line_error(completed, "multibody.max_slip_ratio")
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_tip_over_message_prints_enough_digits(tmp_path):
+    assert "tip_over_angle: 0.7853981634" in MULTIBODY_YAML
+    scenario = write(tmp_path, MULTIBODY_YAML.replace("tip_over_angle: 0.7853981634", "tip_over_angle: 0.0002"))
+    completed = run_cli("simulate", str(scenario), "--plant", "multibody", "--out", str(tmp_path / "out"))
+    assert completed.returncode == 1, completed.stderr
+    reason = strict_json(tmp_path / "out" / "summary.json")["stop_reason"]
+    tilt, limit = map(
+        float, re.search(r"([0-9.e-]+) deg exceeds multibody.tip_over_angle \(([0-9.e-]+) deg", reason).groups()
+    )
+    np.testing.assert_allclose(limit, math.degrees(0.0002), rtol=1e-5)
+    assert tilt > limit
+
+
+@pytest.mark.parametrize(
+    ("change", "plant", "expected"),
+    [
+        (("duration: 2.0", "duration: 5.0"), "kinematic", "the motion ends at t = 5 s, after the run's end at t = 3 s"),
+        (("sample_period: 0.01", "sample_period: 5.0"), "multibody", "controller.sample_period (5 s)"),
+        (("chassis_mass: 1.0", "chassis_mass: 1.0e30"), "multibody", "did not follow the command"),
+    ],
+)
+def test_a_run_that_cannot_finish_its_motion_says_why_and_exits_1(tmp_path, change, plant, expected):
+    assert change[0] in MULTIBODY_YAML
+    scenario = write(tmp_path, MULTIBODY_YAML.replace(*change, 1))
+    completed = run_cli("simulate", str(scenario), "--plant", plant, "--out", str(tmp_path / "out"), "--no-figures")
+    assert completed.returncode == 1 and "Traceback" not in completed.stderr, completed.stderr
+    summary = strict_json(tmp_path / "out" / "summary.json")
+    assert summary["completed"] and not summary["targets_reached"] and not summary["success"]
+    assert any(expected in reason for reason in summary["why_targets_not_reached"]), summary["why_targets_not_reached"]
+    assert summary["target_tolerance"] == TARGET_TOLERANCE and expected in completed.stdout
+
+
+def test_a_shipped_scenario_that_stalls_by_design_exits_1_and_says_why(tmp_path):
+    completed = run_cli("simulate", "joint_limits", "--out", str(tmp_path), "--no-figures")
+    assert completed.returncode == 1, completed.stderr
+    summary = strict_json(tmp_path / "summary.json")
+    assert summary["completed"] and not summary["targets_reached"]
+    # The QP reaches E and trades off the elbow target, which lies beyond theta_2's limit.
+    assert summary["at_final_time"]["end_effector_error"] < 1e-5
+    assert abs(summary["at_final_time"]["extra_task_errors"][1]) > 0.1
+    why = summary["why_targets_not_reached"]
+    assert any("joint position was at its limit" in reason for reason in why)
+    assert "in ElbowAngle_2" in why[-1]
