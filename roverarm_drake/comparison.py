@@ -24,6 +24,7 @@ TABLE_ROWS = (
         100.0,
         ".3g",
     ),
+    (("multibody", "max_slip_ratio"), "slip threshold, multibody.max_slip_ratio (%)", 100.0, ".3g"),
     (("multibody", "max_abs_chassis_tilt"), "largest chassis roll or pitch (deg)", float(np.degrees(1.0)), ".3g"),
     (("num_steps",), "simulator steps", 1.0, "d"),
     (("wall_time",), "wall time (s)", 1.0, ".3g"),
@@ -44,6 +45,11 @@ def comparison_table(summaries: dict[str, dict]) -> str:
     """A Markdown table with one column per plant (``summaries``: plant -> summary.json content)."""
     plants = list(summaries)
     lines = ["| | " + " | ".join(plants) + " |", "|---|" + "---|" * len(plants)]
+    verdicts = [
+        "success" if summaries[plant]["success"] else f"not a success: {summaries[plant]['failure_reason']}"
+        for plant in plants
+    ]
+    lines.append("| verdict | " + " | ".join(verdict.replace("|", "/") for verdict in verdicts) + " |")
     for path, label, scale, fmt in TABLE_ROWS:
         cells = []
         for plant in plants:

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from roverarm_drake.builders import make_kinematic_diagram
+from roverarm_drake.comparison import comparison_table
 from roverarm_drake.results import TARGET_TOLERANCE, read_trajectory_csv, summarize, task_column_names
 from roverarm_drake.scenario import load_scenario
 from roverarm_drake.simulation import simulate
@@ -182,6 +183,8 @@ def test_a_multibody_run_that_slips_is_not_a_success(tmp_path):
     ratio = summary["multibody"]["max_rear_axle_lateral_slip_ratio"]
     assert ratio > 0.1 and summary["multibody"]["slip_within_threshold"] is False
     assert not result.success and "exceeds multibody.max_slip_ratio (1.000%)" in result.failure_reason
+    verdict = comparison_table({"multibody": summary}).splitlines()[2]
+    assert verdict.startswith("| verdict | not a success: ") and "max_slip_ratio" in verdict
     # The threshold is the scenario's: above the measured slip, slip alone no longer fails the run.
     loose = load_scenario("paper")
     loose = dataclasses.replace(loose, multibody=dataclasses.replace(loose.multibody, max_slip_ratio=0.9))
