@@ -208,7 +208,7 @@ def _why_not_reached(result: SimulationResult, final: dict | None) -> list[str]:
             f"{largest_gain:g} 1/s: K dt = {largest_gain * config.max_step_size:g} > 2 makes the error grow"
         )
     last = plan.phase_motions[-1]
-    if last.start_time + last.duration > result.final_time + 1e-9:
+    if result.completed and last.start_time + last.duration > result.final_time + 1e-9:
         reasons.append(
             f"the motion ends at t = {last.start_time + last.duration:g} s, after the run's end "
             f"at t = {result.final_time:g} s"
@@ -317,7 +317,8 @@ def _assess(result: SimulationResult) -> Verdict:
     if not result.completed:
         reasons.append(result.stop_reason)
     elif not reached:
-        reasons.append(f"targets not reached: {why[0]}")
+        # The error left, then the first piece of evidence of what held the run back.
+        reasons.append(f"targets not reached: {why[-1]}" + (f"; {why[0]}" if len(why) > 1 else ""))
     if slip_ok is False:
         reasons.append(
             f"rear-axle slip {slip['max_rear_axle_lateral_slip_ratio']:.3%} exceeds multibody.max_slip_ratio "
