@@ -374,6 +374,12 @@ DEFINITIONS = {
     "E measured as end_effector_error per axis",
     "success": "completed and targets_reached and (multibody) slip_within_threshold",
     "phases": "per phase: its own straight line (from the desired E at the phase start to its target) and target",
+    "at_motion_end": "at t = motion_duration, the end of the first phase's motion",
+    "target_task": "the last phase's targets",
+    "max_path_deviation_from_straight_line": "the largest over the phases, each against its own line (its _phase "
+    "key: which, from 0)",
+    "end_effector_error_1s_after_motion": "the largest over the phases of E's distance from the phase's target 1 s "
+    "after its motion ends, where that instant is still in the phase and logged",
 }
 
 
