@@ -63,7 +63,8 @@ class SimulationResult:
         success: the verdict: completed, every active task within
             ``results.TARGET_TOLERANCE`` of its target at the end and, on the multibody
             plant, the rear-axle slip within ``multibody.max_slip_ratio``.
-        failure_reason: None on success, else the first reason it is not one.
+        failure_reason: None on success, else why not: the stop, or the task error left with
+            the first evidence of what held the run back, and the slip beyond its threshold.
         wall_time: seconds spent in ``AdvanceTo``.
         num_steps: integrator steps taken.
         num_derivative_evaluations: derivative evaluations of the integrator.
@@ -113,7 +114,7 @@ def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
 
-def first_non_finite(times: np.ndarray, signals: dict[str, np.ndarray]) -> tuple[int, str] | None:
+def first_non_finite(signals: dict[str, np.ndarray]) -> tuple[int, str] | None:
     """The first sample index where a logged signal is not finite, and that signal's name; None if all are."""
     found = None
     for signal, values in signals.items():
@@ -196,7 +197,7 @@ def simulate(
     except RuntimeError:
         final_task = signals["task"][-1] if count else np.full(task_port.size(), np.nan)
         final_position = signals["end_effector_position"][-1] if count else np.full(2, np.nan)
-    cut = first_non_finite(times, signals)
+    cut = first_non_finite(signals)
     if cut is not None:
         # The logs end at the last finite sample; a task read after that point is dropped.
         index, signal = cut
