@@ -41,19 +41,48 @@ class SingularJacobianError(RuntimeError):
     """The square Jacobian is singular and no damping (``W_v = 0``) is there to help."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ControlWeights:
     """Diagonals of the weights and gains of eq. 25 (all >= 0).
+
+    Each field is stored as a read-only 1-D float array (a copy of what was given, a
+    list or an array), checked finite and >= 0 when built, so an update reads
+    ``dataclasses.replace(weights, gains=5 * weights.gains)``. Sizes are checked
+    against the task set where the weights are used (the controller's ``set_weights``).
+    Two ControlWeights are equal when their entries are.
 
     Attributes:
         velocity: ``W_v = diag(W_a, W_b)``, size n + 3, on ``[pdot, thetadot]``.
         task: ``W_t = diag(W_r, W_e, W_c)``, size 3 + r, in the row order of ``J``.
         gains: ``K``, size 3 + r, in the row order of ``J``; ``K[0]`` is 0.
+
+    Raises:
+        ValueError: a field that is not a 1-D array of finite numbers >= 0, naming the field.
     """
 
     velocity: np.ndarray
     task: np.ndarray
     gains: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("velocity", "task", "gains"):
+            try:
+                values = np.array(getattr(self, name), dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"ControlWeights.{name}: expected a 1-D array of numbers") from None
+            if values.ndim != 1 or not np.all(np.isfinite(values)) or np.any(values < 0):
+                shown = np.array2string(values, threshold=8, precision=6)
+                raise ValueError(f"ControlWeights.{name}: expected a 1-D array of finite numbers >= 0, got {shown}")
+            values.setflags(write=False)
+            object.__setattr__(self, name, values)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ControlWeights):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, n), getattr(other, n)) for n in ("velocity", "task", "gains"))
+
+    def __hash__(self) -> int:
+        return hash(tuple(getattr(self, n).tobytes() for n in ("velocity", "task", "gains")))
 
     @cached_property
     def active_rows(self) -> np.ndarray | None:

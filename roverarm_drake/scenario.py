@@ -6,9 +6,13 @@ signs and finiteness, raising :class:`ScenarioError` with a one-line message
 that names the field.
 """
 
+import contextlib
+import contextvars
 import dataclasses
 import math
+import numbers
 import typing
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -29,6 +33,8 @@ ExtraTaskConfig = typing.Union[TASK_TYPES]  # noqa: UP007 - yaml_load_typed read
 _REQUIRED = {"required": True}
 #: Time scalings of the straight-line motion (``motion.time_scaling``).
 TIME_SCALINGS = ("linear", "quintic")
+#: Plants a scenario can name (``plant``): the bicycle model, or the physical rover of ``multibody:``.
+PLANT_NAMES = ("kinematic", "multibody")
 
 
 class ScenarioError(ValueError):
@@ -116,7 +122,16 @@ class PhaseConfig:
 @dataclass
 class Scenario:
     """One simulation: robot, start, tasks, motion, weights, gains, integrator;
-    optionally controller settings, limits and later phases."""
+    optionally controller settings, limits, later phases, multibody settings and the plant.
+
+    A Scenario built in Python (``Scenario(...)``, ``dataclasses.replace(scenario, ...)``)
+    is checked as a file is: bad values raise :class:`ScenarioError` with one line
+    naming the field. Assigning to an attribute afterwards is not checked; call
+    :func:`validate_scenario` then, or build a new one with ``dataclasses.replace``.
+
+    ``plant`` names the plant the scenario is meant for: ``kinematic`` (default) or
+    ``multibody``; the CLI follows it unless ``--plant`` says otherwise.
+    """
 
     robot: RobotConfig = field(default_factory=RobotConfig, metadata=_REQUIRED)
     initial_configuration: list[float] = field(default_factory=list, metadata=_REQUIRED)
@@ -131,6 +146,19 @@ class Scenario:
     limits: LimitsConfig | None = None
     phases: list[PhaseConfig] = field(default_factory=list)
     multibody: MultibodyConfig = field(default_factory=MultibodyConfig)
+    plant: str = "kinematic"
+
+    def __post_init__(self) -> None:
+        """Check a scenario built in Python: the kind of every value, then :func:`validate_scenario`.
+
+        Raises:
+            ScenarioError: one line naming the field.
+        """
+        if _LOADING.get():
+            return  # yaml_load_typed fills a default instance; parse_scenario checks it once filled
+        _check_built(self, "")
+        _aim_headings_at_the_targets(self)
+        validate_scenario(self)
 
     @property
     def geometry(self) -> RoverArmGeometry:
@@ -155,6 +183,82 @@ class Scenario:
 
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
+
+
+#: True while ``yaml_load_typed`` builds a Scenario field by field (see :func:`_loading`).
+_LOADING = contextvars.ContextVar("roverarm_drake_loading_scenario", default=False)
+
+
+@contextlib.contextmanager
+def _loading() -> Iterator[None]:
+    """Defer the check of ``Scenario.__post_init__``: the loader starts from a default instance."""
+    token = _LOADING.set(True)
+    try:
+        yield
+    finally:
+        _LOADING.reset(token)
+
+
+def _shown(value: object, limit: int = 80) -> str:
+    text = _one_line(repr(value))
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _built_value(value: object, annotation: object, name: str) -> object:
+    """A scalar or a list of numbers given in Python, checked; arrays and tuples become lists of floats."""
+    options = [a for a in typing.get_args(annotation) if a is not type(None)]
+    if value is None and type(None) in typing.get_args(annotation):
+        return None
+    kind = options[0] if type(None) in typing.get_args(annotation) and len(options) == 1 else annotation
+    real = isinstance(value, numbers.Real) and not isinstance(value, bool)
+    if kind is float and not real:
+        raise ScenarioError(f"{name}: expected a number, got {_shown(value)}")
+    if kind is int and not (isinstance(value, numbers.Integral) and not isinstance(value, bool)):
+        raise ScenarioError(f"{name}: expected an integer, got {_shown(value)}")
+    if kind is str and not isinstance(value, str):
+        raise ScenarioError(f"{name}: expected a string, got {_shown(value)}")
+    if typing.get_origin(kind) is list and typing.get_args(kind) == (float,):
+        entries = list(value) if isinstance(value, list | tuple | np.ndarray) and np.ndim(value) == 1 else None
+        if entries is None or not all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in entries):
+            raise ScenarioError(f"{name}: expected a list of numbers, got {_shown(value)}")
+        return [float(v) for v in entries]
+    return value
+
+
+def _check_built(instance: object, path: str) -> None:
+    """The kind of every field of a dataclass built in Python, nested ones too, naming the field's path."""
+    hints = typing.get_type_hints(type(instance))
+    for item in dataclasses.fields(instance):
+        name = f"{path}.{item.name}" if path else item.name
+        value, annotation = getattr(instance, item.name), hints[item.name]
+        optional = type(None) in typing.get_args(annotation)
+        if value is None and optional:
+            continue
+        if item.metadata.get("required") and isinstance(value, float) and math.isnan(value):
+            raise ScenarioError(f"{name}: required key is missing")
+        if annotation is SimulatorConfig:
+            if not isinstance(value, SimulatorConfig):
+                raise ScenarioError(f"{name}: expected a SimulatorConfig, got {_shown(value)}")
+            continue
+        if _is_task_list(annotation):
+            if not isinstance(value, list | tuple) or not all(isinstance(task, TASK_TYPES) for task in value):
+                allowed = ", ".join(kind.__name__ for kind in TASK_TYPES)
+                raise ScenarioError(f"{name}: expected a list of tasks ({allowed}), got {_shown(value)}")
+            setattr(instance, item.name, list(value))
+            continue
+        nested, is_list = _nested_schema(annotation)
+        if nested is None:
+            setattr(instance, item.name, _built_value(value, annotation, name))
+        elif is_list:
+            if not isinstance(value, list | tuple) or not all(isinstance(entry, nested) for entry in value):
+                raise ScenarioError(f"{name}: expected a list of {nested.__name__}, got {_shown(value)}")
+            setattr(instance, item.name, list(value))
+            for k, entry in enumerate(value):
+                _check_built(entry, f"{name}[{k}]")
+        elif not isinstance(value, nested):
+            raise ScenarioError(f"{name}: expected a {nested.__name__}, got {_shown(value)}")
+        else:
+            _check_built(value, name)
 
 
 def _nested_schema(annotation: object) -> tuple[type | None, bool]:
@@ -294,7 +398,8 @@ def parse_scenario(text: str) -> Scenario:
         raise ScenarioError(f"scenario: invalid YAML: {_one_line(error)}") from None
     _check_keys(raw, Scenario, "")
     try:
-        scenario = yaml_load_typed(schema=Scenario, data=text)
+        with _loading():
+            scenario = yaml_load_typed(schema=Scenario, data=text)
     except (RuntimeError, TypeError, ValueError) as error:
         raise ScenarioError(f"scenario: {_one_line(error)}") from None
     _aim_headings_at_the_targets(scenario)
@@ -448,6 +553,11 @@ def _validate_limits(limits: LimitsConfig, n: int, initial_configuration: list[f
         )
 
 
+def _validate_plant(plant: str) -> None:
+    if plant not in PLANT_NAMES:
+        raise ScenarioError(f"plant: {_shown(plant)} is not one of {', '.join(PLANT_NAMES)}")
+
+
 def _validate_controller(config: ControllerConfig) -> None:
     if config.solver not in ("dls", "qp"):
         raise ScenarioError(f"controller.solver: {config.solver!r} is not one of dls, qp")
@@ -500,6 +610,7 @@ def validate_scenario(scenario: Scenario) -> None:
             f"got {scenario.log_period}"
         )
     _validate_controller(scenario.controller)
+    _validate_plant(scenario.plant)
     if scenario.limits is not None:
         _validate_limits(scenario.limits, n, scenario.initial_configuration)
     _validate_phases(scenario)

@@ -6,7 +6,8 @@
 # instead of 1 s at constant rate; the drift correction K is 5/s instead of
 # 0.1/s, to take up what wheels, contact and servo loops add. The controller
 # is sampled at 100 Hz (the plant steps at 1 kHz) and the run logged at 50 Hz.
-# It also runs with the kinematic plant.
+# It also runs with the kinematic plant (--plant kinematic).
+plant: multibody                 # the CLI's plant unless --plant says otherwise
 robot:
   rover_length: 0.20            # l, rear-axle midpoint R to front-axle midpoint P (m)
   link_lengths: [0.10, 0.10]    # l_1, l_2 (m)
