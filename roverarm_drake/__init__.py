@@ -8,7 +8,12 @@ public API, by job:
 - the control law as functions: :mod:`roverarm_drake.control`
 - LeafSystems: :class:`TaskTrajectorySource`, :class:`ConfigurationController`,
   :class:`NonholonomicRoverArmPlant`
-- scenarios, builders, simulation and outputs.
+- scenarios (:func:`load_scenario`, :class:`Scenario`), builders, :func:`simulate` and its
+  :class:`SimulationResult`.
+- outputs: :func:`summarize`, :func:`write_trajectory_csv`, :func:`write_diagnostics_csv`,
+  :func:`write_summary_json`, :func:`read_trajectory_csv`, and :func:`plot_figures`
+  (imported on first use: it needs matplotlib).
+- assertions and a fixture for pytest: :mod:`roverarm_drake.testing`.
 - the physical rover: :mod:`roverarm_drake.multibody` (:func:`make_multibody_plant`,
   :func:`make_multibody_diagram`, :class:`MultibodyConfig`), Meshcat in
   :mod:`roverarm_drake.visualization`.
@@ -27,7 +32,15 @@ from roverarm_drake.kinematics import RoverArmGeometry
 from roverarm_drake.multibody.config import MultibodyConfig
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import make_multibody_plant
-from roverarm_drake.results import summarize, trajectory_columns, write_summary_json, write_trajectory_csv
+from roverarm_drake.results import (
+    diagnostics_columns,
+    read_trajectory_csv,
+    summarize,
+    trajectory_columns,
+    write_diagnostics_csv,
+    write_summary_json,
+    write_trajectory_csv,
+)
 from roverarm_drake.scenario import Scenario, ScenarioError, load_scenario, parse_scenario, validate_scenario
 from roverarm_drake.simulation import SimulationResult, simulate
 from roverarm_drake.systems.configuration_controller import ConfigurationController
@@ -54,6 +67,7 @@ __all__ = [
     "SingularJacobianError",
     "TaskTrajectorySource",
     "build_rover_arm_diagram",
+    "diagnostics_columns",
     "load_scenario",
     "make_controller",
     "make_kinematic_diagram",
@@ -62,11 +76,23 @@ __all__ = [
     "make_multibody_plant",
     "make_task_trajectory",
     "parse_scenario",
+    "plot_figures",
+    "read_trajectory_csv",
     "simulate",
     "straight_line_task_trajectory",
     "summarize",
     "trajectory_columns",
     "validate_scenario",
+    "write_diagnostics_csv",
     "write_summary_json",
     "write_trajectory_csv",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """``plot_figures``, imported on first use (matplotlib loads only when figures are drawn)."""
+    if name == "plot_figures":
+        from roverarm_drake.plotting import plot_figures
+
+        return plot_figures
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -40,7 +40,16 @@ def draw_rover_arm(axes, q: np.ndarray, geometry: RoverArmGeometry, color: str, 
 
 
 def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> list[Path]:
-    """Write the run's figures into ``folder`` (file names after ``prefix``); returns the paths written."""
+    """Write the run's figures into ``folder`` as PNG files; returns the paths written.
+
+    The figures are the paper's Figures 3a-3d (end-effector path, extra tasks, rover path,
+    joint angles; in cm and degrees) and the rover's controls, named as in ``FIGURE_FILES``.
+
+    Args:
+        result: the run, as :func:`~roverarm_drake.simulation.simulate` returns it.
+        folder: where to write (created if missing).
+        prefix: put before each file name (for example ``"paper_"``).
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     columns = trajectory_columns(result)

@@ -76,6 +76,17 @@ SLIP_SETTLING_TIME = 0.1
 SLIP_MOVING_FRACTION = 0.1
 
 
+def rear_axle_slip_ratios(result: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
+    """``(times, |lateral| / |forward|)`` of R's speed where slip is judged: at t >= 0.1 s, while R moves
+    at >= 10 % of its peak forward speed. Needs a plant that logs ``rear_axle_forward_speed``."""
+    times = result.times
+    lateral = result.signals["rear_axle_lateral_speed"][:, 0]
+    forward = result.signals["rear_axle_forward_speed"][:, 0]
+    peak = _max_abs(forward) or 0.0
+    moving = (times >= SLIP_SETTLING_TIME) & (np.abs(forward) >= SLIP_MOVING_FRACTION * peak) & (np.abs(forward) > 0)
+    return times[moving], np.abs(lateral[moving]) / np.abs(forward[moving])
+
+
 def multibody_metrics(result: SimulationResult) -> dict:
     """Extra ``summary.json`` entries of a run whose plant reports R's forward speed and the chassis tilt.
 
@@ -89,7 +100,7 @@ def multibody_metrics(result: SimulationResult) -> dict:
     forward = signals["rear_axle_forward_speed"][:, 0]
     settled = times >= SLIP_SETTLING_TIME
     peak = _max_abs(forward) or 0.0
-    moving = settled & (np.abs(forward) >= SLIP_MOVING_FRACTION * peak) & (np.abs(forward) > 0)
+    slip = rear_axle_slip_ratios(result)[1]
     after = _max_abs(lateral[settled])
     return {
         "time_step": result.scenario.multibody.time_step,
@@ -97,9 +108,7 @@ def multibody_metrics(result: SimulationResult) -> dict:
         "peak_rear_axle_forward_speed": peak,
         "max_abs_rear_axle_lateral_speed_after_settling": after,
         "lateral_speed_after_settling_over_peak_forward_speed": (after / peak) if after is not None and peak else None,
-        "max_rear_axle_lateral_slip_ratio": (
-            float(np.max(np.abs(lateral[moving]) / np.abs(forward[moving]))) if np.any(moving) else None
-        ),
+        "max_rear_axle_lateral_slip_ratio": float(np.max(slip)) if slip.size else None,
         "max_abs_chassis_tilt": _max_abs(signals["chassis_tilt"]),
     }
 

@@ -63,6 +63,18 @@ class SimulationResult:
     num_derivative_evaluations: int
     diagram: Diagram
 
+    def __repr__(self) -> str:
+        """A few lines: scenario, plant, outcome, final time, samples and each signal's size; no arrays."""
+        outcome = "success" if self.success else f"failed: {self.failure_reason}"
+        if len(outcome) > 100:
+            outcome = outcome[:97] + "..."
+        sizes = ", ".join(f"{name}[{np.shape(values)[-1]}]" for name, values in self.signals.items())
+        return (
+            f"SimulationResult(scenario={self.scenario_name!r}, plant={self.plant!r},\n"
+            f"  {outcome}, final_time={self.final_time:g} s, {len(self.times)} samples,\n"
+            f"  signals: {sizes})"
+        )
+
     @property
     def real_time_factor(self) -> float:
         """Simulated seconds per wall-clock second."""
@@ -103,6 +115,24 @@ def simulate(
         plant: label of the plant, for the summary.
         duration: simulated time (s); the scenario's ``simulation_duration`` when None.
         make_diagram: builds the diagram; :func:`make_kinematic_diagram` when None.
+
+    Returns:
+        A :class:`SimulationResult` (a run that stops early returns too, with ``success``
+        False and the reason in ``failure_reason``). Its main fields:
+
+        - ``times``: sample times (s), shape (N,), one per ``log_period`` from t = 0.
+        - ``signals``: logged signal name -> array of shape (N, size), one row per time:
+          ``configuration`` q = [x_f, y_f, phi, theta_1..theta_n] (m, rad);
+          ``end_effector_position`` [x_e, y_e] (m); ``rear_axle_lateral_speed`` (m/s);
+          ``desired_task`` [x_e, y_e, z..]; the controller's ``command`` [v, gamma,
+          thetadot_1..n] (m/s, rad, rad/s), ``task``, ``nonholonomic_residual``,
+          ``jacobian_determinant``, ``singularity_measure``, ``damping``,
+          ``limit_scaling`` [scaling, steering clipped], ``active_phase``; a multibody
+          run adds its plant's outputs (``rear_axle_forward_speed``, ``chassis_tilt``...).
+        - ``success``: whether the run reached its end time; ``failure_reason``: why not, or None.
+        - ``final_time``, ``final_task``, ``motion_end_task``, ``phase_end_tasks``: where it ended.
+        - ``scenario_name``, ``plant``, ``scenario``, ``tasks``, ``diagram``: what ran.
+        - ``wall_time``, ``num_steps``, ``num_derivative_evaluations``, ``real_time_factor``: its cost.
     """
     built = (make_diagram or make_kinematic_diagram)(scenario)
     simulator = Simulator(built.diagram)
