@@ -1,4 +1,9 @@
-"""Shared fixtures: the shipped scenarios and the paper runs (simulated once per session)."""
+"""Shared fixtures: the shipped scenarios and the paper runs (simulated once per session).
+
+The runs come from the package's own pytest plugin, :mod:`roverarm_drake.testing`
+(its ``simulate_scenario`` fixture). An installed package registers the plugin through
+its ``pytest11`` entry point; from a checkout that is not installed, it is registered here.
+"""
 
 from __future__ import annotations
 
@@ -6,11 +11,18 @@ from pathlib import Path
 
 import pytest
 
+from roverarm_drake import testing as roverarm_testing
 from roverarm_drake.scenario import Scenario, load_scenario
-from roverarm_drake.simulation import SimulationResult, simulate
+from roverarm_drake.simulation import SimulationResult
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "sims" / "scenarios"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # Registered already by the entry point or by -p roverarm_drake.testing: the same module object.
+    if not config.pluginmanager.is_registered(roverarm_testing):
+        config.pluginmanager.register(roverarm_testing, "roverarm_drake")
 
 
 @pytest.fixture(scope="session")
@@ -24,13 +36,13 @@ def paper_yaml() -> str:
 
 
 @pytest.fixture(scope="session")
-def paper_rk3(paper) -> SimulationResult:
-    return simulate(paper, name="paper")
+def paper_rk3(simulate_scenario) -> SimulationResult:
+    return simulate_scenario("paper")
 
 
 @pytest.fixture(scope="session")
-def paper_euler() -> SimulationResult:
-    return simulate(load_scenario("paper_euler"), name="paper_euler")
+def paper_euler(simulate_scenario) -> SimulationResult:
+    return simulate_scenario("paper_euler")
 
 
 def assert_one_line_error(completed, field: str) -> None:

@@ -3,7 +3,7 @@ robustness, limits (scaling and QP), reverse driving."""
 
 from __future__ import annotations
 
-import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -17,19 +17,23 @@ from roverarm_drake.kinematics import RoverArmGeometry, controls_from_rover_rate
 from roverarm_drake.limits import RateLimits, limit_command
 from roverarm_drake.results import speed_sign_changes, summarize
 from roverarm_drake.scenario import load_scenario
-from roverarm_drake.simulation import simulate
 from roverarm_drake.tasks import ElbowAngle, RoverHeading
-
-from .conftest import SCENARIOS
-
-
-def run(name: str):
-    result = simulate(load_scenario(SCENARIOS / f"{name}.yaml"), name=name)
-    return result, summarize(result)
+from roverarm_drake.testing import assert_reaches, assert_within_limits
 
 
 @pytest.fixture(scope="module")
-def phases():
+def run(simulate_scenario):
+    """A shipped scenario's run (once per session, see roverarm_drake.testing) and its summary."""
+
+    def run_and_summarize(name: str, **settings):
+        result = simulate_scenario(name, **settings)
+        return result, summarize(result)
+
+    return run_and_summarize
+
+
+@pytest.fixture(scope="module")
+def phases(run):
     return run("phases")
 
 
@@ -69,7 +73,7 @@ def test_weights_retuned_from_python_between_advances():
     simulator.AdvanceTo(1.0)
     error_at_tau = np.linalg.norm(built.plant.GetOutputPort("end_effector_position").Eval(ee_context) - target)
     weights = built.controller.weights(context)
-    built.controller.set_weights(context, ControlWeights(weights.velocity, weights.task, 20.0 * weights.gains))
+    built.controller.set_weights(context, dataclasses.replace(weights, gains=20.0 * weights.gains))
     assert_allclose(built.controller.weights(context).gains, [0, 2, 2, 0, 0])
     simulator.AdvanceTo(3.0)
     error_end = np.linalg.norm(built.plant.GetOutputPort("end_effector_position").Eval(ee_context) - target)
@@ -77,7 +81,7 @@ def test_weights_retuned_from_python_between_advances():
 
 
 @pytest.fixture(scope="module")
-def crossing():
+def crossing(run):
     return run("singularity_crossing"), run("singularity_crossing_undamped")
 
 
@@ -117,7 +121,7 @@ def test_singularity_robust_solve_equals_the_exact_one_far_from_singularities(pa
 
 
 @pytest.fixture(scope="module")
-def limited():
+def limited(run):
     return run("limits"), run("limits_qp")
 
 
@@ -125,10 +129,10 @@ def limited():
 def test_limits_hold(limited, which):
     result, summary = limited[which]
     assert result.success, result.failure_reason
+    limits = result.scenario.limits
+    assert (limits.max_speed, limits.max_steering_angle, limits.max_joint_rates) == (0.3, 0.3490658504, [4.0, 4.0])
+    assert_within_limits(result, tolerance=1e-6)
     command = result.signals["command"]
-    assert np.max(np.abs(command[:, 1])) <= 0.3490658504 + 1e-6
-    assert np.max(np.abs(command[:, 0])) <= 0.3 * (1 + 1e-9)
-    assert np.max(np.abs(command[:, 2:])) <= 4.0 * (1 + 1e-9)
     # Unlimited, the paper's motion starts at 27.8 deg and 0.35 m/s: the limits were active.
     assert np.max(np.abs(command[:, 1])) > 0.3490658504 - 1e-6
     assert summary["at_final_time"]["end_effector_error"] < 0.01
@@ -172,25 +176,22 @@ def test_qp_equals_dls_when_no_limit_is_active_and_beats_scaling_when_one_is(pap
 
 
 @pytest.mark.parametrize("solver", ["dls", "qp"])
-def test_reverse_driving_reaches_a_target_behind_without_chattering(solver):
-    scenario = load_scenario(SCENARIOS / "reverse.yaml")
-    scenario = copy.copy(scenario)
-    scenario.controller = copy.copy(scenario.controller)
-    scenario.controller.solver = solver
-    result = simulate(scenario, name=f"reverse_{solver}")
-    summary = summarize(result)
+def test_reverse_driving_reaches_a_target_behind_without_chattering(run, solver):
+    result, summary = run("reverse", overrides={"controller.solver": solver})
+    scenario = result.scenario
     assert result.success, result.failure_reason
     speed, steering = result.signals["command"][:, 0], result.signals["command"][:, 1]
     moving = result.times <= scenario.motion.duration
     assert np.min(speed[moving]) < -0.2  # backwards, up to 0.25 m/s
     assert np.all(speed[moving] <= 1e-3)  # and never forwards faster than the switch speed
-    assert np.max(np.abs(steering)) <= 0.09 + 1e-6
+    assert scenario.limits.max_steering_angle == 0.09
+    assert_within_limits(result, tolerance=1e-6)
     assert np.max(np.abs(steering[moving & (speed < -0.05)])) > 0.09 - 1e-6  # the limit binds in reverse
     assert speed_sign_changes(speed) <= 1
     assert summary["at_final_time"]["end_effector_error"] < 2e-3
 
 
-def test_shipped_manipulability_scenario_climbs_to_the_maximum():
+def test_shipped_manipulability_scenario_climbs_to_the_maximum(run):
     result, summary = run("manipulability")
     assert result.success, result.failure_reason
     final = summary["at_final_time"]
@@ -200,16 +201,12 @@ def test_shipped_manipulability_scenario_climbs_to_the_maximum():
 
 
 @pytest.mark.parametrize("solver", ["qp", "dls"])
-def test_joint_position_limits_hold_and_the_qp_trades_off_only_the_infeasible_task(solver):
+def test_joint_position_limits_hold_and_the_qp_trades_off_only_the_infeasible_task(run, solver):
     """theta_2 in [2.0, 3.0] rad against an elbow target at theta_2 = 1.57 rad."""
-    scenario = copy.copy(load_scenario(SCENARIOS / "joint_limits.yaml"))
-    scenario.controller = copy.copy(scenario.controller)
-    scenario.controller.solver = solver
-    result = simulate(scenario, name=f"joint_limits_{solver}")
-    summary = summarize(result)
+    result, summary = run("joint_limits", overrides={"controller.solver": solver})
     assert result.success, result.failure_reason
-    theta_2 = result.signals["configuration"][:, 4]
-    assert np.min(theta_2) >= 2.0 - 1e-6 and np.max(theta_2) <= 3.0 + 1e-6
+    assert (result.scenario.limits.joint_lower[1], result.scenario.limits.joint_upper[1]) == (2.0, 3.0)
+    assert_within_limits(result, tolerance=1e-6)
     final = summary["at_final_time"]
     if solver == "qp":
         assert final["end_effector_error"] < 1e-5
@@ -219,3 +216,7 @@ def test_joint_position_limits_hold_and_the_qp_trades_off_only_the_infeasible_ta
         # Scaling keeps the direction of the command, so at the limit the whole motion stops.
         assert summary["min_limit_scaling"] < 1e-6
         assert final["end_effector_error"] > 0.05 and not summary["targets_reached"]
+        # The elbow stays at its limit, 0.43 rad from its target: the worst task error.
+        message = r"ElbowAngle\(joint=2\) error at the final time t = 3 s is 0\.4\d+ rad, above tolerance 0\.05"
+        with pytest.raises(AssertionError, match=message):
+            assert_reaches(result, tolerance=0.05)

@@ -18,6 +18,7 @@ from roverarm_drake.simulation import simulate
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.systems.rover_arm_measurement import RoverDivergedError
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
+from roverarm_drake.testing import assert_no_slip, assert_nonholonomic, assert_reaches
 
 from .conftest import SCENARIOS
 
@@ -28,14 +29,21 @@ def scenario():
 
 
 @pytest.fixture(scope="module")
-def paper_multibody(scenario):
-    """The one full multibody run of the suite (about 0.6 s of wall time on 2 cores)."""
-    return simulate(scenario, name="paper_multibody", plant="multibody", make_diagram=make_multibody_diagram)
+def paper_multibody(simulate_scenario):
+    """The one full multibody run of the suite (about 0.6 s of wall time on 2 cores); the file names its plant."""
+    return simulate_scenario("paper_multibody")
 
 
 @pytest.fixture(scope="module")
-def paper_multibody_kinematic(scenario):
-    return simulate(scenario, name="paper_multibody")
+def paper_multibody_kinematic(simulate_scenario):
+    return simulate_scenario("paper_multibody", plant="kinematic")
+
+
+def test_paper_multibody_names_its_plant(scenario, paper_multibody, paper_multibody_kinematic):
+    assert scenario.plant == "multibody"
+    assert paper_multibody.plant == "multibody" and "rear_axle_forward_speed" in paper_multibody.signals
+    assert paper_multibody_kinematic.plant == "kinematic"
+    assert "rear_axle_forward_speed" not in paper_multibody_kinematic.signals
 
 
 def test_the_same_controller_class_with_the_same_parameters_drives_both_plants(scenario):
@@ -187,13 +195,13 @@ def test_paper_multibody_meets_the_issues_numbers(paper_multibody):
     assert summary["end_effector_error_1s_after_motion"] < 1e-3
     assert summary["max_end_effector_tracking_error_during_motion"] < 5e-3
     multibody = summary["multibody"]
-    assert multibody["max_rear_axle_lateral_slip_ratio"] < 0.005
+    assert_no_slip(result, ratio=0.005)
+    assert_nonholonomic(result, tolerance=0.005 * multibody["peak_rear_axle_forward_speed"])
     assert multibody["lateral_speed_after_settling_over_peak_forward_speed"] < 0.005
     assert multibody["peak_rear_axle_forward_speed"] > 0.1  # it did drive: the ratio is not 0 / 0
     assert multibody["max_abs_chassis_tilt"] < np.radians(1.0)
     # The end-effector reaches the task targets (heading and elbow angle too).
-    target = np.array([*result.scenario.motion.end_effector_target, *result.scenario.motion.extra_task_target])
-    assert_allclose(result.final_task, target, atol=1e-3)
+    assert_reaches(result, tolerance=1e-3)
 
 
 def test_multibody_rover_follows_the_kinematic_rover(paper_multibody, paper_multibody_kinematic):
@@ -204,13 +212,14 @@ def test_multibody_rover_follows_the_kinematic_rover(paper_multibody, paper_mult
     assert np.max(np.abs(q_m[:, 2] - q_k[:, 2])) < np.radians(0.1)
 
 
-def test_rear_axle_slip_comes_from_contact_not_from_a_constraint(scenario):
+def test_rear_axle_slip_comes_from_contact_not_from_a_constraint(simulate_scenario):
     """With almost no friction the rear wheels skid sideways: nothing else holds the rear axle."""
-    text = (SCENARIOS / "paper_multibody.yaml").read_text().replace("friction: 1.0 ", "friction: 0.001 ")
-    slippery = parse_scenario(text)
-    result = simulate(slippery, plant="multibody", make_diagram=make_multibody_diagram, duration=1.0)
+    result = simulate_scenario("paper_multibody", duration=1.0, overrides={"multibody.friction": 0.001})
+    assert result.scenario.multibody.friction == 0.001
     grip = summarize(result)["multibody"]
     assert grip["max_rear_axle_lateral_slip_ratio"] > 0.05
+    with pytest.raises(AssertionError, match=r"rear-axle lateral / forward speed reached \d"):
+        assert_no_slip(result, ratio=0.05)
 
 
 def test_readme_table_states_the_current_numbers(paper_multibody):
@@ -257,9 +266,7 @@ def test_the_model_is_generated_for_any_number_of_links(name):
 def test_one_link_arm_on_the_physical_rover_reaches_its_target():
     scenario = parse_scenario(ONE_LINK)
     result = simulate(scenario, plant="multibody", make_diagram=make_multibody_diagram)
-    assert result.success, result.failure_reason
-    target = np.array([*scenario.motion.end_effector_target, *scenario.motion.extra_task_target])
-    assert_allclose(result.final_task, target, atol=2e-3)
+    assert_reaches(result, tolerance=2e-3)
 
 
 def test_setpoints_sample_the_command_and_the_measurement_reads_the_state(scenario):

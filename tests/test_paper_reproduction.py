@@ -13,6 +13,7 @@ from numpy.testing import assert_allclose
 from roverarm_drake.reproduction import reproduction_row
 from roverarm_drake.results import distance_from_segment, summarize
 from roverarm_drake.simulation import simulate
+from roverarm_drake.testing import assert_nonholonomic, assert_reaches
 
 from .conftest import REPO
 
@@ -31,16 +32,15 @@ def test_rk3_reaches_the_target_on_the_straight_line(paper_rk3):
     ee = paper_rk3.signals["end_effector_position"]
     start = ee[0]
     assert np.max(distance_from_segment(ee, start, TARGET)) < 0.01 * MM
-    # After tau the desired rate is zero and K only shrinks the error further.
-    assert np.linalg.norm(paper_rk3.final_task[:2] - TARGET) < 0.01 * MM
+    # After tau the desired rate is zero and K only shrinks the errors further.
+    assert_reaches(paper_rk3, tolerance=0.01 * MM)
 
 
 @pytest.mark.parametrize("run", ["paper_rk3", "paper_euler"])
 def test_nonholonomic_constraint_holds_throughout(run, request):
     result = request.getfixturevalue(run)
     # Square J solved directly: the residual is round-off; the plant obeys eq. 8 exactly.
-    assert np.max(np.abs(result.signals["nonholonomic_residual"])) < 1e-14
-    assert np.max(np.abs(result.signals["rear_axle_lateral_speed"])) < 1e-14
+    assert_nonholonomic(result, tolerance=1e-14)
 
 
 def test_the_target_is_not_reachable_without_rover_motion(paper_rk3):
