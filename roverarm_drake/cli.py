@@ -87,6 +87,16 @@ def _print_summary(summary: dict, folder: Path) -> None:
     print("\n".join(lines))
 
 
+def _note_unsampled_controller(scenario: Scenario) -> None:
+    """One line on stderr when a multibody run will solve the controller at every plant step."""
+    if scenario.controller.sample_period is None:
+        print(
+            "roverarm-drake: note: no controller.sample_period, so the controller is solved at every plant step "
+            f"({scenario.multibody.time_step:g} s), which makes the run slower; e.g. controller.sample_period: 0.01",
+            file=sys.stderr,
+        )
+
+
 def _check_duration(duration: float | None) -> None:
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise UsageError(f"--duration: must be a finite number > 0 s, got {duration}")
@@ -98,12 +108,10 @@ def _run_plant(
     """Simulate on one plant; with ``html``, record the run in Meshcat and write it as one HTML file."""
     if html is None:
         return simulate(scenario, name=name, plant=plant, duration=duration, make_diagram=PLANTS[plant])
-    # Local imports: Meshcat is only started for --html.
-    from pydrake.geometry import StartMeshcat
+    # Local import: Meshcat is only started for --html (without printing a URL that dies with the run).
+    from roverarm_drake.visualization import start_quiet_meshcat, write_static_html
 
-    from roverarm_drake.visualization import write_static_html
-
-    meshcat = StartMeshcat()
+    meshcat = start_quiet_meshcat()
     built = []
 
     def make_recorded_diagram(scenario: Scenario):
@@ -139,18 +147,21 @@ def _command_simulate(arguments: argparse.Namespace) -> int:
     scenario = load_scenario(arguments.scenario)
     name = _scenario_name(arguments.scenario)
     _check_duration(arguments.duration)
+    plant = arguments.plant or scenario.plant  # the scenario's plant unless --plant says otherwise
     html = Path(arguments.html) if arguments.html else None
     if html is not None:
-        if arguments.plant != "multibody":
+        if plant != "multibody":
             raise UsageError("--html: needs --plant multibody (the kinematic plant has no geometry to draw)")
         if html.exists() and html.is_dir():
             raise UsageError(f"--html: {arguments.html!r} is a folder, expected a file name")
-    if arguments.plant == "multibody":
+    if plant == "multibody":
         check_multibody_scenario(scenario)
     folder = _output_folder(arguments.out)
     if html is not None:
         _output_folder(str(html.parent), "--html")
-    result = _run_plant(scenario, name, arguments.plant, arguments.duration, html)
+    if plant == "multibody":
+        _note_unsampled_controller(scenario)
+    result = _run_plant(scenario, name, plant, arguments.duration, html)
     _write_outputs(result, folder, not arguments.no_figures)
     if html is not None:
         print(f"  animation in {html}")
@@ -169,6 +180,7 @@ def _command_compare(arguments: argparse.Namespace) -> int:
     _check_duration(arguments.duration)
     check_multibody_scenario(scenario)
     folder = _output_folder(arguments.out)
+    _note_unsampled_controller(scenario)
     results = {plant: _run_plant(scenario, name, plant, arguments.duration) for plant in PLANTS}
     summaries = {plant: _write_outputs(result, folder / plant, False) for plant, result in results.items()}
     figure = plot_comparison(results, folder / "comparison.png")
@@ -240,7 +252,9 @@ def make_parser() -> argparse.ArgumentParser:
         "scenario", help=f"a scenario YAML file, or a built-in name ({', '.join(builtin_scenario_names())})"
     )
     sim.add_argument("--out", required=True, help="output folder (created if missing)")
-    sim.add_argument("--plant", choices=sorted(PLANTS), default="kinematic", help="which plant to drive")
+    sim.add_argument(
+        "--plant", choices=sorted(PLANTS), help="which plant to drive; default: the scenario's plant (kinematic)"
+    )
     sim.add_argument("--duration", type=float, help="simulated time (s); default: the scenario's")
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     sim.add_argument(

@@ -1,14 +1,16 @@
 """Meshcat: draw a diagram's SceneGraph, the desired end-effector path, and record animations.
 
-Pass a Meshcat in (``pydrake.geometry.StartMeshcat()``); no function here starts one.
+Pass a Meshcat in (``pydrake.geometry.StartMeshcat()``), or, for an offline recording,
+start one with :func:`start_quiet_meshcat`.
 """
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, StartMeshcat
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.trajectories import Trajectory
 
@@ -56,3 +58,19 @@ def write_static_html(meshcat: Meshcat, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(meshcat.StaticHtml())
     return path
+
+
+def start_quiet_meshcat() -> Meshcat:
+    """A Meshcat started without logging its URL: for a recording written with :func:`write_static_html`,
+    whose server stops with the program, so nobody should open it.
+
+    Meshcat logs its URL at INFO level through Drake's logger (``logging.getLogger("drake")``); the level
+    is raised to WARNING while it starts, and restored.
+    """
+    drake_logger = logging.getLogger("drake")
+    level = drake_logger.level
+    drake_logger.setLevel(logging.WARNING)
+    try:
+        return StartMeshcat()
+    finally:
+        drake_logger.setLevel(level)
