@@ -11,88 +11,73 @@ public API, by job:
 - scenarios (:func:`load_scenario`, :class:`Scenario`), builders, :func:`simulate` and its
   :class:`SimulationResult`.
 - outputs: :func:`summarize`, :func:`write_trajectory_csv`, :func:`write_diagnostics_csv`,
-  :func:`write_summary_json`, :func:`read_trajectory_csv`, and :func:`plot_figures`
-  (imported on first use: it needs matplotlib).
+  :func:`write_summary_json`, :func:`read_trajectory_csv`, and :func:`plot_figures`.
 - assertions and a fixture for pytest: :mod:`roverarm_drake.testing`.
 - the physical rover: :mod:`roverarm_drake.multibody` (:func:`make_multibody_plant`,
   :func:`make_multibody_diagram`, :class:`MultibodyConfig`), Meshcat in
   :mod:`roverarm_drake.visualization`.
+
+Each name is imported on first use (``from roverarm_drake import simulate`` imports
+what ``simulate`` needs), so ``import roverarm_drake`` and the pytest plugin load
+neither Drake nor matplotlib until something asks for them.
 """
 
-from roverarm_drake.builders import (
-    RoverArmDiagram,
-    build_rover_arm_diagram,
-    make_controller,
-    make_kinematic_diagram,
-    make_kinematic_plant,
-    make_task_trajectory,
-)
-from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, RateSolution, SingularJacobianError
-from roverarm_drake.kinematics import RoverArmGeometry
-from roverarm_drake.multibody.config import MultibodyConfig
-from roverarm_drake.multibody.diagram import make_multibody_diagram
-from roverarm_drake.multibody.plant import make_multibody_plant
-from roverarm_drake.results import (
-    diagnostics_columns,
-    read_trajectory_csv,
-    summarize,
-    trajectory_columns,
-    write_diagnostics_csv,
-    write_summary_json,
-    write_trajectory_csv,
-)
-from roverarm_drake.scenario import Scenario, ScenarioError, load_scenario, parse_scenario, validate_scenario
-from roverarm_drake.simulation import SimulationResult, simulate
-from roverarm_drake.systems.configuration_controller import ConfigurationController
-from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
-from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
-from roverarm_drake.tasks import ElbowAngle, ExtraTask, JointAngle, RoverHeading
+from __future__ import annotations
 
-__all__ = [
-    "ConfigurationControlLaw",
-    "ConfigurationController",
-    "ControlWeights",
-    "ElbowAngle",
-    "ExtraTask",
-    "JointAngle",
-    "MultibodyConfig",
-    "NonholonomicRoverArmPlant",
-    "RateSolution",
-    "RoverArmDiagram",
-    "RoverArmGeometry",
-    "RoverHeading",
-    "Scenario",
-    "ScenarioError",
-    "SimulationResult",
-    "SingularJacobianError",
-    "TaskTrajectorySource",
-    "build_rover_arm_diagram",
-    "diagnostics_columns",
-    "load_scenario",
-    "make_controller",
-    "make_kinematic_diagram",
-    "make_kinematic_plant",
-    "make_multibody_diagram",
-    "make_multibody_plant",
-    "make_task_trajectory",
-    "parse_scenario",
-    "plot_figures",
-    "read_trajectory_csv",
-    "simulate",
-    "straight_line_task_trajectory",
-    "summarize",
-    "trajectory_columns",
-    "validate_scenario",
-    "write_diagnostics_csv",
-    "write_summary_json",
-    "write_trajectory_csv",
-]
+import importlib
+
+#: Public name -> the module that defines it.
+_EXPORTS = {
+    "RoverArmDiagram": "builders",
+    "build_rover_arm_diagram": "builders",
+    "make_controller": "builders",
+    "make_kinematic_diagram": "builders",
+    "make_kinematic_plant": "builders",
+    "make_task_trajectory": "builders",
+    "ConfigurationControlLaw": "control",
+    "ControlWeights": "control",
+    "RateSolution": "control",
+    "SingularJacobianError": "control",
+    "RoverArmGeometry": "kinematics",
+    "MultibodyConfig": "multibody.config",
+    "make_multibody_diagram": "multibody.diagram",
+    "make_multibody_plant": "multibody.plant",
+    "plot_figures": "plotting",
+    "diagnostics_columns": "results",
+    "read_trajectory_csv": "results",
+    "summarize": "results",
+    "trajectory_columns": "results",
+    "write_diagnostics_csv": "results",
+    "write_summary_json": "results",
+    "write_trajectory_csv": "results",
+    "Scenario": "scenario",
+    "ScenarioError": "scenario",
+    "load_scenario": "scenario",
+    "parse_scenario": "scenario",
+    "validate_scenario": "scenario",
+    "SimulationResult": "simulation",
+    "simulate": "simulation",
+    "ConfigurationController": "systems.configuration_controller",
+    "NonholonomicRoverArmPlant": "systems.rover_arm_plant",
+    "TaskTrajectorySource": "systems.task_trajectory_source",
+    "straight_line_task_trajectory": "systems.task_trajectory_source",
+    "ElbowAngle": "tasks",
+    "ExtraTask": "tasks",
+    "JointAngle": "tasks",
+    "RoverHeading": "tasks",
+}
+
+__all__ = sorted(_EXPORTS)
 
 
 def __getattr__(name: str) -> object:
-    """``plot_figures``, imported on first use (matplotlib loads only when figures are drawn)."""
-    if name == "plot_figures":
-        from roverarm_drake.plotting import plot_figures
+    """A public name, imported from its module on first use."""
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value
 
-        return plot_figures
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

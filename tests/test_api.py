@@ -8,6 +8,7 @@ import json
 import os
 import pty
 import re
+import select
 import subprocess
 import sys
 import urllib.request
@@ -179,9 +180,11 @@ def test_the_live_script_without_a_terminal_exits_and_says_so():
     assert "t = 0.100 s" in completed.stdout and "--linger" in completed.stdout
 
 
-def _read_until(stream, text: str) -> str:
+def _read_until(stream, text: str, timeout: float = 120.0) -> str:
     seen = ""
     while text not in seen:
+        ready, _, _ = select.select([stream], [], [], timeout)
+        assert ready, f"no {text!r} from the script within {timeout} s: {seen}"
         chunk = os.read(stream.fileno(), 4096).decode()
         assert chunk, f"the script ended before printing {text!r}: {seen}"
         seen += chunk

@@ -60,6 +60,14 @@ def test_the_entry_point_names_the_plugin_module():
         assert callable(getattr(module, name)), name
 
 
+def test_loading_the_plugin_loads_neither_drake_nor_matplotlib():
+    """Every pytest run of an environment with the package installed loads the plugin."""
+    code = "import sys, roverarm_drake.testing; print(sorted({'pydrake', 'matplotlib'} & set(sys.modules)))"
+    completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stdout.strip() == "[]"
+
+
 USER_TESTS = """
 from roverarm_drake.testing import assert_nonholonomic, assert_reaches
 
