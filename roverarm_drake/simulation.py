@@ -128,7 +128,7 @@ def simulate(
           thetadot_1..n] (m/s, rad, rad/s), ``task``, ``nonholonomic_residual``,
           ``jacobian_determinant``, ``singularity_measure``, ``damping``,
           ``limit_scaling`` [scaling, steering clipped], ``active_phase``; a multibody
-          run adds its plant's outputs (``rear_axle_forward_speed``, ``chassis_tilt``...).
+          run adds ``rear_axle_forward_speed`` (m/s) and ``chassis_tilt`` (rad).
         - ``success``: whether the run reached its end time; ``failure_reason``: why not, or None.
         - ``final_time``, ``final_task``, ``motion_end_task``, ``phase_end_tasks``: where it ended.
         - ``scenario_name``, ``plant``, ``scenario``, ``tasks``, ``diagram``: what ran.
