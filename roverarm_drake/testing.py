@@ -106,7 +106,8 @@ def run_scenario(
 @pytest.fixture(scope="session")
 def simulate_scenario() -> Callable[..., SimulationResult]:
     """Factory ``simulate_scenario(name_or_path, *, plant=None, duration=None, overrides=None)``: a
-    :func:`run_scenario` result, run once per session for each set of arguments and then shared."""
+    :func:`run_scenario` result, run once per session for each set of arguments and then shared
+    (the same object for every test: read it, do not change it)."""
     cache: dict[tuple, SimulationResult] = {}
 
     def simulate_once(
