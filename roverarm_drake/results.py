@@ -142,6 +142,17 @@ SLIP_SETTLING_TIME = 0.1
 SLIP_MOVING_FRACTION = 0.1
 
 
+def rear_axle_slip_ratios(result: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
+    """``(times, |lateral| / |forward|)`` of R's speed where slip is judged: at t >= 0.1 s, while R moves
+    at >= 10 % of its peak forward speed. Needs a plant that logs ``rear_axle_forward_speed``."""
+    times = result.times
+    lateral = result.signals["rear_axle_lateral_speed"][:, 0]
+    forward = result.signals["rear_axle_forward_speed"][:, 0]
+    peak = _max_abs(forward) or 0.0
+    moving = (times >= SLIP_SETTLING_TIME) & (np.abs(forward) >= SLIP_MOVING_FRACTION * peak) & (np.abs(forward) > 0)
+    return times[moving], np.abs(lateral[moving]) / np.abs(forward[moving])
+
+
 def multibody_metrics(result: SimulationResult) -> dict:
     """Extra ``summary.json`` entries of a run whose plant reports R's forward speed and the chassis tilt.
 
@@ -156,9 +167,9 @@ def multibody_metrics(result: SimulationResult) -> dict:
     forward = signals["rear_axle_forward_speed"][:, 0]
     settled = times >= SLIP_SETTLING_TIME
     peak = _max_abs(forward) or 0.0
-    moving = settled & (np.abs(forward) >= SLIP_MOVING_FRACTION * peak) & (np.abs(forward) > 0)
+    slip = rear_axle_slip_ratios(result)[1]
     after = _max_abs(lateral[settled])
-    ratio = float(np.max(np.abs(lateral[moving]) / np.abs(forward[moving]))) if np.any(moving) else None
+    ratio = float(np.max(slip)) if slip.size else None
     threshold = result.scenario.multibody.max_slip_ratio
     return {
         "time_step": result.scenario.multibody.time_step,

@@ -97,17 +97,22 @@ class SimulationResult:
         verdict = assess(self)
         self.success, self.failure_reason = verdict.success, verdict.failure_reason
 
+    def __repr__(self) -> str:
+        """A few lines: scenario, plant, outcome, final time, samples and each signal's size; no arrays."""
+        outcome = "success" if self.success else f"failed: {self.failure_reason}"
+        if len(outcome) > 100:
+            outcome = outcome[:97] + "..."
+        sizes = ", ".join(f"{name}[{np.shape(values)[-1]}]" for name, values in self.signals.items())
+        return (
+            f"SimulationResult(scenario={self.scenario_name!r}, plant={self.plant!r},\n"
+            f"  {outcome}, final_time={self.final_time:g} s, {len(self.times)} samples,\n"
+            f"  signals: {sizes})"
+        )
+
     @property
     def real_time_factor(self) -> float | None:
         """Simulated seconds per wall-clock second; None when no wall time was measured."""
         return self.final_time / self.wall_time if self.wall_time > 0 else None
-
-    def __repr__(self) -> str:
-        verdict = "success" if self.success else f"failed: {self.failure_reason}"
-        return (
-            f"SimulationResult({self.scenario_name!r}, {self.plant} plant, {len(self.times)} samples "
-            f"to t = {self.final_time:g} s, {verdict})"
-        )
 
 
 def _one_line(text: object) -> str:
@@ -133,7 +138,7 @@ def simulate(
     scenario: Scenario,
     *,
     name: str = "scenario",
-    plant: str = "kinematic",
+    plant: str | None = None,
     duration: float | None = None,
     make_diagram: Callable[[Scenario], RoverArmDiagram] | None = None,
 ) -> SimulationResult:
@@ -142,14 +147,36 @@ def simulate(
     Args:
         scenario: a validated scenario.
         name: the scenario's name, for the summary.
-        plant: which plant to drive, ``"kinematic"`` or ``"multibody"`` (see ``PLANTS``).
+        plant: which plant to drive, ``"kinematic"`` or ``"multibody"`` (see ``PLANTS``);
+            the scenario's ``plant`` when None.
         duration: simulated time (s); the scenario's ``simulation_duration`` when None.
         make_diagram: builds the diagram instead of ``PLANTS[plant]`` (for example with a
             Meshcat); it must build a diagram around the plant that ``plant`` names.
 
+    Returns:
+        A :class:`SimulationResult`. A run that stops early returns too, with ``completed``
+        False and the reason in ``stop_reason``. Its main fields:
+
+        - ``times``: sample times (s), shape (N,), one per ``log_period`` from t = 0.
+        - ``signals``: logged signal name -> array of shape (N, size), one row per time:
+          ``configuration`` q = [x_f, y_f, phi, theta_1..theta_n] (m, rad);
+          ``end_effector_position`` [x_e, y_e] (m); ``rear_axle_lateral_speed`` (m/s);
+          ``desired_task`` [x_e, y_e, z..]; the controller's ``command`` [v, gamma,
+          thetadot_1..n] (m/s, rad, rad/s), ``task``, ``nonholonomic_residual``,
+          ``jacobian_determinant``, ``singularity_measure``, ``damping``,
+          ``limit_scaling`` [scaling, steering clipped], ``active_phase``; a multibody
+          run adds ``rear_axle_forward_speed`` (m/s) and ``chassis_tilt`` (rad).
+        - ``completed`` and ``stop_reason``: whether the run reached its end time, and why not.
+        - ``success`` and ``failure_reason``: the verdict (completed, targets reached, slip
+          within its threshold), and why not.
+        - ``final_time``, ``final_task``, ``motion_end_task``, ``phase_end_tasks``: where it ended.
+        - ``scenario_name``, ``plant``, ``scenario``, ``tasks``, ``diagram``: what ran.
+        - ``wall_time``, ``num_steps``, ``num_derivative_evaluations``, ``real_time_factor``: its cost.
+
     Raises:
         ValueError: ``plant`` is not one of ``PLANTS``, or ``make_diagram`` built the other plant.
     """
+    plant = scenario.plant if plant is None else plant
     if plant not in PLANTS:
         raise ValueError(f"plant: {plant!r} is not one of {', '.join(PLANTS)}")
     built = (make_diagram or PLANTS[plant])(scenario)
