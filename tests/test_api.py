@@ -135,19 +135,31 @@ def test_plot_figures_and_the_writers_are_exported_and_documented(paper_rk3, tmp
 
 
 def test_the_cli_follows_the_scenarios_plant_unless_told_otherwise(tmp_path):
-    """paper_multibody says plant: multibody; --html then needs no --plant and prints no Meshcat URL."""
+    """paper_multibody says plant: multibody; --html then needs no --plant and prints no Meshcat URL.
+
+    The runs stop at 0.2 s, before the 2 s motion ends: they complete, miss the targets and exit 1
+    with the one line that says so.
+    """
     common = ("--duration", "0.2", "--no-figures")
     followed = run_cli(
         "simulate", "paper_multibody", "--out", str(tmp_path / "a"), "--html", str(tmp_path / "a.html"), *common
     )
-    assert followed.returncode == 0, followed.stderr
-    assert json.loads((tmp_path / "a" / "summary.json").read_text())["plant"] == "multibody"
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert (followed.returncode, summary["plant"], summary["completed"]) == (1, "multibody", True), followed.stderr
     assert (tmp_path / "a.html").stat().st_size > 100_000
     assert "http" not in followed.stdout + followed.stderr and "Meshcat" not in followed.stderr
-    assert followed.stderr == ""  # sampled controller: no note
+    # Sampled controller: no note, only the line that says why the run is not a success.
+    assert followed.stderr.strip().splitlines() == [_not_reached_line(followed.stderr)]
     told = run_cli("simulate", "paper_multibody", "--plant", "kinematic", "--out", str(tmp_path / "b"), *common)
-    assert told.returncode == 0, told.stderr
-    assert json.loads((tmp_path / "b" / "summary.json").read_text())["plant"] == "kinematic"
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert (told.returncode, summary["plant"], summary["completed"]) == (1, "kinematic", True), told.stderr
+
+
+def _not_reached_line(stderr: str) -> str:
+    """The stderr line of a completed run that ended before its motion."""
+    (line,) = [line for line in stderr.splitlines() if "targets not reached" in line]
+    assert "the motion ends at t = 2 s" in line, stderr
+    return line
 
 
 def test_a_multibody_run_without_a_sample_period_says_it_is_slower(tmp_path):
@@ -157,9 +169,10 @@ def test_a_multibody_run_without_a_sample_period_says_it_is_slower(tmp_path):
     scenario = tmp_path / "unsampled.yaml"
     scenario.write_text(text.replace(old, "controller: {}", 1))
     completed = run_cli("simulate", str(scenario), "--out", str(tmp_path / "out"), "--duration", "0.05", "--no-figures")
-    assert completed.returncode == 0, completed.stderr
-    lines = completed.stderr.strip().splitlines()
-    assert len(lines) == 1 and "note" in lines[0] and "controller.sample_period" in lines[0], completed.stderr
+    assert completed.returncode == 1, completed.stderr  # completed, but stopped before the motion's end
+    note, reason = completed.stderr.strip().splitlines()
+    assert "note" in note and "controller.sample_period" in note, completed.stderr
+    assert reason == _not_reached_line(completed.stderr)
 
 
 def test_a_bad_plant_in_a_file_is_one_line(tmp_path):
