@@ -156,9 +156,9 @@ def assert_reaches(result: SimulationResult, tolerance: float) -> None:
     ]
     label, worst, unit = max(named, key=lambda entry: entry[1] if math.isfinite(entry[1]) else math.inf)
     where = f"at the final time t = {result.final_time:.4g} s"
-    if not result.success:
+    if not result.completed:
         raise AssertionError(
-            f"assert_reaches: the run stopped early ({result.failure_reason}); {label} {where}: "
+            f"assert_reaches: the run stopped early ({result.stop_reason}); {label} {where}: "
             f"{worst:.3g} {unit} (tolerance {tolerance:g})"
         )
     if not worst <= tolerance:
