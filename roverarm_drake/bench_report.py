@@ -12,10 +12,14 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from roverarm_drake.doc_blocks import write_generated_block
+
 #: File names written into the output folder.
 JSON_NAME = "bench.json"
 PLOT_NAME = "controller_step_vs_n.png"
 TABLE_NAME = "bench.md"
+#: Name of the generated block of the performance page (``docs/performance.md``) that holds the tables.
+BLOCK_NAME = "bench"
 
 
 @dataclass(frozen=True)
@@ -277,3 +281,13 @@ def write_report(data: dict, folder: Path) -> str:
     (folder / TABLE_NAME).write_text(tables)
     plot_controller_step(data, folder / PLOT_NAME)
     return tables
+
+
+def tables_from_json(path: Path) -> str:
+    """The markdown tables of a ``bench.json`` written by :func:`write_report` (ratios and targets recomputed)."""
+    return markdown_tables(add_ratios(json.loads(Path(path).read_text())))
+
+
+def write_markdown_page(tables: str, page: Path) -> Path:
+    """Put ``tables`` into the ``bench`` generated block of the markdown file ``page``."""
+    return write_generated_block(page, BLOCK_NAME, tables)

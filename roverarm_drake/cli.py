@@ -218,14 +218,23 @@ def _command_diagrams(arguments: argparse.Namespace) -> int:
 
 
 def _command_bench(arguments: argparse.Namespace) -> int:
+    # Local import: the report draws with matplotlib.
+    from roverarm_drake.bench_report import BLOCK_NAME, JSON_NAME, PLOT_NAME, write_markdown_page, write_report
+    from roverarm_drake.doc_blocks import check_page_has_block
+
+    if arguments.markdown is not None:
+        try:
+            check_page_has_block(Path(arguments.markdown), BLOCK_NAME)
+        except ValueError as error:
+            raise UsageError(f"--markdown: {error}") from None
     folder = _output_folder(arguments.out)
     settings = BenchSettings.quick_settings() if arguments.quick else BenchSettings()
-    # Local import: the report draws with matplotlib.
-    from roverarm_drake.bench_report import JSON_NAME, PLOT_NAME, write_report
-
     data = run_benchmark(settings, progress=lambda message: print(message, file=sys.stderr, flush=True))
-    print(write_report(data, folder))
+    tables = write_report(data, folder)
+    print(tables)
     print(f"wrote {folder / JSON_NAME} and {folder / PLOT_NAME}")
+    if arguments.markdown is not None:
+        print(f"wrote the tables into {write_markdown_page(tables, Path(arguments.markdown))}")
     return 0
 
 
@@ -263,6 +272,11 @@ def make_parser() -> argparse.ArgumentParser:
     bench = commands.add_parser("bench", help="measure the controller, the diagram and simulations; write bench.json")
     bench.add_argument("--out", required=True, help="output folder (created if missing)")
     bench.add_argument("--quick", action="store_true", help="few repeats and a tiny sweep (for tests, not numbers)")
+    bench.add_argument(
+        "--markdown",
+        metavar="PAGE",
+        help="also write the tables into the 'bench' generated block of PAGE (docs/performance.md)",
+    )
     bench.set_defaults(run=_command_bench)
     return parser
 

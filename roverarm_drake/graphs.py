@@ -19,7 +19,9 @@ from pydrake.systems.framework import Diagram
 #: Lines that hold graph structure (as opposed to the HTML of the node labels).
 _STRUCTURE = re.compile(r"^(digraph |subgraph |s\d)")
 #: A system id inside a structural line: ``_17``, ``s3``, ``s17in``, ``cluster17diagram``, ``clusters17out``.
-_SYSTEM_ID = re.compile(r"(?<![A-Za-z0-9_])(_|s|cluster|clusters)(\d+)(?=(?:in|out|diagram|subsystems)?(?![A-Za-z0-9_]))")
+_SYSTEM_ID = re.compile(
+    r"(?<![A-Za-z0-9_])(_|s|cluster|clusters)(\d+)(?=(?:in|out|diagram|subsystems)?(?![A-Za-z0-9_]))"
+)
 
 
 def _natural_key(line: str) -> list[int | str]:

@@ -1,7 +1,7 @@
 """The paper's simulation (section 3), run with both integrators, as one table.
 
-Used by ``sims/reproduce_paper.py`` and by the tests that keep the README's
-table true.
+Used by ``sims/reproduce_paper.py``, which writes the table into
+``docs/reproduction.md``, and by the tests that keep that table true.
 """
 
 from __future__ import annotations
@@ -11,6 +11,9 @@ import numpy as np
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import load_scenario
 from roverarm_drake.simulation import SimulationResult, integrator_label, simulate
+
+#: Name of the generated block of ``docs/reproduction.md`` that holds the table.
+BLOCK_NAME = "reproduction"
 
 #: The two runs of the paper's case: the paper's fixed-step Euler, and error-controlled RK3.
 PAPER_SCENARIOS = ("paper_euler", "paper")

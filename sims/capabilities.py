@@ -1,10 +1,12 @@
-"""Run the controller-capability scenarios and print the README's table (and draw its figures).
+"""Run the controller-capability scenarios and print their table (and draw their figures).
 
-Run:  python sims/capabilities.py [--figures docs/figures]
+Run:  python sims/capabilities.py [--figures docs/figures] [--markdown docs/capabilities.md]
 
 One row per capability: on-line task switching (phases.yaml), singularity
 robustness (singularity_crossing*.yaml), limits by scaling and as a QP
-(limits*.yaml), reverse driving (reverse.yaml, both solvers).
+(limits*.yaml), joint position limits (joint_limits.yaml), reverse driving
+(reverse.yaml, both solvers), manipulability (manipulability.yaml). With
+--markdown the table goes into that page's ``capabilities`` generated block.
 """
 
 import argparse
@@ -12,12 +14,22 @@ import copy
 import math
 from pathlib import Path
 
+from roverarm_drake.doc_blocks import write_generated_block
 from roverarm_drake.plotting import plot_figures, plot_run_comparison
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import load_scenario
 from roverarm_drake.simulation import simulate
 
 SCENARIOS = Path(__file__).parent / "scenarios"
+
+
+def format_table(rows: list[tuple[str, str, str, str]]) -> str:
+    """The markdown table of ``(capability, scenario, figure, number)`` rows."""
+    lines = ["| capability | scenario | figure | the number that proves it |", "|---|---|---|---|"]
+    lines += [
+        f"| {capability} | `{scenario}` | `{figure}` | {number} |" for capability, scenario, figure, number in rows
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def run(name: str, solver: str | None = None):
@@ -33,6 +45,7 @@ def run(name: str, solver: str | None = None):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--figures", type=Path, help="also draw the figures into this folder")
+    parser.add_argument("--markdown", type=Path, help="write the table into this page's generated block")
     arguments = parser.parse_args()
     rows = []
 
@@ -118,10 +131,10 @@ def main() -> None:
         )
     )
 
-    print("| capability | scenario | figure | the number that proves it |")
-    print("|---|---|---|---|")
-    for capability, scenario, figure, number in rows:
-        print(f"| {capability} | `{scenario}` | `{figure}` | {number} |")
+    table = format_table(rows)
+    print(table, end="")
+    if arguments.markdown:
+        print(f"wrote the table into {write_generated_block(arguments.markdown, 'capabilities', table)}")
 
     if arguments.figures:
         plot_figures(phases, arguments.figures, prefix="phases_")

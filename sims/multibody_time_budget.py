@@ -1,15 +1,20 @@
 """Where the multibody paper scenario's time goes: the plant block alone, the whole diagram, and
 the controller's sample period and the log period varied. Prints a markdown table (medians of 3 runs).
 
-Run:  python sims/multibody_time_budget.py
+Run:  python sims/multibody_time_budget.py [--markdown docs/multibody.md]
+
+With --markdown the result goes into that page's ``multibody-time-budget`` generated block.
 """
 
+import argparse
 import dataclasses
 import statistics
 import time
+from pathlib import Path
 
 from pydrake.systems.analysis import Simulator
 
+from roverarm_drake.doc_blocks import write_generated_block
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import make_multibody_plant
 from roverarm_drake.results import summarize
@@ -46,16 +51,28 @@ def whole_run(scenario: Scenario) -> tuple[float, float, float]:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--markdown", type=Path, help="write the result into this page's generated block")
+    arguments = parser.parse_args()
     scenario = load_scenario("paper_multibody")
-    print(f"plant block alone, fixed command: {plant_block_alone(scenario):.3f} ms per step\n")
-    print("| controller sample period | log period | ms per plant step | real-time factor | tracking error (mm) |")
-    print("|---|---|---|---|---|")
+    lines = [
+        f"The plant block alone under a fixed command: {plant_block_alone(scenario):.3f} ms per plant step.",
+        "",
+        "| controller sample period | log period | ms per plant step | real-time factor | tracking error (mm) |",
+        "|---|---|---|---|---|",
+    ]
     variants = [(0.01, 0.02), (0.005, 0.02), (0.001, 0.02), (0.01, 0.01)]
     for sample_period, log_period in variants:
         controller = dataclasses.replace(scenario.controller, sample_period=sample_period)
         variant = dataclasses.replace(scenario, controller=controller, log_period=log_period)
         per_step, factor, error = whole_run(variant)
-        print(f"| {sample_period * 1e3:g} ms | {log_period * 1e3:g} ms | {per_step:.3f} | {factor:.2f} | {error:.3g} |")
+        lines.append(
+            f"| {sample_period * 1e3:g} ms | {log_period * 1e3:g} ms | {per_step:.3f} | {factor:.2f} | {error:.3g} |"
+        )
+    text = "\n".join(lines) + "\n"
+    print(text, end="")
+    if arguments.markdown:
+        print(f"wrote it into {write_generated_block(arguments.markdown, 'multibody-time-budget', text)}")
 
 
 if __name__ == "__main__":
