@@ -72,7 +72,15 @@ def main() -> None:
         run(*CLI, "model", "paper_multibody", "--ground", "--out", MODELS / "ground.sdf")
         run(sys.executable, "sims/make_figures.py", "--out", FIGURES)
         reproduction = scratch / "reproduction"
-        run(sys.executable, "sims/reproduce_paper.py", "--out", reproduction, "--markdown", DOCS / "reproduction.md")
+        run(
+            sys.executable,
+            "sims/reproduce_paper.py",
+            "--out",
+            reproduction,
+            "--no-figures",
+            "--markdown",
+            DOCS / "reproduction.md",
+        )
         run(sys.executable, "sims/capabilities.py", "--figures", FIGURES, "--markdown", DOCS / "capabilities.md")
         comparison = FIGURES / "paper_multibody_comparison.png"
         run(sys.executable, "sims/multibody_comparison.py", "--markdown", DOCS / "multibody.md", "--figure", comparison)
