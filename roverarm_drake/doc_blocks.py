@@ -21,12 +21,15 @@ def begin_marker(name: str) -> str:
 
 
 def _block_pattern(name: str) -> re.Pattern:
-    return re.compile(re.escape(begin_marker(name)) + r"\n(.*?)" + re.escape(END_MARKER), flags=re.S)
+    """A block: both markers on lines of their own."""
+    return re.compile(
+        "^" + re.escape(begin_marker(name)) + r"\n(.*?)^" + re.escape(END_MARKER) + "$", flags=re.S | re.M
+    )
 
 
 def block_names(text: str) -> list[str]:
-    """Names of the generated blocks in a page, in order."""
-    return re.findall(r"<!-- begin generated: (\S+) -->", text)
+    """Names of the generated blocks in a page, in order (markers on lines of their own)."""
+    return re.findall(r"^<!-- begin generated: (\S+) -->$", text, flags=re.M)
 
 
 def generated_block(text: str, name: str) -> str:

@@ -102,7 +102,7 @@ def arm_points(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
 
 
 def end_effector_position_and_jacobian(q: np.ndarray, geometry: RoverArmGeometry) -> tuple[np.ndarray, np.ndarray]:
-    """Arm tip ``p_WE`` (eq. 11, m) and ``J_m = d p_WE / dq`` (eq. 13 as corrected in ERRATA item 3,
+    """Arm tip ``p_WE`` (eq. 11, m) and ``J_m = d p_WE / dq`` (eq. 13 as corrected in docs/paper.md item 3,
     shape (2, n + 3)), from one evaluation of the links' sines and cosines.
 
     With ``r_k = sum_{j >= k} l_j [cos, sin](phi + theta_1 + .. + theta_j)``, the vector from
@@ -162,7 +162,7 @@ def end_effector_position(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarr
 def end_effector_in_vehicle_frame(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
     """Arm tip ``[x_hat_e, y_hat_e]`` in the vehicle frame V at P (eq. 10), m.
 
-    ``x_hat_e`` is the determinant of the paper's square Jacobian (ERRATA item 6):
+    ``x_hat_e`` is the determinant of the paper's square Jacobian (docs/paper.md item 6):
     the configuration is singular when the tip lies on V's lateral axis.
     """
     q = np.asarray(q)
@@ -178,7 +178,7 @@ def rear_axle_position(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
 
 
 def end_effector_jacobian(q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
-    """``J_m = d p_WE / dq``, shape (2, n + 3) (eq. 13 as corrected in ERRATA item 3)."""
+    """``J_m = d p_WE / dq``, shape (2, n + 3) (eq. 13 as corrected in docs/paper.md item 3)."""
     return end_effector_position_and_jacobian(q, geometry)[1]
 
 

@@ -15,7 +15,7 @@ from roverarm_drake.simulation import SimulationResult
 
 
 def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
-    """The ``trajectory.csv`` columns, in order (DESIGN.md section 4), SI units."""
+    """The ``trajectory.csv`` columns, in order (listed in docs/cli.md), SI units."""
     signals = result.signals
     n = result.scenario.geometry.num_links
     r = len(result.tasks)

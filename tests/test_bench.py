@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from roverarm_drake.bench import LINK_COUNTS, BenchSettings, controller_case
-from roverarm_drake.bench_report import add_ratios, controller_ratios, evaluate_targets, markdown_tables
+from roverarm_drake.bench_report import controller_ratios, evaluate_targets
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.plain_loop import PlainClosedLoop
 from roverarm_drake.scenario import load_scenario, parse_scenario
@@ -204,14 +204,3 @@ def test_targets_score_the_port_net_of_the_input_change_and_the_qp_against_the_s
     steps[0] = _synthetic_step(2, 12.0, 23.0, 0.5, 59.0)  # 10.5 us net; 4.92x
     met = {target.name: target.met for target in evaluate_targets(data)}
     assert not met["port_overhead_n2"] and not met["vs_bounded_qp"]
-
-
-def test_readme_performance_tables_are_those_of_docs_bench_json():
-    """The README quotes the committed benchmark run: every line of its tables, as written from bench.json."""
-    data = json.loads((REPO / "docs" / "bench.json").read_text())
-    targets = data.pop("targets")
-    tables = markdown_tables(add_ratios(data))
-    assert data["targets"] == targets, "docs/bench.json's targets are not what its figures give"
-    readme = (REPO / "README.md").read_text().splitlines()
-    for line in filter(None, tables.splitlines()):
-        assert line in readme, f"README.md does not quote docs/bench.json: {line}"

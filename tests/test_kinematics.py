@@ -1,4 +1,4 @@
-"""Kinematics: analytic Jacobians against autodiff, eq. 8 / eq. 9 round trips, ERRATA identities."""
+"""Kinematics: analytic Jacobians against autodiff, eq. 8 / eq. 9 round trips, the identities of docs/paper.md."""
 
 from __future__ import annotations
 
@@ -104,7 +104,7 @@ def test_eq9_projects_infeasible_rates_to_the_nearest_feasible_ones():
 
 
 def test_determinant_is_the_tip_x_in_the_vehicle_frame():
-    """ERRATA item 6: det J = l1 cos(th1) + l2 cos(th1 + th2), independent of l."""
+    """docs/paper.md item 6: det J = l1 cos(th1) + l2 cos(th1 + th2), independent of l."""
     for rover_length in (0.1, 0.2, 0.7):
         geometry = RoverArmGeometry(rover_length, (0.1, 0.13))
         law = ConfigurationControlLaw(geometry, [RoverHeading(), ElbowAngle(2)])

@@ -213,15 +213,6 @@ def test_rear_axle_slip_comes_from_contact_not_from_a_constraint(scenario):
     assert grip["max_rear_axle_lateral_slip_ratio"] > 0.05
 
 
-def test_readme_table_states_the_current_numbers(paper_multibody):
-    """The README's multibody table matches what the code computes now (the real-time factor aside)."""
-    from roverarm_drake.comparison import requirements_rows
-
-    readme = (SCENARIOS.parents[1] / "README.md").read_text().splitlines()
-    for row in requirements_rows(summarize(paper_multibody)):
-        assert row in readme, f"README.md is stale, expected the row: {row}"
-
-
 ONE_LINK = """
 robot: {rover_length: 0.3, link_lengths: [0.15]}
 initial_configuration: [0.0, 0.0, 0.2, 0.5]

@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import re
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from roverarm_drake.reproduction import reproduction_row
 from roverarm_drake.results import distance_from_segment, summarize
 from roverarm_drake.simulation import simulate
-
-from .conftest import REPO
 
 TARGET = np.array([0.6518, 0.45])
 MM = 1e-3
@@ -66,30 +62,6 @@ def test_euler_error_is_first_order_in_the_step(paper_euler):
 
 def test_logged_samples_are_one_per_log_period_from_zero(paper_rk3):
     assert_allclose(paper_rk3.times, np.arange(301) * 0.01, atol=1e-12)
-
-
-def _readme_rows() -> dict[str, list[str]]:
-    rows = {}
-    for line in (REPO / "README.md").read_text().splitlines():
-        cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
-        if len(cells) == 11 and cells[0] in ("paper", "paper_euler"):
-            rows[cells[0]] = cells
-    return rows
-
-
-@pytest.mark.parametrize("run", ["paper_rk3", "paper_euler"])
-def test_readme_table_states_the_current_numbers(run, request):
-    """The README's reproduction table matches what the code computes now (wall time aside)."""
-    result = request.getfixturevalue(run)
-    row = reproduction_row(result)
-    cells = _readme_rows()[result.scenario_name]
-    keys = ["error_at_tau_mm", "error_at_end_mm", "max_line_distance_mm", "phi_at_tau_deg", "psi_at_tau_deg"]
-    for key, cell in zip(keys, cells[2:7], strict=True):
-        assert_allclose(float(cell), row[key], rtol=0.01, atol=1e-6, err_msg=key)
-    for key, cell in zip(["max_residual", "max_lateral_speed"], cells[7:9], strict=True):
-        assert float(cell) < 1e-14 and row[key] < 1e-14, key
-    assert int(cells[9]) == row["steps"]
-    assert re.fullmatch(r"[0-9.]+", cells[10])
 
 
 def test_summary_reports_the_same_numbers(paper_rk3):

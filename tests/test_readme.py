@@ -1,4 +1,4 @@
-"""The README's Python examples run as written."""
+"""The Python examples of the README and the docs pages run as written (their own asserts check the results)."""
 
 from __future__ import annotations
 
@@ -8,15 +8,22 @@ import pytest
 
 from .conftest import REPO
 
-BLOCKS = re.findall(r"```python\n(.*?)```", (REPO / "README.md").read_text(), flags=re.S)
+PAGES = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+BLOCKS = [
+    (page, block)
+    for page in PAGES
+    for block in re.findall(r"^```python\n(.*?)^```", page.read_text(), flags=re.S | re.M)
+]
 
 
-@pytest.mark.parametrize("block", BLOCKS, ids=[f"block{k}" for k in range(len(BLOCKS))])
-def test_readme_example_runs(block):
+def test_the_pages_have_examples():
+    assert {page.name for page, _ in BLOCKS} >= {"README.md", "api.md", "development.md"}
+
+
+@pytest.mark.parametrize(("page", "block"), BLOCKS, ids=[f"{page.name}-{k}" for k, (page, _) in enumerate(BLOCKS)])
+def test_example_runs(page, block):
     namespace: dict = {}
-    exec(compile(block, "README.md", "exec"), namespace)
-    if "log" in namespace:
-        # The retuned run ends at the target.
-        assert abs(namespace["log"].data()[0, -1] - 0.6518) < 1e-5
+    exec(compile(block, str(page.relative_to(REPO)), "exec"), namespace)
     if "controller" in namespace and "geometry" in namespace:
+        # docs/development.md: the new task is one more row of J.
         assert namespace["controller"].law.num_rows == 5

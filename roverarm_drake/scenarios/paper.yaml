@@ -1,5 +1,5 @@
 # The simulation of section 3 of Seraji's "Motion control of rover-mounted
-# manipulators" (see ERRATA.md item 9), in SI units: a 20 cm rover with a
+# manipulators" (docs/paper.md item 9), in SI units: a 20 cm rover with a
 # two-link arm (10 cm links), rover heading and elbow angle as extra tasks.
 robot:
   rover_length: 0.20            # l, rear-axle midpoint R to front-axle midpoint P (m)

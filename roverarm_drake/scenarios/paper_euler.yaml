@@ -1,5 +1,5 @@
 # The simulation of section 3 of Seraji's "Motion control of rover-mounted
-# manipulators" (see ERRATA.md item 9) with the paper's own integrator:
+# manipulators" (docs/paper.md item 9) with the paper's own integrator:
 # fixed-step explicit Euler at Delta t = 0.01 s. Otherwise as paper.yaml.
 robot:
   rover_length: 0.20            # l, rear-axle midpoint R to front-axle midpoint P (m)

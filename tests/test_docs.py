@@ -1,0 +1,233 @@
+"""The docs pages: generated blocks equal what their generators give, and every referenced file exists.
+
+The prose is not tested; the tables between ``<!-- begin generated: NAME -->`` and
+``<!-- end generated -->`` are, against the generator that writes them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from roverarm_drake.bench_report import BLOCK_NAME, add_ratios, markdown_tables, tables_from_json, write_markdown_page
+from roverarm_drake.comparison import comparison_table, requirements_rows
+from roverarm_drake.doc_blocks import (
+    block_names,
+    generated_block,
+    replace_generated_block,
+    write_generated_block,
+)
+from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.reproduction import format_table, reproduction_row
+from roverarm_drake.results import summarize
+from roverarm_drake.scenario import load_scenario
+from roverarm_drake.simulation import simulate
+
+from .conftest import REPO, assert_one_line_error
+
+DOCS = REPO / "docs"
+PAGE = """# A page
+
+Prose before.
+
+<!-- begin generated: table -->
+| old |
+<!-- end generated -->
+
+Prose after.
+"""
+
+
+def _page(name: str) -> str:
+    return (DOCS / name).read_text()
+
+
+NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
+def assert_same_numbers(committed: str, generated: str, rel: float = 0.02, tiny: float = 1e-6) -> None:
+    """The same text around the numbers, and each number within ``rel`` (values below ``tiny`` agree as round-off).
+
+    The tolerance absorbs the last printed digit changing between Drake versions and platforms.
+    """
+    assert NUMBER.sub("#", committed) == NUMBER.sub("#", generated), (committed, generated)
+    for a, b in zip(NUMBER.findall(committed), NUMBER.findall(generated), strict=True):
+        assert math.isclose(float(a), float(b), rel_tol=rel, abs_tol=tiny), (a, b, generated)
+
+
+def _table_rows(block: str) -> dict[str, list[str]]:
+    """Table rows of a markdown block, by their first cell."""
+    rows = {}
+    for line in block.splitlines():
+        if line.startswith("|") and not line.startswith("|---"):
+            cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+            rows[cells[0]] = cells
+    return rows
+
+
+def test_a_block_is_replaced_and_the_prose_kept(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text(PAGE)
+    write_generated_block(page, "table", "| new |\n|---|\n| 1 |")
+    text = page.read_text()
+    assert generated_block(text, "table") == "| new |\n|---|\n| 1 |\n"
+    assert text.startswith("# A page\n\nProse before.\n\n") and text.endswith("\n\nProse after.\n")
+    assert replace_generated_block(text, "table", "| new |\n|---|\n| 1 |\n") == text
+    assert block_names(text) == ["table"]
+    with pytest.raises(KeyError, match="missing"):
+        replace_generated_block(text, "missing", "x")
+
+
+def test_every_docs_block_is_closed():
+    for page in [REPO / "README.md", *DOCS.glob("*.md")]:
+        text = page.read_text()
+        for name in block_names(text):
+            generated_block(text, name)  # raises when the end marker is missing
+        assert text.splitlines().count("<!-- end generated -->") == len(block_names(text)), page
+
+
+def test_performance_tables_are_those_of_docs_bench_json():
+    """docs/performance.md quotes the committed benchmark run, as the bench's own generator writes it."""
+    data = json.loads((DOCS / "bench.json").read_text())
+    targets = data.pop("targets")
+    tables = markdown_tables(add_ratios(data))
+    assert data["targets"] == targets, "docs/bench.json's targets are not what its figures give"
+    assert generated_block(_page("performance.md"), BLOCK_NAME) == tables
+    assert tables_from_json(DOCS / "bench.json") == tables
+
+
+def test_bench_generator_writes_the_tables_into_a_page(tmp_path):
+    page = tmp_path / "performance.md"
+    page.write_text(PAGE.replace("generated: table", f"generated: {BLOCK_NAME}"))
+    tables = tables_from_json(DOCS / "bench.json")
+    write_markdown_page(tables, page)
+    assert generated_block(page.read_text(), BLOCK_NAME) == tables
+    assert "| n | pure solve | port evaluation |" in tables
+
+
+def test_bench_refuses_a_page_without_its_block_before_measuring(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text(PAGE)
+    out = tmp_path / "out"
+    completed = subprocess.run(
+        [sys.executable, "-m", "roverarm_drake", "bench", "--out", str(out), "--quick", "--markdown", str(page)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert_one_line_error(completed, "--markdown")
+    assert not out.exists() and page.read_text() == PAGE
+
+
+@pytest.mark.parametrize("run", ["paper_rk3", "paper_euler"])
+def test_reproduction_table_states_the_current_numbers(run, request):
+    """docs/reproduction.md's table is the generator's output for the current code (wall time aside)."""
+    result = request.getfixturevalue(run)
+    row = reproduction_row(result)
+    committed = _table_rows(generated_block(_page("reproduction.md"), "reproduction"))[result.scenario_name]
+    generated = _table_rows(format_table([row]))[result.scenario_name]
+    # Every cell but the wall time; the residuals are round-off, so any value below 1e-14 agrees.
+    assert_same_numbers(" | ".join(committed[:-1]), " | ".join(generated[:-1]), tiny=1e-14)
+    assert re.fullmatch(r"[0-9.]+", committed[-1])
+    # The numbers the issue asks for, as the table states them (mm, deg).
+    if result.scenario_name == "paper":
+        assert float(committed[2]) < 0.01 and float(committed[4]) < 0.01
+        assert_allclose([float(committed[5]), float(committed[6])], [30.0, 90.0], atol=1e-3)
+
+
+def test_capabilities_table_is_what_the_script_writes(tmp_path):
+    page = tmp_path / "capabilities.md"
+    page.write_text(_page("capabilities.md"))
+    completed = subprocess.run(
+        [sys.executable, str(REPO / "sims" / "capabilities.py"), "--markdown", str(page)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert completed.returncode == 0, completed.stderr
+    generated = generated_block(page.read_text(), "capabilities")
+    assert_same_numbers(generated_block(_page("capabilities.md"), "capabilities"), generated, tiny=1e-8)
+
+
+@pytest.fixture(scope="module")
+def multibody_summaries() -> dict[str, dict]:
+    scenario = load_scenario("paper_multibody")
+    runs = {
+        "kinematic": simulate(scenario, name="paper_multibody"),
+        "multibody": simulate(scenario, name="paper_multibody", plant="multibody", make_diagram=make_multibody_diagram),
+    }
+    return {plant: summarize(result) for plant, result in runs.items()}
+
+
+def test_multibody_tables_state_the_current_numbers(multibody_summaries):
+    page = _page("multibody.md")
+    requirements = generated_block(page, "multibody-requirements").splitlines()[2:]
+    assert_same_numbers("\n".join(requirements), "\n".join(requirements_rows(multibody_summaries["multibody"])))
+    committed = _table_rows(generated_block(page, "multibody-comparison"))
+    generated = _table_rows(comparison_table(multibody_summaries))
+    timings = {"wall time (s)", "real-time factor (simulated s per wall s)"}
+    assert set(committed) == set(generated)
+    for label, cells in generated.items():
+        if label not in timings:
+            assert_same_numbers(" | ".join(committed[label]), " | ".join(cells), tiny=1e-9)
+    # The requirement the page states: within 2 mm of the target 1 s after the motion.
+    assert multibody_summaries["multibody"]["end_effector_error_1s_after_motion"] < 2e-3
+
+
+# References to files: markdown links, and backticked paths that name a file of the repository.
+LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+PATH = re.compile(r"`((?:\.\./)?(?:sims|docs|diagrams|tests|roverarm_drake|\.ci)/[^`\s*{}]+)`")
+MISSING_DOCS = re.compile(r"\bERRATA\b|\bDESIGN\.md|\.\./shared")
+
+
+def _pages():
+    return [REPO / "README.md", *sorted(DOCS.glob("*.md"))]
+
+
+@pytest.mark.parametrize("page", _pages(), ids=lambda path: path.name)
+def test_every_referenced_file_exists(page):
+    text = page.read_text()
+    missing = []
+    for target in LINK.findall(text):
+        if re.match(r"[a-z]+://", target):
+            continue
+        if not (page.parent / target).exists():
+            missing.append(target)
+    for target in PATH.findall(text):
+        target = target.rstrip(".,;:")
+        # Paths are written from the repository root, or relative to the page.
+        if not ((REPO / target).exists() or (page.parent / target).exists()):
+            missing.append(target)
+    assert not missing, f"{page.name} refers to files the repository lacks: {missing}"
+
+
+def test_no_tracked_file_cites_documents_outside_the_repository():
+    tracked = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True).stdout
+    offenders = []
+    for name in tracked.splitlines():
+        path = REPO / name
+        if not path.is_file() or path.suffix in {".png", ".svg", ".json"} or name == "tests/test_docs.py":
+            continue
+        try:
+            text = path.read_text()
+        except UnicodeDecodeError:
+            continue
+        offenders += [f"{name}: {match}" for match in MISSING_DOCS.findall(text)]
+    assert not offenders, offenders
+
+
+def test_the_reference_checks_catch_a_missing_file(tmp_path):
+    """The two checks above fail on what they are meant to catch."""
+    text = "see [the page](nothing_here.md), `sims/nothing_here.py` and ERRATA.md item 3"
+    assert LINK.findall(text) == ["nothing_here.md"]
+    assert PATH.findall(text) == ["sims/nothing_here.py"]
+    assert MISSING_DOCS.findall(text) == ["ERRATA"]
+    assert MISSING_DOCS.findall("DESIGN.md section 4, ../shared/paper") == ["DESIGN.md", "../shared"]
+    assert not np.any([(tmp_path / "nothing_here.md").exists(), (REPO / "sims/nothing_here.py").exists()])
