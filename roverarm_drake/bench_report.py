@@ -24,7 +24,7 @@ BLOCK_NAME = "bench"
 
 @dataclass(frozen=True)
 class Target:
-    """A performance target of issue 5 and what was measured.
+    """A performance target of the benchmark and what was measured.
 
     Attributes:
         name: short key.
@@ -80,7 +80,7 @@ def add_ratios(data: dict) -> dict:
 
 
 def evaluate_targets(data: dict) -> list[Target]:
-    """The targets of issue 5 on this machine, each with its measured value."""
+    """The benchmark's targets on this machine, each with its measured value."""
     steps = {step["num_links"]: step for step in data["controller_step"]}
     loop = data["closed_loop_derivative"]
     targets = []

@@ -17,18 +17,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from roverarm_drake.bench_report import BLOCK_NAME, add_ratios, markdown_tables, tables_from_json, write_markdown_page
-from roverarm_drake.comparison import comparison_table, requirements_rows
 from roverarm_drake.doc_blocks import (
     block_names,
     generated_block,
     replace_generated_block,
     write_generated_block,
 )
-from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.reproduction import format_table, reproduction_row
-from roverarm_drake.results import summarize
-from roverarm_drake.scenario import load_scenario
-from roverarm_drake.simulation import simulate
 
 from .conftest import REPO, assert_one_line_error
 
@@ -156,29 +151,27 @@ def test_capabilities_table_is_what_the_script_writes(tmp_path):
     assert_same_numbers(generated_block(_page("capabilities.md"), "capabilities"), generated, tiny=1e-8)
 
 
-@pytest.fixture(scope="module")
-def multibody_summaries() -> dict[str, dict]:
-    scenario = load_scenario("paper_multibody")
-    runs = {
-        "kinematic": simulate(scenario, name="paper_multibody"),
-        "multibody": simulate(scenario, name="paper_multibody", plant="multibody", make_diagram=make_multibody_diagram),
-    }
-    return {plant: summarize(result) for plant, result in runs.items()}
-
-
-def test_multibody_tables_state_the_current_numbers(multibody_summaries):
-    page = _page("multibody.md")
-    requirements = generated_block(page, "multibody-requirements").splitlines()[2:]
-    assert_same_numbers("\n".join(requirements), "\n".join(requirements_rows(multibody_summaries["multibody"])))
-    committed = _table_rows(generated_block(page, "multibody-comparison"))
-    generated = _table_rows(comparison_table(multibody_summaries))
+def test_multibody_tables_are_what_the_script_writes(tmp_path):
+    """sims/multibody_comparison.py rewrites both blocks of docs/multibody.md with the same numbers (timings aside)."""
+    page = tmp_path / "multibody.md"
+    page.write_text(_page("multibody.md"))
+    completed = subprocess.run(
+        [sys.executable, str(REPO / "sims" / "multibody_comparison.py"), "--markdown", str(page)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert completed.returncode == 0, completed.stderr
+    written, committed = page.read_text(), _page("multibody.md")
+    requirements = generated_block(written, "multibody-requirements")
+    assert_same_numbers(generated_block(committed, "multibody-requirements"), requirements)
+    measured = _table_rows(requirements)["E distance from the target 1 s after the motion ends"]
+    assert float(measured[2].split()[0]) < 2.0  # the requirement the page states, in mm
+    rows, committed_rows = (_table_rows(generated_block(text, "multibody-comparison")) for text in (written, committed))
     timings = {"wall time (s)", "real-time factor (simulated s per wall s)"}
-    assert set(committed) == set(generated)
-    for label, cells in generated.items():
-        if label not in timings:
-            assert_same_numbers(" | ".join(committed[label]), " | ".join(cells), tiny=1e-9)
-    # The requirement the page states: within 2 mm of the target 1 s after the motion.
-    assert multibody_summaries["multibody"]["end_effector_error_1s_after_motion"] < 2e-3
+    assert set(rows) == set(committed_rows)
+    for label in set(rows) - timings:
+        assert_same_numbers(" | ".join(committed_rows[label]), " | ".join(rows[label]), tiny=1e-9)
 
 
 # References to files: markdown links, and backticked paths that name a file of the repository.
