@@ -224,3 +224,11 @@ def test_the_reference_checks_catch_a_missing_file(tmp_path):
     assert MISSING_DOCS.findall(text) == ["ERRATA"]
     assert MISSING_DOCS.findall("DESIGN.md section 4, ../shared/paper") == ["DESIGN.md", "../shared"]
     assert not np.any([(tmp_path / "nothing_here.md").exists(), (REPO / "sims/nothing_here.py").exists()])
+
+
+def test_readme_is_a_first_page_that_links_every_docs_page():
+    readme = (REPO / "README.md").read_text()
+    assert len(readme.splitlines()) <= 200
+    linked = {target for target in LINK.findall(readme) if target.startswith("docs/") and target.endswith(".md")}
+    assert linked == {f"docs/{page.name}" for page in DOCS.glob("*.md")}
+    assert len(re.findall(r"!\[", readme)) == 1, "the README shows one figure"
