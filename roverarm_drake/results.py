@@ -58,7 +58,7 @@ def task_column_names(tasks: tuple[ExtraTask, ...] | list[ExtraTask]) -> list[st
 
 
 def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
-    """The ``trajectory.csv`` columns, in order (listed in the module docstring), SI units."""
+    """The ``trajectory.csv`` columns, in order (listed in the module docstring and docs/cli.md), SI units."""
     signals = result.signals
     n = result.scenario.geometry.num_links
     q, ee, desired = signals["configuration"], signals["end_effector_position"], signals["desired_task"]
