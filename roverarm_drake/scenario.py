@@ -8,6 +8,7 @@ that names the field.
 
 import dataclasses
 import math
+import os
 import typing
 from dataclasses import dataclass, field
 from importlib import resources
@@ -21,12 +22,36 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, RateSolution, hadamard_ratio
 from roverarm_drake.kinematics import RoverArmGeometry
 from roverarm_drake.multibody.config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
+from roverarm_drake.safe_yaml import MAX_FILE_BYTES, YamlInputError, check_yaml_text, one_line, read_text_file, shown
 from roverarm_drake.tasks import TASK_TYPES, ExtraTask, HeadingToward
 
 #: A task entry of a scenario: one of the tagged task kinds (``!RoverHeading {}``...).
 ExtraTaskConfig = typing.Union[TASK_TYPES]  # noqa: UP007 - yaml_load_typed reads typing.Union
 
 _REQUIRED = {"required": True}
+#: Longest scenario text parsed (characters), as for files.
+MAX_FILE_CHARACTERS = MAX_FILE_BYTES
+#: Most entries of a list of numbers (an arm of this many links is far beyond any use).
+MAX_LIST_ENTRIES = 1000
+#: Largest magnitude of any length, position or target (m): keeps products of lengths far from overflow.
+MAX_LENGTH = 1e6
+#: Smallest link and rover length (m): shorter ones make J singular to round-off.
+MIN_LENGTH = 1e-6
+#: Largest magnitude of other numbers (weights, gains, times): squares stay finite and exact enough.
+MAX_MAGNITUDE = 1e12
+#: Most samples a run may log (duration / log_period).
+MAX_LOG_SAMPLES = 10**7
+#: Most steps a run may take at its largest step (duration / max_step_size, or / time_step, / sample_period).
+MAX_STEPS = 10**8
+#: Smallest integrator accuracy: below it the error control asks for more than double precision gives.
+MIN_ACCURACY = 1e-12
+#: Largest ``K h`` of a fixed-step explicit integrator: the error e' = -K e of a task row decays only
+#: for ``|1 - K h| < 1`` with explicit Euler and RK2 (K h < 2); RK3 and RK5 reach 2.5 and 3.2, so 2 holds for all.
+MAX_FIXED_STEP_GAIN = 2.0
+#: Integration schemes without a stability limit on ``K h`` (implicit).
+IMPLICIT_SCHEMES = ("cenic", "implicit_euler", "radau1", "radau3", "velocity_implicit_euler")
+#: Integration schemes without error estimation: always fixed steps of ``max_step_size``.
+FIXED_STEP_SCHEMES = ("explicit_euler", "semi_explicit_euler", "runge_kutta2")
 #: Time scalings of the straight-line motion (``motion.time_scaling``).
 TIME_SCALINGS = ("linear", "quintic")
 
@@ -153,10 +178,6 @@ class Scenario:
         )
 
 
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
-
-
 def _nested_schema(annotation: object) -> tuple[type | None, bool]:
     """The dataclass inside ``annotation`` (``X``, ``X | None``, ``list[X]``), and whether it is a list."""
     if dataclasses.is_dataclass(annotation):
@@ -188,14 +209,31 @@ def _check_value(value: object, annotation: object, name: str) -> None:
     arguments = [a for a in typing.get_args(annotation) if a is not type(None)]
     kind = arguments[0] if optional and len(arguments) == 1 else annotation
     if kind is float and not _is_number(value):
-        raise ScenarioError(f"{name}: expected a number, got {value!r}")
+        raise ScenarioError(f"{name}: expected a number, got {shown(value)}")
     if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
-        raise ScenarioError(f"{name}: expected an integer, got {value!r}")
+        raise ScenarioError(f"{name}: expected an integer, got {shown(value)}")
+    if kind is bool and not isinstance(value, bool):
+        raise ScenarioError(f"{name}: expected true or false, got {shown(value)}")
     if kind is str and not isinstance(value, str):
-        raise ScenarioError(f"{name}: expected a string, got {value!r}")
-    numbers = isinstance(value, list) and all(_is_number(v) for v in value)
-    if typing.get_origin(kind) is list and typing.get_args(kind) == (float,) and not numbers:
-        raise ScenarioError(f"{name}: expected a list of numbers, got {value!r}")
+        raise ScenarioError(f"{name}: expected a string, got {shown(value)}")
+    if typing.get_origin(kind) is list and typing.get_args(kind) == (float,):
+        if not isinstance(value, list):
+            raise ScenarioError(f"{name}: expected a list of numbers, got {shown(value)}")
+        if len(value) > MAX_LIST_ENTRIES:
+            raise ScenarioError(f"{name}: expected at most {MAX_LIST_ENTRIES} numbers, got {len(value)}")
+        if not all(_is_number(v) for v in value):
+            raise ScenarioError(f"{name}: expected a list of numbers, got {shown(value)}")
+
+
+def _check_simulator_config(raw: object, path: str) -> None:
+    """``simulator_config``: Drake's ``SimulatorConfig`` keys, each of the kind its field holds."""
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{path}: expected a mapping of keys, got {type(raw).__name__}")
+    kinds = {item.name: item.type for item in SimulatorConfig.__fields__}
+    for key, value in raw.items():
+        if key not in kinds:
+            raise ScenarioError(f"{one_line(f'{path}.{key}', 80)}: unknown key (allowed: {', '.join(kinds)})")
+        _check_value(value, kinds[key], f"{path}.{key}")
 
 
 def _is_task_list(annotation: object) -> bool:
@@ -212,8 +250,8 @@ def _check_task_entry(raw: object, name: str) -> None:
     tag = raw.get("_tag", "") if isinstance(raw, dict) else ""
     kind = kinds.get(tag.lstrip("!"))
     if kind is None:
-        shown = tag or "an untagged entry"
-        raise ScenarioError(f"{name}: unknown task {shown} (allowed: {', '.join('!' + k for k in kinds)})")
+        what = shown(tag)[1:-1] if tag else "an untagged entry"
+        raise ScenarioError(f"{name}: unknown task {what} (allowed: {', '.join('!' + k for k in kinds)})")
     _check_keys({key: value for key, value in raw.items() if key != "_tag"}, kind, name)
 
 
@@ -224,11 +262,14 @@ def _check_keys(raw: object, schema: type, path: str) -> None:
     """
     if not isinstance(raw, dict):
         raise ScenarioError(f"{path or 'scenario'}: expected a mapping of keys, got {type(raw).__name__}")
+    if schema is SimulatorConfig:
+        _check_simulator_config(raw, path)
+        return
     fields = {item.name: item for item in dataclasses.fields(schema)}
     for key in raw:
         if key not in fields:
             where = f"{path}.{key}" if path else str(key)
-            raise ScenarioError(f"{where}: unknown key (allowed: {', '.join(fields)})")
+            raise ScenarioError(f"{one_line(where, 80)}: unknown key (allowed: {', '.join(fields)})")
     hints = typing.get_type_hints(schema)
     for item in fields.values():
         name = f"{path}.{item.name}" if path else item.name
@@ -238,12 +279,13 @@ def _check_keys(raw: object, schema: type, path: str) -> None:
             continue
         value, annotation = raw[item.name], hints[item.name]
         if annotation is SimulatorConfig:
+            _check_keys(value, SimulatorConfig, name)
             continue
         if _is_task_list(annotation):
             if value is None:
                 continue
             if not isinstance(value, list):
-                raise ScenarioError(f"{name}: expected a list of tagged tasks, got {value!r}")
+                raise ScenarioError(f"{name}: expected a list of tagged tasks, got {shown(value)}")
             for k, entry in enumerate(value):
                 _check_task_entry(entry, f"{name}[{k}]")
             continue
@@ -267,17 +309,35 @@ def builtin_scenario_names() -> list[str]:
     return sorted(Path(str(entry)).stem for entry in folder.iterdir() if str(entry).endswith(".yaml"))
 
 
+def looks_like_a_path(name_or_path: str | Path) -> bool:
+    """Whether a scenario argument names a file rather than a built-in: it has a folder or a YAML suffix."""
+    text = str(name_or_path)
+    return "/" in text or os.sep in text or text.endswith((".yaml", ".yml"))
+
+
 def resolve_scenario_path(name_or_path: str | Path) -> Path:
-    """A scenario file path, from a path or a built-in name."""
-    path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml") or path.exists():
-        if not path.is_file():
-            raise ScenarioError(f"scenario: no such file {str(path)!r}")
+    """A scenario file path, from a built-in name or a path.
+
+    A built-in name (``paper``) wins over a file or folder of that name in the current
+    folder unless the argument looks like a path (``./paper``, ``paper.yaml``).
+
+    Raises:
+        ScenarioError: empty, neither a built-in name nor an existing file.
+    """
+    text = str(name_or_path)
+    if not text:
+        raise ScenarioError(f"scenario: empty name (allowed names: {', '.join(builtin_scenario_names())}, or a file)")
+    if not looks_like_a_path(text) and text in builtin_scenario_names():
+        return Path(str(resources.files("roverarm_drake") / "scenarios" / f"{text}.yaml"))
+    path = Path(text)
+    try:
+        exists = os.path.lexists(path)
+    except (OSError, ValueError) as error:
+        raise ScenarioError(f"scenario: cannot read {shown(text)}: {getattr(error, 'strerror', error)}") from None
+    if exists or looks_like_a_path(text):
         return path
-    if str(name_or_path) in builtin_scenario_names():
-        return Path(str(resources.files("roverarm_drake") / "scenarios" / f"{name_or_path}.yaml"))
     raise ScenarioError(
-        f"scenario: {str(name_or_path)!r} is neither a file nor a built-in name "
+        f"scenario: {shown(text)} is neither a file nor a built-in name "
         f"(allowed names: {', '.join(builtin_scenario_names())})"
     )
 
@@ -285,18 +345,26 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
 def parse_scenario(text: str) -> Scenario:
     """Parse and validate scenario YAML text.
 
+    The text is checked first for bounded size, aliases and nesting, and for duplicate keys.
+
     Raises:
-        ScenarioError: bad YAML, unknown or missing keys, wrong types or values.
+        ScenarioError: bad YAML, duplicate, unknown or missing keys, wrong types or values.
     """
+    if len(text) > MAX_FILE_CHARACTERS:
+        raise ScenarioError(f"scenario: {len(text)} characters, more than the limit of {MAX_FILE_CHARACTERS}")
+    try:
+        check_yaml_text(text)
+    except YamlInputError as error:
+        raise ScenarioError(str(error)) from None
     try:
         raw = yaml_load(data=text)
     except yaml.YAMLError as error:
-        raise ScenarioError(f"scenario: invalid YAML: {_one_line(error)}") from None
+        raise ScenarioError(f"scenario: invalid YAML: {one_line(error)}") from None
     _check_keys(raw, Scenario, "")
     try:
         scenario = yaml_load_typed(schema=Scenario, data=text)
-    except (RuntimeError, TypeError, ValueError) as error:
-        raise ScenarioError(f"scenario: {_one_line(error)}") from None
+    except (RuntimeError, TypeError, ValueError, ArithmeticError, KeyError, AttributeError) as error:
+        raise ScenarioError(f"scenario: {one_line(error)}") from None
     _aim_headings_at_the_targets(scenario)
     validate_scenario(scenario)
     return scenario
@@ -322,23 +390,45 @@ def _aim_headings_at_the_targets(scenario: Scenario) -> None:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load and validate a scenario from a YAML file or a built-in name (``paper``)."""
     path = resolve_scenario_path(name_or_path)
-    return parse_scenario(path.read_text())
+    try:
+        text = read_text_file(path)
+    except YamlInputError as error:
+        raise ScenarioError(str(error)) from None
+    return parse_scenario(text)
 
 
-def _vector(values: object, name: str, size: int | None = None, nonnegative: bool = False, why: str = "") -> np.ndarray:
-    array = np.asarray(values, dtype=float)
+def _vector(
+    values: object,
+    name: str,
+    size: int | None = None,
+    nonnegative: bool = False,
+    why: str = "",
+    limit: float = MAX_MAGNITUDE,
+) -> np.ndarray:
+    try:
+        array = np.asarray(values, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ScenarioError(f"{name}: expected a list of numbers, got {shown(values)}") from None
+    if array.ndim > 1:
+        raise ScenarioError(f"{name}: expected a flat list of numbers, got {shown(values)}")
     if size is not None and array.shape != (size,):
         raise ScenarioError(f"{name}: expected {size} entries{f' ({why})' if why else ''}, got {array.size}")
     if not np.all(np.isfinite(array)):
-        raise ScenarioError(f"{name}: entries must be finite numbers (no NaN or inf), got {array.tolist()}")
+        raise ScenarioError(f"{name}: entries must be finite numbers (no NaN or inf), got {shown(array.tolist())}")
+    if np.any(np.abs(array) > limit):
+        raise ScenarioError(f"{name}: entries must be within +-{limit:g}, got {shown(array.tolist())}")
     if nonnegative and np.any(array < 0):
-        raise ScenarioError(f"{name}: entries must be >= 0, got {array.tolist()}")
+        raise ScenarioError(f"{name}: entries must be >= 0, got {shown(array.tolist())}")
     return array
 
 
-def _positive(value: float, name: str) -> None:
-    if not (math.isfinite(value) and value > 0):
-        raise ScenarioError(f"{name}: must be a finite number > 0, got {value}")
+def _positive(value: float, name: str, limit: float = MAX_MAGNITUDE) -> None:
+    try:
+        good = math.isfinite(value) and 0 < value <= limit
+    except (TypeError, ValueError, OverflowError):
+        raise ScenarioError(f"{name}: expected a number, got {shown(value)}") from None
+    if not good:
+        raise ScenarioError(f"{name}: must be a finite number > 0 and <= {limit:g}, got {shown(value)}")
 
 
 def _validate_stage(
@@ -360,11 +450,11 @@ def _validate_stage(
             message = str(error).removeprefix("extra_tasks: ")
             raise ScenarioError(f"{prefix}extra_tasks[{k}]: {message}") from None
     _positive(motion.duration, f"{prefix}motion.duration")
-    _vector(motion.end_effector_target, f"{prefix}motion.end_effector_target", 2)
-    _vector(motion.extra_task_target, f"{prefix}motion.extra_task_target", r, why=per_task)
+    _vector(motion.end_effector_target, f"{prefix}motion.end_effector_target", 2, limit=MAX_LENGTH)
+    _vector(motion.extra_task_target, f"{prefix}motion.extra_task_target", r, why=per_task, limit=MAX_LENGTH)
     if motion.time_scaling not in TIME_SCALINGS:
         raise ScenarioError(
-            f"{prefix}motion.time_scaling: {motion.time_scaling!r} is not one of {', '.join(TIME_SCALINGS)}"
+            f"{prefix}motion.time_scaling: {shown(motion.time_scaling)} is not one of {', '.join(TIME_SCALINGS)}"
         )
     _vector(weights.rover_rates, f"{prefix}weights.rover_rates", 3, nonnegative=True)
     _vector(weights.arm_rates, f"{prefix}weights.arm_rates", n, nonnegative=True, why=per_link)
@@ -425,7 +515,7 @@ def _validate_limits(limits: LimitsConfig, n: int, initial_configuration: list[f
     if limits.max_joint_rates is not None:
         rates = _vector(limits.max_joint_rates, "limits.max_joint_rates", n, why="one per arm joint")
         if np.any(rates <= 0):
-            raise ScenarioError(f"limits.max_joint_rates: entries must be > 0 rad/s, got {rates.tolist()}")
+            raise ScenarioError(f"limits.max_joint_rates: entries must be > 0 rad/s, got {shown(rates.tolist())}")
     _positive(limits.position_horizon, "limits.position_horizon")
     theta = np.asarray(initial_configuration[3:], float)
     lower = upper = None
@@ -433,24 +523,26 @@ def _validate_limits(limits: LimitsConfig, n: int, initial_configuration: list[f
         lower = _vector(limits.joint_lower, "limits.joint_lower", n, why="one per arm joint")
         if np.any(theta < lower):
             raise ScenarioError(
-                f"limits.joint_lower: the initial joint angles {theta.tolist()} are below it ({lower.tolist()})"
+                f"limits.joint_lower: the initial joint angles {shown(theta.tolist())} "
+                f"are below it ({shown(lower.tolist())})"
             )
     if limits.joint_upper is not None:
         upper = _vector(limits.joint_upper, "limits.joint_upper", n, why="one per arm joint")
         if np.any(theta > upper):
             raise ScenarioError(
-                f"limits.joint_upper: the initial joint angles {theta.tolist()} are above it ({upper.tolist()})"
+                f"limits.joint_upper: the initial joint angles {shown(theta.tolist())} "
+                f"are above it ({shown(upper.tolist())})"
             )
     if lower is not None and upper is not None and np.any(lower >= upper):
         raise ScenarioError(
-            f"limits.joint_lower: must be below limits.joint_upper entry by entry, got {lower.tolist()} "
-            f"and {upper.tolist()}"
+            f"limits.joint_lower: must be below limits.joint_upper entry by entry, got {shown(lower.tolist())} "
+            f"and {shown(upper.tolist())}"
         )
 
 
 def _validate_controller(config: ControllerConfig) -> None:
     if config.solver not in ("dls", "qp"):
-        raise ScenarioError(f"controller.solver: {config.solver!r} is not one of dls, qp")
+        raise ScenarioError(f"controller.solver: {shown(config.solver)} is not one of dls, qp")
     if config.sample_period is not None:
         _positive(config.sample_period, "controller.sample_period")
     robust = config.singularity_robust
@@ -466,12 +558,18 @@ def validate_scenario(scenario: Scenario) -> None:
         ScenarioError: one line naming the field and what is allowed.
     """
     robot = scenario.robot
-    _positive(robot.rover_length, "robot.rover_length")
-    if len(robot.link_lengths) < 1:
+    _positive(robot.rover_length, "robot.rover_length", limit=MAX_LENGTH)
+    if robot.rover_length < MIN_LENGTH:
+        raise ScenarioError(f"robot.rover_length: must be at least {MIN_LENGTH:g} m, got {robot.rover_length:g}")
+    lengths = _vector(robot.link_lengths, "robot.link_lengths", limit=MAX_LENGTH)
+    if len(lengths) < 1:
         raise ScenarioError("robot.link_lengths: expected at least one link length (m)")
-    lengths = _vector(robot.link_lengths, "robot.link_lengths")
-    if np.any(lengths <= 0):
-        raise ScenarioError(f"robot.link_lengths: entries must be > 0 m, got {lengths.tolist()}")
+    if len(lengths) > MAX_LIST_ENTRIES:
+        raise ScenarioError(f"robot.link_lengths: at most {MAX_LIST_ENTRIES} links, got {len(lengths)}")
+    if np.any(lengths < MIN_LENGTH):
+        raise ScenarioError(
+            f"robot.link_lengths: entries must be at least {MIN_LENGTH:g} m, got {shown(lengths.tolist())}"
+        )
     geometry = scenario.geometry
     n = geometry.num_links
     _vector(
@@ -479,6 +577,7 @@ def validate_scenario(scenario: Scenario) -> None:
         "initial_configuration",
         n + 3,
         why=f"x_f, y_f, phi and one per robot.link_lengths entry, n = {n}",
+        limit=MAX_LENGTH,
     )
     _validate_stage(
         "", geometry, list(scenario.extra_tasks), scenario.motion, scenario.weights, scenario.feedback_gains
@@ -488,7 +587,8 @@ def validate_scenario(scenario: Scenario) -> None:
     schemes = GetIntegrationSchemes()
     if config.integration_scheme not in schemes:
         raise ScenarioError(
-            f"simulator_config.integration_scheme: {config.integration_scheme!r} is not one of {', '.join(schemes)}"
+            f"simulator_config.integration_scheme: {shown(config.integration_scheme)} "
+            f"is not one of {', '.join(schemes)}"
         )
     _positive(config.max_step_size, "simulator_config.max_step_size")
     _positive(config.accuracy, "simulator_config.accuracy")
@@ -508,6 +608,9 @@ def validate_scenario(scenario: Scenario) -> None:
     except MultibodyConfigError as error:
         raise ScenarioError(str(error)) from None
 
+    _check_tasks_defined_at_start(scenario)
+    check_run_cost(scenario)
+
     control = scenario.control_weights
     if not np.any(control.velocity) and scenario.controller.singularity_robust is None:
         law = ConfigurationControlLaw(geometry, scenario.tasks)
@@ -518,4 +621,79 @@ def validate_scenario(scenario: Scenario) -> None:
                 f"initial_configuration: J is singular at the start (det J = {determinant:.3g}) and W_v = 0; "
                 "move the arm tip off the rover's lateral axis, add rover_rates / arm_rates damping "
                 "or controller.singularity_robust"
+            )
+
+
+def _check_tasks_defined_at_start(scenario: Scenario) -> None:
+    """Every row of ``X`` and ``J`` finite at ``initial_configuration`` (a heading toward P is not)."""
+    law = ConfigurationControlLaw(scenario.geometry, scenario.tasks)
+    q = np.asarray(scenario.initial_configuration, float)
+    with np.errstate(all="ignore"):
+        try:
+            rows = np.column_stack([law.task_vector(q), law.jacobian(q)[1:]])
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
+            raise ScenarioError(f"extra_tasks: not defined at initial_configuration: {one_line(error)}") from None
+    bad = [k for k in range(len(rows)) if not np.all(np.isfinite(rows[k]))]
+    if not bad:
+        return
+    if bad[0] < 2:
+        raise ScenarioError("initial_configuration: the end-effector position or its Jacobian is not finite")
+    k = bad[0] - 2
+    raise ScenarioError(
+        f"extra_tasks[{k}]: {type(scenario.tasks[k]).__name__} is not defined at initial_configuration "
+        "(its value or Jacobian row is not finite there)"
+    )
+
+
+def check_run_cost(
+    scenario: Scenario, duration: float | None = None, duration_name: str = "simulation_duration"
+) -> None:
+    """Refuse a run whose predicted cost is absurd, naming the field to change.
+
+    Limits: at most :data:`MAX_LOG_SAMPLES` log samples; at most :data:`MAX_STEPS` steps at
+    the largest step size (``simulator_config.max_step_size``, ``multibody.time_step``,
+    ``controller.sample_period``); ``simulator_config.accuracy`` at least :data:`MIN_ACCURACY`;
+    and with fixed steps of an explicit scheme, ``max(K) * max_step_size`` at most
+    :data:`MAX_FIXED_STEP_GAIN` (beyond it the loop ``e' = -K e`` diverges at that step).
+
+    Args:
+        scenario: the scenario (its sizes and signs already valid).
+        duration: the simulated time (s); the scenario's ``simulation_duration`` when None.
+        duration_name: how the message names the duration (``--duration`` from the CLI).
+
+    Raises:
+        ScenarioError: one line naming the field and the limit.
+    """
+    end = scenario.simulation_duration if duration is None else duration
+    samples = end / scenario.log_period
+    if samples > MAX_LOG_SAMPLES:
+        raise ScenarioError(
+            f"log_period: {scenario.log_period:g} s over {duration_name} {end:g} s logs {samples:.3g} samples, "
+            f"more than {MAX_LOG_SAMPLES:.0e}; raise log_period or shorten the run"
+        )
+    config = scenario.simulator_config
+    if config.accuracy < MIN_ACCURACY:
+        raise ScenarioError(
+            f"simulator_config.accuracy: must be at least {MIN_ACCURACY:g} (double precision), got {config.accuracy:g}"
+        )
+    periods = [
+        ("simulator_config.max_step_size", config.max_step_size),
+        ("multibody.time_step", scenario.multibody.time_step),
+    ]
+    if scenario.controller.sample_period is not None:
+        periods.append(("controller.sample_period", scenario.controller.sample_period))
+    for name, period in periods:
+        if period is not None and end / period > MAX_STEPS:
+            raise ScenarioError(
+                f"{name}: {period:g} s over {duration_name} {end:g} s takes {end / period:.3g} steps, "
+                f"more than {MAX_STEPS:.0e}; raise {name} or shorten the run"
+            )
+    gains = [*scenario.feedback_gains, *(g for phase in scenario.phases for g in (phase.feedback_gains or []))]
+    fixed = not config.use_error_control or config.integration_scheme in FIXED_STEP_SCHEMES
+    if fixed and config.integration_scheme not in IMPLICIT_SCHEMES and gains:
+        product = max(gains) * config.max_step_size
+        if product > MAX_FIXED_STEP_GAIN:
+            raise ScenarioError(
+                f"feedback_gains: max K * simulator_config.max_step_size = {product:.3g} exceeds "
+                f"{MAX_FIXED_STEP_GAIN:g}, where fixed explicit steps diverge; lower K or the step"
             )
