@@ -48,6 +48,9 @@ MIN_ACCURACY = 1e-12
 #: Largest ``K h`` of a fixed-step explicit integrator: the error e' = -K e of a task row decays only
 #: for ``|1 - K h| < 1`` with explicit Euler and RK2 (K h < 2); RK3 and RK5 reach 2.5 and 3.2, so 2 holds for all.
 MAX_FIXED_STEP_GAIN = 2.0
+#: Largest ``K h`` of an explicit integrator with error control: beyond ``K h`` of about 2.5 its steps are
+#: held near 2.5 / K by stability, not by accuracy, so at 100 a run takes some 40 times the steps it asks for.
+MAX_STIFF_GAIN = 100.0
 #: Integration schemes without a stability limit on ``K h`` (implicit).
 IMPLICIT_SCHEMES = ("cenic", "implicit_euler", "radau1", "radau3", "velocity_implicit_euler")
 #: Integration schemes without error estimation: always fixed steps of ``max_step_size``.
@@ -654,7 +657,8 @@ def check_run_cost(
     the largest step size (``simulator_config.max_step_size``, ``multibody.time_step``,
     ``controller.sample_period``); ``simulator_config.accuracy`` at least :data:`MIN_ACCURACY`;
     and with fixed steps of an explicit scheme, ``max(K) * max_step_size`` at most
-    :data:`MAX_FIXED_STEP_GAIN` (beyond it the loop ``e' = -K e`` diverges at that step).
+    :data:`MAX_FIXED_STEP_GAIN` (beyond it the loop ``e' = -K e`` diverges at that step), and with
+    error control at most :data:`MAX_STIFF_GAIN` (beyond it stability, not accuracy, sets the steps).
 
     Args:
         scenario: the scenario (its sizes and signs already valid).
@@ -689,11 +693,17 @@ def check_run_cost(
                 f"more than {MAX_STEPS:.0e}; raise {name} or shorten the run"
             )
     gains = [*scenario.feedback_gains, *(g for phase in scenario.phases for g in (phase.feedback_gains or []))]
+    if config.integration_scheme in IMPLICIT_SCHEMES or not gains:
+        return
     fixed = not config.use_error_control or config.integration_scheme in FIXED_STEP_SCHEMES
-    if fixed and config.integration_scheme not in IMPLICIT_SCHEMES and gains:
-        product = max(gains) * config.max_step_size
-        if product > MAX_FIXED_STEP_GAIN:
-            raise ScenarioError(
-                f"feedback_gains: max K * simulator_config.max_step_size = {product:.3g} exceeds "
-                f"{MAX_FIXED_STEP_GAIN:g}, where fixed explicit steps diverge; lower K or the step"
-            )
+    product = max(gains) * config.max_step_size
+    if fixed and product > MAX_FIXED_STEP_GAIN:
+        raise ScenarioError(
+            f"feedback_gains: max K * simulator_config.max_step_size = {product:.3g} exceeds "
+            f"{MAX_FIXED_STEP_GAIN:g}, where fixed explicit steps diverge; lower K or the step"
+        )
+    if product > MAX_STIFF_GAIN:
+        raise ScenarioError(
+            f"feedback_gains: max K * simulator_config.max_step_size = {product:.3g} exceeds {MAX_STIFF_GAIN:g}: "
+            f"the loop is too stiff for explicit {config.integration_scheme}; lower K or use an implicit scheme"
+        )

@@ -13,10 +13,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import Diagram
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
+from pydrake.systems.framework import Context, Diagram, EventStatus, System
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
+from roverarm_drake.run_control import RunControl
 from roverarm_drake.scenario import Scenario
 from roverarm_drake.tasks import ExtraTask
 
@@ -40,10 +41,11 @@ class SimulationResult:
         final_time: last simulated time (s).
         success: whether the run reached ``simulation_duration``.
         failure_reason: why it stopped early, or None.
-        wall_time: seconds spent in ``AdvanceTo``.
+        wall_time: seconds spent in ``Initialize`` and ``AdvanceTo`` (measured however the run ended).
         num_steps: integrator steps taken.
         num_derivative_evaluations: derivative evaluations of the integrator.
         diagram: the root Diagram that ran.
+        interrupted: whether a stop request (SIGINT, SIGTERM) ended the run early.
     """
 
     scenario_name: str
@@ -62,6 +64,7 @@ class SimulationResult:
     num_steps: int
     num_derivative_evaluations: int
     diagram: Diagram
+    interrupted: bool = False
 
     @property
     def real_time_factor(self) -> float:
@@ -87,6 +90,56 @@ def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
 
+def _state_owner(system: System, index: int, count: Callable[[System], int]) -> str:
+    """Which leaf system holds entry ``index`` of ``system``'s state, counted by ``count``."""
+    if isinstance(system, Diagram):
+        for child in system.GetSystems():
+            size = count(child)
+            if index < size:
+                return _state_owner(child, index, count)
+            index -= size
+    return f"entry {index} of {system.get_name()}"
+
+
+def _first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
+    """Where the state of ``context`` first stops being finite (continuous, then discrete), or None."""
+    continuous = context.get_continuous_state_vector().CopyToVector()
+    if not np.isfinite(continuous).all():
+        index = int(np.flatnonzero(~np.isfinite(continuous))[0])
+        owner = _state_owner(diagram, index, lambda system: system.num_continuous_states())
+        return f"continuous state x[{index}] = {continuous[index]} ({owner})"
+    discrete = context.get_discrete_state()
+    for group in range(discrete.num_groups()):
+        values = discrete.get_vector(group).value()
+        if not np.isfinite(values).all():
+            index = int(np.flatnonzero(~np.isfinite(values))[0])
+            owner = _state_owner(diagram, group, lambda system: system.num_discrete_state_groups())
+            return f"discrete state group {group} entry {index} = {values[index]} (group {owner})"
+    return None
+
+
+def _monitor(diagram: Diagram, control: RunControl | None, stop: dict) -> Callable[[Context], EventStatus]:
+    """The Simulator monitor: ends the run at the first step after a stop request or a non-finite state.
+
+    The reason goes into ``stop["reason"]``, and ``stop["interrupted"]`` says whether it was a
+    stop request (the monitor's return value only ends ``AdvanceTo``).
+    """
+
+    def monitor(context: Context) -> EventStatus:
+        if control is not None:
+            if control.stop_reason is not None:
+                stop.update(reason=f"{control.stop_reason} at t = {context.get_time():.4f} s", interrupted=True)
+                return EventStatus.ReachedTermination(diagram, control.stop_reason)
+            control.report(context.get_time())
+        where = _first_non_finite_state(diagram, context)
+        if where is not None:
+            stop.update(reason=f"the state is no longer finite at t = {context.get_time():.6g} s: {where}")
+            return EventStatus.ReachedTermination(diagram, stop["reason"])
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
 def simulate(
     scenario: Scenario,
     *,
@@ -94,8 +147,13 @@ def simulate(
     plant: str = "kinematic",
     duration: float | None = None,
     make_diagram: Callable[[Scenario], RoverArmDiagram] | None = None,
+    control: RunControl | None = None,
 ) -> SimulationResult:
     """Simulate ``scenario`` and return its logs.
+
+    A monitor checks the state after every step and ends the run at the first non-finite
+    entry (named in ``failure_reason``), and at the first step after ``control`` asks to stop
+    (``interrupted``); both keep what was logged until then.
 
     Args:
         scenario: a validated scenario.
@@ -103,6 +161,7 @@ def simulate(
         plant: label of the plant, for the summary.
         duration: simulated time (s); the scenario's ``simulation_duration`` when None.
         make_diagram: builds the diagram; :func:`make_kinematic_diagram` when None.
+        control: a stop flag and progress report (:class:`RunControl`), or None.
     """
     built = (make_diagram or make_kinematic_diagram)(scenario)
     simulator = Simulator(built.diagram)
@@ -111,26 +170,32 @@ def simulate(
     controller_context = built.controller.GetMyContextFromRoot(root)
     task_port = built.controller.GetOutputPort("task")
     end_time = scenario.simulation_duration if duration is None else duration
+    stop = {"reason": None, "interrupted": False}
+    simulator.set_monitor(_monitor(built.diagram, control, stop))
 
     # Stop at the end of the first motion and at each phase's end to read the task there.
     phase_ends = [phase.start_time for phase in scenario.phases] + [end_time]
     checkpoints = sorted({min(scenario.motion.duration, end_time), *(min(t, end_time) for t in phase_ends)})
     tasks_at: dict[float, np.ndarray] = {}
     failure_reason = None
-    wall_time = 0.0
+    start = time.perf_counter()
+    if control is not None:
+        control.start(root.get_time(), end_time)
     try:
         simulator.Initialize()
         for checkpoint in checkpoints:
-            start = time.perf_counter()
-            simulator.AdvanceTo(checkpoint)
-            wall_time += time.perf_counter() - start
+            status = simulator.AdvanceTo(checkpoint)
+            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                break
             tasks_at[checkpoint] = task_port.Eval(controller_context).copy()
-            state = root.get_continuous_state_vector().CopyToVector()
-            if not np.all(np.isfinite(state)):
-                raise FloatingPointError(f"the state is no longer finite at t = {root.get_time():.4f} s")
     except (RuntimeError, FloatingPointError, np.linalg.LinAlgError) as error:
-        failure_reason = f"stopped at t = {root.get_time():.4f} s: {_one_line(error)}"
-
+        # A step that made the state non-finite fails in the first evaluation after it: name the cause.
+        where = _first_non_finite_state(built.diagram, root)
+        cause = f"the state is no longer finite: {where}; then " if where else ""
+        failure_reason = f"stopped at t = {root.get_time():.4f} s: {cause}{_one_line(error)}"
+    finally:
+        wall_time = time.perf_counter() - start
+    failure_reason = failure_reason or stop["reason"]
     logs = {signal: logger.FindLog(root) for signal, logger in built.loggers.items()}
     count = min(log.num_samples() for log in logs.values())
     times = next(iter(logs.values())).sample_times()[:count].copy()
@@ -157,4 +222,5 @@ def simulate(
         num_steps=simulator.get_num_steps_taken(),
         num_derivative_evaluations=integrator.get_num_derivative_evaluations(),
         diagram=built.diagram,
+        interrupted=bool(stop["interrupted"]),
     )
