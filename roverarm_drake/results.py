@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from roverarm_drake.output_set import replace_atomically
 from roverarm_drake.plan import PhaseMotion, make_control_plan
 from roverarm_drake.simulation import SimulationResult
 
@@ -236,19 +235,8 @@ def diagnostics_columns(result: SimulationResult) -> dict[str, np.ndarray]:
 
 
 def _replace_atomically(path: Path, write) -> None:
-    """Write through a temporary file in the same folder, then rename: no half-written file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes it 0600; the file gets what open() would give
-    try:
-        with os.fdopen(handle, "w", newline="") as stream:
-            write(stream)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    """Write through a temporary file in the same folder, then rename: no half-written file, no symlink followed."""
+    replace_atomically(path, write)
 
 
 def write_trajectory_csv(result: SimulationResult, path: Path) -> None:
