@@ -365,24 +365,36 @@ def _plain(value: object) -> object:
     return value
 
 
-def run_benchmark(settings: BenchSettings, progress: Callable[[str], object] | None = None) -> dict[str, object]:
+def run_benchmark(
+    settings: BenchSettings, progress: Callable[[str], object] | None = None, collected: dict | None = None
+) -> dict[str, object]:
     """Every figure of the benchmark, in one process, as plain JSON-ready data.
 
     Args:
         settings: how long and how often to measure.
         progress: called with a short message before each part (e.g. ``print``), or None.
+        collected: filled part by part as the parts are measured (plain data), so that a
+            caller interrupted midway still has the parts measured so far; or None.
     """
     say = progress or (lambda message: None)
+    parts = {} if collected is None else collected
+    parts.update(machine=_plain(machine_info()), settings=_plain(asdict(settings)))
     say("controller step ...")
-    controller = [measure_controller_step(n, settings) for n in settings.link_counts]
+    parts["controller_step"] = []
+    for n in settings.link_counts:
+        parts["controller_step"].append(_plain(measure_controller_step(n, settings)))
+    controller = parts["controller_step"]
     say("closed-loop derivative ...")
-    closed_loop = measure_closed_loop(settings)
+    closed_loop = parts["closed_loop_derivative"] = _plain(measure_closed_loop(settings))
     say("paper simulations ...")
     simulations = measure_paper_simulations(settings)
+    parts["paper_simulations"] = _plain(
+        [{k: v for k, v in run.items() if k != "summary_multibody"} for run in simulations]
+    )
     say("multibody ...")
-    multibody = measure_multibody(settings)
+    multibody = parts["multibody"] = _plain(measure_multibody(settings))
     say(f"sweep of {settings.sweep_count} reaching tasks ...")
-    sweep = measure_sweep(settings)
+    sweep = parts["sweep"] = _plain(measure_sweep(settings))
     for run in simulations:
         run.pop("summary_multibody")
     return _plain(

@@ -8,6 +8,7 @@ on stderr naming the field; nothing is written).
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -19,12 +20,17 @@ from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.graphs import export_diagram_graph, graphviz_available
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
+from roverarm_drake.output_set import OutputError, OutputSet, write_text_atomically
 from roverarm_drake.results import summarize, write_diagnostics_csv, write_summary_json, write_trajectory_csv
+from roverarm_drake.run_control import INTERRUPTED_EXIT_STATUS, Interrupted, RunControl, stop_on_signals
+from roverarm_drake.safe_yaml import one_line, shown
 from roverarm_drake.scenario import (
     Scenario,
     ScenarioError,
     builtin_scenario_names,
+    check_run_cost,
     load_scenario,
+    looks_like_a_path,
     resolve_scenario_path,
 )
 from roverarm_drake.simulation import SimulationResult, simulate
@@ -37,22 +43,51 @@ class UsageError(Exception):
     """Bad input found by the CLI itself (not the scenario)."""
 
 
-def _output_folder(path: str, option: str = "--out") -> Path:
-    """The folder, created if missing and checked writable before anything runs."""
-    folder = Path(path)
-    if folder.exists() and not folder.is_dir():
-        raise UsageError(f"{option}: {path!r} exists and is not a folder")
+#: Wall-clock seconds after which a run prints its progress on stderr.
+PROGRESS_AFTER = 5.0
+
+
+def _warn(message: str) -> None:
+    print(f"roverarm-drake: {message}", file=sys.stderr, flush=True)
+
+
+def _load(name_or_path: str) -> tuple[Scenario, str]:
+    """The scenario and its name; says so when a built-in name hides a file or folder here."""
+    path = resolve_scenario_path(name_or_path)
+    if not looks_like_a_path(name_or_path) and os.path.lexists(name_or_path):
+        _warn(f"using the built-in scenario {name_or_path!r}; write ./{name_or_path} for the one in this folder")
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        scenario = load_scenario(path)
+    except ScenarioError:
+        raise
+    except Exception as error:  # last resort: every known bad input has its own message
+        raise ScenarioError(f"scenario: cannot be loaded: {type(error).__name__}: {one_line(error, 160)}") from None
+    return scenario, path.stem
+
+
+def _check_output_file(path: str, option: str) -> Path:
+    """An output file name: not empty, not a folder, its parent a folder or missing."""
+    if path == "":
+        raise UsageError(f"{option}: must not be empty (give a file name)")
+    file = Path(path)
+    try:
+        if file.is_dir():
+            raise UsageError(f"{option}: {shown(path)} is a folder, expected a file name")
+        for parent in file.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise UsageError(f"{option}: {shown(str(parent))} is not a folder")
+                break
     except OSError as error:
-        raise UsageError(f"{option}: cannot create the folder {path!r}: {error.strerror}") from None
-    if not os.access(folder, os.W_OK):
-        raise UsageError(f"{option}: the folder {path!r} is not writable")
-    return folder
+        raise UsageError(f"{option}: cannot write {shown(path)}: {error.strerror}") from None
+    return file
 
 
-def _scenario_name(name_or_path: str) -> str:
-    return resolve_scenario_path(name_or_path).stem
+def _write_file(path: Path, text: str, option: str) -> None:
+    try:
+        write_text_atomically(path, text)
+    except OSError as error:
+        raise OutputError(f"{option}: cannot write {str(error.filename or path)!r}: {error.strerror}") from None
 
 
 def _print_summary(summary: dict, folder: Path) -> None:
@@ -87,21 +122,30 @@ def _print_summary(summary: dict, folder: Path) -> None:
     print("\n".join(lines))
 
 
-def _check_duration(duration: float | None) -> None:
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
+def _check_duration(duration: float | None, scenario: Scenario) -> None:
+    if duration is None:
+        return
+    if not (math.isfinite(duration) and duration > 0):
         raise UsageError(f"--duration: must be a finite number > 0 s, got {duration}")
+    check_run_cost(scenario, duration, "--duration")
 
 
 def _run_plant(
-    scenario: Scenario, name: str, plant: str, duration: float | None, html: Path | None = None
-) -> SimulationResult:
-    """Simulate on one plant; with ``html``, record the run in Meshcat and write it as one HTML file."""
+    scenario: Scenario,
+    name: str,
+    plant: str,
+    duration: float | None,
+    control: RunControl,
+    html: Path | None = None,
+) -> tuple[SimulationResult, str | None]:
+    """Simulate on one plant; with ``html``, record the run in Meshcat and return the HTML too."""
     if html is None:
-        return simulate(scenario, name=name, plant=plant, duration=duration, make_diagram=PLANTS[plant])
+        result = simulate(
+            scenario, name=name, plant=plant, duration=duration, make_diagram=PLANTS[plant], control=control
+        )
+        return result, None
     # Local imports: Meshcat is only started for --html.
     from pydrake.geometry import StartMeshcat
-
-    from roverarm_drake.visualization import write_static_html
 
     meshcat = StartMeshcat()
     built = []
@@ -111,47 +155,62 @@ def _run_plant(
         built[-1].visualizer.StartRecording()
         return built[-1]
 
-    result = simulate(scenario, name=name, plant=plant, duration=duration, make_diagram=make_recorded_diagram)
+    result = simulate(
+        scenario, name=name, plant=plant, duration=duration, make_diagram=make_recorded_diagram, control=control
+    )
     visualizer = built[-1].visualizer
     visualizer.StopRecording()
     visualizer.PublishRecording()
-    write_static_html(meshcat, html)
-    return result
+    return result, meshcat.StaticHtml()
 
 
-def _write_outputs(result: SimulationResult, folder: Path, figures: bool) -> dict:
-    folder.mkdir(parents=True, exist_ok=True)
-    write_trajectory_csv(result, folder / "trajectory.csv")
-    write_diagnostics_csv(result, folder / "diagnostics.csv")
+def _write_outputs(result: SimulationResult, output: OutputSet, folder: str, figures: bool) -> dict:
+    """Stage a run's files in ``output`` under ``folder`` ("" for the top); returns the summary."""
+    stage = output.path(Path(folder) / "summary.json").parent
+    write_trajectory_csv(result, stage / "trajectory.csv")
+    write_diagnostics_csv(result, stage / "diagnostics.csv")
     summary = summarize(result)
-    write_summary_json(summary, folder / "summary.json")
+    summary["interrupted"] = result.interrupted
+    write_summary_json(summary, stage / "summary.json")
     if figures:
         # Local import: matplotlib is only needed when figures are drawn.
         from roverarm_drake.plotting import plot_figures
 
-        plot_figures(result, folder)
-    export_diagram_graph(result.diagram, folder / "diagram")
-    _print_summary(summary, folder)
+        try:
+            plot_figures(result, stage)
+        except OSError:
+            raise
+        except Exception as error:  # a figure that cannot be drawn must not cost the data
+            _warn(f"figures skipped: {type(error).__name__}: {one_line(error, 160)}")
+    export_diagram_graph(result.diagram, stage / "diagram", on_error=_warn)
     return summary
 
 
-def _command_simulate(arguments: argparse.Namespace) -> int:
-    scenario = load_scenario(arguments.scenario)
-    name = _scenario_name(arguments.scenario)
-    _check_duration(arguments.duration)
-    html = Path(arguments.html) if arguments.html else None
-    if html is not None:
-        if arguments.plant != "multibody":
-            raise UsageError("--html: needs --plant multibody (the kinematic plant has no geometry to draw)")
-        if html.exists() and html.is_dir():
-            raise UsageError(f"--html: {arguments.html!r} is a folder, expected a file name")
+def _interrupted(control: RunControl, folder: Path) -> int:
+    _warn(f"{control.stop_reason}: wrote what was computed so far to {folder} (marked interrupted)")
+    return INTERRUPTED_EXIT_STATUS
+
+
+def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int:
+    scenario, name = _load(arguments.scenario)
+    _check_duration(arguments.duration, scenario)
+    html = _check_output_file(arguments.html, "--html") if arguments.html is not None else None
+    if html is not None and arguments.plant != "multibody":
+        raise UsageError("--html: needs --plant multibody (the kinematic plant has no geometry to draw)")
     if arguments.plant == "multibody":
         check_multibody_scenario(scenario)
-    folder = _output_folder(arguments.out)
-    if html is not None:
-        _output_folder(str(html.parent), "--html")
-    result = _run_plant(scenario, name, arguments.plant, arguments.duration, html)
-    _write_outputs(result, folder, not arguments.no_figures)
+    with OutputSet(arguments.out) as output:
+        if control.stop_requested:
+            return _interrupted(control, output.folder)
+        result, page = _run_plant(scenario, name, arguments.plant, arguments.duration, control, html)
+        summary = _write_outputs(result, output, "", not arguments.no_figures)
+        info = {"command": "simulate", "scenario": name, "plant": arguments.plant, "interrupted": result.interrupted}
+        output.commit(info)
+        if page is not None:
+            _write_file(html, page, "--html")
+    if control.stop_requested:
+        return _interrupted(control, output.folder)
+    _print_summary(summary, output.folder)
     if html is not None:
         print(f"  animation in {html}")
     if not result.success:
@@ -160,21 +219,32 @@ def _command_simulate(arguments: argparse.Namespace) -> int:
     return 0
 
 
-def _command_compare(arguments: argparse.Namespace) -> int:
+def _command_compare(arguments: argparse.Namespace, control: RunControl) -> int:
     # Local import: matplotlib is only needed here.
     from roverarm_drake.comparison import comparison_table, plot_comparison
 
-    scenario = load_scenario(arguments.scenario)
-    name = _scenario_name(arguments.scenario)
-    _check_duration(arguments.duration)
+    scenario, name = _load(arguments.scenario)
+    _check_duration(arguments.duration, scenario)
     check_multibody_scenario(scenario)
-    folder = _output_folder(arguments.out)
-    results = {plant: _run_plant(scenario, name, plant, arguments.duration) for plant in PLANTS}
-    summaries = {plant: _write_outputs(result, folder / plant, False) for plant, result in results.items()}
-    figure = plot_comparison(results, folder / "comparison.png")
-    table = comparison_table(summaries)
-    (folder / "comparison.md").write_text(f"# {name}: kinematic and multibody plants\n\n{table}")
-    print(table + f"wrote {figure} and {folder / 'comparison.md'}")
+    with OutputSet(arguments.out) as output:
+        results = {}
+        for plant in PLANTS:
+            if control.stop_requested:
+                break
+            results[plant], _ = _run_plant(scenario, name, plant, arguments.duration, control)
+        summaries = {plant: _write_outputs(result, output, plant, False) for plant, result in results.items()}
+        if results:
+            plot_comparison(results, output.path("comparison.png"))
+            table = comparison_table(summaries) if len(results) == len(PLANTS) else ""
+            if table:
+                write_text_atomically(
+                    output.path("comparison.md"), f"# {name}: kinematic and multibody plants\n\n{table}"
+                )
+        output.commit({"command": "compare", "scenario": name, "interrupted": control.stop_requested})
+    folder = output.folder
+    if control.stop_requested:
+        return _interrupted(control, folder)
+    print(table + f"wrote {folder / 'comparison.png'} and {folder / 'comparison.md'}")
     failed = [f"{plant}: {result.failure_reason}" for plant, result in results.items() if not result.success]
     if failed:
         print(f"roverarm-drake: simulation stopped early: {'; '.join(failed)}", file=sys.stderr)
@@ -182,51 +252,66 @@ def _command_compare(arguments: argparse.Namespace) -> int:
     return 0
 
 
-def _command_model(arguments: argparse.Namespace) -> int:
+def _command_model(arguments: argparse.Namespace, control: RunControl) -> int:
     # Local import: only this command prints the model.
     from roverarm_drake.multibody.model import ground_sdf, rover_arm_sdf
 
-    scenario = load_scenario(arguments.scenario)
+    scenario, _ = _load(arguments.scenario)
     check_multibody_scenario(scenario)
+    path = _check_output_file(arguments.out, "--out") if arguments.out is not None else None
     text = rover_arm_sdf(scenario.geometry, scenario.multibody)
     if arguments.ground:
         text = ground_sdf(scenario.multibody)
-    if arguments.out is None:
+    if path is None:
         sys.stdout.write(text)
         return 0
-    path = Path(arguments.out)
-    if path.is_dir():
-        raise UsageError(f"--out: {arguments.out!r} is a folder, expected a file name")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
+    _write_file(path, text, "--out")
     print(f"wrote {path}")
     return 0
 
 
-def _command_diagrams(arguments: argparse.Namespace) -> int:
-    folder = _output_folder(arguments.out)
+def _command_diagrams(arguments: argparse.Namespace, control: RunControl) -> int:
     scenario = load_scenario("paper")
-    for plant, make_diagram in PLANTS.items():
-        for path in export_diagram_graph(make_diagram(scenario).diagram, folder / f"{plant}_diagram"):
-            print(f"wrote {path}")
-    # Inside the multibody plant block: MultibodyPlant, SceneGraph, set-points and measurement.
-    for path in export_diagram_graph(make_multibody_plant(scenario).diagram, folder / "multibody_plant_block"):
+    with OutputSet(arguments.out) as output:
+        for plant, make_diagram in PLANTS.items():
+            export_diagram_graph(make_diagram(scenario).diagram, output.path(f"{plant}_diagram"), on_error=_warn)
+        # Inside the multibody plant block: MultibodyPlant, SceneGraph, set-points and measurement.
+        plant_block = make_multibody_plant(scenario).diagram
+        export_diagram_graph(plant_block, output.path("multibody_plant_block"), on_error=_warn)
+        written = output.commit({"command": "diagrams"})
+    for path in written[:-1]:
         print(f"wrote {path}")
     if not graphviz_available():
         print("Graphviz 'dot' is not installed: wrote .dot files only (apt-get install graphviz for .svg)")
     return 0
 
 
-def _command_bench(arguments: argparse.Namespace) -> int:
-    folder = _output_folder(arguments.out)
+def _command_bench(arguments: argparse.Namespace, control: RunControl) -> int:
     settings = BenchSettings.quick_settings() if arguments.quick else BenchSettings()
     # Local import: the report draws with matplotlib.
     from roverarm_drake.bench_report import JSON_NAME, PLOT_NAME, write_report
 
-    data = run_benchmark(settings, progress=lambda message: print(message, file=sys.stderr, flush=True))
-    print(write_report(data, folder))
-    print(f"wrote {folder / JSON_NAME} and {folder / PLOT_NAME}")
+    with OutputSet(arguments.out) as output:
+        measured: dict = {}
+        try:
+            with stop_on_signals(control, raise_at_once=True):
+                if control.stop_requested:
+                    raise Interrupted(control.stop_reason)
+                data = run_benchmark(settings, progress=_warn_progress, collected=measured)
+        except Interrupted:
+            measured.update(interrupted=True, interrupted_reason=control.stop_reason)
+            _write_file(output.path(JSON_NAME), json.dumps(measured, indent=2, allow_nan=False) + "\n", "--out")
+            output.commit({"command": "bench", "interrupted": True})
+            return _interrupted(control, output.folder)
+        tables = write_report(data, output.staging)
+        output.commit({"command": "bench", "interrupted": False})
+    print(tables)
+    print(f"wrote {output.folder / JSON_NAME} and {output.folder / PLOT_NAME}")
     return 0
+
+
+def _warn_progress(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -239,7 +324,7 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "scenario", help=f"a scenario YAML file, or a built-in name ({', '.join(builtin_scenario_names())})"
     )
-    sim.add_argument("--out", required=True, help="output folder (created if missing)")
+    sim.add_argument("--out", required=True, help="output folder (created if missing; run.json lists the set)")
     sim.add_argument("--plant", choices=sorted(PLANTS), default="kinematic", help="which plant to drive")
     sim.add_argument("--duration", type=float, help="simulated time (s); default: the scenario's")
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -268,13 +353,27 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status.
+
+    0: success; 1: a simulation stopped early (its outputs are written); 2: bad input or an
+    output that cannot be written (one line on stderr, nothing written); 130: stopped by
+    SIGINT or SIGTERM (what was computed is written, marked interrupted).
+    """
     arguments = make_parser().parse_args(argv)
+    control = RunControl(progress_after=PROGRESS_AFTER)
     try:
-        return arguments.run(arguments)
-    except (ScenarioError, UsageError) as error:
-        print(f"roverarm-drake: error: {error}", file=sys.stderr)
+        with stop_on_signals(control):
+            return arguments.run(arguments, control)
+    except (ScenarioError, UsageError, OutputError) as error:
+        print(f"roverarm-drake: error: {one_line(error, 400)}", file=sys.stderr)
         return 2
+    except OSError as error:
+        where = f" {str(error.filename)!r}" if error.filename is not None else ""
+        print(f"roverarm-drake: error: cannot write{where}: {error.strerror or error}", file=sys.stderr)
+        return 2
+    except Interrupted:
+        print(f"roverarm-drake: {control.stop_reason}; nothing written", file=sys.stderr)
+        return INTERRUPTED_EXIT_STATUS
 
 
 if __name__ == "__main__":
