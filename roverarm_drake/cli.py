@@ -12,7 +12,7 @@ import json
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from roverarm_drake.bench import BenchSettings, run_benchmark
@@ -51,11 +51,11 @@ def _warn(message: str) -> None:
     print(f"roverarm-drake: {message}", file=sys.stderr, flush=True)
 
 
-def _load(name_or_path: str) -> tuple[Scenario, str]:
-    """The scenario and its name; says so when a built-in name hides a file or folder here."""
+def _load(name_or_path: str, say: Callable[[str], object] = print) -> tuple[Scenario, str]:
+    """The scenario and its name; ``say`` tells when a built-in name hides a file or folder here."""
     path = resolve_scenario_path(name_or_path)
     if not looks_like_a_path(name_or_path) and os.path.lexists(name_or_path):
-        _warn(f"using the built-in scenario {name_or_path!r}; write ./{name_or_path} for the one in this folder")
+        say(f"scenario: the built-in {name_or_path!r} (./{name_or_path} names the one in this folder)")
     try:
         scenario = load_scenario(path)
     except ScenarioError:
@@ -87,7 +87,7 @@ def _write_file(path: Path, text: str, option: str) -> None:
     try:
         write_text_atomically(path, text)
     except OSError as error:
-        raise OutputError(f"{option}: cannot write {str(error.filename or path)!r}: {error.strerror}") from None
+        raise OutputError(f"{option}: cannot write {shown(str(error.filename or path))}: {error.strerror}") from None
 
 
 def _print_summary(summary: dict, folder: Path) -> None:
@@ -256,7 +256,7 @@ def _command_model(arguments: argparse.Namespace, control: RunControl) -> int:
     # Local import: only this command prints the model.
     from roverarm_drake.multibody.model import ground_sdf, rover_arm_sdf
 
-    scenario, _ = _load(arguments.scenario)
+    scenario, _ = _load(arguments.scenario, print if arguments.out is not None else _warn)
     check_multibody_scenario(scenario)
     path = _check_output_file(arguments.out, "--out") if arguments.out is not None else None
     text = rover_arm_sdf(scenario.geometry, scenario.multibody)
@@ -368,7 +368,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"roverarm-drake: error: {one_line(error, 400)}", file=sys.stderr)
         return 2
     except OSError as error:
-        where = f" {str(error.filename)!r}" if error.filename is not None else ""
+        where = f" {shown(str(error.filename))}" if error.filename is not None else ""
         print(f"roverarm-drake: error: cannot write{where}: {error.strerror or error}", file=sys.stderr)
         return 2
     except Interrupted:

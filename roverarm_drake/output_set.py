@@ -21,6 +21,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO
 
+from roverarm_drake.safe_yaml import shown
+
 #: The manifest of a committed set, written last.
 MANIFEST_NAME = "run.json"
 #: Prefix of the staging folders inside an output folder.
@@ -33,7 +35,7 @@ class OutputError(Exception):
 
 def _describe(error: OSError, path: Path | str) -> str:
     where = error.filename if error.filename is not None else path
-    return f"cannot write {str(where)!r}: {error.strerror or error}"
+    return f"cannot write {shown(str(where))}: {error.strerror or error}"
 
 
 def replace_atomically(path: Path, write: Callable[[IO], object], binary: bool = False) -> None:
@@ -112,21 +114,31 @@ class OutputSet:
         self.committed = False
         try:
             if self.folder.is_symlink() and not self.folder.exists():
-                raise OutputError(f"{option}: {str(folder)!r} is a broken symlink")
+                raise OutputError(f"{option}: {shown(str(folder))} is a broken symlink")
             if self.folder.exists() and not self.folder.is_dir():
-                raise OutputError(f"{option}: {str(folder)!r} exists and is not a folder")
+                raise OutputError(f"{option}: {shown(str(folder))} exists and is not a folder")
             self.created = not self.folder.exists()
             self.folder.mkdir(parents=True, exist_ok=True)
             _remove_orphan_staging(self.folder)
-            self.staging = Path(tempfile.mkdtemp(dir=self.folder, prefix=f"{STAGING_PREFIX}{os.getpid()}-"))
         except OSError as error:
             raise OutputError(f"{option}: {_describe(error, folder)}") from None
+        try:
+            self.staging = Path(tempfile.mkdtemp(dir=self.folder, prefix=f"{STAGING_PREFIX}{os.getpid()}-"))
+        except OSError as error:
+            self.staging = self.folder / STAGING_PREFIX  # nothing to remove
+            self.discard()
+            raise OutputError(f"{option}: cannot write into {shown(str(folder))}: {error.strerror}") from None
 
     def __enter__(self) -> OutputSet:
         return self
 
-    def __exit__(self, *exc_info: object) -> None:
+    def __exit__(self, kind: type | None, error: BaseException | None, trace: object) -> None:
         self.discard()
+        if isinstance(error, OSError):
+            # A write into the staging folder failed (a full disk ...): name the file as the set names it.
+            name = str(error.filename) if error.filename is not None else str(self.folder)
+            name = name.replace(str(self.staging), str(self.folder), 1)
+            raise OutputError(f"{self.option}: cannot write {shown(name)}: {error.strerror or error}") from None
 
     def path(self, relative: str | Path) -> Path:
         """Where to write the set's file ``relative`` (its folders are created)."""
@@ -157,10 +169,10 @@ class OutputSet:
         for part in relative.parts[:-1]:
             current = current / part
             if not current.is_symlink() and current.exists() and not current.is_dir():
-                raise OutputError(f"{self.option}: cannot write into {str(current)!r}: a file is in the way")
+                raise OutputError(f"{self.option}: cannot write into {shown(str(current))}: a file is in the way")
         target = self.folder / relative
         if target.is_dir() and not target.is_symlink():
-            raise OutputError(f"{self.option}: cannot write {str(target)!r}: a folder is in the way")
+            raise OutputError(f"{self.option}: cannot write {shown(str(target))}: a folder is in the way")
 
     def _make_folders(self, relative: Path) -> None:
         """Real folders up to ``folder / relative``: a symlink in their place is replaced, never followed."""
