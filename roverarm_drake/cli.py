@@ -331,6 +331,13 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--html", metavar="FILE", help="record the run in Meshcat into a self-contained HTML animation (multibody)"
     )
+    sim.add_argument(
+        "--progress-after",
+        type=float,
+        default=PROGRESS_AFTER,
+        metavar="S",
+        help=f"report progress on stderr once the run takes this many wall-clock seconds (default {PROGRESS_AFTER:g})",
+    )
     sim.set_defaults(run=_command_simulate)
     compare = commands.add_parser("compare", help="run both plants and plot them over each other")
     compare.add_argument("scenario", help="a scenario YAML file, or a built-in name")
@@ -360,7 +367,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     SIGINT or SIGTERM (what was computed is written, marked interrupted).
     """
     arguments = make_parser().parse_args(argv)
-    control = RunControl(progress_after=PROGRESS_AFTER)
+    progress_after = getattr(arguments, "progress_after", PROGRESS_AFTER)
+    if not (math.isfinite(progress_after) and progress_after >= 0):
+        print(
+            f"roverarm-drake: error: --progress-after: must be a finite number >= 0 s, got {progress_after}",
+            file=sys.stderr,
+        )
+        return 2
+    control = RunControl(progress_after=progress_after)
     try:
         with stop_on_signals(control):
             return arguments.run(arguments, control)

@@ -179,7 +179,8 @@ def check_yaml_text(text: str) -> None:
     except YamlInputError:
         raise
     except yaml.YAMLError as error:
-        raise YamlInputError(f"scenario: invalid YAML: {one_line(error)}") from None
+        detail = one_line(str(error).replace(' in "<unicode string>",', ""))
+        raise YamlInputError(f"scenario: invalid YAML: {detail}") from None
     except RecursionError:
         raise YamlInputError(f"scenario: nested more than {MAX_DEPTH} levels deep") from None
     finally:

@@ -322,7 +322,8 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     """A scenario file path, from a built-in name or a path.
 
     A built-in name (``paper``) wins over a file or folder of that name in the current
-    folder unless the argument looks like a path (``./paper``, ``paper.yaml``).
+    folder unless the argument is a :class:`~pathlib.Path` or looks like one (``./paper``,
+    ``paper.yaml``).
 
     Raises:
         ScenarioError: empty, neither a built-in name nor an existing file.
@@ -330,14 +331,15 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     text = str(name_or_path)
     if not text:
         raise ScenarioError(f"scenario: empty name (allowed names: {', '.join(builtin_scenario_names())}, or a file)")
-    if not looks_like_a_path(text) and text in builtin_scenario_names():
+    is_path = isinstance(name_or_path, Path) or looks_like_a_path(text)
+    if not is_path and text in builtin_scenario_names():
         return Path(str(resources.files("roverarm_drake") / "scenarios" / f"{text}.yaml"))
     path = Path(text)
     try:
         exists = os.path.lexists(path)
     except (OSError, ValueError) as error:
         raise ScenarioError(f"scenario: cannot read {shown(text)}: {getattr(error, 'strerror', error)}") from None
-    if exists or looks_like_a_path(text):
+    if exists or is_path:
         return path
     raise ScenarioError(
         f"scenario: {shown(text)} is neither a file nor a built-in name "
