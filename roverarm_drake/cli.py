@@ -1,8 +1,13 @@
 """The ``roverarm-drake`` command line: ``simulate``, ``compare``, ``model``, ``diagrams`` and ``bench``.
 
 Exit status: 0 on success, 1 when a simulation stopped early (its outputs are
-still written, the reason is in ``summary.json``), 2 on bad input (one line
-on stderr naming the field; nothing is written).
+still written, the reason is in ``summary.json``), 2 on bad input or an output
+that cannot be written (one line on stderr naming the field, argument or path;
+nothing is written), 130 after SIGINT or SIGTERM (the run stops at its next step,
+what was computed is written and marked ``interrupted`` in ``summary.json``).
+
+The files of a command are written as one set (:mod:`roverarm_drake.output_set`):
+staged inside ``--out``, moved in together, ``run.json`` listing them written last.
 """
 
 from __future__ import annotations
@@ -186,6 +191,14 @@ def _write_outputs(result: SimulationResult, output: OutputSet, folder: str, fig
     return summary
 
 
+def _relative_inside(path: Path, folder: Path) -> Path | None:
+    """``path`` relative to ``folder`` when it lies inside it, else None."""
+    try:
+        return path.resolve().relative_to(folder.resolve())
+    except (ValueError, OSError):
+        return None
+
+
 def _interrupted(control: RunControl, folder: Path) -> int:
     _warn(f"{control.stop_reason}: wrote what was computed so far to {folder} (marked interrupted)")
     return INTERRUPTED_EXIT_STATUS
@@ -204,9 +217,12 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
             return _interrupted(control, output.folder)
         result, page = _run_plant(scenario, name, arguments.plant, arguments.duration, control, html)
         summary = _write_outputs(result, output, "", not arguments.no_figures)
+        inside = _relative_inside(html, output.folder) if html is not None else None
+        if page is not None and inside is not None:
+            write_text_atomically(output.path(inside), page)  # part of the set
         info = {"command": "simulate", "scenario": name, "plant": arguments.plant, "interrupted": result.interrupted}
         output.commit(info)
-        if page is not None:
+        if page is not None and inside is None:
             _write_file(html, page, "--html")
     if control.stop_requested:
         return _interrupted(control, output.folder)

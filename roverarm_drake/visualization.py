@@ -12,6 +12,8 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.trajectories import Trajectory
 
+from roverarm_drake.output_set import write_text_atomically
+
 #: Meshcat path of the desired end-effector line.
 DESIRED_PATH = "desired_end_effector_path"
 
@@ -53,6 +55,5 @@ def add_meshcat_visualizer(
 def write_static_html(meshcat: Meshcat, path: Path) -> Path:
     """Write Meshcat's self-contained HTML (scene and recorded animation; no internet needed)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(meshcat.StaticHtml())
+    write_text_atomically(path, meshcat.StaticHtml())
     return path
