@@ -1,9 +1,12 @@
 """Scenario files: typed YAML (SI units) loaded strictly with ``yaml_load_typed``.
 
-See the README's "Scenario format" for every key. Unknown keys are errors,
-required keys must be present, and :func:`validate_scenario` checks sizes,
-signs and finiteness, raising :class:`ScenarioError` with a one-line message
-that names the field.
+See the README's "Scenario format" for every key. The text is first read
+within bounds (:mod:`roverarm_drake.safe_yaml`: size, UTF-8, aliases, depth,
+duplicate keys). Unknown keys are errors, required keys must be present, and
+:func:`validate_scenario` checks sizes, signs, magnitudes and finiteness and
+:func:`check_run_cost` the predicted cost of the run, raising
+:class:`ScenarioError` with a one-line message that names the field (see
+``docs/input_and_outputs.md``).
 """
 
 import dataclasses
