@@ -73,10 +73,9 @@ class RunControl:
         wall = now - self._start
         done = sim_time - self._start_time
         rate = done / wall if wall > 0 else 0.0
-        remaining = (self._end_time - sim_time) / rate if rate > 0 else float("inf")
+        to_go = f"about {(self._end_time - sim_time) / rate:.0f} s to go" if rate > 0 else "time to go not known yet"
         print(
-            f"roverarm-drake: t = {sim_time:.3f} of {self._end_time:g} s simulated, "
-            f"{rate:.3g}x real time, about {remaining:.0f} s to go",
+            f"roverarm-drake: t = {sim_time:.3f} of {self._end_time:g} s simulated, {rate:.3g}x real time, {to_go}",
             file=self.stream or sys.stderr,
             flush=True,
         )
