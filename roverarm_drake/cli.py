@@ -145,9 +145,13 @@ def _run_plant(
 ) -> tuple[SimulationResult, str | None]:
     """Simulate on one plant; with ``html``, record the run in Meshcat and return the HTML too."""
     if html is None:
-        result = simulate(
-            scenario, name=name, plant=plant, duration=duration, make_diagram=PLANTS[plant], control=control
-        )
+        try:
+            result = simulate(
+                scenario, name=name, plant=plant, duration=duration, make_diagram=PLANTS[plant], control=control
+            )
+        except (RuntimeError, ValueError, ArithmeticError) as error:
+            # Last resort: a run that fails returns its reason; raising means the diagram could not be built.
+            raise ScenarioError(f"scenario: cannot be simulated: {one_line(error, 200)}") from None
         return result, None
     # Local imports: Meshcat is only started for --html.
     from pydrake.geometry import StartMeshcat

@@ -25,6 +25,8 @@ MAX_ALIASES = 100
 MAX_NODES = 100_000
 #: Deepest nesting of mappings and sequences.
 MAX_DEPTH = 64
+STRING_TAG = "tag:yaml.org,2002:str"
+MERGE_TAG = "tag:yaml.org,2002:merge"
 #: Longest echo of a value in a message (characters).
 MAX_SHOWN = 80
 
@@ -148,6 +150,11 @@ def _check_graph(root: yaml.Node) -> None:
             for key_node, value_node in node.value:
                 name = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
                 where = f"{path}.{name}" if path and name is not None else (name or path or "scenario")
+                if key_node.tag not in (STRING_TAG, MERGE_TAG):
+                    raise YamlInputError(
+                        f"{one_line(where, MAX_SHOWN)}: keys must be names, got {_key_text(key_node)} "
+                        f"(line {key_node.start_mark.line + 1})"
+                    )
                 if name is not None and name != "<<":
                     if name in seen:
                         raise YamlInputError(

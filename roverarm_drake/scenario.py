@@ -42,10 +42,15 @@ MAX_LENGTH = 1e6
 MIN_LENGTH = 1e-6
 #: Largest magnitude of other numbers (weights, gains, times): squares stay finite and exact enough.
 MAX_MAGNITUDE = 1e12
+#: Shortest duration, log period and gap between phase starts (s): time breaks closer than this are
+#: no longer distinct in a trajectory's double-precision times over a long run.
+MIN_TIME = 1e-6
 #: Most samples a run may log (duration / log_period).
 MAX_LOG_SAMPLES = 10**7
 #: Most steps a run may take at its largest step (duration / max_step_size, or / time_step, / sample_period).
 MAX_STEPS = 10**8
+#: Longest wall-clock time (s) a ``simulator_config.target_realtime_rate`` may pace a run to (a day).
+MAX_PACED_WALL_TIME = 86400.0
 #: Smallest integrator accuracy: below it the error control asks for more than double precision gives.
 MIN_ACCURACY = 1e-12
 #: Largest ``K h`` of a fixed-step explicit integrator: the error e' = -K e of a task row decays only
@@ -287,6 +292,9 @@ def _check_keys(raw: object, schema: type, path: str) -> None:
         if annotation is SimulatorConfig:
             _check_keys(value, SimulatorConfig, name)
             continue
+        optional = type(None) in typing.get_args(annotation)
+        if value is None and not optional and (_is_task_list(annotation) or _nested_schema(annotation)[0]):
+            raise ScenarioError(f"{name}: must not be empty (null); give its keys or entries")
         if _is_task_list(annotation):
             if value is None:
                 continue
@@ -439,6 +447,13 @@ def _positive(value: float, name: str, limit: float = MAX_MAGNITUDE) -> None:
         raise ScenarioError(f"{name}: must be a finite number > 0 and <= {limit:g}, got {shown(value)}")
 
 
+def _time(value: float, name: str) -> None:
+    """A duration (s): finite, at least :data:`MIN_TIME`, at most :data:`MAX_MAGNITUDE`."""
+    _positive(value, name)
+    if value < MIN_TIME:
+        raise ScenarioError(f"{name}: must be at least {MIN_TIME:g} s, got {value:g}")
+
+
 def _validate_stage(
     prefix: str,
     geometry: RoverArmGeometry,
@@ -457,7 +472,7 @@ def _validate_stage(
         except ValueError as error:
             message = str(error).removeprefix("extra_tasks: ")
             raise ScenarioError(f"{prefix}extra_tasks[{k}]: {message}") from None
-    _positive(motion.duration, f"{prefix}motion.duration")
+    _time(motion.duration, f"{prefix}motion.duration")
     _vector(motion.end_effector_target, f"{prefix}motion.end_effector_target", 2, limit=MAX_LENGTH)
     _vector(motion.extra_task_target, f"{prefix}motion.extra_task_target", r, why=per_task, limit=MAX_LENGTH)
     if motion.time_scaling not in TIME_SCALINGS:
@@ -495,9 +510,10 @@ def _validate_phases(scenario: Scenario) -> None:
     for k, phase in enumerate(scenario.phases):
         prefix = f"phases[{k}]."
         _positive(phase.start_time, f"{prefix}start_time")
-        if phase.start_time <= previous_start:
+        if phase.start_time < previous_start + MIN_TIME:
             raise ScenarioError(
-                f"{prefix}start_time: phases must start in time order, after {previous_start} s; got {phase.start_time}"
+                f"{prefix}start_time: phases must start in order, {MIN_TIME:g} s or more after {previous_start} s; "
+                f"got {phase.start_time}"
             )
         if phase.start_time >= scenario.simulation_duration:
             raise ScenarioError(
@@ -600,8 +616,18 @@ def validate_scenario(scenario: Scenario) -> None:
         )
     _positive(config.max_step_size, "simulator_config.max_step_size")
     _positive(config.accuracy, "simulator_config.accuracy")
-    _positive(scenario.simulation_duration, "simulation_duration")
-    _positive(scenario.log_period, "log_period")
+    if config.start_time != 0:
+        raise ScenarioError(
+            "simulator_config.start_time: must be 0 (motions and phases are timed from t = 0), "
+            f"got {config.start_time:g}"
+        )
+    if not (math.isfinite(config.target_realtime_rate) and config.target_realtime_rate >= 0):
+        raise ScenarioError(
+            "simulator_config.target_realtime_rate: must be 0 (as fast as possible) or a finite number > 0, "
+            f"got {config.target_realtime_rate:g}"
+        )
+    _time(scenario.simulation_duration, "simulation_duration")
+    _time(scenario.log_period, "log_period")
     if scenario.log_period > scenario.simulation_duration:
         raise ScenarioError(
             f"log_period: must not exceed simulation_duration ({scenario.simulation_duration} s), "
@@ -623,7 +649,11 @@ def validate_scenario(scenario: Scenario) -> None:
     if not np.any(control.velocity) and scenario.controller.singularity_robust is None:
         law = ConfigurationControlLaw(geometry, scenario.tasks)
         jacobian = law.jacobian(np.asarray(scenario.initial_configuration, float))
-        if hadamard_ratio(jacobian) < law.singular_tolerance:
+        try:
+            ratio = hadamard_ratio(jacobian)
+        except ZeroDivisionError:  # a row of zeros
+            ratio = 0.0
+        if ratio < law.singular_tolerance:
             determinant = RateSolution(np.zeros(n + 3), jacobian).jacobian_determinant
             raise ScenarioError(
                 f"initial_configuration: J is singular at the start (det J = {determinant:.3g}) and W_v = 0; "
@@ -681,6 +711,11 @@ def check_run_cost(
             f"more than {MAX_LOG_SAMPLES:.0e}; raise log_period or shorten the run"
         )
     config = scenario.simulator_config
+    if config.target_realtime_rate > 0 and end / config.target_realtime_rate > MAX_PACED_WALL_TIME:
+        raise ScenarioError(
+            f"simulator_config.target_realtime_rate: {config.target_realtime_rate:g} paces {duration_name} {end:g} s "
+            f"to {end / config.target_realtime_rate:.3g} s of wall-clock time, more than {MAX_PACED_WALL_TIME:g} s"
+        )
     if config.accuracy < MIN_ACCURACY:
         raise ScenarioError(
             f"simulator_config.accuracy: must be at least {MIN_ACCURACY:g} (double precision), got {config.accuracy:g}"

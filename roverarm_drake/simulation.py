@@ -188,7 +188,7 @@ def simulate(
             if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
                 break
             tasks_at[checkpoint] = task_port.Eval(controller_context).copy()
-    except (RuntimeError, FloatingPointError, np.linalg.LinAlgError) as error:
+    except (RuntimeError, ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
         # A step that made the state non-finite fails in the first evaluation after it: name the cause.
         where = _first_non_finite_state(built.diagram, root)
         cause = f"the state is no longer finite: {where}; then " if where else ""

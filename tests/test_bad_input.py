@@ -10,6 +10,7 @@ own (a size limit on writes) run the CLI as a subprocess.
 from __future__ import annotations
 
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -97,7 +98,23 @@ BAD_FILES = [
         ("link_lengths: [0.10, 0.10]", "link_lengths: [" + ", ".join(["0.1"] * 120_000) + "]"),
         "link_lengths",
     ),
+    ("key_not_a_name", ("log_period: 0.01", "log_period: 0.01\n1: 2"), "keys must be names"),
     # Schema: kinds and keys, with the field's path.
+    (
+        "motion_null",
+        lambda text: re.sub(r"^motion:.*\n(  .*\n)+", "motion: null\n", text, flags=re.MULTILINE),
+        "motion: must not be empty",
+    ),
+    (
+        "extra_tasks_null",
+        ("extra_tasks: [!RoverHeading {}, !ElbowAngle {joint: 2}]", "extra_tasks: null"),
+        "extra_tasks",
+    ),
+    (
+        "phase_motion_null",
+        ("log_period: 0.01", "log_period: 0.01\nphases: [{start_time: 1.0, motion: null}]"),
+        "phases[0].motion",
+    ),
     ("simulator_config_list", (SIMULATOR, "simulator_config: [1, 2]"), "simulator_config: expected a mapping"),
     ("max_step_size_word", ("max_step_size: 0.01", "max_step_size: fast"), "simulator_config.max_step_size"),
     ("simulator_config_typo", ("accuracy: 1.0e-6", "acuracy: 1.0e-6"), "simulator_config.acuracy: unknown key"),
@@ -118,7 +135,22 @@ BAD_FILES = [
         ),
         "extra_tasks[0]",
     ),
+    ("motion_duration_1e-300", ("  duration: 1.0", "  duration: 1.0e-300"), "motion.duration"),
+    ("start_time", ("accuracy: 1.0e-6", "accuracy: 1.0e-6\n  start_time: 1.0e300"), "simulator_config.start_time"),
+    (
+        "zero_jacobian_row",
+        (
+            "[!RoverHeading {}, !ElbowAngle {joint: 2}]",
+            "[!JointLimitDistance {joint: 1, lower: -1e308, upper: 1e308}, !ElbowAngle {joint: 2}]",
+        ),
+        "initial_configuration",
+    ),
     # Runs whose cost is absurd.
+    (
+        "realtime_rate_1e-300",
+        ("accuracy: 1.0e-6", "accuracy: 1.0e-6\n  target_realtime_rate: 1.0e-300"),
+        "simulator_config.target_realtime_rate",
+    ),
     ("accuracy_1e-300", ("accuracy: 1.0e-6", "accuracy: 1.0e-300"), "simulator_config.accuracy"),
     ("stiff_gain", ("feedback_gains: [0.0, 0.1, 0.1,", "feedback_gains: [0.0, 1.0e6, 1.0e6,"), "feedback_gains"),
     (
@@ -140,6 +172,8 @@ def _bad_text(paper_text: str, case_id: str, edit) -> str | bytes:
     if case_id == "euler_diverges":
         text = paper_text.replace(*edit).replace("use_error_control: true", "use_error_control: false")
         return text.replace("feedback_gains: [0.0, 0.1, 0.1,", "feedback_gains: [0.0, 1000.0, 1000.0,")
+    if callable(edit):
+        return edit(paper_text)
     if isinstance(edit, tuple):
         old, new = edit
         assert old in paper_text, old
