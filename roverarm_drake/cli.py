@@ -203,8 +203,11 @@ def _relative_inside(path: Path, folder: Path) -> Path | None:
         return None
 
 
-def _interrupted(control: RunControl, folder: Path) -> int:
-    _warn(f"{control.stop_reason}: wrote what was computed so far to {folder} (marked interrupted)")
+def _interrupted(control: RunControl, folder: Path | None) -> int:
+    if folder is None:
+        _warn(f"{control.stop_reason} before the run started; nothing written")
+    else:
+        _warn(f"{control.stop_reason}: wrote what was computed so far to {folder} (marked interrupted)")
     return INTERRUPTED_EXIT_STATUS
 
 
@@ -218,7 +221,7 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
         check_multibody_scenario(scenario)
     with OutputSet(arguments.out) as output:
         if control.stop_requested:
-            return _interrupted(control, output.folder)
+            return _interrupted(control, None)
         result, page = _run_plant(scenario, name, arguments.plant, arguments.duration, control, html)
         summary = _write_outputs(result, output, "", not arguments.no_figures)
         inside = _relative_inside(html, output.folder) if html is not None else None
@@ -316,7 +319,7 @@ def _command_bench(arguments: argparse.Namespace, control: RunControl) -> int:
         try:
             with stop_on_signals(control, raise_at_once=True):
                 if control.stop_requested:
-                    raise Interrupted(control.stop_reason)
+                    return _interrupted(control, None)
                 data = run_benchmark(settings, progress=_warn_progress, collected=measured)
         except Interrupted:
             measured.update(interrupted=True, interrupted_reason=control.stop_reason)
