@@ -9,6 +9,7 @@ handlers for the time of a ``with`` block and puts the previous ones back.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -90,13 +91,18 @@ def stop_on_signals(control: RunControl, raise_at_once: bool = False) -> Iterato
         raise_at_once: also raise :class:`Interrupted` from the handler, to stop plain Python
             loops (a benchmark) rather than wait for a simulation's monitor.
 
-    Outside the main thread (where Python cannot install handlers) the block runs unchanged.
+    Outside the main thread (where Python cannot install handlers) the block runs unchanged;
+    in a process forked inside the block (a worker of a parallel sweep) the handlers do nothing.
     """
     if threading.current_thread() is not threading.main_thread():
         yield control
         return
 
+    owner = os.getpid()
+
     def handler(number: int, frame: object) -> None:
+        if os.getpid() != owner:  # a forked worker (a parallel sweep): its parent decides
+            return
         first = not control.stop_requested
         control.request_stop(f"interrupted by {signal.Signals(number).name}")
         if raise_at_once and first:
