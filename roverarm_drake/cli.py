@@ -78,6 +78,8 @@ def _check_output_file(path: str, option: str) -> Path:
     try:
         if file.is_dir():
             raise UsageError(f"{option}: {shown(path)} is a folder, expected a file name")
+        if file.exists() and not file.is_file():
+            raise UsageError(f"{option}: {shown(path)} is not a regular file (a device, FIFO or socket)")
         for parent in file.parents:
             if parent.exists():
                 if not parent.is_dir():

@@ -231,6 +231,8 @@ def _too_long(tmp_path: Path) -> str:
         (["model", "paper", "--out", "{file}/model.sdf"], "--out"),
         (["model", "paper", "--out", "{out}"], "is a folder"),
         (["model", "paper", "--out", "{long}/model.sdf"], "File name too long"),
+        (["model", "paper", "--out", "/dev/full"], "--out: '/dev/full' is not a regular file"),
+        (["simulate", "paper", "--out", "/dev/null"], "--out: '/dev/null' exists and is not a folder"),
     ],
 )
 def test_a_bad_argument_is_refused_in_one_line_and_loses_nothing(tmp_path, capsys, args, field):
