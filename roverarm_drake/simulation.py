@@ -18,7 +18,7 @@ from pydrake.systems.framework import Context, Diagram, EventStatus, System
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.run_control import RunControl
-from roverarm_drake.scenario import Scenario
+from roverarm_drake.scenario import MAX_STEPS, Scenario
 from roverarm_drake.tasks import ExtraTask
 
 
@@ -172,6 +172,13 @@ def simulate(
     end_time = scenario.simulation_duration if duration is None else duration
     stop = {"reason": None, "interrupted": False}
     simulator.set_monitor(_monitor(built.diagram, control, stop))
+    # Error control may shrink the steps without end (a stiff or near-singular loop): below a step
+    # a thousand times shorter than one that spends the whole step budget on this run, it throws instead.
+    integrator = simulator.get_mutable_integrator()
+    minimum_step = end_time / MAX_STEPS / 1000
+    if not integrator.get_fixed_step_mode():  # true also for integrators without error estimation
+        integrator.set_requested_minimum_step_size(min(minimum_step, scenario.simulator_config.max_step_size))
+        integrator.set_throw_on_minimum_step_size_violation(True)
 
     # Stop at the end of the first motion and at each phase's end to read the task there.
     phase_ends = [phase.start_time for phase in scenario.phases] + [end_time]
@@ -192,7 +199,13 @@ def simulate(
         # A step that made the state non-finite fails in the first evaluation after it: name the cause.
         where = _first_non_finite_state(built.diagram, root)
         cause = f"the state is no longer finite: {where}; then " if where else ""
-        failure_reason = f"stopped at t = {root.get_time():.4f} s: {cause}{_one_line(error)}"
+        message = _one_line(error)
+        if "smaller than minimum allowed" in message:
+            message = (
+                f"error control asked for steps below {minimum_step:.3g} s (the run in 1000 x {MAX_STEPS:.0e} steps): "
+                "the loop is too stiff, or too close to a singularity"
+            )
+        failure_reason = f"stopped at t = {root.get_time():.4g} s: {cause}{message}"
     finally:
         wall_time = time.perf_counter() - start
     failure_reason = failure_reason or stop["reason"]
@@ -204,7 +217,6 @@ def simulate(
         final_task = task_port.Eval(controller_context).copy()
     except RuntimeError:
         final_task = signals["task"][-1] if count else np.full(task_port.size(), np.nan)
-    integrator = simulator.get_integrator()
     return SimulationResult(
         scenario_name=name,
         plant=plant,

@@ -123,3 +123,18 @@ def test_progress_reports_simulated_time_and_real_time_factor():
     quiet = io.StringIO()
     simulate(load_scenario("paper"), name="paper", duration=0.2, control=RunControl(progress_after=None, stream=quiet))
     assert quiet.getvalue() == ""
+
+
+def test_error_control_that_shrinks_the_steps_without_end_stops_the_run(paper_yaml):
+    """A joint-limit task with a 2e6 rad range has a Jacobian row of about 1e-12 at the start: with
+    W_v = 0 the rates are huge and error control would take steps of 1e-13 s for ever."""
+    from roverarm_drake.scenario import parse_scenario
+
+    text = paper_yaml.replace(
+        "[!RoverHeading {}, !ElbowAngle {joint: 2}]",
+        "[!JointLimitDistance {joint: 1, lower: -1.0e6, upper: 1.0e6}, !ElbowAngle {joint: 2}]",
+    )
+    result = simulate(parse_scenario(text), name="stiff")
+    assert not result.success and not result.interrupted
+    assert "error control asked for steps below 3e-11 s" in result.failure_reason  # 3 s / 1e8 / 1000
+    assert result.final_time < 1e-6
