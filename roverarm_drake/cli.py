@@ -3,16 +3,23 @@
 Exit status: 0 when every run is a success (completed, targets reached and, on
 the multibody plant, slip within ``multibody.max_slip_ratio``); 1 when a run is
 not (its outputs are still written, the reason is in ``summary.json`` and on
-stdout); 2 on bad input (one line on stderr naming the field; nothing is written).
+stdout); 2 on bad input or an output that cannot be written (one line on stderr
+naming the field, argument or path; nothing is written); 130 after SIGINT or
+SIGTERM (the run stops at its next step, what was computed is written and marked
+``interrupted`` in ``summary.json``).
+
+The files of a command are written as one set (:mod:`roverarm_drake.output_set`):
+staged inside ``--out``, moved in together, ``run.json`` listing them written last.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -21,12 +28,17 @@ from roverarm_drake.bench import BenchSettings, run_benchmark
 from roverarm_drake.graphs import export_diagram_graph, graphviz_available
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
+from roverarm_drake.output_set import OutputError, OutputSet, write_text_atomically
 from roverarm_drake.results import summarize, write_diagnostics_csv, write_summary_json, write_trajectory_csv
+from roverarm_drake.run_control import INTERRUPTED_EXIT_STATUS, Interrupted, RunControl, stop_on_signals
+from roverarm_drake.safe_yaml import one_line, shown
 from roverarm_drake.scenario import (
     Scenario,
     ScenarioError,
     builtin_scenario_names,
+    check_run_cost,
     load_scenario,
+    looks_like_a_path,
     resolve_scenario_path,
 )
 from roverarm_drake.simulation import PLANTS, SimulationResult, simulate
@@ -36,22 +48,53 @@ class UsageError(Exception):
     """Bad input found by the CLI itself (not the scenario)."""
 
 
-def _output_folder(path: str, option: str = "--out") -> Path:
-    """The folder, created if missing and checked writable before anything runs."""
-    folder = Path(path)
-    if folder.exists() and not folder.is_dir():
-        raise UsageError(f"{option}: {path!r} exists and is not a folder")
+#: Wall-clock seconds after which a run prints its progress on stderr.
+PROGRESS_AFTER = 5.0
+
+
+def _warn(message: str) -> None:
+    print(f"roverarm-drake: {message}", file=sys.stderr, flush=True)
+
+
+def _load(name_or_path: str, say: Callable[[str], object] = print) -> tuple[Scenario, str]:
+    """The scenario and its name; ``say`` tells when a built-in name hides a file or folder here."""
+    path = resolve_scenario_path(name_or_path)
+    if not looks_like_a_path(name_or_path) and os.path.lexists(name_or_path):
+        say(f"scenario: the built-in {name_or_path!r} (./{name_or_path} names the one in this folder)")
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        scenario = load_scenario(path)
+    except ScenarioError:
+        raise
+    except Exception as error:  # last resort: every known bad input has its own message
+        raise ScenarioError(f"scenario: cannot be loaded: {type(error).__name__}: {one_line(error, 160)}") from None
+    return scenario, path.stem
+
+
+def _check_output_file(path: str, option: str) -> Path:
+    """An output file name: not empty, not a folder, its parent a folder or missing."""
+    if path == "":
+        raise UsageError(f"{option}: must not be empty (give a file name)")
+    file = Path(path)
+    try:
+        if file.is_dir():
+            raise UsageError(f"{option}: {shown(path)} is a folder, expected a file name")
+        if file.exists() and not file.is_file():
+            raise UsageError(f"{option}: {shown(path)} is not a regular file (a device, FIFO or socket)")
+        for parent in file.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise UsageError(f"{option}: {shown(str(parent))} is not a folder")
+                break
     except OSError as error:
-        raise UsageError(f"{option}: cannot create the folder {path!r}: {error.strerror}") from None
-    if not os.access(folder, os.W_OK):
-        raise UsageError(f"{option}: the folder {path!r} is not writable")
-    return folder
+        raise UsageError(f"{option}: cannot write {shown(path)}: {error.strerror}") from None
+    return file
 
 
-def _scenario_name(name_or_path: str) -> str:
-    return resolve_scenario_path(name_or_path).stem
+def _write_file(path: Path, text: str, option: str) -> None:
+    try:
+        write_text_atomically(path, text)
+    except OSError as error:
+        raise OutputError(f"{option}: cannot write {shown(str(error.filename or path))}: {error.strerror}") from None
 
 
 def _print_summary(summary: dict, folder: Path) -> None:
@@ -105,10 +148,6 @@ def _print_summary(summary: dict, folder: Path) -> None:
     print("\n".join(lines))
 
 
-def _one_line(text: object) -> str:
-    return " ".join(str(text).split())
-
-
 def _number(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.3g}"
 
@@ -123,19 +162,32 @@ def _note_unsampled_controller(scenario: Scenario) -> None:
         )
 
 
-def _check_duration(duration: float | None) -> None:
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
+def _check_duration(duration: float | None, scenario: Scenario) -> None:
+    if duration is None:
+        return
+    if not (math.isfinite(duration) and duration > 0):
         raise UsageError(f"--duration: must be a finite number > 0 s, got {duration}")
+    check_run_cost(scenario, duration, "--duration")
 
 
 def _run_plant(
-    scenario: Scenario, name: str, plant: str, duration: float | None, html: Path | None = None
-) -> SimulationResult:
-    """Simulate on one plant; with ``html``, record the run in Meshcat and write it as one HTML file."""
+    scenario: Scenario,
+    name: str,
+    plant: str,
+    duration: float | None,
+    control: RunControl,
+    html: Path | None = None,
+) -> tuple[SimulationResult, str | None]:
+    """Simulate on one plant; with ``html``, record the run in Meshcat and return the HTML too."""
     if html is None:
-        return simulate(scenario, name=name, plant=plant, duration=duration)
+        try:
+            result = simulate(scenario, name=name, plant=plant, duration=duration, control=control)
+        except (RuntimeError, ValueError, ArithmeticError) as error:
+            # Last resort: a run that fails returns its reason; raising means the diagram could not be built.
+            raise ScenarioError(f"scenario: cannot be simulated: {one_line(error, 200)}") from None
+        return result, None
     # Local import: Meshcat is only started for --html (without printing a URL that dies with the run).
-    from roverarm_drake.visualization import start_quiet_meshcat, write_static_html
+    from roverarm_drake.visualization import start_quiet_meshcat
 
     meshcat = start_quiet_meshcat()
     built = []
@@ -145,54 +197,79 @@ def _run_plant(
         built[-1].visualizer.StartRecording()
         return built[-1]
 
-    result = simulate(scenario, name=name, plant=plant, duration=duration, make_diagram=make_recorded_diagram)
+    result = simulate(
+        scenario, name=name, plant=plant, duration=duration, make_diagram=make_recorded_diagram, control=control
+    )
     visualizer = built[-1].visualizer
     visualizer.StopRecording()
     visualizer.PublishRecording()
-    write_static_html(meshcat, html)
-    return result
+    return result, meshcat.StaticHtml()
 
 
-def _write_outputs(result: SimulationResult, folder: Path, figures: bool) -> dict:
-    folder.mkdir(parents=True, exist_ok=True)
-    write_trajectory_csv(result, folder / "trajectory.csv")
-    write_diagnostics_csv(result, folder / "diagnostics.csv")
+def _write_outputs(result: SimulationResult, output: OutputSet, folder: str, figures: bool) -> dict:
+    """Stage a run's files in ``output`` under ``folder`` ("" for the top); returns the summary."""
+    stage = output.path(Path(folder) / "summary.json").parent
+    write_trajectory_csv(result, stage / "trajectory.csv")
+    write_diagnostics_csv(result, stage / "diagnostics.csv")
     summary = summarize(result)
-    write_summary_json(summary, folder / "summary.json")
+    summary["interrupted"] = result.interrupted
+    write_summary_json(summary, stage / "summary.json")
     if figures:
         # Local import: matplotlib is only needed when figures are drawn.
         from roverarm_drake.plotting import plot_figures
 
         try:
             with np.errstate(all="ignore"):
-                plot_figures(result, folder)
-        except (OverflowError, ValueError, FloatingPointError) as error:
-            print(f"  figures skipped: matplotlib cannot draw these values ({_one_line(error)[:80]})")
-    export_diagram_graph(result.diagram, folder / "diagram")
-    _print_summary(summary, folder)
+                plot_figures(result, stage)
+        except OSError:
+            raise
+        except Exception as error:  # a figure that cannot be drawn must not cost the data
+            _warn(f"figures skipped: {type(error).__name__}: {one_line(error, 160)}")
+    export_diagram_graph(result.diagram, stage / "diagram", on_error=_warn)
     return summary
 
 
-def _command_simulate(arguments: argparse.Namespace) -> int:
-    scenario = load_scenario(arguments.scenario)
-    name = _scenario_name(arguments.scenario)
-    _check_duration(arguments.duration)
+def _relative_inside(path: Path, folder: Path) -> Path | None:
+    """``path`` relative to ``folder`` when it lies inside it, else None."""
+    try:
+        return path.resolve().relative_to(folder.resolve())
+    except (ValueError, OSError):
+        return None
+
+
+def _interrupted(control: RunControl, folder: Path | None) -> int:
+    if folder is None:
+        _warn(f"{control.stop_reason} before the run started; nothing written")
+    else:
+        _warn(f"{control.stop_reason}: wrote what was computed so far to {folder} (marked interrupted)")
+    return INTERRUPTED_EXIT_STATUS
+
+
+def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int:
+    scenario, name = _load(arguments.scenario)
+    _check_duration(arguments.duration, scenario)
     plant = arguments.plant or scenario.plant  # the scenario's plant unless --plant says otherwise
-    html = Path(arguments.html) if arguments.html else None
-    if html is not None:
-        if plant != "multibody":
-            raise UsageError("--html: needs --plant multibody (the kinematic plant has no geometry to draw)")
-        if html.exists() and html.is_dir():
-            raise UsageError(f"--html: {arguments.html!r} is a folder, expected a file name")
+    html = _check_output_file(arguments.html, "--html") if arguments.html is not None else None
+    if html is not None and plant != "multibody":
+        raise UsageError("--html: needs the multibody plant (the kinematic plant has no geometry to draw)")
     if plant == "multibody":
         check_multibody_scenario(scenario)
-    folder = _output_folder(arguments.out)
-    if html is not None:
-        _output_folder(str(html.parent), "--html")
-    if plant == "multibody":
         _note_unsampled_controller(scenario)
-    result = _run_plant(scenario, name, plant, arguments.duration, html)
-    _write_outputs(result, folder, not arguments.no_figures)
+    with OutputSet(arguments.out) as output:
+        if control.stop_requested:
+            return _interrupted(control, None)
+        result, page = _run_plant(scenario, name, plant, arguments.duration, control, html)
+        summary = _write_outputs(result, output, "", not arguments.no_figures)
+        inside = _relative_inside(html, output.folder) if html is not None else None
+        if page is not None and inside is not None:
+            write_text_atomically(output.path(inside), page)  # part of the set
+        info = {"command": "simulate", "scenario": name, "plant": plant, "interrupted": result.interrupted}
+        output.commit(info)
+        if page is not None and inside is None:
+            _write_file(html, page, "--html")
+    if control.stop_requested:
+        return _interrupted(control, output.folder)
+    _print_summary(summary, output.folder)
     if html is not None:
         print(f"  animation in {html}")
     if not result.success:
@@ -201,22 +278,33 @@ def _command_simulate(arguments: argparse.Namespace) -> int:
     return 0
 
 
-def _command_compare(arguments: argparse.Namespace) -> int:
+def _command_compare(arguments: argparse.Namespace, control: RunControl) -> int:
     # Local import: matplotlib is only needed here.
     from roverarm_drake.comparison import comparison_table, plot_comparison
 
-    scenario = load_scenario(arguments.scenario)
-    name = _scenario_name(arguments.scenario)
-    _check_duration(arguments.duration)
+    scenario, name = _load(arguments.scenario)
+    _check_duration(arguments.duration, scenario)
     check_multibody_scenario(scenario)
-    folder = _output_folder(arguments.out)
     _note_unsampled_controller(scenario)
-    results = {plant: _run_plant(scenario, name, plant, arguments.duration) for plant in PLANTS}
-    summaries = {plant: _write_outputs(result, folder / plant, False) for plant, result in results.items()}
-    figure = plot_comparison(results, folder / "comparison.png")
-    table = comparison_table(summaries)
-    (folder / "comparison.md").write_text(f"# {name}: kinematic and multibody plants\n\n{table}")
-    print(table + f"wrote {figure} and {folder / 'comparison.md'}")
+    with OutputSet(arguments.out) as output:
+        results = {}
+        for plant in PLANTS:
+            if control.stop_requested:
+                break
+            results[plant], _ = _run_plant(scenario, name, plant, arguments.duration, control)
+        summaries = {plant: _write_outputs(result, output, plant, False) for plant, result in results.items()}
+        if results:
+            plot_comparison(results, output.path("comparison.png"))
+            table = comparison_table(summaries) if len(results) == len(PLANTS) else ""
+            if table:
+                write_text_atomically(
+                    output.path("comparison.md"), f"# {name}: kinematic and multibody plants\n\n{table}"
+                )
+        output.commit({"command": "compare", "scenario": name, "interrupted": control.stop_requested})
+    folder = output.folder
+    if control.stop_requested:
+        return _interrupted(control, folder)
+    print(table + f"wrote {folder / 'comparison.png'} and {folder / 'comparison.md'}")
     failed = [f"{plant}: {result.failure_reason}" for plant, result in results.items() if not result.success]
     if failed:
         print(f"roverarm-drake: not a success: {'; '.join(failed)}", file=sys.stderr)
@@ -224,42 +312,41 @@ def _command_compare(arguments: argparse.Namespace) -> int:
     return 0
 
 
-def _command_model(arguments: argparse.Namespace) -> int:
+def _command_model(arguments: argparse.Namespace, control: RunControl) -> int:
     # Local import: only this command prints the model.
     from roverarm_drake.multibody.model import ground_sdf, rover_arm_sdf
 
-    scenario = load_scenario(arguments.scenario)
+    scenario, _ = _load(arguments.scenario, print if arguments.out is not None else _warn)
     check_multibody_scenario(scenario)
+    path = _check_output_file(arguments.out, "--out") if arguments.out is not None else None
     text = rover_arm_sdf(scenario.geometry, scenario.multibody)
     if arguments.ground:
         text = ground_sdf(scenario.multibody)
-    if arguments.out is None:
+    if path is None:
         sys.stdout.write(text)
         return 0
-    path = Path(arguments.out)
-    if path.is_dir():
-        raise UsageError(f"--out: {arguments.out!r} is a folder, expected a file name")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
+    _write_file(path, text, "--out")
     print(f"wrote {path}")
     return 0
 
 
-def _command_diagrams(arguments: argparse.Namespace) -> int:
-    folder = _output_folder(arguments.out)
+def _command_diagrams(arguments: argparse.Namespace, control: RunControl) -> int:
     scenario = load_scenario("paper")
-    for plant, make_diagram in PLANTS.items():
-        for path in export_diagram_graph(make_diagram(scenario).diagram, folder / f"{plant}_diagram"):
-            print(f"wrote {path}")
-    # Inside the multibody plant block: MultibodyPlant, SceneGraph, set-points and measurement.
-    for path in export_diagram_graph(make_multibody_plant(scenario).diagram, folder / "multibody_plant_block"):
+    with OutputSet(arguments.out) as output:
+        for plant, make_diagram in PLANTS.items():
+            export_diagram_graph(make_diagram(scenario).diagram, output.path(f"{plant}_diagram"), on_error=_warn)
+        # Inside the multibody plant block: MultibodyPlant, SceneGraph, set-points and measurement.
+        plant_block = make_multibody_plant(scenario).diagram
+        export_diagram_graph(plant_block, output.path("multibody_plant_block"), on_error=_warn)
+        written = output.commit({"command": "diagrams"})
+    for path in written[:-1]:
         print(f"wrote {path}")
     if not graphviz_available():
         print("Graphviz 'dot' is not installed: wrote .dot files only (apt-get install graphviz for .svg)")
     return 0
 
 
-def _command_bench(arguments: argparse.Namespace) -> int:
+def _command_bench(arguments: argparse.Namespace, control: RunControl) -> int:
     # Local import: the report draws with matplotlib.
     from roverarm_drake.bench_report import BLOCK_NAME, JSON_NAME, PLOT_NAME, write_markdown_page, write_report
     from roverarm_drake.doc_blocks import check_page_has_block
@@ -269,15 +356,31 @@ def _command_bench(arguments: argparse.Namespace) -> int:
             check_page_has_block(Path(arguments.markdown), BLOCK_NAME)
         except ValueError as error:
             raise UsageError(f"--markdown: {error}") from None
-    folder = _output_folder(arguments.out)
     settings = BenchSettings.quick_settings() if arguments.quick else BenchSettings()
-    data = run_benchmark(settings, progress=lambda message: print(message, file=sys.stderr, flush=True))
-    tables = write_report(data, folder)
+
+    with OutputSet(arguments.out) as output:
+        measured: dict = {}
+        try:
+            with stop_on_signals(control, raise_at_once=True):
+                if control.stop_requested:
+                    return _interrupted(control, None)
+                data = run_benchmark(settings, progress=_warn_progress, collected=measured)
+        except Interrupted:
+            measured.update(interrupted=True, interrupted_reason=control.stop_reason)
+            _write_file(output.path(JSON_NAME), json.dumps(measured, indent=2, allow_nan=False) + "\n", "--out")
+            output.commit({"command": "bench", "interrupted": True})
+            return _interrupted(control, output.folder)
+        tables = write_report(data, output.staging)
+        output.commit({"command": "bench", "interrupted": False})
     print(tables)
-    print(f"wrote {folder / JSON_NAME} and {folder / PLOT_NAME}")
+    print(f"wrote {output.folder / JSON_NAME} and {output.folder / PLOT_NAME}")
     if arguments.markdown is not None:
         print(f"wrote the tables into {write_markdown_page(tables, Path(arguments.markdown))}")
     return 0
+
+
+def _warn_progress(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -290,7 +393,7 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "scenario", help=f"a scenario YAML file, or a built-in name ({', '.join(builtin_scenario_names())})"
     )
-    sim.add_argument("--out", required=True, help="output folder (created if missing)")
+    sim.add_argument("--out", required=True, help="output folder (created if missing; run.json lists the set)")
     sim.add_argument(
         "--plant", choices=sorted(PLANTS), help="which plant to drive; default: the scenario's plant (kinematic)"
     )
@@ -298,6 +401,13 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     sim.add_argument(
         "--html", metavar="FILE", help="record the run in Meshcat into a self-contained HTML animation (multibody)"
+    )
+    sim.add_argument(
+        "--progress-after",
+        type=float,
+        default=PROGRESS_AFTER,
+        metavar="S",
+        help=f"report progress on stderr once the run takes this many wall-clock seconds (default {PROGRESS_AFTER:g})",
     )
     sim.set_defaults(run=_command_simulate)
     compare = commands.add_parser("compare", help="run both plants and plot them over each other")
@@ -326,13 +436,34 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status.
+
+    0: success; 1: a run that is not a success (its outputs are written); 2: bad input or an
+    output that cannot be written (one line on stderr, nothing written); 130: stopped by
+    SIGINT or SIGTERM (what was computed is written, marked interrupted).
+    """
     arguments = make_parser().parse_args(argv)
-    try:
-        return arguments.run(arguments)
-    except (ScenarioError, UsageError) as error:
-        print(f"roverarm-drake: error: {error}", file=sys.stderr)
+    progress_after = getattr(arguments, "progress_after", PROGRESS_AFTER)
+    if not (math.isfinite(progress_after) and progress_after >= 0):
+        print(
+            f"roverarm-drake: error: --progress-after: must be a finite number >= 0 s, got {progress_after}",
+            file=sys.stderr,
+        )
         return 2
+    control = RunControl(progress_after=progress_after)
+    try:
+        with stop_on_signals(control):
+            return arguments.run(arguments, control)
+    except (ScenarioError, UsageError, OutputError) as error:
+        print(f"roverarm-drake: error: {one_line(error, 400)}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        where = f" {shown(str(error.filename))}" if error.filename is not None else ""
+        print(f"roverarm-drake: error: cannot write{where}: {error.strerror or error}", file=sys.stderr)
+        return 2
+    except Interrupted:
+        print(f"roverarm-drake: {control.stop_reason}; nothing written", file=sys.stderr)
+        return INTERRUPTED_EXIT_STATUS
 
 
 if __name__ == "__main__":

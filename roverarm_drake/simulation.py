@@ -17,14 +17,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import Diagram
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
+from pydrake.systems.framework import Context, Diagram, EventStatus, System
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.results import assess
 from roverarm_drake.results import integrator_label as integrator_label
-from roverarm_drake.scenario import Scenario
+from roverarm_drake.run_control import RunControl
+from roverarm_drake.scenario import MAX_STEPS, Scenario
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.tasks import ExtraTask
 
@@ -65,10 +66,12 @@ class SimulationResult:
             plant, the rear-axle slip within ``multibody.max_slip_ratio``.
         failure_reason: None on success, else why not: the stop, or the task error left with
             the first evidence of what held the run back, and the slip beyond its threshold.
-        wall_time: seconds spent in ``AdvanceTo``.
+        wall_time: seconds spent in ``Initialize`` and ``AdvanceTo`` (measured however the run ended).
+        interrupted: whether a stop request (SIGINT, SIGTERM or :class:`RunControl`) ended the run.
         num_steps: integrator steps taken.
         num_derivative_evaluations: derivative evaluations of the integrator.
         diagram: the root Diagram that ran.
+        interrupted: whether a stop request (SIGINT, SIGTERM) ended the run early.
     """
 
     scenario_name: str
@@ -90,6 +93,7 @@ class SimulationResult:
     num_steps: int
     num_derivative_evaluations: int
     diagram: Diagram
+    interrupted: bool = False
     success: bool = field(init=False)
     failure_reason: str | None = field(init=False)
 
@@ -134,6 +138,56 @@ def _plant_kind(built: RoverArmDiagram) -> str:
     return "kinematic" if isinstance(built.plant, NonholonomicRoverArmPlant) else "multibody"
 
 
+def _state_owner(system: System, index: int, count: Callable[[System], int]) -> str:
+    """Which leaf system holds entry ``index`` of ``system``'s state, counted by ``count``."""
+    if isinstance(system, Diagram):
+        for child in system.GetSystems():
+            size = count(child)
+            if index < size:
+                return _state_owner(child, index, count)
+            index -= size
+    return f"entry {index} of {system.get_name()}"
+
+
+def _first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
+    """Where the state of ``context`` first stops being finite (continuous, then discrete), or None."""
+    continuous = context.get_continuous_state_vector().CopyToVector()
+    if not np.isfinite(continuous).all():
+        index = int(np.flatnonzero(~np.isfinite(continuous))[0])
+        owner = _state_owner(diagram, index, lambda system: system.num_continuous_states())
+        return f"continuous state x[{index}] = {continuous[index]} ({owner})"
+    discrete = context.get_discrete_state()
+    for group in range(discrete.num_groups()):
+        values = discrete.get_vector(group).value()
+        if not np.isfinite(values).all():
+            index = int(np.flatnonzero(~np.isfinite(values))[0])
+            owner = _state_owner(diagram, group, lambda system: system.num_discrete_state_groups())
+            return f"discrete state group {group} entry {index} = {values[index]} (group {owner})"
+    return None
+
+
+def _monitor(diagram: Diagram, control: RunControl | None, stop: dict) -> Callable[[Context], EventStatus]:
+    """The Simulator monitor: ends the run at the first step after a stop request or a non-finite state.
+
+    The reason goes into ``stop["reason"]``, and ``stop["interrupted"]`` says whether it was a
+    stop request (the monitor's return value only ends ``AdvanceTo``).
+    """
+
+    def monitor(context: Context) -> EventStatus:
+        if control is not None:
+            if control.stop_reason is not None:
+                stop.update(reason=f"{control.stop_reason} at t = {context.get_time():.4f} s", interrupted=True)
+                return EventStatus.ReachedTermination(diagram, control.stop_reason)
+            control.report(context.get_time())
+        where = _first_non_finite_state(diagram, context)
+        if where is not None:
+            stop.update(reason=f"the state is no longer finite at t = {context.get_time():.6g} s: {where}")
+            return EventStatus.ReachedTermination(diagram, stop["reason"])
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
 def simulate(
     scenario: Scenario,
     *,
@@ -141,8 +195,13 @@ def simulate(
     plant: str | None = None,
     duration: float | None = None,
     make_diagram: Callable[[Scenario], RoverArmDiagram] | None = None,
+    control: RunControl | None = None,
 ) -> SimulationResult:
     """Simulate ``scenario`` and return its logs.
+
+    A monitor checks the state after every step and ends the run at the first non-finite
+    entry (named in ``failure_reason``), and at the first step after ``control`` asks to stop
+    (``interrupted``); both keep what was logged until then.
 
     Args:
         scenario: a validated scenario.
@@ -152,6 +211,7 @@ def simulate(
         duration: simulated time (s); the scenario's ``simulation_duration`` when None.
         make_diagram: builds the diagram instead of ``PLANTS[plant]`` (for example with a
             Meshcat); it must build a diagram around the plant that ``plant`` names.
+        control: a stop flag and progress report (:class:`RunControl`), or None.
 
     Returns:
         A :class:`SimulationResult`. A run that stops early returns too, with ``completed``
@@ -194,26 +254,45 @@ def simulate(
         return task_port.Eval(controller_context).copy(), position_port.Eval(plant_context).copy()
 
     end_time = scenario.simulation_duration if duration is None else duration
+    stop = {"reason": None, "interrupted": False}
+    simulator.set_monitor(_monitor(built.diagram, control, stop))
+    # Error control may shrink the steps without end (a stiff or near-singular loop): below a step
+    # a thousand times shorter than one that spends the whole step budget on this run, it throws instead.
+    integrator = simulator.get_mutable_integrator()
+    minimum_step = end_time / MAX_STEPS / 1000
+    if not integrator.get_fixed_step_mode():  # true also for integrators without error estimation
+        integrator.set_requested_minimum_step_size(min(minimum_step, scenario.simulator_config.max_step_size))
+        integrator.set_throw_on_minimum_step_size_violation(True)
 
     # Stop at the end of the first motion and at each phase's end to read the task there.
     phase_ends = [phase.start_time for phase in scenario.phases] + [end_time]
     checkpoints = sorted({min(scenario.motion.duration, end_time), *(min(t, end_time) for t in phase_ends)})
     tasks_at: dict[float, tuple[np.ndarray, np.ndarray]] = {}
     failure_reason = None
-    wall_time = 0.0
+    start = time.perf_counter()
+    if control is not None:
+        control.start(root.get_time(), end_time)
     try:
         simulator.Initialize()
         for checkpoint in checkpoints:
-            start = time.perf_counter()
-            simulator.AdvanceTo(checkpoint)
-            wall_time += time.perf_counter() - start
+            status = simulator.AdvanceTo(checkpoint)
+            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                break
             tasks_at[checkpoint] = read_task_and_position()
-            state = root.get_continuous_state_vector().CopyToVector()
-            if not np.all(np.isfinite(state)):
-                raise FloatingPointError(f"the state is no longer finite at t = {root.get_time():.4f} s")
-    except (RuntimeError, FloatingPointError, np.linalg.LinAlgError) as error:
-        failure_reason = f"stopped at t = {root.get_time():.4f} s: {_one_line(error)}"
-
+    except (RuntimeError, ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
+        # A step that made the state non-finite fails in the first evaluation after it: name the cause.
+        where = _first_non_finite_state(built.diagram, root)
+        cause = f"the state is no longer finite: {where}; then " if where else ""
+        message = _one_line(error)
+        if "smaller than minimum allowed" in message:
+            message = (
+                f"error control asked for steps below {minimum_step:.3g} s (the run in 1000 x {MAX_STEPS:.0e} steps): "
+                "the loop is too stiff, or too close to a singularity"
+            )
+        failure_reason = f"stopped at t = {root.get_time():.4g} s: {cause}{message}"
+    finally:
+        wall_time = time.perf_counter() - start
+    failure_reason = failure_reason or stop["reason"]
     logs = {signal: logger.FindLog(root) for signal, logger in built.loggers.items()}
     count = min(log.num_samples() for log in logs.values())
     times = next(iter(logs.values())).sample_times()[:count].copy()
@@ -261,4 +340,5 @@ def simulate(
         num_steps=simulator.get_num_steps_taken(),
         num_derivative_evaluations=integrator.get_num_derivative_evaluations(),
         diagram=built.diagram,
+        interrupted=bool(stop["interrupted"]),
     )
