@@ -254,10 +254,11 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
         raise UsageError("--html: needs the multibody plant (the kinematic plant has no geometry to draw)")
     if plant == "multibody":
         check_multibody_scenario(scenario)
-        _note_unsampled_controller(scenario)
     with OutputSet(arguments.out) as output:
         if control.stop_requested:
             return _interrupted(control, None)
+        if plant == "multibody":
+            _note_unsampled_controller(scenario)  # once every input is known to be good
         result, page = _run_plant(scenario, name, plant, arguments.duration, control, html)
         summary = _write_outputs(result, output, "", not arguments.no_figures)
         inside = _relative_inside(html, output.folder) if html is not None else None
@@ -285,8 +286,8 @@ def _command_compare(arguments: argparse.Namespace, control: RunControl) -> int:
     scenario, name = _load(arguments.scenario)
     _check_duration(arguments.duration, scenario)
     check_multibody_scenario(scenario)
-    _note_unsampled_controller(scenario)
     with OutputSet(arguments.out) as output:
+        _note_unsampled_controller(scenario)  # once every input is known to be good
         results = {}
         for plant in PLANTS:
             if control.stop_requested:

@@ -308,7 +308,12 @@ def simulate(
         # The logs end at the last finite sample; a task read after that point is dropped.
         index, signal = cut
         reason = f"stopped at t = {times[index]:.4f} s: the logged signal {signal!r} is no longer finite"
-        failure_reason = failure_reason if failure_reason is not None and root.get_time() <= times[index] else reason
+        # A stop found in the run (the monitor's non-finite state, an exception) names the cause;
+        # logs that went non-finite well before it come first.
+        if failure_reason is None:
+            failure_reason = reason
+        elif times[index] < root.get_time() - 1.5 * scenario.log_period:
+            failure_reason = f"{reason}; then {failure_reason}"
         times = times[:index]
         signals = {name: values[:index] for name, values in signals.items()}
         final_time = float(times[-1]) if index else 0.0

@@ -92,7 +92,7 @@ def test_a_scenario_edited_in_python_is_refused_as_the_file_is(paper, paper_yaml
 
 
 def test_nested_edits_and_new_scenarios_are_checked(paper):
-    with pytest.raises(ScenarioError, match=r"^motion\.duration: must be a finite number > 0, got -1"):
+    with pytest.raises(ScenarioError, match=r"^motion\.duration: must be a finite number > 0 and <= 1e\+12, got -1"):
         dataclasses.replace(paper, motion=dataclasses.replace(paper.motion, duration=-1.0))
     with pytest.raises(ScenarioError, match=r"^motion\.duration: expected a number, got 'fast'$"):
         dataclasses.replace(paper, motion=dataclasses.replace(paper.motion, duration="fast"))

@@ -257,7 +257,7 @@ def test_out_under_sys_is_refused(tmp_path, capsys):
 def test_a_builtin_name_wins_over_a_folder_of_that_name(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "paper").mkdir()
-    status, out, err = run_main(["simulate", "paper", "--out", "o", "--no-figures", "--duration", "0.1"], capsys)
+    status, out, err = run_main(["simulate", "paper", "--out", "o", "--no-figures", "--duration", "1.05"], capsys)
     assert status == 0, err
     assert "the built-in 'paper'" in out
     assert (tmp_path / "o" / "summary.json").is_file()

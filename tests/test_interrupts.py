@@ -104,8 +104,10 @@ def test_a_diverging_run_stops_where_the_state_stops_being_finite():
     assert not result.success and not result.interrupted
     assert "the state is no longer finite" in result.failure_reason
     assert "nonholonomic_rover_arm_plant" in result.failure_reason
-    # 9^n passes 1e308 near n = 320 steps of 0.01 s: the run ends there, not at 3.5 s.
-    assert 3.0 <= result.final_time <= 3.05
+    # 9^n passes 1e308 near n = 320 steps of 0.01 s: the run ends there, not at 3.5 s, and its
+    # results end at the last logged sample that is still finite, one step before.
+    assert result.failure_reason.startswith("stopped at t = 3.0")
+    assert 2.98 <= result.final_time <= 3.05
     assert result.wall_time > 0
 
 
@@ -113,7 +115,7 @@ def test_progress_reports_simulated_time_and_real_time_factor():
     stream = io.StringIO()
     control = RunControl(progress_after=0.0, progress_every=0.0, stream=stream)
     result = simulate(load_scenario("paper"), name="paper", duration=0.5, control=control)
-    assert result.success and not result.interrupted
+    assert result.completed and not result.interrupted
     matches = [PROGRESS.search(line) for line in stream.getvalue().splitlines()]
     assert matches and all(matches)
     times = [float(match.group(1)) for match in matches]

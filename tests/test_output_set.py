@@ -30,12 +30,12 @@ def test_a_set_replaces_the_previous_one_and_keeps_other_files(tmp_path, capsys)
     out = tmp_path / "out"
     out.mkdir()
     (out / "notes.txt").write_text("keep me\n")
-    status, _, err = run_main(["simulate", "paper", "--out", str(out), "--duration", "0.3"], capsys)
+    status, _, err = run_main(["simulate", "paper", "--out", str(out), "--duration", "1.05"], capsys)
     assert status == 0, err
     first = json.loads((out / MANIFEST_NAME).read_text())
     assert "fig3a_end_effector_path.png" in first["files"] and first["complete"] and not first["interrupted"]
     assert all((out / name).stat().st_size > 0 for name in first["files"])
-    status, _, err = run_main(["simulate", "paper", "--out", str(out), "--duration", "0.2", "--no-figures"], capsys)
+    status, _, err = run_main(["simulate", "paper", "--out", str(out), "--duration", "1.1", "--no-figures"], capsys)
     assert status == 0, err
     second = json.loads((out / MANIFEST_NAME).read_text())
     # The figures of the first run are gone with it; the file nobody listed stays.
@@ -44,7 +44,7 @@ def test_a_set_replaces_the_previous_one_and_keeps_other_files(tmp_path, capsys)
         p.name for p in out.iterdir() if p.name not in ("notes.txt", MANIFEST_NAME)
     )
     assert (out / "notes.txt").read_text() == "keep me\n"
-    assert json.loads((out / "summary.json").read_text())["final_time"] == pytest.approx(0.2, abs=1e-12)
+    assert json.loads((out / "summary.json").read_text())["final_time"] == pytest.approx(1.1, abs=1e-12)
     assert leftovers(out) == []
 
 
@@ -57,7 +57,7 @@ def test_planted_symlinks_are_replaced_not_followed(tmp_path, capsys):
     for name in names:
         (outside / name).write_text("outside, not to be touched\n")
         (out / name).symlink_to(outside / name)
-    status, _, err = run_main(["simulate", "paper", "--out", str(out), "--duration", "0.2"], capsys)
+    status, _, err = run_main(["simulate", "paper", "--out", str(out), "--duration", "1.05"], capsys)
     assert status == 0, err
     written = json.loads((out / MANIFEST_NAME).read_text())["files"]
     assert {"diagram.dot", "summary.json", "fig3a_end_effector_path.png"} <= set(written)
@@ -129,7 +129,7 @@ def test_a_broken_dot_costs_only_the_svg(tmp_path, capsys, monkeypatch):
     dot.chmod(0o755)
     monkeypatch.setenv("PATH", f"{bin_folder}{os.pathsep}{os.environ['PATH']}")
     out = tmp_path / "out"
-    status, _, err = run_main(["simulate", "paper", "--out", str(out), "--duration", "0.1", "--no-figures"], capsys)
+    status, _, err = run_main(["simulate", "paper", "--out", str(out), "--duration", "1.05", "--no-figures"], capsys)
     assert status == 0, err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "Graphviz 'dot' failed" in lines[0] and "cannot load plugins" in lines[0]

@@ -13,7 +13,14 @@ import pytest
 
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.comparison import comparison_table
-from roverarm_drake.results import TARGET_TOLERANCE, read_trajectory_csv, summarize, task_column_names
+from roverarm_drake.plotting import plot_figures
+from roverarm_drake.results import (
+    TARGET_TOLERANCE,
+    read_trajectory_csv,
+    summarize,
+    task_column_names,
+    write_trajectory_csv,
+)
 from roverarm_drake.scenario import load_scenario
 from roverarm_drake.simulation import simulate
 from roverarm_drake.tasks import ElbowAngle, HeadingToward, JointAngle, RoverHeading, RoverPosition
@@ -57,31 +64,47 @@ def test_a_run_that_stops_at_a_singularity_says_why_in_strict_json(tmp_path):
     assert (factor is None and summary["real_time_factor_null_reason"]) or (factor > 0 and math.isfinite(factor))
 
 
-def test_a_diverging_euler_run_is_cut_at_its_first_non_finite_sample(tmp_path):
-    scenario = write(tmp_path, UNSTABLE_EULER.replace("simulation_duration: 3.0", "simulation_duration: 6.0"))
+def _unstable_euler(tmp_path: Path, duration: float):
+    """The paper with Euler at K dt = 10. Loading refuses it, so the gains are set after loading:
+    attribute edits of a built Scenario are not checked, and the run must still tell the truth."""
+    scenario = load_scenario(write(tmp_path, EULER_YAML))
+    scenario.feedback_gains = [0.0, 1000.0, 1000.0, 0.0, 0.0]
+    scenario.simulation_duration = duration
+    return scenario
+
+
+def test_the_cli_refuses_an_unstable_euler_loop_at_load(tmp_path):
+    scenario = write(tmp_path, UNSTABLE_EULER)
     completed = run_cli("simulate", str(scenario), "--out", str(tmp_path / "out"))
-    assert completed.returncode == 1 and "Traceback" not in completed.stderr, completed.stderr
-    summary = strict_json(tmp_path / "out" / "summary.json")
-    assert summary["success"] is False and summary["completed"] is False
-    stop = re.fullmatch(
-        r"stopped at t = ([0-9.]+) s: the logged signal '(\w+)' is no longer finite", summary["stop_reason"]
-    )
-    assert stop, summary["stop_reason"]
+    assert_one_line_error(completed, "feedback_gains")
+    assert "exceeds 2" in completed.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_diverging_euler_run_is_cut_at_its_first_non_finite_sample(tmp_path):
+    result = simulate(_unstable_euler(tmp_path, 6.0), name="unstable")
+    assert not result.completed and not result.success
+    stop = re.fullmatch(r"stopped at t = ([0-9.]+) s: (.*)", result.stop_reason)
+    assert stop and "no longer finite" in stop.group(2), result.stop_reason
     stop_time = float(stop.group(1))
     assert 0 < stop_time < 6.0
-    columns = read_trajectory_csv(tmp_path / "out" / "trajectory.csv")
-    assert columns["t"][-1] < stop_time and np.isclose(columns["t"][-1], summary["final_time"], atol=1e-12)
+    write_trajectory_csv(result, tmp_path / "trajectory.csv")
+    columns = read_trajectory_csv(tmp_path / "trajectory.csv")
+    assert columns["t"][-1] <= stop_time and np.isclose(columns["t"][-1], result.final_time, atol=1e-12)
     assert all(np.all(np.isfinite(values)) for values in columns.values())
+    summary = summarize(result)
+    json.dumps(summary, allow_nan=False)
     assert any("K dt = 10 > 2" in reason for reason in summary["why_targets_not_reached"])
     assert any("diverged" in reason for reason in summary["why_targets_not_reached"])
-    # The figures come from the finite part, or one line says they were skipped.
-    drawn = (tmp_path / "out" / "fig3a_end_effector_path.png").exists()
-    assert drawn or "figures skipped" in completed.stdout
+    # The figures come from the finite part.
+    with np.errstate(all="ignore"):
+        plot_figures(result, tmp_path / "figures")
+    assert (tmp_path / "figures" / "fig3a_end_effector_path.png").stat().st_size > 0
 
 
 def test_a_run_that_diverges_without_a_nan_is_not_a_success(tmp_path):
     """In 3 s the unstable Euler run reaches 1e295 m/s but stays finite: it is a failure all the same."""
-    result = simulate(load_scenario(write(tmp_path, UNSTABLE_EULER)), name="unstable")
+    result = simulate(_unstable_euler(tmp_path, 3.0), name="unstable")
     assert result.completed and not result.success
     assert "diverged" in result.failure_reason
     summary = summarize(result)
