@@ -9,6 +9,7 @@ diagram always gives the same ``.dot`` file.
 
 from __future__ import annotations
 
+import importlib.metadata
 import re
 import shutil
 import subprocess
@@ -61,6 +62,18 @@ def deterministic_graphviz(text: str) -> str:
     return "\n".join(result) + "\n"
 
 
+def drake_version() -> str:
+    """The installed Drake's version, as its package metadata gives it ("unknown" without metadata)."""
+    try:
+        return importlib.metadata.version("drake")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
+#: The first line of every ``.dot`` file: which Drake drew it (its MultibodyPlant ports change between releases).
+DRAWN_BY = "// drawn by Drake {version}"
+
+
 def graphviz_available() -> bool:
     """Whether the Graphviz ``dot`` program is on the PATH."""
     return shutil.which("dot") is not None
@@ -73,7 +86,8 @@ DOT_TIMEOUT = 60.0
 def export_diagram_graph(
     diagram: Diagram, stem: Path, max_depth: int = 1, on_error: Callable[[str], object] | None = None
 ) -> list[Path]:
-    """Write ``stem.dot`` (deterministic text) and, with Graphviz, ``stem.svg``.
+    """Write ``stem.dot`` (deterministic text, after a comment line naming the Drake version) and,
+    with Graphviz, ``stem.svg``.
 
     A ``dot`` that fails (exit status, crash, timeout, not executable) costs only the
     ``.svg``: no partial ``.svg`` is left, and ``on_error`` gets one line saying why.
@@ -92,7 +106,8 @@ def export_diagram_graph(
     """
     stem = Path(stem)
     dot_path = stem.with_suffix(".dot")
-    write_text_atomically(dot_path, deterministic_graphviz(diagram.GetGraphvizString(max_depth=max_depth)))
+    text = deterministic_graphviz(diagram.GetGraphvizString(max_depth=max_depth))
+    write_text_atomically(dot_path, DRAWN_BY.format(version=drake_version()) + "\n" + text)
     written = [dot_path]
     if not graphviz_available():
         return written

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from roverarm_drake.builders import make_kinematic_diagram
-from roverarm_drake.graphs import deterministic_graphviz, graphviz_available
+from roverarm_drake.graphs import DRAWN_BY, deterministic_graphviz, drake_version, graphviz_available
 from roverarm_drake.scenario import load_scenario
 
 from .conftest import REPO
@@ -40,9 +40,16 @@ def exported(tmp_path_factory):
 def test_committed_dot_files_are_what_the_code_produces(exported, stem):
     first, second = (folder / f"{stem}.dot" for folder in exported)
     assert first.read_text() == second.read_text(), "two runs gave different .dot text"
-    assert (DIAGRAMS / f"{stem}.dot").read_text() == first.read_text(), (
-        f"diagrams/{stem}.dot is stale: run python sims/regenerate_artifacts.py"
-    )
+    committed, produced = (DIAGRAMS / f"{stem}.dot").read_text(), first.read_text()
+    assert produced.splitlines()[0] == DRAWN_BY.format(version=drake_version())
+    if committed == produced:
+        return
+    drawn_by = committed.splitlines()[0]
+    if drawn_by != produced.splitlines()[0]:
+        # Drake's own blocks (the MultibodyPlant's ports) change between releases: only the Drake
+        # that drew the committed files can check them (CI's oldest pair does).
+        pytest.skip(f"diagrams/{stem}.dot was {drawn_by[3:]}; this is Drake {drake_version()}")
+    assert committed == produced, f"diagrams/{stem}.dot is stale: run python sims/regenerate_artifacts.py"
 
 
 @pytest.mark.parametrize("stem", STEMS)
