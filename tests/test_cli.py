@@ -14,7 +14,7 @@ import pytest
 from roverarm_drake.results import read_trajectory_csv
 from roverarm_drake.scenario import load_scenario
 
-from .conftest import REPO, SCENARIOS, assert_one_line_error
+from .conftest import SCENARIOS, assert_one_line_error
 
 PAPER_COLUMNS = (
     "t,x_f,y_f,phi,theta_1,theta_2,x_e,y_e,x_e_desired,y_e_desired,v,gamma,rear_axle_lateral_speed,"
@@ -117,15 +117,10 @@ def test_a_run_that_fails_midway_writes_what_it_computed(paper_yaml, tmp_path):
     assert np.all(np.isfinite(columns["v"]))
 
 
-def test_diagrams_command_regenerates_the_committed_graphs(tmp_path):
+def test_diagrams_command_writes_graphs_that_name_the_systems(tmp_path):
+    """The committed graphs against fresh ones: tests/test_artifacts.py."""
     completed = run_cli("diagrams", "--out", str(tmp_path))
     assert completed.returncode == 0, completed.stderr
-    for generated in sorted(tmp_path.glob("*.dot")):
-        committed = REPO / "diagrams" / generated.name
-        # Drake writes the edges in an order that varies between processes: compare the lines as a set.
-        assert sorted(committed.read_text().splitlines()) == sorted(generated.read_text().splitlines()), (
-            f"diagrams/{generated.name} is stale: run roverarm-drake diagrams --out diagrams"
-        )
     graph = (tmp_path / "kinematic_diagram.dot").read_text()
     assert all(f"name={system}" in graph for system in SYSTEMS)
     if "Graphviz 'dot' is not installed" not in completed.stdout:
