@@ -29,7 +29,7 @@ def main() -> None:
     arguments = parser.parse_args()
     scenario = load_scenario("paper_multibody")
     runs = {
-        "kinematic": simulate(scenario, name="paper_multibody"),
+        "kinematic": simulate(scenario, name="paper_multibody", plant="kinematic"),
         "multibody": simulate(scenario, name="paper_multibody", plant="multibody", make_diagram=make_multibody_diagram),
     }
     summaries = {plant: summarize(result) for plant, result in runs.items()}
