@@ -6,7 +6,10 @@ One row per capability: on-line task switching (phases.yaml), singularity
 robustness (singularity_crossing*.yaml), limits by scaling and as a QP
 (limits*.yaml), joint position limits (joint_limits.yaml), reverse driving
 (reverse.yaml, both solvers), manipulability (manipulability.yaml). With
---markdown the table goes into that page's ``capabilities`` generated block.
+--markdown the table goes into that page's ``capabilities`` generated block, and
+a second table, every shipped scenario as ``roverarm-drake simulate NAME`` runs it
+(on the scenario's plant) with its exit status and verdict, into its ``outcomes``
+block. The command line exits 0 exactly when ``SimulationResult.success`` holds, else 1.
 """
 
 import argparse
@@ -32,14 +35,48 @@ def format_table(rows: list[tuple[str, str, str, str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def format_outcomes(results: dict) -> str:
+    """The markdown table of every shipped scenario's run: plant, exit status of the CLI, verdict."""
+    lines = ["| scenario | plant | exit status | verdict |", "|---|---|---|---|"]
+    for name, result in results.items():
+        if result.success:
+            summary = summarize(result)
+            error = summary["at_final_time"]["max_abs_active_task_error"]
+            verdict = f"success: every active task within {error:.1e} m or rad at t = {result.final_time:g} s"
+            if "multibody" in summary:
+                slip = summary["multibody"]
+                verdict += (
+                    f", rear-axle slip {100 * slip['max_rear_axle_lateral_slip_ratio']:.3f} % "
+                    f"(threshold {100 * slip['max_slip_ratio']:g} %)"
+                )
+        else:
+            # The reason's first clause, without the configuration a singular stop appends.
+            verdict = result.failure_reason.split("; ")[0].split(" at q = ")[0]
+        lines.append(f"| `{name}` | {result.plant} | {0 if result.success else 1} | {verdict} |")
+    return "\n".join(lines) + "\n"
+
+
+RUNS: dict = {}
+
+
 def run(name: str, solver: str | None = None):
+    """Simulate a shipped scenario on its own plant, optionally with another solver; each as-is run once."""
+    if solver is None and name in RUNS:
+        return RUNS[name], summarize(RUNS[name])
     scenario = load_scenario(SCENARIOS / f"{name}.yaml")
     if solver is not None:
         scenario = copy.copy(scenario)
         scenario.controller = copy.copy(scenario.controller)
         scenario.controller.solver = solver
     result = simulate(scenario, name=name if solver is None else f"{name} ({solver})")
+    if solver is None:
+        RUNS[name] = result
     return result, summarize(result)
+
+
+def run_shipped(name: str):
+    """A shipped scenario as ``roverarm-drake simulate NAME`` runs it: on the scenario's own plant, as it stands."""
+    return run(name)[0]
 
 
 def main() -> None:
@@ -68,7 +105,8 @@ def main() -> None:
             "singularity_crossing.yaml, singularity_crossing_undamped.yaml",
             "singularity_crossing.png",
             f"largest joint rate {damped_summary['max_abs_joint_rate']:.2f} rad/s with the robust mode "
-            f"(smallest singular value {damped_summary['min_singularity_measure']:.4f}, completes); "
+            f"(smallest singular value {damped_summary['min_singularity_measure']:.4f}; runs to its end, "
+            f"E error at 2 s {damped_summary['at_final_time']['end_effector_error'] * 1e3:.1f} mm); "
             f"{undamped_summary['max_abs_joint_rate']:.1f} rad/s without, "
             f"{undamped_summary['failure_reason'].split(':')[0]}",
         )
@@ -133,8 +171,11 @@ def main() -> None:
 
     table = format_table(rows)
     print(table, end="")
+    outcomes = format_outcomes({path.stem: run_shipped(path.stem) for path in sorted(SCENARIOS.glob("*.yaml"))})
+    print(outcomes, end="")
     if arguments.markdown:
         print(f"wrote the table into {write_generated_block(arguments.markdown, 'capabilities', table)}")
+        print(f"wrote the outcomes into {write_generated_block(arguments.markdown, 'outcomes', outcomes)}")
 
     if arguments.figures:
         plot_figures(phases, arguments.figures, prefix="phases_")

@@ -149,6 +149,11 @@ def test_capabilities_table_is_what_the_script_writes(tmp_path):
     assert completed.returncode == 0, completed.stderr
     generated = generated_block(page.read_text(), "capabilities")
     assert_same_numbers(generated_block(_page("capabilities.md"), "capabilities"), generated, tiny=1e-8)
+    # The table of every shipped scenario's exit status and verdict (errors near round-off agree below 1e-8).
+    outcomes = generated_block(page.read_text(), "outcomes")
+    assert_same_numbers(generated_block(_page("capabilities.md"), "outcomes"), outcomes, tiny=1e-8)
+    shipped = {path.stem for path in (REPO / "sims" / "scenarios").glob("*.yaml")}
+    assert {row.strip("`") for row in _table_rows(outcomes)} - {"scenario"} == shipped
 
 
 def test_multibody_tables_are_what_the_script_writes(tmp_path):
