@@ -33,7 +33,9 @@ from roverarm_drake.plain_loop import PlainClosedLoop
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import Scenario, load_scenario
 from roverarm_drake.simulation import integrator_label, simulate
-from roverarm_drake.sweep import default_workers, random_reaching_scenarios, run_sweep
+from roverarm_drake.study.engine import dask_client, default_workers, map_runs, worker_rss
+from roverarm_drake.study.runner import run_sample
+from roverarm_drake.study.spec import SweepSpec, parse_spec
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.tasks import ElbowAngle, RoverHeading
 from roverarm_drake.timing import Candidate, Figure, time_call, time_candidates
@@ -60,11 +62,13 @@ class BenchSettings:
         batch_seconds: length of one repeat of a per-call figure (s).
         simulation_repeats: runs of each kinematic paper scenario.
         multibody_repeats: runs of the multibody paper scenario.
-        sweep_count: random reaching tasks in the sweep.
+        sweep_count: random reaching tasks of the sweep's throughput figures.
         sweep_duration: simulated time of each (s).
-        sweep_repeats: runs of the sweep, serial and parallel alternately.
+        sweep_repeats: repeats of each throughput figure (in one process, 1 Dask worker, ``workers``).
         sweep_seed: seed of the reaching tasks.
-        workers: processes of the parallel sweep.
+        workers: Dask worker processes of the parallel sweep.
+        sweep_memory_runs: runs per worker between the two RSS readings of the memory figure.
+        sweep_memory_duration: simulated time of each of those runs (s): short, the diagram is built each run.
         quick: the few-repeats, tiny-sweep setting of the test.
     """
 
@@ -73,11 +77,13 @@ class BenchSettings:
     batch_seconds: float = 0.02
     simulation_repeats: int = 5
     multibody_repeats: int = 3
-    sweep_count: int = 100
-    sweep_duration: float = 3.0
-    sweep_repeats: int = 3
+    sweep_count: int = 200
+    sweep_duration: float = 1.0
+    sweep_repeats: int = 1
     sweep_seed: int = 0
     workers: int = field(default_factory=default_workers)
+    sweep_memory_runs: int = 1000
+    sweep_memory_duration: float = 0.1
     quick: bool = False
 
     @classmethod
@@ -89,8 +95,9 @@ class BenchSettings:
             simulation_repeats=1,
             multibody_repeats=1,
             sweep_count=4,
-            sweep_duration=1.0,
+            sweep_duration=0.5,
             sweep_repeats=1,
+            sweep_memory_runs=5,
             quick=True,
         )
 
@@ -324,33 +331,80 @@ def measure_multibody(settings: BenchSettings) -> dict[str, object]:
     return figures
 
 
-def measure_sweep(settings: BenchSettings) -> dict[str, object]:
-    """Simulations per second of the random reaching sweep, in one process and in ``workers`` processes.
+def reaching_sweep_spec(count: int, seed: int, duration: float) -> SweepSpec:
+    """The benchmark's study: ``count`` random reaching tasks of ``duration`` simulated seconds, one variant."""
+    return parse_spec(f"generator: reaching\nsamples: {count}\nseed: {seed}\nsimulation_duration: {duration!r}\n")
 
-    Serial and parallel runs alternate, repeat by repeat; the pool is started
-    inside the timed region (a user pays for it too).
+
+def _comparable(rows: list[dict]) -> list[dict]:
+    """Rows without what depends on the machine's load (wall time)."""
+    return [{key: value for key, value in row.items() if key != "wall_time"} for row in rows]
+
+
+def _megabytes(rss: dict[str, int]) -> list[float]:
+    return [value / 2**20 for _, value in sorted(rss.items())]
+
+
+def measure_sweep(settings: BenchSettings) -> dict[str, object]:
+    """Runs per second of the reaching sweep: in this process, on 1 Dask worker and on ``workers``; worker memory.
+
+    All three run the same runs through :func:`~roverarm_drake.study.runner.run_sample`.
+    Each cluster is started before its timed region (its start is timed alone), so the
+    figures are the per-run cost. The memory figure is the resident memory of every
+    worker after a warm-up of 10 runs each and after ``sweep_memory_runs`` more each.
     """
-    texts = random_reaching_scenarios(settings.sweep_count, settings.sweep_seed, settings.sweep_duration)
-    rates: dict[str, list[float]] = {"serial": [], "parallel": []}
-    outcomes = {}
+    spec = reaching_sweep_spec(settings.sweep_count, settings.sweep_seed, settings.sweep_duration)
+    runs = [(k, "base") for k in range(spec.num_samples)]
+    rates: dict[str, list[float]] = {"in_process": [], "serial": [], "parallel": []}
+    rows: dict[str, list[dict]] = {}
+    starts = []
     for _ in range(settings.sweep_repeats):
+        seconds, rows["in_process"] = time_call(lambda: [run_sample(spec, k, v) for k, v in runs])
+        rates["in_process"].append(len(runs) / seconds)
         for label, workers in (("serial", 1), ("parallel", settings.workers)):
-            seconds, outcomes[label] = time_call(lambda w=workers: run_sweep(texts, w))
-            rates[label].append(len(texts) / seconds)
-    serial, parallel = outcomes["serial"], outcomes["parallel"]
+            start = time.perf_counter()
+            with dask_client(workers=workers) as client:
+                client.wait_for_workers(workers)
+                starts.append(time.perf_counter() - start)
+                seconds, rows[label] = time_call(lambda c=client: c.gather(map_runs(c, spec, runs)))
+            rates[label].append(len(runs) / seconds)
+
+    memory_spec = reaching_sweep_spec(
+        settings.sweep_memory_runs * settings.workers, settings.sweep_seed, settings.sweep_memory_duration
+    )
+    with dask_client(workers=settings.workers) as client:
+        client.wait_for_workers(settings.workers)
+        warm_up = [(k, "base") for k in range(10 * settings.workers)]
+        client.gather(map_runs(client, memory_spec, warm_up))
+        before = worker_rss(client)
+        client.gather(map_runs(client, memory_spec, [(k, "base") for k in range(memory_spec.num_samples)]))
+        after = worker_rss(client)
+    growth = max((after[w] - before[w]) / before[w] for w in before)
+    serial = rows["in_process"]
     return {
-        "count": len(texts),
+        "count": len(runs),
         "seed": settings.sweep_seed,
         "simulated_time_each": settings.sweep_duration,
         "workers": settings.workers,
+        "in_process": Figure.from_samples(rates["in_process"], "1/s"),
         "serial": Figure.from_samples(rates["serial"], "1/s"),
         "parallel": Figure.from_samples(rates["parallel"], "1/s"),
-        "completed": sum(o.success for o in serial),
-        "failures": dict(Counter(o.failure_kind for o in serial if not o.success)),
-        "targets_reached": sum(o.targets_reached for o in serial),
-        "same_outcomes_serial_and_parallel": serial == parallel,
-        "total_steps": sum(o.num_steps for o in serial),
-        "total_simulated_time": sum(o.final_time for o in serial),
+        "cluster_start": Figure.from_samples(starts, "s"),
+        "completed": sum(r["failure_kind"] in (None, "not reached") for r in serial),
+        "failures": dict(Counter(r["failure_kind"] for r in serial if not r["success"])),
+        "targets_reached": sum(r["success"] for r in serial),
+        "same_outcomes_serial_and_parallel": _comparable(serial)
+        == _comparable(rows["serial"])
+        == _comparable(rows["parallel"]),
+        "total_steps": sum(r["num_steps"] or 0 for r in serial),
+        "total_simulated_time": sum(r["final_time"] or 0.0 for r in serial),
+        "memory": {
+            "runs_per_worker": settings.sweep_memory_runs,
+            "simulated_time_each": settings.sweep_memory_duration,
+            "rss_after_warm_up_mb": _megabytes(before),
+            "rss_at_end_mb": _megabytes(after),
+            "largest_growth_fraction": growth,
+        },
     }
 
 

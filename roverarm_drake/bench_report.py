@@ -71,6 +71,8 @@ def add_ratios(data: dict) -> dict:
     loop["ratio_diagram_over_plain"] = _ratio(loop["figures"]["diagram"], loop["figures"]["plain"])
     sweep = data["sweep"]
     sweep["speed_up"] = _ratio(sweep["parallel"], sweep["serial"])
+    if "in_process" in sweep:
+        sweep["dask_cost_per_run"] = _ratio(sweep["in_process"], sweep["serial"]) - 1
     data["targets"] = [vars(target) for target in evaluate_targets(data)]
     return data
 
@@ -128,11 +130,32 @@ def evaluate_targets(data: dict) -> list[Target]:
     targets.append(
         Target(
             "sweep",
-            f"sweep: {sweep['workers']} processes >= 1.7x the throughput of one",
+            f"sweep: {sweep['workers']} Dask workers >= 1.8x the throughput of 1 worker",
             f"{speed_up:.2f}x",
-            speed_up >= 1.7,
+            speed_up >= 1.8,
         )
     )
+    if "in_process" in sweep:
+        cost = _ratio(sweep["in_process"], sweep["serial"]) - 1
+        targets.append(
+            Target(
+                "sweep_dask_cost",
+                "sweep: a run on 1 Dask worker costs <= 10 % more than in one process, serially",
+                f"{cost:+.1%}",
+                cost <= 0.10,
+            )
+        )
+    if "memory" in sweep:
+        memory = sweep["memory"]
+        growth = memory["largest_growth_fraction"]
+        targets.append(
+            Target(
+                "sweep_memory",
+                f"sweep: worker memory flat (<= 5 % growth) over {memory['runs_per_worker']} runs each",
+                f"{growth:+.1%} (largest of {len(memory['rss_at_end_mb'])} workers)",
+                growth <= 0.05,
+            )
+        )
     return targets
 
 
@@ -203,20 +226,38 @@ def markdown_tables(data: dict) -> str:
             f"| {run['num_derivative_evaluations']} |"
         )
     sweep = data["sweep"]
-    failures = ", ".join(f"{count} stopped: {kind}" for kind, count in sweep["failures"].items())
+    failures = ", ".join(f"{count} {kind}" for kind, count in sweep["failures"].items())
     lines += [
         "",
         f"Sweep of {sweep['count']} random reaching tasks (seed {sweep['seed']}, 1-3 links, "
-        f"{sweep['simulated_time_each']:g} s each, RK3 at 1e-6): {sweep['completed']} ran to the end "
-        f"({failures or 'no failures'}; {sweep['total_simulated_time']:.1f} s simulated in all), "
-        f"{sweep['targets_reached']} reached their targets"
-        + ("" if sweep["same_outcomes_serial_and_parallel"] else " (serial and parallel outcomes DIFFER)")
+        f"{sweep['simulated_time_each']:g} s each, RK3 at 1e-6) through `roverarm_drake.study`: "
+        f"{sweep['completed']} ran to the end, {sweep['targets_reached']} reached their targets "
+        f"({failures or 'no failures'}; {sweep['total_simulated_time']:.1f} s simulated in all)"
+        + ("" if sweep["same_outcomes_serial_and_parallel"] else " (in-process and Dask outcomes DIFFER)")
         + ".",
         "",
-        "| processes | simulations per second | speed-up |",
+        "| engine | runs per second | speed-up over 1 worker |",
         "|---|---|---|",
-        f"| 1 | {_cell(sweep['serial'], 2)} | 1 |",
-        f"| {sweep['workers']} | {_cell(sweep['parallel'], 2)} | {sweep['speed_up']:.2f} |",
+    ]
+    if "in_process" in sweep:
+        lines.append(
+            f"| one process, serially | {_cell(sweep['in_process'], 2)} "
+            f"| {_ratio(sweep['in_process'], sweep['serial']):.2f} |"
+        )
+    lines += [
+        f"| 1 Dask worker | {_cell(sweep['serial'], 2)} | 1 |",
+        f"| {sweep['workers']} Dask workers | {_cell(sweep['parallel'], 2)} | {sweep['speed_up']:.2f} |",
+    ]
+    if "memory" in sweep:
+        memory = sweep["memory"]
+        before = ", ".join(f"{mb:.0f}" for mb in memory["rss_after_warm_up_mb"])
+        after = ", ".join(f"{mb:.0f}" for mb in memory["rss_at_end_mb"])
+        lines += [
+            "",
+            f"Worker memory (RSS, MB) after 10 warm-up runs: {before}; after {memory['runs_per_worker']} more runs "
+            f"each ({memory['simulated_time_each']:g} s simulated): {after}.",
+        ]
+    lines += [
         "",
         "Targets (information, not tests):",
         "",

@@ -28,6 +28,7 @@ from roverarm_drake.scenario import (
     resolve_scenario_path,
 )
 from roverarm_drake.simulation import SimulationResult, simulate
+from roverarm_drake.study.cli import add_sweep_parser
 
 #: Plants the CLI can simulate, and the builder of each diagram.
 PLANTS = {"kinematic": make_kinematic_diagram, "multibody": make_multibody_diagram}
@@ -264,6 +265,7 @@ def make_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", required=True, help="output folder (created if missing)")
     bench.add_argument("--quick", action="store_true", help="few repeats and a tiny sweep (for tests, not numbers)")
     bench.set_defaults(run=_command_bench)
+    add_sweep_parser(commands)
     return parser
 
 

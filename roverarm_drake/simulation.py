@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import Diagram
+from pydrake.systems.framework import Diagram, EventStatus
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.scenario import Scenario
@@ -94,6 +94,7 @@ def simulate(
     plant: str = "kinematic",
     duration: float | None = None,
     make_diagram: Callable[[Scenario], RoverArmDiagram] | None = None,
+    max_steps: int | None = None,
 ) -> SimulationResult:
     """Simulate ``scenario`` and return its logs.
 
@@ -103,10 +104,19 @@ def simulate(
         plant: label of the plant, for the summary.
         duration: simulated time (s); the scenario's ``simulation_duration`` when None.
         make_diagram: builds the diagram; :func:`make_kinematic_diagram` when None.
+        max_steps: stop the run as failed after this many integrator steps (None: no limit).
     """
     built = (make_diagram or make_kinematic_diagram)(scenario)
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
+    if max_steps is not None:
+
+        def monitor(context):
+            if simulator.get_num_steps_taken() < max_steps:
+                return EventStatus.Succeeded()
+            return EventStatus.Failed(None, f"step limit: {max_steps} integrator steps")
+
+        simulator.set_monitor(monitor)
     root = simulator.get_mutable_context()
     controller_context = built.controller.GetMyContextFromRoot(root)
     task_port = built.controller.GetOutputPort("task")

@@ -1,0 +1,108 @@
+"""``roverarm-drake sweep SPEC.yaml --out DIR``: run a parameter study on Dask and write its report.
+
+Exit status: 0 when the sweep ran (failed runs are results, counted in the
+report), 2 on bad input (one line naming the problem; nothing written, nothing
+in ``--out`` lost), 130 when interrupted (the stored runs stay; the same
+command resumes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from roverarm_drake.scenario import ScenarioError
+from roverarm_drake.study.spec import SpecError, load_spec
+from roverarm_drake.study.store import StoreError, SweepStore, stored_fingerprint
+
+
+class SweepUsageError(ValueError):
+    """Bad command-line input of ``sweep``."""
+
+
+def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add the ``sweep`` command to ``roverarm-drake``'s subcommands."""
+    parser = subparsers.add_parser("sweep", help="run a parameter study (Dask) into DIR/sweep.sqlite and summarize it")
+    parser.add_argument("spec", help="the sweep spec YAML (see docs/sweeps.md)")
+    parser.add_argument("--out", required=True, help="the sweep's folder: sweep.sqlite, summary.md/.csv, plots")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://host:8786")
+    parser.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: one per core)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--markdown", metavar="PAGE", help="also put the summary into PAGE (between its markers), plots into figures/"
+    )
+    parser.set_defaults(run=run_sweep_command)
+    return parser
+
+
+def _check_arguments(arguments: argparse.Namespace) -> Path:
+    if arguments.workers is not None and arguments.workers <= 0:
+        raise SweepUsageError(f"--workers: must be an integer > 0, got {arguments.workers}")
+    if arguments.workers is not None and arguments.scheduler:
+        raise SweepUsageError("--workers: sizes the embedded cluster; the cluster behind --scheduler has its own")
+    if arguments.scheduler is not None and "://" not in arguments.scheduler and ":" not in arguments.scheduler:
+        raise SweepUsageError(f"--scheduler: expected an address like tcp://host:8786, got {arguments.scheduler!r}")
+    if arguments.markdown and Path(arguments.markdown).is_dir():
+        raise SweepUsageError(f"--markdown: {arguments.markdown!r} is a folder, expected a markdown file")
+    folder = Path(arguments.out)
+    if folder.exists() and not folder.is_dir():
+        raise SweepUsageError(f"--out: {arguments.out!r} exists and is not a folder")
+    return folder
+
+
+def _sweep(arguments: argparse.Namespace) -> int:
+    # Local imports: Dask and matplotlib load only once the input is known to be good.
+    from roverarm_drake.study.engine import EngineError, dask_client, run_pending, worker_count
+    from roverarm_drake.study.report import update_markdown_page, write_reports
+
+    folder = _check_arguments(arguments)
+    spec = load_spec(arguments.spec)
+    fingerprint = spec.fingerprint()
+    existing = stored_fingerprint(folder)
+    if existing is not None and existing != fingerprint:
+        raise StoreError(
+            f"--out: {folder} holds another sweep (spec fingerprint {existing}, this spec {fingerprint}); "
+            "give another folder"
+        )
+    say = (lambda message: None) if arguments.quiet else (lambda message: print(message, file=sys.stderr))
+    try:
+        with dask_client(arguments.scheduler, arguments.workers) as client:
+            workers = worker_count(client)
+            store = SweepStore(folder, fingerprint, Path(arguments.spec).read_text())
+            engine = f"scheduler {arguments.scheduler}" if arguments.scheduler else "LocalCluster"
+            say(f"sweep {Path(arguments.spec).stem}: {spec.num_runs} runs on {workers} Dask workers ({engine})")
+            started = time.time()
+            result = None
+            try:
+                result = run_pending(spec, store, client, progress=not arguments.quiet)
+            finally:
+                store.add_session(started, workers, engine, result.stored if result else len(store.done()))
+    except EngineError as error:
+        raise SweepUsageError(str(error)) from None
+    rows, sessions = store.rows(), store.sessions()
+    written = write_reports(spec, rows, sessions, folder)
+    if arguments.markdown:
+        plots = {title: path for title, path in written.items() if path.suffix == ".png"}
+        written["page"] = update_markdown_page(
+            Path(arguments.markdown), Path(arguments.spec).stem, spec, rows, sessions, plots
+        )
+    store.close()
+    print((folder / "summary.md").read_text(), end="")
+    if result.lost:
+        print(f"{result.lost} runs lost with their worker: run the same command again to run them", file=sys.stderr)
+    print(f"{result.stored} runs stored now, {result.skipped} before; wrote {', '.join(map(str, written.values()))}")
+    return 0
+
+
+def run_sweep_command(arguments: argparse.Namespace) -> int:
+    """Run ``roverarm-drake sweep``; returns the exit status (0, 2 on bad input, 130 when interrupted)."""
+    try:
+        return _sweep(arguments)
+    except (SpecError, StoreError, SweepUsageError, ScenarioError) as error:
+        print(f"roverarm-drake: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("roverarm-drake: sweep interrupted: the stored runs stay; the same command resumes", file=sys.stderr)
+        return 130

@@ -1,0 +1,320 @@
+"""What a sweep writes from its stored rows: ``summary.csv``, ``summary.md`` and the plots.
+
+Per variant: the success rate with its 95 % Wilson interval (``scipy.stats``),
+the median and 95th percentile of the time to target over the runs that
+reached, and the failure kinds with their counts. Plots: the success rate
+against each varied (or generated) parameter, binned, and a paired scatter of
+the time to target of two variants.
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import binomtest
+
+from roverarm_drake.study.spec import SweepSpec
+
+CSV_NAME = "summary.csv"
+MARKDOWN_NAME = "summary.md"
+PARAMETERS_PLOT = "success_by_parameter.png"
+PAIRED_PLOT = "paired_time_to_target.png"
+#: Bins of a numeric parameter with more distinct values than this.
+BINS = 6
+
+
+@dataclass(frozen=True)
+class VariantSummary:
+    """The success statistics of one variant.
+
+    Attributes:
+        variant: its name.
+        runs: stored runs.
+        successes: runs that completed with every active task within tolerance.
+        wilson: the 95 % Wilson interval of the success rate.
+        median_time: median time to target of the successes (s), None without any.
+        p95_time: 95th percentile of the same (s).
+        failures: failure kind -> count, most frequent first.
+    """
+
+    variant: str
+    runs: int
+    successes: int
+    wilson: tuple[float, float]
+    median_time: float | None
+    p95_time: float | None
+    failures: dict[str, int]
+
+    @property
+    def rate(self) -> float:
+        """Successes over runs (0 without runs)."""
+        return self.successes / self.runs if self.runs else 0.0
+
+
+def wilson_interval(successes: int, runs: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval of ``successes`` in ``runs`` ((0, 1) without runs)."""
+    if runs == 0:
+        return 0.0, 1.0
+    interval = binomtest(successes, runs).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(interval.low), float(interval.high)
+
+
+def summarize_variants(spec: SweepSpec, rows: list[dict]) -> list[VariantSummary]:
+    """One :class:`VariantSummary` per variant of ``spec``, in spec order, over the spec's samples."""
+    summaries = []
+    for variant in spec.variants:
+        mine = [r for r in rows if r["variant"] == variant and r["sample"] < spec.num_samples]
+        times = np.array([r["time_to_target"] for r in mine if r["success"]], float)
+        successes = sum(r["success"] for r in mine)
+        failures = Counter(r["failure_kind"] for r in mine if not r["success"])
+        summaries.append(
+            VariantSummary(
+                variant=variant,
+                runs=len(mine),
+                successes=successes,
+                wilson=wilson_interval(successes, len(mine)),
+                median_time=float(np.median(times)) if times.size else None,
+                p95_time=float(np.percentile(times, 95)) if times.size else None,
+                failures=dict(failures.most_common()),
+            )
+        )
+    return summaries
+
+
+def _seconds(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2f}"
+
+
+def _failures(failures: dict[str, int]) -> str:
+    return "; ".join(f"{kind}: {count}" for kind, count in failures.items()) or "none"
+
+
+def write_csv(summaries: list[VariantSummary], path: Path) -> Path:
+    """``summary.csv``: one row per variant (rates as fractions, times in s)."""
+    with open(path, "w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(
+            [
+                "variant",
+                "runs",
+                "successes",
+                "success_rate",
+                "wilson_low",
+                "wilson_high",
+                "median_time_to_target",
+                "p95_time_to_target",
+                "failures",
+            ]
+        )
+        for s in summaries:
+            writer.writerow(
+                [s.variant, s.runs, s.successes, f"{s.rate:.6f}", f"{s.wilson[0]:.6f}", f"{s.wilson[1]:.6f}"]
+                + ["" if t is None else f"{t:.6f}" for t in (s.median_time, s.p95_time)]
+                + [_failures(s.failures)]
+            )
+    return path
+
+
+def markdown_table(summaries: list[VariantSummary]) -> str:
+    """The per-variant table in markdown."""
+    lines = [
+        "| variant | runs | reached | success rate (95 % Wilson) | median time to target (s) "
+        "| 95th pct. time to target (s) | failures |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in summaries:
+        lines.append(
+            f"| {s.variant} | {s.runs} | {s.successes} | {s.rate:.1%} ({s.wilson[0]:.1%}-{s.wilson[1]:.1%}) "
+            f"| {_seconds(s.median_time)} | {_seconds(s.p95_time)} | {_failures(s.failures)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _numeric(values: list[object]) -> bool:
+    return all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+
+
+def _bins(values: list[object]) -> tuple[list[str], list[int]]:
+    """Labels and the bin of each value: categories as they are; numbers in up to :data:`BINS` equal ranges."""
+    distinct = sorted(set(map(str, values))) if not _numeric(values) else sorted(set(values))
+    if not _numeric(values) or len(distinct) <= BINS:
+        labels = [str(v) for v in distinct]
+        return labels, [labels.index(str(v)) for v in values]
+    edges = np.linspace(min(values), max(values), BINS + 1)
+    index = np.clip(np.digitize(values, edges[1:-1]), 0, BINS - 1)
+    labels = [f"{edges[k]:.3g}-{edges[k + 1]:.3g}" for k in range(BINS)]
+    return labels, [int(k) for k in index]
+
+
+def plotted_parameters(rows: list[dict]) -> list[str]:
+    """The parameters with a scalar value in every row and more than one value: what the success is binned by."""
+    if not rows:
+        return []
+    names = list(rows[0]["parameters"])
+    scalar = [n for n in names if all(not isinstance(r["parameters"].get(n), list | dict) for r in rows)]
+    return [n for n in scalar if len({str(r["parameters"].get(n)) for r in rows}) > 1]
+
+
+def plot_success_by_parameter(spec: SweepSpec, rows: list[dict], path: Path) -> Path | None:
+    """Success rate (with Wilson bars) against each parameter, binned, one line per variant; None if none varies."""
+    names = plotted_parameters(rows)
+    if not names:
+        return None
+    # Local import: matplotlib is only needed for the plots.
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.6), squeeze=False)
+    for axis, name in zip(axes[0], names, strict=True):
+        labels, bins = _bins([r["parameters"].get(name) for r in rows])
+        for offset, variant in enumerate(spec.variants):
+            rates, low, high = [], [], []
+            for k in range(len(labels)):
+                mine = [r for r, b in zip(rows, bins, strict=True) if b == k and r["variant"] == variant]
+                successes = sum(r["success"] for r in mine)
+                rate = successes / len(mine) if mine else np.nan
+                interval = wilson_interval(successes, len(mine))
+                rates.append(rate)
+                low.append(rate - interval[0] if mine else 0.0)
+                high.append(interval[1] - rate if mine else 0.0)
+            x = np.arange(len(labels)) + (offset - (len(spec.variants) - 1) / 2) * 0.12
+            axis.errorbar(x, rates, yerr=[low, high], marker="o", capsize=2, label=variant)
+        axis.set_xticks(np.arange(len(labels)), labels, rotation=30, fontsize=7)
+        axis.set_xlabel(name)
+        axis.set_ylim(-0.05, 1.05)
+        axis.grid(True, alpha=0.3)
+    axes[0][0].set_ylabel("success rate (95 % Wilson)")
+    axes[0][-1].legend(fontsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
+def plot_paired_times(spec: SweepSpec, rows: list[dict], path: Path) -> Path | None:
+    """Time to target of the spec's two ``paired`` variants, sample by sample, where both reached; None if not two."""
+    if len(spec.paired) != 2:
+        return None
+    first, second = spec.paired
+    by_sample: dict[int, dict[str, dict]] = {}
+    for row in rows:
+        by_sample.setdefault(row["sample"], {})[row["variant"]] = row
+    both = [
+        (pair[first]["time_to_target"], pair[second]["time_to_target"])
+        for pair in by_sample.values()
+        if first in pair and second in pair and pair[first]["success"] and pair[second]["success"]
+    ]
+    only = [
+        sum(1 for p in by_sample.values() if a in p and b in p and p[a]["success"] and not p[b]["success"])
+        for a, b in ((first, second), (second, first))
+    ]
+    # Local import: matplotlib is only needed for the plots.
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(4.6, 4.4))
+    if both:
+        times = np.array(both)
+        axis.scatter(times[:, 0], times[:, 1], s=10, alpha=0.6)
+        top = float(np.max(times)) * 1.05
+        axis.plot([0, top], [0, top], "k--", lw=0.8, label="equal")
+        axis.legend(fontsize=8)
+    axis.set_xlabel(f"time to target, {first} (s)")
+    axis.set_ylabel(f"time to target, {second} (s)")
+    axis.set_title(
+        f"{len(both)} samples reached by both; only {first}: {only[0]}, only {second}: {only[1]}", fontsize=8
+    )
+    axis.grid(True, alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
+def _wall_time_line(sessions: list[dict]) -> str:
+    ran = [s for s in sessions if s["runs"]]
+    if not ran:
+        return "Wall time: no runs recorded."
+    total = sum(s["wall_time"] for s in ran)
+    workers = sorted({s["workers"] for s in ran})
+    engines = sorted({s["engine"] for s in ran})
+    return (
+        f"Wall time: {total:.0f} s for {sum(s['runs'] for s in ran)} runs on "
+        f"{'/'.join(map(str, workers))} Dask workers ({', '.join(engines)}; {len(ran)} session(s))."
+    )
+
+
+def summary_markdown(spec: SweepSpec, rows: list[dict], sessions: list[dict], figures: dict[str, str]) -> str:
+    """The summary in markdown: what ran, the per-variant table, the wall time and the figures' links."""
+    summaries = summarize_variants(spec, rows)
+    base = f"generator {spec.generator}" if spec.generator else f"base {spec.base}"
+    vary = ", ".join(f"{d.path} ({d.kind.removesuffix('_each')})" for d in spec.vary) or "nothing"
+    lines = [
+        f"{spec.num_samples} samples ({base}, seed {spec.seed}, {spec.plant} plant, tolerance {spec.tolerance:g}, "
+        f"at most {spec.max_steps} steps a run), varied: {vary}; variants: {', '.join(spec.variants)}. "
+        f"{len([r for r in rows if r['sample'] < spec.num_samples])} of {spec.num_runs} runs stored.",
+        "",
+        markdown_table(summaries),
+        _wall_time_line(sessions),
+    ]
+    slips = [r["max_slip_ratio"] for r in rows if r["max_slip_ratio"] is not None]
+    if slips:
+        lines += [
+            "",
+            f"Rear-axle lateral slip (largest lateral / forward speed while moving, per run): median "
+            f"{np.median(slips):.2%}, 95th percentile {np.percentile(slips, 95):.2%}, largest {max(slips):.2%}.",
+        ]
+    for title, link in figures.items():
+        lines += ["", f"![{title}]({link})"]
+    return "\n".join(lines) + "\n"
+
+
+def write_reports(spec: SweepSpec, rows: list[dict], sessions: list[dict], folder: Path) -> dict[str, Path]:
+    """Write ``summary.csv``, ``summary.md`` and the plots into ``folder``; their paths by name."""
+    written = {"csv": write_csv(summarize_variants(spec, rows), folder / CSV_NAME)}
+    plots = {
+        "success by parameter": plot_success_by_parameter(spec, rows, folder / PARAMETERS_PLOT),
+        "paired time to target": plot_paired_times(spec, rows, folder / PAIRED_PLOT),
+    }
+    plots = {title: path for title, path in plots.items() if path is not None}
+    text = summary_markdown(spec, rows, sessions, {title: path.name for title, path in plots.items()})
+    (folder / MARKDOWN_NAME).write_text(text)
+    written["markdown"] = folder / MARKDOWN_NAME
+    written.update({title: path for title, path in plots.items()})
+    return written
+
+
+def update_markdown_page(
+    page: Path, name: str, spec: SweepSpec, rows: list[dict], sessions: list[dict], plots: dict[str, Path]
+) -> Path:
+    """Put the summary of sweep ``name`` into ``page`` between its markers, the plots into ``page``'s ``figures/``.
+
+    The block sits between ``<!-- sweep:NAME -->`` and ``<!-- /sweep:NAME -->``; text
+    outside it is kept. A page without the markers gets the block at its end.
+    """
+    figures_folder = page.parent / "figures"
+    figures_folder.mkdir(parents=True, exist_ok=True)
+    links = {}
+    for title, path in plots.items():
+        target = figures_folder / f"sweep_{name}_{path.name}"
+        shutil.copyfile(path, target)
+        links[title] = f"figures/{target.name}"
+    start, end = f"<!-- sweep:{name} -->", f"<!-- /sweep:{name} -->"
+    block = f"{start}\n{summary_markdown(spec, rows, sessions, links)}{end}"
+    text = page.read_text() if page.exists() else ""
+    if start in text and end in text:
+        before, rest = text.split(start, 1)
+        text = before + block + rest.split(end, 1)[1]
+    else:
+        text = (text.rstrip() + "\n\n" if text.strip() else "") + block + "\n"
+    page.write_text(text)
+    return page

@@ -1,0 +1,143 @@
+"""One run of a sweep, on whichever process runs it: scenario, simulation and the row it stores.
+
+:func:`run_sample` never raises for a run that goes wrong: an invalid drawn
+scenario is a row of failure kind ``invalid``, a run that stops early one of
+the kind of its stop (``singular Jacobian``...), a run that ends outside the
+tolerance ``not reached``, and anything unexpected ``error``, each with its
+message.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+
+import numpy as np
+
+from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.plant import check_multibody_scenario
+from roverarm_drake.plan import make_control_plan
+from roverarm_drake.results import multibody_metrics
+from roverarm_drake.scenario import ScenarioError, parse_scenario
+from roverarm_drake.simulation import SimulationResult, simulate
+from roverarm_drake.study.sampling import run_scenario_text
+from roverarm_drake.study.spec import SweepSpec
+
+#: The columns of a run's row, in order (SI units; see docs/sweeps.md).
+ROW_FIELDS = (
+    "sample",
+    "variant",
+    "parameters",
+    "success",
+    "failure_kind",
+    "failure_message",
+    "time_to_target",
+    "final_task_errors",
+    "max_abs_final_task_error",
+    "max_abs_joint_rate",
+    "max_abs_steering_angle",
+    "max_abs_speed",
+    "max_abs_no_slip_residual",
+    "max_slip_ratio",
+    "min_singularity_measure",
+    "min_limit_scaling",
+    "final_time",
+    "wall_time",
+    "num_steps",
+)
+
+
+def failure_kind(reason: str) -> str:
+    """The kind of an early stop, without time and numbers.
+
+    ``stopped at t = 0.4 s: singular Jacobian (det J = ...)`` gives ``singular Jacobian``, and
+    a failed monitor's ``... failed with message: "step limit: 2000 integrator steps"`` gives ``step limit``.
+    """
+    text = reason.split(": ", 1)[-1]
+    if 'with message: "' in text:
+        text = text.split('with message: "', 1)[1].split(":")[0]
+    return text.split(" (")[0].strip().strip('"') or "stopped"
+
+
+def time_to_target(times: np.ndarray, errors: np.ndarray, tolerance: float) -> float | None:
+    """The first logged time after which every error stays within ``tolerance`` (None if the last is not).
+
+    Args:
+        times: sample times (s), shape (N,).
+        errors: absolute errors of the active tasks, shape (N, m).
+        tolerance: the largest error allowed (m or rad).
+    """
+    within = np.all(errors <= tolerance, axis=1)
+    if not len(within) or not within[-1]:
+        return None
+    outside = np.flatnonzero(~within)
+    return float(times[outside[-1] + 1]) if len(outside) else float(times[0])
+
+
+def _largest(values: np.ndarray) -> float | None:
+    return float(np.max(np.abs(values))) if values.size else None
+
+
+def _row_from_result(result: SimulationResult, tolerance: float) -> dict[str, object]:
+    """The metrics of a simulated run (success, errors, rates, slip, cost)."""
+    last = make_control_plan(result.scenario).phase_motions[-1]
+    active = np.asarray(last.active, bool)
+    final_errors = np.abs(result.final_task - last.target)[active]
+    logged = np.abs(result.signals["task"] - last.target)[:, active]
+    signals = result.signals
+    command = signals["command"]
+    reached = bool(result.success and np.all(np.isfinite(final_errors)) and np.max(final_errors) <= tolerance)
+    if not result.success:
+        kind, message = failure_kind(result.failure_reason or ""), result.failure_reason
+    elif not reached:
+        kind = "not reached"
+        message = f"largest final task error {np.max(final_errors):.3g} > tolerance {tolerance:g}"
+    else:
+        kind, message = None, None
+    slip = None
+    if "rear_axle_forward_speed" in signals:
+        slip = multibody_metrics(result)["max_rear_axle_lateral_slip_ratio"]
+    return {
+        "success": reached,
+        "failure_kind": kind,
+        "failure_message": message,
+        "time_to_target": time_to_target(result.times, logged, tolerance) if reached else None,
+        "final_task_errors": [float(e) for e in final_errors],
+        "max_abs_final_task_error": float(np.max(final_errors)),
+        "max_abs_joint_rate": _largest(command[:, 2:]),
+        "max_abs_steering_angle": _largest(command[:, 1]),
+        "max_abs_speed": _largest(command[:, 0]),
+        "max_abs_no_slip_residual": _largest(signals["nonholonomic_residual"]),
+        "max_slip_ratio": slip,
+        "min_singularity_measure": float(np.min(signals["singularity_measure"])) if len(result.times) else None,
+        "min_limit_scaling": float(np.min(signals["limit_scaling"][:, 0])) if len(result.times) else None,
+        "final_time": result.final_time,
+        "wall_time": result.wall_time,
+        "num_steps": result.num_steps,
+    }
+
+
+def run_sample(spec: SweepSpec, sample: int, variant: str) -> dict[str, object]:
+    """Build and simulate sample ``sample`` under ``variant``; the row to store (keys :data:`ROW_FIELDS`)."""
+    row: dict[str, object] = dict.fromkeys(ROW_FIELDS)
+    row.update(sample=sample, variant=variant, parameters={}, success=False)
+    start = time.perf_counter()
+    try:
+        text, row["parameters"] = run_scenario_text(spec, sample, variant)
+        scenario = parse_scenario(text)
+        if spec.plant == "multibody":
+            check_multibody_scenario(scenario)
+            result = simulate(
+                scenario, name="sweep", plant="multibody", make_diagram=make_multibody_diagram, max_steps=spec.max_steps
+            )
+        else:
+            result = simulate(scenario, name="sweep", max_steps=spec.max_steps)
+        row.update(_row_from_result(result, spec.tolerance))
+    except ScenarioError as error:
+        row.update(failure_kind="invalid", failure_message=str(error))
+    except Exception as error:  # one bad run is a row, not the end of the sweep
+        where = traceback.extract_tb(error.__traceback__)[-1]
+        row.update(failure_kind="error", failure_message=f"{type(error).__name__}: {error} ({where.name})")
+    if row["wall_time"] is None:
+        row["wall_time"] = time.perf_counter() - start
+    return row

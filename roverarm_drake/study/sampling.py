@@ -1,0 +1,112 @@
+"""The scenario of one run of a sweep: its draws and dotted-path overrides applied to the base's YAML.
+
+Sample index ``k`` of a spec with ``samples = S`` is grid point ``k // S`` and
+random draw ``k % S``; every grid point sees the same random draws, and every
+variant the same sample, so comparisons are paired. A draw depends only on
+the seed and its index.
+"""
+
+from __future__ import annotations
+
+import itertools
+import random
+import typing
+
+from pydrake.common.yaml import yaml_dump, yaml_load
+
+from roverarm_drake.scenario import ScenarioError
+from roverarm_drake.study.reaching import reaching_parameters, reaching_task_at
+from roverarm_drake.study.spec import SweepSpec, path_annotation
+
+
+def set_path(document: dict, path: str, value: object) -> None:
+    """Set the dotted ``path`` of a YAML mapping to ``value``, creating missing (or null) mappings on the way.
+
+    Raises:
+        ScenarioError: a part of the way holds a value that is not a mapping.
+    """
+    parts = path.split(".")
+    node = document
+    for depth, part in enumerate(parts[:-1]):
+        if node.get(part) is None:
+            node[part] = {}
+        node = node[part]
+        if not isinstance(node, dict):
+            raise ScenarioError(f"{'.'.join(parts[: depth + 1])}: is not a mapping, cannot set {path}")
+    node[parts[-1]] = value
+
+
+def get_path(document: dict, path: str) -> object:
+    """The value at the dotted ``path``, or None where the way ends."""
+    node: object = document
+    for part in path.split("."):
+        if not isinstance(node, dict):
+            return None
+        node = node.get(part)
+    return node
+
+
+def grid_point(spec: SweepSpec, sample: int) -> dict[str, object]:
+    """The grid values of sample index ``sample`` (empty without a grid)."""
+    points = list(itertools.product(*(d.values for d in spec.grid)))
+    point = points[sample // spec.samples]
+    return {d.path: value for d, value in zip(spec.grid, point, strict=True)}
+
+
+def _draw(spec: SweepSpec, draw: int, document: dict) -> dict[str, object]:
+    """The random (``uniform`` and ``choice``) values of draw ``draw``, in spec order."""
+    rng = random.Random(f"vary/{spec.seed}/{draw}")
+    values: dict[str, object] = {}
+    for distribution in spec.vary:
+        if distribution.kind == "choice":
+            values[distribution.path] = distribution.values[rng.randrange(len(distribution.values))]
+        elif distribution.kind == "uniform_each":
+            values[distribution.path] = [rng.uniform(low, high) for low, high in distribution.values]
+        elif distribution.kind == "uniform":
+            low, high = distribution.values[0]
+            annotation, _ = path_annotation(distribution.path)
+            if typing.get_origin(annotation) is list:
+                current = get_path(document, distribution.path)
+                if not isinstance(current, list):
+                    raise ScenarioError(
+                        f"{distribution.path}: the base sets no list to draw entry by entry; give one range per entry"
+                    )
+                values[distribution.path] = [rng.uniform(low, high) for _ in current]
+            else:
+                values[distribution.path] = rng.uniform(low, high)
+    return values
+
+
+def run_scenario_text(spec: SweepSpec, sample: int, variant: str) -> tuple[str, dict[str, object]]:
+    """The scenario YAML of ``sample`` under ``variant``, and the drawn parameters (JSON-ready).
+
+    Raises:
+        ScenarioError: an override cannot be applied (the scenario itself is validated by the caller).
+    """
+    draw = sample % spec.samples
+    parameters: dict[str, object] = {}
+    if spec.generator == "reaching":
+        options = spec.reaching
+        task, text = reaching_task_at(
+            spec.seed,
+            draw,
+            spec.simulation_duration or 3.0,
+            motion_duration=options.motion_duration,
+            time_scaling=options.time_scaling,
+            feedback_gain=options.feedback_gain,
+            log_period=options.log_period,
+            sample_period=options.sample_period,
+        )
+        parameters.update(reaching_parameters(task))
+    else:
+        text = spec.base_text or ""
+    document = yaml_load(data=text)
+    if spec.simulation_duration is not None:
+        document["simulation_duration"] = spec.simulation_duration
+    drawn = {**grid_point(spec, sample), **_draw(spec, draw, document)}
+    for path, value in drawn.items():
+        set_path(document, path, value)
+    for path, value in spec.variants[variant].items():
+        set_path(document, path, value)
+    parameters.update(drawn)
+    return yaml_dump(document), parameters
