@@ -53,10 +53,6 @@ def _check_arguments(arguments: argparse.Namespace) -> Path:
 
 
 def _sweep(arguments: argparse.Namespace) -> int:
-    # Local imports: Dask and matplotlib load only once the input is known to be good.
-    from roverarm_drake.study.engine import EngineError, dask_client, run_pending, worker_count
-    from roverarm_drake.study.report import update_markdown_page, write_reports
-
     folder = _check_arguments(arguments)
     spec = load_spec(arguments.spec)
     fingerprint = spec.fingerprint()
@@ -66,6 +62,10 @@ def _sweep(arguments: argparse.Namespace) -> int:
             f"--out: {folder} holds another sweep (spec fingerprint {existing}, this spec {fingerprint}); "
             "give another folder"
         )
+    # Local imports: Dask and matplotlib load only once the input is known to be good.
+    from roverarm_drake.study.engine import EngineError, dask_client, run_pending, worker_count
+    from roverarm_drake.study.report import update_markdown_page, write_reports
+
     say = (lambda message: None) if arguments.quiet else (lambda message: print(message, file=sys.stderr))
     try:
         with dask_client(arguments.scheduler, arguments.workers) as client:

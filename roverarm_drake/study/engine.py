@@ -39,7 +39,7 @@ def default_workers() -> int:
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Client]:
     """A Dask client: of the scheduler at ``scheduler``, or of a new ``LocalCluster`` of ``workers`` processes.
 
-    The local cluster has one thread per worker and no dashboard; it is shut down on exit.
+    The local cluster has one thread per worker and its HTTP endpoints on a free port; it is shut down on exit.
 
     Raises:
         EngineError: the scheduler does not answer within :data:`CONNECT_TIMEOUT`.
@@ -59,7 +59,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         return
     count = workers or default_workers()
     cluster = LocalCluster(
-        n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+        n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
     )
     client = Client(cluster)
     try:

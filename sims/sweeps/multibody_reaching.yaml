@@ -12,5 +12,6 @@ tolerance: 5.0e-3
 simulation_duration: 3.0
 max_steps: 4000                 # 3 s at the plant's 1 ms step is 3000 steps
 variants:
+  dls: {}
   dls_robust:
     controller.singularity_robust: {threshold: 0.02, max_damping: 1.0e-3}

@@ -1,0 +1,241 @@
+"""``roverarm-drake sweep`` end to end on tiny sweeps: the embedded cluster, a scheduler, resume, refusals."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from roverarm_drake.study.runner import run_sample
+from roverarm_drake.study.spec import parse_spec
+
+from .conftest import REPO, assert_one_line_error
+
+ENVIRONMENT = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+# Four samples under two variants; a steering limit of 2 rad is not allowed: those runs are rows of kind invalid.
+TINY = """
+base: paper
+samples: 4
+seed: 3
+simulation_duration: 1.5
+vary:
+  motion.end_effector_target: {uniform: [[0.6, 0.7], [0.4, 0.5]]}
+  limits.max_steering_angle: {choice: [0.6, 2.0]}
+variants:
+  dls: {}
+  qp: {controller.solver: qp}
+"""
+
+
+def _sweep(*arguments: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "roverarm_drake", "sweep", *arguments],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=ENVIRONMENT,
+    )
+
+
+def _rows(folder: Path) -> list[dict]:
+    with sqlite3.connect(folder / "sweep.sqlite") as connection:
+        connection.row_factory = sqlite3.Row
+        rows = [dict(row) for row in connection.execute("SELECT * FROM runs ORDER BY sample, variant")]
+    connection.close()
+    return rows
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def tiny_spec(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("spec") / "tiny.yaml"
+    path.write_text(TINY)
+    return path
+
+
+@pytest.fixture(scope="module")
+def local_sweep(tiny_spec, tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("sweep") / "out"
+    completed = _sweep(str(tiny_spec), "--out", str(folder), "--workers", "2")
+    assert completed.returncode == 0, completed.stderr
+    assert "8 runs stored now, 0 before" in completed.stdout
+    assert "run/s" in completed.stderr or "s/run" in completed.stderr, "no progress bar"
+    return folder
+
+
+def test_every_run_is_a_row_equal_to_running_it_here(local_sweep):
+    rows = _rows(local_sweep)
+    assert [(r["sample"], r["variant"]) for r in rows] == [(k, v) for k in range(4) for v in ("dls", "qp")]
+    spec = parse_spec(TINY)
+    for row in rows:
+        again = run_sample(spec, row["sample"], row["variant"])
+        assert bool(row["success"]) == again["success"] and row["failure_kind"] == again["failure_kind"]
+        if row["failure_kind"] == "invalid":
+            assert "limits.max_steering_angle" in row["failure_message"] and row["num_steps"] is None
+        else:
+            assert row["num_steps"] == again["num_steps"]
+            assert row["max_abs_final_task_error"] == pytest.approx(again["max_abs_final_task_error"], abs=1e-12)
+    kinds = {row["failure_kind"] for row in rows}
+    assert "invalid" in kinds and kinds - {"invalid"}, "the tiny sweep should hold invalid and simulated runs"
+
+
+def test_the_summary_counts_the_stored_rows(local_sweep):
+    rows = _rows(local_sweep)
+    with open(local_sweep / "summary.csv", newline="") as stream:
+        table = {line["variant"]: line for line in csv.DictReader(stream)}
+    for variant in ("dls", "qp"):
+        mine = [r for r in rows if r["variant"] == variant]
+        successes = sum(r["success"] for r in mine)
+        assert int(table[variant]["runs"]) == len(mine) and int(table[variant]["successes"]) == successes
+        assert float(table[variant]["success_rate"]) == pytest.approx(successes / len(mine), abs=1e-6)
+        assert 0 <= float(table[variant]["wilson_low"]) <= successes / len(mine) <= float(table[variant]["wilson_high"])
+        invalid = sum(r["failure_kind"] == "invalid" for r in mine)
+        assert f"invalid: {invalid}" in table[variant]["failures"]
+    assert "| variant | runs | reached |" in (local_sweep / "summary.md").read_text()
+    for plot in ("success_by_parameter.png", "paired_time_to_target.png"):
+        assert (local_sweep / plot).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_running_again_resumes_and_a_markdown_page_gets_the_table(local_sweep, tiny_spec, tmp_path):
+    before = _rows(local_sweep)
+    page = tmp_path / "page.md"
+    page.write_text("# Sweeps\n\nProse that stays.\n")
+    completed = _sweep(str(tiny_spec), "--out", str(local_sweep), "--workers", "1", "--quiet", "--markdown", str(page))
+    assert completed.returncode == 0, completed.stderr
+    assert "0 runs stored now, 8 before" in completed.stdout and completed.stderr == ""
+    assert _rows(local_sweep) == before
+    text = page.read_text()
+    assert text.startswith("# Sweeps\n\nProse that stays.\n") and "<!-- sweep:tiny -->" in text
+    assert "| dls | 4 |" in text and (tmp_path / "figures" / "sweep_tiny_paired_time_to_target.png").is_file()
+
+
+def test_another_spec_into_the_same_folder_is_refused_and_nothing_is_lost(local_sweep, tmp_path):
+    other = tmp_path / "other.yaml"
+    other.write_text(TINY.replace("seed: 3", "seed: 4"))
+    database = (local_sweep / "sweep.sqlite").read_bytes()
+    completed = _sweep(str(other), "--out", str(local_sweep))
+    assert_one_line_error(completed, "--out")
+    assert "another sweep" in completed.stderr
+    assert (local_sweep / "sweep.sqlite").read_bytes() == database
+
+
+@pytest.mark.parametrize(
+    ("replace", "by", "field"),
+    [
+        ("motion.end_effector_target:", "motion.end_effector_targt:", "motion.end_effector_targt"),
+        ("{choice: [0.6, 2.0]}", "{choice: [0.6, wide]}", "limits.max_steering_angle"),
+        ("[[0.6, 0.7], [0.4, 0.5]]", "[[0.6, 0.7]]", "motion.end_effector_target"),
+        ("samples: 4", "samples: 0", "samples"),
+    ],
+)
+def test_bad_specs_exit_2_with_one_line_and_write_nothing(replace, by, field, tmp_path):
+    spec = tmp_path / "bad.yaml"
+    spec.write_text(TINY.replace(replace, by))
+    completed = _sweep(str(spec), "--out", str(tmp_path / "out"))
+    assert_one_line_error(completed, field)
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_unreachable_scheduler_is_refused(tiny_spec, tmp_path):
+    port = _free_port()
+    completed = _sweep(
+        str(tiny_spec), "--out", str(tmp_path / "out"), "--scheduler", f"tcp://127.0.0.1:{port}", timeout=30
+    )
+    assert_one_line_error(completed, "--scheduler")
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.fixture()
+def dask_scheduler(tmp_path):
+    """A ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, stopped at teardown."""
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    log = open(tmp_path / "dask.log", "w")  # noqa: SIM115 - closed at teardown
+    processes = [
+        subprocess.Popen(
+            ["dask", "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            env=ENVIRONMENT,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
+    ]
+    try:
+        for _ in range(2):
+            processes.append(
+                subprocess.Popen(
+                    ["dask", "worker", address, "--nthreads", "1", "--nworkers", "1", "--no-dashboard"],
+                    env=ENVIRONMENT,
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                )
+            )
+        from distributed import Client
+
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for process in reversed(processes):
+            process.send_signal(signal.SIGTERM)
+        for process in processes:
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        log.close()
+
+
+def test_the_same_sweep_on_a_scheduler_gives_the_same_rows(dask_scheduler, tiny_spec, local_sweep, tmp_path):
+    folder = tmp_path / "remote"
+    completed = _sweep(str(tiny_spec), "--out", str(folder), "--scheduler", dask_scheduler, "--quiet")
+    assert completed.returncode == 0, completed.stderr
+    assert "on 2 Dask workers" in completed.stdout
+
+    def outcome(rows):
+        return [{k: v for k, v in row.items() if k != "wall_time"} for row in rows]
+
+    assert outcome(_rows(folder)) == outcome(_rows(local_sweep))
+
+
+def test_a_killed_sweep_keeps_whole_rows_and_resumes(tiny_spec, tmp_path):
+    folder = tmp_path / "killed"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "roverarm_drake", "sweep", str(tiny_spec), "--out", str(folder), "--workers", "1"],
+        env=ENVIRONMENT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and process.poll() is None:
+            if (folder / "sweep.sqlite").exists() and len(_rows(folder)) >= 2:
+                break
+            time.sleep(0.2)
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+    kept = _rows(folder)
+    assert 2 <= len(kept) <= 8
+    with sqlite3.connect(folder / "sweep.sqlite") as connection:
+        assert connection.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+    connection.close()
+    completed = _sweep(str(tiny_spec), "--out", str(folder), "--workers", "1", "--quiet")
+    assert completed.returncode == 0, completed.stderr
+    assert f"{8 - len(kept)} runs stored now, {len(kept)} before" in completed.stdout
+    rows = _rows(folder)
+    assert len(rows) == 8 and all(row in rows for row in kept)

@@ -1,0 +1,173 @@
+"""Sweep specs, draws and the report's statistics: no Dask, few simulations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.common.yaml import yaml_load
+
+from roverarm_drake.scenario import parse_scenario
+from roverarm_drake.study.reaching import reaching_task_at
+from roverarm_drake.study.report import summarize_variants, wilson_interval
+from roverarm_drake.study.runner import failure_kind, run_sample, time_to_target
+from roverarm_drake.study.sampling import run_scenario_text
+from roverarm_drake.study.spec import SpecError, parse_spec
+
+SPEC = """
+base: paper
+samples: 3
+seed: 7
+simulation_duration: 0.5
+vary:
+  motion.end_effector_target: {uniform: [[0.6, 0.7], [0.4, 0.5]]}
+  feedback_gains: {choice: [[0, 0.1, 0.1, 0, 0], [0, 1, 1, 1, 1]]}
+  limits.max_steering_angle: {grid: [0.5, 1.0]}
+variants:
+  dls: {}
+  qp: {controller.solver: qp}
+"""
+
+
+def test_a_grid_multiplies_the_samples_and_every_variant_runs_each():
+    spec = parse_spec(SPEC)
+    assert (spec.samples, spec.grid_size, spec.num_samples, spec.num_runs) == (3, 2, 6, 12)
+    assert list(spec.variants) == ["dls", "qp"] and spec.paired == ("dls", "qp")
+
+
+def test_draws_are_reproducible_paired_and_inside_their_ranges():
+    spec = parse_spec(SPEC)
+    texts = {(k, v): run_scenario_text(spec, k, v) for k in range(spec.num_samples) for v in spec.variants}
+    assert texts == {(k, v): run_scenario_text(spec, k, v) for k, v in texts}
+    for (k, variant), (text, parameters) in texts.items():
+        scenario = parse_scenario(text)
+        x, y = scenario.motion.end_effector_target
+        assert 0.6 <= x <= 0.7 and 0.4 <= y <= 0.5
+        assert parameters["motion.end_effector_target"] == [x, y]
+        assert scenario.limits.max_steering_angle == (0.5 if k < 3 else 1.0)
+        assert scenario.controller.solver == variant
+        assert scenario.simulation_duration == 0.5
+    # Grid point 1 repeats the random draws of grid point 0; another draw differs.
+    first, second = texts[(0, "dls")][1], texts[(3, "dls")][1]
+    assert first["motion.end_effector_target"] == second["motion.end_effector_target"]
+    assert texts[(1, "dls")][1]["motion.end_effector_target"] != first["motion.end_effector_target"]
+    # Another seed draws other values.
+    other = parse_spec(SPEC.replace("seed: 7", "seed: 8"))
+    assert run_scenario_text(other, 0, "dls")[1] != first
+    assert other.fingerprint() != spec.fingerprint()
+    assert parse_spec(SPEC.replace("samples: 3", "samples: 5")).fingerprint() == spec.fingerprint()
+
+
+def test_reaching_tasks_depend_only_on_seed_and_index():
+    first = [reaching_task_at(0, k)[1] for k in range(4)]
+    assert first == [reaching_task_at(0, k)[1] for k in range(4)]
+    assert len(set(first)) == 4
+    assert reaching_task_at(1, 0)[1] != first[0]
+    assert all(1 <= parse_scenario(text).geometry.num_links <= 3 for text in first)
+
+
+@pytest.mark.parametrize(
+    ("replace", "by", "field"),
+    [
+        ("motion.end_effector_target: {uniform", "motion.end_efector_target: {uniform", "motion.end_efector_target"),
+        ("limits.max_steering_angle: {grid", "limits.steering: {grid", "limits.steering"),
+        ("samples: 3", "samples: 0", "samples"),
+        ("samples: 3", "samples: -2", "samples"),
+        ("feedback_gains: {choice: [[0, 0.1, 0.1, 0, 0],", "feedback_gains: {choice: [[0, 0.1, 0.1, 0],", "5 entries"),
+        ("[[0.6, 0.7], [0.4, 0.5]]", "[[0.6, 0.7], [0.4, 0.5], [0, 1]]", "motion.end_effector_target"),
+        ("{grid: [0.5, 1.0]}", "{grid: [0.5, fast]}", "limits.max_steering_angle"),
+        ("qp: {controller.solver: qp}", "qp: {controller.solver: [qp]}", "controller.solver"),
+        ("qp: {controller.solver: qp}", "qp: {controller.solvr: qp}", "controller.solvr"),
+        ("{grid: [0.5, 1.0]}", "{normal: [0.5, 1.0]}", "uniform"),
+        ("base: paper", "base: no_such_scenario", "base"),
+        ("seed: 7", "seed: 7\nsamplez: 3", "samplez"),
+    ],
+)
+def test_bad_specs_are_refused_with_one_line_naming_the_field(replace, by, field):
+    assert replace in SPEC
+    with pytest.raises(SpecError) as caught:
+        parse_spec(SPEC.replace(replace, by))
+    message = str(caught.value)
+    assert field in message and "\n" not in message
+
+
+def test_uniform_does_not_fit_a_string_key():
+    with pytest.raises(SpecError, match=r"controller\.solver.*choice or grid"):
+        parse_spec("base: paper\nsamples: 2\nvary:\n  controller.solver: {uniform: [0, 1]}\n")
+
+
+def test_an_invalid_drawn_scenario_is_a_row_not_a_crash():
+    spec = parse_spec(
+        "base: paper\nsamples: 1\nsimulation_duration: 0.1\nvary:\n  robot.link_lengths: {grid: [[0.1, -0.1]]}\n"
+    )
+    row = run_sample(spec, 0, "base")
+    assert row["failure_kind"] == "invalid" and not row["success"]
+    assert "robot.link_lengths" in row["failure_message"]
+    assert row["parameters"] == {"robot.link_lengths": [0.1, -0.1]}
+
+
+def test_a_stalled_run_stops_at_the_step_limit():
+    spec = parse_spec("base: paper\nsamples: 1\nmax_steps: 20\n")
+    row = run_sample(spec, 0, "base")
+    assert row["failure_kind"] == "step limit" and row["num_steps"] == 20 and row["final_time"] < 3.0
+
+
+def test_a_run_row_holds_what_its_simulation_gives():
+    spec = parse_spec("base: paper\nsamples: 1\n")
+    row = run_sample(spec, 0, "base")
+    assert row["success"] and row["failure_kind"] is None
+    assert row["max_abs_final_task_error"] <= 1e-3 and len(row["final_task_errors"]) == 4
+    # The paper's motion reaches its targets at tau = 1 s and holds them.
+    assert 0.0 < row["time_to_target"] <= 3.0
+    assert row["max_abs_no_slip_residual"] < 1e-9 and row["max_slip_ratio"] is None
+    assert row["final_time"] == pytest.approx(3.0, abs=1e-12) and row["num_steps"] > 0
+
+
+def test_time_to_target_is_when_the_errors_enter_the_tolerance_for_good():
+    times = np.arange(6) * 0.5
+    errors = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 2.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    assert time_to_target(times, errors, 0.5) == 1.5
+    assert time_to_target(times, np.zeros((6, 2)), 0.5) == 0.0
+    assert time_to_target(times, errors[::-1], 0.5) is None
+
+
+def test_failure_kinds_drop_times_and_numbers():
+    assert failure_kind("stopped at t = 0.41 s: singular Jacobian (det J = 1e-9)") == "singular Jacobian"
+    stalled = 'stopped at t = 0.4 s: Simulator stopped at time 0.4 because System failed with message: "step limit: 9"'
+    assert failure_kind(stalled) == "step limit"
+
+
+@pytest.mark.parametrize(("successes", "runs"), [(0, 10), (5, 10), (37, 50), (50, 50)])
+def test_wilson_interval_matches_its_formula(successes, runs):
+    z = 1.959963984540054
+    p = successes / runs
+    centre = (p + z * z / (2 * runs)) / (1 + z * z / runs)
+    half = z * math.sqrt(p * (1 - p) / runs + z * z / (4 * runs * runs)) / (1 + z * z / runs)
+    low, high = wilson_interval(successes, runs)
+    assert low == pytest.approx(max(0.0, centre - half), abs=1e-9)
+    assert high == pytest.approx(min(1.0, centre + half), abs=1e-9)
+
+
+def test_variant_summary_counts_rates_times_and_failure_kinds():
+    spec = parse_spec(SPEC)
+    rows = [
+        {"sample": 0, "variant": "dls", "success": True, "time_to_target": 1.0, "failure_kind": None},
+        {"sample": 1, "variant": "dls", "success": True, "time_to_target": 2.0, "failure_kind": None},
+        {"sample": 2, "variant": "dls", "success": False, "time_to_target": None, "failure_kind": "invalid"},
+        {"sample": 0, "variant": "qp", "success": False, "time_to_target": None, "failure_kind": "step limit"},
+    ]
+    dls, qp = summarize_variants(spec, rows)
+    assert (dls.runs, dls.successes, dls.median_time, dls.failures) == (3, 2, 1.5, {"invalid": 1})
+    assert dls.p95_time == pytest.approx(1.95, abs=1e-12)
+    assert (qp.runs, qp.successes, qp.median_time, qp.failures) == (1, 0, None, {"step limit": 1})
+
+
+def test_the_shipped_specs_load():
+    from .conftest import REPO
+
+    for name in ("reaching_success", "multibody_reaching"):
+        text = (REPO / "sims" / "sweeps" / f"{name}.yaml").read_text()
+        spec = parse_spec(text)
+        assert spec.generator == "reaching" and yaml_load(data=text)["samples"] == spec.samples
+    assert parse_spec((REPO / "sims" / "sweeps" / "reaching_success.yaml").read_text()).num_runs == 2000
