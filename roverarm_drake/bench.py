@@ -351,14 +351,18 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
     All three run the same runs through :func:`~roverarm_drake.study.runner.run_sample`.
     Each cluster is started before its timed region (its start is timed alone), so the
     figures are the per-run cost. The memory figure is the resident memory of every
-    worker after a warm-up of 10 runs each and after ``sweep_memory_runs`` more each.
+    worker of the parallel cluster after its throughput runs (the warm-up) and after
+    ``sweep_memory_runs`` more runs each.
     """
     spec = reaching_sweep_spec(settings.sweep_count, settings.sweep_seed, settings.sweep_duration)
     runs = [(k, "base") for k in range(spec.num_samples)]
+    memory_spec = reaching_sweep_spec(
+        settings.sweep_memory_runs * settings.workers, settings.sweep_seed, settings.sweep_memory_duration
+    )
     rates: dict[str, list[float]] = {"in_process": [], "serial": [], "parallel": []}
     rows: dict[str, list[dict]] = {}
     starts = []
-    for _ in range(settings.sweep_repeats):
+    for repeat in range(settings.sweep_repeats):
         seconds, rows["in_process"] = time_call(lambda: [run_sample(spec, k, v) for k, v in runs])
         rates["in_process"].append(len(runs) / seconds)
         for label, workers in (("serial", 1), ("parallel", settings.workers)):
@@ -367,18 +371,12 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
                 client.wait_for_workers(workers)
                 starts.append(time.perf_counter() - start)
                 seconds, rows[label] = time_call(lambda c=client: c.gather(map_runs(c, spec, runs)))
-            rates[label].append(len(runs) / seconds)
-
-    memory_spec = reaching_sweep_spec(
-        settings.sweep_memory_runs * settings.workers, settings.sweep_seed, settings.sweep_memory_duration
-    )
-    with dask_client(workers=settings.workers) as client:
-        client.wait_for_workers(settings.workers)
-        warm_up = [(k, "base") for k in range(10 * settings.workers)]
-        client.gather(map_runs(client, memory_spec, warm_up))
-        before = worker_rss(client)
-        client.gather(map_runs(client, memory_spec, [(k, "base") for k in range(memory_spec.num_samples)]))
-        after = worker_rss(client)
+                rates[label].append(len(runs) / seconds)
+                if label == "parallel" and repeat == settings.sweep_repeats - 1:
+                    # Memory: after the throughput runs (the warm-up), and after sweep_memory_runs more each.
+                    before = worker_rss(client)
+                    client.gather(map_runs(client, memory_spec, [(k, "base") for k in range(memory_spec.num_samples)]))
+                    after = worker_rss(client)
     growth = max((after[w] - before[w]) / before[w] for w in before)
     serial = rows["in_process"]
     return {
@@ -401,7 +399,7 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
         "memory": {
             "runs_per_worker": settings.sweep_memory_runs,
             "simulated_time_each": settings.sweep_memory_duration,
-            "rss_after_warm_up_mb": _megabytes(before),
+            "rss_after_throughput_runs_mb": _megabytes(before),
             "rss_at_end_mb": _megabytes(after),
             "largest_growth_fraction": growth,
         },

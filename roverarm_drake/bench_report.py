@@ -250,11 +250,11 @@ def markdown_tables(data: dict) -> str:
     ]
     if "memory" in sweep:
         memory = sweep["memory"]
-        before = ", ".join(f"{mb:.0f}" for mb in memory["rss_after_warm_up_mb"])
+        before = ", ".join(f"{mb:.0f}" for mb in memory["rss_after_throughput_runs_mb"])
         after = ", ".join(f"{mb:.0f}" for mb in memory["rss_at_end_mb"])
         lines += [
             "",
-            f"Worker memory (RSS, MB) after 10 warm-up runs: {before}; after {memory['runs_per_worker']} more runs "
+            f"Worker memory (RSS, MB) after the throughput runs: {before}; after {memory['runs_per_worker']} more runs "
             f"each ({memory['simulated_time_each']:g} s simulated): {after}.",
         ]
     lines += [

@@ -20,7 +20,7 @@ from roverarm_drake.bench_report import add_ratios, controller_ratios, evaluate_
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.plain_loop import PlainClosedLoop
 from roverarm_drake.scenario import load_scenario, parse_scenario
-from roverarm_drake.sweep import random_reaching_scenarios, run_sweep
+from roverarm_drake.study.reaching import random_reaching_scenarios
 from roverarm_drake.timing import Candidate, Figure, time_candidates
 
 from .conftest import REPO
@@ -103,6 +103,8 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         "vs_bounded_qp",
         "multibody",
         "sweep",
+        "sweep_dask_cost",
+        "sweep_memory",
     }
     assert all(target["met"] in (True, False, None) and target["measured"] for target in data["targets"])
 
@@ -146,11 +148,6 @@ def test_sweep_generator_is_reproducible_and_its_scenarios_validate():
         assert 1 <= scenario.geometry.num_links <= 3
         assert scenario.simulator_config.integration_scheme == "runge_kutta3"
     assert len(links) > 1
-
-
-def test_sweep_runs_alike_in_one_and_in_two_processes():
-    texts = random_reaching_scenarios(2, seed=1, simulation_duration=0.5)
-    assert run_sweep(texts, 1) == run_sweep(texts, 2)
 
 
 def test_controller_cases_are_square_and_far_from_singular():

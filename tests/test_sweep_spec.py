@@ -136,6 +136,8 @@ def test_failure_kinds_drop_times_and_numbers():
     assert failure_kind("stopped at t = 0.41 s: singular Jacobian (det J = 1e-9)") == "singular Jacobian"
     stalled = 'stopped at t = 0.4 s: Simulator stopped at time 0.4 because System failed with message: "step limit: 9"'
     assert failure_kind(stalled) == "step limit"
+    tipped = "stopped at t = 1.3 s: the rover tipped over at t = 1.3 s: chassis pitch 47 deg exceeds (45 deg)"
+    assert failure_kind(tipped) == "the rover tipped over"
 
 
 @pytest.mark.parametrize(("successes", "runs"), [(0, 10), (5, 10), (37, 50), (50, 50)])

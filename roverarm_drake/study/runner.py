@@ -9,6 +9,7 @@ message.
 
 from __future__ import annotations
 
+import re
 import time
 import traceback
 
@@ -50,13 +51,15 @@ ROW_FIELDS = (
 def failure_kind(reason: str) -> str:
     """The kind of an early stop, without time and numbers.
 
-    ``stopped at t = 0.4 s: singular Jacobian (det J = ...)`` gives ``singular Jacobian``, and
+    ``stopped at t = 0.4 s: singular Jacobian (det J = ...)`` gives ``singular Jacobian``,
+    ``... the rover tipped over at t = 1.3 s: chassis pitch ...`` gives ``the rover tipped over``, and
     a failed monitor's ``... failed with message: "step limit: 2000 integrator steps"`` gives ``step limit``.
     """
     text = reason.split(": ", 1)[-1]
     if 'with message: "' in text:
-        text = text.split('with message: "', 1)[1].split(":")[0]
-    return text.split(" (")[0].strip().strip('"') or "stopped"
+        text = text.split('with message: "', 1)[1]
+    text = re.sub(r"\s*at t = \S+ s", "", text)
+    return text.split(":")[0].split(" (")[0].strip().strip('"') or "stopped"
 
 
 def time_to_target(times: np.ndarray, errors: np.ndarray, tolerance: float) -> float | None:
