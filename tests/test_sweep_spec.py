@@ -138,6 +138,8 @@ def test_failure_kinds_drop_times_and_numbers():
     assert failure_kind(stalled) == "step limit"
     tipped = "stopped at t = 1.3 s: the rover tipped over at t = 1.3 s: chassis pitch 47 deg exceeds (45 deg)"
     assert failure_kind(tipped) == "the rover tipped over"
+    assert failure_kind("no rates satisfy the limits at q = [ 0.1 -0.2]") == "no rates satisfy the limits"
+    assert failure_kind("not reached") == "not reached" and failure_kind("invalid") == "invalid"
 
 
 @pytest.mark.parametrize(("successes", "runs"), [(0, 10), (5, 10), (37, 50), (50, 50)])

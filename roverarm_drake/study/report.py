@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import binomtest
 
+from roverarm_drake.study.runner import failure_kind
 from roverarm_drake.study.spec import SweepSpec
 
 CSV_NAME = "summary.csv"
@@ -39,7 +40,7 @@ class VariantSummary:
         wilson: the 95 % Wilson interval of the success rate.
         median_time: median time to target of the successes (s), None without any.
         p95_time: 95th percentile of the same (s).
-        failures: failure kind -> count, most frequent first.
+        failures: failure kind (without times and numbers) -> count, most frequent first.
     """
 
     variant: str
@@ -71,7 +72,7 @@ def summarize_variants(spec: SweepSpec, rows: list[dict]) -> list[VariantSummary
         mine = [r for r in rows if r["variant"] == variant and r["sample"] < spec.num_samples]
         times = np.array([r["time_to_target"] for r in mine if r["success"]], float)
         successes = sum(r["success"] for r in mine)
-        failures = Counter(r["failure_kind"] for r in mine if not r["success"])
+        failures = Counter(failure_kind(r["failure_kind"] or "") for r in mine if not r["success"])
         summaries.append(
             VariantSummary(
                 variant=variant,

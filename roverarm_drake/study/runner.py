@@ -52,13 +52,14 @@ def failure_kind(reason: str) -> str:
     """The kind of an early stop, without time and numbers.
 
     ``stopped at t = 0.4 s: singular Jacobian (det J = ...)`` gives ``singular Jacobian``,
-    ``... the rover tipped over at t = 1.3 s: chassis pitch ...`` gives ``the rover tipped over``, and
+    ``... the rover tipped over at t = 1.3 s: chassis pitch ...`` gives ``the rover tipped over``,
+    ``no rates satisfy the limits at q = [...]`` gives ``no rates satisfy the limits``, and
     a failed monitor's ``... failed with message: "step limit: 2000 integrator steps"`` gives ``step limit``.
     """
     text = reason.split(": ", 1)[-1]
     if 'with message: "' in text:
         text = text.split('with message: "', 1)[1]
-    text = re.sub(r"\s*at t = \S+ s", "", text)
+    text = re.sub(r"\s+at \w+ = [^:]*", "", text)
     return text.split(":")[0].split(" (")[0].strip().strip('"') or "stopped"
 
 
