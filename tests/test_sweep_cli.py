@@ -211,13 +211,17 @@ def test_the_same_sweep_on_a_scheduler_gives_the_same_rows(dask_scheduler, tiny_
     assert outcome(_rows(folder)) == outcome(_rows(local_sweep))
 
 
-def test_a_killed_sweep_keeps_whole_rows_and_resumes(tiny_spec, tmp_path):
-    folder = tmp_path / "killed"
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGKILL])
+def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
+    spec = tmp_path / "longer.yaml"
+    spec.write_text(TINY.replace("samples: 4", "samples: 12"))
+    folder = tmp_path / "stopped"
     process = subprocess.Popen(
-        [sys.executable, "-m", "roverarm_drake", "sweep", str(tiny_spec), "--out", str(folder), "--workers", "1"],
+        [sys.executable, "-m", "roverarm_drake", "sweep", str(spec), "--out", str(folder), "--workers", "1"],
         env=ENVIRONMENT,
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
         start_new_session=True,
     )
     try:
@@ -225,17 +229,24 @@ def test_a_killed_sweep_keeps_whole_rows_and_resumes(tiny_spec, tmp_path):
         while time.monotonic() < deadline and process.poll() is None:
             if (folder / "sweep.sqlite").exists() and len(_rows(folder)) >= 2:
                 break
-            time.sleep(0.2)
+            time.sleep(0.1)
+        if stop == signal.SIGINT:
+            process.send_signal(signal.SIGINT)
+            assert process.wait(timeout=60) == 130
+            assert "interrupted" in process.stderr.read().strip().splitlines()[-1]
     finally:
-        os.killpg(process.pid, signal.SIGKILL)
+        if process.poll() is None or stop == signal.SIGKILL:
+            os.killpg(process.pid, signal.SIGKILL)
         process.wait()
+        process.stderr.close()
     kept = _rows(folder)
-    assert 2 <= len(kept) <= 8
+    assert 2 <= len(kept) < 24, "stop the sweep while it runs"
     with sqlite3.connect(folder / "sweep.sqlite") as connection:
         assert connection.execute("PRAGMA integrity_check").fetchone() == ("ok",)
     connection.close()
-    completed = _sweep(str(tiny_spec), "--out", str(folder), "--workers", "1", "--quiet")
-    assert completed.returncode == 0, completed.stderr
-    assert f"{8 - len(kept)} runs stored now, {len(kept)} before" in completed.stdout
-    rows = _rows(folder)
-    assert len(rows) == 8 and all(row in rows for row in kept)
+    if stop == signal.SIGKILL:
+        completed = _sweep(str(spec), "--out", str(folder), "--workers", "2", "--quiet")
+        assert completed.returncode == 0, completed.stderr
+        assert f"{24 - len(kept)} runs stored now, {len(kept)} before" in completed.stdout
+        rows = _rows(folder)
+        assert len(rows) == 24 and all(row in rows for row in kept)

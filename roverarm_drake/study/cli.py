@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from roverarm_drake.scenario import ScenarioError
-from roverarm_drake.study.spec import SpecError, load_spec
+from roverarm_drake.study.spec import SpecError, SweepSpec, load_spec
 from roverarm_drake.study.store import StoreError, SweepStore, stored_fingerprint
 
 
@@ -52,6 +52,40 @@ def _check_arguments(arguments: argparse.Namespace) -> Path:
     return folder
 
 
+def _run(
+    arguments: argparse.Namespace,
+    spec: SweepSpec,
+    folder: Path,
+    fingerprint: str,
+    spec_text: str,
+    store: SweepStore | None,
+) -> tuple[int, int]:
+    """Run the missing runs on Dask; the rows stored and the runs lost.
+
+    The store is created once Dask answers (an unreachable scheduler writes nothing) and closed on return.
+    """
+    # Local import: Dask loads only when there is something to run.
+    from roverarm_drake.study.engine import EngineError, dask_client, run_pending, worker_count
+
+    say = (lambda message: None) if arguments.quiet else (lambda message: print(message, file=sys.stderr))
+    try:
+        with dask_client(arguments.scheduler, arguments.workers) as client:
+            workers = worker_count(client)
+            store = store or SweepStore(folder, fingerprint, spec_text)
+            engine = f"scheduler {arguments.scheduler}" if arguments.scheduler else "LocalCluster"
+            say(f"sweep {Path(arguments.spec).stem}: {spec.num_runs} runs on {workers} Dask workers ({engine})")
+            started, before = time.time(), len(store.done())
+            result = None
+            try:
+                result = run_pending(spec, store, client, progress=not arguments.quiet)
+            finally:
+                store.add_session(started, workers, engine, len(store.done()) - before)
+                store.close()
+    except EngineError as error:
+        raise SweepUsageError(str(error)) from None
+    return result.stored, result.lost
+
+
 def _sweep(arguments: argparse.Namespace) -> int:
     folder = _check_arguments(arguments)
     spec = load_spec(arguments.spec)
@@ -62,25 +96,17 @@ def _sweep(arguments: argparse.Namespace) -> int:
             f"--out: {folder} holds another sweep (spec fingerprint {existing}, this spec {fingerprint}); "
             "give another folder"
         )
-    # Local imports: Dask and matplotlib load only once the input is known to be good.
-    from roverarm_drake.study.engine import EngineError, dask_client, run_pending, worker_count
+    # Local import: matplotlib loads only once the input is known to be good.
     from roverarm_drake.study.report import update_markdown_page, write_reports
 
-    say = (lambda message: None) if arguments.quiet else (lambda message: print(message, file=sys.stderr))
-    try:
-        with dask_client(arguments.scheduler, arguments.workers) as client:
-            workers = worker_count(client)
-            store = SweepStore(folder, fingerprint, Path(arguments.spec).read_text())
-            engine = f"scheduler {arguments.scheduler}" if arguments.scheduler else "LocalCluster"
-            say(f"sweep {Path(arguments.spec).stem}: {spec.num_runs} runs on {workers} Dask workers ({engine})")
-            started = time.time()
-            result = None
-            try:
-                result = run_pending(spec, store, client, progress=not arguments.quiet)
-            finally:
-                store.add_session(started, workers, engine, result.stored if result else len(store.done()))
-    except EngineError as error:
-        raise SweepUsageError(str(error)) from None
+    spec_text = Path(arguments.spec).read_text()
+    store = SweepStore(folder, fingerprint, spec_text) if existing is not None else None
+    done = store.done() if store is not None else set()
+    missing = sum((s, v) not in done for s in range(spec.num_samples) for v in spec.variants)
+    stored = lost = 0
+    if missing:
+        stored, lost = _run(arguments, spec, folder, fingerprint, spec_text, store)
+        store = SweepStore(folder, fingerprint, spec_text)
     rows, sessions = store.rows(), store.sessions()
     written = write_reports(spec, rows, sessions, folder)
     if arguments.markdown:
@@ -90,9 +116,9 @@ def _sweep(arguments: argparse.Namespace) -> int:
         )
     store.close()
     print((folder / "summary.md").read_text(), end="")
-    if result.lost:
-        print(f"{result.lost} runs lost with their worker: run the same command again to run them", file=sys.stderr)
-    print(f"{result.stored} runs stored now, {result.skipped} before; wrote {', '.join(map(str, written.values()))}")
+    if lost:
+        print(f"{lost} runs lost with their worker: run the same command again to run them", file=sys.stderr)
+    print(f"{stored} runs stored now, {spec.num_runs - missing} before; wrote {', '.join(map(str, written.values()))}")
     return 0
 
 
