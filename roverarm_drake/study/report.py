@@ -267,12 +267,18 @@ def summary_markdown(spec: SweepSpec, rows: list[dict], sessions: list[dict], fi
         markdown_table(summaries),
         _wall_time_line(sessions),
     ]
-    slips = [r["max_slip_ratio"] for r in rows if r["max_slip_ratio"] is not None]
-    if slips:
+    slip_lines = []
+    for label, selected in (("runs that reached", True), ("runs that did not", False)):
+        slips = [r["max_slip_ratio"] for r in rows if r["max_slip_ratio"] is not None and r["success"] == selected]
+        if slips:
+            slip_lines.append(
+                f"{label} ({len(slips)}): median {np.median(slips):.2%}, 95th percentile "
+                f"{np.percentile(slips, 95):.2%}, largest {max(slips):.2%}"
+            )
+    if slip_lines:
         lines += [
             "",
-            f"Rear-axle lateral slip (largest lateral / forward speed while moving, per run): median "
-            f"{np.median(slips):.2%}, 95th percentile {np.percentile(slips, 95):.2%}, largest {max(slips):.2%}.",
+            "Rear-axle slip, largest lateral / forward speed while moving, per run: " + "; ".join(slip_lines) + ".",
         ]
     for title, link in figures.items():
         lines += ["", f"![{title}]({link})"]
