@@ -214,7 +214,8 @@ def test_the_same_sweep_on_a_scheduler_gives_the_same_rows(dask_scheduler, tiny_
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGKILL])
 def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
     spec = tmp_path / "longer.yaml"
-    spec.write_text(TINY.replace("samples: 4", "samples: 12"))
+    # 120 runs of dls alone: long enough to stop it while it runs, short enough to resume.
+    spec.write_text(TINY.replace("samples: 4", "samples: 120").replace("  qp: {controller.solver: qp}\n", ""))
     folder = tmp_path / "stopped"
     process = subprocess.Popen(
         [sys.executable, "-m", "roverarm_drake", "sweep", str(spec), "--out", str(folder), "--workers", "1"],
@@ -240,13 +241,13 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
         process.wait()
         process.stderr.close()
     kept = _rows(folder)
-    assert 2 <= len(kept) < 24, "stop the sweep while it runs"
+    assert 2 <= len(kept) < 120, "stop the sweep while it runs"
     with sqlite3.connect(folder / "sweep.sqlite") as connection:
         assert connection.execute("PRAGMA integrity_check").fetchone() == ("ok",)
     connection.close()
     if stop == signal.SIGKILL:
         completed = _sweep(str(spec), "--out", str(folder), "--workers", "2", "--quiet")
         assert completed.returncode == 0, completed.stderr
-        assert f"{24 - len(kept)} runs stored now, {len(kept)} before" in completed.stdout
+        assert f"{120 - len(kept)} runs stored now, {len(kept)} before" in completed.stdout
         rows = _rows(folder)
-        assert len(rows) == 24 and all(row in rows for row in kept)
+        assert len(rows) == 120 and all(row in rows for row in kept)
