@@ -224,6 +224,8 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        # A suite started in the background inherits SIGINT ignored; the sweep's user has it on.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.monotonic() + 90
