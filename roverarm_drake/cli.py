@@ -42,6 +42,7 @@ from roverarm_drake.scenario import (
     resolve_scenario_path,
 )
 from roverarm_drake.simulation import PLANTS, SimulationResult, simulate
+from roverarm_drake.study.cli import add_sweep_parser
 
 
 class UsageError(Exception):
@@ -433,6 +434,7 @@ def make_parser() -> argparse.ArgumentParser:
         help="also write the tables into the 'bench' generated block of PAGE (docs/performance.md)",
     )
     bench.set_defaults(run=_command_bench)
+    add_sweep_parser(commands)
     return parser
 
 

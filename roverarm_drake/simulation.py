@@ -166,8 +166,11 @@ def _first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
     return None
 
 
-def _monitor(diagram: Diagram, control: RunControl | None, stop: dict) -> Callable[[Context], EventStatus]:
-    """The Simulator monitor: ends the run at the first step after a stop request or a non-finite state.
+def _monitor(
+    diagram: Diagram, control: RunControl | None, stop: dict, simulator: Simulator, max_steps: int | None
+) -> Callable[[Context], EventStatus]:
+    """The Simulator monitor: ends the run at the first step after a stop request, a non-finite
+    state or ``max_steps`` integrator steps.
 
     The reason goes into ``stop["reason"]``, and ``stop["interrupted"]`` says whether it was a
     stop request (the monitor's return value only ends ``AdvanceTo``).
@@ -179,6 +182,9 @@ def _monitor(diagram: Diagram, control: RunControl | None, stop: dict) -> Callab
                 stop.update(reason=f"{control.stop_reason} at t = {context.get_time():.4f} s", interrupted=True)
                 return EventStatus.ReachedTermination(diagram, control.stop_reason)
             control.report(context.get_time())
+        if max_steps is not None and simulator.get_num_steps_taken() >= max_steps:
+            stop.update(reason=f"stopped at t = {context.get_time():.4g} s: step limit: {max_steps} integrator steps")
+            return EventStatus.ReachedTermination(diagram, stop["reason"])
         where = _first_non_finite_state(diagram, context)
         if where is not None:
             stop.update(reason=f"the state is no longer finite at t = {context.get_time():.6g} s: {where}")
@@ -196,6 +202,7 @@ def simulate(
     duration: float | None = None,
     make_diagram: Callable[[Scenario], RoverArmDiagram] | None = None,
     control: RunControl | None = None,
+    max_steps: int | None = None,
 ) -> SimulationResult:
     """Simulate ``scenario`` and return its logs.
 
@@ -212,6 +219,7 @@ def simulate(
         make_diagram: builds the diagram instead of ``PLANTS[plant]`` (for example with a
             Meshcat); it must build a diagram around the plant that ``plant`` names.
         control: a stop flag and progress report (:class:`RunControl`), or None.
+        max_steps: stop the run as failed after this many integrator steps (None: no limit).
 
     Returns:
         A :class:`SimulationResult`. A run that stops early returns too, with ``completed``
@@ -255,7 +263,7 @@ def simulate(
 
     end_time = scenario.simulation_duration if duration is None else duration
     stop = {"reason": None, "interrupted": False}
-    simulator.set_monitor(_monitor(built.diagram, control, stop))
+    simulator.set_monitor(_monitor(built.diagram, control, stop, simulator, max_steps))
     # Error control may shrink the steps without end (a stiff or near-singular loop): below a step
     # a thousand times shorter than one that spends the whole step budget on this run, it throws instead.
     integrator = simulator.get_mutable_integrator()
