@@ -42,7 +42,7 @@ from roverarm_drake.scenario import (
     resolve_scenario_path,
 )
 from roverarm_drake.simulation import PLANTS, SimulationResult, simulate
-from roverarm_drake.study.cli import add_sweep_parser
+from roverarm_drake.study.cli import add_sweep_parser, run_sweep_command
 
 
 class UsageError(Exception):
@@ -381,6 +381,16 @@ def _command_bench(arguments: argparse.Namespace, control: RunControl) -> int:
     return 0
 
 
+def _command_sweep(arguments: argparse.Namespace, control: RunControl) -> int:
+    """``roverarm-drake sweep``: SIGINT or SIGTERM stops it at once; every stored row stays."""
+    try:
+        with stop_on_signals(control, raise_at_once=True):
+            return run_sweep_command(arguments)
+    except Interrupted:
+        _warn(f"sweep {control.stop_reason}: the stored runs stay; the same command resumes")
+        return INTERRUPTED_EXIT_STATUS
+
+
 def _warn_progress(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
@@ -434,7 +444,7 @@ def make_parser() -> argparse.ArgumentParser:
         help="also write the tables into the 'bench' generated block of PAGE (docs/performance.md)",
     )
     bench.set_defaults(run=_command_bench)
-    add_sweep_parser(commands)
+    add_sweep_parser(commands).set_defaults(run=_command_sweep)
     return parser
 
 

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO
 
-from roverarm_drake.safe_yaml import shown
+from roverarm_drake.safe_yaml import shown, shown_path
 
 #: The manifest of a committed set, written last.
 MANIFEST_NAME = "run.json"
@@ -172,7 +172,7 @@ class OutputSet:
                 raise OutputError(f"{self.option}: cannot write into {shown(str(current))}: a file is in the way")
         target = self.folder / relative
         if target.is_dir() and not target.is_symlink():
-            raise OutputError(f"{self.option}: cannot write {shown(str(target))}: a folder is in the way")
+            raise OutputError(f"{self.option}: cannot write {shown_path(target)}: a folder is in the way")
 
     def _make_folders(self, relative: Path) -> None:
         """Real folders up to ``folder / relative``: a symlink in their place is replaced, never followed."""

@@ -35,6 +35,12 @@ class YamlInputError(ValueError):
     """Input that is not bounded, well-formed YAML text; the message is one short line."""
 
 
+def shown_path(path: object, limit: int = MAX_SHOWN) -> str:
+    """A path on one line, quoted; a long one keeps its end (the file's name), cut in front with ``...``."""
+    text = " ".join(str(path).split())
+    return repr(text) if len(text) <= limit - 2 else repr("..." + text[-(limit - 5) :])
+
+
 def shown(value: object, limit: int = MAX_SHOWN) -> str:
     """``repr(value)`` on one line, cut to about ``limit`` characters.
 

@@ -5,6 +5,7 @@ tolerance, on a real run that violates it."""
 from __future__ import annotations
 
 import importlib
+import os
 import re
 import subprocess
 import sys
@@ -25,7 +26,9 @@ from roverarm_drake.testing import (
 
 from .conftest import REPO
 
-#: pytest with the plugin loaded by name, as its installed entry point loads it.
+#: pytest with the plugin loaded by name, as its installed entry point loads it. Autoloading is off in
+#: these runs, so an installed entry point (``pip install -e .``) does not register the module a second time.
+PLUGIN_ENV = {**os.environ, "PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1"}
 PYTEST_WITH_THE_PLUGIN = [
     sys.executable,
     "-m",
@@ -96,6 +99,7 @@ def test_a_users_tests_get_the_fixture_and_the_assertions(tmp_path):
     (tmp_path / "pytest.ini").write_text("[pytest]\n")
     completed = subprocess.run(
         PYTEST_WITH_THE_PLUGIN,
+        env=PLUGIN_ENV,
         cwd=tmp_path,
         capture_output=True,
         text=True,
@@ -110,6 +114,7 @@ def test_the_projects_conftest_does_not_register_the_plugin_twice():
     """With the plugin loaded already (as the entry point does), the suite's conftest leaves it be."""
     completed = subprocess.run(
         [*PYTEST_WITH_THE_PLUGIN, "tests/test_api.py", "-k", "weights_update"],
+        env=PLUGIN_ENV,
         cwd=REPO,
         capture_output=True,
         text=True,
