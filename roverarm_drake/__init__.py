@@ -39,7 +39,7 @@ _EXPORTS = {
     "RateSolution": "control",
     "SingularJacobianError": "control",
     "RoverArmGeometry": "kinematics",
-    "MultibodyConfig": "multibody.config",
+    "MultibodyConfig": "multibody_config",
     "make_multibody_diagram": "multibody.diagram",
     "make_multibody_plant": "multibody.plant",
     "plot_figures": "plotting",

@@ -46,6 +46,7 @@ class RoverArmDiagram:
             ``desired_task``, and the controller's outputs in ``CONTROLLER_LOGS``; a multibody
             diagram adds its plant's extra outputs).
         visualizer: the MeshcatVisualizer, when a Meshcat was given.
+        plan: the control plan the source and controller were built from (made once per build).
     """
 
     diagram: Diagram
@@ -54,6 +55,7 @@ class RoverArmDiagram:
     plant: System
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
     visualizer: System | None = None
+    plan: ControlPlan | None = None
 
 
 def _initial_task(scenario: Scenario, plan: ControlPlan) -> np.ndarray:
@@ -61,27 +63,31 @@ def _initial_task(scenario: Scenario, plan: ControlPlan) -> np.ndarray:
     return law.task_vector(np.asarray(scenario.initial_configuration, float))
 
 
-def make_task_trajectory(scenario: Scenario) -> PiecewisePolynomial:
+def make_task_trajectory(scenario: Scenario, plan: ControlPlan | None = None) -> PiecewisePolynomial:
     """Eq. 30 for the scenario: from the start's task vector to the targets over ``motion.duration``,
-    with the scenario's ``motion.time_scaling``."""
-    plan = make_control_plan(scenario)
+    with the scenario's ``motion.time_scaling``; ``plan`` is made from ``scenario`` when None."""
+    plan = plan or make_control_plan(scenario)
     motion = plan.phase_motions[0]
     return straight_line_task_trajectory(
         _initial_task(scenario, plan), motion.target, motion.duration, time_scaling=motion.time_scaling
     )
 
 
-def make_task_source(scenario: Scenario) -> TaskTrajectorySource | PhasedTaskSource:
-    """A TaskTrajectorySource for one motion; a PhasedTaskSource when the scenario has phases."""
+def make_task_source(scenario: Scenario, plan: ControlPlan | None = None) -> TaskTrajectorySource | PhasedTaskSource:
+    """A TaskTrajectorySource for one motion; a PhasedTaskSource when the scenario has phases.
+
+    ``plan`` is made from ``scenario`` when None."""
+    plan = plan or make_control_plan(scenario)
     if not scenario.phases:
-        return TaskTrajectorySource(make_task_trajectory(scenario))
-    plan = make_control_plan(scenario)
+        return TaskTrajectorySource(make_task_trajectory(scenario, plan))
     return PhasedTaskSource(plan.phase_motions, _initial_task(scenario, plan))
 
 
-def make_controller(scenario: Scenario) -> ConfigurationController:
-    """The scenario's ConfigurationController: tasks, weights and gains of every phase, limits, solver."""
-    plan = make_control_plan(scenario)
+def make_controller(scenario: Scenario, plan: ControlPlan | None = None) -> ConfigurationController:
+    """The scenario's ConfigurationController: tasks, weights and gains of every phase, limits, solver.
+
+    ``plan`` is made from ``scenario`` when None."""
+    plan = plan or make_control_plan(scenario)
     return ConfigurationController(
         scenario.geometry,
         plan.tasks,
@@ -108,6 +114,7 @@ def build_rover_arm_diagram(
     log_period: float | None = None,
     name: str = "rover_arm_configuration_control",
     builder: DiagramBuilder | None = None,
+    plan: ControlPlan | None = None,
 ) -> RoverArmDiagram:
     """Wire source, controller and plant in a DiagramBuilder, with loggers.
 
@@ -119,14 +126,17 @@ def build_rover_arm_diagram(
         log_period: logger period (s); the scenario's ``log_period`` when None.
         name: the root diagram's name.
         builder: a builder to add to (e.g. one that already holds ``plant`` and a visualizer).
+        plan: the scenario's control plan; made here when None (once per build, handed to the
+            source and the controller).
 
     Returns:
         The built diagram and its parts.
     """
     builder = builder or DiagramBuilder()
     plant = plant or make_kinematic_plant(scenario)
-    source = builder.AddNamedSystem("task_trajectory_source", make_task_source(scenario))
-    controller = builder.AddNamedSystem("configuration_controller", make_controller(scenario))
+    plan = plan or make_control_plan(scenario)
+    source = builder.AddNamedSystem("task_trajectory_source", make_task_source(scenario, plan))
+    controller = builder.AddNamedSystem("configuration_controller", make_controller(scenario, plan))
     if isinstance(source, PhasedTaskSource):
         builder.Connect(controller.GetOutputPort("task"), source.GetInputPort("task"))
     if not plant.get_name():
@@ -150,7 +160,7 @@ def build_rover_arm_diagram(
         loggers[signal] = logger
     diagram = builder.Build()
     diagram.set_name(name)
-    return RoverArmDiagram(diagram, source, controller, plant, loggers)
+    return RoverArmDiagram(diagram, source, controller, plant, loggers, plan=plan)
 
 
 def make_kinematic_diagram(scenario: Scenario, **kwargs) -> RoverArmDiagram:

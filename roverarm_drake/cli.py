@@ -29,6 +29,7 @@ from roverarm_drake.graphs import export_diagram_graph, graphviz_available
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
 from roverarm_drake.output_set import OutputError, OutputSet, write_text_atomically
+from roverarm_drake.plan import make_control_plan
 from roverarm_drake.results import summarize, write_diagnostics_csv, write_summary_json, write_trajectory_csv
 from roverarm_drake.run_control import INTERRUPTED_EXIT_STATUS, Interrupted, RunControl, stop_on_signals
 from roverarm_drake.safe_yaml import one_line, shown
@@ -63,6 +64,7 @@ def _load(name_or_path: str, say: Callable[[str], object] = print) -> tuple[Scen
         say(f"scenario: the built-in {name_or_path!r} (./{name_or_path} names the one in this folder)")
     try:
         scenario = load_scenario(path)
+        make_control_plan(scenario)  # the planning step's checks (a singular start) refuse at load too
     except ScenarioError:
         raise
     except Exception as error:  # last resort: every known bad input has its own message

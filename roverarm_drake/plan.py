@@ -13,29 +13,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from roverarm_drake.control import ControlWeights, SingularityRobustness
+from roverarm_drake.control import (
+    ConfigurationControlLaw,
+    ControlWeights,
+    RateSolution,
+    SingularityRobustness,
+    hadamard_ratio,
+)
 from roverarm_drake.limits import RateLimits
-from roverarm_drake.scenario import MotionConfig, Scenario, WeightsConfig
+from roverarm_drake.motion import PhaseMotion
+from roverarm_drake.scenario import MotionConfig, Scenario, ScenarioError, WeightsConfig
 from roverarm_drake.tasks import ExtraTask
-
-
-@dataclass(frozen=True)
-class PhaseMotion:
-    """The straight-line motion of one phase (eq. 30), over the union of tasks.
-
-    Attributes:
-        start_time: when the phase starts (s).
-        duration: how long its motion lasts (s).
-        target: ``[x_e, y_e, z_1..z_r]`` targets; entries of inactive tasks are unused.
-        active: which entries the phase drives (the end effector always).
-        time_scaling: ``linear`` or ``quintic`` progress along the line.
-    """
-
-    start_time: float
-    duration: float
-    target: np.ndarray
-    active: np.ndarray
-    time_scaling: str = "linear"
 
 
 @dataclass(frozen=True)
@@ -84,8 +72,40 @@ def _rate_limits(scenario: Scenario) -> RateLimits:
     )
 
 
+def check_regular_start(scenario: Scenario) -> None:
+    """With ``W_v = 0`` and no singularity-robust damping, ``J`` must be regular at the start.
+
+    Raises:
+        ScenarioError: one line naming ``initial_configuration``.
+    """
+    weights = scenario.weights
+    if any(weights.rover_rates) or any(weights.arm_rates) or scenario.controller.singularity_robust is not None:
+        return
+    law = ConfigurationControlLaw(scenario.geometry, scenario.tasks)
+    jacobian = law.jacobian(np.asarray(scenario.initial_configuration, float))
+    try:
+        ratio = hadamard_ratio(jacobian)
+    except ZeroDivisionError:  # a row of zeros
+        ratio = 0.0
+    if ratio < law.singular_tolerance:
+        determinant = RateSolution(np.zeros(jacobian.shape[1]), jacobian).jacobian_determinant
+        raise ScenarioError(
+            f"initial_configuration: J is singular at the start (det J = {determinant:.3g}) and W_v = 0; "
+            "move the arm tip off the rover's lateral axis, add rover_rates / arm_rates damping "
+            "or controller.singularity_robust"
+        )
+
+
 def make_control_plan(scenario: Scenario) -> ControlPlan:
-    """Resolve the phases of a validated scenario over the union of its tasks."""
+    """Resolve the phases of a validated scenario over the union of its tasks.
+
+    This is the planning step: it also runs the checks that need the control law
+    (:func:`check_regular_start`).
+
+    Raises:
+        ScenarioError: one line naming the field (a singular start).
+    """
+    check_regular_start(scenario)
     stages: list[tuple[float, list[ExtraTask], MotionConfig, WeightsConfig, list[float]]] = []
     tasks, weights, gains = list(scenario.extra_tasks), scenario.weights, scenario.feedback_gains
     stages.append((0.0, tasks, scenario.motion, weights, gains))

@@ -27,8 +27,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from roverarm_drake.motion import PhaseMotion
 from roverarm_drake.output_set import replace_atomically
-from roverarm_drake.plan import PhaseMotion, make_control_plan
 from roverarm_drake.scenario import Scenario
 from roverarm_drake.tasks import ExtraTask
 
@@ -197,7 +197,7 @@ def _why_not_reached(result: SimulationResult, final: dict | None) -> list[str]:
     """
     signals, scenario = result.signals, result.scenario
     command, theta = signals["command"], signals["configuration"][:, 3:]
-    plan = make_control_plan(scenario)
+    plan = result.plan
     reasons = []
     if not result.completed:
         reasons.append(f"the run stopped early ({result.stop_reason})")
@@ -304,7 +304,7 @@ class Verdict:
 
 
 def _final_errors(result: SimulationResult) -> dict | None:
-    return _task_errors(result.final_task, result.final_position, make_control_plan(result.scenario).phase_motions[-1])
+    return _task_errors(result.final_task, result.final_position, result.plan.phase_motions[-1])
 
 
 def assess(result: SimulationResult) -> Verdict:
@@ -406,7 +406,7 @@ def summarize(result: SimulationResult) -> dict:
 def _summary(result: SimulationResult) -> dict:
     scenario = result.scenario
     signals = result.signals
-    motions = make_control_plan(scenario).phase_motions
+    motions = result.plan.phase_motions
     first, last = motions[0], motions[-1]
     ee = signals["end_effector_position"]
     desired = signals["desired_task"]

@@ -26,9 +26,8 @@ import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
-from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, RateSolution, hadamard_ratio
-from roverarm_drake.kinematics import RoverArmGeometry
-from roverarm_drake.multibody.config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
+from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position_and_jacobian
+from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
 from roverarm_drake.safe_yaml import MAX_FILE_BYTES, YamlInputError, check_yaml_text, one_line, read_text_file, shown
 from roverarm_drake.tasks import TASK_TYPES, ExtraTask, HeadingToward
 
@@ -205,16 +204,6 @@ class Scenario:
     def tasks(self) -> tuple[ExtraTask, ...]:
         """The extra tasks, in row order."""
         return tuple(self.extra_tasks)
-
-    @property
-    def control_weights(self) -> ControlWeights:
-        """``W_v``, ``W_t`` and ``K`` as the controller takes them."""
-        w = self.weights
-        return ControlWeights(
-            velocity=np.array([*w.rover_rates, *w.arm_rates], float),
-            task=np.array([w.nonholonomic, *w.end_effector, *w.extra_tasks], float),
-            gains=np.array(self.feedback_gains, float),
-        )
 
 
 #: True while ``yaml_load_typed`` builds a Scenario field by field (see :func:`_loading`).
@@ -751,30 +740,16 @@ def validate_scenario(scenario: Scenario) -> None:
     _check_tasks_defined_at_start(scenario)
     check_run_cost(scenario)
 
-    control = scenario.control_weights
-    if not np.any(control.velocity) and scenario.controller.singularity_robust is None:
-        law = ConfigurationControlLaw(geometry, scenario.tasks)
-        jacobian = law.jacobian(np.asarray(scenario.initial_configuration, float))
-        try:
-            ratio = hadamard_ratio(jacobian)
-        except ZeroDivisionError:  # a row of zeros
-            ratio = 0.0
-        if ratio < law.singular_tolerance:
-            determinant = RateSolution(np.zeros(n + 3), jacobian).jacobian_determinant
-            raise ScenarioError(
-                f"initial_configuration: J is singular at the start (det J = {determinant:.3g}) and W_v = 0; "
-                "move the arm tip off the rover's lateral axis, add rover_rates / arm_rates damping "
-                "or controller.singularity_robust"
-            )
-
 
 def _check_tasks_defined_at_start(scenario: Scenario) -> None:
     """Every row of ``X`` and ``J`` finite at ``initial_configuration`` (a heading toward P is not)."""
-    law = ConfigurationControlLaw(scenario.geometry, scenario.tasks)
+    geometry = scenario.geometry
     q = np.asarray(scenario.initial_configuration, float)
     with np.errstate(all="ignore"):
         try:
-            rows = np.column_stack([law.task_vector(q), law.jacobian(q)[1:]])
+            position, jacobian = end_effector_position_and_jacobian(q, geometry)
+            rows = [np.append(jacobian[k], position[k]) for k in range(2)]
+            rows += [np.append(task.jacobian(q, geometry), task.value(q, geometry)) for task in scenario.tasks]
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
             raise ScenarioError(f"extra_tasks: not defined at initial_configuration: {one_line(error)}") from None
     bad = [k for k in range(len(rows)) if not np.all(np.isfinite(rows[k]))]

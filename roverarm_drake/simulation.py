@@ -22,6 +22,7 @@ from pydrake.systems.framework import Context, Diagram, EventStatus, System
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.plan import ControlPlan, make_control_plan
 from roverarm_drake.results import assess
 from roverarm_drake.results import integrator_label as integrator_label
 from roverarm_drake.run_control import RunControl
@@ -71,6 +72,7 @@ class SimulationResult:
         num_steps: integrator steps taken.
         num_derivative_evaluations: derivative evaluations of the integrator.
         diagram: the root Diagram that ran.
+        plan: the control plan the diagram was built from (tasks, phases, weights, limits).
         interrupted: whether a stop request (SIGINT, SIGTERM) ended the run early.
     """
 
@@ -93,6 +95,7 @@ class SimulationResult:
     num_steps: int
     num_derivative_evaluations: int
     diagram: Diagram
+    plan: ControlPlan
     interrupted: bool = False
     success: bool = field(init=False)
     failure_reason: str | None = field(init=False)
@@ -345,5 +348,6 @@ def simulate(
         num_steps=simulator.get_num_steps_taken(),
         num_derivative_evaluations=integrator.get_num_derivative_evaluations(),
         diagram=built.diagram,
+        plan=built.plan if built.plan is not None else make_control_plan(scenario),
         interrupted=bool(stop["interrupted"]),
     )

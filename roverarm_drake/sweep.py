@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position
+from roverarm_drake.plan import make_control_plan
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import ScenarioError, parse_scenario
 from roverarm_drake.simulation import simulate
@@ -126,16 +127,16 @@ def random_reaching_task(rng: random.Random) -> ReachingTask:
 def random_reaching_scenarios(count: int, seed: int = 0, simulation_duration: float = 3.0) -> list[str]:
     """``count`` scenario YAML texts of random reaching tasks that validate, reproducible from ``seed``.
 
-    Draws that :func:`~roverarm_drake.scenario.parse_scenario` refuses (a
-    start where ``J`` is singular) are skipped and drawn again, so the same
-    seed always gives the same list.
+    Draws that :func:`~roverarm_drake.scenario.parse_scenario` or the planning step
+    (:func:`~roverarm_drake.plan.make_control_plan`: a start where ``J`` is singular) refuse
+    are skipped and drawn again, so the same seed always gives the same list.
     """
     rng = random.Random(seed)
     texts: list[str] = []
     while len(texts) < count:
         text = reaching_scenario_yaml(random_reaching_task(rng), simulation_duration)
         try:
-            parse_scenario(text)
+            make_control_plan(parse_scenario(text))
         except ScenarioError:
             continue
         texts.append(text)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from roverarm_drake.plan import make_control_plan
 from roverarm_drake.scenario import ScenarioError, builtin_scenario_names, load_scenario, parse_scenario
 
 from .conftest import SCENARIOS
@@ -44,8 +45,6 @@ BAD_EDITS = [
     ("log_period: 0.01", "log_period: 5.0", "log_period"),
     ("log_period: 0.01", "", "log_period"),
     ("simulation_duration: 3.0", "simulation_duration: [3.0]", "simulation_duration"),
-    # A singular start with W_v = 0: the tip on the vehicle's lateral axis (theta_1 = -165 deg).
-    ("-1.3089969390, 2.6179938780]", "-2.8797932658, 2.6179938780]", "initial_configuration"),
     ("robot:", "robot: [1, 2]\nrobot_old:", "robot"),
     ("motion:", "motion: {a: [1, 2}\nmotion_old:", "invalid YAML"),
 ]
@@ -58,6 +57,17 @@ def test_bad_scenarios_get_one_line_naming_the_field(paper_yaml, old, new, field
         parse_scenario(paper_yaml.replace(old, new, 1))
     message = str(error.value)
     assert field in message, message
+    assert "\n" not in message
+
+
+def test_the_planning_step_refuses_a_singular_start_in_one_line(paper_yaml):
+    # W_v = 0 and the tip on the vehicle's lateral axis (theta_1 = -165 deg): the schema accepts the
+    # file (it runs no control law), the planning step refuses it, naming the field.
+    scenario = parse_scenario(paper_yaml.replace("-1.3089969390, 2.6179938780]", "-2.8797932658, 2.6179938780]"))
+    with pytest.raises(ScenarioError) as error:
+        make_control_plan(scenario)
+    message = str(error.value)
+    assert "initial_configuration" in message and "singular" in message, message
     assert "\n" not in message
 
 

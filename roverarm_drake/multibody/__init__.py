@@ -1,6 +1,7 @@
 """The MultibodyPlant variant: a physical rover with wheels, steering and contact.
 
-- :mod:`~roverarm_drake.multibody.config`: the scenario's optional ``multibody:`` section.
+- :mod:`~roverarm_drake.multibody_config` (outside this package, so the schema need not import it):
+  the scenario's optional ``multibody:`` section.
 - :mod:`~roverarm_drake.multibody.model`: SDFormat text generated from the geometry and the config.
 - :mod:`~roverarm_drake.multibody.plant`: the plant block (a Diagram around a MultibodyPlant
   with the kinematic plant's ports) and the full multibody diagram.

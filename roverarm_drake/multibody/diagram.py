@@ -8,6 +8,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from roverarm_drake.builders import RoverArmDiagram, build_rover_arm_diagram, make_task_trajectory
 from roverarm_drake.multibody.plant import EXTRA_OUTPUTS, make_multibody_plant
+from roverarm_drake.plan import make_control_plan
 from roverarm_drake.scenario import Scenario
 
 
@@ -30,6 +31,7 @@ def make_multibody_diagram(
         ScenarioError: the geometry and the ``multibody:`` section do not fit together.
     """
     builder = DiagramBuilder()
+    plan = make_control_plan(scenario)
     rover = make_multibody_plant(scenario)
     plant = builder.AddSystem(rover.diagram)
     period = scenario.log_period if log_period is None else log_period
@@ -46,10 +48,10 @@ def make_multibody_diagram(
             builder,
             plant.GetOutputPort("query_object"),
             meshcat,
-            make_task_trajectory(scenario),
+            make_task_trajectory(scenario, plan),
             line_height=scenario.multibody.arm_height,
         )
-    built = build_rover_arm_diagram(scenario, plant, builder=builder, log_period=log_period, **kwargs)
+    built = build_rover_arm_diagram(scenario, plant, builder=builder, log_period=log_period, plan=plan, **kwargs)
     built.loggers.update(extra)
     built.visualizer = visualizer
     return built

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from roverarm_drake.kinematics import RoverArmGeometry
-from roverarm_drake.multibody.config import MultibodyConfig, MultibodyConfigError
+from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
 
 #: Name of the rover's model instance and of the ground's.
 ROVER_MODEL, GROUND_MODEL = "rover_arm", "ground"

@@ -26,8 +26,8 @@ from pydrake.systems.primitives import (
 )
 
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, RoverArmGeometry
-from roverarm_drake.multibody.config import MultibodyConfig, MultibodyConfigError
 from roverarm_drake.multibody.model import FRONT_SIDES, ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
+from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
 from roverarm_drake.scenario import Scenario, ScenarioError
 from roverarm_drake.systems.rover_arm_measurement import RoverArmMeasurement, StateLayout
 from roverarm_drake.systems.wheel_and_arm_setpoints import ActuatorSlots, WheelAndArmSetpoints

@@ -7,9 +7,8 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, EventStatus, LeafSystem
 
-from roverarm_drake.plan import PhaseMotion
+from roverarm_drake.motion import PhaseMotion
 from roverarm_drake.systems.events import declare_discrete_update_at
-from roverarm_drake.systems.task_trajectory_source import time_scaling_progress
 
 
 class PhasedTaskSource(LeafSystem):
@@ -53,33 +52,23 @@ class PhasedTaskSource(LeafSystem):
         phase = int(context.get_discrete_state(self._phase_index).GetAtIndex(0))
         return self._motions[phase], context.get_discrete_state(self._start_index).CopyToVector()
 
-    @staticmethod
-    def _progress(motion: PhaseMotion, time: float) -> tuple[float, float]:
-        fraction = min(max((time - motion.start_time) / motion.duration, 0.0), 1.0)
-        return time_scaling_progress(motion.time_scaling, fraction)
-
-    def _desired(self, motion: PhaseMotion, start: np.ndarray, time: float) -> np.ndarray:
-        progress, _ = self._progress(motion, time)
-        return np.where(motion.active, start + progress * (motion.target - start), start)
-
     def _calc_desired_task(self, context: Context, output: BasicVector) -> None:
         motion, start = self._phase(context)
-        output.SetFromVector(self._desired(motion, start, context.get_time()))
+        output.SetFromVector(motion.desired(start, context.get_time()))
 
     def _calc_desired_task_rate(self, context: Context, output: BasicVector) -> None:
         motion, start = self._phase(context)
         finished = context.get_discrete_state(self._finished_index).GetAtIndex(0) > 0
         time = context.get_time()
-        if finished or not motion.start_time <= time <= motion.start_time + motion.duration:
+        if finished or not motion.inside(time):
             output.SetZero()
             return
-        _, rate = self._progress(motion, time)
-        output.SetFromVector(np.where(motion.active, rate * (motion.target - start) / motion.duration, 0.0))
+        output.SetFromVector(motion.desired_rate(start, time))
 
     def _make_switch(self, phase: int):
         def switch(context: Context, discrete_state: DiscreteValues) -> EventStatus:
             previous, start = self._phase(context)
-            desired = self._desired(previous, start, context.get_time())
+            desired = previous.desired(start, context.get_time())
             actual = self._task_port.Eval(context)
             discrete_state.get_mutable_vector(self._start_index).SetFromVector(
                 np.where(previous.active, desired, actual)

@@ -3,27 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.polynomial import polynomial
 from pydrake.polynomial import Polynomial
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, EventStatus, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial, Trajectory
 
+from roverarm_drake.motion import QUINTIC
 from roverarm_drake.systems.events import declare_discrete_update_at
-
-#: Coefficients of the quintic time scaling ``s(u) = 10 u^3 - 15 u^4 + 6 u^5``, u in [0, 1], lowest first.
-QUINTIC = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)
-
-
-def time_scaling_progress(time_scaling: str, fraction: float) -> tuple[float, float]:
-    """Progress ``s(u)`` along a straight-line motion and ``ds/du`` at ``u`` in [0, 1].
-
-    ``linear``: ``s = u``; ``quintic``: ``s = 10 u^3 - 15 u^4 + 6 u^5`` (:data:`QUINTIC`).
-    """
-    if time_scaling == "linear":
-        return fraction, 1.0
-    return float(polynomial.polyval(fraction, QUINTIC)), float(
-        polynomial.polyval(fraction, polynomial.polyder(QUINTIC))
-    )
 
 
 def straight_line_task_trajectory(
