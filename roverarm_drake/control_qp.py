@@ -27,6 +27,7 @@ from roverarm_drake.control import (
     ConfigurationControlLaw,
     ControlWeights,
     RateSolution,
+    SingularityRobustness,
 )
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI
 from roverarm_drake.limits import RateLimits
@@ -99,12 +100,15 @@ def solve_limited_rates(
     weights: ControlWeights,
     limits: RateLimits,
     previous_direction: int = 1,
+    robustness: SingularityRobustness | None = None,
 ) -> tuple[RateSolution, int]:
     """The constrained counterpart of :meth:`ConfigurationControlLaw.solve`.
 
     With a steering limit both driving directions are solved; the other one
     is taken only when it costs at least ``DIRECTION_HYSTERESIS`` less and
-    moves P faster than ``DIRECTION_SWITCH_SPEED``.
+    moves P faster than ``DIRECTION_SWITCH_SPEED``. With ``robustness``, the
+    singularity-robust ``lambda^2`` of the active ``J``'s smallest singular value
+    is added to ``W_v``, as in the damped least squares.
 
     Returns:
         The solution and the driving direction chosen (+1 forward, -1 reverse).
@@ -114,7 +118,12 @@ def solve_limited_rates(
     """
     q = np.asarray(q, dtype=float)
     system = law.active_system(q, desired_task, desired_task_rate, weights)
-    arguments = (system, weights.velocity, q[PHI], q[NUM_ROVER_COORDINATES:], limits)
+    singular_values, damping = None, 0.0
+    if robustness is not None:
+        singular_values = np.linalg.svd(system.jacobian, compute_uv=False)
+        damping = robustness.damping(float(singular_values[-1]))
+    velocity_weights = np.asarray(weights.velocity, float) + damping
+    arguments = (system, velocity_weights, q[PHI], q[NUM_ROVER_COORDINATES:], limits)
     direction = previous_direction
     chosen = _solve_direction(*arguments, direction)
     if limits.max_steering_angle < math.pi / 2:
@@ -130,4 +139,4 @@ def solve_limited_rates(
     if chosen is None:
         raise InfeasibleRatesError(f"no rates satisfy the limits at q = {np.array2string(q, precision=5)}")
     rates = chosen[0]
-    return RateSolution(rates, system.full_jacobian, system.jacobian), direction
+    return RateSolution(rates, system.full_jacobian, system.jacobian, damping, singular_values), direction

@@ -22,7 +22,9 @@ from roverarm_drake.control import (
 )
 from roverarm_drake.limits import RateLimits
 from roverarm_drake.motion import PhaseMotion
+from roverarm_drake.safe_yaml import shown
 from roverarm_drake.scenario import MotionConfig, Scenario, ScenarioError, WeightsConfig
+from roverarm_drake.solvers import SOLVERS, SolverSettings
 from roverarm_drake.tasks import ExtraTask
 
 
@@ -36,7 +38,7 @@ class ControlPlan:
         phase_motions: one ``PhaseMotion`` per phase.
         robustness: singularity-robust damping, or None.
         limits: rover and arm limits.
-        solver: ``"dls"`` or ``"qp"``.
+        solver: the name of an entry of :data:`~roverarm_drake.solvers.SOLVERS` (``"dls"``, ``"qp"``).
         sample_period: the controller's sample period (s), or None.
     """
 
@@ -100,10 +102,12 @@ def make_control_plan(scenario: Scenario) -> ControlPlan:
     """Resolve the phases of a validated scenario over the union of its tasks.
 
     This is the planning step: it also runs the checks that need the control law
-    (:func:`check_regular_start`).
+    (:func:`check_regular_start`) and the solver registry (``controller.solver`` names an entry
+    of :data:`~roverarm_drake.solvers.SOLVERS` that can honour every setting).
 
     Raises:
-        ScenarioError: one line naming the field (a singular start).
+        ScenarioError: one line naming the field (a singular start, an unknown solver, a setting
+            the solver cannot honour).
     """
     check_regular_start(scenario)
     stages: list[tuple[float, list[ExtraTask], MotionConfig, WeightsConfig, list[float]]] = []
@@ -140,12 +144,22 @@ def make_control_plan(scenario: Scenario) -> ControlPlan:
         phase_motions.append(PhaseMotion(start_time, motion.duration, target, active, motion.time_scaling))
 
     robust = scenario.controller.singularity_robust
+    robustness = None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping)
+    limits = _rate_limits(scenario)
+    solver = SOLVERS.get(scenario.controller.solver)
+    if solver is None:
+        raise ScenarioError(
+            f"controller.solver: {shown(scenario.controller.solver)} is not one of {', '.join(SOLVERS)}"
+        )
+    refusal = solver.refusal(SolverSettings(phase_weights, robustness, limits))
+    if refusal is not None:
+        raise ScenarioError(refusal)
     return ControlPlan(
         tasks=tuple(union),
         phase_weights=tuple(phase_weights),
         phase_motions=tuple(phase_motions),
-        robustness=None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping),
-        limits=_rate_limits(scenario),
+        robustness=robustness,
+        limits=limits,
         solver=scenario.controller.solver,
         sample_period=scenario.controller.sample_period,
     )

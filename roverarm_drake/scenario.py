@@ -659,8 +659,6 @@ def _validate_plant(plant: str) -> None:
 
 
 def _validate_controller(config: ControllerConfig) -> None:
-    if config.solver not in ("dls", "qp"):
-        raise ScenarioError(f"controller.solver: {shown(config.solver)} is not one of dls, qp")
     if config.sample_period is not None:
         _positive(config.sample_period, "controller.sample_period")
     robust = config.singularity_robust

@@ -18,7 +18,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "roverarm_drake"
 
 SCHEMA = {"scenario", "multibody_config", "safe_yaml"}
-ALGORITHMS = {"kinematics", "tasks", "control", "control_qp", "limits", "motion"}
+ALGORITHMS = {"kinematics", "tasks", "control", "control_qp", "solvers", "limits", "motion"}
 #: What the application layers above the plan are made of.
 ASSEMBLY = {"builders", "simulation", "results", "cli", "plotting", "bench", "sweep", "reproduction", "comparison"}
 

@@ -7,6 +7,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from roverarm_drake import sweep
+from roverarm_drake.plan import make_control_plan
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import ScenarioError, parse_scenario
 from roverarm_drake.simulation import simulate
@@ -78,7 +79,7 @@ BAD_EDITS = [
 def test_bad_limits_and_phases_get_one_line_naming_the_field(text, old, new, field):
     assert old in text, old
     with pytest.raises(ScenarioError) as error:
-        parse_scenario(text.replace(old, new, 1))
+        make_control_plan(parse_scenario(text.replace(old, new, 1)))  # loading, then the planning step
     assert field in str(error.value), str(error.value)
     assert "\n" not in str(error.value)
 

@@ -24,14 +24,12 @@ from roverarm_drake.control import (
     SingularityRobustness,
     command_from_rates,
 )
-from roverarm_drake.control_qp import DIRECTION_SWITCH_SPEED, solve_limited_rates
+from roverarm_drake.control_qp import DIRECTION_SWITCH_SPEED
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI, RoverArmGeometry, controls_from_rover_rates
 from roverarm_drake.limits import LimitedCommand, RateLimits, limit_command
+from roverarm_drake.solvers import SOLVERS, RateProblem, SolverSettings
 from roverarm_drake.systems.events import declare_discrete_update_at
 from roverarm_drake.tasks import ExtraTask
-
-#: Ways to solve for the rates: eq. 25 then scaling into the limits, or the limits inside a QP.
-SOLVERS = ("dls", "qp")
 
 
 class _Solved(NamedTuple):
@@ -53,8 +51,10 @@ class ConfigurationController(LeafSystem):
     and keeps the command inside the limits (:mod:`roverarm_drake.limits`).
     The rover reverses its driving direction only at a speed above
     ``DIRECTION_SWITCH_SPEED`` (1 mm/s); a slower reversal waits at ``v = 0``.
-    With ``solver="qp"`` the same weighted problem is solved with the limits as
-    inequalities (:mod:`roverarm_drake.control_qp`).
+    ``solver`` names an entry of :data:`roverarm_drake.solvers.SOLVERS`, which all take
+    the same inputs (active rows, weights, singularity robustness, limits): ``dls``
+    (eq. 25, then scaling into the limits) or ``qp`` (the same weighted problem with the
+    limits as inequalities, :mod:`roverarm_drake.control_qp`).
 
     With ``sample_period`` the discrete memory updates at that period (the rate at
     which a digital implementation samples the command, as the multibody block
@@ -102,11 +102,13 @@ class ConfigurationController(LeafSystem):
         super().__init__()
         if solver not in SOLVERS:
             raise ValueError(f"controller.solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+        entry = SOLVERS[solver]
+        self._solve = entry.solve
+        self._solver_uses_direction = entry.uses_direction
         self._law = ConfigurationControlLaw(geometry, tasks, singular_tolerance)
         self._robustness = robustness
         self._limits = limits or RateLimits()
         self._solver = solver
-        self._solver_is_qp = solver == "qp"
         self._speed_deadband = speed_deadband
         self._rover_length = geometry.rover_length
         self._limits_off = self._limits.unlimited
@@ -118,6 +120,9 @@ class ConfigurationController(LeafSystem):
         self._single_phase = len(phase_weights) == 1
         for phase, phase_weight in enumerate(phase_weights):
             self._check_weights(phase_weight, f"phase {phase}: " if weight_schedule else "")
+        refusal = entry.refusal(SolverSettings(phase_weights, robustness, self._limits))
+        if refusal is not None:
+            raise ValueError(refusal)
 
         self._configuration_port = self.DeclareVectorInputPort("configuration", geometry.num_configurations)
         self._desired_task_port = self.DeclareVectorInputPort("desired_task", law.num_tasks)
@@ -293,13 +298,13 @@ class ConfigurationController(LeafSystem):
         phases = self._weights_cache.EvalAbstract(context).get_value()
         weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
         memory = None
-        if self._solver_is_qp:
+        direction = 1
+        if self._solver_uses_direction:
             memory = context.get_discrete_state(self._memory_index).value().tolist()
-            solution, direction = solve_limited_rates(
-                self._law, q, desired, desired_rate, weights, self._limits, int(memory[1])
-            )
-        else:
-            solution = self._law.solve(q, desired, desired_rate, weights, self._robustness)
+            direction = int(memory[1])
+        solution, direction = self._solve(
+            RateProblem(self._law, q, desired, desired_rate, weights, self._robustness, self._limits, direction)
+        )
         rates = solution.configuration_rate
         speed, steering = controls_from_rover_rates(q[PHI], rates, self._rover_length, 0.0, self._speed_deadband)
         if abs(speed) < DIRECTION_SWITCH_SPEED:

@@ -1,0 +1,85 @@
+"""One solver interface: every solver takes the same inputs, none drops a setting silently."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from roverarm_drake.control import ConfigurationControlLaw
+from roverarm_drake.limits import RateLimits
+from roverarm_drake.plan import make_control_plan
+from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
+from roverarm_drake.solvers import SOLVERS, RateProblem
+
+from .test_bad_input import assert_refused, assert_untouched, prior_out, run_main
+
+
+def _with_solver(scenario, solver):
+    return dataclasses.replace(scenario, controller=dataclasses.replace(scenario.controller, solver=solver))
+
+
+@pytest.fixture(scope="module")
+def crossing_runs(simulate_scenario):
+    return {
+        solver: simulate_scenario("singularity_crossing", overrides={"controller.solver": solver})
+        for solver in ("dls", "qp")
+    }
+
+
+def test_the_qp_honours_singularity_robustness_through_the_crossing(crossing_runs):
+    dls, qp = crossing_runs["dls"], crossing_runs["qp"]
+    assert dls.completed and qp.completed, (dls.stop_reason, qp.stop_reason)
+    # Both damp near the singularity (lambda^2 up to max_damping = 1e-3) ...
+    for result in (dls, qp):
+        assert 1e-4 < result.signals["damping"].max() <= 1e-3
+    # ... and so their largest joint rates agree within 10 %.
+    peak = {s: float(np.max(np.abs(r.signals["command"][:, 2:]))) for s, r in crossing_runs.items()}
+    assert abs(peak["qp"] - peak["dls"]) <= 0.1 * peak["dls"], peak
+
+
+def test_every_solver_takes_the_same_problem_and_agrees_without_limits(paper):
+    plan = make_control_plan(paper)
+    law = ConfigurationControlLaw(paper.geometry, plan.tasks)
+    q = np.asarray(paper.initial_configuration, float)
+    desired = law.task_vector(q) + np.array([0.01, -0.01, 0.02, 0.0])
+    problem = RateProblem(law, q, desired, np.zeros(4), plan.phase_weights[0], None, RateLimits(), 1)
+    rates = {name: SOLVERS[name].solve(problem)[0].configuration_rate for name in ("dls", "qp")}
+    # W_v = 0 and a square J: the QP's equality-constrained optimum is the exact solve of eq. 25.
+    np.testing.assert_allclose(rates["qp"], rates["dls"], atol=1e-6)
+
+
+def test_an_unknown_solver_is_refused_by_the_planning_step(paper):
+    with pytest.raises(ScenarioError, match=r"^controller\.solver: 'newton' is not one of dls, qp$"):
+        make_control_plan(_with_solver(paper, "newton"))
+
+
+def _qp_without_no_slip_weight(paper_yaml: str) -> str:
+    text = paper_yaml.replace("arm_rates: [0.0, 0.0]", "arm_rates: [0.01, 0.01]")
+    text = text.replace("nonholonomic: 1.0", "nonholonomic: 0.0")
+    return text.replace("log_period: 0.01", "log_period: 0.01\ncontroller: {solver: qp}")
+
+
+def test_a_setting_the_qp_cannot_honour_is_refused_naming_the_field(paper_yaml):
+    scenario = parse_scenario(_qp_without_no_slip_weight(paper_yaml))
+    with pytest.raises(ScenarioError) as error:
+        make_control_plan(scenario)
+    assert str(error.value).startswith("weights.nonholonomic: the qp solver"), str(error.value)
+    # The dls solver honours a zero no-slip weight (the row drops out): the same file plans.
+    assert make_control_plan(_with_solver(scenario, "dls")).solver == "dls"
+
+
+def test_the_cli_refuses_it_at_load_and_loses_nothing(paper_yaml, tmp_path, capsys):
+    path = tmp_path / "bad.yaml"
+    path.write_text(_qp_without_no_slip_weight(paper_yaml))
+    out = prior_out(tmp_path)
+    status, _, err = run_main(["simulate", str(path), "--out", str(out), "--no-figures"], capsys)
+    assert_refused(status, err, "weights.nonholonomic")
+    assert_untouched(out)
+
+
+def test_the_builtin_singularity_crossing_still_loads_with_either_solver():
+    scenario = load_scenario("singularity_crossing")
+    for name in ("dls", "qp"):
+        assert make_control_plan(_with_solver(scenario, name)).robustness is not None
