@@ -43,7 +43,8 @@ class RoverArmDiagram:
         plant: the plant block (kinematic, or a multibody Diagram with the same ports).
         loggers: one VectorLogSink per logged signal, by signal name
             (``configuration``, ``end_effector_position``, ``rear_axle_lateral_speed``,
-            ``desired_task``, and the controller's outputs in ``CONTROLLER_LOGS``; a multibody
+            ``desired_task``, and the controller's outputs in ``CONTROLLER_LOGS``; a plant with
+            a ``wheel_speeds`` output (a differential drive) adds it; a multibody
             diagram adds its plant's extra outputs).
         visualizer: the MeshcatVisualizer, when a Meshcat was given.
         plan: the control plan the source and controller were built from (made once per build).
@@ -151,6 +152,8 @@ def build_rover_arm_diagram(
 
     period = scenario.log_period if log_period is None else log_period
     ports = {port: plant.GetOutputPort(port) for port in PLANT_OUTPUTS}
+    if plant.HasOutputPort("wheel_speeds"):  # a differential drive
+        ports["wheel_speeds"] = plant.GetOutputPort("wheel_speeds")
     ports["desired_task"] = source.GetOutputPort("desired_task")
     ports.update({port: controller.GetOutputPort(port) for port in CONTROLLER_LOGS})
     loggers = {}

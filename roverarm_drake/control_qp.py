@@ -3,12 +3,14 @@
 Minimise ``|J qdot - rhs|^2_{W_t} + |qdot|^2_{W_v}`` subject to
 
 - the non-holonomic row as an equality (the rover cannot slip sideways),
-- the steering cone ``|w| <= tan(gamma_max) d s`` for P's forward speed ``s``
-  and lateral speed ``w``, with the driving direction ``d = +1`` (forward) or
+- the drive's rate constraints (:meth:`~roverarm_drake.drives.DriveModel.rate_constraints`).
+  For the car-like rover: the steering cone ``|w| <= tan(gamma_max) d s`` for P's forward
+  speed ``s`` and lateral speed ``w``, with the driving direction ``d = +1`` (forward) or
   ``-1`` (reverse): the set of feasible rover rates is two convex cones, so
   the QP is solved once per direction and the cheaper one is taken, with
-  hysteresis so the rover does not chatter between the two near ``v = 0``,
-- the speed limit as a polygon around the arc of feasible headings,
+  hysteresis so the rover does not chatter between the two near ``v = 0``; and
+  the speed limit as a polygon around the arc of feasible headings. For the
+  differential drive: bounds on ``v``, ``omega`` and both wheel speeds,
 - joint rate bounds from the rate and position limits (see :mod:`roverarm_drake.limits`).
 
 Built on Drake's ``MathematicalProgram`` with its default solver.
@@ -29,6 +31,7 @@ from roverarm_drake.control import (
     RateSolution,
     SingularityRobustness,
 )
+from roverarm_drake.drives import DriveModel, drive_of
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI
 from roverarm_drake.limits import RateLimits
 
@@ -39,7 +42,6 @@ DIRECTION_HYSTERESIS = 0.05
 DIRECTION_SWITCH_SPEED = 1e-3
 #: Regularisation that makes the QP strictly convex when W_v = 0 (1/s^2 units of the cost).
 _REGULARISATION = 1e-10
-_SPEED_POLYGON_SIDES = 8
 
 
 class InfeasibleRatesError(RuntimeError):
@@ -53,6 +55,7 @@ def _solve_direction(
     theta: np.ndarray,
     limits: RateLimits,
     direction: int,
+    drive: DriveModel,
 ) -> tuple[np.ndarray, float] | None:
     """The QP with the rover driving in ``direction`` (+1 forward, -1 reverse); None if infeasible."""
     jacobian, rhs, task_weights = system.jacobian, system.rhs, system.task_weights
@@ -64,24 +67,7 @@ def _solve_direction(
     program.AddQuadraticCost(hessian, -2.0 * weighted_transpose @ rhs, float(rhs @ (task_weights * rhs)), rates, True)
     program.AddLinearEqualityConstraint(system.full_jacobian[NONHOLONOMIC_ROW][np.newaxis, :], [0.0], rates)
 
-    forward = np.zeros(size)
-    forward[:2] = [math.cos(phi), math.sin(phi)]
-    lateral = np.zeros(size)
-    lateral[:2] = [-math.sin(phi), math.cos(phi)]
-    rows = []
-    if limits.max_steering_angle < math.pi / 2:
-        slope = math.tan(limits.max_steering_angle)
-        rows += [-direction * forward, lateral - slope * direction * forward, -lateral - slope * direction * forward]
-        bounds = [0.0, 0.0, 0.0]
-        if math.isfinite(limits.max_speed):
-            # Tangents to the speed circle across the arc of feasible headings; the few per mil
-            # the polygon's corners allow above max_speed are scaled away by limit_command.
-            for angle in np.linspace(-limits.max_steering_angle, limits.max_steering_angle, _SPEED_POLYGON_SIDES + 1):
-                rows.append(direction * math.cos(angle) * forward + math.sin(angle) * lateral)
-                bounds.append(limits.max_speed)
-    else:
-        rows = [forward, -forward, lateral, -lateral] if math.isfinite(limits.max_speed) else []
-        bounds = [limits.max_speed] * len(rows)
+    rows, bounds = drive.rate_constraints(phi, size, limits, direction)
     if rows:
         program.AddLinearConstraint(np.array(rows), np.full(len(rows), -np.inf), np.array(bounds), rates)
     lower_rate, upper_rate = limits.joint_rate_bounds(theta)
@@ -123,11 +109,12 @@ def solve_limited_rates(
         singular_values = np.linalg.svd(system.jacobian, compute_uv=False)
         damping = robustness.damping(float(singular_values[-1]))
     velocity_weights = np.asarray(weights.velocity, float) + damping
+    drive = drive_of(law.geometry)
     arguments = (system, velocity_weights, q[PHI], q[NUM_ROVER_COORDINATES:], limits)
     direction = previous_direction
-    chosen = _solve_direction(*arguments, direction)
-    if limits.max_steering_angle < math.pi / 2:
-        other = _solve_direction(*arguments, -direction)
+    chosen = _solve_direction(*arguments, direction, drive)
+    if drive.solves_both_directions(limits):
+        other = _solve_direction(*arguments, -direction, drive)
         if other is not None and (
             chosen is None
             or (

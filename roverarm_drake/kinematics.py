@@ -35,18 +35,32 @@ class RoverArmGeometry:
 
     Attributes:
         rover_length: ``l``, from the rear-axle midpoint R to the front-axle
-            midpoint P, where the arm is mounted.
+            midpoint P, where the arm is mounted; in general the lever ``c`` of the
+            no-slip row ``[sin phi, -cos phi, c, 0..]``: from the midpoint R of the axle
+            that cannot slip sideways to P (a differential drive's axle offset, may be 0).
         link_lengths: ``l_1 .. l_n`` of the planar arm, n >= 1.
+        drive: the drive model (:mod:`roverarm_drake.drives`), or None for the car-like
+            rover of ``rover_length``; its lever must equal ``rover_length``.
     """
 
     rover_length: float
     link_lengths: tuple[float, ...]
+    drive: object | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "link_lengths", tuple(float(x) for x in self.link_lengths))
         object.__setattr__(self, "rover_length", float(self.rover_length))
-        if not np.isfinite(self.rover_length) or self.rover_length <= 0:
+        turns_in_place = self.drive is not None and not getattr(self.drive, "steers", True)
+        if (
+            not np.isfinite(self.rover_length)
+            or self.rover_length < 0
+            or (self.rover_length == 0 and not turns_in_place)
+        ):
             raise ValueError(f"robot.rover_length must be a finite number > 0, got {self.rover_length}")
+        if self.drive is not None and float(self.drive.lever) != self.rover_length:
+            raise ValueError(
+                f"robot.drive: its lever {self.drive.lever} m differs from rover_length {self.rover_length}"
+            )
         if len(self.link_lengths) < 1:
             raise ValueError("robot.link_lengths must hold at least one link length")
         lengths = np.asarray(self.link_lengths)

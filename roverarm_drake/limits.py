@@ -24,7 +24,9 @@ class RateLimits:
 
     Attributes:
         max_speed: largest ``|v|`` (m/s).
-        max_steering_angle: largest ``|gamma|`` (rad), below pi/2.
+        max_steering_angle: largest ``|gamma|`` (rad), below pi/2 (car-like rover).
+        max_yaw_rate: largest ``|omega|`` (rad/s) (differential drive).
+        max_wheel_speed: largest speed of each driven wheel (rad/s) (differential drive).
         max_joint_rates: largest ``|thetadot_k|`` (rad/s), size n.
         joint_lower, joint_upper: joint position limits (rad), size n.
         position_horizon: look-ahead (s) that turns position limits into rate limits.
@@ -32,6 +34,8 @@ class RateLimits:
 
     max_speed: float = math.inf
     max_steering_angle: float = math.pi / 2
+    max_yaw_rate: float = math.inf
+    max_wheel_speed: float = math.inf
     max_joint_rates: np.ndarray | None = None
     joint_lower: np.ndarray | None = None
     joint_upper: np.ndarray | None = None
@@ -43,6 +47,8 @@ class RateLimits:
         return (
             math.isinf(self.max_speed)
             and self.max_steering_angle >= math.pi / 2
+            and math.isinf(self.max_yaw_rate)
+            and math.isinf(self.max_wheel_speed)
             and self.max_joint_rates is None
             and self.joint_lower is None
             and self.joint_upper is None

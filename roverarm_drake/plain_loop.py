@@ -6,7 +6,7 @@ straight-line motion of eq. 30 at time t (:class:`~roverarm_drake.motion.PhaseMo
 :meth:`ConfigurationControlLaw.solve` (eq. 25), eq. 9 and eq. 8 back to ``qdot``. It is the yardstick of the
 framework's overhead in the benchmark.
 
-Scope: one motion (no phases), no limits, the ``dls`` solver, and the
+Scope: one motion (no phases), no limits, the ``dls`` solver, the car-like rover, and the
 controller's discrete state at its default (steering memory 0, driving
 forward): the rule that makes a reversal slower than 1 mm/s wait at ``v = 0``
 is not modelled, so compare at states that do not reverse slowly.
@@ -26,12 +26,19 @@ class PlainClosedLoop:
     """``qdot = f(t, q)`` of the kinematic closed loop of ``scenario``, in numpy.
 
     Raises:
-        ValueError: the scenario has phases, limits or the ``qp`` solver.
+        ValueError: the scenario has phases, limits, the ``qp`` solver or a differential drive.
     """
 
     def __init__(self, scenario: Scenario) -> None:
-        if scenario.phases or scenario.limits is not None or scenario.controller.solver != "dls":
-            raise ValueError("the plain closed loop covers one motion, no limits and the dls solver")
+        if (
+            scenario.phases
+            or scenario.limits is not None
+            or scenario.controller.solver != "dls"
+            or scenario.geometry.drive is not None
+        ):
+            raise ValueError(
+                "the plain closed loop covers one motion, no limits, the dls solver and the car-like rover"
+            )
         plan = make_control_plan(scenario)
         self.law = ConfigurationControlLaw(scenario.geometry, plan.tasks)
         self.weights = plan.phase_weights[0]

@@ -67,6 +67,8 @@ def _rate_limits(scenario: Scenario) -> RateLimits:
     return RateLimits(
         max_speed=math.inf if limits.max_speed is None else limits.max_speed,
         max_steering_angle=math.pi / 2 if limits.max_steering_angle is None else limits.max_steering_angle,
+        max_yaw_rate=math.inf if limits.max_yaw_rate is None else limits.max_yaw_rate,
+        max_wheel_speed=math.inf if limits.max_wheel_speed is None else limits.max_wheel_speed,
         max_joint_rates=array(limits.max_joint_rates),
         joint_lower=array(limits.joint_lower),
         joint_upper=array(limits.joint_upper),

@@ -115,13 +115,14 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
     finish(axes, xlabel="t (s)", ylabel="angle (deg)", title="Fig. 3d: arm joint angles")
     save(figure, "3d")
 
-    # Rover controls v and gamma (eq. 9).
+    # Rover controls: v and gamma (eq. 9), or v and omega of a differential drive.
     figure = Figure(figsize=(6, 5))
     top, bottom = figure.subplots(2, 1, sharex=True)
     top.plot(t, columns["v"] * CM, "C0", lw=2)
     top.set(ylabel="v (cm/s)", title="Rover controls")
-    bottom.plot(t, np.degrees(columns["gamma"]), "C1", lw=2)
-    bottom.set(xlabel="t (s)", ylabel="gamma (deg)")
+    second = "gamma" if "gamma" in columns else "omega"
+    bottom.plot(t, np.degrees(columns[second]), "C1", lw=2)
+    bottom.set(xlabel="t (s)", ylabel=f"{second} (deg{'' if second == 'gamma' else '/s'})")
     for axes in (top, bottom):
         axes.grid(alpha=0.3)
     save(figure, "controls")

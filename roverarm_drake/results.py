@@ -3,7 +3,10 @@
 ``trajectory.csv`` columns, in order (SI units: m, rad, s):
 ``t``; ``x_f, y_f, phi`` (front-axle midpoint P and heading); ``theta_1..theta_n``;
 ``x_e, y_e`` (the plant's end-effector position) and ``x_e_desired, y_e_desired``;
-``v, gamma`` (front-wheel speed and steering angle); ``rear_axle_lateral_speed``;
+``v, gamma`` (front-wheel speed and steering angle) for the car-like rover, or
+``v, omega, omega_left, omega_right`` (forward speed of the axle midpoint R, yaw rate, and
+the left and right wheel speeds in rad/s) for a differential drive; ``rear_axle_lateral_speed``
+(sideways speed of the axle that cannot slip);
 then one column per extra task, named after the task (see :func:`task_column_names`,
 e.g. ``RoverHeading``, ``ElbowAngle_2``), in the task vector's order, followed by the
 same names with ``_desired``.
@@ -66,7 +69,12 @@ def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
     columns = {"t": result.times, "x_f": q[:, 0], "y_f": q[:, 1], "phi": q[:, 2]}
     columns.update({f"theta_{k + 1}": q[:, 3 + k] for k in range(n)})
     columns.update({"x_e": ee[:, 0], "y_e": ee[:, 1], "x_e_desired": desired[:, 0], "y_e_desired": desired[:, 1]})
-    columns.update({"v": command[:, 0], "gamma": command[:, 1]})
+    if "wheel_speeds" in signals:  # a differential drive
+        wheels = signals["wheel_speeds"]
+        columns.update({"v": command[:, 0], "omega": command[:, 1]})
+        columns.update({"omega_left": wheels[:, 0], "omega_right": wheels[:, 1]})
+    else:
+        columns.update({"v": command[:, 0], "gamma": command[:, 1]})
     columns["rear_axle_lateral_speed"] = signals["rear_axle_lateral_speed"][:, 0]
     columns.update({name: task[:, 2 + k] for k, name in enumerate(names)})
     columns.update({f"{name}_desired": desired[:, 2 + k] for k, name in enumerate(names)})
@@ -475,7 +483,11 @@ def _summary(result: SimulationResult) -> dict:
         "min_limit_scaling": extreme("limit_scaling", np.min),
         "steering_clipped_samples": int(np.count_nonzero(signals["limit_scaling"][:, 1])),
         "max_abs_speed": _max_abs(command[:, 0]),
-        "max_abs_steering_angle": _max_abs(command[:, 1]),
+        **(
+            {"max_abs_yaw_rate": _max_abs(command[:, 1]), "max_abs_wheel_speed": _max_abs(signals["wheel_speeds"])}
+            if "wheel_speeds" in signals
+            else {"max_abs_steering_angle": _max_abs(command[:, 1])}
+        ),
         "max_abs_joint_rate": _max_abs(command[:, 2:]),
         "speed_sign_changes": speed_sign_changes(command[:, 0]),
         "controller_solver": scenario.controller.solver,

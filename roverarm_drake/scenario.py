@@ -26,6 +26,7 @@ import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
+from roverarm_drake.drives import DRIVE_TYPES, Ackermann, DifferentialDrive
 from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position_and_jacobian
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
 from roverarm_drake.safe_yaml import MAX_FILE_BYTES, YamlInputError, check_yaml_text, one_line, read_text_file, shown
@@ -33,6 +34,8 @@ from roverarm_drake.tasks import TASK_TYPES, ExtraTask, HeadingToward
 
 #: A task entry of a scenario: one of the tagged task kinds (``!RoverHeading {}``...).
 ExtraTaskConfig = typing.Union[TASK_TYPES]  # noqa: UP007 - yaml_load_typed reads typing.Union
+#: The drive of a scenario: one of the tagged drive models (``!Ackermann {...}``, ``!DifferentialDrive {...}``).
+DriveConfig = typing.Union[DRIVE_TYPES]  # noqa: UP007 - yaml_load_typed reads typing.Union
 
 _REQUIRED = {"required": True}
 #: Longest scenario text parsed (characters), as for files.
@@ -78,9 +81,12 @@ class ScenarioError(ValueError):
 
 @dataclass
 class RobotConfig:
-    """Lengths (m): ``rover_length`` l from R to P, ``link_lengths`` l_1..l_n."""
+    """The rover and its arm: ``drive`` (a tagged drive model) or, as the short form of
+    ``!Ackermann {rover_length: l}``, ``rover_length`` l from R to P (m); ``link_lengths``
+    l_1..l_n (m). Exactly one of ``rover_length`` and ``drive``."""
 
-    rover_length: float = field(default=math.nan, metadata=_REQUIRED)
+    rover_length: float | None = None
+    drive: DriveConfig | None = None
     link_lengths: list[float] = field(default_factory=list, metadata=_REQUIRED)
 
 
@@ -132,10 +138,14 @@ class ControllerConfig:
 
 @dataclass
 class LimitsConfig:
-    """Rover and arm limits (SI); a missing key means no limit."""
+    """Rover and arm limits (SI); a missing key means no limit. ``max_steering_angle`` belongs to
+    the car-like rover, ``max_yaw_rate`` (rad/s) and ``max_wheel_speed`` (rad/s, each wheel) to
+    a differential drive."""
 
     max_speed: float | None = None
     max_steering_angle: float | None = None
+    max_yaw_rate: float | None = None
+    max_wheel_speed: float | None = None
     max_joint_rates: list[float] | None = None
     joint_lower: list[float] | None = None
     joint_upper: list[float] | None = None
@@ -198,7 +208,12 @@ class Scenario:
     @property
     def geometry(self) -> RoverArmGeometry:
         """The robot's lengths as a :class:`RoverArmGeometry`."""
-        return RoverArmGeometry(self.robot.rover_length, tuple(self.robot.link_lengths))
+        drive = self.robot.drive
+        if drive is None or isinstance(drive, Ackermann):
+            # The car-like rover: the geometry's default drive, whichever way the file spells it.
+            length = self.robot.rover_length if drive is None else drive.rover_length
+            return RoverArmGeometry(length, tuple(self.robot.link_lengths))
+        return RoverArmGeometry(drive.lever, tuple(self.robot.link_lengths), drive)
 
     @property
     def tasks(self) -> tuple[ExtraTask, ...]:
@@ -244,6 +259,8 @@ def _built_value(value: object, annotation: object, name: str) -> object:
 def _check_built(instance: object, path: str) -> None:
     """The kind of every field of a dataclass built in Python, nested ones too, naming the field's path."""
     hints = typing.get_type_hints(type(instance))
+    if isinstance(instance, RobotConfig) and instance.rover_length is None and instance.drive is None:
+        raise ScenarioError(f"{path}.rover_length: required key is missing")
     for item in dataclasses.fields(instance):
         name = f"{path}.{item.name}" if path else item.name
         value, annotation = getattr(instance, item.name), hints[item.name]
@@ -255,6 +272,12 @@ def _check_built(instance: object, path: str) -> None:
         if annotation is SimulatorConfig:
             if not isinstance(value, SimulatorConfig):
                 raise ScenarioError(f"{name}: expected a SimulatorConfig, got {shown(value)}")
+            continue
+        if _is_drive(annotation):
+            if not isinstance(value, DRIVE_TYPES):
+                allowed = ", ".join(kind.__name__ for kind in DRIVE_TYPES)
+                raise ScenarioError(f"{name}: expected a drive ({allowed}), got {shown(value)}")
+            _check_built(value, name)
             continue
         if _is_task_list(annotation):
             if not isinstance(value, list | tuple) or not all(isinstance(task, TASK_TYPES) for task in value):
@@ -343,6 +366,22 @@ def _is_task_list(annotation: object) -> bool:
     return typing.get_origin(annotation) is list and typing.get_args(annotation) == (ExtraTaskConfig,)
 
 
+def _is_drive(annotation: object) -> bool:
+    """Whether ``annotation`` is ``DriveConfig | None``."""
+    return set(typing.get_args(annotation)) == {*DRIVE_TYPES, type(None)}
+
+
+def _check_drive_entry(raw: object, name: str) -> None:
+    """One tagged drive model: a known tag and that drive's own keys."""
+    kinds = {kind.__name__: kind for kind in DRIVE_TYPES}
+    tag = raw.get("_tag", "") if isinstance(raw, dict) else ""
+    kind = kinds.get(tag.lstrip("!"))
+    if kind is None:
+        what = shown(tag)[1:-1] if tag else "an untagged entry"
+        raise ScenarioError(f"{name}: unknown drive {what} (allowed: {', '.join('!' + k for k in kinds)})")
+    _check_keys({key: value for key, value in raw.items() if key != "_tag"}, kind, name)
+
+
 def _check_task_entry(raw: object, name: str) -> None:
     """One tagged extra task: a known tag and that task's own keys."""
     kinds = {kind.__name__: kind for kind in TASK_TYPES}
@@ -370,6 +409,8 @@ def _check_keys(raw: object, schema: type, path: str) -> None:
             where = f"{path}.{key}" if path else str(key)
             raise ScenarioError(f"{one_line(where, 80)}: unknown key (allowed: {', '.join(fields)})")
     hints = typing.get_type_hints(schema)
+    if schema is RobotConfig and "rover_length" not in raw and "drive" not in raw:
+        raise ScenarioError(f"{path}.rover_length: required key is missing (or give {path}.drive)")
     for item in fields.values():
         name = f"{path}.{item.name}" if path else item.name
         if item.metadata.get("required") and item.name not in raw:
@@ -383,6 +424,10 @@ def _check_keys(raw: object, schema: type, path: str) -> None:
         optional = type(None) in typing.get_args(annotation)
         if value is None and not optional and (_is_task_list(annotation) or _nested_schema(annotation)[0]):
             raise ScenarioError(f"{name}: must not be empty (null); give its keys or entries")
+        if _is_drive(annotation):
+            if value is not None:
+                _check_drive_entry(value, name)
+            continue
         if _is_task_list(annotation):
             if value is None:
                 continue
@@ -620,9 +665,15 @@ def _validate_phases(scenario: Scenario) -> None:
         _validate_stage(prefix, geometry, tasks, phase.motion, weights, gains)
 
 
-def _validate_limits(limits: LimitsConfig, n: int, initial_configuration: list[float]) -> None:
-    if limits.max_speed is not None:
-        _positive(limits.max_speed, "limits.max_speed")
+def _validate_limits(limits: LimitsConfig, n: int, initial_configuration: list[float], steers: bool) -> None:
+    drive = "a car-like rover (robot.rover_length or !Ackermann)" if steers else "a differential drive"
+    other = ("max_yaw_rate", "max_wheel_speed") if steers else ("max_steering_angle",)
+    for name in other:
+        if getattr(limits, name) is not None:
+            raise ScenarioError(f"limits.{name}: does not belong to {drive}; remove it")
+    for name in ("max_speed", "max_yaw_rate", "max_wheel_speed"):
+        if getattr(limits, name) is not None:
+            _positive(getattr(limits, name), f"limits.{name}")
     if limits.max_steering_angle is not None and not 0 < limits.max_steering_angle < math.pi / 2:
         raise ScenarioError(f"limits.max_steering_angle: must be in (0, pi/2) rad, got {limits.max_steering_angle}")
     if limits.max_joint_rates is not None:
@@ -667,6 +718,38 @@ def _validate_controller(config: ControllerConfig) -> None:
         _positive(robust.max_damping, "controller.singularity_robust.max_damping")
 
 
+def _length(value: float, name: str) -> None:
+    _positive(value, name, limit=MAX_LENGTH)
+    if value < MIN_LENGTH:
+        raise ScenarioError(f"{name}: must be at least {MIN_LENGTH:g} m, got {value:g}")
+
+
+def _validate_drive(robot: RobotConfig) -> None:
+    """Exactly one of ``rover_length`` and ``drive``, and the drive's lengths."""
+    drive = robot.drive
+    if drive is None:
+        if robot.rover_length is None:
+            raise ScenarioError("robot.rover_length: required key is missing")
+        _length(robot.rover_length, "robot.rover_length")
+        return
+    if robot.rover_length is not None:
+        raise ScenarioError(
+            "robot.drive: give robot.rover_length (the short form of !Ackermann) or robot.drive, not both"
+        )
+    if isinstance(drive, Ackermann):
+        _length(drive.rover_length, "robot.drive.rover_length")
+        return
+    offset = drive.axle_offset
+    try:
+        good = math.isfinite(offset) and 0 <= offset <= MAX_LENGTH
+    except TypeError:
+        good = False
+    if not good:
+        raise ScenarioError(f"robot.drive.axle_offset: must be a finite number >= 0 m, got {shown(offset)}")
+    _length(drive.track_width, "robot.drive.track_width")
+    _length(drive.wheel_radius, "robot.drive.wheel_radius")
+
+
 def validate_scenario(scenario: Scenario) -> None:
     """Check every size, sign and value of ``scenario``.
 
@@ -674,9 +757,7 @@ def validate_scenario(scenario: Scenario) -> None:
         ScenarioError: one line naming the field and what is allowed.
     """
     robot = scenario.robot
-    _positive(robot.rover_length, "robot.rover_length", limit=MAX_LENGTH)
-    if robot.rover_length < MIN_LENGTH:
-        raise ScenarioError(f"robot.rover_length: must be at least {MIN_LENGTH:g} m, got {robot.rover_length:g}")
+    _validate_drive(robot)
     lengths = _vector(robot.link_lengths, "robot.link_lengths", limit=MAX_LENGTH)
     if len(lengths) < 1:
         raise ScenarioError("robot.link_lengths: expected at least one link length (m)")
@@ -728,7 +809,8 @@ def validate_scenario(scenario: Scenario) -> None:
     _validate_controller(scenario.controller)
     _validate_plant(scenario.plant)
     if scenario.limits is not None:
-        _validate_limits(scenario.limits, n, scenario.initial_configuration)
+        steers = not isinstance(scenario.robot.drive, DifferentialDrive)
+        _validate_limits(scenario.limits, n, scenario.initial_configuration, steers)
     _validate_phases(scenario)
     try:
         validate_multibody_config(scenario.multibody)

@@ -1,7 +1,8 @@
 """Layers point one way: every module's imports, read with ast, against the package's layering rules.
 
-- The scenario schema imports no algorithm (control law, solvers, limits, plan), no multibody
-  code and no systems.
+- The scenario schema imports no algorithm (control law, solvers, plan), no multibody code and
+  no systems; it names the tagged task and drive models of its YAML (tasks, drives, with the
+  kinematics and limits types they build on).
 - The algorithms (kinematics, tasks, control law, solvers, limits, motions) import no schema,
   no plan and no systems.
 - LeafSystems import no schema and no plan.
@@ -18,7 +19,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "roverarm_drake"
 
 SCHEMA = {"scenario", "multibody_config", "safe_yaml"}
-ALGORITHMS = {"kinematics", "tasks", "control", "control_qp", "solvers", "limits", "motion"}
+ALGORITHMS = {"kinematics", "drives", "tasks", "control", "control_qp", "solvers", "limits", "motion"}
 #: What the application layers above the plan are made of.
 ASSEMBLY = {"builders", "simulation", "results", "cli", "plotting", "bench", "sweep", "reproduction", "comparison"}
 
@@ -53,7 +54,13 @@ def _in(name: str, group: set[str]) -> bool:
 
 def _forbidden(importer: str) -> set[str]:
     if importer in SCHEMA:
-        return {*ALGORITHMS - {"kinematics", "tasks", "motion"}, "plan", "systems", "multibody", *ASSEMBLY}
+        return {
+            *ALGORITHMS - {"kinematics", "drives", "tasks", "motion", "limits"},
+            "plan",
+            "systems",
+            "multibody",
+            *ASSEMBLY,
+        }
     if importer in ALGORITHMS:
         return {*SCHEMA, "plan", "systems", "multibody", *ASSEMBLY}
     if importer.startswith("systems"):

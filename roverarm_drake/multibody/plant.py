@@ -65,6 +65,11 @@ def check_multibody_scenario(scenario: Scenario) -> None:
     Raises:
         ScenarioError: one line naming the field.
     """
+    if scenario.geometry.drive is not None:
+        raise ScenarioError(
+            "robot.drive: the multibody rover is car-like (robot.rover_length or !Ackermann); "
+            "run a differential drive on the kinematic plant"
+        )
     try:
         check_model_geometry(scenario.geometry, scenario.multibody)
     except MultibodyConfigError as error:

@@ -25,8 +25,9 @@ from roverarm_drake.control import (
     command_from_rates,
 )
 from roverarm_drake.control_qp import DIRECTION_SWITCH_SPEED
+from roverarm_drake.drives import drive_of
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI, RoverArmGeometry, controls_from_rover_rates
-from roverarm_drake.limits import LimitedCommand, RateLimits, limit_command
+from roverarm_drake.limits import LimitedCommand, RateLimits
 from roverarm_drake.solvers import SOLVERS, RateProblem, SolverSettings
 from roverarm_drake.systems.events import declare_discrete_update_at
 from roverarm_drake.tasks import ExtraTask
@@ -73,10 +74,12 @@ class ConfigurationController(LeafSystem):
         desired_task_rate: ``Xdot_d``, size 2 + r.
 
     Output ports:
-        command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s), size 2 + n, inside the limits.
+        command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s) for the car-like rover,
+            ``[v, omega, thetadot_1..n]`` for a differential drive (``geometry.drive``), size 2 + n,
+            inside the limits.
         configuration_rate: the solved ``qdot`` before the limits, size n + 3.
         task: the actual task vector ``X(q)``, size 2 + r.
-        nonholonomic_residual: ``[sin phi, -cos phi, l, 0..] . qdot`` (m/s), size 1.
+        nonholonomic_residual: ``[sin phi, -cos phi, c, 0..] . qdot`` (m/s), size 1 (``c`` the drive's lever).
         jacobian_determinant: ``det J`` (``sqrt(det J J^T)`` if not square), size 1.
         singularity_measure: smallest singular value of ``J``, size 1.
         damping: singularity-robust ``lambda^2`` in use (0 far from singularities), size 1.
@@ -111,6 +114,8 @@ class ConfigurationController(LeafSystem):
         self._solver = solver
         self._speed_deadband = speed_deadband
         self._rover_length = geometry.rover_length
+        self._drive = drive_of(geometry)
+        self._steers = self._drive.steers
         self._limits_off = self._limits.unlimited
         law = self._law
         start_times = [time for time, _ in weight_schedule]
@@ -306,6 +311,15 @@ class ConfigurationController(LeafSystem):
             RateProblem(self._law, q, desired, desired_rate, weights, self._robustness, self._limits, direction)
         )
         rates = solution.configuration_rate
+        if not self._steers:
+            # No steering angle to remember: the command follows the rates (a differential drive).
+            speed, yaw_rate = self._drive.controls(q[PHI], rates, self._speed_deadband)
+            command = command_from_rates(speed, yaw_rate, rates)
+            direction = direction if speed == 0.0 else (1 if speed > 0 else -1)
+            if self._limits_off:
+                return solution, command, 1.0, False, int(direction)
+            limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], self._limits)
+            return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
         speed, steering = controls_from_rover_rates(q[PHI], rates, self._rover_length, 0.0, self._speed_deadband)
         if abs(speed) < DIRECTION_SWITCH_SPEED:
             # Near rest the memory decides (read only then: the hot path skips it). At rest gamma
@@ -320,7 +334,7 @@ class ConfigurationController(LeafSystem):
         command = command_from_rates(speed, steering, rates)
         if self._limits_off:
             return solution, command, 1.0, False, int(direction)
-        limited = limit_command(command, q[NUM_ROVER_COORDINATES:], self._limits)
+        limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], self._limits)
         return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
 
     def _remember_steering_and_direction(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:

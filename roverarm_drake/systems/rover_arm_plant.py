@@ -1,39 +1,45 @@
-"""NonholonomicRoverArmPlant: kinematic car-like rover with a planar arm."""
+"""NonholonomicRoverArmPlant: kinematic rover (car-like or differential drive) with a planar arm."""
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, ContinuousState, LeafSystem
 
+from roverarm_drake.drives import drive_of
 from roverarm_drake.kinematics import (
     PHI,
     RoverArmGeometry,
-    configuration_rate_from_command,
     end_effector_position,
     rear_axle_lateral_speed,
 )
 
 
 class NonholonomicRoverArmPlant(LeafSystem):
-    """Continuous state ``q``; the rover follows eq. 8, the arm integrates ``thetadot``.
+    """Continuous state ``q``; the rover follows its drive model (eq. 8 for the car-like
+    rover, :class:`~roverarm_drake.drives.DifferentialDrive`'s equations for a differential
+    drive: ``geometry.drive``), the arm integrates ``thetadot``.
 
-    The input holds the physical controls, not ``qdot``, so the rear wheels
-    cannot slip: the no-slip constraint holds by construction and a controller
-    is judged by what the rover can really do.
+    The input holds the physical controls, not ``qdot``, so the wheels cannot
+    slip: the no-slip constraint holds by construction and a controller is
+    judged by what the rover can really do.
 
     Input ports:
-        command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s), size 2 + n.
+        command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s) for the car-like rover,
+            ``[v, omega, thetadot_1..n]`` (m/s, rad/s, rad/s) for a differential drive; size 2 + n.
 
     Output ports:
         configuration: ``q = [x_f, y_f, phi, theta_1..n]`` (m, rad), size n + 3 (state).
         end_effector_position: ``[x_e, y_e]`` in the world frame (m), size 2 (state only).
-        rear_axle_lateral_speed: sideways speed of the rear-axle midpoint (m/s), size 1;
-            depends on ``command``.
+        rear_axle_lateral_speed: sideways speed of the midpoint R of the axle that cannot
+            slip (the rear axle; a differential drive's wheel axle) (m/s), size 1; depends on ``command``.
+        wheel_speeds: differential drive only: ``[left, right]`` wheel speeds
+            ``(v -/+ omega w / 2) / rho`` (rad/s), size 2; depends on ``command``.
     """
 
     def __init__(self, geometry: RoverArmGeometry, initial_configuration: np.ndarray | None = None) -> None:
         super().__init__()
         self._geometry = geometry
+        self._drive = drive_of(geometry)
         n = geometry.num_links
         if initial_configuration is None:
             initial_configuration = np.zeros(geometry.num_configurations)
@@ -58,6 +64,13 @@ class NonholonomicRoverArmPlant(LeafSystem):
             self._calc_rear_axle_lateral_speed,
             prerequisites_of_calc={self.xc_ticket(), self._command_port.ticket()},
         )
+        if hasattr(self._drive, "wheel_speeds"):
+            self.DeclareVectorOutputPort(
+                "wheel_speeds",
+                2,
+                self._calc_wheel_speeds,
+                prerequisites_of_calc={self._command_port.ticket()},
+            )
 
     @property
     def geometry(self) -> RoverArmGeometry:
@@ -74,7 +87,7 @@ class NonholonomicRoverArmPlant(LeafSystem):
 
     def _configuration_rate(self, context: Context) -> np.ndarray:
         phi = context.get_continuous_state_vector().GetAtIndex(PHI)
-        return configuration_rate_from_command(phi, self._command_port.Eval(context), self._geometry.rover_length)
+        return self._drive.configuration_rate(phi, self._command_port.Eval(context))
 
     def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
         derivatives.get_mutable_vector().SetFromVector(self._configuration_rate(context))
@@ -83,3 +96,7 @@ class NonholonomicRoverArmPlant(LeafSystem):
         phi = context.get_continuous_state_vector().GetAtIndex(PHI)
         rates = self._configuration_rate(context)
         output.SetAtIndex(0, rear_axle_lateral_speed(phi, rates, self._geometry.rover_length))
+
+    def _calc_wheel_speeds(self, context: Context, output: BasicVector) -> None:
+        command = self._command_port.Eval(context)
+        output.SetFromVector(self._drive.wheel_speeds(command[0], command[1]))
