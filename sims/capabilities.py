@@ -5,7 +5,8 @@ Run:  python sims/capabilities.py [--figures docs/figures] [--markdown docs/capa
 One row per capability: on-line task switching (phases.yaml), singularity
 robustness (singularity_crossing*.yaml), limits by scaling and as a QP
 (limits*.yaml), joint position limits (joint_limits.yaml), reverse driving
-(reverse.yaml, both solvers), manipulability (manipulability.yaml). With
+(reverse.yaml, both solvers), manipulability (manipulability.yaml), a differential
+drive (diff_drive.yaml, turn_in_place.yaml). With
 --markdown the table goes into that page's ``capabilities`` generated block.
 """
 
@@ -13,6 +14,8 @@ import argparse
 import copy
 import math
 from pathlib import Path
+
+import numpy as np
 
 from roverarm_drake.doc_blocks import write_generated_block
 from roverarm_drake.plotting import plot_figures, plot_run_comparison
@@ -131,6 +134,23 @@ def main() -> None:
         )
     )
 
+    drives = {name: run(name) for name in ("diff_drive", "turn_in_place")}
+    for name, what in (("diff_drive", "the paper's targets"), ("turn_in_place", "turning in place")):
+        result, summary = drives[name]
+        q = result.signals["configuration"]
+        moved = float(np.max(np.linalg.norm(q[:, :2] - q[0, :2], axis=1)))
+        rows.append(
+            (
+                f"differential drive (d = 0): {what}",
+                f"{name}.yaml",
+                f"{name}_fig3c_rover_path.png",
+                f"E error at tau {summary['at_motion_end']['end_effector_error'] * 1e3:.5f} mm, largest abs axle "
+                f"lateral speed {summary['max_abs_rear_axle_lateral_speed']:.1e} m/s, "
+                f"heading {math.degrees(q[-1, 2]):.1f} deg, P moved at most {moved * 1e2:.2f} cm, "
+                f"largest abs wheel speed {summary['max_abs_wheel_speed']:.2f} rad/s",
+            )
+        )
+
     table = format_table(rows)
     print(table, end="")
     if arguments.markdown:
@@ -140,6 +160,8 @@ def main() -> None:
         plot_figures(phases, arguments.figures, prefix="phases_")
         plot_figures(reverse["dls"][0], arguments.figures, prefix="reverse_")
         plot_figures(manipulability, arguments.figures, prefix="manipulability_")
+        for name, (result, _) in drives.items():
+            plot_figures(result, arguments.figures, prefix=f"{name}_")
         plot_run_comparison(
             {"robust mode": damped, "W_v = 0 (stops)": undamped},
             arguments.figures / "singularity_crossing.png",
