@@ -164,7 +164,13 @@ class DifferentialDrive:
         return self.axle_offset
 
     def configuration_rate(self, phi: float, command: np.ndarray) -> np.ndarray:
-        """``[v cos phi - d omega sin phi, v sin phi + d omega cos phi, omega, thetadot]``."""
+        """``[v cos phi - d omega sin phi, v sin phi + d omega cos phi, omega, thetadot]`` (also for
+        object arrays of ``AutoDiffXd`` or ``Expression``)."""
+        if command.dtype != np.float64:
+            speed, yaw_rate = command[0], command[1]
+            offset = self.axle_offset * yaw_rate
+            rover = [speed * np.cos(phi) - offset * np.sin(phi), speed * np.sin(phi) + offset * np.cos(phi), yaw_rate]
+            return np.array([*rover, *command[2:]], dtype=object)
         speed, yaw_rate, *arm_rates = command.tolist()
         cos_phi, sin_phi = math.cos(phi), math.sin(phi)
         offset = self.axle_offset * yaw_rate

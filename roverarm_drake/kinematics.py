@@ -244,7 +244,14 @@ def configuration_rate_from_command(phi: float, command: np.ndarray, rover_lengt
     """``qdot`` from the command ``[v, gamma, thetadot_1..n]``: eq. 8 for the rover, the arm rates as they are.
 
     What the kinematic plant integrates (one array from scalars: it runs at every derivative).
+    A float command takes the scalar ``math`` path; an object array (``AutoDiffXd``,
+    ``Expression``) the same formula in numpy, with ``qdot`` of that type.
     """
+    if command.dtype != np.float64:
+        speed, steering_angle = command[0], command[1]
+        heading = phi + steering_angle
+        rover = [speed * np.cos(heading), speed * np.sin(heading), speed * np.sin(steering_angle) / rover_length]
+        return np.array([*rover, *command[2:]], dtype=object)
     speed, steering_angle, *arm_rates = command.tolist()
     return np.array((*_rover_rates(phi, speed, steering_angle, rover_length), *arm_rates))
 
