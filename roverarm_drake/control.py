@@ -22,6 +22,7 @@ from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
+from pydrake.math import inv
 from scipy.linalg import lapack
 
 from roverarm_drake.kinematics import (
@@ -366,6 +367,46 @@ class ConfigurationControlLaw:
             if info != 0:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
         return RateSolution(rates, full_jacobian, jacobian, damping, singular_values)
+
+    def jacobian_any_scalar(self, q: np.ndarray) -> np.ndarray:
+        """The stacked ``J`` at ``q`` of any scalar type (object arrays of ``AutoDiffXd``), from the
+        same kinematics and task functions as the float path."""
+        q = np.asarray(q)
+        _, end_effector = end_effector_position_and_jacobian(q, self.geometry)
+        rows = [nonholonomic_row(q, self.geometry), *end_effector]
+        rows += [np.asarray(task.jacobian(q, self.geometry), dtype=q.dtype) for task in self.tasks]
+        return np.array(rows, dtype=q.dtype)
+
+    def solve_any_scalar(
+        self,
+        q: np.ndarray,
+        desired_task: np.ndarray,
+        desired_task_rate: np.ndarray,
+        velocity_weights: np.ndarray,
+        task_weights: np.ndarray,
+        gains: np.ndarray,
+    ) -> np.ndarray:
+        """Eq. 25 at ``q`` of any scalar type (``AutoDiffXd``: the weights and gains may carry
+        derivatives too), without singularity-robust damping: rows whose task weight is zero drop
+        out; with ``W_v = 0`` and a square ``J`` it solves ``J qdot = rhs`` (:func:`pydrake.math.inv`).
+
+        Raises:
+            SingularJacobianError: ``W_v = 0`` and the active ``J`` not square.
+        """
+        q = np.asarray(q)
+        jacobian = self.jacobian_any_scalar(q)
+        rhs = np.concatenate([[0.0 * q[0]], desired_task_rate + gains[1:] * (desired_task - self.task_vector(q))])
+        values = np.array([float(getattr(w, "value", lambda w=w: w)()) for w in task_weights])
+        active = values > 0
+        jacobian, rhs, task_weights = jacobian[active], rhs[active], np.asarray(task_weights)[active]
+        undamped = not any(float(getattr(w, "value", lambda w=w: w)()) for w in velocity_weights)
+        if undamped:
+            if jacobian.shape[0] != jacobian.shape[1]:
+                raise SingularJacobianError(f"J has {jacobian.shape[0]} active rows for {jacobian.shape[1]} unknowns")
+            return inv(jacobian) @ rhs
+        weighted_transpose = jacobian.T * task_weights
+        normal_matrix = weighted_transpose @ jacobian + np.diag(velocity_weights)
+        return inv(normal_matrix) @ (weighted_transpose @ rhs)
 
     def _hadamard_ratio(self, jacobian: np.ndarray, lu_factors: np.ndarray) -> float:
         """:func:`hadamard_ratio` of the full square ``J`` (every row active), with the norms of its

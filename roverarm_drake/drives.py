@@ -178,6 +178,8 @@ class DifferentialDrive:
 
     def controls(self, phi: float, rates: np.ndarray, deadband: float) -> tuple[float, float]:
         """``v = xdot_P cos phi + ydot_P sin phi``, ``omega = phidot`` (``deadband`` is not needed: no memory)."""
+        if np.asarray(rates).dtype == object:  # AutoDiffXd
+            return rates[0] * np.cos(phi) + rates[1] * np.sin(phi), rates[2]
         return float(rates[0]) * math.cos(phi) + float(rates[1]) * math.sin(phi), float(rates[2])
 
     def wheel_speeds(self, speed: float, yaw_rate: float) -> tuple[float, float]:

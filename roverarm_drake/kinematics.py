@@ -299,6 +299,8 @@ def controls_from_rover_rates(
     Returns:
         ``(v, gamma)`` in m/s and rad.
     """
+    if np.asarray(rover_rates).dtype == object:
+        return _controls_any_scalar(phi, rover_rates, rover_length, previous_steering_angle, speed_deadband)
     xdot, ydot, phidot = float(rover_rates[0]), float(rover_rates[1]), float(rover_rates[2])
     cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     forward = xdot * cos_phi + ydot * sin_phi
@@ -310,6 +312,20 @@ def controls_from_rover_rates(
         # Front wheels across the main axis: only gamma = +pi/2 is in the range, v carries the sign.
         return lateral, float(np.pi / 2)
     return math.copysign(magnitude, forward), math.atan(lateral / forward)
+
+
+def _controls_any_scalar(phi, rover_rates, rover_length, previous_steering_angle, speed_deadband):
+    """:func:`controls_from_rover_rates` for ``AutoDiffXd`` entries: the same formula and branches
+    (decided on the values), with numpy functions that carry the derivatives."""
+    xdot, ydot, phidot = rover_rates[0], rover_rates[1], rover_rates[2]
+    forward = xdot * np.cos(phi) + ydot * np.sin(phi)
+    lateral = 0.5 * ((-xdot * np.sin(phi) + ydot * np.cos(phi)) + rover_length * phidot)
+    magnitude = np.sqrt(forward * forward + lateral * lateral)
+    if magnitude < speed_deadband:
+        return 0.0 * magnitude, previous_steering_angle
+    if abs(forward) <= 1e-12 * magnitude:
+        return lateral, 0.0 * magnitude + np.pi / 2
+    return (magnitude if forward > 0 else -magnitude), np.arctan(lateral / forward)
 
 
 def rear_axle_lateral_speed(phi: float, rover_rates: np.ndarray, rover_length: float) -> float:

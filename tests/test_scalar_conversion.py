@@ -56,3 +56,85 @@ def test_the_autodiff_plant_gives_the_jacobian_of_eq_8():
     expected[:3, 1] = [-v * np.sin(heading), v * np.cos(heading), v * np.cos(gamma) / length]
     expected[3, 2] = expected[4, 3] = 1.0
     np.testing.assert_allclose(jacobian, expected, atol=1e-15)
+
+
+# The closed loop: ToAutoDiffXd, gradients through a simulation, and its linearization.
+
+from pydrake.systems.analysis import Simulator, Simulator_  # noqa: E402
+
+from roverarm_drake.builders import make_kinematic_diagram  # noqa: E402
+from roverarm_drake.control import ConfigurationControlLaw  # noqa: E402
+from roverarm_drake.linearization import closed_loop_jacobian  # noqa: E402
+
+STEP = 0.01
+
+
+def _tip_at_tau(diagram, scalar, q0, gains, tau):
+    """The tip at ``tau`` of a run with fixed-step RK3 (the Simulator's default integrator)."""
+    simulator = Simulator_[scalar](diagram) if scalar is not float else Simulator(diagram)
+    integrator = simulator.get_mutable_integrator()
+    assert "RungeKutta3" in type(integrator).__name__
+    integrator.set_fixed_step_mode(True)
+    integrator.set_maximum_step_size(STEP)
+    context = simulator.get_mutable_context()
+    plant = diagram.GetSubsystemByName("nonholonomic_rover_arm_plant")
+    controller = diagram.GetSubsystemByName("configuration_controller")
+    plant.GetMyMutableContextFromRoot(context).SetContinuousState(q0)
+    controller.GetMyMutableContextFromRoot(context).get_mutable_numeric_parameter(2).SetFromVector(gains)
+    simulator.Initialize()
+    simulator.AdvanceTo(tau)
+    return plant.GetOutputPort("end_effector_position").Eval(plant.GetMyContextFromRoot(context))
+
+
+def test_the_kinematic_diagram_converts_to_autodiff(paper):
+    float_diagram = make_kinematic_diagram(paper).diagram
+    converted = float_diagram.ToAutoDiffXd()
+    contexts = float_diagram.CreateDefaultContext(), converted.CreateDefaultContext()
+    for context in contexts:
+        context.SetTime(0.5)
+    expected = float_diagram.EvalTimeDerivatives(contexts[0]).CopyToVector()
+    got = np.array([x.value() for x in converted.EvalTimeDerivatives(contexts[1]).CopyToVector()])
+    np.testing.assert_allclose(got, expected, rtol=1e-14, atol=1e-14)
+
+
+def test_the_autodiff_simulation_gives_the_gradient_of_the_tip_wrt_q0_and_k(paper):
+    # Derivatives with respect to the start q0 (the plant's initial state, the desired
+    # trajectory fixed) and the end-effector gains K[1], K[2]; central differences of float runs.
+    diagram = make_kinematic_diagram(paper).diagram
+    q0, gains = np.asarray(paper.initial_configuration, float), np.asarray(paper.feedback_gains, float)
+    x = np.concatenate([q0, gains[1:3]])
+    seeded = InitializeAutoDiff(x).flatten()
+    zero = AutoDiffXd(0.0)
+    tip = _tip_at_tau(
+        diagram.ToAutoDiffXd(), AutoDiffXd, seeded[:5], np.array([zero, seeded[5], seeded[6], zero, zero]), 1.0
+    )
+    gradient = ExtractGradient(tip)
+    h, differences = 1e-6, np.zeros((2, 7))
+    for k in range(7):
+        for sign in (1.0, -1.0):
+            shifted = x.copy()
+            shifted[k] += sign * h
+            gains_k = np.array([0.0, shifted[5], shifted[6], 0.0, 0.0])
+            differences[:, k] += sign * _tip_at_tau(diagram, float, shifted[:5], gains_k, 1.0) / (2 * h)
+    # 1e-6 relative to the largest entry (some entries are 0 to round-off).
+    np.testing.assert_allclose(gradient, differences, rtol=1e-6, atol=1e-6 * np.abs(differences).max())
+    # The tip's error decays as exp(-K t): d tip / d (x_f, y_f) = exp(-0.1) at tau = 1 s.
+    np.testing.assert_allclose(np.diag(gradient[:, :2]), np.exp(-0.1), rtol=1e-6)
+
+
+def test_the_linearized_closed_loop_obeys_edot_equals_minus_k_e(paper):
+    # W_v = 0 and a square J: the task error e = X_d - X obeys edot = -K e, so the task rows of J
+    # times qdot are Xdot_d + K e, whose derivative with respect to q is -K J_task.
+    built = make_kinematic_diagram(paper)
+    simulator = Simulator(built.diagram)
+    simulator.AdvanceTo(0.5)
+    context = simulator.get_context()
+    qdot, jacobian_of_rates = closed_loop_jacobian(built.diagram, context)
+    q = built.plant.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+    law = ConfigurationControlLaw(paper.geometry, paper.tasks)
+    task_rows = law.jacobian(q)[1:]
+    seeded_rows = law.jacobian_any_scalar(InitializeAutoDiff(q).flatten())[1:]
+    curvature = ExtractGradient(seeded_rows @ qdot)  # (d J_task / d q) qdot
+    gains = np.diag(np.asarray(paper.feedback_gains, float)[1:])
+    np.testing.assert_allclose(task_rows @ jacobian_of_rates + curvature, -gains @ task_rows, atol=1e-10)
+    np.testing.assert_allclose(qdot, built.diagram.EvalTimeDerivatives(context).CopyToVector(), atol=1e-15)

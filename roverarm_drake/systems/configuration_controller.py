@@ -9,13 +9,14 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import (
-    BasicVector,
+    BasicVector_,
     Context,
     DiscreteValues,
     EventStatus,
-    LeafSystem,
+    LeafSystem_,
     ValueProducer,
 )
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from roverarm_drake.control import (
     ConfigurationControlLaw,
@@ -41,313 +42,396 @@ class _Solved(NamedTuple):
     direction: int
 
 
-class ConfigurationController(LeafSystem):
-    """Eq. 25 on the stacked Jacobian, turned into rover and arm commands.
+def _value(x) -> float:
+    """The value of an ``AutoDiffXd`` (or a float)."""
+    return x.value() if hasattr(x, "value") else float(x)
 
-    Each evaluation solves
-    ``qdot = (J^T W_t J + W_v)^-1 J^T W_t (Xdot_d + K (X_d - X))`` (directly
-    ``J qdot = rhs`` when ``W_v = 0`` and ``J`` is square), then converts the
-    rover rates to front-wheel speed and steering angle (eq. 9, generalised to
-    reverse driving; see :func:`~roverarm_drake.kinematics.controls_from_rover_rates`)
-    and keeps the command inside the limits (:mod:`roverarm_drake.limits`).
-    The rover reverses its driving direction only at a speed above
-    ``DIRECTION_SWITCH_SPEED`` (1 mm/s); a slower reversal waits at ``v = 0``.
-    ``solver`` names an entry of :data:`roverarm_drake.solvers.SOLVERS`, which all take
-    the same inputs (active rows, weights, singularity robustness, limits): ``dls``
-    (eq. 25, then scaling into the limits) or ``qp`` (the same weighted problem with the
-    limits as inequalities, :mod:`roverarm_drake.control_qp`).
 
-    With ``sample_period`` the discrete memory updates at that period (the rate at
-    which a digital implementation samples the command, as the multibody block
-    does) instead of once per integrator step.
+class _AnyScalarSolution:
+    """The diagnostics of one ``AutoDiffXd`` solve: the residual carries derivatives; the
+    determinant and the singular values are those of the values of ``J`` (constants)."""
 
-    ``W_v``, ``W_t`` and ``K`` are numeric parameters of the context, one set
-    per phase: change them on a live context between ``AdvanceTo`` calls with
-    :meth:`set_weights`. Phases start at the times of ``weight_schedule``; a
-    task whose weight is zero in a phase is switched off there. Discrete
-    state holds the active phase, the last steering angle (kept while the
-    rover is at rest) and the driving direction (for the QP's hysteresis).
+    def __init__(self, law: ConfigurationControlLaw, q: np.ndarray, rates: np.ndarray) -> None:
+        self.configuration_rate = rates
+        jacobian = law.jacobian_any_scalar(q)
+        self.nonholonomic_residual = jacobian[0] @ rates
+        values = RateSolution(np.zeros(len(q)), np.vectorize(_value, otypes=[float])(jacobian))
+        self.jacobian_determinant = values.jacobian_determinant
+        self.singularity_measure = values.singularity_measure
+        self.damping = 0.0
 
-    Input ports:
-        configuration: ``q = [x_f, y_f, phi, theta_1..n]`` (m, rad), size n + 3.
-        desired_task: ``X_d = [x_e, y_e, z_1..r]``, size 2 + r.
-        desired_task_rate: ``Xdot_d``, size 2 + r.
 
-    Output ports:
-        command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s) for the car-like rover,
-            ``[v, omega, thetadot_1..n]`` for a differential drive (``geometry.drive``), size 2 + n,
-            inside the limits.
-        configuration_rate: the solved ``qdot`` before the limits, size n + 3.
-        task: the actual task vector ``X(q)``, size 2 + r.
-        nonholonomic_residual: ``[sin phi, -cos phi, c, 0..] . qdot`` (m/s), size 1 (``c`` the drive's lever).
-        jacobian_determinant: ``det J`` (``sqrt(det J J^T)`` if not square), size 1.
-        singularity_measure: smallest singular value of ``J``, size 1.
-        damping: singularity-robust ``lambda^2`` in use (0 far from singularities), size 1.
-        limit_scaling: ``[alpha, steering_clipped]``: the factor the limits put on
-            ``v`` and ``thetadot`` (1 when none is reached), and 1 if ``gamma`` was clipped, size 2.
-        active_phase: index of the active phase (0 before the first switch), size 1.
-    """
+@TemplateSystem.define("ConfigurationController_")
+def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
+    """The controller for one scalar type ``T``: float (the fast path) or ``AutoDiffXd``
+    (``ToAutoDiffXd()``: the ``dls`` solver without limits or singularity-robust damping)."""
 
-    def __init__(
-        self,
-        geometry: RoverArmGeometry,
-        tasks: Sequence[ExtraTask],
-        weights: ControlWeights,
-        *,
-        weight_schedule: Sequence[tuple[float, ControlWeights]] = (),
-        robustness: SingularityRobustness | None = None,
-        limits: RateLimits | None = None,
-        solver: str = "dls",
-        speed_deadband: float = 1e-9,
-        singular_tolerance: float = 1e-6,
-        sample_period: float | None = None,
-    ) -> None:
-        super().__init__()
-        if solver not in SOLVERS:
-            raise ValueError(f"controller.solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
-        entry = SOLVERS[solver]
-        self._solve = entry.solve
-        self._solver_uses_direction = entry.uses_direction
-        self._law = ConfigurationControlLaw(geometry, tasks, singular_tolerance)
-        self._robustness = robustness
-        self._limits = limits or RateLimits()
-        self._solver = solver
-        self._speed_deadband = speed_deadband
-        self._rover_length = geometry.rover_length
-        self._drive = drive_of(geometry)
-        self._steers = self._drive.steers
-        self._limits_off = self._limits.unlimited
-        law = self._law
-        start_times = [time for time, _ in weight_schedule]
-        if any(t <= 0 for t in start_times) or any(b <= a for a, b in itertools.pairwise(start_times)):
-            raise ValueError(f"phases: start times must be > 0 and increasing, got {start_times}")
-        phase_weights = [weights, *(w for _, w in weight_schedule)]
-        self._single_phase = len(phase_weights) == 1
-        for phase, phase_weight in enumerate(phase_weights):
-            self._check_weights(phase_weight, f"phase {phase}: " if weight_schedule else "")
-        refusal = entry.refusal(SolverSettings(phase_weights, robustness, self._limits))
-        if refusal is not None:
-            raise ValueError(refusal)
+    class Impl(LeafSystem_[T]):
+        """Eq. 25 on the stacked Jacobian, turned into rover and arm commands.
 
-        self._configuration_port = self.DeclareVectorInputPort("configuration", geometry.num_configurations)
-        self._desired_task_port = self.DeclareVectorInputPort("desired_task", law.num_tasks)
-        self._desired_task_rate_port = self.DeclareVectorInputPort("desired_task_rate", law.num_tasks)
+        Each evaluation solves
+        ``qdot = (J^T W_t J + W_v)^-1 J^T W_t (Xdot_d + K (X_d - X))`` (directly
+        ``J qdot = rhs`` when ``W_v = 0`` and ``J`` is square), then converts the
+        rover rates to front-wheel speed and steering angle (eq. 9, generalised to
+        reverse driving; see :func:`~roverarm_drake.kinematics.controls_from_rover_rates`)
+        and keeps the command inside the limits (:mod:`roverarm_drake.limits`).
+        The rover reverses its driving direction only at a speed above
+        ``DIRECTION_SWITCH_SPEED`` (1 mm/s); a slower reversal waits at ``v = 0``.
+        ``solver`` names an entry of :data:`roverarm_drake.solvers.SOLVERS`, which all take
+        the same inputs (active rows, weights, singularity robustness, limits): ``dls``
+        (eq. 25, then scaling into the limits) or ``qp`` (the same weighted problem with the
+        limits as inequalities, :mod:`roverarm_drake.control_qp`).
 
-        self._parameter_indices = [
-            tuple(self.DeclareNumericParameter(BasicVector(v)) for v in (w.velocity, w.task, w.gains))
-            for w in phase_weights
-        ]
-        # [last steering angle, driving direction]: read together on the hot path.
-        self._memory_index = self.DeclareDiscreteState(np.array([0.0, 1.0]))
-        self._phase_index = self.DeclareDiscreteState(1)
-        if sample_period is None:
-            self.DeclarePerStepDiscreteUpdateEvent(self._remember_steering_and_direction)
-        elif not sample_period > 0:
-            raise ValueError(f"controller.sample_period must be > 0 s, got {sample_period}")
-        else:
-            # A sampled (digital) implementation: the memory follows the command samples, and the
-            # controller is not solved at plant steps between them just to refresh it.
-            self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0, self._remember_steering_and_direction)
-        self._sample_period = sample_period
-        for phase, time in enumerate(start_times, start=1):
-            declare_discrete_update_at(self, time, self._make_phase_switch(phase))
+        With ``sample_period`` the discrete memory updates at that period (the rate at
+        which a digital implementation samples the command, as the multibody block
+        does) instead of once per integrator step.
 
-        inputs = {
-            self._configuration_port.ticket(),
-            self._desired_task_port.ticket(),
-            self._desired_task_rate_port.ticket(),
-        }
-        # The weights of every phase change only with the parameters: cached apart (a discrete
-        # update of the diagram would invalidate anything that depends on the phase index too).
-        self._weights_cache = self.DeclareCacheEntry(
-            "weights of every phase",
-            ValueProducer(allocate=Value[object]().Clone, calc=self._calc_phase_weights),
-            prerequisites_of_calc={self.all_parameters_ticket()},
-        )
-        self._solved_cache = self.DeclareCacheEntry(
-            "rates of eq. 25 and the limited command",
-            ValueProducer(allocate=Value[object]().Clone, calc=self._calc_solved),
-            prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
-        )
-        solved = {self._solved_cache.ticket()}
+        ``W_v``, ``W_t`` and ``K`` are numeric parameters of the context, one set
+        per phase: change them on a live context between ``AdvanceTo`` calls with
+        :meth:`set_weights`. Phases start at the times of ``weight_schedule``; a
+        task whose weight is zero in a phase is switched off there. Discrete
+        state holds the active phase, the last steering angle (kept while the
+        rover is at rest) and the driving direction (for the QP's hysteresis).
 
-        def solution_output(name: str, size: int, value) -> None:
-            self.DeclareVectorOutputPort(
-                name, size, lambda context, out: out.SetFromVector(value(self._solved(context))), solved
-            )
+        Input ports:
+            configuration: ``q = [x_f, y_f, phi, theta_1..n]`` (m, rad), size n + 3.
+            desired_task: ``X_d = [x_e, y_e, z_1..r]``, size 2 + r.
+            desired_task_rate: ``Xdot_d``, size 2 + r.
 
-        # The command, the hot path, is computed in its own port (one call into Python, not two);
-        # the other outputs share the cache entry, evaluated at log times.
-        self._command_port = self.DeclareVectorOutputPort(
-            "command",
-            2 + geometry.num_links,
-            lambda context, out: out.SetFromVector(self._compute(context)[1]),
-            prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
-        )
-        solution_output("configuration_rate", geometry.num_configurations, lambda s: s.solution.configuration_rate)
-        self.DeclareVectorOutputPort(
-            "task",
-            law.num_tasks,
-            lambda context, out: out.SetFromVector(law.task_vector(self._configuration_port.Eval(context))),
-            prerequisites_of_calc={self._configuration_port.ticket()},
-        )
-        solution_output("nonholonomic_residual", 1, lambda s: [s.solution.nonholonomic_residual])
-        solution_output("jacobian_determinant", 1, lambda s: [s.solution.jacobian_determinant])
-        solution_output("singularity_measure", 1, lambda s: [s.solution.singularity_measure])
-        solution_output("damping", 1, lambda s: [s.solution.damping])
-        solution_output("limit_scaling", 2, lambda s: [s.limited.scaling, float(s.limited.steering_clipped)])
-        self.DeclareVectorOutputPort(
-            "active_phase",
-            1,
-            lambda context, out: out.SetAtIndex(0, self._active_phase(context)),
-            prerequisites_of_calc={self.xd_ticket()},
-        )
-
-    @property
-    def law(self) -> ConfigurationControlLaw:
-        """The control law: geometry, tasks, task vector and Jacobian."""
-        return self._law
-
-    @property
-    def num_phases(self) -> int:
-        """Number of phases (1 without a schedule)."""
-        return len(self._parameter_indices)
-
-    @property
-    def limits(self) -> RateLimits:
-        """The rover and arm limits."""
-        return self._limits
-
-    @property
-    def sample_period(self) -> float | None:
-        """The period of the memory update (s), or None for once per integrator step."""
-        return self._sample_period
-
-    @property
-    def solver(self) -> str:
-        """``"dls"`` or ``"qp"``."""
-        return self._solver
-
-    @property
-    def robustness(self) -> SingularityRobustness | None:
-        """The singularity-robust damping schedule, or None."""
-        return self._robustness
-
-    def _check_weights(self, weights: ControlWeights, where: str = "") -> None:
-        law = self._law
-        sizes = {
-            "velocity": (weights.velocity, law.geometry.num_configurations),
-            "task": (weights.task, law.num_rows),
-            "gains": (weights.gains, law.num_rows),
-        }
-        for name, (values, size) in sizes.items():
-            values = np.asarray(values, float)
-            if values.shape != (size,):
-                raise ValueError(f"{where}weights.{name} must have {size} entries, got {values.shape}")
-            if not np.all(np.isfinite(values)) or np.any(values < 0):
-                raise ValueError(f"{where}weights.{name} must be finite and >= 0, got {values.tolist()}")
-        if weights.gains[0] != 0:
-            raise ValueError(f"{where}feedback_gains[0] (the non-holonomic row) must be 0: it is not integrable")
-        active_rows = int(np.count_nonzero(weights.task))
-        # Even with singularity-robust damping: far from singularities it is zero, and a
-        # non-square J with W_v = 0 has no unique solution there.
-        if not np.any(weights.velocity) and active_rows != law.geometry.num_configurations:
-            raise ValueError(
-                f"{where}with W_v = 0 the Jacobian must be square: {active_rows} rows with a positive weight "
-                f"for {law.geometry.num_configurations} unknowns; give W_v a positive entry or change the tasks"
-            )
-
-    def _active_phase(self, context: Context) -> int:
-        return int(context.get_discrete_state(self._phase_index).GetAtIndex(0))
-
-    def _resolve_phase(self, context: Context, phase: int | None) -> int:
-        phase = self._active_phase(context) if phase is None else phase
-        if not 0 <= phase < self.num_phases:
-            raise ValueError(f"phase must be in 0..{self.num_phases - 1}, got {phase}")
-        return phase
-
-    def weights(self, context: Context, phase: int | None = None) -> ControlWeights:
-        """The weights and gains of ``phase`` (default: the active one) in this controller's ``context``."""
-        indices = self._parameter_indices[self._resolve_phase(context, phase)]
-        velocity, task, gains = (context.get_numeric_parameter(i).CopyToVector() for i in indices)
-        return ControlWeights(velocity=velocity, task=task, gains=gains)
-
-    def set_weights(self, context: Context, weights: ControlWeights, phase: int | None = None) -> None:
-        """Replace the weights and gains of ``phase`` (default: the active one): on-line retuning.
-
-        Raises:
-            ValueError: wrong sizes, negative entries, or ``W_v = 0`` on a non-square ``J``.
+        Output ports:
+            command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s) for the car-like rover,
+                ``[v, omega, thetadot_1..n]`` for a differential drive (``geometry.drive``), size 2 + n,
+                inside the limits.
+            configuration_rate: the solved ``qdot`` before the limits, size n + 3.
+            task: the actual task vector ``X(q)``, size 2 + r.
+            nonholonomic_residual: ``[sin phi, -cos phi, c, 0..] . qdot`` (m/s), size 1 (``c`` the drive's lever).
+            jacobian_determinant: ``det J`` (``sqrt(det J J^T)`` if not square), size 1.
+            singularity_measure: smallest singular value of ``J``, size 1.
+            damping: singularity-robust ``lambda^2`` in use (0 far from singularities), size 1.
+            limit_scaling: ``[alpha, steering_clipped]``: the factor the limits put on
+                ``v`` and ``thetadot`` (1 when none is reached), and 1 if ``gamma`` was clipped, size 2.
+            active_phase: index of the active phase (0 before the first switch), size 1.
         """
-        self._check_weights(weights)
-        indices = self._parameter_indices[self._resolve_phase(context, phase)]
-        for index, values in zip(indices, (weights.velocity, weights.task, weights.gains), strict=True):
-            context.get_mutable_numeric_parameter(index).SetFromVector(values)
 
-    def _solved(self, context: Context) -> _Solved:
-        return self._solved_cache.Eval(context)
+        def _construct(
+            self,
+            geometry: RoverArmGeometry,
+            tasks: Sequence[ExtraTask],
+            weights: ControlWeights,
+            *,
+            weight_schedule: Sequence[tuple[float, ControlWeights]] = (),
+            robustness: SingularityRobustness | None = None,
+            limits: RateLimits | None = None,
+            solver: str = "dls",
+            speed_deadband: float = 1e-9,
+            singular_tolerance: float = 1e-6,
+            sample_period: float | None = None,
+            converter=None,
+        ) -> None:
+            LeafSystem_[T].__init__(self, converter)
+            self._arguments = dict(
+                geometry=geometry,
+                tasks=tasks,
+                weights=weights,
+                weight_schedule=weight_schedule,
+                robustness=robustness,
+                limits=limits,
+                solver=solver,
+                speed_deadband=speed_deadband,
+                singular_tolerance=singular_tolerance,
+                sample_period=sample_period,
+            )
+            self._is_float = T is float
+            if not self._is_float and (
+                solver != "dls" or robustness is not None or not (limits or RateLimits()).unlimited
+            ):
+                raise RuntimeError(
+                    "the controller converts to AutoDiffXd with the dls solver, no limits and no "
+                    "singularity-robust damping only"
+                )
+            if solver not in SOLVERS:
+                raise ValueError(f"controller.solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+            entry = SOLVERS[solver]
+            self._solve = entry.solve
+            self._solver_uses_direction = entry.uses_direction
+            self._law = ConfigurationControlLaw(geometry, tasks, singular_tolerance)
+            self._robustness = robustness
+            self._limits = limits or RateLimits()
+            self._solver = solver
+            self._speed_deadband = speed_deadband
+            self._rover_length = geometry.rover_length
+            self._drive = drive_of(geometry)
+            self._steers = self._drive.steers
+            self._limits_off = self._limits.unlimited
+            law = self._law
+            start_times = [time for time, _ in weight_schedule]
+            if any(t <= 0 for t in start_times) or any(b <= a for a, b in itertools.pairwise(start_times)):
+                raise ValueError(f"phases: start times must be > 0 and increasing, got {start_times}")
+            phase_weights = [weights, *(w for _, w in weight_schedule)]
+            self._single_phase = len(phase_weights) == 1
+            for phase, phase_weight in enumerate(phase_weights):
+                self._check_weights(phase_weight, f"phase {phase}: " if weight_schedule else "")
+            refusal = entry.refusal(SolverSettings(phase_weights, robustness, self._limits))
+            if refusal is not None:
+                raise ValueError(refusal)
 
-    def _calc_phase_weights(self, context: Context, value) -> None:
-        value.set_value(tuple(self.weights(context, phase) for phase in range(self.num_phases)))
+            self._configuration_port = self.DeclareVectorInputPort("configuration", geometry.num_configurations)
+            self._desired_task_port = self.DeclareVectorInputPort("desired_task", law.num_tasks)
+            self._desired_task_rate_port = self.DeclareVectorInputPort("desired_task_rate", law.num_tasks)
 
-    def _calc_solved(self, context: Context, value) -> None:
-        solution, command, scaling, clipped, direction = self._compute(context)
-        value.set_value(_Solved(solution, LimitedCommand(command, scaling, clipped), direction))
+            self._parameter_indices = [
+                tuple(
+                    self.DeclareNumericParameter(BasicVector_[T]([T(x) for x in v]))
+                    for v in (w.velocity, w.task, w.gains)
+                )
+                for w in phase_weights
+            ]
+            # [last steering angle, driving direction]: read together on the hot path.
+            self._memory_index = self.DeclareDiscreteState(BasicVector_[T]([T(0.0), T(1.0)]))
+            self._phase_index = self.DeclareDiscreteState(1)
+            if sample_period is None:
+                self.DeclarePerStepDiscreteUpdateEvent(self._remember_steering_and_direction)
+            elif not sample_period > 0:
+                raise ValueError(f"controller.sample_period must be > 0 s, got {sample_period}")
+            else:
+                # A sampled (digital) implementation: the memory follows the command samples, and the
+                # controller is not solved at plant steps between them just to refresh it.
+                self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0, self._remember_steering_and_direction)
+            self._sample_period = sample_period
+            for phase, time in enumerate(start_times, start=1):
+                declare_discrete_update_at(self, time, self._make_phase_switch(phase))
 
-    def _compute(self, context: Context) -> tuple[RateSolution, np.ndarray, float, bool, int]:
-        """``(solution, command, limit scaling, steering clipped, direction)``: a plain tuple, as the
-        command port (the hot path) needs only the command."""
-        q = self._configuration_port.Eval(context)
-        desired = self._desired_task_port.Eval(context)
-        desired_rate = self._desired_task_rate_port.Eval(context)
-        # EvalAbstract then get_value: cheaper than Eval, which dispatches on the value's type.
-        phases = self._weights_cache.EvalAbstract(context).get_value()
-        weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
-        memory = None
-        direction = 1
-        if self._solver_uses_direction:
-            memory = context.get_discrete_state(self._memory_index).value().tolist()
-            direction = int(memory[1])
-        solution, direction = self._solve(
-            RateProblem(self._law, q, desired, desired_rate, weights, self._robustness, self._limits, direction)
-        )
-        rates = solution.configuration_rate
-        if not self._steers:
-            # No steering angle to remember: the command follows the rates (a differential drive).
-            speed, yaw_rate = self._drive.controls(q[PHI], rates, self._speed_deadband)
-            command = command_from_rates(speed, yaw_rate, rates)
-            direction = direction if speed == 0.0 else (1 if speed > 0 else -1)
+            inputs = {
+                self._configuration_port.ticket(),
+                self._desired_task_port.ticket(),
+                self._desired_task_rate_port.ticket(),
+            }
+            # The weights of every phase change only with the parameters: cached apart (a discrete
+            # update of the diagram would invalidate anything that depends on the phase index too).
+            self._weights_cache = self.DeclareCacheEntry(
+                "weights of every phase",
+                ValueProducer(allocate=Value[object]().Clone, calc=self._calc_phase_weights),
+                prerequisites_of_calc={self.all_parameters_ticket()},
+            )
+            self._solved_cache = self.DeclareCacheEntry(
+                "rates of eq. 25 and the limited command",
+                ValueProducer(allocate=Value[object]().Clone, calc=self._calc_solved),
+                prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
+            )
+            solved = {self._solved_cache.ticket()}
+
+            scalars = (lambda values: values) if self._is_float else (lambda values: [T(0.0) + v for v in values])
+
+            def solution_output(name: str, size: int, value) -> None:
+                self.DeclareVectorOutputPort(
+                    name, size, lambda context, out: out.SetFromVector(scalars(value(self._solved(context)))), solved
+                )
+
+            # The command, the hot path, is computed in its own port (one call into Python, not two);
+            # the other outputs share the cache entry, evaluated at log times.
+            self._command_port = self.DeclareVectorOutputPort(
+                "command",
+                2 + geometry.num_links,
+                lambda context, out: out.SetFromVector(self._compute(context)[1]),
+                prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
+            )
+            solution_output("configuration_rate", geometry.num_configurations, lambda s: s.solution.configuration_rate)
+            self.DeclareVectorOutputPort(
+                "task",
+                law.num_tasks,
+                lambda context, out: out.SetFromVector(law.task_vector(self._configuration_port.Eval(context))),
+                prerequisites_of_calc={self._configuration_port.ticket()},
+            )
+            solution_output("nonholonomic_residual", 1, lambda s: [s.solution.nonholonomic_residual])
+            solution_output("jacobian_determinant", 1, lambda s: [s.solution.jacobian_determinant])
+            solution_output("singularity_measure", 1, lambda s: [s.solution.singularity_measure])
+            solution_output("damping", 1, lambda s: [s.solution.damping])
+            solution_output("limit_scaling", 2, lambda s: [s.limited.scaling, float(s.limited.steering_clipped)])
+            self.DeclareVectorOutputPort(
+                "active_phase",
+                1,
+                lambda context, out: out.SetAtIndex(0, T(self._active_phase(context))),
+                prerequisites_of_calc={self.xd_ticket()},
+            )
+
+        def _construct_copy(self, other, converter=None) -> None:
+            Impl._construct(self, **other._arguments, converter=converter)
+
+        @property
+        def law(self) -> ConfigurationControlLaw:
+            """The control law: geometry, tasks, task vector and Jacobian."""
+            return self._law
+
+        @property
+        def num_phases(self) -> int:
+            """Number of phases (1 without a schedule)."""
+            return len(self._parameter_indices)
+
+        @property
+        def limits(self) -> RateLimits:
+            """The rover and arm limits."""
+            return self._limits
+
+        @property
+        def sample_period(self) -> float | None:
+            """The period of the memory update (s), or None for once per integrator step."""
+            return self._sample_period
+
+        @property
+        def solver(self) -> str:
+            """``"dls"`` or ``"qp"``."""
+            return self._solver
+
+        @property
+        def robustness(self) -> SingularityRobustness | None:
+            """The singularity-robust damping schedule, or None."""
+            return self._robustness
+
+        def _check_weights(self, weights: ControlWeights, where: str = "") -> None:
+            law = self._law
+            sizes = {
+                "velocity": (weights.velocity, law.geometry.num_configurations),
+                "task": (weights.task, law.num_rows),
+                "gains": (weights.gains, law.num_rows),
+            }
+            for name, (values, size) in sizes.items():
+                values = np.asarray(values, float)
+                if values.shape != (size,):
+                    raise ValueError(f"{where}weights.{name} must have {size} entries, got {values.shape}")
+                if not np.all(np.isfinite(values)) or np.any(values < 0):
+                    raise ValueError(f"{where}weights.{name} must be finite and >= 0, got {values.tolist()}")
+            if weights.gains[0] != 0:
+                raise ValueError(f"{where}feedback_gains[0] (the non-holonomic row) must be 0: it is not integrable")
+            active_rows = int(np.count_nonzero(weights.task))
+            # Even with singularity-robust damping: far from singularities it is zero, and a
+            # non-square J with W_v = 0 has no unique solution there.
+            if not np.any(weights.velocity) and active_rows != law.geometry.num_configurations:
+                raise ValueError(
+                    f"{where}with W_v = 0 the Jacobian must be square: {active_rows} rows with a positive weight "
+                    f"for {law.geometry.num_configurations} unknowns; give W_v a positive entry or change the tasks"
+                )
+
+        def _active_phase(self, context: Context) -> int:
+            phase = context.get_discrete_state(self._phase_index).GetAtIndex(0)
+            return int(phase if self._is_float else phase.value())
+
+        def _resolve_phase(self, context: Context, phase: int | None) -> int:
+            phase = self._active_phase(context) if phase is None else phase
+            if not 0 <= phase < self.num_phases:
+                raise ValueError(f"phase must be in 0..{self.num_phases - 1}, got {phase}")
+            return phase
+
+        def weights(self, context: Context, phase: int | None = None) -> ControlWeights:
+            """The weights and gains of ``phase`` (default: the active one) in this controller's ``context``."""
+            indices = self._parameter_indices[self._resolve_phase(context, phase)]
+            velocity, task, gains = (context.get_numeric_parameter(i).CopyToVector() for i in indices)
+            return ControlWeights(velocity=velocity, task=task, gains=gains)
+
+        def set_weights(self, context: Context, weights: ControlWeights, phase: int | None = None) -> None:
+            """Replace the weights and gains of ``phase`` (default: the active one): on-line retuning.
+
+            Raises:
+                ValueError: wrong sizes, negative entries, or ``W_v = 0`` on a non-square ``J``.
+            """
+            self._check_weights(weights)
+            indices = self._parameter_indices[self._resolve_phase(context, phase)]
+            for index, values in zip(indices, (weights.velocity, weights.task, weights.gains), strict=True):
+                context.get_mutable_numeric_parameter(index).SetFromVector(values)
+
+        def _solved(self, context: Context) -> _Solved:
+            return self._solved_cache.Eval(context)
+
+        def _calc_phase_weights(self, context: Context, value) -> None:
+            value.set_value(tuple(self.weights(context, phase) for phase in range(self.num_phases)))
+
+        def _calc_solved(self, context: Context, value) -> None:
+            solution, command, scaling, clipped, direction = self._compute(context)
+            value.set_value(_Solved(solution, LimitedCommand(command, scaling, clipped), direction))
+
+        def _compute(self, context: Context) -> tuple[RateSolution, np.ndarray, float, bool, int]:
+            """``(solution, command, limit scaling, steering clipped, direction)``: a plain tuple, as the
+            command port (the hot path) needs only the command."""
+            q = self._configuration_port.Eval(context)
+            desired = self._desired_task_port.Eval(context)
+            desired_rate = self._desired_task_rate_port.Eval(context)
+            if not self._is_float:
+                return self._compute_any_scalar(context, q, desired, desired_rate)
+            # EvalAbstract then get_value: cheaper than Eval, which dispatches on the value's type.
+            phases = self._weights_cache.EvalAbstract(context).get_value()
+            weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
+            memory = None
+            direction = 1
+            if self._solver_uses_direction:
+                memory = context.get_discrete_state(self._memory_index).value().tolist()
+                direction = int(memory[1])
+            solution, direction = self._solve(
+                RateProblem(self._law, q, desired, desired_rate, weights, self._robustness, self._limits, direction)
+            )
+            rates = solution.configuration_rate
+            if not self._steers:
+                # No steering angle to remember: the command follows the rates (a differential drive).
+                speed, yaw_rate = self._drive.controls(q[PHI], rates, self._speed_deadband)
+                command = command_from_rates(speed, yaw_rate, rates)
+                direction = direction if speed == 0.0 else (1 if speed > 0 else -1)
+                if self._limits_off:
+                    return solution, command, 1.0, False, int(direction)
+                limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], self._limits)
+                return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
+            speed, steering = controls_from_rover_rates(q[PHI], rates, self._rover_length, 0.0, self._speed_deadband)
+            if abs(speed) < DIRECTION_SWITCH_SPEED:
+                # Near rest the memory decides (read only then: the hot path skips it). At rest gamma
+                # keeps its last value; a slow reversal waits at v = 0, so the rover does not chatter
+                # between forward and reverse near v = 0.
+                memory = memory or context.get_discrete_state(self._memory_index).value().tolist()
+                previous_steering, direction = memory
+                if speed == 0.0 or speed * direction < 0:
+                    speed, steering = 0.0, previous_steering
+            if speed != 0.0:
+                direction = 1 if speed > 0 else -1
+            command = command_from_rates(speed, steering, rates)
             if self._limits_off:
                 return solution, command, 1.0, False, int(direction)
             limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], self._limits)
             return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
-        speed, steering = controls_from_rover_rates(q[PHI], rates, self._rover_length, 0.0, self._speed_deadband)
-        if abs(speed) < DIRECTION_SWITCH_SPEED:
-            # Near rest the memory decides (read only then: the hot path skips it). At rest gamma
-            # keeps its last value; a slow reversal waits at v = 0, so the rover does not chatter
-            # between forward and reverse near v = 0.
-            memory = memory or context.get_discrete_state(self._memory_index).value().tolist()
-            previous_steering, direction = memory
-            if speed == 0.0 or speed * direction < 0:
-                speed, steering = 0.0, previous_steering
-        if speed != 0.0:
-            direction = 1 if speed > 0 else -1
-        command = command_from_rates(speed, steering, rates)
-        if self._limits_off:
-            return solution, command, 1.0, False, int(direction)
-        limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], self._limits)
-        return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
 
-    def _remember_steering_and_direction(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
-        # From the command port's (cached) value: the direction is the sign of v, kept at rest.
-        speed, steering = self._command_port.Eval(context)[:2]
-        memory = discrete_state.get_mutable_vector(self._memory_index)
-        direction = memory.GetAtIndex(1) if speed == 0.0 else (1.0 if speed > 0 else -1.0)
-        memory.SetFromVector([steering, direction])
-        return EventStatus.Succeeded()
+        def _compute_any_scalar(self, context: Context, q, desired, desired_rate) -> tuple:
+            """:meth:`_compute` for ``AutoDiffXd``: eq. 25 (:meth:`ConfigurationControlLaw.solve_any_scalar`,
+            the weights and gains as the context holds them), eq. 9 and the same memory rule."""
+            indices = self._parameter_indices[0 if self._single_phase else self._active_phase(context)]
+            velocity, task_weights, gains = (context.get_numeric_parameter(i).CopyToVector() for i in indices)
+            rates = self._law.solve_any_scalar(q, desired, desired_rate, velocity, task_weights, gains)
+            memory = context.get_discrete_state(self._memory_index).CopyToVector()
+            previous_steering, direction = memory[0], memory[1].value()
+            if self._steers:
+                speed, steering = controls_from_rover_rates(
+                    q[PHI], rates, self._rover_length, 0.0, self._speed_deadband
+                )
+                if abs(speed) < DIRECTION_SWITCH_SPEED and (speed == 0.0 or speed * direction < 0):
+                    speed, steering = 0.0 * speed, previous_steering
+            else:
+                speed, steering = self._drive.controls(q[PHI], rates, self._speed_deadband)
+            if speed != 0.0:
+                direction = 1 if speed > 0 else -1
+            command = command_from_rates(speed, steering, rates)
+            return _AnyScalarSolution(self._law, q, rates), command, 1.0, False, int(direction)
 
-    def _make_phase_switch(self, phase: int):
-        def switch(context: Context, discrete_state: DiscreteValues) -> EventStatus:
-            discrete_state.get_mutable_vector(self._phase_index).SetAtIndex(0, phase)
+        def _remember_steering_and_direction(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
+            # From the command port's (cached) value: the direction is the sign of v, kept at rest.
+            speed, steering = self._command_port.Eval(context)[:2]
+            memory = discrete_state.get_mutable_vector(self._memory_index)
+            direction = memory.GetAtIndex(1) if speed == 0.0 else (1.0 if speed > 0 else -1.0)
+            memory.SetFromVector([steering, direction] if self._is_float else [steering, T(0.0) + direction])
             return EventStatus.Succeeded()
 
-        return switch
+        def _make_phase_switch(self, phase: int):
+            def switch(context: Context, discrete_state: DiscreteValues) -> EventStatus:
+                discrete_state.get_mutable_vector(self._phase_index).SetAtIndex(0, phase)
+                return EventStatus.Succeeded()
+
+            return switch
+
+    return Impl
+
+
+#: The float controller (``ConfigurationController_[float]``).
+ConfigurationController = ConfigurationController_[None]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.polynomial import Polynomial
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, EventStatus, LeafSystem
+from pydrake.systems.framework import Context, DiscreteValues, EventStatus, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.trajectories import PiecewisePolynomial, Trajectory
 
 from roverarm_drake.motion import QUINTIC
@@ -46,62 +47,84 @@ def straight_line_task_trajectory(
     return PiecewisePolynomial([polynomials], breaks)
 
 
-class TaskTrajectorySource(LeafSystem):
-    """Desired task ``X_d(t)`` and rate ``Xdot_d(t)`` from any Drake ``Trajectory``.
+@TemplateSystem.define("TaskTrajectorySource_")
+def TaskTrajectorySource_(T):  # noqa: N803 - Drake's template naming
+    """The source for one scalar type ``T`` (float, ``AutoDiffXd``, ``Expression``); the trajectory
+    stays a float ``Trajectory`` (its values are constants of the converted system)."""
 
-    Inside ``[start_time, end_time]`` of the trajectory the outputs are its value and
-    first derivative; outside they hold the end value with zero rate, so a
-    motion ends at rest (eq. 30: "then hold").
+    class Impl(LeafSystem_[T]):
+        """Desired task ``X_d(t)`` and rate ``Xdot_d(t)`` from any Drake ``Trajectory``.
 
-    The rate jumps at ``end_time``. A discrete update event at ``end_time``
-    flips one discrete state (``motion_finished``) so that the integrator step
-    that ends there still sees the motion's rate and the step that starts
-    there sees zero: neither step straddles the jump. (The state is read only
-    at ``end_time`` itself; before it the rate is the motion's, after it zero.)
+        Inside ``[start_time, end_time]`` of the trajectory the outputs are its value and
+        first derivative; outside they hold the end value with zero rate, so a
+        motion ends at rest (eq. 30: "then hold").
 
-    Output ports:
-        desired_task: ``X_d = [x_e, y_e, z_1 .. z_r]`` (m, m, task units), size 2 + r.
-        desired_task_rate: ``Xdot_d``, same size, per second.
-    """
+        The rate jumps at ``end_time``. A discrete update event at ``end_time``
+        flips one discrete state (``motion_finished``) so that the integrator step
+        that ends there still sees the motion's rate and the step that starts
+        there sees zero: neither step straddles the jump. (The state is read only
+        at ``end_time`` itself; before it the rate is the motion's, after it zero.)
 
-    def __init__(self, trajectory: Trajectory) -> None:
-        super().__init__()
-        if trajectory.cols() != 1:
-            raise ValueError(f"the task trajectory must be a column vector, got {trajectory.cols()} columns")
-        self._trajectory = trajectory.Clone()
-        self._rate = trajectory.MakeDerivative(1)
-        # As floats: the calc functions run at every derivative evaluation.
-        self._start_time, self._end_time = trajectory.start_time(), trajectory.end_time()
-        size = trajectory.rows()
-        self._finished_index = self.DeclareDiscreteState(1)
-        declare_discrete_update_at(self, trajectory.end_time(), self._finish_motion)
-        time_and_state = {self.time_ticket(), self.xd_ticket()}
-        self._desired_task_port = self.DeclareVectorOutputPort(
-            "desired_task", size, self._calc_desired_task, prerequisites_of_calc=time_and_state
-        )
-        self._desired_task_rate_port = self.DeclareVectorOutputPort(
-            "desired_task_rate", size, self._calc_desired_task_rate, prerequisites_of_calc=time_and_state
-        )
+        Output ports:
+            desired_task: ``X_d = [x_e, y_e, z_1 .. z_r]`` (m, m, task units), size 2 + r.
+            desired_task_rate: ``Xdot_d``, same size, per second.
+        """
 
-    @property
-    def trajectory(self) -> Trajectory:
-        """A copy of the task trajectory."""
-        return self._trajectory.Clone()
+        def _construct(self, trajectory: Trajectory, converter=None) -> None:
+            LeafSystem_[T].__init__(self, converter)
+            self._is_float = T is float
+            if trajectory.cols() != 1:
+                raise ValueError(f"the task trajectory must be a column vector, got {trajectory.cols()} columns")
+            self._trajectory = trajectory.Clone()
+            self._rate = trajectory.MakeDerivative(1)
+            # As floats: the calc functions run at every derivative evaluation.
+            self._start_time, self._end_time = trajectory.start_time(), trajectory.end_time()
+            size = trajectory.rows()
+            self._finished_index = self.DeclareDiscreteState(1)
+            declare_discrete_update_at(self, trajectory.end_time(), self._finish_motion)
+            time_and_state = {self.time_ticket(), self.xd_ticket()}
+            self._desired_task_port = self.DeclareVectorOutputPort(
+                "desired_task", size, self._calc_desired_task, prerequisites_of_calc=time_and_state
+            )
+            self._desired_task_rate_port = self.DeclareVectorOutputPort(
+                "desired_task_rate", size, self._calc_desired_task_rate, prerequisites_of_calc=time_and_state
+            )
 
-    def _calc_desired_task(self, context: Context, output: BasicVector) -> None:
-        time = min(max(context.get_time(), self._start_time), self._end_time)
-        output.SetFromVector(self._trajectory.value(time)[:, 0])
+        def _construct_copy(self, other, converter=None) -> None:
+            Impl._construct(self, other._trajectory, converter=converter)
 
-    def _calc_desired_task_rate(self, context: Context, output: BasicVector) -> None:
-        time = context.get_time()
-        if self._start_time <= time < self._end_time or (time == self._end_time and not self._finished(context)):
-            output.SetFromVector(self._rate.value(time)[:, 0])
-        else:
-            output.SetZero()
+        def _time(self, context: Context) -> float:
+            time = context.get_time()
+            return time if self._is_float else time.value()
 
-    def _finished(self, context: Context) -> bool:
-        return context.get_discrete_state(self._finished_index).GetAtIndex(0) > 0
+        def _out(self, values: np.ndarray) -> np.ndarray:
+            return values if self._is_float else np.array([T(v) for v in values])
 
-    def _finish_motion(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
-        discrete_state.get_mutable_vector(self._finished_index).SetAtIndex(0, 1.0)
-        return EventStatus.Succeeded()
+        @property
+        def trajectory(self) -> Trajectory:
+            """A copy of the task trajectory."""
+            return self._trajectory.Clone()
+
+        def _calc_desired_task(self, context: Context, output) -> None:
+            time = min(max(self._time(context), self._start_time), self._end_time)
+            output.SetFromVector(self._out(self._trajectory.value(time)[:, 0]))
+
+        def _calc_desired_task_rate(self, context: Context, output) -> None:
+            time = self._time(context)
+            if self._start_time <= time < self._end_time or (time == self._end_time and not self._finished(context)):
+                output.SetFromVector(self._out(self._rate.value(time)[:, 0]))
+            else:
+                output.SetZero()
+
+        def _finished(self, context: Context) -> bool:
+            return context.get_discrete_state(self._finished_index).GetAtIndex(0) > 0
+
+        def _finish_motion(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
+            discrete_state.get_mutable_vector(self._finished_index).SetAtIndex(0, T(1.0))
+            return EventStatus.Succeeded()
+
+    return Impl
+
+
+#: The float source (``TaskTrajectorySource_[float]``).
+TaskTrajectorySource = TaskTrajectorySource_[None]
