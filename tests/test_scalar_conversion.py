@@ -1,13 +1,19 @@
-"""Scalar conversion: the kinematic plant converts to AutoDiffXd and Expression."""
+"""Scalar conversion: the plant converts to AutoDiffXd and Expression, the closed loop to AutoDiffXd."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 from pydrake.symbolic import Expression, Variable, cos, sin
+from pydrake.systems.analysis import Simulator, Simulator_
 
+from roverarm_drake.builders import make_kinematic_diagram
+from roverarm_drake.control import ConfigurationControlLaw
 from roverarm_drake.drives import DifferentialDrive, geometry_on
 from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.linearization import closed_loop_jacobian
+from roverarm_drake.scenario import load_scenario
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 
 GEOMETRY = RoverArmGeometry(0.2, (0.1, 0.1))
@@ -59,12 +65,6 @@ def test_the_autodiff_plant_gives_the_jacobian_of_eq_8():
 
 
 # The closed loop: ToAutoDiffXd, gradients through a simulation, and its linearization.
-
-from pydrake.systems.analysis import Simulator, Simulator_  # noqa: E402
-
-from roverarm_drake.builders import make_kinematic_diagram  # noqa: E402
-from roverarm_drake.control import ConfigurationControlLaw  # noqa: E402
-from roverarm_drake.linearization import closed_loop_jacobian  # noqa: E402
 
 STEP = 0.01
 
@@ -138,3 +138,9 @@ def test_the_linearized_closed_loop_obeys_edot_equals_minus_k_e(paper):
     gains = np.diag(np.asarray(paper.feedback_gains, float)[1:])
     np.testing.assert_allclose(task_rows @ jacobian_of_rates + curvature, -gains @ task_rows, atol=1e-10)
     np.testing.assert_allclose(qdot, built.diagram.EvalTimeDerivatives(context).CopyToVector(), atol=1e-15)
+
+
+def test_a_controller_that_branches_on_values_refuses_to_convert():
+    for name in ("limits", "singularity_crossing"):
+        with pytest.raises(RuntimeError, match="converts to AutoDiffXd with the dls solver, no limits"):
+            make_kinematic_diagram(load_scenario(name)).diagram.ToAutoDiffXd()
