@@ -5,7 +5,10 @@ public API, by job:
 
 - kinematics: :mod:`roverarm_drake.kinematics` (one module for everything)
 - extra tasks: :mod:`roverarm_drake.tasks`
-- the control law as functions: :mod:`roverarm_drake.control`
+- the control law as functions: :mod:`roverarm_drake.control`; its solvers:
+  :mod:`roverarm_drake.solvers`
+- drive models: :class:`Ackermann`, :class:`DifferentialDrive` (:mod:`roverarm_drake.drives`)
+- the closed loop's Jacobian through ``ToAutoDiffXd``: :func:`closed_loop_jacobian`
 - LeafSystems: :class:`TaskTrajectorySource`, :class:`ConfigurationController`,
   :class:`NonholonomicRoverArmPlant`
 - scenarios (:func:`load_scenario`, :class:`Scenario`), builders, :func:`simulate` and its
@@ -38,7 +41,11 @@ _EXPORTS = {
     "ControlWeights": "control",
     "RateSolution": "control",
     "SingularJacobianError": "control",
+    "Ackermann": "drives",
+    "DifferentialDrive": "drives",
+    "DriveModel": "drives",
     "RoverArmGeometry": "kinematics",
+    "closed_loop_jacobian": "linearization",
     "MultibodyConfig": "multibody_config",
     "make_multibody_diagram": "multibody.diagram",
     "make_multibody_plant": "multibody.plant",
