@@ -35,18 +35,32 @@ class RoverArmGeometry:
 
     Attributes:
         rover_length: ``l``, from the rear-axle midpoint R to the front-axle
-            midpoint P, where the arm is mounted.
+            midpoint P, where the arm is mounted; in general the lever ``c`` of the
+            no-slip row ``[sin phi, -cos phi, c, 0..]``: from the midpoint R of the axle
+            that cannot slip sideways to P (a differential drive's axle offset, may be 0).
         link_lengths: ``l_1 .. l_n`` of the planar arm, n >= 1.
+        drive: the drive model (:mod:`roverarm_drake.drives`), or None for the car-like
+            rover of ``rover_length``; its lever must equal ``rover_length``.
     """
 
     rover_length: float
     link_lengths: tuple[float, ...]
+    drive: object | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "link_lengths", tuple(float(x) for x in self.link_lengths))
         object.__setattr__(self, "rover_length", float(self.rover_length))
-        if not np.isfinite(self.rover_length) or self.rover_length <= 0:
+        turns_in_place = self.drive is not None and not getattr(self.drive, "steers", True)
+        if (
+            not np.isfinite(self.rover_length)
+            or self.rover_length < 0
+            or (self.rover_length == 0 and not turns_in_place)
+        ):
             raise ValueError(f"robot.rover_length must be a finite number > 0, got {self.rover_length}")
+        if self.drive is not None and float(self.drive.lever) != self.rover_length:
+            raise ValueError(
+                f"robot.drive: its lever {self.drive.lever} m differs from rover_length {self.rover_length}"
+            )
         if len(self.link_lengths) < 1:
             raise ValueError("robot.link_lengths must hold at least one link length")
         lengths = np.asarray(self.link_lengths)
@@ -230,7 +244,14 @@ def configuration_rate_from_command(phi: float, command: np.ndarray, rover_lengt
     """``qdot`` from the command ``[v, gamma, thetadot_1..n]``: eq. 8 for the rover, the arm rates as they are.
 
     What the kinematic plant integrates (one array from scalars: it runs at every derivative).
+    A float command takes the scalar ``math`` path; an object array (``AutoDiffXd``,
+    ``Expression``) the same formula in numpy, with ``qdot`` of that type.
     """
+    if command.dtype != np.float64:
+        speed, steering_angle = command[0], command[1]
+        heading = phi + steering_angle
+        rover = [speed * np.cos(heading), speed * np.sin(heading), speed * np.sin(steering_angle) / rover_length]
+        return np.array([*rover, *command[2:]], dtype=object)
     speed, steering_angle, *arm_rates = command.tolist()
     return np.array((*_rover_rates(phi, speed, steering_angle, rover_length), *arm_rates))
 
@@ -278,6 +299,8 @@ def controls_from_rover_rates(
     Returns:
         ``(v, gamma)`` in m/s and rad.
     """
+    if np.asarray(rover_rates).dtype == object:
+        return _controls_any_scalar(phi, rover_rates, rover_length, previous_steering_angle, speed_deadband)
     xdot, ydot, phidot = float(rover_rates[0]), float(rover_rates[1]), float(rover_rates[2])
     cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     forward = xdot * cos_phi + ydot * sin_phi
@@ -289,6 +312,20 @@ def controls_from_rover_rates(
         # Front wheels across the main axis: only gamma = +pi/2 is in the range, v carries the sign.
         return lateral, float(np.pi / 2)
     return math.copysign(magnitude, forward), math.atan(lateral / forward)
+
+
+def _controls_any_scalar(phi, rover_rates, rover_length, previous_steering_angle, speed_deadband):
+    """:func:`controls_from_rover_rates` for ``AutoDiffXd`` entries: the same formula and branches
+    (decided on the values), with numpy functions that carry the derivatives."""
+    xdot, ydot, phidot = rover_rates[0], rover_rates[1], rover_rates[2]
+    forward = xdot * np.cos(phi) + ydot * np.sin(phi)
+    lateral = 0.5 * ((-xdot * np.sin(phi) + ydot * np.cos(phi)) + rover_length * phidot)
+    magnitude = np.sqrt(forward * forward + lateral * lateral)
+    if magnitude < speed_deadband:
+        return 0.0 * magnitude, previous_steering_angle
+    if abs(forward) <= 1e-12 * magnitude:
+        return lateral, 0.0 * magnitude + np.pi / 2
+    return (magnitude if forward > 0 else -magnitude), np.arctan(lateral / forward)
 
 
 def rear_axle_lateral_speed(phi: float, rover_rates: np.ndarray, rover_length: float) -> float:

@@ -13,29 +13,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from roverarm_drake.control import ControlWeights, SingularityRobustness
+from roverarm_drake.control import (
+    ConfigurationControlLaw,
+    ControlWeights,
+    RateSolution,
+    SingularityRobustness,
+    hadamard_ratio,
+)
 from roverarm_drake.limits import RateLimits
-from roverarm_drake.scenario import MotionConfig, Scenario, WeightsConfig
+from roverarm_drake.motion import PhaseMotion
+from roverarm_drake.safe_yaml import shown
+from roverarm_drake.scenario import MotionConfig, Scenario, ScenarioError, WeightsConfig
+from roverarm_drake.solvers import SOLVERS, SolverSettings
 from roverarm_drake.tasks import ExtraTask
-
-
-@dataclass(frozen=True)
-class PhaseMotion:
-    """The straight-line motion of one phase (eq. 30), over the union of tasks.
-
-    Attributes:
-        start_time: when the phase starts (s).
-        duration: how long its motion lasts (s).
-        target: ``[x_e, y_e, z_1..z_r]`` targets; entries of inactive tasks are unused.
-        active: which entries the phase drives (the end effector always).
-        time_scaling: ``linear`` or ``quintic`` progress along the line.
-    """
-
-    start_time: float
-    duration: float
-    target: np.ndarray
-    active: np.ndarray
-    time_scaling: str = "linear"
 
 
 @dataclass(frozen=True)
@@ -48,7 +38,7 @@ class ControlPlan:
         phase_motions: one ``PhaseMotion`` per phase.
         robustness: singularity-robust damping, or None.
         limits: rover and arm limits.
-        solver: ``"dls"`` or ``"qp"``.
+        solver: the name of an entry of :data:`~roverarm_drake.solvers.SOLVERS` (``"dls"``, ``"qp"``).
         sample_period: the controller's sample period (s), or None.
     """
 
@@ -77,6 +67,8 @@ def _rate_limits(scenario: Scenario) -> RateLimits:
     return RateLimits(
         max_speed=math.inf if limits.max_speed is None else limits.max_speed,
         max_steering_angle=math.pi / 2 if limits.max_steering_angle is None else limits.max_steering_angle,
+        max_yaw_rate=math.inf if limits.max_yaw_rate is None else limits.max_yaw_rate,
+        max_wheel_speed=math.inf if limits.max_wheel_speed is None else limits.max_wheel_speed,
         max_joint_rates=array(limits.max_joint_rates),
         joint_lower=array(limits.joint_lower),
         joint_upper=array(limits.joint_upper),
@@ -84,8 +76,42 @@ def _rate_limits(scenario: Scenario) -> RateLimits:
     )
 
 
+def check_regular_start(scenario: Scenario) -> None:
+    """With ``W_v = 0`` and no singularity-robust damping, ``J`` must be regular at the start.
+
+    Raises:
+        ScenarioError: one line naming ``initial_configuration``.
+    """
+    weights = scenario.weights
+    if any(weights.rover_rates) or any(weights.arm_rates) or scenario.controller.singularity_robust is not None:
+        return
+    law = ConfigurationControlLaw(scenario.geometry, scenario.tasks)
+    jacobian = law.jacobian(np.asarray(scenario.initial_configuration, float))
+    try:
+        ratio = hadamard_ratio(jacobian)
+    except ZeroDivisionError:  # a row of zeros
+        ratio = 0.0
+    if ratio < law.singular_tolerance:
+        determinant = RateSolution(np.zeros(jacobian.shape[1]), jacobian).jacobian_determinant
+        raise ScenarioError(
+            f"initial_configuration: J is singular at the start (det J = {determinant:.3g}) and W_v = 0; "
+            "move the arm tip off the rover's lateral axis, add rover_rates / arm_rates damping "
+            "or controller.singularity_robust"
+        )
+
+
 def make_control_plan(scenario: Scenario) -> ControlPlan:
-    """Resolve the phases of a validated scenario over the union of its tasks."""
+    """Resolve the phases of a validated scenario over the union of its tasks.
+
+    This is the planning step: it also runs the checks that need the control law
+    (:func:`check_regular_start`) and the solver registry (``controller.solver`` names an entry
+    of :data:`~roverarm_drake.solvers.SOLVERS` that can honour every setting).
+
+    Raises:
+        ScenarioError: one line naming the field (a singular start, an unknown solver, a setting
+            the solver cannot honour).
+    """
+    check_regular_start(scenario)
     stages: list[tuple[float, list[ExtraTask], MotionConfig, WeightsConfig, list[float]]] = []
     tasks, weights, gains = list(scenario.extra_tasks), scenario.weights, scenario.feedback_gains
     stages.append((0.0, tasks, scenario.motion, weights, gains))
@@ -120,12 +146,22 @@ def make_control_plan(scenario: Scenario) -> ControlPlan:
         phase_motions.append(PhaseMotion(start_time, motion.duration, target, active, motion.time_scaling))
 
     robust = scenario.controller.singularity_robust
+    robustness = None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping)
+    limits = _rate_limits(scenario)
+    solver = SOLVERS.get(scenario.controller.solver)
+    if solver is None:
+        raise ScenarioError(
+            f"controller.solver: {shown(scenario.controller.solver)} is not one of {', '.join(SOLVERS)}"
+        )
+    refusal = solver.refusal(SolverSettings(phase_weights, robustness, limits))
+    if refusal is not None:
+        raise ScenarioError(refusal)
     return ControlPlan(
         tasks=tuple(union),
         phase_weights=tuple(phase_weights),
         phase_motions=tuple(phase_motions),
-        robustness=None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping),
-        limits=_rate_limits(scenario),
+        robustness=robustness,
+        limits=limits,
         solver=scenario.controller.solver,
         sample_period=scenario.controller.sample_period,
     )

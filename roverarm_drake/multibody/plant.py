@@ -26,8 +26,8 @@ from pydrake.systems.primitives import (
 )
 
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, RoverArmGeometry
-from roverarm_drake.multibody.config import MultibodyConfig, MultibodyConfigError
 from roverarm_drake.multibody.model import FRONT_SIDES, ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
+from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
 from roverarm_drake.scenario import Scenario, ScenarioError
 from roverarm_drake.systems.rover_arm_measurement import RoverArmMeasurement, StateLayout
 from roverarm_drake.systems.wheel_and_arm_setpoints import ActuatorSlots, WheelAndArmSetpoints
@@ -65,6 +65,11 @@ def check_multibody_scenario(scenario: Scenario) -> None:
     Raises:
         ScenarioError: one line naming the field.
     """
+    if scenario.geometry.drive is not None:
+        raise ScenarioError(
+            "robot.drive: the multibody rover is car-like (robot.rover_length or !Ackermann); "
+            "run a differential drive on the kinematic plant"
+        )
     try:
         check_model_geometry(scenario.geometry, scenario.multibody)
     except MultibodyConfigError as error:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position
+from roverarm_drake.plan import make_control_plan
 from roverarm_drake.scenario import ScenarioError, parse_scenario
 
 #: Ranges of the random draws (closed intervals).
@@ -151,7 +152,7 @@ def random_reaching_scenarios(count: int, seed: int = 0, simulation_duration: fl
     while len(texts) < count:
         text = reaching_scenario_yaml(random_reaching_task(rng), simulation_duration)
         try:
-            parse_scenario(text)
+            make_control_plan(parse_scenario(text))  # the plan refuses a singular start
         except ScenarioError:
             continue
         texts.append(text)
@@ -178,7 +179,7 @@ def reaching_task_at(
         task = random_reaching_task(rng)
         text = reaching_scenario_yaml(task, simulation_duration, **options)
         try:
-            parse_scenario(text)
+            make_control_plan(parse_scenario(text))  # the plan refuses a singular start
         except ScenarioError:
             continue
         return task, text
