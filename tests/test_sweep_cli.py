@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 import signal
 import socket
 import sqlite3
@@ -132,6 +133,28 @@ def test_another_spec_into_the_same_folder_is_refused_and_nothing_is_lost(local_
     assert (local_sweep / "sweep.sqlite").read_bytes() == database
 
 
+def _outcome(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in row.items() if k != "wall_time"} for row in rows]
+
+
+def test_workers_past_the_memory_budget_restart_and_no_row_is_lost_or_doubled(tiny_spec, local_sweep, tmp_path):
+    # A 1 MB budget: every worker passes it after every run, so runs finish on restarted workers.
+    folder = tmp_path / "recycled"
+    completed = _sweep(str(tiny_spec), "--out", str(folder), "--workers", "2", "--worker-memory", "1", timeout=300)
+    assert completed.returncode == 0, completed.stderr
+    restarted = re.search(r"(\d+) workers restarted past --worker-memory 1 MB", completed.stderr)
+    assert restarted and int(restarted.group(1)) >= 2, completed.stderr
+    assert "8 runs stored now, 0 before" in completed.stdout and "lost" not in completed.stderr
+    assert _outcome(_rows(folder)) == _outcome(_rows(local_sweep))
+
+
+@pytest.mark.parametrize("value", ["0", "-200", "lots", "nan"])
+def test_a_bad_worker_memory_is_refused_with_one_line(value, tiny_spec, tmp_path):
+    completed = _sweep(str(tiny_spec), "--out", str(tmp_path / "out"), "--worker-memory", value, timeout=60)
+    assert_one_line_error(completed, "--worker-memory")
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize(
     ("replace", "by", "field"),
     [
@@ -204,11 +227,7 @@ def test_the_same_sweep_on_a_scheduler_gives_the_same_rows(dask_scheduler, tiny_
     completed = _sweep(str(tiny_spec), "--out", str(folder), "--scheduler", dask_scheduler, "--quiet")
     assert completed.returncode == 0, completed.stderr
     assert "on 2 Dask workers" in completed.stdout
-
-    def outcome(rows):
-        return [{k: v for k, v in row.items() if k != "wall_time"} for row in rows]
-
-    assert outcome(_rows(folder)) == outcome(_rows(local_sweep))
+    assert _outcome(_rows(folder)) == _outcome(_rows(local_sweep))
 
 
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGKILL])

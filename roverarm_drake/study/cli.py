@@ -9,6 +9,7 @@ command resumes).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -29,6 +30,12 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     parser.add_argument("--out", required=True, help="the sweep's folder: sweep.sqlite, summary.md/.csv, plots")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://host:8786")
     parser.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: one per core)")
+    parser.add_argument(
+        "--worker-memory",
+        metavar="MB",
+        default="1500",
+        help="a worker whose resident memory passes MB after a run is restarted (default: 1500)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument(
         "--markdown", metavar="PAGE", help="also put the summary into PAGE (between its markers), plots into figures/"
@@ -37,7 +44,23 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     return parser
 
 
+def worker_memory_bytes(text: str) -> float:
+    """``--worker-memory`` in bytes.
+
+    Raises:
+        SweepUsageError: not a finite number of MB > 0.
+    """
+    try:
+        megabytes = float(text)
+    except ValueError:
+        megabytes = math.nan
+    if not math.isfinite(megabytes) or megabytes <= 0:
+        raise SweepUsageError(f"--worker-memory: must be a number of MB > 0, got {text!r}")
+    return megabytes * 2**20
+
+
 def _check_arguments(arguments: argparse.Namespace) -> Path:
+    worker_memory_bytes(arguments.worker_memory)
     if arguments.workers is not None and arguments.workers <= 0:
         raise SweepUsageError(f"--workers: must be an integer > 0, got {arguments.workers}")
     if arguments.workers is not None and arguments.scheduler:
@@ -77,12 +100,20 @@ def _run(
             started, before = time.time(), len(store.done())
             result = None
             try:
-                result = run_pending(spec, store, client, progress=not arguments.quiet)
+                result = run_pending(
+                    spec,
+                    store,
+                    client,
+                    progress=not arguments.quiet,
+                    worker_memory=worker_memory_bytes(arguments.worker_memory),
+                )
             finally:
                 store.add_session(started, workers, engine, len(store.done()) - before)
                 store.close()
     except EngineError as error:
         raise SweepUsageError(str(error)) from None
+    if result.restarts:
+        say(f"{result.restarts} workers restarted past --worker-memory {arguments.worker_memory} MB")
     return result.stored, result.lost
 
 

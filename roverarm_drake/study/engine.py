@@ -2,8 +2,16 @@
 
 Workers import the package once (the first task imports
 :mod:`roverarm_drake.study.runner`); each task builds and simulates one run's
-diagram. The spec is sent to every worker once (``scatter``). Rows come back
-as runs finish and go into the store at once, one transaction each.
+diagram. The spec (a few hundred bytes) travels with each task, so a restarted
+worker needs nothing back. Rows come back as runs finish and go into the store
+at once, one transaction each.
+
+Worker recycling: each task also returns its worker's address and resident
+memory after the run. A worker whose memory passes the budget is restarted by
+its nanny (``Client.restart_workers``); the runs it held are rescheduled by
+Dask. This bounds the memory of a worker on a pydrake that never frees a
+Diagram holding a Python LeafSystem (Drake issue 22515, pydrake up to 1.52);
+on a pydrake that frees it, memory stays under the budget and nothing restarts.
 """
 
 from __future__ import annotations
@@ -13,10 +21,11 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass
+from contextlib import closing, contextmanager
+from dataclasses import dataclass, field
 
-from distributed import Client, LocalCluster, as_completed
+import psutil
+from distributed import Client, LocalCluster, as_completed, get_worker
 
 from roverarm_drake.study.runner import run_sample
 from roverarm_drake.study.spec import SweepSpec
@@ -24,6 +33,10 @@ from roverarm_drake.study.store import SweepStore
 
 #: Seconds to wait for ``--scheduler`` before refusing it.
 CONNECT_TIMEOUT = 5.0
+#: Default memory budget of a worker (MB): a worker past it after a run is restarted.
+DEFAULT_WORKER_MEMORY_MB = 1500.0
+#: Seconds to wait for a restarted worker.
+RESTART_TIMEOUT = 60.0
 
 
 class EngineError(ValueError):
@@ -74,16 +87,15 @@ def worker_count(client: Client) -> int:
     return len(client.scheduler_info(n_workers=-1)["workers"])
 
 
+def process_rss() -> int:
+    """Resident memory of this process (bytes)."""
+    return psutil.Process().memory_info().rss
+
+
 def worker_rss(client: Client) -> dict[str, int]:
     """Resident memory of every worker process (bytes), by worker address."""
 
-    def rss() -> int:
-        # Local import: runs on the worker.
-        import psutil
-
-        return psutil.Process().memory_info().rss
-
-    return client.run(rss)
+    return client.run(process_rss)
 
 
 @dataclass(frozen=True)
@@ -97,6 +109,7 @@ class SessionResult:
         failures: stored rows that are not a success.
         lost: runs whose worker died (not stored; a resume runs them again).
         wall_time: seconds from the first submission to the last row.
+        restarts: workers restarted for passing the memory budget.
     """
 
     submitted: int
@@ -105,15 +118,82 @@ class SessionResult:
     failures: int
     lost: int
     wall_time: float
+    restarts: int = 0
+
+
+def run_on_worker(spec: SweepSpec, sample: int, variant: str) -> tuple[dict[str, object], str, int]:
+    """Run one sample on a Dask worker: its row, the worker's address and its resident memory after (bytes)."""
+    row = run_sample(spec, sample, variant)
+    return row, get_worker().address, process_rss()
 
 
 def map_runs(client: Client, spec: SweepSpec, runs: list[tuple[int, str]]) -> list:
     """Submit ``(sample, variant)`` runs of ``spec`` to the client's workers; their futures, in order.
 
-    The spec goes to every worker once; each task runs :func:`~roverarm_drake.study.runner.run_sample`.
+    Each task runs :func:`run_on_worker` and gives ``(row, worker address, worker RSS in bytes)``.
     """
-    spec_future = client.scatter(spec, broadcast=True, hash=False)
-    return client.map(run_sample, [spec_future] * len(runs), [s for s, _ in runs], [v for _, v in runs], pure=False)
+    count = len(runs)
+    return client.map(run_on_worker, [spec] * count, [s for s, _ in runs], [v for _, v in runs], pure=False)
+
+
+@dataclass
+class Recycling:
+    """The memory budget of the workers and what it did in one stream of runs.
+
+    Attributes:
+        budget: resident memory (bytes) past which a worker is restarted after its run.
+        restarts: workers restarted.
+        lost: runs whose worker died under them (not returned).
+        peak: the largest worker memory reported after a run (bytes).
+        restarted: addresses of the restarted workers.
+    """
+
+    budget: float
+    restarts: int = 0
+    lost: int = 0
+    peak: int = 0
+    restarted: set[str] = field(default_factory=set)
+
+
+def restart_worker(client: Client, address: str) -> bool:
+    """Restart the worker at ``address`` through its nanny; False if it has no nanny or is gone.
+
+    A worker without a nanny (a cluster behind ``--scheduler`` may have some) is left alone:
+    restarting it would remove it.
+    """
+    info = client.scheduler_info(n_workers=-1)["workers"].get(address)
+    if not info or not info.get("nanny"):
+        return False
+    status = client.restart_workers([address], timeout=RESTART_TIMEOUT, raise_for_error=False)
+    return status.get(address) == "OK"
+
+
+def completed_rows(
+    client: Client, spec: SweepSpec, runs: list[tuple[int, str]], recycling: Recycling
+) -> Iterator[dict[str, object]]:
+    """The rows of ``runs`` as they finish; a worker past ``recycling.budget`` is restarted after its row.
+
+    The row is yielded before its worker restarts, so a consumer that stores it keeps it whatever
+    follows. Runs that were on a restarted worker are rescheduled by Dask; a run whose worker
+    dies otherwise is counted in ``recycling.lost``.
+    """
+    futures = map_runs(client, spec, runs)
+    try:
+        for future in as_completed(futures):
+            try:
+                row, address, rss = future.result()
+            except Exception:  # a worker died under the run: not returned, a resume retries it
+                recycling.lost += 1
+                continue
+            finally:
+                future.release()
+            recycling.peak = max(recycling.peak, rss)
+            yield row
+            if rss > recycling.budget and address not in recycling.restarted:
+                recycling.restarted.add(address)
+                recycling.restarts += restart_worker(client, address)
+    finally:
+        client.cancel(futures)
 
 
 def pending_runs(spec: SweepSpec, store: SweepStore) -> list[tuple[int, str]]:
@@ -129,6 +209,7 @@ def run_pending(
     *,
     progress: bool = True,
     on_row: Callable[[dict], object] | None = None,
+    worker_memory: float = DEFAULT_WORKER_MEMORY_MB * 2**20,
 ) -> SessionResult:
     """Run every run the store lacks on the client's workers, storing each row as it arrives.
 
@@ -138,6 +219,7 @@ def run_pending(
         client: a Dask client.
         progress: a tqdm bar on stderr (done/total, rate, ETA, failures).
         on_row: called with each stored row.
+        worker_memory: the memory budget of a worker (bytes); past it after a run, the worker restarts.
     """
     # Local import: tqdm is only needed with a progress bar.
     from tqdm import tqdm
@@ -145,30 +227,22 @@ def run_pending(
     pending = pending_runs(spec, store)
     skipped = spec.num_runs - len(pending)
     start = time.perf_counter()
-    stored = failures = lost = 0
+    stored = failures = 0
     if not pending:
         return SessionResult(0, 0, skipped, 0, 0, 0.0)
-    futures = map_runs(client, spec, pending)
+    recycling = Recycling(worker_memory)
     bar = tqdm(
         total=spec.num_runs, initial=skipped, unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True
     )
-    try:
-        for future in as_completed(futures):
-            try:
-                row = future.result()
-            except Exception:  # a worker died under the run: not stored, a resume retries it
-                lost += 1
-                continue
-            finally:
-                future.release()
+    with bar, closing(completed_rows(client, spec, pending, recycling)) as rows:
+        for row in rows:
             store.add(row)
             stored += 1
             failures += not row["success"]
             if on_row is not None:
                 on_row(row)
             bar.update(1)
-            bar.set_postfix(failures=failures, refresh=False)
-    finally:
-        bar.close()
-        client.cancel(futures)
-    return SessionResult(len(pending), stored, skipped, failures, lost, time.perf_counter() - start)
+            bar.set_postfix(failures=failures, restarts=recycling.restarts, refresh=False)
+    return SessionResult(
+        len(pending), stored, skipped, failures, recycling.lost, time.perf_counter() - start, recycling.restarts
+    )
