@@ -33,7 +33,7 @@ from roverarm_drake.plain_loop import PlainClosedLoop
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import Scenario, load_scenario
 from roverarm_drake.simulation import integrator_label, simulate
-from roverarm_drake.study.engine import dask_client, default_workers, map_runs, worker_rss
+from roverarm_drake.study.engine import Recycling, completed_rows, dask_client, default_workers, map_runs, worker_rss
 from roverarm_drake.study.runner import run_sample
 from roverarm_drake.study.spec import SweepSpec, parse_spec
 from roverarm_drake.systems.configuration_controller import ConfigurationController
@@ -69,6 +69,7 @@ class BenchSettings:
         workers: Dask worker processes of the parallel sweep.
         sweep_memory_runs: runs per worker between the two RSS readings of the memory figure.
         sweep_memory_duration: simulated time of each of those runs (s): short, the diagram is built each run.
+        sweep_memory_budget_mb: the workers' memory budget during those runs (MB): past it, a worker restarts.
         quick: the few-repeats, tiny-sweep setting of the test.
     """
 
@@ -82,8 +83,9 @@ class BenchSettings:
     sweep_repeats: int = 1
     sweep_seed: int = 0
     workers: int = field(default_factory=default_workers)
-    sweep_memory_runs: int = 1000
+    sweep_memory_runs: int = 500
     sweep_memory_duration: float = 0.1
+    sweep_memory_budget_mb: float = 800.0
     quick: bool = False
 
     @classmethod
@@ -352,7 +354,9 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
     Each cluster is started before its timed region (its start is timed alone), so the
     figures are the per-run cost. The memory figure is the resident memory of every
     worker of the parallel cluster after its throughput runs (the warm-up) and after
-    ``sweep_memory_runs`` more runs each.
+    ``sweep_memory_runs`` more runs each, run as a sweep runs them: a worker past
+    ``sweep_memory_budget_mb`` after a run is restarted; the largest memory any worker
+    reported after a run and the restarts are recorded too.
     """
     spec = reaching_sweep_spec(settings.sweep_count, settings.sweep_seed, settings.sweep_duration)
     runs = [(k, "base") for k in range(spec.num_samples)]
@@ -370,14 +374,17 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
             with dask_client(workers=workers) as client:
                 client.wait_for_workers(workers)
                 starts.append(time.perf_counter() - start)
-                seconds, rows[label] = time_call(lambda c=client: c.gather(map_runs(c, spec, runs)))
+                seconds, results = time_call(lambda c=client: c.gather(map_runs(c, spec, runs)))
+                rows[label] = [row for row, _, _ in results]
                 rates[label].append(len(runs) / seconds)
                 if label == "parallel" and repeat == settings.sweep_repeats - 1:
                     # Memory: after the throughput runs (the warm-up), and after sweep_memory_runs more each.
                     before = worker_rss(client)
-                    client.gather(map_runs(client, memory_spec, [(k, "base") for k in range(memory_spec.num_samples)]))
+                    recycling = Recycling(settings.sweep_memory_budget_mb * 2**20)
+                    memory_runs = [(k, "base") for k in range(memory_spec.num_samples)]
+                    memory_rows = sum(1 for _ in completed_rows(client, memory_spec, memory_runs, recycling))
+                    client.wait_for_workers(settings.workers)
                     after = worker_rss(client)
-    growth = max((after[w] - before[w]) / before[w] for w in before)
     serial = rows["in_process"]
     return {
         "count": len(runs),
@@ -401,7 +408,11 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
             "simulated_time_each": settings.sweep_memory_duration,
             "rss_after_throughput_runs_mb": _megabytes(before),
             "rss_at_end_mb": _megabytes(after),
-            "largest_growth_fraction": growth,
+            "budget_mb": settings.sweep_memory_budget_mb,
+            "largest_rss_after_a_run_mb": recycling.peak / 2**20,
+            "restarts": recycling.restarts,
+            "rows": memory_rows,
+            "lost": recycling.lost,
         },
     }
 

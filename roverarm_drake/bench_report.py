@@ -150,17 +150,40 @@ def evaluate_targets(data: dict) -> list[Target]:
             )
         )
     if "memory" in sweep:
-        memory = sweep["memory"]
-        growth = memory["largest_growth_fraction"]
-        targets.append(
-            Target(
-                "sweep_memory",
-                f"sweep: worker memory flat (<= 5 % growth) over {memory['runs_per_worker']} runs each",
-                f"{growth:+.1%} (largest of {len(memory['rss_at_end_mb'])} workers)",
-                growth <= 0.05,
-            )
-        )
+        targets.append(memory_target(sweep["memory"]))
     return targets
+
+
+#: A worker restarts after the run that passes the budget: its memory may pass the budget by this fraction.
+MEMORY_BUDGET_MARGIN = 0.05
+
+
+def memory_target(memory: dict) -> Target:
+    """Worker memory flat over the memory runs.
+
+    With a budget (worker recycling on), flat reads as bounded: every worker's memory after
+    every run within :data:`MEMORY_BUDGET_MARGIN` of the budget, every worker under the budget
+    at the end, and every run a row. Without one, as at most 5 % growth from start to end.
+    """
+    runs = memory["runs_per_worker"]
+    if "budget_mb" not in memory:
+        growth = memory["largest_growth_fraction"]
+        return Target(
+            "sweep_memory",
+            f"sweep: worker memory flat (<= 5 % growth) over {runs} runs each",
+            f"{growth:+.1%} (largest of {len(memory['rss_at_end_mb'])} workers)",
+            growth <= 0.05,
+        )
+    budget, peak, end = memory["budget_mb"], memory["largest_rss_after_a_run_mb"], max(memory["rss_at_end_mb"])
+    start = max(memory["rss_after_throughput_runs_mb"])
+    return Target(
+        "sweep_memory",
+        f"sweep: worker memory bounded by the {budget:g} MB budget (+{MEMORY_BUDGET_MARGIN:.0%} after a run) "
+        f"over {runs} runs each, no run lost",
+        f"largest {peak:.0f} MB after a run, {end:.0f} MB at the end (start {start:.0f}); "
+        f"{memory['restarts']} restarts, {memory['lost']} lost",
+        bool(peak <= budget * (1 + MEMORY_BUDGET_MARGIN) and end <= budget and memory["lost"] == 0),
+    )
 
 
 def _cell(figure: dict, digits: int = 1) -> str:
@@ -259,7 +282,13 @@ def markdown_tables(data: dict) -> str:
         lines += [
             "",
             f"Worker memory (RSS, MB) after the throughput runs: {before}; after {memory['runs_per_worker']} more runs "
-            f"each ({memory['simulated_time_each']:g} s simulated): {after}.",
+            f"each ({memory['simulated_time_each']:g} s simulated): {after}"
+            + (
+                f" (budget {memory['budget_mb']:g} MB: {memory['restarts']} restarts; largest after a run "
+                f"{memory['largest_rss_after_a_run_mb']:.0f} MB)."
+                if "budget_mb" in memory
+                else "."
+            ),
         ]
     lines += [
         "",

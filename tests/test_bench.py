@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from roverarm_drake.bench import LINK_COUNTS, BenchSettings, controller_case
-from roverarm_drake.bench_report import controller_ratios, evaluate_targets
+from roverarm_drake.bench_report import controller_ratios, evaluate_targets, memory_target
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.plain_loop import PlainClosedLoop
 from roverarm_drake.scenario import load_scenario, parse_scenario
@@ -96,6 +96,11 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     assert sweep["count"] == BenchSettings.quick_settings().sweep_count
     assert 0 <= sweep["targets_reached"] <= sweep["completed"] <= sweep["count"]
     assert sweep["same_outcomes_serial_and_parallel"] and sweep["speed_up"] > 0
+    memory = sweep["memory"]
+    assert memory["rows"] == memory["runs_per_worker"] * sweep["workers"] and memory["lost"] == 0
+    assert memory["budget_mb"] == BenchSettings.quick_settings().sweep_memory_budget_mb and memory["restarts"] >= 0
+    assert len(memory["rss_after_throughput_runs_mb"]) == len(memory["rss_at_end_mb"]) == sweep["workers"]
+    assert memory["largest_rss_after_a_run_mb"] > 0
     assert {target["name"] for target in data["targets"]} == {
         "closed_loop",
         "port_overhead_n2",
@@ -201,3 +206,35 @@ def test_targets_score_the_port_net_of_the_input_change_and_the_qp_against_the_s
     steps[0] = _synthetic_step(2, 12.0, 23.0, 0.5, 59.0)  # 10.5 us net; 4.92x
     met = {target.name: target.met for target in evaluate_targets(data)}
     assert not met["port_overhead_n2"] and not met["vs_bounded_qp"]
+
+
+def _memory(peak: float, end: float, lost: int = 0, budget: float = 800.0) -> dict:
+    return {
+        "runs_per_worker": 500,
+        "rss_after_throughput_runs_mb": [440.0, 390.0],
+        "rss_at_end_mb": [end, 450.0],
+        "budget_mb": budget,
+        "largest_rss_after_a_run_mb": peak,
+        "restarts": 3,
+        "lost": lost,
+    }
+
+
+@pytest.mark.parametrize(
+    ("memory", "met"),
+    [
+        (_memory(peak=802.0, end=610.0), True),  # one run past the budget, then restarted
+        (_memory(peak=790.0, end=790.0), True),
+        (_memory(peak=841.0, end=610.0), False),  # 5.1 % past the budget: the restart came too late
+        (_memory(peak=802.0, end=801.0), False),  # over the budget at the end
+        (_memory(peak=700.0, end=610.0, lost=1), False),
+    ],
+)
+def test_worker_memory_is_flat_when_bounded_by_the_budget(memory, met):
+    assert memory_target(memory).met is met
+
+
+def test_worker_memory_without_a_budget_is_flat_at_5_percent_growth():
+    flat = {"runs_per_worker": 1000, "rss_at_end_mb": [460.0, 400.0], "largest_growth_fraction": 0.045}
+    assert memory_target(flat).met is True
+    assert memory_target({**flat, "largest_growth_fraction": 5.77}).met is False
