@@ -24,7 +24,6 @@ from pathlib import Path
 
 import numpy as np
 
-from roverarm_drake.bench import BenchSettings, run_benchmark
 from roverarm_drake.graphs import export_diagram_graph, graphviz_available
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
@@ -351,7 +350,8 @@ def _command_diagrams(arguments: argparse.Namespace, control: RunControl) -> int
 
 
 def _command_bench(arguments: argparse.Namespace, control: RunControl) -> int:
-    # Local import: the report draws with matplotlib.
+    # Local imports: the benchmark starts Dask, and the report draws with matplotlib.
+    from roverarm_drake.bench import BenchSettings, run_benchmark
     from roverarm_drake.bench_report import BLOCK_NAME, JSON_NAME, PLOT_NAME, write_markdown_page, write_report
     from roverarm_drake.doc_blocks import check_page_has_block
 
