@@ -351,8 +351,9 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
     """Runs per second of the reaching sweep: in this process, on 1 Dask worker and on ``workers``; worker memory.
 
     All three run the same runs through :func:`~roverarm_drake.study.runner.run_sample`.
-    Each cluster is started before its timed region (its start is timed alone), so the
-    figures are the per-run cost. The memory figure is the resident memory of every
+    Each cluster is started, and every worker has imported the package and run one run,
+    before its timed region (that start is timed alone), so the figures are the per-run
+    cost. The memory figure is the resident memory of every
     worker of the parallel cluster after its throughput runs (the warm-up) and after
     ``sweep_memory_runs`` more runs each, run as a sweep runs them: a worker past
     ``sweep_memory_budget_mb`` after a run is restarted; the largest memory any worker
@@ -373,6 +374,8 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
             start = time.perf_counter()
             with dask_client(workers=workers) as client:
                 client.wait_for_workers(workers)
+                # Each worker imports the package and builds its first diagram once: part of the start.
+                client.run(run_sample, spec, *runs[0])
                 starts.append(time.perf_counter() - start)
                 seconds, results = time_call(lambda c=client: c.gather(map_runs(c, spec, runs)))
                 rows[label] = [row for row, _, _ in results]

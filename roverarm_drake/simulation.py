@@ -169,11 +169,15 @@ def _first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
     return None
 
 
+#: Integrator steps between two checks of the state's finiteness by the run's monitor.
+FINITE_CHECK_EVERY = 8
+
+
 def _monitor(
     diagram: Diagram, control: RunControl | None, stop: dict, simulator: Simulator, max_steps: int | None
 ) -> Callable[[Context], EventStatus]:
-    """The Simulator monitor: ends the run at the first step after a stop request, a non-finite
-    state or ``max_steps`` integrator steps.
+    """The Simulator monitor: ends the run at the first step after a stop request or ``max_steps``
+    integrator steps, and within ``FINITE_CHECK_EVERY`` steps of a non-finite state.
 
     The reason goes into ``stop["reason"]``, and ``stop["interrupted"]`` says whether it was a
     stop request (the monitor's return value only ends ``AdvanceTo``).
@@ -188,6 +192,10 @@ def _monitor(
         if max_steps is not None and simulator.get_num_steps_taken() >= max_steps:
             stop.update(reason=f"stopped at t = {context.get_time():.4g} s: step limit: {max_steps} integrator steps")
             return EventStatus.ReachedTermination(diagram, stop["reason"])
+        # The state is checked every FINITE_CHECK_EVERY steps (a Python walk over its groups costs
+        # several microseconds a step); the logs are checked sample by sample after the run.
+        if simulator.get_num_steps_taken() % FINITE_CHECK_EVERY:
+            return EventStatus.Succeeded()
         where = _first_non_finite_state(diagram, context)
         if where is not None:
             stop.update(reason=f"the state is no longer finite at t = {context.get_time():.6g} s: {where}")
