@@ -44,9 +44,14 @@ class MultibodyConfig:
         wheel_mass: one wheel (kg).
         steering_knuckle_mass: one front steering knuckle (kg).
         arm_link_mass: one arm link (kg).
-        wheel_radius: (m); the wheel centres, the axles and P are this high at rest.
+        wheel_radius: (m); the wheel centres, the axles and P are this high at rest
+            (a differential drive's is ``robot.drive.wheel_radius`` instead).
         wheel_width: (m).
-        track_width: lateral distance between the left and right wheel centres (m).
+        track_width: lateral distance between the left and right wheel centres (m)
+            (a differential drive's is ``robot.drive.track_width`` instead).
+        caster_radius: a differential drive's ball caster (m).
+        caster_offset: from the differential drive's axle forward to the caster (m).
+        caster_friction: Coulomb friction coefficient of the caster (static = dynamic).
         arm_height: height of the arm's plane above the ground at rest (m).
         steering_gains: PD gains of the two steering joints.
         drive_gains: PD gains of the two front wheel drives (``p = 0`` makes a speed loop).
@@ -69,6 +74,9 @@ class MultibodyConfig:
     wheel_width: float = 0.02
     track_width: float = 0.14
     arm_height: float = 0.09
+    caster_radius: float = 0.01
+    caster_offset: float = 0.12
+    caster_friction: float = 0.01
     steering_gains: PdGains = field(default_factory=lambda: PdGains(5.0, 0.1))
     drive_gains: PdGains = field(default_factory=lambda: PdGains(0.0, 1.0))
     arm_gains: PdGains = field(default_factory=lambda: PdGains(5.0, 0.2))
@@ -103,6 +111,9 @@ def validate_multibody_config(config: MultibodyConfig) -> None:
         "wheel_width",
         "track_width",
         "arm_height",
+        "caster_radius",
+        "caster_offset",
+        "caster_friction",
         "tip_over_angle",
         "max_slip_ratio",
     ):

@@ -26,7 +26,8 @@ from pydrake.systems.primitives import (
 )
 
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, RoverArmGeometry
-from roverarm_drake.multibody.model import FRONT_SIDES, ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
+from roverarm_drake.multibody.bases import RoverBase, base_of
+from roverarm_drake.multibody.model import ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
 from roverarm_drake.scenario import Scenario, ScenarioError
 from roverarm_drake.systems.rover_arm_measurement import RoverArmMeasurement, StateLayout
@@ -45,7 +46,8 @@ class MultibodyRoverArm:
     Attributes:
         diagram: the block; input ``command``; outputs ``configuration``,
             ``end_effector_position``, ``rear_axle_lateral_speed`` (the contract),
-            ``rear_axle_forward_speed``, ``chassis_tilt``, ``multibody_state``, ``query_object``.
+            ``rear_axle_forward_speed``, ``chassis_tilt``, ``multibody_state``, ``query_object``,
+            and for a differential drive ``wheel_speeds`` (measured, left first, rad/s).
         plant: the MultibodyPlant inside.
         scene_graph: its SceneGraph.
         setpoints: the WheelAndArmSetpoints block.
@@ -65,11 +67,6 @@ def check_multibody_scenario(scenario: Scenario) -> None:
     Raises:
         ScenarioError: one line naming the field.
     """
-    if scenario.geometry.drive is not None:
-        raise ScenarioError(
-            "robot.drive: the multibody rover is car-like (robot.rover_length or !Ackermann); "
-            "run a differential drive on the kinematic plant"
-        )
     try:
         check_model_geometry(scenario.geometry, scenario.multibody)
     except MultibodyConfigError as error:
@@ -98,17 +95,17 @@ def _set_initial_configuration(plant: MultibodyPlant, geometry: RoverArmGeometry
         plant.GetJointByName(f"arm_joint_{k + 1}").set_default_angle(q0[NUM_ROVER_COORDINATES + k])
 
 
-def _actuator_slots(plant: MultibodyPlant, geometry: RoverArmGeometry) -> ActuatorSlots:
+def _actuator_slots(plant: MultibodyPlant, geometry: RoverArmGeometry, base: RoverBase) -> ActuatorSlots:
     order = [plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices()]
     return ActuatorSlots(
-        steering=tuple(order.index(f"front_{side}_steering") for side in FRONT_SIDES),
-        drive=tuple(order.index(f"front_{side}_drive") for side in FRONT_SIDES),
+        wheel_angles=tuple(order.index(name) for name in base.angle_joints),
+        wheel_rates=tuple(order.index(name) for name in base.rate_joints),
         arm=tuple(order.index(f"arm_joint_{k + 1}") for k in range(geometry.num_links)),
         num_actuators=len(order),
     )
 
 
-def _state_layout(plant: MultibodyPlant, geometry: RoverArmGeometry) -> StateLayout:
+def _state_layout(plant: MultibodyPlant, geometry: RoverArmGeometry, base: RoverBase) -> StateLayout:
     floating = plant.GetJointByName("chassis_floating")
     tip = plant.GetFrameByName("end_effector")
     return StateLayout(
@@ -120,6 +117,7 @@ def _state_layout(plant: MultibodyPlant, geometry: RoverArmGeometry) -> StateLay
         num_positions=plant.num_positions(),
         end_effector_body=int(tip.body().index()),
         p_LE=tuple(tip.GetFixedPoseInBodyFrame().translation()),
+        wheel_velocity_starts=tuple(plant.GetJointByName(name).velocity_start() for name in base.measured_wheels),
     )
 
 
@@ -130,7 +128,9 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
         ScenarioError: the geometry and the ``multibody:`` section do not fit together.
     """
     check_multibody_scenario(scenario)
-    geometry, config = scenario.geometry, scenario.multibody
+    geometry = scenario.geometry
+    base = base_of(geometry, scenario.multibody)
+    config = base.config  # with the drive's wheel sizes
     q0 = np.asarray(scenario.initial_configuration, float)
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(_plant_config(config), builder)
@@ -146,17 +146,17 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     # sample period when the scenario sets one (a digital servo loop). Between samples only C++
     # runs: the arm angle set-points integrate the held rates at the plant's step, and a 0/1
     # matrix places every set-point in the plant's desired-state order.
-    slots = _actuator_slots(plant, geometry)
+    slots = _actuator_slots(plant, geometry, base)
     n = geometry.num_links
     sample_period = scenario.controller.sample_period or config.time_step
     setpoints = builder.AddNamedSystem(
         "wheel_and_arm_setpoints",
-        WheelAndArmSetpoints(geometry, config.track_width, config.wheel_radius, sample_period),
+        WheelAndArmSetpoints(n, base.wheel_setpoints, slots.num_wheel_setpoints, sample_period),
     )
     arm_integral = builder.AddNamedSystem("arm_rate_integrator", DiscreteTimeIntegrator(n, config.time_step))
     initial_arm = builder.AddNamedSystem("initial_arm_angles", ConstantVectorSource(q0[NUM_ROVER_COORDINATES:]))
     arm_angles = builder.AddNamedSystem("arm_angle_setpoints", Adder(2, n))
-    stacked = builder.AddNamedSystem("setpoints", Multiplexer([4, n, n]))
+    stacked = builder.AddNamedSystem("setpoints", Multiplexer([slots.num_wheel_setpoints, n, n]))
     placement = builder.AddNamedSystem("desired_state_order", MatrixGain(slots.desired_state_matrix()))
     builder.Connect(setpoints.GetOutputPort("arm_rate_setpoints"), arm_integral.get_input_port())
     builder.Connect(initial_arm.get_output_port(), arm_angles.get_input_port(0))
@@ -167,13 +167,16 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     builder.Connect(stacked.get_output_port(0), placement.get_input_port())
     builder.Connect(placement.get_output_port(), plant.get_desired_state_input_port(rover))
     measurement = builder.AddNamedSystem(
-        "rover_arm_measurement", RoverArmMeasurement(geometry, _state_layout(plant, geometry), config.tip_over_angle)
+        "rover_arm_measurement",
+        RoverArmMeasurement(geometry, _state_layout(plant, geometry, base), config.tip_over_angle),
     )
     builder.Connect(plant.get_state_output_port(), measurement.GetInputPort("multibody_state"))
     builder.Connect(plant.get_body_poses_output_port(), measurement.GetInputPort("body_poses"))
     builder.ExportInput(setpoints.GetInputPort("command"), "command")
     for name in ("configuration", "end_effector_position", "rear_axle_lateral_speed", *EXTRA_OUTPUTS):
         builder.ExportOutput(measurement.GetOutputPort(name), name)
+    if measurement.HasOutputPort("wheel_speeds"):  # a differential drive, as the kinematic plant has it
+        builder.ExportOutput(measurement.GetOutputPort("wheel_speeds"), "wheel_speeds")
     builder.ExportOutput(plant.get_state_output_port(), "multibody_state")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     diagram = builder.Build()

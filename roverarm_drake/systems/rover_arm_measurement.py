@@ -29,6 +29,8 @@ class StateLayout:
         num_positions: size of ``q``.
         end_effector_body: index (in the body-poses list) of the last arm link.
         p_LE: the arm tip in that link's frame (m).
+        wheel_velocity_starts: the measured wheels' spin rates' indices in ``v``, left
+            first (empty: no ``wheel_speeds`` output).
     """
 
     floating_position_start: int
@@ -37,17 +39,20 @@ class StateLayout:
     num_positions: int
     end_effector_body: int
     p_LE: tuple[float, float, float]
+    wheel_velocity_starts: tuple[int, ...] = ()
 
 
 class RoverArmMeasurement(LeafSystem):
-    """Configuration, arm tip and rear-axle slip of the physical rover, from its state.
+    """Configuration, arm tip, axle slip and wheel speeds of the physical rover, from its state.
 
     ``configuration`` is ``[x_f, y_f, phi, theta_1..n]`` read off the state: the
     floating joint's child frame is P, so its translation is P and its yaw the
     heading; the arm angles are the arm joints'. The tip comes from the last
-    link's pose (so it includes roll and pitch); the rear-axle speeds from P's
-    velocity and the chassis's angular velocity, ``v_WR = v_WP + w_WC x p_PR``,
-    along the chassis's lateral and forward axes.
+    link's pose (so it includes roll and pitch); the speeds of R, the midpoint of
+    the axle that cannot slip sideways (the car's rear axle, a differential drive's
+    wheel axle), ``geometry.rover_length`` behind P, from P's velocity and the
+    chassis's angular velocity, ``v_WR = v_WP + w_WC x p_PR``, along the chassis's
+    lateral and forward axes (the ports keep the car's name ``rear_axle_*``).
 
     A state that is no longer finite, or a chassis that rolls or pitches beyond
     ``tip_over_angle``, raises :class:`RoverDivergedError` from ``configuration``
@@ -64,6 +69,8 @@ class RoverArmMeasurement(LeafSystem):
         rear_axle_lateral_speed: sideways speed of R, positive to the left (m/s), size 1.
         rear_axle_forward_speed: R's speed along the chassis axis (m/s), size 1.
         chassis_tilt: chassis ``[roll, pitch]`` (rad), size 2.
+        wheel_speeds: when the layout names measured wheels: their spin rates relative
+            to the chassis, left first (rad/s), size 2.
     """
 
     def __init__(self, geometry: RoverArmGeometry, layout: StateLayout, tip_over_angle: float) -> None:
@@ -107,6 +114,14 @@ class RoverArmMeasurement(LeafSystem):
         self.DeclareVectorOutputPort(
             "chassis_tilt", 2, lambda context, out: out.SetFromVector(self._floating(context)[0][:2]), state
         )
+        if layout.wheel_velocity_starts:
+            wheels = np.array(layout.wheel_velocity_starts) + layout.num_positions
+            self.DeclareVectorOutputPort(
+                "wheel_speeds",
+                len(wheels),
+                lambda context, out: out.SetFromVector(self._state_port.Eval(context)[wheels]),
+                state,
+            )
 
     def _floating(self, context: Context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``([roll, pitch, yaw], p_WP, [w_WC, v_WP])`` of the chassis."""

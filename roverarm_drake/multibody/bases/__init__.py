@@ -1,0 +1,72 @@
+"""What each drive model adds to the physical rover: its chassis, wheels and casters, checks, servo set-points.
+
+A drive model ``Foo`` of :mod:`roverarm_drake.drives` has its physical rover in the module
+``roverarm_drake.multibody.bases.foo`` (the class name in snake case), which defines
+``make_base(drive, config) -> RoverBase``. :func:`base_of` finds it by that name, so a
+new drive is one more module here and no edit elsewhere.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+from typing import Protocol
+
+import numpy as np
+
+from roverarm_drake.drives import drive_of
+from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.multibody.sdf import RoverDimensions
+from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
+
+
+class RoverBase(Protocol):
+    """The drive-specific part of the generated rover and of its plant block.
+
+    Attributes:
+        config: the multibody settings with this base's wheel sizes (a differential drive
+            takes its wheel radius and track width from ``robot.drive``).
+        angle_joints: joints whose PD set-point is an angle, in the order of
+            :meth:`wheel_setpoints` (the Ackermann steering).
+        rate_joints: joints whose PD set-point is a rate, after the angles (the drives).
+        measured_wheels: joints whose rates are the ``wheel_speeds`` output (none: no port).
+        track_width_field: where the scenario sets the track width (for messages).
+    """
+
+    config: MultibodyConfig
+    angle_joints: tuple[str, ...]
+    rate_joints: tuple[str, ...]
+    measured_wheels: tuple[str, ...]
+    track_width_field: str
+
+    def check(self, geometry: RoverArmGeometry) -> None:
+        """Raise :class:`~roverarm_drake.multibody_config.MultibodyConfigError` for a base that cannot be built."""
+
+    def links(self, size: RoverDimensions) -> str:
+        """SDFormat of the chassis (with the turret and the frame ``P``), wheels, casters and their joints."""
+
+    def wheel_setpoints(self, speed: float, second: float) -> np.ndarray:
+        """The wheel set-points (angles, then rates) for the command's two rover entries."""
+
+    def mass(self) -> float:
+        """The base's mass without the arm (kg)."""
+
+
+def _module_name(drive: object) -> str:
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", type(drive).__name__).lower()
+
+
+def base_of(geometry: RoverArmGeometry, config: MultibodyConfig) -> RoverBase:
+    """The physical base of ``geometry``'s drive model.
+
+    Raises:
+        MultibodyConfigError: no physical rover exists for that drive model.
+    """
+    drive = drive_of(geometry)
+    try:
+        module = importlib.import_module(f"{__name__}.{_module_name(drive)}")
+    except ModuleNotFoundError:
+        raise MultibodyConfigError(
+            f"robot.drive: {type(drive).__name__} has no multibody rover; run it on the kinematic plant"
+        ) from None
+    return module.make_base(drive, config)
