@@ -73,7 +73,29 @@ def _headless_screenshot(chromium: str, page: Path, screenshot: Path, attempts: 
     return attempt()
 
 
-def test_html_animation_is_self_contained_and_renders_in_headless_chromium(multibody_outputs):
+@pytest.fixture(scope="module")
+def diff_drive_outputs(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("diff_drive_multibody")
+    completed = run_cli(
+        "simulate", "diff_drive_multibody", "--duration", "0.5", "--out", str(folder / "out"),
+        "--html", str(folder / "animation.html"), "--no-figures",
+    )  # fmt: skip
+    assert completed.returncode == 1, completed.stderr  # the motion lasts 2 s: targets not reached at 0.5 s
+    return folder
+
+
+def test_diff_drive_multibody_run_writes_the_kinematic_diff_drive_columns(diff_drive_outputs):
+    header = (diff_drive_outputs / "out" / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert {"v", "omega", "omega_left", "omega_right"} <= set(header) and "gamma" not in header
+    summary = json.loads((diff_drive_outputs / "out" / "summary.json").read_text())
+    assert summary["plant"] == "multibody" and summary["completed"]
+    columns = read_trajectory_csv(diff_drive_outputs / "out" / "trajectory.csv")
+    assert np.max(np.abs(columns["omega_left"])) > 1.0  # measured wheel speeds: the wheels turned
+
+
+@pytest.mark.parametrize("outputs", ["multibody_outputs", "diff_drive_outputs"])
+def test_html_animation_is_self_contained_and_renders_in_headless_chromium(request, outputs):
+    multibody_outputs = request.getfixturevalue(outputs)
     html = (multibody_outputs / "animation.html").read_text()
     assert "<html" in html.lower() and len(html) > 100_000  # the scene and the recording are embedded
     # Self-contained: no script or style is fetched from the network.
@@ -97,13 +119,15 @@ def test_html_animation_is_self_contained_and_renders_in_headless_chromium(multi
     assert red.sum() > 20, "the desired end-effector path (a red line) is not drawn"
 
 
-def test_compare_runs_both_plants_and_plots_them(tmp_path):
-    completed = run_cli("compare", "paper_multibody", "--duration", "0.6", "--out", str(tmp_path))
+@pytest.mark.parametrize("name", ["paper_multibody", "diff_drive_multibody"])
+def test_compare_runs_both_plants_and_plots_them(tmp_path, name):
+    completed = run_cli("compare", name, "--duration", "0.6", "--out", str(tmp_path))
     assert completed.returncode == 1, completed.stderr  # the motion lasts 2 s: targets not reached at 0.6 s
     headers = [
         (tmp_path / plant / "trajectory.csv").read_text().splitlines()[0] for plant in ("kinematic", "multibody")
     ]
-    assert headers[0] == headers[1] == PAPER_COLUMNS
+    assert headers[0] == headers[1]
+    assert (headers[0] == PAPER_COLUMNS) == (name == "paper_multibody")
     assert (tmp_path / "comparison.png").stat().st_size > 20_000
     table = (tmp_path / "comparison.md").read_text()
     assert "| | kinematic | multibody |" in table and "real-time factor" in table
@@ -134,6 +158,45 @@ def test_bad_multibody_input_is_one_line_and_loses_nothing(tmp_path, old, new, f
     )
     assert_one_line_error(completed, field)
     assert sorted(path.name for path in out.iterdir()) == ["notes.txt"]
+
+
+DIFF_DRIVE_YAML = (SCENARIOS / "diff_drive_multibody.yaml").read_text()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("track_width: 0.3,", "track_width: 0.025,", "robot.drive.track_width"),
+        ("caster_radius: 0.01 ", "caster_radius: 0.02 ", "multibody.caster_radius"),
+        ("caster_offset: 0.12 ", "caster_offset: 0.05 ", "multibody.caster_offset"),
+        ("arm_height: 0.12 ", "arm_height: 0.09 ", "multibody.arm_height"),
+        ("chassis_mass: 1.0 ", "chassis_mass: -1.0 ", "multibody.chassis_mass"),
+        ("wheel_mass: 0.05 ", "wheel_mass: 0.0 ", "multibody.wheel_mass"),
+        ("arm_link_mass: 0.05 ", "arm_link_mass: 0.0 ", "multibody.arm_link_mass"),
+        ("friction: 1.0 ", "friction: 0.0 ", "multibody.friction"),
+        ("caster_friction: 0.01 ", "caster_friction: -0.01 ", "multibody.caster_friction"),
+    ],
+)
+@pytest.mark.parametrize("command", ["simulate", "model", "compare"])
+def test_bad_diff_drive_multibody_input_is_one_line_and_loses_nothing(tmp_path, old, new, field, command):
+    assert old in DIFF_DRIVE_YAML, old
+    scenario = write_scenario(tmp_path, DIFF_DRIVE_YAML.replace(old, new, 1))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me\n")
+    target = ["--out", str(out / "model.sdf")] if command == "model" else ["--out", str(out)]
+    completed = run_cli(command, str(scenario), *target)
+    assert_one_line_error(completed, field)
+    assert sorted(path.name for path in out.iterdir()) == ["notes.txt"]
+
+
+def test_model_prints_either_rover():
+    models = {name: run_cli("model", name) for name in ("paper_multibody", "diff_drive_multibody")}
+    for completed in models.values():
+        assert completed.returncode == 0, completed.stderr
+    car, diff = models["paper_multibody"].stdout, models["diff_drive_multibody"].stdout
+    assert "front_left_steering" in car and "caster_collision" not in car
+    assert '<joint name="left_drive"' in diff and "caster_collision" in diff and "steering" not in diff
 
 
 def test_html_needs_the_multibody_plant(tmp_path):
