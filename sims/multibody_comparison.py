@@ -1,12 +1,13 @@
-"""Both plants on the multibody paper scenario: the requirement table, the comparison table and figure.
+"""Both plants on a multibody scenario: the requirement table, the comparison table and figure.
 
-Run:  python sims/multibody_comparison.py [--markdown docs/multibody.md] [--figure FILE]
+Run:  python sims/multibody_comparison.py [--scenario NAME] [--markdown docs/multibody.md] [--figure FILE]
 
-Simulates ``paper_multibody`` on the kinematic and on the multibody plant (as
-``roverarm-drake compare`` does), prints the multibody run's numbers against
-their requirements and both runs side by side and, with --markdown, writes the
-two tables into that page's ``multibody-requirements`` and
-``multibody-comparison`` generated blocks.
+Simulates ``paper_multibody`` (or ``--scenario``, for example ``diff_drive_multibody``)
+on the kinematic and on the multibody plant (as ``roverarm-drake compare`` does),
+prints the multibody run's numbers against their requirements and both runs side
+by side and, with --markdown, writes the two tables into that page's
+``multibody-requirements`` and ``multibody-comparison`` generated blocks (for
+another scenario, ``multibody-requirements-NAME`` and ``multibody-comparison-NAME``).
 """
 
 import argparse
@@ -19,26 +20,31 @@ from roverarm_drake.results import summarize
 from roverarm_drake.scenario import load_scenario
 from roverarm_drake.simulation import simulate
 
-REQUIREMENTS_HEADER = "| quantity (paper_multibody.yaml, multibody plant) | required | measured |\n|---|---|---|\n"
+DEFAULT = "paper_multibody"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default=DEFAULT, help=f"a shipped multibody scenario (default {DEFAULT})")
     parser.add_argument("--markdown", type=Path, help="write the tables into this page's generated blocks")
     parser.add_argument("--figure", type=Path, help="draw the comparison figure into this PNG file")
     arguments = parser.parse_args()
-    scenario = load_scenario("paper_multibody")
+    name = arguments.scenario
+    scenario = load_scenario(name)
     runs = {
-        "kinematic": simulate(scenario, name="paper_multibody", plant="kinematic"),
-        "multibody": simulate(scenario, name="paper_multibody", plant="multibody", make_diagram=make_multibody_diagram),
+        "kinematic": simulate(scenario, name=name, plant="kinematic"),
+        "multibody": simulate(scenario, name=name, plant="multibody", make_diagram=make_multibody_diagram),
     }
+    header = f"| quantity ({name}.yaml, multibody plant) | required | measured |\n|---|---|---|\n"
+    suffix = "" if name == DEFAULT else f"-{name}"
     summaries = {plant: summarize(result) for plant, result in runs.items()}
-    requirements = REQUIREMENTS_HEADER + "\n".join(requirements_rows(summaries["multibody"])) + "\n"
+    requirements = header + "\n".join(requirements_rows(summaries["multibody"])) + "\n"
     comparison = comparison_table(summaries)
     print(requirements + "\n" + comparison)
     if arguments.markdown:
-        write_generated_block(arguments.markdown, "multibody-requirements", requirements)
-        print(f"wrote the tables into {write_generated_block(arguments.markdown, 'multibody-comparison', comparison)}")
+        write_generated_block(arguments.markdown, f"multibody-requirements{suffix}", requirements)
+        written = write_generated_block(arguments.markdown, f"multibody-comparison{suffix}", comparison)
+        print(f"wrote the tables into {written}")
     if arguments.figure:
         print(f"wrote {plot_comparison(runs, arguments.figure)}")
 
