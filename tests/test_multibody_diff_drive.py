@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
 
 from roverarm_drake.drives import DifferentialDrive
-from roverarm_drake.kinematics import end_effector_position
+from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position
+from roverarm_drake.multibody.bases import base_of
 from roverarm_drake.multibody.model import ROVER_MODEL
 from roverarm_drake.multibody.plant import make_multibody_plant
+from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import load_scenario, parse_scenario
 from roverarm_drake.testing import assert_no_slip, assert_reaches
@@ -145,3 +149,18 @@ def test_the_axle_skids_without_friction(simulate_scenario):
     assert summarize(result)["multibody"]["max_rear_axle_lateral_slip_ratio"] > 0.05
     with pytest.raises(AssertionError, match=r"rear-axle lateral / forward speed reached \d"):
         assert_no_slip(result, ratio=0.05)
+
+
+def test_a_drive_without_a_multibody_module_is_refused_naming_robot_drive():
+    """The bases are found by the drive's class name: a drive with no module there is refused in one line."""
+
+    @dataclass(frozen=True)
+    class SkidSteer:
+        lever: float = 0.1
+
+    geometry = RoverArmGeometry(0.1, (0.1, 0.1), SkidSteer())
+    with pytest.raises(MultibodyConfigError, match=r"^robot\.drive: SkidSteer has no multibody rover"):
+        base_of(geometry, MultibodyConfig())
+    assert type(base_of(load_scenario("diff_drive_multibody").geometry, MultibodyConfig())).__name__ == (
+        "DifferentialDriveBase"
+    )

@@ -63,9 +63,12 @@ def base_of(geometry: RoverArmGeometry, config: MultibodyConfig) -> RoverBase:
         MultibodyConfigError: no physical rover exists for that drive model.
     """
     drive = drive_of(geometry)
+    name = f"{__name__}.{_module_name(drive)}"
     try:
-        module = importlib.import_module(f"{__name__}.{_module_name(drive)}")
-    except ModuleNotFoundError:
+        module = importlib.import_module(name)
+    except ModuleNotFoundError as error:
+        if error.name != name:  # the module exists but an import inside it failed
+            raise
         raise MultibodyConfigError(
             f"robot.drive: {type(drive).__name__} has no multibody rover; run it on the kinematic plant"
         ) from None
