@@ -24,6 +24,7 @@ from collections.abc import Callable, Iterator
 from contextlib import closing, contextmanager
 from dataclasses import dataclass, field
 
+import dask
 import psutil
 from distributed import Client, LocalCluster, as_completed, get_worker
 
@@ -41,6 +42,18 @@ RESTART_TIMEOUT = 60.0
 
 class EngineError(ValueError):
     """A scheduler that cannot be reached, or a bad worker count."""
+
+
+#: Settings of the embedded cluster's workers. A run is Python that the simulator calls back
+#: between C++ steps, on the worker's task thread; every wake-up of the worker's event loop
+#: (its 20 ms tick, the 10 ms statistical profiler, the 100 ms memory monitor) takes the GIL from
+#: it. With these, a run on a worker costs what it costs in one process (measured by ``bench``);
+#: set the same on ``dask worker`` processes of a cluster of your own (docs/sweeps.md).
+QUIET_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 def default_workers() -> int:
@@ -71,9 +84,10 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
             client.close()
         return
     count = workers or default_workers()
-    cluster = LocalCluster(
-        n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
-    )
+    with dask.config.set(QUIET_WORKER_CONFIG):  # the nannies hand this configuration to their workers
+        cluster = LocalCluster(
+            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
+        )
     client = Client(cluster)
     try:
         yield client
@@ -103,13 +117,13 @@ class SessionResult:
     """What one call of :func:`run_pending` did.
 
     Attributes:
-        submitted: runs sent to the workers.
-        stored: rows stored.
-        skipped: runs the store already held.
-        failures: stored rows that are not a success.
-        lost: runs whose worker died (not stored; a resume runs them again).
-        wall_time: seconds from the first submission to the last row.
-        restarts: workers restarted for passing the memory budget.
+            submitted: runs sent to the workers.
+            stored: rows stored.
+            skipped: runs the store already held.
+            failures: stored rows that are not a success.
+            lost: runs whose worker died (not stored; a resume runs them again).
+            wall_time: seconds from the first submission to the last row.
+            restarts: workers restarted for passing the memory budget.
     """
 
     submitted: int
@@ -141,11 +155,11 @@ class Recycling:
     """The memory budget of the workers and what it did in one stream of runs.
 
     Attributes:
-        budget: resident memory (bytes) past which a worker is restarted after its run.
-        restarts: workers restarted.
-        lost: runs whose worker died under them (not returned).
-        peak: the largest worker memory reported after a run (bytes).
-        restarted: addresses of the restarted workers.
+            budget: resident memory (bytes) past which a worker is restarted after its run.
+            restarts: workers restarted.
+            lost: runs whose worker died under them (not returned).
+            peak: the largest worker memory reported after a run (bytes).
+            restarted: addresses of the restarted workers.
     """
 
     budget: float
@@ -214,12 +228,12 @@ def run_pending(
     """Run every run the store lacks on the client's workers, storing each row as it arrives.
 
     Args:
-        spec: the validated spec.
-        store: the sweep's open store.
-        client: a Dask client.
-        progress: a tqdm bar on stderr (done/total, rate, ETA, failures).
-        on_row: called with each stored row.
-        worker_memory: the memory budget of a worker (bytes); past it after a run, the worker restarts.
+            spec: the validated spec.
+            store: the sweep's open store.
+            client: a Dask client.
+            progress: a tqdm bar on stderr (done/total, rate, ETA, failures).
+            on_row: called with each stored row.
+            worker_memory: the memory budget of a worker (bytes); past it after a run, the worker restarts.
     """
     # Local import: tqdm is only needed with a progress bar.
     from tqdm import tqdm
