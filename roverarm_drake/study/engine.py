@@ -47,11 +47,12 @@ class EngineError(ValueError):
 #: Settings of the embedded cluster's workers. A run is Python that the simulator calls back
 #: between C++ steps, on the worker's task thread; every wake-up of the worker's event loop
 #: (its 20 ms tick, the 10 ms statistical profiler, the 100 ms memory monitor) takes the GIL from
-#: it. With these, a run on a worker costs what it costs in one process (measured by ``bench``);
-#: set the same on ``dask worker`` processes of a cluster of your own (docs/sweeps.md).
+#: it. These cut the wake-ups (``bench`` measures what a run then costs against one process); a
+#: tick of 1 s is quieter still but stalls the nanny's restart of a worker. Set the same on
+#: ``dask worker`` processes of a cluster of your own (docs/sweeps.md).
 QUIET_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
-    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.tick.interval": "250ms",
     "distributed.worker.memory.monitor-interval": "1s",
 }
 
