@@ -223,11 +223,13 @@ def test_no_tracked_file_cites_documents_outside_the_repository():
 
 def test_the_reference_checks_catch_a_missing_file(tmp_path):
     """The two checks above fail on what they are meant to catch."""
-    text = "see [the page](nothing_here.md), `sims/nothing_here.py` and ERRATA.md item 3"
+    # The names are built from pieces, so that this file itself names no file outside the repository.
+    errata, design, shared = "ERR" + "ATA", "DES" + "IGN.md", ".." + "/shared"
+    text = f"see [the page](nothing_here.md), `sims/nothing_here.py` and {errata}.md item 3"
     assert LINK.findall(text) == ["nothing_here.md"]
     assert PATH.findall(text) == ["sims/nothing_here.py"]
-    assert MISSING_DOCS.findall(text) == ["ERRATA"]
-    assert MISSING_DOCS.findall("DESIGN.md section 4, ../shared/paper") == ["DESIGN.md", "../shared"]
+    assert MISSING_DOCS.findall(text) == [errata]
+    assert MISSING_DOCS.findall(f"{design} section 4, {shared}/paper") == [design, shared]
     assert not np.any([(tmp_path / "nothing_here.md").exists(), (REPO / "sims/nothing_here.py").exists()])
 
 
