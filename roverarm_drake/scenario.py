@@ -371,26 +371,25 @@ def _is_drive(annotation: object) -> bool:
     return set(typing.get_args(annotation)) == {*DRIVE_TYPES, type(None)}
 
 
-def _check_drive_entry(raw: object, name: str) -> None:
-    """One tagged drive model: a known tag and that drive's own keys."""
-    kinds = {kind.__name__: kind for kind in DRIVE_TYPES}
+def _check_tagged_entry(raw: object, name: str, types: tuple[type, ...], what: str) -> None:
+    """One tagged entry (a drive model, an extra task): a known tag of ``types`` and that kind's own keys."""
+    kinds = {kind.__name__: kind for kind in types}
     tag = raw.get("_tag", "") if isinstance(raw, dict) else ""
     kind = kinds.get(tag.lstrip("!"))
     if kind is None:
-        what = shown(tag)[1:-1] if tag else "an untagged entry"
-        raise ScenarioError(f"{name}: unknown drive {what} (allowed: {', '.join('!' + k for k in kinds)})")
+        given = shown(tag)[1:-1] if tag else "an untagged entry"
+        raise ScenarioError(f"{name}: unknown {what} {given} (allowed: {', '.join('!' + k for k in kinds)})")
     _check_keys({key: value for key, value in raw.items() if key != "_tag"}, kind, name)
+
+
+def _check_drive_entry(raw: object, name: str) -> None:
+    """One tagged drive model: a known tag and that drive's own keys."""
+    _check_tagged_entry(raw, name, DRIVE_TYPES, "drive")
 
 
 def _check_task_entry(raw: object, name: str) -> None:
     """One tagged extra task: a known tag and that task's own keys."""
-    kinds = {kind.__name__: kind for kind in TASK_TYPES}
-    tag = raw.get("_tag", "") if isinstance(raw, dict) else ""
-    kind = kinds.get(tag.lstrip("!"))
-    if kind is None:
-        what = shown(tag)[1:-1] if tag else "an untagged entry"
-        raise ScenarioError(f"{name}: unknown task {what} (allowed: {', '.join('!' + k for k in kinds)})")
-    _check_keys({key: value for key, value in raw.items() if key != "_tag"}, kind, name)
+    _check_tagged_entry(raw, name, TASK_TYPES, "task")
 
 
 def _check_keys(raw: object, schema: type, path: str) -> None:
