@@ -11,6 +11,7 @@ import math
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -137,16 +138,22 @@ def test_reproduction_table_states_the_current_numbers(run, request):
         assert_allclose([float(committed[5]), float(committed[6])], [30.0, 90.0], atol=1e-3)
 
 
-def test_capabilities_table_is_what_the_script_writes(tmp_path):
-    page = tmp_path / "capabilities.md"
-    page.write_text(_page("capabilities.md"))
+def _rewritten_by(script: str, name: str, folder: Path) -> Path:
+    """A copy of docs/``name`` in ``folder``, rewritten by ``sims/script --markdown``."""
+    page = folder / name
+    page.write_text(_page(name))
     completed = subprocess.run(
-        [sys.executable, str(REPO / "sims" / "capabilities.py"), "--markdown", str(page)],
+        [sys.executable, str(REPO / "sims" / script), "--markdown", str(page)],
         capture_output=True,
         text=True,
         timeout=300,
     )
     assert completed.returncode == 0, completed.stderr
+    return page
+
+
+def test_capabilities_table_is_what_the_script_writes(tmp_path):
+    page = _rewritten_by("capabilities.py", "capabilities.md", tmp_path)
     generated = generated_block(page.read_text(), "capabilities")
     assert_same_numbers(generated_block(_page("capabilities.md"), "capabilities"), generated, tiny=1e-8)
     # The table of every shipped scenario's exit status and verdict (errors near round-off agree below 1e-8).
@@ -158,15 +165,7 @@ def test_capabilities_table_is_what_the_script_writes(tmp_path):
 
 def test_multibody_tables_are_what_the_script_writes(tmp_path):
     """sims/multibody_comparison.py rewrites both blocks of docs/multibody.md with the same numbers (timings aside)."""
-    page = tmp_path / "multibody.md"
-    page.write_text(_page("multibody.md"))
-    completed = subprocess.run(
-        [sys.executable, str(REPO / "sims" / "multibody_comparison.py"), "--markdown", str(page)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert completed.returncode == 0, completed.stderr
+    page = _rewritten_by("multibody_comparison.py", "multibody.md", tmp_path)
     written, committed = page.read_text(), _page("multibody.md")
     requirements = generated_block(written, "multibody-requirements")
     assert_same_numbers(generated_block(committed, "multibody-requirements"), requirements)
