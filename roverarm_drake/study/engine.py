@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import dask
 import psutil
-from distributed import Client, LocalCluster, as_completed, get_worker
+from distributed import Client, KilledWorker, LocalCluster, as_completed, get_worker
 
 from roverarm_drake.study.runner import run_sample
 from roverarm_drake.study.spec import SweepSpec
@@ -38,6 +38,9 @@ CONNECT_TIMEOUT = 5.0
 DEFAULT_WORKER_MEMORY_MB = 1500.0
 #: Seconds to wait for a restarted worker.
 RESTART_TIMEOUT = 60.0
+#: Submissions of one run in all: a run whose workers keep dying under it (Dask's ``KilledWorker``,
+#: after ``distributed.scheduler.allowed-failures`` deaths) is sent again, up to this many times.
+MAX_SUBMISSIONS = 4
 
 
 class EngineError(ValueError):
@@ -189,15 +192,30 @@ def completed_rows(
     """The rows of ``runs`` as they finish; a worker past ``recycling.budget`` is restarted after its row.
 
     The row is yielded before its worker restarts, so a consumer that stores it keeps it whatever
-    follows. Runs that were on a restarted worker are rescheduled by Dask; a run whose worker
-    dies otherwise is counted in ``recycling.lost``.
+    follows. A restart (ours, or a crash) kills the run its worker holds then; Dask reschedules it,
+    and past ``allowed-failures`` deaths it fails as ``KilledWorker``. Such a run is submitted again,
+    up to :data:`MAX_SUBMISSIONS` times in all; only then is it counted in ``recycling.lost``.
     """
     futures = map_runs(client, spec, runs)
+    run_of = {future.key: run for future, run in zip(futures, runs, strict=True)}
+    submissions = dict.fromkeys(runs, 1)
+    stream = as_completed(futures)
     try:
-        for future in as_completed(futures):
+        for future in stream:
+            run = run_of.pop(future.key)
             try:
                 row, address, rss = future.result()
-            except Exception:  # a worker died under the run: not returned, a resume retries it
+            except KilledWorker:
+                if submissions[run] < MAX_SUBMISSIONS:
+                    submissions[run] += 1
+                    again = client.submit(run_on_worker, spec, *run, pure=False)
+                    run_of[again.key] = run
+                    futures.append(again)
+                    stream.add(again)
+                else:
+                    recycling.lost += 1
+                continue
+            except Exception:  # the run's task died otherwise: not returned, a resume retries it
                 recycling.lost += 1
                 continue
             finally:
