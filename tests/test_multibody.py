@@ -139,15 +139,30 @@ def test_ackermann_straight_ahead_and_reverse():
     assert np.all(speeds_back < 0)
 
 
-def test_measurement_stops_a_non_finite_state(scenario):
-    rover = make_multibody_plant(scenario)
+def _check_at_start(rover, state):
+    """The measurement alone on ``state``: its check runs at t = 0 (a periodic event at offset 0)."""
     measurement = rover.measurement
     context = measurement.CreateDefaultContext()
-    state = rover.plant.GetPositionsAndVelocities(rover.plant.CreateDefaultContext())
-    state[0] = np.nan
     measurement.GetInputPort("multibody_state").FixValue(context, state)
-    with pytest.raises(RoverDivergedError, match="no longer finite"):
-        measurement.GetOutputPort("configuration").Eval(context)
+    Simulator(measurement, context).Initialize()
+
+
+@pytest.mark.parametrize(
+    ("entry", "value", "message"),
+    [
+        (0, np.nan, "no longer finite"),
+        (-1, np.inf, "no longer finite"),
+        (0, 0.8, r"tipped over at t = 0\.0000 s: chassis roll 45\.8366 deg exceeds multibody\.tip_over_angle"),
+        (1, -0.9, r"chassis pitch 51\.5662 deg exceeds"),
+    ],
+)
+def test_measurement_stops_a_non_finite_or_tipped_state(scenario, entry, value, message):
+    rover = make_multibody_plant(scenario)
+    state = rover.plant.GetPositionsAndVelocities(rover.plant.CreateDefaultContext())
+    _check_at_start(rover, state)  # the initial state passes
+    state[entry] = value  # entries 0 and 1 are the chassis's roll and pitch
+    with pytest.raises(RoverDivergedError, match=message):
+        _check_at_start(rover, state)
 
 
 def test_quintic_time_scaling_is_smooth_and_ends_at_rest():
@@ -260,16 +275,24 @@ def test_one_link_arm_on_the_physical_rover_reaches_its_target():
     assert_reaches(result, tolerance=2e-3)
 
 
-def test_setpoints_sample_the_command_and_the_measurement_reads_the_state(scenario):
+def test_the_command_is_sampled_and_the_state_entries_are_read_off_the_plant(scenario):
+    """A ZeroOrderHold samples the command; configuration and tilt are the plant's own joint values."""
     rover = make_multibody_plant(scenario)
-    setpoints, measurement = rover.setpoints, rover.measurement
-    command = setpoints.GetInputPort("command").get_index()
-    for name in ("wheel_setpoints", "arm_rate_setpoints"):  # a sampled servo loop: no feedthrough
-        assert not setpoints.HasDirectFeedthrough(command, setpoints.GetOutputPort(name).get_index()), name
-    state = measurement.GetInputPort("multibody_state").get_index()
-    assert measurement.HasDirectFeedthrough(state, measurement.GetOutputPort("configuration").get_index())
-    poses = measurement.GetInputPort("body_poses").get_index()
-    assert not measurement.HasDirectFeedthrough(poses, measurement.GetOutputPort("configuration").get_index())
+    block, plant = rover.diagram, rover.plant
+    command = block.GetInputPort("command").get_index()
+    for name in ("configuration", "end_effector_position", "rear_axle_lateral_speed", "chassis_tilt"):
+        assert not block.HasDirectFeedthrough(command, block.GetOutputPort(name).get_index()), name
+    assert rover.sampler.period() == scenario.controller.sample_period
+    context = block.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    state = plant.GetPositionsAndVelocities(plant_context)
+    plant.SetPositionsAndVelocities(plant_context, state + np.random.default_rng(0).uniform(-0.3, 0.3, state.size))
+    floating = plant.GetJointByName("chassis_floating")
+    x_f, y_f, _ = floating.get_translation(plant_context)
+    roll, pitch, yaw = floating.get_angles(plant_context)
+    arm = [plant.GetJointByName(f"arm_joint_{k}").get_angle(plant_context) for k in (1, 2)]
+    assert_allclose(block.GetOutputPort("configuration").Eval(context), [x_f, y_f, yaw, *arm], atol=0)
+    assert_allclose(block.GetOutputPort("chassis_tilt").Eval(context), [roll, pitch], atol=0)
 
 
 @pytest.mark.parametrize(

@@ -115,6 +115,16 @@ def test_each_wheel_tracks_its_own_speed(scenario):
     assert_allclose([v_d["arm_joint_1"], v_d["arm_joint_2"]], arm_rates, atol=0)
 
 
+def test_the_linear_wheel_setpoints_in_cpp_are_the_drives_own(scenario):
+    """The differential drive's set-points come from a MatrixGain: equal to ``wheel_setpoints``."""
+    base = base_of(scenario.geometry, scenario.multibody)
+    gain = make_multibody_plant(scenario).setpoints
+    context = gain.CreateDefaultContext()
+    for command in ([0.2, 0.8, 0.5, -0.3], [-0.35, -1.7, 0.0, 2.0], [0.0, 0.4, 0.1, 0.1]):
+        gain.get_input_port().FixValue(context, command)
+        assert_allclose(gain.get_output_port().Eval(context), base.wheel_setpoints(*command[:2]), rtol=1e-14)
+
+
 def test_diff_drive_multibody_meets_the_issues_numbers(diff_multibody):
     """The issue's limits: 2 mm 1 s after the motion, 1 cm during it, 1 % lateral / forward speed of R."""
     result = diff_multibody

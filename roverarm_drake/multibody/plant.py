@@ -20,9 +20,11 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
     ConstantVectorSource,
+    Demultiplexer,
     DiscreteTimeIntegrator,
     MatrixGain,
     Multiplexer,
+    ZeroOrderHold,
 )
 
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, RoverArmGeometry
@@ -31,7 +33,7 @@ from roverarm_drake.multibody.model import ROVER_MODEL, check_model_geometry, gr
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
 from roverarm_drake.scenario import Scenario, ScenarioError
 from roverarm_drake.systems.rover_arm_measurement import RoverArmMeasurement, StateLayout
-from roverarm_drake.systems.wheel_and_arm_setpoints import ActuatorSlots, WheelAndArmSetpoints
+from roverarm_drake.systems.wheel_and_arm_setpoints import ActuatorSlots, WheelSetpoints
 
 #: The plant block's name in a diagram.
 PLANT_NAME = "multibody_rover_arm_plant"
@@ -50,14 +52,17 @@ class MultibodyRoverArm:
             and for a differential drive ``wheel_speeds`` (measured, left first, rad/s).
         plant: the MultibodyPlant inside.
         scene_graph: its SceneGraph.
-        setpoints: the WheelAndArmSetpoints block.
-        measurement: the RoverArmMeasurement block.
+        sampler: the ZeroOrderHold that samples the command (the servo loop's sample period).
+        setpoints: the held command's wheel set-points: a WheelSetpoints block, or a MatrixGain for a
+            drive whose set-points are linear (:meth:`RoverBase.wheel_setpoint_matrix`).
+        measurement: the RoverArmMeasurement block (tip, axle speeds, divergence check).
     """
 
     diagram: Diagram
     plant: MultibodyPlant
     scene_graph: SceneGraph
-    setpoints: WheelAndArmSetpoints
+    sampler: ZeroOrderHold
+    setpoints: WheelSetpoints | MatrixGain
     measurement: RoverArmMeasurement
 
 
@@ -143,42 +148,58 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
 
     rover = plant.GetModelInstanceByName(ROVER_MODEL)
     # The low-level controller samples its command once per plant step, or at the controller's
-    # sample period when the scenario sets one (a digital servo loop). Between samples only C++
-    # runs: the arm angle set-points integrate the held rates at the plant's step, and a 0/1
-    # matrix places every set-point in the plant's desired-state order.
+    # sample period when the scenario sets one (a digital servo loop): a C++ ZeroOrderHold. The
+    # wheel set-points of the held command are computed once per sample (a cached Python output);
+    # the rest is C++: the arm angle set-points integrate the held rates at the plant's step, and a
+    # 0/1 matrix places every set-point in the plant's desired-state order.
     slots = _actuator_slots(plant, geometry, base)
     n = geometry.num_links
     sample_period = scenario.controller.sample_period or config.time_step
-    setpoints = builder.AddNamedSystem(
-        "wheel_and_arm_setpoints",
-        WheelAndArmSetpoints(n, base.wheel_setpoints, slots.num_wheel_setpoints, sample_period),
-    )
+    sampler = builder.AddNamedSystem("command_sampler", ZeroOrderHold(sample_period, 2 + n))
+    held = builder.AddNamedSystem("held_command_parts", Demultiplexer([2, n]))
+    matrix = base.wheel_setpoint_matrix()
+    if matrix is None:
+        setpoints = WheelSetpoints(n, base.wheel_setpoints, slots.num_wheel_setpoints)
+    else:  # a linear drive: the same set-points in C++ (tested equal to base.wheel_setpoints)
+        setpoints = MatrixGain(np.hstack([matrix, np.zeros((len(matrix), n))]))
+    builder.AddNamedSystem("wheel_setpoints", setpoints)
     arm_integral = builder.AddNamedSystem("arm_rate_integrator", DiscreteTimeIntegrator(n, config.time_step))
     initial_arm = builder.AddNamedSystem("initial_arm_angles", ConstantVectorSource(q0[NUM_ROVER_COORDINATES:]))
     arm_angles = builder.AddNamedSystem("arm_angle_setpoints", Adder(2, n))
     stacked = builder.AddNamedSystem("setpoints", Multiplexer([slots.num_wheel_setpoints, n, n]))
     placement = builder.AddNamedSystem("desired_state_order", MatrixGain(slots.desired_state_matrix()))
-    builder.Connect(setpoints.GetOutputPort("arm_rate_setpoints"), arm_integral.get_input_port())
+    builder.Connect(sampler.get_output_port(), held.get_input_port())
+    builder.Connect(sampler.get_output_port(), setpoints.get_input_port())
+    arm_rates = held.get_output_port(1)
+    builder.Connect(arm_rates, arm_integral.get_input_port())
     builder.Connect(initial_arm.get_output_port(), arm_angles.get_input_port(0))
     builder.Connect(arm_integral.get_output_port(), arm_angles.get_input_port(1))
-    builder.Connect(setpoints.GetOutputPort("wheel_setpoints"), stacked.get_input_port(0))
-    builder.Connect(setpoints.GetOutputPort("arm_rate_setpoints"), stacked.get_input_port(1))
+    builder.Connect(setpoints.get_output_port(), stacked.get_input_port(0))
+    builder.Connect(arm_rates, stacked.get_input_port(1))
     builder.Connect(arm_angles.get_output_port(), stacked.get_input_port(2))
     builder.Connect(stacked.get_output_port(0), placement.get_input_port())
     builder.Connect(placement.get_output_port(), plant.get_desired_state_input_port(rover))
+    layout = _state_layout(plant, geometry, base)
     measurement = builder.AddNamedSystem(
-        "rover_arm_measurement",
-        RoverArmMeasurement(geometry, _state_layout(plant, geometry, base), config.tip_over_angle),
+        "rover_arm_measurement", RoverArmMeasurement(geometry, layout, config.tip_over_angle, sample_period)
     )
     builder.Connect(plant.get_state_output_port(), measurement.GetInputPort("multibody_state"))
     builder.Connect(plant.get_body_poses_output_port(), measurement.GetInputPort("body_poses"))
-    builder.ExportInput(setpoints.GetInputPort("command"), "command")
-    for name in ("configuration", "end_effector_position", "rear_axle_lateral_speed", *EXTRA_OUTPUTS):
-        builder.ExportOutput(measurement.GetOutputPort(name), name)
-    if measurement.HasOutputPort("wheel_speeds"):  # a differential drive, as the kinematic plant has it
-        builder.ExportOutput(measurement.GetOutputPort("wheel_speeds"), "wheel_speeds")
+    builder.ExportInput(sampler.get_input_port(), "command")
+    # Entries of the state are read off in C++ (a 0/1 MatrixGain): the controller's configuration
+    # at every sample costs no Python call.
+    selected = {"configuration": layout.configuration_indices, "chassis_tilt": layout.tilt_indices}
+    if layout.wheel_speed_indices:  # a differential drive, as the kinematic plant has it
+        selected["wheel_speeds"] = layout.wheel_speed_indices
+    for name in ("configuration", "end_effector_position", "rear_axle_lateral_speed", *EXTRA_OUTPUTS, "wheel_speeds"):
+        if name in selected:
+            selection = builder.AddNamedSystem(name, MatrixGain(layout.selection_matrix(selected[name])))
+            builder.Connect(plant.get_state_output_port(), selection.get_input_port())
+            builder.ExportOutput(selection.get_output_port(), name)
+        elif measurement.HasOutputPort(name):
+            builder.ExportOutput(measurement.GetOutputPort(name), name)
     builder.ExportOutput(plant.get_state_output_port(), "multibody_state")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     diagram = builder.Build()
     diagram.set_name(PLANT_NAME)
-    return MultibodyRoverArm(diagram, plant, scene_graph, setpoints, measurement)
+    return MultibodyRoverArm(diagram, plant, scene_graph, sampler, setpoints, measurement)

@@ -1,4 +1,5 @@
-"""RoverArmMeasurement: the kinematic plant's outputs, measured from a MultibodyPlant's state."""
+"""RoverArmMeasurement: the kinematic plant's outputs that need Python, and the divergence check, from a
+MultibodyPlant's state; StateLayout: where the rest sits in the state, for Drake-native selection."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem, ValueProducer
 
 from roverarm_drake.kinematics import RoverArmGeometry
 
@@ -41,51 +42,66 @@ class StateLayout:
     p_LE: tuple[float, float, float]
     wheel_velocity_starts: tuple[int, ...] = ()
 
+    @property
+    def configuration_indices(self) -> tuple[int, ...]:
+        """Where ``q = [x_f, y_f, phi, theta_1..n]`` sits in ``[q, v]``: P's ``x, y``, the yaw, the arm angles."""
+        start = self.floating_position_start
+        return (start + 3, start + 4, start + 2, *self.arm_position_starts)
+
+    @property
+    def tilt_indices(self) -> tuple[int, ...]:
+        """Where the chassis's ``[roll, pitch]`` sits in ``[q, v]``."""
+        return (self.floating_position_start, self.floating_position_start + 1)
+
+    @property
+    def wheel_speed_indices(self) -> tuple[int, ...]:
+        """Where the measured wheels' spin rates sit in ``[q, v]``, left first."""
+        return tuple(self.num_positions + start for start in self.wheel_velocity_starts)
+
+    def selection_matrix(self, indices: tuple[int, ...]) -> np.ndarray:
+        """The 0/1 matrix ``S`` with ``S @ x == x[indices]`` for a state ``x = [q, v]`` (for a MatrixGain)."""
+        matrix = np.zeros((len(indices), 2 * self.num_positions))
+        matrix[np.arange(len(indices)), list(indices)] = 1.0
+        return matrix
+
 
 class RoverArmMeasurement(LeafSystem):
-    """Configuration, arm tip, axle slip and wheel speeds of the physical rover, from its state.
+    """Arm tip and axle speeds of the physical rover from its state, and the divergence check.
 
-    ``configuration`` is ``[x_f, y_f, phi, theta_1..n]`` read off the state: the
-    floating joint's child frame is P, so its translation is P and its yaw the
-    heading; the arm angles are the arm joints'. The tip comes from the last
-    link's pose (so it includes roll and pitch); the speeds of R, the midpoint of
-    the axle that cannot slip sideways (the car's rear axle, a differential drive's
-    wheel axle), ``geometry.rover_length`` behind P, from P's velocity and the
-    chassis's angular velocity, ``v_WR = v_WP + w_WC x p_PR``, along the chassis's
-    lateral and forward axes (the ports keep the car's name ``rear_axle_*``).
+    The tip comes from the last link's pose (so it includes roll and pitch); the speeds of
+    R, the midpoint of the axle that cannot slip sideways (the car's rear axle, a
+    differential drive's wheel axle), ``geometry.rover_length`` behind P, from P's
+    velocity and the chassis's angular velocity, ``v_WR = v_WP + w_WC x p_PR``, along the
+    chassis's lateral and forward axes (the ports keep the car's name ``rear_axle_*``).
+    The outputs that are entries of the state (configuration, tilt, wheel speeds) are
+    read off by Drake-native selections (:meth:`StateLayout.selection_matrix`).
 
-    A state that is no longer finite, or a chassis that rolls or pitches beyond
-    ``tip_over_angle``, raises :class:`RoverDivergedError` from ``configuration``
-    (evaluated at every controller sample and log sample): the simulation stops there with
-    a clear reason, and the logs up to then are kept.
+    Every ``check_period`` (the servo loop's sample period, so before every sample the
+    controller acts on), a state that is no longer finite, or a chassis that rolls or
+    pitches beyond ``tip_over_angle``, raises :class:`RoverDivergedError`: the simulation
+    stops there with a clear reason, and the logs up to then are kept.
 
     Input ports:
         multibody_state: the plant's ``[q, v]``.
         body_poses: the plant's body poses in the world (abstract, list of RigidTransform).
 
     Output ports:
-        configuration: ``q = [x_f, y_f, phi, theta_1..n]`` (m, rad), size n + 3.
         end_effector_position: ``p_WE = [x_e, y_e]`` (m), size 2.
         rear_axle_lateral_speed: sideways speed of R, positive to the left (m/s), size 1.
         rear_axle_forward_speed: R's speed along the chassis axis (m/s), size 1.
-        chassis_tilt: chassis ``[roll, pitch]`` (rad), size 2.
-        wheel_speeds: when the layout names measured wheels: their spin rates relative
-            to the chassis, left first (rad/s), size 2.
     """
 
-    def __init__(self, geometry: RoverArmGeometry, layout: StateLayout, tip_over_angle: float) -> None:
+    def __init__(
+        self, geometry: RoverArmGeometry, layout: StateLayout, tip_over_angle: float, check_period: float
+    ) -> None:
         super().__init__()
         self._geometry = geometry
         self._layout = layout
         self._tip_over_angle = float(tip_over_angle)
         self._rover_length = geometry.rover_length
-        self._arm_slots = np.array(layout.arm_position_starts)
         self._state_port = self.DeclareVectorInputPort("multibody_state", 2 * layout.num_positions)
         self._poses_port = self.DeclareAbstractInputPort("body_poses", Value[list[RigidTransform]]([]))
         state = {self._state_port.ticket()}
-        self.DeclareVectorOutputPort(
-            "configuration", geometry.num_configurations, self._calc_configuration, prerequisites_of_calc=state
-        )
         self.DeclareVectorOutputPort(
             "end_effector_position",
             2,
@@ -111,17 +127,7 @@ class RoverArmMeasurement(LeafSystem):
             lambda context, out: out.SetAtIndex(0, self._rear_axle_cache.Eval(context)[0]),
             prerequisites_of_calc=rear_axle,
         )
-        self.DeclareVectorOutputPort(
-            "chassis_tilt", 2, lambda context, out: out.SetFromVector(self._floating(context)[0][:2]), state
-        )
-        if layout.wheel_velocity_starts:
-            wheels = np.array(layout.wheel_velocity_starts) + layout.num_positions
-            self.DeclareVectorOutputPort(
-                "wheel_speeds",
-                len(wheels),
-                lambda context, out: out.SetFromVector(self._state_port.Eval(context)[wheels]),
-                state,
-            )
+        self.DeclarePeriodicPublishEvent(float(check_period), 0.0, self._check_state)
 
     def _floating(self, context: Context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``([roll, pitch, yaw], p_WP, [w_WC, v_WP])`` of the chassis."""
@@ -130,21 +136,26 @@ class RoverArmMeasurement(LeafSystem):
         velocity_start = self._layout.num_positions + self._layout.floating_velocity_start
         return x[start : start + 3], x[start + 3 : start + 6], x[velocity_start : velocity_start + 6]
 
-    def _calc_configuration(self, context: Context, output: BasicVector) -> None:
-        # Scalars and one array: this runs at every controller and log sample.
-        x = self._state_port.Eval(context)
-        if not np.isfinite(x).all():
+    def check_state(self, context: Context) -> None:
+        """Raise :class:`RoverDivergedError` for a state that is not finite or a chassis past ``tip_over_angle``."""
+        # Plain Python on a list, no numpy ufunc: this runs at every sample, between plant steps that
+        # leave the interpreter's caches cold, where each numpy call costs several microseconds.
+        x = self._state_port.Eval(context).tolist()
+        if not math.isfinite(sum(map(abs, x))):  # a NaN or an infinity (or an overflow) anywhere
             raise RoverDivergedError(f"the multibody state is no longer finite at t = {context.get_time():.4f} s")
         start = self._layout.floating_position_start
-        roll, pitch, yaw, x_f, y_f = x[start : start + 5].tolist()
-        if max(abs(roll), abs(pitch)) > self._tip_over_angle:
-            axis, tilt = ("roll", abs(roll)) if abs(roll) >= abs(pitch) else ("pitch", abs(pitch))
+        roll, pitch = abs(x[start]), abs(x[start + 1])
+        if max(roll, pitch) > self._tip_over_angle:
+            axis, tilt = ("roll", roll) if roll >= pitch else ("pitch", pitch)
             raise RoverDivergedError(
                 f"the rover tipped over at t = {context.get_time():.4f} s: chassis {axis} "
                 f"{math.degrees(tilt):.6g} deg exceeds multibody.tip_over_angle "
                 f"({math.degrees(self._tip_over_angle):.6g} deg)"
             )
-        output.SetFromVector([x_f, y_f, yaw, *x[self._arm_slots].tolist()])
+
+    def _check_state(self, context: Context) -> EventStatus:
+        self.check_state(context)
+        return EventStatus.Succeeded()
 
     def _calc_end_effector_position(self, context: Context, output: BasicVector) -> None:
         X_WL = self._poses_port.Eval(context)[self._layout.end_effector_body]

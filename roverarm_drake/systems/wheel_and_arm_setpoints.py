@@ -1,4 +1,4 @@
-"""WheelAndArmSetpoints: samples the controller's command as wheel and arm set-points."""
+"""The servo loop's set-points: where each goes in the plant (ActuatorSlots), and WheelSetpoints."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import Context, DiscreteValues, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 
 @dataclass(frozen=True)
@@ -47,49 +47,39 @@ class ActuatorSlots:
         return matrix
 
 
-class WheelAndArmSetpoints(LeafSystem):
-    """Samples ``[u_1, u_2, thetadot]`` every ``sample_period`` and holds it as PD set-points.
+class WheelSetpoints(LeafSystem):
+    """The drive's wheel set-points for a held command ``[u_1, u_2, thetadot]``.
 
-    A digital servo loop: at each sample the command's two rover entries become the
-    wheel set-points through ``wheel_setpoints`` (the drive's: the Ackermann steering
-    angles and front-wheel spin rates for ``[v, gamma]``, the two wheel speeds
-    ``(v -/+ omega w / 2) / rho`` for ``[v, omega]``; with ``p = 0`` a drive is a speed
-    loop), and the arm entries the desired joint rates ``thetadot``.
+    The command's two rover entries become the wheel set-points through
+    ``wheel_setpoints`` (the drive's: the Ackermann steering angles and front-wheel spin
+    rates for ``[v, gamma]``, the two wheel speeds ``(v -/+ omega w / 2) / rho`` for
+    ``[v, omega]``; with ``p = 0`` a drive is a speed loop).
 
-    Both outputs are state: nothing here runs between samples, so a plant that
-    steps faster than the controller pays no Python per step (the plant block
-    integrates the arm rates into angle set-points with a C++
-    ``DiscreteTimeIntegrator`` at the plant's step).
+    The output depends on the input alone and is cached: behind a ZeroOrderHold (the
+    plant block's sampler) it is computed once per sample, and a plant that steps
+    faster than the controller pays no Python at the steps between samples.
 
     Input ports:
-        command: ``[u_1, u_2, thetadot_1..n]`` (m/s, rad or rad/s, rad/s), size 2 + n.
+        held_command: ``[u_1, u_2, thetadot_1..n]`` (m/s, rad or rad/s, rad/s), size 2 + n.
 
     Output ports:
         wheel_setpoints: the drive's set-points, angles (rad) then rates (rad/s), size
-            ``num_wheel_setpoints``; held between samples.
-        arm_rate_setpoints: ``thetadot`` (rad/s), size n; held between samples.
+            ``num_wheel_setpoints``.
     """
 
     def __init__(
-        self,
-        num_links: int,
-        wheel_setpoints: Callable[[float, float], np.ndarray],
-        num_wheel_setpoints: int,
-        sample_period: float,
+        self, num_links: int, wheel_setpoints: Callable[[float, float], np.ndarray], num_wheel_setpoints: int
     ) -> None:
         super().__init__()
         self._wheel_setpoints = wheel_setpoints
-        self._command_port = self.DeclareVectorInputPort("command", 2 + num_links)
-        self._wheel_index = self.DeclareDiscreteState(num_wheel_setpoints)
-        self._arm_rate_index = self.DeclareDiscreteState(num_links)
-        self.DeclarePeriodicDiscreteUpdateEvent(float(sample_period), 0.0, self._sample)
-        self.DeclareStateOutputPort("wheel_setpoints", self._wheel_index)
-        self.DeclareStateOutputPort("arm_rate_setpoints", self._arm_rate_index)
-
-    def _sample(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
-        command = self._command_port.Eval(context)
-        discrete_state.get_mutable_vector(self._wheel_index).SetFromVector(
-            self._wheel_setpoints(command[0], command[1])
+        self._command_port = self.DeclareVectorInputPort("held_command", 2 + num_links)
+        self.DeclareVectorOutputPort(
+            "wheel_setpoints",
+            num_wheel_setpoints,
+            self._calc_wheel_setpoints,
+            prerequisites_of_calc={self._command_port.ticket()},
         )
-        discrete_state.get_mutable_vector(self._arm_rate_index).SetFromVector(command[2:])
-        return EventStatus.Succeeded()
+
+    def _calc_wheel_setpoints(self, context: Context, output: BasicVector) -> None:
+        speed, second = self._command_port.Eval(context)[:2].tolist()
+        output.SetFromVector(self._wheel_setpoints(speed, second))

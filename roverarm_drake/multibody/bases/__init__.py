@@ -48,6 +48,13 @@ class RoverBase(Protocol):
     def wheel_setpoints(self, speed: float, second: float) -> np.ndarray:
         """The wheel set-points (angles, then rates) for the command's two rover entries."""
 
+    def wheel_setpoint_matrix(self) -> np.ndarray | None:
+        """The matrix of :meth:`wheel_setpoints` on the two rover entries when it is linear, else None.
+
+        A linear drive's set-points then come from a Drake ``MatrixGain`` (no Python at a sample);
+        a test holds the two equal.
+        """
+
     def mass(self) -> float:
         """The base's mass without the arm (kg)."""
 

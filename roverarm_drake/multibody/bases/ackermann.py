@@ -70,6 +70,10 @@ class AckermannBase:
         angles, speeds = ackermann_front_wheels(speed, steering, self.drive.rover_length, self.config.track_width)
         return np.concatenate([angles, speeds / self.config.wheel_radius])
 
+    def wheel_setpoint_matrix(self) -> None:
+        """None: the Ackermann set-points are not linear in the command."""
+        return None
+
     def mass(self) -> float:
         """Chassis, four wheels, two knuckles (kg)."""
         config = self.config

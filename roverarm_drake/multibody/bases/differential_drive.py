@@ -95,6 +95,10 @@ class DifferentialDriveBase:
         """``[drive_rate_left, drive_rate_right]`` (rad/s): :meth:`DifferentialDrive.wheel_speeds`."""
         return np.array(self.drive.wheel_speeds(speed, yaw_rate))
 
+    def wheel_setpoint_matrix(self) -> np.ndarray:
+        """:meth:`wheel_setpoints` is linear: its 2 x 2 matrix on ``[v, omega]`` (columns: the unit commands)."""
+        return np.column_stack([self.wheel_setpoints(1.0, 0.0), self.wheel_setpoints(0.0, 1.0)])
+
     def mass(self) -> float:
         """Chassis with the caster, two wheels (kg)."""
         return self.config.chassis_mass + 2 * self.config.wheel_mass
