@@ -19,16 +19,17 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 from pydrake.solvers import MathematicalProgram, Solve
+from pydrake.systems.analysis import Simulator
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights
 from roverarm_drake.kinematics import RoverArmGeometry
-from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.plant import make_multibody_plant
 from roverarm_drake.plain_loop import PlainClosedLoop
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import Scenario, load_scenario
@@ -305,6 +306,11 @@ def _simulation_figures(
     """Wall time (of ``AdvanceTo``), real-time factor, steps and derivative evaluations of full runs."""
     scenario = load_scenario(name)
     results = [simulate(scenario, name=name, plant=plant, make_diagram=make_diagram) for _ in range(repeats)]
+    return _run_figures(name, scenario, plant, results)
+
+
+def _run_figures(name: str, scenario: Scenario, plant: str, results: list) -> dict[str, object]:
+    """The figures of :func:`_simulation_figures` from runs already made."""
     last = results[-1]
     return {
         "scenario": name,
@@ -326,10 +332,65 @@ def measure_paper_simulations(settings: BenchSettings) -> list[dict[str, object]
     return [_simulation_figures(name, settings.simulation_repeats) for name in PAPER_SCENARIOS]
 
 
+#: The multibody plant block alone runs under this fixed command ``[v, gamma or omega]`` (arm at rest) ...
+PLANT_BLOCK_COMMAND = (0.05, 0.1)
+#: ... for this long (s).
+PLANT_BLOCK_DURATION = 1.0
+#: The controller's sample period of the 1 kHz multibody figure (s).
+FAST_CONTROLLER_PERIOD = 1e-3
+#: The differential-drive multibody scenario of the bench.
+DIFF_DRIVE_MULTIBODY = "diff_drive_multibody"
+
+
+def plant_block_step_time(scenario: Scenario, duration: float = PLANT_BLOCK_DURATION) -> float:
+    """Wall seconds per plant step of the multibody plant block alone under :data:`PLANT_BLOCK_COMMAND`.
+
+    The block (MultibodyPlant, servo loop, measurement) with the command fixed on its input:
+    ``Initialize`` and ``AdvanceTo(duration)`` are timed, as :func:`~roverarm_drake.simulate` times a run.
+    """
+    block = make_multibody_plant(scenario).diagram
+    context = block.CreateDefaultContext()
+    command = block.GetInputPort("command")
+    command.FixValue(context, [*PLANT_BLOCK_COMMAND, *([0.0] * (command.size() - 2))])
+    simulator = Simulator(block, context)
+    start = time.perf_counter()
+    simulator.Initialize()
+    simulator.AdvanceTo(duration)
+    return (time.perf_counter() - start) / simulator.get_num_steps_taken()
+
+
 def measure_multibody(settings: BenchSettings) -> dict[str, object]:
-    """Real-time factor of the multibody paper scenario's full run (at its own plant step)."""
-    figures = _simulation_figures("paper_multibody", settings.multibody_repeats, "multibody", make_multibody_diagram)
+    """Whole runs of the multibody scenarios, and the plant block alone; repeats interleaved.
+
+    The paper scenario's full run (real-time factor at its own plant step, and wall time per
+    plant step), the plant block alone under a fixed command (per plant step, the yardstick of
+    the whole run's), the paper scenario with the controller sampled at 1 kHz, and the
+    differential-drive scenario's full run.
+    """
+    paper = load_scenario("paper_multibody")
+    fast = replace(paper, controller=replace(paper.controller, sample_period=FAST_CONTROLLER_PERIOD))
+    diff_drive = load_scenario(DIFF_DRIVE_MULTIBODY)
+    runs: dict[str, list] = {"paper": [], "controller_1khz": [], "diff_drive": []}
+    block_steps = []
+    for _ in range(settings.multibody_repeats):
+        runs["paper"].append(simulate(paper, name="paper_multibody", plant="multibody"))
+        block_steps.append(plant_block_step_time(paper))
+        runs["controller_1khz"].append(simulate(fast, name="paper_multibody", plant="multibody"))
+        runs["diff_drive"].append(simulate(diff_drive, name=DIFF_DRIVE_MULTIBODY, plant="multibody"))
+    figures = _run_figures("paper_multibody", paper, "multibody", runs["paper"])
     figures["time_step"] = figures.pop("summary_multibody")["time_step"]
+    figures["step_time"] = Figure.from_samples([1e3 * r.wall_time / r.num_steps for r in runs["paper"]], "ms")
+    figures["plant_block"] = {
+        "command": list(PLANT_BLOCK_COMMAND),
+        "simulated_time": PLANT_BLOCK_DURATION,
+        "step_time": Figure.from_samples([1e3 * seconds for seconds in block_steps], "ms"),
+    }
+    for key, scenario, label in (
+        ("controller_1khz", fast, f"paper_multibody, controller at {1 / FAST_CONTROLLER_PERIOD:g} Hz"),
+        ("diff_drive", diff_drive, DIFF_DRIVE_MULTIBODY),
+    ):
+        figures[key] = _run_figures(label, scenario, "multibody", runs[key])
+        figures[key]["time_step"] = figures[key].pop("summary_multibody")["time_step"]
     return figures
 
 

@@ -129,6 +129,7 @@ def evaluate_targets(data: dict) -> list[Target]:
             bool(factor >= 5 and math.isclose(step, 1e-3) and multibody["success"]),
         )
     )
+    targets += multibody_targets(multibody)
     sweep = data["sweep"]
     speed_up = _ratio(sweep["parallel"], sweep["serial"])
     targets.append(
@@ -151,6 +152,48 @@ def evaluate_targets(data: dict) -> list[Target]:
         )
     if "memory" in sweep:
         targets.append(memory_target(sweep["memory"]))
+    return targets
+
+
+#: The multibody paper run per plant step may take at most this many times the plant block alone.
+MULTIBODY_OVERHEAD_LIMIT = 1.25
+
+
+def multibody_targets(multibody: dict) -> list[Target]:
+    """The multibody targets beyond the paper run's real-time factor, for the figures the data has.
+
+    The whole paper run per plant step against the plant block alone under a fixed command
+    (at most :data:`MULTIBODY_OVERHEAD_LIMIT` times), and the real-time factor (>= 5 at a
+    1 ms step) with the controller at 1 kHz and of the differential-drive scenario.
+    """
+    targets = []
+    if "plant_block" in multibody:
+        whole, alone = _median(multibody["step_time"]), _median(multibody["plant_block"]["step_time"])
+        ratio = whole / alone
+        targets.append(
+            Target(
+                "multibody_overhead",
+                f"multibody paper scenario: whole run <= {MULTIBODY_OVERHEAD_LIMIT:g}x the plant block alone "
+                "under a fixed command, per plant step",
+                f"{ratio:.2f}x ({whole:.3f} against {alone:.3f} ms per step)",
+                ratio <= MULTIBODY_OVERHEAD_LIMIT,
+            )
+        )
+    for key, what in (
+        ("controller_1khz", "multibody paper scenario with the controller at 1 kHz"),
+        ("diff_drive", "differential-drive multibody scenario"),
+    ):
+        if key in multibody:
+            run = multibody[key]
+            factor, step = _median(run["real_time_factor"]), run["time_step"]
+            targets.append(
+                Target(
+                    f"multibody_{key}",
+                    f"{what} >= 5x real time at a 1 ms step",
+                    f"{factor:.2f}x real time at a {step * 1e3:g} ms step",
+                    bool(factor >= 5 and math.isclose(step, 1e-3) and run["success"]),
+                )
+            )
     return targets
 
 
@@ -246,12 +289,22 @@ def markdown_tables(data: dict) -> str:
         "| derivative evaluations |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for run in [*data["paper_simulations"], data["multibody"]]:
+    multibody = data["multibody"]
+    extra_runs = [multibody[key] for key in ("controller_1khz", "diff_drive") if key in multibody]
+    for run in [*data["paper_simulations"], multibody, *extra_runs]:
         lines.append(
             f"| {run['scenario']} | {run['plant']} | {run['integrator']} | {run['simulated_time']:g} "
             f"| {_cell(run['wall_time'], 3)} | {_cell(run['real_time_factor'])} | {run['num_steps']} "
             f"| {run['num_derivative_evaluations']} |"
         )
+    if "plant_block" in multibody:
+        block = multibody["plant_block"]
+        lines += [
+            "",
+            f"Multibody paper scenario per plant step (ms): the whole run {_cell(multibody['step_time'], 3)}; "
+            f"the plant block alone under the fixed command {block['command']} (arm at rest) for "
+            f"{block['simulated_time']:g} s, {_cell(block['step_time'], 3)}.",
+        ]
     sweep = data["sweep"]
     failures = ", ".join(f"{count} {kind}" for kind, count in sweep["failures"].items())
     lines += [

@@ -92,6 +92,9 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         assert run["success"] and run["num_steps"] > 0 and run["num_derivative_evaluations"] >= run["num_steps"]
     multibody = data["multibody"]
     assert multibody["success"] and multibody["time_step"] == 1e-3 and multibody["num_steps"] > 0
+    for key in ("controller_1khz", "diff_drive"):  # the other multibody runs, with their own plant step
+        assert multibody[key]["success"] and multibody[key]["time_step"] == 1e-3, key
+    assert multibody["plant_block"]["simulated_time"] > 0 and multibody["step_time"]["unit"] == "ms"
     sweep = data["sweep"]
     assert sweep["count"] == BenchSettings.quick_settings().sweep_count
     assert 0 <= sweep["targets_reached"] <= sweep["completed"] <= sweep["count"]
@@ -107,6 +110,9 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         "port_n20",
         "vs_bounded_qp",
         "multibody",
+        "multibody_overhead",
+        "multibody_controller_1khz",
+        "multibody_diff_drive",
         "sweep",
         "sweep_dask_cost",
         "sweep_memory",

@@ -1,0 +1,53 @@
+"""The bench's multibody targets: scored on synthetic figures (no timing is asserted)."""
+
+from __future__ import annotations
+
+import pytest
+
+from roverarm_drake.bench_report import multibody_targets
+
+
+def _run(factor: float, step: float = 1e-3, success: bool = True) -> dict:
+    return {"real_time_factor": {"median": factor}, "time_step": step, "success": success}
+
+
+def _multibody(whole_ms: float, block_ms: float, fast: float, diff_drive: float) -> dict:
+    return {
+        **_run(5.2),
+        "step_time": {"median": whole_ms},
+        "plant_block": {"command": [0.05, 0.1], "simulated_time": 1.0, "step_time": {"median": block_ms}},
+        "controller_1khz": _run(fast),
+        "diff_drive": _run(diff_drive),
+    }
+
+
+@pytest.mark.parametrize(
+    ("whole_ms", "block_ms", "fast", "diff_drive", "met"),
+    [
+        (0.125, 0.1, 5.0, 5.3, (True, True, True)),  # 1.25x exactly, 5x exactly
+        (0.126, 0.1, 4.99, 6.0, (False, False, True)),
+        (0.110, 0.1, 7.0, 4.2, (True, True, False)),
+    ],
+)
+def test_multibody_targets_score_the_plant_block_ratio_and_both_real_time_factors(
+    whole_ms, block_ms, fast, diff_drive, met
+):
+    targets = multibody_targets(_multibody(whole_ms, block_ms, fast, diff_drive))
+    assert [target.name for target in targets] == [
+        "multibody_overhead",
+        "multibody_controller_1khz",
+        "multibody_diff_drive",
+    ]
+    assert tuple(target.met for target in targets) == met
+    assert targets[0].measured.startswith(f"{whole_ms / block_ms:.2f}x")
+
+
+def test_a_run_at_another_step_or_failed_does_not_meet_its_real_time_target():
+    data = _multibody(0.11, 0.1, 9.0, 9.0)
+    data["controller_1khz"]["time_step"] = 2e-3
+    data["diff_drive"]["success"] = False
+    assert [target.met for target in multibody_targets(data)] == [True, False, False]
+
+
+def test_an_older_bench_json_without_the_figures_has_no_such_targets():
+    assert multibody_targets(_run(5.2)) == []
