@@ -3,10 +3,15 @@
 Every value is SI (m, kg, s, rad; gains in N m / rad and N m s / rad).
 :func:`validate_multibody_config` raises :class:`~roverarm_drake.scenario.ScenarioError`
 with one line naming the field.
+
+The keys of one drive's rover only (:func:`drive_specific_keys`: the car's wheel sizes,
+knuckles and steering, the differential drive's caster) default to None, so that a key
+set for a drive whose rover does not use it can be told apart and refused; each drive's
+rover (:mod:`roverarm_drake.multibody.bases`) fills in its own defaults.
 """
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 #: Contact approximations that honour the actuators' PD gains (TAMSI ignores them).
 CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar")
@@ -42,19 +47,19 @@ class MultibodyConfig:
         friction: Coulomb friction coefficient of wheels and ground (static = dynamic).
         chassis_mass: chassis with the arm's turret (kg).
         wheel_mass: one wheel (kg).
-        steering_knuckle_mass: one front steering knuckle (kg).
+        steering_knuckle_mass: one front steering knuckle of the car (kg; 0.01 when None).
         arm_link_mass: one arm link (kg).
-        wheel_radius: (m); the wheel centres, the axles and P are this high at rest
-            (a differential drive's is ``robot.drive.wheel_radius`` instead).
+        wheel_radius: the car's wheels (m; 0.03 when None): the wheel centres, the axles
+            and P are this high at rest. A differential drive's is ``robot.drive.wheel_radius``.
         wheel_width: (m).
-        track_width: lateral distance between the left and right wheel centres (m)
-            (a differential drive's is ``robot.drive.track_width`` instead).
-        caster_radius: a differential drive's ball caster (m).
-        caster_offset: from the differential drive's axle forward to the caster (m).
-        caster_friction: Coulomb friction coefficient of the caster (static = dynamic).
+        track_width: lateral distance between the car's left and right wheel centres (m;
+            0.14 when None). A differential drive's is ``robot.drive.track_width``.
+        caster_radius: a differential drive's ball caster (m; 0.01 when None).
+        caster_offset: from the differential drive's axle forward to the caster (m; 0.12 when None).
+        caster_friction: Coulomb friction coefficient of the caster (static = dynamic; 0.01 when None).
         arm_height: height of the arm's plane above the ground at rest (m).
-        steering_gains: PD gains of the two steering joints.
-        drive_gains: PD gains of the two front wheel drives (``p = 0`` makes a speed loop).
+        steering_gains: PD gains of the car's two steering joints (p 5, d 0.1 when None).
+        drive_gains: PD gains of the two driven wheels (``p = 0`` makes a speed loop).
         arm_gains: PD gains of every arm joint.
         tip_over_angle: the run stops when the chassis rolls or pitches beyond this (rad).
         max_slip_ratio: a run whose rear axle slips sideways by more than this fraction
@@ -68,20 +73,25 @@ class MultibodyConfig:
     friction: float = 1.0
     chassis_mass: float = 1.0
     wheel_mass: float = 0.05
-    steering_knuckle_mass: float = 0.01
+    steering_knuckle_mass: float | None = None
     arm_link_mass: float = 0.05
-    wheel_radius: float = 0.03
+    wheel_radius: float | None = None
     wheel_width: float = 0.02
-    track_width: float = 0.14
+    track_width: float | None = None
     arm_height: float = 0.09
-    caster_radius: float = 0.01
-    caster_offset: float = 0.12
-    caster_friction: float = 0.01
-    steering_gains: PdGains = field(default_factory=lambda: PdGains(5.0, 0.1))
+    caster_radius: float | None = None
+    caster_offset: float | None = None
+    caster_friction: float | None = None
+    steering_gains: PdGains | None = None
     drive_gains: PdGains = field(default_factory=lambda: PdGains(0.0, 1.0))
     arm_gains: PdGains = field(default_factory=lambda: PdGains(5.0, 0.2))
     tip_over_angle: float = 0.7853981634
     max_slip_ratio: float = 0.01
+
+
+def drive_specific_keys() -> tuple[str, ...]:
+    """The keys that only some drive's rover uses: those whose default is None."""
+    return tuple(entry.name for entry in fields(MultibodyConfig) if entry.default is None)
 
 
 def _positive(value: float, name: str) -> None:
@@ -117,7 +127,8 @@ def validate_multibody_config(config: MultibodyConfig) -> None:
         "tip_over_angle",
         "max_slip_ratio",
     ):
-        _positive(getattr(config, name), name)
+        if getattr(config, name) is not None:  # a drive-specific key left to its rover's default
+            _positive(getattr(config, name), name)
     if config.time_step > 0.01:
         raise MultibodyConfigError(f"multibody.time_step: must be <= 0.01 s for stable contact, got {config.time_step}")
     if config.discrete_contact_approximation not in CONTACT_APPROXIMATIONS:
@@ -133,12 +144,14 @@ def validate_multibody_config(config: MultibodyConfig) -> None:
         raise MultibodyConfigError(f"multibody.tip_over_angle: must be < pi/2 rad, got {config.tip_over_angle}")
     if config.max_slip_ratio > 1:
         raise MultibodyConfigError(f"multibody.max_slip_ratio: must be in (0, 1], got {config.max_slip_ratio}")
-    if config.track_width <= config.wheel_width:
+    if config.track_width is not None and config.track_width <= config.wheel_width:
         raise MultibodyConfigError(
             f"multibody.track_width: must exceed wheel_width ({config.wheel_width} m), got {config.track_width}"
         )
     for name in ("steering_gains", "drive_gains", "arm_gains"):
         gains = getattr(config, name)
+        if gains is None:
+            continue
         _nonnegative(gains.p, f"{name}.p")
         _nonnegative(gains.d, f"{name}.d")
         if gains.p == 0 and gains.d == 0:

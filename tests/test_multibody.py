@@ -9,6 +9,7 @@ from pydrake.systems.analysis import Simulator
 
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.kinematics import ackermann_front_wheels, end_effector_position
+from roverarm_drake.multibody.bases import base_of
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.model import ROVER_MODEL
 from roverarm_drake.multibody.plant import PLANT_NAME, make_multibody_plant
@@ -105,7 +106,7 @@ def test_setpoints_are_ackermann_angles_wheel_speeds_and_integrated_arm_rates(sc
     m = len(names)
     q_d = dict(zip(names, desired[:m], strict=True))
     v_d = dict(zip(names, desired[m:], strict=True))
-    config, length = scenario.multibody, scenario.geometry.rover_length
+    config, length = base_of(scenario.geometry, scenario.multibody).config, scenario.geometry.rover_length
     half_track = config.track_width / 2
     # Ackermann: each front wheel's axle line passes through the one turning centre on the rear axle line,
     # at l / tan(gamma) to the left of R.
@@ -256,7 +257,7 @@ def test_the_model_is_generated_for_any_number_of_links(name):
     rover = make_multibody_plant(scenario)
     n = scenario.geometry.num_links
     assert rover.plant.num_actuators() == 4 + n  # two steering, two drive, n arm joints
-    config = scenario.multibody
+    config = base_of(scenario.geometry, scenario.multibody).config  # the car's defaults filled in
     expected_mass = config.chassis_mass + 4 * config.wheel_mass + 2 * config.steering_knuckle_mass
     expected_mass += n * config.arm_link_mass
     context = rover.plant.CreateDefaultContext()

@@ -190,6 +190,36 @@ def test_bad_diff_drive_multibody_input_is_one_line_and_loses_nothing(tmp_path, 
     assert sorted(path.name for path in out.iterdir()) == ["notes.txt"]
 
 
+@pytest.mark.parametrize(
+    ("drive", "key", "field", "command"),
+    [
+        (
+            "diff_drive",
+            "wheel_radius: 0.05",
+            "multibody.wheel_radius: does not apply to the DifferentialDrive",
+            "model",
+        ),
+        ("diff_drive", "track_width: 0.3", "(its track_width is robot.drive.track_width)", "model"),
+        ("diff_drive", "steering_gains: {p: 5.0, d: 0.1}", "multibody.steering_gains: does not apply", "compare"),
+        ("diff_drive", "steering_knuckle_mass: 0.01", "multibody.steering_knuckle_mass", "simulate"),
+        ("car", "caster_radius: 0.01", "multibody.caster_radius: does not apply to the Ackermann rover", "simulate"),
+    ],
+)
+def test_a_multibody_key_of_another_drives_rover_is_refused(tmp_path, drive, key, field, command):
+    """A key the scenario's rover does not use is refused at load, even at its value of the other rover."""
+    text = DIFF_DRIVE_YAML if drive == "diff_drive" else MULTIBODY_YAML
+    anchor = "\n  time_step: 0.001"
+    assert anchor in text
+    scenario = write_scenario(tmp_path, text.replace(anchor, f"\n  {key}{anchor}", 1))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me\n")
+    target = ["--out", str(out / "model.sdf")] if command == "model" else ["--out", str(out)]
+    completed = run_cli(command, str(scenario), *target)
+    assert_one_line_error(completed, field)
+    assert sorted(path.name for path in out.iterdir()) == ["notes.txt"]
+
+
 def test_model_prints_either_rover():
     models = {name: run_cli("model", name) for name in ("paper_multibody", "diff_drive_multibody")}
     for completed in models.values():

@@ -62,7 +62,10 @@ def check_model_geometry(geometry: RoverArmGeometry, config: MultibodyConfig) ->
 
 
 def rover_arm_sdf(geometry: RoverArmGeometry, config: MultibodyConfig) -> str:
-    """The rover-mounted arm as SDFormat text (readable: one element per line)."""
+    """The rover-mounted arm as SDFormat text (readable: one element per line).
+
+    ``config`` is the scenario's ``multibody:`` section, as written: the drive's rover fills in its defaults.
+    """
     base = base_of(geometry, config)
     size = sdf.RoverDimensions.of(geometry, base.config)
     return "".join(

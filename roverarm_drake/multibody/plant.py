@@ -135,12 +135,12 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     check_multibody_scenario(scenario)
     geometry = scenario.geometry
     base = base_of(geometry, scenario.multibody)
-    config = base.config  # with the drive's wheel sizes
+    config = base.config  # with the drive's defaults and wheel sizes
     q0 = np.asarray(scenario.initial_configuration, float)
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(_plant_config(config), builder)
     parser = Parser(plant)
-    parser.AddModelsFromString(rover_arm_sdf(geometry, config), "sdf")
+    parser.AddModelsFromString(rover_arm_sdf(geometry, scenario.multibody), "sdf")
     parser.AddModelsFromString(ground_sdf(config), "sdf")
     plant.AddJoint(RpyFloatingJoint("chassis_floating", plant.world_frame(), plant.GetFrameByName("P")))
     plant.Finalize()

@@ -2,12 +2,16 @@
 
 A drive model ``Foo`` of :mod:`roverarm_drake.drives` has its physical rover in the module
 ``roverarm_drake.multibody.bases.foo`` (the class name in snake case), which defines
-``make_base(drive, config) -> RoverBase``. :func:`base_of` finds it by that name, so a
-new drive is one more module here and no edit elsewhere.
+``make_base(drive, config) -> RoverBase`` and ``DEFAULTS``, the drive-specific ``multibody:``
+keys its rover uses (:func:`~roverarm_drake.multibody_config.drive_specific_keys`) with their
+defaults. :func:`base_of` finds it by that name, fills in those defaults and refuses any other
+drive-specific key the scenario sets, so a new drive is one more module here and no edit elsewhere.
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import importlib
 import re
 from typing import Protocol
@@ -17,15 +21,15 @@ import numpy as np
 from roverarm_drake.drives import drive_of
 from roverarm_drake.kinematics import RoverArmGeometry
 from roverarm_drake.multibody.sdf import RoverDimensions
-from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
+from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, drive_specific_keys
 
 
 class RoverBase(Protocol):
     """The drive-specific part of the generated rover and of its plant block.
 
     Attributes:
-        config: the multibody settings with this base's wheel sizes (a differential drive
-            takes its wheel radius and track width from ``robot.drive``).
+        config: the multibody settings with this base's defaults filled in and its wheel sizes
+            (a differential drive takes its wheel radius and track width from ``robot.drive``).
         angle_joints: joints whose PD set-point is an angle, in the order of
             :meth:`wheel_setpoints` (the Ackermann steering).
         rate_joints: joints whose PD set-point is a rate, after the angles (the drives).
@@ -79,4 +83,14 @@ def base_of(geometry: RoverArmGeometry, config: MultibodyConfig) -> RoverBase:
         raise MultibodyConfigError(
             f"robot.drive: {type(drive).__name__} has no multibody rover; run it on the kinematic plant"
         ) from None
-    return module.make_base(drive, config)
+    defaults = module.DEFAULTS
+    for key in drive_specific_keys():
+        if key not in defaults and getattr(config, key) is not None:
+            instead = getattr(module, "FROM_DRIVE", {}).get(key)
+            raise MultibodyConfigError(
+                f"multibody.{key}: does not apply to the {type(drive).__name__} rover"
+                + (f" (its {key} is {instead})" if instead else "")
+                + f"; remove it (its own keys: {', '.join(defaults) or 'none'})"
+            )
+    unset = {key: copy.copy(value) for key, value in defaults.items() if getattr(config, key) is None}
+    return module.make_base(drive, dataclasses.replace(config, **unset))

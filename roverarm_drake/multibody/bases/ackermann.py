@@ -16,10 +16,17 @@ import numpy as np
 from roverarm_drake.drives import Ackermann
 from roverarm_drake.kinematics import RoverArmGeometry, ackermann_front_wheels
 from roverarm_drake.multibody import sdf
-from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
+from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, PdGains
 
 #: Left first.
 SIDES = ("left", "right")
+#: The drive-specific ``multibody:`` keys of the car and their defaults.
+DEFAULTS = {
+    "wheel_radius": 0.03,
+    "track_width": 0.14,
+    "steering_knuckle_mass": 0.01,
+    "steering_gains": PdGains(5.0, 0.1),
+}
 
 
 @dataclass(frozen=True)
@@ -81,5 +88,5 @@ class AckermannBase:
 
 
 def make_base(drive: Ackermann, config: MultibodyConfig) -> AckermannBase:
-    """The car-like base of ``drive`` with the ``multibody:`` section's sizes."""
+    """The car-like base of ``drive`` with the ``multibody:`` section's sizes (:data:`DEFAULTS` filled in)."""
     return AckermannBase(drive, config)

@@ -29,6 +29,10 @@ from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigErro
 
 #: Left first.
 SIDES = ("left", "right")
+#: The drive-specific ``multibody:`` keys of this rover and their defaults.
+DEFAULTS = {"caster_radius": 0.01, "caster_offset": 0.12, "caster_friction": 0.01}
+#: Drive-specific keys of other rovers that this one takes from ``robot.drive`` instead.
+FROM_DRIVE = {"wheel_radius": "robot.drive.wheel_radius", "track_width": "robot.drive.track_width"}
 #: Radius of the caster's strut (m).
 STRUT_RADIUS = 0.003
 
