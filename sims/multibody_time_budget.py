@@ -9,14 +9,11 @@ With --markdown the result goes into that page's ``multibody-time-budget`` gener
 import argparse
 import dataclasses
 import statistics
-import time
 from pathlib import Path
 
-from pydrake.systems.analysis import Simulator
-
+from roverarm_drake.bench import plant_block_step_time
 from roverarm_drake.doc_blocks import write_generated_block
 from roverarm_drake.multibody.diagram import make_multibody_diagram
-from roverarm_drake.multibody.plant import make_multibody_plant
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import Scenario, load_scenario
 from roverarm_drake.simulation import simulate
@@ -25,18 +22,8 @@ REPEATS = 3
 
 
 def plant_block_alone(scenario: Scenario) -> float:
-    """Wall time per plant step (ms) of the plant block under a fixed command, over 1 s."""
-    block = make_multibody_plant(scenario).diagram
-    samples = []
-    for _ in range(REPEATS):
-        context = block.CreateDefaultContext()
-        block.get_input_port(0).FixValue(context, [0.05, 0.1, 0.0, 0.0])
-        simulator = Simulator(block, context)
-        simulator.Initialize()
-        start = time.perf_counter()
-        simulator.AdvanceTo(1.0)
-        samples.append((time.perf_counter() - start) / round(1.0 / scenario.multibody.time_step) * 1e3)
-    return statistics.median(samples)
+    """Wall time per plant step (ms) of the plant block alone under the bench's fixed command, over 1 s."""
+    return 1e3 * statistics.median(plant_block_step_time(scenario) for _ in range(REPEATS))
 
 
 def whole_run(scenario: Scenario) -> tuple[float, float, float]:
