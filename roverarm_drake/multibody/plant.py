@@ -191,13 +191,18 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     selected = {"configuration": layout.configuration_indices, "chassis_tilt": layout.tilt_indices}
     if layout.wheel_speed_indices:  # a differential drive, as the kinematic plant has it
         selected["wheel_speeds"] = layout.wheel_speed_indices
+    outputs = {}
+    for name, indices in selected.items():
+        selection = builder.AddNamedSystem(name, MatrixGain(layout.selection_matrix(indices)))
+        builder.Connect(plant.get_state_output_port(), selection.get_input_port())
+        outputs[name] = selection.get_output_port()
+    parts = builder.AddNamedSystem("tip_and_axle_speeds", Demultiplexer([2, 1, 1]))
+    builder.Connect(measurement.GetOutputPort("tip_and_axle_speeds"), parts.get_input_port())
+    for k, name in enumerate(("end_effector_position", "rear_axle_lateral_speed", "rear_axle_forward_speed")):
+        outputs[name] = parts.get_output_port(k)
     for name in ("configuration", "end_effector_position", "rear_axle_lateral_speed", *EXTRA_OUTPUTS, "wheel_speeds"):
-        if name in selected:
-            selection = builder.AddNamedSystem(name, MatrixGain(layout.selection_matrix(selected[name])))
-            builder.Connect(plant.get_state_output_port(), selection.get_input_port())
-            builder.ExportOutput(selection.get_output_port(), name)
-        elif measurement.HasOutputPort(name):
-            builder.ExportOutput(measurement.GetOutputPort(name), name)
+        if name in outputs:
+            builder.ExportOutput(outputs[name], name)
     builder.ExportOutput(plant.get_state_output_port(), "multibody_state")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     diagram = builder.Build()

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem
 
 from roverarm_drake.kinematics import RoverArmGeometry
 
@@ -73,8 +73,9 @@ class RoverArmMeasurement(LeafSystem):
     differential drive's wheel axle), ``geometry.rover_length`` behind P, from P's
     velocity and the chassis's angular velocity, ``v_WR = v_WP + w_WC x p_PR``, along the
     chassis's lateral and forward axes (the ports keep the car's name ``rear_axle_*``).
-    The outputs that are entries of the state (configuration, tilt, wheel speeds) are
-    read off by Drake-native selections (:meth:`StateLayout.selection_matrix`).
+    All four come from one Python call (the plant block splits them in C++); the outputs
+    that are entries of the state (configuration, tilt, wheel speeds) are read off by
+    Drake-native selections (:meth:`StateLayout.selection_matrix`).
 
     Every ``check_period`` (the servo loop's sample period, so before every sample the
     controller acts on), a state that is no longer finite, or a chassis that rolls or
@@ -86,9 +87,8 @@ class RoverArmMeasurement(LeafSystem):
         body_poses: the plant's body poses in the world (abstract, list of RigidTransform).
 
     Output ports:
-        end_effector_position: ``p_WE = [x_e, y_e]`` (m), size 2.
-        rear_axle_lateral_speed: sideways speed of R, positive to the left (m/s), size 1.
-        rear_axle_forward_speed: R's speed along the chassis axis (m/s), size 1.
+        tip_and_axle_speeds: ``[x_e, y_e, lateral, forward]``, size 4: the tip ``p_WE`` (m), the
+            sideways speed of R, positive to the left, and its speed along the chassis axis (m/s).
     """
 
     def __init__(
@@ -101,31 +101,12 @@ class RoverArmMeasurement(LeafSystem):
         self._rover_length = geometry.rover_length
         self._state_port = self.DeclareVectorInputPort("multibody_state", 2 * layout.num_positions)
         self._poses_port = self.DeclareAbstractInputPort("body_poses", Value[list[RigidTransform]]([]))
-        state = {self._state_port.ticket()}
+        # One Python call per evaluation (a log sample): the block splits the vector in C++.
         self.DeclareVectorOutputPort(
-            "end_effector_position",
-            2,
-            self._calc_end_effector_position,
-            prerequisites_of_calc={self._poses_port.ticket()},
-        )
-        # Both speeds come from one rotation of the chassis velocity: cached once per state.
-        self._rear_axle_cache = self.DeclareCacheEntry(
-            "rear-axle velocity in the chassis axes",
-            ValueProducer(allocate=Value[object]().Clone, calc=self._calc_rear_axle_velocity),
-            prerequisites_of_calc=state,
-        )
-        rear_axle = {self._rear_axle_cache.ticket()}
-        self.DeclareVectorOutputPort(
-            "rear_axle_lateral_speed",
-            1,
-            lambda context, out: out.SetAtIndex(0, self._rear_axle_cache.Eval(context)[1]),
-            prerequisites_of_calc=rear_axle,
-        )
-        self.DeclareVectorOutputPort(
-            "rear_axle_forward_speed",
-            1,
-            lambda context, out: out.SetAtIndex(0, self._rear_axle_cache.Eval(context)[0]),
-            prerequisites_of_calc=rear_axle,
+            "tip_and_axle_speeds",
+            4,
+            self._calc_tip_and_axle_speeds,
+            prerequisites_of_calc={self._state_port.ticket(), self._poses_port.ticket()},
         )
         self.DeclarePeriodicPublishEvent(float(check_period), 0.0, self._check_state)
 
@@ -157,12 +138,10 @@ class RoverArmMeasurement(LeafSystem):
         self.check_state(context)
         return EventStatus.Succeeded()
 
-    def _calc_end_effector_position(self, context: Context, output: BasicVector) -> None:
+    def _calc_tip_and_axle_speeds(self, context: Context, output: BasicVector) -> None:
+        """``[x_e, y_e, lateral, forward]``: the tip ``p_WE`` (m) and R's speeds along the chassis axes (m/s)."""
         X_WL = self._poses_port.Eval(context)[self._layout.end_effector_body]
-        output.SetFromVector((X_WL @ np.asarray(self._layout.p_LE))[:2])
-
-    def _calc_rear_axle_velocity(self, context: Context, value) -> None:
-        """``[forward, lateral]`` speed of R along the chassis axes (m/s)."""
+        x_e, y_e = (X_WL @ np.asarray(self._layout.p_LE))[:2]
         rpy, _, velocity = self._floating(context)
         R_WC = RollPitchYaw(rpy).ToRotationMatrix().matrix()
         w_WC, v_WP = velocity[:3], velocity[3:]
@@ -170,4 +149,4 @@ class RoverArmMeasurement(LeafSystem):
         # along Cy it is -l (w_WC . Cz) (no numpy.cross: it costs more than all the rest here).
         forward = float(R_WC[:, 0] @ v_WP)
         lateral = float(R_WC[:, 1] @ v_WP) - self._rover_length * float(w_WC @ R_WC[:, 2])
-        value.set_value(np.array([forward, lateral]))
+        output.SetFromVector([x_e, y_e, lateral, forward])
