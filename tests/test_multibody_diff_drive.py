@@ -125,6 +125,18 @@ def test_the_linear_wheel_setpoints_in_cpp_are_the_drives_own(scenario):
         assert_allclose(gain.get_output_port().Eval(context), base.wheel_setpoints(*command[:2]), rtol=1e-14)
 
 
+def test_the_measured_wheel_speeds_are_the_drive_joints_rates(scenario):
+    """``wheel_speeds`` is read off the state in C++: the drive joints' own rates, left first."""
+    rover = make_multibody_plant(scenario)
+    block, plant = rover.diagram, rover.plant
+    context = block.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    state = plant.GetPositionsAndVelocities(plant_context)
+    plant.SetPositionsAndVelocities(plant_context, state + np.random.default_rng(1).uniform(-2.0, 2.0, state.size))
+    rates = [plant.GetJointByName(f"{side}_drive").get_angular_rate(plant_context) for side in ("left", "right")]
+    assert_allclose(block.GetOutputPort("wheel_speeds").Eval(context), rates, atol=0)
+
+
 def test_diff_drive_multibody_meets_the_issues_numbers(diff_multibody):
     """The issue's limits: 2 mm 1 s after the motion, 1 cm during it, 1 % lateral / forward speed of R."""
     result = diff_multibody
