@@ -29,6 +29,10 @@ from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigErro
 
 #: Left first.
 SIDES = ("left", "right")
+#: The drive-specific ``multibody:`` keys of this rover and their defaults.
+DEFAULTS = {"caster_radius": 0.01, "caster_offset": 0.12, "caster_friction": 0.01}
+#: Drive-specific keys of other rovers that this one takes from ``robot.drive`` instead.
+FROM_DRIVE = {"wheel_radius": "robot.drive.wheel_radius", "track_width": "robot.drive.track_width"}
 #: Radius of the caster's strut (m).
 STRUT_RADIUS = 0.003
 
@@ -94,6 +98,10 @@ class DifferentialDriveBase:
     def wheel_setpoints(self, speed: float, yaw_rate: float) -> np.ndarray:
         """``[drive_rate_left, drive_rate_right]`` (rad/s): :meth:`DifferentialDrive.wheel_speeds`."""
         return np.array(self.drive.wheel_speeds(speed, yaw_rate))
+
+    def wheel_setpoint_matrix(self) -> np.ndarray:
+        """:meth:`wheel_setpoints` is linear: its 2 x 2 matrix on ``[v, omega]`` (columns: the unit commands)."""
+        return np.column_stack([self.wheel_setpoints(1.0, 0.0), self.wheel_setpoints(0.0, 1.0)])
 
     def mass(self) -> float:
         """Chassis with the caster, two wheels (kg)."""
