@@ -163,6 +163,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._drive = drive_of(geometry)
             self._steers = self._drive.steers
             self._limits_off = self._limits.unlimited
+            # The last solve and its arguments (see _solve_once).
+            self._last_solve: tuple | None = None
             law = self._law
             start_times = [time for time, _ in weight_schedule]
             if any(t <= 0 for t in start_times) or any(b <= a for a, b in itertools.pairwise(start_times)):
@@ -232,7 +234,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._command_port = self.DeclareVectorOutputPort(
                 "command",
                 2 + geometry.num_links,
-                lambda context, out: out.SetFromVector(self._compute(context)[1]),
+                self._calc_command,
                 prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
             )
             solution_output("configuration_rate", geometry.num_configurations, lambda s: s.solution.configuration_rate)
@@ -348,6 +350,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             solution, command, scaling, clipped, direction = self._compute(context)
             value.set_value(_Solved(solution, LimitedCommand(command, scaling, clipped), direction))
 
+        def _calc_command(self, context: Context, output: BasicVector_[T]) -> None:
+            output.SetFromVector(self._compute(context)[1])
+
         def _compute(self, context: Context) -> tuple[RateSolution, np.ndarray, float, bool, int]:
             """``(solution, command, limit scaling, steering clipped, direction)``: a plain tuple, as the
             command port (the hot path) needs only the command."""
@@ -364,9 +369,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             if self._solver_uses_direction:
                 memory = context.get_discrete_state(self._memory_index).value().tolist()
                 direction = int(memory[1])
-            solution, direction = self._solve(
-                RateProblem(self._law, q, desired, desired_rate, weights, self._robustness, self._limits, direction)
-            )
+            solution, direction = self._solve_once(q, desired, desired_rate, weights, direction)
             rates = solution.configuration_rate
             if not self._steers:
                 # No steering angle to remember: the command follows the rates (a differential drive).
@@ -394,6 +397,43 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], self._limits)
             return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
 
+        def _solve_once(
+            self, q: np.ndarray, desired: np.ndarray, desired_rate: np.ndarray, weights: ControlWeights, direction: int
+        ) -> tuple[RateSolution, int]:
+            """The solver's ``(solution, direction)``, reused when the previous call had the same arguments.
+
+            The solve is a function of these arguments alone (and of the controller's fixed settings),
+            but Drake's cache cannot see that it was just made: an error-controlled integrator notes a
+            change of the continuous state at the start of every step, after the per-step memory update
+            and the loggers evaluated the command at that very state, so its first derivative
+            evaluation would solve again. The arguments are compared by value (the weights by
+            identity: the weights cache makes new objects when the parameters change).
+            """
+            key = q.tobytes()
+            last = self._last_solve
+            if (
+                last is not None
+                and last[0] == key
+                and last[3] is weights
+                and last[4] == direction
+                and last[1] == desired.tobytes()
+                and last[2] == desired_rate.tobytes()
+            ):
+                return last[5], last[6]
+            solution, new_direction = self._solve(
+                RateProblem(self._law, q, desired, desired_rate, weights, self._robustness, self._limits, direction)
+            )
+            self._last_solve = (
+                key,
+                desired.tobytes(),
+                desired_rate.tobytes(),
+                weights,
+                direction,
+                solution,
+                new_direction,
+            )
+            return solution, new_direction
+
         def _compute_any_scalar(self, context: Context, q, desired, desired_rate) -> tuple:
             """:meth:`_compute` for ``AutoDiffXd``: eq. 25 (:meth:`ConfigurationControlLaw.solve_any_scalar`,
             the weights and gains as the context holds them), eq. 9 and the same memory rule."""
@@ -420,7 +460,14 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             speed, steering = self._command_port.Eval(context)[:2]
             memory = discrete_state.get_mutable_vector(self._memory_index)
             direction = memory.GetAtIndex(1) if speed == 0.0 else (1.0 if speed > 0 else -1.0)
-            memory.SetFromVector([steering, direction] if self._is_float else [steering, T(0.0) + direction])
+            if not self._is_float:
+                memory.SetFromVector([steering, T(0.0) + direction])
+                return EventStatus.Succeeded()
+            if steering == memory.GetAtIndex(0) and direction == memory.GetAtIndex(1):
+                # Unchanged (at rest, the usual case after a motion): no update, so the Simulator
+                # keeps every value cached at this state, the command with it, for the next step.
+                return EventStatus.DidNothing()
+            memory.SetFromVector([steering, direction])
             return EventStatus.Succeeded()
 
         def _make_phase_switch(self, phase: int):
