@@ -16,7 +16,6 @@ is not modelled, so compare at states that do not reverse slowly.
 from __future__ import annotations
 
 import numpy as np
-
 from scipy.integrate import solve_ivp
 
 from roverarm_drake.control import ConfigurationControlLaw, command_from_rates
