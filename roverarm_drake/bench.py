@@ -29,9 +29,9 @@ from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights
 from roverarm_drake.kinematics import RoverArmGeometry
 from roverarm_drake.multibody.diagram import make_multibody_diagram
-from roverarm_drake.plain_loop import PlainClosedLoop
+from roverarm_drake.plain_loop import PlainClosedLoop, solve_with_scipy
 from roverarm_drake.results import summarize
-from roverarm_drake.scenario import Scenario, load_scenario
+from roverarm_drake.scenario import Scenario, load_scenario, parse_scenario
 from roverarm_drake.simulation import integrator_label, simulate
 from roverarm_drake.study.engine import Recycling, completed_rows, dask_client, default_workers, map_runs, worker_rss
 from roverarm_drake.study.runner import run_sample
@@ -50,6 +50,13 @@ DERIVATIVE_TIME = 0.5
 DERIVATIVE_TOLERANCE = 1e-12
 #: Rate bounds of the bounded QP are this many times the solution's largest rate, plus 1: never active.
 QP_BOUND_FACTOR = 10.0
+#: Links of the long arm of the whole-run figures (r = n), and its simulated time (s).
+LONG_ARM_LINKS = 20
+LONG_ARM_DURATION = 2.0
+#: The solve_ivp yardstick and the diagram must end in the same state to this (m, rad).
+YARDSTICK_TOLERANCE = 1e-6
+#: Logged states at which the isolated derivative evaluation is timed, spread over the run.
+ISOLATED_STATES = 16
 
 
 @dataclass(frozen=True)
@@ -326,6 +333,103 @@ def measure_paper_simulations(settings: BenchSettings) -> list[dict[str, object]
     return [_simulation_figures(name, settings.simulation_repeats) for name in PAPER_SCENARIOS]
 
 
+def long_arm_scenario(num_links: int = LONG_ARM_LINKS) -> Scenario:
+    """A square task set on a long arm: the rover heading and every elbow angle (``r = n``).
+
+    The arm of :func:`controller_case` (20 cm rover, 10 cm links in a forward zigzag) moves
+    its tip 10 cm forward and 10 cm left, turns the rover by 0.2 rad and opens every elbow by
+    0.1 rad in 1 s, then holds; RK3 at 1e-6 with the paper's logging, gains and weights.
+    """
+    n = num_links
+    case = controller_case(n)
+    start = case.configurations[0]
+    task = case.law.task_vector(start)
+    target = task + np.array([0.1, 0.1, 0.2, *([0.1] * (n - 1))])
+    numbers = lambda values: "[" + ", ".join(f"{float(v)!r}" for v in values) + "]"  # noqa: E731
+    elbows = ", ".join(f"!ElbowAngle {{joint: {k}}}" for k in range(2, n + 1))
+    return parse_scenario(
+        f"""robot: {{rover_length: 0.2, link_lengths: {numbers([0.1] * n)}}}
+initial_configuration: {numbers(start)}
+extra_tasks: [!RoverHeading {{}}, {elbows}]
+motion: {{duration: 1.0, end_effector_target: {numbers(target[:2])}, extra_task_target: {numbers(target[2:])}}}
+weights:
+  rover_rates: [0.0, 0.0, 0.0]
+  arm_rates: {numbers([0.0] * n)}
+  nonholonomic: 1.0
+  end_effector: [1.0, 1.0]
+  extra_tasks: {numbers([1.0] * n)}
+feedback_gains: {numbers([0.0, 0.1, 0.1, *([0.0] * n)])}
+simulator_config: {{integration_scheme: runge_kutta3, max_step_size: 0.01, accuracy: 1.0e-6, use_error_control: true}}
+simulation_duration: {LONG_ARM_DURATION!r}
+log_period: 0.01
+"""
+    )
+
+
+def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) -> dict[str, object]:
+    """A whole kinematic run against ``scipy.integrate.solve_ivp`` on the plain function, and its
+    derivative evaluations against isolated ones.
+
+    Interleaved, repeat by repeat: :func:`~roverarm_drake.simulation.simulate` of ``scenario``
+    (its ``wall_time``: ``Initialize`` and ``AdvanceTo`` with the scenario's logging) and
+    :func:`~roverarm_drake.plain_loop.solve_with_scipy` (RK23 at the same tolerance, the same
+    log times, the motion split at ``tau``). Then ``SetTime``, ``SetContinuousState`` and
+    ``EvalTimeDerivatives`` on the root context of a fresh diagram, cycling through
+    :data:`ISOLATED_STATES` logged states of the run, so that no evaluation finds a cached value.
+
+    Raises:
+        RuntimeError: the run failed, or the two final states differ by more than
+            :data:`YARDSTICK_TOLERANCE`.
+    """
+    runs, yardstick = [], []
+    for _ in range(settings.simulation_repeats):
+        runs.append(simulate(scenario, name=name))
+        seconds, (times, states, evaluations) = time_call(lambda: solve_with_scipy(scenario))
+        yardstick.append(seconds)
+    last = runs[-1]
+    if not last.success:
+        raise RuntimeError(f"the {name} run failed: {last.failure_reason}")
+    difference = float(np.max(np.abs(states[-1] - last.signals["configuration"][-1])))
+    if difference > YARDSTICK_TOLERANCE or not np.array_equal(times, last.times):
+        raise RuntimeError(f"solve_ivp and the {name} diagram end {difference:.3g} apart (or log other times)")
+
+    diagram = make_kinematic_diagram(scenario).diagram
+    context = diagram.CreateDefaultContext()
+    picks = np.linspace(0, len(last.times) - 1, ISOLATED_STATES).astype(int)
+    samples = [(float(last.times[k]), last.signals["configuration"][k]) for k in picks]
+
+    def evaluate(sample: tuple[float, np.ndarray]) -> object:
+        context.SetTime(sample[0])
+        context.SetContinuousState(sample[1])
+        return diagram.EvalTimeDerivatives(context)
+
+    isolated = time_candidates(
+        {"isolated_derivative": Candidate(evaluate, samples)},
+        repeats=settings.repeats,
+        batch_seconds=settings.batch_seconds,
+    )["isolated_derivative"]
+    return {
+        "scenario": name,
+        "num_links": scenario.geometry.num_links,
+        "simulated_time": last.final_time,
+        "diagram": Figure.from_samples([r.wall_time for r in runs], "s"),
+        "solve_ivp": Figure.from_samples(yardstick, "s"),
+        "num_steps": last.num_steps,
+        "num_derivative_evaluations": last.num_derivative_evaluations,
+        "solve_ivp_evaluations": evaluations,
+        "final_state_difference": difference,
+        "isolated_derivative": isolated,
+    }
+
+
+def measure_whole_runs(settings: BenchSettings) -> list[dict[str, object]]:
+    """:func:`measure_whole_run` of the kinematic paper scenario (3 s) and of the long arm (2 s)."""
+    return [
+        measure_whole_run("paper", load_scenario("paper"), settings),
+        measure_whole_run(f"long_arm_{LONG_ARM_LINKS}", long_arm_scenario(), settings),
+    ]
+
+
 def measure_multibody(settings: BenchSettings) -> dict[str, object]:
     """Real-time factor of the multibody paper scenario's full run (at its own plant step)."""
     figures = _simulation_figures("paper_multibody", settings.multibody_repeats, "multibody", make_multibody_diagram)
@@ -457,6 +561,8 @@ def run_benchmark(
     parts["paper_simulations"] = _plain(
         [{k: v for k, v in run.items() if k != "summary_multibody"} for run in simulations]
     )
+    say("whole runs against solve_ivp ...")
+    whole_runs = parts["whole_runs"] = _plain(measure_whole_runs(settings))
     say("multibody ...")
     multibody = parts["multibody"] = _plain(measure_multibody(settings))
     say(f"sweep of {settings.sweep_count} reaching tasks ...")
@@ -470,6 +576,7 @@ def run_benchmark(
             "controller_step": controller,
             "closed_loop_derivative": closed_loop,
             "paper_simulations": simulations,
+            "whole_runs": whole_runs,
             "multibody": multibody,
             "sweep": sweep,
         }

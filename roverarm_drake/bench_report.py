@@ -67,10 +67,29 @@ def controller_ratios(step: dict) -> dict[str, float]:
     }
 
 
+def whole_run_ratios(run: dict) -> dict[str, float]:
+    """A whole run against the solve_ivp yardstick, and its time per derivative evaluation against
+    an isolated evaluation.
+
+    ``diagram_over_solve_ivp`` is the ratio of the two runs' medians; ``per_evaluation_us`` the
+    diagram's median wall time over its derivative evaluations (every cost of the run, logging
+    included, spread over them); ``per_evaluation_over_isolated`` that over the isolated
+    evaluation's median.
+    """
+    per_evaluation = _median(run["diagram"]) * 1e6 / run["num_derivative_evaluations"]
+    return {
+        "diagram_over_solve_ivp": _ratio(run["diagram"], run["solve_ivp"]),
+        "per_evaluation_us": per_evaluation,
+        "per_evaluation_over_isolated": per_evaluation / _median(run["isolated_derivative"]),
+    }
+
+
 def add_ratios(data: dict) -> dict:
     """``data`` with the ratios of every comparison added (in place), and the targets."""
     for step in data["controller_step"]:
         step["ratios"] = controller_ratios(step)
+    for run in data.get("whole_runs", []):
+        run["ratios"] = whole_run_ratios(run)
     loop = data["closed_loop_derivative"]
     loop["ratio_diagram_over_plain"] = _ratio(loop["figures"]["diagram"], loop["figures"]["plain"])
     sweep = data["sweep"]
@@ -103,6 +122,7 @@ def evaluate_targets(data: dict) -> list[Target]:
                 above <= 10,
             )
         )
+    targets += whole_run_targets(data.get("whole_runs", []))
     if 20 in steps:
         port = _median(steps[20]["figures"]["port_evaluation"])
         targets.append(Target("port_n20", "controller n = 20: port evaluation < 100 us", f"{port:.1f} us", port < 100))
@@ -151,6 +171,38 @@ def evaluate_targets(data: dict) -> list[Target]:
         )
     if "memory" in sweep:
         targets.append(memory_target(sweep["memory"]))
+    return targets
+
+
+def whole_run_targets(runs: list[dict]) -> list[Target]:
+    """The whole-run targets: the paper run and the long arm's at most as long as solve_ivp's on the
+    plain function, and the paper run's time per derivative evaluation at most twice an isolated one."""
+    targets = []
+    for run in runs:
+        ratios = whole_run_ratios(run)
+        ratio = ratios["diagram_over_solve_ivp"]
+        what = "kinematic paper run (3 s)" if run["scenario"] == "paper" else f"{run['num_links']}-link arm run (2 s)"
+        targets.append(
+            Target(
+                f"{run['scenario']}_run_vs_solve_ivp",
+                f"{what}, logging included: <= 1.0x scipy's solve_ivp RK23 on the plain function, same "
+                "tolerance and log times",
+                f"{ratio:.2f}x ({_median(run['diagram']) * 1e3:.0f} ms against "
+                f"{_median(run['solve_ivp']) * 1e3:.0f} ms)",
+                ratio <= 1.0,
+            )
+        )
+        if run["scenario"] == "paper":
+            per = ratios["per_evaluation_over_isolated"]
+            targets.append(
+                Target(
+                    "paper_run_per_evaluation",
+                    "kinematic paper run: wall time per derivative evaluation <= 2x an isolated evaluation",
+                    f"{per:.2f}x ({ratios['per_evaluation_us']:.1f} us against "
+                    f"{_median(run['isolated_derivative']):.1f} us)",
+                    per <= 2.0,
+                )
+            )
     return targets
 
 
@@ -252,6 +304,27 @@ def markdown_tables(data: dict) -> str:
             f"| {_cell(run['wall_time'], 3)} | {_cell(run['real_time_factor'])} | {run['num_steps']} "
             f"| {run['num_derivative_evaluations']} |"
         )
+    if data.get("whole_runs"):
+        lines += [
+            "",
+            "Whole kinematic runs (`simulate`, logging included) against `scipy.integrate.solve_ivp` RK23 on "
+            "the plain function (same tolerance, the same log times, the motion split at tau), median (min-max):",
+            "",
+            "| scenario | links | diagram (ms) | evaluations | per evaluation (us) | isolated evaluation (us) "
+            "| per evaluation / isolated | solve_ivp (ms) | its evaluations | diagram / solve_ivp "
+            "| final states apart |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for run in data["whole_runs"]:
+            r = whole_run_ratios(run)
+            diagram = {key: run["diagram"][key] * 1e3 for key in ("median", "min", "max")}
+            solver = {key: run["solve_ivp"][key] * 1e3 for key in ("median", "min", "max")}
+            lines.append(
+                f"| {run['scenario']} | {run['num_links']} | {_cell(diagram)} | {run['num_derivative_evaluations']} "
+                f"| {r['per_evaluation_us']:.1f} | {_cell(run['isolated_derivative'])} "
+                f"| {r['per_evaluation_over_isolated']:.2f} | {_cell(solver)} | {run['solve_ivp_evaluations']} "
+                f"| {r['diagram_over_solve_ivp']:.2f} | {run['final_state_difference']:.1e} |"
+            )
     sweep = data["sweep"]
     failures = ", ".join(f"{count} {kind}" for kind, count in sweep["failures"].items())
     lines += [

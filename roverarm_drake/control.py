@@ -147,6 +147,14 @@ def _ratio_from_rows(lu_factors: np.ndarray, rows: list[list[float]], other_rows
     return abs(determinant) / math.sqrt(norms_squared)
 
 
+def singular_values(matrix: np.ndarray) -> np.ndarray:
+    """Singular values of a float matrix, largest first: LAPACK's ``dgesdd`` (numpy's own routine for
+    them) called directly, half the cost of ``numpy.linalg.svd`` on these small matrices; numpy's
+    when LAPACK reports a failure, so that it raises as numpy does."""
+    _, values, _, info = lapack.dgesdd(matrix, compute_uv=0)
+    return values if info == 0 else np.linalg.svd(matrix, compute_uv=False)
+
+
 class RateSolution:
     """What one solve of eq. 25 yields; the diagnostics are computed on demand.
 
@@ -180,7 +188,7 @@ class RateSolution:
     @cached_property
     def singular_values(self) -> np.ndarray:
         """Singular values of the active ``J``, largest first."""
-        return np.linalg.svd(self.jacobian, compute_uv=False)
+        return singular_values(self.jacobian)
 
     @property
     def singularity_measure(self) -> float:
@@ -341,11 +349,11 @@ class ConfigurationControlLaw:
         """
         q = np.asarray(q, dtype=float)
         full_jacobian, jacobian, rhs, task_weights = self.active_system(q, desired_task, desired_task_rate, weights)
-        singular_values = None
+        values = None
         damping = 0.0
         if robustness is not None:
-            singular_values = np.linalg.svd(jacobian, compute_uv=False)
-            damping = robustness.damping(float(singular_values[-1]))
+            values = singular_values(jacobian)
+            damping = robustness.damping(float(values[-1]))
         if weights.undamped and damping == 0.0:
             # LAPACK directly: numpy.linalg.solve costs several times more on these small systems.
             if jacobian.shape[0] != jacobian.shape[1]:
@@ -366,7 +374,7 @@ class ConfigurationControlLaw:
             _, rates, info = lapack.dposv(normal_matrix, weighted_transpose @ rhs)
             if info != 0:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
-        return RateSolution(rates, full_jacobian, jacobian, damping, singular_values)
+        return RateSolution(rates, full_jacobian, jacobian, damping, values)
 
     def jacobian_any_scalar(self, q: np.ndarray) -> np.ndarray:
         """The stacked ``J`` at ``q`` of any scalar type (object arrays of ``AutoDiffXd``), from the
