@@ -63,6 +63,7 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         "controller_step",
         "closed_loop_derivative",
         "paper_simulations",
+        "whole_runs",
         "multibody",
         "sweep",
         "targets",
@@ -90,6 +91,10 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     assert [run["scenario"] for run in data["paper_simulations"]] == ["paper", "paper_euler"]
     for run in data["paper_simulations"]:
         assert run["success"] and run["num_steps"] > 0 and run["num_derivative_evaluations"] >= run["num_steps"]
+    assert [run["scenario"] for run in data["whole_runs"]] == ["paper", "long_arm_20"]
+    for run in data["whole_runs"]:
+        assert run["final_state_difference"] <= 1e-6 and run["solve_ivp_evaluations"] > 0
+        assert run["num_derivative_evaluations"] >= run["num_steps"] > 0 and run["ratios"]["per_evaluation_us"] > 0
     multibody = data["multibody"]
     assert multibody["success"] and multibody["time_step"] == 1e-3 and multibody["num_steps"] > 0
     sweep = data["sweep"]
@@ -104,6 +109,9 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     assert {target["name"] for target in data["targets"]} == {
         "closed_loop",
         "port_overhead_n2",
+        "paper_run_vs_solve_ivp",
+        "paper_run_per_evaluation",
+        "long_arm_20_run_vs_solve_ivp",
         "port_n20",
         "vs_bounded_qp",
         "multibody",
