@@ -42,6 +42,34 @@ class _Solved(NamedTuple):
     direction: int
 
 
+def _solve_or_reuse(memo: list, solve, problem: tuple) -> tuple[RateSolution, int]:
+    """``solve(RateProblem(*problem))``, or the last result kept in ``memo[0]`` when its arguments
+    were the same: ``q``, ``X_d`` and ``Xdot_d`` compared by value, the weights by identity (the
+    weights cache makes new objects when the parameters change), the direction by value.
+
+    The solve is a function of these arguments alone (and of the controller's fixed settings), but
+    Drake's cache cannot see that it was just made: an error-controlled integrator notes a change of
+    the continuous state at the start of every step, after the per-step memory update and the
+    loggers evaluated the command at that very state, so its first derivative evaluation would
+    solve again. The input arrays are the caller's own copies (``Eval`` copies), never written to.
+    """
+    _, q, desired, desired_rate, weights, _, _, direction = problem
+    key = q.tobytes()
+    last = memo[0]
+    if (
+        last is not None
+        and last[0] == key
+        and last[3] is weights
+        and last[4] == direction
+        and last[1].tobytes() == desired.tobytes()
+        and last[2].tobytes() == desired_rate.tobytes()
+    ):
+        return last[5]
+    result = solve(RateProblem(*problem))
+    memo[0] = (key, desired, desired_rate, weights, direction, result)
+    return result
+
+
 def _value(x) -> float:
     """The value of an ``AutoDiffXd`` (or a float)."""
     return x.value() if hasattr(x, "value") else float(x)
@@ -163,8 +191,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._drive = drive_of(geometry)
             self._steers = self._drive.steers
             self._limits_off = self._limits.unlimited
-            # The last solve and its arguments (see _solve_once).
-            self._last_solve: tuple | None = None
+            # The last solve and its arguments (see _solve_or_reuse).
+            self._memo: list = [None]
             law = self._law
             start_times = [time for time, _ in weight_schedule]
             if any(t <= 0 for t in start_times) or any(b <= a for a, b in itertools.pairwise(start_times)):
@@ -215,6 +243,17 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 ValueProducer(allocate=Value[object]().Clone, calc=self._calc_phase_weights),
                 prerequisites_of_calc={self.all_parameters_ticket()},
             )
+            self._hot = (
+                self._law,
+                self._solve,
+                self._robustness,
+                self._limits,
+                self._weights_cache,
+                self._solver_uses_direction,
+                self._steers,
+                self._limits_off,
+                self._speed_deadband,
+            )
             self._solved_cache = self.DeclareCacheEntry(
                 "rates of eq. 25 and the limited command",
                 ValueProducer(allocate=Value[object]().Clone, calc=self._calc_solved),
@@ -234,7 +273,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._command_port = self.DeclareVectorOutputPort(
                 "command",
                 2 + geometry.num_links,
-                self._calc_command,
+                self._make_command_calc(),
                 prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
             )
             solution_output("configuration_rate", geometry.num_configurations, lambda s: s.solution.configuration_rate)
@@ -350,8 +389,35 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             solution, command, scaling, clipped, direction = self._compute(context)
             value.set_value(_Solved(solution, LimitedCommand(command, scaling, clipped), direction))
 
-        def _calc_command(self, context: Context, output: BasicVector_[T]) -> None:
-            output.SetFromVector(self._compute(context)[1])
+        def _make_command_calc(self):
+            """The command port's calc: :meth:`_compute`'s command; for the float car-like controller
+            without limits and with a solver that ignores the driving direction (the paper's), a lean
+            form of it away from rest, with the ports and settings bound once (near rest, where the
+            memory decides, it defers to :meth:`_compute`, which finds the solve done)."""
+            compute = self._compute
+            if not (self._is_float and self._steers and self._limits_off and not self._solver_uses_direction):
+                return lambda context, output: output.SetFromVector(compute(context)[1])
+            configuration = self._configuration_port.Eval
+            desired_task = self._desired_task_port.Eval
+            desired_task_rate = self._desired_task_rate_port.Eval
+            weights_of = self._weights_cache.EvalAbstract
+            active_phase = self._active_phase
+            law, solve, robustness, limits = self._law, self._solve, self._robustness, self._limits
+            rover_length, deadband, memo = self._rover_length, self._speed_deadband, self._memo
+
+            def calc(context: Context, output: BasicVector_[T]) -> None:
+                q = configuration(context)
+                phases = weights_of(context).get_value()
+                weights = phases[0] if len(phases) == 1 else phases[active_phase(context)]
+                problem = (law, q, desired_task(context), desired_task_rate(context), weights, robustness, limits, 1)
+                rates = _solve_or_reuse(memo, solve, problem)[0].configuration_rate
+                speed, steering = controls_from_rover_rates(float(q[PHI]), rates, rover_length, 0.0, deadband)
+                if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
+                    output.SetFromVector(compute(context)[1])
+                else:
+                    output.SetFromVector(command_from_rates(speed, steering, rates))
+
+            return calc
 
         def _compute(self, context: Context) -> tuple[RateSolution, np.ndarray, float, bool, int]:
             """``(solution, command, limit scaling, steering clipped, direction)``: a plain tuple, as the
@@ -361,27 +427,33 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             desired_rate = self._desired_task_rate_port.Eval(context)
             if not self._is_float:
                 return self._compute_any_scalar(context, q, desired, desired_rate)
+            # The hot path: settings read once (one attribute lookup on a pybind object costs what
+            # a dozen on a plain tuple do).
+            law, solve, robustness, limits, weights_cache, uses_direction, steers, limits_off, deadband = self._hot
             # EvalAbstract then get_value: cheaper than Eval, which dispatches on the value's type.
-            phases = self._weights_cache.EvalAbstract(context).get_value()
-            weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
+            phases = weights_cache.EvalAbstract(context).get_value()
+            weights = phases[0] if len(phases) == 1 else phases[self._active_phase(context)]
             memory = None
             direction = 1
-            if self._solver_uses_direction:
+            if uses_direction:
                 memory = context.get_discrete_state(self._memory_index).value().tolist()
                 direction = int(memory[1])
-            solution, direction = self._solve_once(q, desired, desired_rate, weights, direction)
+            solution, direction = _solve_or_reuse(
+                self._memo, solve, (law, q, desired, desired_rate, weights, robustness, limits, direction)
+            )
             rates = solution.configuration_rate
-            if not self._steers:
+            phi = float(q[PHI])
+            if not steers:
                 # No steering angle to remember: the command follows the rates (a differential drive).
-                speed, yaw_rate = self._drive.controls(q[PHI], rates, self._speed_deadband)
+                speed, yaw_rate = self._drive.controls(phi, rates, deadband)
                 command = command_from_rates(speed, yaw_rate, rates)
                 direction = direction if speed == 0.0 else (1 if speed > 0 else -1)
-                if self._limits_off:
+                if limits_off:
                     return solution, command, 1.0, False, int(direction)
-                limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], self._limits)
+                limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], limits)
                 return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
-            speed, steering = controls_from_rover_rates(q[PHI], rates, self._rover_length, 0.0, self._speed_deadband)
-            if abs(speed) < DIRECTION_SWITCH_SPEED:
+            speed, steering = controls_from_rover_rates(phi, rates, self._rover_length, 0.0, deadband)
+            if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
                 # Near rest the memory decides (read only then: the hot path skips it). At rest gamma
                 # keeps its last value; a slow reversal waits at v = 0, so the rover does not chatter
                 # between forward and reverse near v = 0.
@@ -392,47 +464,10 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             if speed != 0.0:
                 direction = 1 if speed > 0 else -1
             command = command_from_rates(speed, steering, rates)
-            if self._limits_off:
+            if limits_off:
                 return solution, command, 1.0, False, int(direction)
-            limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], self._limits)
+            limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], limits)
             return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
-
-        def _solve_once(
-            self, q: np.ndarray, desired: np.ndarray, desired_rate: np.ndarray, weights: ControlWeights, direction: int
-        ) -> tuple[RateSolution, int]:
-            """The solver's ``(solution, direction)``, reused when the previous call had the same arguments.
-
-            The solve is a function of these arguments alone (and of the controller's fixed settings),
-            but Drake's cache cannot see that it was just made: an error-controlled integrator notes a
-            change of the continuous state at the start of every step, after the per-step memory update
-            and the loggers evaluated the command at that very state, so its first derivative
-            evaluation would solve again. The arguments are compared by value (the weights by
-            identity: the weights cache makes new objects when the parameters change).
-            """
-            key = q.tobytes()
-            last = self._last_solve
-            if (
-                last is not None
-                and last[0] == key
-                and last[3] is weights
-                and last[4] == direction
-                and last[1] == desired.tobytes()
-                and last[2] == desired_rate.tobytes()
-            ):
-                return last[5], last[6]
-            solution, new_direction = self._solve(
-                RateProblem(self._law, q, desired, desired_rate, weights, self._robustness, self._limits, direction)
-            )
-            self._last_solve = (
-                key,
-                desired.tobytes(),
-                desired_rate.tobytes(),
-                weights,
-                direction,
-                solution,
-                new_direction,
-            )
-            return solution, new_direction
 
         def _compute_any_scalar(self, context: Context, q, desired, desired_rate) -> tuple:
             """:meth:`_compute` for ``AutoDiffXd``: eq. 25 (:meth:`ConfigurationControlLaw.solve_any_scalar`,
