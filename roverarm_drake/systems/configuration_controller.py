@@ -42,8 +42,8 @@ class _Solved(NamedTuple):
     direction: int
 
 
-def _solve_or_reuse(memo: list, solve, problem: tuple) -> tuple[RateSolution, int]:
-    """``solve(RateProblem(*problem))``, or the last result kept in ``memo[0]`` when its arguments
+def _solve_or_reuse(memo: list, solve, problem: RateProblem) -> tuple[RateSolution, int]:
+    """``solve(problem)``, or the last result kept in ``memo[0]`` when its arguments
     were the same: ``q``, ``X_d`` and ``Xdot_d`` compared by value, the weights by identity (the
     weights cache makes new objects when the parameters change), the direction by value.
 
@@ -65,7 +65,7 @@ def _solve_or_reuse(memo: list, solve, problem: tuple) -> tuple[RateSolution, in
         and last[2].tobytes() == desired_rate.tobytes()
     ):
         return last[5]
-    result = solve(RateProblem(*problem))
+    result = solve(problem)
     memo[0] = (key, desired, desired_rate, weights, direction, result)
     return result
 
@@ -409,7 +409,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 q = configuration(context)
                 phases = weights_of(context).get_value()
                 weights = phases[0] if len(phases) == 1 else phases[active_phase(context)]
-                problem = (law, q, desired_task(context), desired_task_rate(context), weights, robustness, limits, 1)
+                problem = RateProblem(
+                    law, q, desired_task(context), desired_task_rate(context), weights, robustness, limits, 1
+                )
                 rates = _solve_or_reuse(memo, solve, problem)[0].configuration_rate
                 speed, steering = controls_from_rover_rates(float(q[PHI]), rates, rover_length, 0.0, deadband)
                 if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
@@ -439,7 +441,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 memory = context.get_discrete_state(self._memory_index).value().tolist()
                 direction = int(memory[1])
             solution, direction = _solve_or_reuse(
-                self._memo, solve, (law, q, desired, desired_rate, weights, robustness, limits, direction)
+                self._memo, solve, RateProblem(law, q, desired, desired_rate, weights, robustness, limits, direction)
             )
             rates = solution.configuration_rate
             phi = float(q[PHI])

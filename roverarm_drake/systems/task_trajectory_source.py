@@ -83,15 +83,37 @@ def TaskTrajectorySource_(T):  # noqa: N803 - Drake's template naming
             self._finished_index = self.DeclareDiscreteState(1)
             declare_discrete_update_at(self, trajectory.end_time(), self._finish_motion)
             time_and_state = {self.time_ticket(), self.xd_ticket()}
+            # Float: the calcs (run at every derivative evaluation) with the trajectories bound once.
+            task, rate = self._make_float_calcs() if self._is_float else (None, None)
             self._desired_task_port = self.DeclareVectorOutputPort(
-                "desired_task", size, self._calc_desired_task, prerequisites_of_calc=time_and_state
+                "desired_task", size, task or self._calc_desired_task, prerequisites_of_calc=time_and_state
             )
             self._desired_task_rate_port = self.DeclareVectorOutputPort(
-                "desired_task_rate", size, self._calc_desired_task_rate, prerequisites_of_calc=time_and_state
+                "desired_task_rate", size, rate or self._calc_desired_task_rate, prerequisites_of_calc=time_and_state
             )
 
         def _construct_copy(self, other, converter=None) -> None:
             Impl._construct(self, other._trajectory, converter=converter)
+
+        def _make_float_calcs(self):
+            """:meth:`_calc_desired_task` and :meth:`_calc_desired_task_rate` for float, with the
+            trajectories, the times and the state's index bound once."""
+            value, rate = self._trajectory.value, self._rate.value
+            start, end, finished_index = self._start_time, self._end_time, self._finished_index
+
+            def task(context: Context, output) -> None:
+                output.SetFromVector(value(min(max(context.get_time(), start), end))[:, 0])
+
+            def task_rate(context: Context, output) -> None:
+                time = context.get_time()
+                if start <= time < end or (
+                    time == end and not context.get_discrete_state(finished_index).GetAtIndex(0) > 0
+                ):
+                    output.SetFromVector(rate(time)[:, 0])
+                else:
+                    output.SetZero()
+
+            return task, task_rate
 
         def _time(self, context: Context) -> float:
             time = context.get_time()
