@@ -70,6 +70,15 @@ def _solve_or_reuse(memo: list, solve, problem: RateProblem) -> tuple[RateSoluti
     return result
 
 
+def _hold_at_rest(speed: float, steering: float, previous_steering: float, direction: float) -> tuple[float, float]:
+    """The car-like rover near rest (``|v|`` below ``DIRECTION_SWITCH_SPEED``), from the memory: at rest
+    ``gamma`` keeps its last value, and a slow reversal waits at ``v = 0``, so that the rover does
+    not chatter between forward and reverse near ``v = 0``."""
+    if speed == 0.0 or speed * direction < 0:
+        return 0.0, previous_steering
+    return speed, steering
+
+
 def _value(x) -> float:
     """The value of an ``AutoDiffXd`` (or a float)."""
     return x.value() if hasattr(x, "value") else float(x)
@@ -380,7 +389,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 context.get_mutable_numeric_parameter(index).SetFromVector(values)
 
         def _solved(self, context: Context) -> _Solved:
-            return self._solved_cache.Eval(context)
+            # EvalAbstract then get_value: cheaper than Eval, which dispatches on the value's type.
+            return self._solved_cache.EvalAbstract(context).get_value()
 
         def _calc_phase_weights(self, context: Context, value) -> None:
             value.set_value(tuple(self.weights(context, phase) for phase in range(self.num_phases)))
@@ -392,8 +402,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
         def _make_command_calc(self):
             """The command port's calc: :meth:`_compute`'s command; for the float car-like controller
             without limits and with a solver that ignores the driving direction (the paper's), a lean
-            form of it away from rest, with the ports and settings bound once (near rest, where the
-            memory decides, it defers to :meth:`_compute`, which finds the solve done)."""
+            form of it with the ports and settings bound once."""
             compute = self._compute
             if not (self._is_float and self._steers and self._limits_off and not self._solver_uses_direction):
                 return lambda context, output: output.SetFromVector(compute(context)[1])
@@ -404,6 +413,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             active_phase = self._active_phase
             law, solve, robustness, limits = self._law, self._solve, self._robustness, self._limits
             rover_length, deadband, memo = self._rover_length, self._speed_deadband, self._memo
+            memory_index = self._memory_index
 
             def calc(context: Context, output: BasicVector_[T]) -> None:
                 q = configuration(context)
@@ -415,9 +425,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 rates = _solve_or_reuse(memo, solve, problem)[0].configuration_rate
                 speed, steering = controls_from_rover_rates(float(q[PHI]), rates, rover_length, 0.0, deadband)
                 if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
-                    output.SetFromVector(compute(context)[1])
-                else:
-                    output.SetFromVector(command_from_rates(speed, steering, rates))
+                    previous_steering, direction = context.get_discrete_state(memory_index).value().tolist()
+                    speed, steering = _hold_at_rest(speed, steering, previous_steering, direction)
+                output.SetFromVector(command_from_rates(speed, steering, rates))
 
             return calc
 
@@ -456,13 +466,10 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
             speed, steering = controls_from_rover_rates(phi, rates, self._rover_length, 0.0, deadband)
             if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
-                # Near rest the memory decides (read only then: the hot path skips it). At rest gamma
-                # keeps its last value; a slow reversal waits at v = 0, so the rover does not chatter
-                # between forward and reverse near v = 0.
+                # Near rest the memory decides (read only then: the hot path skips it).
                 memory = memory or context.get_discrete_state(self._memory_index).value().tolist()
                 previous_steering, direction = memory
-                if speed == 0.0 or speed * direction < 0:
-                    speed, steering = 0.0, previous_steering
+                speed, steering = _hold_at_rest(speed, steering, previous_steering, direction)
             if speed != 0.0:
                 direction = 1 if speed > 0 else -1
             command = command_from_rates(speed, steering, rates)
