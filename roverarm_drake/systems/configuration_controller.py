@@ -508,8 +508,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 memory.SetFromVector([steering, T(0.0) + direction])
                 return EventStatus.Succeeded()
             if steering == memory.GetAtIndex(0) and direction == memory.GetAtIndex(1):
-                # Unchanged (at rest, the usual case after a motion): no update, so the Simulator
-                # keeps every value cached at this state, the command with it, for the next step.
+                # Unchanged (at rest, the usual case after a motion): no update, so the values cached
+                # at this state stay valid (a fixed-step integrator's next step reuses them).
                 return EventStatus.DidNothing()
             memory.SetFromVector([steering, direction])
             return EventStatus.Succeeded()
