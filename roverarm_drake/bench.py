@@ -67,7 +67,7 @@ class BenchSettings:
         link_counts: arm sizes n of the controller-step figures.
         repeats: repeats of each per-call figure.
         batch_seconds: length of one repeat of a per-call figure (s).
-        simulation_repeats: runs of each kinematic paper scenario.
+        simulation_repeats: runs of each kinematic paper scenario, and of each whole run against solve_ivp.
         multibody_repeats: runs of the multibody paper scenario.
         sweep_count: random reaching tasks of the sweep's throughput figures.
         sweep_duration: simulated time of each (s).
