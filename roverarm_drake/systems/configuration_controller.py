@@ -272,10 +272,23 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
             scalars = (lambda values: values) if self._is_float else (lambda values: [T(0.0) + v for v in values])
 
+            evaluate_solved = self._solved_cache.EvalAbstract
+
             def solution_output(name: str, size: int, value) -> None:
-                self.DeclareVectorOutputPort(
-                    name, size, lambda context, out: out.SetFromVector(scalars(value(self._solved(context)))), solved
-                )
+                if self._is_float:
+                    # Evaluated at every log sample: the cache entry bound once, a scalar set directly.
+                    def calc(context: Context, out) -> None:
+                        result = value(evaluate_solved(context).get_value())
+                        if size == 1:
+                            out.SetAtIndex(0, result[0])
+                        else:
+                            out.SetFromVector(result)
+                else:
+
+                    def calc(context: Context, out) -> None:
+                        out.SetFromVector(scalars(value(self._solved(context))))
+
+                self.DeclareVectorOutputPort(name, size, calc, solved)
 
             # The command, the hot path, is computed in its own port (one call into Python, not two);
             # the other outputs share the cache entry, evaluated at log times.
