@@ -42,6 +42,43 @@ class _Solved(NamedTuple):
     direction: int
 
 
+def _solve_or_reuse(memo: list, solve, problem: RateProblem) -> tuple[RateSolution, int]:
+    """``solve(problem)``, or the last result kept in ``memo[0]`` when its arguments
+    were the same: ``q``, ``X_d`` and ``Xdot_d`` compared by value, the weights by identity (the
+    weights cache makes new objects when the parameters change), the direction by value.
+
+    The solve is a function of these arguments alone (and of the controller's fixed settings), but
+    Drake's cache cannot see that it was just made: an error-controlled integrator notes a change of
+    the continuous state at the start of every step, after the per-step memory update and the
+    loggers evaluated the command at that very state, so its first derivative evaluation would
+    solve again. The input arrays are the caller's own copies (``Eval`` copies), never written to.
+    """
+    _, q, desired, desired_rate, weights, _, _, direction = problem
+    key = q.tobytes()
+    last = memo[0]
+    if (
+        last is not None
+        and last[0] == key
+        and last[3] is weights
+        and last[4] == direction
+        and last[1].tobytes() == desired.tobytes()
+        and last[2].tobytes() == desired_rate.tobytes()
+    ):
+        return last[5]
+    result = solve(problem)
+    memo[0] = (key, desired, desired_rate, weights, direction, result)
+    return result
+
+
+def _hold_at_rest(speed: float, steering: float, previous_steering: float, direction: float) -> tuple[float, float]:
+    """The car-like rover near rest (``|v|`` below ``DIRECTION_SWITCH_SPEED``), from the memory: at rest
+    ``gamma`` keeps its last value, and a slow reversal waits at ``v = 0``, so that the rover does
+    not chatter between forward and reverse near ``v = 0``."""
+    if speed == 0.0 or speed * direction < 0:
+        return 0.0, previous_steering
+    return speed, steering
+
+
 def _value(x) -> float:
     """The value of an ``AutoDiffXd`` (or a float)."""
     return x.value() if hasattr(x, "value") else float(x)
@@ -163,6 +200,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._drive = drive_of(geometry)
             self._steers = self._drive.steers
             self._limits_off = self._limits.unlimited
+            # The last solve and its arguments (see _solve_or_reuse).
+            self._memo: list = [None]
             law = self._law
             start_times = [time for time, _ in weight_schedule]
             if any(t <= 0 for t in start_times) or any(b <= a for a, b in itertools.pairwise(start_times)):
@@ -213,6 +252,17 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 ValueProducer(allocate=Value[object]().Clone, calc=self._calc_phase_weights),
                 prerequisites_of_calc={self.all_parameters_ticket()},
             )
+            self._hot = (
+                self._law,
+                self._solve,
+                self._robustness,
+                self._limits,
+                self._weights_cache,
+                self._solver_uses_direction,
+                self._steers,
+                self._limits_off,
+                self._speed_deadband,
+            )
             self._solved_cache = self.DeclareCacheEntry(
                 "rates of eq. 25 and the limited command",
                 ValueProducer(allocate=Value[object]().Clone, calc=self._calc_solved),
@@ -222,17 +272,30 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
             scalars = (lambda values: values) if self._is_float else (lambda values: [T(0.0) + v for v in values])
 
+            evaluate_solved = self._solved_cache.EvalAbstract
+
             def solution_output(name: str, size: int, value) -> None:
-                self.DeclareVectorOutputPort(
-                    name, size, lambda context, out: out.SetFromVector(scalars(value(self._solved(context)))), solved
-                )
+                if self._is_float:
+                    # Evaluated at every log sample: the cache entry bound once, a scalar set directly.
+                    def calc(context: Context, out) -> None:
+                        result = value(evaluate_solved(context).get_value())
+                        if size == 1:
+                            out.SetAtIndex(0, result[0])
+                        else:
+                            out.SetFromVector(result)
+                else:
+
+                    def calc(context: Context, out) -> None:
+                        out.SetFromVector(scalars(value(self._solved(context))))
+
+                self.DeclareVectorOutputPort(name, size, calc, solved)
 
             # The command, the hot path, is computed in its own port (one call into Python, not two);
             # the other outputs share the cache entry, evaluated at log times.
             self._command_port = self.DeclareVectorOutputPort(
                 "command",
                 2 + geometry.num_links,
-                lambda context, out: out.SetFromVector(self._compute(context)[1]),
+                self._make_command_calc(),
                 prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
             )
             solution_output("configuration_rate", geometry.num_configurations, lambda s: s.solution.configuration_rate)
@@ -339,7 +402,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 context.get_mutable_numeric_parameter(index).SetFromVector(values)
 
         def _solved(self, context: Context) -> _Solved:
-            return self._solved_cache.Eval(context)
+            # EvalAbstract then get_value: cheaper than Eval, which dispatches on the value's type.
+            return self._solved_cache.EvalAbstract(context).get_value()
 
         def _calc_phase_weights(self, context: Context, value) -> None:
             value.set_value(tuple(self.weights(context, phase) for phase in range(self.num_phases)))
@@ -347,6 +411,38 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
         def _calc_solved(self, context: Context, value) -> None:
             solution, command, scaling, clipped, direction = self._compute(context)
             value.set_value(_Solved(solution, LimitedCommand(command, scaling, clipped), direction))
+
+        def _make_command_calc(self):
+            """The command port's calc: :meth:`_compute`'s command; for the float car-like controller
+            without limits and with a solver that ignores the driving direction (the paper's), a lean
+            form of it with the ports and settings bound once."""
+            compute = self._compute
+            if not (self._is_float and self._steers and self._limits_off and not self._solver_uses_direction):
+                return lambda context, output: output.SetFromVector(compute(context)[1])
+            configuration = self._configuration_port.Eval
+            desired_task = self._desired_task_port.Eval
+            desired_task_rate = self._desired_task_rate_port.Eval
+            weights_of = self._weights_cache.EvalAbstract
+            active_phase = self._active_phase
+            law, solve, robustness, limits = self._law, self._solve, self._robustness, self._limits
+            rover_length, deadband, memo = self._rover_length, self._speed_deadband, self._memo
+            memory_index = self._memory_index
+
+            def calc(context: Context, output: BasicVector_[T]) -> None:
+                q = configuration(context)
+                phases = weights_of(context).get_value()
+                weights = phases[0] if len(phases) == 1 else phases[active_phase(context)]
+                problem = RateProblem(
+                    law, q, desired_task(context), desired_task_rate(context), weights, robustness, limits, 1
+                )
+                rates = _solve_or_reuse(memo, solve, problem)[0].configuration_rate
+                speed, steering = controls_from_rover_rates(float(q[PHI]), rates, rover_length, 0.0, deadband)
+                if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
+                    previous_steering, direction = context.get_discrete_state(memory_index).value().tolist()
+                    speed, steering = _hold_at_rest(speed, steering, previous_steering, direction)
+                output.SetFromVector(command_from_rates(speed, steering, rates))
+
+            return calc
 
         def _compute(self, context: Context) -> tuple[RateSolution, np.ndarray, float, bool, int]:
             """``(solution, command, limit scaling, steering clipped, direction)``: a plain tuple, as the
@@ -356,42 +452,43 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             desired_rate = self._desired_task_rate_port.Eval(context)
             if not self._is_float:
                 return self._compute_any_scalar(context, q, desired, desired_rate)
+            # The hot path: settings read once (one attribute lookup on a pybind object costs what
+            # a dozen on a plain tuple do).
+            law, solve, robustness, limits, weights_cache, uses_direction, steers, limits_off, deadband = self._hot
             # EvalAbstract then get_value: cheaper than Eval, which dispatches on the value's type.
-            phases = self._weights_cache.EvalAbstract(context).get_value()
-            weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
+            phases = weights_cache.EvalAbstract(context).get_value()
+            weights = phases[0] if len(phases) == 1 else phases[self._active_phase(context)]
             memory = None
             direction = 1
-            if self._solver_uses_direction:
+            if uses_direction:
                 memory = context.get_discrete_state(self._memory_index).value().tolist()
                 direction = int(memory[1])
-            solution, direction = self._solve(
-                RateProblem(self._law, q, desired, desired_rate, weights, self._robustness, self._limits, direction)
+            solution, direction = _solve_or_reuse(
+                self._memo, solve, RateProblem(law, q, desired, desired_rate, weights, robustness, limits, direction)
             )
             rates = solution.configuration_rate
-            if not self._steers:
+            phi = float(q[PHI])
+            if not steers:
                 # No steering angle to remember: the command follows the rates (a differential drive).
-                speed, yaw_rate = self._drive.controls(q[PHI], rates, self._speed_deadband)
+                speed, yaw_rate = self._drive.controls(phi, rates, deadband)
                 command = command_from_rates(speed, yaw_rate, rates)
                 direction = direction if speed == 0.0 else (1 if speed > 0 else -1)
-                if self._limits_off:
+                if limits_off:
                     return solution, command, 1.0, False, int(direction)
-                limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], self._limits)
+                limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], limits)
                 return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
-            speed, steering = controls_from_rover_rates(q[PHI], rates, self._rover_length, 0.0, self._speed_deadband)
-            if abs(speed) < DIRECTION_SWITCH_SPEED:
-                # Near rest the memory decides (read only then: the hot path skips it). At rest gamma
-                # keeps its last value; a slow reversal waits at v = 0, so the rover does not chatter
-                # between forward and reverse near v = 0.
+            speed, steering = controls_from_rover_rates(phi, rates, self._rover_length, 0.0, deadband)
+            if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
+                # Near rest the memory decides (read only then: the hot path skips it).
                 memory = memory or context.get_discrete_state(self._memory_index).value().tolist()
                 previous_steering, direction = memory
-                if speed == 0.0 or speed * direction < 0:
-                    speed, steering = 0.0, previous_steering
+                speed, steering = _hold_at_rest(speed, steering, previous_steering, direction)
             if speed != 0.0:
                 direction = 1 if speed > 0 else -1
             command = command_from_rates(speed, steering, rates)
-            if self._limits_off:
+            if limits_off:
                 return solution, command, 1.0, False, int(direction)
-            limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], self._limits)
+            limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], limits)
             return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
 
         def _compute_any_scalar(self, context: Context, q, desired, desired_rate) -> tuple:
@@ -420,7 +517,14 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             speed, steering = self._command_port.Eval(context)[:2]
             memory = discrete_state.get_mutable_vector(self._memory_index)
             direction = memory.GetAtIndex(1) if speed == 0.0 else (1.0 if speed > 0 else -1.0)
-            memory.SetFromVector([steering, direction] if self._is_float else [steering, T(0.0) + direction])
+            if not self._is_float:
+                memory.SetFromVector([steering, T(0.0) + direction])
+                return EventStatus.Succeeded()
+            if steering == memory.GetAtIndex(0) and direction == memory.GetAtIndex(1):
+                # Unchanged (at rest, the usual case after a motion): no update, so the values cached
+                # at this state stay valid (a fixed-step integrator's next step reuses them).
+                return EventStatus.DidNothing()
+            memory.SetFromVector([steering, direction])
             return EventStatus.Succeeded()
 
         def _make_phase_switch(self, phase: int):
