@@ -34,7 +34,7 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         "--worker-memory",
         metavar="MB",
         default="1500",
-        help="a worker whose resident memory passes MB after a run is restarted (default: 1500)",
+        help="a worker's run process whose resident memory passes MB after a run is replaced (default: 1500)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument(
@@ -112,8 +112,10 @@ def _run(
                 store.close()
     except EngineError as error:
         raise SweepUsageError(str(error)) from None
-    if result.restarts:
-        say(f"{result.restarts} workers restarted past --worker-memory {arguments.worker_memory} MB")
+    if result.replacements:
+        say(f"{result.replacements} run processes replaced past --worker-memory {arguments.worker_memory} MB")
+    if result.resubmissions:
+        say(f"{result.resubmissions} runs submitted again: their run process or worker died under them")
     return result.stored, result.lost
 
 
@@ -148,7 +150,11 @@ def _sweep(arguments: argparse.Namespace) -> int:
     store.close()
     print((folder / "summary.md").read_text(), end="")
     if lost:
-        print(f"{lost} runs lost with their worker: run the same command again to run them", file=sys.stderr)
+        print(
+            f"{lost} runs lost: their run process or worker died under every submission; "
+            "the same command runs them again",
+            file=sys.stderr,
+        )
     print(f"{stored} runs stored now, {spec.num_runs - missing} before; wrote {', '.join(map(str, written.values()))}")
     return 0
 

@@ -1,17 +1,18 @@
 """Running a sweep on Dask distributed: an embedded ``LocalCluster``, or a client of an existing scheduler.
 
-Workers import the package once (the first task imports
-:mod:`roverarm_drake.study.runner`); each task builds and simulates one run's
-diagram. The spec (a few hundred bytes) travels with each task, so a restarted
-worker needs nothing back. Rows come back as runs finish and go into the store
-at once, one transaction each.
+Each task gives one run to its worker's run process (:mod:`roverarm_drake.study.child`): a
+child process of the worker that imports the package once and builds each run's diagram,
+with no event loop to share the interpreter lock with. The spec (a few hundred bytes)
+travels with each task. Rows come back as runs finish and go into the store at once, one
+transaction each.
 
-Worker recycling: each task also returns its worker's address and resident
-memory after the run. A worker whose memory passes the budget is restarted by
-its nanny (``Client.restart_workers``); the runs it held are rescheduled by
-Dask. This bounds the memory of a worker on a pydrake that never frees a
-Diagram holding a Python LeafSystem (Drake issue 22515, pydrake up to 1.52);
-on a pydrake that frees it, memory stays under the budget and nothing restarts.
+Memory: a run process past the budget after a run is replaced by a new one, in the worker;
+no worker restarts. This bounds the memory of a worker on a pydrake that never frees a
+Diagram holding a Python LeafSystem (Drake issue 22515, pydrake up to 1.52); on a pydrake
+that frees it, nothing is replaced.
+
+A run whose run process or worker dies under it (a kill, a crash) has no row; it is
+submitted again, up to :data:`MAX_SUBMISSIONS` times in all, and only then counted lost.
 """
 
 from __future__ import annotations
@@ -22,24 +23,23 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import closing, contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import dask
 import psutil
 from distributed import Client, KilledWorker, LocalCluster, as_completed, get_worker
 
-from roverarm_drake.study.runner import run_sample
+from roverarm_drake.study.child import RunProcessDied, run_in_child, run_process_rss
 from roverarm_drake.study.spec import SweepSpec
 from roverarm_drake.study.store import SweepStore
 
 #: Seconds to wait for ``--scheduler`` before refusing it.
 CONNECT_TIMEOUT = 5.0
-#: Default memory budget of a worker (MB): a worker past it after a run is restarted.
+#: Default memory budget of a run process (MB): one past it after a run is replaced.
 DEFAULT_WORKER_MEMORY_MB = 1500.0
-#: Seconds to wait for a restarted worker.
-RESTART_TIMEOUT = 60.0
-#: Submissions of one run in all: a run whose workers keep dying under it (Dask's ``KilledWorker``,
-#: after ``distributed.scheduler.allowed-failures`` deaths) is sent again, up to this many times.
+#: Submissions of one run in all: a run whose run process dies under it (:class:`RunProcessDied`), or
+#: whose workers do (Dask's ``KilledWorker``, after ``distributed.scheduler.allowed-failures`` deaths),
+#: is sent again, up to this many times; then it is counted lost.
 MAX_SUBMISSIONS = 4
 
 
@@ -47,12 +47,9 @@ class EngineError(ValueError):
     """A scheduler that cannot be reached, or a bad worker count."""
 
 
-#: Settings of the embedded cluster's workers. A run is Python that the simulator calls back
-#: between C++ steps, on the worker's task thread; every wake-up of the worker's event loop
-#: (its 20 ms tick, the 10 ms statistical profiler, the 100 ms memory monitor) takes the GIL from
-#: it. These cut the wake-ups (``bench`` measures what a run then costs against one process); a
-#: tick of 1 s is quieter still but stalls the nanny's restart of a worker. Set the same on
-#: ``dask worker`` processes of a cluster of your own (docs/sweeps.md).
+#: Settings of the embedded cluster's workers: no statistical profiler (it samples the task
+#: thread, which only waits on its run process), a 250 ms tick and a 1 s memory monitor. They
+#: spare the CPU that the run processes use; a run never shares its interpreter with a worker.
 QUIET_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "250ms",
@@ -69,7 +66,8 @@ def default_workers() -> int:
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Client]:
     """A Dask client: of the scheduler at ``scheduler``, or of a new ``LocalCluster`` of ``workers`` processes.
 
-    The local cluster has one thread per worker and its HTTP endpoints on a free port; it is shut down on exit.
+    The local cluster has one thread per worker and its HTTP endpoints on a free port; it is shut down on exit
+    (and the run processes of its workers with it).
 
     Raises:
         EngineError: the scheduler does not answer within :data:`CONNECT_TIMEOUT`.
@@ -90,7 +88,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     count = workers or default_workers()
     with dask.config.set(QUIET_WORKER_CONFIG):  # the nannies hand this configuration to their workers
         cluster = LocalCluster(
-            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
+            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL
         )
     client = Client(cluster)
     try:
@@ -111,9 +109,13 @@ def process_rss() -> int:
 
 
 def worker_rss(client: Client) -> dict[str, int]:
-    """Resident memory of every worker process (bytes), by worker address."""
-
+    """Resident memory of every worker process itself (bytes), by worker address."""
     return client.run(process_rss)
+
+
+def run_process_memory(client: Client) -> dict[str, list[int]]:
+    """Resident memory of the run processes of every worker (bytes), by worker address."""
+    return client.run(run_process_rss)
 
 
 @dataclass(frozen=True)
@@ -125,9 +127,10 @@ class SessionResult:
             stored: rows stored.
             skipped: runs the store already held.
             failures: stored rows that are not a success.
-            lost: runs whose worker died (not stored; a resume runs them again).
+            lost: runs whose run process died under every submission (not stored; a resume runs them again).
             wall_time: seconds from the first submission to the last row.
-            restarts: workers restarted for passing the memory budget.
+            replacements: run processes replaced for passing the memory budget.
+            resubmissions: runs submitted again after their run process or worker died under them.
     """
 
     submitted: int
@@ -136,67 +139,64 @@ class SessionResult:
     failures: int
     lost: int
     wall_time: float
-    restarts: int = 0
+    replacements: int = 0
+    resubmissions: int = 0
 
 
-def run_on_worker(spec: SweepSpec, sample: int, variant: str) -> tuple[dict[str, object], str, int]:
-    """Run one sample on a Dask worker: its row, the worker's address and its resident memory after (bytes)."""
-    row = run_sample(spec, sample, variant)
-    return row, get_worker().address, process_rss()
+def run_on_worker(spec: SweepSpec, sample: int, variant: str, budget: float) -> tuple[dict[str, object], str, int, bool]:
+    """Run one sample in this Dask worker's run process.
+
+    Returns:
+        The row, the worker's address, the run process's resident memory after the run (bytes),
+        and whether it was replaced for passing ``budget`` (bytes).
+
+    Raises:
+        RunProcessDied: the run process died under the run.
+    """
+    row, rss, replaced = run_in_child(spec, sample, variant, budget)
+    return row, get_worker().address, rss, replaced
 
 
-def map_runs(client: Client, spec: SweepSpec, runs: list[tuple[int, str]]) -> list:
+def map_runs(client: Client, spec: SweepSpec, runs: list[tuple[int, str]], budget: float = float("inf")) -> list:
     """Submit ``(sample, variant)`` runs of ``spec`` to the client's workers; their futures, in order.
 
-    Each task runs :func:`run_on_worker` and gives ``(row, worker address, worker RSS in bytes)``.
+    Each task runs :func:`run_on_worker` (with the memory budget ``budget``, bytes) and gives
+    ``(row, worker address, run process RSS in bytes, replaced)``.
     """
     count = len(runs)
-    return client.map(run_on_worker, [spec] * count, [s for s, _ in runs], [v for _, v in runs], pure=False)
+    samples, variants = [s for s, _ in runs], [v for _, v in runs]
+    return client.map(run_on_worker, [spec] * count, samples, variants, [budget] * count, pure=False)
 
 
 @dataclass
 class Recycling:
-    """The memory budget of the workers and what it did in one stream of runs.
+    """The memory budget of the run processes and what happened in one stream of runs.
 
     Attributes:
-            budget: resident memory (bytes) past which a worker is restarted after its run.
-            restarts: workers restarted.
-            lost: runs whose worker died under them (not returned).
-            peak: the largest worker memory reported after a run (bytes).
-            restarted: addresses of the restarted workers.
+            budget: resident memory (bytes) past which a run process is replaced after its run.
+            replacements: run processes replaced.
+            resubmissions: runs submitted again after their run process or worker died under them.
+            lost: runs that died under every one of their :data:`MAX_SUBMISSIONS` submissions.
+            peak: the largest run process memory reported after a run (bytes).
     """
 
     budget: float
-    restarts: int = 0
+    replacements: int = 0
+    resubmissions: int = 0
     lost: int = 0
     peak: int = 0
-    restarted: set[str] = field(default_factory=set)
-
-
-def restart_worker(client: Client, address: str) -> bool:
-    """Restart the worker at ``address`` through its nanny; False if it has no nanny or is gone.
-
-    A worker without a nanny (a cluster behind ``--scheduler`` may have some) is left alone:
-    restarting it would remove it.
-    """
-    info = client.scheduler_info(n_workers=-1)["workers"].get(address)
-    if not info or not info.get("nanny"):
-        return False
-    status = client.restart_workers([address], timeout=RESTART_TIMEOUT, raise_for_error=False)
-    return status.get(address) == "OK"
 
 
 def completed_rows(
     client: Client, spec: SweepSpec, runs: list[tuple[int, str]], recycling: Recycling
 ) -> Iterator[dict[str, object]]:
-    """The rows of ``runs`` as they finish; a worker past ``recycling.budget`` is restarted after its row.
+    """The rows of ``runs`` as they finish; a run process past ``recycling.budget`` after a run is replaced.
 
-    The row is yielded before its worker restarts, so a consumer that stores it keeps it whatever
-    follows. A restart (ours, or a crash) kills the run its worker holds then; Dask reschedules it,
-    and past ``allowed-failures`` deaths it fails as ``KilledWorker``. Such a run is submitted again,
-    up to :data:`MAX_SUBMISSIONS` times in all; only then is it counted in ``recycling.lost``.
+    A run whose run process dies under it (:class:`RunProcessDied`) or whose worker does (``KilledWorker``)
+    is submitted again, up to :data:`MAX_SUBMISSIONS` times in all; only then is it counted in
+    ``recycling.lost``. A run gives one row at most: a row is the answer of a run process that finished it.
     """
-    futures = map_runs(client, spec, runs)
+    futures = map_runs(client, spec, runs, recycling.budget)
     run_of = {future.key: run for future, run in zip(futures, runs, strict=True)}
     submissions = dict.fromkeys(runs, 1)
     stream = as_completed(futures)
@@ -204,27 +204,26 @@ def completed_rows(
         for future in stream:
             run = run_of.pop(future.key)
             try:
-                row, address, rss = future.result()
-            except KilledWorker:
+                row, _, rss, replaced = future.result()
+            except (KilledWorker, RunProcessDied):
                 if submissions[run] < MAX_SUBMISSIONS:
                     submissions[run] += 1
-                    again = client.submit(run_on_worker, spec, *run, pure=False)
+                    recycling.resubmissions += 1
+                    again = client.submit(run_on_worker, spec, *run, recycling.budget, pure=False)
                     run_of[again.key] = run
                     futures.append(again)
                     stream.add(again)
                 else:
                     recycling.lost += 1
                 continue
-            except Exception:  # the run's task died otherwise: not returned, a resume retries it
+            except Exception:  # the run's task failed otherwise: not returned, a resume retries it
                 recycling.lost += 1
                 continue
             finally:
                 future.release()
             recycling.peak = max(recycling.peak, rss)
+            recycling.replacements += replaced
             yield row
-            if rss > recycling.budget and address not in recycling.restarted:
-                recycling.restarted.add(address)
-                recycling.restarts += restart_worker(client, address)
     finally:
         client.cancel(futures)
 
@@ -252,7 +251,7 @@ def run_pending(
             client: a Dask client.
             progress: a tqdm bar on stderr (done/total, rate, ETA, failures).
             on_row: called with each stored row.
-            worker_memory: the memory budget of a worker (bytes); past it after a run, the worker restarts.
+            worker_memory: the memory budget of a run process (bytes); past it after a run, it is replaced.
     """
     # Local import: tqdm is only needed with a progress bar.
     from tqdm import tqdm
@@ -275,7 +274,14 @@ def run_pending(
             if on_row is not None:
                 on_row(row)
             bar.update(1)
-            bar.set_postfix(failures=failures, restarts=recycling.restarts, refresh=False)
+            bar.set_postfix(failures=failures, replaced=recycling.replacements, refresh=False)
     return SessionResult(
-        len(pending), stored, skipped, failures, recycling.lost, time.perf_counter() - start, recycling.restarts
+        len(pending),
+        stored,
+        skipped,
+        failures,
+        recycling.lost,
+        time.perf_counter() - start,
+        recycling.replacements,
+        recycling.resubmissions,
     )
