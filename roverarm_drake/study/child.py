@@ -20,7 +20,7 @@ killed, its cluster stopped by Ctrl-C): it holds the read end of a pipe whose
 only write end is in the worker, and a thread of the child exits the process
 when the kernel closes that end. The child ignores SIGINT (Ctrl-C in a
 terminal reaches the whole process group); its worker decides. A child that
-dies under a run (killed, crashed) raises :class:`RunProcessDied` in the
+dies under a run (killed, crashed) raises :class:`RunProcessDiedError` in the
 worker: the run has no row.
 
 Protocol: one pickle ``(spec, sample, variant)`` on the child's stdin per run,
@@ -31,6 +31,7 @@ stream.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
 import signal
@@ -47,7 +48,7 @@ CLOSE_TIMEOUT = 5.0
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 
 
-class RunProcessDied(RuntimeError):
+class RunProcessDiedError(RuntimeError):
     """The run process died under a run (killed or crashed): the run has no row."""
 
 
@@ -81,7 +82,7 @@ class RunProcess:
         """Simulate one run in the child: its row and the child's resident memory after it (bytes).
 
         Raises:
-            RunProcessDied: the child died before it answered; it is closed.
+            RunProcessDiedError: the child died before it answered; it is closed.
         """
         try:
             pickle.dump((spec, sample, variant), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
@@ -89,7 +90,7 @@ class RunProcess:
             return pickle.load(self._process.stdout)
         except (OSError, EOFError, pickle.UnpicklingError):
             self.close()
-            raise RunProcessDied(
+            raise RunProcessDiedError(
                 f"the run process {self.pid} died under run ({sample}, {variant!r}) with exit status "
                 f"{self._process.returncode}"
             ) from None
@@ -97,10 +98,8 @@ class RunProcess:
     def close(self) -> None:
         """End the child: end of its input, then a kill if it has not exited within :data:`CLOSE_TIMEOUT`."""
         for stream in (self._process.stdin, self._process.stdout):
-            try:
+            with contextlib.suppress(OSError):  # a broken pipe: the child is gone already
                 stream.close()
-            except OSError:
-                pass  # a broken pipe: the child is gone already
         try:
             self._process.wait(timeout=CLOSE_TIMEOUT)
         except subprocess.TimeoutExpired:
@@ -141,10 +140,8 @@ def run_process_rss() -> list[int]:
         pids = [process.pid for process in _processes.values()]
     sizes = []
     for pid in pids:
-        try:
+        with contextlib.suppress(psutil.NoSuchProcess):  # it died since: its thread replaces it at its next run
             sizes.append(psutil.Process(pid).memory_info().rss)
-        except psutil.NoSuchProcess:
-            pass  # it died since: its thread replaces it at its next run
     return sizes
 
 
@@ -154,12 +151,12 @@ def run_in_child(spec: object, sample: int, variant: str, budget: float) -> tupl
     A child past ``budget`` bytes after the run is closed (its successor starts at the next run).
 
     Raises:
-        RunProcessDied: the child died under the run (it is replaced at the next run).
+        RunProcessDiedError: the child died under the run (it is replaced at the next run).
     """
     process = thread_run_process()
     try:
         row, rss = process.run(spec, sample, variant)
-    except RunProcessDied:
+    except RunProcessDiedError:
         close_thread_run_process()
         raise
     replaced = rss > budget

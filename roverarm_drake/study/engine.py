@@ -29,7 +29,7 @@ import dask
 import psutil
 from distributed import Client, KilledWorker, LocalCluster, as_completed, get_worker
 
-from roverarm_drake.study.child import RunProcessDied, run_in_child, run_process_rss
+from roverarm_drake.study.child import RunProcessDiedError, run_in_child, run_process_rss
 from roverarm_drake.study.spec import SweepSpec
 from roverarm_drake.study.store import SweepStore
 
@@ -37,7 +37,7 @@ from roverarm_drake.study.store import SweepStore
 CONNECT_TIMEOUT = 5.0
 #: Default memory budget of a run process (MB): one past it after a run is replaced.
 DEFAULT_WORKER_MEMORY_MB = 1500.0
-#: Submissions of one run in all: a run whose run process dies under it (:class:`RunProcessDied`), or
+#: Submissions of one run in all: a run whose run process dies under it (:class:`RunProcessDiedError`), or
 #: whose workers do (Dask's ``KilledWorker``, after ``distributed.scheduler.allowed-failures`` deaths),
 #: is sent again, up to this many times; then it is counted lost.
 MAX_SUBMISSIONS = 4
@@ -143,7 +143,9 @@ class SessionResult:
     resubmissions: int = 0
 
 
-def run_on_worker(spec: SweepSpec, sample: int, variant: str, budget: float) -> tuple[dict[str, object], str, int, bool]:
+def run_on_worker(
+    spec: SweepSpec, sample: int, variant: str, budget: float
+) -> tuple[dict[str, object], str, int, bool]:
     """Run one sample in this Dask worker's run process.
 
     Returns:
@@ -151,7 +153,7 @@ def run_on_worker(spec: SweepSpec, sample: int, variant: str, budget: float) -> 
         and whether it was replaced for passing ``budget`` (bytes).
 
     Raises:
-        RunProcessDied: the run process died under the run.
+        RunProcessDiedError: the run process died under the run.
     """
     row, rss, replaced = run_in_child(spec, sample, variant, budget)
     return row, get_worker().address, rss, replaced
@@ -192,7 +194,7 @@ def completed_rows(
 ) -> Iterator[dict[str, object]]:
     """The rows of ``runs`` as they finish; a run process past ``recycling.budget`` after a run is replaced.
 
-    A run whose run process dies under it (:class:`RunProcessDied`) or whose worker does (``KilledWorker``)
+    A run whose run process dies under it (:class:`RunProcessDiedError`) or whose worker does (``KilledWorker``)
     is submitted again, up to :data:`MAX_SUBMISSIONS` times in all; only then is it counted in
     ``recycling.lost``. A run gives one row at most: a row is the answer of a run process that finished it.
     """
@@ -205,7 +207,7 @@ def completed_rows(
             run = run_of.pop(future.key)
             try:
                 row, _, rss, replaced = future.result()
-            except (KilledWorker, RunProcessDied):
+            except (KilledWorker, RunProcessDiedError):
                 if submissions[run] < MAX_SUBMISSIONS:
                     submissions[run] += 1
                     recycling.resubmissions += 1
