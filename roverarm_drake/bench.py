@@ -13,16 +13,20 @@ show the difference. Reporting (table, targets, plot, JSON) is in
 from __future__ import annotations
 
 import importlib.metadata
+import math
+import multiprocessing
 import os
 import platform
 import sys
 import time
 from collections import Counter
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+from distributed import Client
 from pydrake.solvers import MathematicalProgram, Solve
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
@@ -33,7 +37,16 @@ from roverarm_drake.plain_loop import PlainClosedLoop
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import Scenario, load_scenario
 from roverarm_drake.simulation import integrator_label, simulate
-from roverarm_drake.study.engine import Recycling, completed_rows, dask_client, default_workers, map_runs, worker_rss
+from roverarm_drake.study.engine import (
+    Recycling,
+    completed_rows,
+    dask_client,
+    default_workers,
+    map_runs,
+    run_on_worker,
+    run_process_memory,
+    worker_rss,
+)
 from roverarm_drake.study.runner import run_sample
 from roverarm_drake.study.spec import SweepSpec, parse_spec
 from roverarm_drake.systems.configuration_controller import ConfigurationController
@@ -64,12 +77,12 @@ class BenchSettings:
         multibody_repeats: runs of the multibody paper scenario.
         sweep_count: random reaching tasks of the sweep's throughput figures.
         sweep_duration: simulated time of each (s).
-        sweep_repeats: repeats of each throughput figure (in one process, 1 Dask worker, ``workers``).
+        sweep_block: runs of one block: one process, 1 Dask worker and ``workers`` take turns on blocks.
         sweep_seed: seed of the reaching tasks.
         workers: Dask worker processes of the parallel sweep.
         sweep_memory_runs: runs per worker between the two RSS readings of the memory figure.
         sweep_memory_duration: simulated time of each of those runs (s): short, the diagram is built each run.
-        sweep_memory_budget_mb: the workers' memory budget during those runs (MB): past it, a worker restarts.
+        sweep_memory_budget_mb: the run processes' memory budget during those runs (MB): past it, one is replaced.
         quick: the few-repeats, tiny-sweep setting of the test.
     """
 
@@ -80,12 +93,12 @@ class BenchSettings:
     multibody_repeats: int = 3
     sweep_count: int = 200
     sweep_duration: float = 1.0
-    sweep_repeats: int = 1
+    sweep_block: int = 40
     sweep_seed: int = 0
     workers: int = field(default_factory=default_workers)
-    sweep_memory_runs: int = 500
+    sweep_memory_runs: int = 1000
     sweep_memory_duration: float = 0.1
-    sweep_memory_budget_mb: float = 800.0
+    sweep_memory_budget_mb: float = 1500.0
     quick: bool = False
 
     @classmethod
@@ -98,7 +111,6 @@ class BenchSettings:
             multibody_repeats=1,
             sweep_count=4,
             sweep_duration=0.5,
-            sweep_repeats=1,
             sweep_memory_runs=5,
             quick=True,
         )
@@ -347,57 +359,90 @@ def _megabytes(rss: dict[str, int]) -> list[float]:
     return [value / 2**20 for _, value in sorted(rss.items())]
 
 
-def measure_sweep(settings: BenchSettings) -> dict[str, object]:
-    """Runs per second of the reaching sweep: in this process, on 1 Dask worker and on ``workers``; worker memory.
+def _ratios(numerators: list[float], denominators: list[float], unit: str) -> Figure:
+    """The figure of the block-by-block ratios."""
+    return Figure.from_samples([a / b for a, b in zip(numerators, denominators, strict=True)], unit)
 
-    All three run the same runs through :func:`~roverarm_drake.study.runner.run_sample`.
-    Each cluster is started, and every worker has imported the package and run one run,
-    before its timed region (that start is timed alone), so the figures are the per-run
-    cost. The memory figure is the resident memory of every
-    worker of the parallel cluster after its throughput runs (the warm-up) and after
-    ``sweep_memory_runs`` more runs each, run as a sweep runs them: a worker past
-    ``sweep_memory_budget_mb`` after a run is restarted; the largest memory any worker
-    reported after a run and the restarts are recorded too.
+
+def _run_process_megabytes(client: Client) -> list[float]:
+    """Resident memory of each worker's run process (MB), by worker address (0 for a worker without one)."""
+    return [sum(sizes) / 2**20 for _, sizes in sorted(run_process_memory(client).items())]
+
+
+def run_serially(spec: SweepSpec, runs: list[tuple[int, str]]) -> tuple[float, list[dict]]:
+    """The runs one after the other in this process: the seconds they took, and their rows."""
+    return time_call(lambda: [run_sample(spec, sample, variant) for sample, variant in runs])
+
+
+def _start_run_processes(client: Client, spec: SweepSpec, run: tuple[int, str]) -> None:
+    """Every worker runs ``run`` once: its run process is started, has imported the package and built a diagram."""
+    addresses = sorted(client.scheduler_info(n_workers=-1)["workers"])
+    client.gather([client.submit(run_on_worker, spec, *run, math.inf, workers=[a], pure=False) for a in addresses])
+
+
+def measure_sweep(settings: BenchSettings) -> dict[str, object]:
+    """Runs per second of the reaching sweep: serially in one process, on 1 Dask worker and on ``workers``; memory.
+
+    The reference is a plain process (spawned, no Dask) that runs the runs one after the
+    other through :func:`~roverarm_drake.study.runner.run_sample`; the Dask paths run the same
+    runs through the sweep's tasks. The three are up at once (every worker's run process
+    started and warm, timed apart as the cluster start) and take turns on blocks of
+    ``sweep_block`` runs, in a rotating order, so each block's three times share the machine's
+    load: the cost of the Dask path and the speed-up are the medians of the blocks' ratios.
+
+    Memory: ``sweep_memory_runs`` more runs on each worker of the parallel cluster, run as a
+    sweep runs them (a run process past ``sweep_memory_budget_mb`` after a run is replaced);
+    the resident memory of every worker's run process (which holds the diagrams) and of the
+    worker process itself before and after, the largest run process memory after a run, the
+    replacements and the runs lost.
     """
     spec = reaching_sweep_spec(settings.sweep_count, settings.sweep_seed, settings.sweep_duration)
     runs = [(k, "base") for k in range(spec.num_samples)]
+    blocks = [runs[k : k + settings.sweep_block] for k in range(0, len(runs), settings.sweep_block)]
     memory_spec = reaching_sweep_spec(
         settings.sweep_memory_runs * settings.workers, settings.sweep_seed, settings.sweep_memory_duration
     )
-    rates: dict[str, list[float]] = {"in_process": [], "serial": [], "parallel": []}
-    rows: dict[str, list[dict]] = {}
-    starts = []
-    for repeat in range(settings.sweep_repeats):
-        seconds, rows["in_process"] = time_call(lambda: [run_sample(spec, k, v) for k, v in runs])
-        rates["in_process"].append(len(runs) / seconds)
-        for label, workers in (("serial", 1), ("parallel", settings.workers)):
-            start = time.perf_counter()
-            with dask_client(workers=workers) as client:
-                client.wait_for_workers(workers)
-                # Each worker imports the package and builds its first diagram once: part of the start.
-                client.run(run_sample, spec, *runs[0])
-                starts.append(time.perf_counter() - start)
-                seconds, results = time_call(lambda c=client: c.gather(map_runs(c, spec, runs)))
-                rows[label] = [row for row, _, _ in results]
-                rates[label].append(len(runs) / seconds)
-                if label == "parallel" and repeat == settings.sweep_repeats - 1:
-                    # Memory: after the throughput runs (the warm-up), and after sweep_memory_runs more each.
-                    before = worker_rss(client)
-                    recycling = Recycling(settings.sweep_memory_budget_mb * 2**20)
-                    memory_runs = [(k, "base") for k in range(memory_spec.num_samples)]
-                    memory_rows = sum(1 for _ in completed_rows(client, memory_spec, memory_runs, recycling))
-                    client.wait_for_workers(settings.workers)
-                    after = worker_rss(client)
+    seconds: dict[str, list[float]] = {"in_process": [], "serial": [], "parallel": []}
+    rows: dict[str, list[dict]] = {label: [] for label in seconds}
+    start = time.perf_counter()
+    reference = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    with reference, dask_client(workers=1) as one, dask_client(workers=settings.workers) as many:
+        one.wait_for_workers(1)
+        many.wait_for_workers(settings.workers)
+        reference.submit(run_serially, spec, runs[:1]).result()
+        _start_run_processes(one, spec, runs[0])
+        _start_run_processes(many, spec, runs[0])
+        cluster_start = time.perf_counter() - start
+        engines = {
+            "in_process": lambda block: reference.submit(run_serially, spec, block).result()[1],
+            "serial": lambda block: [row for row, *_ in one.gather(map_runs(one, spec, block))],
+            "parallel": lambda block: [row for row, *_ in many.gather(map_runs(many, spec, block))],
+        }
+        for k, block in enumerate(blocks):
+            labels = list(engines)
+            for label in labels[k % 3 :] + labels[: k % 3]:
+                elapsed, block_rows = time_call(lambda b=block, run=engines[label]: run(b))
+                seconds[label].append(elapsed)
+                rows[label] += block_rows
+        # Memory: after the throughput runs (the warm-up), and after sweep_memory_runs more on each worker.
+        before, workers_before = _run_process_megabytes(many), _megabytes(worker_rss(many))
+        recycling = Recycling(settings.sweep_memory_budget_mb * 2**20)
+        memory_runs = [(k, "base") for k in range(memory_spec.num_samples)]
+        memory_rows = sum(1 for _ in completed_rows(many, memory_spec, memory_runs, recycling))
+        after, workers_after = _run_process_megabytes(many), _megabytes(worker_rss(many))
     serial = rows["in_process"]
+    sizes = [len(block) for block in blocks]
     return {
         "count": len(runs),
         "seed": settings.sweep_seed,
         "simulated_time_each": settings.sweep_duration,
         "workers": settings.workers,
-        "in_process": Figure.from_samples(rates["in_process"], "1/s"),
-        "serial": Figure.from_samples(rates["serial"], "1/s"),
-        "parallel": Figure.from_samples(rates["parallel"], "1/s"),
-        "cluster_start": Figure.from_samples(starts, "s"),
+        "blocks": sizes,
+        **{label: _ratios(sizes, times, "1/s") for label, times in seconds.items()},
+        # Per block: 1 Dask worker's time over one process's; 1 worker's time over ``workers``' (the speed-up).
+        "dask_time_over_serial": _ratios(seconds["serial"], seconds["in_process"], "x"),
+        "parallel_speed_up": _ratios(seconds["serial"], seconds["parallel"], "x"),
+        "cluster_start": Figure.from_samples([cluster_start], "s"),
         "completed": sum(r["failure_kind"] in (None, "not reached") for r in serial),
         "failures": dict(Counter(r["failure_kind"] for r in serial if not r["success"])),
         "targets_reached": sum(r["success"] for r in serial),
@@ -409,11 +454,14 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
         "memory": {
             "runs_per_worker": settings.sweep_memory_runs,
             "simulated_time_each": settings.sweep_memory_duration,
-            "rss_after_throughput_runs_mb": _megabytes(before),
-            "rss_at_end_mb": _megabytes(after),
+            "rss_after_throughput_runs_mb": before,
+            "rss_at_end_mb": after,
+            "worker_rss_after_throughput_runs_mb": workers_before,
+            "worker_rss_at_end_mb": workers_after,
             "budget_mb": settings.sweep_memory_budget_mb,
             "largest_rss_after_a_run_mb": recycling.peak / 2**20,
-            "restarts": recycling.restarts,
+            "replacements": recycling.replacements,
+            "resubmissions": recycling.resubmissions,
             "rows": memory_rows,
             "lost": recycling.lost,
         },

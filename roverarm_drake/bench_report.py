@@ -74,9 +74,9 @@ def add_ratios(data: dict) -> dict:
     loop = data["closed_loop_derivative"]
     loop["ratio_diagram_over_plain"] = _ratio(loop["figures"]["diagram"], loop["figures"]["plain"])
     sweep = data["sweep"]
-    sweep["speed_up"] = _ratio(sweep["parallel"], sweep["serial"])
+    sweep["speed_up"] = sweep_speed_up(sweep)
     if "in_process" in sweep:
-        sweep["dask_cost_per_run"] = _ratio(sweep["in_process"], sweep["serial"]) - 1
+        sweep["dask_cost_per_run"] = sweep_dask_cost(sweep)
     data["targets"] = [vars(target) for target in evaluate_targets(data)]
     return data
 
@@ -130,7 +130,7 @@ def evaluate_targets(data: dict) -> list[Target]:
         )
     )
     sweep = data["sweep"]
-    speed_up = _ratio(sweep["parallel"], sweep["serial"])
+    speed_up = sweep_speed_up(sweep)
     targets.append(
         Target(
             "sweep",
@@ -140,11 +140,11 @@ def evaluate_targets(data: dict) -> list[Target]:
         )
     )
     if "in_process" in sweep:
-        cost = _ratio(sweep["in_process"], sweep["serial"]) - 1
+        cost = sweep_dask_cost(sweep)
         targets.append(
             Target(
                 "sweep_dask_cost",
-                "sweep: a run on 1 Dask worker costs <= 10 % more than in one process, serially",
+                "sweep: a run on 1 Dask worker costs <= 10 % more than the same runs serially in one process",
                 f"{cost:+.1%}",
                 cost <= 0.10,
             )
@@ -154,16 +154,32 @@ def evaluate_targets(data: dict) -> list[Target]:
     return targets
 
 
-#: A worker restarts after the run that passes the budget: its memory may pass the budget by this fraction.
+def sweep_speed_up(sweep: dict) -> float:
+    """Throughput of ``workers`` Dask workers over 1: the median of the blocks' ratios (without blocks, of medians)."""
+    if "parallel_speed_up" in sweep:
+        return sweep["parallel_speed_up"]["median"]
+    return _ratio(sweep["parallel"], sweep["serial"])
+
+
+def sweep_dask_cost(sweep: dict) -> float:
+    """What a run costs more on 1 Dask worker than serially in one process (a fraction), median of the blocks."""
+    if "dask_time_over_serial" in sweep:
+        return sweep["dask_time_over_serial"]["median"] - 1
+    return _ratio(sweep["in_process"], sweep["serial"]) - 1
+
+
+#: A run process is replaced after the run that passes the budget: its memory may pass the budget by this
+#: fraction; the worker process, which holds no diagram, may grow by as much.
 MEMORY_BUDGET_MARGIN = 0.05
 
 
 def memory_target(memory: dict) -> Target:
     """Worker memory flat over the memory runs.
 
-    With a budget (worker recycling on), flat reads as bounded: every worker's memory after
-    every run within :data:`MEMORY_BUDGET_MARGIN` of the budget, every worker under the budget
-    at the end, and every run a row. Without one, as at most 5 % growth from start to end.
+    With a budget, flat reads as bounded for the run processes, which hold the diagrams: every run
+    process's memory after every run within :data:`MEMORY_BUDGET_MARGIN` of the budget and under it
+    at the end; and as flat for the worker processes: at most :data:`MEMORY_BUDGET_MARGIN` growth
+    from start to end. And every run a row. Without a budget, as at most 5 % growth from start to end.
     """
     runs = memory["runs_per_worker"]
     if "budget_mb" not in memory:
@@ -176,13 +192,20 @@ def memory_target(memory: dict) -> Target:
         )
     budget, peak, end = memory["budget_mb"], memory["largest_rss_after_a_run_mb"], max(memory["rss_at_end_mb"])
     start = max(memory["rss_after_throughput_runs_mb"])
+    growth = max(
+        after / before - 1
+        for before, after in zip(
+            memory["worker_rss_after_throughput_runs_mb"], memory["worker_rss_at_end_mb"], strict=True
+        )
+    )
+    margin = MEMORY_BUDGET_MARGIN
     return Target(
         "sweep_memory",
-        f"sweep: worker memory bounded by the {budget:g} MB budget (+{MEMORY_BUDGET_MARGIN:.0%} after a run) "
-        f"over {runs} runs each, no run lost",
-        f"largest {peak:.0f} MB after a run, {end:.0f} MB at the end (start {start:.0f}); "
-        f"{memory['restarts']} restarts, {memory['lost']} lost",
-        bool(peak <= budget * (1 + MEMORY_BUDGET_MARGIN) and end <= budget and memory["lost"] == 0),
+        f"sweep: worker memory flat over {runs} runs each: its run process (the diagrams) within the {budget:g} MB "
+        f"budget (+{margin:.0%} after a run, then replaced), the worker process <= {margin:.0%} growth, no run lost",
+        f"run process: largest {peak:.0f} MB after a run, {end:.0f} MB at the end (start {start:.0f}), "
+        f"{memory['replacements']} replaced; worker process {growth:+.1%}; {memory['lost']} lost",
+        bool(peak <= budget * (1 + margin) and end <= budget and growth <= margin and memory["lost"] == 0),
     )
 
 
@@ -275,20 +298,27 @@ def markdown_tables(data: dict) -> str:
         f"| 1 Dask worker | {_cell(sweep['serial'], 2)} | 1 |",
         f"| {sweep['workers']} Dask workers | {_cell(sweep['parallel'], 2)} | {sweep['speed_up']:.2f} |",
     ]
+    if "blocks" in sweep:
+        lines += [
+            "",
+            f"The three took turns on {len(sweep['blocks'])} blocks of {max(sweep['blocks'])} runs (medians, min-max "
+            f"over the blocks); per block, 1 Dask worker over one process: "
+            f"{_cell(sweep['dask_time_over_serial'], 3)} times the time, {sweep['workers']} workers over 1: "
+            f"{_cell(sweep['parallel_speed_up'], 2)} times the throughput.",
+        ]
     if "memory" in sweep:
         memory = sweep["memory"]
         before = ", ".join(f"{mb:.0f}" for mb in memory["rss_after_throughput_runs_mb"])
         after = ", ".join(f"{mb:.0f}" for mb in memory["rss_at_end_mb"])
+        workers_before = ", ".join(f"{mb:.0f}" for mb in memory["worker_rss_after_throughput_runs_mb"])
+        workers_after = ", ".join(f"{mb:.0f}" for mb in memory["worker_rss_at_end_mb"])
         lines += [
             "",
-            f"Worker memory (RSS, MB) after the throughput runs: {before}; after {memory['runs_per_worker']} more runs "
-            f"each ({memory['simulated_time_each']:g} s simulated): {after}"
-            + (
-                f" (budget {memory['budget_mb']:g} MB: {memory['restarts']} restarts; largest after a run "
-                f"{memory['largest_rss_after_a_run_mb']:.0f} MB)."
-                if "budget_mb" in memory
-                else "."
-            ),
+            f"Memory (RSS, MB) of each worker's run process, which holds the diagrams, after the throughput runs: "
+            f"{before}; after {memory['runs_per_worker']} more runs each ({memory['simulated_time_each']:g} s "
+            f"simulated): {after} (budget {memory['budget_mb']:g} MB: {memory['replacements']} replaced; largest "
+            f"after a run {memory['largest_rss_after_a_run_mb']:.0f} MB). The worker processes: {workers_before}, "
+            f"then {workers_after}.",
         ]
     lines += [
         "",

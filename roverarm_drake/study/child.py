@@ -82,8 +82,10 @@ class RunProcess:
         """Simulate one run in the child: its row and the child's resident memory after it (bytes).
 
         Raises:
-            RunProcessDiedError: the child died before it answered; it is closed.
+            RunProcessDiedError: the child died before it answered (it is closed then), or was closed.
         """
+        if self._lifeline < 0:
+            raise RunProcessDiedError(f"the run process {self.pid} is closed")
         try:
             pickle.dump((spec, sample, variant), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
             self._process.stdin.flush()
