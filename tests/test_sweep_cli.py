@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
-import re
 import signal
 import socket
 import sqlite3
@@ -13,8 +13,10 @@ import sys
 import time
 from pathlib import Path
 
+import psutil
 import pytest
 
+from roverarm_drake.study.engine import MAX_SUBMISSIONS
 from roverarm_drake.study.runner import run_sample
 from roverarm_drake.study.spec import parse_spec
 
@@ -137,14 +139,110 @@ def _outcome(rows: list[dict]) -> list[dict]:
     return [{k: v for k, v in row.items() if k != "wall_time"} for row in rows]
 
 
-def test_workers_past_the_memory_budget_restart_and_no_row_is_lost_or_doubled(tiny_spec, local_sweep, tmp_path):
-    # A 1 MB budget: every worker passes it after every run, so runs finish on restarted workers.
+def test_run_processes_past_the_memory_budget_are_replaced_and_no_row_is_lost_or_doubled(
+    tiny_spec, local_sweep, tmp_path
+):
+    # A 1 MB budget: every run process passes it after every run, so each run has a new one.
     folder = tmp_path / "recycled"
     completed = _sweep(str(tiny_spec), "--out", str(folder), "--workers", "2", "--worker-memory", "1", timeout=300)
     assert completed.returncode == 0, completed.stderr
-    restarted = re.search(r"(\d+) workers restarted past --worker-memory 1 MB", completed.stderr)
-    assert restarted and int(restarted.group(1)) >= 2, completed.stderr
+    assert "8 run processes replaced past --worker-memory 1 MB" in completed.stderr
     assert "8 runs stored now, 0 before" in completed.stdout and "lost" not in completed.stderr
+    assert "submitted again" not in completed.stderr, "replacing a run process must not kill a run"
+    assert _outcome(_rows(folder)) == _outcome(_rows(local_sweep))
+
+
+def _run_processes(pid: int) -> list[psutil.Process]:
+    """The run processes among the descendants of process ``pid``."""
+    found = []
+    for process in psutil.Process(pid).children(recursive=True):
+        with contextlib.suppress(psutil.NoSuchProcess):
+            if "roverarm_drake.study.child" in " ".join(process.cmdline()):
+                found.append(process)
+    return found
+
+
+def _sweep_killing_run_processes(
+    spec: Path, folder: Path, kills: int | None
+) -> tuple[subprocess.CompletedProcess, int]:
+    """A sweep on 1 worker while this test kills (SIGKILL) its first ``kills`` run processes (None: every one).
+
+    Returns the finished command and the run processes killed.
+
+    A run process starts with the run it is made for, and importing Drake takes it a second, so each
+    kill lands under a run: while it imports, simulates or answers.
+    """
+    process = subprocess.Popen(
+        [sys.executable, "-m", "roverarm_drake", "sweep", str(spec), "--out", str(folder), "--workers", "1"],
+        env=ENVIRONMENT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    killed: set[int] = set()
+    try:
+        while process.poll() is None:
+            for child in _run_processes(process.pid):
+                if child.pid not in killed and (kills is None or len(killed) < kills):
+                    with contextlib.suppress(psutil.NoSuchProcess):
+                        child.kill()
+                    killed.add(child.pid)
+            time.sleep(0.01)
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr), len(killed)
+
+
+def test_a_run_whose_run_process_is_killed_is_run_again_and_stored_once(tiny_spec, local_sweep, tmp_path):
+    folder = tmp_path / "killed_once"
+    completed, killed = _sweep_killing_run_processes(tiny_spec, folder, kills=1)
+    assert killed == 1 and completed.returncode == 0, completed.stderr
+    assert "1 runs submitted again: their run process or worker died under them" in completed.stderr
+    assert "8 runs stored now, 0 before" in completed.stdout and "lost" not in completed.stderr
+    assert _outcome(_rows(folder)) == _outcome(_rows(local_sweep)), "each run once, as it runs anywhere"
+
+
+def test_a_run_whose_run_process_dies_every_time_is_lost_not_stored_and_runs_on_the_next_command(tmp_path):
+    spec = tmp_path / "one.yaml"
+    spec.write_text("base: paper\nsamples: 1\nseed: 0\nsimulation_duration: 0.5\n")
+    folder = tmp_path / "killed_always"
+    completed, killed = _sweep_killing_run_processes(spec, folder, kills=None)
+    assert completed.returncode == 0, completed.stderr
+    assert killed == MAX_SUBMISSIONS, "one run process for each submission of the run"
+    assert "1 runs lost: their run process or worker died under every submission" in completed.stderr
+    assert "0 runs stored now, 0 before" in completed.stdout and _rows(folder) == []
+    again = _sweep(str(spec), "--out", str(folder), "--workers", "1", "--quiet")
+    assert again.returncode == 0, again.stderr
+    assert "1 runs stored now, 0 before" in again.stdout and len(_rows(folder)) == 1
+
+
+def test_a_run_process_ends_with_its_worker_and_the_run_is_stored_once(tiny_spec, local_sweep, tmp_path):
+    folder = tmp_path / "worker_killed"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "roverarm_drake", "sweep", str(tiny_spec), "--out", str(folder), "--workers", "1"],
+        env=ENVIRONMENT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not _run_processes(process.pid) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        (child,) = _run_processes(process.pid)
+        worker = child.parent()
+        worker.kill()  # the nanny starts another; Dask runs the worker's run again
+        child.wait(timeout=5)  # raises if the run process outlives its worker by 5 s
+        stdout, stderr = process.communicate(timeout=180)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 0, stderr
+    assert "8 runs stored now, 0 before" in stdout and "lost" not in stderr
     assert _outcome(_rows(folder)) == _outcome(_rows(local_sweep))
 
 
@@ -248,7 +346,9 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
     )
     try:
         deadline = time.monotonic() + 90
+        run_processes = set()
         while time.monotonic() < deadline and process.poll() is None:
+            run_processes |= set(_run_processes(process.pid))
             if (folder / "sweep.sqlite").exists() and len(_rows(folder)) >= 2:
                 break
             time.sleep(0.1)
@@ -256,6 +356,9 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
             process.send_signal(signal.SIGINT)
             assert process.wait(timeout=60) == 130
             assert "interrupted" in process.stderr.read().strip().splitlines()[-1]
+            assert run_processes, "the sweep ran its runs in run processes"
+            _, alive = psutil.wait_procs(list(run_processes), timeout=10)
+            assert not alive, "a run process outlived the interrupted sweep"
     finally:
         if process.poll() is None or stop == signal.SIGKILL:
             os.killpg(process.pid, signal.SIGKILL)
