@@ -98,8 +98,9 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     assert sweep["same_outcomes_serial_and_parallel"] and sweep["speed_up"] > 0
     memory = sweep["memory"]
     assert memory["rows"] == memory["runs_per_worker"] * sweep["workers"] and memory["lost"] == 0
-    assert memory["budget_mb"] == BenchSettings.quick_settings().sweep_memory_budget_mb and memory["restarts"] >= 0
+    assert memory["budget_mb"] == BenchSettings.quick_settings().sweep_memory_budget_mb and memory["replacements"] >= 0
     assert len(memory["rss_after_throughput_runs_mb"]) == len(memory["rss_at_end_mb"]) == sweep["workers"]
+    assert len(memory["worker_rss_after_throughput_runs_mb"]) == len(memory["worker_rss_at_end_mb"]) == sweep["workers"]
     assert memory["largest_rss_after_a_run_mb"] > 0
     assert {target["name"] for target in data["targets"]} == {
         "closed_loop",
@@ -208,14 +209,16 @@ def test_targets_score_the_port_net_of_the_input_change_and_the_qp_against_the_s
     assert not met["port_overhead_n2"] and not met["vs_bounded_qp"]
 
 
-def _memory(peak: float, end: float, lost: int = 0, budget: float = 800.0) -> dict:
+def _memory(peak: float, end: float, lost: int = 0, budget: float = 800.0, worker_end: float = 182.0) -> dict:
     return {
         "runs_per_worker": 500,
         "rss_after_throughput_runs_mb": [440.0, 390.0],
         "rss_at_end_mb": [end, 450.0],
+        "worker_rss_after_throughput_runs_mb": [180.0, 178.0],
+        "worker_rss_at_end_mb": [worker_end, 179.0],
         "budget_mb": budget,
         "largest_rss_after_a_run_mb": peak,
-        "restarts": 3,
+        "replacements": 3,
         "lost": lost,
     }
 
@@ -223,11 +226,13 @@ def _memory(peak: float, end: float, lost: int = 0, budget: float = 800.0) -> di
 @pytest.mark.parametrize(
     ("memory", "met"),
     [
-        (_memory(peak=802.0, end=610.0), True),  # one run past the budget, then restarted
+        (_memory(peak=802.0, end=610.0), True),  # one run past the budget, then replaced
         (_memory(peak=790.0, end=790.0), True),
-        (_memory(peak=841.0, end=610.0), False),  # 5.1 % past the budget: the restart came too late
+        (_memory(peak=841.0, end=610.0), False),  # 5.1 % past the budget: the replacement came too late
         (_memory(peak=802.0, end=801.0), False),  # over the budget at the end
         (_memory(peak=700.0, end=610.0, lost=1), False),
+        (_memory(peak=700.0, end=610.0, worker_end=188.0), True),  # the worker process 4.4 % up
+        (_memory(peak=700.0, end=610.0, worker_end=190.0), False),  # 5.6 %: the worker itself grows
     ],
 )
 def test_worker_memory_is_flat_when_bounded_by_the_budget(memory, met):
