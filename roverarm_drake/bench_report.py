@@ -301,8 +301,8 @@ def markdown_tables(data: dict) -> str:
     if "blocks" in sweep:
         lines += [
             "",
-            f"The three took turns on {len(sweep['blocks'])} blocks of {max(sweep['blocks'])} runs (medians, min-max "
-            f"over the blocks); per block, 1 Dask worker over one process: "
+            f"The three ran the same runs in turns, in {len(sweep['blocks'])} block(s) of up to {max(sweep['blocks'])} "
+            f"runs (medians, min-max over the blocks); per block, 1 Dask worker over one process: "
             f"{_cell(sweep['dask_time_over_serial'], 3)} times the time, {sweep['workers']} workers over 1: "
             f"{_cell(sweep['parallel_speed_up'], 2)} times the throughput.",
         ]
