@@ -12,8 +12,8 @@ thread waits on a pipe with the lock released.
 The child holds the diagrams, so it is the child whose memory grows where a
 pydrake never frees a Diagram that holds a Python LeafSystem (Drake issue 22515,
 pydrake up to 1.52): a child whose resident memory passes the budget after a
-run is closed, and the next run starts a new one. The worker never restarts,
-and no run is killed.
+run is closed once it has answered, and the next run starts a new one. No
+worker is restarted for it, and no run is killed.
 
 Lifetime: the child ends with its worker, however the worker ends (closed,
 killed, its cluster stopped by Ctrl-C): it holds the read end of a pipe whose

@@ -7,7 +7,7 @@ travels with each task. Rows come back as runs finish and go into the store at o
 transaction each.
 
 Memory: a run process past the budget after a run is replaced by a new one, in the worker;
-no worker restarts. This bounds the memory of a worker on a pydrake that never frees a
+no worker is restarted for it. This bounds the memory of a worker on a pydrake that never frees a
 Diagram holding a Python LeafSystem (Drake issue 22515, pydrake up to 1.52); on a pydrake
 that frees it, nothing is replaced.
 
