@@ -56,6 +56,14 @@ def _rows(folder: Path) -> list[dict]:
     return rows
 
 
+def _stored(folder: Path) -> int:
+    """Rows stored so far by a sweep that runs (0 before its database has its tables)."""
+    try:
+        return len(_rows(folder)) if (folder / "sweep.sqlite").exists() else 0
+    except sqlite3.OperationalError:  # the file is there, its tables not yet
+        return 0
+
+
 def _free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
@@ -349,7 +357,7 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
         run_processes = set()
         while time.monotonic() < deadline and process.poll() is None:
             run_processes |= set(_run_processes(process.pid))
-            if (folder / "sweep.sqlite").exists() and len(_rows(folder)) >= 2:
+            if _stored(folder) >= 2:
                 break
             time.sleep(0.1)
         if stop == signal.SIGINT:
