@@ -124,3 +124,35 @@ def test_a_run_process_ends_with_its_parent_even_in_the_middle_of_a_run(how):
     finally:
         parent.kill()
         parent.wait()
+
+
+def test_runs_given_at_once_from_two_threads_each_get_their_own_row_and_a_retired_process_answers_its_queue():
+    spec = parse_spec(
+        "base: paper\nsamples: 6\nseed: 1\nsimulation_duration: 0.3\nvary:\n  feedback_gains: {uniform: [0.5, 2.0]}\n"
+    )
+    process = RunProcess()
+    rows: dict[int, dict] = {}
+
+    def give(samples: range) -> None:
+        for sample in samples:
+            rows[sample] = process.run(spec, sample, "base")[0]
+
+    threads = [threading.Thread(target=give, args=(range(k, 6, 2),)) for k in (0, 1)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(60)
+    assert sorted(rows) == list(range(6))
+    for sample, row in rows.items():  # each answer is the row of the run its thread gave
+        assert row["sample"] == sample and _outcome(row) == _outcome(run_sample(spec, sample, "base"))
+    # Retired with a run queued in it: it answers that run, then closes.
+    queued: list = []
+    waiting = threading.Thread(target=lambda: queued.append(process.run(LONG, 0, "base")))
+    waiting.start()
+    time.sleep(0.3)
+    assert process.retire() and not process.retire()
+    with pytest.raises(RunProcessDiedError):
+        process.run(SHORT, 0, "base")  # no new runs once retired
+    waiting.join(30)
+    assert queued and queued[0][0]["final_time"] == pytest.approx(30.0, abs=1e-9)
+    assert _gone(process.pid, 5.0)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import os
+import re
 import signal
 import socket
 import sqlite3
@@ -16,7 +17,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from roverarm_drake.study.engine import MAX_SUBMISSIONS
+from roverarm_drake.study.engine import MAX_SUBMISSIONS, THREADS_PER_WORKER
 from roverarm_drake.study.runner import run_sample
 from roverarm_drake.study.spec import parse_spec
 
@@ -154,7 +155,9 @@ def test_run_processes_past_the_memory_budget_are_replaced_and_no_row_is_lost_or
     folder = tmp_path / "recycled"
     completed = _sweep(str(tiny_spec), "--out", str(folder), "--workers", "2", "--worker-memory", "1", timeout=300)
     assert completed.returncode == 0, completed.stderr
-    assert "8 run processes replaced past --worker-memory 1 MB" in completed.stderr
+    replaced = re.search(r"(\d+) run processes replaced past --worker-memory 1 MB", completed.stderr)
+    # A run process answers the runs queued in it when it is retired: one per task thread at most.
+    assert replaced and 8 / THREADS_PER_WORKER <= int(replaced.group(1)) <= 8, completed.stderr
     assert "8 runs stored now, 0 before" in completed.stdout and "lost" not in completed.stderr
     assert "submitted again" not in completed.stderr, "replacing a run process must not kill a run"
     assert _outcome(_rows(folder)) == _outcome(_rows(local_sweep))
@@ -208,7 +211,9 @@ def test_a_run_whose_run_process_is_killed_is_run_again_and_stored_once(tiny_spe
     folder = tmp_path / "killed_once"
     completed, killed = _sweep_killing_run_processes(tiny_spec, folder, kills=1)
     assert killed == 1 and completed.returncode == 0, completed.stderr
-    assert "1 runs submitted again: their run process or worker died under them" in completed.stderr
+    again = re.search(r"(\d+) runs submitted again: their run process or worker died under them", completed.stderr)
+    # The runs the killed run process held: the one it ran, and those queued in it (one per other task thread).
+    assert again and 1 <= int(again.group(1)) <= THREADS_PER_WORKER, completed.stderr
     assert "8 runs stored now, 0 before" in completed.stdout and "lost" not in completed.stderr
     assert _outcome(_rows(folder)) == _outcome(_rows(local_sweep)), "each run once, as it runs anywhere"
 

@@ -53,7 +53,11 @@ class RunProcessDiedError(RuntimeError):
 
 
 class RunProcess:
-    """A child process that simulates runs of a sweep, one at a time (see the module docstring)."""
+    """A child process that simulates runs of a sweep one after the other (see the module docstring).
+
+    Several threads may give it runs at once: their requests queue in its input, it answers them
+    in order, and each thread gets its own answer.
+    """
 
     def __init__(self) -> None:
         lifeline, self._lifeline = os.pipe()
@@ -72,11 +76,23 @@ class RunProcess:
             raise
         finally:
             os.close(lifeline)
+        self._send_lock = threading.Lock()
+        self._state = threading.Condition()
+        self._sent = self._read = 0
+        self._answers: dict[int, tuple[dict[str, object], int]] = {}
+        self._reading = False
+        self._dead = False
+        self._retired = False
 
     @property
     def pid(self) -> int:
         """The child's process id."""
         return self._process.pid
+
+    @property
+    def usable(self) -> bool:
+        """Takes new runs: neither dead nor retired."""
+        return not (self._dead or self._retired)
 
     def run(self, spec: object, sample: int, variant: str) -> tuple[dict[str, object], int]:
         """Simulate one run in the child: its row and the child's resident memory after it (bytes).
@@ -84,21 +100,75 @@ class RunProcess:
         Raises:
             RunProcessDiedError: the child died before it answered (it is closed then), or was closed.
         """
-        if self._lifeline < 0:
-            raise RunProcessDiedError(f"the run process {self.pid} is closed")
-        try:
-            pickle.dump((spec, sample, variant), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-            self._process.stdin.flush()
-            return pickle.load(self._process.stdout)
-        except (OSError, EOFError, pickle.UnpicklingError):
+        with self._send_lock:
+            if not self.usable:
+                raise RunProcessDiedError(f"the run process {self.pid} is closed")
+            try:
+                pickle.dump((spec, sample, variant), self._process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                self._process.stdin.flush()
+            except (OSError, ValueError):
+                self._dead = True
+            ticket = self._sent
+            self._sent += 1
+        answer = self._answer(ticket)
+        if answer is None:
             self.close()
             raise RunProcessDiedError(
                 f"the run process {self.pid} died under run ({sample}, {variant!r}) with exit status "
                 f"{self._process.returncode}"
-            ) from None
+            )
+        return answer
+
+    def _answer(self, ticket: int) -> tuple[dict[str, object], int] | None:
+        """The answer to request ``ticket`` (None if the child died first); one thread at a time reads."""
+        with self._state:
+            while ticket not in self._answers:
+                if self._dead:
+                    return None
+                if self._reading:
+                    self._state.wait()
+                    continue
+                self._reading = True
+                self._state.release()
+                try:
+                    answer = pickle.load(self._process.stdout)
+                except (OSError, EOFError, ValueError, pickle.UnpicklingError):
+                    answer = None
+                finally:
+                    self._state.acquire()
+                    self._reading = False
+                if answer is None:
+                    self._dead = True
+                else:
+                    self._answers[self._read] = answer
+                    self._read += 1
+                self._state.notify_all()
+            answer = self._answers.pop(ticket)
+            finished = self._retired and self._read == self._sent
+        if finished:
+            self.close()
+        return answer
+
+    def retire(self) -> bool:
+        """Take no new runs, and close once the runs given to it are answered (it answers them first).
+
+        Returns:
+            True if this call retired it, False if it was retired or dead already.
+        """
+        with self._send_lock, self._state:
+            if not self.usable:
+                return False
+            self._retired = True
+            with contextlib.suppress(OSError):  # end of its input: it exits after the runs queued in it
+                self._process.stdin.close()
+            finished = self._read == self._sent
+        if finished:
+            self.close()
+        return True
 
     def close(self) -> None:
         """End the child: end of its input, then a kill if it has not exited within :data:`CLOSE_TIMEOUT`."""
+        self._retired = True
         for stream in (self._process.stdin, self._process.stdout):
             with contextlib.suppress(OSError):  # a broken pipe: the child is gone already
                 stream.close()
@@ -107,64 +177,53 @@ class RunProcess:
         except subprocess.TimeoutExpired:
             self._process.kill()
             self._process.wait()
-        if self._lifeline >= 0:
-            os.close(self._lifeline)
-            self._lifeline = -1
+        with self._send_lock:
+            if self._lifeline >= 0:
+                os.close(self._lifeline)
+                self._lifeline = -1
+        _live.discard(self)
 
 
-_processes: dict[threading.Thread, RunProcess] = {}
-_processes_lock = threading.Lock()
+#: This process's run process that takes new runs (None until the first run, or after it was retired).
+_current: RunProcess | None = None
+#: Every run process of this process not closed yet (the current one, and retired ones still answering).
+_live: set[RunProcess] = set()
+_registry_lock = threading.Lock()
 
 
-def thread_run_process() -> RunProcess:
-    """The run process of the calling thread, started at its first call; those of finished threads are closed."""
-    me = threading.current_thread()
-    with _processes_lock:
-        gone = [thread for thread in _processes if not thread.is_alive()]
-        for thread in gone:
-            _processes.pop(thread).close()
-        if me not in _processes:
-            _processes[me] = RunProcess()
-        return _processes[me]
-
-
-def close_thread_run_process() -> None:
-    """Close the calling thread's run process, if it has one; its next run starts a new one."""
-    with _processes_lock:
-        process = _processes.pop(threading.current_thread(), None)
-    if process is not None:
-        process.close()
+def worker_run_process() -> RunProcess:
+    """This process's run process, started at the first call and again after one is retired or dies."""
+    global _current
+    with _registry_lock:
+        if _current is None or not _current.usable:
+            _current = RunProcess()
+            _live.add(_current)
+        return _current
 
 
 def run_process_rss() -> list[int]:
-    """Resident memory of the live run processes of this process (bytes), one per thread that has one."""
-    with _processes_lock:
-        pids = [process.pid for process in _processes.values()]
+    """Resident memory of the run processes of this process not closed yet (bytes)."""
+    with _registry_lock:
+        pids = [process.pid for process in _live]
     sizes = []
     for pid in pids:
-        with contextlib.suppress(psutil.NoSuchProcess):  # it died since: its thread replaces it at its next run
+        with contextlib.suppress(psutil.NoSuchProcess):  # it exited since
             sizes.append(psutil.Process(pid).memory_info().rss)
     return sizes
 
 
 def run_in_child(spec: object, sample: int, variant: str, budget: float) -> tuple[dict[str, object], int, bool]:
-    """One run in the calling thread's run process: its row, the child's memory after it, and whether it was replaced.
+    """One run in this process's run process: its row, the child's memory after it, and whether it was replaced.
 
-    A child past ``budget`` bytes after the run is closed (its successor starts at the next run).
+    A child past ``budget`` bytes after the run is retired: it answers the runs already given to
+    it and closes; the next run starts a new one. The flag is True for the run that retired it.
 
     Raises:
-        RunProcessDiedError: the child died under the run (it is replaced at the next run).
+        RunProcessDiedError: the child died under the run (the next run starts a new one).
     """
-    process = thread_run_process()
-    try:
-        row, rss = process.run(spec, sample, variant)
-    except RunProcessDiedError:
-        close_thread_run_process()
-        raise
-    replaced = rss > budget
-    if replaced:
-        close_thread_run_process()
-    return row, rss, replaced
+    process = worker_run_process()
+    row, rss = process.run(spec, sample, variant)
+    return row, rss, rss > budget and process.retire()
 
 
 def _exit_with_parent(lifeline: int) -> None:

@@ -43,6 +43,11 @@ DEFAULT_WORKER_MEMORY_MB = 1500.0
 MAX_SUBMISSIONS = 4
 
 
+#: Task threads of a worker of the embedded cluster. A worker has one run process; with two threads,
+#: the next run waits in its input while it simulates one, so it never waits for the worker in between.
+THREADS_PER_WORKER = 2
+
+
 class EngineError(ValueError):
     """A scheduler that cannot be reached, or a bad worker count."""
 
@@ -66,8 +71,8 @@ def default_workers() -> int:
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Client]:
     """A Dask client: of the scheduler at ``scheduler``, or of a new ``LocalCluster`` of ``workers`` processes.
 
-    The local cluster has one thread per worker and its HTTP endpoints on a free port; it is shut down on exit
-    (and the run processes of its workers with it).
+    The local cluster has :data:`THREADS_PER_WORKER` threads per worker and its HTTP endpoints on a free port;
+    it is shut down on exit (and the run processes of its workers with it).
 
     Raises:
         EngineError: the scheduler does not answer within :data:`CONNECT_TIMEOUT`.
@@ -88,7 +93,11 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     count = workers or default_workers()
     with dask.config.set(QUIET_WORKER_CONFIG):  # the nannies hand this configuration to their workers
         cluster = LocalCluster(
-            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL
+            n_workers=count,
+            threads_per_worker=THREADS_PER_WORKER,
+            processes=True,
+            dashboard_address=":0",
+            silence_logs=logging.CRITICAL,
         )
     client = Client(cluster)
     try:
