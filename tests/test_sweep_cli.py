@@ -310,7 +310,7 @@ def dask_scheduler(tmp_path):
         for _ in range(2):
             processes.append(
                 subprocess.Popen(
-                    ["dask", "worker", address, "--nthreads", "1", "--nworkers", "1", "--no-dashboard"],
+                    ["dask", "worker", address, "--nthreads", "2", "--nworkers", "1", "--no-dashboard"],
                     env=ENVIRONMENT,
                     stdout=log,
                     stderr=subprocess.STDOUT,

@@ -1,27 +1,30 @@
 """The run process: a child process of a Dask worker that simulates the worker's runs.
 
 A run is Python code that the simulator calls back between C++ steps. On a Dask
-worker's task thread it shares the interpreter lock with the worker's event loop
-(heartbeats, the scheduler's messages, the memory monitor), and every wake-up of
-the loop takes the lock from the run. So a worker hands each run to a child
-process of its own (``python -m roverarm_drake.study.child``), one per task
-thread, created at the first run and kept: it imports the package once, has no
-event loop, and simulates the runs one after the other, while the worker's task
-thread waits on a pipe with the lock released.
+worker's task thread it would share the interpreter lock with the worker's event
+loop (heartbeats, the scheduler's messages, the memory monitor), and every
+wake-up of the loop would take the lock from the run. So a worker hands each
+run to a child process of its own (``python -m roverarm_drake.study.child``),
+created at the first run and kept: it imports the package once, has no event
+loop, and simulates the runs one after the other, while the worker's task
+threads wait on a pipe with the lock released. A worker with two task threads
+keeps it busy: the next run waits in its input while it simulates one, so it
+never waits for the worker between runs.
 
 The child holds the diagrams, so it is the child whose memory grows where a
 pydrake never frees a Diagram that holds a Python LeafSystem (Drake issue 22515,
 pydrake up to 1.52): a child whose resident memory passes the budget after a
-run is closed once it has answered, and the next run starts a new one. No
-worker is restarted for it, and no run is killed.
+run is retired: it takes no new run, answers the runs already queued in it and
+exits; the next run starts a new one. No worker is restarted for it, and no
+run is killed.
 
 Lifetime: the child ends with its worker, however the worker ends (closed,
 killed, its cluster stopped by Ctrl-C): it holds the read end of a pipe whose
 only write end is in the worker, and a thread of the child exits the process
 when the kernel closes that end. The child ignores SIGINT (Ctrl-C in a
 terminal reaches the whole process group); its worker decides. A child that
-dies under a run (killed, crashed) raises :class:`RunProcessDiedError` in the
-worker: the run has no row.
+dies under runs (killed, crashed) raises :class:`RunProcessDiedError` in the
+worker for each run it held: those runs have no row.
 
 Protocol: one pickle ``(spec, sample, variant)`` on the child's stdin per run,
 one pickle ``(row, resident memory in bytes)`` back on what was its stdout; the
