@@ -40,6 +40,8 @@ from roverarm_drake.scenario import Scenario, load_scenario, parse_scenario
 from roverarm_drake.simulation import integrator_label, simulate
 from roverarm_drake.study.engine import (
     Recycling,
+    batch_size,
+    batches,
     completed_rows,
     dask_client,
     default_workers,
@@ -539,10 +541,15 @@ def run_serially(spec: SweepSpec, runs: list[tuple[int, str]]) -> tuple[float, l
     return time_call(lambda: [run_sample(spec, sample, variant) for sample, variant in runs])
 
 
+def _rows(answers: list[list[tuple]]) -> list[dict]:
+    """The rows of the batches' answers of :func:`~roverarm_drake.study.engine.run_on_worker`, in order."""
+    return [row for batch in answers for row, *_ in batch]
+
+
 def _start_run_processes(client: Client, spec: SweepSpec, run: tuple[int, str]) -> None:
     """Every worker runs ``run`` once: its run process is started, has imported the package and built a diagram."""
     addresses = sorted(client.scheduler_info(n_workers=-1)["workers"])
-    client.gather([client.submit(run_on_worker, spec, *run, math.inf, workers=[a], pure=False) for a in addresses])
+    client.gather([client.submit(run_on_worker, spec, [run], math.inf, workers=[a], pure=False) for a in addresses])
 
 
 def measure_sweep(settings: BenchSettings) -> dict[str, object]:
@@ -578,10 +585,12 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
         _start_run_processes(one, spec, runs[0])
         _start_run_processes(many, spec, runs[0])
         cluster_start = time.perf_counter() - start
+        # The runs go in the batches a sweep of all of them would send to that many workers.
+        size = {count: batch_size(len(runs), count) for count in (1, settings.workers)}
         engines = {
             "in_process": lambda block: reference.submit(run_serially, spec, block).result()[1],
-            "serial": lambda block: [row for row, *_ in one.gather(map_runs(one, spec, block))],
-            "parallel": lambda block: [row for row, *_ in many.gather(map_runs(many, spec, block))],
+            "serial": lambda block: _rows(one.gather(map_runs(one, spec, batches(block, size[1])))),
+            "parallel": lambda block: _rows(many.gather(map_runs(many, spec, batches(block, size[settings.workers])))),
         }
         for k, block in enumerate(blocks):
             labels = list(engines)

@@ -17,7 +17,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from roverarm_drake.study.engine import MAX_SUBMISSIONS, THREADS_PER_WORKER
+from roverarm_drake.study.engine import MAX_BATCH, MAX_SUBMISSIONS, THREADS_PER_WORKER, batch_size, batches
 from roverarm_drake.study.runner import run_sample
 from roverarm_drake.study.spec import parse_spec
 
@@ -388,3 +388,32 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
         assert f"{120 - len(kept)} runs stored now, {len(kept)} before" in completed.stdout
         rows = _rows(folder)
         assert len(rows) == 120 and all(row in rows for row in kept)
+
+
+def test_runs_are_cut_into_batches_that_cover_each_run_once_in_order():
+    runs = [(k, v) for k in range(50) for v in ("dls", "qp")]
+    assert batch_size(8, 2) == 1  # a short sweep sends its runs one by one
+    assert batch_size(len(runs), 1) == MAX_BATCH and batch_size(40, 1) == 3
+    for size in (1, 3, MAX_BATCH):
+        cut = batches(runs, size)
+        assert [run for batch in cut for run in batch] == runs
+        assert max(map(len, cut)) == size and min(map(len, cut)) >= 1
+
+
+def test_a_sweep_sent_in_batches_stores_every_run_once_as_running_it_here(tmp_path):
+    # 20 samples under two variants on 1 worker: batches of 3 runs (batch_size(40, 1)).
+    spec_text = TINY.replace("samples: 4", "samples: 20")
+    spec_text = spec_text.replace("simulation_duration: 1.5", "simulation_duration: 0.3")
+    path = tmp_path / "batched.yaml"
+    path.write_text(spec_text)
+    folder = tmp_path / "out"
+    completed = _sweep(str(path), "--out", str(folder), "--workers", "1", "--quiet", timeout=300)
+    assert completed.returncode == 0, completed.stderr
+    assert "40 runs stored now, 0 before" in completed.stdout
+    rows = _rows(folder)
+    assert [(r["sample"], r["variant"]) for r in rows] == [(k, v) for k in range(20) for v in ("dls", "qp")]
+    spec = parse_spec(spec_text)
+    for row in rows[::7]:
+        again = run_sample(spec, row["sample"], row["variant"])
+        assert bool(row["success"]) == again["success"] and row["failure_kind"] == again["failure_kind"]
+        assert row["final_time"] == pytest.approx(again["final_time"], abs=1e-12)

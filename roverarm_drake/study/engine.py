@@ -18,6 +18,7 @@ submitted again, up to :data:`MAX_SUBMISSIONS` times in all, and only then count
 from __future__ import annotations
 
 import logging
+import math
 import os
 import sys
 import time
@@ -27,7 +28,7 @@ from dataclasses import dataclass
 
 import dask
 import psutil
-from distributed import Client, KilledWorker, LocalCluster, as_completed, get_worker
+from distributed import Client, KilledWorker, LocalCluster, as_completed
 
 from roverarm_drake.study.child import RunProcessDiedError, run_in_child, run_process_rss
 from roverarm_drake.study.spec import SweepSpec
@@ -153,30 +154,45 @@ class SessionResult:
 
 
 def run_on_worker(
-    spec: SweepSpec, sample: int, variant: str, budget: float
-) -> tuple[dict[str, object], str, int, bool]:
-    """Run one sample in this Dask worker's run process.
+    spec: SweepSpec, batch: list[tuple[int, str]], budget: float
+) -> list[tuple[dict[str, object], int, bool]]:
+    """Run a batch of ``(sample, variant)`` runs, one after the other, in this Dask worker's run process.
 
     Returns:
-        The row, the worker's address, the run process's resident memory after the run (bytes),
-        and whether it was replaced for passing ``budget`` (bytes).
+        For each run: its row, the run process's resident memory after it (bytes), and whether
+        the run process was replaced for passing ``budget`` (bytes).
 
     Raises:
-        RunProcessDiedError: the run process died under the run.
+        RunProcessDiedError: the run process died under one of the runs (none of the batch is returned).
     """
-    row, rss, replaced = run_in_child(spec, sample, variant, budget)
-    return row, get_worker().address, rss, replaced
+    return [run_in_child(spec, sample, variant, budget) for sample, variant in batch]
 
 
-def map_runs(client: Client, spec: SweepSpec, runs: list[tuple[int, str]], budget: float = float("inf")) -> list:
-    """Submit ``(sample, variant)`` runs of ``spec`` to the client's workers; their futures, in order.
+#: The most runs in one Dask task. A task costs the scheduler and the worker a few milliseconds of CPU,
+#: about a tenth of a short run; batches share that cost, and stay small enough to balance the workers.
+MAX_BATCH = 4
 
-    Each task runs :func:`run_on_worker` (with the memory budget ``budget``, bytes) and gives
-    ``(row, worker address, run process RSS in bytes, replaced)``.
+
+def batch_size(count: int, workers: int) -> int:
+    """Runs per Dask task for a sweep of ``count`` runs on ``workers`` workers: :data:`MAX_BATCH` at
+    most, and at most an eighth of a worker thread's share, so that a short sweep sends its runs one by one."""
+    share = math.ceil(count / (8 * max(workers, 1) * THREADS_PER_WORKER))
+    return max(1, min(MAX_BATCH, share))
+
+
+def batches(runs: list[tuple[int, str]], size: int) -> list[list[tuple[int, str]]]:
+    """``runs`` cut into consecutive batches of ``size`` (the last one may be shorter)."""
+    return [runs[k : k + size] for k in range(0, len(runs), size)]
+
+
+def map_runs(client: Client, spec: SweepSpec, runs: list[list[tuple[int, str]]], budget: float = float("inf")) -> list:
+    """Submit batches of ``(sample, variant)`` runs of ``spec`` to the client's workers; their futures, in order.
+
+    Each task runs :func:`run_on_worker` on one batch (with the memory budget ``budget``, bytes)
+    and gives a ``(row, run process RSS in bytes, replaced)`` for each run of it.
     """
     count = len(runs)
-    samples, variants = [s for s, _ in runs], [v for _, v in runs]
-    return client.map(run_on_worker, [spec] * count, samples, variants, [budget] * count, pure=False)
+    return client.map(run_on_worker, [spec] * count, runs, [budget] * count, pure=False)
 
 
 @dataclass
@@ -201,40 +217,43 @@ class Recycling:
 def completed_rows(
     client: Client, spec: SweepSpec, runs: list[tuple[int, str]], recycling: Recycling
 ) -> Iterator[dict[str, object]]:
-    """The rows of ``runs`` as they finish; a run process past ``recycling.budget`` after a run is replaced.
+    """The rows of ``runs`` as their batches finish; a run process past ``recycling.budget`` after a run is replaced.
 
-    A run whose run process dies under it (:class:`RunProcessDiedError`) or whose worker does (``KilledWorker``)
-    is submitted again, up to :data:`MAX_SUBMISSIONS` times in all; only then is it counted in
-    ``recycling.lost``. A run gives one row at most: a row is the answer of a run process that finished it.
+    Runs go to the workers in batches of :func:`batch_size`. A batch whose run process dies under it
+    (:class:`RunProcessDiedError`) or whose worker does (``KilledWorker``) is submitted again, up
+    to :data:`MAX_SUBMISSIONS` times in all; only then are its runs counted in ``recycling.lost``.
+    A run gives one row at most: a row is the answer of a run process that finished its whole batch.
     """
-    futures = map_runs(client, spec, runs, recycling.budget)
-    run_of = {future.key: run for future, run in zip(futures, runs, strict=True)}
-    submissions = dict.fromkeys(runs, 1)
+    groups = [tuple(batch) for batch in batches(runs, batch_size(len(runs), worker_count(client)))]
+    futures = map_runs(client, spec, [list(batch) for batch in groups], recycling.budget)
+    batch_of = {future.key: batch for future, batch in zip(futures, groups, strict=True)}
+    submissions = dict.fromkeys(groups, 1)
     stream = as_completed(futures)
     try:
         for future in stream:
-            run = run_of.pop(future.key)
+            batch = batch_of.pop(future.key)
             try:
-                row, _, rss, replaced = future.result()
+                answers = future.result()
             except (KilledWorker, RunProcessDiedError):
-                if submissions[run] < MAX_SUBMISSIONS:
-                    submissions[run] += 1
-                    recycling.resubmissions += 1
-                    again = client.submit(run_on_worker, spec, *run, recycling.budget, pure=False)
-                    run_of[again.key] = run
+                if submissions[batch] < MAX_SUBMISSIONS:
+                    submissions[batch] += 1
+                    recycling.resubmissions += len(batch)
+                    again = client.submit(run_on_worker, spec, list(batch), recycling.budget, pure=False)
+                    batch_of[again.key] = batch
                     futures.append(again)
                     stream.add(again)
                 else:
-                    recycling.lost += 1
+                    recycling.lost += len(batch)
                 continue
-            except Exception:  # the run's task failed otherwise: not returned, a resume retries it
-                recycling.lost += 1
+            except Exception:  # the batch's task failed otherwise: not returned, a resume retries it
+                recycling.lost += len(batch)
                 continue
             finally:
                 future.release()
-            recycling.peak = max(recycling.peak, rss)
-            recycling.replacements += replaced
-            yield row
+            for row, rss, replaced in answers:
+                recycling.peak = max(recycling.peak, rss)
+                recycling.replacements += replaced
+                yield row
     finally:
         client.cancel(futures)
 
