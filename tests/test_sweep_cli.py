@@ -223,7 +223,7 @@ def test_a_run_whose_run_process_dies_every_time_is_lost_not_stored_and_runs_on_
     spec.write_text("base: paper\nsamples: 1\nseed: 0\nsimulation_duration: 0.5\n")
     folder = tmp_path / "killed_always"
     completed, killed = _sweep_killing_run_processes(spec, folder, kills=None)
-    assert completed.returncode == 0, completed.stderr
+    assert completed.returncode == 1, "a sweep that lost runs did not finish"
     assert killed == MAX_SUBMISSIONS, "one run process for each submission of the run"
     assert "1 runs lost: their run process or worker died under every submission" in completed.stderr
     assert "0 runs stored now, 0 before" in completed.stdout and _rows(folder) == []

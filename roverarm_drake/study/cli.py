@@ -1,9 +1,10 @@
 """``roverarm-drake sweep SPEC.yaml --out DIR``: run a parameter study on Dask and write its report.
 
-Exit status: 0 when the sweep ran (failed runs are results, counted in the
-report), 2 on bad input (one line naming the problem; nothing written, nothing
-in ``--out`` lost), 130 when interrupted (the stored runs stay; the same
-command resumes).
+Exit status: 0 when every run is stored (failed runs are results, counted in
+the report), 1 when runs were lost (their process died under every
+submission), 2 on bad input (one line naming the problem; nothing written,
+nothing in ``--out`` lost), 130 when interrupted (the stored runs stay; the
+same command resumes).
 """
 
 from __future__ import annotations
@@ -156,11 +157,12 @@ def _sweep(arguments: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     print(f"{stored} runs stored now, {spec.num_runs - missing} before; wrote {', '.join(map(str, written.values()))}")
-    return 0
+    return 1 if lost else 0
 
 
 def run_sweep_command(arguments: argparse.Namespace) -> int:
-    """Run ``roverarm-drake sweep``; returns the exit status (0, 2 on bad input, 130 when interrupted)."""
+    """Run ``roverarm-drake sweep``; returns the exit status (0; 1 when runs were lost; 2 on bad input; 130 when
+    interrupted)."""
     try:
         return _sweep(arguments)
     except (SpecError, StoreError, SweepUsageError, ScenarioError) as error:
