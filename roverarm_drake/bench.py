@@ -106,9 +106,9 @@ class BenchSettings:
     sweep_block: int = 40
     sweep_seed: int = 0
     workers: int = field(default_factory=default_workers)
-    sweep_memory_runs: int = 1000
+    sweep_memory_runs: int = 500
     sweep_memory_duration: float = 0.1
-    sweep_memory_budget_mb: float = 1500.0
+    sweep_memory_budget_mb: float = 800.0
     quick: bool = False
 
     @classmethod

@@ -296,7 +296,8 @@ def memory_target(memory: dict) -> Target:
     margin = MEMORY_BUDGET_MARGIN
     return Target(
         "sweep_memory",
-        f"sweep: worker memory flat over {runs} runs each: its run process (the diagrams) within the {budget:g} MB "
+        f"sweep: worker memory flat over {runs * len(memory['rss_at_end_mb'])} runs ({runs} on each worker): "
+        f"its run process (the diagrams) within the {budget:g} MB "
         f"budget (+{margin:.0%} after a run, then replaced), the worker process <= {margin:.0%} growth, no run lost",
         f"run process: largest {peak:.0f} MB after a run, {end:.0f} MB at the end (start {start:.0f}), "
         f"{memory['replacements']} replaced; worker process {growth:+.1%}; {memory['lost']} lost",
