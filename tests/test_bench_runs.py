@@ -4,6 +4,8 @@ the plain computation gives them. No timing is asserted."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -19,7 +21,7 @@ from roverarm_drake.kinematics import (
     rear_axle_lateral_speed,
 )
 from roverarm_drake.plain_loop import PlainClosedLoop, solve_with_scipy
-from roverarm_drake.scenario import load_scenario
+from roverarm_drake.scenario import LimitsConfig, load_scenario
 from roverarm_drake.simulation import simulate
 
 
@@ -188,3 +190,16 @@ def test_controller_contexts_do_not_share_a_solve(paper_run):
     controller.set_weights(contexts[0], retuned)
     np.testing.assert_array_equal(command.Eval(contexts[0]), expected(states[0], retuned))
     assert not np.array_equal(command.Eval(contexts[0]), command.Eval(contexts[1]))
+
+
+def test_the_lean_command_of_the_paper_controller_equals_the_general_one(paper_run):
+    """The paper's controller (float, car-like, no limits) takes the lean command calc; a speed limit
+    that never binds sends the same run through the general one: every logged command is the same."""
+    scenario = paper_run.scenario
+    assert scenario.limits is None
+    loose = replace(scenario, limits=LimitsConfig(max_speed=1.0e6))
+    general = simulate(loose, name="paper")
+    assert general.completed and np.max(general.signals["limit_scaling"][:, 0]) == 1.0
+    np.testing.assert_array_equal(general.times, paper_run.times)
+    np.testing.assert_allclose(general.signals["command"], paper_run.signals["command"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(general.signals["configuration"], paper_run.signals["configuration"], rtol=0, atol=1e-12)
