@@ -1,17 +1,17 @@
 """Running a sweep on Dask distributed: an embedded ``LocalCluster``, or a client of an existing scheduler.
 
-Each task gives one run to its worker's run process (:mod:`roverarm_drake.study.child`): a
-child process of the worker that imports the package once and builds each run's diagram,
-with no event loop to share the interpreter lock with. The spec (a few hundred bytes)
-travels with each task. Rows come back as runs finish and go into the store at once, one
-transaction each.
+Each task gives a batch of runs (:func:`batches`) to its worker's run process
+(:mod:`roverarm_drake.study.child`): a child process of the worker that imports the package
+once and builds each run's diagram, with no event loop to share the interpreter lock with.
+The spec (a few hundred bytes) travels with each task. Rows come back as batches finish and
+go into the store at once, one transaction each.
 
 Memory: a run process past the budget after a run is replaced by a new one, in the worker;
 no worker is restarted for it. This bounds the memory of a worker on a pydrake that never frees a
 Diagram holding a Python LeafSystem (Drake issue 22515, pydrake up to 1.52); on a pydrake
 that frees it, nothing is replaced.
 
-A run whose run process or worker dies under it (a kill, a crash) has no row; it is
+A batch whose run process or worker dies under it (a kill, a crash) has no row; it is
 submitted again, up to :data:`MAX_SUBMISSIONS` times in all, and only then counted lost.
 """
 
