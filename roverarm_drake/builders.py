@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder, System
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -19,17 +19,10 @@ from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, 
 
 #: Ports every plant block offers, kinematic or multibody.
 PLANT_OUTPUTS = ("configuration", "end_effector_position", "rear_axle_lateral_speed")
-#: Controller outputs that the diagram logs.
-CONTROLLER_LOGS = (
-    "command",
-    "task",
-    "nonholonomic_residual",
-    "jacobian_determinant",
-    "singularity_measure",
-    "damping",
-    "limit_scaling",
-    "active_phase",
-)
+#: Controller outputs that the diagram logs: the command, and the ``diagnostics`` vector, which holds
+#: the signals ``task``, ``nonholonomic_residual``, ``jacobian_determinant``, ``singularity_measure``,
+#: ``damping``, ``limit_scaling`` and ``active_phase`` (one evaluation per log sample).
+CONTROLLER_LOGS = ("command", "diagnostics")
 
 
 @dataclass
@@ -41,11 +34,12 @@ class RoverArmDiagram:
         source: the TaskTrajectorySource (a PhasedTaskSource when the scenario has phases).
         controller: the ConfigurationController.
         plant: the plant block (kinematic, or a multibody Diagram with the same ports).
-        loggers: one VectorLogSink per logged signal, by signal name
+        loggers: one VectorLogSink per logged port, by port name
             (``configuration``, ``end_effector_position``, ``rear_axle_lateral_speed``,
             ``desired_task``, and the controller's outputs in ``CONTROLLER_LOGS``; a plant with
             a ``wheel_speeds`` output (a differential drive) adds it; a multibody
-            diagram adds its plant's extra outputs).
+            diagram adds its plant's extra outputs). :meth:`logged_signals` splits the
+            ``diagnostics`` log into its signals.
         visualizer: the MeshcatVisualizer, when a Meshcat was given.
         plan: the control plan the source and controller were built from (made once per build).
     """
@@ -57,6 +51,25 @@ class RoverArmDiagram:
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
     visualizer: System | None = None
     plan: ControlPlan | None = None
+
+    def logged_signals(self, root_context: Context) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """The sample times and every logged signal, shape (samples, size), by signal name: each
+        logged port, with ``diagnostics`` split into the controller's signals (the controller's
+        ``diagnostics_layout``). Only the samples that every logger holds are kept.
+        """
+        logs = {name: logger.FindLog(root_context) for name, logger in self.loggers.items()}
+        count = min(log.num_samples() for log in logs.values())
+        times = next(iter(logs.values())).sample_times()[:count].copy()
+        signals = {}
+        for name, log in logs.items():
+            data = log.data()[:, :count].T
+            if name == "diagnostics":
+                signals.update(
+                    {signal: data[:, cut].copy() for signal, cut in self.controller.diagnostics_layout.items()}
+                )
+            else:
+                signals[name] = data.copy()
+        return times, signals
 
 
 def _initial_task(scenario: Scenario, plan: ControlPlan) -> np.ndarray:

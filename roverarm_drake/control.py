@@ -163,6 +163,7 @@ class RateSolution:
         full_jacobian: all rows of ``J`` at the solve's ``q``.
         jacobian: the active rows of ``J`` the solve used.
         damping: the singularity-robust ``lambda^2`` used (0 far from singularities).
+        task: the task vector ``X(q)`` at the solve's ``q``, size 2 + r (None when not given).
     """
 
     def __init__(
@@ -172,11 +173,13 @@ class RateSolution:
         jacobian: np.ndarray | None = None,
         damping: float = 0.0,
         singular_values: np.ndarray | None = None,
+        task: np.ndarray | None = None,
     ) -> None:
         self.configuration_rate = configuration_rate
         self.full_jacobian = full_jacobian
         self.jacobian = full_jacobian if jacobian is None else jacobian
         self.damping = damping
+        self.task = task
         if singular_values is not None:
             self.__dict__["singular_values"] = singular_values
 
@@ -211,12 +214,14 @@ class ActiveSystem(NamedTuple):
         jacobian: the active rows.
         rhs: ``Xdot_d + K (X_d - X)`` of the active rows.
         task_weights: ``W_t`` of the active rows.
+        task: the task vector ``X(q)``, size 2 + r.
     """
 
     full_jacobian: np.ndarray
     jacobian: np.ndarray
     rhs: np.ndarray
     task_weights: np.ndarray
+    task: np.ndarray
 
 
 class ConfigurationControlLaw:
@@ -323,8 +328,8 @@ class ConfigurationControlLaw:
         rhs = self._rhs(task, desired_task, desired_task_rate, weights.gains)
         active = weights.active_rows
         if active is None:
-            return ActiveSystem(full_jacobian, full_jacobian, rhs, weights.task)
-        return ActiveSystem(full_jacobian, full_jacobian[active], rhs[active], weights.task[active])
+            return ActiveSystem(full_jacobian, full_jacobian, rhs, weights.task, task)
+        return ActiveSystem(full_jacobian, full_jacobian[active], rhs[active], weights.task[active], task)
 
     def solve(
         self,
@@ -348,7 +353,9 @@ class ConfigurationControlLaw:
                 below ``singular_tolerance``) or not square.
         """
         q = np.asarray(q, dtype=float)
-        full_jacobian, jacobian, rhs, task_weights = self.active_system(q, desired_task, desired_task_rate, weights)
+        full_jacobian, jacobian, rhs, task_weights, task = self.active_system(
+            q, desired_task, desired_task_rate, weights
+        )
         values = None
         damping = 0.0
         if robustness is not None:
@@ -374,7 +381,7 @@ class ConfigurationControlLaw:
             _, rates, info = lapack.dposv(normal_matrix, weighted_transpose @ rhs)
             if info != 0:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
-        return RateSolution(rates, full_jacobian, jacobian, damping, values)
+        return RateSolution(rates, full_jacobian, jacobian, damping, values, task)
 
     def jacobian_any_scalar(self, q: np.ndarray) -> np.ndarray:
         """The stacked ``J`` at ``q`` of any scalar type (object arrays of ``AutoDiffXd``), from the

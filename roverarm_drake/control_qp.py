@@ -126,4 +126,5 @@ def solve_limited_rates(
     if chosen is None:
         raise InfeasibleRatesError(f"no rates satisfy the limits at q = {np.array2string(q, precision=5)}")
     rates = chosen[0]
-    return RateSolution(rates, system.full_jacobian, system.jacobian, damping, singular_values), direction
+    solution = RateSolution(rates, system.full_jacobian, system.jacobian, damping, singular_values, system.task)
+    return solution, direction

@@ -312,10 +312,8 @@ def simulate(
     finally:
         wall_time = time.perf_counter() - start
     failure_reason = failure_reason or stop["reason"]
-    logs = {signal: logger.FindLog(root) for signal, logger in built.loggers.items()}
-    count = min(log.num_samples() for log in logs.values())
-    times = next(iter(logs.values())).sample_times()[:count].copy()
-    signals = {signal: log.data()[:, :count].T.copy() for signal, log in logs.items()}
+    times, signals = built.logged_signals(root)
+    count = len(times)
     final_time = root.get_time()
     try:
         final_task, final_position = read_task_and_position()

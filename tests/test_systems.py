@@ -14,6 +14,14 @@ from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
 from roverarm_drake.tasks import ElbowAngle, JointAngle, RoverHeading
 
+CONTROLLER_DIAGNOSTICS = (
+    "nonholonomic_residual",
+    "jacobian_determinant",
+    "singularity_measure",
+    "damping",
+    "limit_scaling",
+    "active_phase",
+)
 GEOMETRY = RoverArmGeometry(0.2, (0.1, 0.1))
 TASKS = [RoverHeading(), ElbowAngle(2)]
 Q0 = np.array([0.30, 0.15, 0.0, np.radians(-75), np.radians(150)])
@@ -183,3 +191,19 @@ def test_hadamard_ratio_with_known_row_norms_equals_the_generic_one():
             jacobian = law.jacobian(q)
             lu_factors = lapack.dgetrf(jacobian)[0]
             assert_allclose(law._hadamard_ratio(jacobian, lu_factors), hadamard_ratio(jacobian), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "weights", [PAPER_WEIGHTS, ControlWeights(np.full(5, 0.01), np.ones(4), np.array([0, 1, 1, 0]))]
+)
+def test_the_diagnostics_port_holds_each_diagnostic_port_s_value(weights):
+    """The one vector a logger records equals, slice by slice, the named ports it stands for (exactly)."""
+    tasks = TASKS if weights is PAPER_WEIGHTS else TASKS[:1]
+    for q in (Q0, Q0 + np.array([0.1, -0.2, 0.3, 0.2, -0.4])):
+        controller, context, _, _ = fixed_controller(weights=weights, q=q, tasks=tasks)
+        diagnostics = controller.GetOutputPort("diagnostics").Eval(context)
+        layout = controller.diagnostics_layout
+        assert list(layout) == ["task", *CONTROLLER_DIAGNOSTICS]
+        assert sum(cut.stop - cut.start for cut in layout.values()) == diagnostics.size == 9 + len(tasks)
+        for name, cut in layout.items():
+            np.testing.assert_array_equal(diagnostics[cut], controller.GetOutputPort(name).Eval(context), err_msg=name)

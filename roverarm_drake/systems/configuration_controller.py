@@ -33,6 +33,9 @@ from roverarm_drake.solvers import SOLVERS, RateProblem, SolverSettings
 from roverarm_drake.systems.events import declare_discrete_update_at
 from roverarm_drake.tasks import ExtraTask
 
+#: The one-entry diagnostics, in the order of the ``diagnostics`` port (after ``task``).
+_SCALAR_DIAGNOSTICS = ("nonholonomic_residual", "jacobian_determinant", "singularity_measure", "damping")
+
 
 class _Solved(NamedTuple):
     """Cached result of one evaluation: the rates, the limited command, the driving direction."""
@@ -90,6 +93,7 @@ class _AnyScalarSolution:
 
     def __init__(self, law: ConfigurationControlLaw, q: np.ndarray, rates: np.ndarray) -> None:
         self.configuration_rate = rates
+        self.task = law.task_vector(q)
         jacobian = law.jacobian_any_scalar(q)
         self.nonholonomic_residual = jacobian[0] @ rates
         values = RateSolution(np.zeros(len(q)), np.vectorize(_value, otypes=[float])(jacobian))
@@ -148,6 +152,10 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             limit_scaling: ``[alpha, steering_clipped]``: the factor the limits put on
                 ``v`` and ``thetadot`` (1 when none is reached), and 1 if ``gamma`` was clipped, size 2.
             active_phase: index of the active phase (0 before the first switch), size 1.
+            diagnostics: ``task``, ``nonholonomic_residual``, ``jacobian_determinant``,
+                ``singularity_measure``, ``damping``, ``limit_scaling`` and ``active_phase`` in one
+                vector (the slices of :attr:`diagnostics_layout`), size 9 + r: what a logger
+                records at each sample in one evaluation. Its ``task`` is the one the solve used.
         """
 
         def _construct(
@@ -316,6 +324,30 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 lambda context, out: out.SetAtIndex(0, T(self._active_phase(context))),
                 prerequisites_of_calc={self.xd_ticket()},
             )
+            sizes = {"task": law.num_tasks, **{name: 1 for name in _SCALAR_DIAGNOSTICS}}
+            sizes.update(limit_scaling=2, active_phase=1)
+            ends = list(itertools.accumulate(sizes.values()))
+            self._diagnostics_layout = {
+                name: slice(end - size, end) for (name, size), end in zip(sizes.items(), ends, strict=True)
+            }
+            active_phase = self._active_phase
+
+            def diagnostics(context: Context, out) -> None:
+                solved = evaluate_solved(context).get_value()
+                solution, limited = solved.solution, solved.limited
+                values = [
+                    *solution.task,
+                    solution.nonholonomic_residual,
+                    solution.jacobian_determinant,
+                    solution.singularity_measure,
+                    solution.damping,
+                    limited.scaling,
+                    float(limited.steering_clipped),
+                    active_phase(context),
+                ]
+                out.SetFromVector(scalars(values))
+
+            self.DeclareVectorOutputPort("diagnostics", ends[-1], diagnostics, solved)
 
         def _construct_copy(self, other, converter=None) -> None:
             Impl._construct(self, **other._arguments, converter=converter)
@@ -324,6 +356,11 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
         def law(self) -> ConfigurationControlLaw:
             """The control law: geometry, tasks, task vector and Jacobian."""
             return self._law
+
+        @property
+        def diagnostics_layout(self) -> dict[str, slice]:
+            """The slice of each named signal in the ``diagnostics`` port's vector, in order."""
+            return dict(self._diagnostics_layout)
 
         @property
         def num_phases(self) -> int:
