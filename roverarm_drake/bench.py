@@ -103,7 +103,7 @@ class BenchSettings:
     multibody_repeats: int = 3
     sweep_count: int = 200
     sweep_duration: float = 1.0
-    sweep_block: int = 40
+    sweep_block: int = 100
     sweep_seed: int = 0
     workers: int = field(default_factory=default_workers)
     sweep_memory_runs: int = 500

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
-from pydrake.common.yaml import yaml_load
+from pydrake.common.yaml import yaml_dump_typed, yaml_load
 
-from roverarm_drake.scenario import parse_scenario
-from roverarm_drake.study.reaching import reaching_task_at
+from roverarm_drake.scenario import ScenarioError, parse_scenario
+from roverarm_drake.study.parsed import parse_scenario_once
+from roverarm_drake.study.reaching import reaching_parameters, reaching_task_at
 from roverarm_drake.study.report import summarize_variants, wilson_interval
 from roverarm_drake.study.runner import failure_kind, run_sample, time_to_target
 from roverarm_drake.study.sampling import run_scenario_text
@@ -175,3 +177,26 @@ def test_the_shipped_specs_load():
         spec = parse_spec(text)
         assert spec.generator == "reaching" and yaml_load(data=text)["samples"] == spec.samples
     assert parse_spec((REPO / "sims" / "sweeps" / "reaching_success.yaml").read_text()).num_runs == 2000
+
+
+def test_a_text_parsed_once_gives_what_a_fresh_parse_gives_and_a_copy_to_each_caller():
+    text = reaching_task_at(0, 1, 1.0)[1]
+    first = parse_scenario_once(text)
+    assert yaml_dump_typed(first) == yaml_dump_typed(parse_scenario(text))
+    first.initial_configuration[0] += 1.0  # a caller's change stays its own
+    second = parse_scenario_once(text)
+    assert second.initial_configuration[0] == parse_scenario(text).initial_configuration[0]
+    assert yaml_dump_typed(second) == yaml_dump_typed(parse_scenario(text))
+    bad = re.sub(r"rover_length: [0-9.e-]+", "rover_length: -1.0", text)
+    for _ in range(2):  # a refusal is raised each time, not kept
+        with pytest.raises(ScenarioError, match=r"robot\.rover_length: must be a finite number > 0"):
+            parse_scenario_once(bad)
+
+
+def test_a_reaching_run_without_overrides_runs_the_generator_s_text():
+    spec = parse_spec("generator: reaching\nsamples: 3\nseed: 5\nsimulation_duration: 0.5\n")
+    for sample in range(3):
+        text, parameters = run_scenario_text(spec, sample, "base")
+        task, generated = reaching_task_at(5, sample, 0.5)
+        assert text == generated and parameters == reaching_parameters(task)
+        assert parse_scenario(text).simulation_duration == 0.5

@@ -10,6 +10,7 @@ scenario YAML; :func:`random_reaching_task` draws one from a
 
 from __future__ import annotations
 
+import functools
 import random
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -19,6 +20,7 @@ import numpy as np
 from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position
 from roverarm_drake.plan import make_control_plan
 from roverarm_drake.scenario import ScenarioError, parse_scenario
+from roverarm_drake.study.parsed import parse_scenario_once
 
 #: Ranges of the random draws (closed intervals).
 MAX_LINKS = 3
@@ -159,6 +161,7 @@ def random_reaching_scenarios(count: int, seed: int = 0, simulation_duration: fl
     return texts
 
 
+@functools.lru_cache(maxsize=8)
 def reaching_task_at(
     seed: int, index: int, simulation_duration: float = 3.0, **options: object
 ) -> tuple[ReachingTask, str]:
@@ -166,7 +169,8 @@ def reaching_task_at(
 
     Each index has its own generator (seeded by ``seed`` and ``index``), which
     draws again while :func:`~roverarm_drake.scenario.parse_scenario` refuses the
-    task (a start where ``J`` is singular), so no task depends on another.
+    task (a start where ``J`` is singular), so no task depends on another. The last
+    few tasks are kept (the variants of a sample ask for the same one).
 
     Args:
         seed: the study's seed.
@@ -179,7 +183,7 @@ def reaching_task_at(
         task = random_reaching_task(rng)
         text = reaching_scenario_yaml(task, simulation_duration, **options)
         try:
-            make_control_plan(parse_scenario(text))  # the plan refuses a singular start
+            make_control_plan(parse_scenario_once(text))  # the plan refuses a singular start
         except ScenarioError:
             continue
         return task, text

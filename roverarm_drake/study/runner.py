@@ -19,8 +19,9 @@ from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario
 from roverarm_drake.plan import make_control_plan
 from roverarm_drake.results import multibody_metrics
-from roverarm_drake.scenario import ScenarioError, parse_scenario
+from roverarm_drake.scenario import ScenarioError
 from roverarm_drake.simulation import SimulationResult, simulate
+from roverarm_drake.study.parsed import parse_scenario_once
 from roverarm_drake.study.sampling import run_scenario_text
 from roverarm_drake.study.spec import SweepSpec
 
@@ -128,7 +129,7 @@ def run_sample(spec: SweepSpec, sample: int, variant: str) -> dict[str, object]:
     start = time.perf_counter()
     try:
         text, row["parameters"] = run_scenario_text(spec, sample, variant)
-        scenario = parse_scenario(text)
+        scenario = parse_scenario_once(text)
         if spec.plant == "multibody":
             check_multibody_scenario(scenario)
             result = simulate(

@@ -100,10 +100,13 @@ def run_scenario_text(spec: SweepSpec, sample: int, variant: str) -> tuple[str, 
         parameters.update(reaching_parameters(task))
     else:
         text = spec.base_text or ""
+    if spec.generator == "reaching" and not spec.vary and not grid_point(spec, sample) and not spec.variants[variant]:
+        # Nothing to change: the generator's text (its simulation_duration is the spec's), parsed by its check.
+        return text, parameters
     document = yaml_load(data=text)
+    drawn = {**grid_point(spec, sample), **_draw(spec, draw, document)}
     if spec.simulation_duration is not None:
         document["simulation_duration"] = spec.simulation_duration
-    drawn = {**grid_point(spec, sample), **_draw(spec, draw, document)}
     for path, value in drawn.items():
         set_path(document, path, value)
     for path, value in spec.variants[variant].items():
