@@ -465,10 +465,12 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             rover_length, deadband, memo = self._rover_length, self._speed_deadband, self._memo
             memory_index = self._memory_index
 
+            single_phase = self._single_phase
+
             def calc(context: Context, output: BasicVector_[T]) -> None:
                 q = configuration(context)
                 phases = weights_of(context).get_value()
-                weights = phases[0] if len(phases) == 1 else phases[active_phase(context)]
+                weights = phases[0] if single_phase else phases[active_phase(context)]
                 problem = RateProblem(
                     law, q, desired_task(context), desired_task_rate(context), weights, robustness, limits, 1
                 )
