@@ -134,6 +134,20 @@ def test_running_again_resumes_and_a_markdown_page_gets_the_table(local_sweep, t
     assert "| dls | 4 |" in text and (tmp_path / "figures" / "sweep_tiny_paired_time_to_target.png").is_file()
 
 
+def test_a_table_page_gets_the_summary_without_plots(local_sweep, tiny_spec, tmp_path):
+    page = tmp_path / "readme" / "README.md"
+    page.parent.mkdir()
+    page.write_text("# A readme\n\n<!-- sweep:tiny -->\nold\n<!-- /sweep:tiny -->\n\nThe end.\n")
+    completed = _sweep(str(tiny_spec), "--out", str(local_sweep), "--quiet", "--table", str(page))
+    assert completed.returncode == 0, completed.stderr
+    text = page.read_text()
+    assert text.startswith("# A readme\n\n<!-- sweep:tiny -->\n") and text.endswith(
+        "<!-- /sweep:tiny -->\n\nThe end.\n"
+    )
+    assert "| dls | 4 |" in text and "old" not in text and "![" not in text
+    assert not (page.parent / "figures").exists()
+
+
 def test_another_spec_into_the_same_folder_is_refused_and_nothing_is_lost(local_sweep, tmp_path):
     other = tmp_path / "other.yaml"
     other.write_text(TINY.replace("seed: 3", "seed: 4"))
@@ -263,6 +277,16 @@ def test_a_run_process_ends_with_its_worker_and_the_run_is_stored_once(tiny_spec
 def test_a_bad_worker_memory_is_refused_with_one_line(value, tiny_spec, tmp_path):
     completed = _sweep(str(tiny_spec), "--out", str(tmp_path / "out"), "--worker-memory", value, timeout=60)
     assert_one_line_error(completed, "--worker-memory")
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("option", ["--markdown", "--table"])
+@pytest.mark.parametrize("page", ["", "folder"])
+def test_a_page_that_is_no_file_s_path_is_refused_with_one_line(option, page, tiny_spec, tmp_path):
+    (tmp_path / "folder").mkdir()
+    path = str(tmp_path / page) if page else page
+    completed = _sweep(str(tiny_spec), "--out", str(tmp_path / "out"), option, path, timeout=60)
+    assert_one_line_error(completed, option)
     assert not (tmp_path / "out").exists()
 
 

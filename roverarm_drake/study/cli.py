@@ -41,6 +41,9 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     parser.add_argument(
         "--markdown", metavar="PAGE", help="also put the summary into PAGE (between its markers), plots into figures/"
     )
+    parser.add_argument(
+        "--table", metavar="PAGE", help="also put the summary without its plots into PAGE (between its markers)"
+    )
     parser.set_defaults(run=run_sweep_command)
     return parser
 
@@ -68,8 +71,10 @@ def _check_arguments(arguments: argparse.Namespace) -> Path:
         raise SweepUsageError("--workers: sizes the embedded cluster; the cluster behind --scheduler has its own")
     if arguments.scheduler is not None and "://" not in arguments.scheduler and ":" not in arguments.scheduler:
         raise SweepUsageError(f"--scheduler: expected an address like tcp://host:8786, got {arguments.scheduler!r}")
-    if arguments.markdown and Path(arguments.markdown).is_dir():
-        raise SweepUsageError(f"--markdown: {arguments.markdown!r} is a folder, expected a markdown file")
+    for option in ("markdown", "table"):
+        page = getattr(arguments, option)
+        if page is not None and (not page or Path(page).is_dir()):
+            raise SweepUsageError(f"--{option}: {page!r} is not a markdown file's path")
     folder = Path(arguments.out)
     if folder.exists() and not folder.is_dir():
         raise SweepUsageError(f"--out: {arguments.out!r} exists and is not a folder")
@@ -147,6 +152,10 @@ def _sweep(arguments: argparse.Namespace) -> int:
         plots = {title: path for title, path in written.items() if path.suffix == ".png"}
         written["page"] = update_markdown_page(
             Path(arguments.markdown), Path(arguments.spec).stem, spec, rows, sessions, plots
+        )
+    if arguments.table:
+        written["table"] = update_markdown_page(
+            Path(arguments.table), Path(arguments.spec).stem, spec, rows, sessions, {}
         )
     store.close()
     print((folder / "summary.md").read_text(), end="")

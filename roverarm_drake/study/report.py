@@ -309,7 +309,8 @@ def update_markdown_page(
     outside it is kept. A page without the markers gets the block at its end.
     """
     figures_folder = page.parent / "figures"
-    figures_folder.mkdir(parents=True, exist_ok=True)
+    if plots:
+        figures_folder.mkdir(parents=True, exist_ok=True)
     links = {}
     for title, path in plots.items():
         target = figures_folder / f"sweep_{name}_{path.name}"
