@@ -180,30 +180,40 @@ class RateSolution:
         self.jacobian = full_jacobian if jacobian is None else jacobian
         self.damping = damping
         self.task = task
-        if singular_values is not None:
-            self.__dict__["singular_values"] = singular_values
+        # Computed on first use (plain attributes: functools.cached_property takes a lock per first
+        # access on Python 3.11, which costs more than the residual itself).
+        self._singular_values = singular_values
+        self._residual: float | None = None
+        self._determinant: float | None = None
 
-    @cached_property
+    @property
     def nonholonomic_residual(self) -> float:
         """``[sin phi, -cos phi, l, 0..] . qdot`` (m/s)."""
-        return float(self.full_jacobian[NONHOLONOMIC_ROW] @ self.configuration_rate)
+        if self._residual is None:
+            self._residual = float(self.full_jacobian[NONHOLONOMIC_ROW] @ self.configuration_rate)
+        return self._residual
 
-    @cached_property
+    @property
     def singular_values(self) -> np.ndarray:
         """Singular values of the active ``J``, largest first."""
-        return singular_values(self.jacobian)
+        if self._singular_values is None:
+            self._singular_values = singular_values(self.jacobian)
+        return self._singular_values
 
     @property
     def singularity_measure(self) -> float:
         """Smallest singular value of the active ``J``."""
         return float(self.singular_values[-1])
 
-    @cached_property
+    @property
     def jacobian_determinant(self) -> float:
         """``det J`` when square, else ``sqrt(det(J J^T))`` (the product of the singular values)."""
-        if self.jacobian.shape[0] == self.jacobian.shape[1]:
-            return float(np.linalg.det(self.jacobian))
-        return float(np.prod(self.singular_values))
+        if self._determinant is None:
+            if self.jacobian.shape[0] == self.jacobian.shape[1]:
+                self._determinant = float(np.linalg.det(self.jacobian))
+            else:
+                self._determinant = float(np.prod(self.singular_values))
+        return self._determinant
 
 
 class ActiveSystem(NamedTuple):

@@ -330,13 +330,12 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._diagnostics_layout = {
                 name: slice(end - size, end) for (name, size), end in zip(sizes.items(), ends, strict=True)
             }
-            active_phase = self._active_phase
+            active_phase, num_tasks, size = self._active_phase, law.num_tasks, ends[-1]
 
             def diagnostics(context: Context, out) -> None:
                 solved = evaluate_solved(context).get_value()
                 solution, limited = solved.solution, solved.limited
-                values = [
-                    *solution.task,
+                others = (
                     solution.nonholonomic_residual,
                     solution.jacobian_determinant,
                     solution.singularity_measure,
@@ -344,8 +343,14 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                     limited.scaling,
                     float(limited.steering_clipped),
                     active_phase(context),
-                ]
-                out.SetFromVector(scalars(values))
+                )
+                if not self._is_float:
+                    out.SetFromVector(scalars([*solution.task, *others]))
+                    return
+                values = np.empty(size)  # one array: Eigen takes it faster than a list
+                values[:num_tasks] = solution.task
+                values[num_tasks:] = others
+                out.SetFromVector(values)
 
             self.DeclareVectorOutputPort("diagnostics", ends[-1], diagnostics, solved)
 
