@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from distributed import Client
 from pydrake.solvers import MathematicalProgram, Solve
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights
@@ -413,6 +413,19 @@ log_period: 0.01
     )
 
 
+def advance_time(scenario: Scenario, logged_ports: tuple[str, ...] | None = None) -> float:
+    """Wall seconds of ``Initialize`` and ``AdvanceTo`` (to ``tau``, then to the end) of the kinematic
+    diagram that logs ``logged_ports`` (all when None), without ``simulate``'s monitor and results."""
+    built = make_kinematic_diagram(scenario, logged_ports=logged_ports)
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    start = time.perf_counter()
+    simulator.Initialize()
+    simulator.AdvanceTo(min(scenario.motion.duration, scenario.simulation_duration))
+    simulator.AdvanceTo(scenario.simulation_duration)
+    return time.perf_counter() - start
+
+
 def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) -> dict[str, object]:
     """A whole kinematic run against ``scipy.integrate.solve_ivp`` on the plain function, and its
     derivative evaluations against isolated ones.
@@ -420,7 +433,8 @@ def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) ->
     Interleaved, repeat by repeat: :func:`~roverarm_drake.simulation.simulate` of ``scenario``
     (its ``wall_time``: ``Initialize`` and ``AdvanceTo`` with the scenario's logging) and
     :func:`~roverarm_drake.plain_loop.solve_with_scipy` (RK23 at the same tolerance, the same
-    log times, the motion split at ``tau``). Then ``SetTime``, ``SetContinuousState`` and
+    log times, the motion split at ``tau``), and :func:`advance_time` of the diagram with all its
+    logs and with the configuration's alone (what logging costs). Then ``SetTime``, ``SetContinuousState`` and
     ``EvalTimeDerivatives`` on the root context of a fresh diagram, cycling through
     :data:`ISOLATED_STATES` logged states of the run, so that no evaluation finds a cached value.
 
@@ -428,11 +442,13 @@ def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) ->
         RuntimeError: the run failed, or the two final states differ by more than
             :data:`YARDSTICK_TOLERANCE`.
     """
-    runs, yardstick = [], []
+    runs, yardstick, logged = [], [], {"all": [], "configuration": []}
     for _ in range(settings.simulation_repeats):
         runs.append(simulate(scenario, name=name))
         seconds, (times, states, evaluations) = time_call(lambda: solve_with_scipy(scenario))
         yardstick.append(seconds)
+        for ports, figures in (None, logged["all"]), (("configuration",), logged["configuration"]):
+            figures.append(advance_time(scenario, ports))
     last = runs[-1]
     if not last.success:
         raise RuntimeError(f"the {name} run failed: {last.failure_reason}")
@@ -466,6 +482,8 @@ def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) ->
         "solve_ivp_evaluations": evaluations,
         "final_state_difference": difference,
         "isolated_derivative": isolated,
+        "advance_logging_all": Figure.from_samples(logged["all"], "s"),
+        "advance_logging_configuration": Figure.from_samples(logged["configuration"], "s"),
     }
 
 

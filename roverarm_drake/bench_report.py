@@ -77,11 +77,15 @@ def whole_run_ratios(run: dict) -> dict[str, float]:
     evaluation's median.
     """
     per_evaluation = _median(run["diagram"]) * 1e6 / run["num_derivative_evaluations"]
-    return {
+    ratios = {
         "diagram_over_solve_ivp": _ratio(run["diagram"], run["solve_ivp"]),
         "per_evaluation_us": per_evaluation,
         "per_evaluation_over_isolated": per_evaluation / _median(run["isolated_derivative"]),
     }
+    if "advance_logging_all" in run:
+        # The share of AdvanceTo that logging takes: every log against the configuration's alone.
+        ratios["logging_share"] = 1.0 - _ratio(run["advance_logging_configuration"], run["advance_logging_all"])
+    return ratios
 
 
 def add_ratios(data: dict) -> dict:
@@ -402,6 +406,19 @@ def markdown_tables(data: dict) -> str:
                 f"| {r['per_evaluation_over_isolated']:.2f} | {_cell(solver)} | {run['solve_ivp_evaluations']} "
                 f"| {r['diagram_over_solve_ivp']:.2f} | {run['final_state_difference']:.1e} |"
             )
+        shares = [
+            f"{run['scenario']} {whole_run_ratios(run)['logging_share']:.0%} "
+            f"({_median(run['advance_logging_all']) * 1e3:.1f} ms against "
+            f"{_median(run['advance_logging_configuration']) * 1e3:.1f} ms)"
+            for run in data["whole_runs"]
+            if "advance_logging_all" in run
+        ]
+        if shares:
+            lines += [
+                "",
+                "What logging takes of `Initialize` and `AdvanceTo` (every logged signal against the configuration "
+                "alone, medians): " + "; ".join(shares) + ".",
+            ]
     sweep = data["sweep"]
     failures = ", ".join(f"{count} {kind}" for kind, count in sweep["failures"].items())
     lines += [

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,6 +59,8 @@ class RoverArmDiagram:
         ``diagnostics_layout``). Only the samples that every logger holds are kept.
         """
         logs = {name: logger.FindLog(root_context) for name, logger in self.loggers.items()}
+        if not logs:
+            return np.zeros(0), {}
         count = min(log.num_samples() for log in logs.values())
         times = next(iter(logs.values())).sample_times()[:count].copy()
         signals = {}
@@ -129,6 +132,7 @@ def build_rover_arm_diagram(
     name: str = "rover_arm_configuration_control",
     builder: DiagramBuilder | None = None,
     plan: ControlPlan | None = None,
+    logged_ports: Collection[str] | None = None,
 ) -> RoverArmDiagram:
     """Wire source, controller and plant in a DiagramBuilder, with loggers.
 
@@ -142,6 +146,11 @@ def build_rover_arm_diagram(
         builder: a builder to add to (e.g. one that already holds ``plant`` and a visualizer).
         plan: the scenario's control plan; made here when None (once per build, handed to the
             source and the controller).
+        logged_ports: the ports to log, by name (see ``loggers``); all of them when None. Each
+            logged port costs its evaluation at every log sample (``simulate`` needs them all).
+
+    Raises:
+        ValueError: ``logged_ports`` names a port that is not logged.
 
     Returns:
         The built diagram and its parts.
@@ -169,6 +178,11 @@ def build_rover_arm_diagram(
         ports["wheel_speeds"] = plant.GetOutputPort("wheel_speeds")
     ports["desired_task"] = source.GetOutputPort("desired_task")
     ports.update({port: controller.GetOutputPort(port) for port in CONTROLLER_LOGS})
+    if logged_ports is not None:
+        unknown = sorted(set(logged_ports) - set(ports))
+        if unknown:
+            raise ValueError(f"logged_ports: {', '.join(unknown)} not among {', '.join(ports)}")
+        ports = {name: port for name, port in ports.items() if name in logged_ports}
     loggers = {}
     for signal, port in ports.items():
         logger = LogVectorOutput(port, builder, publish_period=period)

@@ -7,8 +7,10 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
 
+from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.control import ControlWeights, SingularJacobianError
 from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position, rover_rates_from_controls
+from roverarm_drake.scenario import load_scenario
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
@@ -207,3 +209,22 @@ def test_the_diagnostics_port_holds_each_diagnostic_port_s_value(weights):
         assert sum(cut.stop - cut.start for cut in layout.values()) == diagnostics.size == 9 + len(tasks)
         for name, cut in layout.items():
             np.testing.assert_array_equal(diagnostics[cut], controller.GetOutputPort(name).Eval(context), err_msg=name)
+
+
+def test_a_diagram_logs_only_the_ports_asked_for_and_the_same_values():
+    scenario = load_scenario("paper")
+    full = make_kinematic_diagram(scenario)
+    lean = make_kinematic_diagram(scenario, logged_ports=("configuration", "diagnostics"))
+    assert set(lean.loggers) == {"configuration", "diagnostics"}
+    results = []
+    for built in (full, lean):
+        simulator = Simulator(built.diagram)
+        simulator.AdvanceTo(0.5)
+        results.append(built.logged_signals(simulator.get_context()))
+    (times, signals), (lean_times, lean_signals) = results
+    assert set(lean_signals) == {"configuration", "task", *CONTROLLER_DIAGNOSTICS}
+    np.testing.assert_array_equal(lean_times, times)
+    for name, values in lean_signals.items():
+        np.testing.assert_array_equal(values, signals[name], err_msg=name)
+    with pytest.raises(ValueError, match="logged_ports: torque not among configuration"):
+        make_kinematic_diagram(scenario, logged_ports=("configuration", "torque"))
