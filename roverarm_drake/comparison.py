@@ -136,3 +136,54 @@ def requirements_rows(summary: dict) -> list[str]:
         value = _lookup(summary, path)
         rows.append(f"| {label} | {required} | {'n/a' if value is None else f'{value * scale:.3g}'} {unit} |")
     return rows
+
+
+#: The rows of the physical rovers' targets table: (label, requirement, summary key path, scale, format, unit).
+ROVER_TARGET_ROWS = (
+    ("tip from the target 1 s after the motion", "< 2 mm", ("end_effector_error_1s_after_motion",), MM, ".3g", "mm"),
+    (
+        "largest tracking error during the motion",
+        "< 1 cm",
+        ("max_end_effector_tracking_error_during_motion",),
+        MM,
+        ".3g",
+        "mm",
+    ),
+    (
+        "axle lateral / forward speed after 0.1 s",
+        "< 1 %",
+        ("multibody", "max_rear_axle_lateral_slip_ratio"),
+        100.0,
+        ".3g",
+        "%",
+    ),
+)
+
+
+def path_of_p_apart(kinematic: SimulationResult, multibody: SimulationResult) -> float:
+    """The largest distance between P's positions in two runs of one scenario, sample by sample (m)."""
+    count = min(len(kinematic.times), len(multibody.times))
+    apart = kinematic.signals["configuration"][:count, :2] - multibody.signals["configuration"][:count, :2]
+    return float(np.max(np.linalg.norm(apart, axis=1))) if count else float("nan")
+
+
+def rover_targets_table(columns: dict[str, tuple[dict, float]]) -> str:
+    """The physical rovers against their targets, one column per rover.
+
+    Args:
+        columns: column heading -> (the multibody run's summary, :func:`path_of_p_apart` of its
+            kinematic and multibody runs).
+    """
+    headings = list(columns)
+    lines = ["| target | required | " + " | ".join(headings) + " |", "|---|---|" + "---|" * len(headings)]
+    for label, required, path, scale, fmt, unit in ROVER_TARGET_ROWS:
+        cells = []
+        for summary, _ in columns.values():
+            value = _lookup(summary, path)
+            cells.append("n/a" if value is None else f"{format(value * scale, fmt)} {unit}")
+        lines.append(f"| {label} | {required} | " + " | ".join(cells) + " |")
+    paths = [f"{format(apart * MM, '.2g')} mm" for _, apart in columns.values()]
+    lines.append("| P's path from the kinematic plant's | < 2 mm | " + " | ".join(paths) + " |")
+    bench = ["measured by `roverarm-drake bench`"] * len(headings)
+    lines.append("| real-time factor (a timing, not tested) | >= 5 | " + " | ".join(bench) + " |")
+    return "\n".join(lines) + "\n"

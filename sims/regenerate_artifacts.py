@@ -6,7 +6,7 @@ Runs, from the repository root, the commands that write each artifact:
 
 - ``roverarm-drake diagrams --out diagrams`` (``.dot``, and ``.svg`` with Graphviz);
 - ``roverarm-drake model paper_multibody`` into ``roverarm_drake/multibody/models/``;
-- ``sims/make_figures.py``, ``sims/capabilities.py`` and ``sims/multibody_comparison.py``
+- ``sims/make_figures.py``, ``sims/capabilities.py`` and ``sims/multibody_comparison.py`` (also the README's table)
   into ``docs/figures/`` and the generated blocks of ``docs/capabilities.md`` and ``docs/multibody.md``;
 - ``sims/reproduce_paper.py`` into the generated block of ``docs/reproduction.md``;
 - the Meshcat screenshot ``docs/figures/paper_multibody_meshcat.png`` (when Chromium is installed);
@@ -84,6 +84,7 @@ def main() -> None:
         run(sys.executable, "sims/capabilities.py", "--figures", FIGURES, "--markdown", DOCS / "capabilities.md")
         comparison = FIGURES / "paper_multibody_comparison.png"
         run(sys.executable, "sims/multibody_comparison.py", "--markdown", DOCS / "multibody.md", "--figure", comparison)
+        run(sys.executable, "sims/multibody_comparison.py", "--readme", ROOT / "README.md")
         meshcat_screenshot(scratch)
         if arguments.time_budget:
             run(sys.executable, "sims/multibody_time_budget.py", "--markdown", DOCS / "multibody.md")

@@ -178,6 +178,25 @@ def test_multibody_tables_are_what_the_script_writes(tmp_path):
         assert_same_numbers(" | ".join(committed_rows[label]), " | ".join(rows[label]), tiny=1e-9)
 
 
+def test_the_readme_rover_targets_table_is_what_the_script_writes(tmp_path):
+    """sims/multibody_comparison.py --readme rewrites the README's targets table with the same numbers."""
+    page = tmp_path / "README.md"
+    page.write_text((REPO / "README.md").read_text())
+    completed = subprocess.run(
+        [sys.executable, str(REPO / "sims" / "multibody_comparison.py"), "--readme", str(page)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert completed.returncode == 0, completed.stderr
+    written = generated_block(page.read_text(), "multibody-targets")
+    assert_same_numbers(generated_block((REPO / "README.md").read_text(), "multibody-targets"), written)
+    rows = _table_rows(written)
+    assert set(rows) >= {"tip from the target 1 s after the motion", "P's path from the kinematic plant's"}
+    for label in ("tip from the target 1 s after the motion", "P's path from the kinematic plant's"):
+        assert all(float(cell.split()[0]) < 2.0 for cell in rows[label][2:]), label  # both rovers, in mm
+
+
 # References to files: markdown links, and backticked paths that name a file of the repository.
 LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
 PATH = re.compile(r"`((?:\.\./)?(?:sims|docs|diagrams|tests|roverarm_drake|\.ci)/[^`\s*{}]+)`")
