@@ -413,9 +413,14 @@ log_period: 0.01
     )
 
 
-def advance_time(scenario: Scenario, logged_ports: tuple[str, ...] | None = None) -> float:
+#: What the logging figures log: every signal, the configuration alone, nothing.
+LOGGING_CASES = {"all": None, "configuration": ("configuration",), "none": ()}
+
+
+def advance_time(scenario: Scenario, logged_ports: tuple[str, ...] | None = None) -> tuple[float, int]:
     """Wall seconds of ``Initialize`` and ``AdvanceTo`` (to ``tau``, then to the end) of the kinematic
-    diagram that logs ``logged_ports`` (all when None), without ``simulate``'s monitor and results."""
+    diagram that logs ``logged_ports`` (all when None), without ``simulate``'s monitor and results;
+    and its integrator steps (a step ends at every log sample)."""
     built = make_kinematic_diagram(scenario, logged_ports=logged_ports)
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
@@ -423,7 +428,7 @@ def advance_time(scenario: Scenario, logged_ports: tuple[str, ...] | None = None
     simulator.Initialize()
     simulator.AdvanceTo(min(scenario.motion.duration, scenario.simulation_duration))
     simulator.AdvanceTo(scenario.simulation_duration)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, simulator.get_num_steps_taken()
 
 
 def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) -> dict[str, object]:
@@ -434,21 +439,24 @@ def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) ->
     (its ``wall_time``: ``Initialize`` and ``AdvanceTo`` with the scenario's logging) and
     :func:`~roverarm_drake.plain_loop.solve_with_scipy` (RK23 at the same tolerance, the same
     log times, the motion split at ``tau``), and :func:`advance_time` of the diagram with all its
-    logs and with the configuration's alone (what logging costs). Then ``SetTime``, ``SetContinuousState`` and
-    ``EvalTimeDerivatives`` on the root context of a fresh diagram, cycling through
+    logs, with the configuration's alone and with none (what logging costs). Then ``SetTime``,
+    ``SetContinuousState`` and ``EvalTimeDerivatives`` on the root context of a fresh diagram, cycling through
     :data:`ISOLATED_STATES` logged states of the run, so that no evaluation finds a cached value.
 
     Raises:
         RuntimeError: the run failed, or the two final states differ by more than
             :data:`YARDSTICK_TOLERANCE`.
     """
-    runs, yardstick, logged = [], [], {"all": [], "configuration": []}
+    runs, yardstick = [], []
+    logged: dict[str, list[float]] = {case: [] for case in LOGGING_CASES}
+    logged_steps: dict[str, int] = {}
     for _ in range(settings.simulation_repeats):
         runs.append(simulate(scenario, name=name))
         seconds, (times, states, evaluations) = time_call(lambda: solve_with_scipy(scenario))
         yardstick.append(seconds)
-        for ports, figures in (None, logged["all"]), (("configuration",), logged["configuration"]):
-            figures.append(advance_time(scenario, ports))
+        for case, ports in LOGGING_CASES.items():
+            seconds, logged_steps[case] = advance_time(scenario, ports)
+            logged[case].append(seconds)
     last = runs[-1]
     if not last.success:
         raise RuntimeError(f"the {name} run failed: {last.failure_reason}")
@@ -482,8 +490,10 @@ def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) ->
         "solve_ivp_evaluations": evaluations,
         "final_state_difference": difference,
         "isolated_derivative": isolated,
-        "advance_logging_all": Figure.from_samples(logged["all"], "s"),
-        "advance_logging_configuration": Figure.from_samples(logged["configuration"], "s"),
+        "logging": {
+            case: {"advance": Figure.from_samples(logged[case], "s"), "num_steps": logged_steps[case]}
+            for case in LOGGING_CASES
+        },
     }
 
 

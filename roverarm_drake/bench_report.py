@@ -82,9 +82,10 @@ def whole_run_ratios(run: dict) -> dict[str, float]:
         "per_evaluation_us": per_evaluation,
         "per_evaluation_over_isolated": per_evaluation / _median(run["isolated_derivative"]),
     }
-    if "advance_logging_all" in run:
-        # The share of AdvanceTo that logging takes: every log against the configuration's alone.
-        ratios["logging_share"] = 1.0 - _ratio(run["advance_logging_configuration"], run["advance_logging_all"])
+    if "logging" in run:
+        # The share of AdvanceTo that logging takes: every log against none.
+        logging = run["logging"]
+        ratios["logging_share"] = 1.0 - _ratio(logging["none"]["advance"], logging["all"]["advance"])
     return ratios
 
 
@@ -406,19 +407,24 @@ def markdown_tables(data: dict) -> str:
                 f"| {r['per_evaluation_over_isolated']:.2f} | {_cell(solver)} | {run['solve_ivp_evaluations']} "
                 f"| {r['diagram_over_solve_ivp']:.2f} | {run['final_state_difference']:.1e} |"
             )
-        shares = [
-            f"{run['scenario']} {whole_run_ratios(run)['logging_share']:.0%} "
-            f"({_median(run['advance_logging_all']) * 1e3:.1f} ms against "
-            f"{_median(run['advance_logging_configuration']) * 1e3:.1f} ms)"
-            for run in data["whole_runs"]
-            if "advance_logging_all" in run
-        ]
-        if shares:
+        logged = [run for run in data["whole_runs"] if "logging" in run]
+        if logged:
             lines += [
                 "",
-                "What logging takes of `Initialize` and `AdvanceTo` (every logged signal against the configuration "
-                "alone, medians): " + "; ".join(shares) + ".",
+                "What logging takes: `Initialize` and `AdvanceTo` of the same diagram logging every signal, the "
+                "configuration alone and nothing (a step ends at every log sample), median (min-max):",
+                "",
+                "| scenario | every signal (ms) | steps | configuration alone (ms) | steps | nothing (ms) | steps "
+                "| share of logging |",
+                "|---|---|---|---|---|---|---|---|",
             ]
+            for run in logged:
+                cells = []
+                for case in ("all", "configuration", "none"):
+                    advance = {key: run["logging"][case]["advance"][key] * 1e3 for key in ("median", "min", "max")}
+                    cells += [_cell(advance), str(run["logging"][case]["num_steps"])]
+                share = whole_run_ratios(run)["logging_share"]
+                lines.append(f"| {run['scenario']} | " + " | ".join(cells) + f" | {share:.0%} |")
     sweep = data["sweep"]
     failures = ", ".join(f"{count} {kind}" for kind, count in sweep["failures"].items())
     lines += [

@@ -95,6 +95,11 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     for run in data["whole_runs"]:
         assert run["final_state_difference"] <= 1e-6 and run["solve_ivp_evaluations"] > 0
         assert run["num_derivative_evaluations"] >= run["num_steps"] > 0 and run["ratios"]["per_evaluation_us"] > 0
+        logging = run["logging"]  # the same diagram logging every signal, the configuration, nothing
+        assert set(logging) == {"all", "configuration", "none"} and math.isfinite(run["ratios"]["logging_share"])
+        # Logging the configuration ends a step at every sample, as logging every signal does: the same steps.
+        assert logging["all"]["num_steps"] == logging["configuration"]["num_steps"] == run["num_steps"]
+        assert 0 < logging["none"]["num_steps"] <= run["num_steps"]
     multibody = data["multibody"]
     assert multibody["success"] and multibody["time_step"] == 1e-3 and multibody["num_steps"] > 0
     for key in ("controller_1khz", "diff_drive"):  # the other multibody runs, with their own plant step
