@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -133,6 +133,7 @@ def build_rover_arm_diagram(
     builder: DiagramBuilder | None = None,
     plan: ControlPlan | None = None,
     logged_ports: Collection[str] | None = None,
+    extra_plant_logs: Sequence[str] = (),
 ) -> RoverArmDiagram:
     """Wire source, controller and plant in a DiagramBuilder, with loggers.
 
@@ -148,6 +149,8 @@ def build_rover_arm_diagram(
             source and the controller).
         logged_ports: the ports to log, by name (see ``loggers``); all of them when None. Each
             logged port costs its evaluation at every log sample (``simulate`` needs them all).
+        extra_plant_logs: further plant output ports to log, after the controller's (the
+            multibody plant's measurements).
 
     Raises:
         ValueError: ``logged_ports`` names a port that is not logged.
@@ -178,6 +181,7 @@ def build_rover_arm_diagram(
         ports["wheel_speeds"] = plant.GetOutputPort("wheel_speeds")
     ports["desired_task"] = source.GetOutputPort("desired_task")
     ports.update({port: controller.GetOutputPort(port) for port in CONTROLLER_LOGS})
+    ports.update({port: plant.GetOutputPort(port) for port in extra_plant_logs})
     if logged_ports is not None:
         unknown = sorted(set(logged_ports) - set(ports))
         if unknown:

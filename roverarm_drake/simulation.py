@@ -20,7 +20,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
 from pydrake.systems.framework import Context, Diagram, EventStatus, System
 
-from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
+from roverarm_drake.builders import CONTROLLER_LOGS, PLANT_OUTPUTS, RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.plan import ControlPlan, make_control_plan
 from roverarm_drake.results import assess
@@ -253,7 +253,8 @@ def simulate(
         - ``wall_time``, ``num_steps``, ``num_derivative_evaluations``, ``real_time_factor``: its cost.
 
     Raises:
-        ValueError: ``plant`` is not one of ``PLANTS``, or ``make_diagram`` built the other plant.
+        ValueError: ``plant`` is not one of ``PLANTS``, or ``make_diagram`` built the other plant or
+            a diagram that does not log every signal.
     """
     plant = scenario.plant if plant is None else plant
     if plant not in PLANTS:
@@ -261,6 +262,9 @@ def simulate(
     built = (make_diagram or PLANTS[plant])(scenario)
     if _plant_kind(built) != plant:
         raise ValueError(f"plant: {plant!r} contradicts make_diagram, which built the {_plant_kind(built)} plant")
+    unlogged = [port for port in (*PLANT_OUTPUTS, "desired_task", *CONTROLLER_LOGS) if port not in built.loggers]
+    if unlogged:
+        raise ValueError(f"make_diagram: the diagram does not log {', '.join(unlogged)}; simulate reads every signal")
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     root = simulator.get_mutable_context()

@@ -197,6 +197,18 @@ def test_the_readme_rover_targets_table_is_what_the_script_writes(tmp_path):
         assert all(float(cell.split()[0]) < 2.0 for cell in rows[label][2:]), label  # both rovers, in mm
 
 
+def test_the_readme_study_table_is_the_one_of_docs_sweeps():
+    """Both pages hold the block that ``roverarm-drake sweep`` wrote from the same stored runs: the same
+    summary, the README's without the plots."""
+
+    def block(text: str) -> list[str]:
+        inside = text.split("<!-- sweep:reaching_success -->", 1)[1].split("<!-- /sweep:reaching_success -->", 1)[0]
+        return [line for line in inside.splitlines() if line and not line.startswith("![")]
+
+    readme, sweeps = block((REPO / "README.md").read_text()), block(_page("sweeps.md"))
+    assert readme == sweeps and any(line.startswith("| dls |") for line in readme)
+
+
 # References to files: markdown links, and backticked paths that name a file of the repository.
 LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
 PATH = re.compile(r"`((?:\.\./)?(?:sims|docs|diagrams|tests|roverarm_drake|\.ci)/[^`\s*{}]+)`")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import re
@@ -169,6 +170,9 @@ def test_the_plant_argument_chooses_the_plant_and_a_contradiction_raises():
         simulate(scenario, plant="multibody", duration=0.05, make_diagram=make_kinematic_diagram)
     with pytest.raises(ValueError, match="plant: 'rigid' is not one of kinematic, multibody"):
         simulate(scenario, plant="rigid", duration=0.05)
+    lean = functools.partial(make_kinematic_diagram, logged_ports=("configuration", "command"))
+    with pytest.raises(ValueError, match="make_diagram: the diagram does not log end_effector_position, "):
+        simulate(load_scenario("paper"), duration=0.05, make_diagram=lean)
 
 
 @pytest.fixture(scope="module")

@@ -290,6 +290,13 @@ def test_a_page_that_is_no_file_s_path_is_refused_with_one_line(option, page, ti
     assert not (tmp_path / "out").exists()
 
 
+def test_one_page_for_both_markdown_and_table_is_refused_with_one_line(tiny_spec, tmp_path):
+    page = str(tmp_path / "page.md")
+    completed = _sweep(str(tiny_spec), "--out", str(tmp_path / "out"), "--markdown", page, "--table", page, timeout=60)
+    assert_one_line_error(completed, "--table")
+    assert not (tmp_path / "out").exists() and not (tmp_path / "page.md").exists()
+
+
 @pytest.mark.parametrize(
     ("replace", "by", "field"),
     [

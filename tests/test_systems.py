@@ -10,11 +10,14 @@ from pydrake.systems.analysis import Simulator
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.control import ControlWeights, SingularJacobianError
 from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position, rover_rates_from_controls
+from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.scenario import load_scenario
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
 from roverarm_drake.tasks import ElbowAngle, JointAngle, RoverHeading
+
+from .conftest import REPO
 
 CONTROLLER_DIAGNOSTICS = (
     "nonholonomic_residual",
@@ -228,3 +231,48 @@ def test_a_diagram_logs_only_the_ports_asked_for_and_the_same_values():
         np.testing.assert_array_equal(values, signals[name], err_msg=name)
     with pytest.raises(ValueError, match="logged_ports: torque not among configuration"):
         make_kinematic_diagram(scenario, logged_ports=("configuration", "torque"))
+
+
+def test_a_multibody_diagram_logs_its_measurements_unless_told_otherwise():
+    scenario = load_scenario("paper_multibody")
+    assert {"rear_axle_forward_speed", "chassis_tilt"} <= set(make_multibody_diagram(scenario).loggers)
+    lean = make_multibody_diagram(scenario, logged_ports=("configuration", "chassis_tilt"))
+    assert set(lean.loggers) == {"configuration", "chassis_tilt"}
+
+
+KINEMATIC_SCENARIOS = sorted(
+    path.stem for path in (REPO / "sims" / "scenarios").glob("*.yaml") if load_scenario(path).plant == "kinematic"
+)
+
+
+@pytest.mark.parametrize("name", KINEMATIC_SCENARIOS)
+def test_the_diagnostics_port_holds_the_named_ports_in_every_shipped_scenario(name):
+    """Phases, limits, the QP, damping, a differential drive: 0.3 s into each run, each slice of the
+    logged vector equals its named port exactly; converted to AutoDiffXd where the scenario converts."""
+    scenario = load_scenario(REPO / "sims" / "scenarios" / f"{name}.yaml")
+    built = make_kinematic_diagram(scenario)
+    simulator = Simulator(built.diagram)
+    simulator.AdvanceTo(0.3)
+    diagrams = [(built.diagram, simulator.get_context())]
+    try:
+        autodiff = built.diagram.ToAutoDiffXd()
+    except RuntimeError:  # limits, the QP or damping: the controller converts without them only
+        autodiff = None
+    assert autodiff is not None or name not in {"paper", "diff_drive", "three_link"}
+    if autodiff is not None:
+        context = autodiff.CreateDefaultContext()
+        context.SetTimeStateAndParametersFrom(simulator.get_context())
+        diagrams.append((autodiff, context))
+    for diagram, root in diagrams:
+        controller = diagram.GetSubsystemByName("configuration_controller")
+        context = controller.GetMyContextFromRoot(root)
+
+        vector = _port_values(controller, context, "diagnostics")
+        for signal, cut in controller.diagnostics_layout.items():
+            np.testing.assert_array_equal(vector[cut], _port_values(controller, context, signal), err_msg=signal)
+
+
+def _port_values(system, context, port_name: str) -> np.ndarray:
+    """An output port's value as floats (the values of AutoDiffXd entries)."""
+    value = system.GetOutputPort(port_name).Eval(context)
+    return np.array([entry.value() for entry in value]) if value.dtype == object else value

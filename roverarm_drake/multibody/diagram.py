@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
 
 from roverarm_drake.builders import RoverArmDiagram, build_rover_arm_diagram, make_task_trajectory
 from roverarm_drake.multibody.plant import EXTRA_OUTPUTS, make_multibody_plant
@@ -22,7 +21,7 @@ def make_multibody_diagram(
         meshcat: when given, a MeshcatVisualizer draws the rover live there, with
             the desired end-effector path as a line.
         log_period: logger period (s); the scenario's when None.
-        kwargs: passed to :func:`~roverarm_drake.build_rover_arm_diagram` (``name``).
+        kwargs: passed to :func:`~roverarm_drake.build_rover_arm_diagram` (``name``, ``logged_ports``).
 
     Returns:
         The built diagram; its loggers also hold ``rear_axle_forward_speed`` and ``chassis_tilt``.
@@ -34,11 +33,6 @@ def make_multibody_diagram(
     plan = make_control_plan(scenario)
     rover = make_multibody_plant(scenario)
     plant = builder.AddSystem(rover.diagram)
-    period = scenario.log_period if log_period is None else log_period
-    extra = {}
-    for signal in EXTRA_OUTPUTS:
-        extra[signal] = LogVectorOutput(plant.GetOutputPort(signal), builder, publish_period=period)
-        extra[signal].set_name(f"log_{signal}")
     visualizer = None
     if meshcat is not None:
         # Local import: visualization is only needed with a Meshcat.
@@ -51,7 +45,8 @@ def make_multibody_diagram(
             make_task_trajectory(scenario, plan),
             line_height=scenario.multibody.arm_height,
         )
-    built = build_rover_arm_diagram(scenario, plant, builder=builder, log_period=log_period, plan=plan, **kwargs)
-    built.loggers.update(extra)
+    built = build_rover_arm_diagram(
+        scenario, plant, builder=builder, log_period=log_period, plan=plan, extra_plant_logs=EXTRA_OUTPUTS, **kwargs
+    )
     built.visualizer = visualizer
     return built

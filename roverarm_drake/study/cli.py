@@ -75,6 +75,8 @@ def _check_arguments(arguments: argparse.Namespace) -> Path:
         page = getattr(arguments, option)
         if page is not None and (not page or Path(page).is_dir()):
             raise SweepUsageError(f"--{option}: {page!r} is not a markdown file's path")
+    if arguments.markdown and arguments.table and Path(arguments.markdown).resolve() == Path(arguments.table).resolve():
+        raise SweepUsageError("--table: the page of --markdown already gets the summary (with its plots)")
     folder = Path(arguments.out)
     if folder.exists() and not folder.is_dir():
         raise SweepUsageError(f"--out: {arguments.out!r} exists and is not a folder")

@@ -33,9 +33,6 @@ from roverarm_drake.solvers import SOLVERS, RateProblem, SolverSettings
 from roverarm_drake.systems.events import declare_discrete_update_at
 from roverarm_drake.tasks import ExtraTask
 
-#: The one-entry diagnostics, in the order of the ``diagnostics`` port (after ``task``).
-_SCALAR_DIAGNOSTICS = ("nonholonomic_residual", "jacobian_determinant", "singularity_measure", "damping")
-
 
 class _Solved(NamedTuple):
     """Cached result of one evaluation: the rates, the limited command, the driving direction."""
@@ -313,44 +310,40 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 lambda context, out: out.SetFromVector(law.task_vector(self._configuration_port.Eval(context))),
                 prerequisites_of_calc={self._configuration_port.ticket()},
             )
-            solution_output("nonholonomic_residual", 1, lambda s: [s.solution.nonholonomic_residual])
-            solution_output("jacobian_determinant", 1, lambda s: [s.solution.jacobian_determinant])
-            solution_output("singularity_measure", 1, lambda s: [s.solution.singularity_measure])
-            solution_output("damping", 1, lambda s: [s.solution.damping])
-            solution_output("limit_scaling", 2, lambda s: [s.limited.scaling, float(s.limited.steering_clipped)])
+            # The outputs of the solve beside the command: each a port, and together (with the task vector
+            # the solve used and the phase) the ``diagnostics`` vector that a logger records.
+            solution_signals = {
+                "nonholonomic_residual": (1, lambda s: [s.solution.nonholonomic_residual]),
+                "jacobian_determinant": (1, lambda s: [s.solution.jacobian_determinant]),
+                "singularity_measure": (1, lambda s: [s.solution.singularity_measure]),
+                "damping": (1, lambda s: [s.solution.damping]),
+                "limit_scaling": (2, lambda s: [s.limited.scaling, float(s.limited.steering_clipped)]),
+            }
+            for name, (size, value) in solution_signals.items():
+                solution_output(name, size, value)
             self.DeclareVectorOutputPort(
                 "active_phase",
                 1,
                 lambda context, out: out.SetAtIndex(0, T(self._active_phase(context))),
                 prerequisites_of_calc={self.xd_ticket()},
             )
-            sizes = {"task": law.num_tasks, **{name: 1 for name in _SCALAR_DIAGNOSTICS}}
-            sizes.update(limit_scaling=2, active_phase=1)
+            sizes = {"task": law.num_tasks, **{name: size for name, (size, _) in solution_signals.items()}}
+            sizes["active_phase"] = 1
             ends = list(itertools.accumulate(sizes.values()))
             self._diagnostics_layout = {
                 name: slice(end - size, end) for (name, size), end in zip(sizes.items(), ends, strict=True)
             }
-            active_phase, num_tasks, size = self._active_phase, law.num_tasks, ends[-1]
+            values_of = [value for _, value in solution_signals.values()]
+            active_phase = self._active_phase
 
             def diagnostics(context: Context, out) -> None:
                 solved = evaluate_solved(context).get_value()
-                solution, limited = solved.solution, solved.limited
-                others = (
-                    solution.nonholonomic_residual,
-                    solution.jacobian_determinant,
-                    solution.singularity_measure,
-                    solution.damping,
-                    limited.scaling,
-                    float(limited.steering_clipped),
-                    active_phase(context),
-                )
-                if not self._is_float:
-                    out.SetFromVector(scalars([*solution.task, *others]))
-                    return
-                values = np.empty(size)  # one array: Eigen takes it faster than a list
-                values[:num_tasks] = solution.task
-                values[num_tasks:] = others
-                out.SetFromVector(values)
+                values = [*solved.solution.task]
+                for value in values_of:
+                    values += value(solved)
+                values.append(active_phase(context))
+                # One array for the float controller: Eigen takes it faster than a list.
+                out.SetFromVector(np.array(values) if self._is_float else scalars(values))
 
             self.DeclareVectorOutputPort("diagnostics", ends[-1], diagnostics, solved)
 
