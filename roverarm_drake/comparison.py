@@ -138,15 +138,14 @@ def requirements_rows(summary: dict) -> list[str]:
     return rows
 
 
-#: The rows of the physical rovers' targets table: (label, requirement, summary key path, scale, format, unit).
+#: The rows of the physical rovers' targets table: (label, requirement, summary key path, scale, unit).
 ROVER_TARGET_ROWS = (
-    ("tip from the target 1 s after the motion", "< 2 mm", ("end_effector_error_1s_after_motion",), MM, ".3g", "mm"),
+    ("tip from the target 1 s after the motion", "< 2 mm", ("end_effector_error_1s_after_motion",), MM, "mm"),
     (
         "largest tracking error during the motion",
         "< 1 cm",
         ("max_end_effector_tracking_error_during_motion",),
         MM,
-        ".3g",
         "mm",
     ),
     (
@@ -154,13 +153,12 @@ ROVER_TARGET_ROWS = (
         "< 1 %",
         ("multibody", "max_rear_axle_lateral_slip_ratio"),
         100.0,
-        ".3g",
         "%",
     ),
 )
 
 
-def path_of_p_apart(kinematic: SimulationResult, multibody: SimulationResult) -> float:
+def largest_p_distance(kinematic: SimulationResult, multibody: SimulationResult) -> float:
     """The largest distance between P's positions in two runs of one scenario, sample by sample (m)."""
     count = min(len(kinematic.times), len(multibody.times))
     apart = kinematic.signals["configuration"][:count, :2] - multibody.signals["configuration"][:count, :2]
@@ -171,19 +169,17 @@ def rover_targets_table(columns: dict[str, tuple[dict, float]]) -> str:
     """The physical rovers against their targets, one column per rover.
 
     Args:
-        columns: column heading -> (the multibody run's summary, :func:`path_of_p_apart` of its
+        columns: column heading -> (the multibody run's summary, :func:`largest_p_distance` of its
             kinematic and multibody runs).
     """
     headings = list(columns)
     lines = ["| target | required | " + " | ".join(headings) + " |", "|---|---|" + "---|" * len(headings)]
-    for label, required, path, scale, fmt, unit in ROVER_TARGET_ROWS:
-        cells = []
-        for summary, _ in columns.values():
-            value = _lookup(summary, path)
-            cells.append("n/a" if value is None else f"{format(value * scale, fmt)} {unit}")
+    for label, required, path, scale, unit in ROVER_TARGET_ROWS:
+        values = [_lookup(summary, path) for summary, _ in columns.values()]
+        cells = ["n/a" if value is None else f"{value * scale:.3g} {unit}" for value in values]
         lines.append(f"| {label} | {required} | " + " | ".join(cells) + " |")
-    paths = [f"{format(apart * MM, '.2g')} mm" for _, apart in columns.values()]
-    lines.append("| P's path from the kinematic plant's | < 2 mm | " + " | ".join(paths) + " |")
+    distances = [f"{distance * MM:.2f} mm" for _, distance in columns.values()]
+    lines.append("| P's path from the kinematic plant's | < 2 mm | " + " | ".join(distances) + " |")
     bench = ["measured by `roverarm-drake bench`"] * len(headings)
     lines.append("| real-time factor (a timing, not tested) | >= 5 | " + " | ".join(bench) + " |")
     return "\n".join(lines) + "\n"

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from roverarm_drake.comparison import (
     comparison_table,
-    path_of_p_apart,
+    largest_p_distance,
     plot_comparison,
     requirements_rows,
     rover_targets_table,
@@ -51,7 +51,7 @@ def write_readme_table(page: Path) -> None:
     columns = {}
     for heading, name in ROVERS.items():
         runs = both_plants(name)
-        columns[heading] = (summarize(runs["multibody"]), path_of_p_apart(runs["kinematic"], runs["multibody"]))
+        columns[heading] = (summarize(runs["multibody"]), largest_p_distance(runs["kinematic"], runs["multibody"]))
     table = rover_targets_table(columns)
     print(table, end="")
     print(f"wrote the table into {write_generated_block(page, 'multibody-targets', table)}")

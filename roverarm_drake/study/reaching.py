@@ -161,7 +161,12 @@ def random_reaching_scenarios(count: int, seed: int = 0, simulation_duration: fl
     return texts
 
 
-@functools.lru_cache(maxsize=8)
+#: Tasks kept by :func:`reaching_task_at`: a sweep sends a sample's variants one after the other
+#: (``engine.pending_runs`` orders the runs by sample), so they draw it once.
+KEPT_TASKS = 8
+
+
+@functools.lru_cache(maxsize=KEPT_TASKS)
 def reaching_task_at(
     seed: int, index: int, simulation_duration: float = 3.0, **options: object
 ) -> tuple[ReachingTask, str]:

@@ -98,11 +98,12 @@ def run_scenario_text(spec: SweepSpec, sample: int, variant: str) -> tuple[str, 
             sample_period=options.sample_period,
         )
         parameters.update(reaching_parameters(task))
+        if not spec.vary and not spec.variants[variant]:
+            # Nothing to change (no grid either: a grid is part of vary): the generator's text, whose
+            # simulation_duration is the spec's, and which its check has parsed already.
+            return text, parameters
     else:
         text = spec.base_text or ""
-    if spec.generator == "reaching" and not spec.vary and not grid_point(spec, sample) and not spec.variants[variant]:
-        # Nothing to change: the generator's text (its simulation_duration is the spec's), parsed by its check.
-        return text, parameters
     document = yaml_load(data=text)
     drawn = {**grid_point(spec, sample), **_draw(spec, draw, document)}
     if spec.simulation_duration is not None:
