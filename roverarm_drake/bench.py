@@ -14,14 +14,14 @@ from __future__ import annotations
 
 import importlib.metadata
 import math
-import multiprocessing
 import os
 import platform
 import sys
 import time
 from collections import Counter
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import closing
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -38,7 +38,9 @@ from roverarm_drake.plain_loop import PlainClosedLoop, solve_with_scipy
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import Scenario, load_scenario, parse_scenario
 from roverarm_drake.simulation import integrator_label, simulate
+from roverarm_drake.study.child import RunProcess
 from roverarm_drake.study.engine import (
+    THREADS_PER_WORKER,
     Recycling,
     batch_size,
     batches,
@@ -50,7 +52,6 @@ from roverarm_drake.study.engine import (
     run_process_memory,
     worker_rss,
 )
-from roverarm_drake.study.runner import run_sample
 from roverarm_drake.study.spec import SweepSpec, parse_spec
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.tasks import ElbowAngle, RoverHeading
@@ -564,9 +565,11 @@ def _run_process_megabytes(client: Client) -> list[float]:
     return [sum(sizes) / 2**20 for _, sizes in sorted(run_process_memory(client).items())]
 
 
-def run_serially(spec: SweepSpec, runs: list[tuple[int, str]]) -> tuple[float, list[dict]]:
-    """The runs one after the other in this process: the seconds they took, and their rows."""
-    return time_call(lambda: [run_sample(spec, sample, variant) for sample, variant in runs])
+def run_serially(process: RunProcess, spec: SweepSpec, runs: list[tuple[int, str]]) -> list[dict]:
+    """The runs one after the other in ``process``, a run process fed directly (no Dask): their rows, in
+    order. Two threads feed it, as a worker's task threads do, so the next run waits in its input."""
+    with ThreadPoolExecutor(max_workers=THREADS_PER_WORKER) as feeders:
+        return [row for row, _ in feeders.map(lambda run: process.run(spec, *run), runs)]
 
 
 def _rows(answers: list[list[tuple]]) -> list[dict]:
@@ -583,9 +586,10 @@ def _start_run_processes(client: Client, spec: SweepSpec, run: tuple[int, str]) 
 def measure_sweep(settings: BenchSettings) -> dict[str, object]:
     """Runs per second of the reaching sweep: serially in one process, on 1 Dask worker and on ``workers``; memory.
 
-    The reference is a plain process (spawned, no Dask) that runs the runs one after the
-    other through :func:`~roverarm_drake.study.runner.run_sample`; the Dask paths run the same
-    runs through the sweep's tasks. The three are up at once (every worker's run process
+    The reference is a run process (:class:`~roverarm_drake.study.child.RunProcess`, the
+    process a Dask worker hands its runs to) fed directly, with no Dask: it runs the runs one
+    after the other (:func:`run_serially`); the Dask paths run the same runs through the sweep's
+    tasks, so their cost over it is Dask's. The three are up at once (every worker's run process
     started and warm, timed apart as the cluster start) and take turns on blocks of
     ``sweep_block`` runs, in a rotating order, so each block's three times share the machine's
     load: the cost of the Dask path and the speed-up are the medians of the blocks' ratios.
@@ -605,18 +609,18 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
     seconds: dict[str, list[float]] = {"in_process": [], "serial": [], "parallel": []}
     rows: dict[str, list[dict]] = {label: [] for label in seconds}
     start = time.perf_counter()
-    reference = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
-    with reference, dask_client(workers=1) as one, dask_client(workers=settings.workers) as many:
+    reference = RunProcess()
+    with closing(reference), dask_client(workers=1) as one, dask_client(workers=settings.workers) as many:
         one.wait_for_workers(1)
         many.wait_for_workers(settings.workers)
-        reference.submit(run_serially, spec, runs[:1]).result()
+        run_serially(reference, spec, runs[:1])
         _start_run_processes(one, spec, runs[0])
         _start_run_processes(many, spec, runs[0])
         cluster_start = time.perf_counter() - start
         # The runs go in the batches a sweep of all of them would send to that many workers.
         size = {count: batch_size(len(runs), count) for count in (1, settings.workers)}
         engines = {
-            "in_process": lambda block: reference.submit(run_serially, spec, block).result()[1],
+            "in_process": lambda block: run_serially(reference, spec, block),
             "serial": lambda block: _rows(one.gather(map_runs(one, spec, batches(block, size[1])))),
             "parallel": lambda block: _rows(many.gather(map_runs(many, spec, batches(block, size[settings.workers])))),
         }
