@@ -29,7 +29,7 @@ from roverarm_drake.control_qp import DIRECTION_SWITCH_SPEED
 from roverarm_drake.drives import drive_of
 from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI, RoverArmGeometry, controls_from_rover_rates
 from roverarm_drake.limits import LimitedCommand, RateLimits
-from roverarm_drake.solvers import SOLVERS, RateProblem, SolverSettings
+from roverarm_drake.solvers import SOLVERS, RateProblem, SolverSettings, solve_damped_least_squares
 from roverarm_drake.systems.events import declare_discrete_update_at
 from roverarm_drake.tasks import ExtraTask
 
@@ -42,19 +42,10 @@ class _Solved(NamedTuple):
     direction: int
 
 
-def _solve_or_reuse(memo: list, solve, problem: RateProblem) -> tuple[RateSolution, int]:
-    """``solve(problem)``, or the last result kept in ``memo[0]`` when its arguments
-    were the same: ``q``, ``X_d`` and ``Xdot_d`` compared by value, the weights by identity (the
-    weights cache makes new objects when the parameters change), the direction by value.
-
-    The solve is a function of these arguments alone (and of the controller's fixed settings), but
-    Drake's cache cannot see that it was just made: an error-controlled integrator notes a change of
-    the continuous state at the start of every step, after the per-step memory update and the
-    loggers evaluated the command at that very state, so its first derivative evaluation would
-    solve again. The input arrays are the caller's own copies (``Eval`` copies), never written to.
-    """
-    _, q, desired, desired_rate, weights, _, _, direction = problem
-    key = q.tobytes()
+def _reused(memo: list, key: bytes, desired: np.ndarray, desired_rate: np.ndarray, weights, direction: int):
+    """The result kept in ``memo[0]`` when it was solved with these arguments (``q`` as ``key``, its
+    bytes), else None: ``q``, ``X_d`` and ``Xdot_d`` compared by value, the weights by identity (the
+    weights cache makes new objects when the parameters change), the direction by value."""
     last = memo[0]
     if (
         last is not None
@@ -65,8 +56,25 @@ def _solve_or_reuse(memo: list, solve, problem: RateProblem) -> tuple[RateSoluti
         and last[2].tobytes() == desired_rate.tobytes()
     ):
         return last[5]
-    result = solve(problem)
-    memo[0] = (key, desired, desired_rate, weights, direction, result)
+    return None
+
+
+def _solve_or_reuse(memo: list, solve, problem: RateProblem) -> tuple[RateSolution, int]:
+    """``solve(problem)``, or the last result kept in ``memo[0]`` when its arguments were the same
+    (:func:`_reused`).
+
+    The solve is a function of these arguments alone (and of the controller's fixed settings), but
+    Drake's cache cannot see that it was just made: an error-controlled integrator notes a change of
+    the continuous state at the start of every step, after the per-step memory update and the
+    loggers evaluated the command at that very state, so its first derivative evaluation would
+    solve again. The input arrays are the caller's own copies (``Eval`` copies), never written to.
+    """
+    _, q, desired, desired_rate, weights, _, _, direction = problem
+    key = q.tobytes()
+    result = _reused(memo, key, desired, desired_rate, weights, direction)
+    if result is None:
+        result = solve(problem)
+        memo[0] = (key, desired, desired_rate, weights, direction, result)
     return result
 
 
@@ -449,17 +457,17 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
         def _make_command_calc(self):
             """The command port's calc: :meth:`_compute`'s command; for the float car-like controller
-            without limits and with a solver that ignores the driving direction (the paper's), a lean
-            form of it with the ports and settings bound once."""
+            without limits and with the ``dls`` solver (the paper's), a lean form of it with the ports
+            and settings bound once, which calls eq. 25 directly."""
             compute = self._compute
-            if not (self._is_float and self._steers and self._limits_off and not self._solver_uses_direction):
+            if not (self._is_float and self._steers and self._limits_off and self._solve is solve_damped_least_squares):
                 return lambda context, output: output.SetFromVector(compute(context)[1])
             configuration = self._configuration_port.Eval
             desired_task = self._desired_task_port.Eval
             desired_task_rate = self._desired_task_rate_port.Eval
             weights_of = self._weights_cache.EvalAbstract
             active_phase = self._active_phase
-            law, solve, robustness, limits = self._law, self._solve, self._robustness, self._limits
+            law_solve, robustness = self._law.solve, self._robustness
             rover_length, deadband, memo = self._rover_length, self._speed_deadband, self._memo
             memory_index = self._memory_index
 
@@ -467,12 +475,16 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
             def calc(context: Context, output: BasicVector_[T]) -> None:
                 q = configuration(context)
+                desired, desired_rate = desired_task(context), desired_task_rate(context)
                 phases = weights_of(context).get_value()
                 weights = phases[0] if single_phase else phases[active_phase(context)]
-                problem = RateProblem(
-                    law, q, desired_task(context), desired_task_rate(context), weights, robustness, limits, 1
-                )
-                rates = _solve_or_reuse(memo, solve, problem)[0].configuration_rate
+                # solve_damped_least_squares, called as it calls eq. 25, and kept as _solve_or_reuse keeps it.
+                key = q.tobytes()
+                result = _reused(memo, key, desired, desired_rate, weights, 1)
+                if result is None:
+                    result = (law_solve(q, desired, desired_rate, weights, robustness), 1)
+                    memo[0] = (key, desired, desired_rate, weights, 1, result)
+                rates = result[0].configuration_rate
                 speed, steering = controls_from_rover_rates(float(q[PHI]), rates, rover_length, 0.0, deadband)
                 if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
                     previous_steering, direction = context.get_discrete_state(memory_index).value().tolist()
