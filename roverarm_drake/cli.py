@@ -19,6 +19,7 @@ import json
 import math
 import os
 import sys
+import typing
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -397,9 +398,16 @@ def _warn_progress(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (exit status 2), pointing at ``--help``."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        self.exit(2, f"{self.prog}: error: {one_line(message, 300)} (see {self.prog} --help)\n")
+
+
 def make_parser() -> argparse.ArgumentParser:
     """The argument parser of ``roverarm-drake``."""
-    parser = argparse.ArgumentParser(
+    parser = _OneLineParser(
         prog="roverarm-drake", description="Configuration control of rover-mounted manipulators on Drake."
     )
     commands = parser.add_subparsers(dest="command", required=True)

@@ -233,6 +233,13 @@ def _too_long(tmp_path: Path) -> str:
         (["model", "paper", "--out", "{long}/model.sdf"], "File name too long"),
         (["model", "paper", "--out", "/dev/full"], "--out: '/dev/full' is not a regular file"),
         (["simulate", "paper", "--out", "/dev/null"], "--out: '/dev/null' exists and is not a folder"),
+        # Usage errors of the parser itself: one line too, not the whole usage text.
+        (["simulate", "paper", "--out", "{out}", "--duration", "abc"], "argument --duration: invalid float value"),
+        (["simulate", "paper", "--out", "{out}", "--plant", "foo"], "argument --plant: invalid choice: 'foo'"),
+        (["simulate", "paper"], "required: --out"),
+        (["sweep"], "required: spec, --out"),
+        (["nonsense"], "invalid choice: 'nonsense'"),
+        (["simulate", "paper", "--out", "{out}", "--bogus"], "unrecognized arguments: --bogus"),
     ],
 )
 def test_a_bad_argument_is_refused_in_one_line_and_loses_nothing(tmp_path, capsys, args, field):
