@@ -4,7 +4,8 @@ A scenario is read as bytes (at most :data:`MAX_FILE_BYTES`), decoded as strict
 UTF-8, and its YAML node graph is composed (not constructed) and checked before
 any loader builds values from it: at most :data:`MAX_ALIASES` aliases, at most
 :data:`MAX_NODES` nodes once aliases are expanded, at most :data:`MAX_DEPTH`
-levels of nesting, and no mapping with the same key twice. Each check raises
+levels of nesting, no mapping with the same key twice, and no integer too large
+for a double. Each check raises
 :class:`YamlInputError` with one short line; :func:`shown` caps any value
 echoed in a message at :data:`MAX_SHOWN` characters.
 """
@@ -26,6 +27,7 @@ MAX_NODES = 100_000
 #: Deepest nesting of mappings and sequences.
 MAX_DEPTH = 64
 STRING_TAG = "tag:yaml.org,2002:str"
+INTEGER_TAG = "tag:yaml.org,2002:int"
 MERGE_TAG = "tag:yaml.org,2002:merge"
 #: Longest echo of a value in a message (characters).
 MAX_SHOWN = 80
@@ -127,6 +129,20 @@ class _CountingComposer(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
+def _too_large_integer(text: str) -> bool:
+    """Whether a YAML integer (``1_000``, ``0x1f``, ``-12``) is beyond a double's range (about 1.8e308)."""
+    digits = text.replace("_", "").lstrip("+-")
+    if len(digits) > 400:
+        return True
+    try:
+        float(int(digits, 0))
+    except OverflowError:
+        return True
+    except ValueError:  # a form int() does not read (YAML 1.1 octal 0755, sexagesimal 1:30): small unless long
+        return len(digits) > 308
+    return False
+
+
 def _key_text(node: yaml.Node) -> str:
     return shown(node.value) if isinstance(node, yaml.ScalarNode) else f"<{node.id}>"
 
@@ -144,6 +160,11 @@ def _check_graph(root: yaml.Node) -> None:
             raise YamlInputError(f"{path or 'scenario'}: a YAML alias refers to itself")
         if depth > MAX_DEPTH:
             raise YamlInputError(f"{path or 'scenario'}: nested more than {MAX_DEPTH} levels deep")
+        if isinstance(node, yaml.ScalarNode) and node.tag == INTEGER_TAG and _too_large_integer(node.value):
+            raise YamlInputError(
+                f"{path or 'scenario'}: the integer {shown(node.value)} is too large for a number "
+                "(at most about 1.8e308)"
+            )
         in_progress.add(key)
         total = 1
         if isinstance(node, yaml.SequenceNode):

@@ -123,6 +123,12 @@ BAD_FILES = [
     ("long_key", ("log_period: 0.01", "log_period: 0.01\n" + "k" * 1000 + ": 1"), "unknown key"),
     # Values out of range.
     ("rover_length_overflow", ("rover_length: 0.20", "rover_length: 1e308"), "robot.rover_length"),
+    ("integer_beyond_a_double", ("log_period: 0.01", "log_period: 1" + "0" * 400), "log_period: the integer"),
+    (
+        "integer_of_5000_digits",
+        ("link_lengths: [0.10, 0.10]", "link_lengths: [0.10, 1" + "0" * 5000 + "]"),
+        "robot.link_lengths[1]: the integer",
+    ),
     ("huge_links", ("link_lengths: [0.10, 0.10]", "link_lengths: [1e300, 1e300]"), "robot.link_lengths"),
     ("tiny_links", ("link_lengths: [0.10, 0.10]", "link_lengths: [1e-300, 0.1]"), "robot.link_lengths"),
     ("huge_target", ("end_effector_target: [0.6518, 0.45]", "end_effector_target: [1e300, 0.45]"), "end_effector"),
