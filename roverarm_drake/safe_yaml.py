@@ -13,6 +13,7 @@ echoed in a message at :data:`MAX_SHOWN` characters.
 from __future__ import annotations
 
 import os
+import re
 import stat
 from pathlib import Path
 
@@ -115,18 +116,43 @@ def read_text_file(path: Path, what: str = "scenario", max_bytes: int = MAX_FILE
 
 
 class _CountingComposer(yaml.SafeLoader):
-    """A loader whose composer counts aliases; only its node graph is used, never its values."""
+    """A loader whose composer counts aliases and nodes as it goes; only its node graph is used.
 
-    def __init__(self, stream: str) -> None:
+    Counting while composing stops a long list at :data:`MAX_NODES` nodes instead of after
+    composing the whole file (PyYAML's pure-Python scanner takes about 10 s for 1 MB of ``[1, 1, ...]``).
+    """
+
+    def __init__(self, stream: str, what: str = "scenario") -> None:
         super().__init__(stream)
+        self.what = what
         self.alias_count = 0
+        self.node_count = 0
+        self.path: list[object] = []  # the index of each node being composed: a key node, an int, or None
+
+    def where(self) -> str:
+        """The dotted path of the container being composed (``robot.link_lengths``)."""
+        text = ""
+        for index in self.path:
+            if isinstance(index, yaml.ScalarNode):
+                text = f"{text}.{index.value}" if text else str(index.value)
+            elif isinstance(index, int):
+                text += f"[{index}]"
+        return one_line(re.sub(r"(\[\d+\])+$", "", text), MAX_SHOWN) or self.what
 
     def compose_node(self, parent, index):
         if self.check_event(yaml.AliasEvent):
             self.alias_count += 1
             if self.alias_count > MAX_ALIASES:
-                raise YamlInputError(f"scenario: more than {MAX_ALIASES} YAML aliases (*name); write the values out")
-        return super().compose_node(parent, index)
+                raise YamlInputError(f"{self.what}: more than {MAX_ALIASES} YAML aliases (*name); write the values out")
+        else:
+            self.node_count += 1
+            if self.node_count > MAX_NODES:
+                raise YamlInputError(f"{self.where()}: more than {MAX_NODES} YAML values")
+        self.path.append(index)
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self.path.pop()
 
 
 def _too_large_integer(text: str) -> bool:
@@ -147,7 +173,7 @@ def _key_text(node: yaml.Node) -> str:
     return shown(node.value) if isinstance(node, yaml.ScalarNode) else f"<{node.id}>"
 
 
-def _check_graph(root: yaml.Node) -> None:
+def _check_graph(root: yaml.Node, what: str = "scenario") -> None:
     """Expanded size, depth and duplicate keys of the composed graph (memoized per node)."""
     sizes: dict[int, int] = {}
     in_progress: set[int] = set()
@@ -157,13 +183,12 @@ def _check_graph(root: yaml.Node) -> None:
         if key in sizes:
             return sizes[key]
         if key in in_progress:
-            raise YamlInputError(f"{path or 'scenario'}: a YAML alias refers to itself")
+            raise YamlInputError(f"{path or what}: a YAML alias refers to itself")
         if depth > MAX_DEPTH:
-            raise YamlInputError(f"{path or 'scenario'}: nested more than {MAX_DEPTH} levels deep")
+            raise YamlInputError(f"{path or what}: nested more than {MAX_DEPTH} levels deep")
         if isinstance(node, yaml.ScalarNode) and node.tag == INTEGER_TAG and _too_large_integer(node.value):
             raise YamlInputError(
-                f"{path or 'scenario'}: the integer {shown(node.value)} is too large for a number "
-                "(at most about 1.8e308)"
+                f"{path or what}: the integer {shown(node.value)} is too large for a number (at most about 1.8e308)"
             )
         in_progress.add(key)
         total = 1
@@ -176,7 +201,7 @@ def _check_graph(root: yaml.Node) -> None:
             seen: set[str] = set()
             for key_node, value_node in node.value:
                 name = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
-                where = f"{path}.{name}" if path and name is not None else (name or path or "scenario")
+                where = f"{path}.{name}" if path and name is not None else (name or path or what)
                 if key_node.tag not in (STRING_TAG, MERGE_TAG):
                     raise YamlInputError(
                         f"{one_line(where, MAX_SHOWN)}: keys must be names, got {_key_text(key_node)} "
@@ -193,35 +218,40 @@ def _check_graph(root: yaml.Node) -> None:
                     break
         in_progress.discard(key)
         if total > MAX_NODES:
-            raise YamlInputError(f"{path or 'scenario'}: more than {MAX_NODES} YAML values once aliases are expanded")
+            raise YamlInputError(f"{path or what}: more than {MAX_NODES} YAML values once aliases are expanded")
         sizes[key] = total
         return total
 
     size(root, "", 0)
 
 
-def check_yaml_text(text: str) -> None:
+def check_yaml_text(text: str, what: str = "scenario") -> None:
     """Check that ``text`` is one bounded YAML document without duplicate keys.
+
+    Args:
+        text: the YAML text.
+        what: the input's name in messages (``scenario``, ``spec``).
 
     Raises:
         YamlInputError: empty, not YAML, several documents, too many aliases or values,
-            too deep, or a mapping with a repeated key (the message names its path).
+            too deep, a mapping with a repeated key, or an integer beyond a double (the
+            message names its path).
     """
-    loader = _CountingComposer(text)
+    loader = _CountingComposer(text, what)
     try:
         root = loader.get_single_node()
     except YamlInputError:
         raise
     except yaml.YAMLError as error:
         detail = one_line(str(error).replace(' in "<unicode string>",', ""))
-        raise YamlInputError(f"scenario: invalid YAML: {detail}") from None
+        raise YamlInputError(f"{what}: invalid YAML: {detail}") from None
     except RecursionError:
-        raise YamlInputError(f"scenario: nested more than {MAX_DEPTH} levels deep") from None
+        raise YamlInputError(f"{what}: nested more than {MAX_DEPTH} levels deep") from None
     finally:
         loader.dispose()
     if root is None:
-        raise YamlInputError("scenario: the file is empty, expected a mapping of keys (robot, motion, ...)")
+        raise YamlInputError(f"{what}: the file is empty, expected a mapping of keys")
     try:
-        _check_graph(root)
+        _check_graph(root, what)
     except RecursionError:
-        raise YamlInputError(f"scenario: nested more than {MAX_DEPTH} levels deep") from None
+        raise YamlInputError(f"{what}: nested more than {MAX_DEPTH} levels deep") from None

@@ -283,6 +283,31 @@ def test_bad_specs_exit_2_with_one_line_and_write_nothing(replace, by, field, tm
     assert not (tmp_path / "out").exists()
 
 
+ALIAS_BOMB = "".join(f"  {n}: &{n} [{', '.join([f'*{m}'] * 10)}]\n" for m, n in zip("abcdefg", "bcdefgh", strict=True))
+
+
+@pytest.mark.parametrize(
+    ("content", "field"),
+    [
+        (b"", "spec: the file is empty"),
+        (b"\x00\x01samples: 4\n", "is binary"),
+        (TINY.encode() + b"# caf\xe9\n", "not UTF-8"),
+        (TINY.encode() + b"# " + b"x" * 1_100_000 + b"\n", "more than the limit"),
+        (TINY.replace("seed: 3", "seed: 3\nseed: 4").encode(), "seed: duplicate key"),
+        (TINY.replace("seed: 3", "seed: 1" + "0" * 5000).encode(), "seed: the integer"),
+        (("samples: " + "[" * 3000 + "]" * 3000 + "\n").encode(), "nested more than"),
+        ((TINY + "reaching:\n  a: &a [x, x, x, x, x, x, x, x, x, x]\n" + ALIAS_BOMB).encode(), "aliases are expanded"),
+    ],
+    ids=["empty", "binary", "not_utf8", "over_1MB", "duplicate_key", "huge_integer", "deep_nesting", "alias_bomb"],
+)
+def test_a_bad_spec_file_exits_2_with_one_line_and_writes_nothing(content, field, tmp_path):
+    spec = tmp_path / "bad.yaml"
+    spec.write_bytes(content)
+    completed = _sweep(str(spec), "--out", str(tmp_path / "out"), timeout=60)
+    assert_one_line_error(completed, field)
+    assert not (tmp_path / "out").exists()
+
+
 def test_an_unreachable_scheduler_is_refused(tiny_spec, tmp_path):
     port = _free_port()
     completed = _sweep(

@@ -21,6 +21,7 @@ import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
+from roverarm_drake.safe_yaml import YamlInputError, check_yaml_text, read_text_file
 from roverarm_drake.scenario import Scenario
 
 #: Plants a sweep can drive.
@@ -303,7 +304,12 @@ def _resolve_base(base: str, folder: Path) -> str:
         path = beside if beside.is_file() else resolve_scenario_path(base)
     except ScenarioError as error:
         raise SpecError(f"base: {str(error).removeprefix('scenario: ')}") from None
-    return path.read_text()
+    try:
+        text = read_text_file(path, "base")
+        check_yaml_text(text, "base")
+    except YamlInputError as error:
+        raise SpecError(str(error)) from None
+    return text
 
 
 def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
@@ -317,7 +323,10 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         SpecError: bad YAML, unknown or missing keys, wrong kinds or values, bad vary paths.
     """
     try:
+        check_yaml_text(text, "spec")  # size of the expanded aliases, nesting, duplicate keys, huge integers
         raw = yaml_load(data=text)
+    except YamlInputError as error:
+        raise SpecError(str(error)) from None
     except yaml.YAMLError as error:
         raise SpecError(f"spec: invalid YAML: {_one_line(error)}") from None
     if not isinstance(raw, dict):
@@ -387,9 +396,12 @@ def load_spec(path: str | Path) -> SweepSpec:
     """Load and validate a sweep spec file.
 
     Raises:
-        SpecError: no such file, or what :func:`parse_spec` refuses.
+        SpecError: no such file, a folder or device, over 1 MB, not UTF-8 text, or what
+            :func:`parse_spec` refuses.
     """
     file = Path(path)
-    if not file.is_file():
-        raise SpecError(f"spec: no such file {str(file)!r}")
-    return parse_spec(file.read_text(), file.parent)
+    try:
+        text = read_text_file(file, "spec")  # a regular UTF-8 file of at most 1 MB
+    except YamlInputError as error:
+        raise SpecError(str(error)) from None
+    return parse_spec(text, file.parent)
