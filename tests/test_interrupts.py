@@ -8,6 +8,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +70,29 @@ def test_a_signal_stops_a_multibody_run_and_writes_what_it_computed(tmp_path, nu
     manifest = json.loads((out / MANIFEST_NAME).read_text())
     assert manifest["interrupted"] is True and {"summary.json", "trajectory.csv"} <= set(manifest["files"])
     assert no_leftovers(out)
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Whether process ``pid`` has a handler for SIGTERM (Python's own default leaves it uncaught)."""
+    status = Path(f"/proc/{pid}/status").read_text()
+    caught = int(re.search(r"^SigCgt:\s*([0-9a-f]+)$", status, re.MULTILINE).group(1), 16)
+    return bool(caught >> (signal.SIGTERM - 1) & 1)
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="needs /proc")
+@pytest.mark.parametrize("number", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_while_the_command_line_starts_is_one_line_and_writes_nothing(tmp_path, number):
+    """The signal lands while Drake is imported (the first second): exit 130, one line, no traceback."""
+    out = tmp_path / "out"
+    process = start_cli("simulate", "paper", "--out", str(out))
+    deadline = time.monotonic() + 30
+    while not _catches_sigterm(process.pid) and time.monotonic() < deadline:
+        time.sleep(0.001)
+    process.send_signal(number)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == INTERRUPTED_EXIT_STATUS, err
+    assert err.strip().splitlines() == [f"roverarm-drake: interrupted by {signal.Signals(number).name}"], err
+    assert not out.exists()
 
 
 def test_a_signal_stops_bench_and_writes_what_it_measured(tmp_path):
