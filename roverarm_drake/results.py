@@ -133,14 +133,18 @@ def _task_errors(task: np.ndarray | None, position: np.ndarray | None, motion: P
         return None
     errors = task - motion.target
     errors_of_plant = np.concatenate([position - motion.target[:2], errors[2:]])
-    return {
+    extra = [float(e) if a else None for e, a in zip(errors[2:], motion.active[2:], strict=True)]
+    entries = {
         "end_effector_error": float(np.linalg.norm(errors_of_plant[:2])),
         "planar_end_effector_error": float(np.linalg.norm(errors[:2])),
-        "extra_task_errors": [float(e) if a else None for e, a in zip(errors[2:], motion.active[2:], strict=True)],
+        "extra_task_errors": extra,
         "max_abs_active_task_error": float(np.max(np.abs(errors_of_plant[motion.active]))),
         "task": [float(x) for x in task],
         "end_effector_position": [float(x) for x in position],
     }
+    if None in extra:
+        entries["extra_task_errors_null_reason"] = "null for an extra task that is not active in this phase"
+    return entries
 
 
 #: Slip is judged after the rover settled on its wheels (s) ...

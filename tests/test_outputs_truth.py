@@ -151,6 +151,22 @@ def test_phased_metrics_use_each_phase_line_and_target(tmp_path):
     ]
 
 
+def test_an_inactive_tasks_error_is_null_with_its_reason_beside_it():
+    scenario = load_scenario("phases")
+    summary = summarize(simulate(scenario, name="phases"))
+    columns = summary["extra_task_columns"]  # every task of any phase, in the order of extra_task_errors
+    tasks_of_phase = [scenario.extra_tasks, *(phase.extra_tasks or scenario.extra_tasks for phase in scenario.phases)]
+    for phase, tasks in zip(summary["phases"], tasks_of_phase, strict=True):
+        at_end = phase["at_phase_end"]
+        active = set(task_column_names(tasks))
+        for name, error in zip(columns, at_end["extra_task_errors"], strict=True):
+            assert (error is None) == (name not in active), (name, error)
+            if error is not None:
+                assert abs(error) < 1e-6  # each active task reached its target by the end of its phase
+        assert ("extra_task_errors_null_reason" in at_end) == (len(active) < len(columns))
+    assert "extra_task_errors_null_reason" in summary["phases"][1]["at_phase_end"]  # the heading is free there
+
+
 def test_task_columns_are_named_after_their_tasks_and_unique():
     names = task_column_names(
         [RoverHeading(), ElbowAngle(joint=2), JointAngle(joint=1), RoverPosition(axis="y"), HeadingToward([1.0, 0.0])]
