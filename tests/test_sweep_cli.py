@@ -308,6 +308,31 @@ def test_a_bad_spec_file_exits_2_with_one_line_and_writes_nothing(content, field
     assert not (tmp_path / "out").exists()
 
 
+def test_a_sweep_never_writes_through_a_symlink_in_out(tiny_spec, tmp_path):
+    folder, outside = tmp_path / "out", tmp_path / "outside"
+    folder.mkdir()
+    outside.mkdir()
+    names = ["summary.md", "summary.csv", "paired_time_to_target.png", "success_by_parameter.png"]
+    for name in names:
+        (outside / name).write_text("keep me\n")
+        (folder / name).symlink_to(outside / name)
+    completed = _sweep(str(tiny_spec), "--out", str(folder), "--workers", "1")
+    assert completed.returncode == 0, completed.stderr
+    assert all((outside / name).read_text() == "keep me\n" for name in names)
+    assert not any((folder / name).is_symlink() for name in names)
+    assert (folder / "summary.csv").read_text().startswith("variant,runs,successes")
+
+    # A database planted as a link to the sweep above (same spec): the sweep would resume into it.
+    database = (folder / "sweep.sqlite").read_bytes()
+    second = tmp_path / "second"
+    second.mkdir()
+    (second / "sweep.sqlite").symlink_to(folder / "sweep.sqlite")
+    completed = _sweep(str(tiny_spec), "--out", str(second), "--workers", "1", timeout=60)
+    assert_one_line_error(completed, "is a symlink")
+    assert (folder / "sweep.sqlite").read_bytes() == database
+    assert sorted(p.name for p in second.iterdir()) == ["sweep.sqlite"]
+
+
 def test_an_unreachable_scheduler_is_refused(tiny_spec, tmp_path):
     port = _free_port()
     completed = _sweep(

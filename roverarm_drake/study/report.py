@@ -10,7 +10,6 @@ the time to target of two variants.
 from __future__ import annotations
 
 import csv
-import shutil
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import binomtest
 
+from roverarm_drake.output_set import replace_atomically, write_text_atomically
 from roverarm_drake.study.runner import failure_kind
 from roverarm_drake.study.spec import SweepSpec
 
@@ -97,28 +97,31 @@ def _failures(failures: dict[str, int]) -> str:
 
 def write_csv(summaries: list[VariantSummary], path: Path) -> Path:
     """``summary.csv``: one row per variant (rates as fractions, times in s)."""
-    with open(path, "w", newline="") as stream:
-        writer = csv.writer(stream)
-        writer.writerow(
-            [
-                "variant",
-                "runs",
-                "successes",
-                "success_rate",
-                "wilson_low",
-                "wilson_high",
-                "median_time_to_target",
-                "p95_time_to_target",
-                "failures",
-            ]
-        )
-        for s in summaries:
-            writer.writerow(
-                [s.variant, s.runs, s.successes, f"{s.rate:.6f}", f"{s.wilson[0]:.6f}", f"{s.wilson[1]:.6f}"]
-                + ["" if t is None else f"{t:.6f}" for t in (s.median_time, s.p95_time)]
-                + [_failures(s.failures)]
-            )
+    replace_atomically(path, lambda stream: _write_csv_rows(summaries, stream))
     return path
+
+
+def _write_csv_rows(summaries: list[VariantSummary], stream) -> None:
+    writer = csv.writer(stream)
+    writer.writerow(
+        [
+            "variant",
+            "runs",
+            "successes",
+            "success_rate",
+            "wilson_low",
+            "wilson_high",
+            "median_time_to_target",
+            "p95_time_to_target",
+            "failures",
+        ]
+    )
+    for s in summaries:
+        writer.writerow(
+            [s.variant, s.runs, s.successes, f"{s.rate:.6f}", f"{s.wilson[0]:.6f}", f"{s.wilson[1]:.6f}"]
+            + ["" if t is None else f"{t:.6f}" for t in (s.median_time, s.p95_time)]
+            + [_failures(s.failures)]
+        )
 
 
 def markdown_table(summaries: list[VariantSummary]) -> str:
@@ -194,7 +197,7 @@ def plot_success_by_parameter(spec: SweepSpec, rows: list[dict], path: Path) -> 
     axes[0][0].set_ylabel("success rate (95 % Wilson)")
     axes[0][-1].legend(fontsize=7)
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
+    replace_atomically(path, lambda stream: figure.savefig(stream, format="png", dpi=110), binary=True)
     plt.close(figure)
     return path
 
@@ -236,7 +239,7 @@ def plot_paired_times(spec: SweepSpec, rows: list[dict], path: Path) -> Path | N
     )
     axis.grid(True, alpha=0.3)
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
+    replace_atomically(path, lambda stream: figure.savefig(stream, format="png", dpi=110), binary=True)
     plt.close(figure)
     return path
 
@@ -294,7 +297,7 @@ def write_reports(spec: SweepSpec, rows: list[dict], sessions: list[dict], folde
     }
     plots = {title: path for title, path in plots.items() if path is not None}
     text = summary_markdown(spec, rows, sessions, {title: path.name for title, path in plots.items()})
-    (folder / MARKDOWN_NAME).write_text(text)
+    write_text_atomically(folder / MARKDOWN_NAME, text)
     written["markdown"] = folder / MARKDOWN_NAME
     written.update({title: path for title, path in plots.items()})
     return written
@@ -313,7 +316,7 @@ def update_markdown_page(
     links = {}
     for title, path in plots.items():
         target = figures_folder / f"sweep_{name}_{path.name}"
-        shutil.copyfile(path, target)
+        replace_atomically(target, lambda stream, source=path: stream.write(source.read_bytes()), binary=True)
         links[title] = f"figures/{target.name}"
     start, end = f"<!-- sweep:{name} -->", f"<!-- /sweep:{name} -->"
     block = f"{start}\n{summary_markdown(spec, rows, sessions, links)}{end}"
@@ -323,5 +326,5 @@ def update_markdown_page(
         text = before + block + rest.split(end, 1)[1]
     else:
         text = (text.rstrip() + "\n\n" if text.strip() else "") + block + "\n"
-    page.write_text(text)
+    write_text_atomically(page, text)
     return page

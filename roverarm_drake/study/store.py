@@ -45,12 +45,21 @@ class StoreError(ValueError):
     """A folder that holds another sweep, or a file that is not a sweep's database."""
 
 
+def _refuse_symlinks(folder: Path) -> None:
+    """A database (or its WAL files) planted as a symlink would be written through: refuse it."""
+    for name in (DATABASE_NAME, f"{DATABASE_NAME}-wal", f"{DATABASE_NAME}-shm"):
+        if (Path(folder) / name).is_symlink():
+            raise StoreError(f"--out: {Path(folder) / name} is a symlink; a sweep never writes through one")
+
+
 def stored_fingerprint(folder: Path) -> str | None:
     """The fingerprint of the sweep in ``folder``, None if it holds none (reads only).
 
     Raises:
-        StoreError: ``sweep.sqlite`` is there but is not a sweep's database.
+        StoreError: ``sweep.sqlite`` is there but is not a sweep's database, or it (or its WAL
+            files) is a symlink.
     """
+    _refuse_symlinks(folder)
     path = Path(folder) / DATABASE_NAME
     if not path.is_file():
         return None
@@ -71,7 +80,7 @@ class SweepStore:
         spec_text: the spec's YAML, kept for the record.
 
     Raises:
-        StoreError: the folder holds another sweep.
+        StoreError: the folder holds another sweep, or its database is a symlink.
     """
 
     def __init__(self, folder: Path, fingerprint: str, spec_text: str) -> None:
