@@ -234,6 +234,8 @@ def _too_long(tmp_path: Path) -> str:
         (["bench", "--out", ""], "--out: must not be empty"),
         (["diagrams", "--out", ""], "--out: must not be empty"),
         (["model", "paper", "--out", ""], "--out: must not be empty"),
+        (["sweep", "{spec}", "--out", ""], "--out: must not be empty"),
+        (["sweep", "{spec}", "--out", "{file}/sub"], "--out: "),
         (["model", "paper", "--out", "{file}/model.sdf"], "--out"),
         (["model", "paper", "--out", "{out}"], "is a folder"),
         (["model", "paper", "--out", "{long}/model.sdf"], "File name too long"),
@@ -252,7 +254,8 @@ def test_a_bad_argument_is_refused_in_one_line_and_loses_nothing(tmp_path, capsy
     out = prior_out(tmp_path)
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder\n")
-    names = {"out": str(out), "file": str(blocker), "long": _too_long(tmp_path)}
+    spec = SCENARIOS.parent / "sweeps" / "reaching_success.yaml"
+    names = {"out": str(out), "file": str(blocker), "long": _too_long(tmp_path), "spec": str(spec)}
     status, _, err = run_main([arg.format(**names) for arg in args], capsys)
     assert_refused(status, err, field)
     assert_untouched(out)

@@ -70,9 +70,14 @@ def _check_arguments(arguments: argparse.Namespace) -> Path:
         raise SweepUsageError(f"--scheduler: expected an address like tcp://host:8786, got {arguments.scheduler!r}")
     if arguments.markdown and Path(arguments.markdown).is_dir():
         raise SweepUsageError(f"--markdown: {arguments.markdown!r} is a folder, expected a markdown file")
+    if arguments.out == "":
+        raise SweepUsageError("--out: must not be empty (give a folder, . for the current one)")
     folder = Path(arguments.out)
     if folder.exists() and not folder.is_dir():
         raise SweepUsageError(f"--out: {arguments.out!r} exists and is not a folder")
+    parent = next((p for p in folder.absolute().parents if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise SweepUsageError(f"--out: {str(parent)!r} is not a folder")
     return folder
 
 

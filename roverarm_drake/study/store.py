@@ -90,9 +90,13 @@ class SweepStore:
                 f"--out: {folder} holds another sweep (spec fingerprint {existing}, this spec {fingerprint}); "
                 "give another folder"
             )
-        Path(folder).mkdir(parents=True, exist_ok=True)
         self.path = Path(folder) / DATABASE_NAME
-        self.connection = sqlite3.connect(self.path)
+        try:
+            Path(folder).mkdir(parents=True, exist_ok=True)
+            self.connection = sqlite3.connect(self.path)
+        except (OSError, sqlite3.OperationalError) as error:
+            reason = getattr(error, "strerror", None) or error
+            raise StoreError(f"--out: cannot write {str(self.path)!r}: {reason}") from None
         self.connection.execute("PRAGMA journal_mode = WAL")
         columns = ", ".join(f"{name} {kind}" for name, kind in _COLUMNS.items())
         with self.connection:
