@@ -74,6 +74,7 @@ def test_reaching_tasks_depend_only_on_seed_and_index():
         ("limits.max_steering_angle: {grid", "limits.steering: {grid", "limits.steering"),
         ("samples: 3", "samples: 0", "samples"),
         ("samples: 3", "samples: -2", "samples"),
+        ("samples: 3", "samples: 1000000000", "samples: 1000000000 samples x 2 grid points x 2 variants"),
         ("feedback_gains: {choice: [[0, 0.1, 0.1, 0, 0],", "feedback_gains: {choice: [[0, 0.1, 0.1, 0],", "5 entries"),
         ("[[0.6, 0.7], [0.4, 0.5]]", "[[0.6, 0.7], [0.4, 0.5], [0, 1]]", "motion.end_effector_target"),
         ("{grid: [0.5, 1.0]}", "{grid: [0.5, fast]}", "limits.max_steering_angle"),

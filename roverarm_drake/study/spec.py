@@ -31,6 +31,8 @@ GENERATORS = ("reaching",)
 #: Distributions of a ``vary`` entry.
 DISTRIBUTIONS = ("uniform", "choice", "grid")
 _REQUIRED = {"required": True}
+#: Most runs a spec may ask for (samples x grid points x variants).
+MAX_RUNS = 1_000_000
 
 
 class SpecError(ValueError):
@@ -375,7 +377,7 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
     paired = tuple(fixed.paired) if fixed.paired is not None else tuple(list(variants)[:2])
     if fixed.paired is not None and (len(paired) != 2 or any(name not in variants for name in paired)):
         raise SpecError(f"paired: expected two of the variants ({', '.join(variants)}), got {list(paired)}")
-    return SweepSpec(
+    spec = SweepSpec(
         samples=fixed.samples,
         seed=fixed.seed,
         base=fixed.base,
@@ -390,6 +392,12 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         variants=variants,
         paired=paired,
     )
+    if spec.num_runs > MAX_RUNS:
+        raise SpecError(
+            f"samples: {spec.samples} samples x {spec.grid_size} grid points x {len(variants)} variants "
+            f"= {spec.num_runs} runs, more than {MAX_RUNS}; lower samples or the grid"
+        )
+    return spec
 
 
 def load_spec(path: str | Path) -> SweepSpec:
