@@ -87,11 +87,16 @@ def run_scenario(
         name_or_path: a built-in scenario name (``paper``) or a YAML file.
         plant: ``kinematic`` or ``multibody``; the scenario's ``plant`` when None.
         duration: simulated time (s); the scenario's ``simulation_duration`` when None.
+            Checked like the command line's ``--duration``: a finite number > 0 whose run
+            logs at most 1e7 samples and takes at most 1e8 steps.
         overrides: dotted key -> value, see :func:`with_overrides`.
+
+    Raises:
+        ScenarioError: a bad name, override, plant or duration (one line naming it).
     """
     from roverarm_drake.builders import make_kinematic_diagram
     from roverarm_drake.multibody.diagram import make_multibody_diagram
-    from roverarm_drake.scenario import ScenarioError, load_scenario, resolve_scenario_path
+    from roverarm_drake.scenario import ScenarioError, check_run_cost, load_scenario, resolve_scenario_path
     from roverarm_drake.simulation import simulate
 
     scenario = with_overrides(load_scenario(name_or_path), overrides or {})
@@ -99,6 +104,10 @@ def run_scenario(
     builders = {"kinematic": make_kinematic_diagram, "multibody": make_multibody_diagram}
     if plant not in builders:
         raise ScenarioError(f"plant: {plant!r} is not one of {', '.join(builders)}")
+    if duration is not None:
+        if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+            raise ScenarioError(f"duration: must be a finite number > 0 s, got {duration!r}")
+        check_run_cost(scenario, float(duration), "duration")
     name = resolve_scenario_path(name_or_path).stem
     return simulate(scenario, name=name, plant=plant, duration=duration, make_diagram=builders[plant])
 

@@ -5,6 +5,7 @@ tolerance, on a real run that violates it."""
 from __future__ import annotations
 
 import importlib
+import math
 import os
 import re
 import subprocess
@@ -21,6 +22,7 @@ from roverarm_drake.testing import (
     assert_nonholonomic,
     assert_reaches,
     assert_within_limits,
+    run_scenario,
     with_overrides,
 )
 
@@ -201,3 +203,17 @@ def test_overrides_are_checked_like_a_file(paper):
         with_overrides(paper, {"motion.speed": 2.0})
     with pytest.raises(ScenarioError, match=r"^motion\.duration: must be a finite number > 0"):
         with_overrides(paper, {"motion.duration": -2.0})
+
+
+@pytest.mark.parametrize(
+    ("duration", "message"),
+    [
+        (1e9, r"^log_period: 0\.01 s over duration 1e\+09 s logs 1e\+11 samples, more than 1e\+07"),
+        (math.nan, r"^duration: must be a finite number > 0 s, got nan"),
+        (-1.0, r"^duration: must be a finite number > 0 s"),
+    ],
+)
+def test_a_duration_is_checked_like_the_command_lines(duration, message):
+    """Refused before anything runs (1e9 s would log 1e11 samples, and run for days)."""
+    with pytest.raises(ScenarioError, match=message):
+        run_scenario("paper", duration=duration)
