@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+import sqlite3
 
 import numpy as np
 import pytest
@@ -11,9 +13,10 @@ from pydrake.common.yaml import yaml_load
 from roverarm_drake.scenario import parse_scenario
 from roverarm_drake.study.reaching import reaching_task_at
 from roverarm_drake.study.report import summarize_variants, wilson_interval
-from roverarm_drake.study.runner import failure_kind, run_sample, time_to_target
+from roverarm_drake.study.runner import ROW_FIELDS, failure_kind, run_sample, time_to_target
 from roverarm_drake.study.sampling import run_scenario_text
 from roverarm_drake.study.spec import SpecError, parse_spec
+from roverarm_drake.study.store import SweepStore
 
 SPEC = """
 base: paper
@@ -176,3 +179,23 @@ def test_the_shipped_specs_load():
         spec = parse_spec(text)
         assert spec.generator == "reaching" and yaml_load(data=text)["samples"] == spec.samples
     assert parse_spec((REPO / "sims" / "sweeps" / "reaching_success.yaml").read_text()).num_runs == 2000
+
+
+def test_the_stores_json_columns_are_strict_json(tmp_path):
+    """A run whose final errors are not finite is stored as JSON that jq and JSON.parse read (null)."""
+
+    def refuse(constant: str) -> None:
+        raise ValueError(f"not strict JSON: {constant}")
+
+    store = SweepStore(tmp_path, "fingerprint", "samples: 1\n")
+    row = dict.fromkeys(ROW_FIELDS) | {"sample": 0, "variant": "dls", "success": False}
+    row |= {"parameters": {"limits.max_speed": math.inf}, "final_task_errors": [math.nan, -math.inf, 0.5]}
+    store.add(row)
+    (stored,) = store.rows()
+    store.close()
+    assert stored["parameters"] == {"limits.max_speed": None}
+    assert stored["final_task_errors"] == [None, None, 0.5]
+    with sqlite3.connect(tmp_path / "sweep.sqlite") as connection:
+        texts = connection.execute("SELECT parameters, final_task_errors FROM runs").fetchone()
+    parsed = [json.loads(text, parse_constant=refuse) for text in texts]
+    assert parsed == [{"limits.max_speed": None}, [None, None, 0.5]]

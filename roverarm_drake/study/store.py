@@ -9,6 +9,7 @@ loses only the runs in flight.
 from __future__ import annotations
 
 import json
+import math
 import sqlite3
 import time
 from contextlib import closing
@@ -71,6 +72,21 @@ def stored_fingerprint(folder: Path) -> str | None:
     return row[0] if row else None
 
 
+def _strict_json(value: object) -> str:
+    """JSON text that ``jq`` and ``JSON.parse`` read: a NaN or infinite number becomes ``null``."""
+
+    def finite(item: object) -> object:
+        if isinstance(item, float) and not math.isfinite(item):
+            return None
+        if isinstance(item, dict):
+            return {key: finite(entry) for key, entry in item.items()}
+        if isinstance(item, list | tuple):
+            return [finite(entry) for entry in item]
+        return item
+
+    return json.dumps(finite(value), allow_nan=False)
+
+
 class SweepStore:
     """The open database of one sweep.
 
@@ -115,7 +131,7 @@ class SweepStore:
 
     def add(self, row: dict[str, object]) -> None:
         """Store one run's row, in its own transaction (a pair stored before is replaced)."""
-        values = [json.dumps(row[c]) if c in _JSON_COLUMNS else row[c] for c in _COLUMNS]
+        values = [_strict_json(row[c]) if c in _JSON_COLUMNS else row[c] for c in _COLUMNS]
         values[list(_COLUMNS).index("success")] = int(bool(row["success"]))
         marks = ", ".join("?" for _ in _COLUMNS)
         with self.connection:
