@@ -123,6 +123,12 @@ BAD_FILES = [
     ("long_key", ("log_period: 0.01", "log_period: 0.01\n" + "k" * 1000 + ": 1"), "unknown key"),
     # Values out of range.
     ("rover_length_overflow", ("rover_length: 0.20", "rover_length: 1e308"), "robot.rover_length"),
+    ("integer_beyond_a_double", ("log_period: 0.01", "log_period: 1" + "0" * 400), "log_period: the integer"),
+    (
+        "integer_of_5000_digits",
+        ("link_lengths: [0.10, 0.10]", "link_lengths: [0.10, 1" + "0" * 5000 + "]"),
+        "robot.link_lengths[1]: the integer",
+    ),
     ("huge_links", ("link_lengths: [0.10, 0.10]", "link_lengths: [1e300, 1e300]"), "robot.link_lengths"),
     ("tiny_links", ("link_lengths: [0.10, 0.10]", "link_lengths: [1e-300, 0.1]"), "robot.link_lengths"),
     ("huge_target", ("end_effector_target: [0.6518, 0.45]", "end_effector_target: [1e300, 0.45]"), "end_effector"),
@@ -228,18 +234,28 @@ def _too_long(tmp_path: Path) -> str:
         (["bench", "--out", ""], "--out: must not be empty"),
         (["diagrams", "--out", ""], "--out: must not be empty"),
         (["model", "paper", "--out", ""], "--out: must not be empty"),
+        (["sweep", "{spec}", "--out", ""], "--out: must not be empty"),
+        (["sweep", "{spec}", "--out", "{file}/sub"], "--out: "),
         (["model", "paper", "--out", "{file}/model.sdf"], "--out"),
         (["model", "paper", "--out", "{out}"], "is a folder"),
         (["model", "paper", "--out", "{long}/model.sdf"], "File name too long"),
         (["model", "paper", "--out", "/dev/full"], "--out: '/dev/full' is not a regular file"),
         (["simulate", "paper", "--out", "/dev/null"], "--out: '/dev/null' exists and is not a folder"),
+        # Usage errors of the parser itself: one line too, not the whole usage text.
+        (["simulate", "paper", "--out", "{out}", "--duration", "abc"], "argument --duration: invalid float value"),
+        (["simulate", "paper", "--out", "{out}", "--plant", "foo"], "argument --plant: invalid choice: 'foo'"),
+        (["simulate", "paper"], "required: --out"),
+        (["sweep"], "required: spec, --out"),
+        (["nonsense"], "invalid choice: 'nonsense'"),
+        (["simulate", "paper", "--out", "{out}", "--bogus"], "unrecognized arguments: --bogus"),
     ],
 )
 def test_a_bad_argument_is_refused_in_one_line_and_loses_nothing(tmp_path, capsys, args, field):
     out = prior_out(tmp_path)
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder\n")
-    names = {"out": str(out), "file": str(blocker), "long": _too_long(tmp_path)}
+    spec = SCENARIOS.parent / "sweeps" / "reaching_success.yaml"
+    names = {"out": str(out), "file": str(blocker), "long": _too_long(tmp_path), "spec": str(spec)}
     status, _, err = run_main([arg.format(**names) for arg in args], capsys)
     assert_refused(status, err, field)
     assert_untouched(out)

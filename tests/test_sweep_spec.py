@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import math
 import re
+import sqlite3
 
 import numpy as np
 import pytest
@@ -13,9 +15,10 @@ from roverarm_drake.scenario import ScenarioError, parse_scenario
 from roverarm_drake.study.parsed import parse_scenario_once
 from roverarm_drake.study.reaching import reaching_parameters, reaching_task_at
 from roverarm_drake.study.report import summarize_variants, wilson_interval
-from roverarm_drake.study.runner import failure_kind, run_sample, time_to_target
+from roverarm_drake.study.runner import ROW_FIELDS, failure_kind, run_sample, time_to_target
 from roverarm_drake.study.sampling import run_scenario_text
 from roverarm_drake.study.spec import SpecError, parse_spec
+from roverarm_drake.study.store import SweepStore
 
 SPEC = """
 base: paper
@@ -76,6 +79,7 @@ def test_reaching_tasks_depend_only_on_seed_and_index():
         ("limits.max_steering_angle: {grid", "limits.steering: {grid", "limits.steering"),
         ("samples: 3", "samples: 0", "samples"),
         ("samples: 3", "samples: -2", "samples"),
+        ("samples: 3", "samples: 1000000000", "samples: 1000000000 samples x 2 grid points x 2 variants"),
         ("feedback_gains: {choice: [[0, 0.1, 0.1, 0, 0],", "feedback_gains: {choice: [[0, 0.1, 0.1, 0],", "5 entries"),
         ("[[0.6, 0.7], [0.4, 0.5]]", "[[0.6, 0.7], [0.4, 0.5], [0, 1]]", "motion.end_effector_target"),
         ("{grid: [0.5, 1.0]}", "{grid: [0.5, fast]}", "limits.max_steering_angle"),
@@ -200,3 +204,23 @@ def test_a_reaching_run_without_overrides_runs_the_generator_s_text():
         task, generated = reaching_task_at(5, sample, 0.5)
         assert text == generated and parameters == reaching_parameters(task)
         assert parse_scenario(text).simulation_duration == 0.5
+
+
+def test_the_stores_json_columns_are_strict_json(tmp_path):
+    """A run whose final errors are not finite is stored as JSON that jq and JSON.parse read (null)."""
+
+    def refuse(constant: str) -> None:
+        raise ValueError(f"not strict JSON: {constant}")
+
+    store = SweepStore(tmp_path, "fingerprint", "samples: 1\n")
+    row = dict.fromkeys(ROW_FIELDS) | {"sample": 0, "variant": "dls", "success": False}
+    row |= {"parameters": {"limits.max_speed": math.inf}, "final_task_errors": [math.nan, -math.inf, 0.5]}
+    store.add(row)
+    (stored,) = store.rows()
+    store.close()
+    assert stored["parameters"] == {"limits.max_speed": None}
+    assert stored["final_task_errors"] == [None, None, 0.5]
+    with sqlite3.connect(tmp_path / "sweep.sqlite") as connection:
+        texts = connection.execute("SELECT parameters, final_task_errors FROM runs").fetchone()
+    parsed = [json.loads(text, parse_constant=refuse) for text in texts]
+    assert parsed == [{"limits.max_speed": None}, [None, None, 0.5]]

@@ -77,9 +77,14 @@ def _check_arguments(arguments: argparse.Namespace) -> Path:
             raise SweepUsageError(f"--{option}: {page!r} is not a markdown file's path")
     if arguments.markdown and arguments.table and Path(arguments.markdown).resolve() == Path(arguments.table).resolve():
         raise SweepUsageError("--table: the page of --markdown already gets the summary (with its plots)")
+    if arguments.out == "":
+        raise SweepUsageError("--out: must not be empty (give a folder, . for the current one)")
     folder = Path(arguments.out)
     if folder.exists() and not folder.is_dir():
         raise SweepUsageError(f"--out: {arguments.out!r} exists and is not a folder")
+    parent = next((p for p in folder.absolute().parents if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise SweepUsageError(f"--out: {str(parent)!r} is not a folder")
     return folder
 
 

@@ -21,6 +21,7 @@ import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
+from roverarm_drake.safe_yaml import YamlInputError, check_yaml_text, read_text_file
 from roverarm_drake.scenario import Scenario
 
 #: Plants a sweep can drive.
@@ -30,6 +31,8 @@ GENERATORS = ("reaching",)
 #: Distributions of a ``vary`` entry.
 DISTRIBUTIONS = ("uniform", "choice", "grid")
 _REQUIRED = {"required": True}
+#: Most runs a spec may ask for (samples x grid points x variants).
+MAX_RUNS = 1_000_000
 
 
 class SpecError(ValueError):
@@ -303,7 +306,12 @@ def _resolve_base(base: str, folder: Path) -> str:
         path = beside if beside.is_file() else resolve_scenario_path(base)
     except ScenarioError as error:
         raise SpecError(f"base: {str(error).removeprefix('scenario: ')}") from None
-    return path.read_text()
+    try:
+        text = read_text_file(path, "base")
+        check_yaml_text(text, "base")
+    except YamlInputError as error:
+        raise SpecError(str(error)) from None
+    return text
 
 
 def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
@@ -317,7 +325,10 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         SpecError: bad YAML, unknown or missing keys, wrong kinds or values, bad vary paths.
     """
     try:
+        check_yaml_text(text, "spec")  # size of the expanded aliases, nesting, duplicate keys, huge integers
         raw = yaml_load(data=text)
+    except YamlInputError as error:
+        raise SpecError(str(error)) from None
     except yaml.YAMLError as error:
         raise SpecError(f"spec: invalid YAML: {_one_line(error)}") from None
     if not isinstance(raw, dict):
@@ -366,7 +377,7 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
     paired = tuple(fixed.paired) if fixed.paired is not None else tuple(list(variants)[:2])
     if fixed.paired is not None and (len(paired) != 2 or any(name not in variants for name in paired)):
         raise SpecError(f"paired: expected two of the variants ({', '.join(variants)}), got {list(paired)}")
-    return SweepSpec(
+    spec = SweepSpec(
         samples=fixed.samples,
         seed=fixed.seed,
         base=fixed.base,
@@ -381,15 +392,24 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         variants=variants,
         paired=paired,
     )
+    if spec.num_runs > MAX_RUNS:
+        raise SpecError(
+            f"samples: {spec.samples} samples x {spec.grid_size} grid points x {len(variants)} variants "
+            f"= {spec.num_runs} runs, more than {MAX_RUNS}; lower samples or the grid"
+        )
+    return spec
 
 
 def load_spec(path: str | Path) -> SweepSpec:
     """Load and validate a sweep spec file.
 
     Raises:
-        SpecError: no such file, or what :func:`parse_spec` refuses.
+        SpecError: no such file, a folder or device, over 1 MB, not UTF-8 text, or what
+            :func:`parse_spec` refuses.
     """
     file = Path(path)
-    if not file.is_file():
-        raise SpecError(f"spec: no such file {str(file)!r}")
-    return parse_spec(file.read_text(), file.parent)
+    try:
+        text = read_text_file(file, "spec")  # a regular UTF-8 file of at most 1 MB
+    except YamlInputError as error:
+        raise SpecError(str(error)) from None
+    return parse_spec(text, file.parent)

@@ -9,6 +9,7 @@ loses only the runs in flight.
 from __future__ import annotations
 
 import json
+import math
 import sqlite3
 import time
 from contextlib import closing
@@ -45,12 +46,21 @@ class StoreError(ValueError):
     """A folder that holds another sweep, or a file that is not a sweep's database."""
 
 
+def _refuse_symlinks(folder: Path) -> None:
+    """A database (or its WAL files) planted as a symlink would be written through: refuse it."""
+    for name in (DATABASE_NAME, f"{DATABASE_NAME}-wal", f"{DATABASE_NAME}-shm"):
+        if (Path(folder) / name).is_symlink():
+            raise StoreError(f"--out: {Path(folder) / name} is a symlink; a sweep never writes through one")
+
+
 def stored_fingerprint(folder: Path) -> str | None:
     """The fingerprint of the sweep in ``folder``, None if it holds none (reads only).
 
     Raises:
-        StoreError: ``sweep.sqlite`` is there but is not a sweep's database.
+        StoreError: ``sweep.sqlite`` is there but is not a sweep's database, or it (or its WAL
+            files) is a symlink.
     """
+    _refuse_symlinks(folder)
     path = Path(folder) / DATABASE_NAME
     if not path.is_file():
         return None
@@ -62,6 +72,21 @@ def stored_fingerprint(folder: Path) -> str | None:
     return row[0] if row else None
 
 
+def _strict_json(value: object) -> str:
+    """JSON text that ``jq`` and ``JSON.parse`` read: a NaN or infinite number becomes ``null``."""
+
+    def finite(item: object) -> object:
+        if isinstance(item, float) and not math.isfinite(item):
+            return None
+        if isinstance(item, dict):
+            return {key: finite(entry) for key, entry in item.items()}
+        if isinstance(item, list | tuple):
+            return [finite(entry) for entry in item]
+        return item
+
+    return json.dumps(finite(value), allow_nan=False)
+
+
 class SweepStore:
     """The open database of one sweep.
 
@@ -71,7 +96,7 @@ class SweepStore:
         spec_text: the spec's YAML, kept for the record.
 
     Raises:
-        StoreError: the folder holds another sweep.
+        StoreError: the folder holds another sweep, or its database is a symlink.
     """
 
     def __init__(self, folder: Path, fingerprint: str, spec_text: str) -> None:
@@ -81,9 +106,13 @@ class SweepStore:
                 f"--out: {folder} holds another sweep (spec fingerprint {existing}, this spec {fingerprint}); "
                 "give another folder"
             )
-        Path(folder).mkdir(parents=True, exist_ok=True)
         self.path = Path(folder) / DATABASE_NAME
-        self.connection = sqlite3.connect(self.path)
+        try:
+            Path(folder).mkdir(parents=True, exist_ok=True)
+            self.connection = sqlite3.connect(self.path)
+        except (OSError, sqlite3.OperationalError) as error:
+            reason = getattr(error, "strerror", None) or error
+            raise StoreError(f"--out: cannot write {str(self.path)!r}: {reason}") from None
         self.connection.execute("PRAGMA journal_mode = WAL")
         columns = ", ".join(f"{name} {kind}" for name, kind in _COLUMNS.items())
         with self.connection:
@@ -102,7 +131,7 @@ class SweepStore:
 
     def add(self, row: dict[str, object]) -> None:
         """Store one run's row, in its own transaction (a pair stored before is replaced)."""
-        values = [json.dumps(row[c]) if c in _JSON_COLUMNS else row[c] for c in _COLUMNS]
+        values = [_strict_json(row[c]) if c in _JSON_COLUMNS else row[c] for c in _COLUMNS]
         values[list(_COLUMNS).index("success")] = int(bool(row["success"]))
         marks = ", ".join("?" for _ in _COLUMNS)
         with self.connection:
