@@ -843,17 +843,13 @@ def _check_tasks_defined_at_start(scenario: Scenario) -> None:
     )
 
 
-def check_run_cost(
+def check_run_length(
     scenario: Scenario, duration: float | None = None, duration_name: str = "simulation_duration"
 ) -> None:
-    """Refuse a run whose predicted cost is absurd, naming the field to change.
-
-    Limits: at most :data:`MAX_LOG_SAMPLES` log samples; at most :data:`MAX_STEPS` steps at
-    the largest step size (``simulator_config.max_step_size``, ``multibody.time_step``,
-    ``controller.sample_period``); ``simulator_config.accuracy`` at least :data:`MIN_ACCURACY`;
-    and with fixed steps of an explicit scheme, ``max(K) * max_step_size`` at most
-    :data:`MAX_FIXED_STEP_GAIN` (beyond it the loop ``e' = -K e`` diverges at that step), and with
-    error control at most :data:`MAX_STIFF_GAIN` (beyond it stability, not accuracy, sets the steps).
+    """Refuse a run too long for its settings, naming the field to change: more than
+    :data:`MAX_LOG_SAMPLES` log samples, more than :data:`MAX_PACED_WALL_TIME` of paced wall-clock
+    time, or more than :data:`MAX_STEPS` steps at the largest step size
+    (``simulator_config.max_step_size``, ``multibody.time_step``, ``controller.sample_period``).
 
     Args:
         scenario: the scenario (its sizes and signs already valid).
@@ -861,9 +857,12 @@ def check_run_cost(
         duration_name: how the message names the duration (``--duration`` from the CLI).
 
     Raises:
-        ScenarioError: one line naming the field and the limit.
+        ScenarioError: one line naming the field and the limit; also for a duration that is not
+            a finite number > 0.
     """
     end = scenario.simulation_duration if duration is None else duration
+    if not (isinstance(end, int | float) and math.isfinite(end) and end > 0):
+        raise ScenarioError(f"{duration_name}: must be a finite number > 0 s, got {end!r}")
     samples = end / scenario.log_period
     if samples > MAX_LOG_SAMPLES:
         raise ScenarioError(
@@ -875,10 +874,6 @@ def check_run_cost(
         raise ScenarioError(
             f"simulator_config.target_realtime_rate: {config.target_realtime_rate:g} paces {duration_name} {end:g} s "
             f"to {end / config.target_realtime_rate:.3g} s of wall-clock time, more than {MAX_PACED_WALL_TIME:g} s"
-        )
-    if config.accuracy < MIN_ACCURACY:
-        raise ScenarioError(
-            f"simulator_config.accuracy: must be at least {MIN_ACCURACY:g} (double precision), got {config.accuracy:g}"
         )
     periods = [
         ("simulator_config.max_step_size", config.max_step_size),
@@ -892,6 +887,32 @@ def check_run_cost(
                 f"{name}: {period:g} s over {duration_name} {end:g} s takes {end / period:.3g} steps, "
                 f"more than {MAX_STEPS:.0e}; raise {name} or shorten the run"
             )
+
+
+def check_run_cost(
+    scenario: Scenario, duration: float | None = None, duration_name: str = "simulation_duration"
+) -> None:
+    """Refuse a run whose predicted cost is absurd, naming the field to change.
+
+    Limits: the run's length (:func:`check_run_length`); ``simulator_config.accuracy`` at least
+    :data:`MIN_ACCURACY`; and with fixed steps of an explicit scheme, ``max(K) * max_step_size`` at most
+    :data:`MAX_FIXED_STEP_GAIN` (beyond it the loop ``e' = -K e`` diverges at that step), and with
+    error control at most :data:`MAX_STIFF_GAIN` (beyond it stability, not accuracy, sets the steps).
+
+    Args:
+        scenario: the scenario (its sizes and signs already valid).
+        duration: the simulated time (s); the scenario's ``simulation_duration`` when None.
+        duration_name: how the message names the duration (``--duration`` from the CLI).
+
+    Raises:
+        ScenarioError: one line naming the field and the limit.
+    """
+    check_run_length(scenario, duration, duration_name)
+    config = scenario.simulator_config
+    if config.accuracy < MIN_ACCURACY:
+        raise ScenarioError(
+            f"simulator_config.accuracy: must be at least {MIN_ACCURACY:g} (double precision), got {config.accuracy:g}"
+        )
     gains = [*scenario.feedback_gains, *(g for phase in scenario.phases for g in (phase.feedback_gains or []))]
     if config.integration_scheme in IMPLICIT_SCHEMES or not gains:
         return

@@ -19,6 +19,7 @@ import pytest
 import roverarm_drake
 from roverarm_drake.control import ControlWeights
 from roverarm_drake.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
+from roverarm_drake.simulation import simulate
 
 from .conftest import REPO, SCENARIOS, assert_one_line_error
 
@@ -232,3 +233,20 @@ def test_the_live_script_refuses_a_negative_linger():
     )
     assert completed.returncode == 2 and "Traceback" not in completed.stderr
     assert "--linger" in completed.stderr.strip().splitlines()[-1]
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"duration": 1e9}, r"log_period: 0\.01 s over duration 1e\+09 s logs 1e\+11 samples"),
+        ({"duration": float("nan")}, r"duration: must be a finite number > 0 s, got nan"),
+        ({"duration": -1.0}, r"duration: must be a finite number > 0 s, got -1\.0"),
+        ({"edit": 1e9}, r"log_period: 0\.01 s over simulation_duration 1e\+09 s"),
+    ],
+)
+def test_simulate_refuses_a_run_too_long_for_its_settings_before_it_starts(change, message):
+    scenario = load_scenario("paper")
+    if "edit" in change:  # a scenario edited in place after it was validated
+        scenario.simulation_duration = change.pop("edit")
+    with pytest.raises(ScenarioError, match=message):  # refused before it runs (a run would not end)
+        simulate(scenario, name="paper", **change)
