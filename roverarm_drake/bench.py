@@ -102,7 +102,7 @@ class BenchSettings:
     batch_seconds: float = 0.02
     simulation_repeats: int = 5
     multibody_repeats: int = 3
-    sweep_count: int = 200
+    sweep_count: int = 400
     sweep_duration: float = 1.0
     sweep_block: int = 100
     sweep_seed: int = 0
@@ -617,12 +617,14 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
         _start_run_processes(one, spec, runs[0])
         _start_run_processes(many, spec, runs[0])
         cluster_start = time.perf_counter() - start
-        # The runs go in the batches a sweep of all of them would send to that many workers.
-        size = {count: batch_size(len(runs), count) for count in (1, settings.workers)}
+        # The runs go in the batches a sweep of one block would send to that many workers.
+        size = {count: batch_size(settings.sweep_block, count) for count in (1, settings.workers)}
         engines = {
             "in_process": lambda block: run_serially(reference, spec, block),
-            "serial": lambda block: _rows(one.gather(map_runs(one, spec, batches(block, size[1])))),
-            "parallel": lambda block: _rows(many.gather(map_runs(many, spec, batches(block, size[settings.workers])))),
+            "serial": lambda block: _rows(one.gather(map_runs(one, spec, batches(block, size[1], 1)))),
+            "parallel": lambda block: _rows(
+                many.gather(map_runs(many, spec, batches(block, size[settings.workers], settings.workers)))
+            ),
         }
         for k, block in enumerate(blocks):
             labels = list(engines)

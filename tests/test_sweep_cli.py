@@ -479,6 +479,22 @@ def test_runs_are_cut_into_batches_that_cover_each_run_once_in_order():
         cut = batches(runs, size)
         assert [run for batch in cut for run in batch] == runs
         assert max(map(len, cut)) == size and min(map(len, cut)) >= 1
+        for workers in (1, 2, 3):  # shrinking towards the end, down to single runs
+            cut = batches(runs, size, workers)
+            assert [run for batch in cut for run in batch] == runs and len(cut[0]) == size
+            sizes = [len(batch) for batch in cut]
+            assert sizes == sorted(sizes, reverse=True) and sizes[-1] == 1
+            threads = 2 * workers * THREADS_PER_WORKER
+            assert all(len(batch) <= max(1, -(-len(runs[k:]) // threads)) for k, batch in _starts(cut))
+
+
+def _starts(cut: list[list]) -> list[tuple[int, list]]:
+    """Each batch with the index of its first run."""
+    starts, start = [], 0
+    for batch in cut:
+        starts.append((start, batch))
+        start += len(batch)
+    return starts
 
 
 def test_a_sweep_sent_in_batches_stores_every_run_once_as_running_it_here(tmp_path):

@@ -53,13 +53,17 @@ class EngineError(ValueError):
     """A scheduler that cannot be reached, or a bad worker count."""
 
 
-#: Settings of the embedded cluster's workers: no statistical profiler (it samples the task
-#: thread, which only waits on its run process), a 250 ms tick and a 1 s memory monitor. They
-#: spare the CPU that the run processes use; a run never shares its interpreter with a worker.
+#: Settings of the embedded cluster's scheduler and workers: no statistical profiler (it samples the
+#: task thread, which only waits on its run process), a 250 ms tick, a 1 s memory monitor, a 2 s
+#: system monitor (the dashboard's plots) and no work stealing (the scheduler queues the tasks and
+#: hands each to the first free thread). They spare the CPU that the run processes use; a run never
+#: shares its interpreter with a worker.
 QUIET_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "250ms",
     "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.scheduler.work-stealing": False,
 }
 
 
@@ -180,9 +184,22 @@ def batch_size(count: int, workers: int) -> int:
     return max(1, min(MAX_BATCH, share))
 
 
-def batches(runs: list[tuple[int, str]], size: int) -> list[list[tuple[int, str]]]:
-    """``runs`` cut into consecutive batches of ``size`` (the last one may be shorter)."""
-    return [runs[k : k + size] for k in range(0, len(runs), size)]
+def batches(runs: list[tuple[int, str]], size: int, workers: int | None = None) -> list[list[tuple[int, str]]]:
+    """``runs`` cut into consecutive batches of ``size`` (the last one may be shorter).
+
+    With ``workers``, the batches shrink towards the end: none holds more than the runs left over
+    twice the workers' task threads, down to single runs, so that the workers finish together
+    instead of one waiting on the other's last batch.
+    """
+    if workers is None:
+        return [runs[k : k + size] for k in range(0, len(runs), size)]
+    threads = 2 * max(workers, 1) * THREADS_PER_WORKER
+    cut, start = [], 0
+    while start < len(runs):
+        count = max(1, min(size, math.ceil((len(runs) - start) / threads)))
+        cut.append(runs[start : start + count])
+        start += count
+    return cut
 
 
 def map_runs(client: Client, spec: SweepSpec, runs: list[list[tuple[int, str]]], budget: float = float("inf")) -> list:
@@ -219,12 +236,14 @@ def completed_rows(
 ) -> Iterator[dict[str, object]]:
     """The rows of ``runs`` as their batches finish; a run process past ``recycling.budget`` after a run is replaced.
 
-    Runs go to the workers in batches of :func:`batch_size`. A batch whose run process dies under it
-    (:class:`RunProcessDiedError`) or whose worker does (``KilledWorker``) is submitted again, up
-    to :data:`MAX_SUBMISSIONS` times in all; only then are its runs counted in ``recycling.lost``.
-    A run gives one row at most: a row is the answer of a run process that finished its whole batch.
+    Runs go to the workers in batches of :func:`batch_size`, smaller towards the end
+    (:func:`batches`). A batch whose run process dies under it (:class:`RunProcessDiedError`) or
+    whose worker does (``KilledWorker``) is submitted again, up to :data:`MAX_SUBMISSIONS` times in
+    all; only then are its runs counted in ``recycling.lost``. A run gives one row at most: a row
+    is the answer of a run process that finished its whole batch.
     """
-    groups = [tuple(batch) for batch in batches(runs, batch_size(len(runs), worker_count(client)))]
+    workers = worker_count(client)
+    groups = [tuple(batch) for batch in batches(runs, batch_size(len(runs), workers), workers)]
     futures = map_runs(client, spec, [list(batch) for batch in groups], recycling.budget)
     batch_of = {future.key: batch for future, batch in zip(futures, groups, strict=True)}
     submissions = dict.fromkeys(groups, 1)
