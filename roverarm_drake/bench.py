@@ -102,7 +102,7 @@ class BenchSettings:
     batch_seconds: float = 0.02
     simulation_repeats: int = 5
     multibody_repeats: int = 3
-    sweep_count: int = 400
+    sweep_count: int = 300
     sweep_duration: float = 1.0
     sweep_block: int = 100
     sweep_seed: int = 0
