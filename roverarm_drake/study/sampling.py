@@ -105,9 +105,9 @@ def run_scenario_text(spec: SweepSpec, sample: int, variant: str) -> tuple[str, 
     else:
         text = spec.base_text or ""
     document = yaml_load(data=text)
-    drawn = {**grid_point(spec, sample), **_draw(spec, draw, document)}
     if spec.simulation_duration is not None:
         document["simulation_duration"] = spec.simulation_duration
+    drawn = {**grid_point(spec, sample), **_draw(spec, draw, document)}
     for path, value in drawn.items():
         set_path(document, path, value)
     for path, value in spec.variants[variant].items():
