@@ -180,7 +180,12 @@ DIFF_DRIVE_YAML = (SCENARIOS / "diff_drive_multibody.yaml").read_text()
 @pytest.mark.parametrize("command", ["simulate", "model", "compare"])
 def test_bad_diff_drive_multibody_input_is_one_line_and_loses_nothing(tmp_path, old, new, field, command):
     assert old in DIFF_DRIVE_YAML, old
-    scenario = write_scenario(tmp_path, DIFF_DRIVE_YAML.replace(old, new, 1))
+    _assert_refused_and_nothing_lost(tmp_path, DIFF_DRIVE_YAML.replace(old, new, 1), command, field)
+
+
+def _assert_refused_and_nothing_lost(tmp_path, text: str, command: str, field: str) -> None:
+    """``command`` on the scenario ``text`` is one line naming ``field``, and a file already in ``--out`` stays."""
+    scenario = write_scenario(tmp_path, text)
     out = tmp_path / "out"
     out.mkdir()
     (out / "notes.txt").write_text("keep me\n")
@@ -210,14 +215,7 @@ def test_a_multibody_key_of_another_drives_rover_is_refused(tmp_path, drive, key
     text = DIFF_DRIVE_YAML if drive == "diff_drive" else MULTIBODY_YAML
     anchor = "\n  time_step: 0.001"
     assert anchor in text
-    scenario = write_scenario(tmp_path, text.replace(anchor, f"\n  {key}{anchor}", 1))
-    out = tmp_path / "out"
-    out.mkdir()
-    (out / "notes.txt").write_text("keep me\n")
-    target = ["--out", str(out / "model.sdf")] if command == "model" else ["--out", str(out)]
-    completed = run_cli(command, str(scenario), *target)
-    assert_one_line_error(completed, field)
-    assert sorted(path.name for path in out.iterdir()) == ["notes.txt"]
+    _assert_refused_and_nothing_lost(tmp_path, text.replace(anchor, f"\n  {key}{anchor}", 1), command, field)
 
 
 def test_model_prints_either_rover():
