@@ -138,12 +138,13 @@ def test_reproduction_table_states_the_current_numbers(run, request):
         assert_allclose([float(committed[5]), float(committed[6])], [30.0, 90.0], atol=1e-3)
 
 
-def _rewritten_by(script: str, name: str, folder: Path) -> Path:
-    """A copy of docs/``name`` in ``folder``, rewritten by ``sims/script --markdown``."""
+def _rewritten_by(script: str, name: str, folder: Path, option: str = "--markdown") -> Path:
+    """A copy of docs/``name`` (of the README for ``README.md``) in ``folder``, rewritten by
+    ``sims/script --markdown`` (or ``option``)."""
     page = folder / name
-    page.write_text(_page(name))
+    page.write_text((REPO / name).read_text() if name == "README.md" else _page(name))
     completed = subprocess.run(
-        [sys.executable, str(REPO / "sims" / script), "--markdown", str(page)],
+        [sys.executable, str(REPO / "sims" / script), option, str(page)],
         capture_output=True,
         text=True,
         timeout=300,
@@ -180,15 +181,7 @@ def test_multibody_tables_are_what_the_script_writes(tmp_path):
 
 def test_the_readme_rover_targets_table_is_what_the_script_writes(tmp_path):
     """sims/multibody_comparison.py --readme rewrites the README's targets table with the same numbers."""
-    page = tmp_path / "README.md"
-    page.write_text((REPO / "README.md").read_text())
-    completed = subprocess.run(
-        [sys.executable, str(REPO / "sims" / "multibody_comparison.py"), "--readme", str(page)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert completed.returncode == 0, completed.stderr
+    page = _rewritten_by("multibody_comparison.py", "README.md", tmp_path, "--readme")
     written = generated_block(page.read_text(), "multibody-targets")
     assert_same_numbers(generated_block((REPO / "README.md").read_text(), "multibody-targets"), written)
     rows = _table_rows(written)

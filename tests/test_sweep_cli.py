@@ -39,6 +39,17 @@ variants:
 """
 
 
+def _start_sweep(spec: Path, folder: Path, **popen) -> subprocess.Popen:
+    """``sweep spec --out folder --workers 1`` started in the background (stdout and stderr piped,
+    unless ``popen`` says otherwise)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "roverarm_drake", "sweep", str(spec), "--out", str(folder), "--workers", "1"],
+        env=ENVIRONMENT,
+        text=True,
+        **{"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, **popen},
+    )
+
+
 def _sweep(*arguments: str, timeout: float = 120) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "roverarm_drake", "sweep", *arguments],
@@ -197,13 +208,7 @@ def _sweep_killing_run_processes(
     A run process starts with the run it is made for, and importing Drake takes it a second, so each
     kill lands under a run: while it imports, simulates or answers.
     """
-    process = subprocess.Popen(
-        [sys.executable, "-m", "roverarm_drake", "sweep", str(spec), "--out", str(folder), "--workers", "1"],
-        env=ENVIRONMENT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    process = _start_sweep(spec, folder)
     killed: set[int] = set()
     try:
         while process.poll() is None:
@@ -248,13 +253,7 @@ def test_a_run_whose_run_process_dies_every_time_is_lost_not_stored_and_runs_on_
 
 def test_a_run_process_ends_with_its_worker_and_the_run_is_stored_once(tiny_spec, local_sweep, tmp_path):
     folder = tmp_path / "worker_killed"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "roverarm_drake", "sweep", str(tiny_spec), "--out", str(folder), "--workers", "1"],
-        env=ENVIRONMENT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    process = _start_sweep(tiny_spec, folder)
     try:
         deadline = time.monotonic() + 60
         while not _run_processes(process.pid) and time.monotonic() < deadline:
@@ -428,12 +427,10 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
     # 120 runs of dls alone: long enough to stop it while it runs, short enough to resume.
     spec.write_text(TINY.replace("samples: 4", "samples: 120").replace("  qp: {controller.solver: qp}\n", ""))
     folder = tmp_path / "stopped"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "roverarm_drake", "sweep", str(spec), "--out", str(folder), "--workers", "1"],
-        env=ENVIRONMENT,
+    process = _start_sweep(
+        spec,
+        folder,
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
         start_new_session=True,
         # A suite started in the background inherits SIGINT ignored; the sweep's user has it on.
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
