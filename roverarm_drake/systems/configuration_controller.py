@@ -59,6 +59,11 @@ def _reused(memo: list, key: bytes, desired: np.ndarray, desired_rate: np.ndarra
     return None
 
 
+def _keep(memo: list, key: bytes, desired: np.ndarray, desired_rate: np.ndarray, weights, direction: int, result):
+    """Keep ``result`` in ``memo[0]`` with the arguments :func:`_reused` compares."""
+    memo[0] = (key, desired, desired_rate, weights, direction, result)
+
+
 def _solve_or_reuse(memo: list, solve, problem: RateProblem) -> tuple[RateSolution, int]:
     """``solve(problem)``, or the last result kept in ``memo[0]`` when its arguments were the same
     (:func:`_reused`).
@@ -74,7 +79,7 @@ def _solve_or_reuse(memo: list, solve, problem: RateProblem) -> tuple[RateSoluti
     result = _reused(memo, key, desired, desired_rate, weights, direction)
     if result is None:
         result = solve(problem)
-        memo[0] = (key, desired, desired_rate, weights, direction, result)
+        _keep(memo, key, desired, desired_rate, weights, direction, result)
     return result
 
 
@@ -483,7 +488,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 result = _reused(memo, key, desired, desired_rate, weights, 1)
                 if result is None:
                     result = (law_solve(q, desired, desired_rate, weights, robustness), 1)
-                    memo[0] = (key, desired, desired_rate, weights, 1, result)
+                    _keep(memo, key, desired, desired_rate, weights, 1, result)
                 rates = result[0].configuration_rate
                 speed, steering = controls_from_rover_rates(float(q[PHI]), rates, rover_length, 0.0, deadband)
                 if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
