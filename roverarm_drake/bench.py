@@ -30,6 +30,7 @@ from distributed import Client
 from pydrake.solvers import MathematicalProgram, Solve
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
+from roverarm_drake.bench_floor import measure_floor
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights
 from roverarm_drake.kinematics import RoverArmGeometry
@@ -442,7 +443,9 @@ def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) ->
     log times, the motion split at ``tau``), and :func:`advance_time` of the diagram with all its
     logs, with the configuration's alone and with none (what logging costs). Then ``SetTime``,
     ``SetContinuousState`` and ``EvalTimeDerivatives`` on the root context of a fresh diagram, cycling through
-    :data:`ISOLATED_STATES` logged states of the run, so that no evaluation finds a cached value.
+    :data:`ISOLATED_STATES` logged states of the run, so that no evaluation finds a cached value, interleaved
+    with the plain function at the same states; and the framework's floor at those states
+    (:func:`~roverarm_drake.bench_floor.measure_floor`).
 
     Raises:
         RuntimeError: the run failed, or the two final states differ by more than
@@ -465,21 +468,34 @@ def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) ->
     if difference > YARDSTICK_TOLERANCE or not np.array_equal(times, last.times):
         raise RuntimeError(f"solve_ivp and the {name} diagram end {difference:.3g} apart (or log other times)")
 
-    diagram = make_kinematic_diagram(scenario).diagram
+    built = make_kinematic_diagram(scenario)
+    diagram = built.diagram
     context = diagram.CreateDefaultContext()
     picks = np.linspace(0, len(last.times) - 1, ISOLATED_STATES).astype(int)
     samples = [(float(last.times[k]), last.signals["configuration"][k]) for k in picks]
+    plain = PlainClosedLoop(scenario)
 
     def evaluate(sample: tuple[float, np.ndarray]) -> object:
         context.SetTime(sample[0])
         context.SetContinuousState(sample[1])
         return diagram.EvalTimeDerivatives(context)
 
-    isolated = time_candidates(
-        {"isolated_derivative": Candidate(evaluate, samples)},
+    per_call = time_candidates(
+        {
+            "isolated_derivative": Candidate(evaluate, samples),
+            "plain": Candidate(lambda sample: plain.time_derivatives(*sample), samples),
+        },
         repeats=settings.repeats,
         batch_seconds=settings.batch_seconds,
-    )["isolated_derivative"]
+    )
+    floor = measure_floor(
+        scenario.geometry.num_configurations,
+        built.controller.law.num_tasks,
+        built.plant.GetInputPort("command").size(),
+        samples,
+        repeats=settings.repeats,
+        batch_seconds=settings.batch_seconds,
+    )
     return {
         "scenario": name,
         "num_links": scenario.geometry.num_links,
@@ -490,7 +506,15 @@ def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) ->
         "num_derivative_evaluations": last.num_derivative_evaluations,
         "solve_ivp_evaluations": evaluations,
         "final_state_difference": difference,
-        "isolated_derivative": isolated,
+        "isolated_derivative": per_call["isolated_derivative"],
+        "floor": {
+            "evaluation": floor["evaluation"],
+            "python_port": floor["python_port"],
+            "plain_evaluation": per_call["plain"],
+            # Every logger but the configuration's reads a Python port (the configuration is the state).
+            "python_loggers": sum(1 for name in built.loggers if name != "configuration"),
+            "log_samples": len(last.times),
+        },
         "logging": {
             case: {"advance": Figure.from_samples(logged[case], "s"), "num_steps": logged_steps[case]}
             for case in LOGGING_CASES

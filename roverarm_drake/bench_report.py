@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from roverarm_drake.bench_floor import floor_run_seconds
 from roverarm_drake.doc_blocks import write_generated_block
 
 #: File names written into the output folder.
@@ -82,6 +83,19 @@ def whole_run_ratios(run: dict) -> dict[str, float]:
         "per_evaluation_us": per_evaluation,
         "per_evaluation_over_isolated": per_evaluation / _median(run["isolated_derivative"]),
     }
+    if "floor" in run:
+        # The least this diagram's shape can take (bench_floor), over the yardstick.
+        floor = run["floor"]
+        seconds = floor_run_seconds(
+            run["num_derivative_evaluations"],
+            floor["log_samples"],
+            floor["python_loggers"],
+            _median(floor["evaluation"]),
+            _median(floor["plain_evaluation"]),
+            _median(floor["python_port"]),
+        )
+        ratios["floor_ms"] = seconds * 1e3
+        ratios["floor_over_solve_ivp"] = seconds / _median(run["solve_ivp"])
     if "logging" in run:
         # The share of AdvanceTo that logging takes: every log against none.
         logging = run["logging"]
@@ -236,7 +250,12 @@ def whole_run_targets(runs: list[dict]) -> list[Target]:
                 f"{what}, logging included: <= 1.0x scipy's solve_ivp RK23 on the plain function, same "
                 "tolerance and log times",
                 f"{ratio:.2f}x ({_median(run['diagram']) * 1e3:.0f} ms against "
-                f"{_median(run['solve_ivp']) * 1e3:.0f} ms)",
+                f"{_median(run['solve_ivp']) * 1e3:.0f} ms)"
+                + (
+                    f"; the floor of this diagram's Python systems and loggers: {ratios['floor_over_solve_ivp']:.2f}x"
+                    if "floor_over_solve_ivp" in ratios
+                    else ""
+                ),
                 ratio <= 1.0,
             )
         )
@@ -407,6 +426,27 @@ def markdown_tables(data: dict) -> str:
                 f"| {r['per_evaluation_over_isolated']:.2f} | {_cell(solver)} | {run['solve_ivp_evaluations']} "
                 f"| {r['diagram_over_solve_ivp']:.2f} | {run['final_state_difference']:.1e} |"
             )
+        floors = [run for run in data["whole_runs"] if "floor" in run]
+        if floors:
+            lines += [
+                "",
+                "The floor of this diagram: the same Python systems and ports with empty calcs (one derivative "
+                "evaluation, one Python port read by a logger), plus the plain function's math at every "
+                "evaluation. It leaves out the integrator, the memory update and the diagnostics' math, so a "
+                "run of this diagram cannot be faster:",
+                "",
+                "| scenario | empty evaluation (us) | plain function (us) | empty Python port (us) | evaluations "
+                "| log samples x Python loggers | floor (ms) | floor / solve_ivp |",
+                "|---|---|---|---|---|---|---|---|",
+            ]
+            for run in floors:
+                floor, r = run["floor"], whole_run_ratios(run)
+                lines.append(
+                    f"| {run['scenario']} | {_cell(floor['evaluation'])} | {_cell(floor['plain_evaluation'])} "
+                    f"| {_cell(floor['python_port'])} | {run['num_derivative_evaluations']} "
+                    f"| {floor['log_samples']} x {floor['python_loggers']} | {r['floor_ms']:.1f} "
+                    f"| {r['floor_over_solve_ivp']:.2f} |"
+                )
         logged = [run for run in data["whole_runs"] if "logging" in run]
         if logged:
             lines += [

@@ -100,6 +100,9 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         # Logging the configuration ends a step at every sample, as logging every signal does: the same steps.
         assert logging["all"]["num_steps"] == logging["configuration"]["num_steps"] == run["num_steps"]
         assert 0 < logging["none"]["num_steps"] <= run["num_steps"]
+        floor = run["floor"]  # the empty-calc diagram, the plain math, and the loggers of Python ports
+        assert floor["log_samples"] == round(run["simulated_time"] / 0.01) + 1  # both log every 0.01 s
+        assert floor["python_loggers"] == 5 and run["ratios"]["floor_ms"] > 0
     multibody = data["multibody"]
     assert multibody["success"] and multibody["time_step"] == 1e-3 and multibody["num_steps"] > 0
     for key in ("controller_1khz", "diff_drive"):  # the other multibody runs, with their own plant step

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from roverarm_drake.bench import YARDSTICK_TOLERANCE, long_arm_scenario
+from roverarm_drake.bench_floor import measure_floor
 from roverarm_drake.bench_report import evaluate_targets, whole_run_ratios, whole_run_targets
 from roverarm_drake.builders import make_controller
 from roverarm_drake.control import ControlWeights, singular_values
@@ -81,6 +82,31 @@ def test_whole_run_targets_on_synthetic_figures():
     runs[0] = _run("paper", 0.041, 0.040, 1000, 20.4)  # 1.025x; 41 us per evaluation, 2.01x
     met = {target.name: target.met for target in whole_run_targets(runs)}
     assert not met["paper_run_vs_solve_ivp"] and not met["paper_run_per_evaluation"]
+
+
+def test_the_floor_of_a_run_is_its_evaluations_at_the_floor_plus_the_plain_math_and_its_python_log_reads():
+    run = _run("paper", 0.080, 0.040, 1000, 30.0)
+    run["floor"] = {
+        "evaluation": _figure(10.0, "us"),
+        "plain_evaluation": _figure(20.0, "us"),
+        "python_port": _figure(2.0, "us"),
+        "python_loggers": 5,
+        "log_samples": 301,
+    }
+    ratios = whole_run_ratios(run)
+    # 1000 x (10 + 20) us + 301 x 5 x 2 us = 33.01 ms, over the yardstick's 40 ms.
+    assert ratios["floor_ms"] == pytest.approx(33.01, rel=1e-12)
+    assert ratios["floor_over_solve_ivp"] == pytest.approx(33.01 / 40.0, rel=1e-12)
+    (target,) = [t for t in whole_run_targets([run]) if t.name == "paper_run_vs_solve_ivp"]
+    assert not target.met and target.measured.endswith("0.83x")
+
+
+def test_the_floor_diagram_costs_something_per_evaluation_and_per_python_port():
+    samples = [(0.1 * k, np.full(5, 0.01 * k)) for k in range(4)]
+    figures = measure_floor(5, 4, 4, samples, repeats=3, batch_seconds=0.002)
+    assert set(figures) == {"evaluation", "python_port"}
+    assert figures["evaluation"].median > 0 and figures["python_port"].median >= 0
+    assert figures["evaluation"].unit == figures["python_port"].unit == "us"
 
 
 def test_a_bench_json_without_whole_runs_gets_no_whole_run_targets():

@@ -308,6 +308,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
                 self.DeclareVectorOutputPort(name, size, calc, solved)
 
+            self._lean = self._make_lean_calcs()
             # The command, the hot path, is computed in its own port (one call into Python, not two);
             # the other outputs share the cache entry, evaluated at log times.
             self._command_port = self.DeclareVectorOutputPort(
@@ -358,7 +359,16 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 # One array for the float controller: Eigen takes it faster than a list.
                 out.SetFromVector(np.array(values) if self._is_float else scalars(values))
 
-            self.DeclareVectorOutputPort("diagnostics", ends[-1], diagnostics, solved)
+            if self._lean is None:
+                self.DeclareVectorOutputPort("diagnostics", ends[-1], diagnostics, solved)
+            else:
+                # The lean form reads the solve the command made (the memo), not the cache entry.
+                self.DeclareVectorOutputPort(
+                    "diagnostics",
+                    ends[-1],
+                    self._lean[1],
+                    prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
+                )
 
         def _construct_copy(self, other, converter=None) -> None:
             Impl._construct(self, **other._arguments, converter=converter)
@@ -461,12 +471,19 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             value.set_value(_Solved(solution, LimitedCommand(command, scaling, clipped), direction))
 
         def _make_command_calc(self):
-            """The command port's calc: :meth:`_compute`'s command; for the float car-like controller
-            without limits and with the ``dls`` solver (the paper's), a lean form of it with the ports
-            and settings bound once, which calls eq. 25 directly."""
+            """The command port's calc: :meth:`_compute`'s command, or its lean form (:meth:`_make_lean_calcs`)."""
+            if self._lean is not None:
+                return self._lean[0]
             compute = self._compute
+            return lambda context, output: output.SetFromVector(compute(context)[1])
+
+        def _make_lean_calcs(self):
+            """For the float car-like controller without limits and with the ``dls`` solver (the paper's):
+            the calcs of the ``command`` and ``diagnostics`` ports in a lean form, with the ports and
+            settings bound once, which call eq. 25 directly and share one solve through the memo; None
+            for any other controller (its ports go through :meth:`_compute` and the cache entry)."""
             if not (self._is_float and self._steers and self._limits_off and self._solve is solve_damped_least_squares):
-                return lambda context, output: output.SetFromVector(compute(context)[1])
+                return None
             configuration = self._configuration_port.Eval
             desired_task = self._desired_task_port.Eval
             desired_task_rate = self._desired_task_rate_port.Eval
@@ -475,10 +492,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             law_solve, robustness = self._law.solve, self._robustness
             rover_length, deadband, memo = self._rover_length, self._speed_deadband, self._memo
             memory_index = self._memory_index
-
             single_phase = self._single_phase
 
-            def calc(context: Context, output: BasicVector_[T]) -> None:
+            def solve(context: Context) -> tuple[np.ndarray, RateSolution]:
                 q = configuration(context)
                 desired, desired_rate = desired_task(context), desired_task_rate(context)
                 phases = weights_of(context).get_value()
@@ -489,14 +505,33 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 if result is None:
                     result = (law_solve(q, desired, desired_rate, weights, robustness), 1)
                     _keep(memo, key, desired, desired_rate, weights, 1, result)
-                rates = result[0].configuration_rate
+                return q, result[0]
+
+            def command(context: Context, output: BasicVector_[T]) -> None:
+                q, solution = solve(context)
+                rates = solution.configuration_rate
                 speed, steering = controls_from_rover_rates(float(q[PHI]), rates, rover_length, 0.0, deadband)
                 if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
                     previous_steering, direction = context.get_discrete_state(memory_index).value().tolist()
                     speed, steering = _hold_at_rest(speed, steering, previous_steering, direction)
                 output.SetFromVector(command_from_rates(speed, steering, rates))
 
-            return calc
+            def diagnostics(context: Context, output: BasicVector_[T]) -> None:
+                # The values the general form gives (limit scaling 1, steering not clipped: no limits).
+                solution = solve(context)[1]
+                values = solution.task.tolist()
+                values += (
+                    solution.nonholonomic_residual,
+                    solution.jacobian_determinant,
+                    solution.singularity_measure,
+                    solution.damping,
+                    1.0,
+                    0.0,
+                    active_phase(context),
+                )
+                output.SetFromVector(np.array(values))
+
+            return command, diagnostics
 
         def _compute(self, context: Context) -> tuple[RateSolution, np.ndarray, float, bool, int]:
             """``(solution, command, limit scaling, steering clipped, direction)``: a plain tuple, as the
