@@ -421,7 +421,7 @@ def test_the_same_sweep_on_a_scheduler_gives_the_same_rows(dask_scheduler, tiny_
     assert _outcome(_rows(folder)) == _outcome(_rows(local_sweep))
 
 
-@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGKILL])
+@pytest.mark.parametrize("stop", ["ctrl-c", signal.SIGINT, signal.SIGKILL])
 def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
     spec = tmp_path / "longer.yaml"
     # 120 runs of dls alone: long enough to stop it while it runs, short enough to resume.
@@ -443,10 +443,17 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
             if _stored(folder) >= 2:
                 break
             time.sleep(0.1)
-        if stop == signal.SIGINT:
-            process.send_signal(signal.SIGINT)
+        if stop in ("ctrl-c", signal.SIGINT):
+            # Ctrl-C in a terminal reaches the whole process group: the sweep and its Dask workers.
+            if stop == "ctrl-c":
+                os.killpg(process.pid, signal.SIGINT)
+            else:
+                process.send_signal(signal.SIGINT)
             assert process.wait(timeout=60) == 130
-            assert "interrupted" in process.stderr.read().strip().splitlines()[-1]
+            # After the progress bar (one line of carriage returns), the reason alone: no traceback.
+            lines = process.stderr.read().strip().splitlines()
+            bar = max(k for k, line in enumerate(lines) if "run/s" in line)
+            assert len(lines) == bar + 2 and "interrupted" in lines[-1], lines[bar + 1 : bar + 12]
             assert run_processes, "the sweep ran its runs in run processes"
             _, alive = psutil.wait_procs(list(run_processes), timeout=10)
             assert not alive, "a run process outlived the interrupted sweep"

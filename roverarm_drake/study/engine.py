@@ -20,7 +20,9 @@ from __future__ import annotations
 import logging
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import closing, contextmanager
@@ -73,6 +75,25 @@ def default_workers() -> int:
 
 
 @contextmanager
+def _ctrl_c_for_this_process_only() -> Iterator[None]:
+    """SIGINT ignored while a local cluster starts (on the main thread), then as before.
+
+    A Ctrl-C in a terminal reaches the whole process group. Worker processes started while SIGINT is
+    ignored ignore it for good (an ignored signal stays ignored across ``exec``, and Python then sets
+    no handler of its own), so Ctrl-C interrupts this process alone, which closes them, instead of
+    each worker printing its traceback. A Ctrl-C in the few seconds of the start is not seen.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Client]:
     """A Dask client: of the scheduler at ``scheduler``, or of a new ``LocalCluster`` of ``workers`` processes.
 
@@ -96,7 +117,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
             client.close()
         return
     count = workers or default_workers()
-    with dask.config.set(QUIET_WORKER_CONFIG):  # the nannies hand this configuration to their workers
+    # the nannies hand this configuration to their workers
+    with dask.config.set(QUIET_WORKER_CONFIG), _ctrl_c_for_this_process_only():
         cluster = LocalCluster(
             n_workers=count,
             threads_per_worker=THREADS_PER_WORKER,
