@@ -613,8 +613,9 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
     The reference is a run process (:class:`~roverarm_drake.study.child.RunProcess`, the
     process a Dask worker hands its runs to) fed directly, with no Dask: it runs the runs one
     after the other (:func:`run_serially`); the Dask paths run the same runs through the sweep's
-    tasks, so their cost over it is Dask's. The three are up at once (every worker's run process
-    started and warm, timed apart as the cluster start) and take turns on blocks of
+    tasks, so their cost over it is Dask's: on one cluster of ``workers`` workers, by its first worker
+    alone (the tasks pinned to it) and by all of them. The three are up at once (every worker's run
+    process started and warm, timed apart as the cluster start) and take turns on blocks of
     ``sweep_block`` runs, in a rotating order, so each block's three times share the machine's
     load: the cost of the Dask path and the speed-up are the medians of the blocks' ratios.
 
@@ -634,18 +635,17 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
     rows: dict[str, list[dict]] = {label: [] for label in seconds}
     start = time.perf_counter()
     reference = RunProcess()
-    with closing(reference), dask_client(workers=1) as one, dask_client(workers=settings.workers) as many:
-        one.wait_for_workers(1)
+    with closing(reference), dask_client(workers=settings.workers) as many:
         many.wait_for_workers(settings.workers)
+        first = sorted(many.scheduler_info(n_workers=-1)["workers"])[:1]
         run_serially(reference, spec, runs[:1])
-        _start_run_processes(one, spec, runs[0])
         _start_run_processes(many, spec, runs[0])
         cluster_start = time.perf_counter() - start
         # The runs go in the batches a sweep of one block would send to that many workers.
         size = {count: batch_size(settings.sweep_block, count) for count in (1, settings.workers)}
         engines = {
             "in_process": lambda block: run_serially(reference, spec, block),
-            "serial": lambda block: _rows(one.gather(map_runs(one, spec, batches(block, size[1], 1)))),
+            "serial": lambda block: _rows(many.gather(map_runs(many, spec, batches(block, size[1], 1), workers=first))),
             "parallel": lambda block: _rows(
                 many.gather(map_runs(many, spec, batches(block, size[settings.workers], settings.workers)))
             ),

@@ -224,14 +224,21 @@ def batches(runs: list[tuple[int, str]], size: int, workers: int | None = None) 
     return cut
 
 
-def map_runs(client: Client, spec: SweepSpec, runs: list[list[tuple[int, str]]], budget: float = float("inf")) -> list:
-    """Submit batches of ``(sample, variant)`` runs of ``spec`` to the client's workers; their futures, in order.
+def map_runs(
+    client: Client,
+    spec: SweepSpec,
+    runs: list[list[tuple[int, str]]],
+    budget: float = float("inf"),
+    workers: list[str] | None = None,
+) -> list:
+    """Submit batches of ``(sample, variant)`` runs of ``spec`` to the client's workers (those at the
+    addresses ``workers`` alone, when given); their futures, in order.
 
     Each task runs :func:`run_on_worker` on one batch (with the memory budget ``budget``, bytes)
     and gives a ``(row, run process RSS in bytes, replaced)`` for each run of it.
     """
     count = len(runs)
-    return client.map(run_on_worker, [spec] * count, runs, [budget] * count, pure=False)
+    return client.map(run_on_worker, [spec] * count, runs, [budget] * count, pure=False, workers=workers)
 
 
 @dataclass
