@@ -103,9 +103,9 @@ class BenchSettings:
     batch_seconds: float = 0.02
     simulation_repeats: int = 5
     multibody_repeats: int = 3
-    sweep_count: int = 300
+    sweep_count: int = 400
     sweep_duration: float = 1.0
-    sweep_block: int = 100
+    sweep_block: int = 200
     sweep_seed: int = 0
     workers: int = field(default_factory=default_workers)
     sweep_memory_runs: int = 500
