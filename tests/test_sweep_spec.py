@@ -130,6 +130,17 @@ def test_a_run_row_holds_what_its_simulation_gives():
     assert row["final_time"] == pytest.approx(3.0, abs=1e-12) and row["num_steps"] > 0
 
 
+def test_success_is_the_spec_s_tolerance_at_the_end_of_a_completed_run():
+    # 0.6 s of the paper's 1 s motion: the run completes, its tip some centimetres from the target,
+    # which the run's own verdict (1 mm) calls not reached.
+    short = "base: paper\nsamples: 1\nsimulation_duration: 0.6\n"
+    wide, tight = (run_sample(parse_spec(short + f"tolerance: {t}\n"), 0, "base") for t in (0.5, 1e-3))
+    assert 1e-2 < wide["max_abs_final_task_error"] < 0.5 and wide["final_time"] == pytest.approx(0.6, abs=1e-12)
+    assert wide["success"] and wide["failure_kind"] is None and wide["time_to_target"] is not None
+    assert not tight["success"] and tight["failure_kind"] == "not reached"
+    assert tight["max_abs_final_task_error"] == wide["max_abs_final_task_error"]
+
+
 def test_time_to_target_is_when_the_errors_enter_the_tolerance_for_good():
     times = np.arange(6) * 0.5
     errors = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 2.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])

@@ -91,9 +91,12 @@ def _row_from_result(result: SimulationResult, tolerance: float) -> dict[str, ob
     logged = np.abs(result.signals["task"] - last.target)[:, active]
     signals = result.signals
     command = signals["command"]
-    reached = bool(result.success and np.all(np.isfinite(final_errors)) and np.max(final_errors) <= tolerance)
-    if not result.success:
-        kind, message = failure_kind(result.failure_reason or ""), result.failure_reason
+    # The sweep's success: the run completes and every active task is within the spec's tolerance at
+    # the end (not the run's own verdict, whose tolerance is TARGET_TOLERANCE and which also judges
+    # the slip: a sweep reports the slip in its own column).
+    reached = bool(result.completed and np.all(np.isfinite(final_errors)) and np.max(final_errors) <= tolerance)
+    if not result.completed:
+        kind, message = failure_kind(result.stop_reason or ""), result.stop_reason
     elif not reached:
         kind = "not reached"
         message = f"largest final task error {np.max(final_errors):.3g} > tolerance {tolerance:g}"
