@@ -6,19 +6,21 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.primitives import SymbolicVectorSystem
 
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.kinematics import ackermann_front_wheels, end_effector_position
 from roverarm_drake.multibody.bases import base_of
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.model import ROVER_MODEL
-from roverarm_drake.multibody.plant import PLANT_NAME, make_multibody_plant
+from roverarm_drake.multibody.plant import PLANT_NAME, make_multibody_plant, wheel_setpoint_system
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
 from roverarm_drake.simulation import simulate
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.systems.rover_arm_measurement import RoverDivergedError
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
+from roverarm_drake.systems.wheel_and_arm_setpoints import WheelSetpoints
 from roverarm_drake.testing import assert_no_slip, assert_nonholonomic, assert_reaches
 
 from .conftest import SCENARIOS
@@ -131,6 +133,29 @@ def test_setpoints_are_ackermann_angles_wheel_speeds_and_integrated_arm_rates(sc
     assert_allclose([q_d["arm_joint_1"], q_d["arm_joint_2"]], expected, atol=1e-15)
 
 
+def test_the_cars_wheel_setpoints_in_cpp_are_the_bases_own(scenario):
+    """The car's set-points come from a SymbolicVectorSystem: equal to ``wheel_setpoints`` (the plain form)
+    over speeds of both signs and steering angles past where the inner wheel's line points backwards."""
+    base = base_of(scenario.geometry, scenario.multibody)
+    block = make_multibody_plant(scenario).setpoints
+    assert isinstance(block, SymbolicVectorSystem)
+    plain = wheel_setpoint_system(_WithoutExpressions(base), 2, 4)
+    assert isinstance(plain, WheelSetpoints)
+    contexts = block.CreateDefaultContext(), plain.CreateDefaultContext()
+    length, half_track = scenario.geometry.rover_length, base.config.track_width / 2
+    inner_wheel_reversed = 0
+    for speed in (-0.4, -0.01, 0.0, 0.05, 0.3):
+        for steering in np.linspace(-1.5707963268, 1.5707963268, 41):
+            command = [speed, steering, 0.7, -0.2]
+            values = []
+            for system, context in zip((block, plain), contexts, strict=True):
+                system.get_input_port().FixValue(context, command)
+                values.append(system.get_output_port().Eval(context).copy())
+            assert_allclose(values[0], values[1], rtol=1e-14, atol=1e-14, err_msg=str(command))
+            inner_wheel_reversed += length * np.cos(steering) < half_track * abs(np.sin(steering))
+    assert inner_wheel_reversed > 0  # the grid reaches the branch where a wheel's line points backwards
+
+
 def test_ackermann_straight_ahead_and_reverse():
     angles, speeds = ackermann_front_wheels(0.2, 0.0, 0.2, 0.14)
     assert_allclose(angles, 0.0, atol=0)
@@ -138,6 +163,19 @@ def test_ackermann_straight_ahead_and_reverse():
     angles_back, speeds_back = ackermann_front_wheels(-0.2, 0.3, 0.2, 0.14)
     assert_allclose(angles_back, ackermann_front_wheels(0.2, 0.3, 0.2, 0.14)[0], atol=0)
     assert np.all(speeds_back < 0)
+
+
+class _WithoutExpressions:
+    """A base as given, without a symbolic form of its set-points (so the Python block is used)."""
+
+    def __init__(self, base):
+        self._base = base
+
+    def __getattr__(self, name):
+        return getattr(self._base, name)
+
+    def wheel_setpoint_expressions(self, speed, second):
+        return None
 
 
 def _check_at_start(rover, state):

@@ -16,7 +16,8 @@ from pydrake.geometry import SceneGraph
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import RpyFloatingJoint
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.symbolic import MakeVectorVariable
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import (
     Adder,
     ConstantVectorSource,
@@ -24,6 +25,7 @@ from pydrake.systems.primitives import (
     DiscreteTimeIntegrator,
     MatrixGain,
     Multiplexer,
+    SymbolicVectorSystem,
     ZeroOrderHold,
 )
 
@@ -53,8 +55,8 @@ class MultibodyRoverArm:
         plant: the MultibodyPlant inside.
         scene_graph: its SceneGraph.
         sampler: the ZeroOrderHold that samples the command (the servo loop's sample period).
-        setpoints: the held command's wheel set-points: a WheelSetpoints block, or a MatrixGain for a
-            drive whose set-points are linear (:meth:`RoverBase.wheel_setpoint_matrix`).
+        setpoints: the held command's wheel set-points (:func:`wheel_setpoint_system`): a MatrixGain,
+            a SymbolicVectorSystem, or a WheelSetpoints block.
         measurement: the RoverArmMeasurement block (tip, axle speeds, divergence check).
     """
 
@@ -62,7 +64,7 @@ class MultibodyRoverArm:
     plant: MultibodyPlant
     scene_graph: SceneGraph
     sampler: ZeroOrderHold
-    setpoints: WheelSetpoints | MatrixGain
+    setpoints: LeafSystem
     measurement: RoverArmMeasurement
 
 
@@ -126,6 +128,24 @@ def _state_layout(plant: MultibodyPlant, geometry: RoverArmGeometry, base: Rover
     )
 
 
+def wheel_setpoint_system(base: RoverBase, num_links: int, num_wheel_setpoints: int) -> LeafSystem:
+    """The block that turns the held command ``[u_1, u_2, thetadot]`` into the base's wheel set-points.
+
+    In C++ where the base allows it, so that a sample costs no Python: a ``MatrixGain`` for linear
+    set-points (:meth:`RoverBase.wheel_setpoint_matrix`), else a ``SymbolicVectorSystem`` of
+    :meth:`RoverBase.wheel_setpoint_expressions`; else (and as the plain form the tests hold the C++
+    ones to) a :class:`WheelSetpoints` calling :meth:`RoverBase.wheel_setpoints`.
+    """
+    matrix = base.wheel_setpoint_matrix()
+    if matrix is not None:
+        return MatrixGain(np.hstack([matrix, np.zeros((len(matrix), num_links))]))
+    command = MakeVectorVariable(2 + num_links, "command")
+    expressions = base.wheel_setpoint_expressions(command[0], command[1])
+    if expressions is not None:
+        return SymbolicVectorSystem(input=command, output=expressions)
+    return WheelSetpoints(num_links, base.wheel_setpoints, num_wheel_setpoints)
+
+
 def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     """The physical rover-mounted arm of ``scenario`` as one block with the kinematic plant's ports.
 
@@ -148,21 +168,16 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
 
     rover = plant.GetModelInstanceByName(ROVER_MODEL)
     # The low-level controller samples its command once per plant step, or at the controller's
-    # sample period when the scenario sets one (a digital servo loop): a C++ ZeroOrderHold. The
-    # wheel set-points of the held command are computed once per sample (a cached Python output);
-    # the rest is C++: the arm angle set-points integrate the held rates at the plant's step, and a
-    # 0/1 matrix places every set-point in the plant's desired-state order.
+    # sample period when the scenario sets one (a digital servo loop): a C++ ZeroOrderHold. All of
+    # it is C++: the wheel set-points of the held command (wheel_setpoint_system, once per sample),
+    # the arm angle set-points that integrate the held rates at the plant's step, and a 0/1 matrix
+    # that places every set-point in the plant's desired-state order.
     slots = _actuator_slots(plant, geometry, base)
     n = geometry.num_links
     sample_period = scenario.controller.sample_period or config.time_step
     sampler = builder.AddNamedSystem("command_sampler", ZeroOrderHold(sample_period, 2 + n))
     held = builder.AddNamedSystem("held_command_parts", Demultiplexer([2, n]))
-    matrix = base.wheel_setpoint_matrix()
-    if matrix is None:
-        setpoints = WheelSetpoints(n, base.wheel_setpoints, slots.num_wheel_setpoints)
-    else:  # a linear drive: the same set-points in C++ (tested equal to base.wheel_setpoints)
-        setpoints = MatrixGain(np.hstack([matrix, np.zeros((len(matrix), n))]))
-    builder.AddNamedSystem("wheel_setpoints", setpoints)
+    setpoints = builder.AddNamedSystem("wheel_setpoints", wheel_setpoint_system(base, n, slots.num_wheel_setpoints))
     arm_integral = builder.AddNamedSystem("arm_rate_integrator", DiscreteTimeIntegrator(n, config.time_step))
     initial_arm = builder.AddNamedSystem("initial_arm_angles", ConstantVectorSource(q0[NUM_ROVER_COORDINATES:]))
     arm_angles = builder.AddNamedSystem("arm_angle_setpoints", Adder(2, n))

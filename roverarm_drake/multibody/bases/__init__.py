@@ -17,6 +17,7 @@ import re
 from typing import Protocol
 
 import numpy as np
+from pydrake.symbolic import Expression
 
 from roverarm_drake.drives import drive_of
 from roverarm_drake.kinematics import RoverArmGeometry
@@ -57,6 +58,12 @@ class RoverBase(Protocol):
 
         A linear drive's set-points then come from a Drake ``MatrixGain`` (no Python at a sample);
         a test holds the two equal.
+        """
+
+    def wheel_setpoint_expressions(self, speed: Expression, second: Expression) -> list[Expression] | None:
+        """:meth:`wheel_setpoints` as symbolic expressions of the two rover entries, or None (no such form,
+        or a matrix). They then come from a Drake ``SymbolicVectorSystem`` (C++ at a sample); a test holds
+        the two equal.
         """
 
     def mass(self) -> float:

@@ -12,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.symbolic import Expression, atan2, cos, if_then_else, sin, sqrt
+from pydrake.symbolic import abs as symbolic_abs
 
 from roverarm_drake.drives import Ackermann
 from roverarm_drake.kinematics import RoverArmGeometry, ackermann_front_wheels
@@ -80,6 +82,24 @@ class AckermannBase:
     def wheel_setpoint_matrix(self) -> None:
         """None: the Ackermann set-points are not linear in the command."""
         return None
+
+    def wheel_setpoint_expressions(self, speed: Expression, steering: Expression) -> list[Expression]:
+        """:meth:`wheel_setpoints` as symbolic expressions of ``v`` and ``gamma``, for a C++
+        ``SymbolicVectorSystem`` (no Python at a sample); a test holds the two equal.
+
+        The steps of :func:`~roverarm_drake.kinematics.ackermann_front_wheels`: each front wheel at
+        ``(0, s)`` moves along ``(l cos gamma - s sin gamma, l sin gamma)``, flipped when that points
+        backwards, at that length times ``v / l``.
+        """
+        length, radius = self.drive.rover_length, self.config.wheel_radius
+        angles, rates = [], []
+        for offset in (0.5 * self.config.track_width, -0.5 * self.config.track_width):
+            forward = length * cos(steering) - offset * sin(steering)
+            lateral = length * sin(steering)
+            direction = if_then_else(forward < 0, -1.0, 1.0)
+            angles.append(atan2(lateral * direction, symbolic_abs(forward)))
+            rates.append(direction * sqrt(forward * forward + lateral * lateral) * speed / (length * radius))
+        return angles + rates
 
     def mass(self) -> float:
         """Chassis, four wheels, two knuckles (kg)."""

@@ -21,6 +21,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.symbolic import Expression
 
 from roverarm_drake.drives import DifferentialDrive
 from roverarm_drake.kinematics import RoverArmGeometry
@@ -102,6 +103,10 @@ class DifferentialDriveBase:
     def wheel_setpoint_matrix(self) -> np.ndarray:
         """:meth:`wheel_setpoints` is linear: its 2 x 2 matrix on ``[v, omega]`` (columns: the unit commands)."""
         return np.column_stack([self.wheel_setpoints(1.0, 0.0), self.wheel_setpoints(0.0, 1.0)])
+
+    def wheel_setpoint_expressions(self, speed: Expression, yaw_rate: Expression) -> None:
+        """None: :meth:`wheel_setpoint_matrix` gives these set-points (a MatrixGain, cheaper still)."""
+        return None
 
     def mass(self) -> float:
         """Chassis with the caster, two wheels (kg)."""
