@@ -156,6 +156,26 @@ def test_the_cars_wheel_setpoints_in_cpp_are_the_bases_own(scenario):
     assert inner_wheel_reversed > 0  # the grid reaches the branch where a wheel's line points backwards
 
 
+@pytest.mark.parametrize("name", ["paper_multibody", "diff_drive_multibody"])
+def test_the_tip_and_axle_speeds_in_cpp_are_the_measurements_own(name):
+    """The block's tip and axle-speed ports (a SymbolicVectorSystem of the state) equal the plain form,
+    RoverArmMeasurement's output from the body poses, on states away from the start (roll and pitch too)."""
+    rover = make_multibody_plant(load_scenario(name))
+    block, plant = rover.diagram, rover.plant
+    context = block.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    measurement_context = rover.measurement.GetMyContextFromRoot(context)
+    start = plant.GetPositionsAndVelocities(plant_context)
+    rng = np.random.default_rng(3)
+    ports = ("end_effector_position", "rear_axle_lateral_speed", "rear_axle_forward_speed")
+    for _ in range(20):
+        plant.SetPositionsAndVelocities(plant_context, start + rng.uniform(-0.5, 0.5, start.size))
+        fast = np.concatenate([block.GetOutputPort(port).Eval(context) for port in ports])
+        plain = rover.measurement.GetOutputPort("tip_and_axle_speeds").Eval(measurement_context)
+        assert np.abs(plain[2:]).min() > 1e-3  # the speeds are not trivially zero
+        assert_allclose(fast, plain, rtol=0, atol=1e-14)
+
+
 def test_ackermann_straight_ahead_and_reverse():
     angles, speeds = ackermann_front_wheels(0.2, 0.0, 0.2, 0.14)
     assert_allclose(angles, 0.0, atol=0)

@@ -16,7 +16,7 @@ from pydrake.geometry import SceneGraph
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import RpyFloatingJoint
-from pydrake.symbolic import MakeVectorVariable
+from pydrake.symbolic import Expression, MakeVectorVariable
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import (
     Adder,
@@ -34,7 +34,7 @@ from roverarm_drake.multibody.bases import RoverBase, base_of
 from roverarm_drake.multibody.model import ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
 from roverarm_drake.scenario import Scenario, ScenarioError
-from roverarm_drake.systems.rover_arm_measurement import RoverArmMeasurement, StateLayout
+from roverarm_drake.systems.rover_arm_measurement import RoverArmMeasurement, StateLayout, axle_speeds
 from roverarm_drake.systems.wheel_and_arm_setpoints import ActuatorSlots, WheelSetpoints
 
 #: The plant block's name in a diagram.
@@ -146,6 +146,30 @@ def wheel_setpoint_system(base: RoverBase, num_links: int, num_wheel_setpoints: 
     return WheelSetpoints(num_links, base.wheel_setpoints, num_wheel_setpoints)
 
 
+def tip_and_axle_speed_system(plant: MultibodyPlant, layout: StateLayout, rover_length: float) -> LeafSystem:
+    """``[x_e, y_e, lateral, forward]`` of the plant's state ``[q, v]`` in C++: a ``SymbolicVectorSystem``.
+
+    The tip is the ``end_effector`` frame's origin by Drake's own kinematics on the plant converted to
+    ``Expression``; the axle speeds are :func:`~roverarm_drake.systems.rover_arm_measurement.axle_speeds`
+    on the symbolic state. The plain form is the ``tip_and_axle_speeds`` output of
+    :class:`RoverArmMeasurement` (the body poses); a test holds the two equal.
+    """
+    symbolic = plant.ToSymbolic()
+    context = symbolic.CreateDefaultContext()
+    state = MakeVectorVariable(2 * layout.num_positions, "x")
+    x = np.array([Expression(variable) for variable in state])
+    symbolic.SetPositionsAndVelocities(context, x)
+    tip = symbolic.CalcPointsPositions(
+        context, symbolic.GetFrameByName("end_effector"), [0.0, 0.0, 0.0], symbolic.world_frame()
+    )[:2, 0]
+    start = layout.floating_position_start
+    velocity = layout.num_positions + layout.floating_velocity_start
+    lateral, forward = axle_speeds(
+        x[start : start + 3], x[velocity : velocity + 3], x[velocity + 3 : velocity + 6], rover_length, Expression
+    )
+    return SymbolicVectorSystem(input=state, output=[*tip, lateral, forward])
+
+
 def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     """The physical rover-mounted arm of ``scenario`` as one block with the kinematic plant's ports.
 
@@ -211,8 +235,13 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
         selection = builder.AddNamedSystem(name, MatrixGain(layout.selection_matrix(indices)))
         builder.Connect(plant.get_state_output_port(), selection.get_input_port())
         outputs[name] = selection.get_output_port()
-    parts = builder.AddNamedSystem("tip_and_axle_speeds", Demultiplexer([2, 1, 1]))
-    builder.Connect(measurement.GetOutputPort("tip_and_axle_speeds"), parts.get_input_port())
+    # The tip and the axle speeds in C++ too (tested equal to the measurement's own output).
+    tip_and_speeds = builder.AddNamedSystem(
+        "tip_and_axle_speeds", tip_and_axle_speed_system(plant, layout, geometry.rover_length)
+    )
+    builder.Connect(plant.get_state_output_port(), tip_and_speeds.get_input_port())
+    parts = builder.AddNamedSystem("tip_and_axle_speed_parts", Demultiplexer([2, 1, 1]))
+    builder.Connect(tip_and_speeds.get_output_port(), parts.get_input_port())
     for k, name in enumerate(("end_effector_position", "rear_axle_lateral_speed", "rear_axle_forward_speed")):
         outputs[name] = parts.get_output_port(k)
     for name in ("configuration", "end_effector_position", "rear_axle_lateral_speed", *EXTRA_OUTPUTS, "wheel_speeds"):

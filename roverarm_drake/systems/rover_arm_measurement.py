@@ -4,11 +4,12 @@ MultibodyPlant's state; StateLayout: where the rest sits in the state, for Drake
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw_
 from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem
 
 from roverarm_drake.kinematics import RoverArmGeometry
@@ -143,10 +144,28 @@ class RoverArmMeasurement(LeafSystem):
         X_WL = self._poses_port.Eval(context)[self._layout.end_effector_body]
         x_e, y_e = (X_WL @ np.asarray(self._layout.p_LE))[:2]
         rpy, _, velocity = self._floating(context)
-        R_WC = RollPitchYaw(rpy).ToRotationMatrix().matrix()
-        w_WC, v_WP = velocity[:3], velocity[3:]
-        # v_WR = v_WP + w_WC x p_PR with p_PR = -l Cx: along Cx the cross term vanishes, and
-        # along Cy it is -l (w_WC . Cz) (no numpy.cross: it costs more than all the rest here).
-        forward = float(R_WC[:, 0] @ v_WP)
-        lateral = float(R_WC[:, 1] @ v_WP) - self._rover_length * float(w_WC @ R_WC[:, 2])
-        output.SetFromVector([x_e, y_e, lateral, forward])
+        lateral, forward = axle_speeds(rpy, velocity[:3], velocity[3:], self._rover_length)
+        output.SetFromVector([x_e, y_e, float(lateral), float(forward)])
+
+
+def axle_speeds(
+    rpy: Sequence, angular_velocity: Sequence, velocity: Sequence, rover_length: float, scalar: type = float
+) -> tuple:
+    """``(lateral, forward)``: the speeds of R, ``rover_length`` behind P, along the chassis's ``y`` and ``x`` axes.
+
+    ``v_WR = v_WP + w_WC x p_PR`` with ``p_PR = -l Cx``: along ``Cx`` the cross term vanishes, and along
+    ``Cy`` it is ``-l (w_WC . Cz)``. ``scalar`` is ``float`` or ``pydrake.symbolic.Expression`` (the
+    entries' type): the plain measurement and its C++ form (a ``SymbolicVectorSystem``) share these lines.
+
+    Args:
+        rpy: the chassis's roll, pitch and yaw (rad).
+        angular_velocity: ``w_WC``, its angular velocity in the world frame (rad/s).
+        velocity: ``v_WP``, P's velocity in the world frame (m/s).
+        rover_length: ``l`` (m).
+        scalar: the entries' type.
+    """
+    R_WC = RollPitchYaw_[scalar](np.asarray(rpy)).ToRotationMatrix().matrix()
+    # Sums of products, not numpy's matmul: the same lines for floats and for an object array.
+    along = [sum(R_WC[k, axis] * v for k, v in enumerate(velocity)) for axis in (0, 1)]
+    spin = sum(R_WC[k, 2] * w for k, w in enumerate(angular_velocity))
+    return along[1] - rover_length * spin, along[0]
