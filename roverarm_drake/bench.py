@@ -19,7 +19,7 @@ import platform
 import sys
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import closing
 from dataclasses import asdict, dataclass, field, replace
@@ -29,10 +29,14 @@ import numpy as np
 from distributed import Client
 from pydrake.solvers import MathematicalProgram, Solve
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import Trajectory
 
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
 from roverarm_drake.control import ConfigurationControlLaw, ControlWeights
 from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.multibody.diagram import sampled_commands
 from roverarm_drake.multibody.plant import make_multibody_plant
 from roverarm_drake.plain_loop import PlainClosedLoop, solve_with_scipy
 from roverarm_drake.results import summarize
@@ -364,17 +368,38 @@ FAST_CONTROLLER_PERIOD = 1e-3
 DIFF_DRIVE_MULTIBODY = "diff_drive_multibody"
 
 
-def plant_block_step_time(scenario: Scenario, duration: float = PLANT_BLOCK_DURATION) -> float:
-    """Wall seconds per plant step of the multibody plant block alone under :data:`PLANT_BLOCK_COMMAND`.
+def plant_block_simulator(scenario: Scenario, command: Sequence[float] | Trajectory = PLANT_BLOCK_COMMAND) -> Simulator:
+    """The multibody plant block alone (MultibodyPlant, servo loop, measurement), not yet initialized.
 
-    The block (MultibodyPlant, servo loop, measurement) with the command fixed on its input:
-    ``Initialize`` and ``AdvanceTo(duration)`` are timed, as :func:`~roverarm_drake.simulate` times a run.
+    ``command`` is either the fixed ``[v, gamma or omega]`` on the block's input (arm at rest), or
+    a trajectory of whole commands that a C++ ``TrajectorySource`` plays
+    (:func:`~roverarm_drake.multibody.diagram.sampled_commands`: the run's own motion).
     """
     block = make_multibody_plant(scenario).diagram
+    if isinstance(command, Trajectory):
+        builder = DiagramBuilder()
+        builder.AddSystem(block)
+        source = builder.AddSystem(TrajectorySource(command))
+        builder.Connect(source.get_output_port(), block.GetInputPort("command"))
+        return Simulator(builder.Build())
     context = block.CreateDefaultContext()
-    command = block.GetInputPort("command")
-    command.FixValue(context, [*PLANT_BLOCK_COMMAND, *([0.0] * (command.size() - 2))])
-    simulator = Simulator(block, context)
+    port = block.GetInputPort("command")
+    port.FixValue(context, [*command, *([0.0] * (port.size() - len(command)))])
+    return Simulator(block, context)
+
+
+def plant_block_step_time(
+    scenario: Scenario,
+    duration: float = PLANT_BLOCK_DURATION,
+    command: Sequence[float] | Trajectory = PLANT_BLOCK_COMMAND,
+) -> float:
+    """Wall seconds per plant step of the multibody plant block alone (:func:`plant_block_simulator`).
+
+    By default under :data:`PLANT_BLOCK_COMMAND`; ``command`` may be a trajectory of whole commands
+    (the run's own). ``Initialize`` and ``AdvanceTo(duration)`` are timed, as
+    :func:`~roverarm_drake.simulate` times a run.
+    """
+    simulator = plant_block_simulator(scenario, command)
     start = time.perf_counter()
     simulator.Initialize()
     simulator.AdvanceTo(duration)
@@ -511,17 +536,20 @@ def measure_multibody(settings: BenchSettings) -> dict[str, object]:
 
     The paper scenario's full run (real-time factor at its own plant step, and wall time per
     plant step), the plant block alone under a fixed command (per plant step, the yardstick of
-    the whole run's), the paper scenario with the controller sampled at 1 kHz, and the
+    the whole run's) and replaying the run's own sampled commands (the run's physics without the
+    rest of the diagram), the paper scenario with the controller sampled at 1 kHz, and the
     differential-drive scenario's full run.
     """
     paper = load_scenario("paper_multibody")
     fast = replace(paper, controller=replace(paper.controller, sample_period=FAST_CONTROLLER_PERIOD))
     diff_drive = load_scenario(DIFF_DRIVE_MULTIBODY)
     runs: dict[str, list] = {"paper": [], "controller_1khz": [], "diff_drive": []}
-    block_steps = []
+    block_steps, replayed_steps = [], []
+    commands = sampled_commands(paper)
     for _ in range(settings.multibody_repeats):
         runs["paper"].append(simulate(paper, name="paper_multibody", plant="multibody"))
         block_steps.append(plant_block_step_time(paper))
+        replayed_steps.append(plant_block_step_time(paper, paper.simulation_duration, commands))
         runs["controller_1khz"].append(simulate(fast, name="paper_multibody", plant="multibody"))
         runs["diff_drive"].append(simulate(diff_drive, name=DIFF_DRIVE_MULTIBODY, plant="multibody"))
     figures = _run_figures("paper_multibody", paper, "multibody", runs["paper"])
@@ -531,6 +559,8 @@ def measure_multibody(settings: BenchSettings) -> dict[str, object]:
         "command": list(PLANT_BLOCK_COMMAND),
         "simulated_time": PLANT_BLOCK_DURATION,
         "step_time": Figure.from_samples([1e3 * seconds for seconds in block_steps], "ms"),
+        # The same block replaying the run's own sampled commands (the run's motion, no Python).
+        "replayed_run_step_time": Figure.from_samples([1e3 * seconds for seconds in replayed_steps], "ms"),
     }
     for key, scenario, label in (
         ("controller_1khz", fast, f"paper_multibody, controller at {1 / FAST_CONTROLLER_PERIOD:g} Hz"),

@@ -8,10 +8,11 @@ from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import SymbolicVectorSystem
 
+from roverarm_drake.bench import plant_block_simulator
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.kinematics import ackermann_front_wheels, end_effector_position
 from roverarm_drake.multibody.bases import base_of
-from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.diagram import make_multibody_diagram, sampled_commands
 from roverarm_drake.multibody.model import ROVER_MODEL
 from roverarm_drake.multibody.plant import PLANT_NAME, make_multibody_plant, wheel_setpoint_system
 from roverarm_drake.results import summarize
@@ -174,6 +175,23 @@ def test_the_tip_and_axle_speeds_in_cpp_are_the_measurements_own(name):
         plain = rover.measurement.GetOutputPort("tip_and_axle_speeds").Eval(measurement_context)
         assert np.abs(plain[2:]).min() > 1e-3  # the speeds are not trivially zero
         assert_allclose(fast, plain, rtol=0, atol=1e-14)
+
+
+def test_the_plant_block_replaying_the_runs_commands_makes_the_runs_motion(scenario):
+    """The bench's second yardstick: the block alone, fed the run's sampled commands by a C++ source,
+    ends in the whole run's multibody state (the same problem, without the controller)."""
+    built = make_multibody_diagram(scenario, logged_ports=())
+    whole = Simulator(built.diagram)
+    whole.AdvanceTo(scenario.simulation_duration)
+    expected = built.plant.GetOutputPort("multibody_state").Eval(built.plant.GetMyContextFromRoot(whole.get_context()))
+    replay = plant_block_simulator(scenario, sampled_commands(scenario))
+    replay.AdvanceTo(scenario.simulation_duration)
+    block = next(system for system in replay.get_system().GetSystems() if system.get_name() == PLANT_NAME)
+    state = block.GetOutputPort("multibody_state").Eval(block.GetMyContextFromRoot(replay.get_context()))
+    assert replay.get_num_steps_taken() == whole.get_num_steps_taken()
+    assert np.abs(state - expected).max() <= 1e-12
+    moved = block.GetOutputPort("configuration").Eval(block.GetMyContextFromRoot(replay.get_context()))
+    assert np.linalg.norm(moved[:3] - scenario.initial_configuration[:3]) > 0.1  # x_f, y_f, phi: it drove
 
 
 def test_ackermann_straight_ahead_and_reverse():

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.trajectories import PiecewisePolynomial
 
 from roverarm_drake.builders import RoverArmDiagram, build_rover_arm_diagram, make_task_trajectory
 from roverarm_drake.multibody.plant import EXTRA_OUTPUTS, make_multibody_plant
@@ -50,3 +53,21 @@ def make_multibody_diagram(
     )
     built.visualizer = visualizer
     return built
+
+
+def sampled_commands(scenario: Scenario) -> PiecewisePolynomial:
+    """The commands the plant block held in a whole run of ``scenario``, as a zero-order hold.
+
+    The diagram runs to ``simulation_duration`` logging only the controller's command, at the block's
+    sample period (the controller's, else the plant step), so that each log sample is the value the
+    block's ZeroOrderHold latched at that time. A ``TrajectorySource`` of the result drives the plant
+    block alone through the same motion as the run (the bench's yardstick of the run's own physics).
+    """
+    period = scenario.controller.sample_period or scenario.multibody.time_step
+    built = make_multibody_diagram(scenario, log_period=period, logged_ports=("command",))
+    simulator = Simulator(built.diagram)
+    simulator.AdvanceTo(scenario.simulation_duration)
+    log = built.loggers["command"].FindLog(simulator.get_context())
+    times, values = log.sample_times(), log.data()
+    # One more break after the end: the last sample is held for the rest of the run.
+    return PiecewisePolynomial.ZeroOrderHold(np.append(times, times[-1] + period), np.hstack([values, values[:, -1:]]))
