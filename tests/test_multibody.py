@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.primitives import SymbolicVectorSystem
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, SymbolicVectorSystem, ZeroOrderHold
 
 from roverarm_drake.bench import plant_block_simulator
 from roverarm_drake.builders import make_kinematic_diagram
@@ -14,7 +15,13 @@ from roverarm_drake.kinematics import ackermann_front_wheels, end_effector_posit
 from roverarm_drake.multibody.bases import base_of
 from roverarm_drake.multibody.diagram import make_multibody_diagram, sampled_commands
 from roverarm_drake.multibody.model import ROVER_MODEL
-from roverarm_drake.multibody.plant import PLANT_NAME, make_multibody_plant, wheel_setpoint_system
+from roverarm_drake.multibody.plant import (
+    PLANT_NAME,
+    actuator_slots,
+    add_desired_state,
+    make_multibody_plant,
+    wheel_setpoint_system,
+)
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
 from roverarm_drake.simulation import simulate
@@ -192,6 +199,36 @@ def test_the_plant_block_replaying_the_runs_commands_makes_the_runs_motion(scena
     assert np.abs(state - expected).max() <= 1e-12
     moved = block.GetOutputPort("configuration").Eval(block.GetMyContextFromRoot(replay.get_context()))
     assert np.linalg.norm(moved[:3] - scenario.initial_configuration[:3]) > 0.1  # x_f, y_f, phi: it drove
+
+
+def test_the_fused_servo_setpoints_are_the_plain_chains(scenario):
+    """add_desired_state's one AffineSystem gives the plain chain's desired state (integrator, adder,
+    multiplexer, placement), step by step, while the held command changes."""
+    rover = make_multibody_plant(scenario)
+    slots = actuator_slots(rover.plant, scenario.geometry, base_of(scenario.geometry, scenario.multibody))
+    step, start = scenario.multibody.time_step, np.asarray(scenario.initial_configuration[3:])
+    wheels = np.array([0.1, -0.05, 3.0, 2.5])
+    outputs = []
+    for fused in (True, False):
+        builder = DiagramBuilder()
+        held = builder.AddSystem(ZeroOrderHold(5 * step, 4))
+        source = builder.AddSystem(ConstantVectorSource(wheels))
+        port = add_desired_state(
+            builder, slots, step, start, source.get_output_port(), held.get_output_port(), fused=fused
+        )
+        builder.ExportInput(held.get_input_port(), "command")
+        builder.ExportOutput(port, "desired_state")
+        diagram = builder.Build()
+        context = diagram.CreateDefaultContext()
+        simulator = Simulator(diagram, context)
+        values = []
+        for k in range(40):
+            diagram.get_input_port().FixValue(context, [0.2, 0.1, np.sin(k), np.cos(3 * k)])
+            simulator.AdvanceTo(k * step)
+            values.append(diagram.get_output_port().Eval(context).copy())
+        outputs.append(np.array(values))
+    assert np.ptp(outputs[1][:, slots.arm[0]]) > 1e-3  # the arm's angle set-points moved
+    assert_allclose(outputs[0], outputs[1], rtol=0, atol=1e-15)
 
 
 def test_ackermann_straight_ahead_and_reverse():

@@ -17,9 +17,10 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import RpyFloatingJoint
 from pydrake.symbolic import Expression, MakeVectorVariable
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import (
     Adder,
+    AffineSystem,
     ConstantVectorSource,
     Demultiplexer,
     DiscreteTimeIntegrator,
@@ -102,7 +103,8 @@ def _set_initial_configuration(plant: MultibodyPlant, geometry: RoverArmGeometry
         plant.GetJointByName(f"arm_joint_{k + 1}").set_default_angle(q0[NUM_ROVER_COORDINATES + k])
 
 
-def _actuator_slots(plant: MultibodyPlant, geometry: RoverArmGeometry, base: RoverBase) -> ActuatorSlots:
+def actuator_slots(plant: MultibodyPlant, geometry: RoverArmGeometry, base: RoverBase) -> ActuatorSlots:
+    """Where the base's wheel joints and the arm joints sit in the finalized ``plant``'s actuator order."""
     order = [plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices()]
     return ActuatorSlots(
         wheel_angles=tuple(order.index(name) for name in base.angle_joints),
@@ -170,6 +172,73 @@ def tip_and_axle_speed_system(plant: MultibodyPlant, layout: StateLayout, rover_
     return SymbolicVectorSystem(input=state, output=[*tip, lateral, forward])
 
 
+def add_desired_state(
+    builder: DiagramBuilder,
+    slots: ActuatorSlots,
+    time_step: float,
+    initial_arm_angles: np.ndarray,
+    wheel_setpoints: OutputPort,
+    held_command: OutputPort,
+    *,
+    fused: bool = True,
+) -> OutputPort:
+    """The plant's desired state ``[q_d, v_d]`` from the wheel set-points and the held command ``[u_1, u_2, thetadot]``.
+
+    The arm's desired rates are the held ``thetadot``; its desired angles start at
+    ``initial_arm_angles`` and integrate those rates at ``time_step``, one update per plant step
+    (from the rates held before it); a 0/1 matrix (:meth:`ActuatorSlots.desired_state_matrix`)
+    places every set-point in the plant's actuator order.
+
+    ``fused`` (the block's form): one discrete ``AffineSystem`` does all of it, ``x+ = x + h thetadot``
+    and ``y = M_a x + [M_w, 0, M_r] [w; u] + M_a theta_0``, so a plant step updates and evaluates one
+    system. Otherwise the plain form of the same arithmetic: a ``Demultiplexer`` of the command, a
+    ``DiscreteTimeIntegrator``, an ``Adder`` with the initial angles, a ``Multiplexer`` and a
+    ``MatrixGain``. A test holds the two equal.
+
+    Returns:
+        The port that carries the desired state.
+    """
+    n, w = len(slots.arm), slots.num_wheel_setpoints
+    placement = slots.desired_state_matrix()
+    if fused:
+        placed_wheels, placed_rates, placed_angles = placement[:, :w], placement[:, w : w + n], placement[:, w + n :]
+        rover_entries = np.zeros((len(placement), 2))
+        rates_of_input = np.hstack([np.zeros((n, w + 2)), np.eye(n)])
+        servo = builder.AddNamedSystem(
+            "desired_state_order",
+            AffineSystem(
+                A=np.eye(n),
+                B=time_step * rates_of_input,
+                f0=np.zeros(n),
+                C=placed_angles,
+                D=np.hstack([placed_wheels, rover_entries, placed_rates]),
+                y0=placed_angles @ np.asarray(initial_arm_angles, float),
+                time_period=time_step,
+            ),
+        )
+        inputs = builder.AddNamedSystem("setpoints", Multiplexer([w, 2 + n]))
+        builder.Connect(wheel_setpoints, inputs.get_input_port(0))
+        builder.Connect(held_command, inputs.get_input_port(1))
+        builder.Connect(inputs.get_output_port(0), servo.get_input_port())
+        return servo.get_output_port()
+    held = builder.AddNamedSystem("held_command_parts", Demultiplexer([2, n]))
+    arm_integral = builder.AddNamedSystem("arm_rate_integrator", DiscreteTimeIntegrator(n, time_step))
+    initial_arm = builder.AddNamedSystem("initial_arm_angles", ConstantVectorSource(initial_arm_angles))
+    arm_angles = builder.AddNamedSystem("arm_angle_setpoints", Adder(2, n))
+    stacked = builder.AddNamedSystem("setpoints", Multiplexer([w, n, n]))
+    placed = builder.AddNamedSystem("desired_state_order", MatrixGain(placement))
+    builder.Connect(held_command, held.get_input_port())
+    arm_rates = held.get_output_port(1)
+    builder.Connect(arm_rates, arm_integral.get_input_port())
+    builder.Connect(initial_arm.get_output_port(), arm_angles.get_input_port(0))
+    builder.Connect(arm_integral.get_output_port(), arm_angles.get_input_port(1))
+    builder.Connect(wheel_setpoints, stacked.get_input_port(0))
+    builder.Connect(arm_rates, stacked.get_input_port(1))
+    builder.Connect(arm_angles.get_output_port(), stacked.get_input_port(2))
+    builder.Connect(stacked.get_output_port(0), placed.get_input_port())
+    return placed.get_output_port()
+
+
 def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     """The physical rover-mounted arm of ``scenario`` as one block with the kinematic plant's ports.
 
@@ -196,28 +265,21 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     # it is C++: the wheel set-points of the held command (wheel_setpoint_system, once per sample),
     # the arm angle set-points that integrate the held rates at the plant's step, and a 0/1 matrix
     # that places every set-point in the plant's desired-state order.
-    slots = _actuator_slots(plant, geometry, base)
+    slots = actuator_slots(plant, geometry, base)
     n = geometry.num_links
     sample_period = scenario.controller.sample_period or config.time_step
     sampler = builder.AddNamedSystem("command_sampler", ZeroOrderHold(sample_period, 2 + n))
-    held = builder.AddNamedSystem("held_command_parts", Demultiplexer([2, n]))
     setpoints = builder.AddNamedSystem("wheel_setpoints", wheel_setpoint_system(base, n, slots.num_wheel_setpoints))
-    arm_integral = builder.AddNamedSystem("arm_rate_integrator", DiscreteTimeIntegrator(n, config.time_step))
-    initial_arm = builder.AddNamedSystem("initial_arm_angles", ConstantVectorSource(q0[NUM_ROVER_COORDINATES:]))
-    arm_angles = builder.AddNamedSystem("arm_angle_setpoints", Adder(2, n))
-    stacked = builder.AddNamedSystem("setpoints", Multiplexer([slots.num_wheel_setpoints, n, n]))
-    placement = builder.AddNamedSystem("desired_state_order", MatrixGain(slots.desired_state_matrix()))
-    builder.Connect(sampler.get_output_port(), held.get_input_port())
     builder.Connect(sampler.get_output_port(), setpoints.get_input_port())
-    arm_rates = held.get_output_port(1)
-    builder.Connect(arm_rates, arm_integral.get_input_port())
-    builder.Connect(initial_arm.get_output_port(), arm_angles.get_input_port(0))
-    builder.Connect(arm_integral.get_output_port(), arm_angles.get_input_port(1))
-    builder.Connect(setpoints.get_output_port(), stacked.get_input_port(0))
-    builder.Connect(arm_rates, stacked.get_input_port(1))
-    builder.Connect(arm_angles.get_output_port(), stacked.get_input_port(2))
-    builder.Connect(stacked.get_output_port(0), placement.get_input_port())
-    builder.Connect(placement.get_output_port(), plant.get_desired_state_input_port(rover))
+    desired_state = add_desired_state(
+        builder,
+        slots,
+        config.time_step,
+        q0[NUM_ROVER_COORDINATES:],
+        setpoints.get_output_port(),
+        sampler.get_output_port(),
+    )
+    builder.Connect(desired_state, plant.get_desired_state_input_port(rover))
     layout = _state_layout(plant, geometry, base)
     measurement = builder.AddNamedSystem(
         "rover_arm_measurement", RoverArmMeasurement(geometry, layout, config.tip_over_angle, sample_period)
