@@ -12,6 +12,7 @@ within the slip threshold.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -152,8 +153,21 @@ def _state_owner(system: System, index: int, count: Callable[[System], int]) -> 
     return f"entry {index} of {system.get_name()}"
 
 
+def _surely_finite(context: Context) -> bool:
+    """True when the sum of every state entry is finite (then each entry is). False does not prove a
+    non-finite entry (finite entries may overflow the sum). Plain Python on lists: the monitor calls it
+    between steps that leave the caches cold, where each numpy call costs several microseconds."""
+    total = sum(context.get_continuous_state_vector().CopyToVector().tolist())
+    discrete = context.get_discrete_state()
+    for group in range(discrete.num_groups()):
+        total += sum(discrete.get_vector(group).value().tolist())
+    return math.isfinite(total)
+
+
 def _first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
     """Where the state of ``context`` first stops being finite (continuous, then discrete), or None."""
+    if _surely_finite(context):
+        return None
     continuous = context.get_continuous_state_vector().CopyToVector()
     if not np.isfinite(continuous).all():
         index = int(np.flatnonzero(~np.isfinite(continuous))[0])

@@ -24,7 +24,7 @@ from roverarm_drake.multibody.plant import (
 )
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.simulation import _first_non_finite_state, simulate
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.systems.rover_arm_measurement import RoverDivergedError
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
@@ -229,6 +229,29 @@ def test_the_fused_servo_setpoints_are_the_plain_chains(scenario):
         outputs.append(np.array(values))
     assert np.ptp(outputs[1][:, slots.arm[0]]) > 1e-3  # the arm's angle set-points moved
     assert_allclose(outputs[0], outputs[1], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("values", "found"),
+    [((0.0, 0.0), False), ((1e308, 1e308), False), ((np.nan, 0.0), True), ((0.0, -np.inf), True)],
+    ids=["finite", "finite-but-the-sum-overflows", "nan", "minus-infinity"],
+)
+def test_the_runs_finite_check_names_exactly_the_non_finite_states(scenario, values, found):
+    """simulate's monitor check on the multibody diagram's state: its quick sum decides only "all finite";
+    anything else goes to the entry-by-entry walk, so a huge finite state is never reported."""
+    built = make_multibody_diagram(scenario, logged_ports=())
+    context = built.diagram.CreateDefaultContext()
+    plant = built.plant.GetSubsystemByName("plant")  # the MultibodyPlant inside the block
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    state = plant.GetPositionsAndVelocities(plant_context)
+    state[-2:] = values
+    plant_context.get_mutable_discrete_state(0).SetFromVector(state)  # the plant's [q, v]
+    with np.errstate(over="ignore"):
+        where = _first_non_finite_state(built.diagram, context)
+    assert (where is not None) == found
+    if found:
+        entry = len(state) - 2 + int(np.isfinite(values[0]))
+        assert f"discrete state group 0 entry {entry} = " in where and "of plant)" in where
 
 
 def test_ackermann_straight_ahead_and_reverse():
