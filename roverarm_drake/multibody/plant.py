@@ -2,9 +2,11 @@
 
 :func:`make_multibody_plant` parses the generated model (:mod:`~roverarm_drake.multibody.model`),
 adds the chassis's floating joint, sets the scenario's initial configuration as
-the default state, and wires the set-point block (command -> PD set-points of
-the actuators inside the plant) and the measurement block (state -> the
-contract's outputs) around it.
+the default state, and wires around it, all in C++: the servo loop (sampled command ->
+PD set-points of the actuators inside the plant, :func:`wheel_setpoint_system` and
+:func:`add_desired_state`) and the measurements (state -> the contract's outputs, 0/1
+selections and :func:`tip_and_axle_speed_system`); the RoverArmMeasurement block checks
+the state at every sample.
 """
 
 from __future__ import annotations

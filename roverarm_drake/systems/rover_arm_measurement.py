@@ -1,5 +1,6 @@
-"""RoverArmMeasurement: the kinematic plant's outputs that need Python, and the divergence check, from a
-MultibodyPlant's state; StateLayout: where the rest sits in the state, for Drake-native selection."""
+"""RoverArmMeasurement: the divergence check and the plain form of the tip and axle speeds, from a
+MultibodyPlant's state; axle_speeds, shared with their C++ form; StateLayout: where the measured
+quantities sit in the state, for Drake-native selection."""
 
 from __future__ import annotations
 
@@ -74,9 +75,10 @@ class RoverArmMeasurement(LeafSystem):
     differential drive's wheel axle), ``geometry.rover_length`` behind P, from P's
     velocity and the chassis's angular velocity, ``v_WR = v_WP + w_WC x p_PR``, along the
     chassis's lateral and forward axes (the ports keep the car's name ``rear_axle_*``).
-    All four come from one Python call (the plant block splits them in C++); the outputs
-    that are entries of the state (configuration, tilt, wheel speeds) are read off by
-    Drake-native selections (:meth:`StateLayout.selection_matrix`).
+    This output is the plain form: the plant block computes the same four numbers in C++
+    (a ``SymbolicVectorSystem`` of the state, tested equal), and reads the outputs that are
+    entries of the state (configuration, tilt, wheel speeds) off by Drake-native selections
+    (:meth:`StateLayout.selection_matrix`).
 
     Every ``check_period`` (the servo loop's sample period, so before every sample the
     controller acts on), a state that is no longer finite, or a chassis that rolls or
@@ -102,7 +104,6 @@ class RoverArmMeasurement(LeafSystem):
         self._rover_length = geometry.rover_length
         self._state_port = self.DeclareVectorInputPort("multibody_state", 2 * layout.num_positions)
         self._poses_port = self.DeclareAbstractInputPort("body_poses", Value[list[RigidTransform]]([]))
-        # One Python call per evaluation (a log sample): the block splits the vector in C++.
         self.DeclareVectorOutputPort(
             "tip_and_axle_speeds",
             4,
