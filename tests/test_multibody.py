@@ -6,19 +6,29 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, SymbolicVectorSystem, ZeroOrderHold
 
+from roverarm_drake.bench import plant_block_simulator
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.kinematics import ackermann_front_wheels, end_effector_position
 from roverarm_drake.multibody.bases import base_of
-from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.diagram import make_multibody_diagram, sampled_commands
 from roverarm_drake.multibody.model import ROVER_MODEL
-from roverarm_drake.multibody.plant import PLANT_NAME, make_multibody_plant
+from roverarm_drake.multibody.plant import (
+    PLANT_NAME,
+    actuator_slots,
+    add_desired_state,
+    make_multibody_plant,
+    wheel_setpoint_system,
+)
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.simulation import _first_non_finite_state, simulate
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.systems.rover_arm_measurement import RoverDivergedError
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
+from roverarm_drake.systems.wheel_and_arm_setpoints import WheelSetpoints
 from roverarm_drake.testing import assert_no_slip, assert_nonholonomic, assert_reaches
 
 from .conftest import SCENARIOS
@@ -131,6 +141,119 @@ def test_setpoints_are_ackermann_angles_wheel_speeds_and_integrated_arm_rates(sc
     assert_allclose([q_d["arm_joint_1"], q_d["arm_joint_2"]], expected, atol=1e-15)
 
 
+def test_the_cars_wheel_setpoints_in_cpp_are_the_bases_own(scenario):
+    """The car's set-points come from a SymbolicVectorSystem: equal to ``wheel_setpoints`` (the plain form)
+    over speeds of both signs and steering angles past where the inner wheel's line points backwards."""
+    base = base_of(scenario.geometry, scenario.multibody)
+    block = make_multibody_plant(scenario).setpoints
+    assert isinstance(block, SymbolicVectorSystem)
+    plain = wheel_setpoint_system(_WithoutExpressions(base), 2, 4)
+    assert isinstance(plain, WheelSetpoints)
+    contexts = block.CreateDefaultContext(), plain.CreateDefaultContext()
+    length, half_track = scenario.geometry.rover_length, base.config.track_width / 2
+    inner_wheel_reversed = 0
+    for speed in (-0.4, -0.01, 0.0, 0.05, 0.3):
+        for steering in np.linspace(-1.5707963268, 1.5707963268, 41):
+            command = [speed, steering, 0.7, -0.2]
+            values = []
+            for system, context in zip((block, plain), contexts, strict=True):
+                system.get_input_port().FixValue(context, command)
+                values.append(system.get_output_port().Eval(context).copy())
+            assert_allclose(values[0], values[1], rtol=1e-14, atol=1e-14, err_msg=str(command))
+            inner_wheel_reversed += length * np.cos(steering) < half_track * abs(np.sin(steering))
+    assert inner_wheel_reversed > 0  # the grid reaches the branch where a wheel's line points backwards
+
+
+@pytest.mark.parametrize("name", ["paper_multibody", "diff_drive_multibody"])
+def test_the_tip_and_axle_speeds_in_cpp_are_the_measurements_own(name):
+    """The block's tip and axle-speed ports (a SymbolicVectorSystem of the state) equal the plain form,
+    RoverArmMeasurement's output from the body poses, on states away from the start (roll and pitch too)."""
+    rover = make_multibody_plant(load_scenario(name))
+    block, plant = rover.diagram, rover.plant
+    context = block.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    measurement_context = rover.measurement.GetMyContextFromRoot(context)
+    start = plant.GetPositionsAndVelocities(plant_context)
+    rng = np.random.default_rng(3)
+    ports = ("end_effector_position", "rear_axle_lateral_speed", "rear_axle_forward_speed")
+    for _ in range(20):
+        plant.SetPositionsAndVelocities(plant_context, start + rng.uniform(-0.5, 0.5, start.size))
+        fast = np.concatenate([block.GetOutputPort(port).Eval(context) for port in ports])
+        plain = rover.measurement.GetOutputPort("tip_and_axle_speeds").Eval(measurement_context)
+        assert np.abs(plain[2:]).min() > 1e-3  # the speeds are not trivially zero
+        assert_allclose(fast, plain, rtol=0, atol=1e-14)
+
+
+def test_the_plant_block_replaying_the_runs_commands_makes_the_runs_motion(scenario):
+    """The bench's second yardstick: the block alone, fed the run's sampled commands by a C++ source,
+    ends in the whole run's multibody state (the same problem, without the controller)."""
+    built = make_multibody_diagram(scenario, logged_ports=())
+    whole = Simulator(built.diagram)
+    whole.AdvanceTo(scenario.simulation_duration)
+    expected = built.plant.GetOutputPort("multibody_state").Eval(built.plant.GetMyContextFromRoot(whole.get_context()))
+    replay = plant_block_simulator(scenario, sampled_commands(scenario))
+    replay.AdvanceTo(scenario.simulation_duration)
+    block = next(system for system in replay.get_system().GetSystems() if system.get_name() == PLANT_NAME)
+    state = block.GetOutputPort("multibody_state").Eval(block.GetMyContextFromRoot(replay.get_context()))
+    assert replay.get_num_steps_taken() == whole.get_num_steps_taken()
+    assert np.abs(state - expected).max() <= 1e-12
+    moved = block.GetOutputPort("configuration").Eval(block.GetMyContextFromRoot(replay.get_context()))
+    assert np.linalg.norm(moved[:3] - scenario.initial_configuration[:3]) > 0.1  # x_f, y_f, phi: it drove
+
+
+def test_the_fused_servo_setpoints_are_the_plain_chains(scenario):
+    """add_desired_state's one AffineSystem gives the plain chain's desired state (integrator, adder,
+    multiplexer, placement), step by step, while the held command changes."""
+    rover = make_multibody_plant(scenario)
+    slots = actuator_slots(rover.plant, scenario.geometry, base_of(scenario.geometry, scenario.multibody))
+    step, start = scenario.multibody.time_step, np.asarray(scenario.initial_configuration[3:])
+    wheels = np.array([0.1, -0.05, 3.0, 2.5])
+    outputs = []
+    for fused in (True, False):
+        builder = DiagramBuilder()
+        held = builder.AddSystem(ZeroOrderHold(5 * step, 4))
+        source = builder.AddSystem(ConstantVectorSource(wheels))
+        port = add_desired_state(
+            builder, slots, step, start, source.get_output_port(), held.get_output_port(), fused=fused
+        )
+        builder.ExportInput(held.get_input_port(), "command")
+        builder.ExportOutput(port, "desired_state")
+        diagram = builder.Build()
+        context = diagram.CreateDefaultContext()
+        simulator = Simulator(diagram, context)
+        values = []
+        for k in range(40):
+            diagram.get_input_port().FixValue(context, [0.2, 0.1, np.sin(k), np.cos(3 * k)])
+            simulator.AdvanceTo(k * step)
+            values.append(diagram.get_output_port().Eval(context).copy())
+        outputs.append(np.array(values))
+    assert np.ptp(outputs[1][:, slots.arm[0]]) > 1e-3  # the arm's angle set-points moved
+    assert_allclose(outputs[0], outputs[1], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("values", "found"),
+    [((0.0, 0.0), False), ((1e308, 1e308), False), ((np.nan, 0.0), True), ((0.0, -np.inf), True)],
+    ids=["finite", "finite-but-the-sum-overflows", "nan", "minus-infinity"],
+)
+def test_the_runs_finite_check_names_exactly_the_non_finite_states(scenario, values, found):
+    """simulate's monitor check on the multibody diagram's state: its quick sum decides only "all finite";
+    anything else goes to the entry-by-entry walk, so a huge finite state is never reported."""
+    built = make_multibody_diagram(scenario, logged_ports=())
+    context = built.diagram.CreateDefaultContext()
+    plant = built.plant.GetSubsystemByName("plant")  # the MultibodyPlant inside the block
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    state = plant.GetPositionsAndVelocities(plant_context)
+    state[-2:] = values
+    plant_context.get_mutable_discrete_state(0).SetFromVector(state)  # the plant's [q, v]
+    with np.errstate(over="ignore"):
+        where = _first_non_finite_state(built.diagram, context)
+    assert (where is not None) == found
+    if found:
+        entry = len(state) - 2 + int(np.isfinite(values[0]))
+        assert f"discrete state group 0 entry {entry} = " in where and "of plant)" in where
+
+
 def test_ackermann_straight_ahead_and_reverse():
     angles, speeds = ackermann_front_wheels(0.2, 0.0, 0.2, 0.14)
     assert_allclose(angles, 0.0, atol=0)
@@ -138,6 +261,19 @@ def test_ackermann_straight_ahead_and_reverse():
     angles_back, speeds_back = ackermann_front_wheels(-0.2, 0.3, 0.2, 0.14)
     assert_allclose(angles_back, ackermann_front_wheels(0.2, 0.3, 0.2, 0.14)[0], atol=0)
     assert np.all(speeds_back < 0)
+
+
+class _WithoutExpressions:
+    """A base as given, without a symbolic form of its set-points (so the Python block is used)."""
+
+    def __init__(self, base):
+        self._base = base
+
+    def __getattr__(self, name):
+        return getattr(self._base, name)
+
+    def wheel_setpoint_expressions(self, speed, second):
+        return None
 
 
 def _check_at_start(rover, state):
