@@ -164,7 +164,7 @@ def _surely_finite(context: Context) -> bool:
     return math.isfinite(total)
 
 
-def _first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
+def first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
     """Where the state of ``context`` first stops being finite (continuous, then discrete), or None."""
     if _surely_finite(context):
         return None
@@ -210,7 +210,7 @@ def _monitor(
         # several microseconds a step); the logs are checked sample by sample after the run.
         if simulator.get_num_steps_taken() % FINITE_CHECK_EVERY:
             return EventStatus.Succeeded()
-        where = _first_non_finite_state(diagram, context)
+        where = first_non_finite_state(diagram, context)
         if where is not None:
             stop.update(reason=f"the state is no longer finite at t = {context.get_time():.6g} s: {where}")
             return EventStatus.ReachedTermination(diagram, stop["reason"])
@@ -322,7 +322,7 @@ def simulate(
             tasks_at[checkpoint] = read_task_and_position()
     except (RuntimeError, ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
         # A step that made the state non-finite fails in the first evaluation after it: name the cause.
-        where = _first_non_finite_state(built.diagram, root)
+        where = first_non_finite_state(built.diagram, root)
         cause = f"the state is no longer finite: {where}; then " if where else ""
         message = _one_line(error)
         if "smaller than minimum allowed" in message:

@@ -24,7 +24,7 @@ from roverarm_drake.multibody.plant import (
 )
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
-from roverarm_drake.simulation import _first_non_finite_state, simulate
+from roverarm_drake.simulation import first_non_finite_state, simulate
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.systems.rover_arm_measurement import RoverDivergedError
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
@@ -247,7 +247,7 @@ def test_the_runs_finite_check_names_exactly_the_non_finite_states(scenario, val
     state[-2:] = values
     plant_context.get_mutable_discrete_state(0).SetFromVector(state)  # the plant's [q, v]
     with np.errstate(over="ignore"):
-        where = _first_non_finite_state(built.diagram, context)
+        where = first_non_finite_state(built.diagram, context)
     assert (where is not None) == found
     if found:
         entry = len(state) - 2 + int(np.isfinite(values[0]))
