@@ -14,7 +14,7 @@ import pytest
 
 from roverarm_drake.study.child import RunProcess, RunProcessDiedError, run_in_child, run_process_rss
 from roverarm_drake.study.runner import run_sample
-from roverarm_drake.study.spec import parse_spec
+from roverarm_drake.study.spec import load_spec, parse_spec
 
 from .conftest import REPO
 
@@ -156,3 +156,16 @@ def test_runs_given_at_once_from_two_threads_each_get_their_own_row_and_a_retire
     waiting.join(30)
     assert queued and queued[0][0]["final_time"] == pytest.approx(30.0, abs=1e-9)
     assert _gone(process.pid, 5.0)
+
+
+def test_a_run_process_keeps_drakes_info_lines_off_the_terminal(capfd):
+    # Sample 13 of the shipped study under the QP: its solver fails numerically on the way (Drake logs
+    # that at INFO level), and the run stops as "no rates satisfy the limits".
+    spec = load_spec(REPO / "sims" / "sweeps" / "reaching_success.yaml")
+    process = RunProcess()
+    try:
+        row, _ = process.run(spec, 13, "qp")
+    finally:
+        process.close()
+    assert row["failure_kind"] == "no rates satisfy the limits"
+    assert "INFO:drake" not in capfd.readouterr().err

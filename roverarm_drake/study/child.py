@@ -35,6 +35,7 @@ stream.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import pickle
 import signal
@@ -245,6 +246,11 @@ def main(lifeline: int) -> int:
     requests = sys.stdin.buffer
     # Local import: the child imports Drake; the worker that starts it need not.
     from roverarm_drake.study.runner import run_sample
+
+    # Drake's INFO lines (a QP solver's status at a failed solve, many in a sweep whose QP runs stall)
+    # would reach the sweep's terminal; the run's row holds how it failed. Set after pydrake's import,
+    # which sets the level of its logger.
+    logging.getLogger("drake").setLevel(logging.WARNING)
 
     me = psutil.Process()
     while True:
