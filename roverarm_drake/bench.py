@@ -43,7 +43,7 @@ from roverarm_drake.plain_loop import PlainClosedLoop, solve_with_scipy
 from roverarm_drake.results import summarize
 from roverarm_drake.scenario import Scenario, load_scenario, parse_scenario
 from roverarm_drake.simulation import integrator_label, simulate
-from roverarm_drake.study.child import RunProcess
+from roverarm_drake.study.child import RunProcess, retire_run_process
 from roverarm_drake.study.engine import (
     THREADS_PER_WORKER,
     Recycling,
@@ -649,11 +649,12 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
     ``sweep_block`` runs, in a rotating order, so each block's three times share the machine's
     load: the cost of the Dask path and the speed-up are the medians of the blocks' ratios.
 
-    Memory: ``sweep_memory_runs`` more runs on each worker of the parallel cluster, run as a
-    sweep runs them (a run process past ``sweep_memory_budget_mb`` after a run is replaced);
-    the resident memory of every worker's run process (which holds the diagrams) and of the
-    worker process itself before and after, the largest run process memory after a run, the
-    replacements and the runs lost.
+    Memory: ``sweep_memory_runs`` more runs on each worker, from new run processes (the
+    throughput runs, which run without a budget, are retired with theirs), run as a sweep runs
+    them (a run process past ``sweep_memory_budget_mb`` after a run is replaced); the resident
+    memory of every worker's run process (which holds the diagrams) and of the worker process
+    itself at the start (after one run) and at the end, the largest run process memory after a
+    run, the replacements and the runs lost.
     """
     spec = reaching_sweep_spec(settings.sweep_count, settings.sweep_seed, settings.sweep_duration)
     runs = [(k, "base") for k in range(spec.num_samples)]
@@ -686,7 +687,10 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
                 elapsed, block_rows = time_call(lambda b=block, run=engines[label]: run(b))
                 seconds[label].append(elapsed)
                 rows[label] += block_rows
-        # Memory: after the throughput runs (the warm-up), and after sweep_memory_runs more on each worker.
+        # Memory: from new run processes (the throughput runs grew the first worker's past the budget:
+        # they run with none), after one run, and after sweep_memory_runs more on each worker.
+        many.run(retire_run_process)
+        _start_run_processes(many, memory_spec, (0, "base"))
         before, workers_before = _run_process_megabytes(many), _megabytes(worker_rss(many))
         recycling = Recycling(settings.sweep_memory_budget_mb * 2**20)
         memory_runs = [(k, "base") for k in range(memory_spec.num_samples)]
@@ -716,9 +720,9 @@ def measure_sweep(settings: BenchSettings) -> dict[str, object]:
         "memory": {
             "runs_per_worker": settings.sweep_memory_runs,
             "simulated_time_each": settings.sweep_memory_duration,
-            "rss_after_throughput_runs_mb": before,
+            "rss_at_start_mb": before,
             "rss_at_end_mb": after,
-            "worker_rss_after_throughput_runs_mb": workers_before,
+            "worker_rss_at_start_mb": workers_before,
             "worker_rss_at_end_mb": workers_after,
             "budget_mb": settings.sweep_memory_budget_mb,
             "largest_rss_after_a_run_mb": recycling.peak / 2**20,

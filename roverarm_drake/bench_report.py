@@ -310,12 +310,10 @@ def memory_target(memory: dict) -> Target:
             growth <= 0.05,
         )
     budget, peak, end = memory["budget_mb"], memory["largest_rss_after_a_run_mb"], max(memory["rss_at_end_mb"])
-    start = max(memory["rss_after_throughput_runs_mb"])
+    start = max(memory["rss_at_start_mb"])
     growth = max(
         after / before - 1
-        for before, after in zip(
-            memory["worker_rss_after_throughput_runs_mb"], memory["worker_rss_at_end_mb"], strict=True
-        )
+        for before, after in zip(memory["worker_rss_at_start_mb"], memory["worker_rss_at_end_mb"], strict=True)
     )
     margin = MEMORY_BUDGET_MARGIN
     return Target(
@@ -498,13 +496,13 @@ def markdown_tables(data: dict) -> str:
         ]
     if "memory" in sweep:
         memory = sweep["memory"]
-        before = ", ".join(f"{mb:.0f}" for mb in memory["rss_after_throughput_runs_mb"])
+        before = ", ".join(f"{mb:.0f}" for mb in memory["rss_at_start_mb"])
         after = ", ".join(f"{mb:.0f}" for mb in memory["rss_at_end_mb"])
-        workers_before = ", ".join(f"{mb:.0f}" for mb in memory["worker_rss_after_throughput_runs_mb"])
+        workers_before = ", ".join(f"{mb:.0f}" for mb in memory["worker_rss_at_start_mb"])
         workers_after = ", ".join(f"{mb:.0f}" for mb in memory["worker_rss_at_end_mb"])
         lines += [
             "",
-            f"Memory (RSS, MB) of each worker's run process, which holds the diagrams, after the throughput runs: "
+            f"Memory (RSS, MB) of each worker's run process, which holds the diagrams, new after one run: "
             f"{before}; after {memory['runs_per_worker']} more runs each ({memory['simulated_time_each']:g} s "
             f"simulated): {after} (budget {memory['budget_mb']:g} MB: {memory['replacements']} replaced; largest "
             f"after a run {memory['largest_rss_after_a_run_mb']:.0f} MB). The worker processes: {workers_before}, "

@@ -115,8 +115,8 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     memory = sweep["memory"]
     assert memory["rows"] == memory["runs_per_worker"] * sweep["workers"] and memory["lost"] == 0
     assert memory["budget_mb"] == BenchSettings.quick_settings().sweep_memory_budget_mb and memory["replacements"] >= 0
-    assert len(memory["rss_after_throughput_runs_mb"]) == len(memory["rss_at_end_mb"]) == sweep["workers"]
-    assert len(memory["worker_rss_after_throughput_runs_mb"]) == len(memory["worker_rss_at_end_mb"]) == sweep["workers"]
+    assert len(memory["rss_at_start_mb"]) == len(memory["rss_at_end_mb"]) == sweep["workers"]
+    assert len(memory["worker_rss_at_start_mb"]) == len(memory["worker_rss_at_end_mb"]) == sweep["workers"]
     assert memory["largest_rss_after_a_run_mb"] > 0
     assert {target["name"] for target in data["targets"]} == {
         "closed_loop",
@@ -234,9 +234,9 @@ def test_targets_score_the_port_net_of_the_input_change_and_the_qp_against_the_s
 def _memory(peak: float, end: float, lost: int = 0, budget: float = 800.0, worker_end: float = 182.0) -> dict:
     return {
         "runs_per_worker": 500,
-        "rss_after_throughput_runs_mb": [440.0, 390.0],
+        "rss_at_start_mb": [440.0, 390.0],
         "rss_at_end_mb": [end, 450.0],
-        "worker_rss_after_throughput_runs_mb": [180.0, 178.0],
+        "worker_rss_at_start_mb": [180.0, 178.0],
         "worker_rss_at_end_mb": [worker_end, 179.0],
         "budget_mb": budget,
         "largest_rss_after_a_run_mb": peak,

@@ -205,6 +205,14 @@ def worker_run_process() -> RunProcess:
         return _current
 
 
+def retire_run_process() -> bool:
+    """Retire this process's current run process (it answers the runs queued in it and closes): the
+    next run starts a new one. True if there was one to retire."""
+    with _registry_lock:
+        process = _current
+    return process is not None and process.retire()
+
+
 def run_process_rss() -> list[int]:
     """Resident memory of the run processes of this process not closed yet (bytes)."""
     with _registry_lock:
