@@ -35,7 +35,7 @@ from pydrake.trajectories import Trajectory
 
 from roverarm_drake.bench_floor import measure_floor
 from roverarm_drake.builders import RoverArmDiagram, make_kinematic_diagram
-from roverarm_drake.control import ConfigurationControlLaw, ControlWeights
+from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, RateSolution
 from roverarm_drake.kinematics import RoverArmGeometry
 from roverarm_drake.multibody.diagram import sampled_commands
 from roverarm_drake.multibody.plant import make_multibody_plant
@@ -505,10 +505,18 @@ def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) ->
         context.SetContinuousState(sample[1])
         return diagram.EvalTimeDerivatives(context)
 
+    jacobians = [built.controller.law.jacobian(state) for _, state in samples]
+
+    def diagnostics_math(jacobian: np.ndarray) -> float:
+        # What the logged diagnostics compute beyond the solve: the smallest singular value and det J.
+        solution = RateSolution(np.zeros(jacobian.shape[1]), jacobian)
+        return solution.singularity_measure + solution.jacobian_determinant
+
     per_call = time_candidates(
         {
             "isolated_derivative": Candidate(evaluate, samples),
             "plain": Candidate(lambda sample: plain.time_derivatives(*sample), samples),
+            "diagnostics_math": Candidate(diagnostics_math, jacobians),
         },
         repeats=settings.repeats,
         batch_seconds=settings.batch_seconds,
@@ -536,6 +544,7 @@ def measure_whole_run(name: str, scenario: Scenario, settings: BenchSettings) ->
             "evaluation": floor["evaluation"],
             "python_port": floor["python_port"],
             "plain_evaluation": per_call["plain"],
+            "diagnostics_math": per_call["diagnostics_math"],
             # Every logger but the configuration's reads a Python port (the configuration is the state).
             "python_loggers": sum(1 for name in built.loggers if name != "configuration"),
             "log_samples": len(last.times),

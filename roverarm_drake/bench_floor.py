@@ -8,8 +8,9 @@ two outputs), and in the loggers, each of which evaluates a Python output port a
 continuous state) whose calcs only set a constant, and one such Python output port.
 
 Added to the math the run cannot skip (the plain function's evaluation, which computes the same
-derivative), the floor bounds from below what any implementation of this diagram, with these
-Python systems and these loggers, can reach (:func:`floor_run_seconds`).
+derivative, and the logged diagnostics' singular values and determinant), the floor bounds from
+below what any implementation of this diagram, with these Python systems and these loggers, can
+reach (:func:`floor_run_seconds`).
 """
 
 from __future__ import annotations
@@ -133,10 +134,17 @@ def measure_floor(
 
 
 def floor_run_seconds(
-    evaluations: int, samples: int, python_loggers: int, floor_us: float, plain_us: float, port_us: float
+    evaluations: int,
+    samples: int,
+    python_loggers: int,
+    floor_us: float,
+    plain_us: float,
+    port_us: float,
+    diagnostics_us: float = 0.0,
 ) -> float:
     """The least a run can take (s): ``evaluations`` derivative evaluations, each the framework's
-    floor (``floor_us``) plus the plain function's math (``plain_us``), and ``samples`` log samples
-    of ``python_loggers`` Python ports at ``port_us`` each. It leaves out the integrator's own work,
-    the per-step memory update and the diagnostics' math (the singular values, the determinant)."""
-    return (evaluations * (floor_us + plain_us) + samples * python_loggers * port_us) * 1e-6
+    floor (``floor_us``) plus the plain function's math (``plain_us``), and ``samples`` log samples,
+    each ``python_loggers`` Python ports at ``port_us`` and the diagnostics' own math
+    (``diagnostics_us``: the smallest singular value and the determinant of ``J``). It leaves out
+    the integrator's own work and the per-step memory update."""
+    return (evaluations * (floor_us + plain_us) + samples * (python_loggers * port_us + diagnostics_us)) * 1e-6

@@ -93,6 +93,7 @@ def whole_run_ratios(run: dict) -> dict[str, float]:
             _median(floor["evaluation"]),
             _median(floor["plain_evaluation"]),
             _median(floor["python_port"]),
+            _median(floor["diagnostics_math"]),
         )
         ratios["floor_ms"] = seconds * 1e3
         ratios["floor_over_solve_ivp"] = seconds / _median(run["solve_ivp"])
@@ -430,18 +431,21 @@ def markdown_tables(data: dict) -> str:
                 "",
                 "The floor of this diagram: the same Python systems and ports with empty calcs (one derivative "
                 "evaluation, one Python port read by a logger), plus the plain function's math at every "
-                "evaluation. It leaves out the integrator, the memory update and the diagnostics' math, so a "
-                "run of this diagram cannot be faster:",
+                "evaluation and the diagnostics' own math (smallest singular value and `det J`) at every "
+                "sample. It leaves out the integrator and the memory update, so a run of this diagram "
+                "cannot be faster:",
                 "",
-                "| scenario | empty evaluation (us) | plain function (us) | empty Python port (us) | evaluations "
-                "| log samples x Python loggers | floor (ms) | floor / solve_ivp |",
-                "|---|---|---|---|---|---|---|---|",
+                "| scenario | empty evaluation (us) | plain function (us) | empty Python port (us) "
+                "| diagnostics' math (us) | evaluations | log samples x Python loggers | floor (ms) "
+                "| floor / solve_ivp |",
+                "|---|---|---|---|---|---|---|---|---|",
             ]
             for run in floors:
                 floor, r = run["floor"], whole_run_ratios(run)
                 lines.append(
                     f"| {run['scenario']} | {_cell(floor['evaluation'])} | {_cell(floor['plain_evaluation'])} "
-                    f"| {_cell(floor['python_port'])} | {run['num_derivative_evaluations']} "
+                    f"| {_cell(floor['python_port'])} | {_cell(floor['diagnostics_math'])} "
+                    f"| {run['num_derivative_evaluations']} "
                     f"| {floor['log_samples']} x {floor['python_loggers']} | {r['floor_ms']:.1f} "
                     f"| {r['floor_over_solve_ivp']:.2f} |"
                 )

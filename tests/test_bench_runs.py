@@ -90,15 +90,16 @@ def test_the_floor_of_a_run_is_its_evaluations_at_the_floor_plus_the_plain_math_
         "evaluation": _figure(10.0, "us"),
         "plain_evaluation": _figure(20.0, "us"),
         "python_port": _figure(2.0, "us"),
+        "diagnostics_math": _figure(9.0, "us"),
         "python_loggers": 5,
         "log_samples": 301,
     }
     ratios = whole_run_ratios(run)
-    # 1000 x (10 + 20) us + 301 x 5 x 2 us = 33.01 ms, over the yardstick's 40 ms.
-    assert ratios["floor_ms"] == pytest.approx(33.01, rel=1e-12)
-    assert ratios["floor_over_solve_ivp"] == pytest.approx(33.01 / 40.0, rel=1e-12)
+    # 1000 x (10 + 20) us + 301 x (5 x 2 + 9) us = 35.719 ms, over the yardstick's 40 ms.
+    assert ratios["floor_ms"] == pytest.approx(35.719, rel=1e-12)
+    assert ratios["floor_over_solve_ivp"] == pytest.approx(35.719 / 40.0, rel=1e-12)
     (target,) = [t for t in whole_run_targets([run]) if t.name == "paper_run_vs_solve_ivp"]
-    assert not target.met and target.measured.endswith("0.83x")
+    assert not target.met and target.measured.endswith("0.89x")
 
 
 def test_the_floor_diagram_costs_something_per_evaluation_and_per_python_port():
