@@ -103,9 +103,9 @@ class BenchSettings:
     """
 
     link_counts: tuple[int, ...] = LINK_COUNTS
-    repeats: int = 15
-    batch_seconds: float = 0.02
-    simulation_repeats: int = 5
+    repeats: int = 11
+    batch_seconds: float = 0.015
+    simulation_repeats: int = 4
     multibody_repeats: int = 3
     sweep_count: int = 400
     sweep_duration: float = 1.0
