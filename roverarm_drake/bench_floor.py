@@ -140,7 +140,7 @@ def floor_run_seconds(
     floor_us: float,
     plain_us: float,
     port_us: float,
-    diagnostics_us: float = 0.0,
+    diagnostics_us: float,
 ) -> float:
     """The least a run can take (s): ``evaluations`` derivative evaluations, each the framework's
     floor (``floor_us``) plus the plain function's math (``plain_us``), and ``samples`` log samples,

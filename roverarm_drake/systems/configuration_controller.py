@@ -350,8 +350,11 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             values_of = [value for _, value in solution_signals.values()]
             active_phase = self._active_phase
 
+            # The lean controller's diagnostics read the solve its command made (the memo), not the cache entry.
+            solved_of = (lambda context: evaluate_solved(context).get_value()) if self._lean is None else self._lean[1]
+
             def diagnostics(context: Context, out) -> None:
-                solved = evaluate_solved(context).get_value()
+                solved = solved_of(context)
                 values = [*solved.solution.task]
                 for value in values_of:
                     values += value(solved)
@@ -359,16 +362,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 # One array for the float controller: Eigen takes it faster than a list.
                 out.SetFromVector(np.array(values) if self._is_float else scalars(values))
 
-            if self._lean is None:
-                self.DeclareVectorOutputPort("diagnostics", ends[-1], diagnostics, solved)
-            else:
-                # The lean form reads the solve the command made (the memo), not the cache entry.
-                self.DeclareVectorOutputPort(
-                    "diagnostics",
-                    ends[-1],
-                    self._lean[1],
-                    prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
-                )
+            depends_on = solved if self._lean is None else inputs | {self._weights_cache.ticket(), self.xd_ticket()}
+            self.DeclareVectorOutputPort("diagnostics", ends[-1], diagnostics, depends_on)
 
         def _construct_copy(self, other, converter=None) -> None:
             Impl._construct(self, **other._arguments, converter=converter)
@@ -479,9 +474,10 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
         def _make_lean_calcs(self):
             """For the float car-like controller without limits and with the ``dls`` solver (the paper's):
-            the calcs of the ``command`` and ``diagnostics`` ports in a lean form, with the ports and
-            settings bound once, which call eq. 25 directly and share one solve through the memo; None
-            for any other controller (its ports go through :meth:`_compute` and the cache entry)."""
+            the ``command`` port's calc in a lean form, with the ports and settings bound once, which
+            calls eq. 25 directly, and the ``_Solved`` that the ``diagnostics`` port reads, from the same
+            solve (through the memo); None for any other controller (its ports go through
+            :meth:`_compute` and the cache entry)."""
             if not (self._is_float and self._steers and self._limits_off and self._solve is solve_damped_least_squares):
                 return None
             configuration = self._configuration_port.Eval
@@ -516,22 +512,14 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                     speed, steering = _hold_at_rest(speed, steering, previous_steering, direction)
                 output.SetFromVector(command_from_rates(speed, steering, rates))
 
-            def diagnostics(context: Context, output: BasicVector_[T]) -> None:
-                # The values the general form gives (limit scaling 1, steering not clipped: no limits).
-                solution = solve(context)[1]
-                values = solution.task.tolist()
-                values += (
-                    solution.nonholonomic_residual,
-                    solution.jacobian_determinant,
-                    solution.singularity_measure,
-                    solution.damping,
-                    1.0,
-                    0.0,
-                    active_phase(context),
-                )
-                output.SetFromVector(np.array(values))
+            # No limits here: the command is not scaled and the steering not clipped (the diagnostics
+            # read only the scaling and the clipping of it).
+            unlimited = LimitedCommand(None, 1.0, False)
 
-            return command, diagnostics
+            def solved(context: Context) -> _Solved:
+                return _Solved(solve(context)[1], unlimited, 1)
+
+            return command, solved
 
         def _compute(self, context: Context) -> tuple[RateSolution, np.ndarray, float, bool, int]:
             """``(solution, command, limit scaling, steering clipped, direction)``: a plain tuple, as the
