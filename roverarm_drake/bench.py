@@ -173,7 +173,7 @@ class ControllerCase:
 
     def make_controller(self) -> ConfigurationController:
         """The ConfigurationController of this case."""
-        return ConfigurationController(self.law.geometry, self.law.tasks, self.weights)
+        return ConfigurationController(self.law.robot, self.law.tasks, self.weights)
 
 
 def controller_case(num_links: int) -> ControllerCase:

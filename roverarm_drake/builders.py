@@ -18,8 +18,9 @@ from roverarm_drake.systems.phased_task_source import PhasedTaskSource
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
 
-#: Ports every plant block offers, kinematic or multibody.
-PLANT_OUTPUTS = ("configuration", "end_effector_position", "rear_axle_lateral_speed")
+#: Ports every plant block offers, kinematic or multibody; the drive model declares the others it adds
+#: (``DriveModel.plant_outputs``: ``rear_axle_lateral_speed`` of a no-slip axle, ``wheel_speeds``).
+PLANT_OUTPUTS = ("configuration", "end_effector_position")
 #: Controller outputs that the diagram logs: the command, and the ``diagnostics`` vector, which holds
 #: the signals ``task``, ``nonholonomic_residual``, ``jacobian_determinant``, ``singularity_measure``,
 #: ``damping``, ``limit_scaling`` and ``active_phase`` (one evaluation per log sample).
@@ -36,10 +37,10 @@ class RoverArmDiagram:
         controller: the ConfigurationController.
         plant: the plant block (kinematic, or a multibody Diagram with the same ports).
         loggers: one VectorLogSink per logged port, by port name
-            (``configuration``, ``end_effector_position``, ``rear_axle_lateral_speed``,
-            ``desired_task``, and the controller's outputs in ``CONTROLLER_LOGS``; a plant with
-            a ``wheel_speeds`` output (a differential drive) adds it; a multibody
-            diagram adds its plant's extra outputs). :meth:`logged_signals` splits the
+            (``configuration``, ``end_effector_position``, the drive's plant outputs
+            (``rear_axle_lateral_speed`` of a drive with a no-slip axle, a differential drive's
+            ``wheel_speeds``), ``desired_task``, and the controller's outputs in ``CONTROLLER_LOGS``;
+            a multibody diagram adds its plant's extra outputs). :meth:`logged_signals` splits the
             ``diagnostics`` log into its signals.
         visualizer: the MeshcatVisualizer, when a Meshcat was given.
         plan: the control plan the source and controller were built from (made once per build).
@@ -176,9 +177,8 @@ def build_rover_arm_diagram(
     builder.Connect(controller.GetOutputPort("command"), plant.GetInputPort("command"))
 
     period = scenario.log_period if log_period is None else log_period
-    ports = {port: plant.GetOutputPort(port) for port in PLANT_OUTPUTS}
-    if plant.HasOutputPort("wheel_speeds"):  # a differential drive
-        ports["wheel_speeds"] = plant.GetOutputPort("wheel_speeds")
+    plant_outputs = (*PLANT_OUTPUTS, *scenario.drive.plant_outputs)
+    ports = {port: plant.GetOutputPort(port) for port in plant_outputs}
     ports["desired_task"] = source.GetOutputPort("desired_task")
     ports.update({port: controller.GetOutputPort(port) for port in CONTROLLER_LOGS})
     ports.update({port: plant.GetOutputPort(port) for port in extra_plant_logs})

@@ -1,9 +1,11 @@
 """The configuration control law (eq. 20-25), as plain functions of arrays.
 
-The stacked Jacobian ``J`` has ``3 + r`` rows in this order: the non-holonomic
-row, the two end-effector rows, the ``r`` extra-task rows. Its task vector
-``X = [x_e, y_e, z_1 .. z_r]`` has no entry for the non-holonomic row, which is
-not integrable; the right-hand side of that row is always zero.
+The stacked Jacobian ``J`` has its rows in the order of the robot's
+:class:`~roverarm_drake.model.layout.Layout`: the drive's constraint rows (the
+non-holonomic row of a car-like rover or a differential drive, none for a
+holonomic base), the end-effector rows, the ``r`` extra-task rows. Its task vector
+``X = [x_e, y_e, z_1 .. z_r]`` has no entry for a constraint row, which is
+not integrable; the right-hand side of such a row is always zero.
 
 This is the controller's hot path (it runs at every derivative evaluation),
 so :class:`ConfigurationControlLaw` builds what does not depend on ``q`` once:
@@ -25,17 +27,9 @@ import numpy as np
 from pydrake.math import inv
 from scipy.linalg import lapack
 
-from roverarm_drake.kinematics import (
-    RoverArmGeometry,
-    end_effector_in_vehicle_frame,
-    end_effector_position_and_jacobian,
-    nonholonomic_row,
-    write_end_effector_jacobian,
-)
+from roverarm_drake.model.layout import Layout
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.tasks import ExtraTask
-
-#: Row of the non-holonomic constraint in ``J``.
-NONHOLONOMIC_ROW = 0
 
 
 class SingularJacobianError(RuntimeError):
@@ -54,8 +48,8 @@ class ControlWeights:
 
     Attributes:
         velocity: ``W_v = diag(W_a, W_b)``, size n + 3, on ``[pdot, thetadot]``.
-        task: ``W_t = diag(W_r, W_e, W_c)``, size 3 + r, in the row order of ``J``.
-        gains: ``K``, size 3 + r, in the row order of ``J``; ``K[0]`` is 0.
+        task: ``W_t = diag(W_r, W_e, W_c)``, one per row of ``J``, in its order.
+        gains: ``K``, one per row of ``J``, in its order; 0 on the constraint rows.
 
     Raises:
         ValueError: a field that is not a 1-D array of finite numbers >= 0, naming the field.
@@ -164,6 +158,8 @@ class RateSolution:
         jacobian: the active rows of ``J`` the solve used.
         damping: the singularity-robust ``lambda^2`` used (0 far from singularities).
         task: the task vector ``X(q)`` at the solve's ``q``, size 2 + r (None when not given).
+        constraint_rows: the rows of ``J`` that are the drive's constraints (its layout's
+            ``constraint_rows``; empty for a holonomic base).
     """
 
     def __init__(
@@ -174,8 +170,10 @@ class RateSolution:
         damping: float = 0.0,
         singular_values: np.ndarray | None = None,
         task: np.ndarray | None = None,
+        constraint_rows: slice = slice(0, 0),
     ) -> None:
         self.configuration_rate = configuration_rate
+        self.constraint_rows = constraint_rows
         self.full_jacobian = full_jacobian
         self.jacobian = full_jacobian if jacobian is None else jacobian
         self.damping = damping
@@ -188,9 +186,11 @@ class RateSolution:
 
     @property
     def nonholonomic_residual(self) -> float:
-        """``[sin phi, -cos phi, l, 0..] . qdot`` (m/s)."""
+        """The constraint rows' residual ``[sin phi, -cos phi, c, 0..] . qdot`` (m/s): the one of
+        largest magnitude, 0 without constraint rows."""
         if self._residual is None:
-            self._residual = float(self.full_jacobian[NONHOLONOMIC_ROW] @ self.configuration_rate)
+            residuals = self.full_jacobian[self.constraint_rows] @ self.configuration_rate
+            self._residual = float(residuals[np.argmax(np.abs(residuals))]) if len(residuals) else 0.0
         return self._residual
 
     @property
@@ -220,7 +220,7 @@ class ActiveSystem(NamedTuple):
     """The weighted linear system of one solve: rows of ``J`` with a positive task weight.
 
     Attributes:
-        full_jacobian: all 3 + r rows of ``J``.
+        full_jacobian: all rows of ``J``.
         jacobian: the active rows.
         rhs: ``Xdot_d + K (X_d - X)`` of the active rows.
         task_weights: ``W_t`` of the active rows.
@@ -235,10 +235,13 @@ class ActiveSystem(NamedTuple):
 
 
 class ConfigurationControlLaw:
-    """Stacks the rows of ``J`` for one arm and one set of extra tasks, and solves eq. 25.
+    """Stacks the rows of ``J`` for one robot and one set of extra tasks, and solves eq. 25.
+
+    The rows follow the robot's layout with ``r = len(tasks)`` (:attr:`layout`): the drive's
+    constraint rows, the end-effector rows, the task rows.
 
     Args:
-        geometry: rover and arm lengths.
+        robot: the robot model (drive and arm).
         tasks: the ``r`` extra tasks, in row order.
         singular_tolerance: with ``W_v = 0`` and no damping, a solve where the
             Hadamard ratio of ``J`` (:func:`hadamard_ratio`) is below this raises
@@ -247,87 +250,97 @@ class ConfigurationControlLaw:
 
     def __init__(
         self,
-        geometry: RoverArmGeometry,
+        robot: RoverArm,
         tasks: Sequence[ExtraTask],
         singular_tolerance: float = 1e-6,
     ) -> None:
         for task in tasks:
-            task.validate(geometry)
-        self.geometry = geometry
+            task.validate(robot)
+        self.robot = robot
         self.tasks = tuple(tasks)
         self.singular_tolerance = singular_tolerance
-        self._num_tasks, self._num_rows = 2 + len(self.tasks), 3 + len(self.tasks)
-        size = geometry.num_configurations
+        self.layout = layout = robot.with_tasks(len(self.tasks))
+        self._drive, self._arm = robot.drive, robot.arm
+        size = layout.num_configurations
         # Rows and offsets of the affine tasks, z = c + A q; the others are evaluated per call.
         self._affine = np.array([k for k, t in enumerate(self.tasks) if t.affine], dtype=int)
         # Their entries in the task vector: a slice when contiguous (the usual case), cheaper to assign.
-        slots = 2 + self._affine
+        slots = layout.extra_tasks.start + self._affine
         contiguous = len(slots) > 0 and np.array_equal(slots, np.arange(slots[0], slots[0] + len(slots)))
         self._affine_slots = slice(int(slots[0]), int(slots[-1]) + 1) if contiguous else slots
         self._general = [k for k, t in enumerate(self.tasks) if not t.affine]
         zero = np.zeros(size)
-        rows = [self.tasks[k].jacobian(zero, geometry) for k in self._affine]
+        rows = [self.tasks[k].jacobian(zero, robot) for k in self._affine]
         self._affine_rows = np.array(rows).reshape(len(rows), size)
-        self._affine_offsets = np.array([self.tasks[k].value(zero, geometry) for k in self._affine], float)
+        self._affine_offsets = np.array([self.tasks[k].value(zero, robot) for k in self._affine], float)
         # J with its constant rows, those of the affine tasks, filled in.
+        first_task_row = layout.task_rows.start
         self._jacobian_template = np.zeros((self.num_rows, size))
-        self._jacobian_template[3 + self._affine] = self._affine_rows
-        # Squared norms of the rows that do not change with q: the non-holonomic row
-        # ([sin, -cos, l]: 1 + l^2) and the affine task rows (for the Hadamard ratio).
-        self._fixed_row_norms_squared = (1.0 + geometry.rover_length**2) * float(
+        self._jacobian_template[first_task_row + self._affine] = self._affine_rows
+        # Squared norms of the rows that do not change with q: the constraint rows (the no-slip row
+        # [sin, -cos, c]: 1 + c^2) and the affine task rows (for the Hadamard ratio).
+        self._fixed_row_norms_squared = robot.drive.constraint_row_norms_squared * float(
             np.prod(np.sum(self._affine_rows**2, axis=1))
         )
         # The others: the end-effector rows and those of the general tasks (a slice when there are none).
-        self._varying_rows = slice(1, 3) if not self._general else [1, 2, *(3 + k for k in self._general)]
+        end_effector = layout.end_effector_rows
+        self._varying_rows = (
+            end_effector
+            if not self._general
+            else [*range(end_effector.start, end_effector.stop), *(first_task_row + k for k in self._general)]
+        )
 
     @property
     def num_tasks(self) -> int:
-        """``2 + r``: the size of the task vector ``X``."""
-        return 2 + len(self.tasks)
+        """Size of the task vector ``X`` (end effector and extra tasks)."""
+        return self.layout.num_tasks
 
     @property
     def num_rows(self) -> int:
-        """``3 + r``: rows of ``J`` (non-holonomic, end-effector, extra tasks)."""
-        return 3 + len(self.tasks)
+        """Rows of ``J`` (constraints, end effector, extra tasks)."""
+        return self.layout.num_rows
 
     @property
     def is_square(self) -> bool:
-        """Whether ``J`` is square (``r = n``)."""
-        return self.num_rows == self.geometry.num_configurations
+        """Whether ``J`` is square."""
+        return self.num_rows == self.layout.num_configurations
 
     def task_vector(self, q: np.ndarray) -> np.ndarray:
         """``X = [x_e, y_e, z_1 .. z_r]`` at ``q`` (also for AutoDiffXd arrays)."""
         q = np.asarray(q)
-        position, _ = end_effector_position_and_jacobian(q, self.geometry)
-        values = [task.value(q, self.geometry) for task in self.tasks]
+        position, _ = self._arm.tip_position_and_jacobian(q, self.layout)
+        values = [task.value(q, self.robot) for task in self.tasks]
         return np.concatenate([position, np.array(values, dtype=q.dtype)])
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """The stacked ``J``, shape (3 + r, n + 3), at float ``q``."""
+        """The stacked ``J`` at float ``q``."""
         return self._task_and_jacobian(np.asarray(q, float))[1]
 
     def _task_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        layout = self.layout
         jacobian = self._jacobian_template.copy()
-        nonholonomic_row(q, self.geometry, out=jacobian[NONHOLONOMIC_ROW])
-        task = np.empty(self._num_tasks)
-        task[0], task[1] = write_end_effector_jacobian(q, self.geometry, jacobian[1:3])
+        self._drive.write_constraint_rows(q, jacobian[layout.constraint_rows])
+        task = np.empty(layout.num_tasks)
+        task[layout.end_effector] = self._arm.write_tip_jacobian(q, layout, jacobian[layout.end_effector_rows])
         task[self._affine_slots] = self._affine_offsets + self._affine_rows @ q
+        first_entry, first_row = layout.extra_tasks.start, layout.task_rows.start
         for k in self._general:
-            task[2 + k] = self.tasks[k].value(q, self.geometry)
-            jacobian[3 + k] = self.tasks[k].jacobian(q, self.geometry)
+            task[first_entry + k] = self.tasks[k].value(q, self.robot)
+            jacobian[first_row + k] = self.tasks[k].jacobian(q, self.robot)
         return task, jacobian
 
     def right_hand_side(
         self, q: np.ndarray, desired_task: np.ndarray, desired_task_rate: np.ndarray, gains: np.ndarray
     ) -> np.ndarray:
-        """``Xdot_d + K (X_d - X)`` with the non-holonomic entry zero (size 3 + r)."""
+        """``Xdot_d + K (X_d - X)``, zero on the constraint rows (one entry per row of ``J``)."""
         task, _ = self._task_and_jacobian(np.asarray(q, float))
         return self._rhs(task, desired_task, desired_task_rate, gains)
 
     def _rhs(self, task: np.ndarray, desired_task, desired_task_rate, gains) -> np.ndarray:
-        rhs = np.empty(self._num_rows)
-        rhs[NONHOLONOMIC_ROW] = 0.0
-        rhs[1:] = desired_task_rate + gains[1:] * (desired_task - task)
+        rows = self.layout.task_in_rows
+        rhs = np.empty(self.layout.num_rows)
+        rhs[self.layout.constraint_rows] = 0.0
+        rhs[rows] = desired_task_rate + gains[rows] * (desired_task - task)
         return rhs
 
     def active_system(
@@ -391,15 +404,15 @@ class ConfigurationControlLaw:
             _, rates, info = lapack.dposv(normal_matrix, weighted_transpose @ rhs)
             if info != 0:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
-        return RateSolution(rates, full_jacobian, jacobian, damping, values, task)
+        return RateSolution(rates, full_jacobian, jacobian, damping, values, task, self.layout.constraint_rows)
 
     def jacobian_any_scalar(self, q: np.ndarray) -> np.ndarray:
         """The stacked ``J`` at ``q`` of any scalar type (object arrays of ``AutoDiffXd``), from the
         same kinematics and task functions as the float path."""
         q = np.asarray(q)
-        _, end_effector = end_effector_position_and_jacobian(q, self.geometry)
-        rows = [nonholonomic_row(q, self.geometry), *end_effector]
-        rows += [np.asarray(task.jacobian(q, self.geometry), dtype=q.dtype) for task in self.tasks]
+        _, end_effector = self._arm.tip_position_and_jacobian(q, self.layout)
+        rows = [*self._drive.constraint_rows(q, self.layout.num_configurations), *end_effector]
+        rows += [np.asarray(task.jacobian(q, self.robot), dtype=q.dtype) for task in self.tasks]
         return np.array(rows, dtype=q.dtype)
 
     def solve_any_scalar(
@@ -419,8 +432,10 @@ class ConfigurationControlLaw:
             SingularJacobianError: ``W_v = 0`` and the active ``J`` not square.
         """
         q = np.asarray(q)
+        layout = self.layout
         jacobian = self.jacobian_any_scalar(q)
-        rhs = np.concatenate([[0.0 * q[0]], desired_task_rate + gains[1:] * (desired_task - self.task_vector(q))])
+        feedback = desired_task_rate + gains[layout.task_in_rows] * (desired_task - self.task_vector(q))
+        rhs = np.concatenate([[0.0 * q[0]] * layout.num_constraints, feedback])
         values = np.array([float(getattr(w, "value", lambda w=w: w)()) for w in task_weights])
         active = values > 0
         jacobian, rhs, task_weights = jacobian[active], rhs[active], np.asarray(task_weights)[active]
@@ -439,11 +454,11 @@ class ConfigurationControlLaw:
         return _ratio_from_rows(lu_factors, jacobian[self._varying_rows].tolist(), self._fixed_row_norms_squared)
 
     def _singular_message(self, q: np.ndarray, jacobian: np.ndarray) -> str:
-        tip = end_effector_in_vehicle_frame(q, self.geometry)
-        where = (
-            f"at q = {np.array2string(q, precision=5, separator=', ')}; "
-            f"tip in vehicle frame {np.array2string(tip, precision=5)} m"
-        )
+        where = f"at q = {np.array2string(q, precision=5, separator=', ')}"
+        in_vehicle_frame = getattr(self._arm, "tip_in_vehicle_frame", None)
+        if in_vehicle_frame is not None:
+            tip = in_vehicle_frame(q, self.layout)
+            where += f"; tip in vehicle frame {np.array2string(tip, precision=5)} m"
         if jacobian.shape[0] != jacobian.shape[1]:
             return f"J has {jacobian.shape[0]} active rows for {jacobian.shape[1]} unknowns with W_v = 0 {where}"
         diagnostics = RateSolution(np.zeros(len(q)), jacobian)
@@ -453,9 +468,12 @@ class ConfigurationControlLaw:
         )
 
 
-def command_from_rates(speed: float, steering_angle: float, configuration_rate: np.ndarray) -> np.ndarray:
-    """The command ``[v, gamma, thetadot_1..n]``: the rover's controls and the arm rates of ``qdot``."""
-    # The arm rates are qdot[3:]: copy qdot[1:] and overwrite two entries (one allocation).
-    command = configuration_rate[1:].copy()
-    command[0], command[1] = speed, steering_angle
+def command_from_rates(controls: Sequence, configuration_rate: np.ndarray, layout: Layout) -> np.ndarray:
+    """The command: the drive's ``controls`` (``[v, gamma]``, ``[v, omega]``, ``[v_x, v_y, omega]``) and
+    the arm rates of ``qdot``."""
+    # The arm rates end qdot: copy its tail from where the command starts and overwrite the controls
+    # (one allocation).
+    start = layout.num_base - layout.num_controls
+    command = configuration_rate[start:].copy()
+    command[: layout.num_controls] = controls
     return command

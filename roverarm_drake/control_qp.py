@@ -24,22 +24,19 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, Solve
 
 from roverarm_drake.control import (
-    NONHOLONOMIC_ROW,
     ActiveSystem,
     ConfigurationControlLaw,
     ControlWeights,
     RateSolution,
     SingularityRobustness,
 )
-from roverarm_drake.drives import DriveModel, drive_of
-from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI
 from roverarm_drake.limits import RateLimits
+from roverarm_drake.model.drives import DIRECTION_SWITCH_SPEED, DriveModel
+from roverarm_drake.model.layout import Layout
 
-#: A direction switch needs the other direction's cost lower by this fraction (hysteresis) ...
+#: A direction switch needs the other direction's cost lower by this fraction (hysteresis), and a
+#: forward speed of P of at least ``DIRECTION_SWITCH_SPEED`` (m/s).
 DIRECTION_HYSTERESIS = 0.05
-#: ... and a forward speed of P of at least this much (m/s): slower corrections wait in the
-#: current direction instead of reversing the rover back and forth near v = 0.
-DIRECTION_SWITCH_SPEED = 1e-3
 #: Regularisation that makes the QP strictly convex when W_v = 0 (1/s^2 units of the cost).
 _REGULARISATION = 1e-10
 
@@ -56,6 +53,7 @@ def _solve_direction(
     limits: RateLimits,
     direction: int,
     drive: DriveModel,
+    layout: Layout,
 ) -> tuple[np.ndarray, float] | None:
     """The QP with the rover driving in ``direction`` (+1 forward, -1 reverse); None if infeasible."""
     jacobian, rhs, task_weights = system.jacobian, system.rhs, system.task_weights
@@ -65,13 +63,15 @@ def _solve_direction(
     weighted_transpose = jacobian.T * task_weights
     hessian = 2.0 * (weighted_transpose @ jacobian + np.diag(velocity_weights) + _REGULARISATION * np.eye(size))
     program.AddQuadraticCost(hessian, -2.0 * weighted_transpose @ rhs, float(rhs @ (task_weights * rhs)), rates, True)
-    program.AddLinearEqualityConstraint(system.full_jacobian[NONHOLONOMIC_ROW][np.newaxis, :], [0.0], rates)
+    constraints = system.full_jacobian[layout.constraint_rows]
+    if len(constraints):
+        program.AddLinearEqualityConstraint(constraints, np.zeros(len(constraints)), rates)
 
     rows, bounds = drive.rate_constraints(phi, size, limits, direction)
     if rows:
         program.AddLinearConstraint(np.array(rows), np.full(len(rows), -np.inf), np.array(bounds), rates)
     lower_rate, upper_rate = limits.joint_rate_bounds(theta)
-    program.AddBoundingBoxConstraint(lower_rate, upper_rate, rates[NUM_ROVER_COORDINATES:])
+    program.AddBoundingBoxConstraint(lower_rate, upper_rate, rates[layout.arm])
     result = Solve(program)
     if not result.is_success():
         return None
@@ -109,22 +109,26 @@ def solve_limited_rates(
         singular_values = np.linalg.svd(system.jacobian, compute_uv=False)
         damping = robustness.damping(float(singular_values[-1]))
     velocity_weights = np.asarray(weights.velocity, float) + damping
-    drive = drive_of(law.geometry)
-    arguments = (system, velocity_weights, q[PHI], q[NUM_ROVER_COORDINATES:], limits)
+    drive, layout = law.robot.drive, law.layout
+    phi = q[layout.heading]
+    arguments = (system, velocity_weights, phi, q[layout.arm], limits)
     direction = previous_direction
-    chosen = _solve_direction(*arguments, direction, drive)
+    chosen = _solve_direction(*arguments, direction, drive, layout)
     if drive.solves_both_directions(limits):
-        other = _solve_direction(*arguments, -direction, drive)
+        other = _solve_direction(*arguments, -direction, drive, layout)
         if other is not None and (
             chosen is None
             or (
                 other[1] < (1.0 - DIRECTION_HYSTERESIS) * chosen[1]
-                and abs(math.cos(q[PHI]) * other[0][0] + math.sin(q[PHI]) * other[0][1]) > DIRECTION_SWITCH_SPEED
+                and abs(math.cos(phi) * other[0][layout.x] + math.sin(phi) * other[0][layout.y])
+                > DIRECTION_SWITCH_SPEED
             )
         ):
             chosen, direction = other, -direction
     if chosen is None:
         raise InfeasibleRatesError(f"no rates satisfy the limits at q = {np.array2string(q, precision=5)}")
     rates = chosen[0]
-    solution = RateSolution(rates, system.full_jacobian, system.jacobian, damping, singular_values, system.task)
+    solution = RateSolution(
+        rates, system.full_jacobian, system.jacobian, damping, singular_values, system.task, layout.constraint_rows
+    )
     return solution, direction

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from roverarm_drake.control import ConfigurationControlLaw, command_from_rates
-from roverarm_drake.kinematics import PHI, configuration_rate_from_command, controls_from_rover_rates
+from roverarm_drake.model.drives.ackermann import Ackermann, configuration_rate_from_command, controls_from_rover_rates
 from roverarm_drake.plan import make_control_plan
 from roverarm_drake.scenario import Scenario
 
@@ -28,7 +28,7 @@ class PlainClosedLoop:
     """``qdot = f(t, q)`` of the kinematic closed loop of ``scenario``, in numpy.
 
     Raises:
-        ValueError: the scenario has phases, limits, the ``qp`` solver or a differential drive.
+        ValueError: the scenario has phases, limits, the ``qp`` solver or a drive other than the car-like rover.
     """
 
     def __init__(self, scenario: Scenario) -> None:
@@ -36,7 +36,7 @@ class PlainClosedLoop:
             scenario.phases
             or scenario.limits is not None
             or scenario.controller.solver != "dls"
-            or scenario.geometry.drive is not None
+            or not isinstance(scenario.drive, Ackermann)
         ):
             raise ValueError(
                 "the plain closed loop covers one motion, no limits, the dls solver and the car-like rover"
@@ -60,9 +60,10 @@ class PlainClosedLoop:
             desired_rate = np.zeros_like(desired_rate)
         solution = self.law.solve(q, desired, desired_rate, self.weights, self.robustness)
         rates = solution.configuration_rate
-        rover_length = self.law.geometry.rover_length
-        speed, steering = controls_from_rover_rates(q[PHI], rates, rover_length)
-        return configuration_rate_from_command(q[PHI], command_from_rates(speed, steering, rates), rover_length)
+        rover_length, layout = self.law.robot.rover_length, self.law.layout
+        phi = q[layout.heading]
+        speed, steering = controls_from_rover_rates(phi, rates, rover_length)
+        return configuration_rate_from_command(phi, command_from_rates((speed, steering), rates, layout), rover_length)
 
 
 #: Absolute tolerance of :func:`solve_with_scipy` (m, rad): below every error the scenarios accept.

@@ -125,22 +125,27 @@ def make_control_plan(scenario: Scenario) -> ControlPlan:
     for _, stage_tasks, *_ in stages:
         union.extend(task for task in stage_tasks if task not in union)
 
+    layout = scenario.geometry.with_tasks(len(union))
+    constraints, end_effector = layout.constraint_rows, layout.end_effector_rows
     phase_weights, phase_motions = [], []
     for start_time, stage_tasks, motion, stage_weights, stage_gains in stages:
         slots = [union.index(task) for task in stage_tasks]
-        task_weights = np.zeros(3 + len(union))
-        task_weights[:3] = [stage_weights.nonholonomic, *stage_weights.end_effector]
-        row_gains = np.zeros(3 + len(union))
-        row_gains[:3] = stage_gains[:3]
-        target = np.zeros(2 + len(union))
-        target[:2] = motion.end_effector_target
-        active = np.zeros(2 + len(union), bool)
-        active[:2] = True
+        stage_layout = scenario.geometry.with_tasks(len(stage_tasks))
+        task_weights = np.zeros(layout.num_rows)
+        task_weights[constraints] = stage_weights.nonholonomic if layout.num_constraints else []
+        task_weights[end_effector] = stage_weights.end_effector
+        row_gains = np.zeros(layout.num_rows)
+        row_gains[: end_effector.stop] = stage_gains[: stage_layout.end_effector_rows.stop]
+        target = np.zeros(layout.num_tasks)
+        target[layout.end_effector] = motion.end_effector_target
+        active = np.zeros(layout.num_tasks, bool)
+        active[layout.end_effector] = True
+        first_row, first_entry = layout.task_rows.start, layout.extra_tasks.start
         for k, slot in enumerate(slots):
-            task_weights[3 + slot] = stage_weights.extra_tasks[k]
-            row_gains[3 + slot] = stage_gains[3 + k]
-            target[2 + slot] = motion.extra_task_target[k]
-            active[2 + slot] = True
+            task_weights[first_row + slot] = stage_weights.extra_tasks[k]
+            row_gains[first_row + slot] = stage_gains[stage_layout.task_rows.start + k]
+            target[first_entry + slot] = motion.extra_task_target[k]
+            active[first_entry + slot] = True
         velocity = np.array([*stage_weights.rover_rates, *stage_weights.arm_rates], float)
         phase_weights.append(ControlWeights(velocity, task_weights, row_gains))
         phase_motions.append(PhaseMotion(start_time, motion.duration, target, active, motion.time_scaling))

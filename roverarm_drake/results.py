@@ -62,22 +62,23 @@ def task_column_names(tasks: tuple[ExtraTask, ...] | list[ExtraTask]) -> list[st
 def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
     """The ``trajectory.csv`` columns, in order (listed in the module docstring and docs/cli.md), SI units."""
     signals = result.signals
-    n = result.scenario.geometry.num_links
+    robot = result.scenario.geometry
+    layout, drive = robot.layout, robot.drive
     q, ee, desired = signals["configuration"], signals["end_effector_position"], signals["desired_task"]
     command, task = signals["command"], signals["task"]
     names = task_column_names(result.tasks)
-    columns = {"t": result.times, "x_f": q[:, 0], "y_f": q[:, 1], "phi": q[:, 2]}
-    columns.update({f"theta_{k + 1}": q[:, 3 + k] for k in range(n)})
+    columns = {"t": result.times, "x_f": q[:, layout.x], "y_f": q[:, layout.y], "phi": q[:, layout.heading]}
+    columns.update({f"theta_{k}": q[:, layout.joint(k)] for k in range(1, robot.num_links + 1)})
     columns.update({"x_e": ee[:, 0], "y_e": ee[:, 1], "x_e_desired": desired[:, 0], "y_e_desired": desired[:, 1]})
-    if "wheel_speeds" in signals:  # a differential drive
+    columns.update({name: command[:, k] for k, name in enumerate(drive.command_names)})
+    if "wheel_speeds" in drive.plant_outputs:
         wheels = signals["wheel_speeds"]
-        columns.update({"v": command[:, 0], "omega": command[:, 1]})
         columns.update({"omega_left": wheels[:, 0], "omega_right": wheels[:, 1]})
-    else:
-        columns.update({"v": command[:, 0], "gamma": command[:, 1]})
-    columns["rear_axle_lateral_speed"] = signals["rear_axle_lateral_speed"][:, 0]
-    columns.update({name: task[:, 2 + k] for k, name in enumerate(names)})
-    columns.update({f"{name}_desired": desired[:, 2 + k] for k, name in enumerate(names)})
+    if "rear_axle_lateral_speed" in drive.plant_outputs:
+        columns["rear_axle_lateral_speed"] = signals["rear_axle_lateral_speed"][:, 0]
+    first = layout.extra_tasks.start
+    columns.update({name: task[:, first + k] for k, name in enumerate(names)})
+    columns.update({f"{name}_desired": desired[:, first + k] for k, name in enumerate(names)})
     return columns
 
 
@@ -93,6 +94,35 @@ def distance_from_segment(points: np.ndarray, start: np.ndarray, end: np.ndarray
 
 def _max_abs(values: np.ndarray) -> float | None:
     return float(np.max(np.abs(values))) if values.size else None
+
+
+def _no_slip_axle_metrics(scenario: Scenario, signals: dict[str, np.ndarray]) -> dict:
+    """``max_abs_rear_axle_lateral_speed``: of the drive's no-slip axle, or null with its reason."""
+    if "rear_axle_lateral_speed" in scenario.drive.plant_outputs:
+        return {"max_abs_rear_axle_lateral_speed": _max_abs(signals["rear_axle_lateral_speed"])}
+    return {
+        "max_abs_rear_axle_lateral_speed": None,
+        "max_abs_rear_axle_lateral_speed_null_reason": f"a {scenario.drive.label} has no axle that cannot slip",
+    }
+
+
+def _rover_command_metrics(scenario: Scenario, signals: dict[str, np.ndarray]) -> dict:
+    """The largest rover controls: ``max_abs_speed`` (m/s, of P for a holonomic base) and the drive's
+    second control (``max_abs_steering_angle``, or ``max_abs_yaw_rate`` and a differential drive's
+    ``max_abs_wheel_speed``)."""
+    command, names = signals["command"], scenario.drive.command_names
+    columns = {name: command[:, k] for k, name in enumerate(names)}
+    if "v_x" in columns:
+        metrics = {"max_abs_speed": _max_abs(np.hypot(columns["v_x"], columns["v_y"]))}
+    else:
+        metrics = {"max_abs_speed": _max_abs(columns["v"])}
+    if "gamma" in columns:
+        metrics["max_abs_steering_angle"] = _max_abs(columns["gamma"])
+    if "omega" in columns:
+        metrics["max_abs_yaw_rate"] = _max_abs(columns["omega"])
+    if "wheel_speeds" in scenario.drive.plant_outputs:
+        metrics["max_abs_wheel_speed"] = _max_abs(signals["wheel_speeds"])
+    return metrics
 
 
 #: Largest error of every active task (m or rad) for ``targets_reached`` in the summary.
@@ -480,19 +510,14 @@ def _summary(result: SimulationResult) -> dict:
         "max_path_deviation_from_straight_line": deviation,
         "max_path_deviation_from_straight_line_phase": deviation_phase,
         "max_abs_nonholonomic_residual": _max_abs(signals["nonholonomic_residual"]),
-        "max_abs_rear_axle_lateral_speed": _max_abs(signals["rear_axle_lateral_speed"]),
+        **_no_slip_axle_metrics(scenario, signals),
         "min_abs_jacobian_determinant": extreme("jacobian_determinant", lambda x: np.min(np.abs(x))),
         "min_singularity_measure": extreme("singularity_measure", np.min),
         "max_damping": extreme("damping", np.max),
         "min_limit_scaling": extreme("limit_scaling", np.min),
         "steering_clipped_samples": int(np.count_nonzero(signals["limit_scaling"][:, 1])),
-        "max_abs_speed": _max_abs(command[:, 0]),
-        **(
-            {"max_abs_yaw_rate": _max_abs(command[:, 1]), "max_abs_wheel_speed": _max_abs(signals["wheel_speeds"])}
-            if "wheel_speeds" in signals
-            else {"max_abs_steering_angle": _max_abs(command[:, 1])}
-        ),
-        "max_abs_joint_rate": _max_abs(command[:, 2:]),
+        **_rover_command_metrics(scenario, signals),
+        "max_abs_joint_rate": _max_abs(command[:, scenario.geometry.layout.arm_command]),
         "speed_sign_changes": speed_sign_changes(command[:, 0]),
         "controller_solver": scenario.controller.solver,
         "time_stepping": integrator_label(scenario, result.plant),

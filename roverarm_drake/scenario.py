@@ -26,15 +26,20 @@ import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
-from roverarm_drake.drives import DRIVE_TYPES, Ackermann, DifferentialDrive
-from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position_and_jacobian
+from roverarm_drake.kinematics import end_effector_position_and_jacobian
+from roverarm_drake.model.drives import DRIVES, DriveModel
+from roverarm_drake.model.drives.ackermann import Ackermann
+from roverarm_drake.model.robot import RoverArm, planar_rover_arm
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
 from roverarm_drake.safe_yaml import MAX_FILE_BYTES, YamlInputError, check_yaml_text, one_line, read_text_file, shown
 from roverarm_drake.tasks import TASK_TYPES, ExtraTask, HeadingToward
 
 #: A task entry of a scenario: one of the tagged task kinds (``!RoverHeading {}``...).
 ExtraTaskConfig = typing.Union[TASK_TYPES]  # noqa: UP007 - yaml_load_typed reads typing.Union
-#: The drive of a scenario: one of the tagged drive models (``!Ackermann {...}``, ``!DifferentialDrive {...}``).
+#: The drive models a scenario can name, from the drive registry.
+DRIVE_TYPES = tuple(DRIVES.values())
+#: The drive of a scenario: one of the tagged drive models (``!Ackermann {...}``, ``!DifferentialDrive {...}``,
+#: ``!Omnidirectional {}``).
 DriveConfig = typing.Union[DRIVE_TYPES]  # noqa: UP007 - yaml_load_typed reads typing.Union
 
 _REQUIRED = {"required": True}
@@ -107,11 +112,12 @@ class MotionConfig:
 
 @dataclass
 class WeightsConfig:
-    """Diagonals of ``W_v = diag(W_a, W_b)`` and ``W_t = diag(W_r, W_e, W_c)``."""
+    """Diagonals of ``W_v = diag(W_a, W_b)`` and ``W_t = diag(W_r, W_e, W_c)``; ``nonholonomic`` (``W_r``)
+    is required for a drive with a no-slip row and refused for a holonomic base, which has none."""
 
     rover_rates: list[float] = field(default_factory=list, metadata=_REQUIRED)
     arm_rates: list[float] = field(default_factory=list, metadata=_REQUIRED)
-    nonholonomic: float = field(default=math.nan, metadata=_REQUIRED)
+    nonholonomic: float | None = None
     end_effector: list[float] = field(default_factory=list, metadata=_REQUIRED)
     extra_tasks: list[float] = field(default_factory=list, metadata=_REQUIRED)
 
@@ -138,9 +144,10 @@ class ControllerConfig:
 
 @dataclass
 class LimitsConfig:
-    """Rover and arm limits (SI); a missing key means no limit. ``max_steering_angle`` belongs to
-    the car-like rover, ``max_yaw_rate`` (rad/s) and ``max_wheel_speed`` (rad/s, each wheel) to
-    a differential drive."""
+    """Rover and arm limits (SI); a missing key means no limit. The rover's keys belong to its drive
+    (``limit_names``): ``max_speed`` to every drive, ``max_steering_angle`` to the car-like rover,
+    ``max_yaw_rate`` (rad/s) to a differential drive and a holonomic base, ``max_wheel_speed``
+    (rad/s, each wheel) to a differential drive."""
 
     max_speed: float | None = None
     max_steering_angle: float | None = None
@@ -206,14 +213,15 @@ class Scenario:
         validate_scenario(self)
 
     @property
-    def geometry(self) -> RoverArmGeometry:
-        """The robot's lengths as a :class:`RoverArmGeometry`."""
+    def drive(self) -> DriveModel:
+        """The drive model: ``robot.drive``, or the car-like rover of ``robot.rover_length``."""
         drive = self.robot.drive
-        if drive is None or isinstance(drive, Ackermann):
-            # The car-like rover: the geometry's default drive, whichever way the file spells it.
-            length = self.robot.rover_length if drive is None else drive.rover_length
-            return RoverArmGeometry(length, tuple(self.robot.link_lengths))
-        return RoverArmGeometry(drive.lever, tuple(self.robot.link_lengths), drive)
+        return Ackermann(self.robot.rover_length) if drive is None else drive
+
+    @property
+    def geometry(self) -> RoverArm:
+        """The robot model (:class:`~roverarm_drake.model.robot.RoverArm`): the drive and the planar arm."""
+        return planar_rover_arm(self.drive, self.robot.link_lengths)
 
     @property
     def tasks(self) -> tuple[ExtraTask, ...]:
@@ -589,7 +597,7 @@ def _time(value: float, name: str) -> None:
 
 def _validate_stage(
     prefix: str,
-    geometry: RoverArmGeometry,
+    geometry: RoverArm,
     tasks: list[ExtraTask],
     motion: MotionConfig,
     weights: WeightsConfig,
@@ -597,6 +605,8 @@ def _validate_stage(
 ) -> None:
     """The tasks, motion, weights and gains of the base scenario (``prefix`` "") or of one phase."""
     n, r = geometry.num_links, len(tasks)
+    layout = geometry.with_tasks(r)
+    constrained = layout.num_constraints > 0
     per_link = f"one per robot.link_lengths entry, n = {n}"
     per_task = f"one per {prefix}extra_tasks entry, r = {r}"
     for k, task in enumerate(tasks):
@@ -612,24 +622,35 @@ def _validate_stage(
         raise ScenarioError(
             f"{prefix}motion.time_scaling: {shown(motion.time_scaling)} is not one of {', '.join(TIME_SCALINGS)}"
         )
-    _vector(weights.rover_rates, f"{prefix}weights.rover_rates", 3, nonnegative=True)
+    _vector(weights.rover_rates, f"{prefix}weights.rover_rates", layout.num_base, nonnegative=True)
     _vector(weights.arm_rates, f"{prefix}weights.arm_rates", n, nonnegative=True, why=per_link)
-    _vector([weights.nonholonomic], f"{prefix}weights.nonholonomic", 1, nonnegative=True)
-    _vector(weights.end_effector, f"{prefix}weights.end_effector", 2, nonnegative=True)
-    _vector(weights.extra_tasks, f"{prefix}weights.extra_tasks", r, nonnegative=True, why=per_task)
-    gain_values = _vector(gains, f"{prefix}feedback_gains", r + 3, nonnegative=True, why=f"rows of J: 3 + {per_task}")
-    if gain_values[0] != 0:
+    if constrained and weights.nonholonomic is None:
+        raise ScenarioError(f"{prefix}weights.nonholonomic: required key is missing")
+    if not constrained and weights.nonholonomic is not None:
         raise ScenarioError(
-            f"{prefix}feedback_gains[0]: the non-holonomic row has no position to correct; "
-            f"must be 0, got {gain_values[0]}"
+            f"{prefix}weights.nonholonomic: a {geometry.drive.label} has no no-slip row to weight; remove it"
         )
+    if constrained:
+        _vector([weights.nonholonomic], f"{prefix}weights.nonholonomic", 1, nonnegative=True)
+    _vector(weights.end_effector, f"{prefix}weights.end_effector", layout.num_end_effector, nonnegative=True)
+    _vector(weights.extra_tasks, f"{prefix}weights.extra_tasks", r, nonnegative=True, why=per_task)
+    rows_why = f"rows of J: {layout.num_constraints} no-slip + {layout.num_end_effector} end-effector + {per_task}"
+    gain_values = _vector(gains, f"{prefix}feedback_gains", layout.num_rows, nonnegative=True, why=rows_why)
+    for k in range(layout.num_constraints):
+        if gain_values[k] != 0:
+            raise ScenarioError(
+                f"{prefix}feedback_gains[{k}]: the non-holonomic row has no position to correct; "
+                f"must be 0, got {gain_values[k]}"
+            )
     if not any(weights.rover_rates) and not any(weights.arm_rates):
-        if r != n:
+        if layout.num_rows != layout.num_configurations:
+            square = layout.num_configurations - layout.num_constraints - layout.num_end_effector
             raise ScenarioError(
                 f"{prefix}extra_tasks: with zero rover_rates and arm_rates weights (W_v = 0) J must be square, "
-                f"so an arm of {n} links needs exactly {n} extra tasks, got {r}"
+                f"so an arm of {n} links on a {geometry.drive.label} needs exactly {square} extra tasks, got {r}"
             )
-        if weights.nonholonomic <= 0 or min([*weights.end_effector, *weights.extra_tasks]) <= 0:
+        row_weights = [*([weights.nonholonomic] if constrained else []), *weights.end_effector, *weights.extra_tasks]
+        if min(row_weights) <= 0:
             raise ScenarioError(
                 f"{prefix}weights: with W_v = 0 every task weight (nonholonomic, end_effector, extra_tasks) must be > 0"
             )
@@ -664,12 +685,18 @@ def _validate_phases(scenario: Scenario) -> None:
         _validate_stage(prefix, geometry, tasks, phase.motion, weights, gains)
 
 
-def _validate_limits(limits: LimitsConfig, n: int, initial_configuration: list[float], steers: bool) -> None:
-    drive = "a car-like rover (robot.rover_length or !Ackermann)" if steers else "a differential drive"
-    other = ("max_yaw_rate", "max_wheel_speed") if steers else ("max_steering_angle",)
-    for name in other:
-        if getattr(limits, name) is not None:
-            raise ScenarioError(f"limits.{name}: does not belong to {drive}; remove it")
+#: The ``limits:`` keys of a rover (the others are the arm's): each belongs to the drives that name it.
+ROVER_LIMITS = ("max_speed", "max_steering_angle", "max_yaw_rate", "max_wheel_speed")
+
+
+def _validate_limits(limits: LimitsConfig, geometry: RoverArm, initial_configuration: list[float]) -> None:
+    drive, n = geometry.drive, geometry.num_links
+    for name in ROVER_LIMITS:
+        if getattr(limits, name) is not None and name not in drive.limit_names:
+            raise ScenarioError(
+                f"limits.{name}: does not belong to a {drive.label} (its limits: {', '.join(drive.limit_names)}); "
+                "remove it"
+            )
     for name in ("max_speed", "max_yaw_rate", "max_wheel_speed"):
         if getattr(limits, name) is not None:
             _positive(getattr(limits, name), f"limits.{name}")
@@ -680,7 +707,7 @@ def _validate_limits(limits: LimitsConfig, n: int, initial_configuration: list[f
         if np.any(rates <= 0):
             raise ScenarioError(f"limits.max_joint_rates: entries must be > 0 rad/s, got {shown(rates.tolist())}")
     _positive(limits.position_horizon, "limits.position_horizon")
-    theta = np.asarray(initial_configuration[3:], float)
+    theta = np.asarray(initial_configuration, float)[geometry.layout.arm]
     lower = upper = None
     if limits.joint_lower is not None:
         lower = _vector(limits.joint_lower, "limits.joint_lower", n, why="one per arm joint")
@@ -735,18 +762,17 @@ def _validate_drive(robot: RobotConfig) -> None:
         raise ScenarioError(
             "robot.drive: give robot.rover_length (the short form of !Ackermann) or robot.drive, not both"
         )
-    if isinstance(drive, Ackermann):
-        _length(drive.rover_length, "robot.drive.rover_length")
-        return
-    offset = drive.axle_offset
-    try:
-        good = math.isfinite(offset) and 0 <= offset <= MAX_LENGTH
-    except TypeError:
-        good = False
-    if not good:
-        raise ScenarioError(f"robot.drive.axle_offset: must be a finite number >= 0 m, got {shown(offset)}")
-    _length(drive.track_width, "robot.drive.track_width")
-    _length(drive.wheel_radius, "robot.drive.wheel_radius")
+    for name, zero_allowed in drive.dimensions.items():
+        value = getattr(drive, name)
+        if not zero_allowed:
+            _length(value, f"robot.drive.{name}")
+            continue
+        try:
+            good = math.isfinite(value) and 0 <= value <= MAX_LENGTH
+        except TypeError:
+            good = False
+        if not good:
+            raise ScenarioError(f"robot.drive.{name}: must be a finite number >= 0 m, got {shown(value)}")
 
 
 def validate_scenario(scenario: Scenario) -> None:
@@ -771,7 +797,7 @@ def validate_scenario(scenario: Scenario) -> None:
     _vector(
         scenario.initial_configuration,
         "initial_configuration",
-        n + 3,
+        geometry.num_configurations,
         why=f"x_f, y_f, phi and one per robot.link_lengths entry, n = {n}",
         limit=MAX_LENGTH,
     )
@@ -808,8 +834,7 @@ def validate_scenario(scenario: Scenario) -> None:
     _validate_controller(scenario.controller)
     _validate_plant(scenario.plant)
     if scenario.limits is not None:
-        steers = not isinstance(scenario.robot.drive, DifferentialDrive)
-        _validate_limits(scenario.limits, n, scenario.initial_configuration, steers)
+        _validate_limits(scenario.limits, geometry, scenario.initial_configuration)
     _validate_phases(scenario)
     try:
         validate_multibody_config(scenario.multibody)

@@ -23,15 +23,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
-from roverarm_drake.kinematics import (
-    NUM_ROVER_COORDINATES,
-    PHI,
-    X_F,
-    Y_F,
-    RoverArmGeometry,
-    arm_jacobian,
-    arm_jacobian_derivatives,
-)
+from roverarm_drake.kinematics import arm_jacobian, arm_jacobian_derivatives
+from roverarm_drake.model.layout import Layout
+from roverarm_drake.model.robot import RoverArm
+
+X_F, Y_F, PHI = Layout.x, Layout.y, Layout.heading
 
 
 class ExtraTask(abc.ABC):
@@ -48,15 +44,15 @@ class ExtraTask(abc.ABC):
     affine: bool = False
 
     @abc.abstractmethod
-    def value(self, q: np.ndarray, geometry: RoverArmGeometry):
+    def value(self, q: np.ndarray, robot: RoverArm):
         """``z = g(q)``, a scalar (float, or AutoDiffXd for object arrays)."""
 
     @abc.abstractmethod
-    def jacobian(self, q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
         """``dg/dq``, shape (n + 3,)."""
 
-    def validate(self, geometry: RoverArmGeometry) -> None:  # noqa: B027 - optional hook
-        """Raise ``ValueError`` if the task does not fit ``geometry``."""
+    def validate(self, robot: RoverArm) -> None:  # noqa: B027 - optional hook
+        """Raise ``ValueError`` if the task does not fit ``robot``."""
 
     @property
     def label(self) -> str:
@@ -69,15 +65,15 @@ class _JointTask(ExtraTask):
 
     joint: int
 
-    def validate(self, geometry: RoverArmGeometry) -> None:
-        if not isinstance(self.joint, int) or not 1 <= self.joint <= geometry.num_links:
+    def validate(self, robot: RoverArm) -> None:
+        if not isinstance(self.joint, int) or not 1 <= self.joint <= robot.num_links:
             raise ValueError(
                 f"extra_tasks: {type(self).__name__}.joint must be an integer in "
-                f"1..{geometry.num_links} (the arm's joints), got {self.joint!r}"
+                f"1..{robot.num_links} (the arm's joints), got {self.joint!r}"
             )
 
-    def _index(self) -> int:
-        return NUM_ROVER_COORDINATES + self.joint - 1
+    def _index(self, robot: RoverArm) -> int:
+        return robot.layout.joint(self.joint)
 
 
 @dataclass
@@ -86,11 +82,11 @@ class RoverHeading(ExtraTask):
 
     affine = True
 
-    def value(self, q, geometry):
+    def value(self, q, robot):
         return q[PHI]
 
-    def jacobian(self, q, geometry):
-        row = np.zeros(geometry.num_configurations)
+    def jacobian(self, q, robot):
+        row = np.zeros(robot.num_configurations)
         row[PHI] = 1.0
         return row
 
@@ -103,12 +99,12 @@ class JointAngle(_JointTask):
 
     joint: int = 1
 
-    def value(self, q, geometry):
-        return q[self._index()]
+    def value(self, q, robot):
+        return q[self._index(robot)]
 
-    def jacobian(self, q, geometry):
-        row = np.zeros(geometry.num_configurations)
-        row[self._index()] = 1.0
+    def jacobian(self, q, robot):
+        row = np.zeros(robot.num_configurations)
+        row[self._index(robot)] = 1.0
         return row
 
 
@@ -120,22 +116,22 @@ class ElbowAngle(_JointTask):
 
     joint: int = 2
 
-    def value(self, q, geometry):
-        return np.pi - q[self._index()]
+    def value(self, q, robot):
+        return np.pi - q[self._index(robot)]
 
-    def jacobian(self, q, geometry):
-        row = np.zeros(geometry.num_configurations)
-        row[self._index()] = -1.0
+    def jacobian(self, q, robot):
+        row = np.zeros(robot.num_configurations)
+        row[self._index(robot)] = -1.0
         return row
 
 
-def _sparse_row(geometry: RoverArmGeometry, entries: dict[int, object]) -> np.ndarray:
+def _sparse_row(robot: RoverArm, entries: dict[int, object]) -> np.ndarray:
     """A Jacobian row, shape (n + 3,), with ``entries`` (index -> value) and zeros elsewhere.
 
     The row has object dtype when an entry is an ``AutoDiffXd``, float dtype otherwise.
     """
     dtype = np.result_type(float, *(np.asarray(entry).dtype for entry in entries.values()))
-    row = np.zeros(geometry.num_configurations, dtype=dtype)
+    row = np.zeros(robot.num_configurations, dtype=dtype)
     for index, entry in entries.items():
         row[index] = entry
     return row
@@ -159,19 +155,19 @@ class RoverPosition(ExtraTask):
     axis: str = "x"
     unit = "m"
 
-    def validate(self, geometry: RoverArmGeometry) -> None:
+    def validate(self, robot: RoverArm) -> None:
         if self.axis not in ("x", "y"):
             raise ValueError(f"extra_tasks: RoverPosition.axis must be 'x' or 'y', got {self.axis!r}")
 
-    def _index(self) -> int:
+    def _index(self, robot: RoverArm) -> int:
         """Index of the coordinate in ``q``."""
         return X_F if self.axis == "x" else Y_F
 
-    def value(self, q: np.ndarray, geometry: RoverArmGeometry):
-        return q[self._index()]
+    def value(self, q: np.ndarray, robot: RoverArm):
+        return q[self._index(robot)]
 
-    def jacobian(self, q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
-        return _sparse_row(geometry, {self._index(): 1.0})
+    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
+        return _sparse_row(robot, {self._index(robot): 1.0})
 
 
 @dataclass
@@ -197,7 +193,7 @@ class HeadingToward(ExtraTask):
     target: list[float] = field(default_factory=lambda: [math.nan, math.nan])
     unit = "rad"
 
-    def validate(self, geometry: RoverArmGeometry) -> None:
+    def validate(self, robot: RoverArm) -> None:
         point = np.asarray(self.target, dtype=float)
         if point.shape != (2,) or not np.all(np.isfinite(point)):
             raise ValueError(
@@ -208,15 +204,15 @@ class HeadingToward(ExtraTask):
         """``(x_t - x_f, y_t - y_f)`` (m)."""
         return self.target[0] - q[X_F], self.target[1] - q[Y_F]
 
-    def value(self, q: np.ndarray, geometry: RoverArmGeometry):
+    def value(self, q: np.ndarray, robot: RoverArm):
         dx, dy = self._offset(q)
         error = q[PHI] - np.arctan2(dy, dx)
         return np.arctan2(np.sin(error), np.cos(error))
 
-    def jacobian(self, q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
+    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
         dx, dy = self._offset(q)
         squared_distance = dx * dx + dy * dy
-        return _sparse_row(geometry, {X_F: -dy / squared_distance, Y_F: dx / squared_distance, PHI: 1.0})
+        return _sparse_row(robot, {X_F: -dy / squared_distance, Y_F: dx / squared_distance, PHI: 1.0})
 
 
 def _arm_gram_determinant(jacobian: np.ndarray):
@@ -264,33 +260,33 @@ class Manipulability(ExtraTask):
 
     unit = "m^2"
 
-    def validate(self, geometry: RoverArmGeometry) -> None:
-        if geometry.num_links < 2:
+    def validate(self, robot: RoverArm) -> None:
+        if robot.num_links < 2:
             raise ValueError(
                 "extra_tasks: Manipulability needs robot.link_lengths with at least 2 links; "
-                f"got {geometry.num_links}: a one-link arm's det(J_a J_a^T) is 0 everywhere"
+                f"got {robot.num_links}: a one-link arm's det(J_a J_a^T) is 0 everywhere"
             )
 
-    def value(self, q: np.ndarray, geometry: RoverArmGeometry):
-        return np.sqrt(_arm_gram_determinant(arm_jacobian(q, geometry)))
+    def value(self, q: np.ndarray, robot: RoverArm):
+        return np.sqrt(_arm_gram_determinant(arm_jacobian(q, robot)))
 
-    def jacobian(self, q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
-        jacobian = arm_jacobian(q, geometry)
+    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
+        jacobian = arm_jacobian(q, robot)
         manipulability = np.sqrt(_arm_gram_determinant(jacobian))
         if not manipulability > 0:
-            return np.zeros(geometry.num_configurations)
+            return np.zeros(robot.num_configurations)
         gram = jacobian @ jacobian.T
         adjugate = np.array([[gram[1, 1], -gram[0, 1]], [-gram[1, 0], gram[0, 0]]])
         # Rows x_f, y_f, phi, theta_1 are zero exactly: w is invariant to translating and turning the whole arm
         # (the general formula gives them as a cancellation, which round-off spoils near a singular arm).
-        first = NUM_ROVER_COORDINATES + 1
-        derivatives = arm_jacobian_derivatives(q, geometry)[first:]
-        row = np.zeros(geometry.num_configurations, dtype=np.result_type(jacobian.dtype, float))
+        first = robot.layout.joint(2)
+        derivatives = arm_jacobian_derivatives(q, robot)[first:]
+        row = np.zeros(robot.num_configurations, dtype=np.result_type(jacobian.dtype, float))
         row[first:] = ((adjugate @ jacobian)[np.newaxis] * derivatives).sum(axis=(1, 2)) / manipulability
         return row
 
 
-def maximum_manipulability(geometry: RoverArmGeometry) -> float:
+def maximum_manipulability(robot: RoverArm) -> float:
     """The largest :class:`Manipulability` ``w`` of the arm over all joint angles (m^2).
 
     ``l_1 l_2`` for n = 2; see :func:`maximize_manipulability` for n >= 3.
@@ -299,10 +295,10 @@ def maximum_manipulability(geometry: RoverArmGeometry) -> float:
     Raises:
         ValueError: for a one-link arm.
     """
-    return maximize_manipulability(geometry)[0]
+    return maximize_manipulability(robot)[0]
 
 
-def maximize_manipulability(geometry: RoverArmGeometry, gradient_tolerance: float = 1e-10) -> tuple[float, np.ndarray]:
+def maximize_manipulability(robot: RoverArm, gradient_tolerance: float = 1e-10) -> tuple[float, np.ndarray]:
     """The largest :class:`Manipulability` ``w`` (m^2) and joint angles ``theta_1 .. theta_n`` (rad) reaching it.
 
     ``w`` does not depend on ``theta_1``, which is returned as 0.
@@ -316,17 +312,17 @@ def maximize_manipulability(geometry: RoverArmGeometry, gradient_tolerance: floa
         ValueError: for a one-link arm.
     """
     task = Manipulability()
-    task.validate(geometry)
-    lengths = geometry.link_lengths
-    if geometry.num_links == 2:
+    task.validate(robot)
+    lengths = robot.link_lengths
+    if robot.num_links == 2:
         return lengths[0] * lengths[1], np.array([0.0, np.pi / 2])
-    n, first = geometry.num_links, NUM_ROVER_COORDINATES + 1
+    n, first = robot.num_links, robot.layout.joint(2)
     starts = [np.full(n - 1, np.pi / 2), np.pi / 2 * (-1.0) ** np.arange(n - 1), np.full(n - 1, 2 * np.pi / n)]
     starts += list(np.random.default_rng(0).uniform(-np.pi, np.pi, size=(4, n - 1)))
 
     def negative_value_and_gradient(angles: np.ndarray) -> tuple[float, np.ndarray]:
         q = np.concatenate([np.zeros(first), angles])
-        return -float(task.value(q, geometry)), -task.jacobian(q, geometry)[first:]
+        return -float(task.value(q, robot)), -task.jacobian(q, robot)[first:]
 
     best, best_angles = 0.0, starts[0]
     for start in starts:
@@ -335,7 +331,7 @@ def maximize_manipulability(geometry: RoverArmGeometry, gradient_tolerance: floa
             start,
             jac=True,
             method="BFGS",
-            options={"gtol": gradient_tolerance * geometry.reach, "maxiter": 500},
+            options={"gtol": gradient_tolerance * robot.reach, "maxiter": 500},
         )
         if -solution.fun > best:
             best, best_angles = -float(solution.fun), solution.x
@@ -366,26 +362,26 @@ class JointLimitDistance(_JointTask):
     upper: float = math.nan
     unit = "1"
 
-    def validate(self, geometry: RoverArmGeometry) -> None:
-        super().validate(geometry)
+    def validate(self, robot: RoverArm) -> None:
+        super().validate(robot)
         if not (math.isfinite(self.lower) and math.isfinite(self.upper) and self.lower < self.upper):
             raise ValueError(
                 "extra_tasks: JointLimitDistance.lower and JointLimitDistance.upper must be finite numbers (rad) "
                 f"with lower < upper, got lower = {self.lower}, upper = {self.upper}"
             )
 
-    def _offset(self, q: np.ndarray) -> tuple:
+    def _offset(self, q: np.ndarray, robot: RoverArm) -> tuple:
         """``((theta_k - m) / h, h)``: the normalised offset and the half range (rad)."""
         middle, half_range = 0.5 * (self.lower + self.upper), 0.5 * (self.upper - self.lower)
-        return (q[self._index()] - middle) / half_range, half_range
+        return (q[self._index(robot)] - middle) / half_range, half_range
 
-    def value(self, q: np.ndarray, geometry: RoverArmGeometry):
-        offset, _ = self._offset(q)
+    def value(self, q: np.ndarray, robot: RoverArm):
+        offset, _ = self._offset(q, robot)
         return offset * offset
 
-    def jacobian(self, q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
-        offset, half_range = self._offset(q)
-        return _sparse_row(geometry, {self._index(): 2.0 * offset / half_range})
+    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
+        offset, half_range = self._offset(q, robot)
+        return _sparse_row(robot, {self._index(robot): 2.0 * offset / half_range})
 
 
 @dataclass
@@ -406,11 +402,11 @@ class ElbowSide(_JointTask):
     joint: int = 2
     unit = "1"
 
-    def value(self, q: np.ndarray, geometry: RoverArmGeometry):
-        return np.sin(q[self._index()])
+    def value(self, q: np.ndarray, robot: RoverArm):
+        return np.sin(q[self._index(robot)])
 
-    def jacobian(self, q: np.ndarray, geometry: RoverArmGeometry) -> np.ndarray:
-        return _sparse_row(geometry, {self._index(): np.cos(q[self._index()])})
+    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
+        return _sparse_row(robot, {self._index(robot): np.cos(q[self._index(robot)])})
 
 
 #: The task kinds a scenario file can name, by tag.

@@ -7,7 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from roverarm_drake.drives import Ackermann, DifferentialDrive, geometry_on
+from roverarm_drake.drives import Ackermann, DifferentialDrive
+from roverarm_drake.model import planar_rover_arm
+from roverarm_drake.model.drives import INITIAL_MEMORY
 from roverarm_drake.kinematics import RoverArmGeometry, configuration_rate_from_command, nonholonomic_row
 from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
 from roverarm_drake.simulation import simulate
@@ -53,14 +55,14 @@ def test_the_base_turns_in_place(diff_drive_runs):
 @pytest.mark.parametrize("offset", [0.0, 0.15])
 def test_differential_drive_rates_satisfy_the_no_slip_row_and_invert(offset):
     drive = DifferentialDrive(axle_offset=offset, track_width=0.3, wheel_radius=0.05)
-    geometry = geometry_on(drive, (0.1, 0.1))
+    geometry = planar_rover_arm(drive, (0.1, 0.1))
     rng = np.random.default_rng(3)
     for _ in range(20):
         q = rng.uniform(-3, 3, 5)
         command = rng.uniform(-1, 1, 4)
         rates = drive.configuration_rate(q[2], command)
         assert abs(nonholonomic_row(q, geometry) @ rates) < 1e-15
-        np.testing.assert_allclose(drive.controls(q[2], rates, 1e-9), command[:2], atol=1e-15)
+        np.testing.assert_allclose(drive.controls(q[2], rates, INITIAL_MEMORY, 1e-9), command[:2], atol=1e-15)
         np.testing.assert_array_equal(rates[3:], command[2:])
 
 

@@ -67,7 +67,7 @@ def test_the_same_controller_class_with_the_same_parameters_drives_both_plants(s
     ]
     for name in ("velocity", "task", "gains"):
         assert_allclose(getattr(weights[1], name), getattr(weights[0], name), atol=0, err_msg=name)
-    assert multibody.controller.law.geometry == kinematic.controller.law.geometry
+    assert multibody.controller.law.robot == kinematic.controller.law.robot
     assert multibody.controller.law.tasks == kinematic.controller.law.tasks
     for setting in ("limits", "solver", "sample_period", "robustness", "num_phases"):
         assert getattr(multibody.controller, setting) == getattr(kinematic.controller, setting), setting

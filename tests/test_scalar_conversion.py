@@ -10,7 +10,8 @@ from pydrake.systems.analysis import Simulator, Simulator_
 
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.control import ConfigurationControlLaw
-from roverarm_drake.drives import DifferentialDrive, geometry_on
+from roverarm_drake.drives import DifferentialDrive
+from roverarm_drake.model import planar_rover_arm
 from roverarm_drake.kinematics import RoverArmGeometry
 from roverarm_drake.linearization import closed_loop_jacobian
 from roverarm_drake.scenario import load_scenario
@@ -39,7 +40,7 @@ def test_the_plants_symbolic_derivatives_are_eq_8():
 
 def test_a_differential_drive_plant_reads_back_its_equations():
     drive = DifferentialDrive(axle_offset=0.1, track_width=0.3, wheel_radius=0.05)
-    q, (v, omega, *arm), qdot = _symbolic_derivatives(NonholonomicRoverArmPlant(geometry_on(drive, (0.1, 0.1))))
+    q, (v, omega, *arm), qdot = _symbolic_derivatives(NonholonomicRoverArmPlant(planar_rover_arm(drive, (0.1, 0.1))))
     phi = q[2]
     expected = [v * cos(phi) - 0.1 * omega * sin(phi), v * sin(phi) + 0.1 * omega * cos(phi), omega, *arm]
     for got, want in zip(qdot, expected, strict=True):

@@ -19,7 +19,6 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 
 from roverarm_drake.control import ConfigurationControlLaw
 from roverarm_drake.kinematics import (
-    NUM_ROVER_COORDINATES,
     RoverArmGeometry,
     arm_jacobian,
     arm_jacobian_derivatives,
@@ -103,7 +102,7 @@ def test_arm_jacobian_and_its_derivatives_match_autodiff(geometry):
     n = geometry.num_links
     for q in random_configurations(geometry, 20, seed=13):
         tip = end_effector_position(autodiff(q), geometry)
-        assert_allclose(arm_jacobian(q, geometry), ExtractGradient(tip)[:, NUM_ROVER_COORDINATES:], atol=1e-15)
+        assert_allclose(arm_jacobian(q, geometry), ExtractGradient(tip)[:, geometry.layout.arm], atol=1e-15)
         jacobian = arm_jacobian(autodiff(q), geometry)
         expected = ExtractGradient(jacobian.reshape(-1)).reshape(2, n, -1).transpose(2, 0, 1)
         assert_allclose(arm_jacobian_derivatives(q, geometry), expected, atol=1e-15)

@@ -22,7 +22,7 @@ wheel-ground friction: there is no constraint and no force that enforces it.
 
 from __future__ import annotations
 
-from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody import sdf
 from roverarm_drake.multibody.bases import base_of
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
@@ -33,7 +33,7 @@ ROVER_MODEL, GROUND_MODEL = "rover_arm", "ground"
 GROUND_HALF_SIZE, GROUND_THICKNESS = 5.0, 0.1
 
 
-def check_model_geometry(geometry: RoverArmGeometry, config: MultibodyConfig) -> None:
+def check_model_geometry(geometry: RoverArm, config: MultibodyConfig) -> None:
     """Reject proportions the model cannot have: wheels that overlap, an arm that would hit the rover.
 
     The arm turns about vertical axes in one plane, so it can sweep over the
@@ -61,7 +61,7 @@ def check_model_geometry(geometry: RoverArmGeometry, config: MultibodyConfig) ->
         )
 
 
-def rover_arm_sdf(geometry: RoverArmGeometry, config: MultibodyConfig) -> str:
+def rover_arm_sdf(geometry: RoverArm, config: MultibodyConfig) -> str:
     """The rover-mounted arm as SDFormat text (readable: one element per line).
 
     ``config`` is the scenario's ``multibody:`` section, as written: the drive's rover fills in its defaults.

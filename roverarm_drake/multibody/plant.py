@@ -32,7 +32,7 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 
-from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, RoverArmGeometry
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody.bases import RoverBase, base_of
 from roverarm_drake.multibody.model import ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
@@ -97,15 +97,16 @@ def _plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
     )
 
 
-def _set_initial_configuration(plant: MultibodyPlant, geometry: RoverArmGeometry, q0: np.ndarray, radius: float):
+def _set_initial_configuration(plant: MultibodyPlant, geometry: RoverArm, q0: np.ndarray, radius: float):
     floating = plant.GetJointByName("chassis_floating")
-    floating.set_default_angles([0.0, 0.0, q0[2]])
-    floating.set_default_translation([q0[0], q0[1], radius])
+    layout = geometry.layout
+    floating.set_default_angles([0.0, 0.0, q0[layout.heading]])
+    floating.set_default_translation([q0[layout.x], q0[layout.y], radius])
     for k in range(geometry.num_links):
-        plant.GetJointByName(f"arm_joint_{k + 1}").set_default_angle(q0[NUM_ROVER_COORDINATES + k])
+        plant.GetJointByName(f"arm_joint_{k + 1}").set_default_angle(q0[layout.joint(k + 1)])
 
 
-def actuator_slots(plant: MultibodyPlant, geometry: RoverArmGeometry, base: RoverBase) -> ActuatorSlots:
+def actuator_slots(plant: MultibodyPlant, geometry: RoverArm, base: RoverBase) -> ActuatorSlots:
     """Where the base's wheel joints and the arm joints sit in the finalized ``plant``'s actuator order."""
     order = [plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices()]
     return ActuatorSlots(
@@ -116,7 +117,7 @@ def actuator_slots(plant: MultibodyPlant, geometry: RoverArmGeometry, base: Rove
     )
 
 
-def _state_layout(plant: MultibodyPlant, geometry: RoverArmGeometry, base: RoverBase) -> StateLayout:
+def _state_layout(plant: MultibodyPlant, geometry: RoverArm, base: RoverBase) -> StateLayout:
     floating = plant.GetJointByName("chassis_floating")
     tip = plant.GetFrameByName("end_effector")
     return StateLayout(
@@ -270,14 +271,14 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     slots = actuator_slots(plant, geometry, base)
     n = geometry.num_links
     sample_period = scenario.controller.sample_period or config.time_step
-    sampler = builder.AddNamedSystem("command_sampler", ZeroOrderHold(sample_period, 2 + n))
+    sampler = builder.AddNamedSystem("command_sampler", ZeroOrderHold(sample_period, geometry.layout.num_commands))
     setpoints = builder.AddNamedSystem("wheel_setpoints", wheel_setpoint_system(base, n, slots.num_wheel_setpoints))
     builder.Connect(sampler.get_output_port(), setpoints.get_input_port())
     desired_state = add_desired_state(
         builder,
         slots,
         config.time_step,
-        q0[NUM_ROVER_COORDINATES:],
+        q0[geometry.layout.arm],
         setpoints.get_output_port(),
         sampler.get_output_port(),
     )

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody_config import MultibodyConfig, PdGains
 
 #: Thickness (z) and width (y) of an arm link (m).
@@ -44,7 +44,7 @@ class RoverDimensions:
     arm_height: float
 
     @classmethod
-    def of(cls, geometry: RoverArmGeometry, config: MultibodyConfig) -> RoverDimensions:
+    def of(cls, geometry: RoverArm, config: MultibodyConfig) -> RoverDimensions:
         """The model's sizes for ``geometry`` and ``config`` (wheel sizes as the config has them)."""
         return cls(
             rover_length=geometry.rover_length,

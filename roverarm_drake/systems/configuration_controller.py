@@ -25,10 +25,10 @@ from roverarm_drake.control import (
     SingularityRobustness,
     command_from_rates,
 )
-from roverarm_drake.control_qp import DIRECTION_SWITCH_SPEED
-from roverarm_drake.drives import drive_of
-from roverarm_drake.kinematics import NUM_ROVER_COORDINATES, PHI, RoverArmGeometry, controls_from_rover_rates
 from roverarm_drake.limits import LimitedCommand, RateLimits
+from roverarm_drake.model.drives import DIRECTION_SWITCH_SPEED, INITIAL_MEMORY
+from roverarm_drake.model.drives.ackermann import Ackermann, controls_from_rover_rates, hold_at_rest
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.solvers import SOLVERS, RateProblem, SolverSettings, solve_damped_least_squares
 from roverarm_drake.systems.events import declare_discrete_update_at
 from roverarm_drake.tasks import ExtraTask
@@ -83,15 +83,6 @@ def _solve_or_reuse(memo: list, solve, problem: RateProblem) -> tuple[RateSoluti
     return result
 
 
-def _hold_at_rest(speed: float, steering: float, previous_steering: float, direction: float) -> tuple[float, float]:
-    """The car-like rover near rest (``|v|`` below ``DIRECTION_SWITCH_SPEED``), from the memory: at rest
-    ``gamma`` keeps its last value, and a slow reversal waits at ``v = 0``, so that the rover does
-    not chatter between forward and reverse near ``v = 0``."""
-    if speed == 0.0 or speed * direction < 0:
-        return 0.0, previous_steering
-    return speed, steering
-
-
 def _value(x) -> float:
     """The value of an ``AutoDiffXd`` (or a float)."""
     return x.value() if hasattr(x, "value") else float(x)
@@ -105,7 +96,8 @@ class _AnyScalarSolution:
         self.configuration_rate = rates
         self.task = law.task_vector(q)
         jacobian = law.jacobian_any_scalar(q)
-        self.nonholonomic_residual = jacobian[0] @ rates
+        residuals = jacobian[law.layout.constraint_rows] @ rates
+        self.nonholonomic_residual = residuals[0] if len(residuals) else 0.0 * rates[0]
         values = RateSolution(np.zeros(len(q)), np.vectorize(_value, otypes=[float])(jacobian))
         self.jacobian_determinant = values.jacobian_determinant
         self.singularity_measure = values.singularity_measure
@@ -170,7 +162,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
         def _construct(
             self,
-            geometry: RoverArmGeometry,
+            geometry: RoverArm,
             tasks: Sequence[ExtraTask],
             weights: ControlWeights,
             *,
@@ -214,9 +206,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._limits = limits or RateLimits()
             self._solver = solver
             self._speed_deadband = speed_deadband
-            self._rover_length = geometry.rover_length
-            self._drive = drive_of(geometry)
-            self._steers = self._drive.steers
+            self._drive = geometry.drive
+            self._layout = law_layout = self._law.layout
             self._limits_off = self._limits.unlimited
             # The last solve and its arguments (see _solve_or_reuse).
             self._memo: list = [None]
@@ -244,7 +235,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 for w in phase_weights
             ]
             # [last steering angle, driving direction]: read together on the hot path.
-            self._memory_index = self.DeclareDiscreteState(BasicVector_[T]([T(0.0), T(1.0)]))
+            self._memory_index = self.DeclareDiscreteState(BasicVector_[T]([T(v) for v in INITIAL_MEMORY]))
             self._phase_index = self.DeclareDiscreteState(1)
             if sample_period is None:
                 self.DeclarePerStepDiscreteUpdateEvent(self._remember_steering_and_direction)
@@ -277,7 +268,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 self._limits,
                 self._weights_cache,
                 self._solver_uses_direction,
-                self._steers,
+                self._drive,
                 self._limits_off,
                 self._speed_deadband,
             )
@@ -313,7 +304,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             # the other outputs share the cache entry, evaluated at log times.
             self._command_port = self.DeclareVectorOutputPort(
                 "command",
-                2 + geometry.num_links,
+                law_layout.num_commands,
                 self._make_command_calc(),
                 prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
             )
@@ -406,7 +397,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
         def _check_weights(self, weights: ControlWeights, where: str = "") -> None:
             law = self._law
             sizes = {
-                "velocity": (weights.velocity, law.geometry.num_configurations),
+                "velocity": (weights.velocity, law.layout.num_configurations),
                 "task": (weights.task, law.num_rows),
                 "gains": (weights.gains, law.num_rows),
             }
@@ -421,10 +412,10 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             active_rows = int(np.count_nonzero(weights.task))
             # Even with singularity-robust damping: far from singularities it is zero, and a
             # non-square J with W_v = 0 has no unique solution there.
-            if not np.any(weights.velocity) and active_rows != law.geometry.num_configurations:
+            if not np.any(weights.velocity) and active_rows != law.layout.num_configurations:
                 raise ValueError(
                     f"{where}with W_v = 0 the Jacobian must be square: {active_rows} rows with a positive weight "
-                    f"for {law.geometry.num_configurations} unknowns; give W_v a positive entry or change the tasks"
+                    f"for {law.layout.num_configurations} unknowns; give W_v a positive entry or change the tasks"
                 )
 
         def _active_phase(self, context: Context) -> int:
@@ -478,7 +469,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             calls eq. 25 directly, and the ``_Solved`` that the ``diagnostics`` port reads, from the same
             solve (through the memo); None for any other controller (its ports go through
             :meth:`_compute` and the cache entry)."""
-            if not (self._is_float and self._steers and self._limits_off and self._solve is solve_damped_least_squares):
+            lean = isinstance(self._drive, Ackermann) and self._limits_off and self._solve is solve_damped_least_squares
+            if not (self._is_float and lean):
                 return None
             configuration = self._configuration_port.Eval
             desired_task = self._desired_task_port.Eval
@@ -486,7 +478,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             weights_of = self._weights_cache.EvalAbstract
             active_phase = self._active_phase
             law_solve, robustness = self._law.solve, self._robustness
-            rover_length, deadband, memo = self._rover_length, self._speed_deadband, self._memo
+            rover_length, deadband, memo = self._drive.rover_length, self._speed_deadband, self._memo
+            layout, heading = self._layout, self._layout.heading
             memory_index = self._memory_index
             single_phase = self._single_phase
 
@@ -506,11 +499,11 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             def command(context: Context, output: BasicVector_[T]) -> None:
                 q, solution = solve(context)
                 rates = solution.configuration_rate
-                speed, steering = controls_from_rover_rates(float(q[PHI]), rates, rover_length, 0.0, deadband)
+                speed, steering = controls_from_rover_rates(float(q[heading]), rates, rover_length, 0.0, deadband)
                 if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
-                    previous_steering, direction = context.get_discrete_state(memory_index).value().tolist()
-                    speed, steering = _hold_at_rest(speed, steering, previous_steering, direction)
-                output.SetFromVector(command_from_rates(speed, steering, rates))
+                    memory = context.get_discrete_state(memory_index).value().tolist()
+                    speed, steering = hold_at_rest(speed, steering, memory)
+                output.SetFromVector(command_from_rates((speed, steering), rates, layout))
 
             # No limits here: the command is not scaled and the steering not clipped (the diagnostics
             # read only the scaling and the clipping of it).
@@ -531,41 +524,23 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 return self._compute_any_scalar(context, q, desired, desired_rate)
             # The hot path: settings read once (one attribute lookup on a pybind object costs what
             # a dozen on a plain tuple do).
-            law, solve, robustness, limits, weights_cache, uses_direction, steers, limits_off, deadband = self._hot
+            law, solve, robustness, limits, weights_cache, uses_direction, drive, limits_off, deadband = self._hot
             # EvalAbstract then get_value: cheaper than Eval, which dispatches on the value's type.
             phases = weights_cache.EvalAbstract(context).get_value()
             weights = phases[0] if len(phases) == 1 else phases[self._active_phase(context)]
-            memory = None
-            direction = 1
-            if uses_direction:
-                memory = context.get_discrete_state(self._memory_index).value().tolist()
-                direction = int(memory[1])
+            memory = context.get_discrete_state(self._memory_index).value().tolist()
+            direction = int(memory[1]) if uses_direction else 1
             solution, direction = _solve_or_reuse(
                 self._memo, solve, RateProblem(law, q, desired, desired_rate, weights, robustness, limits, direction)
             )
             rates = solution.configuration_rate
-            phi = float(q[PHI])
-            if not steers:
-                # No steering angle to remember: the command follows the rates (a differential drive).
-                speed, yaw_rate = self._drive.controls(phi, rates, deadband)
-                command = command_from_rates(speed, yaw_rate, rates)
-                direction = direction if speed == 0.0 else (1 if speed > 0 else -1)
-                if limits_off:
-                    return solution, command, 1.0, False, int(direction)
-                limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], limits)
-                return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
-            speed, steering = controls_from_rover_rates(phi, rates, self._rover_length, 0.0, deadband)
-            if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
-                # Near rest the memory decides (read only then: the hot path skips it).
-                memory = memory or context.get_discrete_state(self._memory_index).value().tolist()
-                previous_steering, direction = memory
-                speed, steering = _hold_at_rest(speed, steering, previous_steering, direction)
-            if speed != 0.0:
-                direction = 1 if speed > 0 else -1
-            command = command_from_rates(speed, steering, rates)
+            layout = self._layout
+            controls = drive.controls(float(q[layout.heading]), rates, memory, deadband)
+            direction = drive.direction(controls, direction)
+            command = command_from_rates(controls, rates, layout)
             if limits_off:
                 return solution, command, 1.0, False, int(direction)
-            limited = self._drive.limit(command, q[NUM_ROVER_COORDINATES:], limits)
+            limited = drive.limit(command, q[layout.arm], limits)
             return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
 
         def _compute_any_scalar(self, context: Context, q, desired, desired_rate) -> tuple:
@@ -575,33 +550,24 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             velocity, task_weights, gains = (context.get_numeric_parameter(i).CopyToVector() for i in indices)
             rates = self._law.solve_any_scalar(q, desired, desired_rate, velocity, task_weights, gains)
             memory = context.get_discrete_state(self._memory_index).CopyToVector()
-            previous_steering, direction = memory[0], memory[1].value()
-            if self._steers:
-                speed, steering = controls_from_rover_rates(
-                    q[PHI], rates, self._rover_length, 0.0, self._speed_deadband
-                )
-                if abs(speed) < DIRECTION_SWITCH_SPEED and (speed == 0.0 or speed * direction < 0):
-                    speed, steering = 0.0 * speed, previous_steering
-            else:
-                speed, steering = self._drive.controls(q[PHI], rates, self._speed_deadband)
-            if speed != 0.0:
-                direction = 1 if speed > 0 else -1
-            command = command_from_rates(speed, steering, rates)
+            controls = self._drive.controls(q[self._layout.heading], rates, memory, self._speed_deadband)
+            direction = self._drive.direction(controls, int(memory[1].value()))
+            command = command_from_rates(controls, rates, self._layout)
             return _AnyScalarSolution(self._law, q, rates), command, 1.0, False, int(direction)
 
         def _remember_steering_and_direction(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
-            # From the command port's (cached) value: the direction is the sign of v, kept at rest.
-            speed, steering = self._command_port.Eval(context)[:2]
+            # From the command port's (cached) value: the drive says what it remembers of it.
+            command = self._command_port.Eval(context)
             memory = discrete_state.get_mutable_vector(self._memory_index)
-            direction = memory.GetAtIndex(1) if speed == 0.0 else (1.0 if speed > 0 else -1.0)
+            remembered = self._drive.remembered(command, memory.CopyToVector())
             if not self._is_float:
-                memory.SetFromVector([steering, T(0.0) + direction])
+                memory.SetFromVector([T(0.0) + v for v in remembered])
                 return EventStatus.Succeeded()
-            if steering == memory.GetAtIndex(0) and direction == memory.GetAtIndex(1):
+            if remembered[0] == memory.GetAtIndex(0) and remembered[1] == memory.GetAtIndex(1):
                 # Unchanged (at rest, the usual case after a motion): no update, so the values cached
                 # at this state stay valid (a fixed-step integrator's next step reuses them).
                 return EventStatus.DidNothing()
-            memory.SetFromVector([steering, direction])
+            memory.SetFromVector(remembered)
             return EventStatus.Succeeded()
 
         def _make_phase_switch(self, phase: int):

@@ -13,7 +13,7 @@ from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RollPitchYaw_
 from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem
 
-from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.model.robot import RoverArm
 
 
 class RoverDivergedError(RuntimeError):
@@ -94,9 +94,7 @@ class RoverArmMeasurement(LeafSystem):
             sideways speed of R, positive to the left, and its speed along the chassis axis (m/s).
     """
 
-    def __init__(
-        self, geometry: RoverArmGeometry, layout: StateLayout, tip_over_angle: float, check_period: float
-    ) -> None:
+    def __init__(self, geometry: RoverArm, layout: StateLayout, tip_over_angle: float, check_period: float) -> None:
         super().__init__()
         self._geometry = geometry
         self._layout = layout

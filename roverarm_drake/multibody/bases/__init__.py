@@ -1,26 +1,24 @@
 """What each drive model adds to the physical rover: its chassis, wheels and casters, checks, servo set-points.
 
-A drive model ``Foo`` of :mod:`roverarm_drake.drives` has its physical rover in the module
-``roverarm_drake.multibody.bases.foo`` (the class name in snake case), which defines
-``make_base(drive, config) -> RoverBase`` and ``DEFAULTS``, the drive-specific ``multibody:``
-keys its rover uses (:func:`~roverarm_drake.multibody_config.drive_specific_keys`) with their
-defaults. :func:`base_of` finds it by that name, fills in those defaults and refuses any other
-drive-specific key the scenario sets, so a new drive is one more module here and no edit elsewhere.
+A drive model with a physical rover has a module here that defines ``make_base(drive, config) ->
+RoverBase`` and ``DEFAULTS``, the drive-specific ``multibody:`` keys its rover uses
+(:func:`~roverarm_drake.multibody_config.drive_specific_keys`) with their defaults, and one entry
+in :data:`BASES`, keyed by the drive model's type (the registry of
+:mod:`roverarm_drake.model.drives` names the types). :func:`base_of` finds the module by the
+drive's type, fills in those defaults and refuses any other drive-specific key the scenario sets.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import importlib
-import re
+from types import ModuleType
 from typing import Protocol
 
 import numpy as np
 from pydrake.symbolic import Expression
 
-from roverarm_drake.drives import drive_of
-from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody.sdf import RoverDimensions
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, drive_specific_keys
 
@@ -44,7 +42,7 @@ class RoverBase(Protocol):
     measured_wheels: tuple[str, ...]
     track_width_field: str
 
-    def check(self, geometry: RoverArmGeometry) -> None:
+    def check(self, geometry: RoverArm) -> None:
         """Raise :class:`~roverarm_drake.multibody_config.MultibodyConfigError` for a base that cannot be built."""
 
     def links(self, size: RoverDimensions) -> str:
@@ -70,26 +68,27 @@ class RoverBase(Protocol):
         """The base's mass without the arm (kg)."""
 
 
-def _module_name(drive: object) -> str:
-    return re.sub(r"(?<!^)(?=[A-Z])", "_", type(drive).__name__).lower()
+def _bases() -> dict[type, ModuleType]:
+    """The physical rover module of each drive model type that has one."""
+    from roverarm_drake.model.drives.ackermann import Ackermann
+    from roverarm_drake.model.drives.differential_drive import DifferentialDrive
+    from roverarm_drake.multibody.bases import ackermann, differential_drive
+
+    return {Ackermann: ackermann, DifferentialDrive: differential_drive}
 
 
-def base_of(geometry: RoverArmGeometry, config: MultibodyConfig) -> RoverBase:
+def base_of(geometry: RoverArm, config: MultibodyConfig) -> RoverBase:
     """The physical base of ``geometry``'s drive model.
 
     Raises:
         MultibodyConfigError: no physical rover exists for that drive model.
     """
-    drive = drive_of(geometry)
-    name = f"{__name__}.{_module_name(drive)}"
-    try:
-        module = importlib.import_module(name)
-    except ModuleNotFoundError as error:
-        if error.name != name:  # the module exists but an import inside it failed
-            raise
+    drive = geometry.drive
+    module = _bases().get(type(drive))
+    if module is None:
         raise MultibodyConfigError(
             f"robot.drive: {type(drive).__name__} has no multibody rover; run it on the kinematic plant"
-        ) from None
+        )
     defaults = module.DEFAULTS
     for key in drive_specific_keys():
         if key not in defaults and getattr(config, key) is not None:

@@ -16,7 +16,8 @@ from pydrake.symbolic import Expression, atan2, cos, if_then_else, sin, sqrt
 from pydrake.symbolic import abs as symbolic_abs
 
 from roverarm_drake.drives import Ackermann
-from roverarm_drake.kinematics import RoverArmGeometry, ackermann_front_wheels
+from roverarm_drake.model.drives.ackermann import ackermann_front_wheels
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody import sdf
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, PdGains
 
@@ -42,7 +43,7 @@ class AckermannBase:
     measured_wheels = ()
     track_width_field = "multibody.track_width"
 
-    def check(self, geometry: RoverArmGeometry) -> None:
+    def check(self, geometry: RoverArm) -> None:
         """Front and rear wheels must not overlap."""
         if 2 * self.config.wheel_radius >= geometry.rover_length:
             raise MultibodyConfigError(

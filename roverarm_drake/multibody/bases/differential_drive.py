@@ -24,7 +24,7 @@ import numpy as np
 from pydrake.symbolic import Expression
 
 from roverarm_drake.drives import DifferentialDrive
-from roverarm_drake.kinematics import RoverArmGeometry
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody import sdf
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
 
@@ -49,7 +49,7 @@ class DifferentialDriveBase:
     measured_wheels = rate_joints
     track_width_field = "robot.drive.track_width"
 
-    def check(self, geometry: RoverArmGeometry) -> None:
+    def check(self, geometry: RoverArm) -> None:
         """The caster must fit under the chassis and stand ahead of the wheels."""
         config = self.config
         clearance = sdf.RoverDimensions.of(geometry, config).chassis_bottom

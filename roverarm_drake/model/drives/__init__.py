@@ -1,0 +1,186 @@
+"""Drive models: what differs between rover bases, behind one interface, and the registry that finds them.
+
+A drive model owns its base's share of every layer: the number of base coordinates and its
+constraint rows of ``J`` (the no-slip row of a car-like rover or a differential drive, none for
+a holonomic base), its command and the conversions between command and ``qdot``, the memory its
+command needs, its limits (the ``limits:`` keys that belong to it), its rate constraints for the
+QP and the plant outputs it declares. Each drive is one module of this package, whose class
+registers itself with :func:`register_drive`; the schema, the plan, the builders and the
+multibody bases find a drive by its type through :data:`DRIVES`.
+
+The drives here: :class:`~roverarm_drake.model.drives.ackermann.Ackermann` (the paper's car-like
+rover), :class:`~roverarm_drake.model.drives.differential_drive.DifferentialDrive` and
+:class:`~roverarm_drake.model.drives.omnidirectional.Omnidirectional`. docs/development.md shows
+how to add one.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Sequence
+from typing import ClassVar, TypeVar
+
+import numpy as np
+
+from roverarm_drake.limits import LimitedCommand, RateLimits
+from roverarm_drake.model.layout import Layout
+
+#: Every drive's base pose ``[x_P, y_P, phi]``: indices in ``q``.
+X, Y, HEADING = Layout.x, Layout.y, Layout.heading
+#: A reversal of the driving direction needs a forward speed of at least this much (m/s): slower
+#: corrections wait in the current direction instead of reversing the rover back and forth near v = 0.
+DIRECTION_SWITCH_SPEED = 1e-3
+
+#: The controller's memory of a drive's command: ``[last steering angle, driving direction]``.
+INITIAL_MEMORY = (0.0, 1.0)
+
+
+class DriveModel(abc.ABC):
+    """What the plant, the controller, the QP and the outputs need to know about one base.
+
+    Class attributes:
+        num_coordinates: base coordinates at the front of ``q`` (``x_P, y_P, phi`` for every drive here).
+        num_constraints: the drive's constraint rows at the top of ``J``.
+        command_names: names of the drive's entries of the command, in order.
+        limit_names: the ``limits:`` keys that belong to this drive (besides the arm's).
+        dimensions: the drive's lengths (its dataclass fields, m), name -> whether 0 is allowed; the
+            schema checks each is finite and positive (or >= 0).
+        plant_outputs: the kinematic plant's outputs this drive adds, name -> size.
+    """
+
+    num_coordinates: ClassVar[int] = 3
+    num_constraints: ClassVar[int]
+    command_names: ClassVar[tuple[str, ...]]
+    limit_names: ClassVar[tuple[str, ...]]
+    dimensions: ClassVar[dict[str, bool]] = {}
+    plant_outputs: ClassVar[dict[str, int]] = {}
+
+    @property
+    def num_controls(self) -> int:
+        """The drive's entries at the front of the command."""
+        return len(self.command_names)
+
+    @property
+    def label(self) -> str:
+        """How messages name the drive (``robot.drive: !Label``)."""
+        return type(self).__name__
+
+    def constraint_rows(self, q: np.ndarray, size: int) -> np.ndarray:
+        """The constraint rows at ``q``, shape (num_constraints, size), of ``q``'s scalar type; ``rows . qdot = 0``
+        for every motion the base can make."""
+        return np.zeros((0, size), dtype=np.result_type(np.asarray(q).dtype, float))
+
+    def write_constraint_rows(self, q: np.ndarray, out: np.ndarray) -> None:  # noqa: B027 - none by default
+        """Float fast path of :meth:`constraint_rows`: write them into ``out`` (zeroed rows of a float array)."""
+
+    @property
+    def constraint_row_norms_squared(self) -> float:
+        """Product of the squared norms of the constraint rows (constant for every drive here)."""
+        return 1.0
+
+    @abc.abstractmethod
+    def configuration_rate(self, phi, command: np.ndarray) -> np.ndarray:
+        """``qdot`` from the command: the base rates from the drive's controls, the arm rates as they are
+        (floats, or object arrays of ``AutoDiffXd`` / ``Expression``)."""
+
+    @abc.abstractmethod
+    def controls(self, phi, rates: np.ndarray, memory: Sequence, deadband: float) -> tuple:
+        """The drive's entries of the command for the solved rates ``qdot`` (the base entries are read).
+
+        Args:
+            phi: the heading (rad).
+            rates: ``qdot`` (float or ``AutoDiffXd`` entries).
+            memory: the controller's memory ``[last steering angle, driving direction]``.
+            deadband: speed below which the base is at rest (m/s).
+        """
+
+    def direction(self, controls: Sequence, previous: int) -> int:
+        """The driving direction (+1 forward, -1 reverse) after ``controls``: the sign of the forward speed,
+        kept at rest."""
+        speed = controls[0]
+        return previous if speed == 0.0 else (1 if speed > 0 else -1)
+
+    def remembered(self, command: Sequence, memory: Sequence) -> tuple:
+        """The memory after ``command`` was sent: its second entry and the driving direction."""
+        return command[1], float(self.direction(command, int(_value(memory[1]))))
+
+    @abc.abstractmethod
+    def limit(self, command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
+        """Scale the command into the drive's and the arm's limits, keeping its direction."""
+
+    @abc.abstractmethod
+    def rate_constraints(
+        self, phi: float, size: int, limits: RateLimits, direction: int
+    ) -> tuple[list[np.ndarray], list[float]]:
+        """Rows ``a`` and bounds ``b`` of the QP's inequalities ``a . qdot <= b`` from the drive's limits."""
+
+    def solves_both_directions(self, limits: RateLimits) -> bool:
+        """Whether the feasible base rates are two cones, one per driving direction (the QP solves both)."""
+        return False
+
+    def plant_output(self, name: str, phi, rates: np.ndarray, command: np.ndarray) -> list:
+        """The value of one of :attr:`plant_outputs` for the rates the command makes."""
+        raise KeyError(name)
+
+
+def _value(x) -> float:
+    """The value of an ``AutoDiffXd`` (or a float)."""
+    return x.value() if hasattr(x, "value") else float(x)
+
+
+def planar_axes(phi: float, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows that take the forward and the lateral speed of P out of ``qdot``."""
+    forward, lateral = np.zeros(size), np.zeros(size)
+    forward[X], forward[Y] = math.cos(phi), math.sin(phi)
+    lateral[X], lateral[Y] = -math.sin(phi), math.cos(phi)
+    return forward, lateral
+
+
+def joint_rate_ratios(command: np.ndarray, arm: slice, theta: np.ndarray, limits: RateLimits) -> list[float]:
+    """The factors that bring each arm rate of ``command`` inside its rate and position limits (those exceeded)."""
+    ratios = []
+    lower, upper = limits.joint_rate_bounds(theta)
+    for rate, low, high in zip(command[arm], lower, upper, strict=True):
+        if rate > high:
+            ratios.append(high / rate)
+        elif rate < low:
+            ratios.append(low / rate)
+    return ratios
+
+
+def scaled_into(
+    command: np.ndarray, bounded: Sequence[tuple[float, float]], arm: slice, theta, limits
+) -> LimitedCommand:
+    """One factor on the whole command that brings every ``(value, bound)`` and every arm rate inside its limit."""
+    ratios = [1.0, *(bound / abs(value) for value, bound in bounded if abs(value) > bound)]
+    ratios += joint_rate_ratios(command, arm, theta, limits)
+    scaling = max(0.0, min(ratios))
+    return LimitedCommand(command * scaling, scaling, False)
+
+
+def lever_row(phi, lever: float, size: int, dtype) -> np.ndarray:
+    """The no-side-slip row ``[sin phi, -cos phi, c, 0 .. 0]`` of an axle ``c`` behind P (eq. 6), any scalar."""
+    row = np.zeros(size, dtype=dtype)
+    row[X] = np.sin(phi)
+    row[Y] = -np.cos(phi)
+    row[HEADING] = lever
+    return row
+
+
+#: The drive models a scenario can name (``robot.drive: !Tag {...}``), by tag.
+DRIVES: dict[str, type[DriveModel]] = {}
+
+_Drive = TypeVar("_Drive", bound=type[DriveModel])
+
+
+def register_drive(cls: _Drive) -> _Drive:
+    """Class decorator: make a drive model available to scenario files, its class name as its YAML tag."""
+    if cls.__name__ in DRIVES and DRIVES[cls.__name__] is not cls:
+        raise ValueError(f"a drive model named {cls.__name__} is registered already")
+    DRIVES[cls.__name__] = cls
+    return cls
+
+
+# The shipped drives register themselves on import (after the registry exists).
+from roverarm_drake.model.drives import ackermann, differential_drive, omnidirectional  # noqa: E402, F401
