@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from roverarm_drake.drives import Ackermann, DifferentialDrive
+from roverarm_drake.kinematics import RoverArmGeometry, configuration_rate_from_command, nonholonomic_row
 from roverarm_drake.model import planar_rover_arm
 from roverarm_drake.model.drives import INITIAL_MEMORY
-from roverarm_drake.kinematics import RoverArmGeometry, configuration_rate_from_command, nonholonomic_row
 from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
 from roverarm_drake.simulation import simulate
 

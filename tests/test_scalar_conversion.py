@@ -11,9 +11,9 @@ from pydrake.systems.analysis import Simulator, Simulator_
 from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.control import ConfigurationControlLaw
 from roverarm_drake.drives import DifferentialDrive
-from roverarm_drake.model import planar_rover_arm
 from roverarm_drake.kinematics import RoverArmGeometry
 from roverarm_drake.linearization import closed_loop_jacobian
+from roverarm_drake.model import planar_rover_arm
 from roverarm_drake.scenario import load_scenario
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 
