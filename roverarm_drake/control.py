@@ -305,6 +305,39 @@ class ConfigurationControlLaw:
         """Whether ``J`` is square."""
         return self.num_rows == self.layout.num_configurations
 
+    def check_weights(self, weights: ControlWeights, where: str = "") -> None:
+        """That ``weights`` fit these rows: sizes, finite entries >= 0, no gain on a constraint row (it is not
+        integrable), and a square ``J`` of the rows with a positive weight when ``W_v = 0``.
+
+        Raises:
+            ValueError: naming the entry, prefixed by ``where``.
+        """
+        layout = self.layout
+        sizes = {
+            "velocity": (weights.velocity, layout.num_configurations),
+            "task": (weights.task, layout.num_rows),
+            "gains": (weights.gains, layout.num_rows),
+        }
+        for name, (values, size) in sizes.items():
+            values = np.asarray(values, float)
+            if values.shape != (size,):
+                raise ValueError(f"{where}weights.{name} must have {size} entries, got {values.shape}")
+            if not np.all(np.isfinite(values)) or np.any(values < 0):
+                raise ValueError(f"{where}weights.{name} must be finite and >= 0, got {values.tolist()}")
+        for row in range(layout.num_constraints):
+            if weights.gains[row] != 0:
+                raise ValueError(
+                    f"{where}feedback_gains[{row}] (the non-holonomic row) must be 0: it is not integrable"
+                )
+        active_rows = int(np.count_nonzero(weights.task))
+        # Even with singularity-robust damping: far from singularities it is zero, and a
+        # non-square J with W_v = 0 has no unique solution there.
+        if not np.any(weights.velocity) and active_rows != layout.num_configurations:
+            raise ValueError(
+                f"{where}with W_v = 0 the Jacobian must be square: {active_rows} rows with a positive weight "
+                f"for {layout.num_configurations} unknowns; give W_v a positive entry or change the tasks"
+            )
+
     def task_vector(self, q: np.ndarray) -> np.ndarray:
         """``X = [x_e, y_e, z_1 .. z_r]`` at ``q`` (also for AutoDiffXd arrays)."""
         q = np.asarray(q)

@@ -80,15 +80,29 @@ class LimitedCommand(NamedTuple):
     steering_clipped: bool
 
 
+def command_array(command) -> np.ndarray:
+    """A copy of ``command`` to scale: floats, or an object array of ``AutoDiffXd`` kept as such."""
+    command = np.asarray(command)
+    return np.array(command, dtype=object if command.dtype == object else float)
+
+
+def _value(x) -> float:
+    """The value of an ``AutoDiffXd`` (or a float)."""
+    return x.value() if hasattr(x, "value") else float(x)
+
+
 def limit_command(command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
     """Scale ``command = [v, gamma, thetadot]`` by one factor into the rate limits; clip ``gamma``.
+
+    Floats, or ``AutoDiffXd`` entries: the scaling then carries the derivatives of the entry that
+    decides it, and a clipped ``gamma`` is the limit, a constant.
 
     Args:
         command: the solved command.
         theta: the arm joint angles now (rad), for the position limits.
         limits: the limits.
     """
-    command = np.array(command, dtype=float)
+    command = command_array(command)
     speed, arm_rates = command[0], command[2:]
     ratios = [1.0]
     if abs(speed) > limits.max_speed:
@@ -104,5 +118,5 @@ def limit_command(command: np.ndarray, theta: np.ndarray, limits: RateLimits) ->
     command[2:] *= scaling
     clipped = abs(command[1]) > limits.max_steering_angle
     if clipped:
-        command[1] = math.copysign(limits.max_steering_angle, command[1])
+        command[1] = math.copysign(limits.max_steering_angle, _value(command[1])) + 0.0 * command[1]
     return LimitedCommand(command, scaling, bool(clipped))

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from roverarm_drake.kinematics import RoverArmGeometry, arm_points, rear_axle_position
+from roverarm_drake.kinematics import arm_points, rear_axle_position
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.results import task_column_names, trajectory_columns
 from roverarm_drake.simulation import SimulationResult
 
@@ -28,14 +29,23 @@ def _task_scale(unit: str) -> tuple[float, str]:
     return scales.get(unit, (1.0, unit))
 
 
-def draw_rover_arm(axes, q: np.ndarray, geometry: RoverArmGeometry, color: str, label: str | None = None) -> None:
-    """Draw the rover (R to P, as a bar with axle ticks) and the arm at ``q``, in cm."""
-    rear, points = rear_axle_position(q, geometry) * CM, arm_points(q, geometry) * CM
-    front = points[0]
-    lateral = np.array([-np.sin(q[2]), np.cos(q[2])]) * 0.25 * geometry.rover_length * CM
-    for axle in (rear, front):
-        axes.plot(*np.column_stack([axle - lateral, axle + lateral]), color=color, lw=3, alpha=0.5)
-    axes.plot(*np.column_stack([rear, front]), color=color, lw=5, alpha=0.35, label=label)
+def draw_rover_arm(axes, q: np.ndarray, geometry: RoverArm, color: str, label: str | None = None) -> None:
+    """Draw the rover and the arm at ``q``, in cm: a drive with an axle that cannot slip as a bar from that
+    axle's midpoint R to P with axle ticks, a holonomic base as a square about P."""
+    layout = geometry.layout
+    points = arm_points(q, geometry) * CM
+    front, heading = points[0], q[layout.heading]
+    along, lateral = np.array([np.cos(heading), np.sin(heading)]), np.array([-np.sin(heading), np.cos(heading)])
+    if geometry.drive.num_constraints:
+        rear = rear_axle_position(q, geometry) * CM
+        lateral = lateral * 0.25 * geometry.rover_length * CM
+        for axle in (rear, front):
+            axes.plot(*np.column_stack([axle - lateral, axle + lateral]), color=color, lw=3, alpha=0.5)
+        axes.plot(*np.column_stack([rear, front]), color=color, lw=5, alpha=0.35, label=label)
+    else:
+        half = 0.25 * geometry.reach * CM
+        corners = [front + half * (a * along + b * lateral) for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1), (1, 1))]
+        axes.plot(*np.array(corners).T, color=color, lw=3, alpha=0.5, label=label)
     axes.plot(points[:, 0], points[:, 1], "-o", color=color, lw=1.5, ms=3)
 
 
@@ -100,7 +110,7 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
     figure = Figure(figsize=(5.5, 5))
     axes = figure.subplots()
     axes.plot(columns["x_f"] * CM, columns["y_f"] * CM, "C1", lw=2, label="front midpoint P")
-    if len(q):
+    if len(q) and geometry.drive.num_constraints:  # a drive with an axle that cannot slip
         rear = np.array([rear_axle_position(row, geometry) for row in q]) * CM
         axes.plot(rear[:, 0], rear[:, 1], "C4", lw=1, label="rear midpoint R")
     draw_start_and_end(axes)
@@ -118,8 +128,10 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
     # Rover controls: v and gamma (eq. 9), or v and omega of a differential drive.
     figure = Figure(figsize=(6, 5))
     top, bottom = figure.subplots(2, 1, sharex=True)
-    top.plot(t, columns["v"] * CM, "C0", lw=2)
-    top.set(ylabel="v (cm/s)", title="Rover controls")
+    speeds = [name for name in ("v", "v_x", "v_y") if name in columns]  # a holonomic base has v_x and v_y
+    for k, name in enumerate(speeds):
+        top.plot(t, columns[name] * CM, f"C{k}", lw=2, label=name)
+    top.set(ylabel=f"{', '.join(speeds)} (cm/s)", title="Rover controls")
     second = "gamma" if "gamma" in columns else "omega"
     bottom.plot(t, np.degrees(columns[second]), "C1", lw=2)
     bottom.set(xlabel="t (s)", ylabel=f"{second} (deg{'' if second == 'gamma' else '/s'})")

@@ -107,7 +107,7 @@ class _AnyScalarSolution:
 @TemplateSystem.define("ConfigurationController_")
 def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
     """The controller for one scalar type ``T``: float (the fast path) or ``AutoDiffXd``
-    (``ToAutoDiffXd()``: the ``dls`` solver without limits or singularity-robust damping)."""
+    (``ToAutoDiffXd()``: the ``dls`` solver, with or without limits, and no singularity-robust damping)."""
 
     class Impl(LeafSystem_[T]):
         """Eq. 25 on the stacked Jacobian, turned into rover and arm commands.
@@ -189,12 +189,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 sample_period=sample_period,
             )
             self._is_float = T is float
-            if not self._is_float and (
-                solver != "dls" or robustness is not None or not (limits or RateLimits()).unlimited
-            ):
+            if not self._is_float and (solver != "dls" or robustness is not None):
                 raise RuntimeError(
-                    "the controller converts to AutoDiffXd with the dls solver, no limits and no "
-                    "singularity-robust damping only"
+                    "the controller converts to AutoDiffXd with the dls solver and no singularity-robust damping only"
                 )
             if solver not in SOLVERS:
                 raise ValueError(f"controller.solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
@@ -395,28 +392,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             return self._robustness
 
         def _check_weights(self, weights: ControlWeights, where: str = "") -> None:
-            law = self._law
-            sizes = {
-                "velocity": (weights.velocity, law.layout.num_configurations),
-                "task": (weights.task, law.num_rows),
-                "gains": (weights.gains, law.num_rows),
-            }
-            for name, (values, size) in sizes.items():
-                values = np.asarray(values, float)
-                if values.shape != (size,):
-                    raise ValueError(f"{where}weights.{name} must have {size} entries, got {values.shape}")
-                if not np.all(np.isfinite(values)) or np.any(values < 0):
-                    raise ValueError(f"{where}weights.{name} must be finite and >= 0, got {values.tolist()}")
-            if weights.gains[0] != 0:
-                raise ValueError(f"{where}feedback_gains[0] (the non-holonomic row) must be 0: it is not integrable")
-            active_rows = int(np.count_nonzero(weights.task))
-            # Even with singularity-robust damping: far from singularities it is zero, and a
-            # non-square J with W_v = 0 has no unique solution there.
-            if not np.any(weights.velocity) and active_rows != law.layout.num_configurations:
-                raise ValueError(
-                    f"{where}with W_v = 0 the Jacobian must be square: {active_rows} rows with a positive weight "
-                    f"for {law.layout.num_configurations} unknowns; give W_v a positive entry or change the tasks"
-                )
+            self._law.check_weights(weights, where)
 
         def _active_phase(self, context: Context) -> int:
             phase = context.get_discrete_state(self._phase_index).GetAtIndex(0)
@@ -553,7 +529,11 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             controls = self._drive.controls(q[self._layout.heading], rates, memory, self._speed_deadband)
             direction = self._drive.direction(controls, int(memory[1].value()))
             command = command_from_rates(controls, rates, self._layout)
-            return _AnyScalarSolution(self._law, q, rates), command, 1.0, False, int(direction)
+            solution = _AnyScalarSolution(self._law, q, rates)
+            if self._limits_off:
+                return solution, command, 1.0, False, int(direction)
+            limited = self._drive.limit(command, q[self._layout.arm], self._limits)
+            return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
 
         def _remember_steering_and_direction(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
             # From the command port's (cached) value: the drive says what it remembers of it.

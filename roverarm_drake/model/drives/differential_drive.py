@@ -14,7 +14,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from roverarm_drake.limits import LimitedCommand, RateLimits
+from roverarm_drake.limits import LimitedCommand, RateLimits, command_array
 from roverarm_drake.model.drives import HEADING, X, Y, planar_axes, register_drive, scaled_into
 from roverarm_drake.model.drives.ackermann import LeverDrive
 
@@ -82,7 +82,7 @@ class DifferentialDrive(LeverDrive):
     def limit(self, command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
         """One factor on the whole command ``[v, omega, thetadot]`` into ``max_speed``, ``max_yaw_rate``,
         ``max_wheel_speed`` and the joint limits: the motion keeps its direction."""
-        command = np.array(command, dtype=float)
+        command = command_array(command)
         left, right = self.wheel_speeds(command[0], command[1])
         bounded = (
             (command[0], limits.max_speed),

@@ -15,7 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from roverarm_drake.limits import LimitedCommand, RateLimits
+from roverarm_drake.limits import LimitedCommand, RateLimits, command_array
 from roverarm_drake.model.drives import HEADING, DriveModel, X, Y, planar_axes, register_drive, scaled_into
 
 #: Sides of the polygon that stands for the speed circle in the QP.
@@ -64,8 +64,11 @@ class Omnidirectional(DriveModel):
 
     def limit(self, command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
         """One factor on the whole command into ``max_speed`` (P's speed), ``max_yaw_rate`` and the joint limits."""
-        command = np.array(command, dtype=float)
-        bounded = ((math.hypot(command[0], command[1]), limits.max_speed), (command[2], limits.max_yaw_rate))
+        command = command_array(command)
+        bounded = (
+            (np.sqrt(command[0] * command[0] + command[1] * command[1]), limits.max_speed),
+            (command[2], limits.max_yaw_rate),
+        )
         return scaled_into(command, bounded, slice(3, None), theta, limits)
 
     def rate_constraints(
