@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from roverarm_drake.graphs import export_diagram_graph, graphviz_available
+from roverarm_drake.multibody.bases import has_multibody_rover
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
 from roverarm_drake.output_set import OutputError, OutputSet, write_text_atomically
@@ -334,11 +335,20 @@ def _command_model(arguments: argparse.Namespace, control: RunControl) -> int:
     return 0
 
 
+#: The diagrams of each drive: scenario -> prefix of its graphs' names (the paper's car-like rover has none).
+DIAGRAM_SCENARIOS = {"paper": "", "diff_drive_multibody": "diff_drive_", "omni": "omni_"}
+
+
 def _command_diagrams(arguments: argparse.Namespace, control: RunControl) -> int:
     scenario = load_scenario("paper")
     with OutputSet(arguments.out) as output:
-        for plant, make_diagram in PLANTS.items():
-            export_diagram_graph(make_diagram(scenario).diagram, output.path(f"{plant}_diagram"), on_error=_warn)
+        for name, prefix in DIAGRAM_SCENARIOS.items():
+            drive_scenario = load_scenario(name)
+            for plant, make_diagram in PLANTS.items():
+                if plant == "multibody" and not has_multibody_rover(drive_scenario.drive):
+                    continue
+                diagram = make_diagram(drive_scenario).diagram
+                export_diagram_graph(diagram, output.path(f"{prefix}{plant}_diagram"), on_error=_warn)
         # Inside the multibody plant block: MultibodyPlant, SceneGraph, set-points and measurement.
         plant_block = make_multibody_plant(scenario).diagram
         export_diagram_graph(plant_block, output.path("multibody_plant_block"), on_error=_warn)

@@ -16,7 +16,15 @@ from roverarm_drake.scenario import load_scenario
 from .conftest import REPO
 
 DIAGRAMS = REPO / "diagrams"
-STEMS = ("kinematic_diagram", "multibody_diagram", "multibody_plant_block")
+#: Every graph `roverarm-drake diagrams` writes: each drive's diagrams, and the car's multibody plant block.
+STEMS = (
+    "kinematic_diagram",
+    "multibody_diagram",
+    "multibody_plant_block",
+    "diff_drive_kinematic_diagram",
+    "diff_drive_multibody_diagram",
+    "omni_kinematic_diagram",
+)
 
 
 @pytest.fixture(scope="module")

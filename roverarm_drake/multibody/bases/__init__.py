@@ -77,6 +77,11 @@ def _bases() -> dict[type, ModuleType]:
     return {Ackermann: ackermann, DifferentialDrive: differential_drive}
 
 
+def has_multibody_rover(drive: object) -> bool:
+    """Whether the drive model has a physical rover here."""
+    return type(drive) in _bases()
+
+
 def base_of(geometry: RoverArm, config: MultibodyConfig) -> RoverBase:
     """The physical base of ``geometry``'s drive model.
 
