@@ -30,6 +30,7 @@ from roverarm_drake.kinematics import end_effector_position_and_jacobian
 from roverarm_drake.model.drives import DRIVES, DriveModel
 from roverarm_drake.model.drives.ackermann import Ackermann
 from roverarm_drake.model.robot import RoverArm, planar_rover_arm
+from roverarm_drake.motion import TIME_SCALINGS
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
 from roverarm_drake.safe_yaml import MAX_FILE_BYTES, YamlInputError, check_yaml_text, one_line, read_text_file, shown
 from roverarm_drake.tasks import TASK_TYPES, ExtraTask, HeadingToward
@@ -74,8 +75,6 @@ MAX_STIFF_GAIN = 100.0
 IMPLICIT_SCHEMES = ("cenic", "implicit_euler", "radau1", "radau3", "velocity_implicit_euler")
 #: Integration schemes without error estimation: always fixed steps of ``max_step_size``.
 FIXED_STEP_SCHEMES = ("explicit_euler", "semi_explicit_euler", "runge_kutta2")
-#: Time scalings of the straight-line motion (``motion.time_scaling``).
-TIME_SCALINGS = ("linear", "quintic")
 #: Plants a scenario can name (``plant``): the bicycle model, or the physical rover of ``multibody:``.
 PLANT_NAMES = ("kinematic", "multibody")
 

@@ -134,15 +134,3 @@ SOLVERS: dict[str, SolverEntry] = {
     "dls": SolverEntry(solve_damped_least_squares, "eq. 25, then scaling into the limits"),
     "qp": SolverEntry(solve_quadratic_program, "a QP with the limits as inequalities", True, _qp_refusal),
 }
-
-
-def solver_entry(name: str) -> SolverEntry:
-    """The registered solver ``name``.
-
-    Raises:
-        KeyError: no solver of that name (the message lists the names).
-    """
-    try:
-        return SOLVERS[name]
-    except KeyError:
-        raise KeyError(f"{name!r} is not one of {', '.join(SOLVERS)}") from None

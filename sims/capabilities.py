@@ -6,7 +6,7 @@ One row per capability: on-line task switching (phases.yaml), singularity
 robustness (singularity_crossing*.yaml), limits by scaling and as a QP
 (limits*.yaml), joint position limits (joint_limits.yaml), reverse driving
 (reverse.yaml, both solvers), manipulability (manipulability.yaml), a differential
-drive (diff_drive.yaml, turn_in_place.yaml). With
+drive (diff_drive.yaml, turn_in_place.yaml), a holonomic base (omni.yaml). With
 --markdown the table goes into that page's ``capabilities`` generated block, and
 a second table, every shipped scenario as ``roverarm-drake simulate NAME`` runs it
 (on the scenario's plant) with its exit status and verdict, into its ``outcomes``
@@ -189,6 +189,20 @@ def main() -> None:
             )
         )
 
+    omni, omni_summary = run("omni")
+    q = omni.signals["configuration"]
+    rows.append(
+        (
+            "holonomic base (`!Omnidirectional`): the paper's targets",
+            "omni.yaml",
+            "omni_fig3c_rover_path.png",
+            f"E error at tau {omni_summary['at_motion_end']['end_effector_error'] * 1e3:.5f} mm, largest distance "
+            f"from the straight line {omni_summary['max_path_deviation_from_straight_line'] * 1e3:.5f} mm, "
+            f"heading {math.degrees(q[-1, 2]):.1f} deg, largest abs sideways speed of P "
+            f"{np.max(np.abs(omni.signals['command'][:, 1])):.3f} m/s",
+        )
+    )
+
     table = format_table(rows)
     print(table, end="")
     outcomes = format_outcomes({path.stem: run_shipped(path.stem) for path in sorted(SCENARIOS.glob("*.yaml"))})
@@ -203,6 +217,7 @@ def main() -> None:
         plot_figures(manipulability, arguments.figures, prefix="manipulability_")
         for name, (result, _) in drives.items():
             plot_figures(result, arguments.figures, prefix=f"{name}_")
+        plot_figures(omni, arguments.figures, prefix="omni_")
         plot_run_comparison(
             {"robust mode": damped, "W_v = 0 (stops)": undamped},
             arguments.figures / "singularity_crossing.png",

@@ -15,7 +15,6 @@ from roverarm_drake.bench_report import evaluate_targets, whole_run_ratios, whol
 from roverarm_drake.builders import make_controller
 from roverarm_drake.control import ControlWeights, singular_values
 from roverarm_drake.kinematics import (
-    PHI,
     configuration_rate_from_command,
     controls_from_rover_rates,
     end_effector_position,
@@ -144,7 +143,8 @@ def test_logged_outputs_equal_the_plain_computation_at_every_sample(paper_run):
         desired, rate = plain.motion.at(plain.start, time)
         # A log sample at tau comes before the event that ends the motion: it still sees its rate.
         solution = law.solve(q, desired, rate if time <= tau else 0 * rate, plain.weights)
-        speed, steering = controls_from_rover_rates(q[PHI], solution.configuration_rate, geometry.rover_length)
+        phi = q[geometry.layout.heading]
+        speed, steering = controls_from_rover_rates(phi, solution.configuration_rate, geometry.rover_length)
         if time > tau:
             # At rest after the motion, the steering angle is the one remembered from tau.
             assert speed == 0.0
@@ -160,8 +160,8 @@ def test_logged_outputs_equal_the_plain_computation_at_every_sample(paper_run):
             "end_effector_position": end_effector_position(q, geometry),
             "rear_axle_lateral_speed": [
                 rear_axle_lateral_speed(
-                    q[PHI],
-                    configuration_rate_from_command(q[PHI], command, geometry.rover_length),
+                    phi,
+                    configuration_rate_from_command(phi, command, geometry.rover_length),
                     geometry.rover_length,
                 )
             ],

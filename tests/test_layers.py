@@ -1,10 +1,10 @@
 """Layers point one way: every module's imports, read with ast, against the package's layering rules.
 
 - The scenario schema imports no algorithm (control law, solvers, plan), no multibody code and
-  no systems; it names the tagged task and drive models of its YAML (tasks, drives, with the
-  kinematics and limits types they build on).
-- The algorithms (kinematics, tasks, control law, solvers, limits, motions) import no schema,
-  no plan and no systems.
+  no systems; it names the tagged task and drive models of its YAML and builds the robot model
+  (model, tasks, drives, with the kinematics, limits and motion types they build on).
+- The robot model and the algorithms (model, kinematics, tasks, control law, solvers, limits,
+  motions) import no schema, no plan and no systems.
 - LeafSystems import no schema and no plan.
 - The planning step imports the schema and the algorithms, never the systems or the builders.
 """
@@ -19,7 +19,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "roverarm_drake"
 
 SCHEMA = {"scenario", "multibody_config", "safe_yaml"}
-ALGORITHMS = {"kinematics", "drives", "tasks", "control", "control_qp", "solvers", "limits", "motion"}
+ALGORITHMS = {"model", "kinematics", "drives", "tasks", "control", "control_qp", "solvers", "limits", "motion"}
 #: What the application layers above the plan are made of.
 ASSEMBLY = {"builders", "simulation", "results", "cli", "plotting", "bench", "sweep", "reproduction", "comparison"}
 
@@ -55,7 +55,7 @@ def _in(name: str, group: set[str]) -> bool:
 def _forbidden(importer: str) -> set[str]:
     if importer in SCHEMA:
         return {
-            *ALGORITHMS - {"kinematics", "drives", "tasks", "motion", "limits"},
+            *ALGORITHMS - {"model", "kinematics", "drives", "tasks", "motion", "limits"},
             "plan",
             "systems",
             "multibody",
@@ -73,6 +73,7 @@ def _forbidden(importer: str) -> set[str]:
 def test_the_import_reader_sees_the_imports_that_exist():
     # Not vacuous: the reader finds imports the package is known to make.
     assert {"plan", "systems.configuration_controller"} <= MODULES["builders"]
+    assert "model.robot" in MODULES["control"] and "model.drives" in MODULES["scenario"]
     assert "scenario" in MODULES["plan"]
     assert "control" in MODULES["plan"]
 
