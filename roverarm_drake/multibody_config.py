@@ -57,7 +57,8 @@ class MultibodyConfig:
         caster_radius: a differential drive's ball caster (m; 0.01 when None).
         caster_offset: from the differential drive's axle forward to the caster (m; 0.12 when None).
         caster_friction: Coulomb friction coefficient of the caster (static = dynamic; 0.01 when None).
-        arm_height: height of the arm's plane above the ground at rest (m).
+        arm_height: height of the arm's plane above the ground at rest (m; the drive's rover sets it when
+            None: 0.09 on the car, 2 cm above the wheel tops on a differential drive).
         steering_gains: PD gains of the car's two steering joints (p 5, d 0.1 when None).
         drive_gains: PD gains of the two driven wheels (``p = 0`` makes a speed loop).
         arm_gains: PD gains of every arm joint.
@@ -78,7 +79,7 @@ class MultibodyConfig:
     wheel_radius: float | None = None
     wheel_width: float = 0.02
     track_width: float | None = None
-    arm_height: float = 0.09
+    arm_height: float | None = None
     caster_radius: float | None = None
     caster_offset: float | None = None
     caster_friction: float | None = None

@@ -9,6 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import PiecewisePolynomial
 
 from roverarm_drake.builders import RoverArmDiagram, build_rover_arm_diagram, make_task_trajectory
+from roverarm_drake.multibody.bases import base_of
 from roverarm_drake.multibody.plant import EXTRA_OUTPUTS, make_multibody_plant
 from roverarm_drake.plan import make_control_plan
 from roverarm_drake.scenario import Scenario
@@ -46,7 +47,7 @@ def make_multibody_diagram(
             plant.GetOutputPort("query_object"),
             meshcat,
             make_task_trajectory(scenario, plan),
-            line_height=scenario.multibody.arm_height,
+            line_height=base_of(scenario.geometry, scenario.multibody).config.arm_height,
         )
     built = build_rover_arm_diagram(
         scenario, plant, builder=builder, log_period=log_period, plan=plan, extra_plant_logs=EXTRA_OUTPUTS, **kwargs

@@ -2,7 +2,8 @@
 
 A drive model with a physical rover has a module here that defines ``make_base(drive, config) ->
 RoverBase`` and ``DEFAULTS``, the drive-specific ``multibody:`` keys its rover uses
-(:func:`~roverarm_drake.multibody_config.drive_specific_keys`) with their defaults, and one entry
+(:func:`~roverarm_drake.multibody_config.drive_specific_keys`) with their defaults (a value, or a
+function of the drive model: the arm's height above a differential drive's wheels), and one entry
 in :data:`BASES`, keyed by the drive model's type (the registry of
 :mod:`roverarm_drake.model.drives` names the types). :func:`base_of` finds the module by the
 drive's type, fills in those defaults and refuses any other drive-specific key the scenario sets.
@@ -103,5 +104,9 @@ def base_of(geometry: RoverArm, config: MultibodyConfig) -> RoverBase:
                 + (f" (its {key} is {instead})" if instead else "")
                 + f"; remove it (its own keys: {', '.join(defaults) or 'none'})"
             )
-    unset = {key: copy.copy(value) for key, value in defaults.items() if getattr(config, key) is None}
+    unset = {
+        key: value(drive) if callable(value) else copy.copy(value)
+        for key, value in defaults.items()
+        if getattr(config, key) is None
+    }
     return module.make_base(drive, dataclasses.replace(config, **unset))

@@ -29,6 +29,7 @@ DEFAULTS = {
     "track_width": 0.14,
     "steering_knuckle_mass": 0.01,
     "steering_gains": PdGains(5.0, 0.1),
+    "arm_height": 0.09,
 }
 
 

@@ -31,7 +31,15 @@ from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigErro
 #: Left first.
 SIDES = ("left", "right")
 #: The drive-specific ``multibody:`` keys of this rover and their defaults.
-DEFAULTS = {"caster_radius": 0.01, "caster_offset": 0.12, "caster_friction": 0.01}
+#: How far the arm's plane clears the wheel tops by default (m).
+ARM_CLEARANCE = 0.02
+#: The drive-specific ``multibody:`` keys of the differential drive and their defaults (a callable: of the drive).
+DEFAULTS = {
+    "caster_radius": 0.01,
+    "caster_offset": 0.12,
+    "caster_friction": 0.01,
+    "arm_height": lambda drive: 2 * drive.wheel_radius + ARM_CLEARANCE,
+}
 #: Drive-specific keys of other rovers that this one takes from ``robot.drive`` instead.
 FROM_DRIVE = {"wheel_radius": "robot.drive.wheel_radius", "track_width": "robot.drive.track_width"}
 #: Radius of the caster's strut (m).
