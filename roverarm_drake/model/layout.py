@@ -3,8 +3,8 @@ vector and the command, for one drive, one arm and ``r`` extra tasks.
 
 Every layer reads its offsets from here; none writes them itself:
 
-- configuration ``q = [base coordinates, arm joints]``; every drive has the planar pose
-  ``[x_P, y_P, phi]`` of the arm's mount point P (:attr:`Layout.x`, :attr:`Layout.y`,
+- configuration ``q = [base coordinates, arm joints]``; every drive's base starts with the planar
+  pose ``[x_P, y_P, phi]`` of the arm's mount point P (:attr:`Layout.x`, :attr:`Layout.y`,
   :attr:`Layout.heading`);
 - rows of ``J`` = ``[constraint rows, end-effector rows, task rows]``: the drive's no-slip rows
   (one for a car-like rover or a differential drive, none for a holonomic base), the tip's
@@ -16,13 +16,15 @@ Every layer reads its offsets from here; none writes them itself:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 
 @dataclass(frozen=True)
 class Layout:
     """Sizes and named slices of ``q``, ``J``, ``X`` and the command.
+
+    The slices are plain attributes, set once (the control law reads them at every evaluation).
 
     Attributes:
         num_base: base coordinates at the front of ``q`` (3: ``x_P, y_P, phi``).
@@ -31,6 +33,15 @@ class Layout:
         num_end_effector: end-effector rows (2 for a planar tip).
         num_extra_tasks: extra task rows ``r``.
         num_controls: the drive's entries at the front of the command.
+        num_configurations: size of ``q``.
+        base, arm: the base coordinates and the arm joints of ``q`` (and of ``qdot``).
+        num_rows: rows of ``J``.
+        constraint_rows, end_effector_rows, task_rows: the rows of ``J`` of each kind.
+        num_tasks: size of the task vector ``X`` (the rows of ``J`` without the constraints).
+        end_effector, extra_tasks: the entries of ``X`` of each kind.
+        task_in_rows: the rows of ``J`` that the entries of ``X`` stand for.
+        num_commands: size of the command.
+        controls, arm_command: the drive's entries and the arm rates of the command.
     """
 
     num_base: int
@@ -45,76 +56,43 @@ class Layout:
     y: ClassVar[int] = 1
     heading: ClassVar[int] = 2
 
-    @property
-    def num_configurations(self) -> int:
-        """Size of ``q``."""
-        return self.num_base + self.num_joints
+    num_configurations: int = field(init=False, repr=False, compare=False)
+    base: slice = field(init=False, repr=False, compare=False)
+    arm: slice = field(init=False, repr=False, compare=False)
+    num_rows: int = field(init=False, repr=False, compare=False)
+    constraint_rows: slice = field(init=False, repr=False, compare=False)
+    end_effector_rows: slice = field(init=False, repr=False, compare=False)
+    task_rows: slice = field(init=False, repr=False, compare=False)
+    num_tasks: int = field(init=False, repr=False, compare=False)
+    end_effector: slice = field(init=False, repr=False, compare=False)
+    extra_tasks: slice = field(init=False, repr=False, compare=False)
+    task_in_rows: slice = field(init=False, repr=False, compare=False)
+    num_commands: int = field(init=False, repr=False, compare=False)
+    controls: slice = field(init=False, repr=False, compare=False)
+    arm_command: slice = field(init=False, repr=False, compare=False)
 
-    @property
-    def base(self) -> slice:
-        """The base coordinates of ``q`` (and of ``qdot``)."""
-        return slice(0, self.num_base)
-
-    @property
-    def arm(self) -> slice:
-        """The arm joints of ``q`` (and of ``qdot``)."""
-        return slice(self.num_base, self.num_configurations)
+    def __post_init__(self) -> None:
+        size = self.num_base + self.num_joints
+        c, e, r = self.num_constraints, self.num_end_effector, self.num_extra_tasks
+        derived = {
+            "num_configurations": size,
+            "base": slice(0, self.num_base),
+            "arm": slice(self.num_base, size),
+            "num_rows": c + e + r,
+            "constraint_rows": slice(0, c),
+            "end_effector_rows": slice(c, c + e),
+            "task_rows": slice(c + e, c + e + r),
+            "num_tasks": e + r,
+            "end_effector": slice(0, e),
+            "extra_tasks": slice(e, e + r),
+            "task_in_rows": slice(c, c + e + r),
+            "num_commands": self.num_controls + self.num_joints,
+            "controls": slice(0, self.num_controls),
+            "arm_command": slice(self.num_controls, self.num_controls + self.num_joints),
+        }
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)
 
     def joint(self, k: int) -> int:
         """Index in ``q`` of arm joint ``k``, counted from 1 as in the paper."""
         return self.num_base + k - 1
-
-    @property
-    def num_rows(self) -> int:
-        """Rows of ``J``."""
-        return self.num_constraints + self.num_end_effector + self.num_extra_tasks
-
-    @property
-    def constraint_rows(self) -> slice:
-        """The drive's constraint rows of ``J``."""
-        return slice(0, self.num_constraints)
-
-    @property
-    def end_effector_rows(self) -> slice:
-        """The end-effector rows of ``J``."""
-        return slice(self.num_constraints, self.num_constraints + self.num_end_effector)
-
-    @property
-    def task_rows(self) -> slice:
-        """The extra task rows of ``J``."""
-        return slice(self.num_constraints + self.num_end_effector, self.num_rows)
-
-    @property
-    def num_tasks(self) -> int:
-        """Size of the task vector ``X`` (the rows of ``J`` without the constraints)."""
-        return self.num_end_effector + self.num_extra_tasks
-
-    @property
-    def end_effector(self) -> slice:
-        """The end-effector entries of ``X``."""
-        return slice(0, self.num_end_effector)
-
-    @property
-    def extra_tasks(self) -> slice:
-        """The extra task entries of ``X``."""
-        return slice(self.num_end_effector, self.num_tasks)
-
-    @property
-    def task_in_rows(self) -> slice:
-        """The rows of ``J`` that the entries of ``X`` stand for (every row but the constraints)."""
-        return slice(self.num_constraints, self.num_rows)
-
-    @property
-    def num_commands(self) -> int:
-        """Size of the command."""
-        return self.num_controls + self.num_joints
-
-    @property
-    def controls(self) -> slice:
-        """The drive's entries of the command."""
-        return slice(0, self.num_controls)
-
-    @property
-    def arm_command(self) -> slice:
-        """The arm joint rates of the command."""
-        return slice(self.num_controls, self.num_commands)
