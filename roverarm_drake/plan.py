@@ -158,7 +158,7 @@ def make_control_plan(scenario: Scenario) -> ControlPlan:
         raise ScenarioError(
             f"controller.solver: {shown(scenario.controller.solver)} is not one of {', '.join(SOLVERS)}"
         )
-    refusal = solver.refusal(SolverSettings(phase_weights, robustness, limits))
+    refusal = solver.refusal(SolverSettings(phase_weights, robustness, limits, layout.constraint_rows))
     if refusal is not None:
         raise ScenarioError(refusal)
     return ControlPlan(

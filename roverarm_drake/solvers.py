@@ -61,11 +61,13 @@ class SolverSettings:
         phase_weights: the weights of every phase, in order.
         robustness: singularity-robust damping, or None.
         limits: the rover and arm limits.
+        constraint_rows: the drive's constraint rows of ``J`` (its layout's; empty for a holonomic base).
     """
 
     phase_weights: Sequence[ControlWeights]
     robustness: SingularityRobustness | None
     limits: RateLimits
+    constraint_rows: slice
 
 
 def _weights_field(phase: int, name: str) -> str:
@@ -121,7 +123,7 @@ def solve_quadratic_program(problem: RateProblem) -> tuple[RateSolution, int]:
 
 def _qp_refusal(settings: SolverSettings) -> str | None:
     for phase, weights in enumerate(settings.phase_weights):
-        if not weights.task[0] > 0:
+        if not np.all(weights.task[settings.constraint_rows] > 0):
             return (
                 f"{_weights_field(phase, 'nonholonomic')}: the qp solver holds the no-slip row as an equality, "
                 "so its weight must be > 0 (or use controller.solver: dls)"

@@ -219,9 +219,9 @@ def test_controller_contexts_do_not_share_a_solve(paper_run):
     assert not np.array_equal(command.Eval(contexts[0]), command.Eval(contexts[1]))
 
 
-def test_the_lean_command_of_the_paper_controller_equals_the_general_one(paper_run):
-    """The paper's controller (float, car-like, no limits) takes the lean command calc; a speed limit
-    that never binds sends the same run through the general one: every logged command is the same."""
+def test_a_limit_that_never_binds_leaves_the_papers_run_as_it_is(paper_run):
+    """A speed limit that never binds sends the paper's run through the limits' scaling: every logged
+    command and configuration is the same."""
     scenario = paper_run.scenario
     assert scenario.limits is None
     loose = replace(scenario, limits=LimitsConfig(max_speed=1.0e6))

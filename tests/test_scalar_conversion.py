@@ -142,6 +142,8 @@ def test_the_linearized_closed_loop_obeys_edot_equals_minus_k_e(paper):
 
 
 def test_a_controller_that_branches_on_values_refuses_to_convert():
-    for name in ("limits", "singularity_crossing"):
-        with pytest.raises(RuntimeError, match="converts to AutoDiffXd with the dls solver, no limits"):
+    # The QP and the singularity-robust schedule decide on values; the limits' scaling converts
+    # (tests/test_robot_model.py).
+    for name in ("limits_qp", "singularity_crossing"):
+        with pytest.raises(RuntimeError, match="converts to AutoDiffXd with the dls solver and no singularity-robust"):
             make_kinematic_diagram(load_scenario(name)).diagram.ToAutoDiffXd()

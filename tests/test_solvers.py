@@ -7,11 +7,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from roverarm_drake.control import ConfigurationControlLaw
+from roverarm_drake.control import ConfigurationControlLaw, SingularityRobustness
 from roverarm_drake.limits import RateLimits
 from roverarm_drake.plan import make_control_plan
 from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
 from roverarm_drake.solvers import SOLVERS, RateProblem
+from roverarm_drake.systems.configuration_controller import rate_solver, rate_solver_plain
 
 from .test_bad_input import assert_refused, assert_untouched, prior_out, run_main
 
@@ -83,3 +84,23 @@ def test_the_builtin_singularity_crossing_still_loads_with_either_solver():
     scenario = load_scenario("singularity_crossing")
     for name in ("dls", "qp"):
         assert make_control_plan(_with_solver(scenario, name)).robustness is not None
+
+
+def test_the_controllers_dls_call_equals_the_registered_solver_through_its_problem():
+    # rate_solver binds eq. 25 directly for dls (the hot path); rate_solver_plain goes through the
+    # RateProblem every solver takes: the two give the same rates, bit for bit, with and without damping.
+    paper = load_scenario("paper")
+    plan = make_control_plan(paper)
+    law = ConfigurationControlLaw(paper.geometry, plan.tasks)
+    rng = np.random.default_rng(5)
+    for robustness in (None, SingularityRobustness(threshold=0.5, max_damping=1e-3)):
+        fast = rate_solver(SOLVERS["dls"], law, robustness, RateLimits())
+        plain = rate_solver_plain(SOLVERS["dls"], law, robustness, RateLimits())
+        for _ in range(20):
+            q = np.asarray(paper.initial_configuration) + rng.uniform(-0.3, 0.3, 5)
+            desired, rate = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 4)
+            (a, direction_a), (b, direction_b) = (
+                solve(q, desired, rate, plan.phase_weights[0], -1) for solve in (fast, plain)
+            )
+            np.testing.assert_array_equal(a.configuration_rate, b.configuration_rate)
+            assert a.damping == b.damping and direction_a == direction_b == -1

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import Value
 from pydrake.systems.framework import (
     BasicVector_,
@@ -26,10 +27,9 @@ from roverarm_drake.control import (
     command_from_rates,
 )
 from roverarm_drake.limits import LimitedCommand, RateLimits
-from roverarm_drake.model.drives import DIRECTION_SWITCH_SPEED, INITIAL_MEMORY
-from roverarm_drake.model.drives.ackermann import Ackermann, controls_from_rover_rates, hold_at_rest
+from roverarm_drake.model.drives import INITIAL_MEMORY
 from roverarm_drake.model.robot import RoverArm
-from roverarm_drake.solvers import SOLVERS, RateProblem, SolverSettings, solve_damped_least_squares
+from roverarm_drake.solvers import SOLVERS, RateProblem, SolverEntry, SolverSettings, solve_damped_least_squares
 from roverarm_drake.systems.events import declare_discrete_update_at
 from roverarm_drake.tasks import ExtraTask
 
@@ -59,28 +59,46 @@ def _reused(memo: list, key: bytes, desired: np.ndarray, desired_rate: np.ndarra
     return None
 
 
-def _keep(memo: list, key: bytes, desired: np.ndarray, desired_rate: np.ndarray, weights, direction: int, result):
-    """Keep ``result`` in ``memo[0]`` with the arguments :func:`_reused` compares."""
-    memo[0] = (key, desired, desired_rate, weights, direction, result)
+def _solved_or_reused(memo: list, solve_rates, q, desired, desired_rate, weights, direction: int):
+    """``solve_rates(q, desired, desired_rate, weights, direction)``, or the result kept in ``memo[0]``
+    when its arguments were the same (:func:`_reused`); the new result is kept there.
 
-
-def _solve_or_reuse(memo: list, solve, problem: RateProblem) -> tuple[RateSolution, int]:
-    """``solve(problem)``, or the last result kept in ``memo[0]`` when its arguments were the same
-    (:func:`_reused`).
-
-    The solve is a function of these arguments alone (and of the controller's fixed settings), but
-    Drake's cache cannot see that it was just made: an error-controlled integrator notes a change of
-    the continuous state at the start of every step, after the per-step memory update and the
-    loggers evaluated the command at that very state, so its first derivative evaluation would
-    solve again. The input arrays are the caller's own copies (``Eval`` copies), never written to.
+    ``memo`` is the context's scratch entry (a cache entry that no change invalidates, one per context,
+    as Drake's own scratch storage): the solve is a function of these arguments alone (and of the
+    controller's fixed settings), but Drake's cache cannot see that it was just made. An
+    error-controlled integrator notes a change of the continuous state at the start of every step,
+    after the per-step memory update and the loggers evaluated the command at that very state, so
+    its first derivative evaluation would solve again. The input arrays are the caller's own copies
+    (``Eval`` copies), never written to.
     """
-    _, q, desired, desired_rate, weights, _, _, direction = problem
     key = q.tobytes()
     result = _reused(memo, key, desired, desired_rate, weights, direction)
     if result is None:
-        result = solve(problem)
-        _keep(memo, key, desired, desired_rate, weights, direction, result)
+        result = solve_rates(q, desired, desired_rate, weights, direction)
+        memo[0] = (key, desired, desired_rate, weights, direction, result)
     return result
+
+
+def rate_solver(entry: SolverEntry, law: ConfigurationControlLaw, robustness, limits: RateLimits):
+    """The registered solver ``entry`` as a function ``(q, X_d, Xdot_d, weights, direction) -> (solution,
+    direction)`` with the law and its settings bound: the ``dls`` entry as the eq. 25 call it makes
+    (no :class:`RateProblem` per call: the controller's hot path), any other through its
+    :class:`RateProblem`. A test holds the two forms of ``dls`` equal."""
+    if entry.solve is solve_damped_least_squares:
+        law_solve = law.solve
+        return lambda q, desired, desired_rate, weights, direction: (
+            law_solve(q, desired, desired_rate, weights, robustness),
+            direction,
+        )
+    return rate_solver_plain(entry, law, robustness, limits)
+
+
+def rate_solver_plain(entry: SolverEntry, law: ConfigurationControlLaw, robustness, limits: RateLimits):
+    """The plain form of :func:`rate_solver`: every solver through its :class:`RateProblem`."""
+    solve = entry.solve
+    return lambda q, desired, desired_rate, weights, direction: solve(
+        RateProblem(law, q, desired, desired_rate, weights, robustness, limits, direction)
+    )
 
 
 def _value(x) -> float:
@@ -104,7 +122,7 @@ class _AnyScalarSolution:
         self.damping = 0.0
 
 
-@TemplateSystem.define("ConfigurationController_")
+@TemplateSystem.define("ConfigurationController_", T_list=[float, AutoDiffXd])
 def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
     """The controller for one scalar type ``T``: float (the fast path) or ``AutoDiffXd``
     (``ToAutoDiffXd()``: the ``dls`` solver, with or without limits, and no singularity-robust damping)."""
@@ -196,18 +214,16 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             if solver not in SOLVERS:
                 raise ValueError(f"controller.solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
             entry = SOLVERS[solver]
-            self._solve = entry.solve
             self._solver_uses_direction = entry.uses_direction
             self._law = ConfigurationControlLaw(geometry, tasks, singular_tolerance)
             self._robustness = robustness
             self._limits = limits or RateLimits()
+            self._solve_rates = rate_solver(entry, self._law, robustness, self._limits)
             self._solver = solver
             self._speed_deadband = speed_deadband
             self._drive = geometry.drive
             self._layout = law_layout = self._law.layout
             self._limits_off = self._limits.unlimited
-            # The last solve and its arguments (see _solve_or_reuse).
-            self._memo: list = [None]
             law = self._law
             start_times = [time for time, _ in weight_schedule]
             if any(t <= 0 for t in start_times) or any(b <= a for a, b in itertools.pairwise(start_times)):
@@ -216,7 +232,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._single_phase = len(phase_weights) == 1
             for phase, phase_weight in enumerate(phase_weights):
                 self._check_weights(phase_weight, f"phase {phase}: " if weight_schedule else "")
-            refusal = entry.refusal(SolverSettings(phase_weights, robustness, self._limits))
+            refusal = entry.refusal(SolverSettings(phase_weights, robustness, self._limits, law_layout.constraint_rows))
             if refusal is not None:
                 raise ValueError(refusal)
 
@@ -258,16 +274,23 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 ValueProducer(allocate=Value[object]().Clone, calc=self._calc_phase_weights),
                 prerequisites_of_calc={self.all_parameters_ticket()},
             )
+            # The last solve and its arguments, per context (see _solved_or_reused): scratch that no
+            # change invalidates.
+            self._scratch = self.DeclareCacheEntry(
+                "the last solve (scratch)",
+                ValueProducer(allocate=lambda: Value[object]([None]), calc=lambda context, value: None),
+                prerequisites_of_calc={self.nothing_ticket()},
+            )
             self._hot = (
-                self._law,
-                self._solve,
-                self._robustness,
+                self._solve_rates,
+                self._scratch.EvalAbstract,
                 self._limits,
-                self._weights_cache,
+                self._weights_cache.EvalAbstract,
                 self._solver_uses_direction,
                 self._drive,
                 self._limits_off,
                 self._speed_deadband,
+                self._layout,
             )
             self._solved_cache = self.DeclareCacheEntry(
                 "rates of eq. 25 and the limited command",
@@ -296,13 +319,12 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
                 self.DeclareVectorOutputPort(name, size, calc, solved)
 
-            self._lean = self._make_lean_calcs()
             # The command, the hot path, is computed in its own port (one call into Python, not two);
             # the other outputs share the cache entry, evaluated at log times.
             self._command_port = self.DeclareVectorOutputPort(
                 "command",
                 law_layout.num_commands,
-                self._make_command_calc(),
+                self._calc_command,
                 prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
             )
             solution_output("configuration_rate", geometry.num_configurations, lambda s: s.solution.configuration_rate)
@@ -338,8 +360,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             values_of = [value for _, value in solution_signals.values()]
             active_phase = self._active_phase
 
-            # The lean controller's diagnostics read the solve its command made (the memo), not the cache entry.
-            solved_of = (lambda context: evaluate_solved(context).get_value()) if self._lean is None else self._lean[1]
+            def solved_of(context: Context) -> _Solved:
+                return evaluate_solved(context).get_value()
 
             def diagnostics(context: Context, out) -> None:
                 solved = solved_of(context)
@@ -350,8 +372,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 # One array for the float controller: Eigen takes it faster than a list.
                 out.SetFromVector(np.array(values) if self._is_float else scalars(values))
 
-            depends_on = solved if self._lean is None else inputs | {self._weights_cache.ticket(), self.xd_ticket()}
-            self.DeclareVectorOutputPort("diagnostics", ends[-1], diagnostics, depends_on)
+            self.DeclareVectorOutputPort("diagnostics", ends[-1], diagnostics, solved)
 
         def _construct_copy(self, other, converter=None) -> None:
             Impl._construct(self, **other._arguments, converter=converter)
@@ -432,63 +453,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             solution, command, scaling, clipped, direction = self._compute(context)
             value.set_value(_Solved(solution, LimitedCommand(command, scaling, clipped), direction))
 
-        def _make_command_calc(self):
-            """The command port's calc: :meth:`_compute`'s command, or its lean form (:meth:`_make_lean_calcs`)."""
-            if self._lean is not None:
-                return self._lean[0]
-            compute = self._compute
-            return lambda context, output: output.SetFromVector(compute(context)[1])
-
-        def _make_lean_calcs(self):
-            """For the float car-like controller without limits and with the ``dls`` solver (the paper's):
-            the ``command`` port's calc in a lean form, with the ports and settings bound once, which
-            calls eq. 25 directly, and the ``_Solved`` that the ``diagnostics`` port reads, from the same
-            solve (through the memo); None for any other controller (its ports go through
-            :meth:`_compute` and the cache entry)."""
-            lean = isinstance(self._drive, Ackermann) and self._limits_off and self._solve is solve_damped_least_squares
-            if not (self._is_float and lean):
-                return None
-            configuration = self._configuration_port.Eval
-            desired_task = self._desired_task_port.Eval
-            desired_task_rate = self._desired_task_rate_port.Eval
-            weights_of = self._weights_cache.EvalAbstract
-            active_phase = self._active_phase
-            law_solve, robustness = self._law.solve, self._robustness
-            rover_length, deadband, memo = self._drive.rover_length, self._speed_deadband, self._memo
-            layout, heading = self._layout, self._layout.heading
-            memory_index = self._memory_index
-            single_phase = self._single_phase
-
-            def solve(context: Context) -> tuple[np.ndarray, RateSolution]:
-                q = configuration(context)
-                desired, desired_rate = desired_task(context), desired_task_rate(context)
-                phases = weights_of(context).get_value()
-                weights = phases[0] if single_phase else phases[active_phase(context)]
-                # solve_damped_least_squares, called as it calls eq. 25, and kept as _solve_or_reuse keeps it.
-                key = q.tobytes()
-                result = _reused(memo, key, desired, desired_rate, weights, 1)
-                if result is None:
-                    result = (law_solve(q, desired, desired_rate, weights, robustness), 1)
-                    _keep(memo, key, desired, desired_rate, weights, 1, result)
-                return q, result[0]
-
-            def command(context: Context, output: BasicVector_[T]) -> None:
-                q, solution = solve(context)
-                rates = solution.configuration_rate
-                speed, steering = controls_from_rover_rates(float(q[heading]), rates, rover_length, 0.0, deadband)
-                if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
-                    memory = context.get_discrete_state(memory_index).value().tolist()
-                    speed, steering = hold_at_rest(speed, steering, memory)
-                output.SetFromVector(command_from_rates((speed, steering), rates, layout))
-
-            # No limits here: the command is not scaled and the steering not clipped (the diagnostics
-            # read only the scaling and the clipping of it).
-            unlimited = LimitedCommand(None, 1.0, False)
-
-            def solved(context: Context) -> _Solved:
-                return _Solved(solve(context)[1], unlimited, 1)
-
-            return command, solved
+        def _calc_command(self, context: Context, output: BasicVector_[T]) -> None:
+            # The hot path: its own calc (one call into Python), from the same computation as the cache entry.
+            output.SetFromVector(self._compute(context)[1])
 
         def _compute(self, context: Context) -> tuple[RateSolution, np.ndarray, float, bool, int]:
             """``(solution, command, limit scaling, steering clipped, direction)``: a plain tuple, as the
@@ -500,17 +467,20 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 return self._compute_any_scalar(context, q, desired, desired_rate)
             # The hot path: settings read once (one attribute lookup on a pybind object costs what
             # a dozen on a plain tuple do).
-            law, solve, robustness, limits, weights_cache, uses_direction, drive, limits_off, deadband = self._hot
-            # EvalAbstract then get_value: cheaper than Eval, which dispatches on the value's type.
-            phases = weights_cache.EvalAbstract(context).get_value()
+            solve_rates, scratch, limits, weights_of, uses_direction, drive, limits_off, deadband, layout = self._hot
+            phases = weights_of(context).get_value()
             weights = phases[0] if len(phases) == 1 else phases[self._active_phase(context)]
             memory = context.get_discrete_state(self._memory_index).value().tolist()
-            direction = int(memory[1]) if uses_direction else 1
-            solution, direction = _solve_or_reuse(
-                self._memo, solve, RateProblem(law, q, desired, desired_rate, weights, robustness, limits, direction)
+            solution, direction = _solved_or_reused(
+                scratch(context).get_value(),
+                solve_rates,
+                q,
+                desired,
+                desired_rate,
+                weights,
+                int(memory[1]) if uses_direction else 1,
             )
             rates = solution.configuration_rate
-            layout = self._layout
             controls = drive.controls(float(q[layout.heading]), rates, memory, deadband)
             direction = drive.direction(controls, direction)
             command = command_from_rates(controls, rates, layout)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, Context, DiscreteValues, EventStatus, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -17,7 +18,7 @@ def _value(x) -> float:
     return x.value() if hasattr(x, "value") else float(x)
 
 
-@TemplateSystem.define("PhasedTaskSource_")
+@TemplateSystem.define("PhasedTaskSource_", T_list=[float, AutoDiffXd])
 def PhasedTaskSource_(T):  # noqa: N803 - Drake's template naming
     """The phased source for one scalar type ``T`` (float or ``AutoDiffXd``): the motions' times and
     targets are constants; the start of a phase, read from the ``task`` input at its switch, carries
