@@ -18,8 +18,9 @@ from roverarm_drake.systems.phased_task_source import PhasedTaskSource
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
 
-#: Ports every plant block offers, kinematic or multibody; the drive model declares the others it adds
-#: (``DriveModel.plant_outputs``: ``rear_axle_lateral_speed`` of a no-slip axle, ``wheel_speeds``).
+#: Ports every plant block offers, kinematic or multibody; the drive model declares the others its plants
+#: add (``DriveModel.plant_outputs``: ``rear_axle_lateral_speed`` of a no-slip axle, ``wheel_speeds``),
+#: logged where the plant has them.
 PLANT_OUTPUTS = ("configuration", "end_effector_position")
 #: Controller outputs that the diagram logs: the command, and the ``diagnostics`` vector, which holds
 #: the signals ``task``, ``nonholonomic_residual``, ``jacobian_determinant``, ``singularity_measure``,
@@ -177,8 +178,9 @@ def build_rover_arm_diagram(
     builder.Connect(controller.GetOutputPort("command"), plant.GetInputPort("command"))
 
     period = scenario.log_period if log_period is None else log_period
-    plant_outputs = (*PLANT_OUTPUTS, *scenario.drive.plant_outputs)
-    ports = {port: plant.GetOutputPort(port) for port in plant_outputs}
+    # The drive's own outputs where the plant has them (a plant of one's own may leave out its extras).
+    drive_outputs = [port for port in scenario.drive.plant_outputs if plant.HasOutputPort(port)]
+    ports = {port: plant.GetOutputPort(port) for port in (*PLANT_OUTPUTS, *drive_outputs)}
     ports["desired_task"] = source.GetOutputPort("desired_task")
     ports.update({port: controller.GetOutputPort(port) for port in CONTROLLER_LOGS})
     ports.update({port: plant.GetOutputPort(port) for port in extra_plant_logs})

@@ -71,10 +71,10 @@ def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
     columns.update({f"theta_{k}": q[:, layout.joint(k)] for k in range(1, robot.num_links + 1)})
     columns.update({"x_e": ee[:, 0], "y_e": ee[:, 1], "x_e_desired": desired[:, 0], "y_e_desired": desired[:, 1]})
     columns.update({name: command[:, k] for k, name in enumerate(drive.command_names)})
-    if "wheel_speeds" in drive.plant_outputs:
+    if "wheel_speeds" in signals:  # the drive's plant outputs, as logged
         wheels = signals["wheel_speeds"]
         columns.update({"omega_left": wheels[:, 0], "omega_right": wheels[:, 1]})
-    if "rear_axle_lateral_speed" in drive.plant_outputs:
+    if "rear_axle_lateral_speed" in signals:
         columns["rear_axle_lateral_speed"] = signals["rear_axle_lateral_speed"][:, 0]
     first = layout.extra_tasks.start
     columns.update({name: task[:, first + k] for k, name in enumerate(names)})
@@ -98,12 +98,14 @@ def _max_abs(values: np.ndarray) -> float | None:
 
 def _no_slip_axle_metrics(scenario: Scenario, signals: dict[str, np.ndarray]) -> dict:
     """``max_abs_rear_axle_lateral_speed``: of the drive's no-slip axle, or null with its reason."""
-    if "rear_axle_lateral_speed" in scenario.drive.plant_outputs:
+    if "rear_axle_lateral_speed" in signals:
         return {"max_abs_rear_axle_lateral_speed": _max_abs(signals["rear_axle_lateral_speed"])}
-    return {
-        "max_abs_rear_axle_lateral_speed": None,
-        "max_abs_rear_axle_lateral_speed_null_reason": f"a {scenario.drive.label} has no axle that cannot slip",
-    }
+    reason = (
+        "the plant has no rear_axle_lateral_speed output"
+        if "rear_axle_lateral_speed" in scenario.drive.plant_outputs
+        else f"a {scenario.drive.label} has no axle that cannot slip"
+    )
+    return {"max_abs_rear_axle_lateral_speed": None, "max_abs_rear_axle_lateral_speed_null_reason": reason}
 
 
 def _rover_command_metrics(scenario: Scenario, signals: dict[str, np.ndarray]) -> dict:
@@ -120,7 +122,7 @@ def _rover_command_metrics(scenario: Scenario, signals: dict[str, np.ndarray]) -
         metrics["max_abs_steering_angle"] = _max_abs(columns["gamma"])
     if "omega" in columns:
         metrics["max_abs_yaw_rate"] = _max_abs(columns["omega"])
-    if "wheel_speeds" in scenario.drive.plant_outputs:
+    if "wheel_speeds" in signals:
         metrics["max_abs_wheel_speed"] = _max_abs(signals["wheel_speeds"])
     return metrics
 
