@@ -91,6 +91,16 @@ def _is_inside(relative: Path) -> bool:
     return not relative.is_absolute() and ".." not in relative.parts
 
 
+def _behind_a_link(folder: Path, relative: Path) -> bool:
+    """Whether a folder on the way from ``folder`` to ``folder / relative`` is a symlink (or not a folder)."""
+    current = folder
+    for part in relative.parts[:-1]:
+        current = current / part
+        if current.is_symlink() or not current.is_dir():
+            return True
+    return False
+
+
 class OutputSet:
     """The files of one command, staged in ``folder`` and committed together.
 
@@ -206,6 +216,8 @@ class OutputSet:
                 os.replace(self.staging / relative, self.folder / relative)
             for relative in set(previous) - set(files):
                 stale = self.folder / relative
+                if _behind_a_link(self.folder, relative):
+                    continue  # a file behind a symlinked folder is not this set's: never delete through a link
                 if stale.is_symlink() or stale.is_file():
                     stale.unlink()
             manifest = {"files": [str(relative) for relative in files], "complete": True, **(info or {})}

@@ -152,3 +152,34 @@ def test_model_out_is_written_atomically_through_a_symlink_name(tmp_path, capsys
     assert status == 0, err
     assert target.read_text() == "not to be touched\n"
     assert not link.is_symlink() and link.read_text().lstrip().startswith("<?xml")
+
+
+@pytest.mark.parametrize("listed", ["lnk/victim.txt", "real/lnk/victim.txt"])
+def test_a_stale_file_behind_a_symlinked_folder_is_never_deleted(tmp_path, listed):
+    out = tmp_path / "out"
+    (out / "real").mkdir(parents=True)
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "victim.txt").write_text("outside, not to be touched\n")
+    (out / Path(listed).parent).symlink_to(outside, target_is_directory=True)
+    (out / MANIFEST_NAME).write_text(json.dumps({"files": [listed, "old.txt"]}) + "\n")
+    (out / "old.txt").write_text("stale\n")
+    with OutputSet(out) as output:
+        output.path("summary.json").write_text("{}\n")
+        output.commit()
+    assert (outside / "victim.txt").read_text() == "outside, not to be touched\n"
+    assert not (out / "old.txt").exists()  # a stale file of the set itself still goes
+
+
+def test_simulate_never_deletes_through_a_planted_symlinked_folder(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "victim.txt").write_text("outside, not to be touched\n")
+    (out / "lnk").symlink_to(outside, target_is_directory=True)
+    (out / MANIFEST_NAME).write_text('{"files": ["lnk/victim.txt"]}\n')
+    status, _, err = run_main(["simulate", "paper", "--out", str(out), "--duration", "0.1", "--no-figures"], capsys)
+    assert status == 1 and "targets not reached" in err  # a short run, its set written all the same
+    assert "summary.json" in json.loads((out / MANIFEST_NAME).read_text())["files"]
+    assert (outside / "victim.txt").read_text() == "outside, not to be touched\n"
