@@ -139,7 +139,17 @@ def _at(result: SimulationResult, index: int) -> str:
     return f"t = {result.times[index]:.4g} s"
 
 
+def _check_tolerance(value: object, check: str, name: str) -> None:
+    """A tolerance is a finite real number >= 0: a bool, a string or None is refused, not taken as a number."""
+    __tracebackhide__ = True
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise TypeError(f"{check}: {name} must be a number, got {value!r}")
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{check}: {name} must be a finite number >= 0, got {value!r}")
+
+
 def _require_samples(result: SimulationResult, check: str) -> None:
+    __tracebackhide__ = True
     if len(result.times) == 0:
         raise AssertionError(f"{check}: the run logged no samples ({result.failure_reason or 'no reason given'})")
 
@@ -153,8 +163,10 @@ def assert_reaches(result: SimulationResult, tolerance: float) -> None:
     Raises:
         AssertionError: naming the worst task error, its value, the time and the tolerance.
     """
+    __tracebackhide__ = True
     from roverarm_drake.plan import make_control_plan
 
+    _check_tolerance(tolerance, "assert_reaches", "tolerance")
     target = make_control_plan(result.scenario).phase_motions[-1]
     errors = result.final_task - target.target
     named = [("end-effector position error", float(np.linalg.norm(errors[:2])), "m")]
@@ -181,6 +193,8 @@ def assert_nonholonomic(result: SimulationResult, tolerance: float) -> None:
     Raises:
         AssertionError: naming the quantity, its largest value, the time and the tolerance.
     """
+    __tracebackhide__ = True
+    _check_tolerance(tolerance, "assert_nonholonomic", "tolerance")
     _require_samples(result, "assert_nonholonomic")
     failures = []
     for signal, label in (
@@ -196,33 +210,52 @@ def assert_nonholonomic(result: SimulationResult, tolerance: float) -> None:
 
 
 def assert_within_limits(result: SimulationResult, limits: LimitsConfig | None = None, tolerance: float = 1e-6) -> None:
-    """The commanded speed, steering angle and joint rates, and the joint angles, stayed inside the limits.
+    """The command and the joint angles stayed inside every limit the scenario format has.
 
-    Checked at the logged samples: ``|v|``, ``|gamma|``, each ``|thetadot_k|`` (the controller's
-    ``command``) and each ``theta_k`` against the scenario's ``limits`` (or ``limits``, to check a
-    run against other limits), each within ``tolerance`` in the limit's unit.
+    Checked at the logged samples against the scenario's ``limits`` (or ``limits``, to check a
+    run against other limits), each within ``tolerance`` in the limit's unit:
+
+    - ``max_speed``: ``|v|`` (m/s), the controller's ``command``;
+    - ``max_steering_angle`` (a car-like rover): ``|gamma|`` (rad);
+    - ``max_yaw_rate`` (a differential drive): ``|omega|`` (rad/s);
+    - ``max_wheel_speed`` (a differential drive): each commanded wheel speed ``|(v -/+ omega w / 2) / rho|``
+      (rad/s), as the controller limits it;
+    - ``max_joint_rates``: each ``|thetadot_k|`` (rad/s);
+    - ``joint_lower``, ``joint_upper``: each ``theta_k`` (rad).
 
     Raises:
         AssertionError: one entry per limit exceeded: the quantity, its worst value, the time, the limit.
-        ValueError: neither the scenario nor the call gives limits, or a negative ``tolerance``.
+        ValueError: neither the scenario nor the call gives limits, limits that do not belong to the
+            run's drive (as a scenario file would be refused), or a negative or non-finite ``tolerance``.
+        TypeError: a ``tolerance`` that is not a number.
     """
+    __tracebackhide__ = True
     from roverarm_drake.plan import make_control_plan
 
-    if not tolerance >= 0:
-        raise ValueError(f"assert_within_limits: tolerance must be >= 0, got {tolerance}")
-
+    _check_tolerance(tolerance, "assert_within_limits", "tolerance")
     config = result.scenario.limits if limits is None else limits
     if config is None:
         raise ValueError("assert_within_limits: the scenario has no limits; pass limits=LimitsConfig(...)")
     _require_samples(result, "assert_within_limits")
-    bounds = make_control_plan(dataclasses.replace(result.scenario, limits=config)).limits
+    scenario = dataclasses.replace(result.scenario, limits=config)  # checked as a file with these limits is
+    bounds = make_control_plan(scenario).limits
     command, theta = result.signals["command"], result.signals["configuration"][:, 3:]
+    drive = result.scenario.geometry.drive
     # (quantity, unit, values per sample, limit, whether the limit is an upper one)
     checks = []
     if math.isfinite(bounds.max_speed):
         checks.append(("speed |v|", "m/s", np.abs(command[:, 0]), bounds.max_speed, True))
-    if bounds.max_steering_angle < math.pi / 2:
-        checks.append(("steering angle |gamma|", "rad", np.abs(command[:, 1]), bounds.max_steering_angle, True))
+    if drive is None or drive.steers:
+        if bounds.max_steering_angle < math.pi / 2:
+            checks.append(("steering angle |gamma|", "rad", np.abs(command[:, 1]), bounds.max_steering_angle, True))
+    else:
+        if math.isfinite(bounds.max_yaw_rate):
+            checks.append(("yaw rate |omega|", "rad/s", np.abs(command[:, 1]), bounds.max_yaw_rate, True))
+        if math.isfinite(bounds.max_wheel_speed):
+            wheels = np.abs(np.array([drive.wheel_speeds(v, omega) for v, omega in command[:, :2]]))
+            for side, column in (("left", 0), ("right", 1)):
+                label = f"{side} wheel speed (commanded)"
+                checks.append((label, "rad/s", wheels[:, column], bounds.max_wheel_speed, True))
     for k in range(theta.shape[1]):
         if bounds.max_joint_rates is not None:
             rates = np.abs(command[:, 2 + k])
@@ -253,8 +286,10 @@ def assert_no_slip(result: SimulationResult, ratio: float) -> None:
         AssertionError: naming the largest ratio, its time and ``ratio``, or saying R never moved.
         ValueError: the run did not log ``rear_axle_forward_speed`` (a kinematic run cannot slip).
     """
+    __tracebackhide__ = True
     from roverarm_drake.results import rear_axle_slip_ratios
 
+    _check_tolerance(ratio, "assert_no_slip", "ratio")
     if "rear_axle_forward_speed" not in result.signals:
         raise ValueError(f"assert_no_slip: needs a multibody run; the {result.plant} plant logs no forward speed")
     times, ratios = rear_axle_slip_ratios(result)

@@ -217,3 +217,147 @@ def test_a_duration_is_checked_like_the_command_lines(duration, message):
     """Refused before anything runs (1e9 s would log 1e11 samples, and run for days)."""
     with pytest.raises(ScenarioError, match=message):
         run_scenario("paper", duration=duration)
+
+
+#: The runs that each limit is checked on: the paper's car-like rover and the differential drive (its
+#: turn in place for a joint that moves below its start).
+LIMIT_RUNS = {"car-like": "paper", "differential": "diff_drive", "differential, turning in place": "turn_in_place"}
+
+
+def _moving_joint(result, name: str) -> int:
+    """The joint that moves furthest up (``joint_upper``) or down (``joint_lower``) from its start."""
+    theta = result.signals["configuration"][:, 3:]
+    travel = theta - theta[0] if name == "joint_upper" else theta[0] - theta
+    return int(np.argmax(travel.max(axis=0)))
+
+
+def _observed(result, name: str) -> tuple[str, np.ndarray]:
+    """The quantity a limit bounds, per sample, from the logged signals, and how a failure names it."""
+    command, theta = result.signals["command"], result.signals["configuration"][:, 3:]
+    if name == "max_speed":
+        return r"speed \|v\|", np.abs(command[:, 0])
+    if name == "max_steering_angle":
+        return r"steering angle \|gamma\|", np.abs(command[:, 1])
+    if name == "max_yaw_rate":
+        return r"yaw rate \|omega\|", np.abs(command[:, 1])
+    if name == "max_wheel_speed":  # the kinematic plant's wheel speeds, those of the command
+        return r"(left|right) wheel speed \(commanded\)", np.abs(result.signals["wheel_speeds"]).max(axis=1)
+    if name == "max_joint_rates":
+        return r"joint rate \|thetadot_1\|", np.abs(command[:, 2])
+    joint = _moving_joint(result, name)
+    return rf"joint angle theta_{joint + 1}", theta[:, joint]
+
+
+@pytest.mark.parametrize(
+    ("run", "name"),
+    [
+        ("car-like", "max_speed"),
+        ("car-like", "max_steering_angle"),
+        ("car-like", "max_joint_rates"),
+        ("car-like", "joint_upper"),
+        ("car-like", "joint_lower"),
+        ("differential", "max_speed"),
+        ("differential", "max_yaw_rate"),
+        ("differential", "max_wheel_speed"),
+        ("differential", "max_joint_rates"),
+        ("differential", "joint_upper"),
+        ("differential, turning in place", "joint_lower"),
+    ],
+)
+def test_assert_within_limits_fails_on_each_limit_of_each_drive(simulate_scenario, run, name):
+    """A limit halfway into what the run reached fails, naming it; the same limit just past it passes."""
+    result = simulate_scenario(LIMIT_RUNS[run])
+    label, values = _observed(result, name)
+    start = result.signals["configuration"][0, 3:]
+    if name.startswith("joint_"):
+        joint = _moving_joint(result, name)
+        extreme = values.max() if name == "joint_upper" else values.min()
+        assert abs(extreme - start[joint]) > 0.1, "the joint must move toward the limit"
+        wide = [math.pi if name == "joint_upper" else -math.pi] * len(start)
+        tight, loose = list(wide), list(wide)
+        tight[joint] = 0.5 * (start[joint] + extreme)
+        loose[joint] = extreme + (1e-3 if name == "joint_upper" else -1e-3)
+        tight_limits, loose_limits = LimitsConfig(**{name: tight}), LimitsConfig(**{name: loose})
+        bound = tight[joint]
+    else:
+        largest = values.max()
+        assert largest > 0.05, "the quantity must move"
+        size = len(start) if name == "max_joint_rates" else None
+        bound = 0.5 * largest
+        tight_limits = LimitsConfig(**{name: [bound] * size if size else bound})
+        loose = 1.001 * largest
+        loose_limits = LimitsConfig(**{name: [loose] * size if size else loose})
+    with pytest.raises(AssertionError) as error:
+        assert_within_limits(result, tight_limits)
+    message = str(error.value)
+    assert re.search(rf"{label} reached \S+ \S+ at t = \S+ s, (above|below) its limit {bound:.6g}", message), message
+    reported = [float(value) for value in re.findall(r"reached (\S+) ", message)]  # both wheels may exceed
+    worst, extreme = (min, values.min()) if name == "joint_lower" else (max, values.max())
+    np.testing.assert_allclose(worst(reported), extreme, rtol=1e-5)  # printed to 6 digits
+    assert_within_limits(result, loose_limits)
+
+
+def test_the_issues_yaw_rate_and_wheel_speed_limits_fail(simulate_scenario):
+    """A differential-drive run that reaches 0.52 rad/s of yaw rate and 42 rad/s of wheel speed."""
+    result = simulate_scenario("diff_drive")
+    with pytest.raises(AssertionError, match=r"yaw rate \|omega\| reached 0\.52\d+ rad/s .* above its limit 0\.01"):
+        assert_within_limits(result, LimitsConfig(max_yaw_rate=0.01))
+    with pytest.raises(AssertionError, match=r"wheel speed \(commanded\) reached 4\d\.\d+ rad/s .* limit 0\.1 "):
+        assert_within_limits(result, LimitsConfig(max_wheel_speed=0.1))
+    with pytest.raises(ValueError, match=r"limits\.max_yaw_rate: does not belong to a car-like rover"):
+        assert_within_limits(simulate_scenario("paper"), LimitsConfig(max_yaw_rate=0.01))
+
+
+@pytest.mark.parametrize(
+    ("tolerance", "error", "message"),
+    [
+        (True, TypeError, r"assert_reaches: tolerance must be a number, got True"),
+        (None, TypeError, r"assert_reaches: tolerance must be a number, got None"),
+        ("1e-3", TypeError, r"assert_reaches: tolerance must be a number"),
+        (math.nan, ValueError, r"assert_reaches: tolerance must be a finite number >= 0, got nan"),
+        (math.inf, ValueError, r"assert_reaches: tolerance must be a finite number >= 0, got inf"),
+        (-1e-3, ValueError, r"assert_reaches: tolerance must be a finite number >= 0, got -0\.001"),
+    ],
+)
+def test_assert_reaches_refuses_a_tolerance_that_is_not_one(simulate_scenario, tolerance, error, message):
+    """``tolerance=True`` once passed the undamped crossing, which stops early, far from its target."""
+    stopped = simulate_scenario("singularity_crossing_undamped")
+    with pytest.raises(error, match=message):
+        assert_reaches(stopped, tolerance=tolerance)
+
+
+def test_every_assertion_refuses_a_boolean_tolerance(paper_rk3):
+    for check, keyword in (
+        (assert_nonholonomic, "tolerance"),
+        (assert_within_limits, "tolerance"),
+        (assert_no_slip, "ratio"),
+    ):
+        with pytest.raises(TypeError, match=rf"^{check.__name__}: {keyword} must be a number, got True"):
+            check(paper_rk3, **{keyword: True})
+
+
+FAILING_USER_TEST = """
+from roverarm_drake.scenario import LimitsConfig
+from roverarm_drake.testing import assert_within_limits
+
+
+def test_the_speed(simulate_scenario):
+    result = simulate_scenario("diff_drive", duration=0.5)
+    assert_within_limits(result, LimitsConfig(max_speed=0.01))  # the user's line
+"""
+
+
+def test_a_failed_assertion_shows_the_users_line_and_the_message_only(tmp_path):
+    (tmp_path / "test_user.py").write_text(FAILING_USER_TEST)
+    (tmp_path / "pytest.ini").write_text("[pytest]\n")
+    completed = subprocess.run(
+        PYTEST_WITH_THE_PLUGIN, env=PLUGIN_ENV, cwd=tmp_path, capture_output=True, text=True, timeout=300
+    )
+    output = completed.stdout
+    assert completed.returncode == 1 and "1 failed" in output, output + completed.stderr
+    assert "assert_within_limits(result, LimitsConfig(max_speed=0.01))  # the user's line" in output, output
+    assert "AssertionError: assert_within_limits: speed |v| reached" in output, output
+    # None of the plugin's own source: its lines, its checks, its file.
+    for text in ("failures.append", "raise AssertionError", "roverarm_drake/testing.py", "__tracebackhide__"):
+        assert text not in output, output
+    assert len(output.splitlines()) <= 25, output
