@@ -73,8 +73,9 @@ def _load(name_or_path: str, say: Callable[[str], object] = print) -> tuple[Scen
     return scenario, path.stem
 
 
-def _check_output_file(path: str, option: str) -> Path:
-    """An output file name: not empty, not a folder, its parent a folder or missing."""
+def _check_output_file(path: str, option: str, out: str | None = None) -> Path:
+    """An output file name: not empty, not a folder, in a folder that exists (or inside the output
+    folder ``out``, which its set creates)."""
     if path == "":
         raise UsageError(f"{option}: must not be empty (give a file name)")
     file = Path(path)
@@ -88,6 +89,8 @@ def _check_output_file(path: str, option: str) -> Path:
                 if not parent.is_dir():
                     raise UsageError(f"{option}: {shown(str(parent))} is not a folder")
                 break
+        if not file.parent.is_dir() and (out is None or _relative_inside(file, Path(out)) is None):
+            raise UsageError(f"{option}: the folder {shown(str(file.parent))} does not exist; create it first")
     except OSError as error:
         raise UsageError(f"{option}: cannot write {shown(path)}: {error.strerror}") from None
     return file
@@ -252,7 +255,7 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
     scenario, name = _load(arguments.scenario)
     _check_duration(arguments.duration, scenario)
     plant = arguments.plant or scenario.plant  # the scenario's plant unless --plant says otherwise
-    html = _check_output_file(arguments.html, "--html") if arguments.html is not None else None
+    html = _check_output_file(arguments.html, "--html", arguments.out) if arguments.html is not None else None
     if html is not None and plant != "multibody":
         raise UsageError("--html: needs the multibody plant (the kinematic plant has no geometry to draw)")
     if plant == "multibody":

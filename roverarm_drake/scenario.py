@@ -572,6 +572,8 @@ def _vector(
 
 
 def _positive(value: float, name: str, limit: float = MAX_MAGNITUDE) -> None:
+    if isinstance(value, bool):  # True is not 1 s
+        raise ScenarioError(f"{name}: expected a number, got {shown(value)}")
     try:
         good = math.isfinite(value) and 0 < value <= limit
     except (TypeError, ValueError, OverflowError):
@@ -749,6 +751,42 @@ def _validate_drive(robot: RobotConfig) -> None:
     _length(drive.wheel_radius, "robot.drive.wheel_radius")
 
 
+def validate_run_settings(scenario: Scenario) -> None:
+    """Check ``simulator_config``, ``simulation_duration`` and ``log_period``: the settings that
+    :func:`~roverarm_drake.simulation.simulate` checks again before it runs (a field edited in place,
+    ``scenario.log_period = 0``, would otherwise reach Drake).
+
+    Raises:
+        ScenarioError: one line naming the field and what is allowed.
+    """
+    config = scenario.simulator_config
+    schemes = GetIntegrationSchemes()
+    if config.integration_scheme not in schemes:
+        raise ScenarioError(
+            f"simulator_config.integration_scheme: {shown(config.integration_scheme)} "
+            f"is not one of {', '.join(schemes)}"
+        )
+    _positive(config.max_step_size, "simulator_config.max_step_size")
+    _positive(config.accuracy, "simulator_config.accuracy")
+    if config.start_time != 0:
+        raise ScenarioError(
+            "simulator_config.start_time: must be 0 (motions and phases are timed from t = 0), "
+            f"got {config.start_time:g}"
+        )
+    if not (math.isfinite(config.target_realtime_rate) and config.target_realtime_rate >= 0):
+        raise ScenarioError(
+            "simulator_config.target_realtime_rate: must be 0 (as fast as possible) or a finite number > 0, "
+            f"got {config.target_realtime_rate:g}"
+        )
+    _time(scenario.simulation_duration, "simulation_duration")
+    _time(scenario.log_period, "log_period")
+    if scenario.log_period > scenario.simulation_duration:
+        raise ScenarioError(
+            f"log_period: must not exceed simulation_duration ({scenario.simulation_duration} s), "
+            f"got {scenario.log_period}"
+        )
+
+
 def validate_scenario(scenario: Scenario) -> None:
     """Check every size, sign and value of ``scenario``.
 
@@ -779,32 +817,7 @@ def validate_scenario(scenario: Scenario) -> None:
         "", geometry, list(scenario.extra_tasks), scenario.motion, scenario.weights, scenario.feedback_gains
     )
 
-    config = scenario.simulator_config
-    schemes = GetIntegrationSchemes()
-    if config.integration_scheme not in schemes:
-        raise ScenarioError(
-            f"simulator_config.integration_scheme: {shown(config.integration_scheme)} "
-            f"is not one of {', '.join(schemes)}"
-        )
-    _positive(config.max_step_size, "simulator_config.max_step_size")
-    _positive(config.accuracy, "simulator_config.accuracy")
-    if config.start_time != 0:
-        raise ScenarioError(
-            "simulator_config.start_time: must be 0 (motions and phases are timed from t = 0), "
-            f"got {config.start_time:g}"
-        )
-    if not (math.isfinite(config.target_realtime_rate) and config.target_realtime_rate >= 0):
-        raise ScenarioError(
-            "simulator_config.target_realtime_rate: must be 0 (as fast as possible) or a finite number > 0, "
-            f"got {config.target_realtime_rate:g}"
-        )
-    _time(scenario.simulation_duration, "simulation_duration")
-    _time(scenario.log_period, "log_period")
-    if scenario.log_period > scenario.simulation_duration:
-        raise ScenarioError(
-            f"log_period: must not exceed simulation_duration ({scenario.simulation_duration} s), "
-            f"got {scenario.log_period}"
-        )
+    validate_run_settings(scenario)
     _validate_controller(scenario.controller)
     _validate_plant(scenario.plant)
     if scenario.limits is not None:
@@ -861,7 +874,7 @@ def check_run_length(
             a finite number > 0.
     """
     end = scenario.simulation_duration if duration is None else duration
-    if not (isinstance(end, int | float) and math.isfinite(end) and end > 0):
+    if not (isinstance(end, int | float) and not isinstance(end, bool) and math.isfinite(end) and end > 0):
         raise ScenarioError(f"{duration_name}: must be a finite number > 0 s, got {end!r}")
     samples = end / scenario.log_period
     if samples > MAX_LOG_SAMPLES:

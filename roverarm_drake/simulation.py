@@ -27,7 +27,7 @@ from roverarm_drake.plan import ControlPlan, make_control_plan
 from roverarm_drake.results import assess
 from roverarm_drake.results import integrator_label as integrator_label
 from roverarm_drake.run_control import RunControl
-from roverarm_drake.scenario import MAX_STEPS, Scenario, check_run_length
+from roverarm_drake.scenario import MAX_STEPS, Scenario, check_run_length, validate_run_settings
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.tasks import ExtraTask
 
@@ -267,15 +267,19 @@ def simulate(
         - ``wall_time``, ``num_steps``, ``num_derivative_evaluations``, ``real_time_factor``: its cost.
 
     Raises:
-        ScenarioError: a run too long for its settings (:func:`~roverarm_drake.scenario.check_run_length`),
-            or a duration that is not a finite number > 0.
+        ScenarioError: run settings that do not validate (fields edited in place are checked again, by
+            :func:`~roverarm_drake.scenario.validate_run_settings`: a ``log_period`` or ``max_step_size``
+            of 0 or NaN, an unknown integration scheme ...), a run too long for its settings
+            (:func:`~roverarm_drake.scenario.check_run_length`), or a duration that is not a finite
+            number > 0 (a bool is not one).
         ValueError: ``plant`` is not one of ``PLANTS``, or ``make_diagram`` built the other plant or
             a diagram that does not log every signal.
     """
     plant = scenario.plant if plant is None else plant
     if plant not in PLANTS:
         raise ValueError(f"plant: {plant!r} is not one of {', '.join(PLANTS)}")
-    # A duration, or a scenario edited in place, that would log or step without end is refused here too.
+    # Settings edited in place are checked as at load time, and the duration like --duration.
+    validate_run_settings(scenario)
     check_run_length(scenario, duration, "simulation_duration" if duration is None else "duration")
     built = (make_diagram or PLANTS[plant])(scenario)
     if _plant_kind(built) != plant:

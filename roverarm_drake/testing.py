@@ -105,9 +105,7 @@ def run_scenario(
     if plant not in builders:
         raise ScenarioError(f"plant: {plant!r} is not one of {', '.join(builders)}")
     if duration is not None:
-        if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
-            raise ScenarioError(f"duration: must be a finite number > 0 s, got {duration!r}")
-        check_run_cost(scenario, float(duration), "duration")
+        check_run_cost(scenario, duration, "duration")
     name = resolve_scenario_path(name_or_path).stem
     return simulate(scenario, name=name, plant=plant, duration=duration, make_diagram=builders[plant])
 

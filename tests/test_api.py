@@ -250,3 +250,35 @@ def test_simulate_refuses_a_run_too_long_for_its_settings_before_it_starts(chang
         scenario.simulation_duration = change.pop("edit")
     with pytest.raises(ScenarioError, match=message):  # refused before it runs (a run would not end)
         simulate(scenario, name="paper", **change)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("log_period", float("nan"), r"^log_period: must be a finite number > 0 and <= \S+, got nan"),
+        ("log_period", -0.01, r"^log_period: must be a finite number > 0"),
+        ("log_period", 0.0, r"^log_period: must be a finite number > 0"),
+        ("log_period", True, r"^log_period: expected a number, got True"),
+        ("simulation_duration", True, r"^simulation_duration: expected a number, got True"),
+        ("max_step_size", 0.0, r"^simulator_config\.max_step_size: must be a finite number > 0"),
+        ("max_step_size", float("nan"), r"^simulator_config\.max_step_size: must be a finite number > 0"),
+        ("integration_scheme", "leapfrog", r"^simulator_config\.integration_scheme: 'leapfrog' is not one of "),
+    ],
+)
+def test_simulate_refuses_run_settings_edited_in_place(field, value, message):
+    """Once a Drake assertion that ended the interpreter (NaN, < 0), a ZeroDivisionError (0) or a
+    RuntimeError (an unknown scheme): now the load-time check, a ValueError naming the field."""
+    scenario = load_scenario("paper")
+    if field in ("max_step_size", "integration_scheme"):
+        setattr(scenario.simulator_config, field, value)
+    else:
+        setattr(scenario, field, value)
+    with pytest.raises(ScenarioError, match=message) as error:
+        simulate(scenario, name="paper", duration=0.1)
+    assert isinstance(error.value, ValueError)
+
+
+def test_simulate_refuses_a_boolean_duration():
+    """``duration=True`` once ran for 1 s."""
+    with pytest.raises(ScenarioError, match=r"^duration: must be a finite number > 0 s, got True"):
+        simulate(load_scenario("paper"), name="paper", duration=True)

@@ -168,3 +168,22 @@ def test_written_files_have_the_usual_permissions(paper_outputs):
     for name in ("trajectory.csv", "summary.json", "diagnostics.csv"):
         mode = (paper_outputs / name).stat().st_mode & 0o777
         assert mode == 0o666 & ~umask, f"{name}: {oct(mode)}"
+
+
+def test_an_output_file_in_a_missing_folder_is_refused_and_nothing_is_created(tmp_path, capsys):
+    """As docs/input_and_outputs.md says: a missing parent of an output file is exit status 2 (only
+    ``--out`` folders are created); ``model --out`` once created the folders."""
+    from roverarm_drake.cli import main
+
+    status = main(["model", "paper", "--out", str(tmp_path / "missing" / "deeper" / "model.sdf")])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "Traceback" not in err and len(err.splitlines()) == 1, err
+    assert "--out:" in err and "does not exist" in err, err
+    html = str(tmp_path / "no" / "a.html")
+    status = main(["simulate", "paper", "--plant", "multibody", "--out", str(tmp_path / "out"), "--html", html])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "--html: the folder" in err and "does not exist" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+    # A file in a folder that exists is written.
+    assert main(["model", "paper", "--out", str(tmp_path / "model.sdf")]) == 0
+    assert (tmp_path / "model.sdf").read_text().lstrip().startswith("<?xml")
