@@ -182,7 +182,13 @@ def multibody_metrics(result: SimulationResult) -> dict:
     after = _max_abs(lateral[settled])
     ratio = float(np.max(slip)) if slip.size else None
     threshold = result.scenario.multibody.max_slip_ratio
-    return {
+    ended = f"the run's logs end at t = {times[-1]:g} s" if len(times) else "the run logged no samples"
+    unjudged = (
+        f"R never moved at >= {SLIP_MOVING_FRACTION:.0%} of its peak forward speed at t >= {SLIP_SETTLING_TIME:g} s"
+        if np.any(settled)
+        else f"no sample at t >= {SLIP_SETTLING_TIME:g} s, where slip is judged: {ended}"
+    )
+    metrics = {
         "time_step": result.scenario.multibody.time_step,
         "discrete_contact_approximation": result.scenario.multibody.discrete_contact_approximation,
         "peak_rear_axle_forward_speed": peak,
@@ -193,6 +199,26 @@ def multibody_metrics(result: SimulationResult) -> dict:
         "slip_within_threshold": ratio is None or ratio <= threshold,
         "max_abs_chassis_tilt": _max_abs(signals["chassis_tilt"]),
     }
+    no_lateral = f"no sample at t >= {SLIP_SETTLING_TIME:g} s: {ended}"
+    return explain_nulls(
+        metrics,
+        {
+            "peak_rear_axle_forward_speed": ended,
+            "max_abs_rear_axle_lateral_speed_after_settling": no_lateral,
+            "lateral_speed_after_settling_over_peak_forward_speed": no_lateral if after is None else "R never moved",
+            "max_rear_axle_lateral_slip_ratio": unjudged,
+            "max_abs_chassis_tilt": ended,
+        },
+    )
+
+
+def explain_nulls(entries: dict, reasons: dict[str, str]) -> dict:
+    """``entries`` with ``<key>_null_reason`` set for each key of ``reasons`` whose value is None
+    (a reason already there stays); returns ``entries``."""
+    for key, reason in reasons.items():
+        if key in entries and entries[key] is None:
+            entries.setdefault(f"{key}_null_reason", reason)
+    return entries
 
 
 def _error_at(times: np.ndarray, errors: np.ndarray, time: float) -> float | None:
@@ -373,8 +399,11 @@ def _phase_metrics(result: SimulationResult, motions: tuple[PhaseMotion, ...]) -
         error = np.linalg.norm(ee - motion.target[:2], axis=1)
         entry["end_effector_error_1s_after_motion"] = _error_at(times, error, later) if later <= next_start else None
         if entry["end_effector_error_1s_after_motion"] is None:
+            ended = f"the run's logs end at t = {times[-1]:g} s" if len(times) else "the run logged no samples"
             entry["end_effector_error_1s_after_motion_null_reason"] = (
-                f"the next phase starts before t = {later:g} s" if later > next_start else f"t = {later:g} s not logged"
+                f"the next phase starts before t = {later:g} s"
+                if later > next_start
+                else f"{ended}, before t = {later:g} s"
             )
         metrics.append(entry)
     return metrics
@@ -503,12 +532,41 @@ def _summary(result: SimulationResult) -> dict:
         "real_time_factor": result.real_time_factor,
         "num_samples": len(result.times),
     }
-    if multibody:
-        summary["integration_scheme_null_reason"] = (
-            "no integrator ran: the multibody diagram has discrete state only and advances by the plant's step"
-        )
-    if summary["real_time_factor"] is None:
-        summary["real_time_factor_null_reason"] = "no wall time was measured"
+    ended = (
+        f"the run stopped at t = {result.final_time:g} s"
+        if not result.completed
+        else f"the run ended at t = {result.final_time:g} s"
+    )
+    for k, phase in enumerate(phases):
+        end = f"phase {k + 1}'s end at t = {motions[k + 1].start_time:g} s" if k + 1 < len(motions) else "its end time"
+        explain_nulls(phase, {"at_phase_end": f"{ended}, before {end}"})
+
+    def over_phases(key: str) -> str:
+        why = [phase["metrics"].get(f"{key}_null_reason") for phase in phases]
+        return "no phase has one: " + "; ".join(f"phase {k + 1}: {reason}" for k, reason in enumerate(why) if reason)
+
+    no_samples = "the run logged no samples" + (f" ({result.stop_reason})" if result.stop_reason else "")
+    explain_nulls(
+        summary,
+        {
+            "failure_reason": "the run is a success",
+            "stop_reason": "the run completed: it did not stop early",
+            "at_motion_end": f"{ended}, before the first motion's end at t = {first.duration:g} s",
+            "end_effector_error_1s_after_motion": over_phases("end_effector_error_1s_after_motion"),
+            "end_effector_error_1s_after_motion_phase": over_phases("end_effector_error_1s_after_motion"),
+            "max_path_deviation_from_straight_line": over_phases("max_path_deviation_from_straight_line"),
+            "max_path_deviation_from_straight_line_phase": over_phases("max_path_deviation_from_straight_line"),
+            "integration_scheme": (
+                "no integrator ran: the multibody diagram has discrete state only and advances by the plant's step"
+            ),
+            "real_time_factor": "no wall time was measured",
+            "max_end_effector_tracking_error_during_motion": (
+                "no logged sample falls inside a motion" if has_samples else no_samples
+            ),
+        },
+    )
+    if not has_samples:  # every extreme over the samples
+        explain_nulls(summary, {key: no_samples for key, value in summary.items() if value is None})
     if "rear_axle_forward_speed" in signals:
         summary["multibody"] = multibody_metrics(result)
     return summary
