@@ -46,8 +46,9 @@ class SimulationResult:
         scenario_name: the scenario's name (file stem or built-in name).
         plant: ``"kinematic"`` or ``"multibody"``.
         scenario: the scenario that ran.
-        times: sample times (s), one per ``log_period`` from t = 0, up to the last
-            sample where every logged signal is finite.
+        times: sample times (s), one per ``log_period`` from t = 0, and for a run that
+            stopped early one more at the instant it stopped (when its signals can be
+            evaluated there), up to the last sample where every logged signal is finite.
         signals: logged signal name -> array of shape (num_samples, size), all finite.
         tasks: the extra tasks of the task vector (with phases: of all phases).
         motion_end_task: task vector ``[x_e, y_e, z..]`` at t = ``motion.duration``
@@ -181,6 +182,25 @@ def first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
             owner = _state_owner(diagram, group, lambda system: system.num_discrete_state_groups())
             return f"discrete state group {group} entry {index} = {values[index]} (group {owner})"
     return None
+
+
+def log_the_last_state(built: RoverArmDiagram, root: Context) -> None:
+    """One more sample of every logger at the root context's time (a forced publish), unless the
+    logs hold that instant already: the state at which a run stopped, between two log samples.
+
+    A logger whose signal cannot be evaluated there (the controller at a singular ``J``) gets no
+    sample, and :meth:`RoverArmDiagram.logged_signals` keeps only the samples every logger holds.
+    """
+    now = root.get_time()
+    for logger in built.loggers.values():
+        context = logger.GetMyContextFromRoot(root)
+        log = logger.GetLog(context)
+        if log.num_samples() and log.sample_times()[-1] >= now:
+            continue
+        try:
+            logger.ForcedPublish(context)
+        except (RuntimeError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+            return  # the loggers after it get no sample either: they would be cut
 
 
 #: Integrator steps between two checks of the state's finiteness by the run's monitor.
@@ -338,6 +358,8 @@ def simulate(
     finally:
         wall_time = time.perf_counter() - start
     failure_reason = failure_reason or stop["reason"]
+    if failure_reason is not None:
+        log_the_last_state(built, root)
     times, signals = built.logged_signals(root)
     count = len(times)
     final_time = root.get_time()

@@ -65,8 +65,10 @@ def test_a_signal_stops_a_multibody_run_and_writes_what_it_computed(tmp_path, nu
     assert summary["failure_reason"].startswith(f"interrupted by {name} at t = ")
     assert 0 < summary["final_time"] < 60 and summary["wall_time"] > 0
     columns = read_trajectory_csv(out / "trajectory.csv")
-    assert len(columns["t"]) >= 1 and columns["t"][-1] <= summary["final_time"] + 1e-12
-    np.testing.assert_allclose(np.diff(columns["t"]), 0.02, atol=1e-9)  # the scenario's log_period, no gap
+    # Every log_period (the scenario's 0.02 s) with no gap, and the last row the instant it stopped.
+    assert len(columns["t"]) >= 2 and columns["t"][-1] == pytest.approx(summary["final_time"], abs=1e-12)
+    np.testing.assert_allclose(np.diff(columns["t"][:-1]), 0.02, atol=1e-9)
+    assert 0 < columns["t"][-1] - columns["t"][-2] <= 0.02 + 1e-9
     manifest = json.loads((out / MANIFEST_NAME).read_text())
     assert manifest["interrupted"] is True and {"summary.json", "trajectory.csv"} <= set(manifest["files"])
     assert no_leftovers(out)

@@ -285,3 +285,25 @@ def test_a_shipped_scenario_that_stalls_by_design_exits_1_and_says_why(tmp_path)
     why = summary["why_targets_not_reached"]
     assert any("joint position was at its limit" in reason for reason in why)
     assert "in ElbowAngle_2" in why[-1]
+
+
+def test_the_tilt_that_stopped_a_run_is_in_its_log_and_summary(simulate_scenario, tmp_path):
+    """On ice the rover tips over at 1.21 s, between two log samples (every 0.02 s): the stop instant
+    is the last row, and the summary's largest tilt is the one the stop reason names."""
+    result = simulate_scenario("paper_multibody", duration=1.5, overrides={"multibody.friction": 0.001})
+    match = re.search(r"tipped over at t = ([0-9.]+) s: chassis \w+ ([0-9.]+) deg exceeds", result.stop_reason)
+    assert match, result.stop_reason
+    stop_time, tilt = float(match.group(1)), float(match.group(2))
+    assert result.times[-1] == pytest.approx(stop_time, abs=1e-9) == result.final_time
+    assert result.times[-2] < stop_time - 1e-9  # the regular samples do not hold it
+    largest = summarize(result)["multibody"]["max_abs_chassis_tilt"]
+    np.testing.assert_allclose(math.degrees(largest), tilt, rtol=1e-5)  # the reason prints 6 digits
+    write_trajectory_csv(result, tmp_path / "trajectory.csv")
+    assert read_trajectory_csv(tmp_path / "trajectory.csv")["t"][-1] == pytest.approx(stop_time, abs=1e-9)
+
+
+def test_a_run_stopped_by_its_step_limit_logs_the_instant_it_stopped():
+    result = simulate(load_scenario("paper"), name="paper", max_steps=25)
+    assert not result.completed and "step limit" in result.stop_reason
+    assert result.times[-1] == result.final_time and result.final_time % 0.01 > 1e-6
+    np.testing.assert_array_equal(result.signals["task"][-1], result.final_task)
