@@ -113,7 +113,7 @@ def _print_summary(summary: dict, folder: Path) -> None:
         phase, count = summary[f"{key}_phase"], len(summary["phases"])
         if count < 2 or phase is None:
             return ""
-        return f" (phase {phase + 1} of {count}, each against its own line and target)"
+        return f" (phase {phase} of {count}, each against its own line and target)"
 
     motion_end, final = summary["at_motion_end"], summary["at_final_time"]
     multibody = summary.get("multibody")

@@ -410,7 +410,8 @@ def _phase_metrics(result: SimulationResult, motions: tuple[PhaseMotion, ...]) -
 
 
 def _worst(phases: list[dict], key: str) -> tuple[float | None, int | None]:
-    values = [(phase["metrics"][key], k) for k, phase in enumerate(phases) if phase["metrics"][key] is not None]
+    """The largest ``metrics[key]`` over the phases, and its phase number (from 1, as ``phase`` says)."""
+    values = [(phase["metrics"][key], phase["phase"]) for phase in phases if phase["metrics"][key] is not None]
     return max(values) if values else (None, None)
 
 
@@ -424,13 +425,15 @@ DEFINITIONS = {
     "targets_reached": "every active task of the last phase within target_tolerance (m or rad) at the final time, "
     "E measured as end_effector_error per axis",
     "success": "completed and targets_reached and (multibody) slip_within_threshold",
-    "phases": "per phase: its own straight line (from the desired E at the phase start to its target) and target",
+    "phases": "per phase (its phase number from 1): its own straight line (from the desired E at the phase start "
+    "to its target) and target",
     "at_motion_end": "at t = motion_duration, the end of the first phase's motion",
     "target_task": "the last phase's targets",
     "max_path_deviation_from_straight_line": "the largest over the phases, each against its own line (its _phase "
-    "key: which, from 0)",
+    "key: which phase, numbered from 1)",
     "end_effector_error_1s_after_motion": "the largest over the phases of E's distance from the phase's target 1 s "
-    "after its motion ends, where that instant is still in the phase and logged",
+    "after its motion ends, where that instant is still in the phase and logged (its _phase key: which phase, "
+    "numbered from 1)",
 }
 
 
@@ -467,14 +470,15 @@ def _summary(result: SimulationResult) -> dict:
     phase_metrics = _phase_metrics(result, motions)
     phases = [
         {
+            "phase": number,
             "start_time": motion.start_time,
             "extra_tasks": [t.label for t, a in zip(result.tasks, motion.active[2:], strict=True) if a],
             "target_task": motion.target.tolist(),
             "at_phase_end": _task_errors(task, position, motion),
             "metrics": metrics,
         }
-        for motion, task, position, metrics in zip(
-            motions, result.phase_end_tasks, result.phase_end_positions, phase_metrics, strict=True
+        for number, (motion, task, position, metrics) in enumerate(
+            zip(motions, result.phase_end_tasks, result.phase_end_positions, phase_metrics, strict=True), start=1
         )
     ]
     deviation, deviation_phase = _worst(phases, "max_path_deviation_from_straight_line")
@@ -607,7 +611,8 @@ def _non_finite_text(value) -> str:
 
 
 def diagnostics_columns(result: SimulationResult) -> dict[str, np.ndarray]:
-    """The ``diagnostics.csv`` columns: the controller's diagnostics, one row per log sample."""
+    """The ``diagnostics.csv`` columns: the controller's diagnostics, one row per log sample;
+    ``active_phase`` numbered from 1, as ``summary.json``'s phases (the signal counts from 0)."""
     signals = result.signals
     return {
         "t": result.times,
@@ -617,7 +622,7 @@ def diagnostics_columns(result: SimulationResult) -> dict[str, np.ndarray]:
         "damping": signals["damping"][:, 0],
         "limit_scaling": signals["limit_scaling"][:, 0],
         "steering_clipped": signals["limit_scaling"][:, 1],
-        "active_phase": signals["active_phase"][:, 0],
+        "active_phase": signals["active_phase"][:, 0] + 1,  # numbered from 1, as summary.json's phases
     }
 
 

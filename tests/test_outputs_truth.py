@@ -141,6 +141,21 @@ def test_phased_metrics_use_each_phase_line_and_target(tmp_path):
     line = next(x for x in completed.stdout.splitlines() if "largest distance from the straight line" in x)
     millimetres = float(re.search(r"line: ([0-9.e+-]+) mm", line).group(1))
     assert millimetres < 1e-3 and "of 3, each against its own line and target" in line
+    # One numbering, from 1: the printed phase, the summary's *_phase keys and phases, diagnostics.csv.
+    written = strict_json(tmp_path / "summary.json")
+    assert [phase["phase"] for phase in written["phases"]] == [1, 2, 3]
+    for key, text in (
+        ("max_path_deviation_from_straight_line", line),
+        ("end_effector_error_1s_after_motion", next(x for x in completed.stdout.splitlines() if "1 s after" in x)),
+    ):
+        number = written[f"{key}_phase"]
+        assert f"(phase {number} of 3," in text, text
+        assert written["phases"][number - 1]["metrics"][key] == written[key]
+    diagnostics = read_trajectory_csv(tmp_path / "diagnostics.csv")
+    active = diagnostics["active_phase"]
+    assert active[0] == 1 and active[-1] == 3 and set(np.unique(active)) == {1.0, 2.0, 3.0}
+    starts = [diagnostics["t"][np.argmax(active >= k)] for k in (2, 3)]
+    np.testing.assert_allclose(starts, [2.01, 4.51], atol=1e-9)  # the first sample after each switch
     header = (tmp_path / "trajectory.csv").read_text().splitlines()[0].split(",")
     assert header[-6:] == [
         "RoverHeading",
