@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from roverarm_drake.graphs import export_diagram_graph, graphviz_available
+from roverarm_drake.graphs import export_diagram_graph
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
 from roverarm_drake.output_set import OutputError, OutputSet, write_text_atomically
@@ -56,6 +56,17 @@ PROGRESS_AFTER = 5.0
 
 def _warn(message: str) -> None:
     print(f"roverarm-drake: {message}", file=sys.stderr, flush=True)
+
+
+#: The messages :func:`_warn_once` printed in this command (cleared by :func:`main`).
+_SAID: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    """:func:`_warn`, once per command for each message (a missing Graphviz, for every graph)."""
+    if message not in _SAID:
+        _SAID.add(message)
+        _warn(message)
 
 
 def _load(name_or_path: str, say: Callable[[str], object] = print) -> tuple[Scenario, str]:
@@ -231,7 +242,7 @@ def _write_outputs(result: SimulationResult, output: OutputSet, folder: str, fig
             raise
         except Exception as error:  # a figure that cannot be drawn must not cost the data
             _warn(f"figures skipped: {type(error).__name__}: {one_line(error, 160)}")
-    export_diagram_graph(result.diagram, stage / "diagram", on_error=_warn)
+    export_diagram_graph(result.diagram, stage / "diagram", on_error=_warn_once)
     return summary
 
 
@@ -341,15 +352,13 @@ def _command_diagrams(arguments: argparse.Namespace, control: RunControl) -> int
     scenario = load_scenario("paper")
     with OutputSet(arguments.out) as output:
         for plant, make_diagram in PLANTS.items():
-            export_diagram_graph(make_diagram(scenario).diagram, output.path(f"{plant}_diagram"), on_error=_warn)
+            export_diagram_graph(make_diagram(scenario).diagram, output.path(f"{plant}_diagram"), on_error=_warn_once)
         # Inside the multibody plant block: MultibodyPlant, SceneGraph, set-points and measurement.
         plant_block = make_multibody_plant(scenario).diagram
-        export_diagram_graph(plant_block, output.path("multibody_plant_block"), on_error=_warn)
+        export_diagram_graph(plant_block, output.path("multibody_plant_block"), on_error=_warn_once)
         written = output.commit({"command": "diagrams"})
     for path in written[:-1]:
         print(f"wrote {path}")
-    if not graphviz_available():
-        print("Graphviz 'dot' is not installed: wrote .dot files only (apt-get install graphviz for .svg)")
     return 0
 
 
@@ -468,6 +477,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     output that cannot be written (one line on stderr, nothing written); 130: stopped by
     SIGINT or SIGTERM (what was computed is written, marked interrupted).
     """
+    _SAID.clear()
     arguments = make_parser().parse_args(argv)
     progress_after = getattr(arguments, "progress_after", PROGRESS_AFTER)
     if not (math.isfinite(progress_after) and progress_after >= 0):

@@ -79,6 +79,12 @@ def graphviz_available() -> bool:
     return shutil.which("dot") is not None
 
 
+#: What a command says (once) when Graphviz is missing.
+GRAPHVIZ_MISSING = (
+    "Graphviz 'dot' is not installed: wrote the .dot graphs without .svg "
+    "(for them: apt-get install graphviz, or graphviz from your package manager)"
+)
+
 #: Longest wait for Graphviz (s).
 DOT_TIMEOUT = 60.0
 
@@ -89,14 +95,15 @@ def export_diagram_graph(
     """Write ``stem.dot`` (deterministic text, after a comment line naming the Drake version) and,
     with Graphviz, ``stem.svg``.
 
-    A ``dot`` that fails (exit status, crash, timeout, not executable) costs only the
-    ``.svg``: no partial ``.svg`` is left, and ``on_error`` gets one line saying why.
+    A missing ``dot``, or one that fails (exit status, crash, timeout, not executable), costs
+    only the ``.svg``: no partial ``.svg`` is left, and ``on_error`` gets one line saying why
+    (:data:`GRAPHVIZ_MISSING` when it is not installed: the same line for every graph).
 
     Args:
         diagram: the diagram to draw.
         stem: path without suffix.
         max_depth: how many levels of nested diagrams to expand.
-        on_error: called with a one-line message when ``dot`` fails; ignored when None.
+        on_error: called with a one-line message when ``dot`` is missing or fails; ignored when None.
 
     Returns:
         The files written (the ``.svg`` is missing when Graphviz is not installed or failed).
@@ -110,6 +117,7 @@ def export_diagram_graph(
     write_text_atomically(dot_path, DRAWN_BY.format(version=drake_version()) + "\n" + text)
     written = [dot_path]
     if not graphviz_available():
+        (on_error or _ignore)(GRAPHVIZ_MISSING)
         return written
     svg_path = stem.with_suffix(".svg")
     try:

@@ -123,7 +123,7 @@ def test_diagrams_command_writes_graphs_that_name_the_systems(tmp_path):
     assert completed.returncode == 0, completed.stderr
     graph = (tmp_path / "kinematic_diagram.dot").read_text()
     assert all(f"name={system}" in graph for system in SYSTEMS)
-    if "Graphviz 'dot' is not installed" not in completed.stdout:
+    if "Graphviz 'dot' is not installed" not in completed.stderr:
         assert (tmp_path / "kinematic_diagram.svg").read_text().lstrip().startswith("<?xml")
 
 
@@ -187,3 +187,20 @@ def test_an_output_file_in_a_missing_folder_is_refused_and_nothing_is_created(tm
     # A file in a folder that exists is written.
     assert main(["model", "paper", "--out", str(tmp_path / "model.sdf")]) == 0
     assert (tmp_path / "model.sdf").read_text().lstrip().startswith("<?xml")
+
+
+def test_a_missing_graphviz_is_said_once_on_stderr(tmp_path, capsys, monkeypatch):
+    """Without ``dot`` on the PATH: the .dot graphs, no .svg, and one line that says so."""
+    from roverarm_drake.cli import main
+    from roverarm_drake.graphs import GRAPHVIZ_MISSING
+
+    monkeypatch.setenv("PATH", str(tmp_path / "no-programs-here"))
+    assert main(["diagrams", "--out", str(tmp_path / "graphs")]) == 0  # three graphs
+    err = capsys.readouterr().err
+    assert err.splitlines() == [f"roverarm-drake: {GRAPHVIZ_MISSING}"], err
+    assert "apt-get install graphviz" in GRAPHVIZ_MISSING
+    assert len(list((tmp_path / "graphs").glob("*.dot"))) == 3 and not list((tmp_path / "graphs").glob("*.svg"))
+    status = main(["simulate", "paper", "--duration", "1.05", "--no-figures", "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert status == 0 and err.splitlines() == [f"roverarm-drake: {GRAPHVIZ_MISSING}"], err
+    assert (tmp_path / "run" / "diagram.dot").is_file() and not (tmp_path / "run" / "diagram.svg").exists()
