@@ -20,6 +20,8 @@ public API, by job:
   :func:`make_multibody_diagram`, :class:`MultibodyConfig`), Meshcat in
   :mod:`roverarm_drake.visualization`.
 
+``roverarm_drake.__version__`` is the installed version (``roverarm-drake --version``).
+
 Each name is imported on first use (``from roverarm_drake import simulate`` imports
 what ``simulate`` needs), so ``import roverarm_drake`` and the pytest plugin load
 neither Drake nor matplotlib until something asks for them.
@@ -77,8 +79,21 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
+def _installed_version() -> str:
+    """The installed package's version, from its metadata ("unknown" for a checkout that is not installed)."""
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version(__name__)
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def __getattr__(name: str) -> object:
-    """A public name, imported from its module on first use."""
+    """A public name, imported from its module on first use; ``__version__`` from the package metadata."""
+    if name == "__version__":
+        globals()[name] = _installed_version()
+        return globals()[name]
     if name not in _EXPORTS:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+import roverarm_drake
 from roverarm_drake.graphs import export_diagram_graph
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
@@ -422,6 +423,7 @@ def make_parser() -> argparse.ArgumentParser:
     parser = _OneLineParser(
         prog="roverarm-drake", description="Configuration control of rover-mounted manipulators on Drake."
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {roverarm_drake.__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     sim = commands.add_parser("simulate", help="simulate a scenario and write its outputs")
     sim.add_argument(

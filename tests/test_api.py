@@ -282,3 +282,17 @@ def test_simulate_refuses_a_boolean_duration():
     """``duration=True`` once ran for 1 s."""
     with pytest.raises(ScenarioError, match=r"^duration: must be a finite number > 0 s, got True"):
         simulate(load_scenario("paper"), name="paper", duration=True)
+
+
+def test_the_version_comes_from_the_installed_metadata():
+    import importlib.metadata
+    import tomllib
+
+    installed = importlib.metadata.version("roverarm_drake")
+    assert roverarm_drake.__version__ == installed and re.fullmatch(r"\d+\.\d+\.\d+\S*", installed)
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    assert installed == project["version"]  # the metadata of the project this checkout installs
+    completed = subprocess.run(
+        [sys.executable, "-m", "roverarm_drake", "--version"], capture_output=True, text=True, timeout=300
+    )
+    assert completed.returncode == 0 and completed.stdout == f"roverarm-drake {installed}\n", completed
