@@ -18,6 +18,11 @@ BLOCKS = [
 
 def test_the_pages_have_examples():
     assert {page.name for page, _ in BLOCKS} >= {"README.md", "api.md", "development.md"}
+    # docs/api.md's gradient example: the blocks by name, and a Simulator_[AutoDiffXd] run.
+    assert any(
+        page.name == "api.md" and "GetSubsystemByName" in block and "Simulator_[AutoDiffXd]" in block
+        for page, block in BLOCKS
+    )
 
 
 @pytest.mark.parametrize(("page", "block"), BLOCKS, ids=[f"{page.name}-{k}" for k, (page, _) in enumerate(BLOCKS)])
