@@ -39,26 +39,18 @@ def draw_rover_arm(axes, q: np.ndarray, geometry: RoverArmGeometry, color: str, 
     axes.plot(points[:, 0], points[:, 1], "-o", color=color, lw=1.5, ms=3)
 
 
-def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> list[Path]:
-    """Write the run's figures into ``folder`` as PNG files; returns the paths written.
+#: The desired paths are drawn dashed in black over the actual ones, so that both stay visible.
+DESIRED_STYLE = {"color": "k", "ls": "--", "lw": 1.0, "zorder": 3}
 
-    The figures are the paper's Figures 3a-3d (end-effector path, extra tasks, rover path,
-    joint angles; in cm and degrees) and the rover's controls, named as in ``FIGURE_FILES``.
 
-    Args:
-        result: the run, as :func:`~roverarm_drake.simulation.simulate` returns it.
-        folder: where to write (created if missing).
-        prefix: put before each file name (for example ``"paper_"``).
-    """
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+def make_figures(result: SimulationResult) -> dict[str, Figure]:
+    """The run's figures by ``FIGURE_FILES`` key, not yet written (see :func:`plot_figures`)."""
     columns = trajectory_columns(result)
-    scenario = result.scenario
-    geometry = scenario.geometry
+    geometry = result.scenario.geometry
     t = columns["t"]
     q = result.signals["configuration"]
     title = f"{result.scenario_name} ({result.plant} plant)"
-    written = []
+    figures = {}
 
     def finish(axes, **settings) -> None:
         axes.set(**settings)
@@ -70,31 +62,29 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
             draw_rover_arm(axes, q[0], geometry, "C2", "start")
             draw_rover_arm(axes, q[-1], geometry, "C3", "end")
 
-    def save(figure, key: str) -> None:
-        figure.suptitle(title, fontsize=9)
-        figure.tight_layout()
-        path = folder / f"{prefix}{FIGURE_FILES[key]}"
-        figure.savefig(path, dpi=110)
-        written.append(path)
-
     # 3a: end-effector path.
     figure = Figure(figsize=(5.5, 5))
     axes = figure.subplots()
-    axes.plot(columns["x_e_desired"] * CM, columns["y_e_desired"] * CM, "k--", lw=1, label="desired (eq. 30)")
-    axes.plot(columns["x_e"] * CM, columns["y_e"] * CM, "C0", lw=2, label="end-effector E")
+    axes.plot(columns["x_e"] * CM, columns["y_e"] * CM, "C0", lw=2, label="end effector E")
+    axes.plot(columns["x_e_desired"] * CM, columns["y_e_desired"] * CM, **DESIRED_STYLE, label="desired (eq. 30)")
     draw_start_and_end(axes)
     finish(axes, xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3a: end-effector path", aspect="equal")
-    save(figure, "3a")
+    figures["3a"] = figure
 
-    # 3b: extra tasks (the paper's phi and psi).
+    # 3b: extra tasks (the paper's phi and psi), each named by its trajectory.csv column.
     figure = Figure(figsize=(6, 4))
     axes = figure.subplots()
-    for k, (task, name) in enumerate(zip(result.tasks, task_column_names(result.tasks), strict=True)):
+    units = []
+    names = task_column_names(result.tasks)
+    for k, (task, name) in enumerate(zip(result.tasks, names, strict=True)):
         scale, unit = _task_scale(task.unit)
-        axes.plot(t, columns[name] * scale, f"C{k}", lw=2, label=f"{task.label} ({unit})")
-        axes.plot(t, columns[f"{name}_desired"] * scale, f"C{k}--", lw=1)
-    finish(axes, xlabel="t (s)", ylabel="task value", title="Fig. 3b: extra tasks (dashed: desired)")
-    save(figure, "3b")
+        units += [unit] if unit not in units else []
+        axes.plot(t, columns[name] * scale, f"C{k}", lw=2, label=f"{name} ({unit})")
+        last = k == len(names) - 1  # one legend entry for the desired paths, after the tasks
+        axes.plot(t, columns[f"{name}_desired"] * scale, **DESIRED_STYLE, label="desired" if last else None)
+    ylabel = f"extra task value ({', '.join(units)})" if units else "extra task value"
+    finish(axes, xlabel="t (s)", ylabel=ylabel, title="Fig. 3b: extra tasks (dashed: desired)")
+    figures["3b"] = figure
 
     # 3c: rover front midpoint path.
     figure = Figure(figsize=(5.5, 5))
@@ -105,27 +95,56 @@ def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> li
         axes.plot(rear[:, 0], rear[:, 1], "C4", lw=1, label="rear midpoint R")
     draw_start_and_end(axes)
     finish(axes, xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3c: rover path", aspect="equal")
-    save(figure, "3c")
+    figures["3c"] = figure
 
     # 3d: joint angles.
     figure = Figure(figsize=(6, 4))
     axes = figure.subplots()
     for k in range(geometry.num_links):
-        axes.plot(t, np.degrees(columns[f"theta_{k + 1}"]), lw=2, label=f"theta_{k + 1}")
-    finish(axes, xlabel="t (s)", ylabel="angle (deg)", title="Fig. 3d: arm joint angles")
-    save(figure, "3d")
+        axes.plot(t, np.degrees(columns[f"theta_{k + 1}"]), lw=2, label=f"theta_{k + 1} (deg)")
+    finish(axes, xlabel="t (s)", ylabel="joint angle (deg)", title="Fig. 3d: arm joint angles")
+    figures["3d"] = figure
 
     # Rover controls: v and gamma (eq. 9), or v and omega of a differential drive.
     figure = Figure(figsize=(6, 5))
     top, bottom = figure.subplots(2, 1, sharex=True)
     top.plot(t, columns["v"] * CM, "C0", lw=2)
-    top.set(ylabel="v (cm/s)", title="Rover controls")
-    second = "gamma" if "gamma" in columns else "omega"
-    bottom.plot(t, np.degrees(columns[second]), "C1", lw=2)
-    bottom.set(xlabel="t (s)", ylabel=f"{second} (deg{'' if second == 'gamma' else '/s'})")
+    top.set(ylabel="speed v (cm/s)", title="Rover controls")
+    if "gamma" in columns:
+        bottom.plot(t, np.degrees(columns["gamma"]), "C1", lw=2)
+        bottom.set(ylabel="steering angle gamma (deg)")
+    else:
+        bottom.plot(t, np.degrees(columns["omega"]), "C1", lw=2)
+        bottom.set(ylabel="yaw rate omega (deg/s)")
+    bottom.set(xlabel="t (s)")
     for axes in (top, bottom):
         axes.grid(alpha=0.3)
-    save(figure, "controls")
+    figures["controls"] = figure
+    for figure in figures.values():
+        figure.suptitle(title, fontsize=9)
+        figure.tight_layout()
+    return figures
+
+
+def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> list[Path]:
+    """Write the run's figures into ``folder`` as PNG files; returns the paths written.
+
+    The figures are the paper's Figures 3a-3d (end-effector path, extra tasks, rover path,
+    joint angles; in cm and degrees) and the rover's controls, named as in ``FIGURE_FILES``.
+    The desired paths are dashed, drawn over the actual ones.
+
+    Args:
+        result: the run, as :func:`~roverarm_drake.simulation.simulate` returns it.
+        folder: where to write (created if missing).
+        prefix: put before each file name (for example ``"paper_"``).
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for key, figure in make_figures(result).items():
+        path = folder / f"{prefix}{FIGURE_FILES[key]}"
+        figure.savefig(path, dpi=110)
+        written.append(path)
     return written
 
 
@@ -160,7 +179,12 @@ def plot_run_comparison(
         if key in limits:
             for sign in (1, -1) if index < 2 else (1,):
                 axes[index].axhline(sign * limits[key] * scale, color="k", ls="--", lw=1)
-    labels = ["v (cm/s)", "gamma (deg)", "max |thetadot_k| (rad/s)", "smallest singular value of J"]
+    labels = [
+        "speed v (cm/s)",
+        "steering angle gamma (deg)",
+        "largest joint rate |thetadot_k| (rad/s)",
+        "smallest singular value of J (SI units of J)",
+    ]
     for ax, label in zip(axes, labels, strict=True):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
