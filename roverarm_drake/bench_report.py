@@ -49,7 +49,7 @@ def _ratio(numerator: dict, denominator: dict) -> float:
 
 
 def controller_ratios(step: dict) -> dict[str, float]:
-    """QP / ours (ours: the pure solve and the port evaluation), and what the port adds to the pure solve (us).
+    """QP / ours (ours: the pure solve and the port evaluation), and what the port adds to the pure solve (µs).
 
     ``port_minus_pure_us`` is the port figure as timed, with the input change that
     invalidates the cache before each call; ``port_net_minus_pure_us`` leaves that
@@ -137,15 +137,15 @@ def evaluate_targets(data: dict) -> list[Target]:
         targets.append(
             Target(
                 "port_overhead_n2",
-                "controller n = 2: port evaluation, net of the input change, <= 10 us above the pure solve",
-                f"{above:.1f} us above ({ratios['port_minus_pure_us']:.1f} with the input change)",
+                "controller n = 2: port evaluation, net of the input change, <= 10 µs above the pure solve",
+                f"{above:.1f} µs above ({ratios['port_minus_pure_us']:.1f} with the input change)",
                 above <= 10,
             )
         )
     targets += whole_run_targets(data.get("whole_runs", []))
     if 20 in steps:
         port = _median(steps[20]["figures"]["port_evaluation"])
-        targets.append(Target("port_n20", "controller n = 20: port evaluation < 100 us", f"{port:.1f} us", port < 100))
+        targets.append(Target("port_n20", "controller n = 20: port evaluation < 100 µs", f"{port:.1f} µs", port < 100))
     # Like for like: the QP and the pure solve are both a function call on arrays (J, rhs) -> qdot.
     worst_n, worst = min(
         ((n, controller_ratios(step)["qp_bounded_over_pure"]) for n, step in steps.items()), key=lambda item: item[1]
@@ -266,8 +266,8 @@ def whole_run_targets(runs: list[dict]) -> list[Target]:
                 Target(
                     "paper_run_per_evaluation",
                     "kinematic paper run: wall time per derivative evaluation <= 2x an isolated evaluation",
-                    f"{per:.2f}x ({ratios['per_evaluation_us']:.1f} us against "
-                    f"{_median(run['isolated_derivative']):.1f} us)",
+                    f"{per:.2f}x ({ratios['per_evaluation_us']:.1f} µs against "
+                    f"{_median(run['isolated_derivative']):.1f} µs)",
                     per <= 2.0,
                 )
             )
@@ -366,8 +366,8 @@ def markdown_tables(data: dict) -> str:
     lines += [
         "",
         f"Drake's default solver picked {solvers}. The port evaluation as timed includes changing the "
-        f"configuration input, which invalidates the cache (alone, us: {update}); *port - update - pure* "
-        f"leaves it out. A cached evaluation with no change costs (us) {cached}.",
+        f"configuration input, which invalidates the cache (alone, µs: {update}); *port - update - pure* "
+        f"leaves it out. A cached evaluation with no change costs (µs) {cached}.",
         "",
     ]
     loop = data["closed_loop_derivative"]
@@ -410,7 +410,7 @@ def markdown_tables(data: dict) -> str:
             "Whole kinematic runs (`simulate`, logging included) against `scipy.integrate.solve_ivp` RK23 on "
             "the plain function (same tolerance, the same log times, the motion split at tau), median (min-max):",
             "",
-            "| scenario | links | diagram (ms) | evaluations | per evaluation (us) | isolated evaluation (us) "
+            "| scenario | links | diagram (ms) | evaluations | per evaluation (µs) | isolated evaluation (µs) "
             "| per evaluation / isolated | solve_ivp (ms) | its evaluations | diagram / solve_ivp "
             "| final states apart |",
             "|---|---|---|---|---|---|---|---|---|---|---|",
@@ -435,8 +435,8 @@ def markdown_tables(data: dict) -> str:
                 "sample. It leaves out the integrator and the memory update, so a run of this diagram "
                 "cannot be faster:",
                 "",
-                "| scenario | empty evaluation (us) | plain function (us) | empty Python port (us) "
-                "| diagnostics' math (us) | evaluations | log samples x Python loggers | floor (ms) "
+                "| scenario | empty evaluation (µs) | plain function (µs) | empty Python port (µs) "
+                "| diagnostics' math (µs) | evaluations | log samples x Python loggers | floor (ms) "
                 "| floor / solve_ivp |",
                 "|---|---|---|---|---|---|---|---|---|",
             ]
@@ -548,7 +548,7 @@ def plot_controller_step(data: dict, path: Path) -> Path:
         axes.errorbar(n, medians, yerr=[low, high], marker=marker, capsize=3, label=label)
     axes.set_yscale("log")
     axes.set_xlabel("arm links n (J is (n + 3) x (n + 3))")
-    axes.set_ylabel("time per controller step (us)")
+    axes.set_ylabel("time per controller step (µs)")
     axes.set_xticks(n)
     axes.grid(True, which="both", alpha=0.3)
     axes.legend(fontsize=8)

@@ -56,3 +56,13 @@ def test_the_desired_paths_are_drawn_dashed_over_the_actual_ones(paper_figures):
         # A dashed line of another colour than the one under it: the desired path stays visible on it.
         assert all(line.get_color() == "k" for line in desired)
         assert all(line.get_color() != "k" for line in actual)
+
+
+def test_microseconds_are_written_as_such_in_the_bench_tables_and_plot():
+    """The tables and targets of docs/performance.md, from docs/bench.json: µs, never "us"."""
+    from roverarm_drake.bench_report import tables_from_json
+
+    from .conftest import REPO
+
+    tables = tables_from_json(REPO / "docs" / "bench.json")
+    assert "µs" in tables and not re.search(r"(?<![A-Za-z_])us(?![A-Za-z_])", tables), tables
