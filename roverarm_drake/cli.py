@@ -29,9 +29,16 @@ import roverarm_drake
 from roverarm_drake.graphs import export_diagram_graph
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
-from roverarm_drake.output_set import OutputError, OutputSet, write_text_atomically
+from roverarm_drake.output_set import MANIFEST_NAME, OutputError, OutputSet, write_text_atomically
 from roverarm_drake.plan import make_control_plan
-from roverarm_drake.results import summarize, write_diagnostics_csv, write_summary_json, write_trajectory_csv
+from roverarm_drake.results import (
+    FIGURE_FILES,
+    RUN_FILES,
+    summarize,
+    write_diagnostics_csv,
+    write_summary_json,
+    write_trajectory_csv,
+)
 from roverarm_drake.run_control import INTERRUPTED_EXIT_STATUS, Interrupted, RunControl, stop_on_signals
 from roverarm_drake.safe_yaml import one_line, shown
 from roverarm_drake.scenario import (
@@ -226,12 +233,13 @@ def _run_plant(
 
 def _write_outputs(result: SimulationResult, output: OutputSet, folder: str, figures: bool) -> dict:
     """Stage a run's files in ``output`` under ``folder`` ("" for the top); returns the summary."""
-    stage = output.path(Path(folder) / "summary.json").parent
-    write_trajectory_csv(result, stage / "trajectory.csv")
-    write_diagnostics_csv(result, stage / "diagnostics.csv")
+    trajectory, diagnostics, summary_file, graph, _ = RUN_FILES
+    stage = output.path(Path(folder) / summary_file).parent
+    write_trajectory_csv(result, stage / trajectory)
+    write_diagnostics_csv(result, stage / diagnostics)
     summary = summarize(result)
     summary["interrupted"] = result.interrupted
-    write_summary_json(summary, stage / "summary.json")
+    write_summary_json(summary, stage / summary_file)
     if figures:
         # Local import: matplotlib is only needed when figures are drawn.
         from roverarm_drake.plotting import plot_figures
@@ -243,7 +251,7 @@ def _write_outputs(result: SimulationResult, output: OutputSet, folder: str, fig
             raise
         except Exception as error:  # a figure that cannot be drawn must not cost the data
             _warn(f"figures skipped: {type(error).__name__}: {one_line(error, 160)}")
-    export_diagram_graph(result.diagram, stage / "diagram", on_error=_warn_once)
+    export_diagram_graph(result.diagram, (stage / graph).with_suffix(""), on_error=_warn_once)
     return summary
 
 
@@ -270,6 +278,9 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
     html = _check_output_file(arguments.html, "--html", arguments.out) if arguments.html is not None else None
     if html is not None and plant != "multibody":
         raise UsageError("--html: needs the multibody plant (the kinematic plant has no geometry to draw)")
+    inside = _relative_inside(html, Path(arguments.out)) if html is not None else None
+    if inside is not None and str(inside) in {*RUN_FILES, *FIGURE_FILES.values(), MANIFEST_NAME}:
+        raise UsageError(f"--html: {shown(str(html))} is a file of the run's own set in --out; name another file")
     if plant == "multibody":
         check_multibody_scenario(scenario)
     with OutputSet(arguments.out) as output:

@@ -8,18 +8,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from roverarm_drake.kinematics import RoverArmGeometry, arm_points, rear_axle_position
-from roverarm_drake.results import task_column_names, trajectory_columns
+from roverarm_drake.results import FIGURE_FILES, task_column_names, trajectory_columns
 from roverarm_drake.simulation import SimulationResult
 
 CM = 100.0  # m -> cm, for figures compared with the paper
-#: Figure file names, by figure.
-FIGURE_FILES = {
-    "3a": "fig3a_end_effector_path.png",
-    "3b": "fig3b_extra_tasks.png",
-    "3c": "fig3c_rover_path.png",
-    "3d": "fig3d_joint_angles.png",
-    "controls": "rover_controls.png",
-}
 
 
 def _task_scale(unit: str) -> tuple[float, str]:

@@ -39,6 +39,18 @@ if TYPE_CHECKING:
     from roverarm_drake.simulation import SimulationResult
 
 
+#: Figure file names of a run, by figure (drawn by :mod:`roverarm_drake.plotting`).
+FIGURE_FILES = {
+    "3a": "fig3a_end_effector_path.png",
+    "3b": "fig3b_extra_tasks.png",
+    "3c": "fig3c_rover_path.png",
+    "3d": "fig3d_joint_angles.png",
+    "controls": "rover_controls.png",
+}
+#: The files of a run's output set besides its figures (``diagram.svg`` with Graphviz only).
+RUN_FILES = ("trajectory.csv", "diagnostics.csv", "summary.json", "diagram.dot", "diagram.svg")
+
+
 def _task_base_name(task: ExtraTask) -> str:
     parts = [type(task).__name__]
     if dataclasses.is_dataclass(task):

@@ -204,3 +204,18 @@ def test_a_missing_graphviz_is_said_once_on_stderr(tmp_path, capsys, monkeypatch
     err = capsys.readouterr().err
     assert status == 0 and err.splitlines() == [f"roverarm-drake: {GRAPHVIZ_MISSING}"], err
     assert (tmp_path / "run" / "diagram.dot").is_file() and not (tmp_path / "run" / "diagram.svg").exists()
+
+
+@pytest.mark.parametrize("name", ["summary.json", "run.json", "fig3a_end_effector_path.png", "diagram.svg"])
+def test_an_html_page_that_would_replace_a_file_of_the_set_is_refused(tmp_path, capsys, name):
+    """``--html O/summary.json`` once replaced the run's summary with the page, in a set run.json called complete."""
+    from roverarm_drake.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / name).write_text("before\n")
+    status = main(["simulate", "paper_multibody", "--out", str(out), "--html", str(out / name)])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "--html:" in err and "a file of the run's own set" in err, err
+    assert sorted(p.name for p in out.iterdir()) == [name] and (out / name).read_text() == "before\n"
