@@ -25,13 +25,21 @@ from pathlib import Path
 
 import numpy as np
 
-from roverarm_drake.graphs import export_diagram_graph, graphviz_available
+import roverarm_drake
+from roverarm_drake.graphs import export_diagram_graph
 from roverarm_drake.multibody.bases import has_multibody_rover
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
-from roverarm_drake.output_set import OutputError, OutputSet, write_text_atomically
+from roverarm_drake.output_set import MANIFEST_NAME, OutputError, OutputSet, write_text_atomically
 from roverarm_drake.plan import make_control_plan
-from roverarm_drake.results import summarize, write_diagnostics_csv, write_summary_json, write_trajectory_csv
+from roverarm_drake.results import (
+    FIGURE_FILES,
+    RUN_FILES,
+    summarize,
+    write_diagnostics_csv,
+    write_summary_json,
+    write_trajectory_csv,
+)
 from roverarm_drake.run_control import INTERRUPTED_EXIT_STATUS, Interrupted, RunControl, stop_on_signals
 from roverarm_drake.safe_yaml import one_line, shown
 from roverarm_drake.scenario import (
@@ -59,6 +67,17 @@ def _warn(message: str) -> None:
     print(f"roverarm-drake: {message}", file=sys.stderr, flush=True)
 
 
+#: The messages :func:`_warn_once` printed in this command (cleared by :func:`main`).
+_SAID: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    """:func:`_warn`, once per command for each message (a missing Graphviz, for every graph)."""
+    if message not in _SAID:
+        _SAID.add(message)
+        _warn(message)
+
+
 def _load(name_or_path: str, say: Callable[[str], object] = print) -> tuple[Scenario, str]:
     """The scenario and its name; ``say`` tells when a built-in name hides a file or folder here."""
     path = resolve_scenario_path(name_or_path)
@@ -74,8 +93,9 @@ def _load(name_or_path: str, say: Callable[[str], object] = print) -> tuple[Scen
     return scenario, path.stem
 
 
-def _check_output_file(path: str, option: str) -> Path:
-    """An output file name: not empty, not a folder, its parent a folder or missing."""
+def _check_output_file(path: str, option: str, out: str | None = None) -> Path:
+    """An output file name: not empty, not a folder, in a folder that exists (or inside the output
+    folder ``out``, which its set creates)."""
     if path == "":
         raise UsageError(f"{option}: must not be empty (give a file name)")
     file = Path(path)
@@ -89,6 +109,8 @@ def _check_output_file(path: str, option: str) -> Path:
                 if not parent.is_dir():
                     raise UsageError(f"{option}: {shown(str(parent))} is not a folder")
                 break
+        if not file.parent.is_dir() and (out is None or _relative_inside(file, Path(out)) is None):
+            raise UsageError(f"{option}: the folder {shown(str(file.parent))} does not exist; create it first")
     except OSError as error:
         raise UsageError(f"{option}: cannot write {shown(path)}: {error.strerror}") from None
     return file
@@ -111,7 +133,7 @@ def _print_summary(summary: dict, folder: Path) -> None:
         phase, count = summary[f"{key}_phase"], len(summary["phases"])
         if count < 2 or phase is None:
             return ""
-        return f" (phase {phase + 1} of {count}, each against its own line and target)"
+        return f" (phase {phase} of {count}, each against its own line and target)"
 
     motion_end, final = summary["at_motion_end"], summary["at_final_time"]
     multibody = summary.get("multibody")
@@ -212,12 +234,13 @@ def _run_plant(
 
 def _write_outputs(result: SimulationResult, output: OutputSet, folder: str, figures: bool) -> dict:
     """Stage a run's files in ``output`` under ``folder`` ("" for the top); returns the summary."""
-    stage = output.path(Path(folder) / "summary.json").parent
-    write_trajectory_csv(result, stage / "trajectory.csv")
-    write_diagnostics_csv(result, stage / "diagnostics.csv")
+    trajectory, diagnostics, summary_file, graph, _ = RUN_FILES
+    stage = output.path(Path(folder) / summary_file).parent
+    write_trajectory_csv(result, stage / trajectory)
+    write_diagnostics_csv(result, stage / diagnostics)
     summary = summarize(result)
     summary["interrupted"] = result.interrupted
-    write_summary_json(summary, stage / "summary.json")
+    write_summary_json(summary, stage / summary_file)
     if figures:
         # Local import: matplotlib is only needed when figures are drawn.
         from roverarm_drake.plotting import plot_figures
@@ -229,7 +252,7 @@ def _write_outputs(result: SimulationResult, output: OutputSet, folder: str, fig
             raise
         except Exception as error:  # a figure that cannot be drawn must not cost the data
             _warn(f"figures skipped: {type(error).__name__}: {one_line(error, 160)}")
-    export_diagram_graph(result.diagram, stage / "diagram", on_error=_warn)
+    export_diagram_graph(result.diagram, (stage / graph).with_suffix(""), on_error=_warn_once)
     return summary
 
 
@@ -253,9 +276,12 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
     scenario, name = _load(arguments.scenario)
     _check_duration(arguments.duration, scenario)
     plant = arguments.plant or scenario.plant  # the scenario's plant unless --plant says otherwise
-    html = _check_output_file(arguments.html, "--html") if arguments.html is not None else None
+    html = _check_output_file(arguments.html, "--html", arguments.out) if arguments.html is not None else None
     if html is not None and plant != "multibody":
         raise UsageError("--html: needs the multibody plant (the kinematic plant has no geometry to draw)")
+    inside = _relative_inside(html, Path(arguments.out)) if html is not None else None
+    if inside is not None and str(inside) in {*RUN_FILES, *FIGURE_FILES.values(), MANIFEST_NAME}:
+        raise UsageError(f"--html: {shown(str(html))} is a file of the run's own set in --out; name another file")
     if plant == "multibody":
         check_multibody_scenario(scenario)
     with OutputSet(arguments.out) as output:
@@ -348,15 +374,13 @@ def _command_diagrams(arguments: argparse.Namespace, control: RunControl) -> int
                 if plant == "multibody" and not has_multibody_rover(drive_scenario.drive):
                     continue
                 diagram = make_diagram(drive_scenario).diagram
-                export_diagram_graph(diagram, output.path(f"{prefix}{plant}_diagram"), on_error=_warn)
+                export_diagram_graph(diagram, output.path(f"{prefix}{plant}_diagram"), on_error=_warn_once)
         # Inside the multibody plant block: MultibodyPlant, SceneGraph, set-points and measurement.
         plant_block = make_multibody_plant(scenario).diagram
-        export_diagram_graph(plant_block, output.path("multibody_plant_block"), on_error=_warn)
+        export_diagram_graph(plant_block, output.path("multibody_plant_block"), on_error=_warn_once)
         written = output.commit({"command": "diagrams"})
     for path in written[:-1]:
         print(f"wrote {path}")
-    if not graphviz_available():
-        print("Graphviz 'dot' is not installed: wrote .dot files only (apt-get install graphviz for .svg)")
     return 0
 
 
@@ -420,6 +444,7 @@ def make_parser() -> argparse.ArgumentParser:
     parser = _OneLineParser(
         prog="roverarm-drake", description="Configuration control of rover-mounted manipulators on Drake."
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {roverarm_drake.__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     sim = commands.add_parser("simulate", help="simulate a scenario and write its outputs")
     sim.add_argument(
@@ -475,6 +500,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     output that cannot be written (one line on stderr, nothing written); 130: stopped by
     SIGINT or SIGTERM (what was computed is written, marked interrupted).
     """
+    _SAID.clear()
     arguments = make_parser().parse_args(argv)
     progress_after = getattr(arguments, "progress_after", PROGRESS_AFTER)
     if not (math.isfinite(progress_after) and progress_after >= 0):

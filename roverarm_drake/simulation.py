@@ -27,7 +27,7 @@ from roverarm_drake.plan import ControlPlan, make_control_plan
 from roverarm_drake.results import assess
 from roverarm_drake.results import integrator_label as integrator_label
 from roverarm_drake.run_control import RunControl
-from roverarm_drake.scenario import MAX_STEPS, Scenario, check_run_length
+from roverarm_drake.scenario import MAX_STEPS, Scenario, check_run_length, validate_run_settings
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.tasks import ExtraTask
 
@@ -46,8 +46,9 @@ class SimulationResult:
         scenario_name: the scenario's name (file stem or built-in name).
         plant: ``"kinematic"`` or ``"multibody"``.
         scenario: the scenario that ran.
-        times: sample times (s), one per ``log_period`` from t = 0, up to the last
-            sample where every logged signal is finite.
+        times: sample times (s), one per ``log_period`` from t = 0, and for a run that
+            stopped early one more at the instant it stopped (when its signals can be
+            evaluated there), up to the last sample where every logged signal is finite.
         signals: logged signal name -> array of shape (num_samples, size), all finite.
         tasks: the extra tasks of the task vector (with phases: of all phases).
         motion_end_task: task vector ``[x_e, y_e, z..]`` at t = ``motion.duration``
@@ -183,6 +184,25 @@ def first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
     return None
 
 
+def log_the_last_state(built: RoverArmDiagram, root: Context) -> None:
+    """One more sample of every logger at the root context's time (a forced publish), unless the
+    logs hold that instant already: the state at which a run stopped, between two log samples.
+
+    A logger whose signal cannot be evaluated there (the controller at a singular ``J``) gets no
+    sample, and :meth:`RoverArmDiagram.logged_signals` keeps only the samples every logger holds.
+    """
+    now = root.get_time()
+    for logger in built.loggers.values():
+        context = logger.GetMyContextFromRoot(root)
+        log = logger.GetLog(context)
+        if log.num_samples() and log.sample_times()[-1] >= now:
+            continue
+        try:
+            logger.ForcedPublish(context)
+        except (RuntimeError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+            return  # the loggers after it get no sample either: they would be cut
+
+
 #: Integrator steps between two checks of the state's finiteness by the run's monitor.
 FINITE_CHECK_EVERY = 8
 
@@ -267,15 +287,19 @@ def simulate(
         - ``wall_time``, ``num_steps``, ``num_derivative_evaluations``, ``real_time_factor``: its cost.
 
     Raises:
-        ScenarioError: a run too long for its settings (:func:`~roverarm_drake.scenario.check_run_length`),
-            or a duration that is not a finite number > 0.
+        ScenarioError: run settings that do not validate (fields edited in place are checked again, by
+            :func:`~roverarm_drake.scenario.validate_run_settings`: a ``log_period`` or ``max_step_size``
+            of 0 or NaN, an unknown integration scheme ...), a run too long for its settings
+            (:func:`~roverarm_drake.scenario.check_run_length`), or a duration that is not a finite
+            number > 0 (a bool is not one).
         ValueError: ``plant`` is not one of ``PLANTS``, or ``make_diagram`` built the other plant or
             a diagram that does not log every signal.
     """
     plant = scenario.plant if plant is None else plant
     if plant not in PLANTS:
         raise ValueError(f"plant: {plant!r} is not one of {', '.join(PLANTS)}")
-    # A duration, or a scenario edited in place, that would log or step without end is refused here too.
+    # Settings edited in place are checked as at load time, and the duration like --duration.
+    validate_run_settings(scenario)
     check_run_length(scenario, duration, "simulation_duration" if duration is None else "duration")
     built = (make_diagram or PLANTS[plant])(scenario)
     if _plant_kind(built) != plant:
@@ -334,6 +358,8 @@ def simulate(
     finally:
         wall_time = time.perf_counter() - start
     failure_reason = failure_reason or stop["reason"]
+    if failure_reason is not None:
+        log_the_last_state(built, root)
     times, signals = built.logged_signals(root)
     count = len(times)
     final_time = root.get_time()

@@ -123,7 +123,7 @@ def test_diagrams_command_writes_graphs_that_name_the_systems(tmp_path):
     assert completed.returncode == 0, completed.stderr
     graph = (tmp_path / "kinematic_diagram.dot").read_text()
     assert all(f"name={system}" in graph for system in SYSTEMS)
-    if "Graphviz 'dot' is not installed" not in completed.stdout:
+    if "Graphviz 'dot' is not installed" not in completed.stderr:
         assert (tmp_path / "kinematic_diagram.svg").read_text().lstrip().startswith("<?xml")
 
 
@@ -168,3 +168,54 @@ def test_written_files_have_the_usual_permissions(paper_outputs):
     for name in ("trajectory.csv", "summary.json", "diagnostics.csv"):
         mode = (paper_outputs / name).stat().st_mode & 0o777
         assert mode == 0o666 & ~umask, f"{name}: {oct(mode)}"
+
+
+def test_an_output_file_in_a_missing_folder_is_refused_and_nothing_is_created(tmp_path, capsys):
+    """As docs/input_and_outputs.md says: a missing parent of an output file is exit status 2 (only
+    ``--out`` folders are created); ``model --out`` once created the folders."""
+    from roverarm_drake.cli import main
+
+    status = main(["model", "paper", "--out", str(tmp_path / "missing" / "deeper" / "model.sdf")])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "Traceback" not in err and len(err.splitlines()) == 1, err
+    assert "--out:" in err and "does not exist" in err, err
+    html = str(tmp_path / "no" / "a.html")
+    status = main(["simulate", "paper", "--plant", "multibody", "--out", str(tmp_path / "out"), "--html", html])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "--html: the folder" in err and "does not exist" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+    # A file in a folder that exists is written.
+    assert main(["model", "paper", "--out", str(tmp_path / "model.sdf")]) == 0
+    assert (tmp_path / "model.sdf").read_text().lstrip().startswith("<?xml")
+
+
+def test_a_missing_graphviz_is_said_once_on_stderr(tmp_path, capsys, monkeypatch):
+    """Without ``dot`` on the PATH: the .dot graphs, no .svg, and one line that says so."""
+    from roverarm_drake.cli import main
+    from roverarm_drake.graphs import GRAPHVIZ_MISSING
+
+    monkeypatch.setenv("PATH", str(tmp_path / "no-programs-here"))
+    assert main(["diagrams", "--out", str(tmp_path / "graphs")]) == 0  # three graphs
+    err = capsys.readouterr().err
+    assert err.splitlines() == [f"roverarm-drake: {GRAPHVIZ_MISSING}"], err
+    assert "apt-get install graphviz" in GRAPHVIZ_MISSING
+    assert len(list((tmp_path / "graphs").glob("*.dot"))) == 3 and not list((tmp_path / "graphs").glob("*.svg"))
+    status = main(["simulate", "paper", "--duration", "1.05", "--no-figures", "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert status == 0 and err.splitlines() == [f"roverarm-drake: {GRAPHVIZ_MISSING}"], err
+    assert (tmp_path / "run" / "diagram.dot").is_file() and not (tmp_path / "run" / "diagram.svg").exists()
+
+
+@pytest.mark.parametrize("name", ["summary.json", "run.json", "fig3a_end_effector_path.png", "diagram.svg"])
+def test_an_html_page_that_would_replace_a_file_of_the_set_is_refused(tmp_path, capsys, name):
+    """``--html O/summary.json`` once replaced the run's summary with the page, in a set run.json called complete."""
+    from roverarm_drake.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / name).write_text("before\n")
+    status = main(["simulate", "paper_multibody", "--out", str(out), "--html", str(out / name)])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "--html:" in err and "a file of the run's own set" in err, err
+    assert sorted(p.name for p in out.iterdir()) == [name] and (out / name).read_text() == "before\n"

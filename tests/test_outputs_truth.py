@@ -141,6 +141,21 @@ def test_phased_metrics_use_each_phase_line_and_target(tmp_path):
     line = next(x for x in completed.stdout.splitlines() if "largest distance from the straight line" in x)
     millimetres = float(re.search(r"line: ([0-9.e+-]+) mm", line).group(1))
     assert millimetres < 1e-3 and "of 3, each against its own line and target" in line
+    # One numbering, from 1: the printed phase, the summary's *_phase keys and phases, diagnostics.csv.
+    written = strict_json(tmp_path / "summary.json")
+    assert [phase["phase"] for phase in written["phases"]] == [1, 2, 3]
+    for key, text in (
+        ("max_path_deviation_from_straight_line", line),
+        ("end_effector_error_1s_after_motion", next(x for x in completed.stdout.splitlines() if "1 s after" in x)),
+    ):
+        number = written[f"{key}_phase"]
+        assert f"(phase {number} of 3," in text, text
+        assert written["phases"][number - 1]["metrics"][key] == written[key]
+    diagnostics = read_trajectory_csv(tmp_path / "diagnostics.csv")
+    active = diagnostics["active_phase"]
+    assert active[0] == 1 and active[-1] == 3 and set(np.unique(active)) == {1.0, 2.0, 3.0}
+    starts = [diagnostics["t"][np.argmax(active >= k)] for k in (2, 3)]
+    np.testing.assert_allclose(starts, [2.01, 4.51], atol=1e-9)  # the first sample after each switch
     header = (tmp_path / "trajectory.csv").read_text().splitlines()[0].split(",")
     assert header[-6:] == [
         "RoverHeading",
@@ -285,3 +300,25 @@ def test_a_shipped_scenario_that_stalls_by_design_exits_1_and_says_why(tmp_path)
     why = summary["why_targets_not_reached"]
     assert any("joint position was at its limit" in reason for reason in why)
     assert "in ElbowAngle_2" in why[-1]
+
+
+def test_the_tilt_that_stopped_a_run_is_in_its_log_and_summary(simulate_scenario, tmp_path):
+    """On ice the rover tips over at 1.21 s, between two log samples (every 0.02 s): the stop instant
+    is the last row, and the summary's largest tilt is the one the stop reason names."""
+    result = simulate_scenario("paper_multibody", duration=1.5, overrides={"multibody.friction": 0.001})
+    match = re.search(r"tipped over at t = ([0-9.]+) s: chassis \w+ ([0-9.]+) deg exceeds", result.stop_reason)
+    assert match, result.stop_reason
+    stop_time, tilt = float(match.group(1)), float(match.group(2))
+    assert result.times[-1] == pytest.approx(stop_time, abs=1e-9) == result.final_time
+    assert result.times[-2] < stop_time - 1e-9  # the regular samples do not hold it
+    largest = summarize(result)["multibody"]["max_abs_chassis_tilt"]
+    np.testing.assert_allclose(math.degrees(largest), tilt, rtol=1e-5)  # the reason prints 6 digits
+    write_trajectory_csv(result, tmp_path / "trajectory.csv")
+    assert read_trajectory_csv(tmp_path / "trajectory.csv")["t"][-1] == pytest.approx(stop_time, abs=1e-9)
+
+
+def test_a_run_stopped_by_its_step_limit_logs_the_instant_it_stopped():
+    result = simulate(load_scenario("paper"), name="paper", max_steps=25)
+    assert not result.completed and "step limit" in result.stop_reason
+    assert result.times[-1] == result.final_time and result.final_time % 0.01 > 1e-6
+    np.testing.assert_array_equal(result.signals["task"][-1], result.final_task)
