@@ -237,26 +237,32 @@ def assert_within_limits(result: SimulationResult, limits: LimitsConfig | None =
     _require_samples(result, "assert_within_limits")
     scenario = dataclasses.replace(result.scenario, limits=config)  # checked as a file with these limits is
     bounds = make_control_plan(scenario).limits
-    command, theta = result.signals["command"], result.signals["configuration"][:, 3:]
-    drive = result.scenario.geometry.drive
+    robot = result.scenario.geometry
+    drive, layout = robot.drive, robot.layout
+    command, theta = result.signals["command"], result.signals["configuration"][:, layout.arm]
+    controls = {name: command[:, k] for k, name in enumerate(drive.command_names)}
     # (quantity, unit, values per sample, limit, whether the limit is an upper one)
     checks = []
     if math.isfinite(bounds.max_speed):
-        checks.append(("speed |v|", "m/s", np.abs(command[:, 0]), bounds.max_speed, True))
-    if drive is None or drive.steers:
-        if bounds.max_steering_angle < math.pi / 2:
-            checks.append(("steering angle |gamma|", "rad", np.abs(command[:, 1]), bounds.max_steering_angle, True))
-    else:
-        if math.isfinite(bounds.max_yaw_rate):
-            checks.append(("yaw rate |omega|", "rad/s", np.abs(command[:, 1]), bounds.max_yaw_rate, True))
-        if math.isfinite(bounds.max_wheel_speed):
-            wheels = np.abs(np.array([drive.wheel_speeds(v, omega) for v, omega in command[:, :2]]))
-            for side, column in (("left", 0), ("right", 1)):
-                label = f"{side} wheel speed (commanded)"
-                checks.append((label, "rad/s", wheels[:, column], bounds.max_wheel_speed, True))
+        if "v_x" in controls:  # a holonomic base: P's speed
+            checks.append(
+                ("speed |(v_x, v_y)|", "m/s", np.hypot(controls["v_x"], controls["v_y"]), bounds.max_speed, True)
+            )
+        else:
+            checks.append(("speed |v|", "m/s", np.abs(controls["v"]), bounds.max_speed, True))
+    if "gamma" in controls and bounds.max_steering_angle < math.pi / 2:
+        checks.append(("steering angle |gamma|", "rad", np.abs(controls["gamma"]), bounds.max_steering_angle, True))
+    if "omega" in controls and math.isfinite(bounds.max_yaw_rate):
+        checks.append(("yaw rate |omega|", "rad/s", np.abs(controls["omega"]), bounds.max_yaw_rate, True))
+    if "wheel_speeds" in drive.plant_outputs and math.isfinite(bounds.max_wheel_speed):
+        wheels = np.abs(np.array([drive.wheel_speeds(v, omega) for v, omega in command[:, :2]]))
+        for side, column in (("left", 0), ("right", 1)):
+            label = f"{side} wheel speed (commanded)"
+            checks.append((label, "rad/s", wheels[:, column], bounds.max_wheel_speed, True))
+    arm_rates = command[:, layout.arm_command]
     for k in range(theta.shape[1]):
         if bounds.max_joint_rates is not None:
-            rates = np.abs(command[:, 2 + k])
+            rates = np.abs(arm_rates[:, k])
             checks.append((f"joint rate |thetadot_{k + 1}|", "rad/s", rates, bounds.max_joint_rates[k], True))
         if bounds.joint_upper is not None:
             checks.append((f"joint angle theta_{k + 1}", "rad", theta[:, k], bounds.joint_upper[k], True))

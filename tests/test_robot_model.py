@@ -212,3 +212,28 @@ def test_a_drive_with_its_own_dimensions_is_checked_by_the_schema():
     robot = dataclasses.replace(paper.robot, rover_length=None, drive=DifferentialDrive(-0.1, 0.3, 0.05))
     with pytest.raises(ScenarioError, match=r"^robot\.drive\.axle_offset"):
         dataclasses.replace(paper, robot=robot)
+
+
+def test_the_plugin_checks_the_holonomic_bases_own_limits(omni_run):
+    from roverarm_drake.scenario import LimitsConfig
+    from roverarm_drake.testing import assert_within_limits
+
+    with pytest.raises(AssertionError, match=r"speed \|\(v_x, v_y\)\| reached 0\.34"):
+        assert_within_limits(omni_run, LimitsConfig(max_speed=0.1))
+    with pytest.raises(AssertionError, match=r"yaw rate \|omega\| reached 0\.52"):
+        assert_within_limits(omni_run, LimitsConfig(max_yaw_rate=0.1))
+    with pytest.raises(ValueError, match=r"limits\.max_steering_angle"):
+        assert_within_limits(omni_run, LimitsConfig(max_steering_angle=0.3))
+
+
+def test_a_limited_holonomic_run_stays_inside_its_limits():
+    from roverarm_drake.scenario import LimitsConfig
+    from roverarm_drake.testing import assert_within_limits
+
+    scenario = dataclasses.replace(load_scenario("omni"), limits=LimitsConfig(max_speed=0.2, max_yaw_rate=0.3))
+    result = simulate(scenario, name="omni_limited")
+    assert result.completed
+    assert_within_limits(result, tolerance=1e-9)
+    assert result.signals["limit_scaling"][:, 0].min() < 0.9  # the limits scale the command
+    unlimited_speed = np.hypot(*simulate(load_scenario("omni")).signals["command"][:, :2].T).max()
+    assert unlimited_speed > 0.3  # without them P would go faster than 0.2 m/s
