@@ -41,6 +41,15 @@ def _gone(pid: int, timeout: float) -> bool:
     return False
 
 
+def _wait_until_queued(process: RunProcess, count: int, timeout: float = 120) -> None:
+    """Wait until ``count`` runs are in ``process`` (written into its input, not answered): the event
+    that a test means by "under a run" (``timeout`` bounds a hang; it is no timing)."""
+    deadline = time.monotonic() + timeout
+    while process.queued < count:
+        assert time.monotonic() < deadline, f"{count} runs never reached the run process"
+        time.sleep(0.001)
+
+
 def test_a_run_process_gives_the_row_of_running_it_here_and_its_own_memory():
     process = RunProcess()
     try:
@@ -67,7 +76,7 @@ def test_a_run_process_killed_under_a_run_gives_an_error_and_no_row():
 
     runner = threading.Thread(target=run_long)
     runner.start()
-    time.sleep(0.3)
+    _wait_until_queued(process, 1)
     assert runner.is_alive(), "the long run should still be running"
     os.kill(process.pid, signal.SIGKILL)
     runner.join(10)
@@ -103,6 +112,8 @@ def test_a_run_process_ends_with_its_parent_even_in_the_middle_of_a_run(how):
         "from tests.test_study_run_process import LONG, SHORT\n"
         "p = RunProcess(); p.run(SHORT, 0, 'base')\n"
         "threading.Thread(target=p.run, args=(LONG, 0, 'base'), daemon=True).start()\n"
+        "from tests.test_study_run_process import _wait_until_queued\n"
+        "_wait_until_queued(p, 1)\n"
         "print(p.pid, flush=True)\n"
         f"{'threading.Event().wait()' if how == 'SIGKILL' else 'sys.stdin.readline(); os._exit(0)'}\n"
     )
@@ -111,8 +122,7 @@ def test_a_run_process_ends_with_its_parent_even_in_the_middle_of_a_run(how):
         [sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=environment
     )
     try:
-        child = int(parent.stdout.readline())
-        time.sleep(0.3)  # into the long run
+        child = int(parent.stdout.readline())  # once the long run is in it
         assert psutil.Process(child).status() != psutil.STATUS_ZOMBIE
         if how == "SIGKILL":
             parent.kill()
@@ -149,7 +159,7 @@ def test_runs_given_at_once_from_two_threads_each_get_their_own_row_and_a_retire
     queued: list = []
     waiting = threading.Thread(target=lambda: queued.append(process.run(LONG, 0, "base")))
     waiting.start()
-    time.sleep(0.3)
+    _wait_until_queued(process, 1)
     assert process.retire() and not process.retire()
     with pytest.raises(RunProcessDiedError):
         process.run(SHORT, 0, "base")  # no new runs once retired

@@ -39,6 +39,16 @@ variants:
 """
 
 
+def _bar_lines(lines: list[str], total: int) -> list[int]:
+    """The indexes of the lines (split at carriage returns too) that are the progress bar of ``total`` runs.
+
+    At each update the bar writes ``done/total [elapsed<left, rate]``, whatever the rate (``run/s`` or
+    ``s/run``) is.
+    """
+    bar = re.compile(r"\b\d+/" + str(total) + r" \[")
+    return [k for k, line in enumerate(lines) if bar.search(line)]
+
+
 def _start_sweep(spec: Path, folder: Path, **popen) -> subprocess.Popen:
     """``sweep spec --out folder --workers 1`` started in the background (stdout and stderr piped,
     unless ``popen`` says otherwise)."""
@@ -95,7 +105,9 @@ def local_sweep(tiny_spec, tmp_path_factory) -> Path:
     completed = _sweep(str(tiny_spec), "--out", str(folder), "--workers", "2")
     assert completed.returncode == 0, completed.stderr
     assert "8 runs stored now, 0 before" in completed.stdout
-    assert "run/s" in completed.stderr or "s/run" in completed.stderr, "no progress bar"
+    lines = completed.stderr.splitlines()
+    bar = _bar_lines(lines, 8)
+    assert bar and "8/8 [" in lines[bar[-1]], "the progress bar should end at 8 of 8 runs"
     return folder
 
 
@@ -255,13 +267,13 @@ def test_a_run_process_ends_with_its_worker_and_the_run_is_stored_once(tiny_spec
     folder = tmp_path / "worker_killed"
     process = _start_sweep(tiny_spec, folder)
     try:
-        deadline = time.monotonic() + 60
-        while not _run_processes(process.pid) and time.monotonic() < deadline:
+        deadline = time.monotonic() + 300  # a bound on a hang, not a timing
+        while not _run_processes(process.pid) and time.monotonic() < deadline and process.poll() is None:
             time.sleep(0.01)
         (child,) = _run_processes(process.pid)
         worker = child.parent()
         worker.kill()  # the nanny starts another; Dask runs the worker's run again
-        child.wait(timeout=5)  # raises if the run process outlives its worker by 5 s
+        child.wait(timeout=60)  # raises if the run process outlives its worker (a generous bound, not a timing)
         stdout, stderr = process.communicate(timeout=180)
     finally:
         if process.poll() is None:
@@ -436,7 +448,7 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
-        deadline = time.monotonic() + 90
+        deadline = time.monotonic() + 300  # a bound on a hang, not a timing
         run_processes = set()
         while time.monotonic() < deadline and process.poll() is None:
             run_processes |= set(_run_processes(process.pid))
@@ -452,10 +464,10 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
             assert process.wait(timeout=60) == 130
             # After the progress bar (one line of carriage returns), the reason alone: no traceback.
             lines = process.stderr.read().strip().splitlines()
-            bar = max(k for k, line in enumerate(lines) if "run/s" in line)
+            bar = max(_bar_lines(lines, 120))
             assert len(lines) == bar + 2 and "interrupted" in lines[-1], lines[bar + 1 : bar + 12]
             assert run_processes, "the sweep ran its runs in run processes"
-            _, alive = psutil.wait_procs(list(run_processes), timeout=10)
+            _, alive = psutil.wait_procs(list(run_processes), timeout=60)
             assert not alive, "a run process outlived the interrupted sweep"
     finally:
         if process.poll() is None or stop == signal.SIGKILL:

@@ -94,6 +94,12 @@ class RunProcess:
         return self._process.pid
 
     @property
+    def queued(self) -> int:
+        """Runs given to it (written into its input) and not answered yet."""
+        with self._state:
+            return self._sent - self._read
+
+    @property
     def usable(self) -> bool:
         """Takes new runs: neither dead nor retired."""
         return not (self._dead or self._retired)
