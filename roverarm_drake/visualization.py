@@ -10,12 +10,15 @@ import logging
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, StartMeshcat
+from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams, Rgba
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.trajectories import Trajectory
 
 from roverarm_drake.output_set import write_text_atomically
 
+#: Where :func:`start_quiet_meshcat` listens: this machine's loopback alone (Meshcat's own default, ``*``,
+#: is every interface).
+MESHCAT_HOST = "127.0.0.1"
 #: Meshcat path of the desired end-effector line.
 DESIRED_PATH = "desired_end_effector_path"
 
@@ -63,7 +66,7 @@ def write_static_html(meshcat: Meshcat, path: Path) -> Path:
 
 def start_quiet_meshcat() -> Meshcat:
     """A Meshcat started without logging its URL: for a recording written with :func:`write_static_html`,
-    whose server stops with the program, so nobody should open it.
+    whose server stops with the program, so nobody should open it. It listens on :data:`MESHCAT_HOST` alone.
 
     Meshcat logs its URL at INFO level through Drake's logger (``logging.getLogger("drake")``); the level
     is raised to WARNING while it starts, and restored.
@@ -72,6 +75,6 @@ def start_quiet_meshcat() -> Meshcat:
     level = drake_logger.level
     drake_logger.setLevel(logging.WARNING)
     try:
-        return StartMeshcat()
+        return Meshcat(MeshcatParams(host=MESHCAT_HOST))
     finally:
         drake_logger.setLevel(level)

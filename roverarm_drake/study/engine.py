@@ -21,6 +21,8 @@ import logging
 import math
 import os
 import signal
+import socket
+import struct
 import sys
 import threading
 import time
@@ -38,6 +40,10 @@ from roverarm_drake.study.store import SweepStore
 
 #: Seconds to wait for ``--scheduler`` before refusing it.
 CONNECT_TIMEOUT = 5.0
+#: Where the embedded cluster listens: its scheduler, workers, nannies and their HTTP endpoints (a Dask
+#: scheduler runs whatever a client sends it, and its dashboard shows the workers, logs and call stacks),
+#: so on this machine's loopback alone, on free ports.
+LOCAL_HOST = "127.0.0.1"
 #: Default memory budget of a run process (MB): one past it after a run is replaced.
 DEFAULT_WORKER_MEMORY_MB = 1500.0
 #: Submissions of one run in all: a run whose run process dies under it (:class:`RunProcessDiedError`), or
@@ -53,6 +59,98 @@ THREADS_PER_WORKER = 2
 
 class EngineError(ValueError):
     """A scheduler that cannot be reached, or a bad worker count."""
+
+
+#: The schemes of ``--scheduler`` addresses: Dask's TCP, and TCP with TLS (with Dask's TLS settings).
+SCHEDULER_SCHEMES = ("tcp", "tls")
+#: The most bytes a Dask scheduler's handshake takes (it is about 60): an answer that announces more is
+#: not a scheduler's, and is not read.
+MAX_HANDSHAKE_BYTES = 4096
+
+
+def _receive(connection: socket.socket, count: int, deadline: float) -> bytes:
+    """``count`` bytes from ``connection`` before the ``time.monotonic()`` ``deadline``.
+
+    Raises:
+        TimeoutError: not before the deadline. ConnectionError: the peer closed first.
+    """
+    data = b""
+    while len(data) < count:
+        connection.settimeout(max(deadline - time.monotonic(), 1e-3))
+        chunk = connection.recv(count - len(data))
+        if not chunk:
+            raise ConnectionError("it closed the connection")
+        data += chunk
+    return data
+
+
+def _is_dask_handshake(message: bytes) -> bool:
+    """Whether ``message`` (what a TCP comm reads after its 8-byte length) is a Dask comm's handshake."""
+    # Local import: distributed's protocol loads with Dask, which this module imports anyway.
+    from distributed.protocol import loads
+    from distributed.protocol.utils import unpack_frames
+
+    try:
+        handshake = loads(unpack_frames(message), deserialize=False)
+    except Exception:  # garbage: whatever it is, it is no handshake
+        return False
+    return isinstance(handshake, dict) and "pickle-protocol" in handshake
+
+
+def tls_context():
+    """The client's TLS context from Dask's settings (``distributed.comm.tls.*``), None when they set none."""
+    # Local import: as above.
+    from distributed.security import Security
+
+    return Security().get_connection_args("client")["ssl_context"]
+
+
+def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Check within ``timeout`` seconds that a Dask scheduler answers at ``address`` (``tcp://`` or ``tls://``).
+
+    A Dask scheduler sends its handshake (a few dozen bytes) as soon as a client connects. This reads at
+    most :data:`MAX_HANDSHAKE_BYTES` of that, before a deadline, on a socket of its own, so that a server
+    that is not Dask (an HTTP server, which waits for a request; one that never answers; one that answers
+    something else) is refused in bounded time and memory, where Dask's own client would wait for ever or
+    allocate what the answer's first bytes announce.
+
+    Raises:
+        EngineError: a scheme other than :data:`SCHEDULER_SCHEMES`, an address without host and port,
+            ``tls://`` without Dask's TLS settings, or no Dask handshake before the deadline.
+    """
+    scheme, _, location = address.rpartition("://")
+    scheme = scheme or "tcp"
+    if scheme not in SCHEDULER_SCHEMES:
+        raise EngineError(
+            f"--scheduler: {scheme}:// is not supported; give tcp://host:port, or tls://host:port with Dask's "
+            "TLS settings"
+        )
+    host, _, port = location.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise EngineError(f"--scheduler: expected an address like tcp://host:8786, got {address!r}")
+    context = tls_context() if scheme == "tls" else None
+    if scheme == "tls" and context is None:
+        raise EngineError(
+            "--scheduler: tls:// needs Dask's TLS settings (distributed.comm.tls.ca-file, .client.cert and "
+            ".client.key in the Dask config)"
+        )
+    deadline = time.monotonic() + timeout
+    host = host.strip("[]")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout) as raw:
+            connection = context.wrap_socket(raw, server_hostname=host) if context is not None else raw
+            with connection:
+                (length,) = struct.unpack("<Q", _receive(connection, 8, deadline))
+                answered = 0 < length <= MAX_HANDSHAKE_BYTES and _is_dask_handshake(
+                    _receive(connection, length, deadline)
+                )
+    except TimeoutError:
+        raise EngineError(f"--scheduler: no Dask scheduler answered at {address} within {timeout:g} s") from None
+    except OSError as error:  # refused, unknown host, reset, closed, a failed TLS handshake
+        message = " ".join(str(error.strerror or error).split())[:160]
+        raise EngineError(f"--scheduler: cannot reach {address} ({message})") from None
+    if not answered:
+        raise EngineError(f"--scheduler: {address} answers, but not as a Dask scheduler")
 
 
 #: Settings of the embedded cluster's scheduler and workers: no statistical profiler (it samples the
@@ -97,16 +195,19 @@ def _ctrl_c_for_this_process_only() -> Iterator[None]:
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Client]:
     """A Dask client: of the scheduler at ``scheduler``, or of a new ``LocalCluster`` of ``workers`` processes.
 
-    The local cluster has :data:`THREADS_PER_WORKER` threads per worker and its HTTP endpoints on a free port;
-    it is shut down on exit (and the run processes of its workers with it).
+    The local cluster has :data:`THREADS_PER_WORKER` threads per worker; it listens on :data:`LOCAL_HOST`
+    alone (its scheduler, workers and their HTTP endpoints, on free ports); it is shut down on exit (and the
+    run processes of its workers with it).
 
     Raises:
-        EngineError: the scheduler does not answer within :data:`CONNECT_TIMEOUT`.
+        EngineError: no Dask scheduler answers at ``scheduler`` within :data:`CONNECT_TIMEOUT`
+            (:func:`probe_scheduler`).
     """
     if scheduler is not None:
+        probe_scheduler(scheduler)
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT)
-        except (OSError, TimeoutError, ValueError) as error:
+        except Exception as error:  # whatever Dask raises for it: one line
             message = " ".join(str(error).split())[:160]
             raise EngineError(
                 f"--scheduler: cannot reach {scheduler} within {CONNECT_TIMEOUT:g} s ({message})"
@@ -123,7 +224,9 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
             n_workers=count,
             threads_per_worker=THREADS_PER_WORKER,
             processes=True,
-            dashboard_address=":0",
+            host=LOCAL_HOST,
+            dashboard_address=f"{LOCAL_HOST}:0",
+            worker_dashboard_address=f"{LOCAL_HOST}:0",
             silence_logs=logging.CRITICAL,
         )
     client = Client(cluster)
