@@ -74,13 +74,14 @@ def one_line(text: object, limit: int = 4 * MAX_SHOWN) -> str:
     return line if len(line) <= limit else line[: limit - 3] + "..."
 
 
-def read_text_file(path: Path, what: str = "scenario", max_bytes: int = MAX_FILE_BYTES) -> str:
+def read_text_file(path: Path, what: str = "scenario", max_bytes: int = MAX_FILE_BYTES, kind: str = "YAML") -> str:
     """The text of a regular UTF-8 file of at most ``max_bytes`` bytes.
 
     Args:
         path: the file.
         what: the argument's name in messages.
         max_bytes: the size limit, checked before reading.
+        kind: what the file should be, in messages (``YAML``, ``markdown``).
 
     Raises:
         YamlInputError: missing, a folder, not a regular file, too large, unreadable,
@@ -94,9 +95,9 @@ def read_text_file(path: Path, what: str = "scenario", max_bytes: int = MAX_FILE
     except OSError as error:
         raise YamlInputError(f"{what}: cannot read {name}: {error.strerror}") from None
     if stat.S_ISDIR(status.st_mode):
-        raise YamlInputError(f"{what}: {name} is a folder, expected a YAML file")
+        raise YamlInputError(f"{what}: {name} is a folder, expected a {kind} file")
     if not stat.S_ISREG(status.st_mode):
-        raise YamlInputError(f"{what}: {name} is not a regular file (a FIFO, socket or device), expected a YAML file")
+        raise YamlInputError(f"{what}: {name} is not a regular file (a FIFO, socket or device), expected a {kind} file")
     if status.st_size > max_bytes:
         raise YamlInputError(f"{what}: {name} has {status.st_size} bytes, more than the limit of {max_bytes}")
     try:
@@ -108,7 +109,7 @@ def read_text_file(path: Path, what: str = "scenario", max_bytes: int = MAX_FILE
         raise YamlInputError(f"{what}: {name} has more than the limit of {max_bytes} bytes")
     nul = data.find(b"\0")
     if nul >= 0:
-        raise YamlInputError(f"{what}: {name} is binary (NUL byte at offset {nul}), expected YAML text")
+        raise YamlInputError(f"{what}: {name} is binary (NUL byte at offset {nul}), expected {kind} text")
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as error:

@@ -433,7 +433,7 @@ def test_the_same_sweep_on_a_scheduler_gives_the_same_rows(dask_scheduler, tiny_
     assert _outcome(_rows(folder)) == _outcome(_rows(local_sweep))
 
 
-@pytest.mark.parametrize("stop", ["ctrl-c", signal.SIGINT, signal.SIGKILL])
+@pytest.mark.parametrize("stop", ["ctrl-c", signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
 def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
     spec = tmp_path / "longer.yaml"
     # 120 runs of dls alone: long enough to stop it while it runs, short enough to resume.
@@ -455,17 +455,19 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
             if _stored(folder) >= 2:
                 break
             time.sleep(0.1)
-        if stop in ("ctrl-c", signal.SIGINT):
+        if stop != signal.SIGKILL:
             # Ctrl-C in a terminal reaches the whole process group: the sweep and its Dask workers.
             if stop == "ctrl-c":
                 os.killpg(process.pid, signal.SIGINT)
             else:
-                process.send_signal(signal.SIGINT)
-            assert process.wait(timeout=60) == 130
+                process.send_signal(stop)
+            assert process.wait(timeout=120) == 130
             # After the progress bar (one line of carriage returns), the reason alone: no traceback.
             lines = process.stderr.read().strip().splitlines()
             bar = max(_bar_lines(lines, 120))
             assert len(lines) == bar + 2 and "interrupted" in lines[-1], lines[bar + 1 : bar + 12]
+            name = "SIGTERM" if stop == signal.SIGTERM else "SIGINT"
+            assert f"sweep interrupted by {name}: " in lines[-1] and "(marked partial)" in lines[-1], lines[-1]
             assert run_processes, "the sweep ran its runs in run processes"
             _, alive = psutil.wait_procs(list(run_processes), timeout=60)
             assert not alive, "a run process outlived the interrupted sweep"
@@ -479,12 +481,26 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
     with sqlite3.connect(folder / "sweep.sqlite") as connection:
         assert connection.execute("PRAGMA integrity_check").fetchone() == ("ok",)
     connection.close()
-    if stop == signal.SIGKILL:
+    if stop != signal.SIGKILL:  # the partial summary of what is stored, marked so
+        first = (folder / "summary.md").read_text().splitlines()[0]
+        assert first.startswith("**Partial summary:** interrupted by SIG"), first
+        assert f"with {len(kept)} of 120 runs stored" in first, first
+        (line,) = _summary_csv(folder)
+        assert int(line["runs"]) == len(kept) and line["planned_runs"] == "120" and line["partial"] == "true"
+    else:  # nothing runs after SIGKILL: the next command resumes and writes the whole summary
         completed = _sweep(str(spec), "--out", str(folder), "--workers", "2", "--quiet")
         assert completed.returncode == 0, completed.stderr
         assert f"{120 - len(kept)} runs stored now, {len(kept)} before" in completed.stdout
         rows = _rows(folder)
         assert len(rows) == 120 and all(row in rows for row in kept)
+        assert not (folder / "summary.md").read_text().startswith("**Partial")
+        (line,) = _summary_csv(folder)
+        assert line["runs"] == "120" and line["partial"] == "false"
+
+
+def _summary_csv(folder: Path) -> list[dict]:
+    with open(folder / "summary.csv", newline="") as stream:
+        return list(csv.DictReader(stream))
 
 
 def test_runs_are_cut_into_batches_that_cover_each_run_once_in_order():

@@ -15,9 +15,11 @@ import sys
 import time
 from pathlib import Path
 
+from roverarm_drake.run_control import INTERRUPTED_EXIT_STATUS, Interrupted
+from roverarm_drake.safe_yaml import YamlInputError, one_line
 from roverarm_drake.scenario import ScenarioError
 from roverarm_drake.study.spec import SpecError, SweepSpec, load_spec
-from roverarm_drake.study.store import StoreError, SweepStore, stored_fingerprint
+from roverarm_drake.study.store import DATABASE_NAME, StoreError, SweepStore, stored_fingerprint
 
 
 class SweepUsageError(ValueError):
@@ -63,6 +65,19 @@ def worker_memory_bytes(text: str) -> float:
     return megabytes * 2**20
 
 
+def _check_page(page: Path, folder: Path, option: str) -> None:
+    """Refuse a page that is one of the sweep's own files in ``folder``, or that is no markdown text (a FIFO,
+    a device, binary, not UTF-8, over 1 MB), before anything runs."""
+    # Local import: the report's module (scipy) loads only when a page is given.
+    from roverarm_drake.study.report import REPORT_NAMES, read_page
+
+    own = {DATABASE_NAME, f"{DATABASE_NAME}-wal", f"{DATABASE_NAME}-shm", *REPORT_NAMES}
+    resolved = page.resolve()
+    if resolved.name in own and resolved.parent == folder.resolve():
+        raise SweepUsageError(f"{option}: {str(page)!r} is the sweep's own {resolved.name} in --out; give another page")
+    read_page(page, option)
+
+
 def _check_arguments(arguments: argparse.Namespace) -> Path:
     worker_memory_bytes(arguments.worker_memory)
     if arguments.workers is not None and arguments.workers <= 0:
@@ -71,14 +86,16 @@ def _check_arguments(arguments: argparse.Namespace) -> Path:
         raise SweepUsageError("--workers: sizes the embedded cluster; the cluster behind --scheduler has its own")
     if arguments.scheduler is not None and "://" not in arguments.scheduler and ":" not in arguments.scheduler:
         raise SweepUsageError(f"--scheduler: expected an address like tcp://host:8786, got {arguments.scheduler!r}")
+    if arguments.out == "":
+        raise SweepUsageError("--out: must not be empty (give a folder, . for the current one)")
     for option in ("markdown", "table"):
         page = getattr(arguments, option)
         if page is not None and (not page or Path(page).is_dir()):
             raise SweepUsageError(f"--{option}: {page!r} is not a markdown file's path")
+        if page is not None:
+            _check_page(Path(page), Path(arguments.out), f"--{option}")
     if arguments.markdown and arguments.table and Path(arguments.markdown).resolve() == Path(arguments.table).resolve():
         raise SweepUsageError("--table: the page of --markdown already gets the summary (with its plots)")
-    if arguments.out == "":
-        raise SweepUsageError("--out: must not be empty (give a folder, . for the current one)")
     folder = Path(arguments.out)
     if folder.exists() and not folder.is_dir():
         raise SweepUsageError(f"--out: {arguments.out!r} exists and is not a folder")
@@ -86,6 +103,18 @@ def _check_arguments(arguments: argparse.Namespace) -> Path:
     if parent is not None and not parent.is_dir():
         raise SweepUsageError(f"--out: {str(parent)!r} is not a folder")
     return folder
+
+
+def _record_session(store: SweepStore, started: float, workers: int, engine: str, before: int, failed: bool) -> None:
+    """Record the session in the store and close it; when the session failed already (its error is on its
+    way), a store that cannot record it (a full disk) does not hide that error."""
+    try:
+        store.add_session(started, workers, engine, store.count() - before)
+    except StoreError:
+        if not failed:
+            raise
+    finally:
+        store.close()
 
 
 def _run(
@@ -110,7 +139,7 @@ def _run(
             store = store or SweepStore(folder, fingerprint, spec_text)
             engine = f"scheduler {arguments.scheduler}" if arguments.scheduler else "LocalCluster"
             say(f"sweep {Path(arguments.spec).stem}: {spec.num_runs} runs on {workers} Dask workers ({engine})")
-            started, before = time.time(), len(store.done())
+            started, before = time.time(), store.count()
             result = None
             try:
                 result = run_pending(
@@ -121,8 +150,7 @@ def _run(
                     worker_memory=worker_memory_bytes(arguments.worker_memory),
                 )
             finally:
-                store.add_session(started, workers, engine, len(store.done()) - before)
-                store.close()
+                _record_session(store, started, workers, engine, before, failed=result is None)
     except EngineError as error:
         raise SweepUsageError(str(error)) from None
     if result.replacements:
@@ -130,6 +158,32 @@ def _run(
     if result.resubmissions:
         say(f"{result.resubmissions} runs submitted again: their run process or worker died under them")
     return result.stored, result.lost
+
+
+def _interrupted(spec: SweepSpec, folder: Path, fingerprint: str, spec_text: str, reason: str) -> int:
+    """After a stop: the partial ``summary.md`` and ``summary.csv`` from the stored runs (marked partial, with
+    the reason), one line on stderr; exit status 130. A second stop while they are written is not seen."""
+    # Local import: as in _sweep.
+    from roverarm_drake.study.report import CSV_NAME, MARKDOWN_NAME, write_reports
+
+    where = "no run stored; the same command starts the sweep again"
+    try:
+        if stored_fingerprint(folder) is not None:
+            store = SweepStore(folder, fingerprint, spec_text)
+            try:
+                rows = store.rows()
+                if rows:
+                    write_reports(spec, rows, store.sessions(), folder, partial=reason)
+                    where = (
+                        f"{len(rows)} of {spec.num_runs} runs stored, summarized in {folder / MARKDOWN_NAME} and "
+                        f"{CSV_NAME} (marked partial); the same command resumes"
+                    )
+            finally:
+                store.close()
+    except (StoreError, OSError) as error:
+        where = f"the stored runs stay; no partial summary ({one_line(error, 160)}); the same command resumes"
+    print(f"roverarm-drake: sweep {reason}: {where}", file=sys.stderr)
+    return INTERRUPTED_EXIT_STATUS
 
 
 def _sweep(arguments: argparse.Namespace) -> int:
@@ -151,18 +205,22 @@ def _sweep(arguments: argparse.Namespace) -> int:
     missing = sum((s, v) not in done for s in range(spec.num_samples) for v in spec.variants)
     stored = lost = 0
     if missing:
-        stored, lost = _run(arguments, spec, folder, fingerprint, spec_text, store)
+        try:
+            stored, lost = _run(arguments, spec, folder, fingerprint, spec_text, store)
+        except (KeyboardInterrupt, Interrupted) as stop:
+            return _interrupted(spec, folder, fingerprint, spec_text, str(stop) or "interrupted by SIGINT")
         store = SweepStore(folder, fingerprint, spec_text)
     rows, sessions = store.rows(), store.sessions()
-    written = write_reports(spec, rows, sessions, folder)
+    partial = f"{lost} runs lost (their run process or worker died under every submission)" if lost else None
+    written = write_reports(spec, rows, sessions, folder, partial=partial)
     if arguments.markdown:
         plots = {title: path for title, path in written.items() if path.suffix == ".png"}
         written["page"] = update_markdown_page(
-            Path(arguments.markdown), Path(arguments.spec).stem, spec, rows, sessions, plots
+            Path(arguments.markdown), Path(arguments.spec).stem, spec, rows, sessions, plots, "--markdown", partial
         )
     if arguments.table:
         written["table"] = update_markdown_page(
-            Path(arguments.table), Path(arguments.spec).stem, spec, rows, sessions, {}
+            Path(arguments.table), Path(arguments.spec).stem, spec, rows, sessions, {}, "--table", partial
         )
     store.close()
     print((folder / "summary.md").read_text(), end="")
@@ -181,9 +239,9 @@ def run_sweep_command(arguments: argparse.Namespace) -> int:
     interrupted)."""
     try:
         return _sweep(arguments)
-    except (SpecError, StoreError, SweepUsageError, ScenarioError) as error:
+    except (SpecError, StoreError, SweepUsageError, ScenarioError, YamlInputError) as error:
         print(f"roverarm-drake: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("roverarm-drake: sweep interrupted: the stored runs stay; the same command resumes", file=sys.stderr)
-        return 130
+        return INTERRUPTED_EXIT_STATUS

@@ -10,6 +10,7 @@ the time to target of two variants.
 from __future__ import annotations
 
 import csv
+import os
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +19,7 @@ import numpy as np
 from scipy.stats import binomtest
 
 from roverarm_drake.output_set import replace_atomically, write_text_atomically
+from roverarm_drake.safe_yaml import read_text_file
 from roverarm_drake.study.runner import failure_kind
 from roverarm_drake.study.spec import SweepSpec
 
@@ -41,6 +43,8 @@ class VariantSummary:
         median_time: median time to target of the successes (s), None without any.
         p95_time: 95th percentile of the same (s).
         failures: failure kind (without times and numbers) -> count, most frequent first.
+        untimed: successes without a time to target (their last logged sample is outside the tolerance,
+            the end inside it): counted as successes, left out of the times.
     """
 
     variant: str
@@ -50,6 +54,7 @@ class VariantSummary:
     median_time: float | None
     p95_time: float | None
     failures: dict[str, int]
+    untimed: int = 0
 
     @property
     def rate(self) -> float:
@@ -65,12 +70,18 @@ def wilson_interval(successes: int, runs: int, confidence: float = 0.95) -> tupl
     return float(interval.low), float(interval.high)
 
 
+def _time(row: dict) -> float | None:
+    """A row's time to target (s), None when it has none (a finite number or nothing)."""
+    value = row.get("time_to_target")
+    return float(value) if isinstance(value, int | float) and np.isfinite(value) else None
+
+
 def summarize_variants(spec: SweepSpec, rows: list[dict]) -> list[VariantSummary]:
     """One :class:`VariantSummary` per variant of ``spec``, in spec order, over the spec's samples."""
     summaries = []
     for variant in spec.variants:
         mine = [r for r in rows if r["variant"] == variant and r["sample"] < spec.num_samples]
-        times = np.array([r["time_to_target"] for r in mine if r["success"]], float)
+        times = np.array([_time(r) for r in mine if r["success"] and _time(r) is not None], float)
         successes = sum(r["success"] for r in mine)
         failures = Counter(failure_kind(r["failure_kind"] or "") for r in mine if not r["success"])
         summaries.append(
@@ -82,6 +93,7 @@ def summarize_variants(spec: SweepSpec, rows: list[dict]) -> list[VariantSummary
                 median_time=float(np.median(times)) if times.size else None,
                 p95_time=float(np.percentile(times, 95)) if times.size else None,
                 failures=dict(failures.most_common()),
+                untimed=successes - times.size,
             )
         )
     return summaries
@@ -95,13 +107,14 @@ def _failures(failures: dict[str, int]) -> str:
     return "; ".join(f"{kind}: {count}" for kind, count in failures.items()) or "none"
 
 
-def write_csv(summaries: list[VariantSummary], path: Path) -> Path:
-    """``summary.csv``: one row per variant (rates as fractions, times in s)."""
-    replace_atomically(path, lambda stream: _write_csv_rows(summaries, stream))
+def write_csv(summaries: list[VariantSummary], path: Path, planned: int, partial: bool = False) -> Path:
+    """``summary.csv``: one row per variant (rates as fractions, times in s), with the runs ``planned`` for
+    each variant and whether the summary is ``partial`` (a stopped sweep, or one that lost runs)."""
+    replace_atomically(path, lambda stream: _write_csv_rows(summaries, stream, planned, partial))
     return path
 
 
-def _write_csv_rows(summaries: list[VariantSummary], stream) -> None:
+def _write_csv_rows(summaries: list[VariantSummary], stream, planned: int, partial: bool) -> None:
     writer = csv.writer(stream)
     writer.writerow(
         [
@@ -113,14 +126,17 @@ def _write_csv_rows(summaries: list[VariantSummary], stream) -> None:
             "wilson_high",
             "median_time_to_target",
             "p95_time_to_target",
+            "successes_without_time",
             "failures",
+            "planned_runs",
+            "partial",
         ]
     )
     for s in summaries:
         writer.writerow(
             [s.variant, s.runs, s.successes, f"{s.rate:.6f}", f"{s.wilson[0]:.6f}", f"{s.wilson[1]:.6f}"]
             + ["" if t is None else f"{t:.6f}" for t in (s.median_time, s.p95_time)]
-            + [_failures(s.failures)]
+            + [s.untimed, _failures(s.failures), planned, "true" if partial else "false"]
         )
 
 
@@ -210,11 +226,12 @@ def plot_paired_times(spec: SweepSpec, rows: list[dict], path: Path) -> Path | N
     by_sample: dict[int, dict[str, dict]] = {}
     for row in rows:
         by_sample.setdefault(row["sample"], {})[row["variant"]] = row
-    both = [
-        (pair[first]["time_to_target"], pair[second]["time_to_target"])
+    reached = [
+        pair
         for pair in by_sample.values()
         if first in pair and second in pair and pair[first]["success"] and pair[second]["success"]
     ]
+    both = [(_time(p[first]), _time(p[second])) for p in reached if None not in (_time(p[first]), _time(p[second]))]
     only = [
         sum(1 for p in by_sample.values() if a in p and b in p and p[a]["success"] and not p[b]["success"])
         for a, b in ((first, second), (second, first))
@@ -234,8 +251,14 @@ def plot_paired_times(spec: SweepSpec, rows: list[dict], path: Path) -> Path | N
         axis.legend(fontsize=8)
     axis.set_xlabel(f"time to target, {first} (s)")
     axis.set_ylabel(f"time to target, {second} (s)")
+    untimed = (
+        f"\n({len(reached) - len(both)} of them without a time to target, not drawn)"
+        if len(reached) > len(both)
+        else ""
+    )
     axis.set_title(
-        f"{len(both)} samples reached by both; only {first}: {only[0]}, only {second}: {only[1]}", fontsize=8
+        f"{len(reached)} samples reached by both; only {first}: {only[0]}, only {second}: {only[1]}{untimed}",
+        fontsize=8,
     )
     axis.grid(True, alpha=0.3)
     figure.tight_layout()
@@ -257,19 +280,43 @@ def _wall_time_line(sessions: list[dict]) -> str:
     )
 
 
-def summary_markdown(spec: SweepSpec, rows: list[dict], sessions: list[dict], figures: dict[str, str]) -> str:
-    """The summary in markdown: what ran, the per-variant table, the wall time and the figures' links."""
+def summary_markdown(
+    spec: SweepSpec, rows: list[dict], sessions: list[dict], figures: dict[str, str], partial: str | None = None
+) -> str:
+    """The summary in markdown: what ran, the per-variant table, the wall time and the figures' links.
+
+    With ``partial`` (why: ``interrupted by SIGTERM``...), its first line says that it is partial, and why.
+    """
     summaries = summarize_variants(spec, rows)
     base = f"generator {spec.generator}" if spec.generator else f"base {spec.base}"
     vary = ", ".join(f"{d.path} ({d.kind.removesuffix('_each')})" for d in spec.vary) or "nothing"
-    lines = [
+    stored = len([r for r in rows if r["sample"] < spec.num_samples])
+    lines = (
+        []
+        if partial is None
+        else [
+            f"**Partial summary:** {partial}, with {stored} of {spec.num_runs} runs stored; the same command runs "
+            "the rest.",
+            "",
+        ]
+    )
+    lines += [
         f"{spec.num_samples} samples ({base}, seed {spec.seed}, {spec.plant} plant, tolerance {spec.tolerance:g}, "
         f"at most {spec.max_steps} steps a run), varied: {vary}; variants: {', '.join(spec.variants)}. "
-        f"{len([r for r in rows if r['sample'] < spec.num_samples])} of {spec.num_runs} runs stored.",
+        f"{stored} of {spec.num_runs} runs stored.",
         "",
         markdown_table(summaries),
         _wall_time_line(sessions),
     ]
+    untimed = {s.variant: s.untimed for s in summaries if s.untimed}
+    if untimed:
+        lines += [
+            "",
+            "Reached without a time to target (the last logged sample is outside the tolerance, the end inside "
+            "it), counted as reached and left out of the times: "
+            + ", ".join(f"{variant} {count}" for variant, count in untimed.items())
+            + ".",
+        ]
     slip_lines = []
     for label, selected in (("runs that reached", True), ("runs that did not", False)):
         slips = [r["max_slip_ratio"] for r in rows if r["max_slip_ratio"] is not None and r["success"] == selected]
@@ -288,29 +335,60 @@ def summary_markdown(spec: SweepSpec, rows: list[dict], sessions: list[dict], fi
     return "\n".join(lines) + "\n"
 
 
-def write_reports(spec: SweepSpec, rows: list[dict], sessions: list[dict], folder: Path) -> dict[str, Path]:
-    """Write ``summary.csv``, ``summary.md`` and the plots into ``folder``; their paths by name."""
-    written = {"csv": write_csv(summarize_variants(spec, rows), folder / CSV_NAME)}
+def write_reports(
+    spec: SweepSpec, rows: list[dict], sessions: list[dict], folder: Path, partial: str | None = None
+) -> dict[str, Path]:
+    """Write ``summary.csv``, ``summary.md`` and the plots into ``folder``; their paths by name.
+
+    ``partial``: why the stored runs are not the whole sweep (``interrupted by SIGINT``, runs lost), or None;
+    ``summary.md`` says it in its first line and ``summary.csv`` in its ``partial`` column.
+    """
+    summaries = summarize_variants(spec, rows)
+    written = {"csv": write_csv(summaries, folder / CSV_NAME, spec.num_samples, partial is not None)}
     plots = {
         "success by parameter": plot_success_by_parameter(spec, rows, folder / PARAMETERS_PLOT),
         "paired time to target": plot_paired_times(spec, rows, folder / PAIRED_PLOT),
     }
     plots = {title: path for title, path in plots.items() if path is not None}
-    text = summary_markdown(spec, rows, sessions, {title: path.name for title, path in plots.items()})
+    text = summary_markdown(spec, rows, sessions, {title: path.name for title, path in plots.items()}, partial)
     write_text_atomically(folder / MARKDOWN_NAME, text)
     written["markdown"] = folder / MARKDOWN_NAME
     written.update({title: path for title, path in plots.items()})
     return written
 
 
+#: The files a sweep writes into its folder besides its database: no ``--markdown`` or ``--table`` page.
+REPORT_NAMES = (CSV_NAME, MARKDOWN_NAME, PARAMETERS_PLOT, PAIRED_PLOT)
+
+
+def read_page(page: Path, option: str) -> str:
+    """The text of the markdown page of ``option`` (``--markdown``, ``--table``); "" when it does not exist yet.
+
+    Raises:
+        YamlInputError: not a regular file (a FIFO, a device), larger than 1 MB, binary or not UTF-8.
+    """
+    return read_text_file(page, option, kind="markdown") if os.path.lexists(page) else ""
+
+
 def update_markdown_page(
-    page: Path, name: str, spec: SweepSpec, rows: list[dict], sessions: list[dict], plots: dict[str, Path]
+    page: Path,
+    name: str,
+    spec: SweepSpec,
+    rows: list[dict],
+    sessions: list[dict],
+    plots: dict[str, Path],
+    option: str = "--markdown",
+    partial: str | None = None,
 ) -> Path:
     """Put the summary of sweep ``name`` into ``page`` between its markers, the plots into ``page``'s ``figures/``.
 
     The block sits between ``<!-- sweep:NAME -->`` and ``<!-- /sweep:NAME -->``; text
     outside it is kept. A page without the markers gets the block at its end.
+
+    Raises:
+        YamlInputError: the page is no markdown text (:func:`read_page`); nothing is written then.
     """
+    text = read_page(page, option)
     figures_folder = page.parent / "figures"
     if plots:
         figures_folder.mkdir(parents=True, exist_ok=True)
@@ -320,8 +398,7 @@ def update_markdown_page(
         replace_atomically(target, lambda stream, source=path: stream.write(source.read_bytes()), binary=True)
         links[title] = f"figures/{target.name}"
     start, end = f"<!-- sweep:{name} -->", f"<!-- /sweep:{name} -->"
-    block = f"{start}\n{summary_markdown(spec, rows, sessions, links)}{end}"
-    text = page.read_text() if page.exists() else ""
+    block = f"{start}\n{summary_markdown(spec, rows, sessions, links, partial)}{end}"
     if start in text and end in text:
         before, rest = text.split(start, 1)
         text = before + block + rest.split(end, 1)[1]
