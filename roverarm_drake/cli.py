@@ -28,7 +28,7 @@ import numpy as np
 from roverarm_drake.graphs import export_diagram_graph, graphviz_available
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
-from roverarm_drake.output_set import OutputError, OutputSet, write_text_atomically
+from roverarm_drake.output_set import MANIFEST_NAME, OutputError, OutputSet, write_text_atomically
 from roverarm_drake.plan import make_control_plan
 from roverarm_drake.results import summarize, write_diagnostics_csv, write_summary_json, write_trajectory_csv
 from roverarm_drake.run_control import INTERRUPTED_EXIT_STATUS, Interrupted, RunControl, stop_on_signals
@@ -240,6 +240,23 @@ def _relative_inside(path: Path, folder: Path) -> Path | None:
         return None
 
 
+#: The files a run writes into ``--out`` besides its figures (:data:`roverarm_drake.plotting.FIGURE_FILES`).
+RUN_FILES = ("trajectory.csv", "diagnostics.csv", "summary.json", "diagram.dot", "diagram.svg", MANIFEST_NAME)
+
+
+def _check_html_is_no_run_file(html: Path, folder: Path, staged: Path | None) -> None:
+    """Refuse an ``--html`` file that is one of the run's own files in ``--out`` (before the run, by name;
+    once the run's files are staged, ``staged``: the page's place in the set, which must still be free)."""
+    # Local import: matplotlib's Figure loads with the figures' names.
+    from roverarm_drake.plotting import FIGURE_FILES
+
+    inside = _relative_inside(html, folder)
+    if inside is not None and (
+        inside.as_posix() in {*RUN_FILES, *FIGURE_FILES.values()} or (staged and staged.exists())
+    ):
+        raise UsageError(f"--html: {shown(str(html))} is the run's own {inside.as_posix()} in --out; give another file")
+
+
 def _interrupted(control: RunControl, folder: Path | None) -> int:
     if folder is None:
         _warn(f"{control.stop_reason} before the run started; nothing written")
@@ -255,6 +272,8 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
     html = _check_output_file(arguments.html, "--html") if arguments.html is not None else None
     if html is not None and plant != "multibody":
         raise UsageError("--html: needs the multibody plant (the kinematic plant has no geometry to draw)")
+    if html is not None:
+        _check_html_is_no_run_file(html, Path(arguments.out), None)
     if plant == "multibody":
         check_multibody_scenario(scenario)
     with OutputSet(arguments.out) as output:
@@ -266,6 +285,7 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
         summary = _write_outputs(result, output, "", not arguments.no_figures)
         inside = _relative_inside(html, output.folder) if html is not None else None
         if page is not None and inside is not None:
+            _check_html_is_no_run_file(html, output.folder, output.path(inside))
             write_text_atomically(output.path(inside), page)  # part of the set
         info = {"command": "simulate", "scenario": name, "plant": plant, "interrupted": result.interrupted}
         output.commit(info)
