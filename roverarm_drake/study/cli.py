@@ -2,9 +2,11 @@
 
 Exit status: 0 when every run is stored (failed runs are results, counted in
 the report), 1 when runs were lost (their process died under every
-submission), 2 on bad input (one line naming the problem; nothing written,
-nothing in ``--out`` lost), 130 when interrupted (the stored runs stay; the
-same command resumes).
+submission; the summary is marked partial), 2 on bad input or a database that
+cannot be read or written (one line naming the problem; nothing in ``--out``
+lost), 130 when interrupted by SIGINT or SIGTERM (the stored runs stay, and
+are summarized in a partial ``summary.md`` and ``summary.csv``; the same
+command resumes).
 """
 
 from __future__ import annotations
@@ -30,9 +32,15 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     """Add the ``sweep`` command to ``roverarm-drake``'s subcommands."""
     parser = subparsers.add_parser("sweep", help="run a parameter study (Dask) into DIR/sweep.sqlite and summarize it")
     parser.add_argument("spec", help="the sweep spec YAML (see docs/sweeps.md)")
-    parser.add_argument("--out", required=True, help="the sweep's folder: sweep.sqlite, summary.md/.csv, plots")
-    parser.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://host:8786")
-    parser.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: one per core)")
+    parser.add_argument(
+        "--out", required=True, metavar="DIR", help="the sweep's folder: sweep.sqlite, summary.md/.csv, plots"
+    )
+    parser.add_argument(
+        "--scheduler", metavar="ADDRESS", help="a running Dask scheduler, tcp:// or tls://, e.g. tcp://127.0.0.1:8786"
+    )
+    parser.add_argument(
+        "--workers", type=int, metavar="N", help="worker processes of the embedded cluster (default: one per core)"
+    )
     parser.add_argument(
         "--worker-memory",
         metavar="MB",
