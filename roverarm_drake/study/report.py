@@ -159,15 +159,47 @@ def _numeric(values: list[object]) -> bool:
     return all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
 
 
+#: The unit of a varied or generated parameter, by the last part of its dotted path (SI, as the scenario
+#: format has them; "count" for a number of things). A parameter not listed here shows "SI units".
+PARAMETER_UNITS = {
+    **dict.fromkeys(
+        ("rover_length", "link_lengths", "end_effector_distance", "end_effector_target", "axle_offset"), "m"
+    ),
+    **dict.fromkeys(("track_width", "wheel_radius", "arm_height"), "m"),
+    **dict.fromkeys(("heading_offset", "max_steering_angle", "joint_lower", "joint_upper", "elbow_offsets"), "rad"),
+    **dict.fromkeys(("duration", "simulation_duration", "log_period", "sample_period", "position_horizon"), "s"),
+    **dict.fromkeys(("start_time", "motion_duration", "max_step_size"), "s"),
+    "max_speed": "m/s",
+    **dict.fromkeys(("max_yaw_rate", "max_wheel_speed", "max_joint_rates"), "rad/s"),
+    **dict.fromkeys(("feedback_gains", "feedback_gain"), "1/s"),
+    **dict.fromkeys(("rover_rates", "arm_rates", "nonholonomic", "end_effector", "extra_tasks"), "weight, 1"),
+    **dict.fromkeys(("num_links", "max_steps"), "count"),
+    "accuracy": "relative, 1",
+}
+
+
+def parameter_label(name: str, values: list[object]) -> str:
+    """The axis label of parameter ``name``: the name, with its unit when its values are numbers."""
+    if not _numeric(values):
+        return name
+    return f"{name} ({PARAMETER_UNITS.get(name.rsplit('.', 1)[-1], 'SI units')})"
+
+
+def _number(value: float) -> str:
+    return f"{value:.3g}".replace("-", "\u2212")  # a minus sign, not a hyphen, between two numbers
+
+
 def _bins(values: list[object]) -> tuple[list[str], list[int]]:
-    """Labels and the bin of each value: categories as they are; numbers in up to :data:`BINS` equal ranges."""
-    distinct = sorted(set(map(str, values))) if not _numeric(values) else sorted(set(values))
-    if not _numeric(values) or len(distinct) <= BINS:
-        labels = [str(v) for v in distinct]
-        return labels, [labels.index(str(v)) for v in values]
+    """Labels and the bin of each value: categories as they are; numbers in up to :data:`BINS` equal ranges
+    (labelled ``low to high`` on two lines), or as they are when there are at most that many."""
+    numeric = _numeric(values)
+    distinct = sorted(set(values)) if numeric else sorted(set(map(str, values)))
+    if not numeric or len(distinct) <= BINS:
+        labels = [_number(v) if numeric else str(v) for v in distinct]
+        return labels, [distinct.index(v if numeric else str(v)) for v in values]
     edges = np.linspace(min(values), max(values), BINS + 1)
     index = np.clip(np.digitize(values, edges[1:-1]), 0, BINS - 1)
-    labels = [f"{edges[k]:.3g}-{edges[k + 1]:.3g}" for k in range(BINS)]
+    labels = [f"{_number(edges[k])} to\n{_number(edges[k + 1])}" for k in range(BINS)]
     return labels, [int(k) for k in index]
 
 
@@ -180,46 +212,92 @@ def plotted_parameters(rows: list[dict]) -> list[str]:
     return [n for n in scalar if len({str(r["parameters"].get(n)) for r in rows}) > 1]
 
 
-def plot_success_by_parameter(spec: SweepSpec, rows: list[dict], path: Path) -> Path | None:
-    """Success rate (with Wilson bars) against each parameter, binned, one line per variant; None if none varies."""
+def _runs_of_filled_bins(counts: list[int]) -> list[list[int]]:
+    """The bins with runs, cut where a bin has none: each piece is drawn as one line, none across a gap."""
+    pieces: list[list[int]] = [[]]
+    for k, count in enumerate(counts):
+        if count:
+            pieces[-1].append(k)
+        elif pieces[-1]:
+            pieces.append([])
+    return [piece for piece in pieces if piece]
+
+
+def success_by_parameter_figure(spec: SweepSpec, rows: list[dict]):
+    """The figure of :func:`plot_success_by_parameter` (a matplotlib ``Figure``), None if no parameter varies.
+
+    One panel per parameter: the success rate of each variant per bin, with its 95 % Wilson interval,
+    and the runs of the bin under its label. Numbers are joined bin to bin by a line that stops at a
+    bin without runs; categories are not joined.
+    """
     names = plotted_parameters(rows)
     if not names:
         return None
     # Local import: matplotlib is only needed for the plots.
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.6), squeeze=False)
-    for axis, name in zip(axes[0], names, strict=True):
-        labels, bins = _bins([r["parameters"].get(name) for r in rows])
+    figure = Figure(figsize=(4.4 * len(names), 3.9))
+    axes = figure.subplots(1, len(names), squeeze=False)[0]
+    for axis, name in zip(axes, names, strict=True):
+        values = [r["parameters"].get(name) for r in rows]
+        labels, bins = _bins(values)
+        numeric = _numeric(values)
+        counts = [0] * len(labels)
         for offset, variant in enumerate(spec.variants):
-            rates, low, high = [], [], []
-            for k in range(len(labels)):
-                mine = [r for r, b in zip(rows, bins, strict=True) if b == k and r["variant"] == variant]
-                successes = sum(r["success"] for r in mine)
-                rate = successes / len(mine) if mine else np.nan
-                interval = wilson_interval(successes, len(mine))
-                rates.append(rate)
-                low.append(rate - interval[0] if mine else 0.0)
-                high.append(interval[1] - rate if mine else 0.0)
-            x = np.arange(len(labels)) + (offset - (len(spec.variants) - 1) / 2) * 0.12
-            axis.errorbar(x, rates, yerr=[low, high], marker="o", capsize=2, label=variant)
-        axis.set_xticks(np.arange(len(labels)), labels, rotation=30, fontsize=7)
-        axis.set_xlabel(name)
+            x0 = (offset - (len(spec.variants) - 1) / 2) * 0.12
+            mine = [
+                [r for r, b in zip(rows, bins, strict=True) if b == k and r["variant"] == variant]
+                for k in range(len(labels))
+            ]
+            counts = [max(c, len(m)) for c, m in zip(counts, mine, strict=True)]
+            color = None
+            for piece in _runs_of_filled_bins([len(m) for m in mine]):
+                successes = [sum(r["success"] for r in mine[k]) for k in piece]
+                rates = np.array([s / len(mine[k]) for s, k in zip(successes, piece, strict=True)])
+                intervals = np.array([wilson_interval(s, len(mine[k])) for s, k in zip(successes, piece, strict=True)])
+                drawn = axis.errorbar(
+                    np.array(piece) + x0,
+                    rates,
+                    yerr=[rates - intervals[:, 0], intervals[:, 1] - rates],
+                    marker="o",
+                    capsize=2,
+                    linestyle="-" if numeric else "none",
+                    color=color,
+                    label=variant if color is None else None,
+                )
+                color = drawn.lines[0].get_color()
+        ticks = [f"{label}\n({count} runs)" for label, count in zip(labels, counts, strict=True)]
+        axis.set_xticks(np.arange(len(labels)), ticks, fontsize=7)
+        axis.set_xlim(-0.5, len(labels) - 0.5)
+        axis.set_xlabel(parameter_label(name, values))
         axis.set_ylim(-0.05, 1.05)
         axis.grid(True, alpha=0.3)
-    axes[0][0].set_ylabel("success rate (95 % Wilson)")
-    axes[0][-1].legend(fontsize=7)
+    axes[0].set_ylabel("success rate (fraction of runs, 95 % Wilson)")
+    axes[-1].legend(fontsize=7)
     figure.tight_layout()
+    return figure
+
+
+def plot_success_by_parameter(spec: SweepSpec, rows: list[dict], path: Path) -> Path | None:
+    """Success rate (with Wilson bars) against each parameter, binned, one line per variant; None if none varies."""
+    figure = success_by_parameter_figure(spec, rows)
+    if figure is None:
+        return None
     replace_atomically(path, lambda stream: figure.savefig(stream, format="png", dpi=110), binary=True)
-    plt.close(figure)
     return path
 
 
 def plot_paired_times(spec: SweepSpec, rows: list[dict], path: Path) -> Path | None:
     """Time to target of the spec's two ``paired`` variants, sample by sample, where both reached; None if not two."""
+    figure = paired_times_figure(spec, rows)
+    if figure is None:
+        return None
+    replace_atomically(path, lambda stream: figure.savefig(stream, format="png", dpi=110), binary=True)
+    return path
+
+
+def paired_times_figure(spec: SweepSpec, rows: list[dict]):
+    """The figure of :func:`plot_paired_times` (a matplotlib ``Figure``), None without two ``paired`` variants."""
     if len(spec.paired) != 2:
         return None
     first, second = spec.paired
@@ -237,20 +315,18 @@ def plot_paired_times(spec: SweepSpec, rows: list[dict], path: Path) -> Path | N
         for a, b in ((first, second), (second, first))
     ]
     # Local import: matplotlib is only needed for the plots.
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axis = plt.subplots(figsize=(4.6, 4.4))
+    figure = Figure(figsize=(4.6, 4.4))
+    axis = figure.subplots()
     if both:
         times = np.array(both)
         axis.scatter(times[:, 0], times[:, 1], s=10, alpha=0.6)
         top = float(np.max(times)) * 1.05
         axis.plot([0, top], [0, top], "k--", lw=0.8, label="equal")
         axis.legend(fontsize=8)
-    axis.set_xlabel(f"time to target, {first} (s)")
-    axis.set_ylabel(f"time to target, {second} (s)")
+    axis.set_xlabel(f"time to target under {first} (s)")
+    axis.set_ylabel(f"time to target under {second} (s)")
     untimed = (
         f"\n({len(reached) - len(both)} of them without a time to target, not drawn)"
         if len(reached) > len(both)
@@ -262,9 +338,7 @@ def plot_paired_times(spec: SweepSpec, rows: list[dict], path: Path) -> Path | N
     )
     axis.grid(True, alpha=0.3)
     figure.tight_layout()
-    replace_atomically(path, lambda stream: figure.savefig(stream, format="png", dpi=110), binary=True)
-    plt.close(figure)
-    return path
+    return figure
 
 
 def _wall_time_line(sessions: list[dict]) -> str:
