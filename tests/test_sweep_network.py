@@ -32,13 +32,14 @@ def _listening(process: psutil.Process) -> list[tuple[int, str, int]]:
 
 
 def test_the_embedded_cluster_listens_on_the_loopback_alone():
+    before = set(_listening(psutil.Process()))  # what other tests of this process left listening
     with dask_client(workers=1) as client:
         cluster = client.cluster
         for link in (cluster.scheduler_address, cluster.dashboard_link):
             assert urlsplit(link).hostname == "127.0.0.1", link
         workers = client.scheduler_info(n_workers=-1)["workers"]
         assert len(workers) == 1 and all(urlsplit(address).hostname == "127.0.0.1" for address in workers)
-        listeners = _listening(psutil.Process())
+        listeners = set(_listening(psutil.Process())) - before
         assert len(listeners) >= 3, listeners  # the scheduler, its HTTP endpoint, the nanny's and worker's
         assert all(ipaddress.ip_address(address).is_loopback for _, address, _ in listeners), listeners
 
@@ -46,7 +47,7 @@ def test_the_embedded_cluster_listens_on_the_loopback_alone():
 def test_a_quiet_meshcat_listens_on_the_loopback_alone():
     from roverarm_drake.visualization import start_quiet_meshcat
 
-    meshcat = start_quiet_meshcat()
+    meshcat = start_quiet_meshcat()  # its port is its own: no other listener of this process has it
     assert urlsplit(meshcat.web_url()).hostname in ("127.0.0.1", "localhost"), meshcat.web_url()
     mine = [address for _, address, port in _listening(psutil.Process()) if port == meshcat.port()]
     assert mine and all(ipaddress.ip_address(address).is_loopback for address in mine), mine
