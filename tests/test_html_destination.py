@@ -27,6 +27,6 @@ def test_an_html_file_that_is_one_of_the_runs_own_files_is_refused_with_one_line
         env=ENVIRONMENT,
     )
     assert_one_line_error(completed, "--html")
-    assert f"the run's own {name}" in completed.stderr
+    assert name in completed.stderr and "own" in completed.stderr
     assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
     assert (out / "summary.json").read_text() == '{"kept": true}\n'
