@@ -151,8 +151,16 @@ def test_a_damaged_database_is_refused_with_one_line_and_kept(damage, says, tiny
     assert not any((folder / name).exists() for name in ("summary.md", "summary.csv"))
 
 
-@pytest.mark.parametrize("page", ["fifo", "/dev/zero", "latin1", "database", "link_to_database"])
-@pytest.mark.parametrize("option", ["--markdown", "--table"])
+@pytest.mark.parametrize(
+    ("option", "page"),  # both options read their page with the same check: each page once, options alternating
+    [
+        ("--markdown", "fifo"),
+        ("--table", "/dev/zero"),
+        ("--markdown", "latin1"),
+        ("--table", "database"),
+        ("--markdown", "link_to_database"),
+    ],
+)
 def test_a_page_that_is_no_markdown_text_is_refused_before_anything_runs(option, page, tiny_spec, tmp_path):  # noqa: F811
     folder = tmp_path / "out"
     store = _filled_store(folder, load_spec(tiny_spec).fingerprint(), count=2)
