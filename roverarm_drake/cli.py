@@ -280,8 +280,8 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
     if html is not None and plant != "multibody":
         raise UsageError("--html: needs the multibody plant (the kinematic plant has no geometry to draw)")
     inside = _relative_inside(html, Path(arguments.out)) if html is not None else None
-    if inside is not None and str(inside) in {*RUN_FILES, *FIGURE_FILES.values(), MANIFEST_NAME}:
-        raise UsageError(f"--html: {shown(str(html))} is a file of the run's own set in --out; name another file")
+    if inside is not None and inside.as_posix() in {*RUN_FILES, *FIGURE_FILES.values(), MANIFEST_NAME}:
+        raise UsageError(f"--html: {shown(str(html))} is the run's own {inside.as_posix()} in --out; name another file")
     if plant == "multibody":
         check_multibody_scenario(scenario)
     with OutputSet(arguments.out) as output:
