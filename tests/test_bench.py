@@ -78,23 +78,26 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     assert len(figures) > 30
     for where, figure in figures:
         assert figure["unit"], where
-        assert 0 < figure["min"] <= figure["median"] <= figure["max"] < math.inf, where
+        # A timing is there and finite; its size is the machine's (a loaded one may drive a difference to 0).
+        assert all(math.isfinite(figure[key]) for key in ("min", "median", "max")), where
+        assert figure["min"] <= figure["median"] <= figure["max"], where
         assert figure["repeats"] >= 1 and figure["batch"] >= 1, where
 
     assert [step["num_links"] for step in data["controller_step"]] == list(LINK_COUNTS)
     for step in data["controller_step"]:
         assert set(step["figures"]) >= {"pure_solve", "port_evaluation", "qp_unconstrained", "qp_bounded"}
         assert all(isinstance(name, str) and name for name in step["qp_solvers"].values())
-        assert all(ratio > 0 for key, ratio in step["ratios"].items() if not key.endswith("_us"))
+        assert all(math.isfinite(ratio) for key, ratio in step["ratios"].items() if not key.endswith("_us"))
     loop = data["closed_loop_derivative"]
-    assert loop["max_abs_difference"] <= 1e-12 and loop["ratio_diagram_over_plain"] > 0
+    assert loop["max_abs_difference"] <= 1e-12 and math.isfinite(loop["ratio_diagram_over_plain"])
     assert [run["scenario"] for run in data["paper_simulations"]] == ["paper", "paper_euler"]
     for run in data["paper_simulations"]:
         assert run["success"] and run["num_steps"] > 0 and run["num_derivative_evaluations"] >= run["num_steps"]
     assert [run["scenario"] for run in data["whole_runs"]] == ["paper", "long_arm_20"]
     for run in data["whole_runs"]:
         assert run["final_state_difference"] <= 1e-6 and run["solve_ivp_evaluations"] > 0
-        assert run["num_derivative_evaluations"] >= run["num_steps"] > 0 and run["ratios"]["per_evaluation_us"] > 0
+        assert run["num_derivative_evaluations"] >= run["num_steps"] > 0
+        assert math.isfinite(run["ratios"]["per_evaluation_us"])
         logging = run["logging"]  # the same diagram logging every signal, the configuration, nothing
         assert set(logging) == {"all", "configuration", "none"} and math.isfinite(run["ratios"]["logging_share"])
         # Logging the configuration ends a step at every sample, as logging every signal does: the same steps.
@@ -102,7 +105,7 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         assert 0 < logging["none"]["num_steps"] <= run["num_steps"]
         floor = run["floor"]  # the empty-calc diagram, the plain math, and the loggers of Python ports
         assert floor["log_samples"] == round(run["simulated_time"] / 0.01) + 1  # both log every 0.01 s
-        assert floor["python_loggers"] == 5 and run["ratios"]["floor_ms"] > 0
+        assert floor["python_loggers"] == 5 and math.isfinite(run["ratios"]["floor_ms"])
     multibody = data["multibody"]
     assert multibody["success"] and multibody["time_step"] == 1e-3 and multibody["num_steps"] > 0
     for key in ("controller_1khz", "diff_drive"):  # the other multibody runs, with their own plant step

@@ -174,13 +174,13 @@ def test_the_axle_skids_without_friction(simulate_scenario):
 
 
 def test_a_drive_without_a_multibody_module_is_refused_naming_robot_drive():
-    """The bases are found by the drive's class name: a drive with no module there is refused in one line."""
+    """The bases are found by the drive model's type: a drive with no physical rover is refused in one line."""
 
-    @dataclass(frozen=True)
-    class SkidSteer:
-        lever: float = 0.1
+    @dataclass(unsafe_hash=True)
+    class SkidSteer(DifferentialDrive):
+        """A drive model of one's own (the differential drive's kinematics) with no multibody rover."""
 
-    geometry = RoverArmGeometry(0.1, (0.1, 0.1), SkidSteer())
+    geometry = RoverArmGeometry(0.1, (0.1, 0.1), SkidSteer(0.1, 0.3, 0.05))
     with pytest.raises(MultibodyConfigError, match=r"^robot\.drive: SkidSteer has no multibody rover"):
         base_of(geometry, MultibodyConfig())
     assert type(base_of(load_scenario("diff_drive_multibody").geometry, MultibodyConfig())).__name__ == (

@@ -137,9 +137,12 @@ def test_a_broken_dot_costs_only_the_svg(tmp_path, capsys, monkeypatch):
     status, _, err = run_main(["diagrams", "--out", str(tmp_path / "diagrams")], capsys)
     assert status == 0 and "Traceback" not in err
     assert sorted(p.name for p in (tmp_path / "diagrams").glob("*.dot")) == [
+        "diff_drive_kinematic_diagram.dot",
+        "diff_drive_multibody_diagram.dot",
         "kinematic_diagram.dot",
         "multibody_diagram.dot",
         "multibody_plant_block.dot",
+        "omni_kinematic_diagram.dot",
     ]
 
 
