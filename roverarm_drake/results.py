@@ -32,7 +32,7 @@ import numpy as np
 
 from roverarm_drake.motion import PhaseMotion
 from roverarm_drake.output_set import replace_atomically
-from roverarm_drake.scenario import Scenario
+from roverarm_drake.scenario import LimitsConfig, Scenario
 from roverarm_drake.tasks import ExtraTask
 
 if TYPE_CHECKING:
@@ -393,6 +393,64 @@ def assess(result: SimulationResult) -> Verdict:
     """The verdict of a run: completed, targets reached, slip within its threshold."""
     with np.errstate(over="ignore", invalid="ignore"):  # a diverged run's norms overflow to inf: reported as such
         return _assess(result)
+
+
+def limit_violations(result: SimulationResult, limits: LimitsConfig, tolerance: float = 1e-6) -> list[str]:
+    """Each limit of ``limits`` that the run's logged command or joint angles exceed by more than
+    ``tolerance`` (in the limit's unit): the quantity, its worst value, the time, the limit.
+
+    Checked on every drive: ``max_speed`` (``|v|``, P's speed on a holonomic base), ``max_steering_angle``,
+    ``max_yaw_rate``, a differential drive's commanded wheel speeds, ``max_joint_rates`` and the joint
+    position limits.
+
+    Raises:
+        ScenarioError: limits that do not belong to the run's drive, as a scenario file with them is refused.
+    """
+    from roverarm_drake.plan import make_control_plan
+
+    scenario = dataclasses.replace(result.scenario, limits=limits)  # checked as a file with these limits is
+    bounds = make_control_plan(scenario).limits
+    robot = result.scenario.geometry
+    drive, layout = robot.drive, robot.layout
+    command, theta = result.signals["command"], result.signals["configuration"][:, layout.arm]
+    controls = {name: command[:, k] for k, name in enumerate(drive.command_names)}
+    # (quantity, unit, values per sample, limit, whether the limit is an upper one)
+    checks = []
+    if math.isfinite(bounds.max_speed):
+        if "v_x" in controls:  # a holonomic base: P's speed
+            checks.append(
+                ("speed |(v_x, v_y)|", "m/s", np.hypot(controls["v_x"], controls["v_y"]), bounds.max_speed, True)
+            )
+        else:
+            checks.append(("speed |v|", "m/s", np.abs(controls["v"]), bounds.max_speed, True))
+    if "gamma" in controls and bounds.max_steering_angle < math.pi / 2:
+        checks.append(("steering angle |gamma|", "rad", np.abs(controls["gamma"]), bounds.max_steering_angle, True))
+    if "omega" in controls and math.isfinite(bounds.max_yaw_rate):
+        checks.append(("yaw rate |omega|", "rad/s", np.abs(controls["omega"]), bounds.max_yaw_rate, True))
+    if "wheel_speeds" in drive.plant_outputs and math.isfinite(bounds.max_wheel_speed):
+        wheels = np.abs(np.array([drive.wheel_speeds(v, omega) for v, omega in command[:, :2]]))
+        for side, column in (("left", 0), ("right", 1)):
+            label = f"{side} wheel speed (commanded)"
+            checks.append((label, "rad/s", wheels[:, column], bounds.max_wheel_speed, True))
+    arm_rates = command[:, layout.arm_command]
+    for k in range(theta.shape[1]):
+        if bounds.max_joint_rates is not None:
+            rates = np.abs(arm_rates[:, k])
+            checks.append((f"joint rate |thetadot_{k + 1}|", "rad/s", rates, bounds.max_joint_rates[k], True))
+        if bounds.joint_upper is not None:
+            checks.append((f"joint angle theta_{k + 1}", "rad", theta[:, k], bounds.joint_upper[k], True))
+        if bounds.joint_lower is not None:
+            checks.append((f"joint angle theta_{k + 1}", "rad", theta[:, k], bounds.joint_lower[k], False))
+    failures = []
+    for label, unit, values, bound, upper in checks:
+        excess = np.nan_to_num(values - bound if upper else bound - values, nan=np.inf)
+        worst = int(np.argmax(excess))
+        if excess[worst] > tolerance:
+            failures.append(
+                f"{label} reached {values[worst]:.6g} {unit} at t = {result.times[worst]:.4g} s, "
+                f"{'above' if upper else 'below'} its limit {bound:.6g} {unit}"
+            )
+    return failures
 
 
 def _assess(result: SimulationResult) -> Verdict:

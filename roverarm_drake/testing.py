@@ -228,55 +228,14 @@ def assert_within_limits(result: SimulationResult, limits: LimitsConfig | None =
         TypeError: a ``tolerance`` that is not a number.
     """
     __tracebackhide__ = True
-    from roverarm_drake.plan import make_control_plan
+    from roverarm_drake.results import limit_violations
 
     _check_tolerance(tolerance, "assert_within_limits", "tolerance")
     config = result.scenario.limits if limits is None else limits
     if config is None:
         raise ValueError("assert_within_limits: the scenario has no limits; pass limits=LimitsConfig(...)")
     _require_samples(result, "assert_within_limits")
-    scenario = dataclasses.replace(result.scenario, limits=config)  # checked as a file with these limits is
-    bounds = make_control_plan(scenario).limits
-    robot = result.scenario.geometry
-    drive, layout = robot.drive, robot.layout
-    command, theta = result.signals["command"], result.signals["configuration"][:, layout.arm]
-    controls = {name: command[:, k] for k, name in enumerate(drive.command_names)}
-    # (quantity, unit, values per sample, limit, whether the limit is an upper one)
-    checks = []
-    if math.isfinite(bounds.max_speed):
-        if "v_x" in controls:  # a holonomic base: P's speed
-            checks.append(
-                ("speed |(v_x, v_y)|", "m/s", np.hypot(controls["v_x"], controls["v_y"]), bounds.max_speed, True)
-            )
-        else:
-            checks.append(("speed |v|", "m/s", np.abs(controls["v"]), bounds.max_speed, True))
-    if "gamma" in controls and bounds.max_steering_angle < math.pi / 2:
-        checks.append(("steering angle |gamma|", "rad", np.abs(controls["gamma"]), bounds.max_steering_angle, True))
-    if "omega" in controls and math.isfinite(bounds.max_yaw_rate):
-        checks.append(("yaw rate |omega|", "rad/s", np.abs(controls["omega"]), bounds.max_yaw_rate, True))
-    if "wheel_speeds" in drive.plant_outputs and math.isfinite(bounds.max_wheel_speed):
-        wheels = np.abs(np.array([drive.wheel_speeds(v, omega) for v, omega in command[:, :2]]))
-        for side, column in (("left", 0), ("right", 1)):
-            label = f"{side} wheel speed (commanded)"
-            checks.append((label, "rad/s", wheels[:, column], bounds.max_wheel_speed, True))
-    arm_rates = command[:, layout.arm_command]
-    for k in range(theta.shape[1]):
-        if bounds.max_joint_rates is not None:
-            rates = np.abs(arm_rates[:, k])
-            checks.append((f"joint rate |thetadot_{k + 1}|", "rad/s", rates, bounds.max_joint_rates[k], True))
-        if bounds.joint_upper is not None:
-            checks.append((f"joint angle theta_{k + 1}", "rad", theta[:, k], bounds.joint_upper[k], True))
-        if bounds.joint_lower is not None:
-            checks.append((f"joint angle theta_{k + 1}", "rad", theta[:, k], bounds.joint_lower[k], False))
-    failures = []
-    for label, unit, values, bound, upper in checks:
-        excess = np.nan_to_num(values - bound if upper else bound - values, nan=np.inf)
-        worst = int(np.argmax(excess))
-        if excess[worst] > tolerance:
-            failures.append(
-                f"{label} reached {values[worst]:.6g} {unit} at {_at(result, worst)}, "
-                f"{'above' if upper else 'below'} its limit {bound:.6g} {unit}"
-            )
+    failures = limit_violations(result, config, tolerance)
     if failures:
         raise AssertionError(f"assert_within_limits: {'; '.join(failures)} (tolerance {tolerance:g})")
 
