@@ -146,6 +146,7 @@ def _print_summary(summary: dict, folder: Path) -> None:
     lines = [
         f"scenario {summary['scenario']} ({summary['plant']} plant, {stepping}): "
         + ("success" if summary["success"] else f"FAILED, {summary['failure_reason']}"),
+        f"  success criterion: {summary['success_criterion']}",
         f"  end-effector error at t = tau: {mm(motion_end and motion_end['end_effector_error'])}, "
         f"at t = {summary['final_time']:g} s: {mm(final and final['end_effector_error'])}",
         f"  end-effector error 1 s after the motion: {mm(summary['end_effector_error_1s_after_motion'])}"
@@ -281,7 +282,8 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
         raise UsageError("--html: needs the multibody plant (the kinematic plant has no geometry to draw)")
     inside = _relative_inside(html, Path(arguments.out)) if html is not None else None
     if inside is not None and inside.as_posix() in {*RUN_FILES, *FIGURE_FILES.values(), MANIFEST_NAME}:
-        raise UsageError(f"--html: {shown(str(html))} is the run's own {inside.as_posix()} in --out; name another file")
+        own = inside.as_posix()
+        raise UsageError(f"--html: {shown(str(html))} is the run's own {own}, a file of the run's own set in --out")
     if plant == "multibody":
         check_multibody_scenario(scenario)
     with OutputSet(arguments.out) as output:

@@ -32,8 +32,8 @@ import numpy as np
 
 from roverarm_drake.motion import PhaseMotion
 from roverarm_drake.output_set import replace_atomically
-from roverarm_drake.scenario import LimitsConfig, Scenario
-from roverarm_drake.tasks import ExtraTask
+from roverarm_drake.scenario import END_EFFECTOR_TASK, LimitsConfig, Scenario, SuccessConfig
+from roverarm_drake.tasks import task_column_names
 
 if TYPE_CHECKING:
     from roverarm_drake.simulation import SimulationResult
@@ -49,26 +49,6 @@ FIGURE_FILES = {
 }
 #: The files of a run's output set besides its figures (``diagram.svg`` with Graphviz only).
 RUN_FILES = ("trajectory.csv", "diagnostics.csv", "summary.json", "diagram.dot", "diagram.svg")
-
-
-def _task_base_name(task: ExtraTask) -> str:
-    parts = [type(task).__name__]
-    if dataclasses.is_dataclass(task):
-        for item in dataclasses.fields(task):
-            value = getattr(task, item.name)
-            if isinstance(value, int | str) and not isinstance(value, bool):
-                parts.append(str(value))
-    return "_".join(parts)
-
-
-def task_column_names(tasks: tuple[ExtraTask, ...] | list[ExtraTask]) -> list[str]:
-    """Column names of the extra tasks: the task's class, then its integer or text settings.
-
-    For example ``RoverHeading``, ``ElbowAngle_2`` (joint 2), ``RoverPosition_x``. Tasks
-    that would share a name get ``_task<k>`` (their place in the task vector, from 1).
-    """
-    bases = [_task_base_name(task) for task in tasks]
-    return [base if bases.count(base) == 1 else f"{base}_task{k + 1}" for k, base in enumerate(bases)]
 
 
 def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
@@ -140,7 +120,7 @@ def _rover_command_metrics(scenario: Scenario, signals: dict[str, np.ndarray]) -
 
 
 #: Largest error of every active task (m or rad) for ``targets_reached`` in the summary.
-TARGET_TOLERANCE = 1e-3
+TARGET_TOLERANCE = SuccessConfig().tolerance
 #: A smallest singular value of J below this counts as near a singularity in ``why_targets_not_reached``.
 NEAR_SINGULAR = 0.01
 #: A configuration or command entry beyond this magnitude (m, rad, m/s, rad/s) means the run diverged.
@@ -375,6 +355,7 @@ class Verdict:
         success: completed, targets reached, and slip within the threshold.
         failure_reason: None on success, else the first reason it is not one.
         why_targets_not_reached: the evidence, empty when the targets were reached.
+        criterion: the success criterion the verdict judged, in words (the scenario's ``success``).
     """
 
     completed: bool
@@ -383,6 +364,7 @@ class Verdict:
     success: bool
     failure_reason: str | None
     why_targets_not_reached: tuple[str, ...]
+    criterion: str
 
 
 def _final_errors(result: SimulationResult) -> dict | None:
@@ -463,19 +445,87 @@ def _assess(result: SimulationResult) -> Verdict:
     slip = multibody_metrics(result) if "rear_axle_forward_speed" in result.signals else None
     slip_ok = None if slip is None else bool(slip["slip_within_threshold"])
     why = () if reached else tuple(_why_not_reached(result, final))
+    criterion = result.scenario.success
     reasons = []
-    if not result.completed:
+    if criterion.expect_stop is not None:
+        reasons += _expected_stop_failures(result, criterion)
+    elif not result.completed:
         reasons.append(result.stop_reason)
-    elif not reached:
-        # The error left, then the first piece of evidence of what held the run back.
-        reasons.append(f"targets not reached: {why[-1]}" + (f"; {why[0]}" if len(why) > 1 else ""))
+    elif criterion == SuccessConfig():
+        if not reached:
+            # The error left, then the first piece of evidence of what held the run back.
+            reasons.append(f"targets not reached: {why[-1]}" + (f"; {why[0]}" if len(why) > 1 else ""))
+    else:
+        reasons += _criterion_failures(result, criterion)
     if slip_ok is False:
         reasons.append(
             f"rear-axle slip {slip['max_rear_axle_lateral_slip_ratio']:.3%} exceeds multibody.max_slip_ratio "
             f"({slip['max_slip_ratio']:.3%})"
         )
     reason = "; ".join(reasons) if reasons else None
-    return Verdict(result.completed, reached, slip_ok, reason is None, reason, why)
+    return Verdict(result.completed, reached, slip_ok, reason is None, reason, why, describe_criterion(criterion))
+
+
+#: What each ``success.expect_stop`` looks for in the run's stop reason.
+EXPECTED_STOP_TEXT = {"singular_jacobian": "singular Jacobian"}
+
+
+def describe_criterion(criterion: SuccessConfig) -> str:
+    """The success criterion in words (``summary.json``'s ``success_criterion``)."""
+    if criterion.expect_stop is not None:
+        expected = EXPECTED_STOP_TEXT[criterion.expect_stop]
+        return f"the run stops early on a {expected} (success.expect_stop: what it shows)"
+    own = ", ".join(f"{entry.task} {entry.tolerance:g}" for entry in criterion.task_tolerances)
+    parts = [
+        f"the run completes with every active task within {criterion.tolerance:g} m or rad of its target at the end"
+        + (f" ({own})" if own else "")
+    ]
+    if criterion.held_short:
+        parts.append(f"{', '.join(criterion.held_short)} held short of its target by the limits")
+    if criterion.within_limits:
+        parts.append("every limit of the scenario holds")
+    if criterion.max_joint_rate is not None:
+        parts.append(f"every joint rate at most {criterion.max_joint_rate:g} rad/s")
+    return "; ".join(parts)
+
+
+def _expected_stop_failures(result: SimulationResult, criterion: SuccessConfig) -> list[str]:
+    """Why the run did not stop as ``success.expect_stop`` says (empty when it did)."""
+    expected = EXPECTED_STOP_TEXT[criterion.expect_stop]
+    if result.interrupted:
+        return [f"{result.stop_reason}, before the expected stop on a {expected}"]
+    if result.completed:
+        return [f"expected a stop on a {expected} (success.expect_stop); the run completed"]
+    if expected not in (result.stop_reason or ""):
+        return [f"expected a stop on a {expected} (success.expect_stop); {result.stop_reason}"]
+    return []
+
+
+def _criterion_failures(result: SimulationResult, criterion: SuccessConfig) -> list[str]:
+    """Why a completed run does not meet the scenario's own criterion (empty when it does)."""
+    failures = []
+    motion = result.plan.phase_motions[-1]
+    if result.final_task is None or result.final_position is None:
+        return ["the run logged no final task vector"]
+    errors = np.concatenate([result.final_position - motion.target[:2], (result.final_task - motion.target)[2:]])
+    names = ["x_e", "y_e", *task_column_names(result.tasks)]
+    own = {entry.task: entry.tolerance for entry in criterion.task_tolerances}
+    for k, (name, error, active) in enumerate(zip(names, errors, motion.active, strict=True)):
+        task = END_EFFECTOR_TASK if k < 2 else name
+        if not active or task in criterion.held_short:
+            continue
+        tolerance = own.get(task, criterion.tolerance)
+        if not abs(error) <= tolerance:
+            failures.append(f"{name} ends {abs(error):.3g} from its target (tolerance {tolerance:g} m or rad)")
+    if criterion.within_limits:
+        failures += [f"limit exceeded: {text}" for text in limit_violations(result, result.scenario.limits)]
+    if criterion.max_joint_rate is not None:
+        rates = np.abs(result.signals["command"][:, result.scenario.geometry.layout.arm_command])
+        if rates.size and not rates.max() <= criterion.max_joint_rate:
+            failures.append(
+                f"a joint rate reached {rates.max():.3g} rad/s (success.max_joint_rate {criterion.max_joint_rate:g})"
+            )
+    return failures
 
 
 def _phase_metrics(result: SimulationResult, motions: tuple[PhaseMotion, ...]) -> list[dict]:
@@ -526,7 +576,8 @@ DEFINITIONS = {
     "completed": "the run reached its end time with every logged signal finite",
     "targets_reached": "every active task of the last phase within target_tolerance (m or rad) at the final time, "
     "E measured as end_effector_error per axis",
-    "success": "completed and targets_reached and (multibody) slip_within_threshold",
+    "success": "the scenario's success_criterion holds (by default: completed and targets_reached) "
+    "and (multibody) slip_within_threshold",
     "phases": "per phase (its phase number from 1): its own straight line (from the desired E at the phase start "
     "to its target) and target",
     "at_motion_end": "at t = motion_duration, the end of the first phase's motion",
@@ -590,6 +641,7 @@ def _summary(result: SimulationResult) -> dict:
         "scenario": result.scenario_name,
         "plant": result.plant,
         "success": verdict.success,
+        "success_criterion": verdict.criterion,
         "failure_reason": verdict.failure_reason,
         "completed": verdict.completed,
         "stop_reason": result.stop_reason,

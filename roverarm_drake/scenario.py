@@ -33,7 +33,7 @@ from roverarm_drake.model.robot import RoverArm, planar_rover_arm
 from roverarm_drake.motion import TIME_SCALINGS
 from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
 from roverarm_drake.safe_yaml import MAX_FILE_BYTES, YamlInputError, check_yaml_text, one_line, read_text_file, shown
-from roverarm_drake.tasks import TASK_TYPES, ExtraTask, HeadingToward
+from roverarm_drake.tasks import TASK_TYPES, ExtraTask, HeadingToward, task_column_names
 
 #: A task entry of a scenario: one of the tagged task kinds (``!RoverHeading {}``...).
 ExtraTaskConfig = typing.Union[TASK_TYPES]  # noqa: UP007 - yaml_load_typed reads typing.Union
@@ -158,6 +158,47 @@ class LimitsConfig:
     position_horizon: float = 0.1
 
 
+#: The stops a scenario's success criterion can expect (``success.expect_stop``).
+EXPECTED_STOPS = ("singular_jacobian",)
+#: The task name of the end effector in ``success`` (its two entries, ``x_e`` and ``y_e``).
+END_EFFECTOR_TASK = "end_effector"
+
+
+@dataclass
+class TaskTolerance:
+    """A tolerance of its own for one task (``task``: a task column name of ``trajectory.csv``, or
+    ``end_effector``), in the task's unit (m or rad)."""
+
+    task: str = field(default="", metadata=_REQUIRED)
+    tolerance: float = field(default=math.nan, metadata=_REQUIRED)
+
+
+@dataclass
+class SuccessConfig:
+    """What a success of this scenario is (its verdict, ``summary.json``'s ``success_criterion``).
+
+    Without it: the run completes and every active task of the last phase ends within 1e-3 (m or
+    rad) of its target. A scenario that shows a capability states its own:
+
+    Attributes:
+        tolerance: the largest error of every active task at the end (m or rad).
+        task_tolerances: tolerances of their own for some tasks.
+        held_short: tasks the scenario expects a limit to hold short of their targets: not judged
+            on reaching (``within_limits`` then says which limit must hold).
+        within_limits: every limit of the scenario holds at every logged sample.
+        max_joint_rate: every ``|thetadot_k|`` stays at or below this over the run (rad/s): bounded rates.
+        expect_stop: the run is expected to stop early, of this kind (``singular_jacobian``): it is a
+            success exactly when it stops so.
+    """
+
+    tolerance: float = 1e-3
+    task_tolerances: list[TaskTolerance] = field(default_factory=list)
+    held_short: list[str] = field(default_factory=list)
+    within_limits: bool = False
+    max_joint_rate: float | None = None
+    expect_stop: str | None = None
+
+
 @dataclass
 class PhaseConfig:
     """A later phase of the run, from ``start_time`` (s): new targets, and optionally new
@@ -198,6 +239,7 @@ class Scenario:
     phases: list[PhaseConfig] = field(default_factory=list)
     multibody: MultibodyConfig = field(default_factory=MultibodyConfig)
     plant: str = "kinematic"
+    success: SuccessConfig = field(default_factory=SuccessConfig)
 
     def __post_init__(self) -> None:
         """Check a scenario built in Python: the kind of every value, then :func:`validate_scenario`.
@@ -255,6 +297,12 @@ def _built_value(value: object, annotation: object, name: str) -> object:
         raise ScenarioError(f"{name}: expected an integer, got {shown(value)}")
     if kind is str and not isinstance(value, str):
         raise ScenarioError(f"{name}: expected a string, got {shown(value)}")
+    if kind is bool and not isinstance(value, bool):
+        raise ScenarioError(f"{name}: expected true or false, got {shown(value)}")
+    if typing.get_origin(kind) is list and typing.get_args(kind) == (str,):
+        if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
+            raise ScenarioError(f"{name}: expected a list of names, got {shown(value)}")
+        return list(value)
     if typing.get_origin(kind) is list and typing.get_args(kind) == (float,):
         entries = list(value) if isinstance(value, list | tuple | np.ndarray) and np.ndim(value) == 1 else None
         if entries is None or not all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in entries):
@@ -345,6 +393,12 @@ def _check_value(value: object, annotation: object, name: str) -> None:
         raise ScenarioError(f"{name}: expected true or false, got {shown(value)}")
     if kind is str and not isinstance(value, str):
         raise ScenarioError(f"{name}: expected a string, got {shown(value)}")
+    if kind is bool and not isinstance(value, bool):
+        raise ScenarioError(f"{name}: expected true or false, got {shown(value)}")
+    if typing.get_origin(kind) is list and typing.get_args(kind) == (str,):
+        if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
+            raise ScenarioError(f"{name}: expected a list of names, got {shown(value)}")
+        return list(value)
     if typing.get_origin(kind) is list and typing.get_args(kind) == (float,):
         if not isinstance(value, list):
             raise ScenarioError(f"{name}: expected a list of numbers, got {shown(value)}")
@@ -854,7 +908,35 @@ def validate_scenario(scenario: Scenario) -> None:
         raise ScenarioError(str(error)) from None
 
     _check_tasks_defined_at_start(scenario)
+    _validate_success(scenario)
     check_run_cost(scenario)
+
+
+def _validate_success(scenario: Scenario) -> None:
+    """The success criterion: positive tolerances, known task names, limits to hold, a known stop."""
+    success = scenario.success
+    _positive(success.tolerance, "success.tolerance")
+    union: list[ExtraTask] = []
+    for tasks in [scenario.extra_tasks, *(p.extra_tasks for p in scenario.phases if p.extra_tasks is not None)]:
+        union.extend(task for task in tasks if task not in union)
+    names = [END_EFFECTOR_TASK, *task_column_names(union)]
+    for k, entry in enumerate(success.task_tolerances):
+        if entry.task not in names:
+            raise ScenarioError(
+                f"success.task_tolerances[{k}].task: {shown(entry.task)} is not one of {', '.join(names)}"
+            )
+        _positive(entry.tolerance, f"success.task_tolerances[{k}].tolerance")
+    for k, task in enumerate(success.held_short):
+        if task not in names:
+            raise ScenarioError(f"success.held_short[{k}]: {shown(task)} is not one of {', '.join(names)}")
+    if success.within_limits and scenario.limits is None:
+        raise ScenarioError("success.within_limits: the scenario has no limits to hold; add limits or remove it")
+    if success.max_joint_rate is not None:
+        _positive(success.max_joint_rate, "success.max_joint_rate")
+    if success.expect_stop is not None and success.expect_stop not in EXPECTED_STOPS:
+        raise ScenarioError(
+            f"success.expect_stop: {shown(success.expect_stop)} is not one of {', '.join(EXPECTED_STOPS)}"
+        )
 
 
 def _check_tasks_defined_at_start(scenario: Scenario) -> None:

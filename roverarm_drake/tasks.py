@@ -17,6 +17,7 @@ analytic and written with numpy operations that also run on object arrays of
 """
 
 import abc
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -420,3 +421,23 @@ TASK_TYPES: tuple[type[ExtraTask], ...] = (
     JointLimitDistance,
     ElbowSide,
 )
+
+
+def _task_base_name(task: ExtraTask) -> str:
+    parts = [type(task).__name__]
+    if dataclasses.is_dataclass(task):
+        for item in dataclasses.fields(task):
+            value = getattr(task, item.name)
+            if isinstance(value, int | str) and not isinstance(value, bool):
+                parts.append(str(value))
+    return "_".join(parts)
+
+
+def task_column_names(tasks: tuple[ExtraTask, ...] | list[ExtraTask]) -> list[str]:
+    """Column names of the extra tasks: the task's class, then its integer or text settings.
+
+    For example ``RoverHeading``, ``ElbowAngle_2`` (joint 2), ``RoverPosition_x``. Tasks
+    that would share a name get ``_task<k>`` (their place in the task vector, from 1).
+    """
+    bases = [_task_base_name(task) for task in tasks]
+    return [base if bases.count(base) == 1 else f"{base}_task{k + 1}" for k, base in enumerate(bases)]

@@ -39,13 +39,28 @@ def format_table(rows: list[tuple[str, str, str, str]]) -> str:
 
 
 def format_outcomes(results: dict) -> str:
-    """The markdown table of every shipped scenario's run: plant, exit status of the CLI, verdict."""
-    lines = ["| scenario | plant | exit status | verdict |", "|---|---|---|---|"]
+    """The markdown table of every shipped scenario's run: plant, exit status of the CLI, the criterion the
+    scenario states (``success``) and the verdict on it."""
+    lines = ["| scenario | plant | exit status | success criterion | verdict |", "|---|---|---|---|---|"]
     for name, result in results.items():
-        if result.success:
-            summary = summarize(result)
-            error = summary["at_final_time"]["max_abs_active_task_error"]
-            verdict = f"success: every active task within {error:.1e} m or rad at t = {result.final_time:g} s"
+        summary = summarize(result)
+        if result.success and result.scenario.success.expect_stop is not None:
+            verdict = f"success: {result.stop_reason.split(' at q = ')[0]}"
+        elif result.success:
+            final, held = summary["at_final_time"], result.scenario.success.held_short
+            judged = [final["end_effector_error"]] + [
+                abs(error)
+                for name, error in zip(summary["extra_task_columns"], final["extra_task_errors"], strict=True)
+                if error is not None and name not in held
+            ]
+            verdict = (
+                f"success: largest error of a judged task {max(judged):.1e} m or rad at t = {result.final_time:g} s"
+                + (
+                    f" ({', '.join(held)} held short: {max(abs(e) for e in final['extra_task_errors']):.3g})"
+                    if held
+                    else ""
+                )
+            )
             if "multibody" in summary:
                 slip = summary["multibody"]
                 verdict += (
@@ -55,7 +70,8 @@ def format_outcomes(results: dict) -> str:
         else:
             # The reason's first clause, without the configuration a singular stop appends.
             verdict = result.failure_reason.split("; ")[0].split(" at q = ")[0]
-        lines.append(f"| `{name}` | {result.plant} | {0 if result.success else 1} | {verdict} |")
+        criterion = summary["success_criterion"]
+        lines.append(f"| `{name}` | {result.plant} | {0 if result.success else 1} | {criterion} | {verdict} |")
     return "\n".join(lines) + "\n"
 
 
@@ -111,7 +127,7 @@ def main() -> None:
             f"(smallest singular value {damped_summary['min_singularity_measure']:.4f}; runs to its end, "
             f"E error at 2 s {damped_summary['at_final_time']['end_effector_error'] * 1e3:.1f} mm); "
             f"{undamped_summary['max_abs_joint_rate']:.1f} rad/s without, "
-            f"{undamped_summary['failure_reason'].split(':')[0]}",
+            f"{undamped_summary['stop_reason'].split(':')[0]}",
         )
     )
 

@@ -199,7 +199,7 @@ def test_a_missing_graphviz_is_said_once_on_stderr(tmp_path, capsys, monkeypatch
     err = capsys.readouterr().err
     assert err.splitlines() == [f"roverarm-drake: {GRAPHVIZ_MISSING}"], err
     assert "apt-get install graphviz" in GRAPHVIZ_MISSING
-    assert len(list((tmp_path / "graphs").glob("*.dot"))) == 3 and not list((tmp_path / "graphs").glob("*.svg"))
+    assert len(list((tmp_path / "graphs").glob("*.dot"))) == 6 and not list((tmp_path / "graphs").glob("*.svg"))
     status = main(["simulate", "paper", "--duration", "1.05", "--no-figures", "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err
     assert status == 0 and err.splitlines() == [f"roverarm-drake: {GRAPHVIZ_MISSING}"], err

@@ -87,8 +87,8 @@ def crossing(run):
 
 def test_undamped_crossing_stops_naming_time_and_configuration(crossing):
     _, (result, summary) = crossing
-    assert not result.success and not result.completed
-    assert "stopped at t = 0.86" in result.failure_reason and "q = [" in result.failure_reason
+    assert not result.completed and result.success  # the stop its criterion expects (success.expect_stop)
+    assert "stopped at t = 0.86" in result.stop_reason and "q = [" in result.stop_reason
     assert 80 <= len(result.times) <= 87
     assert summary["max_abs_joint_rate"] > 10.0  # rates blow up as J turns singular
 
@@ -205,7 +205,8 @@ def test_joint_position_limits_hold_and_the_qp_trades_off_only_the_infeasible_ta
     """theta_2 in [2.0, 3.0] rad against an elbow target at theta_2 = 1.57 rad."""
     result, summary = run("joint_limits", overrides={"controller.solver": solver})
     assert result.completed, result.stop_reason
-    assert not result.success  # the elbow target lies beyond the joint limit
+    # The elbow target lies beyond the joint limit: not reached, held short as the scenario's criterion expects.
+    assert not summary["targets_reached"] and result.success == (solver == "qp")
     assert (result.scenario.limits.joint_lower[1], result.scenario.limits.joint_upper[1]) == (2.0, 3.0)
     assert_within_limits(result, tolerance=1e-6)
     final = summary["at_final_time"]

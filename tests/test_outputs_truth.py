@@ -53,9 +53,12 @@ def write(folder: Path, text: str, name: str = "scenario.yaml") -> Path:
 
 
 def test_a_run_that_stops_at_a_singularity_says_why_in_strict_json(tmp_path):
-    completed = run_cli("simulate", "singularity_crossing_undamped", "--out", str(tmp_path), "--no-figures")
+    # Without a criterion of its own, a stop is a failure: exit 1, and the summary says why.
+    text = (SCENARIOS / "singularity_crossing_undamped.yaml").read_text()
+    without_criterion = write(tmp_path, text[: text.index("success:")], "undamped.yaml")
+    completed = run_cli("simulate", str(without_criterion), "--out", str(tmp_path / "out"), "--no-figures")
     assert completed.returncode == 1 and "Traceback" not in completed.stderr
-    summary = strict_json(tmp_path / "summary.json")
+    summary = strict_json(tmp_path / "out" / "summary.json")
     assert summary["success"] is False and summary["completed"] is False
     assert "singular" in summary["stop_reason"] and summary["failure_reason"] == summary["stop_reason"]
     assert summary["why_targets_not_reached"] and "stopped early" in summary["why_targets_not_reached"][0]
@@ -63,6 +66,16 @@ def test_a_run_that_stops_at_a_singularity_says_why_in_strict_json(tmp_path):
     assert "inf" not in completed.stdout.lower()
     factor = summary["real_time_factor"]
     assert (factor is None and summary["real_time_factor_null_reason"]) or (factor > 0 and math.isfinite(factor))
+
+
+def test_the_shipped_undamped_crossing_expects_its_stop_and_exits_0_saying_why(tmp_path):
+    completed = run_cli("simulate", "singularity_crossing_undamped", "--out", str(tmp_path), "--no-figures")
+    assert completed.returncode == 0, completed.stderr
+    summary = strict_json(tmp_path / "summary.json")
+    assert summary["success"] is True and summary["completed"] is False and not summary["targets_reached"]
+    assert "singular Jacobian" in summary["stop_reason"] and "singular Jacobian" in summary["success_criterion"]
+    assert summary["failure_reason"] is None and summary["failure_reason_null_reason"]
+    assert "stopped early: " in completed.stdout and "success criterion: the run stops early" in completed.stdout
 
 
 def _unstable_euler(tmp_path: Path, duration: float):
@@ -289,11 +302,13 @@ def test_a_run_that_cannot_finish_its_motion_says_why_and_exits_1(tmp_path, chan
     assert summary["target_tolerance"] == TARGET_TOLERANCE and expected in completed.stdout
 
 
-def test_a_shipped_scenario_that_stalls_by_design_exits_1_and_says_why(tmp_path):
+def test_a_shipped_scenario_held_short_by_a_limit_succeeds_by_its_own_criterion(tmp_path):
     completed = run_cli("simulate", "joint_limits", "--out", str(tmp_path), "--no-figures")
-    assert completed.returncode == 1, completed.stderr
+    assert completed.returncode == 0, completed.stderr
     summary = strict_json(tmp_path / "summary.json")
-    assert summary["completed"] and not summary["targets_reached"]
+    # Its criterion: the elbow held short by the joint limit, which holds; the other tasks reached.
+    assert summary["success"] and "ElbowAngle_2 held short" in summary["success_criterion"]
+    assert summary["completed"] and not summary["targets_reached"]  # the standard 1 mm / 1 mrad check still says no
     # The QP reaches E and trades off the elbow target, which lies beyond theta_2's limit.
     assert summary["at_final_time"]["end_effector_error"] < 1e-5
     assert abs(summary["at_final_time"]["extra_task_errors"][1]) > 0.1

@@ -33,3 +33,6 @@ simulator_config:
   use_error_control: true
 simulation_duration: 3.0
 log_period: 0.01
+success:                         # the elbow's target lies beyond the joint limit
+  held_short: [ElbowAngle_2]     # the joint limit holds the elbow short of psi = 90 deg ...
+  within_limits: true            # ... and holds (theta_2 >= 2.0 rad); the tip and the heading reach theirs

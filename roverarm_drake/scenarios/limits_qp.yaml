@@ -30,3 +30,6 @@ simulator_config:
   use_error_control: true
 simulation_duration: 3.0
 log_period: 0.01
+success:                         # the limits hold back the motion: it ends near, not at, its targets
+  tolerance: 0.005               # m or rad: every task within 5 mm / 5 mrad at 3 s
+  within_limits: true            # and every limit holds at every sample

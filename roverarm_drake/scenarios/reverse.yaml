@@ -28,3 +28,6 @@ simulator_config:
   use_error_control: true
 simulation_duration: 4.0
 log_period: 0.01
+success:                         # the steering limit slows the heading's last correction
+  task_tolerances: [{task: RoverHeading, tolerance: 0.005}]   # rad: within 5 mrad at 4 s, the others 1 mm / 1 mrad
+  within_limits: true            # and the steering limit holds, in reverse

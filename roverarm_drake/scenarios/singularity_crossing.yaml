@@ -31,3 +31,6 @@ simulator_config:
   use_error_control: true
 simulation_duration: 2.0
 log_period: 0.01
+success:                         # through the singularity with bounded rates, the tip as close as it can get
+  tolerance: 0.02                # m or rad: every task within 2 cm / 20 mrad at 2 s
+  max_joint_rate: 3.0            # rad/s: every |thetadot_k| stays below this (about 14.6 without the damping)

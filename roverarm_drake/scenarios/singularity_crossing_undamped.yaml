@@ -1,7 +1,8 @@
 # The path of singularity_crossing.yaml without singularity-robust damping
 # (W_v = 0): as the tip reaches the vehicle's lateral axis J turns singular
 # and the run stops with a message naming the time and the configuration;
-# the trajectory up to there is still written (exit status 1).
+# the trajectory up to there is still written; the stop is what the scenario
+# expects (success.expect_stop), so it exits 0 and says why.
 robot:
   rover_length: 0.20
   link_lengths: [0.10, 0.10]
@@ -25,3 +26,5 @@ simulator_config:
   use_error_control: true
 simulation_duration: 2.0
 log_period: 0.01
+success:                         # what the damping prevents: this run is expected to stop
+  expect_stop: singular_jacobian
