@@ -242,7 +242,7 @@ class Ackermann(LeverDrive):
         return hold_at_rest(speed, steering, memory)
 
     def limit(self, command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
-        """:func:`~roverarm_drake.limits.limit_command`: one factor on ``v`` and ``thetadot``, ``gamma`` clipped."""
+        """One factor on ``v`` and ``thetadot``, ``gamma`` clipped (the limits module's ``limit_command``)."""
         return limit_command(command, theta, limits)
 
     def solves_both_directions(self, limits: RateLimits) -> bool:

@@ -44,7 +44,7 @@ class RoverBase(Protocol):
     track_width_field: str
 
     def check(self, geometry: RoverArm) -> None:
-        """Raise :class:`~roverarm_drake.multibody_config.MultibodyConfigError` for a base that cannot be built."""
+        """Raise :class:`~roverarm_drake.multibody_config.MultibodyConfigError` if it cannot be built."""
 
     def links(self, size: RoverDimensions) -> str:
         """SDFormat of the chassis (with the turret and the frame ``P``), wheels, casters and their joints."""
