@@ -16,7 +16,7 @@ from roverarm_drake.study.parsed import parse_scenario_once
 from roverarm_drake.study.reaching import reaching_parameters, reaching_task_at
 from roverarm_drake.study.report import summarize_variants, wilson_interval
 from roverarm_drake.study.runner import ROW_FIELDS, failure_kind, run_sample, time_to_target
-from roverarm_drake.study.sampling import run_scenario_text
+from roverarm_drake.study.sampling import grid_point, run_scenario_text
 from roverarm_drake.study.spec import SpecError, parse_spec
 from roverarm_drake.study.store import SweepStore
 
@@ -50,18 +50,45 @@ def test_draws_are_reproducible_paired_and_inside_their_ranges():
         x, y = scenario.motion.end_effector_target
         assert 0.6 <= x <= 0.7 and 0.4 <= y <= 0.5
         assert parameters["motion.end_effector_target"] == [x, y]
-        assert scenario.limits.max_steering_angle == (0.5 if k < 3 else 1.0)
+        assert scenario.limits.max_steering_angle == (0.5 if k % 2 == 0 else 1.0)
         assert scenario.controller.solver == variant
         assert scenario.simulation_duration == 0.5
-    # Grid point 1 repeats the random draws of grid point 0; another draw differs.
-    first, second = texts[(0, "dls")][1], texts[(3, "dls")][1]
+    # Grid point 1 of a draw repeats its random draws (samples 0 and 1 are draw 0); another draw differs.
+    first, second = texts[(0, "dls")][1], texts[(1, "dls")][1]
     assert first["motion.end_effector_target"] == second["motion.end_effector_target"]
-    assert texts[(1, "dls")][1]["motion.end_effector_target"] != first["motion.end_effector_target"]
+    assert texts[(2, "dls")][1]["motion.end_effector_target"] != first["motion.end_effector_target"]
     # Another seed draws other values.
     other = parse_spec(SPEC.replace("seed: 7", "seed: 8"))
     assert run_scenario_text(other, 0, "dls")[1] != first
     assert other.fingerprint() != spec.fingerprint()
     assert parse_spec(SPEC.replace("samples: 3", "samples: 5")).fingerprint() == spec.fingerprint()
+
+
+def test_raising_samples_on_a_grid_only_adds_runs():
+    # Stored with samples: 2, resumed with samples: 3 (the same fingerprint, so the same folder): every
+    # stored sample index keeps its parameters, and the new indices are the third draw at each grid point.
+    two, three = parse_spec(SPEC.replace("samples: 3", "samples: 2")), parse_spec(SPEC)
+    assert two.fingerprint() == three.fingerprint()
+    before = [run_scenario_text(two, k, "dls")[1] for k in range(two.num_samples)]
+    after = [run_scenario_text(three, k, "dls")[1] for k in range(three.num_samples)]
+    assert after[: len(before)] == before
+    key = json.dumps
+    assert len({key(p, sort_keys=True) for p in after}) == len(after) == 6  # no parameter set twice
+    assert [p["limits.max_steering_angle"] for p in after[4:]] == [0.5, 1.0]
+
+
+def test_a_grid_point_is_found_without_listing_the_grid():
+    # A 1000 x 1000 grid (1e6 points): sample k is grid point k, the last key varying fastest.
+    speeds = ", ".join(str(k / 1000) for k in range(1, 1001))
+    accuracies = ", ".join(f"{k}.0e-9" for k in range(1, 1001))
+    spec = parse_spec(
+        f"base: paper\nsamples: 1\nvary:\n  limits.max_speed: {{grid: [{speeds}]}}\n"
+        f"  simulator_config.accuracy: {{grid: [{accuracies}]}}\n"
+    )
+    assert spec.num_samples == 1_000_000
+    assert grid_point(spec, 999_999) == {"limits.max_speed": 1.0, "simulator_config.accuracy": 1.0e-6}
+    assert grid_point(spec, 1) == {"limits.max_speed": 0.001, "simulator_config.accuracy": 2.0e-9}
+    assert grid_point(spec, 1000) == {"limits.max_speed": 0.002, "simulator_config.accuracy": 1.0e-9}
 
 
 def test_reaching_tasks_depend_only_on_seed_and_index():

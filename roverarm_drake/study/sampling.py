@@ -1,14 +1,14 @@
 """The scenario of one run of a sweep: its draws and dotted-path overrides applied to the base's YAML.
 
-Sample index ``k`` of a spec with ``samples = S`` is grid point ``k // S`` and
-random draw ``k % S``; every grid point sees the same random draws, and every
-variant the same sample, so comparisons are paired. A draw depends only on
-the seed and its index.
+Sample index ``k`` of a spec whose grid has ``G`` points is random draw ``k // G`` at
+grid point ``k % G``: the grid points of a draw are consecutive, so raising ``samples``
+only adds indices (new draws at every grid point) and never moves a stored one. Every
+grid point sees the same random draws, and every variant the same sample, so
+comparisons are paired. A draw depends only on the seed and its index.
 """
 
 from __future__ import annotations
 
-import itertools
 import random
 import typing
 
@@ -46,11 +46,20 @@ def get_path(document: dict, path: str) -> object:
     return node
 
 
+def draw_index(spec: SweepSpec, sample: int) -> int:
+    """The random draw of sample index ``sample``: ``sample // grid_size``."""
+    return sample // spec.grid_size
+
+
 def grid_point(spec: SweepSpec, sample: int) -> dict[str, object]:
-    """The grid values of sample index ``sample`` (empty without a grid)."""
-    points = list(itertools.product(*(d.values for d in spec.grid)))
-    point = points[sample // spec.samples]
-    return {d.path: value for d, value in zip(spec.grid, point, strict=True)}
+    """The grid values of sample index ``sample`` (empty without a grid): point ``sample % grid_size`` of
+    the cross product in ``itertools.product`` order (the last grid key varies fastest), found without
+    listing the product."""
+    point, values = sample % spec.grid_size, {}
+    for distribution in reversed(spec.grid):
+        point, option = divmod(point, len(distribution.values))
+        values[distribution.path] = distribution.values[option]
+    return {d.path: values[d.path] for d in spec.grid}
 
 
 def _draw(spec: SweepSpec, draw: int, document: dict) -> dict[str, object]:
@@ -83,7 +92,7 @@ def run_scenario_text(spec: SweepSpec, sample: int, variant: str) -> tuple[str, 
     Raises:
         ScenarioError: an override cannot be applied (the scenario itself is validated by the caller).
     """
-    draw = sample % spec.samples
+    draw = draw_index(spec, sample)
     parameters: dict[str, object] = {}
     if spec.generator == "reaching":
         options = spec.reaching

@@ -142,7 +142,8 @@ class SweepSpec:
         return self.num_samples * len(self.variants)
 
     def fingerprint(self) -> str:
-        """A hash of everything that decides a run's outcome; ``samples`` is left out, so raising it extends a sweep."""
+        """A hash of everything that decides a run's outcome; ``samples`` is left out, so raising it extends a
+        sweep (it only adds sample indices, see :mod:`~roverarm_drake.study.sampling`)."""
         content = {
             "seed": self.seed,
             "base_text": self.base_text,
@@ -155,6 +156,10 @@ class SweepSpec:
             "vary": [[d.path, d.kind, d.values] for d in self.vary],
             "variants": self.variants,
         }
+        if self.grid:
+            # Sample k is draw k // grid_size at grid point k % grid_size; a sweep stored when sample k
+            # was grid point k // samples holds other parameter sets under the same keys: another sweep.
+            content["grid_order"] = "draw-major"
         return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
