@@ -31,6 +31,9 @@ ANGLE_RANGE = (-2.5, 2.5)
 HEADING_OFFSET_RANGE = (-0.5, 0.5)
 ELBOW_OFFSET_RANGE = (-0.3, 0.3)
 END_EFFECTOR_OFFSET_RANGE = (-0.3, 0.3)
+#: Draws in a row that may be refused before a task is given up (a refused draw is drawn again): a
+#: singular start is rare, so only settings that refuse every draw reach it.
+MAX_DRAWS = 100
 
 _TEMPLATE = """
 robot: {{rover_length: {rover_length!r}, link_lengths: {links}}}
@@ -148,15 +151,23 @@ def random_reaching_scenarios(count: int, seed: int = 0, simulation_duration: fl
     Draws that :func:`~roverarm_drake.scenario.parse_scenario` refuses (a
     start where ``J`` is singular) are skipped and drawn again, so the same
     seed always gives the same list.
+
+    Raises:
+        ScenarioError: :data:`MAX_DRAWS` draws in a row were refused (the last refusal, and that count).
     """
     rng = random.Random(seed)
     texts: list[str] = []
+    refused = 0
     while len(texts) < count:
         text = reaching_scenario_yaml(random_reaching_task(rng), simulation_duration)
         try:
             make_control_plan(parse_scenario(text))  # the plan refuses a singular start
-        except ScenarioError:
+        except ScenarioError as error:
+            refused += 1
+            if refused == MAX_DRAWS:
+                raise ScenarioError(f"{error} ({MAX_DRAWS} draws refused in a row)") from None
             continue
+        refused = 0
         texts.append(text)
     return texts
 
@@ -177,6 +188,9 @@ def reaching_task_at(
     task (a start where ``J`` is singular), so no task depends on another. The last
     few tasks are kept (the variants of a sample ask for the same one).
 
+    Raises:
+        ScenarioError: each of :data:`MAX_DRAWS` draws was refused (the last refusal, and that count).
+
     Args:
         seed: the study's seed.
         index: the task's index.
@@ -184,14 +198,16 @@ def reaching_task_at(
         **options: further keyword arguments of :func:`reaching_scenario_yaml`.
     """
     rng = random.Random(f"reaching/{seed}/{index}")
-    while True:
+    for _ in range(MAX_DRAWS):
         task = random_reaching_task(rng)
         text = reaching_scenario_yaml(task, simulation_duration, **options)
         try:
             make_control_plan(parse_scenario_once(text))  # the plan refuses a singular start
-        except ScenarioError:
+        except ScenarioError as error:
+            refusal = error
             continue
         return task, text
+    raise ScenarioError(f"{refusal} (each of the {MAX_DRAWS} draws of reaching task {index} was refused)")
 
 
 def reaching_parameters(task: ReachingTask) -> dict[str, float | int]:

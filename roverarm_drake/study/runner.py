@@ -19,11 +19,11 @@ from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario
 from roverarm_drake.plan import make_control_plan
 from roverarm_drake.results import multibody_metrics
-from roverarm_drake.scenario import ScenarioError
+from roverarm_drake.scenario import Scenario, ScenarioError
 from roverarm_drake.simulation import SimulationResult, simulate
 from roverarm_drake.study.parsed import parse_scenario_once
-from roverarm_drake.study.sampling import run_scenario_text
-from roverarm_drake.study.spec import SweepSpec
+from roverarm_drake.study.sampling import reaching_error, run_scenario_text
+from roverarm_drake.study.spec import SpecError, SweepSpec
 
 #: The columns of a run's row, in order (SI units; see docs/sweeps.md).
 ROW_FIELDS = (
@@ -125,21 +125,59 @@ def _row_from_result(result: SimulationResult, tolerance: float) -> dict[str, ob
     }
 
 
+def checked_scenario(spec: SweepSpec, text: str) -> Scenario:
+    """The scenario of a run's text, validated for the spec's plant (the multibody checks on ``multibody``).
+
+    Raises:
+        ScenarioError: one line naming the scenario key.
+    """
+    scenario = parse_scenario_once(text)
+    if spec.plant == "multibody":
+        check_multibody_scenario(scenario)
+    return scenario
+
+
+def check_runnable(spec: SweepSpec) -> None:
+    """Refuse a spec whose runs can never run, before any of them is sent.
+
+    Under each variant, sample 0 must validate, or else the base (the generator's first task) with
+    the variant's overrides and no drawn value: a drawn value that makes a run invalid is a result
+    (a row of kind ``invalid``), a base or a variant that does so makes every run invalid.
+
+    Raises:
+        SpecError: one line naming the spec's field (``base``, ``reaching.*``, ``variants.NAME``, ``vary.*``).
+    """
+    for variant in spec.variants:
+        try:
+            make_control_plan(checked_scenario(spec, run_scenario_text(spec, 0, variant)[0]))
+            continue
+        except ScenarioError as error:
+            if str(error).startswith("vary."):  # a draw that cannot be applied to the base at all
+                raise SpecError(str(error)) from None
+        for name in (None, variant):
+            try:
+                make_control_plan(checked_scenario(spec, run_scenario_text(spec, 0, name, drawn=False)[0]))
+            except ScenarioError as error:
+                if name is None:
+                    raise SpecError(reaching_error(str(error)) if spec.generator else f"base: {error}") from None
+                raise SpecError(f"variants.{variant}: {error}") from None
+
+
 def run_sample(spec: SweepSpec, sample: int, variant: str) -> dict[str, object]:
-    """Build and simulate sample ``sample`` under ``variant``; the row to store (keys :data:`ROW_FIELDS`)."""
+    """Build and simulate sample ``sample`` under ``variant`` on the spec's plant (whatever the scenario's
+    ``plant`` says); the row to store (keys :data:`ROW_FIELDS`)."""
     row: dict[str, object] = dict.fromkeys(ROW_FIELDS)
     row.update(sample=sample, variant=variant, parameters={}, success=False)
     start = time.perf_counter()
     try:
         text, row["parameters"] = run_scenario_text(spec, sample, variant)
-        scenario = parse_scenario_once(text)
+        scenario = checked_scenario(spec, text)
         if spec.plant == "multibody":
-            check_multibody_scenario(scenario)
             result = simulate(
                 scenario, name="sweep", plant="multibody", make_diagram=make_multibody_diagram, max_steps=spec.max_steps
             )
         else:
-            result = simulate(scenario, name="sweep", max_steps=spec.max_steps)
+            result = simulate(scenario, name="sweep", plant="kinematic", max_steps=spec.max_steps)
         row.update(_row_from_result(result, spec.tolerance))
     except ScenarioError as error:
         row.update(failure_kind="invalid", failure_message=str(error))

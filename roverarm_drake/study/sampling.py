@@ -78,7 +78,8 @@ def _draw(spec: SweepSpec, draw: int, document: dict) -> dict[str, object]:
                 current = get_path(document, distribution.path)
                 if not isinstance(current, list):
                     raise ScenarioError(
-                        f"{distribution.path}: the base sets no list to draw entry by entry; give one range per entry"
+                        f"vary.{distribution.path}.uniform: the base sets no list to draw entry by entry; "
+                        "give one [low, high] per entry"
                     )
                 values[distribution.path] = [rng.uniform(low, high) for _ in current]
             else:
@@ -86,28 +87,56 @@ def _draw(spec: SweepSpec, draw: int, document: dict) -> dict[str, object]:
     return values
 
 
-def run_scenario_text(spec: SweepSpec, sample: int, variant: str) -> tuple[str, dict[str, object]]:
-    """The scenario YAML of ``sample`` under ``variant``, and the drawn parameters (JSON-ready).
+#: The scenario keys that the ``reaching`` generator's settings become, and the spec key of each.
+REACHING_KEYS = {
+    "motion.duration": "reaching.motion_duration",
+    "motion.time_scaling": "reaching.time_scaling",
+    "feedback_gains": "reaching.feedback_gain",
+    "log_period": "reaching.log_period",
+    "controller.sample_period": "reaching.sample_period",
+}
+
+
+def reaching_error(message: str) -> str:
+    """A refusal of a generated scenario, with the generator's scenario key named by its spec key
+    (``motion.duration: ...`` gives ``reaching.motion_duration: ...``)."""
+    key, colon, rest = message.partition(":")
+    return f"{REACHING_KEYS[key]}{colon}{rest}" if key in REACHING_KEYS else message
+
+
+def run_scenario_text(
+    spec: SweepSpec, sample: int, variant: str | None, *, drawn: bool = True
+) -> tuple[str, dict[str, object]]:
+    """The scenario YAML of ``sample`` under ``variant`` (None: no variant's overrides), and the drawn
+    parameters (JSON-ready).
+
+    With ``drawn`` False, no ``vary`` value is applied: the base (the generator's task of the sample)
+    with the spec's ``simulation_duration`` and the variant's overrides.
 
     Raises:
-        ScenarioError: an override cannot be applied (the scenario itself is validated by the caller).
+        ScenarioError: an override cannot be applied, or every draw of the generator's task was refused
+            (the scenario itself is validated by the caller).
     """
     draw = draw_index(spec, sample)
+    overrides = spec.variants[variant] if variant is not None else {}
     parameters: dict[str, object] = {}
     if spec.generator == "reaching":
         options = spec.reaching
-        task, text = reaching_task_at(
-            spec.seed,
-            draw,
-            spec.simulation_duration or 3.0,
-            motion_duration=options.motion_duration,
-            time_scaling=options.time_scaling,
-            feedback_gain=options.feedback_gain,
-            log_period=options.log_period,
-            sample_period=options.sample_period,
-        )
+        try:
+            task, text = reaching_task_at(
+                spec.seed,
+                draw,
+                spec.simulation_duration or 3.0,
+                motion_duration=options.motion_duration,
+                time_scaling=options.time_scaling,
+                feedback_gain=options.feedback_gain,
+                log_period=options.log_period,
+                sample_period=options.sample_period,
+            )
+        except ScenarioError as error:
+            raise ScenarioError(reaching_error(str(error))) from None
         parameters.update(reaching_parameters(task))
-        if not spec.vary and not spec.variants[variant]:
+        if (not spec.vary or not drawn) and not overrides:
             # Nothing to change (no grid either: a grid is part of vary): the generator's text, whose
             # simulation_duration is the spec's, and which its check has parsed already.
             return text, parameters
@@ -116,10 +145,10 @@ def run_scenario_text(spec: SweepSpec, sample: int, variant: str) -> tuple[str, 
     document = yaml_load(data=text)
     if spec.simulation_duration is not None:
         document["simulation_duration"] = spec.simulation_duration
-    drawn = {**grid_point(spec, sample), **_draw(spec, draw, document)}
-    for path, value in drawn.items():
+    values = {**grid_point(spec, sample), **_draw(spec, draw, document)} if drawn else {}
+    for path, value in values.items():
         set_path(document, path, value)
-    for path, value in spec.variants[variant].items():
+    for path, value in overrides.items():
         set_path(document, path, value)
-    parameters.update(drawn)
+    parameters.update(values)
     return yaml_dump(document), parameters

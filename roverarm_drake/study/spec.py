@@ -63,7 +63,7 @@ class _FixedKeys:
     base: str | None = None
     generator: str | None = None
     reaching: ReachingOptions | None = None
-    plant: str = "kinematic"
+    plant: str | None = None
     tolerance: float = 1e-3
     simulation_duration: float | None = None
     max_steps: int = 2000
@@ -97,7 +97,8 @@ class SweepSpec:
         base_text: the base scenario's YAML text (None with a generator).
         generator: ``reaching`` or None.
         reaching: the generator's settings.
-        plant: ``kinematic`` or ``multibody``.
+        plant: ``kinematic`` or ``multibody``: the spec's ``plant``, else the base scenario's, else
+            ``kinematic``; every run drives it, whatever its scenario's ``plant`` says.
         tolerance: largest error of every active task at the end for success (m or rad).
         simulation_duration: overrides the base's simulated time (s), or None.
         max_steps: integrator steps after which a run stops as failed (``step limit``), so a run
@@ -248,8 +249,15 @@ def _base_size(path: str, base_raw: dict | None) -> int | None:
     return len(node) if isinstance(node, list) else None
 
 
+def _refuse_plant(path: str, where: str) -> None:
+    """The plant is the spec's ``plant`` (every run drives it): a scenario's ``plant`` is not an override."""
+    if path == "plant":
+        raise SpecError(f"{where}: the plant of every run is the spec's plant key ({' or '.join(PLANTS)}); not varied")
+
+
 def _distribution(path: str, raw: object, base_raw: dict | None) -> Distribution:
     where = f"vary.{path}"
+    _refuse_plant(path, where)
     path_annotation(path)
     if not isinstance(raw, dict) or len(raw) != 1 or next(iter(raw)) not in DISTRIBUTIONS:
         raise SpecError(f"{where}: expected one of {', '.join(f'{k}: [...]' for k in DISTRIBUTIONS)}, got {raw!r}")
@@ -293,6 +301,7 @@ def _variants(raw: object, base_raw: dict | None) -> dict[str, dict[str, object]
         if not isinstance(overrides, dict):
             raise SpecError(f"variants.{name}: expected a mapping of dotted scenario keys to values, got {overrides!r}")
         for path, value in overrides.items():
+            _refuse_plant(str(path), f"variants.{name}.plant")
             try:
                 check_value(str(path), value, f"variants.{name}", _base_size(str(path), base_raw))
             except SpecError as error:
@@ -327,7 +336,8 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         folder: where a relative ``base`` path is looked up first (the spec file's folder).
 
     Raises:
-        SpecError: bad YAML, unknown or missing keys, wrong kinds or values, bad vary paths.
+        SpecError: bad YAML, unknown or missing keys, wrong kinds or values, bad vary paths, or runs
+            that can never run (:func:`~roverarm_drake.study.runner.check_runnable`).
     """
     try:
         check_yaml_text(text, "spec")  # size of the expanded aliases, nesting, duplicate keys, huge integers
@@ -362,7 +372,7 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         raise SpecError(f"generator: {fixed.generator!r} is not one of {', '.join(GENERATORS)}")
     if fixed.reaching is not None and fixed.generator is None:
         raise SpecError("reaching: settings of the reaching generator; needs generator: reaching")
-    if fixed.plant not in PLANTS:
+    if fixed.plant is not None and fixed.plant not in PLANTS:
         raise SpecError(f"plant: {fixed.plant!r} is not one of {', '.join(PLANTS)}")
     if not (math.isfinite(fixed.tolerance) and fixed.tolerance > 0):
         raise SpecError(f"tolerance: must be a finite number > 0 (m or rad), got {fixed.tolerance}")
@@ -372,7 +382,12 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
     if fixed.max_steps <= 0:
         raise SpecError(f"max_steps: must be an integer > 0, got {fixed.max_steps}")
     base_text = _resolve_base(fixed.base, folder or Path.cwd()) if fixed.base is not None else None
-    base_raw = yaml_load(data=base_text) if base_text is not None else None
+    try:
+        base_raw = yaml_load(data=base_text) if base_text is not None else None
+    except yaml.YAMLError as error:
+        raise SpecError(f"base: invalid YAML: {_one_line(error)}") from None
+    base_plant = base_raw.get("plant") if isinstance(base_raw, dict) else None
+    plant = fixed.plant or (base_plant if base_plant in PLANTS else "kinematic")
 
     vary_raw = raw.get("vary") or {}
     if not isinstance(vary_raw, dict):
@@ -389,7 +404,7 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         base_text=base_text,
         generator=fixed.generator,
         reaching=fixed.reaching or ReachingOptions(),
-        plant=fixed.plant,
+        plant=plant,
         tolerance=fixed.tolerance,
         simulation_duration=duration,
         max_steps=fixed.max_steps,
@@ -402,6 +417,10 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
             f"samples: {spec.samples} samples x {spec.grid_size} grid points x {len(variants)} variants "
             f"= {spec.num_runs} runs, more than {MAX_RUNS}; lower samples or the grid"
         )
+    # Local import: the check builds runs' scenarios (sampling and runner import this module).
+    from roverarm_drake.study.runner import check_runnable
+
+    check_runnable(spec)
     return spec
 
 

@@ -1,0 +1,169 @@
+"""Sweep specs refused at load, before any cluster starts; the plant a sweep reports is the one its runs drove."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from roverarm_drake.scenario import ScenarioError
+from roverarm_drake.study.reaching import MAX_DRAWS, reaching_task_at
+from roverarm_drake.study.report import summary_markdown
+from roverarm_drake.study.runner import run_sample
+from roverarm_drake.study.spec import SpecError, parse_spec
+
+from .conftest import REPO, assert_one_line_error
+
+ENVIRONMENT = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+PAPER = (REPO / "roverarm_drake" / "scenarios" / "paper.yaml").read_text()
+REACHING = "generator: reaching\nsamples: 2\n"
+
+
+def _sweep(spec: Path, out: Path, timeout: float = 60) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "roverarm_drake", "sweep", str(spec), "--out", str(out), "--workers", "1"],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=ENVIRONMENT,
+    )
+
+
+# The reaching generator's settings that refuse every draw: refused at load, naming the spec's key.
+REACHING_CASES = [
+    ("reaching: {motion_duration: 0}", "reaching.motion_duration: must be a finite number > 0"),
+    ("reaching: {motion_duration: .nan}", "reaching.motion_duration: must be a finite number > 0"),
+    ("reaching: {feedback_gain: -1}", "reaching.feedback_gain: entries must be >= 0"),
+    ("reaching: {feedback_gain: 1.0e9}", "reaching.feedback_gain: max K * simulator_config.max_step_size"),
+    ("reaching: {log_period: 0}", "reaching.log_period: must be a finite number > 0"),
+    ("reaching: {log_period: 1.0e-9}", "reaching.log_period: must be at least 1e-06 s"),
+    ("reaching: {time_scaling: cubic}", "reaching.time_scaling: 'cubic' is not one of linear, quintic"),
+    ("reaching: {sample_period: -0.1}", "reaching.sample_period: must be a finite number > 0"),
+    ("simulation_duration: 1.0e-9", "simulation_duration: must be at least 1e-06 s"),
+    ("simulation_duration: 0.01", "reaching.log_period: must not exceed simulation_duration (0.01 s)"),
+]
+
+
+@pytest.mark.parametrize(("setting", "message"), REACHING_CASES, ids=[c[0] for c in REACHING_CASES])
+def test_reaching_settings_that_refuse_every_draw_are_refused_at_load(setting, message):
+    with pytest.raises(SpecError) as caught:
+        parse_spec(REACHING + setting + "\n")
+    assert str(caught.value).startswith(message) and "\n" not in str(caught.value)
+
+
+def test_a_reaching_task_whose_every_draw_is_refused_stops_after_a_bounded_number():
+    with pytest.raises(ScenarioError, match=rf"motion\.duration: .*each of the {MAX_DRAWS} draws of reaching task 5"):
+        reaching_task_at(0, 5, 3.0, motion_duration=0.0)
+
+
+def _bases(folder: Path) -> dict[str, str]:
+    """Bases that can never run, as files in ``folder``: name -> the ``base:`` line."""
+    (folder / "list.yaml").write_text("- 1\n- 2\n")
+    (folder / "tag.yaml").write_text(PAPER.replace("extra_tasks: [", "extra_tasks: [!NoSuchTask {}, ", 1))
+    (folder / "invalid.yaml").write_text(PAPER.replace("log_period: 0.01", "log_period: -1"))
+    assert "extra_tasks: [" in PAPER and "log_period: 0.01" in PAPER
+    return {
+        "passwd": "base: /etc/passwd",
+        "itself": "base: spec.yaml",
+        "list": "base: list.yaml",
+        "unknown_tag": "base: tag.yaml",
+        "invalid": "base: invalid.yaml",
+    }
+
+
+BAD_BASES = {
+    "passwd": "base: scenario: expected a mapping of keys, got str",
+    "itself": "base: base: unknown key",
+    "list": "base: scenario: expected a mapping of keys, got list",
+    "unknown_tag": "base: extra_tasks",
+    "invalid": "base: log_period: must be a finite number > 0",
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_BASES))
+def test_a_base_that_can_never_run_is_refused_at_load(name, tmp_path):
+    line = _bases(tmp_path)[name]
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(f"{line}\nsamples: 2\n")
+    from roverarm_drake.study.spec import load_spec
+
+    with pytest.raises(SpecError) as caught:
+        load_spec(spec)
+    assert str(caught.value).startswith(BAD_BASES[name]) and "\n" not in str(caught.value), str(caught.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "base: paper\nsamples: 2\nvary:\n  limits.max_joint_rates: {uniform: [0.1, 0.2]}\n",
+            "vary.limits.max_joint_rates.uniform: the base sets no list",
+        ),
+        (
+            "base: paper\nsamples: 2\nvariants:\n  a: {}\n  b: {controller.solver: nope}\n",
+            "variants.b: controller.solver",
+        ),
+        (
+            "base: paper\nsamples: 1\nvary:\n  plant: {choice: [kinematic, multibody]}\n",
+            "vary.plant: the plant of every",
+        ),
+        ("base: paper\nsamples: 1\nvariants:\n  a: {plant: multibody}\n", "variants.a.plant: the plant of every"),
+    ],
+    ids=["uniform_of_an_unset_list", "variant_that_never_validates", "varied_plant", "variant_plant"],
+)
+def test_draws_and_variants_that_can_never_run_are_refused_at_load(text, message):
+    with pytest.raises(SpecError) as caught:
+        parse_spec(text)
+    assert str(caught.value).startswith(message) and "\n" not in str(caught.value), str(caught.value)
+
+
+def test_draws_that_make_some_runs_invalid_are_still_a_sweep():
+    # A steering limit of 2 rad is refused by the scenario check: those runs are rows of kind invalid.
+    spec = parse_spec("base: paper\nsamples: 2\nvary:\n  limits.max_steering_angle: {choice: [2.0]}\n")
+    assert run_sample(spec, 0, "base")["failure_kind"] == "invalid"
+
+
+@pytest.mark.parametrize(
+    ("setting", "field"),
+    [
+        ("base: /etc/passwd\nsamples: 2\n", "base: scenario: expected a mapping"),
+        (REACHING + "reaching: {motion_duration: 0}\n", "reaching.motion_duration"),
+        ("base: paper\nsamples: 1\nvary:\n  plant: {choice: [kinematic, multibody]}\n", "vary.plant"),
+    ],
+    ids=["passwd", "reaching_motion_duration", "varied_plant"],
+)
+def test_the_sweep_command_refuses_them_with_one_line_before_any_cluster(setting, field, tmp_path):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(setting)
+    completed = _sweep(spec, tmp_path / "out")
+    assert_one_line_error(completed, field)
+    assert not (tmp_path / "out").exists()
+    assert "Dask workers" not in completed.stderr
+
+
+def _multibody_base(folder: Path) -> Path:
+    """``paper_multibody`` (``plant: multibody``) as a file."""
+    text = (REPO / "roverarm_drake" / "scenarios" / "paper_multibody.yaml").read_text()
+    assert "plant: multibody" in text
+    base = folder / "mb.yaml"
+    base.write_text(text)
+    return base
+
+
+@pytest.mark.parametrize("plant", [None, "kinematic", "multibody"])
+def test_the_plant_a_sweep_reports_is_the_plant_its_runs_drove(plant, tmp_path):
+    base = _multibody_base(tmp_path)
+    spec = parse_spec(
+        f"base: {base.name}\nsamples: 1\nsimulation_duration: 0.1\n" + (f"plant: {plant}\n" if plant else ""),
+        tmp_path,
+    )
+    ran = plant or "multibody"  # without a plant of its own, the spec takes the base's
+    assert spec.plant == ran
+    row = run_sample(spec, 0, "base")
+    assert row["failure_kind"] in (None, "not reached"), row["failure_message"]
+    # Only the multibody plant has a rear axle that slips.
+    assert (row["max_slip_ratio"] is not None) == (ran == "multibody")
+    assert f", {ran} plant," in summary_markdown(spec, [row], [], {})
