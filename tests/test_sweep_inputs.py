@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import sqlite3
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+import psutil
 import pytest
 
 from roverarm_drake.scenario import ScenarioError
@@ -167,3 +172,87 @@ def test_the_plant_a_sweep_reports_is_the_plant_its_runs_drove(plant, tmp_path):
     # Only the multibody plant has a rear axle that slips.
     assert (row["max_slip_ratio"] is not None) == (ran == "multibody")
     assert f", {ran} plant," in summary_markdown(spec, [row], [], {})
+
+
+def _million_run_grid(folder: Path) -> Path:
+    """A 1000 x 1000 grid over ``paper`` for 0.05 s: 1e6 runs."""
+    speeds = ", ".join(str(k / 1000) for k in range(1, 1001))
+    accuracies = ", ".join(f"{k}.0e-9" for k in range(1, 1001))
+    spec = folder / "million.yaml"
+    spec.write_text(
+        f"base: paper\nsamples: 1\nsimulation_duration: 0.05\nvary:\n  limits.max_speed: {{grid: [{speeds}]}}\n"
+        f"  simulator_config.accuracy: {{grid: [{accuracies}]}}\n"
+    )
+    return spec
+
+
+def _fake_run_on_worker(spec, batch, budget):
+    return [({"sample": sample, "variant": variant, "success": True}, 0, False) for sample, variant in batch]
+
+
+def test_a_million_run_sweep_sends_its_runs_as_they_are_taken(tmp_path, monkeypatch):
+    from distributed import Client, LocalCluster
+
+    from roverarm_drake.study import engine
+    from roverarm_drake.study.spec import load_spec
+
+    spec = load_spec(_million_run_grid(tmp_path))
+    assert spec.num_runs == 1_000_000
+    monkeypatch.setattr(engine, "run_on_worker", _fake_run_on_worker)
+    taken = []
+    runs = engine.pending_runs(spec, set())
+    cluster = LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None)
+    with cluster, Client(cluster) as client:
+        sent = []
+        submit = client.submit
+        monkeypatch.setattr(client, "submit", lambda *a, **k: sent.append(a[2]) or submit(*a, **k))
+        rows = engine.completed_rows(client, spec, (taken.append(r) or r for r in runs), engine.Recycling(1e12), 10**6)
+        first = [next(rows) for _ in range(20)]
+        rows.close()
+    window = engine.IN_FLIGHT_PER_THREAD * engine.THREADS_PER_WORKER
+    # The runs are read as batches are sent: a window of batches plus one per finished batch, not a million.
+    assert len(sent) <= window + 20
+    assert len(taken) == sum(len(batch) for batch in sent) <= engine.MAX_BATCH * (window + 20)
+    assert [(row["sample"], row["variant"]) for row in first] == [(k, "base") for k in range(20)]
+
+
+def _stored_rows(folder: Path) -> int:
+    """Rows a running sweep has stored (0 before its database has its table)."""
+    try:
+        with contextlib.closing(sqlite3.connect(f"file:{folder / 'sweep.sqlite'}?mode=ro", uri=True)) as connection:
+            return connection.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    except sqlite3.OperationalError:  # no file yet, or its tables not yet
+        return 0
+
+
+def test_a_million_run_sweep_stores_rows_at_once_in_bounded_memory_and_stops_on_ctrl_c(tmp_path):
+    folder = tmp_path / "out"
+    command = [sys.executable, "-m", "roverarm_drake", "sweep", str(_million_run_grid(tmp_path)), "--out", str(folder)]
+    process = subprocess.Popen(
+        [*command, "--workers", "1"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENVIRONMENT,
+        # A suite started in the background inherits SIGINT ignored; the sweep's user has it on.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        first = process.stderr.readline()  # written once the cluster is up, before the first run is sent
+        assert "1000000 runs on 1 Dask workers" in first, first
+        deadline = time.monotonic() + 60
+        while _stored_rows(folder) == 0 and process.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _stored_rows(folder) > 0, "no row: the sweep did not start its runs"
+        # Its runs are sent as they are taken: the sweep's process holds a window of them, not a million.
+        assert psutil.Process(process.pid).memory_info().rss < 600 * 2**20
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=60) == 130
+        rest = process.stderr.read()
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+        process.stderr.close()
+    assert "Traceback" not in rest and "Exception" not in rest, rest[-2000:]
+    assert "interrupted by SIGINT" in rest.strip().splitlines()[-1]

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from roverarm_drake.scenario import ScenarioError
-from roverarm_drake.study.spec import SpecError, SweepSpec, load_spec
+from roverarm_drake.study.spec import SpecError, SweepSpec, count_pending, load_spec
 from roverarm_drake.study.store import StoreError, SweepStore, stored_fingerprint
 
 
@@ -148,7 +148,7 @@ def _sweep(arguments: argparse.Namespace) -> int:
     spec_text = Path(arguments.spec).read_text()
     store = SweepStore(folder, fingerprint, spec_text) if existing is not None else None
     done = store.done() if store is not None else set()
-    missing = sum((s, v) not in done for s in range(spec.num_samples) for v in spec.variants)
+    missing = count_pending(spec, done)
     stored = lost = 0
     if missing:
         stored, lost = _run(arguments, spec, folder, fingerprint, spec_text, store)

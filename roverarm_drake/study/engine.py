@@ -17,6 +17,7 @@ submitted again, up to :data:`MAX_SUBMISSIONS` times in all, and only then count
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import os
@@ -24,7 +25,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import closing, contextmanager
 from dataclasses import dataclass
 
@@ -33,7 +34,7 @@ import psutil
 from distributed import Client, KilledWorker, LocalCluster, as_completed
 
 from roverarm_drake.study.child import RunProcessDiedError, run_in_child, run_process_rss
-from roverarm_drake.study.spec import SweepSpec
+from roverarm_drake.study.spec import SweepSpec, count_pending
 from roverarm_drake.study.store import SweepStore
 
 #: Seconds to wait for ``--scheduler`` before refusing it.
@@ -206,22 +207,30 @@ def batch_size(count: int, workers: int) -> int:
     return max(1, min(MAX_BATCH, share))
 
 
-def batches(runs: list[tuple[int, str]], size: int, workers: int | None = None) -> list[list[tuple[int, str]]]:
-    """``runs`` cut into consecutive batches of ``size`` (the last one may be shorter).
+def iter_batches(
+    runs: Iterable[tuple[int, str]], count: int, size: int, workers: int | None = None
+) -> Iterator[list[tuple[int, str]]]:
+    """The ``count`` runs of ``runs`` cut into consecutive batches of ``size``, as they are taken (the
+    runs are read as the batches are, never all at once).
 
     With ``workers``, the batches shrink towards the end: none holds more than the runs left over
     twice the workers' task threads, down to single runs, so that the workers finish together
     instead of one waiting on the other's last batch.
     """
-    if workers is None:
-        return [runs[k : k + size] for k in range(0, len(runs), size)]
-    threads = 2 * max(workers, 1) * THREADS_PER_WORKER
-    cut, start = [], 0
-    while start < len(runs):
-        count = max(1, min(size, math.ceil((len(runs) - start) / threads)))
-        cut.append(runs[start : start + count])
-        start += count
-    return cut
+    threads = 2 * max(workers, 1) * THREADS_PER_WORKER if workers is not None else None
+    source, left = iter(runs), count
+    while left > 0:
+        take = size if threads is None else max(1, min(size, math.ceil(left / threads)))
+        batch = list(itertools.islice(source, take))
+        if not batch:
+            return
+        left -= len(batch)
+        yield batch
+
+
+def batches(runs: list[tuple[int, str]], size: int, workers: int | None = None) -> list[list[tuple[int, str]]]:
+    """``runs`` cut into consecutive batches of ``size`` (the last one may be shorter); see :func:`iter_batches`."""
+    return list(iter_batches(runs, len(runs), size, workers))
 
 
 def map_runs(
@@ -260,56 +269,85 @@ class Recycling:
     peak: int = 0
 
 
+#: Batches in flight per worker task thread: enough that a thread never waits for the next one, few
+#: enough that a sweep of a million runs holds a few dozen futures, not a million.
+IN_FLIGHT_PER_THREAD = 4
+
+
 def completed_rows(
-    client: Client, spec: SweepSpec, runs: list[tuple[int, str]], recycling: Recycling
+    client: Client,
+    spec: SweepSpec,
+    runs: Iterable[tuple[int, str]],
+    recycling: Recycling,
+    count: int | None = None,
 ) -> Iterator[dict[str, object]]:
-    """The rows of ``runs`` as their batches finish; a run process past ``recycling.budget`` after a run is replaced.
+    """The rows of ``runs`` (``count`` of them; ``len(runs)`` when None) as their batches finish; a run
+    process past ``recycling.budget`` after a run is replaced.
 
     Runs go to the workers in batches of :func:`batch_size`, smaller towards the end
-    (:func:`batches`). A batch whose run process dies under it (:class:`RunProcessDiedError`) or
-    whose worker does (``KilledWorker``) is submitted again, up to :data:`MAX_SUBMISSIONS` times in
-    all; only then are its runs counted in ``recycling.lost``. A run gives one row at most: a row
-    is the answer of a run process that finished its whole batch.
+    (:func:`iter_batches`), and are read as they are sent: :data:`IN_FLIGHT_PER_THREAD` batches per
+    worker task thread are in flight, and each finished one sends the next, so the memory of the
+    sweep's process does not grow with the number of runs. A batch whose run process dies under it
+    (:class:`RunProcessDiedError`) or whose worker does (``KilledWorker``) is submitted again, up to
+    :data:`MAX_SUBMISSIONS` times in all; only then are its runs counted in ``recycling.lost``. A run
+    gives one row at most: a row is the answer of a run process that finished its whole batch.
     """
+    count = len(runs) if count is None else count
     workers = worker_count(client)
-    groups = [tuple(batch) for batch in batches(runs, batch_size(len(runs), workers), workers)]
-    futures = map_runs(client, spec, [list(batch) for batch in groups], recycling.budget)
-    batch_of = {future.key: batch for future, batch in zip(futures, groups, strict=True)}
-    submissions = dict.fromkeys(groups, 1)
-    stream = as_completed(futures)
+    groups = iter_batches(runs, count, batch_size(count, workers), workers)
+    batch_of: dict[str, tuple[tuple[int, str], ...]] = {}
+    in_flight: dict[str, object] = {}
+    submissions: dict[tuple[tuple[int, str], ...], int] = {}
+    stream = as_completed()
+
+    def send(batch: tuple[tuple[int, str], ...]) -> None:
+        future = client.submit(run_on_worker, spec, list(batch), recycling.budget, pure=False)
+        batch_of[future.key], in_flight[future.key] = batch, future
+        submissions[batch] = submissions.get(batch, 0) + 1
+        stream.add(future)
+
+    def send_next() -> None:
+        batch = next(groups, None)
+        if batch is not None:
+            send(tuple(batch))
+
     try:
+        for _ in range(IN_FLIGHT_PER_THREAD * max(workers, 1) * THREADS_PER_WORKER):
+            send_next()
         for future in stream:
             batch = batch_of.pop(future.key)
+            del in_flight[future.key]
             try:
                 answers = future.result()
             except (KilledWorker, RunProcessDiedError):
                 if submissions[batch] < MAX_SUBMISSIONS:
-                    submissions[batch] += 1
                     recycling.resubmissions += len(batch)
-                    again = client.submit(run_on_worker, spec, list(batch), recycling.budget, pure=False)
-                    batch_of[again.key] = batch
-                    futures.append(again)
-                    stream.add(again)
+                    send(batch)
                 else:
                     recycling.lost += len(batch)
+                    del submissions[batch]
+                    send_next()
                 continue
             except Exception:  # the batch's task failed otherwise: not returned, a resume retries it
                 recycling.lost += len(batch)
+                del submissions[batch]
+                send_next()
                 continue
             finally:
                 future.release()
+            del submissions[batch]
+            send_next()
             for row, rss, replaced in answers:
                 recycling.peak = max(recycling.peak, rss)
                 recycling.replacements += replaced
                 yield row
     finally:
-        client.cancel(futures)
+        client.cancel(list(in_flight.values()))
 
 
-def pending_runs(spec: SweepSpec, store: SweepStore) -> list[tuple[int, str]]:
-    """The ``(sample, variant)`` pairs of the spec that the store does not hold, by sample."""
-    done = store.done()
-    return [(s, v) for s in range(spec.num_samples) for v in spec.variants if (s, v) not in done]
+def pending_runs(spec: SweepSpec, done: set[tuple[int, str]]) -> Iterator[tuple[int, str]]:
+    """The ``(sample, variant)`` pairs of the spec not in ``done``, by sample, as they are taken."""
+    return ((s, v) for s in range(spec.num_samples) for v in spec.variants if (s, v) not in done)
 
 
 def run_pending(
@@ -334,17 +372,18 @@ def run_pending(
     # Local import: tqdm is only needed with a progress bar.
     from tqdm import tqdm
 
-    pending = pending_runs(spec, store)
-    skipped = spec.num_runs - len(pending)
+    done = store.done()
+    missing = count_pending(spec, done)
+    skipped = spec.num_runs - missing
     start = time.perf_counter()
     stored = failures = 0
-    if not pending:
+    if not missing:
         return SessionResult(0, 0, skipped, 0, 0, 0.0)
     recycling = Recycling(worker_memory)
     bar = tqdm(
         total=spec.num_runs, initial=skipped, unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True
     )
-    with bar, closing(completed_rows(client, spec, pending, recycling)) as rows:
+    with bar, closing(completed_rows(client, spec, pending_runs(spec, done), recycling, missing)) as rows:
         for row in rows:
             store.add(row)
             stored += 1
@@ -354,7 +393,7 @@ def run_pending(
             bar.update(1)
             bar.set_postfix(failures=failures, replaced=recycling.replacements, refresh=False)
     return SessionResult(
-        len(pending),
+        missing,
         stored,
         skipped,
         failures,

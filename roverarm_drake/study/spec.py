@@ -164,6 +164,12 @@ class SweepSpec:
         return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def count_pending(spec: SweepSpec, done: set[tuple[int, str]]) -> int:
+    """How many runs of ``spec`` are not in ``done`` (the stored ``(sample, variant)`` pairs), without
+    listing the spec's runs."""
+    return spec.num_runs - sum(1 for s, v in done if s < spec.num_samples and v in spec.variants)
+
+
 def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
