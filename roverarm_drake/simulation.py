@@ -185,17 +185,44 @@ def first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
 
 #: Integrator steps between two checks of the state's finiteness by the run's monitor.
 FINITE_CHECK_EVERY = 8
+#: With a step limit, the run's pace is measured over blocks of this many integrator steps ...
+STALL_WINDOW = 50
+#: ... and a run whose last block's pace needs more than this many times the steps it has left
+#: to reach its end time stops as ``stalled`` (its step size has collapsed).
+STALL_FACTOR = 100
+
+
+def _stalled(time: float, block_start: float, end_time: float, steps: int, max_steps: int) -> str | None:
+    """Why a run whose last :data:`STALL_WINDOW` steps went from ``block_start`` to ``time`` (s) has
+    stalled: at that pace the time left needs more than :data:`STALL_FACTOR` times the steps left. None if not."""
+    advanced, left_time, left_steps = time - block_start, end_time - time, max_steps - steps
+    if left_time <= 0 or advanced * STALL_FACTOR * left_steps >= STALL_WINDOW * left_time:
+        return None
+    needed = f"{STALL_WINDOW * left_time / advanced:.2g}" if advanced > 0 else "endless"
+    return (
+        f"stalled: the last {STALL_WINDOW} integrator steps advanced {advanced:.3g} s; at that pace the "
+        f"{left_time:.3g} s left need {needed} steps, over {STALL_FACTOR} times the {left_steps} left of "
+        f"max_steps ({max_steps})"
+    )
 
 
 def _monitor(
-    diagram: Diagram, control: RunControl | None, stop: dict, simulator: Simulator, max_steps: int | None
+    diagram: Diagram,
+    control: RunControl | None,
+    stop: dict,
+    simulator: Simulator,
+    max_steps: int | None,
+    end_time: float = math.inf,
 ) -> Callable[[Context], EventStatus]:
     """The Simulator monitor: ends the run at the first step after a stop request or ``max_steps``
-    integrator steps, and within ``FINITE_CHECK_EVERY`` steps of a non-finite state.
+    integrator steps, within ``FINITE_CHECK_EVERY`` steps of a non-finite state and, with
+    ``max_steps``, at the end of a block of :data:`STALL_WINDOW` steps whose pace cannot reach
+    ``end_time`` within them (:func:`_stalled`).
 
     The reason goes into ``stop["reason"]``, and ``stop["interrupted"]`` says whether it was a
     stop request (the monitor's return value only ends ``AdvanceTo``).
     """
+    block = {"steps": 0, "start": 0.0}
 
     def monitor(context: Context) -> EventStatus:
         if control is not None:
@@ -206,6 +233,13 @@ def _monitor(
         if max_steps is not None and simulator.get_num_steps_taken() >= max_steps:
             stop.update(reason=f"stopped at t = {context.get_time():.4g} s: step limit: {max_steps} integrator steps")
             return EventStatus.ReachedTermination(diagram, stop["reason"])
+        steps = simulator.get_num_steps_taken()
+        if max_steps is not None and steps >= block["steps"] + STALL_WINDOW:
+            stalled = _stalled(context.get_time(), block["start"], end_time, steps, max_steps)
+            block.update(steps=steps, start=context.get_time())
+            if stalled is not None:
+                stop.update(reason=f"stopped at t = {context.get_time():.4g} s: {stalled}")
+                return EventStatus.ReachedTermination(diagram, stop["reason"])
         # The state is checked every FINITE_CHECK_EVERY steps (a Python walk over its groups costs
         # several microseconds a step); the logs are checked sample by sample after the run.
         if simulator.get_num_steps_taken() % FINITE_CHECK_EVERY:
@@ -244,7 +278,9 @@ def simulate(
         make_diagram: builds the diagram instead of ``PLANTS[plant]`` (for example with a
             Meshcat); it must build a diagram around the plant that ``plant`` names.
         control: a stop flag and progress report (:class:`RunControl`), or None.
-        max_steps: stop the run as failed after this many integrator steps (None: no limit).
+        max_steps: stop the run as failed after this many integrator steps (None: no limit), or
+            sooner as ``stalled`` once its pace over the last :data:`STALL_WINDOW` steps needs more
+            than :data:`STALL_FACTOR` times the steps it has left to reach its end.
 
     Returns:
         A :class:`SimulationResult`. A run that stops early returns too, with ``completed``
@@ -296,7 +332,7 @@ def simulate(
 
     end_time = scenario.simulation_duration if duration is None else duration
     stop = {"reason": None, "interrupted": False}
-    simulator.set_monitor(_monitor(built.diagram, control, stop, simulator, max_steps))
+    simulator.set_monitor(_monitor(built.diagram, control, stop, simulator, max_steps, end_time))
     # Error control may shrink the steps without end (a stiff or near-singular loop): below a step
     # a thousand times shorter than one that spends the whole step budget on this run, it throws instead.
     integrator = simulator.get_mutable_integrator()

@@ -23,6 +23,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from roverarm_drake.safe_yaml import YamlInputError, check_yaml_text, read_text_file
 from roverarm_drake.scenario import Scenario
+from roverarm_drake.simulation import STALL_FACTOR, STALL_WINDOW
 
 #: Plants a sweep can drive.
 PLANTS = ("kinematic", "multibody")
@@ -101,8 +102,9 @@ class SweepSpec:
             ``kinematic``; every run drives it, whatever its scenario's ``plant`` says.
         tolerance: largest error of every active task at the end for success (m or rad).
         simulation_duration: overrides the base's simulated time (s), or None.
-        max_steps: integrator steps after which a run stops as failed (``step limit``), so a run
-            whose step size collapses (a stall) ends.
+        max_steps: integrator steps after which a run stops as failed (``step limit``); a run whose
+            step size collapses stops sooner, as ``stalled``, once its pace cannot reach its end within
+            them (:func:`~roverarm_drake.simulation.simulate`).
         vary: the drawn keys, in spec order.
         variants: name -> dotted path -> value, in spec order.
         paired: the two variants of the paired time-to-target plot.
@@ -157,6 +159,8 @@ class SweepSpec:
             "vary": [[d.path, d.kind, d.values] for d in self.vary],
             "variants": self.variants,
         }
+        # A run's stop rules decide its row too: a stall stops a run sooner than its step limit.
+        content["stall"] = [STALL_WINDOW, STALL_FACTOR]
         if self.grid:
             # Sample k is draw k // grid_size at grid point k % grid_size; a sweep stored when sample k
             # was grid point k // samples holds other parameter sets under the same keys: another sweep.
