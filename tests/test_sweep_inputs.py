@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import signal
 import sqlite3
 import subprocess
@@ -241,9 +242,10 @@ def test_a_million_run_sweep_stores_rows_at_once_in_bounded_memory_and_stops_on_
         first = process.stderr.readline()  # written once the cluster is up, before the first run is sent
         assert "1000000 runs on 1 Dask workers" in first, first
         deadline = time.monotonic() + 60
-        while _stored_rows(folder) == 0 and process.poll() is None and time.monotonic() < deadline:
+        # Rows from the workers (beyond the one run here to measure the cost): the runs have started.
+        while _stored_rows(folder) < 20 and process.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert _stored_rows(folder) > 0, "no row: the sweep did not start its runs"
+        assert _stored_rows(folder) >= 20, "no rows: the sweep did not start its runs"
         # Its runs are sent as they are taken: the sweep's process holds a window of them, not a million.
         assert psutil.Process(process.pid).memory_info().rss < 600 * 2**20
         process.send_signal(signal.SIGINT)
@@ -256,3 +258,22 @@ def test_a_million_run_sweep_stores_rows_at_once_in_bounded_memory_and_stops_on_
         process.stderr.close()
     assert "Traceback" not in rest and "Exception" not in rest, rest[-2000:]
     assert "interrupted by SIGINT" in rest.strip().splitlines()[-1]
+
+
+def test_a_sweep_states_its_expected_cost_before_it_starts_and_resumes_from_stored_costs(tmp_path):
+    spec, folder = tmp_path / "spec.yaml", tmp_path / "out"
+    text = "base: paper\nsamples: 2\nsimulation_duration: 0.5\nvariants:\n  dls: {}\n  qp: {controller.solver: qp}\n"
+    spec.write_text(text)
+    completed = _sweep(spec, folder, timeout=180)
+    assert completed.returncode == 0, completed.stderr
+    lines = completed.stderr.splitlines()
+    # Sample 0 of each variant runs here to measure it (and is stored): the rest is left.
+    assert lines[1].startswith("expected: 2 runs left, about ") and "on 1 workers" in lines[1], lines[:3]
+    assert re.search(r"\(dls [0-9.e-]+ s, qp [0-9.e-]+ s; from its stored runs, else its sample 0 run here\)", lines[1])
+    assert "4 runs stored now, 0 before" in completed.stdout
+    # Raising samples: the estimate comes from the stored runs; nothing is run here.
+    spec.write_text(text.replace("samples: 2", "samples: 3"))
+    completed = _sweep(spec, folder, timeout=180)
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stderr.splitlines()[1].startswith("expected: 2 runs left, about ")
+    assert "2 runs stored now, 4 before" in completed.stdout

@@ -102,6 +102,7 @@ def _run(
     """
     # Local import: Dask loads only when there is something to run.
     from roverarm_drake.study.engine import EngineError, dask_client, run_pending, worker_count
+    from roverarm_drake.study.runner import expected_cost, seconds_per_run
 
     say = (lambda message: None) if arguments.quiet else (lambda message: print(message, file=sys.stderr))
     try:
@@ -111,8 +112,11 @@ def _run(
             engine = f"scheduler {arguments.scheduler}" if arguments.scheduler else "LocalCluster"
             say(f"sweep {Path(arguments.spec).stem}: {spec.num_runs} runs on {workers} Dask workers ({engine})")
             started, before = time.time(), len(store.done())
-            result = None
+            result, probes = None, 0
             try:
+                if not arguments.quiet:  # the expected cost, before the runs start
+                    seconds, probes = seconds_per_run(spec, store.rows(), store.add)
+                    say(expected_cost(spec, store.done(), seconds, workers))
                 result = run_pending(
                     spec,
                     store,
@@ -129,7 +133,7 @@ def _run(
         say(f"{result.replacements} run processes replaced past --worker-memory {arguments.worker_memory} MB")
     if result.resubmissions:
         say(f"{result.resubmissions} runs submitted again: their run process or worker died under them")
-    return result.stored, result.lost
+    return result.stored + probes, result.lost
 
 
 def _sweep(arguments: argparse.Namespace) -> int:

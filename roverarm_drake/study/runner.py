@@ -10,8 +10,10 @@ message.
 from __future__ import annotations
 
 import re
+import statistics
 import time
 import traceback
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -187,3 +189,39 @@ def run_sample(spec: SweepSpec, sample: int, variant: str) -> dict[str, object]:
     if row["wall_time"] is None:
         row["wall_time"] = time.perf_counter() - start
     return row
+
+
+def seconds_per_run(
+    spec: SweepSpec, rows: Iterable[dict[str, object]], add: Callable[[dict[str, object]], object]
+) -> tuple[dict[str, float], int]:
+    """What a run of each variant costs (s): the median wall time of its stored ``rows``, else of its
+    sample 0, run here and stored with ``add`` (a run the sweep needs anyway). Also how many runs were
+    run here."""
+    times: dict[str, list[float]] = {variant: [] for variant in spec.variants}
+    for row in rows:
+        if row["variant"] in times and row["wall_time"] is not None:
+            times[str(row["variant"])].append(float(row["wall_time"]))
+    seconds, ran = {}, 0
+    for variant, stored in times.items():
+        if not stored:
+            row = run_sample(spec, 0, variant)
+            add(row)
+            stored, ran = [float(row["wall_time"])], ran + 1
+        seconds[variant] = statistics.median(stored)
+    return seconds, ran
+
+
+def expected_cost(spec: SweepSpec, done: set[tuple[int, str]], seconds: dict[str, float], workers: int) -> str:
+    """One line: how many runs are left, and what they should cost on ``workers`` workers at ``seconds``
+    a run of each variant (:func:`seconds_per_run`)."""
+    left = dict.fromkeys(spec.variants, spec.num_samples)
+    for sample, variant in done:
+        if sample < spec.num_samples and variant in left:
+            left[variant] -= 1
+    total = sum(left[variant] * seconds[variant] for variant in spec.variants) / max(workers, 1)
+    each = ", ".join(f"{variant} {seconds[variant]:.2g} s" for variant in spec.variants)
+    about = f"{total:.0f} s" if total < 120 else f"{total / 60:.0f} min" if total < 7200 else f"{total / 3600:.1f} h"
+    return (
+        f"expected: {sum(left.values())} runs left, about {about} on {workers} workers at the median run of each "
+        f"variant ({each}; from its stored runs, else its sample 0 run here)"
+    )
