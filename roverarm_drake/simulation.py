@@ -187,22 +187,24 @@ def first_non_finite_state(diagram: Diagram, context: Context) -> str | None:
 FINITE_CHECK_EVERY = 8
 #: With a step limit, the run's pace is measured over blocks of this many integrator steps ...
 STALL_WINDOW = 50
-#: ... and a run whose last block's pace needs more than this many times the steps it has left
-#: to reach its end time stops as ``stalled`` (its step size has collapsed).
+#: ... a block is slow when at its pace the time left needs more than this many times the steps left ...
 STALL_FACTOR = 100
+#: ... and a run stops as ``stalled`` after this many slow blocks in a row. One slow block is common
+#: (the first steps, a run that slows towards a singular ``J`` and stops there); a stall stays slow.
+STALL_BLOCKS = 3
 
 
-def _stalled(time: float, block_start: float, end_time: float, steps: int, max_steps: int) -> str | None:
-    """Why a run whose last :data:`STALL_WINDOW` steps went from ``block_start`` to ``time`` (s) has
-    stalled: at that pace the time left needs more than :data:`STALL_FACTOR` times the steps left. None if not."""
+def _slow_block(time: float, block_start: float, end_time: float, steps: int, max_steps: int) -> str | None:
+    """Why the block of :data:`STALL_WINDOW` steps that went from ``block_start`` to ``time`` (s) is
+    slow: at its pace the time left needs more than :data:`STALL_FACTOR` times the steps left. None if not."""
     advanced, left_time, left_steps = time - block_start, end_time - time, max_steps - steps
     if left_time <= 0 or advanced * STALL_FACTOR * left_steps >= STALL_WINDOW * left_time:
         return None
     needed = f"{STALL_WINDOW * left_time / advanced:.2g}" if advanced > 0 else "endless"
     return (
-        f"stalled: the last {STALL_WINDOW} integrator steps advanced {advanced:.3g} s; at that pace the "
-        f"{left_time:.3g} s left need {needed} steps, over {STALL_FACTOR} times the {left_steps} left of "
-        f"max_steps ({max_steps})"
+        f"stalled: {STALL_BLOCKS} blocks of {STALL_WINDOW} integrator steps in a row too slow to end within "
+        f"max_steps ({max_steps}), the last one advanced {advanced:.3g} s: at that pace the {left_time:.3g} s "
+        f"left need {needed} steps, over {STALL_FACTOR} times the {left_steps} left"
     )
 
 
@@ -216,13 +218,13 @@ def _monitor(
 ) -> Callable[[Context], EventStatus]:
     """The Simulator monitor: ends the run at the first step after a stop request or ``max_steps``
     integrator steps, within ``FINITE_CHECK_EVERY`` steps of a non-finite state and, with
-    ``max_steps``, at the end of a block of :data:`STALL_WINDOW` steps whose pace cannot reach
-    ``end_time`` within them (:func:`_stalled`).
+    ``max_steps``, at the end of the :data:`STALL_BLOCKS`-th slow block of :data:`STALL_WINDOW` steps
+    in a row (:func:`_slow_block`: its pace cannot reach ``end_time`` within them).
 
     The reason goes into ``stop["reason"]``, and ``stop["interrupted"]`` says whether it was a
     stop request (the monitor's return value only ends ``AdvanceTo``).
     """
-    block = {"steps": 0, "start": 0.0}
+    block = {"steps": 0, "start": 0.0, "slow": 0}
 
     def monitor(context: Context) -> EventStatus:
         if control is not None:
@@ -235,9 +237,9 @@ def _monitor(
             return EventStatus.ReachedTermination(diagram, stop["reason"])
         steps = simulator.get_num_steps_taken()
         if max_steps is not None and steps >= block["steps"] + STALL_WINDOW:
-            stalled = _stalled(context.get_time(), block["start"], end_time, steps, max_steps)
-            block.update(steps=steps, start=context.get_time())
-            if stalled is not None:
+            stalled = _slow_block(context.get_time(), block["start"], end_time, steps, max_steps)
+            block.update(steps=steps, start=context.get_time(), slow=block["slow"] + 1 if stalled else 0)
+            if block["slow"] >= STALL_BLOCKS:
                 stop.update(reason=f"stopped at t = {context.get_time():.4g} s: {stalled}")
                 return EventStatus.ReachedTermination(diagram, stop["reason"])
         # The state is checked every FINITE_CHECK_EVERY steps (a Python walk over its groups costs
@@ -279,8 +281,9 @@ def simulate(
             Meshcat); it must build a diagram around the plant that ``plant`` names.
         control: a stop flag and progress report (:class:`RunControl`), or None.
         max_steps: stop the run as failed after this many integrator steps (None: no limit), or
-            sooner as ``stalled`` once its pace over the last :data:`STALL_WINDOW` steps needs more
-            than :data:`STALL_FACTOR` times the steps it has left to reach its end.
+            sooner as ``stalled`` once the pace of each of :data:`STALL_BLOCKS` blocks of
+            :data:`STALL_WINDOW` steps in a row needs more than :data:`STALL_FACTOR` times the steps
+            it has left to reach its end.
 
     Returns:
         A :class:`SimulationResult`. A run that stops early returns too, with ``completed``

@@ -159,12 +159,12 @@ def test_runs_given_at_once_from_two_threads_each_get_their_own_row_and_a_retire
 
 
 def test_a_run_process_keeps_drakes_info_lines_off_the_terminal(capfd):
-    # Sample 13 of the shipped study under the QP: its solver fails numerically on the way (Drake logs
+    # Sample 163 of the shipped study under the QP: its solver fails numerically on the way (Drake logs
     # that at INFO level), and the run stops as "no rates satisfy the limits".
     spec = load_spec(REPO / "sims" / "sweeps" / "reaching_success.yaml")
     process = RunProcess()
     try:
-        row, _ = process.run(spec, 13, "qp")
+        row, _ = process.run(spec, 163, "qp")
     finally:
         process.close()
     assert row["failure_kind"] == "no rates satisfy the limits"

@@ -264,34 +264,38 @@ def test_the_stores_json_columns_are_strict_json(tmp_path):
     assert parsed == [{"limits.max_speed": None}, [None, None, 0.5]]
 
 
-def test_the_stall_rule_is_the_pace_against_the_steps_left():
-    from roverarm_drake.simulation import STALL_FACTOR, STALL_WINDOW, _stalled
+def test_a_slow_block_is_a_pace_that_needs_over_100_times_the_steps_left():
+    from roverarm_drake.simulation import STALL_BLOCKS, STALL_FACTOR, STALL_WINDOW, _slow_block
 
     # 50 steps advanced 1e-4 s: the 2 s left need 1e6 steps, over 100 times the 800 left.
-    assert STALL_WINDOW == 50 and STALL_FACTOR == 100
-    reason = _stalled(1.0001, 1.0, 3.0001, 200, 1000)
-    assert reason.startswith("stalled: the last 50 integrator steps advanced 0.0001 s") and "1e+06 steps" in reason
-    # 100 times the 800 steps left is 80,000 steps for 2 s: 1.3 ms a block needs 76,923 (no stall), 1.2 ms 83,333.
-    assert _stalled(1.0013, 1.0, 3.0013, 200, 1000) is None
-    assert "8.3e+04 steps" in _stalled(1.0012, 1.0, 3.0012, 200, 1000)
-    assert "endless" in _stalled(1.0, 1.0, 3.0, 200, 1000)
-    assert _stalled(3.0, 2.9999, 3.0, 200, 1000) is None  # at its end: nothing left to stall
+    assert (STALL_WINDOW, STALL_FACTOR, STALL_BLOCKS) == (50, 100, 3)
+    reason = _slow_block(1.0001, 1.0, 3.0001, 200, 1000)
+    assert reason.startswith("stalled: 3 blocks of 50 integrator steps in a row") and "1e+06 steps" in reason
+    # 100 times the 800 steps left is 80,000 steps for 2 s: 1.3 ms a block needs 76,923 (not slow), 1.2 ms 83,333.
+    assert _slow_block(1.0013, 1.0, 3.0013, 200, 1000) is None
+    assert "8.3e+04 steps" in _slow_block(1.0012, 1.0, 3.0012, 200, 1000)
+    assert "endless" in _slow_block(1.0, 1.0, 3.0, 200, 1000)
+    assert _slow_block(3.0, 2.9999, 3.0, 200, 1000) is None  # at its end: nothing left to stall
 
 
 def test_a_run_whose_step_size_collapses_stops_as_stalled_and_the_table_says_so():
-    # Reaching task 2 under the QP with limits: its steps collapse to 7e-7 s at t = 0.165 s; without
-    # the stall rule it takes all 1000 steps (10 s here) to stop at the same place.
+    # Reaching task 2 under the QP with limits: its steps collapse to 7e-7 s at t = 0.165 s from step 50
+    # on; it stops at step 200, where without the stall rule it takes all 1000 steps (10 s here) to stop
+    # at the same place.
     spec = parse_spec(
         "generator: reaching\nsamples: 3\nmax_steps: 1000\nvariants:\n"
         "  qp_limits: {controller.solver: qp, limits: {max_steering_angle: 0.6, max_speed: 0.3}}\n"
         "  dls_robust: {controller.singularity_robust: {threshold: 0.02, max_damping: 1.0e-3}}\n"
+        "  dls: {}\n"
     )
     stalled = run_sample(spec, 2, "qp_limits")
     assert stalled["failure_kind"] == "stalled" and not stalled["success"]
-    assert stalled["num_steps"] < 1000 and stalled["final_time"] < 0.2
-    assert re.search(r"stalled: the last 50 integrator steps advanced [0-9.e-]+ s", stalled["failure_message"])
+    assert stalled["num_steps"] == 200 and stalled["final_time"] < 0.2
+    assert re.search(r"the last one advanced [0-9.e-]+ s: at that pace", stalled["failure_message"])
     # Task 0 under damping slows near the singularity (steps of 5e-4 s) and recovers: not a stall.
     slowed = run_sample(spec, 0, "dls_robust")
     assert slowed["failure_kind"] != "stalled" and slowed["final_time"] == pytest.approx(3.0, abs=1e-12)
+    # Task 2 under dls slows for one block towards its singular J, and stops there for that reason.
+    assert run_sample(spec, 2, "dls")["failure_kind"] == "singular Jacobian"
     (summary,) = [s for s in summarize_variants(spec, [stalled]) if s.runs]
     assert summary.failures == {"stalled": 1}

@@ -9,6 +9,7 @@ message.
 
 from __future__ import annotations
 
+import logging
 import re
 import statistics
 import time
@@ -201,6 +202,9 @@ def seconds_per_run(
     for row in rows:
         if row["variant"] in times and row["wall_time"] is not None:
             times[str(row["variant"])].append(float(row["wall_time"]))
+    # As in the run processes: a QP solver's INFO lines (many in a sweep whose QP runs stall) stay off
+    # the terminal; the row holds how the run failed.
+    logging.getLogger("drake").setLevel(logging.WARNING)
     seconds, ran = {}, 0
     for variant, stored in times.items():
         if not stored:

@@ -23,7 +23,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from roverarm_drake.safe_yaml import YamlInputError, check_yaml_text, read_text_file
 from roverarm_drake.scenario import Scenario
-from roverarm_drake.simulation import STALL_FACTOR, STALL_WINDOW
+from roverarm_drake.simulation import STALL_BLOCKS, STALL_FACTOR, STALL_WINDOW
 
 #: Plants a sweep can drive.
 PLANTS = ("kinematic", "multibody")
@@ -160,7 +160,7 @@ class SweepSpec:
             "variants": self.variants,
         }
         # A run's stop rules decide its row too: a stall stops a run sooner than its step limit.
-        content["stall"] = [STALL_WINDOW, STALL_FACTOR]
+        content["stall"] = [STALL_WINDOW, STALL_FACTOR, STALL_BLOCKS]
         if self.grid:
             # Sample k is draw k // grid_size at grid point k % grid_size; a sweep stored when sample k
             # was grid point k // samples holds other parameter sets under the same keys: another sweep.
