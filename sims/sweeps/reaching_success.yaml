@@ -10,7 +10,7 @@ seed: 0
 plant: kinematic
 tolerance: 1.0e-3
 simulation_duration: 3.0
-max_steps: 1000                 # a run whose step size collapses (a stall) stops here: 3x to 5x a normal run
+max_steps: 1000                 # 3x to 5x a normal run; a run whose step size collapses stops sooner (stalled)
 variants:
   dls: {}                                    # eq. 25, stops at a singular J
   dls_robust:                                # singularity-robust damping near det J = 0
