@@ -16,7 +16,7 @@ from roverarm_drake.study.parsed import parse_scenario_once
 from roverarm_drake.study.reaching import reaching_parameters, reaching_task_at
 from roverarm_drake.study.report import summarize_variants, wilson_interval
 from roverarm_drake.study.runner import ROW_FIELDS, failure_kind, run_sample, time_to_target
-from roverarm_drake.study.sampling import run_scenario_text
+from roverarm_drake.study.sampling import grid_point, run_scenario_text
 from roverarm_drake.study.spec import SpecError, parse_spec
 from roverarm_drake.study.store import SweepStore
 
@@ -50,18 +50,45 @@ def test_draws_are_reproducible_paired_and_inside_their_ranges():
         x, y = scenario.motion.end_effector_target
         assert 0.6 <= x <= 0.7 and 0.4 <= y <= 0.5
         assert parameters["motion.end_effector_target"] == [x, y]
-        assert scenario.limits.max_steering_angle == (0.5 if k < 3 else 1.0)
+        assert scenario.limits.max_steering_angle == (0.5 if k % 2 == 0 else 1.0)
         assert scenario.controller.solver == variant
         assert scenario.simulation_duration == 0.5
-    # Grid point 1 repeats the random draws of grid point 0; another draw differs.
-    first, second = texts[(0, "dls")][1], texts[(3, "dls")][1]
+    # Grid point 1 of a draw repeats its random draws (samples 0 and 1 are draw 0); another draw differs.
+    first, second = texts[(0, "dls")][1], texts[(1, "dls")][1]
     assert first["motion.end_effector_target"] == second["motion.end_effector_target"]
-    assert texts[(1, "dls")][1]["motion.end_effector_target"] != first["motion.end_effector_target"]
+    assert texts[(2, "dls")][1]["motion.end_effector_target"] != first["motion.end_effector_target"]
     # Another seed draws other values.
     other = parse_spec(SPEC.replace("seed: 7", "seed: 8"))
     assert run_scenario_text(other, 0, "dls")[1] != first
     assert other.fingerprint() != spec.fingerprint()
     assert parse_spec(SPEC.replace("samples: 3", "samples: 5")).fingerprint() == spec.fingerprint()
+
+
+def test_raising_samples_on_a_grid_only_adds_runs():
+    # Stored with samples: 2, resumed with samples: 3 (the same fingerprint, so the same folder): every
+    # stored sample index keeps its parameters, and the new indices are the third draw at each grid point.
+    two, three = parse_spec(SPEC.replace("samples: 3", "samples: 2")), parse_spec(SPEC)
+    assert two.fingerprint() == three.fingerprint()
+    before = [run_scenario_text(two, k, "dls")[1] for k in range(two.num_samples)]
+    after = [run_scenario_text(three, k, "dls")[1] for k in range(three.num_samples)]
+    assert after[: len(before)] == before
+    key = json.dumps
+    assert len({key(p, sort_keys=True) for p in after}) == len(after) == 6  # no parameter set twice
+    assert [p["limits.max_steering_angle"] for p in after[4:]] == [0.5, 1.0]
+
+
+def test_a_grid_point_is_found_without_listing_the_grid():
+    # A 1000 x 1000 grid (1e6 points): sample k is grid point k, the last key varying fastest.
+    speeds = ", ".join(str(k / 1000) for k in range(1, 1001))
+    accuracies = ", ".join(f"{k}.0e-9" for k in range(1, 1001))
+    spec = parse_spec(
+        f"base: paper\nsamples: 1\nvary:\n  limits.max_speed: {{grid: [{speeds}]}}\n"
+        f"  simulator_config.accuracy: {{grid: [{accuracies}]}}\n"
+    )
+    assert spec.num_samples == 1_000_000
+    assert grid_point(spec, 999_999) == {"limits.max_speed": 1.0, "simulator_config.accuracy": 1.0e-6}
+    assert grid_point(spec, 1) == {"limits.max_speed": 0.001, "simulator_config.accuracy": 2.0e-9}
+    assert grid_point(spec, 1000) == {"limits.max_speed": 0.002, "simulator_config.accuracy": 1.0e-9}
 
 
 def test_reaching_tasks_depend_only_on_seed_and_index():
@@ -235,3 +262,40 @@ def test_the_stores_json_columns_are_strict_json(tmp_path):
         texts = connection.execute("SELECT parameters, final_task_errors FROM runs").fetchone()
     parsed = [json.loads(text, parse_constant=refuse) for text in texts]
     assert parsed == [{"limits.max_speed": None}, [None, None, 0.5]]
+
+
+def test_a_slow_block_is_a_pace_that_needs_over_100_times_the_steps_left():
+    from roverarm_drake.simulation import STALL_BLOCKS, STALL_FACTOR, STALL_WINDOW, _slow_block
+
+    # 50 steps advanced 1e-4 s: the 2 s left need 1e6 steps, over 100 times the 800 left.
+    assert (STALL_WINDOW, STALL_FACTOR, STALL_BLOCKS) == (50, 100, 3)
+    reason = _slow_block(1.0001, 1.0, 3.0001, 200, 1000)
+    assert reason.startswith("stalled: 3 blocks of 50 integrator steps in a row") and "1e+06 steps" in reason
+    # 100 times the 800 steps left is 80,000 steps for 2 s: 1.3 ms a block needs 76,923 (not slow), 1.2 ms 83,333.
+    assert _slow_block(1.0013, 1.0, 3.0013, 200, 1000) is None
+    assert "8.3e+04 steps" in _slow_block(1.0012, 1.0, 3.0012, 200, 1000)
+    assert "endless" in _slow_block(1.0, 1.0, 3.0, 200, 1000)
+    assert _slow_block(3.0, 2.9999, 3.0, 200, 1000) is None  # at its end: nothing left to stall
+
+
+def test_a_run_whose_step_size_collapses_stops_as_stalled_and_the_table_says_so():
+    # Reaching task 2 under the QP with limits: its steps collapse to 7e-7 s at t = 0.165 s from step 50
+    # on; it stops at step 200, where without the stall rule it takes all 1000 steps (10 s here) to stop
+    # at the same place.
+    spec = parse_spec(
+        "generator: reaching\nsamples: 3\nmax_steps: 1000\nvariants:\n"
+        "  qp_limits: {controller.solver: qp, limits: {max_steering_angle: 0.6, max_speed: 0.3}}\n"
+        "  dls_robust: {controller.singularity_robust: {threshold: 0.02, max_damping: 1.0e-3}}\n"
+        "  dls: {}\n"
+    )
+    stalled = run_sample(spec, 2, "qp_limits")
+    assert stalled["failure_kind"] == "stalled" and not stalled["success"]
+    assert stalled["num_steps"] == 200 and stalled["final_time"] < 0.2
+    assert re.search(r"the last one advanced [0-9.e-]+ s: at that pace", stalled["failure_message"])
+    # Task 0 under damping slows near the singularity (steps of 5e-4 s) and recovers: not a stall.
+    slowed = run_sample(spec, 0, "dls_robust")
+    assert slowed["failure_kind"] != "stalled" and slowed["final_time"] == pytest.approx(3.0, abs=1e-12)
+    # Task 2 under dls slows for one block towards its singular J, and stops there for that reason.
+    assert run_sample(spec, 2, "dls")["failure_kind"] == "singular Jacobian"
+    (summary,) = [s for s in summarize_variants(spec, [stalled]) if s.runs]
+    assert summary.failures == {"stalled": 1}

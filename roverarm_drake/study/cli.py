@@ -20,7 +20,7 @@ from pathlib import Path
 from roverarm_drake.run_control import INTERRUPTED_EXIT_STATUS, Interrupted
 from roverarm_drake.safe_yaml import YamlInputError, one_line
 from roverarm_drake.scenario import ScenarioError
-from roverarm_drake.study.spec import SpecError, SweepSpec, load_spec
+from roverarm_drake.study.spec import SpecError, SweepSpec, count_pending, load_spec
 from roverarm_drake.study.store import DATABASE_NAME, StoreError, SweepStore, stored_fingerprint
 
 
@@ -139,6 +139,7 @@ def _run(
     """
     # Local import: Dask loads only when there is something to run.
     from roverarm_drake.study.engine import EngineError, dask_client, run_pending, worker_count
+    from roverarm_drake.study.runner import expected_cost, seconds_per_run
 
     say = (lambda message: None) if arguments.quiet else (lambda message: print(message, file=sys.stderr))
     try:
@@ -148,8 +149,11 @@ def _run(
             engine = f"scheduler {arguments.scheduler}" if arguments.scheduler else "LocalCluster"
             say(f"sweep {Path(arguments.spec).stem}: {spec.num_runs} runs on {workers} Dask workers ({engine})")
             started, before = time.time(), store.count()
-            result = None
+            result, probes = None, 0
             try:
+                if not arguments.quiet:  # the expected cost, before the runs start
+                    seconds, probes = seconds_per_run(spec, store.rows(), store.add)
+                    say(expected_cost(spec, store.done(), seconds, workers))
                 result = run_pending(
                     spec,
                     store,
@@ -165,7 +169,7 @@ def _run(
         say(f"{result.replacements} run processes replaced past --worker-memory {arguments.worker_memory} MB")
     if result.resubmissions:
         say(f"{result.resubmissions} runs submitted again: their run process or worker died under them")
-    return result.stored, result.lost
+    return result.stored + probes, result.lost
 
 
 def _interrupted(spec: SweepSpec, folder: Path, fingerprint: str, spec_text: str, reason: str) -> int:
@@ -210,7 +214,7 @@ def _sweep(arguments: argparse.Namespace) -> int:
     spec_text = Path(arguments.spec).read_text()
     store = SweepStore(folder, fingerprint, spec_text) if existing is not None else None
     done = store.done() if store is not None else set()
-    missing = sum((s, v) not in done for s in range(spec.num_samples) for v in spec.variants)
+    missing = count_pending(spec, done)
     stored = lost = 0
     if missing:
         try:

@@ -9,9 +9,12 @@ message.
 
 from __future__ import annotations
 
+import logging
 import re
+import statistics
 import time
 import traceback
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -19,11 +22,11 @@ from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario
 from roverarm_drake.plan import make_control_plan
 from roverarm_drake.results import multibody_metrics
-from roverarm_drake.scenario import ScenarioError
+from roverarm_drake.scenario import Scenario, ScenarioError
 from roverarm_drake.simulation import SimulationResult, simulate
 from roverarm_drake.study.parsed import parse_scenario_once
-from roverarm_drake.study.sampling import run_scenario_text
-from roverarm_drake.study.spec import SweepSpec
+from roverarm_drake.study.sampling import reaching_error, run_scenario_text
+from roverarm_drake.study.spec import SpecError, SweepSpec
 
 #: The columns of a run's row, in order (SI units; see docs/sweeps.md).
 ROW_FIELDS = (
@@ -125,21 +128,59 @@ def _row_from_result(result: SimulationResult, tolerance: float) -> dict[str, ob
     }
 
 
+def checked_scenario(spec: SweepSpec, text: str) -> Scenario:
+    """The scenario of a run's text, validated for the spec's plant (the multibody checks on ``multibody``).
+
+    Raises:
+        ScenarioError: one line naming the scenario key.
+    """
+    scenario = parse_scenario_once(text)
+    if spec.plant == "multibody":
+        check_multibody_scenario(scenario)
+    return scenario
+
+
+def check_runnable(spec: SweepSpec) -> None:
+    """Refuse a spec whose runs can never run, before any of them is sent.
+
+    Under each variant, sample 0 must validate, or else the base (the generator's first task) with
+    the variant's overrides and no drawn value: a drawn value that makes a run invalid is a result
+    (a row of kind ``invalid``), a base or a variant that does so makes every run invalid.
+
+    Raises:
+        SpecError: one line naming the spec's field (``base``, ``reaching.*``, ``variants.NAME``, ``vary.*``).
+    """
+    for variant in spec.variants:
+        try:
+            make_control_plan(checked_scenario(spec, run_scenario_text(spec, 0, variant)[0]))
+            continue
+        except ScenarioError as error:
+            if str(error).startswith("vary."):  # a draw that cannot be applied to the base at all
+                raise SpecError(str(error)) from None
+        for name in (None, variant):
+            try:
+                make_control_plan(checked_scenario(spec, run_scenario_text(spec, 0, name, drawn=False)[0]))
+            except ScenarioError as error:
+                if name is None:
+                    raise SpecError(reaching_error(str(error)) if spec.generator else f"base: {error}") from None
+                raise SpecError(f"variants.{variant}: {error}") from None
+
+
 def run_sample(spec: SweepSpec, sample: int, variant: str) -> dict[str, object]:
-    """Build and simulate sample ``sample`` under ``variant``; the row to store (keys :data:`ROW_FIELDS`)."""
+    """Build and simulate sample ``sample`` under ``variant`` on the spec's plant (whatever the scenario's
+    ``plant`` says); the row to store (keys :data:`ROW_FIELDS`)."""
     row: dict[str, object] = dict.fromkeys(ROW_FIELDS)
     row.update(sample=sample, variant=variant, parameters={}, success=False)
     start = time.perf_counter()
     try:
         text, row["parameters"] = run_scenario_text(spec, sample, variant)
-        scenario = parse_scenario_once(text)
+        scenario = checked_scenario(spec, text)
         if spec.plant == "multibody":
-            check_multibody_scenario(scenario)
             result = simulate(
                 scenario, name="sweep", plant="multibody", make_diagram=make_multibody_diagram, max_steps=spec.max_steps
             )
         else:
-            result = simulate(scenario, name="sweep", max_steps=spec.max_steps)
+            result = simulate(scenario, name="sweep", plant="kinematic", max_steps=spec.max_steps)
         row.update(_row_from_result(result, spec.tolerance))
     except ScenarioError as error:
         row.update(failure_kind="invalid", failure_message=str(error))
@@ -149,3 +190,42 @@ def run_sample(spec: SweepSpec, sample: int, variant: str) -> dict[str, object]:
     if row["wall_time"] is None:
         row["wall_time"] = time.perf_counter() - start
     return row
+
+
+def seconds_per_run(
+    spec: SweepSpec, rows: Iterable[dict[str, object]], add: Callable[[dict[str, object]], object]
+) -> tuple[dict[str, float], int]:
+    """What a run of each variant costs (s): the median wall time of its stored ``rows``, else of its
+    sample 0, run here and stored with ``add`` (a run the sweep needs anyway). Also how many runs were
+    run here."""
+    times: dict[str, list[float]] = {variant: [] for variant in spec.variants}
+    for row in rows:
+        if row["variant"] in times and row["wall_time"] is not None:
+            times[str(row["variant"])].append(float(row["wall_time"]))
+    # As in the run processes: a QP solver's INFO lines (many in a sweep whose QP runs stall) stay off
+    # the terminal; the row holds how the run failed.
+    logging.getLogger("drake").setLevel(logging.WARNING)
+    seconds, ran = {}, 0
+    for variant, stored in times.items():
+        if not stored:
+            row = run_sample(spec, 0, variant)
+            add(row)
+            stored, ran = [float(row["wall_time"])], ran + 1
+        seconds[variant] = statistics.median(stored)
+    return seconds, ran
+
+
+def expected_cost(spec: SweepSpec, done: set[tuple[int, str]], seconds: dict[str, float], workers: int) -> str:
+    """One line: how many runs are left, and what they should cost on ``workers`` workers at ``seconds``
+    a run of each variant (:func:`seconds_per_run`)."""
+    left = dict.fromkeys(spec.variants, spec.num_samples)
+    for sample, variant in done:
+        if sample < spec.num_samples and variant in left:
+            left[variant] -= 1
+    total = sum(left[variant] * seconds[variant] for variant in spec.variants) / max(workers, 1)
+    each = ", ".join(f"{variant} {seconds[variant]:.2g} s" for variant in spec.variants)
+    about = f"{total:.0f} s" if total < 120 else f"{total / 60:.0f} min" if total < 7200 else f"{total / 3600:.1f} h"
+    return (
+        f"expected: {sum(left.values())} runs left, about {about} on {workers} workers at the median run of each "
+        f"variant ({each}; from its stored runs, else its sample 0 run here)"
+    )

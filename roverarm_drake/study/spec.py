@@ -23,6 +23,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from roverarm_drake.safe_yaml import YamlInputError, check_yaml_text, read_text_file
 from roverarm_drake.scenario import Scenario
+from roverarm_drake.simulation import STALL_BLOCKS, STALL_FACTOR, STALL_WINDOW
 
 #: Plants a sweep can drive.
 PLANTS = ("kinematic", "multibody")
@@ -63,7 +64,7 @@ class _FixedKeys:
     base: str | None = None
     generator: str | None = None
     reaching: ReachingOptions | None = None
-    plant: str = "kinematic"
+    plant: str | None = None
     tolerance: float = 1e-3
     simulation_duration: float | None = None
     max_steps: int = 2000
@@ -97,11 +98,13 @@ class SweepSpec:
         base_text: the base scenario's YAML text (None with a generator).
         generator: ``reaching`` or None.
         reaching: the generator's settings.
-        plant: ``kinematic`` or ``multibody``.
+        plant: ``kinematic`` or ``multibody``: the spec's ``plant``, else the base scenario's, else
+            ``kinematic``; every run drives it, whatever its scenario's ``plant`` says.
         tolerance: largest error of every active task at the end for success (m or rad).
         simulation_duration: overrides the base's simulated time (s), or None.
-        max_steps: integrator steps after which a run stops as failed (``step limit``), so a run
-            whose step size collapses (a stall) ends.
+        max_steps: integrator steps after which a run stops as failed (``step limit``); a run whose
+            step size collapses stops sooner, as ``stalled``, once its pace cannot reach its end within
+            them (:func:`~roverarm_drake.simulation.simulate`).
         vary: the drawn keys, in spec order.
         variants: name -> dotted path -> value, in spec order.
         paired: the two variants of the paired time-to-target plot.
@@ -142,7 +145,8 @@ class SweepSpec:
         return self.num_samples * len(self.variants)
 
     def fingerprint(self) -> str:
-        """A hash of everything that decides a run's outcome; ``samples`` is left out, so raising it extends a sweep."""
+        """A hash of everything that decides a run's outcome; ``samples`` is left out, so raising it extends a
+        sweep (it only adds sample indices, see :mod:`~roverarm_drake.study.sampling`)."""
         content = {
             "seed": self.seed,
             "base_text": self.base_text,
@@ -155,7 +159,19 @@ class SweepSpec:
             "vary": [[d.path, d.kind, d.values] for d in self.vary],
             "variants": self.variants,
         }
+        # A run's stop rules decide its row too: a stall stops a run sooner than its step limit.
+        content["stall"] = [STALL_WINDOW, STALL_FACTOR, STALL_BLOCKS]
+        if self.grid:
+            # Sample k is draw k // grid_size at grid point k % grid_size; a sweep stored when sample k
+            # was grid point k // samples holds other parameter sets under the same keys: another sweep.
+            content["grid_order"] = "draw-major"
         return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def count_pending(spec: SweepSpec, done: set[tuple[int, str]]) -> int:
+    """How many runs of ``spec`` are not in ``done`` (the stored ``(sample, variant)`` pairs), without
+    listing the spec's runs."""
+    return spec.num_runs - sum(1 for s, v in done if s < spec.num_samples and v in spec.variants)
 
 
 def _one_line(text: object) -> str:
@@ -243,8 +259,15 @@ def _base_size(path: str, base_raw: dict | None) -> int | None:
     return len(node) if isinstance(node, list) else None
 
 
+def _refuse_plant(path: str, where: str) -> None:
+    """The plant is the spec's ``plant`` (every run drives it): a scenario's ``plant`` is not an override."""
+    if path == "plant":
+        raise SpecError(f"{where}: the plant of every run is the spec's plant key ({' or '.join(PLANTS)}); not varied")
+
+
 def _distribution(path: str, raw: object, base_raw: dict | None) -> Distribution:
     where = f"vary.{path}"
+    _refuse_plant(path, where)
     path_annotation(path)
     if not isinstance(raw, dict) or len(raw) != 1 or next(iter(raw)) not in DISTRIBUTIONS:
         raise SpecError(f"{where}: expected one of {', '.join(f'{k}: [...]' for k in DISTRIBUTIONS)}, got {raw!r}")
@@ -288,6 +311,7 @@ def _variants(raw: object, base_raw: dict | None) -> dict[str, dict[str, object]
         if not isinstance(overrides, dict):
             raise SpecError(f"variants.{name}: expected a mapping of dotted scenario keys to values, got {overrides!r}")
         for path, value in overrides.items():
+            _refuse_plant(str(path), f"variants.{name}.plant")
             try:
                 check_value(str(path), value, f"variants.{name}", _base_size(str(path), base_raw))
             except SpecError as error:
@@ -322,7 +346,8 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         folder: where a relative ``base`` path is looked up first (the spec file's folder).
 
     Raises:
-        SpecError: bad YAML, unknown or missing keys, wrong kinds or values, bad vary paths.
+        SpecError: bad YAML, unknown or missing keys, wrong kinds or values, bad vary paths, or runs
+            that can never run (:func:`~roverarm_drake.study.runner.check_runnable`).
     """
     try:
         check_yaml_text(text, "spec")  # size of the expanded aliases, nesting, duplicate keys, huge integers
@@ -357,7 +382,7 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         raise SpecError(f"generator: {fixed.generator!r} is not one of {', '.join(GENERATORS)}")
     if fixed.reaching is not None and fixed.generator is None:
         raise SpecError("reaching: settings of the reaching generator; needs generator: reaching")
-    if fixed.plant not in PLANTS:
+    if fixed.plant is not None and fixed.plant not in PLANTS:
         raise SpecError(f"plant: {fixed.plant!r} is not one of {', '.join(PLANTS)}")
     if not (math.isfinite(fixed.tolerance) and fixed.tolerance > 0):
         raise SpecError(f"tolerance: must be a finite number > 0 (m or rad), got {fixed.tolerance}")
@@ -367,7 +392,12 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
     if fixed.max_steps <= 0:
         raise SpecError(f"max_steps: must be an integer > 0, got {fixed.max_steps}")
     base_text = _resolve_base(fixed.base, folder or Path.cwd()) if fixed.base is not None else None
-    base_raw = yaml_load(data=base_text) if base_text is not None else None
+    try:
+        base_raw = yaml_load(data=base_text) if base_text is not None else None
+    except yaml.YAMLError as error:
+        raise SpecError(f"base: invalid YAML: {_one_line(error)}") from None
+    base_plant = base_raw.get("plant") if isinstance(base_raw, dict) else None
+    plant = fixed.plant or (base_plant if base_plant in PLANTS else "kinematic")
 
     vary_raw = raw.get("vary") or {}
     if not isinstance(vary_raw, dict):
@@ -384,7 +414,7 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         base_text=base_text,
         generator=fixed.generator,
         reaching=fixed.reaching or ReachingOptions(),
-        plant=fixed.plant,
+        plant=plant,
         tolerance=fixed.tolerance,
         simulation_duration=duration,
         max_steps=fixed.max_steps,
@@ -397,6 +427,10 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
             f"samples: {spec.samples} samples x {spec.grid_size} grid points x {len(variants)} variants "
             f"= {spec.num_runs} runs, more than {MAX_RUNS}; lower samples or the grid"
         )
+    # Local import: the check builds runs' scenarios (sampling and runner import this module).
+    from roverarm_drake.study.runner import check_runnable
+
+    check_runnable(spec)
     return spec
 
 
