@@ -3,11 +3,11 @@
 After H. Seraji, "Motion control of rover-mounted manipulators" (JPL). The
 public API, by job:
 
-- kinematics: :mod:`roverarm_drake.kinematics` (one module for everything)
-- extra tasks: :mod:`roverarm_drake.tasks`
-- the control law as functions: :mod:`roverarm_drake.control`; its solvers:
-  :mod:`roverarm_drake.solvers`
-- drive models: :class:`Ackermann`, :class:`DifferentialDrive` (:mod:`roverarm_drake.drives`)
+- kinematics: :mod:`roverarm_drake.model.kinematics` (one module for everything)
+- extra tasks: :mod:`roverarm_drake.model.tasks`
+- the control law as functions: :mod:`roverarm_drake.control.law`; its solvers:
+  :mod:`roverarm_drake.control.solvers`
+- drive models: :class:`Ackermann`, :class:`DifferentialDrive` (:mod:`roverarm_drake.model`)
 - the closed loop's Jacobian through ``ToAutoDiffXd``: :func:`closed_loop_jacobian`
 - LeafSystems: :class:`TaskTrajectorySource`, :class:`ConfigurationController`,
   :class:`NonholonomicRoverArmPlant`
@@ -18,7 +18,7 @@ public API, by job:
 - assertions and a fixture for pytest: :mod:`roverarm_drake.testing`.
 - the physical rover: :mod:`roverarm_drake.multibody` (:func:`make_multibody_plant`,
   :func:`make_multibody_diagram`, :class:`MultibodyConfig`), Meshcat in
-  :mod:`roverarm_drake.visualization`.
+  :mod:`roverarm_drake.run.visualization`.
 
 ``roverarm_drake.__version__`` is the installed version (``roverarm-drake --version``).
 
@@ -33,47 +33,47 @@ import importlib
 
 #: Public name -> the module that defines it.
 _EXPORTS = {
-    "RoverArmDiagram": "builders",
-    "build_rover_arm_diagram": "builders",
-    "make_controller": "builders",
-    "make_kinematic_diagram": "builders",
-    "make_kinematic_plant": "builders",
-    "make_task_trajectory": "builders",
-    "ConfigurationControlLaw": "control",
-    "ControlWeights": "control",
-    "RateSolution": "control",
-    "SingularJacobianError": "control",
-    "Ackermann": "drives",
-    "DifferentialDrive": "drives",
-    "DriveModel": "drives",
-    "RoverArmGeometry": "kinematics",
-    "closed_loop_jacobian": "linearization",
-    "MultibodyConfig": "multibody_config",
+    "RoverArmDiagram": "run.builders",
+    "build_rover_arm_diagram": "run.builders",
+    "make_controller": "run.builders",
+    "make_kinematic_diagram": "run.builders",
+    "make_kinematic_plant": "run.builders",
+    "make_task_trajectory": "run.builders",
+    "ConfigurationControlLaw": "control.law",
+    "ControlWeights": "control.law",
+    "RateSolution": "control.law",
+    "SingularJacobianError": "control.law",
+    "Ackermann": "model",
+    "DifferentialDrive": "model",
+    "DriveModel": "model",
+    "RoverArmGeometry": "model.kinematics",
+    "closed_loop_jacobian": "control.linearization",
+    "MultibodyConfig": "scenario.multibody_config",
     "make_multibody_diagram": "multibody.diagram",
     "make_multibody_plant": "multibody.plant",
-    "plot_figures": "plotting",
-    "diagnostics_columns": "results",
-    "read_trajectory_csv": "results",
-    "summarize": "results",
-    "trajectory_columns": "results",
-    "write_diagnostics_csv": "results",
-    "write_summary_json": "results",
-    "write_trajectory_csv": "results",
-    "Scenario": "scenario",
-    "ScenarioError": "scenario",
-    "load_scenario": "scenario",
-    "parse_scenario": "scenario",
-    "validate_scenario": "scenario",
-    "SimulationResult": "simulation",
-    "simulate": "simulation",
+    "plot_figures": "run.plotting",
+    "diagnostics_columns": "run.results",
+    "read_trajectory_csv": "run.results",
+    "summarize": "run.results",
+    "trajectory_columns": "run.results",
+    "write_diagnostics_csv": "run.results",
+    "write_summary_json": "run.results",
+    "write_trajectory_csv": "run.results",
+    "Scenario": "scenario.schema",
+    "ScenarioError": "scenario.schema",
+    "load_scenario": "scenario.schema",
+    "parse_scenario": "scenario.schema",
+    "validate_scenario": "scenario.schema",
+    "SimulationResult": "run.simulation",
+    "simulate": "run.simulation",
     "ConfigurationController": "systems.configuration_controller",
     "NonholonomicRoverArmPlant": "systems.rover_arm_plant",
     "TaskTrajectorySource": "systems.task_trajectory_source",
     "straight_line_task_trajectory": "systems.task_trajectory_source",
-    "ElbowAngle": "tasks",
-    "ExtraTask": "tasks",
-    "JointAngle": "tasks",
-    "RoverHeading": "tasks",
+    "ElbowAngle": "model.tasks",
+    "ExtraTask": "model.tasks",
+    "JointAngle": "model.tasks",
+    "RoverHeading": "model.tasks",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -9,7 +9,7 @@ Fixture:
     simulate_scenario: session-scoped factory
         ``simulate_scenario(name_or_path, *, plant=None, duration=None, overrides=None)``
         that runs a scenario (see :func:`run_scenario`) once per session and returns the
-        same :class:`~roverarm_drake.simulation.SimulationResult` to every test that asks
+        same :class:`~roverarm_drake.run.simulation.SimulationResult` to every test that asks
         for the same scenario, plant, duration and overrides.
 
 Assertions (plain functions; each failure message names the quantity, its worst value,
@@ -41,8 +41,8 @@ import numpy as np
 import pytest
 
 if TYPE_CHECKING:
-    from roverarm_drake.scenario import LimitsConfig, Scenario
-    from roverarm_drake.simulation import SimulationResult
+    from roverarm_drake.run.simulation import SimulationResult
+    from roverarm_drake.scenario.schema import LimitsConfig, Scenario
 
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, object]) -> Scenario:
@@ -56,7 +56,7 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, object]) -> Scena
     Raises:
         ScenarioError: an unknown key, or a value the scenario refuses (one line naming the field).
     """
-    from roverarm_drake.scenario import ScenarioError
+    from roverarm_drake.scenario.schema import ScenarioError
 
     def replaced(instance: object, keys: list[str], value: object, path: str) -> object:
         names = [item.name for item in dataclasses.fields(instance)]
@@ -94,10 +94,10 @@ def run_scenario(
     Raises:
         ScenarioError: a bad name, override, plant or duration (one line naming it).
     """
-    from roverarm_drake.builders import make_kinematic_diagram
     from roverarm_drake.multibody.diagram import make_multibody_diagram
-    from roverarm_drake.scenario import ScenarioError, check_run_cost, load_scenario, resolve_scenario_path
-    from roverarm_drake.simulation import simulate
+    from roverarm_drake.run.builders import make_kinematic_diagram
+    from roverarm_drake.run.simulation import simulate
+    from roverarm_drake.scenario.schema import ScenarioError, check_run_cost, load_scenario, resolve_scenario_path
 
     scenario = with_overrides(load_scenario(name_or_path), overrides or {})
     plant = scenario.plant if plant is None else plant
@@ -162,10 +162,8 @@ def assert_reaches(result: SimulationResult, tolerance: float) -> None:
         AssertionError: naming the worst task error, its value, the time and the tolerance.
     """
     __tracebackhide__ = True
-    from roverarm_drake.plan import make_control_plan
-
     _check_tolerance(tolerance, "assert_reaches", "tolerance")
-    target = make_control_plan(result.scenario).phase_motions[-1]
+    target = result.plan.phase_motions[-1]  # the plan the run's diagram was built from
     errors = result.final_task - target.target
     named = [("end-effector position error", float(np.linalg.norm(errors[:2])), "m")]
     named += [
@@ -228,7 +226,7 @@ def assert_within_limits(result: SimulationResult, limits: LimitsConfig | None =
         TypeError: a ``tolerance`` that is not a number.
     """
     __tracebackhide__ = True
-    from roverarm_drake.results import limit_violations
+    from roverarm_drake.run.results import limit_violations
 
     _check_tolerance(tolerance, "assert_within_limits", "tolerance")
     config = result.scenario.limits if limits is None else limits
@@ -250,7 +248,7 @@ def assert_no_slip(result: SimulationResult, ratio: float) -> None:
         ValueError: the run did not log ``rear_axle_forward_speed`` (a kinematic run cannot slip).
     """
     __tracebackhide__ = True
-    from roverarm_drake.results import rear_axle_slip_ratios
+    from roverarm_drake.run.results import rear_axle_slip_ratios
 
     _check_tolerance(ratio, "assert_no_slip", "ratio")
     if "rear_axle_forward_speed" not in result.signals:

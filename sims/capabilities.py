@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from roverarm_drake.doc_blocks import write_generated_block
-from roverarm_drake.plotting import plot_figures, plot_run_comparison
-from roverarm_drake.results import summarize
-from roverarm_drake.scenario import load_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.apps.doc_blocks import write_generated_block
+from roverarm_drake.run.plotting import plot_figures, plot_run_comparison
+from roverarm_drake.run.results import summarize
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import load_scenario
 
 SCENARIOS = Path(__file__).parent / "scenarios"
 

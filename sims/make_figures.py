@@ -6,9 +6,9 @@ Run:  python sims/make_figures.py [--out docs/figures]
 import argparse
 from pathlib import Path
 
-from roverarm_drake.plotting import plot_figures
-from roverarm_drake.scenario import load_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.plotting import plot_figures
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import load_scenario
 
 FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
 

@@ -16,18 +16,18 @@ table into that page's ``multibody-targets`` block.
 import argparse
 from pathlib import Path
 
-from roverarm_drake.comparison import (
+from roverarm_drake.apps.doc_blocks import write_generated_block
+from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.run.comparison import (
     comparison_table,
     largest_p_distance,
     plot_comparison,
     requirements_rows,
     rover_targets_table,
 )
-from roverarm_drake.doc_blocks import write_generated_block
-from roverarm_drake.multibody.diagram import make_multibody_diagram
-from roverarm_drake.results import summarize
-from roverarm_drake.scenario import load_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.results import summarize
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import load_scenario
 
 DEFAULT = "paper_multibody"
 #: The shipped physical rovers of the README's targets table, by column heading.

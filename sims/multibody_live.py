@@ -16,8 +16,8 @@ import time
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from roverarm_drake.multibody.diagram import make_multibody_diagram
-from roverarm_drake.scenario import ScenarioError, load_scenario
-from roverarm_drake.visualization import start_quiet_meshcat
+from roverarm_drake.run.visualization import start_quiet_meshcat
+from roverarm_drake.scenario.schema import ScenarioError, load_scenario
 
 
 def _wait_for_enter(prompt: str) -> None:

@@ -11,12 +11,12 @@ import dataclasses
 import statistics
 from pathlib import Path
 
-from roverarm_drake.bench import plant_block_step_time
-from roverarm_drake.doc_blocks import write_generated_block
+from roverarm_drake.apps.bench import plant_block_step_time
+from roverarm_drake.apps.doc_blocks import write_generated_block
 from roverarm_drake.multibody.diagram import make_multibody_diagram
-from roverarm_drake.results import summarize
-from roverarm_drake.scenario import Scenario, load_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.results import summarize
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import Scenario, load_scenario
 
 REPEATS = 3
 

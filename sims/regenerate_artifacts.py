@@ -95,7 +95,7 @@ def main() -> None:
             print(f"wrote {DOCS / 'bench.json'} and {FIGURES / 'controller_step_vs_n.png'}")
         else:
             # The committed measurement, written out again by the same generator as the bench's own tables.
-            from roverarm_drake.bench_report import tables_from_json, write_markdown_page
+            from roverarm_drake.apps.bench_report import tables_from_json, write_markdown_page
 
             page = write_markdown_page(tables_from_json(DOCS / "bench.json"), DOCS / "performance.md")
             print(f"wrote the tables of {DOCS / 'bench.json'} into {page}")

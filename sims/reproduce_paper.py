@@ -10,10 +10,10 @@ reproduction table and, with --markdown, writes it into that page's
 import argparse
 from pathlib import Path
 
-from roverarm_drake.doc_blocks import write_generated_block
-from roverarm_drake.plotting import plot_figures
-from roverarm_drake.reproduction import BLOCK_NAME, format_table, run_reproduction
-from roverarm_drake.results import summarize, write_summary_json, write_trajectory_csv
+from roverarm_drake.apps.doc_blocks import write_generated_block
+from roverarm_drake.run.plotting import plot_figures
+from roverarm_drake.run.reproduction import BLOCK_NAME, format_table, run_reproduction
+from roverarm_drake.run.results import summarize, write_summary_json, write_trajectory_csv
 
 
 def main() -> None:

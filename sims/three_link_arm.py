@@ -14,9 +14,9 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from roverarm_drake import load_scenario, make_kinematic_diagram
-from roverarm_drake.plotting import plot_figures
-from roverarm_drake.results import summarize, write_summary_json, write_trajectory_csv
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.plotting import plot_figures
+from roverarm_drake.run.results import summarize, write_summary_json, write_trajectory_csv
+from roverarm_drake.run.simulation import simulate
 
 SCENARIO = Path(__file__).parent / "scenarios" / "three_link.yaml"
 

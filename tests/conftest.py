@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from roverarm_drake import testing as roverarm_testing
-from roverarm_drake.scenario import Scenario, load_scenario
-from roverarm_drake.simulation import SimulationResult
+from roverarm_drake.run.simulation import SimulationResult
+from roverarm_drake.scenario.schema import Scenario, load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "sims" / "scenarios"

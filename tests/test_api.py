@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 import roverarm_drake
-from roverarm_drake.control import ControlWeights
-from roverarm_drake.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.control.law import ControlWeights
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import Scenario, ScenarioError, SuccessConfig, load_scenario, parse_scenario
 
 from .conftest import REPO, SCENARIOS, assert_one_line_error
 
@@ -40,10 +40,14 @@ def test_the_repr_of_a_result_is_a_few_lines_and_no_arrays(paper_rk3):
 
 
 def test_the_repr_of_a_stopped_run_says_why(simulate_scenario):
+    # The shipped scenario expects its stop (success.expect_stop); without that criterion the stop fails it.
     result = simulate_scenario("singularity_crossing_undamped")
     text = repr(result)
     assert len(text.splitlines()) <= 4, text
-    assert "failed: stopped at t = 0.86" in text and f"{len(result.times)} samples" in text
+    assert "success (an expected stop): stopped at t = 0.86" in text and f"{len(result.times)} samples" in text
+    scenario = dataclasses.replace(result.scenario, success=SuccessConfig())
+    text = repr(simulate(scenario, name="undamped"))
+    assert "failed: stopped at t = 0.86" in text
 
 
 def test_weights_update_with_dataclasses_replace_and_are_checked():

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from roverarm_drake.builders import make_kinematic_diagram
-from roverarm_drake.graphs import DRAWN_BY, deterministic_graphviz, drake_version, graphviz_available
-from roverarm_drake.scenario import load_scenario
+from roverarm_drake.run.builders import make_kinematic_diagram
+from roverarm_drake.run.graphs import DRAWN_BY, deterministic_graphviz, drake_version, graphviz_available
+from roverarm_drake.scenario.schema import load_scenario
 
 from .conftest import REPO
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from roverarm_drake.cli import main
+from roverarm_drake.apps.cli import main
 
 from .conftest import SCENARIOS
 

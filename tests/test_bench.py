@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from roverarm_drake.bench import LINK_COUNTS, BenchSettings, controller_case
-from roverarm_drake.bench_report import controller_ratios, evaluate_targets, memory_target
-from roverarm_drake.builders import make_kinematic_diagram
-from roverarm_drake.plain_loop import PlainClosedLoop
-from roverarm_drake.scenario import load_scenario, parse_scenario
-from roverarm_drake.study.reaching import random_reaching_scenarios
-from roverarm_drake.timing import Candidate, Figure, time_candidates
+from roverarm_drake.apps.bench import LINK_COUNTS, BenchSettings, controller_case
+from roverarm_drake.apps.bench_report import controller_ratios, evaluate_targets, memory_target
+from roverarm_drake.apps.plain_loop import PlainClosedLoop
+from roverarm_drake.apps.study.reaching import random_reaching_scenarios
+from roverarm_drake.apps.timing import Candidate, Figure, time_candidates
+from roverarm_drake.run.builders import make_kinematic_diagram
+from roverarm_drake.scenario.schema import load_scenario, parse_scenario
 
 from .conftest import REPO
 

@@ -9,20 +9,20 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from roverarm_drake.bench import YARDSTICK_TOLERANCE, long_arm_scenario
-from roverarm_drake.bench_floor import measure_floor
-from roverarm_drake.bench_report import evaluate_targets, whole_run_ratios, whole_run_targets
-from roverarm_drake.builders import make_controller
-from roverarm_drake.control import ControlWeights, singular_values
-from roverarm_drake.kinematics import (
+from roverarm_drake.apps.bench import YARDSTICK_TOLERANCE, long_arm_scenario
+from roverarm_drake.apps.bench_floor import measure_floor
+from roverarm_drake.apps.bench_report import evaluate_targets, whole_run_ratios, whole_run_targets
+from roverarm_drake.apps.plain_loop import PlainClosedLoop, solve_with_scipy
+from roverarm_drake.control.law import ControlWeights, singular_values
+from roverarm_drake.model.kinematics import (
     configuration_rate_from_command,
     controls_from_rover_rates,
     end_effector_position,
     rear_axle_lateral_speed,
 )
-from roverarm_drake.plain_loop import PlainClosedLoop, solve_with_scipy
-from roverarm_drake.scenario import LimitsConfig, load_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.builders import make_controller
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import LimitsConfig, load_scenario
 
 
 @pytest.fixture(scope="module")

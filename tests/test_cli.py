@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from roverarm_drake.results import read_trajectory_csv
-from roverarm_drake.scenario import load_scenario
+from roverarm_drake.run.results import read_trajectory_csv
+from roverarm_drake.scenario.schema import load_scenario
 
 from .conftest import SCENARIOS, assert_one_line_error
 
@@ -173,7 +173,7 @@ def test_written_files_have_the_usual_permissions(paper_outputs):
 def test_an_output_file_in_a_missing_folder_is_refused_and_nothing_is_created(tmp_path, capsys):
     """As docs/input_and_outputs.md says: a missing parent of an output file is exit status 2 (only
     ``--out`` folders are created); ``model --out`` once created the folders."""
-    from roverarm_drake.cli import main
+    from roverarm_drake.apps.cli import main
 
     status = main(["model", "paper", "--out", str(tmp_path / "missing" / "deeper" / "model.sdf")])
     err = capsys.readouterr().err.strip()
@@ -191,8 +191,8 @@ def test_an_output_file_in_a_missing_folder_is_refused_and_nothing_is_created(tm
 
 def test_a_missing_graphviz_is_said_once_on_stderr(tmp_path, capsys, monkeypatch):
     """Without ``dot`` on the PATH: the .dot graphs, no .svg, and one line that says so."""
-    from roverarm_drake.cli import main
-    from roverarm_drake.graphs import GRAPHVIZ_MISSING
+    from roverarm_drake.apps.cli import main
+    from roverarm_drake.run.graphs import GRAPHVIZ_MISSING
 
     monkeypatch.setenv("PATH", str(tmp_path / "no-programs-here"))
     assert main(["diagrams", "--out", str(tmp_path / "graphs")]) == 0  # three graphs
@@ -209,7 +209,7 @@ def test_a_missing_graphviz_is_said_once_on_stderr(tmp_path, capsys, monkeypatch
 @pytest.mark.parametrize("name", ["summary.json", "run.json", "fig3a_end_effector_path.png", "diagram.svg"])
 def test_an_html_page_that_would_replace_a_file_of_the_set_is_refused(tmp_path, capsys, name):
     """``--html O/summary.json`` once replaced the run's summary with the page, in a set run.json called complete."""
-    from roverarm_drake.cli import main
+    from roverarm_drake.apps.cli import main
 
     out = tmp_path / "out"
     out.mkdir()

@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from roverarm_drake.cli import make_parser
+from roverarm_drake.apps.cli import make_parser
 
 from .conftest import REPO
 

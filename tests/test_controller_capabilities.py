@@ -10,14 +10,14 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from roverarm_drake.builders import make_kinematic_diagram
-from roverarm_drake.control import ConfigurationControlLaw, ControlWeights, SingularityRobustness
-from roverarm_drake.control_qp import solve_limited_rates
-from roverarm_drake.kinematics import RoverArmGeometry, controls_from_rover_rates, rover_rates_from_controls
-from roverarm_drake.limits import RateLimits, limit_command
-from roverarm_drake.results import speed_sign_changes, summarize
-from roverarm_drake.scenario import load_scenario
-from roverarm_drake.tasks import ElbowAngle, RoverHeading
+from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, SingularityRobustness
+from roverarm_drake.control.qp import solve_limited_rates
+from roverarm_drake.model.kinematics import RoverArmGeometry, controls_from_rover_rates, rover_rates_from_controls
+from roverarm_drake.model.limits import RateLimits, limit_command
+from roverarm_drake.model.tasks import ElbowAngle, RoverHeading
+from roverarm_drake.run.builders import make_kinematic_diagram
+from roverarm_drake.run.results import speed_sign_changes, summarize
+from roverarm_drake.scenario.schema import load_scenario
 from roverarm_drake.testing import assert_reaches, assert_within_limits
 
 

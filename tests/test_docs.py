@@ -17,14 +17,20 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from roverarm_drake.bench_report import BLOCK_NAME, add_ratios, markdown_tables, tables_from_json, write_markdown_page
-from roverarm_drake.doc_blocks import (
+from roverarm_drake.apps.bench_report import (
+    BLOCK_NAME,
+    add_ratios,
+    markdown_tables,
+    tables_from_json,
+    write_markdown_page,
+)
+from roverarm_drake.apps.doc_blocks import (
     block_names,
     generated_block,
     replace_generated_block,
     write_generated_block,
 )
-from roverarm_drake.reproduction import format_table, reproduction_row
+from roverarm_drake.run.reproduction import format_table, reproduction_row
 
 from .conftest import REPO, assert_one_line_error
 

@@ -7,7 +7,7 @@ import pytest
 
 from roverarm_drake.multibody.bases import base_of, has_multibody_rover
 from roverarm_drake.multibody.plant import make_multibody_plant
-from roverarm_drake.scenario import load_scenario
+from roverarm_drake.scenario.schema import load_scenario
 
 from .conftest import SCENARIOS
 from .test_bad_input import assert_refused, run_main

@@ -7,12 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from roverarm_drake.drives import Ackermann, DifferentialDrive
-from roverarm_drake.kinematics import RoverArmGeometry, configuration_rate_from_command, nonholonomic_row
-from roverarm_drake.model import planar_rover_arm
+from roverarm_drake.model import Ackermann, DifferentialDrive, planar_rover_arm
 from roverarm_drake.model.drives import INITIAL_MEMORY
-from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.model.kinematics import RoverArmGeometry, configuration_rate_from_command, nonholonomic_row
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import ScenarioError, load_scenario, parse_scenario
 
 from .conftest import SCENARIOS
 from .test_bad_input import assert_refused, assert_untouched, prior_out, run_main
@@ -79,7 +78,7 @@ def test_ackermann_is_eq_8_and_the_short_form_runs_the_same(paper):
 
 
 def test_trajectory_columns_are_named_for_the_drive(diff_drive_runs, tmp_path):
-    from roverarm_drake.results import read_trajectory_csv, write_trajectory_csv
+    from roverarm_drake.run.results import read_trajectory_csv, write_trajectory_csv
 
     write_trajectory_csv(diff_drive_runs["diff_drive"], tmp_path / "trajectory.csv")
     columns = read_trajectory_csv(tmp_path / "trajectory.csv")

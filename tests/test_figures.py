@@ -7,8 +7,8 @@ import re
 
 import pytest
 
-from roverarm_drake.plotting import FIGURE_FILES, make_figures
-from roverarm_drake.results import task_column_names
+from roverarm_drake.run.plotting import FIGURE_FILES, make_figures
+from roverarm_drake.run.results import task_column_names
 
 #: A label that states a unit: "quantity (unit)".
 WITH_UNIT = re.compile(r"^\S.* \((cm|deg|deg/s|cm/s|s|rad/s|m|rad|cm\^2|[^()]+)\)$")
@@ -60,7 +60,7 @@ def test_the_desired_paths_are_drawn_dashed_over_the_actual_ones(paper_figures):
 
 def test_microseconds_are_written_as_such_in_the_bench_tables_and_plot():
     """The tables and targets of docs/performance.md, from docs/bench.json: µs, never "us"."""
-    from roverarm_drake.bench_report import tables_from_json
+    from roverarm_drake.apps.bench_report import tables_from_json
 
     from .conftest import REPO
 

@@ -14,12 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from roverarm_drake.bench import BenchSettings
-from roverarm_drake.output_set import MANIFEST_NAME, STAGING_PREFIX
-from roverarm_drake.results import read_trajectory_csv
-from roverarm_drake.run_control import INTERRUPTED_EXIT_STATUS, RunControl
-from roverarm_drake.scenario import load_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.apps.bench import BenchSettings
+from roverarm_drake.run.output_set import MANIFEST_NAME, STAGING_PREFIX
+from roverarm_drake.run.results import read_trajectory_csv
+from roverarm_drake.run.run_control import INTERRUPTED_EXIT_STATUS, RunControl
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import load_scenario
 
 PROGRESS = re.compile(r"roverarm-drake: t = ([0-9.]+) of ([0-9.e+]+) s simulated, ([0-9.e+-]+)x real time")
 
@@ -156,7 +156,7 @@ def test_progress_reports_simulated_time_and_real_time_factor():
 def test_error_control_that_shrinks_the_steps_without_end_stops_the_run(paper_yaml):
     """A joint-limit task with a 2e6 rad range has a Jacobian row of about 1e-12 at the start: with
     W_v = 0 the rates are huge and error control would take steps of 1e-13 s for ever."""
-    from roverarm_drake.scenario import parse_scenario
+    from roverarm_drake.scenario.schema import parse_scenario
 
     text = paper_yaml.replace(
         "[!RoverHeading {}, !ElbowAngle {joint: 2}]",

@@ -7,8 +7,8 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
-from roverarm_drake.control import ConfigurationControlLaw
-from roverarm_drake.kinematics import (
+from roverarm_drake.control.law import ConfigurationControlLaw
+from roverarm_drake.model.kinematics import (
     RoverArmGeometry,
     arm_points,
     controls_from_rover_rates,
@@ -22,7 +22,7 @@ from roverarm_drake.kinematics import (
     rover_rates_from_controls,
     write_end_effector_jacobian,
 )
-from roverarm_drake.tasks import ElbowAngle, JointAngle, RoverHeading
+from roverarm_drake.model.tasks import ElbowAngle, JointAngle, RoverHeading
 
 GEOMETRIES = [
     RoverArmGeometry(0.2, (0.1,)),

@@ -9,9 +9,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, SymbolicVectorSystem, ZeroOrderHold
 
-from roverarm_drake.bench import plant_block_simulator
-from roverarm_drake.builders import make_kinematic_diagram
-from roverarm_drake.kinematics import ackermann_front_wheels, end_effector_position
+from roverarm_drake.apps.bench import plant_block_simulator
+from roverarm_drake.model.kinematics import ackermann_front_wheels, end_effector_position
 from roverarm_drake.multibody.bases import base_of
 from roverarm_drake.multibody.diagram import make_multibody_diagram, sampled_commands
 from roverarm_drake.multibody.model import ROVER_MODEL
@@ -22,9 +21,10 @@ from roverarm_drake.multibody.plant import (
     make_multibody_plant,
     wheel_setpoint_system,
 )
-from roverarm_drake.results import summarize
-from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
-from roverarm_drake.simulation import first_non_finite_state, simulate
+from roverarm_drake.run.builders import make_kinematic_diagram
+from roverarm_drake.run.results import summarize
+from roverarm_drake.run.simulation import first_non_finite_state, simulate
+from roverarm_drake.scenario.schema import ScenarioError, load_scenario, parse_scenario
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.systems.rover_arm_measurement import RoverDivergedError
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory

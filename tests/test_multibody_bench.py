@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from roverarm_drake.bench_report import multibody_targets
+from roverarm_drake.apps.bench_report import multibody_targets
 
 
 def _run(factor: float, step: float = 1e-3, success: bool = True) -> dict:

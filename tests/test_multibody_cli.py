@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from roverarm_drake.results import read_trajectory_csv
+from roverarm_drake.run.results import read_trajectory_csv
 
 from .conftest import SCENARIOS, assert_one_line_error
 from .test_cli import PAPER_COLUMNS, run_cli

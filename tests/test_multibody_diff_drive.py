@@ -9,14 +9,14 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
 
-from roverarm_drake.drives import DifferentialDrive
-from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position
+from roverarm_drake.model import DifferentialDrive
+from roverarm_drake.model.kinematics import RoverArmGeometry, end_effector_position
 from roverarm_drake.multibody.bases import base_of
 from roverarm_drake.multibody.model import ROVER_MODEL
 from roverarm_drake.multibody.plant import make_multibody_plant
-from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
-from roverarm_drake.results import summarize
-from roverarm_drake.scenario import load_scenario, parse_scenario
+from roverarm_drake.run.results import summarize
+from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError
+from roverarm_drake.scenario.schema import load_scenario, parse_scenario
 from roverarm_drake.testing import assert_no_slip, assert_reaches
 
 from .conftest import SCENARIOS

@@ -10,9 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from roverarm_drake.results import summarize, write_summary_json
-from roverarm_drake.scenario import load_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.results import summarize, write_summary_json
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import load_scenario
 
 from .test_cli import run_cli
 

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from roverarm_drake.cli import main
-from roverarm_drake.output_set import MANIFEST_NAME, STAGING_PREFIX, OutputError, OutputSet
+from roverarm_drake.apps.cli import main
+from roverarm_drake.run.output_set import MANIFEST_NAME, STAGING_PREFIX, OutputError, OutputSet
 
 
 def run_main(args: list[str], capsys) -> tuple[int, str, str]:

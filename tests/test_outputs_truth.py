@@ -12,19 +12,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from roverarm_drake.builders import make_kinematic_diagram
-from roverarm_drake.comparison import comparison_table
-from roverarm_drake.plotting import plot_figures
-from roverarm_drake.results import (
+from roverarm_drake.model.tasks import ElbowAngle, HeadingToward, JointAngle, RoverHeading, RoverPosition
+from roverarm_drake.run.builders import make_kinematic_diagram
+from roverarm_drake.run.comparison import comparison_table
+from roverarm_drake.run.plotting import plot_figures
+from roverarm_drake.run.results import (
     TARGET_TOLERANCE,
     read_trajectory_csv,
     summarize,
     task_column_names,
     write_trajectory_csv,
 )
-from roverarm_drake.scenario import load_scenario
-from roverarm_drake.simulation import simulate
-from roverarm_drake.tasks import ElbowAngle, HeadingToward, JointAngle, RoverHeading, RoverPosition
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import load_scenario
 
 from .conftest import SCENARIOS, assert_one_line_error
 from .test_cli import run_cli

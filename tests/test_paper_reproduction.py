@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from roverarm_drake.results import distance_from_segment, summarize
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.results import distance_from_segment, summarize
+from roverarm_drake.run.simulation import simulate
 from roverarm_drake.testing import assert_nonholonomic, assert_reaches
 
 TARGET = np.array([0.6518, 0.45])

@@ -10,11 +10,11 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 from pydrake.systems.analysis import Simulator, Simulator_
 
-from roverarm_drake.builders import make_kinematic_diagram
 from roverarm_drake.model import DRIVES, Ackermann, DifferentialDrive, Omnidirectional, planar_rover_arm
-from roverarm_drake.results import summarize, trajectory_columns
-from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.builders import make_kinematic_diagram
+from roverarm_drake.run.results import summarize, trajectory_columns
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import ScenarioError, load_scenario, parse_scenario
 
 from .conftest import SCENARIOS
 from .test_bad_input import assert_refused, assert_untouched, prior_out, run_main
@@ -215,7 +215,7 @@ def test_a_drive_with_its_own_dimensions_is_checked_by_the_schema():
 
 
 def test_the_plugin_checks_the_holonomic_bases_own_limits(omni_run):
-    from roverarm_drake.scenario import LimitsConfig
+    from roverarm_drake.scenario.schema import LimitsConfig
     from roverarm_drake.testing import assert_within_limits
 
     with pytest.raises(AssertionError, match=r"speed \|\(v_x, v_y\)\| reached 0\.34"):
@@ -227,7 +227,7 @@ def test_the_plugin_checks_the_holonomic_bases_own_limits(omni_run):
 
 
 def test_a_limited_holonomic_run_stays_inside_its_limits():
-    from roverarm_drake.scenario import LimitsConfig
+    from roverarm_drake.scenario.schema import LimitsConfig
     from roverarm_drake.testing import assert_within_limits
 
     scenario = dataclasses.replace(load_scenario("omni"), limits=LimitsConfig(max_speed=0.2, max_yaw_rate=0.3))

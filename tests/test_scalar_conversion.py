@@ -8,13 +8,12 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDif
 from pydrake.symbolic import Expression, Variable, cos, sin
 from pydrake.systems.analysis import Simulator, Simulator_
 
-from roverarm_drake.builders import make_kinematic_diagram
-from roverarm_drake.control import ConfigurationControlLaw
-from roverarm_drake.drives import DifferentialDrive
-from roverarm_drake.kinematics import RoverArmGeometry
-from roverarm_drake.linearization import closed_loop_jacobian
-from roverarm_drake.model import planar_rover_arm
-from roverarm_drake.scenario import load_scenario
+from roverarm_drake.control.law import ConfigurationControlLaw
+from roverarm_drake.control.linearization import closed_loop_jacobian
+from roverarm_drake.model import DifferentialDrive, planar_rover_arm
+from roverarm_drake.model.kinematics import RoverArmGeometry
+from roverarm_drake.run.builders import make_kinematic_diagram
+from roverarm_drake.scenario.schema import load_scenario
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 
 GEOMETRY = RoverArmGeometry(0.2, (0.1, 0.1))

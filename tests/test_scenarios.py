@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from roverarm_drake.plan import make_control_plan
-from roverarm_drake.scenario import ScenarioError, builtin_scenario_names, load_scenario, parse_scenario
+from roverarm_drake.run.plan import make_control_plan
+from roverarm_drake.scenario.schema import ScenarioError, builtin_scenario_names, load_scenario, parse_scenario
 
 from .conftest import SCENARIOS
 

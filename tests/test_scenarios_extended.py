@@ -7,10 +7,10 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from roverarm_drake import sweep
-from roverarm_drake.plan import make_control_plan
-from roverarm_drake.results import summarize
-from roverarm_drake.scenario import ScenarioError, parse_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.plan import make_control_plan
+from roverarm_drake.run.results import summarize
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import ScenarioError, parse_scenario
 
 from .conftest import SCENARIOS
 
@@ -88,7 +88,7 @@ def test_bad_limits_and_phases_get_one_line_naming_the_field(text, old, new, fie
 def reaching_scenarios(draw):
     """A random rover-arm (1 to 3 links) reaching a random nearby target, W_v = 0, square J.
 
-    The same fields and ranges as :func:`roverarm_drake.sweep.random_reaching_task`, drawn by hypothesis.
+    The same fields and ranges as :func:`roverarm_drake.apps.sweep.random_reaching_task`, drawn by hypothesis.
     """
     n = draw(st.integers(1, sweep.MAX_LINKS))
     links = tuple(draw(st.floats(*sweep.LINK_LENGTH_RANGE)) for _ in range(n))

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from roverarm_drake.scenario import load_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import load_scenario
 
 from .conftest import REPO
 

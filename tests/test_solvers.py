@@ -7,11 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from roverarm_drake.control import ConfigurationControlLaw, SingularityRobustness
-from roverarm_drake.limits import RateLimits
-from roverarm_drake.plan import make_control_plan
-from roverarm_drake.scenario import ScenarioError, load_scenario, parse_scenario
-from roverarm_drake.solvers import SOLVERS, RateProblem
+from roverarm_drake.control.law import ConfigurationControlLaw, SingularityRobustness
+from roverarm_drake.control.solvers import SOLVERS, RateProblem
+from roverarm_drake.model.limits import RateLimits
+from roverarm_drake.run.plan import make_control_plan
+from roverarm_drake.scenario.schema import ScenarioError, load_scenario, parse_scenario
 from roverarm_drake.systems.configuration_controller import rate_solver, rate_solver_plain
 
 from .test_bad_input import assert_refused, assert_untouched, prior_out, run_main

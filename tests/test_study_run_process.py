@@ -12,9 +12,9 @@ import time
 import psutil
 import pytest
 
-from roverarm_drake.study.child import RunProcess, RunProcessDiedError, run_in_child, run_process_rss
-from roverarm_drake.study.runner import run_sample
-from roverarm_drake.study.spec import load_spec, parse_spec
+from roverarm_drake.apps.study.child import RunProcess, RunProcessDiedError, run_in_child, run_process_rss
+from roverarm_drake.apps.study.runner import run_sample
+from roverarm_drake.apps.study.spec import load_spec, parse_spec
 
 from .conftest import REPO
 
@@ -93,7 +93,7 @@ def test_a_run_process_past_the_budget_is_replaced_and_a_dead_one_is_replaced_at
     row, rss, replaced = run_in_child(SHORT, 1, "base", budget=1.0)  # 1 byte: past it after any run
     assert replaced and rss > 1 and row["num_steps"] > 0 and run_process_rss() == []
     run_in_child(SHORT, 0, "base", budget=float("inf"))
-    (pid,) = [p.pid for p in psutil.Process().children() if "roverarm_drake.study.child" in " ".join(p.cmdline())]
+    (pid,) = [p.pid for p in psutil.Process().children() if "roverarm_drake.apps.study.child" in " ".join(p.cmdline())]
     os.kill(pid, signal.SIGKILL)
     assert _gone(pid, 5.0)
     with pytest.raises(RunProcessDiedError):
@@ -108,7 +108,7 @@ def test_a_run_process_ends_with_its_parent_even_in_the_middle_of_a_run(how):
     # A parent that starts a run process, gives it a long run and dies (killed, or exiting without closing it).
     script = (
         "import sys, threading, os\n"
-        "from roverarm_drake.study.child import RunProcess\n"
+        "from roverarm_drake.apps.study.child import RunProcess\n"
         "from tests.test_study_run_process import LONG, SHORT\n"
         "p = RunProcess(); p.run(SHORT, 0, 'base')\n"
         "threading.Thread(target=p.run, args=(LONG, 0, 'base'), daemon=True).start()\n"

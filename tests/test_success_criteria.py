@@ -7,9 +7,9 @@ import dataclasses
 
 import pytest
 
-from roverarm_drake.results import summarize
-from roverarm_drake.scenario import ScenarioError, SuccessConfig, TaskTolerance, load_scenario
-from roverarm_drake.simulation import simulate
+from roverarm_drake.run.results import summarize
+from roverarm_drake.run.simulation import simulate
+from roverarm_drake.scenario.schema import ScenarioError, SuccessConfig, TaskTolerance, load_scenario
 
 from .conftest import SCENARIOS
 

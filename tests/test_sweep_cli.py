@@ -17,9 +17,9 @@ from pathlib import Path
 import psutil
 import pytest
 
-from roverarm_drake.study.engine import MAX_BATCH, MAX_SUBMISSIONS, THREADS_PER_WORKER, batch_size, batches
-from roverarm_drake.study.runner import run_sample
-from roverarm_drake.study.spec import parse_spec
+from roverarm_drake.apps.study.engine import MAX_BATCH, MAX_SUBMISSIONS, THREADS_PER_WORKER, batch_size, batches
+from roverarm_drake.apps.study.runner import run_sample
+from roverarm_drake.apps.study.spec import parse_spec
 
 from .conftest import REPO, assert_one_line_error
 
@@ -49,11 +49,11 @@ def _bar_lines(lines: list[str], total: int) -> list[int]:
     return [k for k, line in enumerate(lines) if bar.search(line)]
 
 
-def _start_sweep(spec: Path, folder: Path, **popen) -> subprocess.Popen:
-    """``sweep spec --out folder --workers 1`` started in the background (stdout and stderr piped,
+def _start_sweep(spec: Path, folder: Path, *options: str, **popen) -> subprocess.Popen:
+    """``sweep spec --out folder --workers 1 [options]`` started in the background (stdout and stderr piped,
     unless ``popen`` says otherwise)."""
     return subprocess.Popen(
-        [sys.executable, "-m", "roverarm_drake", "sweep", str(spec), "--out", str(folder), "--workers", "1"],
+        [sys.executable, "-m", "roverarm_drake", "sweep", str(spec), "--out", str(folder), "--workers", "1", *options],
         env=ENVIRONMENT,
         text=True,
         **{"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, **popen},
@@ -205,7 +205,7 @@ def _run_processes(pid: int) -> list[psutil.Process]:
     found = []
     for process in psutil.Process(pid).children(recursive=True):
         with contextlib.suppress(psutil.NoSuchProcess):
-            if "roverarm_drake.study.child" in " ".join(process.cmdline()):
+            if "roverarm_drake.apps.study.child" in " ".join(process.cmdline()):
                 found.append(process)
     return found
 
@@ -218,9 +218,10 @@ def _sweep_killing_run_processes(
     Returns the finished command and the run processes killed.
 
     A run process starts with the run it is made for, and importing Drake takes it a second, so each
-    kill lands under a run: while it imports, simulates or answers.
+    kill lands under a run: while it imports, simulates or answers. ``--quiet``: no expected-cost line,
+    whose sample-0 run in the sweep's own process would store the run before any run process starts.
     """
-    process = _start_sweep(spec, folder)
+    process = _start_sweep(spec, folder, "--quiet")
     killed: set[int] = set()
     try:
         while process.poll() is None:

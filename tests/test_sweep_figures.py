@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from roverarm_drake.study.report import paired_times_figure, plot_paired_times, success_by_parameter_figure
-from roverarm_drake.study.spec import parse_spec
+from roverarm_drake.apps.study.report import paired_times_figure, plot_paired_times, success_by_parameter_figure
+from roverarm_drake.apps.study.spec import parse_spec
 
 from .test_sweep_cli import TINY
 from .test_sweep_store import _row

@@ -15,11 +15,11 @@ from pathlib import Path
 import psutil
 import pytest
 
-from roverarm_drake.scenario import ScenarioError
-from roverarm_drake.study.reaching import MAX_DRAWS, reaching_task_at
-from roverarm_drake.study.report import summary_markdown
-from roverarm_drake.study.runner import run_sample
-from roverarm_drake.study.spec import SpecError, parse_spec
+from roverarm_drake.apps.study.reaching import MAX_DRAWS, reaching_task_at
+from roverarm_drake.apps.study.report import summary_markdown
+from roverarm_drake.apps.study.runner import run_sample
+from roverarm_drake.apps.study.spec import SpecError, parse_spec
+from roverarm_drake.scenario.schema import ScenarioError
 
 from .conftest import REPO, assert_one_line_error
 
@@ -94,7 +94,7 @@ def test_a_base_that_can_never_run_is_refused_at_load(name, tmp_path):
     line = _bases(tmp_path)[name]
     spec = tmp_path / "spec.yaml"
     spec.write_text(f"{line}\nsamples: 2\n")
-    from roverarm_drake.study.spec import load_spec
+    from roverarm_drake.apps.study.spec import load_spec
 
     with pytest.raises(SpecError) as caught:
         load_spec(spec)
@@ -194,8 +194,8 @@ def _fake_run_on_worker(spec, batch, budget):
 def test_a_million_run_sweep_sends_its_runs_as_they_are_taken(tmp_path, monkeypatch):
     from distributed import Client, LocalCluster
 
-    from roverarm_drake.study import engine
-    from roverarm_drake.study.spec import load_spec
+    from roverarm_drake.apps.study import engine
+    from roverarm_drake.apps.study.spec import load_spec
 
     spec = load_spec(_million_run_grid(tmp_path))
     assert spec.num_runs == 1_000_000

@@ -13,7 +13,7 @@ from urllib.parse import urlsplit
 import psutil
 import pytest
 
-from roverarm_drake.study.engine import dask_client
+from roverarm_drake.apps.study.engine import dask_client
 
 from .conftest import assert_one_line_error
 from .test_sweep_cli import _free_port, _sweep, tiny_spec  # noqa: F401 - the fixture
@@ -45,7 +45,7 @@ def test_the_embedded_cluster_listens_on_the_loopback_alone():
 
 
 def test_a_quiet_meshcat_listens_on_the_loopback_alone():
-    from roverarm_drake.visualization import start_quiet_meshcat
+    from roverarm_drake.run.visualization import start_quiet_meshcat
 
     meshcat = start_quiet_meshcat()  # its port is its own: no other listener of this process has it
     assert urlsplit(meshcat.web_url()).hostname in ("127.0.0.1", "localhost"), meshcat.web_url()

@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_dump_typed, yaml_load
 
-from roverarm_drake.scenario import ScenarioError, parse_scenario
-from roverarm_drake.study.parsed import parse_scenario_once
-from roverarm_drake.study.reaching import reaching_parameters, reaching_task_at
-from roverarm_drake.study.report import summarize_variants, wilson_interval
-from roverarm_drake.study.runner import ROW_FIELDS, failure_kind, run_sample, time_to_target
-from roverarm_drake.study.sampling import grid_point, run_scenario_text
-from roverarm_drake.study.spec import SpecError, parse_spec
-from roverarm_drake.study.store import SweepStore
+from roverarm_drake.apps.study.parsed import parse_scenario_once
+from roverarm_drake.apps.study.reaching import reaching_parameters, reaching_task_at
+from roverarm_drake.apps.study.report import summarize_variants, wilson_interval
+from roverarm_drake.apps.study.runner import ROW_FIELDS, failure_kind, run_sample, time_to_target
+from roverarm_drake.apps.study.sampling import grid_point, run_scenario_text
+from roverarm_drake.apps.study.spec import SpecError, parse_spec
+from roverarm_drake.apps.study.store import SweepStore
+from roverarm_drake.scenario.schema import ScenarioError, parse_scenario
 
 SPEC = """
 base: paper
@@ -265,7 +265,7 @@ def test_the_stores_json_columns_are_strict_json(tmp_path):
 
 
 def test_a_slow_block_is_a_pace_that_needs_over_100_times_the_steps_left():
-    from roverarm_drake.simulation import STALL_BLOCKS, STALL_FACTOR, STALL_WINDOW, _slow_block
+    from roverarm_drake.run.simulation import STALL_BLOCKS, STALL_FACTOR, STALL_WINDOW, _slow_block
 
     # 50 steps advanced 1e-4 s: the 2 s left need 1e6 steps, over 100 times the 800 left.
     assert (STALL_WINDOW, STALL_FACTOR, STALL_BLOCKS) == (50, 100, 3)

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from roverarm_drake.study import store as store_module
-from roverarm_drake.study.report import write_reports
-from roverarm_drake.study.runner import ROW_FIELDS
-from roverarm_drake.study.spec import load_spec, parse_spec
-from roverarm_drake.study.store import DATABASE_NAME, StoreError, SweepStore, stored_fingerprint
+from roverarm_drake.apps.study import store as store_module
+from roverarm_drake.apps.study.report import write_reports
+from roverarm_drake.apps.study.runner import ROW_FIELDS
+from roverarm_drake.apps.study.spec import load_spec, parse_spec
+from roverarm_drake.apps.study.store import DATABASE_NAME, StoreError, SweepStore, stored_fingerprint
 
 from .conftest import assert_one_line_error
 from .test_sweep_cli import TINY, _sweep, tiny_spec  # noqa: F401 - the fixture

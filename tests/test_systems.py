@@ -7,15 +7,15 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
 
-from roverarm_drake.builders import make_kinematic_diagram
-from roverarm_drake.control import ControlWeights, SingularJacobianError
-from roverarm_drake.kinematics import RoverArmGeometry, end_effector_position, rover_rates_from_controls
+from roverarm_drake.control.law import ControlWeights, SingularJacobianError
+from roverarm_drake.model.kinematics import RoverArmGeometry, end_effector_position, rover_rates_from_controls
+from roverarm_drake.model.tasks import ElbowAngle, JointAngle, RoverHeading
 from roverarm_drake.multibody.diagram import make_multibody_diagram
-from roverarm_drake.scenario import load_scenario
+from roverarm_drake.run.builders import make_kinematic_diagram
+from roverarm_drake.scenario.schema import load_scenario
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
-from roverarm_drake.tasks import ElbowAngle, JointAngle, RoverHeading
 
 from .conftest import REPO
 
@@ -186,8 +186,8 @@ def test_trajectory_source_rejects_a_zero_duration():
 def test_hadamard_ratio_with_known_row_norms_equals_the_generic_one():
     from scipy.linalg import lapack
 
-    from roverarm_drake.control import ConfigurationControlLaw, hadamard_ratio
-    from roverarm_drake.tasks import Manipulability
+    from roverarm_drake.control.law import ConfigurationControlLaw, hadamard_ratio
+    from roverarm_drake.model.tasks import Manipulability
 
     rng = np.random.default_rng(3)
     for tasks in ([RoverHeading(), ElbowAngle(2)], [Manipulability(), JointAngle(1)]):

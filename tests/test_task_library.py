@@ -17,17 +17,14 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
-from roverarm_drake.control import ConfigurationControlLaw
-from roverarm_drake.kinematics import (
+from roverarm_drake.control.law import ConfigurationControlLaw
+from roverarm_drake.model.kinematics import (
     RoverArmGeometry,
     arm_jacobian,
     arm_jacobian_derivatives,
     end_effector_position,
 )
-from roverarm_drake.plotting import _task_scale
-from roverarm_drake.scenario import Scenario, ScenarioError, parse_scenario
-from roverarm_drake.simulation import SimulationResult, simulate
-from roverarm_drake.tasks import (
+from roverarm_drake.model.tasks import (
     TASK_TYPES,
     ElbowAngle,
     ElbowSide,
@@ -40,6 +37,9 @@ from roverarm_drake.tasks import (
     maximize_manipulability,
     maximum_manipulability,
 )
+from roverarm_drake.run.plotting import _task_scale
+from roverarm_drake.run.simulation import SimulationResult, simulate
+from roverarm_drake.scenario.schema import Scenario, ScenarioError, parse_scenario
 
 GEOMETRIES = [
     RoverArmGeometry(0.2, (0.1,)),

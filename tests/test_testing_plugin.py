@@ -15,8 +15,8 @@ import tomllib
 import numpy as np
 import pytest
 
-from roverarm_drake.results import summarize
-from roverarm_drake.scenario import LimitsConfig, ScenarioError, load_scenario
+from roverarm_drake.run.results import summarize
+from roverarm_drake.scenario.schema import LimitsConfig, ScenarioError, load_scenario
 from roverarm_drake.testing import (
     assert_no_slip,
     assert_nonholonomic,
@@ -337,7 +337,7 @@ def test_every_assertion_refuses_a_boolean_tolerance(paper_rk3):
 
 
 FAILING_USER_TEST = """
-from roverarm_drake.scenario import LimitsConfig
+from roverarm_drake.scenario.schema import LimitsConfig
 from roverarm_drake.testing import assert_within_limits
 
 

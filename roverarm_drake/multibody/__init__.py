@@ -1,6 +1,6 @@
 """The MultibodyPlant variant: a physical rover with wheels, contact and the scenario's drive.
 
-- :mod:`~roverarm_drake.multibody_config` (outside this package, so the schema need not import it):
+- :mod:`~roverarm_drake.scenario.multibody_config` (outside this package, so the schema need not import it):
   the scenario's optional ``multibody:`` section.
 - :mod:`~roverarm_drake.multibody.model`: SDFormat text generated from the geometry and the config.
 - :mod:`~roverarm_drake.multibody.sdf`: the SDFormat pieces every rover shares.

@@ -8,11 +8,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import PiecewisePolynomial
 
-from roverarm_drake.builders import RoverArmDiagram, build_rover_arm_diagram, make_task_trajectory
 from roverarm_drake.multibody.bases import base_of
 from roverarm_drake.multibody.plant import EXTRA_OUTPUTS, make_multibody_plant
-from roverarm_drake.plan import make_control_plan
-from roverarm_drake.scenario import Scenario
+from roverarm_drake.run.builders import RoverArmDiagram, build_rover_arm_diagram, make_task_trajectory
+from roverarm_drake.run.plan import make_control_plan
+from roverarm_drake.scenario.schema import Scenario
 
 
 def make_multibody_diagram(
@@ -40,7 +40,7 @@ def make_multibody_diagram(
     visualizer = None
     if meshcat is not None:
         # Local import: visualization is only needed with a Meshcat.
-        from roverarm_drake.visualization import add_meshcat_visualizer
+        from roverarm_drake.run.visualization import add_meshcat_visualizer
 
         visualizer = add_meshcat_visualizer(
             builder,

@@ -25,7 +25,7 @@ from __future__ import annotations
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody import sdf
 from roverarm_drake.multibody.bases import base_of
-from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
+from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError
 
 #: Name of the rover's model instance and of the ground's.
 ROVER_MODEL, GROUND_MODEL = "rover_arm", "ground"

@@ -35,8 +35,8 @@ from pydrake.systems.primitives import (
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody.bases import RoverBase, base_of
 from roverarm_drake.multibody.model import ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
-from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
-from roverarm_drake.scenario import Scenario, ScenarioError
+from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError
+from roverarm_drake.scenario.schema import Scenario, ScenarioError
 from roverarm_drake.systems.rover_arm_measurement import RoverArmMeasurement, StateLayout, axle_speeds
 from roverarm_drake.systems.wheel_and_arm_setpoints import ActuatorSlots, WheelSetpoints
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from roverarm_drake.model.robot import RoverArm
-from roverarm_drake.multibody_config import MultibodyConfig, PdGains
+from roverarm_drake.scenario.multibody_config import MultibodyConfig, PdGains
 
 #: Thickness (z) and width (y) of an arm link (m).
 LINK_THICKNESS, LINK_WIDTH = 0.01, 0.012

@@ -19,19 +19,19 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from roverarm_drake.control import (
+from roverarm_drake.control.law import (
     ConfigurationControlLaw,
     ControlWeights,
     RateSolution,
     SingularityRobustness,
     command_from_rates,
 )
-from roverarm_drake.limits import LimitedCommand, RateLimits
+from roverarm_drake.control.solvers import SOLVERS, RateProblem, SolverEntry, SolverSettings, solve_damped_least_squares
 from roverarm_drake.model.drives import INITIAL_MEMORY
+from roverarm_drake.model.limits import LimitedCommand, RateLimits
 from roverarm_drake.model.robot import RoverArm
-from roverarm_drake.solvers import SOLVERS, RateProblem, SolverEntry, SolverSettings, solve_damped_least_squares
+from roverarm_drake.model.tasks import ExtraTask
 from roverarm_drake.systems.events import declare_discrete_update_at
-from roverarm_drake.tasks import ExtraTask
 
 
 class _Solved(NamedTuple):
@@ -134,14 +134,14 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
         ``qdot = (J^T W_t J + W_v)^-1 J^T W_t (Xdot_d + K (X_d - X))`` (directly
         ``J qdot = rhs`` when ``W_v = 0`` and ``J`` is square), then converts the
         rover rates to front-wheel speed and steering angle (eq. 9, generalised to
-        reverse driving; see :func:`~roverarm_drake.kinematics.controls_from_rover_rates`)
-        and keeps the command inside the limits (:mod:`roverarm_drake.limits`).
+        reverse driving; see :func:`~roverarm_drake.model.kinematics.controls_from_rover_rates`)
+        and keeps the command inside the limits (:mod:`roverarm_drake.model.limits`).
         The rover reverses its driving direction only at a speed above
         ``DIRECTION_SWITCH_SPEED`` (1 mm/s); a slower reversal waits at ``v = 0``.
-        ``solver`` names an entry of :data:`roverarm_drake.solvers.SOLVERS`, which all take
+        ``solver`` names an entry of :data:`roverarm_drake.control.solvers.SOLVERS`, which all take
         the same inputs (active rows, weights, singularity robustness, limits): ``dls``
         (eq. 25, then scaling into the limits) or ``qp`` (the same weighted problem with the
-        limits as inequalities, :mod:`roverarm_drake.control_qp`).
+        limits as inequalities, :mod:`roverarm_drake.control.qp`).
 
         With ``sample_period`` the discrete memory updates at that period (the rate at
         which a digital implementation samples the command, as the multibody block

@@ -9,7 +9,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, Context, DiscreteValues, EventStatus, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from roverarm_drake.motion import PhaseMotion
+from roverarm_drake.control.motion import PhaseMotion
 from roverarm_drake.systems.events import declare_discrete_update_at
 
 

@@ -8,7 +8,7 @@ from pydrake.systems.framework import Context, DiscreteValues, EventStatus, Leaf
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.trajectories import PiecewisePolynomial, Trajectory
 
-from roverarm_drake.motion import QUINTIC
+from roverarm_drake.control.motion import QUINTIC
 from roverarm_drake.systems.events import declare_discrete_update_at
 
 

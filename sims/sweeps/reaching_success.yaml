@@ -1,4 +1,4 @@
-# How often does each controller reach? 500 random reaching tasks (roverarm_drake/study/reaching.py:
+# How often does each controller reach? 500 random reaching tasks (roverarm_drake/apps/study/reaching.py:
 # a 1-3 link arm on a 10-40 cm rover moves its tip by up to 30 cm in x and y in 1 s, turns by up to
 # 0.5 rad and bends each elbow by up to 0.3 rad; W_v = 0, J square), each run under four controllers
 # on the kinematic plant for 3 s. Success: the run completes and every task is within 1 mm / 1 mrad

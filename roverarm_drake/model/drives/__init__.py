@@ -23,8 +23,8 @@ from typing import ClassVar, TypeVar
 
 import numpy as np
 
-from roverarm_drake.limits import LimitedCommand, RateLimits
 from roverarm_drake.model.layout import Layout
+from roverarm_drake.model.limits import LimitedCommand, RateLimits
 
 #: Every drive's base pose ``[x_P, y_P, phi]``: indices in ``q``.
 X, Y, HEADING = Layout.x, Layout.y, Layout.heading

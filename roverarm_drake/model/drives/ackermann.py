@@ -14,7 +14,6 @@ from typing import ClassVar
 
 import numpy as np
 
-from roverarm_drake.limits import LimitedCommand, RateLimits, limit_command
 from roverarm_drake.model.drives import (
     DIRECTION_SWITCH_SPEED,
     HEADING,
@@ -26,6 +25,7 @@ from roverarm_drake.model.drives import (
     planar_axes,
     register_drive,
 )
+from roverarm_drake.model.limits import LimitedCommand, RateLimits, limit_command
 
 _REQUIRED = {"required": True}
 #: Sides of the polygon that stands for the speed circle in the QP.

@@ -14,9 +14,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from roverarm_drake.limits import LimitedCommand, RateLimits, command_array
 from roverarm_drake.model.drives import HEADING, X, Y, planar_axes, register_drive, scaled_into
 from roverarm_drake.model.drives.ackermann import LeverDrive
+from roverarm_drake.model.limits import LimitedCommand, RateLimits, command_array
 
 _REQUIRED = {"required": True}
 

@@ -15,8 +15,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from roverarm_drake.limits import LimitedCommand, RateLimits, command_array
 from roverarm_drake.model.drives import HEADING, DriveModel, X, Y, planar_axes, register_drive, scaled_into
+from roverarm_drake.model.limits import LimitedCommand, RateLimits, command_array
 
 #: Sides of the polygon that stands for the speed circle in the QP.
 SPEED_POLYGON_SIDES = 8

@@ -2,7 +2,7 @@
 
 A drive model with a physical rover has a module here that defines ``make_base(drive, config) ->
 RoverBase`` and ``DEFAULTS``, the drive-specific ``multibody:`` keys its rover uses
-(:func:`~roverarm_drake.multibody_config.drive_specific_keys`) with their defaults (a value, or a
+(:func:`~roverarm_drake.scenario.multibody_config.drive_specific_keys`) with their defaults (a value, or a
 function of the drive model: the arm's height above a differential drive's wheels), and one entry
 in :data:`BASES`, keyed by the drive model's type (the registry of
 :mod:`roverarm_drake.model.drives` names the types). :func:`base_of` finds the module by the
@@ -21,7 +21,7 @@ from pydrake.symbolic import Expression
 
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody.sdf import RoverDimensions
-from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, drive_specific_keys
+from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError, drive_specific_keys
 
 
 class RoverBase(Protocol):
@@ -44,7 +44,7 @@ class RoverBase(Protocol):
     track_width_field: str
 
     def check(self, geometry: RoverArm) -> None:
-        """Raise :class:`~roverarm_drake.multibody_config.MultibodyConfigError` if it cannot be built."""
+        """Raise :class:`~roverarm_drake.scenario.multibody_config.MultibodyConfigError` if it cannot be built."""
 
     def links(self, size: RoverDimensions) -> str:
         """SDFormat of the chassis (with the turret and the frame ``P``), wheels, casters and their joints."""

@@ -15,11 +15,11 @@ import numpy as np
 from pydrake.symbolic import Expression, atan2, cos, if_then_else, sin, sqrt
 from pydrake.symbolic import abs as symbolic_abs
 
-from roverarm_drake.drives import Ackermann
+from roverarm_drake.model import Ackermann
 from roverarm_drake.model.drives.ackermann import ackermann_front_wheels
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody import sdf
-from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError, PdGains
+from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError, PdGains
 
 #: Left first.
 SIDES = ("left", "right")
@@ -89,7 +89,7 @@ class AckermannBase:
         """:meth:`wheel_setpoints` as symbolic expressions of ``v`` and ``gamma``, for a C++
         ``SymbolicVectorSystem`` (no Python at a sample); a test holds the two equal.
 
-        The steps of :func:`~roverarm_drake.kinematics.ackermann_front_wheels`: each front wheel at
+        The steps of :func:`~roverarm_drake.model.kinematics.ackermann_front_wheels`: each front wheel at
         ``(0, s)`` moves along ``(l cos gamma - s sin gamma, l sin gamma)``, flipped when that points
         backwards, at that length times ``v / l``.
         """

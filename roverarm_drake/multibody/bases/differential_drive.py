@@ -23,10 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.symbolic import Expression
 
-from roverarm_drake.drives import DifferentialDrive
+from roverarm_drake.model import DifferentialDrive
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody import sdf
-from roverarm_drake.multibody_config import MultibodyConfig, MultibodyConfigError
+from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError
 
 #: Left first.
 SIDES = ("left", "right")

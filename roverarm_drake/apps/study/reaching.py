@@ -1,0 +1,220 @@
+"""Random reaching tasks, seeded and reproducible: the ``generator: reaching`` base of a sweep.
+
+A reaching task is a random rover (1 to 3 links) that must move its arm tip
+by up to 30 cm in x and y, turn by up to 0.5 rad and change each elbow angle
+by up to 0.3 rad, with ``W_v = 0`` and a square ``J`` (heading and elbow
+angles as extra tasks). :func:`reaching_scenario_yaml` turns one task into
+scenario YAML; :func:`random_reaching_task` draws one from a
+``random.Random`` (the property tests draw the same fields with hypothesis).
+"""
+
+from __future__ import annotations
+
+import functools
+import random
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from roverarm_drake.apps.study.parsed import parse_scenario_once
+from roverarm_drake.model.kinematics import RoverArmGeometry, end_effector_position
+from roverarm_drake.run.plan import make_control_plan
+from roverarm_drake.scenario.schema import ScenarioError, parse_scenario
+
+#: Ranges of the random draws (closed intervals).
+MAX_LINKS = 3
+LINK_LENGTH_RANGE = (0.05, 0.2)
+ROVER_LENGTH_RANGE = (0.1, 0.4)
+POSITION_RANGE = (-1.0, 1.0)
+ANGLE_RANGE = (-2.5, 2.5)
+HEADING_OFFSET_RANGE = (-0.5, 0.5)
+ELBOW_OFFSET_RANGE = (-0.3, 0.3)
+END_EFFECTOR_OFFSET_RANGE = (-0.3, 0.3)
+#: Draws in a row that may be refused before a task is given up (a refused draw is drawn again): a
+#: singular start is rare, so only settings that refuse every draw reach it.
+MAX_DRAWS = 100
+
+_TEMPLATE = """
+robot: {{rover_length: {rover_length!r}, link_lengths: {links}}}
+initial_configuration: {q0}
+extra_tasks: {tasks}
+motion:
+  {{duration: {motion_duration!r}, time_scaling: {time_scaling},
+   end_effector_target: {ee_target}, extra_task_target: {task_target}}}
+weights: {{rover_rates: [0, 0, 0], arm_rates: {zeros}, nonholonomic: 1, end_effector: [1, 1], extra_tasks: {ones}}}
+feedback_gains: {gains}
+simulator_config: {{integration_scheme: runge_kutta3, max_step_size: 0.01, accuracy: 1.0e-6, use_error_control: true}}
+simulation_duration: {simulation_duration!r}
+log_period: {log_period!r}
+"""
+
+
+@dataclass(frozen=True)
+class ReachingTask:
+    """The random draws of one reaching task.
+
+    Attributes:
+        rover_length: ``l`` (m).
+        link_lengths: ``l_1 .. l_n`` (m), 1 to 3 links.
+        initial_configuration: ``q0 = [x_f, y_f, phi, theta_1..n]`` (m, rad).
+        heading_offset: target heading minus the initial one (rad).
+        elbow_offsets: for joints 2..n, target elbow angle minus ``pi - theta_k`` at the start (rad).
+        end_effector_offset: target tip position minus the initial one (m).
+    """
+
+    rover_length: float
+    link_lengths: tuple[float, ...]
+    initial_configuration: tuple[float, ...]
+    heading_offset: float
+    elbow_offsets: tuple[float, ...]
+    end_effector_offset: tuple[float, float]
+
+
+def _floats(values: Sequence[float]) -> str:
+    """A YAML flow list that round-trips every float exactly."""
+    return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+
+
+def reaching_scenario_yaml(
+    task: ReachingTask,
+    simulation_duration: float = 3.0,
+    motion_duration: float = 1.0,
+    *,
+    time_scaling: str = "linear",
+    feedback_gain: float = 1.0,
+    log_period: float = 0.05,
+    sample_period: float | None = None,
+) -> str:
+    """Scenario YAML for ``task``: heading and elbow angles as extra tasks, ``W_v = 0``, RK3 at 1e-6.
+
+    Args:
+        task: the drawn task.
+        simulation_duration: simulated time (s).
+        motion_duration: ``tau``, the time of the straight-line motion (s).
+        time_scaling: ``linear`` or ``quintic`` progress along the line.
+        feedback_gain: every entry of ``K`` but the non-holonomic row's (1/s).
+        log_period: logging period (s).
+        sample_period: the controller's sample period (s), or None for a continuous one.
+    """
+    n = len(task.link_lengths)
+    q0 = np.asarray(task.initial_configuration, float)
+    geometry = RoverArmGeometry(task.rover_length, task.link_lengths)
+    tasks = ["!RoverHeading {}"] + [f"!ElbowAngle {{joint: {k}}}" for k in range(2, n + 1)]
+    heading_target = q0[2] + task.heading_offset
+    elbow_targets = [np.pi - q0[2 + k] + offset for k, offset in zip(range(2, n + 1), task.elbow_offsets, strict=True)]
+    ee_target = end_effector_position(q0, geometry) + np.asarray(task.end_effector_offset, float)
+    text = _TEMPLATE.format(
+        rover_length=float(task.rover_length),
+        links=_floats(task.link_lengths),
+        q0=_floats(q0),
+        tasks="[" + ", ".join(tasks) + "]",
+        motion_duration=float(motion_duration),
+        ee_target=_floats(ee_target),
+        task_target=_floats([heading_target, *elbow_targets]),
+        zeros=[0] * n,
+        ones=[1] * n,
+        gains=_floats([0.0, *([feedback_gain] * (n + 2))]),
+        simulation_duration=float(simulation_duration),
+        time_scaling=time_scaling,
+        log_period=float(log_period),
+    )
+    if sample_period is not None:
+        text += f"controller: {{sample_period: {float(sample_period)!r}}}\n"
+    return text
+
+
+def random_reaching_task(rng: random.Random) -> ReachingTask:
+    """Draw one reaching task from ``rng`` (uniform in the module's ranges)."""
+    n = rng.randint(1, MAX_LINKS)
+    links = tuple(rng.uniform(*LINK_LENGTH_RANGE) for _ in range(n))
+    rover_length = rng.uniform(*ROVER_LENGTH_RANGE)
+    q0 = (
+        rng.uniform(*POSITION_RANGE),
+        rng.uniform(*POSITION_RANGE),
+        rng.uniform(*ANGLE_RANGE),
+        *(rng.uniform(*ANGLE_RANGE) for _ in range(n)),
+    )
+    return ReachingTask(
+        rover_length=rover_length,
+        link_lengths=links,
+        initial_configuration=q0,
+        heading_offset=rng.uniform(*HEADING_OFFSET_RANGE),
+        elbow_offsets=tuple(rng.uniform(*ELBOW_OFFSET_RANGE) for _ in range(n - 1)),
+        end_effector_offset=(rng.uniform(*END_EFFECTOR_OFFSET_RANGE), rng.uniform(*END_EFFECTOR_OFFSET_RANGE)),
+    )
+
+
+def random_reaching_scenarios(count: int, seed: int = 0, simulation_duration: float = 3.0) -> list[str]:
+    """``count`` scenario YAML texts of random reaching tasks that validate, reproducible from ``seed``.
+
+    Draws that :func:`~roverarm_drake.scenario.schema.parse_scenario` refuses (a
+    start where ``J`` is singular) are skipped and drawn again, so the same
+    seed always gives the same list.
+
+    Raises:
+        ScenarioError: :data:`MAX_DRAWS` draws in a row were refused (the last refusal, and that count).
+    """
+    rng = random.Random(seed)
+    texts: list[str] = []
+    refused = 0
+    while len(texts) < count:
+        text = reaching_scenario_yaml(random_reaching_task(rng), simulation_duration)
+        try:
+            make_control_plan(parse_scenario(text))  # the plan refuses a singular start
+        except ScenarioError as error:
+            refused += 1
+            if refused == MAX_DRAWS:
+                raise ScenarioError(f"{error} ({MAX_DRAWS} draws refused in a row)") from None
+            continue
+        refused = 0
+        texts.append(text)
+    return texts
+
+
+#: Tasks kept by :func:`reaching_task_at`: a sweep sends a sample's variants one after the other
+#: (``engine.pending_runs`` orders the runs by sample), so they draw it once.
+KEPT_TASKS = 8
+
+
+@functools.lru_cache(maxsize=KEPT_TASKS)
+def reaching_task_at(
+    seed: int, index: int, simulation_duration: float = 3.0, **options: object
+) -> tuple[ReachingTask, str]:
+    """Task ``index`` of the study seeded ``seed``, and its scenario YAML: the same for the same pair, anywhere.
+
+    Each index has its own generator (seeded by ``seed`` and ``index``), which
+    draws again while :func:`~roverarm_drake.scenario.schema.parse_scenario` refuses the
+    task (a start where ``J`` is singular), so no task depends on another. The last
+    few tasks are kept (the variants of a sample ask for the same one).
+
+    Raises:
+        ScenarioError: each of :data:`MAX_DRAWS` draws was refused (the last refusal, and that count).
+
+    Args:
+        seed: the study's seed.
+        index: the task's index.
+        simulation_duration: simulated time (s).
+        **options: further keyword arguments of :func:`reaching_scenario_yaml`.
+    """
+    rng = random.Random(f"reaching/{seed}/{index}")
+    for _ in range(MAX_DRAWS):
+        task = random_reaching_task(rng)
+        text = reaching_scenario_yaml(task, simulation_duration, **options)
+        try:
+            make_control_plan(parse_scenario_once(text))  # the plan refuses a singular start
+        except ScenarioError as error:
+            refusal = error
+            continue
+        return task, text
+    raise ScenarioError(f"{refusal} (each of the {MAX_DRAWS} draws of reaching task {index} was refused)")
+
+
+def reaching_parameters(task: ReachingTask) -> dict[str, float | int]:
+    """The draws of ``task`` a study bins its success rate by: links, offsets (m, rad)."""
+    return {
+        "reaching.num_links": len(task.link_lengths),
+        "reaching.end_effector_distance": float(np.hypot(*task.end_effector_offset)),
+        "reaching.heading_offset": float(task.heading_offset),
+        "reaching.rover_length": float(task.rover_length),
+    }

@@ -1,0 +1,73 @@
+"""Eq. 30, written once: a straight-line task motion from a start over a duration, then held.
+
+Used by :class:`~roverarm_drake.systems.phased_task_source.PhasedTaskSource` and by
+:mod:`roverarm_drake.apps.plain_loop`; the single-motion source takes the same line as a Drake
+``PiecewisePolynomial`` (:func:`~roverarm_drake.systems.task_trajectory_source.straight_line_task_trajectory`).
+This module imports no scenario schema.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial import polynomial
+
+#: Time scalings of a straight-line motion.
+TIME_SCALINGS = ("linear", "quintic")
+#: Coefficients of the quintic time scaling ``s(u) = 10 u^3 - 15 u^4 + 6 u^5``, u in [0, 1], lowest first.
+QUINTIC = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)
+
+
+def time_scaling_progress(time_scaling: str, fraction: float) -> tuple[float, float]:
+    """Progress ``s(u)`` along a straight-line motion and ``ds/du`` at ``u`` in [0, 1].
+
+    ``linear``: ``s = u``; ``quintic``: ``s = 10 u^3 - 15 u^4 + 6 u^5`` (:data:`QUINTIC`).
+    """
+    if time_scaling == "linear":
+        return fraction, 1.0
+    return float(polynomial.polyval(fraction, QUINTIC)), float(
+        polynomial.polyval(fraction, polynomial.polyder(QUINTIC))
+    )
+
+
+@dataclass(frozen=True)
+class PhaseMotion:
+    """The straight-line motion of one phase (eq. 30), over the union of tasks.
+
+    Attributes:
+        start_time: when the phase starts (s).
+        duration: how long its motion lasts (s), > 0.
+        target: ``[x_e, y_e, z_1..z_r]`` targets; entries of inactive tasks are unused.
+        active: which entries the phase drives (the end effector always).
+        time_scaling: ``linear`` or ``quintic`` progress along the line.
+    """
+
+    start_time: float
+    duration: float
+    target: np.ndarray
+    active: np.ndarray
+    time_scaling: str = "linear"
+
+    def _progress(self, time: float) -> tuple[float, float]:
+        fraction = min(max((time - self.start_time) / self.duration, 0.0), 1.0)
+        return time_scaling_progress(self.time_scaling, fraction)
+
+    def inside(self, time: float) -> bool:
+        """Whether ``time`` lies in ``[start_time, start_time + duration]`` (ends included)."""
+        return 0.0 <= time - self.start_time <= self.duration
+
+    def desired(self, start: np.ndarray, time: float) -> np.ndarray:
+        """``X_d`` at ``time``: active entries on the line from ``start`` to the target, the others held."""
+        progress, _ = self._progress(time)
+        return np.where(self.active, start + progress * (self.target - start), start)
+
+    def desired_rate(self, start: np.ndarray, time: float) -> np.ndarray:
+        """``Xdot_d`` at ``time`` inside the motion (ends included): the line's rate on active entries."""
+        _, rate = self._progress(time)
+        return np.where(self.active, rate * (self.target - start) / self.duration, 0.0)
+
+    def at(self, start: np.ndarray, time: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(X_d, Xdot_d)`` at ``time``; the rate is zero outside the motion."""
+        rate = self.desired_rate(start, time) if self.inside(time) else np.zeros(len(start))
+        return self.desired(start, time), rate

@@ -1,0 +1,138 @@
+"""One interface for every way of solving for the configuration rates, and the registry of them.
+
+Every solver takes the same inputs (:class:`RateProblem`): the control law (the rows of ``J``
+and the drive's no-slip row), the configuration and the desired task motion, the weights
+(``W_v``, ``W_t`` with its active rows, ``K``), the singularity-robust damping, the rate limits
+and the driving direction of the last step. It returns the rates and the driving direction it
+chose. A solver that cannot honour a setting says so in :meth:`SolverEntry.refusal`, which the
+planning step calls at load time, so that no setting is ever dropped silently.
+
+Adding a solver: write one function with the signature of :data:`RateSolver`, and add one
+:class:`SolverEntry` to :data:`SOLVERS` under its name; ``controller.solver: <name>`` then
+selects it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution, SingularityRobustness
+from roverarm_drake.control.qp import solve_limited_rates
+from roverarm_drake.model.limits import RateLimits
+
+
+class RateProblem(NamedTuple):
+    """The inputs every solver takes.
+
+    Attributes:
+        law: the stacked rows of ``J`` (the drive's no-slip row, the end effector, the extra tasks).
+        q: configuration ``[x_P, y_P, phi, theta_1..n]``.
+        desired_task: ``X_d``.
+        desired_task_rate: ``Xdot_d``.
+        weights: ``W_v``, ``W_t`` (rows with weight zero are inactive) and ``K``.
+        robustness: singularity-robust damping, or None.
+        limits: the rover and arm limits.
+        previous_direction: the driving direction of the last step (+1 forward, -1 reverse).
+    """
+
+    law: ConfigurationControlLaw
+    q: np.ndarray
+    desired_task: np.ndarray
+    desired_task_rate: np.ndarray
+    weights: ControlWeights
+    robustness: SingularityRobustness | None
+    limits: RateLimits
+    previous_direction: int
+
+
+#: A solver: the rates of one problem and the driving direction it chose.
+RateSolver = Callable[[RateProblem], tuple[RateSolution, int]]
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """What a solver may have to refuse, as the plan holds it.
+
+    Attributes:
+        phase_weights: the weights of every phase, in order.
+        robustness: singularity-robust damping, or None.
+        limits: the rover and arm limits.
+        constraint_rows: the drive's constraint rows of ``J`` (its layout's; empty for a holonomic base).
+    """
+
+    phase_weights: Sequence[ControlWeights]
+    robustness: SingularityRobustness | None
+    limits: RateLimits
+    constraint_rows: slice
+
+
+def _weights_field(phase: int, name: str) -> str:
+    return f"weights.{name}" if phase == 0 else f"phases[{phase - 1}].weights.{name}"
+
+
+@dataclass(frozen=True)
+class SolverEntry:
+    """One registered solver.
+
+    Attributes:
+        solve: the solver function.
+        summary: what it does, in a few words.
+        uses_direction: whether it reads ``previous_direction`` (the others get +1 and ignore it).
+        refuse: settings -> a one-line message naming the field it cannot honour, or None.
+    """
+
+    solve: RateSolver
+    summary: str
+    uses_direction: bool = False
+    refuse: Callable[[SolverSettings], str | None] = lambda settings: None
+
+    def refusal(self, settings: SolverSettings) -> str | None:
+        """A one-line message naming the setting this solver cannot honour, or None."""
+        return self.refuse(settings)
+
+
+def solve_damped_least_squares(problem: RateProblem) -> tuple[RateSolution, int]:
+    """Eq. 25 (:meth:`ConfigurationControlLaw.solve`), with the singularity-robust damping; the
+    controller then scales the command into the limits. The driving direction is not an input of
+    eq. 25: it is passed through."""
+    solution = problem.law.solve(
+        problem.q, problem.desired_task, problem.desired_task_rate, problem.weights, problem.robustness
+    )
+    return solution, problem.previous_direction
+
+
+def solve_quadratic_program(problem: RateProblem) -> tuple[RateSolution, int]:
+    """The weighted problem of eq. 25 as a QP with the limits as inequalities and the no-slip row as an
+    equality (:func:`~roverarm_drake.control.qp.solve_limited_rates`), with the same singularity-robust
+    damping added to ``W_v``."""
+    return solve_limited_rates(
+        problem.law,
+        problem.q,
+        problem.desired_task,
+        problem.desired_task_rate,
+        problem.weights,
+        problem.limits,
+        problem.previous_direction,
+        problem.robustness,
+    )
+
+
+def _qp_refusal(settings: SolverSettings) -> str | None:
+    for phase, weights in enumerate(settings.phase_weights):
+        if not np.all(weights.task[settings.constraint_rows] > 0):
+            return (
+                f"{_weights_field(phase, 'nonholonomic')}: the qp solver holds the no-slip row as an equality, "
+                "so its weight must be > 0 (or use controller.solver: dls)"
+            )
+    return None
+
+
+#: The solvers ``controller.solver`` can name.
+SOLVERS: dict[str, SolverEntry] = {
+    "dls": SolverEntry(solve_damped_least_squares, "eq. 25, then scaling into the limits"),
+    "qp": SolverEntry(solve_quadratic_program, "a QP with the limits as inequalities", True, _qp_refusal),
+}

@@ -1,0 +1,1 @@
+"""Building and running diagrams from scenarios: the plan, the builders, the simulation, results, outputs, figures."""

@@ -1,0 +1,204 @@
+"""Builder functions: a scenario in, a wired and named Drake Diagram out."""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
+
+from roverarm_drake.control.law import ConfigurationControlLaw
+from roverarm_drake.run.plan import ControlPlan, make_control_plan
+from roverarm_drake.scenario.schema import Scenario
+from roverarm_drake.systems.configuration_controller import ConfigurationController
+from roverarm_drake.systems.phased_task_source import PhasedTaskSource
+from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
+from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
+
+#: Ports every plant block offers, kinematic or multibody; the drive model declares the others its plants
+#: add (``DriveModel.plant_outputs``: ``rear_axle_lateral_speed`` of a no-slip axle, ``wheel_speeds``),
+#: logged where the plant has them.
+PLANT_OUTPUTS = ("configuration", "end_effector_position")
+#: Controller outputs that the diagram logs: the command, and the ``diagnostics`` vector, which holds
+#: the signals ``task``, ``nonholonomic_residual``, ``jacobian_determinant``, ``singularity_measure``,
+#: ``damping``, ``limit_scaling`` and ``active_phase`` (one evaluation per log sample).
+CONTROLLER_LOGS = ("command", "diagnostics")
+
+
+@dataclass
+class RoverArmDiagram:
+    """A built diagram and the handles callers need.
+
+    Attributes:
+        diagram: the root Diagram.
+        source: the TaskTrajectorySource (a PhasedTaskSource when the scenario has phases).
+        controller: the ConfigurationController.
+        plant: the plant block (kinematic, or a multibody Diagram with the same ports).
+        loggers: one VectorLogSink per logged port, by port name
+            (``configuration``, ``end_effector_position``, the drive's plant outputs
+            (``rear_axle_lateral_speed`` of a drive with a no-slip axle, a differential drive's
+            ``wheel_speeds``), ``desired_task``, and the controller's outputs in ``CONTROLLER_LOGS``;
+            a multibody diagram adds its plant's extra outputs). :meth:`logged_signals` splits the
+            ``diagnostics`` log into its signals.
+        visualizer: the MeshcatVisualizer, when a Meshcat was given.
+        plan: the control plan the source and controller were built from (made once per build).
+    """
+
+    diagram: Diagram
+    source: TaskTrajectorySource | PhasedTaskSource
+    controller: ConfigurationController
+    plant: System
+    loggers: dict[str, VectorLogSink] = field(default_factory=dict)
+    visualizer: System | None = None
+    plan: ControlPlan | None = None
+
+    def logged_signals(self, root_context: Context) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """The sample times and every logged signal, shape (samples, size), by signal name: each
+        logged port, with ``diagnostics`` split into the controller's signals (the controller's
+        ``diagnostics_layout``). Only the samples that every logger holds are kept.
+        """
+        logs = {name: logger.FindLog(root_context) for name, logger in self.loggers.items()}
+        if not logs:
+            return np.zeros(0), {}
+        count = min(log.num_samples() for log in logs.values())
+        times = next(iter(logs.values())).sample_times()[:count].copy()
+        signals = {}
+        for name, log in logs.items():
+            data = log.data()[:, :count].T
+            if name == "diagnostics":
+                signals.update(
+                    {signal: data[:, cut].copy() for signal, cut in self.controller.diagnostics_layout.items()}
+                )
+            else:
+                signals[name] = data.copy()
+        return times, signals
+
+
+def _initial_task(scenario: Scenario, plan: ControlPlan) -> np.ndarray:
+    law = ConfigurationControlLaw(scenario.geometry, plan.tasks)
+    return law.task_vector(np.asarray(scenario.initial_configuration, float))
+
+
+def make_task_trajectory(scenario: Scenario, plan: ControlPlan | None = None) -> PiecewisePolynomial:
+    """Eq. 30 for the scenario: from the start's task vector to the targets over ``motion.duration``,
+    with the scenario's ``motion.time_scaling``; ``plan`` is made from ``scenario`` when None."""
+    plan = plan or make_control_plan(scenario)
+    motion = plan.phase_motions[0]
+    return straight_line_task_trajectory(
+        _initial_task(scenario, plan), motion.target, motion.duration, time_scaling=motion.time_scaling
+    )
+
+
+def make_task_source(scenario: Scenario, plan: ControlPlan | None = None) -> TaskTrajectorySource | PhasedTaskSource:
+    """A TaskTrajectorySource for one motion; a PhasedTaskSource when the scenario has phases.
+
+    ``plan`` is made from ``scenario`` when None."""
+    plan = plan or make_control_plan(scenario)
+    if not scenario.phases:
+        return TaskTrajectorySource(make_task_trajectory(scenario, plan))
+    return PhasedTaskSource(plan.phase_motions, _initial_task(scenario, plan))
+
+
+def make_controller(scenario: Scenario, plan: ControlPlan | None = None) -> ConfigurationController:
+    """The scenario's ConfigurationController: tasks, weights and gains of every phase, limits, solver.
+
+    ``plan`` is made from ``scenario`` when None."""
+    plan = plan or make_control_plan(scenario)
+    return ConfigurationController(
+        scenario.geometry,
+        plan.tasks,
+        plan.phase_weights[0],
+        weight_schedule=plan.weight_schedule,
+        robustness=plan.robustness,
+        limits=plan.limits,
+        solver=plan.solver,
+        sample_period=plan.sample_period,
+    )
+
+
+def make_kinematic_plant(scenario: Scenario) -> NonholonomicRoverArmPlant:
+    """The kinematic plant, starting at the scenario's initial configuration."""
+    plant = NonholonomicRoverArmPlant(scenario.geometry, np.asarray(scenario.initial_configuration, float))
+    plant.set_name("nonholonomic_rover_arm_plant")
+    return plant
+
+
+def build_rover_arm_diagram(
+    scenario: Scenario,
+    plant: System | None = None,
+    *,
+    log_period: float | None = None,
+    name: str = "rover_arm_configuration_control",
+    builder: DiagramBuilder | None = None,
+    plan: ControlPlan | None = None,
+    logged_ports: Collection[str] | None = None,
+    extra_plant_logs: Sequence[str] = (),
+) -> RoverArmDiagram:
+    """Wire source, controller and plant in a DiagramBuilder, with loggers.
+
+    Args:
+        scenario: a validated scenario.
+        plant: any block with an input port ``command`` and output ports
+            ``configuration``, ``end_effector_position``, ``rear_axle_lateral_speed``;
+            the kinematic plant when None.
+        log_period: logger period (s); the scenario's ``log_period`` when None.
+        name: the root diagram's name.
+        builder: a builder to add to (e.g. one that already holds ``plant`` and a visualizer).
+        plan: the scenario's control plan; made here when None (once per build, handed to the
+            source and the controller).
+        logged_ports: the ports to log, by name (see ``loggers``); all of them when None. Each
+            logged port costs its evaluation at every log sample (``simulate`` needs them all).
+        extra_plant_logs: further plant output ports to log, after the controller's (the
+            multibody plant's measurements).
+
+    Raises:
+        ValueError: ``logged_ports`` names a port that is not logged.
+
+    Returns:
+        The built diagram and its parts.
+    """
+    builder = builder or DiagramBuilder()
+    plant = plant or make_kinematic_plant(scenario)
+    plan = plan or make_control_plan(scenario)
+    source = builder.AddNamedSystem("task_trajectory_source", make_task_source(scenario, plan))
+    controller = builder.AddNamedSystem("configuration_controller", make_controller(scenario, plan))
+    if isinstance(source, PhasedTaskSource):
+        builder.Connect(controller.GetOutputPort("task"), source.GetInputPort("task"))
+    if not plant.get_name():
+        plant.set_name("plant")
+    if not any(system is plant for system in builder.GetSystems()):
+        # A caller may have added the plant already, to wire a visualizer or loggers to its other ports.
+        builder.AddSystem(plant)
+    builder.Connect(source.GetOutputPort("desired_task"), controller.GetInputPort("desired_task"))
+    builder.Connect(source.GetOutputPort("desired_task_rate"), controller.GetInputPort("desired_task_rate"))
+    builder.Connect(plant.GetOutputPort("configuration"), controller.GetInputPort("configuration"))
+    builder.Connect(controller.GetOutputPort("command"), plant.GetInputPort("command"))
+
+    period = scenario.log_period if log_period is None else log_period
+    # The drive's own outputs where the plant has them (a plant of one's own may leave out its extras).
+    drive_outputs = [port for port in scenario.drive.plant_outputs if plant.HasOutputPort(port)]
+    ports = {port: plant.GetOutputPort(port) for port in (*PLANT_OUTPUTS, *drive_outputs)}
+    ports["desired_task"] = source.GetOutputPort("desired_task")
+    ports.update({port: controller.GetOutputPort(port) for port in CONTROLLER_LOGS})
+    ports.update({port: plant.GetOutputPort(port) for port in extra_plant_logs})
+    if logged_ports is not None:
+        unknown = sorted(set(logged_ports) - set(ports))
+        if unknown:
+            raise ValueError(f"logged_ports: {', '.join(unknown)} not among {', '.join(ports)}")
+        ports = {name: port for name, port in ports.items() if name in logged_ports}
+    loggers = {}
+    for signal, port in ports.items():
+        logger = LogVectorOutput(port, builder, publish_period=period)
+        logger.set_name(f"log_{signal}")
+        loggers[signal] = logger
+    diagram = builder.Build()
+    diagram.set_name(name)
+    return RoverArmDiagram(diagram, source, controller, plant, loggers, plan=plan)
+
+
+def make_kinematic_diagram(scenario: Scenario, **kwargs) -> RoverArmDiagram:
+    """The paper's diagram: source, controller and the kinematic non-holonomic plant."""
+    return build_rover_arm_diagram(scenario, make_kinematic_plant(scenario), **kwargs)

@@ -1,0 +1,172 @@
+"""From a validated scenario to what the systems take: tasks, per-phase weights and motions, limits.
+
+A scenario with phases may switch extra tasks on and off. The controller and
+the source then work on the union of every phase's tasks (in order of first
+appearance); in each phase a task outside that phase's list has weight and
+gain zero, so its row drops out of ``J``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from roverarm_drake.control.law import (
+    ConfigurationControlLaw,
+    ControlWeights,
+    RateSolution,
+    SingularityRobustness,
+    hadamard_ratio,
+)
+from roverarm_drake.control.motion import PhaseMotion
+from roverarm_drake.control.solvers import SOLVERS, SolverSettings
+from roverarm_drake.model.limits import RateLimits
+from roverarm_drake.model.tasks import ExtraTask
+from roverarm_drake.scenario.safe_yaml import shown
+from roverarm_drake.scenario.schema import MotionConfig, Scenario, ScenarioError, WeightsConfig
+
+
+@dataclass(frozen=True)
+class ControlPlan:
+    """Everything the source and controller need, resolved from a scenario.
+
+    Attributes:
+        tasks: the union of the extra tasks of all phases.
+        phase_weights: one ``ControlWeights`` per phase over the union.
+        phase_motions: one ``PhaseMotion`` per phase.
+        robustness: singularity-robust damping, or None.
+        limits: rover and arm limits.
+        solver: the name of an entry of :data:`~roverarm_drake.control.solvers.SOLVERS` (``"dls"``, ``"qp"``).
+        sample_period: the controller's sample period (s), or None.
+    """
+
+    tasks: tuple[ExtraTask, ...]
+    phase_weights: tuple[ControlWeights, ...]
+    phase_motions: tuple[PhaseMotion, ...]
+    robustness: SingularityRobustness | None
+    limits: RateLimits
+    solver: str
+    sample_period: float | None = None
+
+    @property
+    def weight_schedule(self) -> list[tuple[float, ControlWeights]]:
+        """``(start_time, weights)`` of the phases after the first."""
+        return [(m.start_time, w) for m, w in zip(self.phase_motions[1:], self.phase_weights[1:], strict=True)]
+
+
+def _rate_limits(scenario: Scenario) -> RateLimits:
+    limits = scenario.limits
+    if limits is None:
+        return RateLimits()
+
+    def array(values: list[float] | None) -> np.ndarray | None:
+        return None if values is None else np.asarray(values, float)
+
+    return RateLimits(
+        max_speed=math.inf if limits.max_speed is None else limits.max_speed,
+        max_steering_angle=math.pi / 2 if limits.max_steering_angle is None else limits.max_steering_angle,
+        max_yaw_rate=math.inf if limits.max_yaw_rate is None else limits.max_yaw_rate,
+        max_wheel_speed=math.inf if limits.max_wheel_speed is None else limits.max_wheel_speed,
+        max_joint_rates=array(limits.max_joint_rates),
+        joint_lower=array(limits.joint_lower),
+        joint_upper=array(limits.joint_upper),
+        position_horizon=limits.position_horizon,
+    )
+
+
+def check_regular_start(scenario: Scenario) -> None:
+    """With ``W_v = 0`` and no singularity-robust damping, ``J`` must be regular at the start.
+
+    Raises:
+        ScenarioError: one line naming ``initial_configuration``.
+    """
+    weights = scenario.weights
+    if any(weights.rover_rates) or any(weights.arm_rates) or scenario.controller.singularity_robust is not None:
+        return
+    law = ConfigurationControlLaw(scenario.geometry, scenario.tasks)
+    jacobian = law.jacobian(np.asarray(scenario.initial_configuration, float))
+    try:
+        ratio = hadamard_ratio(jacobian)
+    except ZeroDivisionError:  # a row of zeros
+        ratio = 0.0
+    if ratio < law.singular_tolerance:
+        determinant = RateSolution(np.zeros(jacobian.shape[1]), jacobian).jacobian_determinant
+        raise ScenarioError(
+            f"initial_configuration: J is singular at the start (det J = {determinant:.3g}) and W_v = 0; "
+            "move the arm tip off the rover's lateral axis, add rover_rates / arm_rates damping "
+            "or controller.singularity_robust"
+        )
+
+
+def make_control_plan(scenario: Scenario) -> ControlPlan:
+    """Resolve the phases of a validated scenario over the union of its tasks.
+
+    This is the planning step: it also runs the checks that need the control law
+    (:func:`check_regular_start`) and the solver registry (``controller.solver`` names an entry
+    of :data:`~roverarm_drake.control.solvers.SOLVERS` that can honour every setting).
+
+    Raises:
+        ScenarioError: one line naming the field (a singular start, an unknown solver, a setting
+            the solver cannot honour).
+    """
+    check_regular_start(scenario)
+    stages: list[tuple[float, list[ExtraTask], MotionConfig, WeightsConfig, list[float]]] = []
+    tasks, weights, gains = list(scenario.extra_tasks), scenario.weights, scenario.feedback_gains
+    stages.append((0.0, tasks, scenario.motion, weights, gains))
+    for phase in scenario.phases:
+        tasks = list(phase.extra_tasks) if phase.extra_tasks is not None else tasks
+        weights = phase.weights or weights
+        gains = phase.feedback_gains if phase.feedback_gains is not None else gains
+        stages.append((phase.start_time, tasks, phase.motion, weights, gains))
+
+    union: list[ExtraTask] = []
+    for _, stage_tasks, *_ in stages:
+        union.extend(task for task in stage_tasks if task not in union)
+
+    layout = scenario.geometry.with_tasks(len(union))
+    constraints, end_effector = layout.constraint_rows, layout.end_effector_rows
+    phase_weights, phase_motions = [], []
+    for start_time, stage_tasks, motion, stage_weights, stage_gains in stages:
+        slots = [union.index(task) for task in stage_tasks]
+        stage_layout = scenario.geometry.with_tasks(len(stage_tasks))
+        task_weights = np.zeros(layout.num_rows)
+        task_weights[constraints] = stage_weights.nonholonomic if layout.num_constraints else []
+        task_weights[end_effector] = stage_weights.end_effector
+        row_gains = np.zeros(layout.num_rows)
+        row_gains[: end_effector.stop] = stage_gains[: stage_layout.end_effector_rows.stop]
+        target = np.zeros(layout.num_tasks)
+        target[layout.end_effector] = motion.end_effector_target
+        active = np.zeros(layout.num_tasks, bool)
+        active[layout.end_effector] = True
+        first_row, first_entry = layout.task_rows.start, layout.extra_tasks.start
+        for k, slot in enumerate(slots):
+            task_weights[first_row + slot] = stage_weights.extra_tasks[k]
+            row_gains[first_row + slot] = stage_gains[stage_layout.task_rows.start + k]
+            target[first_entry + slot] = motion.extra_task_target[k]
+            active[first_entry + slot] = True
+        velocity = np.array([*stage_weights.rover_rates, *stage_weights.arm_rates], float)
+        phase_weights.append(ControlWeights(velocity, task_weights, row_gains))
+        phase_motions.append(PhaseMotion(start_time, motion.duration, target, active, motion.time_scaling))
+
+    robust = scenario.controller.singularity_robust
+    robustness = None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping)
+    limits = _rate_limits(scenario)
+    solver = SOLVERS.get(scenario.controller.solver)
+    if solver is None:
+        raise ScenarioError(
+            f"controller.solver: {shown(scenario.controller.solver)} is not one of {', '.join(SOLVERS)}"
+        )
+    refusal = solver.refusal(SolverSettings(phase_weights, robustness, limits, layout.constraint_rows))
+    if refusal is not None:
+        raise ScenarioError(refusal)
+    return ControlPlan(
+        tasks=tuple(union),
+        phase_weights=tuple(phase_weights),
+        phase_motions=tuple(phase_motions),
+        robustness=robustness,
+        limits=limits,
+        solver=scenario.controller.solver,
+        sample_period=scenario.controller.sample_period,
+    )

@@ -1,0 +1,205 @@
+"""Figures of a run: the paper's Figures 3a-3d (in the paper's cm and degrees), and the controls."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from roverarm_drake.model.kinematics import arm_points, rear_axle_position
+from roverarm_drake.model.robot import RoverArm
+from roverarm_drake.run.results import FIGURE_FILES, task_column_names, trajectory_columns
+from roverarm_drake.run.simulation import SimulationResult
+
+CM = 100.0  # m -> cm, for figures compared with the paper
+
+
+def _task_scale(unit: str) -> tuple[float, str]:
+    """Scale and label of a task unit in the figures: rad in deg, m in cm, m^2 in cm^2, others as they are."""
+    scales = {"rad": (np.degrees(1.0), "deg"), "m": (CM, "cm"), "m^2": (CM**2, "cm^2")}
+    return scales.get(unit, (1.0, unit))
+
+
+def draw_rover_arm(axes, q: np.ndarray, geometry: RoverArm, color: str, label: str | None = None) -> None:
+    """Draw the rover and the arm at ``q``, in cm: a drive with an axle that cannot slip as a bar from that
+    axle's midpoint R to P with axle ticks, a holonomic base as a square about P."""
+    layout = geometry.layout
+    points = arm_points(q, geometry) * CM
+    front, heading = points[0], q[layout.heading]
+    along, lateral = np.array([np.cos(heading), np.sin(heading)]), np.array([-np.sin(heading), np.cos(heading)])
+    if geometry.drive.num_constraints:
+        rear = rear_axle_position(q, geometry) * CM
+        lateral = lateral * 0.25 * geometry.rover_length * CM
+        for axle in (rear, front):
+            axes.plot(*np.column_stack([axle - lateral, axle + lateral]), color=color, lw=3, alpha=0.5)
+        axes.plot(*np.column_stack([rear, front]), color=color, lw=5, alpha=0.35, label=label)
+    else:
+        half = 0.25 * geometry.reach * CM
+        corners = [front + half * (a * along + b * lateral) for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1), (1, 1))]
+        axes.plot(*np.array(corners).T, color=color, lw=3, alpha=0.5, label=label)
+    axes.plot(points[:, 0], points[:, 1], "-o", color=color, lw=1.5, ms=3)
+
+
+#: The desired paths are drawn dashed in black over the actual ones, so that both stay visible.
+DESIRED_STYLE = {"color": "k", "ls": "--", "lw": 1.0, "zorder": 3}
+
+
+def make_figures(result: SimulationResult) -> dict[str, Figure]:
+    """The run's figures by ``FIGURE_FILES`` key, not yet written (see :func:`plot_figures`)."""
+    columns = trajectory_columns(result)
+    geometry = result.scenario.geometry
+    t = columns["t"]
+    q = result.signals["configuration"]
+    title = f"{result.scenario_name} ({result.plant} plant)"
+    figures = {}
+
+    def finish(axes, **settings) -> None:
+        axes.set(**settings)
+        axes.grid(alpha=0.3)
+        axes.legend(fontsize=8)
+
+    def draw_start_and_end(axes) -> None:
+        if len(q):
+            draw_rover_arm(axes, q[0], geometry, "C2", "start")
+            draw_rover_arm(axes, q[-1], geometry, "C3", "end")
+
+    # 3a: end-effector path.
+    figure = Figure(figsize=(5.5, 5))
+    axes = figure.subplots()
+    axes.plot(columns["x_e"] * CM, columns["y_e"] * CM, "C0", lw=2, label="end effector E")
+    axes.plot(columns["x_e_desired"] * CM, columns["y_e_desired"] * CM, **DESIRED_STYLE, label="desired (eq. 30)")
+    draw_start_and_end(axes)
+    finish(axes, xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3a: end-effector path", aspect="equal")
+    figures["3a"] = figure
+
+    # 3b: extra tasks (the paper's phi and psi), each named by its trajectory.csv column.
+    figure = Figure(figsize=(6, 4))
+    axes = figure.subplots()
+    units = []
+    names = task_column_names(result.tasks)
+    for k, (task, name) in enumerate(zip(result.tasks, names, strict=True)):
+        scale, unit = _task_scale(task.unit)
+        units += [unit] if unit not in units else []
+        axes.plot(t, columns[name] * scale, f"C{k}", lw=2, label=f"{name} ({unit})")
+        last = k == len(names) - 1  # one legend entry for the desired paths, after the tasks
+        axes.plot(t, columns[f"{name}_desired"] * scale, **DESIRED_STYLE, label="desired" if last else None)
+    ylabel = f"extra task value ({', '.join(units)})" if units else "extra task value"
+    finish(axes, xlabel="t (s)", ylabel=ylabel, title="Fig. 3b: extra tasks (dashed: desired)")
+    figures["3b"] = figure
+
+    # 3c: rover front midpoint path.
+    figure = Figure(figsize=(5.5, 5))
+    axes = figure.subplots()
+    axes.plot(columns["x_f"] * CM, columns["y_f"] * CM, "C1", lw=2, label="front midpoint P")
+    if len(q) and geometry.drive.num_constraints:  # a drive with an axle that cannot slip
+        rear = np.array([rear_axle_position(row, geometry) for row in q]) * CM
+        axes.plot(rear[:, 0], rear[:, 1], "C4", lw=1, label="rear midpoint R")
+    draw_start_and_end(axes)
+    finish(axes, xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3c: rover path", aspect="equal")
+    figures["3c"] = figure
+
+    # 3d: joint angles.
+    figure = Figure(figsize=(6, 4))
+    axes = figure.subplots()
+    for k in range(geometry.num_links):
+        axes.plot(t, np.degrees(columns[f"theta_{k + 1}"]), lw=2, label=f"theta_{k + 1} (deg)")
+    finish(axes, xlabel="t (s)", ylabel="joint angle (deg)", title="Fig. 3d: arm joint angles")
+    figures["3d"] = figure
+
+    # Rover controls: v and gamma (eq. 9), or v and omega of a differential drive.
+    figure = Figure(figsize=(6, 5))
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    speeds = [name for name in ("v", "v_x", "v_y") if name in columns]  # a holonomic base has v_x and v_y
+    for k, name in enumerate(speeds):
+        top.plot(t, columns[name] * CM, f"C{k}", lw=2, label=name)
+    top.set(ylabel=f"speed {', '.join(speeds)} (cm/s)", title="Rover controls")
+    if len(speeds) > 1:
+        top.legend(fontsize=8)
+    if "gamma" in columns:
+        bottom.plot(t, np.degrees(columns["gamma"]), "C1", lw=2)
+        bottom.set(ylabel="steering angle gamma (deg)")
+    else:
+        bottom.plot(t, np.degrees(columns["omega"]), "C1", lw=2)
+        bottom.set(ylabel="yaw rate omega (deg/s)")
+    bottom.set(xlabel="t (s)")
+    for axes in (top, bottom):
+        axes.grid(alpha=0.3)
+    figures["controls"] = figure
+    for figure in figures.values():
+        figure.suptitle(title, fontsize=9)
+        figure.tight_layout()
+    return figures
+
+
+def plot_figures(result: SimulationResult, folder: Path, prefix: str = "") -> list[Path]:
+    """Write the run's figures into ``folder`` as PNG files; returns the paths written.
+
+    The figures are the paper's Figures 3a-3d (end-effector path, extra tasks, rover path,
+    joint angles; in cm and degrees) and the rover's controls, named as in ``FIGURE_FILES``.
+    The desired paths are dashed, drawn over the actual ones.
+
+    Args:
+        result: the run, as :func:`~roverarm_drake.run.simulation.simulate` returns it.
+        folder: where to write (created if missing).
+        prefix: put before each file name (for example ``"paper_"``).
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for key, figure in make_figures(result).items():
+        path = folder / f"{prefix}{FIGURE_FILES[key]}"
+        figure.savefig(path, dpi=110)
+        written.append(path)
+    return written
+
+
+def plot_run_comparison(
+    results: dict[str, SimulationResult], path: Path, title: str, limits: dict[str, float] | None = None
+) -> Path:
+    """Speed, steering angle, largest joint rate and smallest singular value of ``J`` of several runs.
+
+    Args:
+        results: label -> run.
+        path: the PNG to write.
+        title: the figure's title.
+        limits: optional ``max_speed`` (m/s), ``max_steering_angle`` (rad), ``max_joint_rate`` (rad/s)
+            drawn as dashed lines.
+    """
+    limits = limits or {}
+    figure = Figure(figsize=(9, 6))
+    axes = figure.subplots(2, 2, sharex=True).ravel()
+    for k, (label, result) in enumerate(results.items()):
+        command = result.signals["command"]
+        t = result.times
+        style = {"color": f"C{k}", "lw": 1.8, "label": label}
+        axes[0].plot(t, command[:, 0] * CM, **style)
+        axes[1].plot(t, np.degrees(command[:, 1]), **style)
+        axes[2].plot(t, np.max(np.abs(command[:, 2:]), axis=1), **style)
+        axes[3].plot(t, result.signals["singularity_measure"][:, 0], **style)
+    for key, index, scale in (
+        ("max_speed", 0, CM),
+        ("max_steering_angle", 1, np.degrees(1.0)),
+        ("max_joint_rate", 2, 1),
+    ):
+        if key in limits:
+            for sign in (1, -1) if index < 2 else (1,):
+                axes[index].axhline(sign * limits[key] * scale, color="k", ls="--", lw=1)
+    labels = [
+        "speed v (cm/s)",
+        "steering angle gamma (deg)",
+        "largest joint rate |thetadot_k| (rad/s)",
+        "smallest singular value of J (SI units of J)",
+    ]
+    for ax, label in zip(axes, labels, strict=True):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[2:]:
+        ax.set_xlabel("t (s)")
+    axes[0].legend(fontsize=8)
+    figure.suptitle(title, fontsize=10)
+    figure.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=110)
+    return path

@@ -1,0 +1,1 @@
+"""The scenario schema: typed YAML scenarios, their bounded reading and their multibody section."""
