@@ -9,7 +9,7 @@ import pytest
 
 from roverarm_drake.run.results import summarize
 from roverarm_drake.run.simulation import simulate
-from roverarm_drake.scenario.schema import ScenarioError, SuccessConfig, TaskTolerance, load_scenario
+from roverarm_drake.scenario.schema import ScenarioError, SuccessConfig, TaskTolerance, load_scenario, parse_scenario
 
 from .conftest import SCENARIOS
 
@@ -77,3 +77,20 @@ def test_a_criterion_that_cannot_be_judged_is_refused_naming_its_field(criterion
     paper = load_scenario("paper")
     with pytest.raises(ScenarioError, match=rf"^{field}"):
         dataclasses.replace(paper, success=SuccessConfig(**criterion))
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("held_short: [ElbowAngle_2]", "held_short: 3", "success.held_short"),
+        ("held_short: [ElbowAngle_2]", "held_short: [ElbowAngle_2, 5]", "success.held_short"),
+        ("within_limits: true", "within_limits: 3", "success.within_limits"),
+        ("within_limits: true", "within_limits: true\n  expected_stop: singular_jacobian", "success.expected_stop"),
+    ],
+    ids=["not-a-list", "not-a-name", "not-a-bool", "unknown-key"],
+)
+def test_a_criterion_of_the_wrong_kind_in_a_file_is_refused_naming_its_field(old, new, field):
+    text = (SCENARIOS / "joint_limits.yaml").read_text()
+    assert old in text
+    with pytest.raises(ScenarioError, match=rf"^{field}"):
+        parse_scenario(text.replace(old, new))

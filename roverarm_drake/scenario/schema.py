@@ -400,12 +400,11 @@ def _check_value(value: object, annotation: object, name: str) -> None:
         raise ScenarioError(f"{name}: expected true or false, got {shown(value)}")
     if kind is str and not isinstance(value, str):
         raise ScenarioError(f"{name}: expected a string, got {shown(value)}")
-    if kind is bool and not isinstance(value, bool):
-        raise ScenarioError(f"{name}: expected true or false, got {shown(value)}")
-    if typing.get_origin(kind) is list and typing.get_args(kind) == (str,):
-        if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
-            raise ScenarioError(f"{name}: expected a list of names, got {shown(value)}")
-        return list(value)
+    names = typing.get_origin(kind) is list and typing.get_args(kind) == (str,)
+    if names and not (
+        isinstance(value, list) and len(value) <= MAX_LIST_ENTRIES and all(isinstance(v, str) for v in value)
+    ):
+        raise ScenarioError(f"{name}: expected a list of at most {MAX_LIST_ENTRIES} names, got {shown(value)}")
     if typing.get_origin(kind) is list and typing.get_args(kind) == (float,):
         if not isinstance(value, list):
             raise ScenarioError(f"{name}: expected a list of numbers, got {shown(value)}")
