@@ -6,7 +6,7 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from roverarm_drake import sweep
+from roverarm_drake.apps import sweep
 from roverarm_drake.run.plan import make_control_plan
 from roverarm_drake.run.results import summarize
 from roverarm_drake.run.simulation import simulate
