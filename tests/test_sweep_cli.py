@@ -218,10 +218,11 @@ def _sweep_killing_run_processes(
     Returns the finished command and the run processes killed.
 
     A run process starts with the run it is made for, and importing Drake takes it a second, so each
-    kill lands under a run: while it imports, simulates or answers. ``--quiet``: no expected-cost line,
-    whose sample-0 run in the sweep's own process would store the run before any run process starts.
+    kill lands under a run: while it imports, simulates or answers. When every run process is killed,
+    ``--quiet``: no expected-cost line, whose sample-0 run in the sweep's own process would store the
+    run before any run process starts.
     """
-    process = _start_sweep(spec, folder, "--quiet")
+    process = _start_sweep(spec, folder, *(("--quiet",) if kills is None else ()))
     killed: set[int] = set()
     try:
         while process.poll() is None:
