@@ -86,8 +86,8 @@ def command_array(command) -> np.ndarray:
     return np.array(command, dtype=object if command.dtype == object else float)
 
 
-def _value(x) -> float:
-    """The value of an ``AutoDiffXd`` (or a float)."""
+def scalar_value(x) -> float:
+    """The value of an ``AutoDiffXd`` (or a float): for branches decided on values, on any scalar type."""
     return x.value() if hasattr(x, "value") else float(x)
 
 
@@ -118,5 +118,5 @@ def limit_command(command: np.ndarray, theta: np.ndarray, limits: RateLimits) ->
     command[2:] *= scaling
     clipped = abs(command[1]) > limits.max_steering_angle
     if clipped:
-        command[1] = math.copysign(limits.max_steering_angle, _value(command[1])) + 0.0 * command[1]
+        command[1] = math.copysign(limits.max_steering_angle, scalar_value(command[1])) + 0.0 * command[1]
     return LimitedCommand(command, scaling, bool(clipped))

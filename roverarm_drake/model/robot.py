@@ -73,10 +73,6 @@ class RoverArm:
         """The tip's world position and its Jacobian with respect to ``q`` (any scalar)."""
         return self.arm.tip_position_and_jacobian(q, self.layout)
 
-    def configuration_rate(self, command: np.ndarray, phi) -> np.ndarray:
-        """``qdot`` from a command (the drive's controls and the arm rates)."""
-        return self.drive.configuration_rate(phi, command)
-
 
 def planar_rover_arm(drive: DriveModel, link_lengths) -> RoverArm:
     """A :class:`RoverArm` of ``drive`` carrying the paper's planar arm of ``link_lengths`` (m)."""

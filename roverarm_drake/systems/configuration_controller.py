@@ -28,7 +28,7 @@ from roverarm_drake.control.law import (
 )
 from roverarm_drake.control.solvers import SOLVERS, RateProblem, SolverEntry, SolverSettings, solve_damped_least_squares
 from roverarm_drake.model.drives import INITIAL_MEMORY
-from roverarm_drake.model.limits import LimitedCommand, RateLimits
+from roverarm_drake.model.limits import LimitedCommand, RateLimits, scalar_value
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.tasks import ExtraTask
 from roverarm_drake.systems.events import declare_discrete_update_at
@@ -101,11 +101,6 @@ def rate_solver_plain(entry: SolverEntry, law: ConfigurationControlLaw, robustne
     )
 
 
-def _value(x) -> float:
-    """The value of an ``AutoDiffXd`` (or a float)."""
-    return x.value() if hasattr(x, "value") else float(x)
-
-
 class _AnyScalarSolution:
     """The diagnostics of one ``AutoDiffXd`` solve: the residual carries derivatives; the
     determinant and the singular values are those of the values of ``J`` (constants)."""
@@ -116,7 +111,7 @@ class _AnyScalarSolution:
         jacobian = law.jacobian_any_scalar(q)
         residuals = jacobian[law.layout.constraint_rows] @ rates
         self.nonholonomic_residual = residuals[0] if len(residuals) else 0.0 * rates[0]
-        values = RateSolution(np.zeros(len(q)), np.vectorize(_value, otypes=[float])(jacobian))
+        values = RateSolution(np.zeros(len(q)), np.vectorize(scalar_value, otypes=[float])(jacobian))
         self.jacobian_determinant = values.jacobian_determinant
         self.singularity_measure = values.singularity_measure
         self.damping = 0.0

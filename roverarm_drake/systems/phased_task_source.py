@@ -10,12 +10,8 @@ from pydrake.systems.framework import BasicVector_, Context, DiscreteValues, Eve
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from roverarm_drake.control.motion import PhaseMotion
+from roverarm_drake.model.limits import scalar_value
 from roverarm_drake.systems.events import declare_discrete_update_at
-
-
-def _value(x) -> float:
-    """The value of an ``AutoDiffXd`` (or a float)."""
-    return x.value() if hasattr(x, "value") else float(x)
 
 
 @TemplateSystem.define("PhasedTaskSource_", T_list=[float, AutoDiffXd])
@@ -68,10 +64,10 @@ def PhasedTaskSource_(T):  # noqa: N803 - Drake's template naming
 
         def _time(self, context: Context) -> float:
             """The time as a float: the motions are functions of time with constant targets."""
-            return context.get_time() if self._is_float else _value(context.get_time())
+            return context.get_time() if self._is_float else scalar_value(context.get_time())
 
         def _phase(self, context: Context) -> tuple[PhaseMotion, np.ndarray]:
-            phase = int(_value(context.get_discrete_state(self._phase_index).GetAtIndex(0)))
+            phase = int(scalar_value(context.get_discrete_state(self._phase_index).GetAtIndex(0)))
             return self._motions[phase], context.get_discrete_state(self._start_index).CopyToVector()
 
         def _calc_desired_task(self, context: Context, output: BasicVector_[T]) -> None:
@@ -80,7 +76,7 @@ def PhasedTaskSource_(T):  # noqa: N803 - Drake's template naming
 
         def _calc_desired_task_rate(self, context: Context, output: BasicVector_[T]) -> None:
             motion, start = self._phase(context)
-            finished = _value(context.get_discrete_state(self._finished_index).GetAtIndex(0)) > 0
+            finished = scalar_value(context.get_discrete_state(self._finished_index).GetAtIndex(0)) > 0
             time = self._time(context)
             if finished or not motion.inside(time):
                 output.SetZero()

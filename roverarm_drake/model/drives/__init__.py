@@ -24,7 +24,7 @@ from typing import ClassVar, TypeVar
 import numpy as np
 
 from roverarm_drake.model.layout import Layout
-from roverarm_drake.model.limits import LimitedCommand, RateLimits
+from roverarm_drake.model.limits import LimitedCommand, RateLimits, scalar_value
 
 #: Every drive's base pose ``[x_P, y_P, phi]``: indices in ``q``.
 X, Y, HEADING = Layout.x, Layout.y, Layout.heading
@@ -103,7 +103,7 @@ class DriveModel(abc.ABC):
 
     def remembered(self, command: Sequence, memory: Sequence) -> tuple:
         """The memory after ``command`` was sent: its second entry and the driving direction."""
-        return command[1], float(self.direction(command, int(_value(memory[1]))))
+        return command[1], float(self.direction(command, int(scalar_value(memory[1]))))
 
     @abc.abstractmethod
     def limit(self, command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
@@ -122,11 +122,6 @@ class DriveModel(abc.ABC):
     def plant_output(self, name: str, phi, rates: np.ndarray, command: np.ndarray) -> list:
         """The value of one of :attr:`plant_outputs` for the rates the command makes."""
         raise KeyError(name)
-
-
-def _value(x) -> float:
-    """The value of an ``AutoDiffXd`` (or a float)."""
-    return x.value() if hasattr(x, "value") else float(x)
 
 
 def planar_axes(phi: float, size: int) -> tuple[np.ndarray, np.ndarray]:

@@ -20,10 +20,10 @@ from roverarm_drake.model.drives import (
     DriveModel,
     X,
     Y,
-    _value,
     lever_row,
     planar_axes,
     register_drive,
+    scalar_value,
 )
 from roverarm_drake.model.limits import LimitedCommand, RateLimits, limit_command
 
@@ -124,10 +124,10 @@ def hold_at_rest(speed, steering, memory) -> tuple:
     """The car-like rover near rest (``|v|`` below ``DIRECTION_SWITCH_SPEED``), from the memory
     ``[last steering angle, driving direction]``: at rest ``gamma`` keeps its last value, and a slow
     reversal waits at ``v = 0``, so that the rover does not chatter between forward and reverse."""
-    if not -DIRECTION_SWITCH_SPEED < _value(speed) < DIRECTION_SWITCH_SPEED:
+    if not -DIRECTION_SWITCH_SPEED < scalar_value(speed) < DIRECTION_SWITCH_SPEED:
         return speed, steering
-    previous_steering, direction = memory[0], _value(memory[1])
-    if speed == 0.0 or _value(speed) * direction < 0:
+    previous_steering, direction = memory[0], scalar_value(memory[1])
+    if speed == 0.0 or scalar_value(speed) * direction < 0:
         return (0.0 if isinstance(speed, float) else 0.0 * speed), previous_steering
     return speed, steering
 
