@@ -22,7 +22,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
 
 from roverarm_drake.model.kinematics import arm_jacobian, arm_jacobian_derivatives
 from roverarm_drake.model.layout import Layout
@@ -312,6 +311,8 @@ def maximize_manipulability(robot: RoverArm, gradient_tolerance: float = 1e-10) 
     Raises:
         ValueError: for a one-link arm.
     """
+    from scipy.optimize import minimize  # here, not at import: it costs a CLI start 0.4 s
+
     task = Manipulability()
     task.validate(robot)
     lengths = robot.link_lengths

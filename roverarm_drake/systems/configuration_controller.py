@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import sys
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -117,7 +118,7 @@ class _AnyScalarSolution:
         self.damping = 0.0
 
 
-@TemplateSystem.define("ConfigurationController_", T_list=[float, AutoDiffXd])
+@TemplateSystem.define("ConfigurationController_", T_list=[float, AutoDiffXd], scope=sys.modules[__name__])
 def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
     """The controller for one scalar type ``T``: float (the fast path) or ``AutoDiffXd``
     (``ToAutoDiffXd()``: the ``dls`` solver, with or without limits, and no singularity-robust damping)."""

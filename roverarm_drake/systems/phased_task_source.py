@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -14,7 +15,7 @@ from roverarm_drake.model.limits import scalar_value
 from roverarm_drake.systems.events import declare_discrete_update_at
 
 
-@TemplateSystem.define("PhasedTaskSource_", T_list=[float, AutoDiffXd])
+@TemplateSystem.define("PhasedTaskSource_", T_list=[float, AutoDiffXd], scope=sys.modules[__name__])
 def PhasedTaskSource_(T):  # noqa: N803 - Drake's template naming
     """The phased source for one scalar type ``T`` (float or ``AutoDiffXd``): the motions' times and
     targets are constants; the start of a phase, read from the ``task`` input at its switch, carries

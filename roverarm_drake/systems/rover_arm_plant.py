@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from pydrake.systems.framework import BasicVector_, Context, ContinuousState, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -9,7 +11,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from roverarm_drake.model.robot import RoverArm
 
 
-@TemplateSystem.define("NonholonomicRoverArmPlant_")
+@TemplateSystem.define("NonholonomicRoverArmPlant_", scope=sys.modules[__name__])
 def NonholonomicRoverArmPlant_(T):  # noqa: N803 - Drake's template naming
     """The plant for one scalar type ``T`` (float, ``AutoDiffXd``, ``Expression``): ``ToAutoDiffXd()``
     and ``ToSymbolic()`` convert it, and the tests read eq. 8 back from its symbolic derivatives."""

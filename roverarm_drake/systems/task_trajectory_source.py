@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from pydrake.polynomial import Polynomial
 from pydrake.systems.framework import Context, DiscreteValues, EventStatus, LeafSystem_
@@ -47,7 +49,7 @@ def straight_line_task_trajectory(
     return PiecewisePolynomial([polynomials], breaks)
 
 
-@TemplateSystem.define("TaskTrajectorySource_")
+@TemplateSystem.define("TaskTrajectorySource_", scope=sys.modules[__name__])
 def TaskTrajectorySource_(T):  # noqa: N803 - Drake's template naming
     """The source for one scalar type ``T`` (float, ``AutoDiffXd``, ``Expression``); the trajectory
     stays a float ``Trajectory`` (its values are constants of the converted system)."""
