@@ -55,7 +55,8 @@ class RoverArm:
 
     @property
     def link_lengths(self) -> tuple[float, ...]:
-        """The planar arm's link lengths (m)."""
+        """The planar arm's link lengths (m); an arm without them (a
+        :class:`~roverarm_drake.model.multibody_arm.MultibodyArm`) raises ``AttributeError``."""
         return self.arm.link_lengths
 
     @property

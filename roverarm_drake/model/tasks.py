@@ -262,6 +262,11 @@ class Manipulability(ExtraTask):
     unit = "m^2"
 
     def validate(self, robot: RoverArm) -> None:
+        if not hasattr(robot.arm, "joint_jacobian_derivatives"):
+            raise ValueError(
+                f"extra_tasks: Manipulability needs the planar arm of robot.link_lengths (its analytic second "
+                f"derivatives); this robot's arm is a {type(robot.arm).__name__}"
+            )
         if robot.num_links < 2:
             raise ValueError(
                 "extra_tasks: Manipulability needs robot.link_lengths with at least 2 links; "

@@ -11,6 +11,7 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
 from roverarm_drake.control.law import ConfigurationControlLaw
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.run.plan import ControlPlan, make_control_plan
 from roverarm_drake.scenario.schema import Scenario
 from roverarm_drake.systems.configuration_controller import ConfigurationController
@@ -78,7 +79,7 @@ class RoverArmDiagram:
 
 
 def _initial_task(scenario: Scenario, plan: ControlPlan) -> np.ndarray:
-    law = ConfigurationControlLaw(scenario.geometry, plan.tasks)
+    law = ConfigurationControlLaw(plan.robot, plan.tasks)
     return law.task_vector(np.asarray(scenario.initial_configuration, float))
 
 
@@ -103,12 +104,13 @@ def make_task_source(scenario: Scenario, plan: ControlPlan | None = None) -> Tas
 
 
 def make_controller(scenario: Scenario, plan: ControlPlan | None = None) -> ConfigurationController:
-    """The scenario's ConfigurationController: tasks, weights and gains of every phase, limits, solver.
+    """The scenario's ConfigurationController: the plan's robot, tasks, weights and gains of every phase,
+    limits, solver.
 
     ``plan`` is made from ``scenario`` when None."""
     plan = plan or make_control_plan(scenario)
     return ConfigurationController(
-        scenario.geometry,
+        plan.robot,
         plan.tasks,
         plan.phase_weights[0],
         weight_schedule=plan.weight_schedule,
@@ -119,9 +121,11 @@ def make_controller(scenario: Scenario, plan: ControlPlan | None = None) -> Conf
     )
 
 
-def make_kinematic_plant(scenario: Scenario) -> NonholonomicRoverArmPlant:
-    """The kinematic plant, starting at the scenario's initial configuration."""
-    plant = NonholonomicRoverArmPlant(scenario.geometry, np.asarray(scenario.initial_configuration, float))
+def make_kinematic_plant(scenario: Scenario, robot: RoverArm | None = None) -> NonholonomicRoverArmPlant:
+    """The kinematic plant of ``robot`` (the scenario's ``geometry`` when None), starting at the scenario's
+    initial configuration."""
+    robot = robot or scenario.geometry
+    plant = NonholonomicRoverArmPlant(robot, np.asarray(scenario.initial_configuration, float))
     plant.set_name("nonholonomic_rover_arm_plant")
     return plant
 
@@ -143,12 +147,13 @@ def build_rover_arm_diagram(
         scenario: a validated scenario.
         plant: any block with an input port ``command`` and output ports
             ``configuration``, ``end_effector_position``, ``rear_axle_lateral_speed``;
-            the kinematic plant when None.
+            the kinematic plant of the plan's robot when None.
         log_period: logger period (s); the scenario's ``log_period`` when None.
         name: the root diagram's name.
         builder: a builder to add to (e.g. one that already holds ``plant`` and a visualizer).
         plan: the scenario's control plan; made here when None (once per build, handed to the
-            source and the controller).
+            source and the controller). A plan made for another robot
+            (``make_control_plan(scenario, robot)``) builds the loop of that robot.
         logged_ports: the ports to log, by name (see ``loggers``); all of them when None. Each
             logged port costs its evaluation at every log sample (``simulate`` needs them all).
         extra_plant_logs: further plant output ports to log, after the controller's (the
@@ -161,8 +166,8 @@ def build_rover_arm_diagram(
         The built diagram and its parts.
     """
     builder = builder or DiagramBuilder()
-    plant = plant or make_kinematic_plant(scenario)
     plan = plan or make_control_plan(scenario)
+    plant = plant or make_kinematic_plant(scenario, plan.robot)
     source = builder.AddNamedSystem("task_trajectory_source", make_task_source(scenario, plan))
     controller = builder.AddNamedSystem("configuration_controller", make_controller(scenario, plan))
     if isinstance(source, PhasedTaskSource):
@@ -200,5 +205,6 @@ def build_rover_arm_diagram(
 
 
 def make_kinematic_diagram(scenario: Scenario, **kwargs) -> RoverArmDiagram:
-    """The paper's diagram: source, controller and the kinematic non-holonomic plant."""
-    return build_rover_arm_diagram(scenario, make_kinematic_plant(scenario), **kwargs)
+    """The paper's diagram: source, controller and the kinematic non-holonomic plant (of the robot of
+    ``kwargs["plan"]`` when given: :func:`build_rover_arm_diagram`)."""
+    return build_rover_arm_diagram(scenario, None, **kwargs)

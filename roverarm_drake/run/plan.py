@@ -23,6 +23,7 @@ from roverarm_drake.control.law import (
 from roverarm_drake.control.motion import PhaseMotion
 from roverarm_drake.control.solvers import SOLVERS, SolverSettings
 from roverarm_drake.model.limits import RateLimits
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.tasks import ExtraTask
 from roverarm_drake.scenario.safe_yaml import shown
 from roverarm_drake.scenario.schema import MotionConfig, Scenario, ScenarioError, WeightsConfig
@@ -39,6 +40,8 @@ class ControlPlan:
         robustness: singularity-robust damping, or None.
         limits: rover and arm limits.
         solver: the name of an entry of :data:`~roverarm_drake.control.solvers.SOLVERS` (``"dls"``, ``"qp"``).
+        robot: the robot model the controller, the source and the kinematic plant are built on: the
+            scenario's ``geometry``, or the robot given to :func:`make_control_plan` (an arm of a model file).
         sample_period: the controller's sample period (s), or None.
     """
 
@@ -48,6 +51,7 @@ class ControlPlan:
     robustness: SingularityRobustness | None
     limits: RateLimits
     solver: str
+    robot: RoverArm
     sample_period: float | None = None
 
     @property
@@ -76,8 +80,9 @@ def _rate_limits(scenario: Scenario) -> RateLimits:
     )
 
 
-def check_regular_start(scenario: Scenario) -> None:
-    """With ``W_v = 0`` and no singularity-robust damping, ``J`` must be regular at the start.
+def check_regular_start(scenario: Scenario, robot: RoverArm | None = None) -> None:
+    """With ``W_v = 0`` and no singularity-robust damping, ``J`` must be regular at the start
+    (of ``robot``, the scenario's ``geometry`` when None).
 
     Raises:
         ScenarioError: one line naming ``initial_configuration``.
@@ -85,7 +90,7 @@ def check_regular_start(scenario: Scenario) -> None:
     weights = scenario.weights
     if any(weights.rover_rates) or any(weights.arm_rates) or scenario.controller.singularity_robust is not None:
         return
-    law = ConfigurationControlLaw(scenario.geometry, scenario.tasks)
+    law = ConfigurationControlLaw(robot or scenario.geometry, scenario.tasks)
     jacobian = law.jacobian(np.asarray(scenario.initial_configuration, float))
     try:
         ratio = hadamard_ratio(jacobian)
@@ -100,18 +105,30 @@ def check_regular_start(scenario: Scenario) -> None:
         )
 
 
-def make_control_plan(scenario: Scenario) -> ControlPlan:
+def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> ControlPlan:
     """Resolve the phases of a validated scenario over the union of its tasks.
 
     This is the planning step: it also runs the checks that need the control law
     (:func:`check_regular_start`) and the solver registry (``controller.solver`` names an entry
     of :data:`~roverarm_drake.control.solvers.SOLVERS` that can honour every setting).
 
+    Args:
+        scenario: a validated scenario.
+        robot: the robot to control instead of the scenario's ``geometry`` (for example the same drive
+            with a :class:`~roverarm_drake.model.multibody_arm.MultibodyArm`); its layout must equal the
+            scenario's, which sized and checked every vector of the file.
+
     Raises:
         ScenarioError: one line naming the field (a singular start, an unknown solver, a setting
             the solver cannot honour).
+        ValueError: ``robot``'s layout differs from the scenario's.
     """
-    check_regular_start(scenario)
+    geometry = scenario.geometry
+    if robot is None:
+        robot = geometry
+    elif robot.layout != geometry.layout:
+        raise ValueError(f"robot: its layout {robot.layout} differs from the scenario's {geometry.layout}")
+    check_regular_start(scenario, robot)
     stages: list[tuple[float, list[ExtraTask], MotionConfig, WeightsConfig, list[float]]] = []
     tasks, weights, gains = list(scenario.extra_tasks), scenario.weights, scenario.feedback_gains
     stages.append((0.0, tasks, scenario.motion, weights, gains))
@@ -125,12 +142,12 @@ def make_control_plan(scenario: Scenario) -> ControlPlan:
     for _, stage_tasks, *_ in stages:
         union.extend(task for task in stage_tasks if task not in union)
 
-    layout = scenario.geometry.with_tasks(len(union))
+    layout = robot.with_tasks(len(union))
     constraints, end_effector = layout.constraint_rows, layout.end_effector_rows
     phase_weights, phase_motions = [], []
     for start_time, stage_tasks, motion, stage_weights, stage_gains in stages:
         slots = [union.index(task) for task in stage_tasks]
-        stage_layout = scenario.geometry.with_tasks(len(stage_tasks))
+        stage_layout = robot.with_tasks(len(stage_tasks))
         task_weights = np.zeros(layout.num_rows)
         task_weights[constraints] = stage_weights.nonholonomic if layout.num_constraints else []
         task_weights[end_effector] = stage_weights.end_effector
@@ -168,5 +185,6 @@ def make_control_plan(scenario: Scenario) -> ControlPlan:
         robustness=robustness,
         limits=limits,
         solver=scenario.controller.solver,
+        robot=robot,
         sample_period=scenario.controller.sample_period,
     )

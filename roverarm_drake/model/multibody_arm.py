@@ -1,0 +1,440 @@
+"""An arm whose kinematics come from a Drake ``MultibodyPlant``: any arm of a URDF or SDFormat model.
+
+:class:`MultibodyArm` is an :class:`~roverarm_drake.model.arm.ArmKinematics`: it parses the model
+with pydrake's ``Parser`` into a ``MultibodyPlant`` of the arm alone (no ``SceneGraph``), welds the
+arm's base frame B to that plant's world, locks every joint that is not controlled at a given
+position, and reads the tip's pose and Jacobian from the plant. The base frame sits on the rover at
+the mount pose ``X_PB``; the rover's planar pose ``[x_P, y_P, phi]`` is the transform ``X_WP`` of P
+in the world, so the tip E is at ``p_WE = p_WP + R_WP (p_PB + R_PB p_BE)``.
+
+The Jacobian with respect to ``q = [base coordinates, controlled joints]`` has the base columns of
+composing the planar pose (``x_P``, ``y_P``: the unit x and y vectors; ``phi``: ``z x (p_WE - p_WP)``;
+any further base coordinate of the drive: zero) and the joint columns of the plant's
+``CalcJacobianTranslationalVelocity`` with respect to ``qdot`` at the controlled joints, turned into
+the world by ``R_WB = R_WP R_PB``.
+
+Scalars: float ``q`` uses the float plant, object arrays of ``AutoDiffXd`` its ``ToAutoDiffXd()``
+conversion, each with its own context made once. ``Expression`` is not supported (a symbolic
+``MultibodyPlant`` would be a third conversion; the kinematic plant's ``ToSymbolic()`` does not reach
+the arm). An instance is not thread-safe: its contexts are set at every call.
+
+:func:`planar_arm_urdf` writes the paper's n-link planar arm as URDF text.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import FrameIndex, JacobianWrtVariable
+
+from roverarm_drake.model.layout import Layout
+
+#: Joint types a controlled joint may have (Drake's ``Joint.type_name()``): single-DOF, ``qdot = v``.
+CONTROLLED_JOINT_TYPES = ("revolute", "prismatic")
+#: At most this many names are listed in a refusal.
+_LISTED_NAMES = 24
+
+
+@dataclass(frozen=True)
+class TipTask:
+    """One kind of end-effector task of a :class:`MultibodyArm`.
+
+    Attributes:
+        name: the constructor's ``tip_task`` value.
+        dimension: rows of the end-effector task.
+        position_rows: which rows of the tip's world position (x, y, z) it takes, in order.
+        description: one line for messages.
+    """
+
+    name: str
+    dimension: int
+    position_rows: tuple[int, ...]
+    description: str
+
+
+#: The end-effector tasks, by name. ``"pose"`` (6 rows: position and the orientation error as a rotation
+#: vector) and ``"position_and_axis"`` (5 rows) are to come; they will add angular rows.
+TIP_TASKS: dict[str, TipTask] = {
+    "planar_position": TipTask("planar_position", 2, (0, 1), "world x, y of the tip (the paper's planar task)"),
+    "position": TipTask("position", 3, (0, 1, 2), "world x, y, z of the tip"),
+}
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Lower and upper limits of the controlled joints, one entry a joint (rad or m, rad/s or m/s;
+    infinite where the model gives none)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+def _listed(names: Sequence[str]) -> str:
+    shown = ", ".join(names[:_LISTED_NAMES])
+    more = len(names) - _LISTED_NAMES
+    return f"{shown}, ... ({more} more)" if more > 0 else shown or "(none)"
+
+
+def _load_model(
+    model_file: str | os.PathLike | None,
+    model_text: str | None,
+    file_type: str | None,
+    packages: Mapping[str, str | os.PathLike] | None,
+) -> tuple[MultibodyPlant, Callable[[], list]]:
+    """A float plant and the function that adds the model to it (parsed when called)."""
+    plant = MultibodyPlant(time_step=0.0)
+    parser = Parser(plant)
+    for name, path in (packages or {}).items():
+        parser.package_map().Add(name, os.fspath(path))
+    if (model_file is None) == (model_text is None):
+        raise ValueError("model: give either model_file or model_text (with its file_type)")
+    if model_text is not None:
+        if file_type is None:
+            raise ValueError("file_type: model text needs its file type, 'urdf' or 'sdf'")
+        return plant, lambda: parser.AddModelsFromString(model_text, file_type)
+    path = Path(model_file)
+    if not path.is_file():
+        raise ValueError(f"model_file: {os.fspath(path)!r} is not a file")
+    return plant, lambda: parser.AddModels(os.fspath(path))
+
+
+class MultibodyArm:
+    """The kinematics of an arm of a URDF or SDFormat model, mounted on the rover at P.
+
+    Args:
+        model_file: a ``.urdf`` or ``.sdf`` file (``package://`` paths are resolved through the
+            parser's ``PackageMap``, with ``packages`` added); None with ``model_text``.
+        base_frame: the frame B of the arm that is mounted on the rover (welded to the arm plant's world).
+        tip_frame: the frame T of the tip.
+        joints: the controlled joints, by name, in the order of ``q``'s arm coordinates (from the base
+            to the tip: :attr:`reach` follows this order); each a single-DOF revolute or prismatic joint.
+        model_text: the model as text instead of a file (with ``file_type``).
+        file_type: ``"urdf"`` or ``"sdf"``, for ``model_text``.
+        packages: package name -> folder, added to the parser's ``PackageMap``.
+        tip_offset: the tool point E in the tip frame, ``p_TE`` (m); the tip frame's origin when None.
+        locked: positions of joints that are not controlled, by name (rad or m; a multi-DOF joint's
+            whole position vector); every other single-DOF joint is locked at 0 and a multi-DOF joint
+            at its default position.
+        mount: ``X_PB``, the pose of the base frame in the rover frame at P; the identity when None.
+        tip_task: the end-effector task, a key of :data:`TIP_TASKS` (``"planar_position"``: the
+            tip's world x, y; ``"position"``: x, y, z).
+
+    Attributes:
+        num_joints: the controlled joints n.
+        tip_dimension: rows of the end-effector task.
+        joint_names: the controlled joints' names.
+        joint_types: their Drake joint types (``"revolute"``, ``"prismatic"``).
+        joint_position_limits, joint_velocity_limits: their limits from the model (:class:`JointLimits`).
+        plant, autodiff_plant: the arm's finalized float plant and its ``ToAutoDiffXd()`` conversion.
+
+    Raises:
+        ValueError: one line naming the argument: a model that does not parse, an unknown frame or
+            joint (listing the model's names), a controlled joint that is not single-DOF revolute or
+            prismatic, a locked position of the wrong size, an unknown ``tip_task``.
+    """
+
+    def __init__(
+        self,
+        model_file: str | os.PathLike | None,
+        base_frame: str,
+        tip_frame: str,
+        joints: Sequence[str],
+        *,
+        model_text: str | None = None,
+        file_type: str | None = None,
+        packages: Mapping[str, str | os.PathLike] | None = None,
+        tip_offset: Sequence[float] | np.ndarray | None = None,
+        locked: Mapping[str, float | Sequence[float]] | None = None,
+        mount: RigidTransform | None = None,
+        tip_task: str = "planar_position",
+    ) -> None:
+        if tip_task not in TIP_TASKS:
+            raise ValueError(f"tip_task: {tip_task!r} is not one of {', '.join(TIP_TASKS)}")
+        self.tip_task = TIP_TASKS[tip_task]
+        self.tip_dimension = self.tip_task.dimension
+        plant, add_models = _load_model(model_file, model_text, file_type, packages)
+        try:
+            instances = add_models()
+        except RuntimeError as error:
+            first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+            raise ValueError(f"{'model_text' if model_text is not None else 'model_file'}: {first_line}") from None
+        frames = self._frames_of(plant, instances)
+        base = self._frame(plant, frames, base_frame, "base_frame")
+        tip = self._frame(plant, frames, tip_frame, "tip_frame")
+        mounting = plant.WeldFrames(plant.world_frame(), base)
+        plant.Finalize()
+        self.plant = plant
+        self.base_frame_name, self.tip_frame_name = base_frame, tip_frame
+
+        named_joints = self._joints_of(plant, instances, mounting.index())
+        joints = list(joints)
+        if not joints:
+            raise ValueError("joints: name at least one controlled joint")
+        if len(set(joints)) != len(joints):
+            raise ValueError(f"joints: each joint once, got {joints}")
+        controlled = []
+        for name in joints:
+            joint = named_joints.get(name)
+            if joint is None:
+                raise ValueError(
+                    f"joints: {name!r} is not a joint of the model; its joints: {_listed(list(named_joints))}"
+                )
+            if joint.type_name() not in CONTROLLED_JOINT_TYPES or joint.num_positions() != 1:
+                raise ValueError(
+                    f"joints: {name!r} is a {joint.type_name()} joint; a controlled joint must be a "
+                    f"single-DOF {' or '.join(CONTROLLED_JOINT_TYPES)} joint"
+                )
+            controlled.append(joint)
+        self.joint_names = tuple(joints)
+        self.joint_types = tuple(joint.type_name() for joint in controlled)
+        self.num_joints = len(controlled)
+        self._position_indices = np.array([joint.position_start() for joint in controlled], dtype=int)
+
+        # The plant's positions: the defaults, the locked joints at theirs; the controlled ones set per call.
+        context = plant.CreateDefaultContext()
+        positions = plant.GetPositions(context).copy()
+        for joint in named_joints.values():
+            if joint.num_positions() == 1 and joint.name() not in self.joint_names:
+                positions[joint.position_start()] = 0.0
+        for name, value in (locked or {}).items():
+            joint = named_joints.get(name)
+            if joint is None:
+                raise ValueError(
+                    f"locked: {name!r} is not a joint of the model; its joints: {_listed(list(named_joints))}"
+                )
+            if name in self.joint_names:
+                raise ValueError(f"locked: {name!r} is also among the controlled joints")
+            value = np.atleast_1d(np.asarray(value, float))
+            if value.shape != (joint.num_positions(),) or not np.all(np.isfinite(value)):
+                raise ValueError(
+                    f"locked: {name!r} ({joint.type_name()}) takes {joint.num_positions()} finite position(s), "
+                    f"got {value.tolist()}"
+                )
+            positions[joint.position_start() : joint.position_start() + joint.num_positions()] = value
+        self._positions = positions
+        self._positions.setflags(write=False)
+
+        offset = np.zeros(3) if tip_offset is None else np.asarray(tip_offset, float)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise ValueError(f"tip_offset: three finite numbers p_TE (m), got {np.asarray(tip_offset).tolist()}")
+        self.tip_offset = offset
+        self.mount = RigidTransform() if mount is None else RigidTransform(mount)
+        self._mount_rotation = self.mount.rotation().matrix()
+        self._mount_translation = self.mount.translation()
+
+        self.joint_position_limits = JointLimits(
+            np.array([j.position_lower_limits()[0] for j in controlled]),
+            np.array([j.position_upper_limits()[0] for j in controlled]),
+        )
+        self.joint_velocity_limits = JointLimits(
+            np.array([j.velocity_lower_limits()[0] for j in controlled]),
+            np.array([j.velocity_upper_limits()[0] for j in controlled]),
+        )
+
+        self.autodiff_plant = plant.ToAutoDiffXd()
+        self._float = (plant, context, tip)
+        autodiff_context = self.autodiff_plant.CreateDefaultContext()
+        self._autodiff = (self.autodiff_plant, autodiff_context, self.autodiff_plant.get_frame(tip.index()))
+        self._autodiff_offset = np.array([AutoDiffXd(v) for v in offset], dtype=object)
+        self.reach = self._zero_posture_reach(controlled)
+
+    @classmethod
+    def from_text(cls, model_text: str, file_type: str, base_frame: str, tip_frame: str, joints, **options):
+        """The arm of a model given as text (``file_type`` ``"urdf"`` or ``"sdf"``); ``options`` as for the
+        constructor."""
+        return cls(None, base_frame, tip_frame, joints, model_text=model_text, file_type=file_type, **options)
+
+    def __repr__(self) -> str:
+        return (
+            f"MultibodyArm(base_frame={self.base_frame_name!r}, tip_frame={self.tip_frame_name!r}, "
+            f"joints={list(self.joint_names)}, tip_task={self.tip_task.name!r})"
+        )
+
+    @staticmethod
+    def _frames_of(plant: MultibodyPlant, instances) -> dict[str, object]:
+        """The frames of the parsed model instances by name (and by scoped name)."""
+        frames: dict[str, object] = {}
+        for index in range(plant.num_frames()):
+            frame = plant.get_frame(FrameIndex(index))
+            if frame.model_instance() in instances and not frame.name().startswith("__"):
+                frames.setdefault(frame.name(), frame)
+                frames[frame.scoped_name().get_full()] = frame
+        return frames
+
+    @staticmethod
+    def _frame(plant: MultibodyPlant, frames: dict[str, object], name: str, field: str):
+        frame = frames.get(name)
+        if frame is None:
+            names = [n for n in frames if "::" not in n]
+            raise ValueError(f"{field}: {name!r} is not a frame of the model; its frames: {_listed(names)}")
+        return frame
+
+    @staticmethod
+    def _joints_of(plant: MultibodyPlant, instances, mounting) -> dict[str, object]:
+        """The joints of the parsed model instances by name (with the free bodies' floating joints), without
+        the weld of the base frame to the world."""
+        joints = {}
+        for index in plant.GetJointIndices():
+            joint = plant.get_joint(index)
+            if joint.model_instance() in instances and index != mounting:
+                joints.setdefault(joint.name(), joint)
+        return joints
+
+    def _zero_posture_reach(self, controlled) -> float:
+        """Sum of the distances P -> joint 1 -> ... -> joint n -> tip at the zero posture (m)."""
+        plant, context, tip = self._float
+        plant.SetPositions(context, self._positions)
+        points = [np.zeros(3)]
+        for joint in controlled:
+            points.append(self.mount @ joint.frame_on_child().CalcPoseInWorld(context).translation())
+        points.append(self.mount @ (tip.CalcPoseInWorld(context) @ self.tip_offset))
+        return float(sum(np.linalg.norm(b - a) for a, b in itertools.pairwise(points)))
+
+    def _scalar_parts(self, q: np.ndarray):
+        """The plant, its context, the tip frame and the tip offset for ``q``'s scalar type."""
+        if q.dtype == np.float64:
+            return (*self._float, self.tip_offset)
+        if q.dtype == object and any(isinstance(v, AutoDiffXd) for v in q.flat):
+            return (*self._autodiff, self._autodiff_offset)
+        raise TypeError(
+            f"MultibodyArm runs on float and AutoDiffXd arrays, not on {q.dtype} "
+            f"({type(q.flat[0]).__name__ if q.size else 'empty'}): Expression is not supported"
+        )
+
+    def _set_joints(self, q: np.ndarray, layout: Layout):
+        """The plant set at ``q``'s joints: ``(plant, context, tip frame, tip offset)``."""
+        plant, context, _, _ = parts = self._scalar_parts(q)
+        positions = self._positions.astype(q.dtype)
+        if q.dtype == object:
+            positions = np.array([v if isinstance(v, AutoDiffXd) else AutoDiffXd(float(v)) for v in positions])
+        positions[self._position_indices] = q[layout.arm]
+        plant.SetPositions(context, positions)
+        return parts
+
+    def _base_pose(self, q: np.ndarray, layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``R_WP``, ``p_WP`` and ``R_WB = R_WP R_PB`` of the rover's planar pose."""
+        phi = q[layout.heading]
+        cos, sin = np.cos(phi), np.sin(phi)
+        zero = 0.0 * cos
+        rotation = np.array([[cos, -sin, zero], [sin, cos, zero], [zero, zero, zero + 1.0]])
+        position = np.array([q[layout.x], q[layout.y], zero])
+        return rotation, position, rotation @ self._mount_rotation
+
+    def tip_pose(self, q: np.ndarray, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+        """``(R_WT, p_WE)``: the tip frame's world rotation and the tool point's world position (m)."""
+        q = np.asarray(q)
+        _, context, tip, offset = self._set_joints(q, layout)
+        pose = tip.CalcPoseInWorld(context)
+        rotation, position, base_rotation = self._base_pose(q, layout)
+        tool = position + rotation @ (self._mount_translation + self._mount_rotation @ (pose @ offset))
+        return base_rotation @ pose.rotation().matrix(), tool
+
+    def tip_kinematics(self, q: np.ndarray, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+        """The tool point's world position ``p_WE`` (3, m) and ``d p_WE / dq`` (3 x size of q), of ``q``'s scalar."""
+        q = np.asarray(q)
+        plant, context, tip, offset = self._set_joints(q, layout)
+        in_base = tip.CalcPoseInWorld(context) @ offset  # p_BE: the arm plant's world is B
+        joint_columns = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kQDot, tip, offset, plant.world_frame(), plant.world_frame()
+        )[:, self._position_indices]
+        rotation, position, base_rotation = self._base_pose(q, layout)
+        tool = position + rotation @ (self._mount_translation + self._mount_rotation @ in_base)
+        jacobian = np.zeros((3, layout.num_configurations), dtype=tool.dtype)
+        jacobian[0, layout.x] = 1.0
+        jacobian[1, layout.y] = 1.0
+        # phi turns everything about P's vertical axis: z x (p_WE - p_WP).
+        jacobian[0, layout.heading] = -(tool[1] - position[1])
+        jacobian[1, layout.heading] = tool[0] - position[0]
+        jacobian[:, layout.arm] = base_rotation @ joint_columns
+        return tool, jacobian
+
+    def tip_position_and_jacobian(self, q: np.ndarray, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+        """The end-effector task's value and its Jacobian (``tip_dimension`` x size of q), of ``q``'s scalar."""
+        position, jacobian = self.tip_kinematics(q, layout)
+        rows = list(self.tip_task.position_rows)
+        return position[rows], jacobian[rows]
+
+    def write_tip_jacobian(self, q: np.ndarray, layout: Layout, jacobian: np.ndarray) -> tuple[float, ...]:
+        """Float path of :meth:`tip_position_and_jacobian`: writes the Jacobian into ``jacobian`` (a float
+        array or view of shape (tip_dimension, size of q)) and returns the task's value.
+
+        Raises:
+            ValueError: ``jacobian`` has another shape.
+        """
+        shape = (self.tip_dimension, layout.num_configurations)
+        if jacobian.shape != shape:
+            raise ValueError(f"jacobian must have shape {shape}, got {jacobian.shape}")
+        position, jacobian[...] = self.tip_position_and_jacobian(np.asarray(q, float), layout)
+        return tuple(position.tolist())
+
+    def tip_orientation(self, q: np.ndarray, layout: Layout) -> np.ndarray:
+        """``R_WT``, the tip frame's world rotation matrix (3 x 3), of ``q``'s scalar."""
+        return self.tip_pose(q, layout)[0]
+
+
+def planar_arm_urdf(
+    link_lengths: Sequence[float],
+    *,
+    name: str = "planar_arm",
+    mass_per_length: float = 1.0,
+    link_radius: float = 0.005,
+) -> str:
+    """The paper's n-link planar arm as URDF text: frames ``base``, ``link1`` .. ``linkn`` and ``tip``.
+
+    Joint k (``joint1`` .. ``jointn``, ``continuous``: revolute about z without limits) turns link k
+    about the end of link k-1 (joint 1 about ``base``'s origin); ``tip`` is welded at the end of the
+    last link. Each link is a uniform rod along its x axis, ``mass_per_length`` (kg/m) times its
+    length, of radius ``link_radius`` (m), for a plausible inertia; there is no geometry. With
+    ``MultibodyArm.from_text(text, "urdf", "base", "tip", ["joint1", ..])`` it is the
+    :class:`~roverarm_drake.model.planar_arm.PlanarArm` of ``link_lengths``.
+
+    Raises:
+        ValueError: no link, or a length that is not a finite number > 0.
+    """
+    lengths = [float(length) for length in link_lengths]
+    if not lengths or not all(math.isfinite(length) and length > 0 for length in lengths):
+        raise ValueError(f"link_lengths must be one or more finite numbers > 0 (m), got {lengths}")
+    parts = [f'<?xml version="1.0"?>\n<robot name="{name}">', '  <link name="base"/>']
+    previous_length = 0.0
+    for k, length in enumerate(lengths, start=1):
+        mass = mass_per_length * length
+        axial = 0.5 * mass * link_radius**2
+        transverse = mass * (3 * link_radius**2 + length**2) / 12
+        parent = "base" if k == 1 else f"link{k - 1}"
+        parts += [
+            f'  <link name="link{k}">',
+            "    <inertial>",
+            f'      <origin xyz="{length / 2!r} 0 0"/>',
+            f'      <mass value="{mass!r}"/>',
+            f'      <inertia ixx="{axial!r}" ixy="0" ixz="0" iyy="{transverse!r}" iyz="0" izz="{transverse!r}"/>',
+            "    </inertial>",
+            "  </link>",
+            f'  <joint name="joint{k}" type="continuous">',
+            f'    <parent link="{parent}"/>',
+            f'    <child link="link{k}"/>',
+            f'    <origin xyz="{previous_length!r} 0 0"/>',
+            '    <axis xyz="0 0 1"/>',
+            "  </joint>",
+        ]
+        previous_length = length
+    parts += [
+        '  <link name="tip"/>',
+        '  <joint name="tip_joint" type="fixed">',
+        f'    <parent link="link{len(lengths)}"/>',
+        '    <child link="tip"/>',
+        f'    <origin xyz="{previous_length!r} 0 0"/>',
+        "  </joint>",
+        "</robot>",
+        "",
+    ]
+    return "\n".join(parts)
