@@ -275,7 +275,8 @@ class MultibodyArm:
     def _frame(plant: MultibodyPlant, frames: dict[str, object], name: str, field: str):
         frame = frames.get(name)
         if frame is None:
-            names = [n for n in frames if "::" not in n]
+            # The links' frames first, then the model's other frames (and those Drake adds for its joints).
+            names = sorted((n for n in frames if "::" not in n), key=lambda n: not frames[n].is_body_frame())
             raise ValueError(f"{field}: {name!r} is not a frame of the model; its frames: {_listed(names)}")
         return frame
 
