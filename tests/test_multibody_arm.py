@@ -215,6 +215,15 @@ def test_a_ball_joint_is_refused_as_a_controlled_joint():
         MultibodyArm.from_text(BALL, "sdf", "base", "link", ["socket"])
 
 
+def test_a_base_frame_the_model_already_joins_to_the_world_is_refused():
+    welded = LIMITED.replace('<link name="base"/>', '<link name="base"/><link name="world"/>').replace(
+        "</robot>", '<joint name="anchor" type="fixed"><parent link="world"/><child link="base"/></joint></robot>'
+    )
+    with pytest.raises(ValueError, match=r"^base_frame: 'base' cannot be welded to the world: ") as raised:
+        MultibodyArm.from_text(welded, "urdf", "base", "slider", ["shoulder"])
+    assert "\n" not in str(raised.value)
+
+
 def test_a_model_that_does_not_parse_is_refused_in_one_line():
     with pytest.raises(ValueError, match=r"^model_text: ") as raised:
         MultibodyArm.from_text("<robot name='x'><link></robot>", "urdf", "base", "tip", ["joint1"])

@@ -85,6 +85,16 @@ def _listed(names: Sequence[str]) -> str:
     return f"{shown}, ... ({more} more)" if more > 0 else shown or "(none)"
 
 
+def _first_line(error: Exception) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
 def _load_model(
     model_file: str | os.PathLike | None,
     model_text: str | None,
@@ -166,13 +176,19 @@ class MultibodyArm:
         try:
             instances = add_models()
         except RuntimeError as error:
-            first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-            raise ValueError(f"{'model_text' if model_text is not None else 'model_file'}: {first_line}") from None
+            raise ValueError(
+                f"{'model_text' if model_text is not None else 'model_file'}: {_first_line(error)}"
+            ) from None
         frames = self._frames_of(plant, instances)
         base = self._frame(plant, frames, base_frame, "base_frame")
         tip = self._frame(plant, frames, tip_frame, "tip_frame")
-        mounting = plant.WeldFrames(plant.world_frame(), base)
-        plant.Finalize()
+        try:
+            mounting = plant.WeldFrames(plant.world_frame(), base)
+            plant.Finalize()
+        except RuntimeError as error:  # the model already joins the base frame's link to the world
+            raise ValueError(
+                f"base_frame: {base_frame!r} cannot be welded to the world: {_first_line(error)}"
+            ) from None
         self.plant = plant
         self.base_frame_name, self.tip_frame_name = base_frame, tip_frame
 
@@ -221,24 +237,23 @@ class MultibodyArm:
                     f"got {value.tolist()}"
                 )
             positions[joint.position_start() : joint.position_start() + joint.num_positions()] = value
-        self._positions = positions
-        self._positions.setflags(write=False)
+        self._positions = _frozen(positions)
 
         offset = np.zeros(3) if tip_offset is None else np.asarray(tip_offset, float)
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
             raise ValueError(f"tip_offset: three finite numbers p_TE (m), got {np.asarray(tip_offset).tolist()}")
-        self.tip_offset = offset
+        self.tip_offset = _frozen(offset.copy())
         self.mount = RigidTransform() if mount is None else RigidTransform(mount)
         self._mount_rotation = self.mount.rotation().matrix()
         self._mount_translation = self.mount.translation()
 
         self.joint_position_limits = JointLimits(
-            np.array([j.position_lower_limits()[0] for j in controlled]),
-            np.array([j.position_upper_limits()[0] for j in controlled]),
+            _frozen(np.array([j.position_lower_limits()[0] for j in controlled])),
+            _frozen(np.array([j.position_upper_limits()[0] for j in controlled])),
         )
         self.joint_velocity_limits = JointLimits(
-            np.array([j.velocity_lower_limits()[0] for j in controlled]),
-            np.array([j.velocity_upper_limits()[0] for j in controlled]),
+            _frozen(np.array([j.velocity_lower_limits()[0] for j in controlled])),
+            _frozen(np.array([j.velocity_upper_limits()[0] for j in controlled])),
         )
 
         self.autodiff_plant = plant.ToAutoDiffXd()
@@ -335,16 +350,18 @@ class MultibodyArm:
         """``(R_WT, p_WE)``: the tip frame's world rotation and the tool point's world position (m)."""
         q = np.asarray(q)
         _, context, tip, offset = self._set_joints(q, layout)
-        pose = tip.CalcPoseInWorld(context)
+        pose = tip.CalcPoseInWorld(context).GetAsMatrix34()  # [R_BT | p_BT]: the arm plant's world is B
         rotation, position, base_rotation = self._base_pose(q, layout)
-        tool = position + rotation @ (self._mount_translation + self._mount_rotation @ (pose @ offset))
-        return base_rotation @ pose.rotation().matrix(), tool
+        in_base = pose[:, :3] @ offset + pose[:, 3]
+        tool = position + rotation @ (self._mount_translation + self._mount_rotation @ in_base)
+        return base_rotation @ pose[:, :3], tool
 
     def tip_kinematics(self, q: np.ndarray, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
         """The tool point's world position ``p_WE`` (3, m) and ``d p_WE / dq`` (3 x size of q), of ``q``'s scalar."""
         q = np.asarray(q)
         plant, context, tip, offset = self._set_joints(q, layout)
-        in_base = tip.CalcPoseInWorld(context) @ offset  # p_BE: the arm plant's world is B
+        pose = tip.CalcPoseInWorld(context).GetAsMatrix34()  # [R_BT | p_BT]: the arm plant's world is B
+        in_base = pose[:, :3] @ offset + pose[:, 3]
         joint_columns = plant.CalcJacobianTranslationalVelocity(
             context, JacobianWrtVariable.kQDot, tip, offset, plant.world_frame(), plant.world_frame()
         )[:, self._position_indices]
