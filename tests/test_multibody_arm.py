@@ -326,3 +326,16 @@ def test_the_panda_loads_and_its_jacobian_is_its_positions_gradient():
         ExtractGradient(position), arm.tip_position_and_jacobian(q, layout)[1], rtol=0, atol=1e-14
     )
     assert 0.5 < arm.reach < 1.5
+
+
+def test_the_closed_loops_linearization_is_the_planar_arms(paper_and_urdf_robot):
+    from roverarm_drake import closed_loop_jacobian
+
+    paper, robot = paper_and_urdf_robot
+    loops = [make_kinematic_diagram(paper).diagram]
+    loops.append(make_kinematic_diagram(paper, plan=make_control_plan(paper, robot)).diagram)
+    (rates, matrix), (urdf_rates, urdf_matrix) = (closed_loop_jacobian(d, d.CreateDefaultContext()) for d in loops)
+    assert np.abs(matrix).max() > 0.1  # not vacuous
+    # Round-off of the two kinematics through one solve of J: 1e-12 of entries of order 1.
+    np.testing.assert_allclose(urdf_rates, rates, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(urdf_matrix, matrix, rtol=0, atol=1e-12)
