@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import re
 import shutil
+import signal
 import subprocess
 import tempfile
 from pathlib import Path
@@ -50,20 +53,32 @@ def test_multibody_run_writes_the_kinematic_runs_columns(multibody_outputs):
 
 def _headless_screenshot(chromium: str, page: Path, screenshot: Path, attempts: int = 3):
     """Headless Chromium's screenshot of ``page``. Now and then a headless start hangs (seen here
-    twice in six full runs): each attempt gets a fresh profile and 60 s."""
+    twice in six full runs): each attempt gets a fresh profile and 60 s, and a hung attempt's whole
+    process group (the browser and its renderer, GPU and utility processes) is killed before its
+    profile is removed."""
 
     def attempt() -> subprocess.CompletedProcess:
-        with tempfile.TemporaryDirectory() as profile:
-            return subprocess.run(
-                [
-                    chromium, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-                    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                    "--disable-dev-shm-usage", "--no-first-run", f"--user-data-dir={profile}",
-                    "--window-size=800,600", "--virtual-time-budget=5000", f"--screenshot={screenshot}",
-                    page.as_uri(),
-                ],
-                capture_output=True, text=True, timeout=60,
-            )  # fmt: skip
+        with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
+            command = [
+                chromium, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+                "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                "--disable-dev-shm-usage", "--no-first-run", f"--user-data-dir={profile}",
+                "--window-size=800,600", "--virtual-time-budget=5000", f"--screenshot={screenshot}",
+                page.as_uri(),
+            ]  # fmt: skip
+            browser = subprocess.Popen(
+                command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+            )
+            try:
+                stdout, stderr = browser.communicate(timeout=60)
+            except subprocess.TimeoutExpired:
+                os.killpg(browser.pid, signal.SIGKILL)
+                browser.communicate()
+                raise
+            finally:
+                with contextlib.suppress(ProcessLookupError):  # a helper process left behind
+                    os.killpg(browser.pid, signal.SIGKILL)
+            return subprocess.CompletedProcess(command, browser.returncode, stdout, stderr)
 
     for _ in range(attempts - 1):
         try:
