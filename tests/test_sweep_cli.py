@@ -438,8 +438,13 @@ def test_the_same_sweep_on_a_scheduler_gives_the_same_rows(dask_scheduler, tiny_
 @pytest.mark.parametrize("stop", ["ctrl-c", signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
 def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
     spec = tmp_path / "longer.yaml"
-    # 120 runs of dls alone: long enough to stop it while it runs, short enough to resume.
-    spec.write_text(TINY.replace("samples: 4", "samples: 120").replace("  qp: {controller.solver: qp}\n", ""))
+    # 40 short runs of dls alone: long enough to stop it while it runs (it is stopped at its second stored
+    # row), short enough to resume.
+    spec.write_text(
+        TINY.replace("samples: 4", "samples: 40")
+        .replace("simulation_duration: 1.5", "simulation_duration: 0.5")
+        .replace("  qp: {controller.solver: qp}\n", "")
+    )
     folder = tmp_path / "stopped"
     process = _start_sweep(
         spec,
@@ -466,7 +471,7 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
             assert process.wait(timeout=120) == 130
             # After the progress bar (one line of carriage returns), the reason alone: no traceback.
             lines = process.stderr.read().strip().splitlines()
-            bar = max(_bar_lines(lines, 120))
+            bar = max(_bar_lines(lines, 40))
             assert len(lines) == bar + 2 and "interrupted" in lines[-1], lines[bar + 1 : bar + 12]
             name = "SIGTERM" if stop == signal.SIGTERM else "SIGINT"
             assert f"sweep interrupted by {name}: " in lines[-1] and "(marked partial)" in lines[-1], lines[-1]
@@ -479,25 +484,25 @@ def test_a_stopped_sweep_keeps_whole_rows_and_resumes(stop, tmp_path):
         process.wait()
         process.stderr.close()
     kept = _rows(folder)
-    assert 2 <= len(kept) < 120, "stop the sweep while it runs"
+    assert 2 <= len(kept) < 40, "stop the sweep while it runs"
     with sqlite3.connect(folder / "sweep.sqlite") as connection:
         assert connection.execute("PRAGMA integrity_check").fetchone() == ("ok",)
     connection.close()
     if stop != signal.SIGKILL:  # the partial summary of what is stored, marked so
         first = (folder / "summary.md").read_text().splitlines()[0]
         assert first.startswith("**Partial summary:** interrupted by SIG"), first
-        assert f"with {len(kept)} of 120 runs stored" in first, first
+        assert f"with {len(kept)} of 40 runs stored" in first, first
         (line,) = _summary_csv(folder)
-        assert int(line["runs"]) == len(kept) and line["planned_runs"] == "120" and line["partial"] == "true"
+        assert int(line["runs"]) == len(kept) and line["planned_runs"] == "40" and line["partial"] == "true"
     else:  # nothing runs after SIGKILL: the next command resumes and writes the whole summary
         completed = _sweep(str(spec), "--out", str(folder), "--workers", "2", "--quiet")
         assert completed.returncode == 0, completed.stderr
-        assert f"{120 - len(kept)} runs stored now, {len(kept)} before" in completed.stdout
+        assert f"{40 - len(kept)} runs stored now, {len(kept)} before" in completed.stdout
         rows = _rows(folder)
-        assert len(rows) == 120 and all(row in rows for row in kept)
+        assert len(rows) == 40 and all(row in rows for row in kept)
         assert not (folder / "summary.md").read_text().startswith("**Partial")
         (line,) = _summary_csv(folder)
-        assert line["runs"] == "120" and line["partial"] == "false"
+        assert line["runs"] == "40" and line["partial"] == "false"
 
 
 def _summary_csv(folder: Path) -> list[dict]:
