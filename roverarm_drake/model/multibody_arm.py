@@ -23,10 +23,13 @@ the arm). An instance is not thread-safe: its contexts are set at every call.
 
 from __future__ import annotations
 
+import contextlib
+import importlib.metadata
 import itertools
+import logging
 import math
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +40,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FrameIndex, JacobianWrtVariable
 
+from roverarm_drake.model.arm import TIP_TASKS, TipTask
 from roverarm_drake.model.layout import Layout
 
 #: Joint types a controlled joint may have (Drake's ``Joint.type_name()``): single-DOF, ``qdot = v``.
@@ -44,30 +48,7 @@ CONTROLLED_JOINT_TYPES = ("revolute", "prismatic")
 #: At most this many names are listed in a refusal.
 _LISTED_NAMES = 24
 
-
-@dataclass(frozen=True)
-class TipTask:
-    """One kind of end-effector task of a :class:`MultibodyArm`.
-
-    Attributes:
-        name: the constructor's ``tip_task`` value.
-        dimension: rows of the end-effector task.
-        position_rows: which rows of the tip's world position (x, y, z) it takes, in order.
-        description: one line for messages.
-    """
-
-    name: str
-    dimension: int
-    position_rows: tuple[int, ...]
-    description: str
-
-
-#: The end-effector tasks, by name. ``"pose"`` (6 rows: position and the orientation error as a rotation
-#: vector) and ``"position_and_axis"`` (5 rows) are to come; they will add angular rows.
-TIP_TASKS: dict[str, TipTask] = {
-    "planar_position": TipTask("planar_position", 2, (0, 1), "world x, y of the tip (the paper's planar task)"),
-    "position": TipTask("position", 3, (0, 1, 2), "world x, y, z of the tip"),
-}
+__all__ = ["CONTROLLED_JOINT_TYPES", "TIP_TASKS", "JointLimits", "MultibodyArm", "TipTask", "planar_arm_urdf"]
 
 
 @dataclass(frozen=True)
@@ -95,6 +76,50 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     return array
 
 
+def installed_packages() -> dict[str, Path]:
+    """The model packages of installed Python distributions, by ``package://`` name: ``example-robot-data``
+    (its robots, TIAGo and the Panda among them, under ``robots/``) when that distribution is installed.
+
+    Found through ``importlib.metadata`` where the distribution installed its files; a package whose folder
+    is missing is left out.
+    """
+    packages = {}
+    for distribution, package, folder in _PYTHON_MODEL_PACKAGES:
+        try:
+            root = Path(importlib.metadata.distribution(distribution).locate_file(folder))
+        except importlib.metadata.PackageNotFoundError:
+            continue
+        if root.is_dir():
+            packages[package] = root
+    return packages
+
+
+#: ``(distribution, package name, folder in the distribution)`` of the model packages :func:`installed_packages`
+#: registers: its URDFs name their meshes ``package://example-robot-data/robots/...``.
+_PYTHON_MODEL_PACKAGES = (("example-robot-data", "example-robot-data", "cmeel.prefix/share/example-robot-data"),)
+#: The URL scheme of a model file in a package.
+PACKAGE_SCHEME = "package://"
+
+
+@contextlib.contextmanager
+def _collected_parser_warnings() -> Iterator[list[str]]:
+    """The parser's warnings (tags of the file Drake ignores), kept in a list rather than logged."""
+    collected: list[str] = []
+
+    def keep(record: logging.LogRecord) -> bool:
+        if record.levelno == logging.WARNING:
+            collected.append(record.getMessage())
+            return False
+        return True
+
+    logger = logging.getLogger("drake")
+    logger.addFilter(keep)
+    try:
+        yield collected
+    finally:
+        logger.removeFilter(keep)
+
+
 def _load_model(
     model_file: str | os.PathLike | None,
     model_text: str | None,
@@ -104,17 +129,32 @@ def _load_model(
     """A float plant and the function that adds the model to it (parsed when called)."""
     plant = MultibodyPlant(time_step=0.0)
     parser = Parser(plant)
+    package_map = parser.package_map()
     for name, path in (packages or {}).items():
-        parser.package_map().Add(name, os.fspath(path))
+        if not Path(path).is_dir():
+            raise ValueError(f"packages: {name!r} -> {os.fspath(path)!r} is not a folder")
+        package_map.Add(name, os.fspath(path))
+    for name, path in installed_packages().items():
+        if not package_map.Contains(name):
+            package_map.Add(name, os.fspath(path))
     if (model_file is None) == (model_text is None):
         raise ValueError("model: give either model_file or model_text (with its file_type)")
     if model_text is not None:
         if file_type is None:
             raise ValueError("file_type: model text needs its file type, 'urdf' or 'sdf'")
         return plant, lambda: parser.AddModelsFromString(model_text, file_type)
-    path = Path(model_file)
+    if isinstance(model_file, str) and model_file.startswith(PACKAGE_SCHEME):
+        package = model_file.removeprefix(PACKAGE_SCHEME).split("/", 1)[0]
+        if not package_map.Contains(package):
+            known = _listed(sorted(name for name in package_map.GetPackageNames() if "drake" not in name))
+            raise ValueError(f"model_file: {model_file!r}: no package {package!r} (known packages: {known})")
+        path = Path(package_map.GetPath(package)) / model_file.removeprefix(PACKAGE_SCHEME).partition("/")[2]
+        if not path.is_file():
+            raise ValueError(f"model_file: {model_file!r} is not a file of package {package!r} ({path.parent})")
+    else:
+        path = Path(model_file)
     if not path.is_file():
-        raise ValueError(f"model_file: {os.fspath(path)!r} is not a file")
+        raise ValueError(f"model_file: {os.fspath(model_file)!r} is not a file")
     return plant, lambda: parser.AddModels(os.fspath(path))
 
 
@@ -122,15 +162,17 @@ class MultibodyArm:
     """The kinematics of an arm of a URDF or SDFormat model, mounted on the rover at P.
 
     Args:
-        model_file: a ``.urdf`` or ``.sdf`` file (``package://`` paths are resolved through the
-            parser's ``PackageMap``, with ``packages`` added); None with ``model_text``.
+        model_file: a ``.urdf`` or ``.sdf`` file, a path or a ``package://name/..`` URL (``package://`` URLs, this
+            one and those inside the model, are resolved through the parser's ``PackageMap``, with ``packages``
+            and :func:`installed_packages` added); None with ``model_text``.
         base_frame: the frame B of the arm that is mounted on the rover (welded to the arm plant's world).
         tip_frame: the frame T of the tip.
         joints: the controlled joints, by name, in the order of ``q``'s arm coordinates (from the base
             to the tip: :attr:`reach` follows this order); each a single-DOF revolute or prismatic joint.
         model_text: the model as text instead of a file (with ``file_type``).
         file_type: ``"urdf"`` or ``"sdf"``, for ``model_text``.
-        packages: package name -> folder, added to the parser's ``PackageMap``.
+        packages: package name -> folder, added to the parser's ``PackageMap`` (before the
+            :func:`installed_packages`, so a name given here wins).
         tip_offset: the tool point E in the tip frame, ``p_TE`` (m); the tip frame's origin when None.
         locked: positions of joints that are not controlled, by name (rad or m; a multi-DOF joint's
             whole position vector); every other single-DOF joint is locked at 0 and a multi-DOF joint
@@ -146,6 +188,8 @@ class MultibodyArm:
         joint_types: their Drake joint types (``"revolute"``, ``"prismatic"``).
         joint_position_limits, joint_velocity_limits: their limits from the model (:class:`JointLimits`).
         plant, autodiff_plant: the arm's finalized float plant and its ``ToAutoDiffXd()`` conversion.
+        parse_warnings: the parser's warnings about the model (parts of the file Drake ignores), kept here
+            rather than logged.
 
     Raises:
         ValueError: one line naming the argument: a model that does not parse, an unknown frame or
@@ -174,11 +218,13 @@ class MultibodyArm:
         self.tip_dimension = self.tip_task.dimension
         plant, add_models = _load_model(model_file, model_text, file_type, packages)
         try:
-            instances = add_models()
+            with _collected_parser_warnings() as warnings:
+                instances = add_models()
         except RuntimeError as error:
             raise ValueError(
                 f"{'model_text' if model_text is not None else 'model_file'}: {_first_line(error)}"
             ) from None
+        self.parse_warnings = tuple(warnings)
         frames = self._frames_of(plant, instances)
         base = self._frame(plant, frames, base_frame, "base_frame")
         tip = self._frame(plant, frames, tip_frame, "tip_frame")

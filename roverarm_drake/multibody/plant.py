@@ -36,7 +36,7 @@ from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody.bases import RoverBase, base_of
 from roverarm_drake.multibody.model import ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
 from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError
-from roverarm_drake.scenario.schema import Scenario, ScenarioError
+from roverarm_drake.scenario.schema import MODEL_ARM_PLANT, Scenario, ScenarioError
 from roverarm_drake.systems.rover_arm_measurement import RoverArmMeasurement, StateLayout, axle_speeds
 from roverarm_drake.systems.wheel_and_arm_setpoints import ActuatorSlots, WheelSetpoints
 
@@ -77,6 +77,8 @@ def check_multibody_scenario(scenario: Scenario) -> None:
     Raises:
         ScenarioError: one line naming the field.
     """
+    if scenario.model_arm is not None:
+        raise ScenarioError(MODEL_ARM_PLANT)
     try:
         check_model_geometry(scenario.geometry, scenario.multibody)
     except MultibodyConfigError as error:

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
 
 from roverarm_drake.control.law import (
     ConfigurationControlLaw,
@@ -23,10 +24,18 @@ from roverarm_drake.control.law import (
 from roverarm_drake.control.motion import PhaseMotion
 from roverarm_drake.control.solvers import SOLVERS, SolverSettings
 from roverarm_drake.model.limits import RateLimits
+from roverarm_drake.model.multibody_arm import MultibodyArm
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.tasks import ExtraTask
+from roverarm_drake.scenario.arm_config import MountConfig
 from roverarm_drake.scenario.safe_yaml import shown
-from roverarm_drake.scenario.schema import MotionConfig, Scenario, ScenarioError, WeightsConfig
+from roverarm_drake.scenario.schema import (
+    MotionConfig,
+    Scenario,
+    ScenarioError,
+    WeightsConfig,
+    check_tasks_defined_at_start,
+)
 
 
 @dataclass(frozen=True)
@@ -80,6 +89,54 @@ def _rate_limits(scenario: Scenario) -> RateLimits:
     )
 
 
+#: The names of :class:`~roverarm_drake.model.multibody_arm.MultibodyArm`'s arguments in a scenario's ``robot.arm``.
+_ARM_FIELDS = {"model_file": "file"}
+
+
+def build_robot(scenario: Scenario) -> RoverArm:
+    """The robot a scenario names: its ``geometry``, or, for an arm of a model file (``robot.arm: !ModelArm``),
+    the drive with the :class:`~roverarm_drake.model.multibody_arm.MultibodyArm` read from that file.
+
+    Raises:
+        ScenarioError: one line naming the field of ``robot.arm``: a file that is missing or does not parse,
+            an unknown package, frame or joint (listing the model's), a joint that cannot be controlled.
+    """
+    arm = scenario.model_arm
+    if arm is None:
+        return scenario.geometry
+    mount = arm.mount or MountConfig()
+    try:
+        model = MultibodyArm(
+            arm.file,
+            arm.base_frame,
+            arm.tip_frame,
+            arm.joints,
+            packages=arm.packages,
+            tip_offset=arm.tip_offset,
+            locked=arm.locked,
+            mount=RigidTransform(RollPitchYaw(mount.rpy), mount.xyz),
+            tip_task=arm.tip_task,
+        )
+    except ValueError as error:
+        name, _, message = str(error).partition(": ")
+        raise ScenarioError(f"robot.arm.{_ARM_FIELDS.get(name, name)}: {message}") from None
+    return RoverArm(scenario.drive, model)
+
+
+def _check_tasks_on(scenario: Scenario, robot: RoverArm) -> None:
+    """The checks of the extra tasks that need the arm's kinematics, on the arm of a model file."""
+    for prefix, tasks in [
+        ("", scenario.extra_tasks),
+        *((f"phases[{k}].", p.extra_tasks) for k, p in enumerate(scenario.phases)),
+    ]:
+        for k, task in enumerate(tasks or []):
+            try:
+                task.validate(robot)
+            except ValueError as error:
+                raise ScenarioError(f"{prefix}extra_tasks[{k}]: {str(error).removeprefix('extra_tasks: ')}") from None
+    check_tasks_defined_at_start(scenario, robot)
+
+
 def check_regular_start(scenario: Scenario, robot: RoverArm | None = None) -> None:
     """With ``W_v = 0`` and no singularity-robust damping, ``J`` must be regular at the start
     (of ``robot``, the scenario's ``geometry`` when None).
@@ -109,12 +166,13 @@ def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> Cont
     """Resolve the phases of a validated scenario over the union of its tasks.
 
     This is the planning step: it also runs the checks that need the control law
-    (:func:`check_regular_start`) and the solver registry (``controller.solver`` names an entry
+    (:func:`check_regular_start`), builds the robot of an arm of a model file (:func:`build_robot`) and
+    checks the extra tasks on it, and the solver registry (``controller.solver`` names an entry
     of :data:`~roverarm_drake.control.solvers.SOLVERS` that can honour every setting).
 
     Args:
         scenario: a validated scenario.
-        robot: the robot to control instead of the scenario's ``geometry`` (for example the same drive
+        robot: the robot to control instead of the scenario's (:func:`build_robot`; for example the same drive
             with a :class:`~roverarm_drake.model.multibody_arm.MultibodyArm`); its layout must equal the
             scenario's, which sized and checked every vector of the file.
 
@@ -125,7 +183,9 @@ def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> Cont
     """
     geometry = scenario.geometry
     if robot is None:
-        robot = geometry
+        robot = build_robot(scenario)
+        if scenario.model_arm is not None:
+            _check_tasks_on(scenario, robot)
     elif robot.layout != geometry.layout:
         raise ValueError(f"robot: its layout {robot.layout} differs from the scenario's {geometry.layout}")
     check_regular_start(scenario, robot)

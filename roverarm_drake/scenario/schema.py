@@ -27,11 +27,13 @@ from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from roverarm_drake.control.motion import TIME_SCALINGS
+from roverarm_drake.model.arm import TIP_TASKS, ArmOutline
 from roverarm_drake.model.drives import DRIVES, DriveModel
 from roverarm_drake.model.drives.ackermann import Ackermann
 from roverarm_drake.model.kinematics import end_effector_position_and_jacobian
 from roverarm_drake.model.robot import RoverArm, planar_rover_arm
 from roverarm_drake.model.tasks import TASK_TYPES, ExtraTask, HeadingToward, task_column_names
+from roverarm_drake.scenario.arm_config import ARM_TYPES, ArmConfig, ModelArm, MountConfig, PlanarArm
 from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
 from roverarm_drake.scenario.safe_yaml import (
     MAX_FILE_BYTES,
@@ -93,12 +95,15 @@ class ScenarioError(ValueError):
 @dataclass
 class RobotConfig:
     """The rover and its arm: ``drive`` (a tagged drive model) or, as the short form of
-    ``!Ackermann {rover_length: l}``, ``rover_length`` l from R to P (m); ``link_lengths``
-    l_1..l_n (m). Exactly one of ``rover_length`` and ``drive``."""
+    ``!Ackermann {rover_length: l}``, ``rover_length`` l from R to P (m); ``arm`` (a tagged arm:
+    ``!PlanarArm {link_lengths}`` or ``!ModelArm {..}``, an arm of a model file) or, as the short form of
+    ``!PlanarArm {link_lengths: [..]}``, ``link_lengths`` l_1..l_n (m). Exactly one of ``rover_length`` and
+    ``drive``, and one of ``link_lengths`` and ``arm``."""
 
     rover_length: float | None = None
     drive: DriveConfig | None = None
-    link_lengths: list[float] = field(default_factory=list, metadata=_REQUIRED)
+    link_lengths: list[float] = field(default_factory=list)
+    arm: ArmConfig | None = None
 
 
 @dataclass
@@ -165,6 +170,8 @@ class LimitsConfig:
     position_horizon: float = 0.1
 
 
+#: What the end-effector entries of a task vector are, by their number (an arm of a model file's ``tip_task``).
+END_EFFECTOR_ENTRIES = {2: "x_e, y_e in m", 3: "x_e, y_e, z_e in m"}
 #: The stops a scenario's success criterion can expect (``success.expect_stop``).
 EXPECTED_STOPS = ("singular_jacobian",)
 #: The task name of the end effector in ``success`` (its two entries, ``x_e`` and ``y_e``).
@@ -267,9 +274,19 @@ class Scenario:
         return Ackermann(self.robot.rover_length) if drive is None else drive
 
     @property
+    def model_arm(self) -> ModelArm | None:
+        """``robot.arm`` when it is an arm of a model file (``!ModelArm``), else None."""
+        return self.robot.arm if isinstance(self.robot.arm, ModelArm) else None
+
+    @property
     def geometry(self) -> RoverArm:
-        """The robot model (:class:`~roverarm_drake.model.robot.RoverArm`): the drive and the planar arm."""
-        return planar_rover_arm(self.drive, self.robot.link_lengths)
+        """The robot model (:class:`~roverarm_drake.model.robot.RoverArm`) of the drive and the planar arm; for
+        an arm of a model file (``!ModelArm``) the drive and the arm's :class:`~roverarm_drake.model.arm.ArmOutline`
+        (its sizes, no kinematics: the planning step builds the arm, ``make_control_plan(scenario).robot``)."""
+        arm = self.robot.arm
+        if isinstance(arm, ModelArm):
+            return RoverArm(self.drive, ArmOutline(tuple(arm.joints), arm.tip_task))
+        return planar_rover_arm(self.drive, arm.link_lengths if isinstance(arm, PlanarArm) else self.robot.link_lengths)
 
     @property
     def tasks(self) -> tuple[ExtraTask, ...]:
@@ -310,6 +327,13 @@ def _built_value(value: object, annotation: object, name: str) -> object:
         if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
             raise ScenarioError(f"{name}: expected a list of names, got {shown(value)}")
         return list(value)
+    if typing.get_origin(kind) is dict:
+        entry_kind = typing.get_args(kind)[1]
+        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+            raise ScenarioError(f"{name}: expected a mapping of names, got {shown(value)}")
+        for key, entry in value.items():
+            _built_value(entry, entry_kind, f"{name}.{key}")
+        return {key: float(entry) if entry_kind is float else entry for key, entry in value.items()}
     if typing.get_origin(kind) is list and typing.get_args(kind) == (float,):
         entries = list(value) if isinstance(value, list | tuple | np.ndarray) and np.ndim(value) == 1 else None
         if entries is None or not all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in entries):
@@ -339,6 +363,12 @@ def _check_built(instance: object, path: str) -> None:
             if not isinstance(value, DRIVE_TYPES):
                 allowed = ", ".join(kind.__name__ for kind in DRIVE_TYPES)
                 raise ScenarioError(f"{name}: expected a drive ({allowed}), got {shown(value)}")
+            _check_built(value, name)
+            continue
+        if _is_arm(annotation):
+            if not isinstance(value, ARM_TYPES):
+                allowed = ", ".join(kind.__name__ for kind in ARM_TYPES)
+                raise ScenarioError(f"{name}: expected an arm ({allowed}), got {shown(value)}")
             _check_built(value, name)
             continue
         if _is_task_list(annotation):
@@ -405,6 +435,15 @@ def _check_value(value: object, annotation: object, name: str) -> None:
         isinstance(value, list) and len(value) <= MAX_LIST_ENTRIES and all(isinstance(v, str) for v in value)
     ):
         raise ScenarioError(f"{name}: expected a list of at most {MAX_LIST_ENTRIES} names, got {shown(value)}")
+    if typing.get_origin(kind) is dict:
+        entry_kind = typing.get_args(kind)[1]
+        good = (lambda v: isinstance(v, str)) if entry_kind is str else _is_number
+        what = "names" if entry_kind is str else "numbers"
+        if not (isinstance(value, dict) and len(value) <= MAX_LIST_ENTRIES and all(isinstance(k, str) for k in value)):
+            raise ScenarioError(f"{name}: expected a mapping of names to {what}, got {shown(value)}")
+        for key, entry in value.items():
+            if not good(entry):
+                raise ScenarioError(f"{one_line(f'{name}.{key}', 80)}: expected a {what[:-1]}, got {shown(entry)}")
     if typing.get_origin(kind) is list and typing.get_args(kind) == (float,):
         if not isinstance(value, list):
             raise ScenarioError(f"{name}: expected a list of numbers, got {shown(value)}")
@@ -436,6 +475,11 @@ def _is_task_list(annotation: object) -> bool:
 def _is_drive(annotation: object) -> bool:
     """Whether ``annotation`` is ``DriveConfig | None``."""
     return set(typing.get_args(annotation)) == {*DRIVE_TYPES, type(None)}
+
+
+def _is_arm(annotation: object) -> bool:
+    """Whether ``annotation`` is ``ArmConfig | None``."""
+    return set(typing.get_args(annotation)) == {*ARM_TYPES, type(None)}
 
 
 def _check_tagged_entry(raw: object, name: str, types: tuple[type, ...], what: str) -> None:
@@ -477,6 +521,8 @@ def _check_keys(raw: object, schema: type, path: str) -> None:
     hints = typing.get_type_hints(schema)
     if schema is RobotConfig and "rover_length" not in raw and "drive" not in raw:
         raise ScenarioError(f"{path}.rover_length: required key is missing (or give {path}.drive)")
+    if schema is RobotConfig and "link_lengths" not in raw and "arm" not in raw:
+        raise ScenarioError(f"{path}.link_lengths: required key is missing (or give {path}.arm)")
     for item in fields.values():
         name = f"{path}.{item.name}" if path else item.name
         if item.metadata.get("required") and item.name not in raw:
@@ -493,6 +539,10 @@ def _check_keys(raw: object, schema: type, path: str) -> None:
         if _is_drive(annotation):
             if value is not None:
                 _check_drive_entry(value, name)
+            continue
+        if _is_arm(annotation):
+            if value is not None:
+                _check_tagged_entry(value, name, ARM_TYPES, "arm")
             continue
         if _is_task_list(annotation):
             if value is None:
@@ -557,10 +607,12 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     )
 
 
-def parse_scenario(text: str) -> Scenario:
+def parse_scenario(text: str, folder: str | os.PathLike | None = None) -> Scenario:
     """Parse and validate scenario YAML text.
 
-    The text is checked first for bounded size, aliases and nesting, and for duplicate keys.
+    The text is checked first for bounded size, aliases and nesting, and for duplicate keys. A relative
+    ``robot.arm.file`` or ``robot.arm.packages`` folder of an arm of a model file is taken relative to
+    ``folder`` (the scenario file's folder; the current folder when None) and stored so.
 
     Raises:
         ScenarioError: bad YAML, duplicate, unknown or missing keys, wrong types or values.
@@ -583,7 +635,16 @@ def parse_scenario(text: str) -> Scenario:
         raise ScenarioError(f"scenario: {one_line(error)}") from None
     _aim_headings_at_the_targets(scenario)
     validate_scenario(scenario)
+    if folder is not None and scenario.model_arm is not None:
+        _resolve_model_paths(scenario.model_arm, Path(folder))
     return scenario
+
+
+def _resolve_model_paths(arm: ModelArm, folder: Path) -> None:
+    """``file`` (unless a ``package://`` URL) and the ``packages`` folders, relative ones from ``folder``."""
+    if not arm.is_package_url:
+        arm.file = os.fspath(folder / os.path.expanduser(arm.file))
+    arm.packages = {name: os.fspath(folder / os.path.expanduser(path)) for name, path in arm.packages.items()}
 
 
 def _aim_headings_at_the_targets(scenario: Scenario) -> None:
@@ -591,7 +652,7 @@ def _aim_headings_at_the_targets(scenario: Scenario) -> None:
 
     def filled(tasks: list[ExtraTask], motion: MotionConfig) -> list[ExtraTask]:
         return [
-            HeadingToward(target=list(motion.end_effector_target))
+            HeadingToward(target=list(motion.end_effector_target[:2]))
             if isinstance(task, HeadingToward) and not np.all(np.isfinite(np.asarray(task.target, float)))
             else task
             for task in tasks
@@ -604,13 +665,14 @@ def _aim_headings_at_the_targets(scenario: Scenario) -> None:
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load and validate a scenario from a YAML file or a built-in name (``paper``)."""
+    """Load and validate a scenario from a YAML file or a built-in name (``paper``); an arm's model file is
+    found relative to the scenario file's folder (:func:`parse_scenario`)."""
     path = resolve_scenario_path(name_or_path)
     try:
         text = read_text_file(path)
     except YamlInputError as error:
         raise ScenarioError(str(error)) from None
-    return parse_scenario(text)
+    return parse_scenario(text, Path(os.path.abspath(path)).parent)
 
 
 def _vector(
@@ -668,7 +730,8 @@ def _validate_stage(
     n, r = geometry.num_links, len(tasks)
     layout = geometry.with_tasks(r)
     constrained = layout.num_constraints > 0
-    per_link = f"one per robot.link_lengths entry, n = {n}"
+    joints_field = "robot.arm.joints" if isinstance(geometry.arm, ArmOutline) else "robot.link_lengths"
+    per_link = f"one per {joints_field} entry, n = {n}"
     per_task = f"one per {prefix}extra_tasks entry, r = {r}"
     for k, task in enumerate(tasks):
         try:
@@ -677,7 +740,13 @@ def _validate_stage(
             message = str(error).removeprefix("extra_tasks: ")
             raise ScenarioError(f"{prefix}extra_tasks[{k}]: {message}") from None
     _time(motion.duration, f"{prefix}motion.duration")
-    _vector(motion.end_effector_target, f"{prefix}motion.end_effector_target", 2, limit=MAX_LENGTH)
+    _vector(
+        motion.end_effector_target,
+        f"{prefix}motion.end_effector_target",
+        layout.num_end_effector,
+        why=END_EFFECTOR_ENTRIES.get(layout.num_end_effector, ""),
+        limit=MAX_LENGTH,
+    )
     _vector(motion.extra_task_target, f"{prefix}motion.extra_task_target", r, why=per_task, limit=MAX_LENGTH)
     if motion.time_scaling not in TIME_SCALINGS:
         raise ScenarioError(
@@ -791,9 +860,19 @@ def _validate_limits(limits: LimitsConfig, geometry: RoverArm, initial_configura
         )
 
 
-def _validate_plant(plant: str) -> None:
+#: Why the multibody plant refuses an arm of a model file.
+MODEL_ARM_PLANT = (
+    "plant: the multibody plant builds the planar arm of robot.link_lengths; an arm of a model file "
+    "(robot.arm: !ModelArm) runs on the kinematic plant"
+)
+
+
+def _validate_plant(scenario: Scenario) -> None:
+    plant = scenario.plant
     if plant not in PLANT_NAMES:
         raise ScenarioError(f"plant: {shown(plant)} is not one of {', '.join(PLANT_NAMES)}")
+    if plant == "multibody" and scenario.model_arm is not None:
+        raise ScenarioError(MODEL_ARM_PLANT)
 
 
 def _validate_controller(config: ControllerConfig) -> None:
@@ -880,22 +959,13 @@ def validate_scenario(scenario: Scenario) -> None:
     """
     robot = scenario.robot
     _validate_drive(robot)
-    lengths = _vector(robot.link_lengths, "robot.link_lengths", limit=MAX_LENGTH)
-    if len(lengths) < 1:
-        raise ScenarioError("robot.link_lengths: expected at least one link length (m)")
-    if len(lengths) > MAX_LIST_ENTRIES:
-        raise ScenarioError(f"robot.link_lengths: at most {MAX_LIST_ENTRIES} links, got {len(lengths)}")
-    if np.any(lengths < MIN_LENGTH):
-        raise ScenarioError(
-            f"robot.link_lengths: entries must be at least {MIN_LENGTH:g} m, got {shown(lengths.tolist())}"
-        )
+    _validate_arm(robot)
     geometry = scenario.geometry
-    n = geometry.num_links
     _vector(
         scenario.initial_configuration,
         "initial_configuration",
         geometry.num_configurations,
-        why=f"x_f, y_f, phi and one per robot.link_lengths entry, n = {n}",
+        why=f"x_f, y_f, phi and {_per_joint(scenario)}",
         limit=MAX_LENGTH,
     )
     _validate_stage(
@@ -904,7 +974,7 @@ def validate_scenario(scenario: Scenario) -> None:
 
     validate_run_settings(scenario)
     _validate_controller(scenario.controller)
-    _validate_plant(scenario.plant)
+    _validate_plant(scenario)
     if scenario.limits is not None:
         _validate_limits(scenario.limits, geometry, scenario.initial_configuration)
     _validate_phases(scenario)
@@ -916,6 +986,62 @@ def validate_scenario(scenario: Scenario) -> None:
     _check_tasks_defined_at_start(scenario)
     _validate_success(scenario)
     check_run_cost(scenario)
+
+
+def _per_joint(scenario: Scenario) -> str:
+    """How a message names the arm's joints: one per link length, or per joint of the model file's arm."""
+    arm = scenario.robot.arm
+    field_name = (
+        "robot.arm.joints" if isinstance(arm, ModelArm) else "robot.arm.link_lengths" if arm else "robot.link_lengths"
+    )
+    return f"one per {field_name} entry, n = {scenario.geometry.num_links}"
+
+
+def _validate_link_lengths(values: list[float], name: str) -> None:
+    lengths = _vector(values, name, limit=MAX_LENGTH)
+    if len(lengths) < 1:
+        raise ScenarioError(f"{name}: expected at least one link length (m)")
+    if len(lengths) > MAX_LIST_ENTRIES:
+        raise ScenarioError(f"{name}: at most {MAX_LIST_ENTRIES} links, got {len(lengths)}")
+    if np.any(lengths < MIN_LENGTH):
+        raise ScenarioError(f"{name}: entries must be at least {MIN_LENGTH:g} m, got {shown(lengths.tolist())}")
+
+
+def _validate_arm(robot: RobotConfig) -> None:
+    """Exactly one of ``link_lengths`` and ``arm``; what an arm says that needs no parser (its file, frames and
+    joints are checked where the planning step reads the model)."""
+    arm = robot.arm
+    if arm is None:
+        _validate_link_lengths(robot.link_lengths, "robot.link_lengths")
+        return
+    if robot.link_lengths:
+        raise ScenarioError("robot.arm: give robot.link_lengths (the short form of !PlanarArm) or robot.arm, not both")
+    if isinstance(arm, PlanarArm):
+        _validate_link_lengths(arm.link_lengths, "robot.arm.link_lengths")
+        return
+    for name in ("file", "base_frame", "tip_frame"):
+        if not getattr(arm, name).strip():
+            raise ScenarioError(f"robot.arm.{name}: must not be empty")
+    if not arm.joints:
+        raise ScenarioError("robot.arm.joints: name at least one controlled joint of the model")
+    repeated = sorted({joint for joint in arm.joints if arm.joints.count(joint) > 1})
+    if repeated:
+        raise ScenarioError(f"robot.arm.joints: each joint once; repeated: {', '.join(repeated)}")
+    if arm.tip_task not in TIP_TASKS:
+        raise ScenarioError(f"robot.arm.tip_task: {shown(arm.tip_task)} is not one of {', '.join(TIP_TASKS)}")
+    if arm.tip_offset is not None:
+        _vector(arm.tip_offset, "robot.arm.tip_offset", 3, why="x, y, z in the tip frame, m", limit=MAX_LENGTH)
+    for joint, value in arm.locked.items():
+        _vector([value], f"robot.arm.locked.{one_line(joint, 80)}", 1, limit=MAX_LENGTH)
+        if joint in arm.joints:
+            raise ScenarioError(f"robot.arm.locked.{one_line(joint, 80)}: is also among robot.arm.joints")
+    mount = arm.mount or MountConfig()
+    xyz = _vector(mount.xyz, "robot.arm.mount.xyz", 3, why="x, y, z of the base frame from P, m", limit=MAX_LENGTH)
+    _vector(mount.rpy, "robot.arm.mount.rpy", 3, why="roll, pitch, yaw, rad", limit=MAX_LENGTH)
+    if xyz[2] < 0:
+        raise ScenarioError(
+            f"robot.arm.mount.xyz: z = {xyz[2]:g} m puts the arm's base under the ground; it must be >= 0"
+        )
 
 
 def _validate_success(scenario: Scenario) -> None:
@@ -946,22 +1072,33 @@ def _validate_success(scenario: Scenario) -> None:
 
 
 def _check_tasks_defined_at_start(scenario: Scenario) -> None:
-    """Every row of ``X`` and ``J`` finite at ``initial_configuration`` (a heading toward P is not)."""
-    geometry = scenario.geometry
+    """:func:`check_tasks_defined_at_start` on the scenario's robot; for an arm of a model file the planning
+    step runs it on the arm it builds."""
+    if scenario.model_arm is None:
+        check_tasks_defined_at_start(scenario, scenario.geometry)
+
+
+def check_tasks_defined_at_start(scenario: Scenario, robot: RoverArm) -> None:
+    """Every row of ``X`` and ``J`` of ``robot`` finite at ``initial_configuration`` (a heading toward P is not).
+
+    Raises:
+        ScenarioError: one line naming ``initial_configuration`` or the task.
+    """
     q = np.asarray(scenario.initial_configuration, float)
+    tip_rows = robot.layout.num_end_effector
     with np.errstate(all="ignore"):
         try:
-            position, jacobian = end_effector_position_and_jacobian(q, geometry)
-            rows = [np.append(jacobian[k], position[k]) for k in range(2)]
-            rows += [np.append(task.jacobian(q, geometry), task.value(q, geometry)) for task in scenario.tasks]
+            position, jacobian = end_effector_position_and_jacobian(q, robot)
+            rows = [np.append(jacobian[k], position[k]) for k in range(tip_rows)]
+            rows += [np.append(task.jacobian(q, robot), task.value(q, robot)) for task in scenario.tasks]
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
             raise ScenarioError(f"extra_tasks: not defined at initial_configuration: {one_line(error)}") from None
     bad = [k for k in range(len(rows)) if not np.all(np.isfinite(rows[k]))]
     if not bad:
         return
-    if bad[0] < 2:
+    if bad[0] < tip_rows:
         raise ScenarioError("initial_configuration: the end-effector position or its Jacobian is not finite")
-    k = bad[0] - 2
+    k = bad[0] - tip_rows
     raise ScenarioError(
         f"extra_tasks[{k}]: {type(scenario.tasks[k]).__name__} is not defined at initial_configuration "
         "(its value or Jacobian row is not finite there)"

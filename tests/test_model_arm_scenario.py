@@ -1,0 +1,269 @@
+"""Scenarios that name an arm of a model file (``robot.arm: !ModelArm``): loading, sizes, refusals, runs."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from roverarm_drake import load_scenario, simulate
+from roverarm_drake.apps.cli import main
+from roverarm_drake.model.arm import ArmOutline
+from roverarm_drake.model.multibody_arm import MultibodyArm, installed_packages, planar_arm_urdf
+from roverarm_drake.run.plan import make_control_plan
+from roverarm_drake.scenario.schema import ScenarioError, parse_scenario
+
+try:
+    importlib.metadata.distribution("example-robot-data")
+    HAVE_ROBOTS = True
+except importlib.metadata.PackageNotFoundError:
+    HAVE_ROBOTS = False
+needs_robots = pytest.mark.skipif(not HAVE_ROBOTS, reason="example-robot-data is not installed")
+
+#: The paper's scenario with its arm named as a model file (written next to the scenario by ``_write``).
+PAPER_WITH_MODEL_ARM = """
+robot:
+  rover_length: 0.20
+  arm: !ModelArm
+    file: models/arm.urdf
+    base_frame: base
+    tip_frame: tip
+    joints: [joint1, joint2]
+initial_configuration: [0.30, 0.15, 0.0, -1.3089969390, 2.6179938780]
+extra_tasks: [!RoverHeading {}, !ElbowAngle {joint: 2}]
+motion:
+  duration: 1.0
+  end_effector_target: [0.6518, 0.45]
+  extra_task_target: [0.5235987756, 1.5707963268]
+weights:
+  rover_rates: [0.0, 0.0, 0.0]
+  arm_rates: [0.0, 0.0]
+  nonholonomic: 1.0
+  end_effector: [1.0, 1.0]
+  extra_tasks: [1.0, 1.0]
+feedback_gains: [0.0, 0.1, 0.1, 0.0, 0.0]
+simulator_config: {integration_scheme: runge_kutta3, max_step_size: 0.01, accuracy: 1.0e-6, use_error_control: true}
+simulation_duration: 3.0
+log_period: 0.01
+"""
+
+
+def _write(folder: Path, text: str = PAPER_WITH_MODEL_ARM, **replacements: str) -> Path:
+    """The scenario ``text`` (with ``old=new`` replacements, given as a dict) in ``folder``, its URDF in models/."""
+    (folder / "models").mkdir(exist_ok=True)
+    (folder / "models" / "arm.urdf").write_text(planar_arm_urdf([0.1, 0.1]), encoding="utf-8")
+    for old, new in replacements.get("changes", {}).items():
+        assert old in text, old
+        text = text.replace(old, new)
+    path = folder / "scenario.yaml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _changed(folder: Path, changes: dict[str, str]) -> Path:
+    return _write(folder, changes=changes)
+
+
+def test_a_model_arm_scenario_is_sized_without_the_parser_and_planned_with_it(tmp_path):
+    scenario = load_scenario(_write(tmp_path))
+    # The file is taken relative to the scenario file's folder.
+    assert Path(scenario.model_arm.file) == tmp_path / "models" / "arm.urdf"
+    assert isinstance(scenario.geometry.arm, ArmOutline)
+    assert scenario.geometry.layout == load_scenario("paper").geometry.layout
+    with pytest.raises(TypeError, match="built by the planning step"):
+        scenario.geometry.tip_position_and_jacobian(np.zeros(5))
+    plan = make_control_plan(scenario)
+    assert isinstance(plan.robot.arm, MultibodyArm) and plan.robot.arm.joint_names == ("joint1", "joint2")
+
+
+def test_the_paper_run_with_the_arm_as_a_model_file_is_the_paper_run(tmp_path):
+    paper = simulate(load_scenario("paper"), duration=1.0)
+    model = simulate(load_scenario(_write(tmp_path)), duration=1.0)
+    assert model.completed and isinstance(model.plan.robot.arm, MultibodyArm)
+    # Round-off of the two kinematics, integrated over 1 s of error-controlled RK3: 1e-9 (m, rad).
+    for name in ("configuration", "end_effector_position", "command"):
+        np.testing.assert_allclose(model.signals[name], paper.signals[name], rtol=0, atol=1e-9, err_msg=name)
+
+
+def test_the_planar_arm_has_a_long_form():
+    paper = load_scenario("paper")
+    text = PAPER_WITH_MODEL_ARM.replace(
+        PAPER_WITH_MODEL_ARM[PAPER_WITH_MODEL_ARM.index("  arm:") : PAPER_WITH_MODEL_ARM.index("initial_")],
+        "  arm: !PlanarArm {link_lengths: [0.1, 0.1]}\n",
+    )
+    scenario = parse_scenario(text)
+    assert scenario.geometry == paper.geometry and scenario.model_arm is None
+
+
+def test_a_3d_tip_task_sizes_the_targets_weights_and_gains(tmp_path):
+    changes = {
+        "joints: [joint1, joint2]": "joints: [joint1, joint2]\n    tip_task: position",
+        "end_effector_target: [0.6518, 0.45]": "end_effector_target: [0.6518, 0.45, 0.0]",
+        "end_effector: [1.0, 1.0]": "end_effector: [1.0, 1.0, 1.0]",
+        "feedback_gains: [0.0, 0.1, 0.1, 0.0, 0.0]": "feedback_gains: [0.0, 0.1, 0.1, 0.1, 0.0, 0.0]",
+        "rover_rates: [0.0, 0.0, 0.0]": "rover_rates: [0.1, 0.1, 0.1]",
+    }
+    scenario = load_scenario(_changed(tmp_path, changes))
+    assert scenario.geometry.layout.num_end_effector == 3
+    # Two numbers are refused, naming the field and what the three are.
+    short = dict(changes, **{"end_effector_target: [0.6518, 0.45]": "end_effector_target: [0.6518, 0.45]"})
+    with pytest.raises(ScenarioError, match=r"^motion.end_effector_target: expected 3 entries \(x_e, y_e, z_e in m\)"):
+        load_scenario(_changed(tmp_path, short))
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"  arm: !ModelArm": "  link_lengths: [0.1, 0.1]\n  arm: !ModelArm"}, r"^robot.arm: give robot.link_lengths"),
+        (
+            {"  arm: !ModelArm": "  arm: !Gripper"},
+            r"^robot.arm: unknown arm !Gripper \(allowed: !PlanarArm, !ModelArm\)",
+        ),
+        ({"    file: models/arm.urdf\n": ""}, r"^robot.arm.file: required key is missing"),
+        ({"    base_frame: base\n": "    base_frame: base\n    colour: red\n"}, r"^robot.arm.colour: unknown key"),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, joint1]"},
+            r"^robot.arm.joints: each joint once; repeated: joint1",
+        ),
+        ({"joints: [joint1, joint2]": "joints: []"}, r"^robot.arm.joints: name at least one"),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    tip_task: wrench"},
+            r"^robot.arm.tip_task: 'wrench' is not one of planar_position, position",
+        ),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    tip_offset: [0.1]"},
+            r"^robot.arm.tip_offset: expected 3 entries",
+        ),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    locked: {joint2: 0.1}"},
+            r"^robot.arm.locked.joint2: is also among robot.arm.joints",
+        ),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    locked: {joint3: [1, 2]}"},
+            r"^robot.arm.locked.joint3: expected a number",
+        ),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    packages: {a: 1.5}"},
+            r"^robot.arm.packages.a: expected a name",
+        ),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    mount: {xyz: [0, 0, -0.1]}"},
+            r"^robot.arm.mount.xyz: z = -0.1 m puts the arm's base under the ground",
+        ),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    mount: {rpy: [0, 0]}"},
+            r"^robot.arm.mount.rpy: expected 3 entries",
+        ),
+        (
+            {"log_period: 0.01": "log_period: 0.01\nplant: multibody"},
+            r"^plant: the multibody plant builds the planar arm",
+        ),
+        (
+            {"arm_rates: [0.0, 0.0]": "arm_rates: [0.0]"},
+            r"^weights.arm_rates: expected 2 entries \(one per robot.arm.joints entry",
+        ),
+    ],
+)
+def test_what_the_schema_sees_is_refused_at_load(tmp_path, changes, message):
+    with pytest.raises(ScenarioError, match=message) as raised:
+        load_scenario(_changed(tmp_path, changes))
+    assert "\n" not in str(raised.value)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"file: models/arm.urdf": "file: models/missing.urdf"}, r"^robot.arm.file: '.*missing.urdf' is not a file$"),
+        (
+            {"file: models/arm.urdf": "file: package://nowhere/arm.urdf"},
+            r"^robot.arm.file: 'package://nowhere/arm.urdf': no package 'nowhere'",
+        ),
+        (
+            {"tip_frame: tip": "tip_frame: foo"},
+            r"^robot.arm.tip_frame: 'foo' is not a frame of the model; its frames: base, link1",
+        ),
+        ({"base_frame: base": "base_frame: chassis"}, r"^robot.arm.base_frame: 'chassis' is not a frame of the model"),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, elbow]"},
+            r"^robot.arm.joints: 'elbow' is not a joint of the model; its joints: joint1, joint2, tip_joint",
+        ),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, tip_joint]"},
+            r"^robot.arm.joints: 'tip_joint' is a weld joint; a controlled joint must be",
+        ),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    locked: {wrist: 0.1}"},
+            r"^robot.arm.locked: 'wrist' is not a joint of the model",
+        ),
+        (
+            {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    packages: {mine: nowhere}"},
+            r"^robot.arm.packages: 'mine' -> '.*nowhere' is not a folder",
+        ),
+    ],
+)
+def test_what_needs_the_parser_is_refused_by_the_plan(tmp_path, changes, message):
+    scenario = load_scenario(_changed(tmp_path, changes))  # the schema reads no model file
+    with pytest.raises(ScenarioError, match=message) as raised:
+        make_control_plan(scenario)
+    assert "\n" not in str(raised.value)
+
+
+def test_a_task_the_model_arm_cannot_have_is_refused_by_the_plan(tmp_path):
+    changes = {
+        "!ElbowAngle {joint: 2}": "!Manipulability {}",
+        "rover_rates: [0.0, 0.0, 0.0]": "rover_rates: [0.1, 0.1, 0.1]",
+        "extra_task_target: [0.5235987756, 1.5707963268]": "extra_task_target: [0.5235987756, 0.005]",
+    }
+    with pytest.raises(ScenarioError, match=r"^extra_tasks\[1\]: Manipulability needs the planar arm"):
+        make_control_plan(load_scenario(_changed(tmp_path, changes)))
+
+
+def test_the_cli_refuses_a_bad_model_arm_in_one_line_with_status_2(tmp_path, capsys):
+    path = _changed(tmp_path, {"tip_frame: tip": "tip_frame: foo"})
+    out = tmp_path / "out"
+    status = main(["simulate", str(path), "--out", str(out), "--no-figures"])
+    err = capsys.readouterr().err
+    assert status == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "error: robot.arm.tip_frame: 'foo' is not a frame" in lines[0], err
+    assert not out.exists()
+
+
+@needs_robots
+def test_the_example_robot_data_package_is_known_without_a_path():
+    root = installed_packages()["example-robot-data"]
+    assert (root / "robots" / "panda_description" / "urdf" / "panda.urdf").is_file()
+    arm = MultibodyArm(
+        "package://example-robot-data/robots/panda_description/urdf/panda.urdf",
+        "panda_link0",
+        "panda_hand",
+        [f"panda_joint{k}" for k in range(1, 8)],
+    )
+    assert arm.num_joints == 7
+    # Drake's warnings about the file's tags it ignores are kept on the arm, not logged.
+    assert all("unsupported" in warning for warning in arm.parse_warnings)
+    with pytest.raises(ValueError, match=r"^model_file: 'package://example-robot-data/nothing.urdf' is not a file of"):
+        MultibodyArm("package://example-robot-data/nothing.urdf", "a", "b", ["c"])
+
+
+@needs_robots
+def test_a_package_model_is_read_from_the_command_line(tmp_path):
+    """The CLI as a user runs it: the package URL resolves, and the refusal is the one line of the plan."""
+    path = _changed(
+        tmp_path,
+        {"file: models/arm.urdf": "file: package://example-robot-data/robots/panda_description/urdf/panda.urdf"},
+    )
+    completed = subprocess.run(
+        [sys.executable, "-m", "roverarm_drake", "simulate", str(path), "--no-figures", "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    # The Panda has no joint1: the plan's refusal, with the Panda's joints listed.
+    assert completed.returncode == 2, completed.stderr
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1 and "robot.arm.base_frame: 'base' is not a frame" in lines[0] and "panda_link0" in lines[0]
