@@ -155,7 +155,7 @@ def _require_samples(result: SimulationResult, check: str) -> None:
 def assert_reaches(result: SimulationResult, tolerance: float) -> None:
     """The run ended at its targets: every active task of the last phase within ``tolerance``.
 
-    The end-effector error is the distance ``|(x_e, y_e) - target|`` (m); each extra task's
+    The end-effector error is the distance ``|(x_e, y_e) - target|`` (m; with ``z_e`` for a 3-D tip); each extra task's
     error is ``|z_k - target_k|`` in its own unit. A run that stopped early fails.
 
     Raises:
@@ -164,11 +164,16 @@ def assert_reaches(result: SimulationResult, tolerance: float) -> None:
     __tracebackhide__ = True
     _check_tolerance(tolerance, "assert_reaches", "tolerance")
     target = result.plan.phase_motions[-1]  # the plan the run's diagram was built from
+    from roverarm_drake.model.arm import tip_task_of
+
     errors = result.final_task - target.target
-    named = [("end-effector position error", float(np.linalg.norm(errors[:2])), "m")]
+    tip = tip_task_of(result.plan.robot.arm)
+    named = [("end-effector position error", float(np.linalg.norm(errors[: tip.num_position])), "m")]
     named += [
         (f"{task.label} error", abs(float(error)), task.unit)
-        for task, error, active in zip(result.tasks, errors[2:], target.active[2:], strict=True)
+        for task, error, active in zip(
+            result.tasks, errors[tip.dimension :], target.active[tip.dimension :], strict=True
+        )
         if active
     ]
     label, worst, unit = max(named, key=lambda entry: entry[1] if math.isfinite(entry[1]) else math.inf)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -132,7 +133,7 @@ def test_a_3d_tip_task_sizes_the_targets_weights_and_gains(tmp_path):
         ({"joints: [joint1, joint2]": "joints: []"}, r"^robot.arm.joints: name at least one"),
         (
             {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    tip_task: wrench"},
-            r"^robot.arm.tip_task: 'wrench' is not one of planar_position, position",
+            r"^robot.arm.tip_task: 'wrench' is not one of planar_position, position, pose",
         ),
         (
             {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    tip_offset: [0.1]"},
@@ -267,3 +268,67 @@ def test_a_package_model_is_read_from_the_command_line(tmp_path):
     assert completed.returncode == 2, completed.stderr
     lines = completed.stderr.strip().splitlines()
     assert len(lines) == 1 and "robot.arm.base_frame: 'base' is not a frame" in lines[0] and "panda_link0" in lines[0]
+
+
+# A 3-D end effector: the planar URDF arm stood up on the rover (its plane vertical), tip_task position.
+
+STANDING_ARM = """
+robot:
+  rover_length: 0.20
+  arm: !ModelArm
+    file: models/arm.urdf
+    base_frame: base
+    tip_frame: tip
+    joints: [joint1, joint2, joint3]
+    mount: {xyz: [0.0, 0.0, 0.05], rpy: [1.5707963267948966, 0.0, 0.0]}
+    tip_task: position
+initial_configuration: [0.0, 0.0, 0.0, 0.6, 0.9, -0.6]
+extra_tasks: []
+motion:
+  duration: 1.0
+  end_effector_target: [0.4, 0.2, 0.12]
+  extra_task_target: []
+  time_scaling: quintic
+weights:
+  rover_rates: [1.0e-4, 1.0e-4, 1.0e-4]
+  arm_rates: [1.0e-4, 1.0e-4, 1.0e-4]
+  nonholonomic: 1.0
+  end_effector: [1.0, 1.0, 1.0]
+  extra_tasks: []
+feedback_gains: [0.0, 10.0, 10.0, 10.0]
+controller: {solver: qp}
+simulator_config: {integration_scheme: runge_kutta3, max_step_size: 0.01, accuracy: 1.0e-8, use_error_control: true}
+simulation_duration: 2.0
+log_period: 0.01
+"""
+
+
+def _standing(folder: Path) -> Path:
+    (folder / "models").mkdir(exist_ok=True)
+    (folder / "models" / "arm.urdf").write_text(planar_arm_urdf([0.1, 0.1, 0.1]), encoding="utf-8")
+    path = folder / "standing.yaml"
+    path.write_text(STANDING_ARM, encoding="utf-8")
+    return path
+
+
+def test_a_3d_end_effector_reaches_its_target_and_the_outputs_have_its_z(tmp_path):
+    from roverarm_drake.run.results import read_trajectory_csv
+
+    out = tmp_path / "out"
+    assert main(["simulate", str(_standing(tmp_path)), "--out", str(out)]) == 0
+    columns = read_trajectory_csv(out / "trajectory.csv")
+    names = list(columns)
+    # The joints are named after the file's; the end effector has z_e and its desired value.
+    assert names[4:7] == ["joint1", "joint2", "joint3"]
+    assert names[7:13] == ["x_e", "y_e", "z_e", "x_e_desired", "y_e_desired", "z_e_desired"]
+    final = np.array([columns[name][-1] for name in ("x_e", "y_e", "z_e")])
+    # K = 10 1/s for 1 s after a 1 s motion; the rate weights W_v = 1e-4 slow the last micrometres: 1e-5 m.
+    np.testing.assert_allclose(final, [0.4, 0.2, 0.12], rtol=0, atol=1e-5)
+    assert np.ptp(columns["z_e"]) > 0.01  # not vacuous: the tip moved up or down
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["success"] and summary["at_final_time"]["end_effector_error"] < 1e-5
+    assert len(summary["at_final_time"]["end_effector_position"]) == 3
+    # The QP holds the no-slip row as an equality: round-off of its solution, 1e-9 m/s.
+    assert summary["max_abs_nonholonomic_residual"] < 1e-9
+    for name in ("fig3a_end_effector_path.png", "fig3b_extra_tasks.png", "fig3d_joint_angles.png"):
+        assert (out / name).stat().st_size > 1000

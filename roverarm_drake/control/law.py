@@ -27,6 +27,7 @@ import numpy as np
 from pydrake.math import inv
 from scipy.linalg import lapack
 
+from roverarm_drake.model.arm import tip_task_of
 from roverarm_drake.model.layout import Layout
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.tasks import ExtraTask
@@ -261,6 +262,9 @@ class ConfigurationControlLaw:
         self.singular_tolerance = singular_tolerance
         self.layout = layout = robot.with_tasks(len(self.tasks))
         self._drive, self._arm = robot.drive, robot.arm
+        # The end effector's error where it is not X_d - X: log(R_d R^T) on the orientation of a pose task.
+        tip = tip_task_of(robot.arm)
+        self._tip_error = tip.error if tip.orientation else None
         size = layout.num_configurations
         # Rows and offsets of the affine tasks, z = c + A q; the others are evaluated per call.
         self._affine = np.array([k for k, t in enumerate(self.tasks) if t.affine], dtype=int)
@@ -365,7 +369,8 @@ class ConfigurationControlLaw:
     def right_hand_side(
         self, q: np.ndarray, desired_task: np.ndarray, desired_task_rate: np.ndarray, gains: np.ndarray
     ) -> np.ndarray:
-        """``Xdot_d + K (X_d - X)``, zero on the constraint rows (one entry per row of ``J``)."""
+        """``Xdot_d + K (X_d - X)``, zero on the constraint rows (one entry per row of ``J``); on the orientation
+        rows of a pose task ``X_d - X`` is ``log(R_d R^T)`` (:meth:`~roverarm_drake.model.arm.TipTask.error`)."""
         task, _ = self._task_and_jacobian(np.asarray(q, float))
         return self._rhs(task, desired_task, desired_task_rate, gains)
 
@@ -374,6 +379,10 @@ class ConfigurationControlLaw:
         rhs = np.empty(self.layout.num_rows)
         rhs[self.layout.constraint_rows] = 0.0
         rhs[rows] = desired_task_rate + gains[rows] * (desired_task - task)
+        if self._tip_error is not None:
+            entries, tip_rows = self.layout.end_effector, self.layout.end_effector_rows
+            error = self._tip_error(desired_task[entries], task[entries])
+            rhs[tip_rows] = desired_task_rate[entries] + gains[tip_rows] * error
         return rhs
 
     def active_system(
@@ -467,7 +476,11 @@ class ConfigurationControlLaw:
         q = np.asarray(q)
         layout = self.layout
         jacobian = self.jacobian_any_scalar(q)
-        feedback = desired_task_rate + gains[layout.task_in_rows] * (desired_task - self.task_vector(q))
+        task = self.task_vector(q)
+        error = desired_task - task
+        if self._tip_error is not None:
+            error[layout.end_effector] = self._tip_error(desired_task[layout.end_effector], task[layout.end_effector])
+        feedback = desired_task_rate + gains[layout.task_in_rows] * error
         rhs = np.concatenate([[0.0 * q[0]] * layout.num_constraints, feedback])
         values = np.array([float(getattr(w, "value", lambda w=w: w)()) for w in task_weights])
         active = values > 0

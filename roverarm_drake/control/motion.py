@@ -3,6 +3,7 @@
 Used by :class:`~roverarm_drake.systems.phased_task_source.PhasedTaskSource` and by
 :mod:`roverarm_drake.apps.plain_loop`; the single-motion source takes the same line as a Drake
 ``PiecewisePolynomial`` (:func:`~roverarm_drake.systems.task_trajectory_source.straight_line_task_trajectory`).
+The orientation entries of a pose task move by slerp with the same progress (:class:`PhaseMotion`).
 This module imports no scenario schema.
 """
 
@@ -12,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.polynomial import polynomial
+
+from roverarm_drake.model.rotations import orientation_error, rotation_matrix, rotation_vector
 
 #: Time scalings of a straight-line motion.
 TIME_SCALINGS = ("linear", "quintic")
@@ -41,6 +44,9 @@ class PhaseMotion:
         target: ``[x_e, y_e, z_1..z_r]`` targets; entries of inactive tasks are unused.
         active: which entries the phase drives (the end effector always).
         time_scaling: ``linear`` or ``quintic`` progress along the line.
+        orientation: the entries that are an orientation as a rotation vector (a pose task's), or None:
+            they move by slerp, ``R(s) = exp(s log(R_1 R_0^T)) R_0`` with the same progress ``s``, and
+            their rate is the angular velocity ``ds/dt log(R_1 R_0^T)`` (world frame).
     """
 
     start_time: float
@@ -48,6 +54,7 @@ class PhaseMotion:
     target: np.ndarray
     active: np.ndarray
     time_scaling: str = "linear"
+    orientation: slice | None = None
 
     def _progress(self, time: float) -> tuple[float, float]:
         fraction = min(max((time - self.start_time) / self.duration, 0.0), 1.0)
@@ -60,12 +67,22 @@ class PhaseMotion:
     def desired(self, start: np.ndarray, time: float) -> np.ndarray:
         """``X_d`` at ``time``: active entries on the line from ``start`` to the target, the others held."""
         progress, _ = self._progress(time)
-        return np.where(self.active, start + progress * (self.target - start), start)
+        desired = np.where(self.active, start + progress * (self.target - start), start)
+        if self.orientation is not None:
+            turn = orientation_error(self.target[self.orientation], start[self.orientation])
+            desired[self.orientation] = rotation_vector(
+                rotation_matrix(progress * turn) @ rotation_matrix(start[self.orientation])
+            )
+        return desired
 
     def desired_rate(self, start: np.ndarray, time: float) -> np.ndarray:
         """``Xdot_d`` at ``time`` inside the motion (ends included): the line's rate on active entries."""
         _, rate = self._progress(time)
-        return np.where(self.active, rate * (self.target - start) / self.duration, 0.0)
+        rates = np.where(self.active, rate * (self.target - start) / self.duration, 0.0)
+        if self.orientation is not None:
+            turn = orientation_error(self.target[self.orientation], start[self.orientation])
+            rates[self.orientation] = rate * turn / self.duration
+        return rates
 
     def at(self, start: np.ndarray, time: float) -> tuple[np.ndarray, np.ndarray]:
         """``(X_d, Xdot_d)`` at ``time``; the rate is zero outside the motion."""

@@ -16,6 +16,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from roverarm_drake.model.layout import Layout
+from roverarm_drake.model.rotations import orientation_error
 
 
 @runtime_checkable
@@ -51,19 +52,61 @@ class TipTask:
         dimension: rows of the end-effector task.
         position_rows: which rows of the tip's world position (x, y, z) it takes, in order.
         description: one line for messages.
+        entry_names: the names of its entries in the task vector (``trajectory.csv``'s columns).
+        orientation: whether its last three entries are the tip frame's world orientation ``R_WT`` as a
+            rotation vector (rad, :mod:`~roverarm_drake.model.rotations`); their rows of the Jacobian are
+            the spatial angular velocity's, and their desired rate is the desired angular velocity (world).
     """
 
     name: str
     dimension: int
     position_rows: tuple[int, ...]
     description: str
+    entry_names: tuple[str, ...]
+    orientation: bool = False
+
+    @property
+    def num_position(self) -> int:
+        """Its position entries (m), the first ones."""
+        return len(self.position_rows)
+
+    @property
+    def orientation_entries(self) -> slice | None:
+        """The entries of its orientation (a rotation vector), or None."""
+        return slice(self.num_position, self.num_position + 3) if self.orientation else None
+
+    def error(self, desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
+        """The error ``desired - actual`` of its entries; on the orientation entries ``log(R_d R^T)`` (world
+        frame, rad: :func:`~roverarm_drake.model.rotations.orientation_error`). Any scalar."""
+        error = np.asarray(desired) - np.asarray(actual)
+        if self.orientation:
+            p = self.num_position
+            error[p : p + 3] = orientation_error(desired[p : p + 3], actual[p : p + 3])
+        return error
 
 
 #: The end-effector tasks of an arm from a model file, by name.
 TIP_TASKS: dict[str, TipTask] = {
-    "planar_position": TipTask("planar_position", 2, (0, 1), "world x, y of the tip (the paper's planar task)"),
-    "position": TipTask("position", 3, (0, 1, 2), "world x, y, z of the tip"),
+    "planar_position": TipTask(
+        "planar_position", 2, (0, 1), "world x, y of the tip (the paper's planar task)", ("x_e", "y_e")
+    ),
+    "position": TipTask("position", 3, (0, 1, 2), "world x, y, z of the tip", ("x_e", "y_e", "z_e")),
+    "pose": TipTask(
+        "pose",
+        6,
+        (0, 1, 2),
+        "world x, y, z of the tip, then its frame's world orientation as a rotation vector",
+        ("x_e", "y_e", "z_e", "rx_e", "ry_e", "rz_e"),
+        orientation=True,
+    ),
 }
+
+
+def tip_task_of(arm: ArmKinematics) -> TipTask:
+    """The end-effector task of ``arm``: its ``tip_task``, or the planar position of an arm without one
+    (:class:`~roverarm_drake.model.planar_arm.PlanarArm`)."""
+    task = getattr(arm, "tip_task", None)
+    return TIP_TASKS["planar_position"] if task is None else task
 
 
 @dataclass(frozen=True)
@@ -75,11 +118,11 @@ class ArmOutline:
 
     Attributes:
         joint_names: the controlled joints, in the order of ``q``.
-        tip_task: the key of :data:`TIP_TASKS` of its end-effector task.
+        tip_task_name: the key of :data:`TIP_TASKS` of its end-effector task.
     """
 
     joint_names: tuple[str, ...]
-    tip_task: str = "planar_position"
+    tip_task_name: str = "planar_position"
 
     @property
     def num_joints(self) -> int:
@@ -87,9 +130,14 @@ class ArmOutline:
         return len(self.joint_names)
 
     @property
+    def tip_task(self) -> TipTask:
+        """Its end-effector task."""
+        return TIP_TASKS[self.tip_task_name]
+
+    @property
     def tip_dimension(self) -> int:
         """Rows of the end-effector task."""
-        return TIP_TASKS[self.tip_task].dimension
+        return self.tip_task.dimension
 
     def _unbuilt(self, *_args) -> None:
         raise TypeError(

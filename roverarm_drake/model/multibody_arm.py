@@ -42,6 +42,7 @@ from pydrake.multibody.tree import FrameIndex, JacobianWrtVariable
 
 from roverarm_drake.model.arm import TIP_TASKS, TipTask
 from roverarm_drake.model.layout import Layout
+from roverarm_drake.model.rotations import rotation_vector
 
 #: Joint types a controlled joint may have (Drake's ``Joint.type_name()``): single-DOF, ``qdot = v``.
 CONTROLLED_JOINT_TYPES = ("revolute", "prismatic")
@@ -179,7 +180,8 @@ class MultibodyArm:
             at its default position.
         mount: ``X_PB``, the pose of the base frame in the rover frame at P; the identity when None.
         tip_task: the end-effector task, a key of :data:`TIP_TASKS` (``"planar_position"``: the
-            tip's world x, y; ``"position"``: x, y, z).
+            tip's world x, y; ``"position"``: x, y, z; ``"pose"``: x, y, z and the tip frame's world
+            orientation as a rotation vector).
 
     Attributes:
         num_joints: the controlled joints n.
@@ -422,11 +424,38 @@ class MultibodyArm:
         jacobian[:, layout.arm] = base_rotation @ joint_columns
         return tool, jacobian
 
+    def tip_orientation_kinematics(self, q: np.ndarray, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+        """``R_WT`` (3 x 3) and the Jacobian of the tip frame's spatial angular velocity in the world,
+        ``omega_WT = J_w qdot`` (3 x size of q), of ``q``'s scalar: the heading turns it about z, the joints
+        by the plant's ``CalcJacobianAngularVelocity`` turned into the world."""
+        q = np.asarray(q)
+        plant, context, tip, _ = self._set_joints(q, layout)
+        rotation_in_base = tip.CalcPoseInWorld(context).GetAsMatrix34()[:, :3]
+        joint_columns = plant.CalcJacobianAngularVelocity(
+            context, JacobianWrtVariable.kQDot, tip, plant.world_frame(), plant.world_frame()
+        )[:, self._position_indices]
+        _, _, base_rotation = self._base_pose(q, layout)
+        jacobian = np.zeros((3, layout.num_configurations), dtype=base_rotation.dtype)
+        jacobian[2, layout.heading] = 1.0
+        jacobian[:, layout.arm] = base_rotation @ joint_columns
+        return base_rotation @ rotation_in_base, jacobian
+
     def tip_position_and_jacobian(self, q: np.ndarray, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
-        """The end-effector task's value and its Jacobian (``tip_dimension`` x size of q), of ``q``'s scalar."""
+        """The end-effector task's value and its Jacobian (``tip_dimension`` x size of q), of ``q``'s scalar.
+
+        For ``tip_task="pose"`` the value is ``[p_WE, r]``, ``r = log(R_WT)`` the rotation vector of the tip
+        frame's world orientation, and the last three rows of the Jacobian are those of the spatial angular
+        velocity ``omega_WT`` (not of ``r``: the controller's feedback on them is
+        :meth:`~roverarm_drake.model.arm.TipTask.error`, ``log(R_d R_WT^T)``, whose rate near zero is
+        ``omega_d - omega_WT``).
+        """
         position, jacobian = self.tip_kinematics(q, layout)
         rows = list(self.tip_task.position_rows)
-        return position[rows], jacobian[rows]
+        if not self.tip_task.orientation:
+            return position[rows], jacobian[rows]
+        rotation, angular = self.tip_orientation_kinematics(q, layout)
+        value = np.concatenate([position[rows], rotation_vector(rotation)])
+        return value, np.vstack([jacobian[rows], angular])
 
     def write_tip_jacobian(self, q: np.ndarray, layout: Layout, jacobian: np.ndarray) -> tuple[float, ...]:
         """Float path of :meth:`tip_position_and_jacobian`: writes the Jacobian into ``jacobian`` (a float

@@ -85,20 +85,27 @@ def _initial_task(scenario: Scenario, plan: ControlPlan) -> np.ndarray:
 
 def make_task_trajectory(scenario: Scenario, plan: ControlPlan | None = None) -> PiecewisePolynomial:
     """Eq. 30 for the scenario: from the start's task vector to the targets over ``motion.duration``,
-    with the scenario's ``motion.time_scaling``; ``plan`` is made from ``scenario`` when None."""
+    with the scenario's ``motion.time_scaling``; ``plan`` is made from ``scenario`` when None.
+
+    Raises:
+        ValueError: the end effector has an orientation, which moves by slerp, not on a straight line.
+    """
     plan = plan or make_control_plan(scenario)
     motion = plan.phase_motions[0]
+    if motion.orientation is not None:
+        raise ValueError("a pose task's orientation moves by slerp: use make_task_source (a PhasedTaskSource)")
     return straight_line_task_trajectory(
         _initial_task(scenario, plan), motion.target, motion.duration, time_scaling=motion.time_scaling
     )
 
 
 def make_task_source(scenario: Scenario, plan: ControlPlan | None = None) -> TaskTrajectorySource | PhasedTaskSource:
-    """A TaskTrajectorySource for one motion; a PhasedTaskSource when the scenario has phases.
+    """A TaskTrajectorySource for one motion; a PhasedTaskSource when the scenario has phases or its end
+    effector has an orientation (a pose task, moved by slerp: :class:`~roverarm_drake.control.motion.PhaseMotion`).
 
     ``plan`` is made from ``scenario`` when None."""
     plan = plan or make_control_plan(scenario)
-    if not scenario.phases:
+    if not scenario.phases and plan.phase_motions[0].orientation is None:
         return TaskTrajectorySource(make_task_trajectory(scenario, plan))
     return PhasedTaskSource(plan.phase_motions, _initial_task(scenario, plan))
 

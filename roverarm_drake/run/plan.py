@@ -23,6 +23,7 @@ from roverarm_drake.control.law import (
 )
 from roverarm_drake.control.motion import PhaseMotion
 from roverarm_drake.control.solvers import SOLVERS, SolverSettings
+from roverarm_drake.model.arm import tip_task_of
 from roverarm_drake.model.limits import RateLimits
 from roverarm_drake.model.multibody_arm import MultibodyArm
 from roverarm_drake.model.robot import RoverArm
@@ -204,6 +205,7 @@ def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> Cont
 
     layout = robot.with_tasks(len(union))
     constraints, end_effector = layout.constraint_rows, layout.end_effector_rows
+    orientation = tip_task_of(robot.arm).orientation_entries  # a pose task's, moved by slerp
     phase_weights, phase_motions = [], []
     for start_time, stage_tasks, motion, stage_weights, stage_gains in stages:
         slots = [union.index(task) for task in stage_tasks]
@@ -225,7 +227,7 @@ def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> Cont
             active[first_entry + slot] = True
         velocity = np.array([*stage_weights.rover_rates, *stage_weights.arm_rates], float)
         phase_weights.append(ControlWeights(velocity, task_weights, row_gains))
-        phase_motions.append(PhaseMotion(start_time, motion.duration, target, active, motion.time_scaling))
+        phase_motions.append(PhaseMotion(start_time, motion.duration, target, active, motion.time_scaling, orientation))
 
     robust = scenario.controller.singularity_robust
     robustness = None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping)

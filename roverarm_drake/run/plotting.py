@@ -9,7 +9,14 @@ from matplotlib.figure import Figure
 
 from roverarm_drake.model.kinematics import arm_points, rear_axle_position
 from roverarm_drake.model.robot import RoverArm
-from roverarm_drake.run.results import FIGURE_FILES, task_column_names, trajectory_columns
+from roverarm_drake.model.rotations import orientation_error
+from roverarm_drake.run.results import (
+    FIGURE_FILES,
+    end_effector_task,
+    joint_column_names,
+    task_column_names,
+    trajectory_columns,
+)
 from roverarm_drake.run.simulation import SimulationResult
 
 CM = 100.0  # m -> cm, for figures compared with the paper
@@ -22,10 +29,15 @@ def _task_scale(unit: str) -> tuple[float, str]:
 
 
 def draw_rover_arm(axes, q: np.ndarray, geometry: RoverArm, color: str, label: str | None = None) -> None:
-    """Draw the rover and the arm at ``q``, in cm: a drive with an axle that cannot slip as a bar from that
-    axle's midpoint R to P with axle ticks, a holonomic base as a square about P."""
+    """Draw the rover and the arm at ``q``, in cm, from above: a drive with an axle that cannot slip as a bar
+    from that axle's midpoint R to P with axle ticks, a holonomic base as a square about P; the planar arm's
+    links, or a line from P to the tip of an arm of a model file."""
     layout = geometry.layout
-    points = arm_points(q, geometry) * CM
+    if hasattr(geometry.arm, "points"):  # the planar arm
+        points = arm_points(q, geometry) * CM
+    else:
+        tip = geometry.tip_position_and_jacobian(np.asarray(q, float))[0][:2]
+        points = np.array([[q[layout.x], q[layout.y]], tip]) * CM
     front, heading = points[0], q[layout.heading]
     along, lateral = np.array([np.cos(heading), np.sin(heading)]), np.array([-np.sin(heading), np.cos(heading)])
     if geometry.drive.num_constraints:
@@ -48,7 +60,8 @@ DESIRED_STYLE = {"color": "k", "ls": "--", "lw": 1.0, "zorder": 3}
 def make_figures(result: SimulationResult) -> dict[str, Figure]:
     """The run's figures by ``FIGURE_FILES`` key, not yet written (see :func:`plot_figures`)."""
     columns = trajectory_columns(result)
-    geometry = result.scenario.geometry
+    geometry = result.plan.robot
+    tip = end_effector_task(result)
     t = columns["t"]
     q = result.signals["configuration"]
     title = f"{result.scenario_name} ({result.plant} plant)"
@@ -57,7 +70,10 @@ def make_figures(result: SimulationResult) -> dict[str, Figure]:
     def finish(axes, **settings) -> None:
         axes.set(**settings)
         axes.grid(alpha=0.3)
-        axes.legend(fontsize=8)
+        if axes.get_legend_handles_labels()[0]:
+            axes.legend(fontsize=8)
+        else:  # nothing drawn: a scenario without extra tasks
+            axes.text(0.5, 0.5, "none", transform=axes.transAxes, ha="center", va="center", color="0.5")
 
     def draw_start_and_end(axes) -> None:
         if len(q):
@@ -73,9 +89,11 @@ def make_figures(result: SimulationResult) -> dict[str, Figure]:
     finish(axes, xlabel="x (cm)", ylabel="y (cm)", title="Fig. 3a: end-effector path", aspect="equal")
     figures["3a"] = figure
 
-    # 3b: extra tasks (the paper's phi and psi), each named by its trajectory.csv column.
-    figure = Figure(figsize=(6, 4))
-    axes = figure.subplots()
+    # 3b: extra tasks (the paper's phi and psi), each named by its trajectory.csv column; below them the
+    # end-effector error of a tip that is not the paper's planar one.
+    planar_tip = tip.name == "planar_position"
+    figure = Figure(figsize=(6, 4) if planar_tip else (6, 6.5))
+    axes, error_axes = (figure.subplots(), None) if planar_tip else figure.subplots(2, 1, sharex=True)
     units = []
     names = task_column_names(result.tasks)
     for k, (task, name) in enumerate(zip(result.tasks, names, strict=True)):
@@ -86,6 +104,17 @@ def make_figures(result: SimulationResult) -> dict[str, Figure]:
         axes.plot(t, columns[f"{name}_desired"] * scale, **DESIRED_STYLE, label="desired" if last else None)
     ylabel = f"extra task value ({', '.join(units)})" if units else "extra task value"
     finish(axes, xlabel="t (s)", ylabel=ylabel, title="Fig. 3b: extra tasks (dashed: desired)")
+    if error_axes is not None:
+        positions = tip.entry_names[: tip.num_position]
+        error = np.sqrt(sum((columns[name] - columns[f"{name}_desired"]) ** 2 for name in positions))
+        error_axes.semilogy(t, np.maximum(error * CM, 1e-9), "C0", lw=2, label="|E - E_desired| (cm)")
+        if tip.orientation:
+            names = tip.entry_names[tip.orientation_entries]
+            actual = np.column_stack([columns[name] for name in names])
+            desired = np.column_stack([columns[f"{name}_desired"] for name in names])
+            angle = np.array([np.linalg.norm(orientation_error(d, a)) for d, a in zip(desired, actual, strict=True)])
+            error_axes.semilogy(t, np.maximum(np.degrees(angle), 1e-9), "C1", lw=2, label="orientation error (deg)")
+        finish(error_axes, xlabel="t (s)", ylabel="end-effector error", title="end-effector error")
     figures["3b"] = figure
 
     # 3c: rover front midpoint path.
@@ -102,9 +131,16 @@ def make_figures(result: SimulationResult) -> dict[str, Figure]:
     # 3d: joint angles.
     figure = Figure(figsize=(6, 4))
     axes = figure.subplots()
-    for k in range(geometry.num_links):
-        axes.plot(t, np.degrees(columns[f"theta_{k + 1}"]), lw=2, label=f"theta_{k + 1} (deg)")
-    finish(axes, xlabel="t (s)", ylabel="joint angle (deg)", title="Fig. 3d: arm joint angles")
+    types = getattr(geometry.arm, "joint_types", ("revolute",) * geometry.num_links)
+    for name, kind in zip(joint_column_names(geometry), types, strict=True):
+        scale, unit = (CM, "cm") if kind == "prismatic" else (np.degrees(1.0), "deg")
+        axes.plot(t, columns[name] * scale, lw=2, label=f"{name} ({unit})")
+    finish(
+        axes,
+        xlabel="t (s)",
+        ylabel=f"joint {'position (deg, cm)' if 'prismatic' in types else 'angle (deg)'}",
+        title="Fig. 3d: arm joint angles",
+    )
     figures["3d"] = figure
 
     # Rover controls: v and gamma (eq. 9), or v and omega of a differential drive.

@@ -1,8 +1,9 @@
 """What a run writes: the trajectory table, the summary metrics and verdict, and the files.
 
 ``trajectory.csv`` columns, in order (SI units: m, rad, s):
-``t``; ``x_f, y_f, phi`` (front-axle midpoint P and heading); ``theta_1..theta_n``;
-``x_e, y_e`` (the plant's end-effector position) and ``x_e_desired, y_e_desired``;
+``t``; ``x_f, y_f, phi`` (front-axle midpoint P and heading); ``theta_1..theta_n`` (an arm of a model
+file: its joints' names); ``x_e, y_e`` (the plant's end-effector position; ``x_e, y_e, z_e`` for an arm of
+a model file with ``tip_task: position``) and the same names with ``_desired``;
 ``v, gamma`` (front-wheel speed and steering angle) for the car-like rover, or
 ``v, omega, omega_left, omega_right`` (forward speed of the axle midpoint R, yaw rate, and
 the left and right wheel speeds in rad/s) for a differential drive; ``rear_axle_lateral_speed``
@@ -31,6 +32,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from roverarm_drake.control.motion import PhaseMotion
+from roverarm_drake.model.arm import TipTask, tip_task_of
+from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.tasks import task_column_names
 from roverarm_drake.run.output_set import replace_atomically
 from roverarm_drake.scenario.schema import END_EFFECTOR_TASK, LimitsConfig, Scenario, SuccessConfig
@@ -51,17 +54,31 @@ FIGURE_FILES = {
 RUN_FILES = ("trajectory.csv", "diagnostics.csv", "summary.json", "diagram.dot", "diagram.svg")
 
 
+def joint_column_names(robot: RoverArm) -> list[str]:
+    """The names of the arm's joints in ``trajectory.csv``: ``theta_1..theta_n``, or an arm of a model file's
+    joint names."""
+    names = getattr(robot.arm, "joint_names", None)
+    return list(names) if names else [f"theta_{k}" for k in range(1, robot.num_links + 1)]
+
+
+def end_effector_task(result: SimulationResult) -> TipTask:
+    """The run's end-effector task (its entries' names and how many are positions)."""
+    return tip_task_of(result.plan.robot.arm)
+
+
 def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
     """The ``trajectory.csv`` columns, in order (listed in the module docstring and docs/cli.md), SI units."""
     signals = result.signals
-    robot = result.scenario.geometry
+    robot = result.plan.robot
     layout, drive = robot.layout, robot.drive
     q, ee, desired = signals["configuration"], signals["end_effector_position"], signals["desired_task"]
     command, task = signals["command"], signals["task"]
     names = task_column_names(result.tasks)
     columns = {"t": result.times, "x_f": q[:, layout.x], "y_f": q[:, layout.y], "phi": q[:, layout.heading]}
-    columns.update({f"theta_{k}": q[:, layout.joint(k)] for k in range(1, robot.num_links + 1)})
-    columns.update({"x_e": ee[:, 0], "y_e": ee[:, 1], "x_e_desired": desired[:, 0], "y_e_desired": desired[:, 1]})
+    columns.update({name: q[:, layout.joint(k)] for k, name in enumerate(joint_column_names(robot), start=1)})
+    tip_names = end_effector_task(result).entry_names
+    columns.update({name: ee[:, k] for k, name in enumerate(tip_names)})
+    columns.update({f"{name}_desired": desired[:, k] for k, name in enumerate(tip_names)})
     columns.update({name: command[:, k] for k, name in enumerate(drive.command_names)})
     if "wheel_speeds" in signals:  # the drive's plant outputs, as logged
         wheels = signals["wheel_speeds"]
@@ -75,7 +92,7 @@ def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
 
 
 def distance_from_segment(points: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """Distance of each row of ``points`` (N, 2) from the segment ``start``-``end`` (m)."""
+    """Distance of each row of ``points`` (N, 2 or 3) from the segment ``start``-``end`` (m)."""
     direction = end - start
     length_squared = float(direction @ direction)
     if length_squared == 0.0:
@@ -147,25 +164,42 @@ def speed_sign_changes(speeds: np.ndarray, deadband: float = 1e-6) -> int:
     return int(np.count_nonzero(np.diff(signs)))
 
 
-def _task_errors(task: np.ndarray | None, position: np.ndarray | None, motion: PhaseMotion) -> dict | None:
+def task_errors(tip: TipTask, task: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """``X - X_target`` of a task vector whose first entries are the end effector's (``tip``), or of the end
+    effector's entries alone; on a pose task's orientation ``log(R R_target^T)`` (world frame, rad), whose norm
+    is the angle between the two orientations."""
+    errors = np.asarray(task, float) - target[: len(task)]
+    e = tip.dimension
+    if tip.orientation:
+        errors[:e] = -tip.error(target[:e], np.asarray(task[:e], float))
+    return errors
+
+
+def _task_errors(
+    task: np.ndarray | None, position: np.ndarray | None, motion: PhaseMotion, tip: TipTask
+) -> dict | None:
     """Errors at one instant against ``motion``'s targets (None when the run did not get there).
 
     ``task`` is the controller's task vector (eq. 11 on the measured ``q`` for E),
-    ``position`` the plant's end-effector position.
+    ``position`` the plant's end-effector position, ``tip`` the end-effector task.
     """
     if task is None or position is None:
         return None
-    errors = task - motion.target
-    errors_of_plant = np.concatenate([position - motion.target[:2], errors[2:]])
-    extra = [float(e) if a else None for e, a in zip(errors[2:], motion.active[2:], strict=True)]
+    e, p = tip.dimension, tip.num_position
+    errors = task_errors(tip, task, motion.target)
+    errors_of_plant = np.concatenate([task_errors(tip, position, motion.target), errors[e:]])
+    extra = [float(x) if a else None for x, a in zip(errors[e:], motion.active[e:], strict=True)]
     entries = {
-        "end_effector_error": float(np.linalg.norm(errors_of_plant[:2])),
-        "planar_end_effector_error": float(np.linalg.norm(errors[:2])),
+        "end_effector_error": float(np.linalg.norm(errors_of_plant[:p])),
+        "planar_end_effector_error": float(np.linalg.norm(errors[:p])),
         "extra_task_errors": extra,
         "max_abs_active_task_error": float(np.max(np.abs(errors_of_plant[motion.active]))),
         "task": [float(x) for x in task],
         "end_effector_position": [float(x) for x in position],
     }
+    if tip.orientation:  # the angle between the tip frame's orientation and its target
+        orientation = tip.orientation_entries
+        entries["end_effector_orientation_error"] = float(np.linalg.norm(errors_of_plant[orientation]))
     if None in extra:
         entries["extra_task_errors_null_reason"] = "null for an extra task that is not active in this phase"
     return entries
@@ -332,8 +366,10 @@ def _why_not_reached(result: SimulationResult, final: dict | None) -> list[str]:
     if final is None:
         reasons.append("no task was measured at the final time")
     else:
-        names = ["x_e", "y_e", *task_column_names(result.tasks)]
-        errors = np.concatenate([final["end_effector_position"], final["task"][2:]]) - last.target
+        tip = end_effector_task(result)
+        names = [*tip.entry_names, *task_column_names(result.tasks)]
+        actual = np.concatenate([final["end_effector_position"], final["task"][tip.dimension :]])
+        errors = task_errors(tip, actual, last.target)
         active = last.active
         worst = int(np.flatnonzero(active)[np.argmax(np.abs(errors[active]))])
         reasons.append(
@@ -368,7 +404,9 @@ class Verdict:
 
 
 def _final_errors(result: SimulationResult) -> dict | None:
-    return _task_errors(result.final_task, result.final_position, result.plan.phase_motions[-1])
+    return _task_errors(
+        result.final_task, result.final_position, result.plan.phase_motions[-1], end_effector_task(result)
+    )
 
 
 def assess(result: SimulationResult) -> Verdict:
@@ -507,11 +545,13 @@ def _criterion_failures(result: SimulationResult, criterion: SuccessConfig) -> l
     motion = result.plan.phase_motions[-1]
     if result.final_task is None or result.final_position is None:
         return ["the run logged no final task vector"]
-    errors = np.concatenate([result.final_position - motion.target[:2], (result.final_task - motion.target)[2:]])
-    names = ["x_e", "y_e", *task_column_names(result.tasks)]
+    tip = end_effector_task(result)
+    e = tip.dimension
+    errors = task_errors(tip, np.concatenate([result.final_position, result.final_task[e:]]), motion.target)
+    names = [*tip.entry_names, *task_column_names(result.tasks)]
     own = {entry.task: entry.tolerance for entry in criterion.task_tolerances}
     for k, (name, error, active) in enumerate(zip(names, errors, motion.active, strict=True)):
-        task = END_EFFECTOR_TASK if k < 2 else name
+        task = END_EFFECTOR_TASK if k < e else name
         if not active or task in criterion.held_short:
             continue
         tolerance = own.get(task, criterion.tolerance)
@@ -531,7 +571,8 @@ def _criterion_failures(result: SimulationResult, criterion: SuccessConfig) -> l
 def _phase_metrics(result: SimulationResult, motions: tuple[PhaseMotion, ...]) -> list[dict]:
     """Per phase: the largest distance of E from the phase's own straight line, and E's error
     against the phase's target 1 s after its motion ends (when that is still inside the phase)."""
-    times, ee = result.times, result.signals["end_effector_position"]
+    p = end_effector_task(result).num_position
+    times, ee = result.times, result.signals["end_effector_position"][:, :p]
     desired = result.signals["desired_task"]
     ends = [m.start_time for m in motions[1:]] + [math.inf]
     metrics = []
@@ -539,16 +580,16 @@ def _phase_metrics(result: SimulationResult, motions: tuple[PhaseMotion, ...]) -
         inside = (times >= motion.start_time - 1e-9) & (times < next_start - 1e-9)
         entry: dict = {"motion_end_time": motion.start_time + motion.duration}
         if np.any(inside):
-            start = desired[np.flatnonzero(inside)[0], :2]
+            start = desired[np.flatnonzero(inside)[0], :p]
             entry["max_path_deviation_from_straight_line"] = _max_abs(
-                distance_from_segment(ee[inside], start, motion.target[:2])
+                distance_from_segment(ee[inside], start, motion.target[:p])
             )
             entry["line_start"] = [float(x) for x in start]
         else:
             entry["max_path_deviation_from_straight_line"] = None
             entry["max_path_deviation_from_straight_line_null_reason"] = "the run ended before this phase"
         later = motion.start_time + motion.duration + 1.0
-        error = np.linalg.norm(ee - motion.target[:2], axis=1)
+        error = np.linalg.norm(ee - motion.target[:p], axis=1)
         entry["end_effector_error_1s_after_motion"] = _error_at(times, error, later) if later <= next_start else None
         if entry["end_effector_error_1s_after_motion"] is None:
             ended = f"the run's logs end at t = {times[-1]:g} s" if len(times) else "the run logged no samples"
@@ -573,6 +614,8 @@ DEFINITIONS = {
     "multibody plant from the arm tip's pose",
     "planar_end_effector_error": "distance of eq. 11 on the measured configuration from the target (m), what the "
     "controller regulates; equals end_effector_error on the kinematic plant",
+    "end_effector_orientation_error": "a pose task's: the angle of log(R R_target^T) between the tip frame's "
+    "orientation and its target (rad)",
     "completed": "the run reached its end time with every logged signal finite",
     "targets_reached": "every active task of the last phase within target_tolerance (m or rad) at the final time, "
     "E measured as end_effector_error per axis",
@@ -605,11 +648,13 @@ def _summary(result: SimulationResult) -> dict:
     signals = result.signals
     motions = result.plan.phase_motions
     first, last = motions[0], motions[-1]
+    tip = end_effector_task(result)
+    p = tip.num_position
     ee = signals["end_effector_position"]
     desired = signals["desired_task"]
     command = signals["command"]
     has_samples = len(result.times) > 0
-    tracking = np.linalg.norm(ee - desired[:, :2], axis=1)
+    tracking = np.linalg.norm(ee[:, :p] - desired[:, :p], axis=1)
     during_motion = np.zeros(len(result.times), bool)
     for motion in motions:
         during_motion |= (result.times >= motion.start_time - 1e-9) & (
@@ -625,9 +670,9 @@ def _summary(result: SimulationResult) -> dict:
         {
             "phase": number,
             "start_time": motion.start_time,
-            "extra_tasks": [t.label for t, a in zip(result.tasks, motion.active[2:], strict=True) if a],
+            "extra_tasks": [t.label for t, a in zip(result.tasks, motion.active[tip.dimension :], strict=True) if a],
             "target_task": motion.target.tolist(),
-            "at_phase_end": _task_errors(task, position, motion),
+            "at_phase_end": _task_errors(task, position, motion, tip),
             "metrics": metrics,
         }
         for number, (motion, task, position, metrics) in enumerate(
@@ -657,7 +702,7 @@ def _summary(result: SimulationResult) -> dict:
         "extra_tasks": [task.label for task in result.tasks],
         "extra_task_columns": task_column_names(result.tasks),
         "target_task": last.target.tolist(),
-        "at_motion_end": _task_errors(result.motion_end_task, result.motion_end_position, first),
+        "at_motion_end": _task_errors(result.motion_end_task, result.motion_end_position, first, tip),
         "at_final_time": _final_errors(result),
         "phases": phases,
         "max_end_effector_tracking_error": _max_abs(tracking),

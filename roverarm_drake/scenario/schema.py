@@ -171,7 +171,11 @@ class LimitsConfig:
 
 
 #: What the end-effector entries of a task vector are, by their number (an arm of a model file's ``tip_task``).
-END_EFFECTOR_ENTRIES = {2: "x_e, y_e in m", 3: "x_e, y_e, z_e in m"}
+END_EFFECTOR_ENTRIES = {
+    2: "x_e, y_e in m",
+    3: "x_e, y_e, z_e in m",
+    6: "x_e, y_e, z_e in m, then the tip frame's world orientation as a rotation vector in rad",
+}
 #: The stops a scenario's success criterion can expect (``success.expect_stop``).
 EXPECTED_STOPS = ("singular_jacobian",)
 #: The task name of the end effector in ``success`` (its two entries, ``x_e`` and ``y_e``).
