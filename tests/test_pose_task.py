@@ -1,0 +1,135 @@
+"""The full-pose end-effector task: rotation vectors, the angular Jacobian rows, the orientation feedback, slerp."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.trajectories import PiecewiseQuaternionSlerp
+
+from roverarm_drake.control.law import ConfigurationControlLaw
+from roverarm_drake.control.motion import PhaseMotion
+from roverarm_drake.model.arm import TIP_TASKS
+from roverarm_drake.model.drives.ackermann import Ackermann
+from roverarm_drake.model.multibody_arm import MultibodyArm, planar_arm_urdf
+from roverarm_drake.model.robot import RoverArm
+from roverarm_drake.model.rotations import orientation_error, rotation_matrix, rotation_vector
+
+ROTATIONS = [RollPitchYaw(0.3, -0.2, 1.1), RollPitchYaw(2.9, 0.1, -0.4), RollPitchYaw(0.0, 0.0, 0.0)]
+
+
+def _drake_rotation_vector(rotation: RotationMatrix) -> np.ndarray:
+    angle_axis = rotation.ToAngleAxis()
+    return angle_axis.angle() * angle_axis.axis()
+
+
+@pytest.mark.parametrize("rpy", ROTATIONS)
+def test_rotation_vectors_are_drakes_angle_axis(rpy):
+    rotation = RotationMatrix(rpy)
+    vector = rotation_vector(rotation.matrix())
+    # Round-off of a 3 x 3 rotation's trace and skew part: 1e-15 rad.
+    np.testing.assert_allclose(vector, _drake_rotation_vector(rotation), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rotation_matrix(vector), rotation.matrix(), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("angle", [1e-9, np.pi - 1e-9, np.pi])
+def test_rotation_vectors_near_zero_and_a_half_turn(angle):
+    axis = np.array([0.48, -0.6, 0.64])
+    rotation = AngleAxis(angle, axis).rotation()
+    vector = rotation_vector(rotation)
+    # Near a half turn the two signs of the axis are the same rotation: compare the rotations, and the angle.
+    assert np.linalg.norm(vector) == pytest.approx(angle, abs=1e-8)
+    np.testing.assert_allclose(rotation_matrix(vector), rotation, rtol=0, atol=1e-8)
+
+
+def test_the_derivative_of_the_rotation_vector_is_finite_at_zero():
+    vector = InitializeAutoDiff(np.zeros(3)).ravel()
+    rotated = rotation_vector(rotation_matrix(vector))
+    assert isinstance(rotated[0], AutoDiffXd)
+    # log(exp(r)) = r: its derivative at r = 0 is the identity, exactly.
+    np.testing.assert_array_equal(ExtractGradient(rotated), np.eye(3))
+
+
+def test_the_orientation_error_is_the_world_frame_rotation_to_the_desired():
+    actual, desired = RotationMatrix(ROTATIONS[0]), RotationMatrix(ROTATIONS[1])
+    error = orientation_error(_drake_rotation_vector(desired), _drake_rotation_vector(actual))
+    # exp(e) R = R_d: the error turns the actual orientation into the desired one, in the world frame.
+    np.testing.assert_allclose(rotation_matrix(error) @ actual.matrix(), desired.matrix(), rtol=0, atol=1e-14)
+    # Two rotation vectors of nearly the same orientation on either side of a half turn: a small error.
+    axis = np.array([0.0, 0.0, 1.0])
+    small = orientation_error((np.pi - 1e-3) * axis, -(np.pi - 1e-3) * axis)
+    np.testing.assert_allclose(small, -2e-3 * axis, rtol=0, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def posed_arm() -> MultibodyArm:
+    """The planar URDF arm stood up and turned on the rover, with a pose task (its kinematics are all 3-D)."""
+    mount = RigidTransform(RollPitchYaw(np.pi / 2, 0.3, -0.4), [0.05, -0.02, 0.3])
+    text = planar_arm_urdf([0.1, 0.07, 0.12])
+    return MultibodyArm.from_text(
+        text, "urdf", "base", "tip", ["joint1", "joint2", "joint3"], mount=mount, tip_task="pose"
+    )
+
+
+def test_the_angular_rows_are_the_spatial_angular_velocity(posed_arm):
+    layout = RoverArm(Ackermann(0.2), posed_arm).layout
+    assert layout.num_end_effector == 6
+    for q in np.random.default_rng(3).uniform(-np.pi, np.pi, size=(5, layout.num_configurations)):
+        value, jacobian = posed_arm.tip_position_and_jacobian(q, layout)
+        rotation = posed_arm.tip_orientation(q, layout)
+        np.testing.assert_allclose(rotation_matrix(value[3:]), rotation, rtol=0, atol=1e-14)
+        # d R / d q_i R^T = [omega_i]_x, from autodiff of the orientation.
+        autodiff = posed_arm.tip_orientation(InitializeAutoDiff(q).ravel(), layout)
+        values = ExtractValue(autodiff.ravel()).reshape(3, 3)
+        derivatives = ExtractGradient(autodiff.ravel()).reshape(3, 3, -1)
+        for i in range(layout.num_configurations):
+            omega = derivatives[:, :, i] @ values.T
+            np.testing.assert_allclose(
+                [omega[2, 1], omega[0, 2], omega[1, 0]], jacobian[3:, i], rtol=0, atol=1e-14, err_msg=f"q[{i}]"
+            )
+        assert np.abs(jacobian[3:, layout.arm]).max() > 0.1  # not vacuous
+
+
+def test_the_pose_feedback_uses_the_orientation_error_and_the_position_stays_as_it_was(posed_arm):
+    robot = RoverArm(Ackermann(0.2), posed_arm)
+    law = ConfigurationControlLaw(robot, [])
+    q = np.array([0.1, -0.2, 0.4, 0.5, -0.3, 0.8])
+    task = law.task_vector(q)
+    desired = task.copy()
+    desired[:3] += [0.01, -0.02, 0.03]
+    turn = np.array([0.2, -0.1, 0.3])
+    desired[3:] = rotation_vector(rotation_matrix(turn) @ rotation_matrix(task[3:]))
+    gains = np.array([0.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0])
+    rhs = law.right_hand_side(q, desired, np.zeros(6), gains)
+    np.testing.assert_allclose(rhs[1:4], 2.0 * (desired[:3] - task[:3]), rtol=0, atol=1e-16)
+    # K log(R_d R^T): the turn that was put between them, not the difference of the rotation vectors.
+    np.testing.assert_allclose(rhs[4:], 3.0 * turn, rtol=0, atol=1e-14)
+    assert np.abs(3.0 * (desired[3:] - task[3:]) - rhs[4:]).max() > 1e-3  # not vacuous: the naive error differs
+    # The any-scalar path feeds back the same error.
+    weights = (np.full(6, 1e-3), np.ones(7), gains)
+    rates = law.solve_any_scalar(q, desired, np.zeros(6), *weights)
+    jacobian = law.jacobian(q)
+    normal = jacobian.T @ jacobian + np.diag(weights[0])
+    np.testing.assert_allclose(rates, np.linalg.solve(normal, jacobian.T @ rhs), rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("time_scaling", ["linear", "quintic"])
+def test_a_pose_motion_moves_its_orientation_by_slerp(time_scaling):
+    start_rotation, end_rotation = RotationMatrix(ROTATIONS[0]), RotationMatrix(ROTATIONS[1])
+    start = np.concatenate([[0.1, 0.2, 0.3], _drake_rotation_vector(start_rotation)])
+    target = np.concatenate([[0.5, -0.1, 0.6], _drake_rotation_vector(end_rotation)])
+    pose = TIP_TASKS["pose"]
+    motion = PhaseMotion(0.5, 2.0, target, np.ones(6, bool), time_scaling, pose.orientation_entries)
+    slerp = PiecewiseQuaternionSlerp([0.0, 1.0], [start_rotation, end_rotation])
+    for time in (0.5, 0.9, 1.5, 2.3, 2.5, 3.0):
+        progress, progress_rate = motion._progress(time)
+        desired, rate = motion.at(start, time)
+        np.testing.assert_allclose(desired[:3], start[:3] + progress * (target[:3] - start[:3]), rtol=0, atol=1e-15)
+        # Drake's slerp at the same progress, and its angular velocity times ds/dt.
+        want = RotationMatrix(slerp.orientation(progress)).matrix()
+        np.testing.assert_allclose(rotation_matrix(desired[3:]), want, rtol=0, atol=1e-14, err_msg=str(time))
+        inside = motion.inside(time)
+        want_rate = slerp.angular_velocity(progress).ravel() * progress_rate / 2.0 if inside else np.zeros(3)
+        np.testing.assert_allclose(rate[3:], want_rate, rtol=0, atol=1e-14, err_msg=str(time))
