@@ -18,6 +18,10 @@ SHIPPED = sorted(path.stem for path in SCENARIOS.glob("*.yaml"))
 @pytest.mark.parametrize("name", SHIPPED)
 def test_every_shipped_scenario_has_a_multibody_rover_or_a_one_line_refusal(name, capsys):
     scenario = load_scenario(name)
+    if scenario.model_arm is not None:  # the multibody rover carries the planar arm only
+        code, _, err = run_main(["model", name], capsys)
+        assert_refused(code, err, "plant: the multibody plant builds the planar arm")
+        return
     if not has_multibody_rover(scenario.drive):
         code, _, err = run_main(["model", name], capsys)
         assert_refused(code, err, "robot.drive")

@@ -16,6 +16,7 @@ from roverarm_drake.apps.cli import main
 from roverarm_drake.model.arm import ArmOutline
 from roverarm_drake.model.multibody_arm import MultibodyArm, installed_packages, planar_arm_urdf
 from roverarm_drake.run.plan import make_control_plan
+from roverarm_drake.run.results import trajectory_columns
 from roverarm_drake.scenario.schema import ScenarioError, parse_scenario
 
 try:
@@ -332,3 +333,25 @@ def test_a_3d_end_effector_reaches_its_target_and_the_outputs_have_its_z(tmp_pat
     assert summary["max_abs_nonholonomic_residual"] < 1e-9
     for name in ("fig3a_end_effector_path.png", "fig3b_extra_tasks.png", "fig3d_joint_angles.png"):
         assert (out / name).stat().st_size > 1000
+
+
+@needs_robots
+def test_the_panda_on_the_rover_reaches_its_pick_pose():
+    from roverarm_drake.run.results import summarize
+
+    scenario = load_scenario("panda_on_rover")
+    result = simulate(scenario)
+    summary = summarize(result)
+    assert result.success, result.failure_reason
+    at_tau = summary["at_motion_end"]
+    # At t = tau, with the feedforward of the slerp and the quintic line: 1 mm and 1 mrad.
+    assert at_tau["end_effector_error"] < 1e-3 and at_tau["end_effector_orientation_error"] < 1e-3
+    assert len(at_tau["end_effector_position"]) == 6
+    # The QP holds the no-slip row as an equality: its residual is round-off, 1e-9 m/s.
+    assert summary["max_abs_nonholonomic_residual"] < 1e-9
+    assert summary["max_abs_speed"] > 0.1  # not vacuous: the rover drove to the pose
+    # The Panda's joint limits (the scenario's limits) held at every sample.
+    columns = trajectory_columns(result)
+    joints = np.column_stack([columns[f"panda_joint{k}"] for k in range(1, 8)])
+    assert np.all(joints >= np.array(scenario.limits.joint_lower) - 1e-9)
+    assert np.all(joints <= np.array(scenario.limits.joint_upper) + 1e-9)
