@@ -209,11 +209,12 @@ def assert_within_limits(result: SimulationResult, limits: LimitsConfig | None =
     """The command and the joint angles stayed inside every limit the scenario format has.
 
     Checked at the logged samples against the scenario's ``limits`` (or ``limits``, to check a
-    run against other limits), each within ``tolerance`` in the limit's unit:
+    run against other limits), each within ``tolerance`` in the limit's unit: every limit of the
+    drive (its ``limit_checks``) and of the arm:
 
-    - ``max_speed``: ``|v|`` (m/s), the controller's ``command``;
+    - ``max_speed``: ``|v|`` (m/s), the controller's ``command`` (P's speed ``|(v_x, v_y)|`` on a holonomic base);
     - ``max_steering_angle`` (a car-like rover): ``|gamma|`` (rad);
-    - ``max_yaw_rate`` (a differential drive): ``|omega|`` (rad/s);
+    - ``max_yaw_rate`` (a differential drive, a holonomic base): ``|omega|`` (rad/s);
     - ``max_wheel_speed`` (a differential drive): each commanded wheel speed ``|(v -/+ omega w / 2) / rho|``
       (rad/s), as the controller limits it;
     - ``max_joint_rates``: each ``|thetadot_k|`` (rad/s);

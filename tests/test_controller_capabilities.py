@@ -12,8 +12,9 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, SingularityRobustness
 from roverarm_drake.control.qp import solve_limited_rates
+from roverarm_drake.model.drives.ackermann import AckermannLimits, limit_command
 from roverarm_drake.model.kinematics import RoverArmGeometry, controls_from_rover_rates, rover_rates_from_controls
-from roverarm_drake.model.limits import RateLimits, limit_command
+from roverarm_drake.model.limits import RateLimits
 from roverarm_drake.model.tasks import ElbowAngle, RoverHeading
 from roverarm_drake.run.builders import make_kinematic_diagram
 from roverarm_drake.run.results import speed_sign_changes, summarize
@@ -139,7 +140,7 @@ def test_limits_hold(limited, which):
 
 
 def test_scaling_keeps_the_direction_of_the_command():
-    limits = RateLimits(max_speed=0.3, max_joint_rates=np.array([1.0, 1.0]))
+    limits = RateLimits(AckermannLimits(max_speed=0.3), max_joint_rates=np.array([1.0, 1.0]))
     command = np.array([0.6, 0.2, 0.5, -1.5])
     limited = limit_command(command, np.zeros(2), limits)
     # The speed (0.6 against 0.3) is the tighter limit: everything moves at half speed.
@@ -157,12 +158,12 @@ def _weighted_cost(law, q, desired, rate, weights, rates):
 def test_qp_equals_dls_when_no_limit_is_active_and_beats_scaling_when_one_is(paper_step):
     law, q, weights, desired, rate = paper_step
     exact = law.solve(q, desired, rate, weights).configuration_rate
-    loose = RateLimits(max_speed=10.0, max_steering_angle=1.5, max_joint_rates=np.array([50.0, 50.0]))
+    loose = RateLimits(AckermannLimits(max_speed=10.0, max_steering_angle=1.5), max_joint_rates=np.array([50.0, 50.0]))
     qp, direction = solve_limited_rates(law, q, desired, rate, weights, loose)
     assert direction == 1
     assert_allclose(qp.configuration_rate, exact, atol=1e-6)
 
-    tight = RateLimits(max_speed=0.3, max_steering_angle=0.35, max_joint_rates=np.array([0.8, 0.8]))
+    tight = RateLimits(AckermannLimits(max_speed=0.3, max_steering_angle=0.35), max_joint_rates=np.array([0.8, 0.8]))
     qp, _ = solve_limited_rates(law, q, desired, rate, weights, tight)
     speed, steering = controls_from_rover_rates(q[2], qp.configuration_rate[:3], 0.2)
     assert abs(steering) <= 0.35 + 1e-6 and abs(speed) <= 0.3 * 1.01

@@ -28,6 +28,26 @@ def test_the_registry_holds_every_shipped_drive_by_its_tag():
 
 
 @pytest.mark.parametrize("drive", DRIVE_MODELS, ids=lambda d: type(d).__name__)
+def test_each_drive_owns_its_limits_and_refuses_another_drives(drive):
+    from roverarm_drake.model.limits import RateLimits
+    from roverarm_drake.scenario.schema import LimitsConfig
+
+    limits_type = type(drive).limits_type
+    assert drive.limit_names == tuple(item.name for item in dataclasses.fields(limits_type))
+    assert set(drive.limit_names) <= {item.name for item in dataclasses.fields(LimitsConfig)}  # keys of the format
+    assert limits_type().unlimited and RateLimits(limits_type()).unlimited
+    other = next(kind for kind in DRIVES.values() if kind.limits_type is not limits_type).limits_type
+    command = np.zeros(drive.num_controls + 2)
+    with pytest.raises(TypeError, match=r"^limits\.drive: a \w+Limits does not belong to a "):
+        drive.limit(command, np.zeros(2), RateLimits(other()))
+    # Every limit set is checked on a run's commands: one check per limit (two for the wheel speeds).
+    tight = limits_type(**{name: 0.1 for name in drive.limit_names})
+    checks = drive.limit_checks(np.ones((3, drive.num_controls + 2)), RateLimits(tight))
+    assert len(checks) == len(drive.limit_names) + ("max_wheel_speed" in drive.limit_names)
+    assert all(check.bound == 0.1 and check.values.shape == (3,) for check in checks)
+
+
+@pytest.mark.parametrize("drive", DRIVE_MODELS, ids=lambda d: type(d).__name__)
 def test_the_layout_names_every_slice_once(drive):
     robot = planar_rover_arm(drive, (0.1, 0.1, 0.1))
     layout = robot.with_tasks(2)

@@ -1,21 +1,44 @@
 """Rover and arm limits, and the scaling that keeps a command inside them.
 
-A command ``[v, gamma, thetadot]`` that exceeds a rate limit is scaled as a
-whole by one factor ``alpha`` in (0, 1], so the motion keeps its direction in
-configuration space and hence in task space (as Drake's differential IK does);
-only its speed changes. The steering angle does not change under scaling, so
-a steering limit clips ``gamma`` (forwards and in reverse). Joint position
-limits become rate limits over a look-ahead ``position_horizon``: a joint may
-move at most the remaining distance to its limit in that time.
+A command that exceeds a rate limit is scaled as a whole by one factor ``alpha`` in (0, 1],
+so the motion keeps its direction in configuration space and hence in task space (as Drake's
+differential IK does); only its speed changes. Joint position limits become rate limits over a
+look-ahead ``position_horizon``: a joint may move at most the remaining distance to its limit in
+that time.
+
+:class:`RateLimits` holds the arm's limits and the drive's own: a :class:`DriveLimits` of the
+drive's class (``DriveModel.limits_type``, defined in the drive's module beside the drive, with
+the drive's ``limit``, ``rate_constraints`` and ``limit_checks`` that read it).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class DriveLimits:
+    """The limits of one drive: a frozen dataclass of floats, one field per ``limits:`` key of the drive.
+
+    A field's default means no limit. Its ``metadata`` tells the schema the values allowed:
+    ``{"open_range": (low, high), "range_text": "(0, pi/2) rad"}`` for an open interval, else a
+    finite number > 0.
+    """
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """The ``limits:`` keys of the drive, in order."""
+        return tuple(item.name for item in dataclasses.fields(cls))
+
+    @property
+    def unlimited(self) -> bool:
+        """Whether every field is at its default (no limit)."""
+        return all(getattr(self, item.name) == item.default for item in dataclasses.fields(self))
 
 
 @dataclass(frozen=True)
@@ -23,32 +46,26 @@ class RateLimits:
     """Limits of the rover and the arm (SI). ``None`` or ``inf`` means no limit.
 
     Attributes:
-        max_speed: largest ``|v|`` (m/s).
-        max_steering_angle: largest ``|gamma|`` (rad), below pi/2 (car-like rover).
-        max_yaw_rate: largest ``|omega|`` (rad/s) (differential drive).
-        max_wheel_speed: largest speed of each driven wheel (rad/s) (differential drive).
+        drive: the drive's limits (its ``limits_type``), or None for none.
         max_joint_rates: largest ``|thetadot_k|`` (rad/s), size n.
         joint_lower, joint_upper: joint position limits (rad), size n.
         position_horizon: look-ahead (s) that turns position limits into rate limits.
     """
 
-    max_speed: float = math.inf
-    max_steering_angle: float = math.pi / 2
-    max_yaw_rate: float = math.inf
-    max_wheel_speed: float = math.inf
+    drive: DriveLimits | None = None
     max_joint_rates: np.ndarray | None = None
     joint_lower: np.ndarray | None = None
     joint_upper: np.ndarray | None = None
     position_horizon: float = 0.1
 
+    #: The fields that are the arm's (the ``limits:`` keys besides the drive's).
+    arm_fields: ClassVar[tuple[str, ...]] = ("max_joint_rates", "joint_lower", "joint_upper", "position_horizon")
+
     @property
     def unlimited(self) -> bool:
         """Whether no limit is set (the command passes through unchanged)."""
         return (
-            math.isinf(self.max_speed)
-            and self.max_steering_angle >= math.pi / 2
-            and math.isinf(self.max_yaw_rate)
-            and math.isinf(self.max_wheel_speed)
+            (self.drive is None or self.drive.unlimited)
             and self.max_joint_rates is None
             and self.joint_lower is None
             and self.joint_upper is None
@@ -65,14 +82,52 @@ class RateLimits:
             lower = np.maximum(lower, np.minimum(np.asarray(self.joint_lower) - theta, 0.0) / self.position_horizon)
         return lower, upper
 
+    def joint_rate_ratios(self, arm_rates, theta: np.ndarray) -> list:
+        """The factors that bring each arm rate inside its rate and position limits (those exceeded)."""
+        ratios = []
+        lower, upper = self.joint_rate_bounds(theta)
+        for rate, low, high in zip(arm_rates, lower, upper, strict=True):
+            if rate > high:
+                ratios.append(high / rate)
+            elif rate < low:
+                ratios.append(low / rate)
+        return ratios
+
+
+class LimitCheck(NamedTuple):
+    """One limit of a drive checked on a run's logged commands.
+
+    Attributes:
+        name: the quantity in a few words (``speed``, ``steering angle``).
+        label: the quantity with its symbol, for messages (``speed |v|``).
+        unit: its unit.
+        values: its value at each sample (>= 0).
+        bound: the limit.
+        clipped: whether the controller clips the quantity to the bound (an angle) rather than scales it.
+    """
+
+    name: str
+    label: str
+    unit: str
+    values: np.ndarray
+    bound: float
+    clipped: bool = False
+
+    def at_limit(self) -> np.ndarray:
+        """The samples where the quantity is at its limit: within 1e-6 of it when clipped, else within a
+        factor 1 - 1e-6."""
+        if self.clipped:
+            return self.values >= self.bound - 1e-6
+        return self.values >= (1 - 1e-6) * self.bound
+
 
 class LimitedCommand(NamedTuple):
     """A command after the limits.
 
     Attributes:
-        command: ``[v, gamma, thetadot]`` inside the limits.
-        scaling: the factor ``alpha`` applied to ``v`` and ``thetadot`` (1 when nothing was exceeded).
-        steering_clipped: whether ``gamma`` was clipped to the steering limit.
+        command: the drive's controls and the arm rates, inside the limits.
+        scaling: the factor ``alpha`` applied to the command (1 when nothing was exceeded).
+        steering_clipped: whether an angle of the command (the car's ``gamma``) was clipped to its limit.
     """
 
     command: np.ndarray
@@ -89,34 +144,3 @@ def command_array(command) -> np.ndarray:
 def scalar_value(x) -> float:
     """The value of an ``AutoDiffXd`` (or a float): for branches decided on values, on any scalar type."""
     return x.value() if hasattr(x, "value") else float(x)
-
-
-def limit_command(command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
-    """Scale ``command = [v, gamma, thetadot]`` by one factor into the rate limits; clip ``gamma``.
-
-    Floats, or ``AutoDiffXd`` entries: the scaling then carries the derivatives of the entry that
-    decides it, and a clipped ``gamma`` is the limit, a constant.
-
-    Args:
-        command: the solved command.
-        theta: the arm joint angles now (rad), for the position limits.
-        limits: the limits.
-    """
-    command = command_array(command)
-    speed, arm_rates = command[0], command[2:]
-    ratios = [1.0]
-    if abs(speed) > limits.max_speed:
-        ratios.append(limits.max_speed / abs(speed))
-    lower, upper = limits.joint_rate_bounds(theta)
-    for rate, low, high in zip(arm_rates, lower, upper, strict=True):
-        if rate > high:
-            ratios.append(high / rate)
-        elif rate < low:
-            ratios.append(low / rate)
-    scaling = max(0.0, min(ratios))
-    command[0] *= scaling
-    command[2:] *= scaling
-    clipped = abs(command[1]) > limits.max_steering_angle
-    if clipped:
-        command[1] = math.copysign(limits.max_steering_angle, scalar_value(command[1])) + 0.0 * command[1]
-    return LimitedCommand(command, scaling, bool(clipped))

@@ -8,7 +8,6 @@ gain zero, so its row drops out of ``J``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,18 +56,18 @@ class ControlPlan:
 
 
 def _rate_limits(scenario: Scenario) -> RateLimits:
+    """The scenario's ``limits:`` as the model's limits: the drive's keys into the drive's own limits."""
+    drive = scenario.geometry.drive
     limits = scenario.limits
     if limits is None:
-        return RateLimits()
+        return RateLimits(drive=drive.limits_type())
 
     def array(values: list[float] | None) -> np.ndarray | None:
         return None if values is None else np.asarray(values, float)
 
+    own = {name: getattr(limits, name) for name in drive.limit_names if getattr(limits, name) is not None}
     return RateLimits(
-        max_speed=math.inf if limits.max_speed is None else limits.max_speed,
-        max_steering_angle=math.pi / 2 if limits.max_steering_angle is None else limits.max_steering_angle,
-        max_yaw_rate=math.inf if limits.max_yaw_rate is None else limits.max_yaw_rate,
-        max_wheel_speed=math.inf if limits.max_wheel_speed is None else limits.max_wheel_speed,
+        drive=drive.limits_type(**own),
         max_joint_rates=array(limits.max_joint_rates),
         joint_lower=array(limits.joint_lower),
         joint_upper=array(limits.joint_upper),

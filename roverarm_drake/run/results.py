@@ -297,10 +297,7 @@ def _why_not_reached(result: SimulationResult, final: dict | None) -> list[str]:
     if np.any(scaling[:, 1]):
         reasons.append(f"the steering angle was clipped at its limit in {int(np.count_nonzero(scaling[:, 1]))} samples")
     limits = plan.limits
-    at_limit = {
-        "speed": np.abs(command[:, 0]) >= (1 - 1e-6) * limits.max_speed,
-        "steering angle": np.abs(command[:, 1]) >= limits.max_steering_angle - 1e-6,
-    }
+    at_limit = {check.name: check.at_limit() for check in scenario.geometry.drive.limit_checks(command, limits)}
     if limits.max_joint_rates is not None:
         at_limit["joint rate"] = np.any(np.abs(command[:, 2:]) >= (1 - 1e-6) * limits.max_joint_rates, axis=1)
     for bound in (limits.joint_lower, limits.joint_upper):
@@ -381,9 +378,9 @@ def limit_violations(result: SimulationResult, limits: LimitsConfig, tolerance: 
     """Each limit of ``limits`` that the run's logged command or joint angles exceed by more than
     ``tolerance`` (in the limit's unit): the quantity, its worst value, the time, the limit.
 
-    Checked on every drive: ``max_speed`` (``|v|``, P's speed on a holonomic base), ``max_steering_angle``,
-    ``max_yaw_rate``, a differential drive's commanded wheel speeds, ``max_joint_rates`` and the joint
-    position limits.
+    Checked on every drive: each of the drive's limits (its ``limit_checks``: ``max_speed`` on ``|v|``, P's
+    speed on a holonomic base, ``max_steering_angle``, ``max_yaw_rate``, a differential drive's commanded
+    wheel speeds), ``max_joint_rates`` and the joint position limits.
 
     Raises:
         ScenarioError: limits that do not belong to the run's drive, as a scenario file with them is refused.
@@ -395,25 +392,10 @@ def limit_violations(result: SimulationResult, limits: LimitsConfig, tolerance: 
     robot = result.scenario.geometry
     drive, layout = robot.drive, robot.layout
     command, theta = result.signals["command"], result.signals["configuration"][:, layout.arm]
-    controls = {name: command[:, k] for k, name in enumerate(drive.command_names)}
     # (quantity, unit, values per sample, limit, whether the limit is an upper one)
-    checks = []
-    if math.isfinite(bounds.max_speed):
-        if "v_x" in controls:  # a holonomic base: P's speed
-            checks.append(
-                ("speed |(v_x, v_y)|", "m/s", np.hypot(controls["v_x"], controls["v_y"]), bounds.max_speed, True)
-            )
-        else:
-            checks.append(("speed |v|", "m/s", np.abs(controls["v"]), bounds.max_speed, True))
-    if "gamma" in controls and bounds.max_steering_angle < math.pi / 2:
-        checks.append(("steering angle |gamma|", "rad", np.abs(controls["gamma"]), bounds.max_steering_angle, True))
-    if "omega" in controls and math.isfinite(bounds.max_yaw_rate):
-        checks.append(("yaw rate |omega|", "rad/s", np.abs(controls["omega"]), bounds.max_yaw_rate, True))
-    if "wheel_speeds" in drive.plant_outputs and math.isfinite(bounds.max_wheel_speed):
-        wheels = np.abs(np.array([drive.wheel_speeds(v, omega) for v, omega in command[:, :2]]))
-        for side, column in (("left", 0), ("right", 1)):
-            label = f"{side} wheel speed (commanded)"
-            checks.append((label, "rad/s", wheels[:, column], bounds.max_wheel_speed, True))
+    checks = [
+        (check.label, check.unit, check.values, check.bound, True) for check in drive.limit_checks(command, bounds)
+    ]
     arm_rates = command[:, layout.arm_command]
     for k in range(theta.shape[1]):
         if bounds.max_joint_rates is not None:

@@ -30,6 +30,7 @@ from roverarm_drake.control.motion import TIME_SCALINGS
 from roverarm_drake.model.drives import DRIVES, DriveModel
 from roverarm_drake.model.drives.ackermann import Ackermann
 from roverarm_drake.model.kinematics import end_effector_position_and_jacobian
+from roverarm_drake.model.limits import RateLimits
 from roverarm_drake.model.robot import RoverArm, planar_rover_arm
 from roverarm_drake.model.tasks import TASK_TYPES, ExtraTask, HeadingToward, task_column_names
 from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
@@ -150,10 +151,11 @@ class ControllerConfig:
 
 @dataclass
 class LimitsConfig:
-    """Rover and arm limits (SI); a missing key means no limit. The rover's keys belong to its drive
-    (``limit_names``): ``max_speed`` to every drive, ``max_steering_angle`` to the car-like rover,
+    """Rover and arm limits (SI); a missing key means no limit. The rover's keys belong to its drive:
+    they are the fields of the drive's limits (``limits_type``, ``limit_names``), which the planning
+    step builds from them: ``max_speed`` to every drive, ``max_steering_angle`` to the car-like rover,
     ``max_yaw_rate`` (rad/s) to a differential drive and a holonomic base, ``max_wheel_speed``
-    (rad/s, each wheel) to a differential drive."""
+    (rad/s, each wheel) to a differential drive. A drive with a limit of a new name adds its key here."""
 
     max_speed: float | None = None
     max_steering_angle: float | None = None
@@ -746,23 +748,38 @@ def _validate_phases(scenario: Scenario) -> None:
         _validate_stage(prefix, geometry, tasks, phase.motion, weights, gains)
 
 
-#: The ``limits:`` keys of a rover (the others are the arm's): each belongs to the drives that name it.
-ROVER_LIMITS = ("max_speed", "max_steering_angle", "max_yaw_rate", "max_wheel_speed")
+#: The ``limits:`` keys of the arm; the others are the rover's, each belonging to the drives whose
+#: limits (``DriveModel.limits_type``) have a field of that name.
+ARM_LIMITS = RateLimits.arm_fields
+
+
+def rover_limit_names() -> tuple[str, ...]:
+    """The ``limits:`` keys of a rover: every key of the format that is not the arm's."""
+    return tuple(item.name for item in dataclasses.fields(LimitsConfig) if item.name not in ARM_LIMITS)
+
+
+def _validate_drive_limit(name: str, value: float, limits_type: type) -> None:
+    """One of the drive's limits: inside its field's ``open_range`` where it has one, else > 0."""
+    metadata = {item.name: item.metadata for item in dataclasses.fields(limits_type)}[name]
+    if "open_range" not in metadata:
+        _positive(value, f"limits.{name}")
+        return
+    low, high = metadata["open_range"]
+    if not low < value < high:
+        raise ScenarioError(f"limits.{name}: must be in {metadata['range_text']}, got {value}")
 
 
 def _validate_limits(limits: LimitsConfig, geometry: RoverArm, initial_configuration: list[float]) -> None:
     drive, n = geometry.drive, geometry.num_links
-    for name in ROVER_LIMITS:
+    for name in rover_limit_names():
         if getattr(limits, name) is not None and name not in drive.limit_names:
             raise ScenarioError(
                 f"limits.{name}: does not belong to a {drive.label} (its limits: {', '.join(drive.limit_names)}); "
                 "remove it"
             )
-    for name in ("max_speed", "max_yaw_rate", "max_wheel_speed"):
+    for name in drive.limit_names:
         if getattr(limits, name) is not None:
-            _positive(getattr(limits, name), f"limits.{name}")
-    if limits.max_steering_angle is not None and not 0 < limits.max_steering_angle < math.pi / 2:
-        raise ScenarioError(f"limits.max_steering_angle: must be in (0, pi/2) rad, got {limits.max_steering_angle}")
+            _validate_drive_limit(name, getattr(limits, name), drive.limits_type)
     if limits.max_joint_rates is not None:
         rates = _vector(limits.max_joint_rates, "limits.max_joint_rates", n, why="one per arm joint")
         if np.any(rates <= 0):

@@ -212,7 +212,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._solver_uses_direction = entry.uses_direction
             self._law = ConfigurationControlLaw(geometry, tasks, singular_tolerance)
             self._robustness = robustness
-            self._limits = limits or RateLimits()
+            self._limits = geometry.drive.with_own_limits(limits or RateLimits())
             self._solve_rates = rate_solver(entry, self._law, robustness, self._limits)
             self._solver = solver
             self._speed_deadband = speed_deadband

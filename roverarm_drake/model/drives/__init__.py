@@ -3,10 +3,11 @@
 A drive model owns its base's share of every layer: the number of base coordinates and its
 constraint rows of ``J`` (the no-slip row of a car-like rover or a differential drive, none for
 a holonomic base), its command and the conversions between command and ``qdot``, the memory its
-command needs, its limits (the ``limits:`` keys that belong to it), its rate constraints for the
-QP and the plant outputs it declares. Each drive is one module of this package, whose class
-registers itself with :func:`register_drive`; the schema, the plan, the builders and the
-multibody bases find a drive by its type through :data:`DRIVES`.
+command needs, its limits (a :class:`~roverarm_drake.model.limits.DriveLimits` of its own, whose
+fields are the ``limits:`` keys that belong to it), the scaling into them, its rate constraints for
+the QP, the checks of a run against them and the plant outputs it declares. Each drive is one
+module of this package, whose class registers itself with :func:`register_drive`; the schema, the
+plan, the builders and the multibody bases find a drive by its type through :data:`DRIVES`.
 
 The drives here: :class:`~roverarm_drake.model.drives.ackermann.Ackermann` (the paper's car-like
 rover), :class:`~roverarm_drake.model.drives.differential_drive.DifferentialDrive` and
@@ -17,14 +18,15 @@ how to add one.
 from __future__ import annotations
 
 import abc
+import dataclasses
 import math
 from collections.abc import Sequence
-from typing import ClassVar, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
 from roverarm_drake.model.layout import Layout
-from roverarm_drake.model.limits import LimitedCommand, RateLimits, scalar_value
+from roverarm_drake.model.limits import DriveLimits, LimitCheck, LimitedCommand, RateLimits, scalar_value
 
 #: Every drive's base pose ``[x_P, y_P, phi]``: indices in ``q``.
 X, Y, HEADING = Layout.x, Layout.y, Layout.heading
@@ -43,7 +45,9 @@ class DriveModel(abc.ABC):
         num_coordinates: base coordinates at the front of ``q`` (``x_P, y_P, phi`` for every drive here).
         num_constraints: the drive's constraint rows at the top of ``J``.
         command_names: names of the drive's entries of the command, in order.
-        limit_names: the ``limits:`` keys that belong to this drive (besides the arm's).
+        limits_type: the drive's limits (a frozen :class:`DriveLimits` dataclass in the drive's module).
+        limit_names: the ``limits:`` keys that belong to this drive (besides the arm's): the fields of
+            ``limits_type``, set from it.
         dimensions: the drive's lengths (its dataclass fields, m), name -> whether 0 is allowed; the
             schema checks each is finite and positive (or >= 0).
         plant_outputs: the kinematic plant's outputs this drive adds, name -> size.
@@ -52,9 +56,36 @@ class DriveModel(abc.ABC):
     num_coordinates: ClassVar[int] = 3
     num_constraints: ClassVar[int]
     command_names: ClassVar[tuple[str, ...]]
+    limits_type: ClassVar[type[DriveLimits]]
     limit_names: ClassVar[tuple[str, ...]]
     dimensions: ClassVar[dict[str, bool]] = {}
     plant_outputs: ClassVar[dict[str, int]] = {}
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "limits_type" in cls.__dict__:
+            cls.limit_names = cls.limits_type.names()
+
+    def own_limits(self, limits: RateLimits) -> DriveLimits:
+        """The drive's limits in ``limits`` (none set: its ``limits_type()``, which limits nothing).
+
+        Raises:
+            TypeError: ``limits.drive`` is another drive's limits.
+        """
+        own = limits.drive
+        if own is None:
+            return self.limits_type()
+        if type(own) is not self.limits_type:
+            raise TypeError(
+                f"limits.drive: a {type(own).__name__} does not belong to a {self.label}; "
+                f"give a {self.limits_type.__name__}"
+            )
+        return own
+
+    def with_own_limits(self, limits: RateLimits) -> RateLimits:
+        """``limits`` with the drive's limits filled in (checked to be the drive's)."""
+        own = self.own_limits(limits)
+        return limits if own is limits.drive else dataclasses.replace(limits, drive=own)
 
     @property
     def num_controls(self) -> int:
@@ -107,7 +138,12 @@ class DriveModel(abc.ABC):
 
     @abc.abstractmethod
     def limit(self, command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
-        """Scale the command into the drive's and the arm's limits, keeping its direction."""
+        """Scale the command into the drive's (:meth:`own_limits`) and the arm's limits, keeping its direction."""
+
+    @abc.abstractmethod
+    def limit_checks(self, commands: np.ndarray, limits: RateLimits) -> list[LimitCheck]:
+        """Every limit of the drive that is set, as the quantity it bounds at each of the ``commands``
+        (shape (samples, command size)): what a run's results and the pytest plugin check."""
 
     @abc.abstractmethod
     def rate_constraints(
@@ -132,24 +168,12 @@ def planar_axes(phi: float, size: int) -> tuple[np.ndarray, np.ndarray]:
     return forward, lateral
 
 
-def joint_rate_ratios(command: np.ndarray, arm: slice, theta: np.ndarray, limits: RateLimits) -> list[float]:
-    """The factors that bring each arm rate of ``command`` inside its rate and position limits (those exceeded)."""
-    ratios = []
-    lower, upper = limits.joint_rate_bounds(theta)
-    for rate, low, high in zip(command[arm], lower, upper, strict=True):
-        if rate > high:
-            ratios.append(high / rate)
-        elif rate < low:
-            ratios.append(low / rate)
-    return ratios
-
-
 def scaled_into(
     command: np.ndarray, bounded: Sequence[tuple[float, float]], arm: slice, theta, limits
 ) -> LimitedCommand:
     """One factor on the whole command that brings every ``(value, bound)`` and every arm rate inside its limit."""
     ratios = [1.0, *(bound / abs(value) for value, bound in bounded if abs(value) > bound)]
-    ratios += joint_rate_ratios(command, arm, theta, limits)
+    ratios += limits.joint_rate_ratios(command[arm], theta)
     scaling = max(0.0, min(ratios))
     return LimitedCommand(command * scaling, scaling, False)
 

@@ -2,7 +2,7 @@
 
 Command ``[v, gamma, thetadot]``: eq. 8 (``qdot`` from the controls) and eq. 9 generalised to reverse
 driving (the controls from the solved ``qdot``); one no-slip row ``[sin phi, -cos phi, l, 0..]``;
-limits ``max_speed`` and ``max_steering_angle``. At rest, and on a reversal slower than
+its limits :class:`AckermannLimits` (``max_speed``, ``max_steering_angle``). At rest, and on a reversal slower than
 ``DIRECTION_SWITCH_SPEED``, the controller's memory holds ``gamma`` and the driving direction.
 
 (No ``from __future__ import annotations``: the YAML loader reads the field types.)
@@ -23,9 +23,15 @@ from roverarm_drake.model.drives import (
     lever_row,
     planar_axes,
     register_drive,
+)
+from roverarm_drake.model.limits import (
+    DriveLimits,
+    LimitCheck,
+    LimitedCommand,
+    RateLimits,
+    command_array,
     scalar_value,
 )
-from roverarm_drake.model.limits import LimitedCommand, RateLimits, limit_command
 
 _REQUIRED = {"required": True}
 #: Sides of the polygon that stands for the speed circle in the QP.
@@ -175,6 +181,52 @@ def ackermann_front_wheels(
     return np.array(angles), np.array(speeds)
 
 
+@dataclass(frozen=True)
+class AckermannLimits(DriveLimits):
+    """The car-like rover's limits (SI); the defaults limit nothing.
+
+    Attributes:
+        max_speed: largest ``|v|``, the front axle's speed (m/s).
+        max_steering_angle: largest ``|gamma|`` (rad), in (0, pi/2).
+    """
+
+    max_speed: float = math.inf
+    max_steering_angle: float = field(
+        default=math.pi / 2, metadata={"open_range": (0.0, math.pi / 2), "range_text": "(0, pi/2) rad"}
+    )
+
+
+def limit_command(command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
+    """Scale the car's command ``[v, gamma, thetadot]`` by one factor into the rate limits; clip ``gamma``.
+
+    The steering angle does not change under scaling, so a steering limit clips ``gamma`` (forwards
+    and in reverse). Floats, or ``AutoDiffXd`` entries: the scaling then carries the derivatives of
+    the entry that decides it, and a clipped ``gamma`` is the limit, a constant.
+
+    Args:
+        command: the solved command.
+        theta: the arm joint angles now (rad), for the position limits.
+        limits: the limits, their drive's an :class:`AckermannLimits` (or None).
+    """
+    own = limits.drive if limits.drive is not None else _NO_LIMITS
+    command = command_array(command)
+    speed, arm_rates = command[0], command[2:]
+    ratios = [1.0]
+    if abs(speed) > own.max_speed:
+        ratios.append(own.max_speed / abs(speed))
+    ratios += limits.joint_rate_ratios(arm_rates, theta)
+    scaling = max(0.0, min(ratios))
+    command[0] *= scaling
+    command[2:] *= scaling
+    clipped = abs(command[1]) > own.max_steering_angle
+    if clipped:
+        command[1] = math.copysign(own.max_steering_angle, scalar_value(command[1])) + 0.0 * command[1]
+    return LimitedCommand(command, scaling, bool(clipped))
+
+
+_NO_LIMITS = AckermannLimits()
+
+
 class LeverDrive(DriveModel):
     """A base with one axle that cannot slip sideways, its midpoint R a lever ``c`` behind P along the
     rover's axis: the no-slip row ``[sin phi, -cos phi, c, 0..]`` and the plant's
@@ -214,13 +266,13 @@ class Ackermann(LeverDrive):
     """The car-like rover: steered front axle at P, rear axle at R, ``rover_length`` ``l`` (m) apart.
 
     Eq. 8 and eq. 9 (:func:`configuration_rate_from_command`, :func:`controls_from_rover_rates`);
-    limits ``max_speed`` and ``max_steering_angle``.
+    limits :class:`AckermannLimits`.
     """
 
     rover_length: float = field(default=math.nan, metadata=_REQUIRED)
 
     command_names: ClassVar[tuple[str, ...]] = ("v", "gamma")
-    limit_names: ClassVar[tuple[str, ...]] = ("max_speed", "max_steering_angle")
+    limits_type: ClassVar[type[DriveLimits]] = AckermannLimits
     dimensions: ClassVar[dict[str, bool]] = {"rover_length": False}
 
     @property
@@ -242,37 +294,50 @@ class Ackermann(LeverDrive):
         return hold_at_rest(speed, steering, memory)
 
     def limit(self, command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
-        """One factor on ``v`` and ``thetadot``, ``gamma`` clipped (the limits module's ``limit_command``)."""
+        """One factor on ``v`` and ``thetadot``, ``gamma`` clipped (:func:`limit_command`)."""
+        self.own_limits(limits)
         return limit_command(command, theta, limits)
+
+    def limit_checks(self, commands: np.ndarray, limits: RateLimits) -> list[LimitCheck]:
+        """``|v|`` against ``max_speed``, ``|gamma|`` against ``max_steering_angle``."""
+        own = self.own_limits(limits)
+        checks = []
+        if math.isfinite(own.max_speed):
+            checks.append(LimitCheck("speed", "speed |v|", "m/s", np.abs(commands[:, 0]), own.max_speed))
+        if own.max_steering_angle < math.pi / 2:
+            steering = np.abs(commands[:, 1])
+            checks.append(
+                LimitCheck("steering angle", "steering angle |gamma|", "rad", steering, own.max_steering_angle, True)
+            )
+        return checks
 
     def solves_both_directions(self, limits: RateLimits) -> bool:
         """With a steering limit the feasible rates are a cone forward and one in reverse."""
-        return limits.max_steering_angle < math.pi / 2
+        return self.own_limits(limits).max_steering_angle < math.pi / 2
 
     def rate_constraints(
         self, phi: float, size: int, limits: RateLimits, direction: int
     ) -> tuple[list[np.ndarray], list[float]]:
         """The steering cone ``|w| <= tan(gamma_max) d s`` and the speed polygon around its arc of headings."""
+        own = self.own_limits(limits)
         forward, lateral = planar_axes(phi, size)
         rows: list[np.ndarray] = []
         bounds: list[float] = []
-        if limits.max_steering_angle < math.pi / 2:
-            slope = math.tan(limits.max_steering_angle)
+        if own.max_steering_angle < math.pi / 2:
+            slope = math.tan(own.max_steering_angle)
             rows += [
                 -direction * forward,
                 lateral - slope * direction * forward,
                 -lateral - slope * direction * forward,
             ]
             bounds += [0.0, 0.0, 0.0]
-            if math.isfinite(limits.max_speed):
+            if math.isfinite(own.max_speed):
                 # Tangents to the speed circle across the arc of feasible headings; the few per mil
                 # the polygon's corners allow above max_speed are scaled away by limit_command.
-                for angle in np.linspace(
-                    -limits.max_steering_angle, limits.max_steering_angle, SPEED_POLYGON_SIDES + 1
-                ):
+                for angle in np.linspace(-own.max_steering_angle, own.max_steering_angle, SPEED_POLYGON_SIDES + 1):
                     rows.append(direction * math.cos(angle) * forward + math.sin(angle) * lateral)
-                    bounds.append(limits.max_speed)
-        elif math.isfinite(limits.max_speed):
+                    bounds.append(own.max_speed)
+        elif math.isfinite(own.max_speed):
             rows = [forward, -forward, lateral, -lateral]
-            bounds = [limits.max_speed] * 4
+            bounds = [own.max_speed] * 4
         return rows, bounds

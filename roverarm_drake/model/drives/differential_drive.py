@@ -3,7 +3,8 @@
 Command ``[v, omega, thetadot]``, ``v`` the forward speed of R and ``omega`` the yaw rate:
 ``xdot_P = v cos phi - d omega sin phi``, ``ydot_P = v sin phi + d omega cos phi``,
 ``phidot = omega``; one no-slip row ``[sin phi, -cos phi, d, 0..]``; wheel speeds
-``(v -/+ omega w / 2) / rho``; limits ``max_speed``, ``max_yaw_rate`` and ``max_wheel_speed``.
+``(v -/+ omega w / 2) / rho``; limits :class:`DifferentialDriveLimits` (``max_speed``, ``max_yaw_rate``
+and ``max_wheel_speed``).
 
 (No ``from __future__ import annotations``: the YAML loader reads the field types.)
 """
@@ -16,9 +17,24 @@ import numpy as np
 
 from roverarm_drake.model.drives import HEADING, X, Y, planar_axes, register_drive, scaled_into
 from roverarm_drake.model.drives.ackermann import LeverDrive
-from roverarm_drake.model.limits import LimitedCommand, RateLimits, command_array
+from roverarm_drake.model.limits import DriveLimits, LimitCheck, LimitedCommand, RateLimits, command_array
 
 _REQUIRED = {"required": True}
+
+
+@dataclass(frozen=True)
+class DifferentialDriveLimits(DriveLimits):
+    """A differential drive's limits (SI); the defaults limit nothing.
+
+    Attributes:
+        max_speed: largest ``|v|``, R's forward speed (m/s).
+        max_yaw_rate: largest ``|omega|`` (rad/s).
+        max_wheel_speed: largest speed of each driven wheel (rad/s).
+    """
+
+    max_speed: float = math.inf
+    max_yaw_rate: float = math.inf
+    max_wheel_speed: float = math.inf
 
 
 @register_drive
@@ -37,7 +53,7 @@ class DifferentialDrive(LeverDrive):
     wheel_radius: float = field(default=math.nan, metadata=_REQUIRED)
 
     command_names: ClassVar[tuple[str, ...]] = ("v", "omega")
-    limit_names: ClassVar[tuple[str, ...]] = ("max_speed", "max_yaw_rate", "max_wheel_speed")
+    limits_type: ClassVar[type[DriveLimits]] = DifferentialDriveLimits
     dimensions: ClassVar[dict[str, bool]] = {"axle_offset": True, "track_width": False, "wheel_radius": False}
     plant_outputs: ClassVar[dict[str, int]] = {"rear_axle_lateral_speed": 1, "wheel_speeds": 2}
 
@@ -82,20 +98,37 @@ class DifferentialDrive(LeverDrive):
     def limit(self, command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
         """One factor on the whole command ``[v, omega, thetadot]`` into ``max_speed``, ``max_yaw_rate``,
         ``max_wheel_speed`` and the joint limits: the motion keeps its direction."""
+        own = self.own_limits(limits)
         command = command_array(command)
         left, right = self.wheel_speeds(command[0], command[1])
         bounded = (
-            (command[0], limits.max_speed),
-            (command[1], limits.max_yaw_rate),
-            (left, limits.max_wheel_speed),
-            (right, limits.max_wheel_speed),
+            (command[0], own.max_speed),
+            (command[1], own.max_yaw_rate),
+            (left, own.max_wheel_speed),
+            (right, own.max_wheel_speed),
         )
         return scaled_into(command, bounded, slice(2, None), theta, limits)
+
+    def limit_checks(self, commands: np.ndarray, limits: RateLimits) -> list[LimitCheck]:
+        """``|v|``, ``|omega|`` and each commanded wheel speed against their limits."""
+        own = self.own_limits(limits)
+        checks = []
+        if math.isfinite(own.max_speed):
+            checks.append(LimitCheck("speed", "speed |v|", "m/s", np.abs(commands[:, 0]), own.max_speed))
+        if math.isfinite(own.max_yaw_rate):
+            checks.append(LimitCheck("yaw rate", "yaw rate |omega|", "rad/s", np.abs(commands[:, 1]), own.max_yaw_rate))
+        if math.isfinite(own.max_wheel_speed):
+            wheels = np.abs(np.array([self.wheel_speeds(v, omega) for v, omega in commands[:, :2]])).reshape(-1, 2)
+            for side, column in (("left", 0), ("right", 1)):
+                label = f"{side} wheel speed (commanded)"
+                checks.append(LimitCheck(f"{side} wheel speed", label, "rad/s", wheels[:, column], own.max_wheel_speed))
+        return checks
 
     def rate_constraints(
         self, phi: float, size: int, limits: RateLimits, direction: int
     ) -> tuple[list[np.ndarray], list[float]]:
         """``|v| <= max_speed``, ``|omega| <= max_yaw_rate``, ``|v -/+ omega w / 2| <= rho max_wheel_speed``."""
+        own = self.own_limits(limits)
         forward, _ = planar_axes(phi, size)
         yaw = np.zeros(size)
         yaw[HEADING] = 1.0
@@ -103,10 +136,10 @@ class DifferentialDrive(LeverDrive):
         bounds: list[float] = []
         half = 0.5 * self.track_width
         for row, bound in (
-            (forward, limits.max_speed),
-            (yaw, limits.max_yaw_rate),
-            (forward - half * yaw, self.wheel_radius * limits.max_wheel_speed),
-            (forward + half * yaw, self.wheel_radius * limits.max_wheel_speed),
+            (forward, own.max_speed),
+            (yaw, own.max_yaw_rate),
+            (forward - half * yaw, self.wheel_radius * own.max_wheel_speed),
+            (forward + half * yaw, self.wheel_radius * own.max_wheel_speed),
         ):
             if math.isfinite(bound):
                 rows += [row, -row]
