@@ -178,6 +178,20 @@ def test_trajectory_source_follows_eq30_then_holds():
     assert_allclose(source.GetOutputPort("desired_task_rate").Eval(context), 0.0, atol=0)
 
 
+@pytest.mark.parametrize("time_scaling", ["linear", "quintic"])
+def test_the_trajectory_is_the_phase_motions_eq30_as_polynomials(time_scaling):
+    from roverarm_drake.control.motion import PhaseMotion
+
+    start, target, duration = np.array([0.3, -0.2, 1.5]), np.array([0.65, 0.45, 0.52]), 0.7
+    trajectory = straight_line_task_trajectory(start, target, duration, time_scaling=time_scaling)
+    rate = trajectory.MakeDerivative(1)
+    motion = PhaseMotion(0.0, duration, target, np.ones(3, bool), time_scaling)
+    for time in np.linspace(0.0, duration, 29):
+        # The same line (one formula, evaluated as PhaseMotion does or as Drake's polynomials): to rounding.
+        assert_allclose(trajectory.value(time)[:, 0], motion.desired(start, time), rtol=0, atol=1e-14)
+        assert_allclose(rate.value(time)[:, 0], motion.desired_rate(start, time), rtol=0, atol=1e-13)
+
+
 def test_trajectory_source_rejects_a_zero_duration():
     with pytest.raises(ValueError, match=r"motion\.duration"):
         straight_line_task_trajectory(np.zeros(2), np.ones(2), 0.0)

@@ -1,9 +1,12 @@
 """Eq. 30, written once: a straight-line task motion from a start over a duration, then held.
 
-Used by :class:`~roverarm_drake.systems.phased_task_source.PhasedTaskSource` and by
-:mod:`roverarm_drake.apps.plain_loop`; the single-motion source takes the same line as a Drake
+:class:`PhaseMotion` evaluates it (for
+:class:`~roverarm_drake.systems.phased_task_source.PhasedTaskSource` and
+:mod:`roverarm_drake.apps.plain_loop`) and gives it as polynomials of time
+(:meth:`PhaseMotion.polynomial_coefficients`), which the single-motion source wraps into a Drake
 ``PiecewisePolynomial`` (:func:`~roverarm_drake.systems.task_trajectory_source.straight_line_task_trajectory`).
-This module imports no scenario schema.
+Both read the time scaling's polynomial ``s(u)`` from :data:`TIME_SCALINGS`. This module imports
+no scenario schema.
 """
 
 from __future__ import annotations
@@ -13,21 +16,24 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.polynomial import polynomial
 
-#: Time scalings of a straight-line motion.
-TIME_SCALINGS = ("linear", "quintic")
 #: Coefficients of the quintic time scaling ``s(u) = 10 u^3 - 15 u^4 + 6 u^5``, u in [0, 1], lowest first.
 QUINTIC = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)
+#: Time scalings of a straight-line motion: name -> the coefficients of its progress ``s(u)``, u in
+#: [0, 1], lowest first (``linear``: ``s = u``).
+TIME_SCALINGS: dict[str, tuple[float, ...]] = {"linear": (0.0, 1.0), "quintic": QUINTIC}
 
 
 def time_scaling_progress(time_scaling: str, fraction: float) -> tuple[float, float]:
     """Progress ``s(u)`` along a straight-line motion and ``ds/du`` at ``u`` in [0, 1].
 
-    ``linear``: ``s = u``; ``quintic``: ``s = 10 u^3 - 15 u^4 + 6 u^5`` (:data:`QUINTIC`).
+    The polynomial of :data:`TIME_SCALINGS`: ``linear``: ``s = u`` (read directly, the same values);
+    ``quintic``: ``s = 10 u^3 - 15 u^4 + 6 u^5`` (:data:`QUINTIC`).
     """
     if time_scaling == "linear":
         return fraction, 1.0
-    return float(polynomial.polyval(fraction, QUINTIC)), float(
-        polynomial.polyval(fraction, polynomial.polyder(QUINTIC))
+    coefficients = TIME_SCALINGS[time_scaling]
+    return float(polynomial.polyval(fraction, coefficients)), float(
+        polynomial.polyval(fraction, polynomial.polyder(coefficients))
     )
 
 
@@ -66,6 +72,17 @@ class PhaseMotion:
         """``Xdot_d`` at ``time`` inside the motion (ends included): the line's rate on active entries."""
         _, rate = self._progress(time)
         return np.where(self.active, rate * (self.target - start) / self.duration, 0.0)
+
+    def polynomial_coefficients(self, start: np.ndarray) -> np.ndarray:
+        """``X_d`` inside the motion as polynomials of the time ``t - start_time`` (the same line as
+        :meth:`desired`): ``X_0 + (X_1 - X_0) s(tau / duration)`` expanded, one row per entry,
+        coefficients lowest first, shape (entries, degree of ``s`` + 1); inactive entries are held."""
+        scaling = np.asarray(TIME_SCALINGS[self.time_scaling])
+        start = np.asarray(start, float)
+        change = np.where(self.active, np.asarray(self.target, float) - start, 0.0)
+        coefficients = change[:, np.newaxis] * scaling / self.duration ** np.arange(len(scaling))
+        coefficients[:, 0] += start
+        return coefficients
 
     def at(self, start: np.ndarray, time: float) -> tuple[np.ndarray, np.ndarray]:
         """``(X_d, Xdot_d)`` at ``time``; the rate is zero outside the motion."""

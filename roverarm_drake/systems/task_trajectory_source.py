@@ -8,7 +8,7 @@ from pydrake.systems.framework import Context, DiscreteValues, EventStatus, Leaf
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.trajectories import PiecewisePolynomial, Trajectory
 
-from roverarm_drake.control.motion import QUINTIC
+from roverarm_drake.control.motion import TIME_SCALINGS, PhaseMotion
 from roverarm_drake.systems.events import declare_discrete_update_at
 
 
@@ -27,24 +27,18 @@ def straight_line_task_trajectory(
     (``X_0 + (X_1 - X_0) s(t / duration)`` with ``s(u) = 10 u^3 - 15 u^4 + 6 u^5``:
     value, rate and acceleration continuous, rate and acceleration zero at both
     ends, peak rate 1.875 times the linear one). Either is one exact polynomial
-    segment.
+    segment: :meth:`~roverarm_drake.control.motion.PhaseMotion.polynomial_coefficients`, the
+    motion of eq. 30 written once.
     """
     if not duration > 0:
         raise ValueError(f"motion.duration must be > 0 s, got {duration}")
+    if time_scaling not in TIME_SCALINGS:
+        raise ValueError(f"motion.time_scaling must be {' or '.join(TIME_SCALINGS)}, got {time_scaling!r}")
     initial, target = np.asarray(initial_task, float), np.asarray(target_task, float)
-    breaks = [start_time, start_time + duration]
-    if time_scaling == "linear":
-        return PiecewisePolynomial.FirstOrderHold(breaks, np.column_stack([initial, target]))
-    if time_scaling != "quintic":
-        raise ValueError(f"motion.time_scaling must be linear or quintic, got {time_scaling!r}")
-    # PiecewisePolynomial segments are polynomials of the time since the segment's start.
-    scale = duration ** -np.arange(len(QUINTIC))
-    polynomials = np.empty((initial.size, 1), dtype=object)
-    for k, (a, b) in enumerate(zip(initial, target, strict=True)):
-        coefficients = (b - a) * np.asarray(QUINTIC) * scale
-        coefficients[0] = a
-        polynomials[k, 0] = Polynomial(coefficients)
-    return PiecewisePolynomial([polynomials], breaks)
+    motion = PhaseMotion(start_time, duration, target, np.ones(initial.size, bool), time_scaling)
+    # PiecewisePolynomial segments are polynomials of the time since the segment's start: eq. 30's.
+    polynomials = np.array([[Polynomial(row)] for row in motion.polynomial_coefficients(initial)], dtype=object)
+    return PiecewisePolynomial([polynomials], [start_time, start_time + duration])
 
 
 @TemplateSystem.define("TaskTrajectorySource_")
