@@ -56,9 +56,9 @@ def test_task_jacobians_match_autodiff(geometry):
     tasks += [ElbowAngle(k) for k in range(1, geometry.num_links + 1)]
     for q in random_configurations(geometry, 5, seed=1):
         for task in tasks:
-            value, gradient = autodiff_jacobian(lambda x, task=task: task.value(x, geometry), q)
-            assert_allclose(value[0], task.value(q, geometry), atol=1e-15)
-            assert_allclose(task.jacobian(q, geometry), gradient[0], atol=1e-15, err_msg=task.label)
+            value, gradient = autodiff_jacobian(lambda x, task=task: task.value(geometry, x), q)
+            assert_allclose(value[0], task.value(geometry, q), atol=1e-15)
+            assert_allclose(task.jacobian(geometry, q), gradient[0], atol=1e-15, err_msg=task.label)
 
 
 def test_arm_tip_matches_eq_11_for_the_paper_arm():

@@ -75,10 +75,10 @@ def autodiff(q: np.ndarray) -> np.ndarray:
 def test_task_jacobians_match_autodiff(geometry):
     for q in random_configurations(geometry, 20, seed=11):
         for task in library_tasks(geometry):
-            value = np.atleast_1d(task.value(autodiff(q), geometry))
-            assert_allclose(ExtractValue(value)[0, 0], task.value(q, geometry), rtol=1e-15, atol=1e-15)
+            value = np.atleast_1d(task.value(geometry, autodiff(q)))
+            assert_allclose(ExtractValue(value)[0, 0], task.value(geometry, q), rtol=1e-15, atol=1e-15)
             assert_allclose(
-                task.jacobian(q, geometry), ExtractGradient(value)[0], rtol=1e-13, atol=1e-14, err_msg=task.label
+                task.jacobian(geometry, q), ExtractGradient(value)[0], rtol=1e-13, atol=1e-14, err_msg=task.label
             )
 
 
@@ -87,12 +87,12 @@ def test_task_jacobians_run_on_autodiff_and_are_gradients(geometry):
     """``jacobian`` on AutoDiffXd gives the float row, and its own derivative (the Hessian) is symmetric."""
     for q in random_configurations(geometry, 5, seed=12):
         for task in library_tasks(geometry):
-            row = task.jacobian(autodiff(q), geometry)
+            row = task.jacobian(geometry, autodiff(q))
             assert row.shape == (geometry.num_configurations,)
             if row.dtype != object:  # a constant row (RoverPosition)
-                assert_allclose(row, task.jacobian(q, geometry), atol=0)
+                assert_allclose(row, task.jacobian(geometry, q), atol=0)
                 continue
-            assert_allclose(ExtractValue(row)[:, 0], task.jacobian(q, geometry), rtol=1e-15, atol=1e-15)
+            assert_allclose(ExtractValue(row)[:, 0], task.jacobian(geometry, q), rtol=1e-15, atol=1e-15)
             hessian = ExtractGradient(row)
             assert_allclose(hessian, hessian.T, rtol=1e-12, atol=1e-13, err_msg=task.label)
 
@@ -113,13 +113,13 @@ def test_manipulability_of_the_paper_arm():
     task = Manipulability()
     for theta_2, expected in ((90.0, l1 * l2), (150.0, 0.5 * l1 * l2), (-90.0, l1 * l2), (-30.0, 0.5 * l1 * l2)):
         q = np.array([0.3, 0.15, 0.4, -1.3, np.radians(theta_2)])
-        assert_allclose(task.value(q, PAPER_ARM), expected, rtol=1e-15)
+        assert_allclose(task.value(PAPER_ARM, q), expected, rtol=1e-15)
     for q in random_configurations(PAPER_ARM, 20, seed=14):
         theta_2 = q[4]
-        assert_allclose(task.value(q, PAPER_ARM), l1 * l2 * abs(np.sin(theta_2)), rtol=1e-14)
+        assert_allclose(task.value(PAPER_ARM, q), l1 * l2 * abs(np.sin(theta_2)), rtol=1e-14)
         gradient = np.zeros(5)
         gradient[4] = l1 * l2 * np.cos(theta_2) * np.sign(np.sin(theta_2))
-        assert_allclose(task.jacobian(q, PAPER_ARM), gradient, atol=1e-16)
+        assert_allclose(task.jacobian(PAPER_ARM, q), gradient, atol=1e-16)
 
 
 @pytest.mark.parametrize("geometry", GEOMETRIES[1:], ids=lambda g: f"n={g.num_links}")
@@ -127,7 +127,7 @@ def test_manipulability_is_the_square_root_of_the_gram_determinant(geometry):
     for q in random_configurations(geometry, 20, seed=15):
         jacobian = arm_jacobian(q, geometry)
         expected = np.sqrt(np.linalg.det(jacobian @ jacobian.T))
-        assert_allclose(Manipulability().value(q, geometry), expected, rtol=1e-12)
+        assert_allclose(Manipulability().value(geometry, q), expected, rtol=1e-12)
 
 
 @pytest.mark.parametrize("geometry", GEOMETRIES[1:], ids=lambda g: f"n={g.num_links}")
@@ -135,8 +135,8 @@ def test_manipulability_of_a_straight_arm_is_zero(geometry):
     q = np.concatenate([[0.3, 0.1, 0.5, 0.7], np.zeros(geometry.num_links - 1)])
     # Zero up to round-off (1e-15 of reach^2); the row is exactly zero on x_f, y_f, phi, theta_1, and on the
     # joints it is a one-sided gradient of the kink: bounded (n reach^2), not the 1 / w of a division by round-off.
-    assert Manipulability().value(q, geometry) < 1e-15 * geometry.reach**2
-    row = Manipulability().jacobian(q, geometry)
+    assert Manipulability().value(geometry, q) < 1e-15 * geometry.reach**2
+    row = Manipulability().jacobian(geometry, q)
     assert np.all(np.isfinite(row)) and np.linalg.norm(row) < geometry.num_links * geometry.reach**2
     assert np.all(row[:4] == 0.0)
 
@@ -147,7 +147,7 @@ def test_maximum_manipulability():
     task = Manipulability()
     for geometry in GEOMETRIES[2:]:
         best = maximum_manipulability(geometry)
-        sampled = max(task.value(q, geometry) for q in random_configurations(geometry, 2000, seed=16))
+        sampled = max(task.value(geometry, q) for q in random_configurations(geometry, 2000, seed=16))
         # Above every sampled configuration, and within 10 % of the best sample (measured: 0.1 % n = 3, 6 % n = 5).
         assert sampled <= best <= 1.1 * sampled
         # Below the bound sqrt(a00 a11) <= (sum of squared column norms) / 2 <= n reach^2 / 2.
@@ -159,30 +159,30 @@ def test_the_manipulability_maximiser_is_a_local_maximum(geometry):
     best, angles = maximize_manipulability(geometry)
     q = np.concatenate([[0.3, 0.1, 0.5], angles])
     task = Manipulability()
-    assert_allclose(task.value(q, geometry), best, rtol=1e-15)
+    assert_allclose(task.value(geometry, q), best, rtol=1e-15)
     # Stationary (the ascent's stopping rule, 1e-10 of the reach) and above every nearby configuration.
-    assert np.linalg.norm(task.jacobian(q, geometry)) < 1e-10 * geometry.reach
+    assert np.linalg.norm(task.jacobian(geometry, q)) < 1e-10 * geometry.reach
     rng = np.random.default_rng(17)
     for _ in range(200):
         nearby = q + np.concatenate([rng.normal(scale=0.3, size=3), rng.normal(scale=0.05, size=geometry.num_links)])
-        assert task.value(nearby, geometry) <= best
+        assert task.value(geometry, nearby) <= best
 
 
 def test_rover_position_and_heading_toward_values():
     q = np.array([0.3, -0.2, np.pi / 4, 0.1, 0.2])
-    assert RoverPosition("x").value(q, PAPER_ARM) == 0.3
-    assert RoverPosition("y").value(q, PAPER_ARM) == -0.2
-    assert_allclose(RoverPosition("y").jacobian(q, PAPER_ARM), [0, 1, 0, 0, 0], atol=0)
+    assert RoverPosition("x").value(PAPER_ARM, q) == 0.3
+    assert RoverPosition("y").value(PAPER_ARM, q) == -0.2
+    assert_allclose(RoverPosition("y").jacobian(PAPER_ARM, q), [0, 1, 0, 0, 0], atol=0)
     assert RoverPosition.unit == "m"
     # P faces (1.3, 0.8) along 45 deg: error 0. A point straight to the left (+y of P at phi = 0): -90 deg.
-    assert_allclose(HeadingToward([1.3, 0.8]).value(q, PAPER_ARM), 0.0, atol=1e-15)
+    assert_allclose(HeadingToward([1.3, 0.8]).value(PAPER_ARM, q), 0.0, atol=1e-15)
     q_east = np.array([0.0, 0.0, 0.0, 0.1, 0.2])
-    assert_allclose(HeadingToward([0.0, 2.0]).value(q_east, PAPER_ARM), -np.pi / 2, atol=1e-15)
-    assert_allclose(HeadingToward([0.0, 2.0]).jacobian(q_east, PAPER_ARM), [-0.5, 0.0, 1.0, 0, 0], atol=1e-16)
+    assert_allclose(HeadingToward([0.0, 2.0]).value(PAPER_ARM, q_east), -np.pi / 2, atol=1e-15)
+    assert_allclose(HeadingToward([0.0, 2.0]).jacobian(PAPER_ARM, q_east), [-0.5, 0.0, 1.0, 0, 0], atol=1e-16)
     # Wrapped into (-pi, pi]: heading 3.0 rad, bearing -3.0 rad gives 6 - 2 pi, not 6.
     q_back = np.array([0.0, 0.0, 3.0, 0.1, 0.2])
     target = [np.cos(-3.0), np.sin(-3.0)]
-    assert_allclose(HeadingToward(target).value(q_back, PAPER_ARM), 6.0 - 2 * np.pi, atol=1e-15)
+    assert_allclose(HeadingToward(target).value(PAPER_ARM, q_back), 6.0 - 2 * np.pi, atol=1e-15)
 
 
 def test_rover_position_with_the_heading_is_singular_across_the_axis():
@@ -199,13 +199,13 @@ def test_joint_limit_distance_and_elbow_side_values():
     task = JointLimitDistance(2, lower=-0.5, upper=2.5)  # middle 1.0, half range 1.5
     for theta_2, expected in ((1.0, 0.0), (-0.5, 1.0), (2.5, 1.0), (1.75, 0.25), (4.0, 4.0)):
         q = np.array([0.0, 0.0, 0.0, 0.3, theta_2])
-        assert_allclose(task.value(q, PAPER_ARM), expected, rtol=1e-15, atol=1e-16)
+        assert_allclose(task.value(PAPER_ARM, q), expected, rtol=1e-15, atol=1e-16)
     q = np.array([0.0, 0.0, 0.0, 0.3, 1.75])
-    assert_allclose(task.jacobian(q, PAPER_ARM), [0, 0, 0, 0, 2 * 0.5 / 1.5], rtol=1e-15)
+    assert_allclose(task.jacobian(PAPER_ARM, q), [0, 0, 0, 0, 2 * 0.5 / 1.5], rtol=1e-15)
     for theta_2, expected in ((150.0, 0.5), (-150.0, -0.5), (90.0, 1.0), (0.0, 0.0)):
         q = np.array([0.0, 0.0, 0.0, 0.3, np.radians(theta_2)])
-        assert_allclose(ElbowSide(2).value(q, PAPER_ARM), expected, atol=1e-15)
-        assert_allclose(ElbowSide(2).jacobian(q, PAPER_ARM)[4], np.cos(np.radians(theta_2)), atol=1e-15)
+        assert_allclose(ElbowSide(2).value(PAPER_ARM, q), expected, atol=1e-15)
+        assert_allclose(ElbowSide(2).jacobian(PAPER_ARM, q)[4], np.cos(np.radians(theta_2)), atol=1e-15)
     assert (JointLimitDistance.unit, ElbowSide.unit, Manipulability.unit, HeadingToward.unit) == (
         "1",
         "1",

@@ -270,9 +270,9 @@ class ConfigurationControlLaw:
         self._affine_slots = slice(int(slots[0]), int(slots[-1]) + 1) if contiguous else slots
         self._general = [k for k, t in enumerate(self.tasks) if not t.affine]
         zero = np.zeros(size)
-        rows = [self.tasks[k].jacobian(zero, robot) for k in self._affine]
+        rows = [self.tasks[k].jacobian(robot, zero) for k in self._affine]
         self._affine_rows = np.array(rows).reshape(len(rows), size)
-        self._affine_offsets = np.array([self.tasks[k].value(zero, robot) for k in self._affine], float)
+        self._affine_offsets = np.array([self.tasks[k].value(robot, zero) for k in self._affine], float)
         # J with its constant rows, those of the affine tasks, filled in.
         first_task_row = layout.task_rows.start
         self._jacobian_template = np.zeros((self.num_rows, size))
@@ -342,7 +342,7 @@ class ConfigurationControlLaw:
         """``X = [x_e, y_e, z_1 .. z_r]`` at ``q`` (also for AutoDiffXd arrays)."""
         q = np.asarray(q)
         position, _ = self._arm.tip_position_and_jacobian(q, self.layout)
-        values = [task.value(q, self.robot) for task in self.tasks]
+        values = [task.value(self.robot, q) for task in self.tasks]
         return np.concatenate([position, np.array(values, dtype=q.dtype)])
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -358,8 +358,8 @@ class ConfigurationControlLaw:
         task[self._affine_slots] = self._affine_offsets + self._affine_rows @ q
         first_entry, first_row = layout.extra_tasks.start, layout.task_rows.start
         for k in self._general:
-            task[first_entry + k] = self.tasks[k].value(q, self.robot)
-            jacobian[first_row + k] = self.tasks[k].jacobian(q, self.robot)
+            task[first_entry + k] = self.tasks[k].value(self.robot, q)
+            jacobian[first_row + k] = self.tasks[k].jacobian(self.robot, q)
         return task, jacobian
 
     def right_hand_side(
@@ -445,7 +445,7 @@ class ConfigurationControlLaw:
         q = np.asarray(q)
         _, end_effector = self._arm.tip_position_and_jacobian(q, self.layout)
         rows = [*self._drive.constraint_rows(q, self.layout.num_configurations), *end_effector]
-        rows += [np.asarray(task.jacobian(q, self.robot), dtype=q.dtype) for task in self.tasks]
+        rows += [np.asarray(task.jacobian(self.robot, q), dtype=q.dtype) for task in self.tasks]
         return np.array(rows, dtype=q.dtype)
 
     def solve_any_scalar(

@@ -45,11 +45,11 @@ class ExtraTask(abc.ABC):
     affine: bool = False
 
     @abc.abstractmethod
-    def value(self, q: np.ndarray, robot: RoverArm):
+    def value(self, robot: RoverArm, q: np.ndarray):
         """``z = g(q)``, a scalar (float, or AutoDiffXd for object arrays)."""
 
     @abc.abstractmethod
-    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
+    def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
         """``dg/dq``, shape (n + 3,)."""
 
     def validate(self, robot: RoverArm) -> None:  # noqa: B027 - optional hook
@@ -83,10 +83,10 @@ class RoverHeading(ExtraTask):
 
     affine = True
 
-    def value(self, q, robot):
+    def value(self, robot, q):
         return q[PHI]
 
-    def jacobian(self, q, robot):
+    def jacobian(self, robot, q):
         row = np.zeros(robot.num_configurations)
         row[PHI] = 1.0
         return row
@@ -100,10 +100,10 @@ class JointAngle(_JointTask):
 
     joint: int = 1
 
-    def value(self, q, robot):
+    def value(self, robot, q):
         return q[self._index(robot)]
 
-    def jacobian(self, q, robot):
+    def jacobian(self, robot, q):
         row = np.zeros(robot.num_configurations)
         row[self._index(robot)] = 1.0
         return row
@@ -117,10 +117,10 @@ class ElbowAngle(_JointTask):
 
     joint: int = 2
 
-    def value(self, q, robot):
+    def value(self, robot, q):
         return np.pi - q[self._index(robot)]
 
-    def jacobian(self, q, robot):
+    def jacobian(self, robot, q):
         row = np.zeros(robot.num_configurations)
         row[self._index(robot)] = -1.0
         return row
@@ -164,10 +164,10 @@ class RoverPosition(ExtraTask):
         """Index of the coordinate in ``q``."""
         return X_F if self.axis == "x" else Y_F
 
-    def value(self, q: np.ndarray, robot: RoverArm):
+    def value(self, robot: RoverArm, q: np.ndarray):
         return q[self._index(robot)]
 
-    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
+    def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
         return _sparse_row(robot, {self._index(robot): 1.0})
 
 
@@ -205,12 +205,12 @@ class HeadingToward(ExtraTask):
         """``(x_t - x_f, y_t - y_f)`` (m)."""
         return self.target[0] - q[X_F], self.target[1] - q[Y_F]
 
-    def value(self, q: np.ndarray, robot: RoverArm):
+    def value(self, robot: RoverArm, q: np.ndarray):
         dx, dy = self._offset(q)
         error = q[PHI] - np.arctan2(dy, dx)
         return np.arctan2(np.sin(error), np.cos(error))
 
-    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
+    def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
         dx, dy = self._offset(q)
         squared_distance = dx * dx + dy * dy
         return _sparse_row(robot, {X_F: -dy / squared_distance, Y_F: dx / squared_distance, PHI: 1.0})
@@ -268,10 +268,10 @@ class Manipulability(ExtraTask):
                 f"got {robot.num_links}: a one-link arm's det(J_a J_a^T) is 0 everywhere"
             )
 
-    def value(self, q: np.ndarray, robot: RoverArm):
+    def value(self, robot: RoverArm, q: np.ndarray):
         return np.sqrt(_arm_gram_determinant(arm_jacobian(q, robot)))
 
-    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
+    def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
         jacobian = arm_jacobian(q, robot)
         manipulability = np.sqrt(_arm_gram_determinant(jacobian))
         if not manipulability > 0:
@@ -323,7 +323,7 @@ def maximize_manipulability(robot: RoverArm, gradient_tolerance: float = 1e-10) 
 
     def negative_value_and_gradient(angles: np.ndarray) -> tuple[float, np.ndarray]:
         q = np.concatenate([np.zeros(first), angles])
-        return -float(task.value(q, robot)), -task.jacobian(q, robot)[first:]
+        return -float(task.value(robot, q)), -task.jacobian(robot, q)[first:]
 
     best, best_angles = 0.0, starts[0]
     for start in starts:
@@ -371,17 +371,17 @@ class JointLimitDistance(_JointTask):
                 f"with lower < upper, got lower = {self.lower}, upper = {self.upper}"
             )
 
-    def _offset(self, q: np.ndarray, robot: RoverArm) -> tuple:
+    def _offset(self, robot: RoverArm, q: np.ndarray) -> tuple:
         """``((theta_k - m) / h, h)``: the normalised offset and the half range (rad)."""
         middle, half_range = 0.5 * (self.lower + self.upper), 0.5 * (self.upper - self.lower)
         return (q[self._index(robot)] - middle) / half_range, half_range
 
-    def value(self, q: np.ndarray, robot: RoverArm):
-        offset, _ = self._offset(q, robot)
+    def value(self, robot: RoverArm, q: np.ndarray):
+        offset, _ = self._offset(robot, q)
         return offset * offset
 
-    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
-        offset, half_range = self._offset(q, robot)
+    def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
+        offset, half_range = self._offset(robot, q)
         return _sparse_row(robot, {self._index(robot): 2.0 * offset / half_range})
 
 
@@ -403,10 +403,10 @@ class ElbowSide(_JointTask):
     joint: int = 2
     unit = "1"
 
-    def value(self, q: np.ndarray, robot: RoverArm):
+    def value(self, robot: RoverArm, q: np.ndarray):
         return np.sin(q[self._index(robot)])
 
-    def jacobian(self, q: np.ndarray, robot: RoverArm) -> np.ndarray:
+    def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
         return _sparse_row(robot, {self._index(robot): np.cos(q[self._index(robot)])})
 
 

@@ -970,7 +970,7 @@ def _check_tasks_defined_at_start(scenario: Scenario) -> None:
         try:
             position, jacobian = end_effector_position_and_jacobian(q, geometry)
             rows = [np.append(jacobian[k], position[k]) for k in range(2)]
-            rows += [np.append(task.jacobian(q, geometry), task.value(q, geometry)) for task in scenario.tasks]
+            rows += [np.append(task.jacobian(geometry, q), task.value(geometry, q)) for task in scenario.tasks]
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
             raise ScenarioError(f"extra_tasks: not defined at initial_configuration: {one_line(error)}") from None
     bad = [k for k in range(len(rows)) if not np.all(np.isfinite(rows[k]))]
