@@ -104,3 +104,27 @@ def test_the_controllers_dls_call_equals_the_registered_solver_through_its_probl
             )
             np.testing.assert_array_equal(a.configuration_rate, b.configuration_rate)
             assert a.damping == b.damping and direction_a == direction_b == -1
+
+
+def test_the_settings_are_checked_once_in_a_run_and_by_a_controller_built_alone(paper, monkeypatch):
+    from roverarm_drake.control.solvers import SolverEntry, solve_damped_least_squares
+    from roverarm_drake.run.builders import make_kinematic_diagram
+    from roverarm_drake.systems.configuration_controller import ConfigurationController
+
+    checks = []
+    counting = SolverEntry(solve_damped_least_squares, "eq. 25, its checks counted", refuse=checks.append)
+    monkeypatch.setitem(SOLVERS, "counting", counting)
+    built = make_kinematic_diagram(_with_solver(paper, "counting"))
+    # The plan checked the settings; the controller took them as they were (no second check).
+    assert len(checks) == 1 and built.controller.solver == "counting"
+    plan = built.plan
+    # Built alone (or with other settings than the plan checked), the controller checks them itself ...
+    arguments = dict(robustness=plan.robustness, limits=plan.limits, solver="counting")
+    ConfigurationController(paper.geometry, plan.tasks, plan.phase_weights[0], **arguments)
+    assert len(checks) == 2
+    # ... and refuses, in the planning step's words, what the plan would refuse.
+    with pytest.raises(ValueError, match=r"^controller\.solver: 'newton' is not one of dls, qp, counting$"):
+        ConfigurationController(paper.geometry, plan.tasks, plan.phase_weights[0], solver="newton")
+    other = dataclasses.replace(plan.phase_weights[0], gains=2 * plan.phase_weights[0].gains)
+    ConfigurationController(paper.geometry, plan.tasks, other, **arguments, solver_settings=plan.solver_settings)
+    assert len(checks) == 3  # the plan's settings do not hold these weights: checked again

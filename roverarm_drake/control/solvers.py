@@ -4,8 +4,10 @@ Every solver takes the same inputs (:class:`RateProblem`): the control law (the 
 and the drive's no-slip row), the configuration and the desired task motion, the weights
 (``W_v``, ``W_t`` with its active rows, ``K``), the singularity-robust damping, the rate limits
 and the driving direction of the last step. It returns the rates and the driving direction it
-chose. A solver that cannot honour a setting says so in :meth:`SolverEntry.refusal`, which the
-planning step calls at load time, so that no setting is ever dropped silently.
+chose. A solver that cannot honour a setting says so in :meth:`SolverEntry.refusal`. The settings
+are checked in one place, as a :class:`SolverSettings` is built (a known solver that honours every
+setting): the planning step builds them at load time and the controller takes the plan's, so that
+no setting is ever dropped silently and none is checked twice.
 
 Adding a solver: write one function with the signature of :data:`RateSolver`, and add one
 :class:`SolverEntry` to :data:`SOLVERS` under its name; ``controller.solver: <name>`` then
@@ -53,21 +55,69 @@ class RateProblem(NamedTuple):
 RateSolver = Callable[[RateProblem], tuple[RateSolution, int]]
 
 
-@dataclass(frozen=True)
+class SolverSettingsError(ValueError):
+    """Solver settings that no registered solver can honour: one line naming the field."""
+
+
+#: The longest solver name a message echoes.
+_SHOWN = 80
+
+
+@dataclass(frozen=True, eq=False)
 class SolverSettings:
-    """What a solver may have to refuse, as the plan holds it.
+    """A solver and what it may have to refuse, checked as it is built: ``solver`` names an entry of
+    :data:`SOLVERS` that honours every setting (:meth:`SolverEntry.refusal`).
 
     Attributes:
+        solver: the name of an entry of :data:`SOLVERS`.
         phase_weights: the weights of every phase, in order.
         robustness: singularity-robust damping, or None.
         limits: the rover and arm limits.
         constraint_rows: the drive's constraint rows of ``J`` (its layout's; empty for a holonomic base).
+
+    Raises:
+        SolverSettingsError: an unknown solver, or a setting it cannot honour (one line naming the field).
     """
 
+    solver: str
     phase_weights: Sequence[ControlWeights]
     robustness: SingularityRobustness | None
     limits: RateLimits
     constraint_rows: slice
+
+    def __post_init__(self) -> None:
+        entry = SOLVERS.get(self.solver) if isinstance(self.solver, str) else None
+        if entry is None:
+            name = repr(self.solver)
+            name = name if len(name) <= _SHOWN else name[: _SHOWN - 3] + "..."
+            raise SolverSettingsError(f"controller.solver: {name} is not one of {', '.join(SOLVERS)}")
+        refusal = entry.refusal(self)
+        if refusal is not None:
+            raise SolverSettingsError(refusal)
+
+    @property
+    def entry(self) -> SolverEntry:
+        """The registered solver."""
+        return SOLVERS[self.solver]
+
+    def holds(
+        self,
+        solver: str,
+        phase_weights: Sequence[ControlWeights],
+        robustness: SingularityRobustness | None,
+        limits: RateLimits,
+        constraint_rows: slice,
+    ) -> bool:
+        """Whether these are the settings this object was checked with: the same objects (the plan's,
+        handed on) and the same solver and rows, so that they need no second check."""
+        return (
+            solver == self.solver
+            and robustness is self.robustness
+            and limits is self.limits
+            and constraint_rows == self.constraint_rows
+            and len(phase_weights) == len(self.phase_weights)
+            and all(a is b for a, b in zip(phase_weights, self.phase_weights, strict=True))
+        )
 
 
 def _weights_field(phase: int, name: str) -> str:

@@ -116,6 +116,7 @@ def make_controller(scenario: Scenario, plan: ControlPlan | None = None) -> Conf
         limits=plan.limits,
         solver=plan.solver,
         sample_period=plan.sample_period,
+        solver_settings=plan.solver_settings,
     )
 
 

@@ -20,10 +20,9 @@ from roverarm_drake.control.law import (
     hadamard_ratio,
 )
 from roverarm_drake.control.motion import PhaseMotion
-from roverarm_drake.control.solvers import SOLVERS, SolverSettings
+from roverarm_drake.control.solvers import SolverSettings, SolverSettingsError
 from roverarm_drake.model.limits import RateLimits
 from roverarm_drake.model.tasks import ExtraTask
-from roverarm_drake.scenario.safe_yaml import shown
 from roverarm_drake.scenario.schema import MotionConfig, Scenario, ScenarioError, WeightsConfig
 
 
@@ -39,6 +38,8 @@ class ControlPlan:
         limits: rover and arm limits.
         solver: the name of an entry of :data:`~roverarm_drake.control.solvers.SOLVERS` (``"dls"``, ``"qp"``).
         sample_period: the controller's sample period (s), or None.
+        solver_settings: the solver with the weights, damping and limits it was checked to honour
+            (the controller takes them as they are).
     """
 
     tasks: tuple[ExtraTask, ...]
@@ -48,6 +49,7 @@ class ControlPlan:
     limits: RateLimits
     solver: str
     sample_period: float | None = None
+    solver_settings: SolverSettings | None = None
 
     @property
     def weight_schedule(self) -> list[tuple[float, ControlWeights]]:
@@ -152,20 +154,20 @@ def make_control_plan(scenario: Scenario) -> ControlPlan:
     robust = scenario.controller.singularity_robust
     robustness = None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping)
     limits = _rate_limits(scenario)
-    solver = SOLVERS.get(scenario.controller.solver)
-    if solver is None:
-        raise ScenarioError(
-            f"controller.solver: {shown(scenario.controller.solver)} is not one of {', '.join(SOLVERS)}"
+    phase_weights = tuple(phase_weights)
+    try:
+        solver_settings = SolverSettings(
+            scenario.controller.solver, phase_weights, robustness, limits, layout.constraint_rows
         )
-    refusal = solver.refusal(SolverSettings(phase_weights, robustness, limits, layout.constraint_rows))
-    if refusal is not None:
-        raise ScenarioError(refusal)
+    except SolverSettingsError as error:
+        raise ScenarioError(str(error)) from None
     return ControlPlan(
         tasks=tuple(union),
-        phase_weights=tuple(phase_weights),
+        phase_weights=phase_weights,
         phase_motions=tuple(phase_motions),
         robustness=robustness,
         limits=limits,
         solver=scenario.controller.solver,
         sample_period=scenario.controller.sample_period,
+        solver_settings=solver_settings,
     )

@@ -26,7 +26,7 @@ from roverarm_drake.control.law import (
     SingularityRobustness,
     command_from_rates,
 )
-from roverarm_drake.control.solvers import SOLVERS, RateProblem, SolverEntry, SolverSettings, solve_damped_least_squares
+from roverarm_drake.control.solvers import RateProblem, SolverEntry, SolverSettings, solve_damped_least_squares
 from roverarm_drake.model.drives import INITIAL_MEMORY
 from roverarm_drake.model.limits import LimitedCommand, RateLimits, scalar_value
 from roverarm_drake.model.robot import RoverArm
@@ -136,7 +136,10 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
         ``solver`` names an entry of :data:`roverarm_drake.control.solvers.SOLVERS`, which all take
         the same inputs (active rows, weights, singularity robustness, limits): ``dls``
         (eq. 25, then scaling into the limits) or ``qp`` (the same weighted problem with the
-        limits as inequalities, :mod:`roverarm_drake.control.qp`).
+        limits as inequalities, :mod:`roverarm_drake.control.qp`). The solver settings are checked
+        once (:class:`~roverarm_drake.control.solvers.SolverSettings`): ``solver_settings``, the
+        planning step's (``make_controller`` hands them on), are taken as they are when they hold
+        these very weights, damping and limits; otherwise the settings are checked here.
 
         With ``sample_period`` the discrete memory updates at that period (the rate at
         which a digital implementation samples the command, as the multibody block
@@ -186,6 +189,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             speed_deadband: float = 1e-9,
             singular_tolerance: float = 1e-6,
             sample_period: float | None = None,
+            solver_settings: SolverSettings | None = None,
             converter=None,
         ) -> None:
             LeafSystem_[T].__init__(self, converter)
@@ -200,20 +204,16 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 speed_deadband=speed_deadband,
                 singular_tolerance=singular_tolerance,
                 sample_period=sample_period,
+                solver_settings=solver_settings,
             )
             self._is_float = T is float
             if not self._is_float and (solver != "dls" or robustness is not None):
                 raise RuntimeError(
                     "the controller converts to AutoDiffXd with the dls solver and no singularity-robust damping only"
                 )
-            if solver not in SOLVERS:
-                raise ValueError(f"controller.solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
-            entry = SOLVERS[solver]
-            self._solver_uses_direction = entry.uses_direction
             self._law = ConfigurationControlLaw(geometry, tasks, singular_tolerance)
             self._robustness = robustness
             self._limits = geometry.drive.with_own_limits(limits or RateLimits())
-            self._solve_rates = rate_solver(entry, self._law, robustness, self._limits)
             self._solver = solver
             self._speed_deadband = speed_deadband
             self._drive = geometry.drive
@@ -227,9 +227,14 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._single_phase = len(phase_weights) == 1
             for phase, phase_weight in enumerate(phase_weights):
                 self._check_weights(phase_weight, f"phase {phase}: " if weight_schedule else "")
-            refusal = entry.refusal(SolverSettings(phase_weights, robustness, self._limits, law_layout.constraint_rows))
-            if refusal is not None:
-                raise ValueError(refusal)
+            # The solver settings: the plan's as they are when these are the very settings it checked,
+            # else checked here as they are built (a SolverSettingsError, a ValueError).
+            settings = (solver, phase_weights, robustness, self._limits, law_layout.constraint_rows)
+            if solver_settings is None or not solver_settings.holds(*settings):
+                solver_settings = SolverSettings(*settings)
+            entry = solver_settings.entry
+            self._solver_uses_direction = entry.uses_direction
+            self._solve_rates = rate_solver(entry, law, robustness, self._limits)
 
             self._configuration_port = self.DeclareVectorInputPort("configuration", geometry.num_configurations)
             self._desired_task_port = self.DeclareVectorInputPort("desired_task", law.num_tasks)
