@@ -290,3 +290,35 @@ def _port_values(system, context, port_name: str) -> np.ndarray:
     """An output port's value as floats (the values of AutoDiffXd entries)."""
     value = system.GetOutputPort(port_name).Eval(context)
     return np.array([entry.value() for entry in value]) if value.dtype == object else value
+
+
+def test_the_controller_solves_once_per_state_for_every_port_and_the_memory_update(monkeypatch):
+    import dataclasses
+
+    from roverarm_drake.control.solvers import SOLVERS, SolverEntry, solve_damped_least_squares
+    from roverarm_drake.run.simulation import simulate
+
+    solves = []
+
+    def counted(problem):
+        solves.append(
+            b"".join(np.asarray(v).tobytes() for v in (problem.q, problem.desired_task, problem.desired_task_rate))
+        )
+        return solve_damped_least_squares(problem)
+
+    monkeypatch.setitem(SOLVERS, "counted", SolverEntry(counted, "eq. 25, its calls counted"))
+    paper = load_scenario("paper")
+    scenario = dataclasses.replace(paper, controller=dataclasses.replace(paper.controller, solver="counted"))
+    built = make_kinematic_diagram(scenario)
+    context = built.diagram.CreateDefaultContext()
+    controller_context = built.controller.GetMyContextFromRoot(context)
+    for port in ("command", "diagnostics", "limit_scaling", "configuration_rate", "command"):
+        built.controller.GetOutputPort(port).Eval(controller_context)
+    assert len(solves) == 1  # one cache entry behind every output
+    solves.clear()
+    result = simulate(scenario, name="counted")
+    assert result.success, result.failure_reason
+    # Every derivative evaluation, log sample and memory update at a state shares one solve; arguments
+    # met again (the first stage of each error-controlled step, the rover at rest) are not solved again.
+    assert len(solves) <= result.num_derivative_evaluations, (len(solves), result.num_derivative_evaluations)
+    assert len(solves) == len(set(solves))

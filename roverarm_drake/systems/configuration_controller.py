@@ -35,48 +35,23 @@ from roverarm_drake.systems.events import declare_discrete_update_at
 
 
 class _Solved(NamedTuple):
-    """Cached result of one evaluation: the rates, the limited command, the driving direction."""
+    """The limited command of one state: the rates, the command inside the limits, the driving direction."""
 
     solution: RateSolution
     limited: LimitedCommand
     direction: int
 
 
-def _reused(memo: list, key: bytes, desired: np.ndarray, desired_rate: np.ndarray, weights, direction: int):
-    """The result kept in ``memo[0]`` when it was solved with these arguments (``q`` as ``key``, its
-    bytes), else None: ``q``, ``X_d`` and ``Xdot_d`` compared by value, the weights by identity (the
-    weights cache makes new objects when the parameters change), the direction by value."""
-    last = memo[0]
-    if (
-        last is not None
-        and last[0] == key
-        and last[3] is weights
-        and last[4] == direction
-        and last[1].tobytes() == desired.tobytes()
-        and last[2].tobytes() == desired_rate.tobytes()
-    ):
-        return last[5]
-    return None
-
-
-def _solved_or_reused(memo: list, solve_rates, q, desired, desired_rate, weights, direction: int):
-    """``solve_rates(q, desired, desired_rate, weights, direction)``, or the result kept in ``memo[0]``
-    when its arguments were the same (:func:`_reused`); the new result is kept there.
-
-    ``memo`` is the context's scratch entry (a cache entry that no change invalidates, one per context,
-    as Drake's own scratch storage): the solve is a function of these arguments alone (and of the
-    controller's fixed settings), but Drake's cache cannot see that it was just made. An
-    error-controlled integrator notes a change of the continuous state at the start of every step,
-    after the per-step memory update and the loggers evaluated the command at that very state, so
-    its first derivative evaluation would solve again. The input arrays are the caller's own copies
-    (``Eval`` copies), never written to.
-    """
-    key = q.tobytes()
-    result = _reused(memo, key, desired, desired_rate, weights, direction)
-    if result is None:
-        result = solve_rates(q, desired, desired_rate, weights, direction)
-        memo[0] = (key, desired, desired_rate, weights, direction, result)
-    return result
+def _same_arguments(held: tuple | None, arguments: tuple) -> bool:
+    """Whether the solve's cache value ``held`` ``(solution, direction, its arguments)`` was solved from
+    ``arguments``: ``q``, ``X_d`` and ``Xdot_d`` (as bytes) and the direction by value, the weights by
+    identity (the weights cache makes new objects when the parameters change)."""
+    if held is None:
+        return False
+    kept = held[2]
+    return (
+        kept[0] == arguments[0] and kept[3] is arguments[3] and kept[4] == arguments[4] and kept[1:3] == arguments[1:3]
+    )
 
 
 def rate_solver(entry: SolverEntry, law: ConfigurationControlLaw, robustness, limits: RateLimits):
@@ -274,28 +249,37 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 ValueProducer(allocate=Value[object]().Clone, calc=self._calc_phase_weights),
                 prerequisites_of_calc={self.all_parameters_ticket()},
             )
-            # The last solve and its arguments, per context (see _solved_or_reused): scratch that no
-            # change invalidates.
-            self._scratch = self.DeclareCacheEntry(
-                "the last solve (scratch)",
-                ValueProducer(allocate=lambda: Value[object]([None]), calc=lambda context, value: None),
-                prerequisites_of_calc={self.nothing_ticket()},
+            # The solve of eq. 25 (or the registered solver), a cache entry of its own: a function of the
+            # inputs, the weights and of the discrete state it reads, the phase (with phases) and the driving
+            # direction (a solver that reads it). Drake notes every discrete group of the controller as
+            # changed when an update writes any, so a single-phase dls controller (the usual one) depends
+            # on none: the memory update, which writes the steering memory at every step, leaves its
+            # solve valid. Drake invalidates by prerequisite, not by value: an error-controlled integrator
+            # notes a change of the continuous state at the start of every step, after the memory update
+            # and the loggers evaluated the controller at that very state, and a memory write invalidates
+            # a solve that reads the phase or the direction. Recomputed at the arguments it was solved
+            # from, the entry's calc keeps its value (its own, in Drake's cache) instead of solving again.
+            solve_prerequisites = inputs | {self._weights_cache.ticket()}
+            if not self._single_phase:
+                solve_prerequisites.add(self.discrete_state_ticket(self._phase_index))
+            if self._solver_uses_direction:
+                solve_prerequisites.add(self.discrete_state_ticket(self._memory_index))
+            self._solve_cache = self.DeclareCacheEntry(
+                "rates of eq. 25 and the solver's driving direction",
+                ValueProducer(allocate=lambda: Value[object](None), calc=self._make_calc_solve()),
+                prerequisites_of_calc=solve_prerequisites,
             )
-            self._hot = (
-                self._solve_rates,
-                self._scratch.EvalAbstract,
-                self._limits,
-                self._weights_cache.EvalAbstract,
-                self._solver_uses_direction,
-                self._drive,
-                self._limits_off,
-                self._speed_deadband,
-                self._layout,
-            )
+            # The command inside the limits, from the solve and the memory, with the solve's diagnostics:
+            # the diagnostics ports read it; the command port computes the same from the solve entry.
+            limited_prerequisites = {
+                self._configuration_port.ticket(),
+                self._solve_cache.ticket(),
+                self.discrete_state_ticket(self._memory_index),
+            }
             self._solved_cache = self.DeclareCacheEntry(
-                "rates of eq. 25 and the limited command",
-                ValueProducer(allocate=Value[object]().Clone, calc=self._calc_solved),
-                prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
+                "the limited command",
+                ValueProducer(allocate=Value[object]().Clone, calc=self._make_calc_limited()),
+                prerequisites_of_calc=limited_prerequisites,
             )
             solved = {self._solved_cache.ticket()}
 
@@ -319,13 +303,13 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
                 self.DeclareVectorOutputPort(name, size, calc, solved)
 
-            # The command, the hot path, is computed in its own port (one call into Python, not two);
-            # the other outputs share the cache entry, evaluated at log times.
+            # The command (the hot path) from the solve entry in its own calc, the other outputs from the
+            # limited command's entry: both limit the same solve in the same way.
             self._command_port = self.DeclareVectorOutputPort(
                 "command",
                 law_layout.num_commands,
-                self._calc_command,
-                prerequisites_of_calc=inputs | {self._weights_cache.ticket(), self.xd_ticket()},
+                self._make_calc_command(),
+                prerequisites_of_calc=limited_prerequisites,
             )
             solution_output("configuration_rate", geometry.num_configurations, lambda s: s.solution.configuration_rate)
             self.DeclareVectorOutputPort(
@@ -449,61 +433,88 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
         def _calc_phase_weights(self, context: Context, value) -> None:
             value.set_value(tuple(self.weights(context, phase) for phase in range(self.num_phases)))
 
-        def _calc_solved(self, context: Context, value) -> None:
-            solution, command, scaling, clipped, direction = self._compute(context)
-            value.set_value(_Solved(solution, LimitedCommand(command, scaling, clipped), direction))
+        def _make_calc_solve(self):
+            """The calc of the solve's cache entry: ``(solution, direction)`` of the registered solver."""
+            if not self._is_float:
+                return self._calc_solve_any_scalar
+            # The hot path: the ports, the settings and the entries bound once (an attribute lookup on a
+            # pybind object costs what a dozen on a closure's cell do).
+            configuration, desired_task, desired_task_rate = (
+                self._configuration_port.Eval,
+                self._desired_task_port.Eval,
+                self._desired_task_rate_port.Eval,
+            )
+            solve_rates, weights_of, uses_direction = (
+                self._solve_rates,
+                self._weights_cache.EvalAbstract,
+                (self._solver_uses_direction),
+            )
+            single_phase, active_phase, memory_index = self._single_phase, self._active_phase, self._memory_index
 
-        def _calc_command(self, context: Context, output: BasicVector_[T]) -> None:
-            # The hot path: its own calc (one call into Python), from the same computation as the cache entry.
-            output.SetFromVector(self._compute(context)[1])
+            def calc(context: Context, value) -> None:
+                phases = weights_of(context).get_value()
+                weights = phases[0] if single_phase else phases[active_phase(context)]
+                direction = int(context.get_discrete_state(memory_index).GetAtIndex(1)) if uses_direction else 1
+                q, desired, desired_rate = configuration(context), desired_task(context), desired_task_rate(context)
+                arguments = (q.tobytes(), desired.tobytes(), desired_rate.tobytes(), weights, direction)
+                if _same_arguments(value.get_value(), arguments):
+                    return  # recomputed at the arguments it holds: its value stands
+                solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
+                value.set_value((solution, chosen, arguments))
 
-        def _compute(self, context: Context) -> tuple[RateSolution, np.ndarray, float, bool, int]:
-            """``(solution, command, limit scaling, steering clipped, direction)``: a plain tuple, as the
-            command port (the hot path) needs only the command."""
+            return calc
+
+        def _calc_solve_any_scalar(self, context: Context, value) -> None:
+            """The solve for ``AutoDiffXd``: eq. 25 (:meth:`ConfigurationControlLaw.solve_any_scalar`, the
+            weights and gains as the context holds them); the solver's direction is the memory's."""
             q = self._configuration_port.Eval(context)
             desired = self._desired_task_port.Eval(context)
             desired_rate = self._desired_task_rate_port.Eval(context)
-            if not self._is_float:
-                return self._compute_any_scalar(context, q, desired, desired_rate)
-            # The hot path: settings read once (one attribute lookup on a pybind object costs what
-            # a dozen on a plain tuple do).
-            solve_rates, scratch, limits, weights_of, uses_direction, drive, limits_off, deadband, layout = self._hot
-            phases = weights_of(context).get_value()
-            weights = phases[0] if len(phases) == 1 else phases[self._active_phase(context)]
-            memory = context.get_discrete_state(self._memory_index).value().tolist()
-            solution, direction = _solved_or_reused(
-                scratch(context).get_value(),
-                solve_rates,
-                q,
-                desired,
-                desired_rate,
-                weights,
-                int(memory[1]) if uses_direction else 1,
-            )
-            rates = solution.configuration_rate
-            controls = drive.controls(float(q[layout.heading]), rates, memory, deadband)
-            direction = drive.direction(controls, direction)
-            command = command_from_rates(controls, rates, layout)
-            if limits_off:
-                return solution, command, 1.0, False, int(direction)
-            limited = drive.limit(command, q[layout.arm], limits)
-            return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
-
-        def _compute_any_scalar(self, context: Context, q, desired, desired_rate) -> tuple:
-            """:meth:`_compute` for ``AutoDiffXd``: eq. 25 (:meth:`ConfigurationControlLaw.solve_any_scalar`,
-            the weights and gains as the context holds them), eq. 9 and the same memory rule."""
             indices = self._parameter_indices[0 if self._single_phase else self._active_phase(context)]
             velocity, task_weights, gains = (context.get_numeric_parameter(i).CopyToVector() for i in indices)
             rates = self._law.solve_any_scalar(q, desired, desired_rate, velocity, task_weights, gains)
             memory = context.get_discrete_state(self._memory_index).CopyToVector()
-            controls = self._drive.controls(q[self._layout.heading], rates, memory, self._speed_deadband)
-            direction = self._drive.direction(controls, int(memory[1].value()))
-            command = command_from_rates(controls, rates, self._layout)
-            solution = _AnyScalarSolution(self._law, q, rates)
-            if self._limits_off:
-                return solution, command, 1.0, False, int(direction)
-            limited = self._drive.limit(command, q[self._layout.arm], self._limits)
-            return solution, limited.command, limited.scaling, limited.steering_clipped, int(direction)
+            value.set_value((_AnyScalarSolution(self._law, q, rates), int(memory[1].value()), None))
+
+        def _make_limit(self):
+            """``limited(context) -> _Solved``: eq. 9 (the drive's controls from the solve entry's rates and
+            the memory), the driving direction, and the command scaled into the limits."""
+            configuration, solve = self._configuration_port.Eval, self._solve_cache.EvalAbstract
+            drive, layout, deadband, limits, limits_off = (
+                self._drive,
+                self._layout,
+                self._speed_deadband,
+                self._limits,
+                self._limits_off,
+            )
+            memory_index, is_float = self._memory_index, self._is_float
+            heading, arm = layout.heading, layout.arm
+
+            def limited(context: Context) -> _Solved:
+                q = configuration(context)
+                solution, direction, _ = solve(context).get_value()
+                memory_vector = context.get_discrete_state(memory_index)
+                memory = memory_vector.value().tolist() if is_float else memory_vector.CopyToVector()
+                rates = solution.configuration_rate
+                controls = drive.controls(float(q[heading]) if is_float else q[heading], rates, memory, deadband)
+                direction = int(drive.direction(controls, direction))
+                command = command_from_rates(controls, rates, layout)
+                if limits_off:
+                    return _Solved(solution, LimitedCommand(command, 1.0, False), direction)
+                return _Solved(solution, drive.limit(command, q[arm], limits), direction)
+
+            return limited
+
+        def _make_calc_limited(self):
+            """The calc of the limited command's cache entry (the diagnostics read it)."""
+            limited = self._make_limit()
+            return lambda context, value: value.set_value(limited(context))
+
+        def _make_calc_command(self):
+            """The command port's calc (the hot path): the limited command from the solve entry, as the
+            limited command's entry computes it (one call into Python besides the solve's)."""
+            limited = self._make_limit()
+            return lambda context, output: output.SetFromVector(limited(context).limited.command)
 
         def _remember_steering_and_direction(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
             # From the command port's (cached) value: the drive says what it remembers of it.
