@@ -178,6 +178,20 @@ def test_trajectory_source_follows_eq30_then_holds():
     assert_allclose(source.GetOutputPort("desired_task_rate").Eval(context), 0.0, atol=0)
 
 
+@pytest.mark.parametrize("time_scaling", ["linear", "quintic"])
+def test_the_trajectory_is_the_phase_motions_eq30_as_polynomials(time_scaling):
+    from roverarm_drake.control.motion import PhaseMotion
+
+    start, target, duration = np.array([0.3, -0.2, 1.5]), np.array([0.65, 0.45, 0.52]), 0.7
+    trajectory = straight_line_task_trajectory(start, target, duration, time_scaling=time_scaling)
+    rate = trajectory.MakeDerivative(1)
+    motion = PhaseMotion(0.0, duration, target, np.ones(3, bool), time_scaling)
+    for time in np.linspace(0.0, duration, 29):
+        # The same line (one formula, evaluated as PhaseMotion does or as Drake's polynomials): to rounding.
+        assert_allclose(trajectory.value(time)[:, 0], motion.desired(start, time), rtol=0, atol=1e-14)
+        assert_allclose(rate.value(time)[:, 0], motion.desired_rate(start, time), rtol=0, atol=1e-13)
+
+
 def test_trajectory_source_rejects_a_zero_duration():
     with pytest.raises(ValueError, match=r"motion\.duration"):
         straight_line_task_trajectory(np.zeros(2), np.ones(2), 0.0)
@@ -276,3 +290,35 @@ def _port_values(system, context, port_name: str) -> np.ndarray:
     """An output port's value as floats (the values of AutoDiffXd entries)."""
     value = system.GetOutputPort(port_name).Eval(context)
     return np.array([entry.value() for entry in value]) if value.dtype == object else value
+
+
+def test_the_controller_solves_once_per_state_for_every_port_and_the_memory_update(monkeypatch):
+    import dataclasses
+
+    from roverarm_drake.control.solvers import SOLVERS, SolverEntry, solve_damped_least_squares
+    from roverarm_drake.run.simulation import simulate
+
+    solves = []
+
+    def counted(problem):
+        solves.append(
+            b"".join(np.asarray(v).tobytes() for v in (problem.q, problem.desired_task, problem.desired_task_rate))
+        )
+        return solve_damped_least_squares(problem)
+
+    monkeypatch.setitem(SOLVERS, "counted", SolverEntry(counted, "eq. 25, its calls counted"))
+    paper = load_scenario("paper")
+    scenario = dataclasses.replace(paper, controller=dataclasses.replace(paper.controller, solver="counted"))
+    built = make_kinematic_diagram(scenario)
+    context = built.diagram.CreateDefaultContext()
+    controller_context = built.controller.GetMyContextFromRoot(context)
+    for port in ("command", "diagnostics", "limit_scaling", "configuration_rate", "command"):
+        built.controller.GetOutputPort(port).Eval(controller_context)
+    assert len(solves) == 1  # one cache entry behind every output
+    solves.clear()
+    result = simulate(scenario, name="counted")
+    assert result.success, result.failure_reason
+    # Every derivative evaluation, log sample and memory update at a state shares one solve; arguments
+    # met again (the first stage of each error-controlled step, the rover at rest) are not solved again.
+    assert len(solves) <= result.num_derivative_evaluations, (len(solves), result.num_derivative_evaluations)
+    assert len(solves) == len(set(solves))

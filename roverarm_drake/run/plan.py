@@ -8,7 +8,6 @@ gain zero, so its row drops out of ``J``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,14 +21,13 @@ from roverarm_drake.control.law import (
     hadamard_ratio,
 )
 from roverarm_drake.control.motion import PhaseMotion
-from roverarm_drake.control.solvers import SOLVERS, SolverSettings
+from roverarm_drake.control.solvers import SolverSettings, SolverSettingsError
 from roverarm_drake.model.arm import tip_task_of
 from roverarm_drake.model.limits import RateLimits
 from roverarm_drake.model.multibody_arm import MultibodyArm
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.tasks import ExtraTask
 from roverarm_drake.scenario.arm_config import MountConfig
-from roverarm_drake.scenario.safe_yaml import shown
 from roverarm_drake.scenario.schema import (
     MotionConfig,
     Scenario,
@@ -53,6 +51,8 @@ class ControlPlan:
         robot: the robot model the controller, the source and the kinematic plant are built on: the
             scenario's ``geometry``, or the robot given to :func:`make_control_plan` (an arm of a model file).
         sample_period: the controller's sample period (s), or None.
+        solver_settings: the solver with the weights, damping and limits it was checked to honour
+            (the controller takes them as they are).
     """
 
     tasks: tuple[ExtraTask, ...]
@@ -63,6 +63,7 @@ class ControlPlan:
     solver: str
     robot: RoverArm
     sample_period: float | None = None
+    solver_settings: SolverSettings | None = None
 
     @property
     def weight_schedule(self) -> list[tuple[float, ControlWeights]]:
@@ -71,18 +72,18 @@ class ControlPlan:
 
 
 def _rate_limits(scenario: Scenario) -> RateLimits:
+    """The scenario's ``limits:`` as the model's limits: the drive's keys into the drive's own limits."""
+    drive = scenario.geometry.drive
     limits = scenario.limits
     if limits is None:
-        return RateLimits()
+        return RateLimits(drive=drive.limits_type())
 
     def array(values: list[float] | None) -> np.ndarray | None:
         return None if values is None else np.asarray(values, float)
 
+    own = {name: getattr(limits, name) for name in drive.limit_names if getattr(limits, name) is not None}
     return RateLimits(
-        max_speed=math.inf if limits.max_speed is None else limits.max_speed,
-        max_steering_angle=math.pi / 2 if limits.max_steering_angle is None else limits.max_steering_angle,
-        max_yaw_rate=math.inf if limits.max_yaw_rate is None else limits.max_yaw_rate,
-        max_wheel_speed=math.inf if limits.max_wheel_speed is None else limits.max_wheel_speed,
+        drive=drive.limits_type(**own),
         max_joint_rates=array(limits.max_joint_rates),
         joint_lower=array(limits.joint_lower),
         joint_upper=array(limits.joint_upper),
@@ -232,21 +233,21 @@ def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> Cont
     robust = scenario.controller.singularity_robust
     robustness = None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping)
     limits = _rate_limits(scenario)
-    solver = SOLVERS.get(scenario.controller.solver)
-    if solver is None:
-        raise ScenarioError(
-            f"controller.solver: {shown(scenario.controller.solver)} is not one of {', '.join(SOLVERS)}"
+    phase_weights = tuple(phase_weights)
+    try:
+        solver_settings = SolverSettings(
+            scenario.controller.solver, phase_weights, robustness, limits, layout.constraint_rows
         )
-    refusal = solver.refusal(SolverSettings(phase_weights, robustness, limits, layout.constraint_rows))
-    if refusal is not None:
-        raise ScenarioError(refusal)
+    except SolverSettingsError as error:
+        raise ScenarioError(str(error)) from None
     return ControlPlan(
         tasks=tuple(union),
-        phase_weights=tuple(phase_weights),
+        phase_weights=phase_weights,
         phase_motions=tuple(phase_motions),
         robustness=robustness,
         limits=limits,
         solver=scenario.controller.solver,
         robot=robot,
         sample_period=scenario.controller.sample_period,
+        solver_settings=solver_settings,
     )
