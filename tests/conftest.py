@@ -7,16 +7,36 @@ its ``pytest11`` entry point; from a checkout that is not installed, it is regis
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
 
 from roverarm_drake import testing as roverarm_testing
+from roverarm_drake.model.multibody_arm import installed_packages
 from roverarm_drake.run.simulation import SimulationResult
 from roverarm_drake.scenario.schema import Scenario, load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "sims" / "scenarios"
+
+
+def missing_model_packages(path: Path) -> list[str]:
+    """The ``package://`` model packages that the scenario file at ``path`` names and no installed
+    distribution provides (``example-robot-data``: the ``robots`` extra)."""
+    named = set(re.findall(r"package://([^/\s'\"]+)/", path.read_text()))
+    return sorted(named - set(installed_packages()))
+
+
+def shipped_scenarios(kind: str | None = None) -> list:
+    """Every shipped scenario's name as a pytest parameter; one that needs a model package that is not
+    installed is skipped, saying which (``.ci/run`` installs the ``robots`` extra, so CI runs them all)."""
+    params = []
+    for path in sorted(SCENARIOS.glob("*.yaml")):
+        missing = missing_model_packages(path)
+        marks = [pytest.mark.skip(reason=f"needs {', '.join(missing)} (pip install '.[robots]')")] if missing else []
+        params.append(pytest.param(path.stem, marks=marks, id=path.stem))
+    return params
 
 
 def pytest_configure(config: pytest.Config) -> None:

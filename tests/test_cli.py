@@ -14,7 +14,7 @@ import pytest
 from roverarm_drake.run.results import read_trajectory_csv
 from roverarm_drake.scenario.schema import load_scenario
 
-from .conftest import SCENARIOS, assert_one_line_error
+from .conftest import SCENARIOS, assert_one_line_error, missing_model_packages
 
 PAPER_COLUMNS = (
     "t,x_f,y_f,phi,theta_1,theta_2,x_e,y_e,x_e_desired,y_e_desired,v,gamma,rear_axle_lateral_speed,"
@@ -130,6 +130,11 @@ def test_diagrams_command_writes_graphs_that_name_the_systems(tmp_path):
 def test_every_shipped_scenario_runs_briefly(tmp_path):
     for path in sorted(SCENARIOS.glob("*.yaml")):
         out = tmp_path / path.stem
+        if missing_model_packages(path):  # refused in one line naming the model file, nothing written
+            completed = run_cli("simulate", str(path), "--out", str(out), "--duration", "0.2", "--no-figures")
+            assert_one_line_error(completed, "robot.arm.file")
+            assert "no package" in completed.stderr and not out.exists(), (path.name, completed.stderr)
+            continue
         completed = run_cli("simulate", str(path), "--out", str(out), "--duration", "0.2", "--no-figures")
         # Every shipped motion lasts longer than 0.2 s: the run completes, the targets are not reached.
         assert completed.returncode == 1, (path.name, completed.stderr)

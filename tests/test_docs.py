@@ -32,7 +32,7 @@ from roverarm_drake.apps.doc_blocks import (
 )
 from roverarm_drake.run.reproduction import format_table, reproduction_row
 
-from .conftest import REPO, assert_one_line_error
+from .conftest import REPO, SCENARIOS, assert_one_line_error, missing_model_packages
 
 DOCS = REPO / "docs"
 PAGE = """# A page
@@ -160,6 +160,9 @@ def _rewritten_by(script: str, name: str, folder: Path, option: str = "--markdow
 
 
 def test_capabilities_table_is_what_the_script_writes(tmp_path):
+    missing = sorted({name for path in SCENARIOS.glob("*.yaml") for name in missing_model_packages(path)})
+    if missing:
+        pytest.skip(f"the table has a row of every shipped scenario: needs {', '.join(missing)} (the robots extra)")
     page = _rewritten_by("capabilities.py", "capabilities.md", tmp_path)
     generated = generated_block(page.read_text(), "capabilities")
     assert_same_numbers(generated_block(_page("capabilities.md"), "capabilities"), generated, tiny=1e-8)

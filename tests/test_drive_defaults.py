@@ -9,13 +9,11 @@ from roverarm_drake.multibody.bases import base_of, has_multibody_rover
 from roverarm_drake.multibody.plant import make_multibody_plant
 from roverarm_drake.scenario.schema import load_scenario
 
-from .conftest import SCENARIOS
+from .conftest import shipped_scenarios
 from .test_bad_input import assert_refused, run_main
 
-SHIPPED = sorted(path.stem for path in SCENARIOS.glob("*.yaml"))
 
-
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("name", shipped_scenarios())
 def test_every_shipped_scenario_has_a_multibody_rover_or_a_one_line_refusal(name, capsys):
     scenario = load_scenario(name)
     if scenario.model_arm is not None:  # the multibody rover carries the planar arm only

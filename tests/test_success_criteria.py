@@ -11,7 +11,7 @@ from roverarm_drake.run.results import summarize
 from roverarm_drake.run.simulation import simulate
 from roverarm_drake.scenario.schema import ScenarioError, SuccessConfig, TaskTolerance, load_scenario, parse_scenario
 
-from .conftest import SCENARIOS
+from .conftest import SCENARIOS, shipped_scenarios
 
 
 def _with(name: str, **criterion) -> object:
@@ -19,7 +19,7 @@ def _with(name: str, **criterion) -> object:
     return dataclasses.replace(scenario, success=dataclasses.replace(scenario.success, **criterion))
 
 
-@pytest.mark.parametrize("name", sorted(path.stem for path in SCENARIOS.glob("*.yaml")))
+@pytest.mark.parametrize("name", shipped_scenarios())
 def test_every_shipped_scenario_succeeds_by_the_criterion_it_states(simulate_scenario, name):
     result = simulate_scenario(name)
     summary = summarize(result)

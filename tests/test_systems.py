@@ -17,7 +17,7 @@ from roverarm_drake.systems.configuration_controller import ConfigurationControl
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
 
-from .conftest import REPO
+from .conftest import REPO, SCENARIOS, shipped_scenarios
 
 CONTROLLER_DIAGNOSTICS = (
     "nonholonomic_residual",
@@ -254,9 +254,9 @@ def test_a_multibody_diagram_logs_its_measurements_unless_told_otherwise():
     assert set(lean.loggers) == {"configuration", "chassis_tilt"}
 
 
-KINEMATIC_SCENARIOS = sorted(
-    path.stem for path in (REPO / "sims" / "scenarios").glob("*.yaml") if load_scenario(path).plant == "kinematic"
-)
+KINEMATIC_SCENARIOS = [
+    param for param in shipped_scenarios() if load_scenario(SCENARIOS / f"{param.values[0]}.yaml").plant == "kinematic"
+]
 
 
 @pytest.mark.parametrize("name", KINEMATIC_SCENARIOS)
