@@ -9,7 +9,9 @@ planning step calls at load time, so that no setting is ever dropped silently.
 
 Adding a solver: write one function with the signature of :data:`RateSolver`, and add one
 :class:`SolverEntry` to :data:`SOLVERS` under its name; ``controller.solver: <name>`` then
-selects it.
+selects it. A solver that is cheaper when prepared once per controller gives its entry a
+``prepare`` (:data:`PreparedRateSolver`), which the controller calls instead; its plain
+``solve`` stays beside it, and a test holds the two equal.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution, SingularityRobustness
-from roverarm_drake.control.qp import solve_limited_rates
+from roverarm_drake.control.qp import LimitedRatesQP, solve_limited_rates
 from roverarm_drake.model.limits import RateLimits
 
 
@@ -51,6 +53,11 @@ class RateProblem(NamedTuple):
 
 #: A solver: the rates of one problem and the driving direction it chose.
 RateSolver = Callable[[RateProblem], tuple[RateSolution, int]]
+#: A solver with the law and its settings bound: ``(q, X_d, Xdot_d, weights, previous direction) ->
+#: (solution, direction)``, what the controller calls at every evaluation.
+BoundRateSolver = Callable[[np.ndarray, np.ndarray, np.ndarray, ControlWeights, int], tuple[RateSolution, int]]
+#: Prepares a solver once for a law, its singularity-robust damping and its limits.
+PreparedRateSolver = Callable[[ConfigurationControlLaw, SingularityRobustness | None, RateLimits], BoundRateSolver]
 
 
 @dataclass(frozen=True)
@@ -83,12 +90,14 @@ class SolverEntry:
         summary: what it does, in a few words.
         uses_direction: whether it reads ``previous_direction`` (the others get +1 and ignore it).
         refuse: settings -> a one-line message naming the field it cannot honour, or None.
+        prepare: the same solver prepared once per controller (the same answers, cheaper), or None.
     """
 
     solve: RateSolver
     summary: str
     uses_direction: bool = False
     refuse: Callable[[SolverSettings], str | None] = lambda settings: None
+    prepare: PreparedRateSolver | None = None
 
     def refusal(self, settings: SolverSettings) -> str | None:
         """A one-line message naming the setting this solver cannot honour, or None."""
@@ -121,6 +130,13 @@ def solve_quadratic_program(problem: RateProblem) -> tuple[RateSolution, int]:
     )
 
 
+def prepare_quadratic_program(
+    law: ConfigurationControlLaw, robustness: SingularityRobustness | None, limits: RateLimits
+) -> BoundRateSolver:
+    """:func:`solve_quadratic_program` prepared once (:class:`~roverarm_drake.control.qp.LimitedRatesQP`)."""
+    return LimitedRatesQP(law, limits, robustness)
+
+
 def _qp_refusal(settings: SolverSettings) -> str | None:
     for phase, weights in enumerate(settings.phase_weights):
         if not np.all(weights.task[settings.constraint_rows] > 0):
@@ -134,5 +150,11 @@ def _qp_refusal(settings: SolverSettings) -> str | None:
 #: The solvers ``controller.solver`` can name.
 SOLVERS: dict[str, SolverEntry] = {
     "dls": SolverEntry(solve_damped_least_squares, "eq. 25, then scaling into the limits"),
-    "qp": SolverEntry(solve_quadratic_program, "a QP with the limits as inequalities", True, _qp_refusal),
+    "qp": SolverEntry(
+        solve_quadratic_program,
+        "a QP with the limits as inequalities",
+        True,
+        _qp_refusal,
+        prepare_quadratic_program,
+    ),
 }

@@ -83,14 +83,17 @@ def _solved_or_reused(memo: list, solve_rates, q, desired, desired_rate, weights
 def rate_solver(entry: SolverEntry, law: ConfigurationControlLaw, robustness, limits: RateLimits):
     """The registered solver ``entry`` as a function ``(q, X_d, Xdot_d, weights, direction) -> (solution,
     direction)`` with the law and its settings bound: the ``dls`` entry as the eq. 25 call it makes
-    (no :class:`RateProblem` per call: the controller's hot path), any other through its
-    :class:`RateProblem`. A test holds the two forms of ``dls`` equal."""
+    (no :class:`RateProblem` per call: the controller's hot path), an entry with ``prepare`` as what
+    that makes (the ``qp`` entry's prepared QP), any other through its :class:`RateProblem`. Tests
+    hold each fast form equal to :func:`rate_solver_plain`."""
     if entry.solve is solve_damped_least_squares:
         law_solve = law.solve
         return lambda q, desired, desired_rate, weights, direction: (
             law_solve(q, desired, desired_rate, weights, robustness),
             direction,
         )
+    if entry.prepare is not None:
+        return entry.prepare(law, robustness, limits)
     return rate_solver_plain(entry, law, robustness, limits)
 
 
