@@ -39,7 +39,7 @@ from roverarm_drake.control.law import (
     SingularityRobustness,
     singular_values,
 )
-from roverarm_drake.model.drives import DIRECTION_SWITCH_SPEED, X, Y, DriveModel
+from roverarm_drake.model.drives import DIRECTION_SWITCH_SPEED, DriveModel, X, Y
 from roverarm_drake.model.layout import Layout
 from roverarm_drake.model.limits import RateLimits
 
