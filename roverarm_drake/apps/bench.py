@@ -52,6 +52,7 @@ from roverarm_drake.apps.study.engine import (
 from roverarm_drake.apps.study.spec import SweepSpec, parse_spec
 from roverarm_drake.apps.timing import Candidate, Figure, time_call, time_candidates
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution
+from roverarm_drake.control.qp import solve_limited_rates
 from roverarm_drake.model.kinematics import RoverArmGeometry
 from roverarm_drake.model.tasks import ElbowAngle, RoverHeading
 from roverarm_drake.multibody.diagram import sampled_commands
@@ -79,6 +80,11 @@ LONG_ARM_DURATION = 2.0
 YARDSTICK_TOLERANCE = 1e-6
 #: Logged states at which the isolated derivative evaluation is timed, spread over the run.
 ISOLATED_STATES = 16
+#: The scenario of the solver-cost figures (the paper's motion under a speed, a steering and joint rate limits).
+SOLVER_COST_SCENARIO = "limits_qp"
+#: The controller's prepared QP and the plain form must give the same rates to this (rad/s, m/s): the plain
+#: form's interior-point solver stops this close to an active bound at most.
+QP_FORMS_TOLERANCE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -280,6 +286,101 @@ def measure_controller_step(num_links: int, settings: BenchSettings) -> dict[str
         "qp_solvers": solvers,
         "qp_max_abs_rate_difference": qp_errors,
         "singularity_measure": min(s.singularity_measure for s in pure),
+    }
+
+
+def _controller_inputs(scenario: Scenario, count: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``(q, X_d, Xdot_d)`` at ``count`` logged samples of the scenario's run, spread over it: the
+    controller's inputs there."""
+    run = simulate(scenario, name=SOLVER_COST_SCENARIO)
+    if not run.success:
+        raise RuntimeError(f"the {SOLVER_COST_SCENARIO} run failed: {run.failure_reason}")
+    built = make_kinematic_diagram(scenario)
+    context = built.diagram.CreateDefaultContext()
+    controller = built.controller
+    own = controller.GetMyContextFromRoot(context)
+    inputs = []
+    for k in np.linspace(0, len(run.times) - 1, count).astype(int):
+        context.SetTime(float(run.times[k]))
+        context.SetContinuousState(run.signals["configuration"][k])
+        inputs.append(tuple(controller.GetInputPort(name).Eval(own).copy() for name in CONTROLLER_INPUTS))
+    return inputs
+
+
+#: The controller's input ports, in the order of :func:`_controller_inputs`.
+CONTROLLER_INPUTS = ("configuration", "desired_task", "desired_task_rate")
+
+
+def _command_port(scenario: Scenario, inputs: list[tuple[np.ndarray, ...]]):
+    """The scenario's controller alone, its inputs fixed: ``(evaluate, controller, context)``, where
+    ``evaluate(k)`` sets the inputs to ``inputs[k]`` (which invalidates the cache) and evaluates the command."""
+    controller = make_kinematic_diagram(scenario).controller
+    context = controller.CreateDefaultContext()
+    fixed = [
+        controller.GetInputPort(name).FixValue(context, value)
+        for name, value in zip(CONTROLLER_INPUTS, inputs[0], strict=True)
+    ]
+    command = controller.GetOutputPort("command")
+
+    def evaluate(k: int) -> np.ndarray:
+        for port_value, value in zip(fixed, inputs[k], strict=True):
+            port_value.GetMutableData().get_mutable_value().SetFromVector(value)
+        return command.Eval(context)
+
+    return evaluate, controller, context
+
+
+def measure_solver_cost(settings: BenchSettings) -> dict[str, object]:
+    """A ``qp`` evaluation of the controller against a ``dls`` one on the same states, with and without a
+    steering limit.
+
+    The states are :data:`ISOLATED_STATES` logged samples of the qp run of :data:`SOLVER_COST_SCENARIO`
+    (with the desired task and rate the source gives there). For its limits, and for the same limits
+    without ``max_steering_angle``: the command port of a controller alone (its inputs changed to the
+    next state, then ``Eval``; the driving direction at its default, forward) with ``solver: dls`` and
+    with ``solver: qp`` (the prepared QP), and the plain form of the QP
+    (:func:`~roverarm_drake.control.qp.solve_limited_rates`, a ``MathematicalProgram`` per solve) as a
+    function call on the same states; the six timed interleaved.
+
+    Raises:
+        RuntimeError: the controller's QP and the plain form differ by more than :data:`QP_FORMS_TOLERANCE`.
+    """
+    scenario = load_scenario(SOLVER_COST_SCENARIO)
+    inputs = _controller_inputs(scenario, ISOLATED_STATES)
+    states = list(range(len(inputs)))
+    candidates, differences = {}, {}
+    for case, limits in (
+        ("steering_limit", scenario.limits),
+        ("no_steering_limit", replace(scenario.limits, max_steering_angle=None)),
+    ):
+        limited = replace(scenario, limits=limits)
+        for solver in ("dls", "qp"):
+            evaluate, controller, context = _command_port(
+                replace(limited, controller=replace(limited.controller, solver=solver)), inputs
+            )
+            candidates[f"{solver}_{case}"] = Candidate(evaluate, states)
+        # The qp controller's (the last made): its law, weights and limits, and its solved rates.
+        law, weights = controller.law, controller.weights(context)
+        fast = controller.GetOutputPort("configuration_rate")
+
+        def plain(k: int, law=law, weights=weights, limits=controller.limits, robustness=controller.robustness):
+            return solve_limited_rates(law, *inputs[k], weights, limits, 1, robustness)[0]
+
+        candidates[f"qp_plain_{case}"] = Candidate(plain, states)
+        difference = 0.0
+        for k in states:
+            evaluate(k)
+            rates = fast.Eval(context)
+            difference = max(difference, float(np.max(np.abs(rates - plain(k).configuration_rate))))
+        if difference > QP_FORMS_TOLERANCE:
+            raise RuntimeError(f"the controller's QP and the plain form differ by {difference:.3g} ({case})")
+        differences[case] = difference
+    figures = time_candidates(candidates, repeats=settings.repeats, batch_seconds=settings.batch_seconds)
+    return {
+        "scenario": SOLVER_COST_SCENARIO,
+        "states": len(inputs),
+        "figures": figures,
+        "qp_max_abs_rate_difference_to_plain": differences,
     }
 
 
@@ -773,6 +874,8 @@ def run_benchmark(
     for n in settings.link_counts:
         parts["controller_step"].append(_plain(measure_controller_step(n, settings)))
     controller = parts["controller_step"]
+    say("solver cost: qp against dls ...")
+    solver_cost = parts["solver_cost"] = _plain(measure_solver_cost(settings))
     say("closed-loop derivative ...")
     closed_loop = parts["closed_loop_derivative"] = _plain(measure_closed_loop(settings))
     say("paper simulations ...")
@@ -793,6 +896,7 @@ def run_benchmark(
             "machine": machine_info(),
             "settings": asdict(settings),
             "controller_step": controller,
+            "solver_cost": solver_cost,
             "closed_loop_derivative": closed_loop,
             "paper_simulations": simulations,
             "whole_runs": whole_runs,

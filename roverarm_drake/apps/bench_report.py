@@ -68,6 +68,35 @@ def controller_ratios(step: dict) -> dict[str, float]:
     }
 
 
+#: The cases of the solver-cost figures: with the scenario's steering limit, and without one.
+SOLVER_COST_CASES = {"steering_limit": "with a steering limit", "no_steering_limit": "without a steering limit"}
+#: A qp evaluation of the controller may cost at most this many dls evaluations on the same state.
+QP_OVER_DLS_LIMIT = 3.0
+
+
+def solver_cost_ratios(cost: dict) -> dict[str, float]:
+    """``qp_over_dls`` (the controller's qp evaluation over its dls evaluation on the same states) and
+    ``plain_qp_over_dls`` (the plain form of the QP, a function call, over the same dls evaluation), per case."""
+    f = cost["figures"]
+    ratios = {}
+    for case in SOLVER_COST_CASES:
+        ratios[f"qp_over_dls_{case}"] = _ratio(f[f"qp_{case}"], f[f"dls_{case}"])
+        ratios[f"plain_qp_over_dls_{case}"] = _ratio(f[f"qp_plain_{case}"], f[f"dls_{case}"])
+    return ratios
+
+
+def solver_cost_target(cost: dict) -> Target:
+    """A qp evaluation costs at most :data:`QP_OVER_DLS_LIMIT` dls evaluations, with and without a steering limit."""
+    ratios = solver_cost_ratios(cost)
+    ratio = {case: ratios[f"qp_over_dls_{case}"] for case in SOLVER_COST_CASES}
+    return Target(
+        "qp_over_dls",
+        f"qp evaluation <= {QP_OVER_DLS_LIMIT:g}x dls ({cost['scenario']}'s states, with and without a steering limit)",
+        ", ".join(f"{ratio[case]:.2f}x {words}" for case, words in SOLVER_COST_CASES.items()),
+        max(ratio.values()) <= QP_OVER_DLS_LIMIT,
+    )
+
+
 def whole_run_ratios(run: dict) -> dict[str, float]:
     """A whole run against the solve_ivp yardstick, and its time per derivative evaluation against
     an isolated evaluation.
@@ -108,6 +137,8 @@ def add_ratios(data: dict) -> dict:
     """``data`` with the ratios of every comparison added (in place), and the targets."""
     for step in data["controller_step"]:
         step["ratios"] = controller_ratios(step)
+    if "solver_cost" in data:
+        data["solver_cost"]["ratios"] = solver_cost_ratios(data["solver_cost"])
     for run in data.get("whole_runs", []):
         run["ratios"] = whole_run_ratios(run)
     loop = data["closed_loop_derivative"]
@@ -159,6 +190,8 @@ def evaluate_targets(data: dict) -> list[Target]:
             worst >= 5,
         )
     )
+    if "solver_cost" in data:
+        targets.append(solver_cost_target(data["solver_cost"]))
     multibody = data["multibody"]
     factor, step = _median(multibody["real_time_factor"]), multibody["time_step"]
     targets.append(
@@ -370,6 +403,8 @@ def markdown_tables(data: dict) -> str:
         f"leaves it out. A cached evaluation with no change costs (µs) {cached}.",
         "",
     ]
+    if "solver_cost" in data:
+        lines += solver_cost_lines(data["solver_cost"])
     loop = data["closed_loop_derivative"]
     lf = loop["figures"]
     lines += [
@@ -523,6 +558,25 @@ def markdown_tables(data: dict) -> str:
         met = {True: "yes", False: "**no**", None: "not measured"}[target["met"]]
         lines.append(f"| {target['description']} | {target['measured']} | {met} |")
     return "\n".join(lines) + "\n"
+
+
+def solver_cost_lines(cost: dict) -> list[str]:
+    """The table of the controller's qp evaluation against its dls evaluation (markdown lines)."""
+    f, r = cost["figures"], solver_cost_ratios(cost)
+    lines = [
+        f"Controller solvers on the same {cost['states']} states of the {cost['scenario']} run, microseconds per "
+        "command evaluation, median (min-max); the plain QP (a MathematicalProgram per solve) as a function call:",
+        "",
+        "| limits | dls | qp | qp / dls | plain QP | plain QP / dls | qp - plain QP, largest rate difference |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for case, words in SOLVER_COST_CASES.items():
+        lines.append(
+            f"| {words} | {_cell(f[f'dls_{case}'])} | {_cell(f[f'qp_{case}'])} | {r[f'qp_over_dls_{case}']:.2f} "
+            f"| {_cell(f[f'qp_plain_{case}'])} | {r[f'plain_qp_over_dls_{case}']:.2f} "
+            f"| {cost['qp_max_abs_rate_difference_to_plain'][case]:.1e} |"
+        )
+    return [*lines, ""]
 
 
 def plot_controller_step(data: dict, path: Path) -> Path:

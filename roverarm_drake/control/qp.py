@@ -264,7 +264,8 @@ class LimitedRatesQP:
             damping = self._robustness.damping(float(values[-1]))
         weighted_transpose = jacobian.T * task_weights
         hessian = weighted_transpose @ jacobian + self._regularisation
-        hessian[np.diag_indices_from(hessian)] += weights.velocity + damping
+        # Its diagonal as a strided view (numpy's diag_indices_from costs more than the addition).
+        hessian.ravel()[:: len(hessian) + 1] += weights.velocity + damping
         linear = -(weighted_transpose @ rhs)
         constant = float(rhs @ (task_weights * rhs))
         phi = float(q[layout.heading])
@@ -282,7 +283,7 @@ class LimitedRatesQP:
                 hessian, linear, rows, upper, lower, prepared.sense, primal_tol=DAQP_PRIMAL_TOLERANCE
             )
             if flag == _DAQP_OPTIMAL:
-                active = bool(np.any(info["lam"][len(upper) - prepared.num_rows :]))
+                active = bool(info["lam"][len(upper) - prepared.num_rows :].any())
                 return (rates, 2.0 * value + constant), active
             if flag == _DAQP_INFEASIBLE:
                 return None, True
