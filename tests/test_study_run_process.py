@@ -168,9 +168,28 @@ def test_runs_given_at_once_from_two_threads_each_get_their_own_row_and_a_retire
     assert _gone(process.pid, 5.0)
 
 
-def test_a_run_process_keeps_drakes_info_lines_off_the_terminal(capfd):
-    # Sample 163 of the shipped study under the QP: its solver fails numerically on the way (Drake logs
-    # that at INFO level), and the run stops as "no rates satisfy the limits".
+#: A ``sitecustomize`` module for a run process: every DAQP solve reports its iteration limit (exit flag -4),
+#: so the controller's prepared QP hands every driving direction to its plain form (Drake's default solver).
+_DAQP_GIVES_UP = """import daqp
+
+_solve = daqp.solve
+
+
+def _gives_up(*arguments, **settings):
+    rates, value, _, info = _solve(*arguments, **settings)
+    return rates, value, -4, info
+
+
+daqp.solve = _gives_up
+"""
+
+
+def test_a_run_process_keeps_drakes_info_lines_off_the_terminal(capfd, tmp_path, monkeypatch):
+    # Sample 163 of the shipped study under the QP's plain form: Drake's solver fails numerically on the
+    # way (Drake logs that at INFO level), and the run stops as "no rates satisfy the limits". (The
+    # prepared QP solves that run's every step; here DAQP gives up at each, so the plain form runs.)
+    (tmp_path / "sitecustomize.py").write_text(_DAQP_GIVES_UP)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path), *filter(None, [os.environ.get("PYTHONPATH")])]))
     spec = load_spec(REPO / "sims" / "sweeps" / "reaching_success.yaml")
     process = RunProcess()
     try:
