@@ -262,3 +262,10 @@ def test_rows_that_do_not_turn_with_the_heading_are_asked_of_the_drive_at_every_
     plain, _ = solve_limited_rates(law, q, desired, rate, plan.phase_weights[0], limits, 1, None, _tight_clarabel())
     assert fast.configuration_rate[3] == pytest.approx(0.5 / 1.5, abs=1e-9)
     np.testing.assert_allclose(fast.configuration_rate, plain.configuration_rate, rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("name", ["limits_qp", "joint_limits"])
+def test_the_shipped_qp_scenarios_meet_their_success_criteria(simulate_scenario, name):
+    result = simulate_scenario(name)
+    assert result.scenario.controller.solver == "qp"
+    assert result.success, result.failure_reason
