@@ -16,7 +16,13 @@ import numpy as np
 import pytest
 
 from roverarm_drake.apps.bench import LINK_COUNTS, BenchSettings, controller_case
-from roverarm_drake.apps.bench_report import controller_ratios, evaluate_targets, memory_target
+from roverarm_drake.apps.bench_report import (
+    controller_ratios,
+    evaluate_targets,
+    memory_target,
+    solver_cost_lines,
+    solver_cost_target,
+)
 from roverarm_drake.apps.plain_loop import PlainClosedLoop
 from roverarm_drake.apps.study.reaching import random_reaching_scenarios
 from roverarm_drake.apps.timing import Candidate, Figure, time_candidates
@@ -61,6 +67,7 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         "machine",
         "settings",
         "controller_step",
+        "solver_cost",
         "closed_loop_derivative",
         "paper_simulations",
         "whole_runs",
@@ -88,6 +95,13 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         assert set(step["figures"]) >= {"pure_solve", "port_evaluation", "qp_unconstrained", "qp_bounded"}
         assert all(isinstance(name, str) and name for name in step["qp_solvers"].values())
         assert all(math.isfinite(ratio) for key, ratio in step["ratios"].items() if not key.endswith("_us"))
+    cost = data["solver_cost"]  # the controller's qp against its dls, on the same states, and the plain QP
+    assert cost["scenario"] == "limits_qp" and cost["states"] == 16
+    assert set(cost["figures"]) == {
+        f"{solver}_{case}" for solver in ("dls", "qp", "qp_plain") for case in ("steering_limit", "no_steering_limit")
+    }
+    assert all(0 <= difference <= 1e-3 for difference in cost["qp_max_abs_rate_difference_to_plain"].values())
+    assert all(math.isfinite(ratio) and ratio > 0 for ratio in cost["ratios"].values())
     loop = data["closed_loop_derivative"]
     assert loop["max_abs_difference"] <= 1e-12 and math.isfinite(loop["ratio_diagram_over_plain"])
     assert [run["scenario"] for run in data["paper_simulations"]] == ["paper", "paper_euler"]
@@ -129,6 +143,7 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         "long_arm_20_run_vs_solve_ivp",
         "port_n20",
         "vs_bounded_qp",
+        "qp_over_dls",
         "multibody",
         "multibody_overhead",
         "multibody_controller_1khz",
@@ -232,6 +247,31 @@ def test_targets_score_the_port_net_of_the_input_change_and_the_qp_against_the_s
     steps[0] = _synthetic_step(2, 12.0, 23.0, 0.5, 59.0)  # 10.5 us net; 4.92x
     met = {target.name: target.met for target in evaluate_targets(data)}
     assert not met["port_overhead_n2"] and not met["vs_bounded_qp"]
+
+
+def _solver_cost(dls: float, qp: float, qp_no_steering: float) -> dict:
+    def figure(value: float) -> dict:
+        return {"median": value, "min": value, "max": value, "unit": "us"}
+
+    medians = {"dls_steering_limit": dls, "qp_steering_limit": qp, "qp_plain_steering_limit": 6 * dls}
+    medians |= {"dls_no_steering_limit": dls, "qp_no_steering_limit": qp_no_steering}
+    medians |= {"qp_plain_no_steering_limit": 3 * dls}
+    return {
+        "scenario": "limits_qp",
+        "states": 16,
+        "figures": {name: figure(value) for name, value in medians.items()},
+        "qp_max_abs_rate_difference_to_plain": {"steering_limit": 2e-5, "no_steering_limit": 6e-7},
+    }
+
+
+def test_the_qp_over_dls_target_holds_with_and_without_a_steering_limit():
+    target = solver_cost_target(_solver_cost(40.0, 80.0, 120.0))  # 2x and 3x: both at most 3x
+    assert target.met and target.measured == "2.00x with a steering limit, 3.00x without a steering limit"
+    assert not solver_cost_target(_solver_cost(40.0, 80.0, 121.0)).met  # 3.03x without
+    assert not solver_cost_target(_solver_cost(40.0, 121.0, 80.0)).met  # 3.03x with
+    table = "\n".join(solver_cost_lines(_solver_cost(40.0, 80.0, 120.0)))
+    row = "| with a steering limit | 40.0 (40.0-40.0) | 80.0 (80.0-80.0) | 2.00 | 240.0 (240.0-240.0) | 6.00 |"
+    assert row in table
 
 
 def _memory(peak: float, end: float, lost: int = 0, budget: float = 800.0, worker_end: float = 182.0) -> dict:
