@@ -6,8 +6,9 @@ from __future__ import annotations
 import pytest
 
 from roverarm_drake.multibody.bases import base_of, has_multibody_rover
-from roverarm_drake.multibody.plant import make_multibody_plant
-from roverarm_drake.scenario.schema import load_scenario
+from roverarm_drake.multibody.plant import make_multibody_plant, rover_config
+from roverarm_drake.multibody.sdf import RoverDimensions
+from roverarm_drake.scenario.schema import ScenarioError, load_scenario
 
 from .conftest import shipped_scenarios
 from .test_bad_input import assert_refused, run_main
@@ -16,13 +17,20 @@ from .test_bad_input import assert_refused, run_main
 @pytest.mark.parametrize("name", shipped_scenarios())
 def test_every_shipped_scenario_has_a_multibody_rover_or_a_one_line_refusal(name, capsys):
     scenario = load_scenario(name)
-    if scenario.model_arm is not None:  # the multibody rover carries the planar arm only
-        code, _, err = run_main(["model", name], capsys)
-        assert_refused(code, err, "plant: the multibody plant builds the planar arm")
-        return
     if not has_multibody_rover(scenario.drive):
         code, _, err = run_main(["model", name], capsys)
         assert_refused(code, err, "robot.drive")
+        return
+    if scenario.model_arm is not None:  # an arm of a model file: carried, or refused in one line naming it
+        try:
+            rover = make_multibody_plant(scenario)
+        except ScenarioError as error:
+            assert str(error).startswith("robot.arm") and "\n" not in str(error)
+            return
+        config = base_of(scenario.geometry, rover_config(scenario)).config
+        assert rover.mounted_arm is not None
+        # Its base frame sits on or above the chassis top.
+        assert config.arm_height >= RoverDimensions.of(scenario.geometry, config).chassis_top - 1e-12
         return
     rover = make_multibody_plant(scenario)
     config = base_of(scenario.geometry, scenario.multibody).config

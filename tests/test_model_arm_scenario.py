@@ -161,10 +161,6 @@ def test_a_3d_tip_task_sizes_the_targets_weights_and_gains(tmp_path):
             r"^robot.arm.mount.rpy: expected 3 entries",
         ),
         (
-            {"log_period: 0.01": "log_period: 0.01\nplant: multibody"},
-            r"^plant: the multibody plant builds the planar arm",
-        ),
-        (
             {"arm_rates: [0.0, 0.0]": "arm_rates: [0.0]"},
             r"^weights.arm_rates: expected 2 entries \(one per robot.arm.joints entry",
         ),

@@ -16,7 +16,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from roverarm_drake.model.layout import Layout
-from roverarm_drake.model.rotations import orientation_error
+from roverarm_drake.model.rotations import orientation_error, rotation_vector
 
 
 @runtime_checkable
@@ -74,6 +74,14 @@ class TipTask:
     def orientation_entries(self) -> slice | None:
         """The entries of its orientation (a rotation vector), or None."""
         return slice(self.num_position, self.num_position + 3) if self.orientation else None
+
+    def value(self, position: np.ndarray, rotation: np.ndarray | None = None) -> np.ndarray:
+        """Its entries for the tool point's world position ``p_WE`` (3) and the tip frame's world rotation
+        ``R_WT`` (3 x 3; needed with an orientation): the position rows, then ``log(R_WT)``. Any scalar."""
+        entries = np.asarray(position)[list(self.position_rows)]
+        if not self.orientation:
+            return entries
+        return np.concatenate([entries, rotation_vector(rotation)])
 
     def error(self, desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
         """The error ``desired - actual`` of its entries; on the orientation entries ``log(R_d R^T)`` (world

@@ -29,6 +29,7 @@ import itertools
 import logging
 import math
 import os
+import xml.etree.ElementTree as ElementTree
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,7 +43,6 @@ from pydrake.multibody.tree import FrameIndex, JacobianWrtVariable
 
 from roverarm_drake.model.arm import TIP_TASKS, TipTask
 from roverarm_drake.model.layout import Layout
-from roverarm_drake.model.rotations import rotation_vector
 
 #: Joint types a controlled joint may have (Drake's ``Joint.type_name()``): single-DOF, ``qdot = v``.
 CONTROLLED_JOINT_TYPES = ("revolute", "prismatic")
@@ -121,15 +121,8 @@ def _collected_parser_warnings() -> Iterator[list[str]]:
         logger.removeFilter(keep)
 
 
-def _load_model(
-    model_file: str | os.PathLike | None,
-    model_text: str | None,
-    file_type: str | None,
-    packages: Mapping[str, str | os.PathLike] | None,
-) -> tuple[MultibodyPlant, Callable[[], list]]:
-    """A float plant and the function that adds the model to it (parsed when called)."""
-    plant = MultibodyPlant(time_step=0.0)
-    parser = Parser(plant)
+def _add_packages(parser: Parser, packages: Mapping[str, str | os.PathLike] | None) -> None:
+    """Register ``packages`` (name -> folder), then the :func:`installed_packages` not named there."""
     package_map = parser.package_map()
     for name, path in (packages or {}).items():
         if not Path(path).is_dir():
@@ -138,12 +131,26 @@ def _load_model(
     for name, path in installed_packages().items():
         if not package_map.Contains(name):
             package_map.Add(name, os.fspath(path))
+
+
+def _load_model(
+    model_file: str | os.PathLike | None,
+    model_text: str | None,
+    file_type: str | None,
+    packages: Mapping[str, str | os.PathLike] | None,
+) -> tuple[MultibodyPlant, Callable[[], list], Path | None]:
+    """A float plant, the function that adds the model to it (parsed when called) and the model's file
+    (None for model text)."""
+    plant = MultibodyPlant(time_step=0.0)
+    parser = Parser(plant)
+    _add_packages(parser, packages)
+    package_map = parser.package_map()
     if (model_file is None) == (model_text is None):
         raise ValueError("model: give either model_file or model_text (with its file_type)")
     if model_text is not None:
         if file_type is None:
             raise ValueError("file_type: model text needs its file type, 'urdf' or 'sdf'")
-        return plant, lambda: parser.AddModelsFromString(model_text, file_type)
+        return plant, lambda: parser.AddModelsFromString(model_text, file_type), None
     if isinstance(model_file, str) and model_file.startswith(PACKAGE_SCHEME):
         package = model_file.removeprefix(PACKAGE_SCHEME).split("/", 1)[0]
         if not package_map.Contains(package):
@@ -156,7 +163,48 @@ def _load_model(
         path = Path(model_file)
     if not path.is_file():
         raise ValueError(f"model_file: {os.fspath(model_file)!r} is not a file")
-    return plant, lambda: parser.AddModels(os.fspath(path))
+    return plant, lambda: parser.AddModels(os.fspath(path)), path
+
+
+#: Drake's XML namespace in URDF and SDFormat files (``drake:`` tags), kept as ``drake:`` when rewritten.
+DRAKE_NAMESPACE = "http://drake.mit.edu"
+
+
+def physical_model_text(text: str, file_type: str, folder: Path | None) -> str:
+    """The model text ``text`` (``"urdf"`` or ``"sdf"``) without what the physical rover leaves out.
+
+    The physical rover carries the arm without collision geometry and holds every uncontrolled joint on
+    its own: each link's ``<collision>`` elements and every ``<mimic>`` element (a joint that follows
+    another) are dropped. Mesh files given by paths (a URDF ``<mesh filename>``, an SDFormat ``<uri>``)
+    become ``file://`` URLs, relative ones against ``folder``, the model file's folder, since the text is
+    parsed from a string.
+
+    Raises:
+        ValueError: the text is not XML (one line).
+    """
+    ElementTree.register_namespace("drake", DRAKE_NAMESPACE)
+    try:
+        root = ElementTree.fromstring(text)
+    except ElementTree.ParseError as error:
+        raise ValueError(f"model_file: not readable as XML: {error}") from None
+    for parent in root.iter():
+        for child in list(parent):
+            if (child.tag == "collision" and parent.tag == "link") or child.tag == "mimic":
+                parent.remove(child)
+    if folder is not None:
+
+        def absolute(reference: str) -> str:  # a file:// URL: Drake takes no bare path in a string's model
+            if "://" in reference:
+                return reference
+            return (folder / reference).resolve().as_uri()
+
+        for mesh in root.iter("mesh"):
+            if file_type == "urdf" and mesh.get("filename"):
+                mesh.set("filename", absolute(mesh.get("filename")))
+            for uri in mesh.iter("uri"):
+                if uri.text:
+                    uri.text = absolute(uri.text.strip())
+    return ElementTree.tostring(root, encoding="unicode")
 
 
 class MultibodyArm:
@@ -218,7 +266,8 @@ class MultibodyArm:
             raise ValueError(f"tip_task: {tip_task!r} is not one of {', '.join(TIP_TASKS)}")
         self.tip_task = TIP_TASKS[tip_task]
         self.tip_dimension = self.tip_task.dimension
-        plant, add_models = _load_model(model_file, model_text, file_type, packages)
+        plant, add_models, path = _load_model(model_file, model_text, file_type, packages)
+        self._source = (path, model_text, file_type, dict(packages or {}))
         try:
             with _collected_parser_warnings() as warnings:
                 instances = add_models()
@@ -286,6 +335,15 @@ class MultibodyArm:
                 )
             positions[joint.position_start() : joint.position_start() + joint.num_positions()] = value
         self._positions = _frozen(positions)
+        #: Every joint that is not controlled, by name: its held position (rad or m; a multi-DOF joint's vector).
+        self.held_joint_positions = {
+            name: tuple(positions[joint.position_start() : joint.position_start() + joint.num_positions()].tolist())
+            for name, joint in named_joints.items()
+            if name not in self.joint_names and joint.num_positions() > 0
+        }
+        self.held_joint_types = {
+            name: joint.type_name() for name, joint in named_joints.items() if name in self.held_joint_positions
+        }
 
         offset = np.zeros(3) if tip_offset is None else np.asarray(tip_offset, float)
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
@@ -310,6 +368,32 @@ class MultibodyArm:
         self._autodiff = (self.autodiff_plant, autodiff_context, self.autodiff_plant.get_frame(tip.index()))
         self._autodiff_offset = np.array([AutoDiffXd(v) for v in offset], dtype=object)
         self.reach = self._zero_posture_reach(controlled)
+
+    def add_to_plant(self, plant: MultibodyPlant) -> list:
+        """Parse this arm's model into ``plant`` (a rover's, with its ``SceneGraph``) as
+        :func:`physical_model_text` has it: no collision geometry, no joint following another.
+
+        Returns:
+            The model instances added.
+
+        Raises:
+            ValueError: one line naming ``model_file`` (or ``model_text``): the model does not parse there,
+                a mesh file that does not load among them.
+        """
+        path, text, file_type, packages = self._source
+        field = "model_text" if path is None else "model_file"
+        if path is not None:
+            text, file_type = path.read_text(), path.suffix.removeprefix(".").lower()
+        if file_type not in ("urdf", "sdf"):
+            raise ValueError(f"{field}: the physical rover reads .urdf and .sdf files, got {file_type!r}")
+        parser = Parser(plant)
+        _add_packages(parser, packages)
+        physical = physical_model_text(text, file_type, None if path is None else path.parent)
+        try:
+            with _collected_parser_warnings():
+                return parser.AddModelsFromString(physical, file_type)
+        except RuntimeError as error:
+            raise ValueError(f"{field}: {_first_line(error)}") from None
 
     @classmethod
     def from_text(cls, model_text: str, file_type: str, base_frame: str, tip_frame: str, joints, **options):
@@ -452,10 +536,9 @@ class MultibodyArm:
         position, jacobian = self.tip_kinematics(q, layout)
         rows = list(self.tip_task.position_rows)
         if not self.tip_task.orientation:
-            return position[rows], jacobian[rows]
+            return self.tip_task.value(position), jacobian[rows]
         rotation, angular = self.tip_orientation_kinematics(q, layout)
-        value = np.concatenate([position[rows], rotation_vector(rotation)])
-        return value, np.vstack([jacobian[rows], angular])
+        return self.tip_task.value(position, rotation), np.vstack([jacobian[rows], angular])
 
     def write_tip_jacobian(self, q: np.ndarray, layout: Layout, jacobian: np.ndarray) -> tuple[float, ...]:
         """Float path of :meth:`tip_position_and_jacobian`: writes the Jacobian into ``jacobian`` (a float

@@ -8,9 +8,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import PiecewisePolynomial
 
+from roverarm_drake.model.arm import tip_task_of
 from roverarm_drake.multibody.bases import base_of
-from roverarm_drake.multibody.plant import EXTRA_OUTPUTS, make_multibody_plant
-from roverarm_drake.run.builders import RoverArmDiagram, build_rover_arm_diagram, make_task_trajectory
+from roverarm_drake.multibody.plant import EXTRA_OUTPUTS, make_multibody_plant, rover_config
+from roverarm_drake.run.builders import RoverArmDiagram, build_rover_arm_diagram, make_tip_path
 from roverarm_drake.run.plan import make_control_plan
 from roverarm_drake.scenario.schema import Scenario
 
@@ -35,19 +36,22 @@ def make_multibody_diagram(
     """
     builder = DiagramBuilder()
     plan = make_control_plan(scenario)
-    rover = make_multibody_plant(scenario)
+    rover = make_multibody_plant(scenario, plan.robot, check_meshes=meshcat is not None)
     plant = builder.AddSystem(rover.diagram)
     visualizer = None
     if meshcat is not None:
         # Local import: visualization is only needed with a Meshcat.
         from roverarm_drake.run.visualization import add_meshcat_visualizer
 
+        tip_task = tip_task_of(plan.robot.arm)
+        spatial = 2 in tip_task.position_rows  # the path's own height, else the planar arm's plane
         visualizer = add_meshcat_visualizer(
             builder,
             plant.GetOutputPort("query_object"),
             meshcat,
-            make_task_trajectory(scenario, plan),
-            line_height=base_of(scenario.geometry, scenario.multibody).config.arm_height,
+            make_tip_path(scenario, plan),
+            line_height=None if spatial else base_of(scenario.geometry, rover_config(scenario)).config.arm_height,
+            height_row=tip_task.position_rows.index(2) if spatial else None,
         )
     built = build_rover_arm_diagram(
         scenario, plant, builder=builder, log_period=log_period, plan=plan, extra_plant_logs=EXTRA_OUTPUTS, **kwargs

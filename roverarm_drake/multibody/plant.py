@@ -11,6 +11,7 @@ the state at every sample.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,11 +33,17 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 
+from roverarm_drake.model.multibody_arm import MultibodyArm
 from roverarm_drake.model.robot import RoverArm
+from roverarm_drake.multibody import arm_mount
 from roverarm_drake.multibody.bases import RoverBase, base_of
 from roverarm_drake.multibody.model import ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
+from roverarm_drake.multibody.sdf import RoverDimensions
+from roverarm_drake.run.plan import build_robot
+from roverarm_drake.scenario.arm_config import MountConfig
 from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError
-from roverarm_drake.scenario.schema import MODEL_ARM_PLANT, Scenario, ScenarioError
+from roverarm_drake.scenario.schema import Scenario, ScenarioError
+from roverarm_drake.systems.model_arm_tip import ModelArmTip
 from roverarm_drake.systems.rover_arm_measurement import RoverArmMeasurement, StateLayout, axle_speeds
 from roverarm_drake.systems.wheel_and_arm_setpoints import ActuatorSlots, WheelSetpoints
 
@@ -61,6 +68,7 @@ class MultibodyRoverArm:
         setpoints: the held command's wheel set-points (:func:`wheel_setpoint_system`): a MatrixGain,
             a SymbolicVectorSystem, or a WheelSetpoints block.
         measurement: the RoverArmMeasurement block (tip, axle speeds, divergence check).
+        mounted_arm: an arm of a model file, its parts in the plant; None for the planar arm.
     """
 
     diagram: Diagram
@@ -69,18 +77,40 @@ class MultibodyRoverArm:
     sampler: ZeroOrderHold
     setpoints: LeafSystem
     measurement: RoverArmMeasurement
+    mounted_arm: arm_mount.MountedArm | None = None
+
+
+def _mount_height(scenario: Scenario) -> float:
+    """The height of an arm of a model file's base frame above the ground (m): ``robot.arm.mount``'s z."""
+    return float((scenario.model_arm.mount or MountConfig()).xyz[2])
+
+
+def rover_config(scenario: Scenario) -> MultibodyConfig:
+    """The scenario's ``multibody:`` section as the rover reads it: for an arm of a model file, ``arm_height``
+    is the mount's height (the turret at P reaches up to the arm's base frame)."""
+    if scenario.model_arm is None:
+        return scenario.multibody
+    return dataclasses.replace(scenario.multibody, arm_height=_mount_height(scenario))
 
 
 def check_multibody_scenario(scenario: Scenario) -> None:
-    """The checks that need both the geometry and the ``multibody:`` section.
+    """The checks that need both the geometry and the ``multibody:`` section (and, for an arm of a model
+    file, its mount; the file itself is read when the block is built).
 
     Raises:
         ScenarioError: one line naming the field.
     """
-    if scenario.model_arm is not None:
-        raise ScenarioError(MODEL_ARM_PLANT)
+    model_arm = scenario.model_arm is not None
+    if model_arm and scenario.multibody.arm_height is not None:
+        raise ScenarioError(
+            "multibody.arm_height: an arm of a model file stands at robot.arm.mount's height; remove it"
+        )
+    config = rover_config(scenario)
     try:
-        check_model_geometry(scenario.geometry, scenario.multibody)
+        check_model_geometry(scenario.geometry, config, planar_arm=not model_arm)
+        if model_arm:
+            size = RoverDimensions.of(scenario.geometry, base_of(scenario.geometry, config).config)
+            arm_mount.check_mount(_mount_height(scenario), size)
     except MultibodyConfigError as error:
         raise ScenarioError(str(error)) from None
 
@@ -99,38 +129,60 @@ def _plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
     )
 
 
-def _set_initial_configuration(plant: MultibodyPlant, geometry: RoverArm, q0: np.ndarray, radius: float):
+def _set_initial_configuration(
+    plant: MultibodyPlant, geometry: RoverArm, q0: np.ndarray, radius: float, mounted: arm_mount.MountedArm | None
+):
     floating = plant.GetJointByName("chassis_floating")
     layout = geometry.layout
     floating.set_default_angles([0.0, 0.0, q0[layout.heading]])
     floating.set_default_translation([q0[layout.x], q0[layout.y], radius])
+    if mounted is not None:
+        arm_mount.set_arm_defaults(plant, mounted, q0[layout.arm])
+        return
     for k in range(geometry.num_links):
         plant.GetJointByName(f"arm_joint_{k + 1}").set_default_angle(q0[layout.joint(k + 1)])
 
 
-def actuator_slots(plant: MultibodyPlant, geometry: RoverArm, base: RoverBase) -> ActuatorSlots:
-    """Where the base's wheel joints and the arm joints sit in the finalized ``plant``'s actuator order."""
-    order = [plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices()]
+def _arm_joints(plant: MultibodyPlant, geometry: RoverArm, mounted: arm_mount.MountedArm | None) -> list:
+    """The controlled arm joints of the finalized ``plant``, joint 1 first."""
+    if mounted is not None:
+        return [plant.GetJointByName(name, mounted.instance) for name in mounted.controlled]
+    return [plant.GetJointByName(f"arm_joint_{k + 1}") for k in range(geometry.num_links)]
+
+
+def actuator_slots(
+    plant: MultibodyPlant, geometry: RoverArm, base: RoverBase, *, with_arm: bool = True
+) -> ActuatorSlots:
+    """Where the base's wheel joints and the arm joints sit in the actuator order of the finalized ``plant``'s
+    rover instance (its desired-state port's). Without ``with_arm`` (an arm of a model file, in an instance of
+    its own) the arm has no slot here."""
+    rover = plant.GetModelInstanceByName(ROVER_MODEL)
+    order = [plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices(rover)]
     return ActuatorSlots(
         wheel_angles=tuple(order.index(name) for name in base.angle_joints),
         wheel_rates=tuple(order.index(name) for name in base.rate_joints),
-        arm=tuple(order.index(f"arm_joint_{k + 1}") for k in range(geometry.num_links)),
+        arm=tuple(order.index(f"arm_joint_{k + 1}") for k in range(geometry.num_links)) if with_arm else (),
         num_actuators=len(order),
     )
 
 
-def _state_layout(plant: MultibodyPlant, geometry: RoverArm, base: RoverBase) -> StateLayout:
+def _state_layout(
+    plant: MultibodyPlant, geometry: RoverArm, base: RoverBase, mounted: arm_mount.MountedArm | None
+) -> StateLayout:
     floating = plant.GetJointByName("chassis_floating")
-    tip = plant.GetFrameByName("end_effector")
+    if mounted is None:
+        tip = plant.GetFrameByName("end_effector")
+        body, tool_in_body = tip.body(), tip.GetFixedPoseInBodyFrame().translation()
+    else:
+        tip = plant.GetFrameByName(mounted.tip_frame, mounted.instance)
+        body, tool_in_body = tip.body(), tip.GetFixedPoseInBodyFrame() @ np.asarray(mounted.tip_offset)
     return StateLayout(
         floating_position_start=floating.position_start(),
         floating_velocity_start=floating.velocity_start(),
-        arm_position_starts=tuple(
-            plant.GetJointByName(f"arm_joint_{k + 1}").position_start() for k in range(geometry.num_links)
-        ),
+        arm_position_starts=tuple(joint.position_start() for joint in _arm_joints(plant, geometry, mounted)),
         num_positions=plant.num_positions(),
-        end_effector_body=int(tip.body().index()),
-        p_LE=tuple(tip.GetFixedPoseInBodyFrame().translation()),
+        end_effector_body=int(body.index()),
+        p_LE=tuple(float(v) for v in tool_in_body),
         wheel_velocity_starts=tuple(plant.GetJointByName(name).velocity_start() for name in base.measured_wheels),
     )
 
@@ -153,28 +205,34 @@ def wheel_setpoint_system(base: RoverBase, num_links: int, num_wheel_setpoints: 
     return WheelSetpoints(num_links, base.wheel_setpoints, num_wheel_setpoints)
 
 
-def tip_and_axle_speed_system(plant: MultibodyPlant, layout: StateLayout, rover_length: float) -> LeafSystem:
+def tip_and_axle_speed_system(
+    plant: MultibodyPlant, layout: StateLayout, rover_length: float, *, tip: bool = True
+) -> LeafSystem:
     """``[x_e, y_e, lateral, forward]`` of the plant's state ``[q, v]`` in C++: a ``SymbolicVectorSystem``.
 
     The tip is the ``end_effector`` frame's origin by Drake's own kinematics on the plant converted to
     ``Expression``; the axle speeds are :func:`~roverarm_drake.systems.rover_arm_measurement.axle_speeds`
     on the symbolic state. The plain form is the ``tip_and_axle_speeds`` output of
-    :class:`RoverArmMeasurement` (the body poses); a test holds the two equal.
+    :class:`RoverArmMeasurement` (the body poses); a test holds the two equal. Without ``tip`` (an arm of a
+    model file: :class:`~roverarm_drake.systems.model_arm_tip.ModelArmTip` gives its tip task) the output
+    is ``[lateral, forward]`` alone, which reads only the chassis's joint.
     """
-    symbolic = plant.ToSymbolic()
-    context = symbolic.CreateDefaultContext()
     state = MakeVectorVariable(2 * layout.num_positions, "x")
     x = np.array([Expression(variable) for variable in state])
-    symbolic.SetPositionsAndVelocities(context, x)
-    tip = symbolic.CalcPointsPositions(
-        context, symbolic.GetFrameByName("end_effector"), [0.0, 0.0, 0.0], symbolic.world_frame()
-    )[:2, 0]
+    tip_entries = []
+    if tip:
+        symbolic = plant.ToSymbolic()
+        context = symbolic.CreateDefaultContext()
+        symbolic.SetPositionsAndVelocities(context, x)
+        tip_entries = symbolic.CalcPointsPositions(
+            context, symbolic.GetFrameByName("end_effector"), [0.0, 0.0, 0.0], symbolic.world_frame()
+        )[:2, 0]
     start = layout.floating_position_start
     velocity = layout.num_positions + layout.floating_velocity_start
     lateral, forward = axle_speeds(
         x[start : start + 3], x[velocity : velocity + 3], x[velocity + 3 : velocity + 6], rover_length, Expression
     )
-    return SymbolicVectorSystem(input=state, output=[*tip, lateral, forward])
+    return SymbolicVectorSystem(input=state, output=[*tip_entries, lateral, forward])
 
 
 def add_desired_state(
@@ -182,10 +240,11 @@ def add_desired_state(
     slots: ActuatorSlots,
     time_step: float,
     initial_arm_angles: np.ndarray,
-    wheel_setpoints: OutputPort,
+    wheel_setpoints: OutputPort | None,
     held_command: OutputPort,
     *,
     fused: bool = True,
+    constant: np.ndarray | None = None,
 ) -> OutputPort:
     """The plant's desired state ``[q_d, v_d]`` from the wheel set-points and the held command ``[u_1, u_2, thetadot]``.
 
@@ -200,6 +259,9 @@ def add_desired_state(
     ``DiscreteTimeIntegrator``, an ``Adder`` with the initial angles, a ``Multiplexer`` and a
     ``MatrixGain``. A test holds the two equal.
 
+    ``wheel_setpoints`` None: no wheel slot (``slots`` of an arm in a model instance of its own).
+    ``constant``: added to the desired state (the held positions of an arm's uncontrolled joints).
+
     Returns:
         The port that carries the desired state.
     """
@@ -209,18 +271,22 @@ def add_desired_state(
         placed_wheels, placed_rates, placed_angles = placement[:, :w], placement[:, w : w + n], placement[:, w + n :]
         rover_entries = np.zeros((len(placement), 2))
         rates_of_input = np.hstack([np.zeros((n, w + 2)), np.eye(n)])
+        offset = placed_angles @ np.asarray(initial_arm_angles, float)
         servo = builder.AddNamedSystem(
-            "desired_state_order",
+            "desired_state_order" if wheel_setpoints is not None else "arm_desired_state",
             AffineSystem(
                 A=np.eye(n),
                 B=time_step * rates_of_input,
                 f0=np.zeros(n),
                 C=placed_angles,
                 D=np.hstack([placed_wheels, rover_entries, placed_rates]),
-                y0=placed_angles @ np.asarray(initial_arm_angles, float),
+                y0=offset if constant is None else offset + constant,
                 time_period=time_step,
             ),
         )
+        if wheel_setpoints is None:
+            builder.Connect(held_command, servo.get_input_port())
+            return servo.get_output_port()
         inputs = builder.AddNamedSystem("setpoints", Multiplexer([w, 2 + n]))
         builder.Connect(wheel_setpoints, inputs.get_input_port(0))
         builder.Connect(held_command, inputs.get_input_port(1))
@@ -230,39 +296,78 @@ def add_desired_state(
     arm_integral = builder.AddNamedSystem("arm_rate_integrator", DiscreteTimeIntegrator(n, time_step))
     initial_arm = builder.AddNamedSystem("initial_arm_angles", ConstantVectorSource(initial_arm_angles))
     arm_angles = builder.AddNamedSystem("arm_angle_setpoints", Adder(2, n))
-    stacked = builder.AddNamedSystem("setpoints", Multiplexer([w, n, n]))
+    stacked = builder.AddNamedSystem("setpoints", Multiplexer([w, n, n] if wheel_setpoints is not None else [n, n]))
     placed = builder.AddNamedSystem("desired_state_order", MatrixGain(placement))
     builder.Connect(held_command, held.get_input_port())
     arm_rates = held.get_output_port(1)
     builder.Connect(arm_rates, arm_integral.get_input_port())
     builder.Connect(initial_arm.get_output_port(), arm_angles.get_input_port(0))
     builder.Connect(arm_integral.get_output_port(), arm_angles.get_input_port(1))
-    builder.Connect(wheel_setpoints, stacked.get_input_port(0))
-    builder.Connect(arm_rates, stacked.get_input_port(1))
-    builder.Connect(arm_angles.get_output_port(), stacked.get_input_port(2))
+    first = 0
+    if wheel_setpoints is not None:
+        builder.Connect(wheel_setpoints, stacked.get_input_port(0))
+        first = 1
+    builder.Connect(arm_rates, stacked.get_input_port(first))
+    builder.Connect(arm_angles.get_output_port(), stacked.get_input_port(first + 1))
     builder.Connect(stacked.get_output_port(0), placed.get_input_port())
-    return placed.get_output_port()
+    if constant is None:
+        return placed.get_output_port()
+    held_positions = builder.AddNamedSystem("held_joint_positions", ConstantVectorSource(constant))
+    total = builder.AddNamedSystem("arm_desired_state", Adder(2, len(constant)))
+    builder.Connect(placed.get_output_port(), total.get_input_port(0))
+    builder.Connect(held_positions.get_output_port(), total.get_input_port(1))
+    return total.get_output_port()
 
 
-def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
+def _mount(plant: MultibodyPlant, arm: MultibodyArm, config: MultibodyConfig) -> arm_mount.MountedArm:
+    """:func:`~roverarm_drake.multibody.arm_mount.mount_model_arm`, its refusals as ScenarioErrors."""
+    try:
+        return arm_mount.mount_model_arm(plant, arm, config.wheel_radius, config.arm_gains)
+    except MultibodyConfigError as error:
+        raise ScenarioError(str(error)) from None
+    except ValueError as error:
+        name, _, message = str(error).partition(": ")
+        text = f"robot.arm.file: {message}" if name in ("model_file", "model_text") else str(error)
+        raise ScenarioError(text) from None
+
+
+def make_multibody_plant(
+    scenario: Scenario, robot: RoverArm | None = None, *, check_meshes: bool = False
+) -> MultibodyRoverArm:
     """The physical rover-mounted arm of ``scenario`` as one block with the kinematic plant's ports.
 
+    Args:
+        scenario: a validated scenario.
+        robot: the robot model of the scenario's plan (an arm of a model file: its ``MultibodyArm``, built
+            from the scenario when None).
+        check_meshes: refuse an arm whose visual meshes Meshcat cannot draw (for a diagram with Meshcat).
+
     Raises:
-        ScenarioError: the geometry and the ``multibody:`` section do not fit together.
+        ScenarioError: the geometry and the ``multibody:`` section do not fit together, or the rover cannot
+            carry the arm of the model file.
     """
     check_multibody_scenario(scenario)
     geometry = scenario.geometry
-    base = base_of(geometry, scenario.multibody)
+    model_arm = None
+    if scenario.model_arm is not None:
+        model_arm = (robot or build_robot(scenario)).arm
+    base = base_of(geometry, rover_config(scenario))
     config = base.config  # with the drive's defaults and wheel sizes
     q0 = np.asarray(scenario.initial_configuration, float)
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(_plant_config(config), builder)
     parser = Parser(plant)
-    parser.AddModelsFromString(rover_arm_sdf(geometry, scenario.multibody), "sdf")
+    parser.AddModelsFromString(rover_arm_sdf(geometry, rover_config(scenario), planar_arm=model_arm is None), "sdf")
     parser.AddModelsFromString(ground_sdf(config), "sdf")
     plant.AddJoint(RpyFloatingJoint("chassis_floating", plant.world_frame(), plant.GetFrameByName("P")))
+    mounted = None if model_arm is None else _mount(plant, model_arm, config)
     plant.Finalize()
-    _set_initial_configuration(plant, geometry, q0, config.wheel_radius)
+    if mounted is not None and check_meshes:
+        try:
+            arm_mount.check_meshcat_meshes(plant, scene_graph, mounted)
+        except MultibodyConfigError as error:
+            raise ScenarioError(str(error)) from None
+    _set_initial_configuration(plant, geometry, q0, config.wheel_radius, mounted)
 
     rover = plant.GetModelInstanceByName(ROVER_MODEL)
     # The low-level controller samples its command once per plant step, or at the controller's
@@ -270,22 +375,42 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     # it is C++: the wheel set-points of the held command (wheel_setpoint_system, once per sample),
     # the arm angle set-points that integrate the held rates at the plant's step, and a 0/1 matrix
     # that places every set-point in the plant's desired-state order.
-    slots = actuator_slots(plant, geometry, base)
-    n = geometry.num_links
+    slots = actuator_slots(plant, geometry, base, with_arm=mounted is None)
+    n = geometry.num_links if mounted is None else len(mounted.controlled)
     sample_period = scenario.controller.sample_period or config.time_step
     sampler = builder.AddNamedSystem("command_sampler", ZeroOrderHold(sample_period, geometry.layout.num_commands))
     setpoints = builder.AddNamedSystem("wheel_setpoints", wheel_setpoint_system(base, n, slots.num_wheel_setpoints))
     builder.Connect(sampler.get_output_port(), setpoints.get_input_port())
-    desired_state = add_desired_state(
-        builder,
-        slots,
-        config.time_step,
-        q0[geometry.layout.arm],
-        setpoints.get_output_port(),
-        sampler.get_output_port(),
-    )
-    builder.Connect(desired_state, plant.get_desired_state_input_port(rover))
-    layout = _state_layout(plant, geometry, base)
+    if mounted is None:
+        desired_state = add_desired_state(
+            builder,
+            slots,
+            config.time_step,
+            q0[geometry.layout.arm],
+            setpoints.get_output_port(),
+            sampler.get_output_port(),
+        )
+        builder.Connect(desired_state, plant.get_desired_state_input_port(rover))
+    else:
+        # The wheels in the rover's instance; the arm, in its own, follows the integrated rates and holds
+        # its other joints, with gravity compensated as the actuators' feed-forward.
+        wheels = builder.AddNamedSystem("desired_state_order", MatrixGain(slots.desired_state_matrix()))
+        builder.Connect(setpoints.get_output_port(), wheels.get_input_port())
+        builder.Connect(wheels.get_output_port(), plant.get_desired_state_input_port(rover))
+        order = arm_mount.arm_actuator_order(plant, mounted)
+        arm_slots = ActuatorSlots((), (), tuple(order.index(name) for name in mounted.controlled), len(order))
+        arm_desired = add_desired_state(
+            builder,
+            arm_slots,
+            config.time_step,
+            q0[geometry.layout.arm],
+            None,
+            sampler.get_output_port(),
+            constant=arm_mount.held_desired_state(plant, mounted),
+        )
+        builder.Connect(arm_desired, plant.get_desired_state_input_port(mounted.instance))
+        arm_mount.add_gravity_compensation(builder, plant, mounted)
+    layout = _state_layout(plant, geometry, base, mounted)
     measurement = builder.AddNamedSystem(
         "rover_arm_measurement", RoverArmMeasurement(geometry, layout, config.tip_over_angle, sample_period)
     )
@@ -302,14 +427,31 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
         selection = builder.AddNamedSystem(name, MatrixGain(layout.selection_matrix(indices)))
         builder.Connect(plant.get_state_output_port(), selection.get_input_port())
         outputs[name] = selection.get_output_port()
-    # The tip and the axle speeds in C++ too (tested equal to the measurement's own output).
+    # The tip and the axle speeds in C++ too (tested equal to the measurement's own output); the tip task of
+    # an arm of a model file from its tip body's pose.
     tip_and_speeds = builder.AddNamedSystem(
-        "tip_and_axle_speeds", tip_and_axle_speed_system(plant, layout, geometry.rover_length)
+        "tip_and_axle_speeds",
+        tip_and_axle_speed_system(plant, layout, geometry.rover_length, tip=mounted is None),
     )
     builder.Connect(plant.get_state_output_port(), tip_and_speeds.get_input_port())
-    parts = builder.AddNamedSystem("tip_and_axle_speed_parts", Demultiplexer([2, 1, 1]))
+    names = ("end_effector_position", "rear_axle_lateral_speed", "rear_axle_forward_speed")
+    if mounted is not None:
+        tip_frame = plant.GetFrameByName(mounted.tip_frame, mounted.instance)
+        tip = builder.AddNamedSystem(
+            "model_arm_tip",
+            ModelArmTip(
+                model_arm.tip_task,
+                int(tip_frame.body().index()),
+                tip_frame.GetFixedPoseInBodyFrame(),
+                np.asarray(mounted.tip_offset),
+            ),
+        )
+        builder.Connect(plant.get_body_poses_output_port(), tip.get_input_port())
+        outputs["end_effector_position"] = tip.get_output_port()
+        names = names[1:]
+    parts = builder.AddNamedSystem("tip_and_axle_speed_parts", Demultiplexer([2, 1, 1][-len(names) :]))
     builder.Connect(tip_and_speeds.get_output_port(), parts.get_input_port())
-    for k, name in enumerate(("end_effector_position", "rear_axle_lateral_speed", "rear_axle_forward_speed")):
+    for k, name in enumerate(names):
         outputs[name] = parts.get_output_port(k)
     for name in ("configuration", "end_effector_position", "rear_axle_lateral_speed", *EXTRA_OUTPUTS, "wheel_speeds"):
         if name in outputs:
@@ -318,4 +460,4 @@ def make_multibody_plant(scenario: Scenario) -> MultibodyRoverArm:
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     diagram = builder.Build()
     diagram.set_name(PLANT_NAME)
-    return MultibodyRoverArm(diagram, plant, scene_graph, sampler, setpoints, measurement)
+    return MultibodyRoverArm(diagram, plant, scene_graph, sampler, setpoints, measurement, mounted)

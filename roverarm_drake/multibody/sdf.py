@@ -27,7 +27,7 @@ class RoverDimensions:
 
     Attributes:
         rover_length: the drive's lever, from the axle that cannot slip sideways (R) to P.
-        link_lengths: l_1..l_n.
+        link_lengths: l_1..l_n of the planar arm (empty for an arm of a model file).
         wheel_radius, wheel_width, track_width: of the rover's wheels.
         chassis_width: the chassis box's width, between the wheels.
         chassis_height: the chassis box's height, centred on the axles.
@@ -48,7 +48,7 @@ class RoverDimensions:
         """The model's sizes for ``geometry`` and ``config`` (wheel sizes as the config has them)."""
         return cls(
             rover_length=geometry.rover_length,
-            link_lengths=geometry.link_lengths,
+            link_lengths=tuple(getattr(geometry.arm, "link_lengths", ())),  # none: an arm of a model file
             wheel_radius=config.wheel_radius,
             wheel_width=config.wheel_width,
             track_width=config.track_width,

@@ -99,6 +99,20 @@ def make_task_trajectory(scenario: Scenario, plan: ControlPlan | None = None) ->
     )
 
 
+def make_tip_path(scenario: Scenario, plan: ControlPlan | None = None) -> PiecewisePolynomial:
+    """The desired tip position's path of the first motion: :func:`make_task_trajectory`'s rows of the tip's
+    position, for any end-effector task (a pose task's position moves on the line too).
+
+    ``plan`` is made from ``scenario`` when None."""
+    plan = plan or make_control_plan(scenario)
+    motion = plan.phase_motions[0]
+    if motion.orientation is None:
+        return make_task_trajectory(scenario, plan)
+    p = motion.orientation.start
+    start = _initial_task(scenario, plan)[:p]
+    return straight_line_task_trajectory(start, motion.target[:p], motion.duration, time_scaling=motion.time_scaling)
+
+
 def make_task_source(scenario: Scenario, plan: ControlPlan | None = None) -> TaskTrajectorySource | PhasedTaskSource:
     """A TaskTrajectorySource for one motion; a PhasedTaskSource when the scenario has phases or its end
     effector has an orientation (a pose task, moved by slerp: :class:`~roverarm_drake.control.motion.PhaseMotion`).

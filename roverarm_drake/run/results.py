@@ -506,6 +506,8 @@ def describe_criterion(criterion: SuccessConfig) -> str:
         parts.append("every limit of the scenario holds")
     if criterion.max_joint_rate is not None:
         parts.append(f"every joint rate at most {criterion.max_joint_rate:g} rad/s")
+    if criterion.max_tracking_error is not None:
+        parts.append(f"the tip within {criterion.max_tracking_error:g} m of its desired position during the motion")
     return "; ".join(parts)
 
 
@@ -547,7 +549,29 @@ def _criterion_failures(result: SimulationResult, criterion: SuccessConfig) -> l
             failures.append(
                 f"a joint rate reached {rates.max():.3g} rad/s (success.max_joint_rate {criterion.max_joint_rate:g})"
             )
+    if criterion.max_tracking_error is not None:
+        tracking, during_motion = _tracking_errors(result)
+        largest = float(tracking[during_motion].max()) if np.any(during_motion) else 0.0
+        if not largest <= criterion.max_tracking_error:
+            failures.append(
+                f"the tip's tracking error reached {largest:.3g} m during the motion "
+                f"(success.max_tracking_error {criterion.max_tracking_error:g})"
+            )
     return failures
+
+
+def _tracking_errors(result: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
+    """The distance of the tip's position from its desired position at every logged sample (m), and which
+    samples lie within a phase's motion."""
+    p = end_effector_task(result).num_position
+    signals = result.signals
+    tracking = np.linalg.norm(signals["end_effector_position"][:, :p] - signals["desired_task"][:, :p], axis=1)
+    during_motion = np.zeros(len(result.times), bool)
+    for motion in result.plan.phase_motions:
+        during_motion |= (result.times >= motion.start_time - 1e-9) & (
+            result.times <= motion.start_time + motion.duration + 1e-9
+        )
+    return tracking, during_motion
 
 
 def _phase_metrics(result: SimulationResult, motions: tuple[PhaseMotion, ...]) -> list[dict]:
@@ -631,17 +655,9 @@ def _summary(result: SimulationResult) -> dict:
     motions = result.plan.phase_motions
     first, last = motions[0], motions[-1]
     tip = end_effector_task(result)
-    p = tip.num_position
-    ee = signals["end_effector_position"]
-    desired = signals["desired_task"]
     command = signals["command"]
     has_samples = len(result.times) > 0
-    tracking = np.linalg.norm(ee[:, :p] - desired[:, :p], axis=1)
-    during_motion = np.zeros(len(result.times), bool)
-    for motion in motions:
-        during_motion |= (result.times >= motion.start_time - 1e-9) & (
-            result.times <= motion.start_time + motion.duration + 1e-9
-        )
+    tracking, during_motion = _tracking_errors(result)
     verdict = assess(result)
 
     def extreme(signal: str, reduce=np.max, column: int = 0) -> float | None:

@@ -23,11 +23,15 @@ MESHCAT_HOST = "127.0.0.1"
 DESIRED_PATH = "desired_end_effector_path"
 
 
-def desired_path_points(trajectory: Trajectory, height: float, num_points: int = 101) -> np.ndarray:
-    """The desired end-effector path ``(x_e, y_e)`` at ``height``, shape (3, num_points) (m)."""
+def desired_path_points(
+    trajectory: Trajectory, height: float, num_points: int = 101, height_row: int | None = None
+) -> np.ndarray:
+    """The desired end-effector path ``(x_e, y_e)`` at ``height``, shape (3, num_points) (m); with
+    ``height_row``, its height is that row of the trajectory (a tip task with z)."""
     times = np.linspace(trajectory.start_time(), trajectory.end_time(), num_points)
-    xy = np.column_stack([trajectory.value(t)[:2, 0] for t in times])
-    return np.vstack([xy, np.full(num_points, height)])
+    values = np.column_stack([trajectory.value(t)[:, 0] for t in times])
+    z = values[height_row] if height_row is not None else np.full(num_points, height)
+    return np.vstack([values[:2], z])
 
 
 def add_meshcat_visualizer(
@@ -36,6 +40,7 @@ def add_meshcat_visualizer(
     meshcat: Meshcat,
     task_trajectory: Trajectory,
     line_height: float | None = None,
+    height_row: int | None = None,
 ) -> MeshcatVisualizer:
     """Add a MeshcatVisualizer of the illustration geometry and draw the desired path as a line.
 
@@ -45,9 +50,11 @@ def add_meshcat_visualizer(
         meshcat: where to draw.
         task_trajectory: the desired task trajectory; its first two rows are the tip's path.
         line_height: height of the line (m), e.g. the arm's plane; on the ground when None.
+        height_row: the trajectory's row of the tip's height (a tip task with z), which then sets the
+            line's height instead.
     """
     meshcat.Delete()
-    points = desired_path_points(task_trajectory, 0.001 if line_height is None else line_height)
+    points = desired_path_points(task_trajectory, 0.001 if line_height is None else line_height, height_row=height_row)
     meshcat.SetLine(DESIRED_PATH, points, line_width=3.0, rgba=Rgba(0.85, 0.1, 0.1, 1.0))
     # Look at the motion from behind and above its start, close enough to see the rover (m).
     middle = points.mean(axis=1)

@@ -207,6 +207,8 @@ class SuccessConfig:
             on reaching (``within_limits`` then says which limit must hold).
         within_limits: every limit of the scenario holds at every logged sample.
         max_joint_rate: every ``|thetadot_k|`` stays at or below this over the run (rad/s): bounded rates.
+        max_tracking_error: the tip's position stays within this distance of its desired position while
+            the motions run (m; ``summary.json``'s ``max_end_effector_tracking_error_during_motion``).
         expect_stop: the run is expected to stop early, of this kind (``singular_jacobian``): it is a
             success exactly when it stops so.
     """
@@ -216,6 +218,7 @@ class SuccessConfig:
     held_short: list[str] = field(default_factory=list)
     within_limits: bool = False
     max_joint_rate: float | None = None
+    max_tracking_error: float | None = None
     expect_stop: str | None = None
 
 
@@ -881,19 +884,10 @@ def _validate_limits(limits: LimitsConfig, geometry: RoverArm, initial_configura
         )
 
 
-#: Why the multibody plant refuses an arm of a model file.
-MODEL_ARM_PLANT = (
-    "plant: the multibody plant builds the planar arm of robot.link_lengths; an arm of a model file "
-    "(robot.arm: !ModelArm) runs on the kinematic plant"
-)
-
-
 def _validate_plant(scenario: Scenario) -> None:
     plant = scenario.plant
     if plant not in PLANT_NAMES:
         raise ScenarioError(f"plant: {shown(plant)} is not one of {', '.join(PLANT_NAMES)}")
-    if plant == "multibody" and scenario.model_arm is not None:
-        raise ScenarioError(MODEL_ARM_PLANT)
 
 
 def _validate_controller(config: ControllerConfig) -> None:
@@ -1086,6 +1080,8 @@ def _validate_success(scenario: Scenario) -> None:
         raise ScenarioError("success.within_limits: the scenario has no limits to hold; add limits or remove it")
     if success.max_joint_rate is not None:
         _positive(success.max_joint_rate, "success.max_joint_rate")
+    if success.max_tracking_error is not None:
+        _positive(success.max_tracking_error, "success.max_tracking_error")
     if success.expect_stop is not None and success.expect_stop not in EXPECTED_STOPS:
         raise ScenarioError(
             f"success.expect_stop: {shown(success.expect_stop)} is not one of {', '.join(EXPECTED_STOPS)}"
