@@ -111,6 +111,8 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     for key in ("controller_1khz", "diff_drive"):  # the other multibody runs, with their own plant step
         assert multibody[key]["success"] and multibody[key]["time_step"] == 1e-3, key
     assert multibody["plant_block"]["simulated_time"] > 0 and multibody["step_time"]["unit"] == "ms"
+    model_arm = multibody["model_arm"]  # the Panda on the differential drive, or why it was not measured
+    assert model_arm.get("skipped") or (model_arm["success"] and model_arm["step_time"]["unit"] == "ms")
     sweep = data["sweep"]
     assert sweep["count"] == BenchSettings.quick_settings().sweep_count
     assert 0 <= sweep["targets_reached"] <= sweep["completed"] <= sweep["count"]
@@ -133,6 +135,7 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         "multibody_overhead",
         "multibody_controller_1khz",
         "multibody_diff_drive",
+        "multibody_model_arm",
         "sweep",
         "sweep_dask_cost",
         "sweep_memory",

@@ -51,3 +51,19 @@ def test_a_run_at_another_step_or_failed_does_not_meet_its_real_time_target():
 
 def test_an_older_bench_json_without_the_figures_has_no_such_targets():
     assert multibody_targets(_run(5.2)) == []
+
+
+@pytest.mark.parametrize(("panda_ms", "success", "met"), [(0.3, True, True), (0.301, True, False), (0.2, False, False)])
+def test_the_model_arm_run_is_scored_per_plant_step_against_the_paper_run(panda_ms, success, met):
+    data = _multibody(0.15, 0.1, 6.0, 6.0)
+    data["model_arm"] = {"scenario": "panda", "step_time": {"median": panda_ms}, "success": success}
+    target = multibody_targets(data)[-1]
+    assert target.name == "multibody_model_arm" and target.met is met  # at most 2x the paper run's 0.15 ms
+    assert target.measured.startswith(f"{panda_ms / 0.15:.2f}x")
+
+
+def test_a_model_arm_run_not_measured_says_why():
+    data = _multibody(0.15, 0.1, 6.0, 6.0)
+    data["model_arm"] = {"scenario": "panda", "skipped": "not measured: needs example-robot-data"}
+    target = multibody_targets(data)[-1]
+    assert target.met is None and target.measured == "not measured: needs example-robot-data"

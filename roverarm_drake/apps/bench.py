@@ -53,6 +53,7 @@ from roverarm_drake.apps.study.spec import SweepSpec, parse_spec
 from roverarm_drake.apps.timing import Candidate, Figure, time_call, time_candidates
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution
 from roverarm_drake.model.kinematics import RoverArmGeometry
+from roverarm_drake.model.multibody_arm import installed_packages
 from roverarm_drake.model.tasks import ElbowAngle, RoverHeading
 from roverarm_drake.multibody.diagram import sampled_commands
 from roverarm_drake.multibody.plant import make_multibody_plant
@@ -367,6 +368,11 @@ PLANT_BLOCK_DURATION = 1.0
 FAST_CONTROLLER_PERIOD = 1e-3
 #: The differential-drive multibody scenario of the bench.
 DIFF_DRIVE_MULTIBODY = "diff_drive_multibody"
+#: The arm of a model file on a multibody rover: the Panda (example-robot-data) on the differential drive.
+MODEL_ARM_MULTIBODY = "panda_on_diff_drive_multibody"
+#: The model package it needs, and why its figures are missing without it.
+MODEL_ARM_PACKAGE = "example-robot-data"
+MODEL_ARM_SKIPPED = f"not measured: needs {MODEL_ARM_PACKAGE} (pip install '.[robots]')"
 
 
 def plant_block_simulator(scenario: Scenario, command: Sequence[float] | Trajectory = PLANT_BLOCK_COMMAND) -> Simulator:
@@ -571,12 +577,14 @@ def measure_multibody(settings: BenchSettings) -> dict[str, object]:
     plant step), the plant block alone under a fixed command (per plant step, the yardstick of
     the whole run's) and replaying the run's own sampled commands (the run's physics without the
     rest of the diagram), the paper scenario with the controller sampled at 1 kHz, and the
-    differential-drive scenario's full run.
+    differential-drive scenario's full run, and the Panda on the differential drive (an arm of a model
+    file, per plant step against the paper run's; skipped, saying why, without example-robot-data).
     """
     paper = load_scenario("paper_multibody")
     fast = replace(paper, controller=replace(paper.controller, sample_period=FAST_CONTROLLER_PERIOD))
     diff_drive = load_scenario(DIFF_DRIVE_MULTIBODY)
-    runs: dict[str, list] = {"paper": [], "controller_1khz": [], "diff_drive": []}
+    model_arm = load_scenario(MODEL_ARM_MULTIBODY) if MODEL_ARM_PACKAGE in installed_packages() else None
+    runs: dict[str, list] = {"paper": [], "controller_1khz": [], "diff_drive": [], "model_arm": []}
     block_steps, replayed_steps = [], []
     commands = sampled_commands(paper)
     for _ in range(settings.multibody_repeats):
@@ -585,6 +593,8 @@ def measure_multibody(settings: BenchSettings) -> dict[str, object]:
         replayed_steps.append(plant_block_step_time(paper, paper.simulation_duration, commands))
         runs["controller_1khz"].append(simulate(fast, name="paper_multibody", plant="multibody"))
         runs["diff_drive"].append(simulate(diff_drive, name=DIFF_DRIVE_MULTIBODY, plant="multibody"))
+        if model_arm is not None:
+            runs["model_arm"].append(simulate(model_arm, name=MODEL_ARM_MULTIBODY, plant="multibody"))
     figures = _run_figures("paper_multibody", paper, "multibody", runs["paper"])
     figures["time_step"] = figures.pop("summary_multibody")["time_step"]
     figures["step_time"] = Figure.from_samples([1e3 * r.wall_time / r.num_steps for r in runs["paper"]], "ms")
@@ -601,6 +611,14 @@ def measure_multibody(settings: BenchSettings) -> dict[str, object]:
     ):
         figures[key] = _run_figures(label, scenario, "multibody", runs[key])
         figures[key]["time_step"] = figures[key].pop("summary_multibody")["time_step"]
+    if model_arm is None:
+        figures["model_arm"] = {"scenario": MODEL_ARM_MULTIBODY, "skipped": MODEL_ARM_SKIPPED}
+        return figures
+    figures["model_arm"] = _run_figures(MODEL_ARM_MULTIBODY, model_arm, "multibody", runs["model_arm"])
+    figures["model_arm"]["time_step"] = figures["model_arm"].pop("summary_multibody")["time_step"]
+    figures["model_arm"]["step_time"] = Figure.from_samples(
+        [1e3 * r.wall_time / r.num_steps for r in runs["model_arm"]], "ms"
+    )
     return figures
 
 

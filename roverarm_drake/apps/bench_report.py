@@ -197,6 +197,8 @@ def evaluate_targets(data: dict) -> list[Target]:
 
 #: The multibody paper run per plant step may take at most this many times the plant block alone.
 MULTIBODY_OVERHEAD_LIMIT = 1.25
+#: The arm of a model file on a multibody rover per plant step may take at most this many times the paper run's.
+MODEL_ARM_STEP_LIMIT = 2.0
 
 
 def multibody_targets(multibody: dict) -> list[Target]:
@@ -204,7 +206,9 @@ def multibody_targets(multibody: dict) -> list[Target]:
 
     The whole paper run per plant step against the plant block alone under a fixed command
     (at most :data:`MULTIBODY_OVERHEAD_LIMIT` times), and the real-time factor (>= 5 at a
-    1 ms step) with the controller at 1 kHz and of the differential-drive scenario.
+    1 ms step) with the controller at 1 kHz and of the differential-drive scenario; the Panda on the
+    differential drive per plant step against the paper run's (at most :data:`MODEL_ARM_STEP_LIMIT` times;
+    not measured, saying why, without its model package).
     """
     targets = []
     if "plant_block" in multibody:
@@ -232,6 +236,25 @@ def multibody_targets(multibody: dict) -> list[Target]:
                     f"{what} >= 5x real time at a 1 ms step",
                     f"{factor:.2f}x real time at a {step * 1e3:g} ms step",
                     bool(factor >= 5 and math.isclose(step, 1e-3) and run["success"]),
+                )
+            )
+    if "model_arm" in multibody:
+        run = multibody["model_arm"]
+        description = (
+            f"multibody {run['scenario']} (the Panda of a model file on the differential drive): "
+            f"<= {MODEL_ARM_STEP_LIMIT:g}x the paper run per plant step"
+        )
+        if "step_time" not in run or "step_time" not in multibody:
+            targets.append(Target("multibody_model_arm", description, run.get("skipped", "not measured"), None))
+        else:
+            panda, paper = _median(run["step_time"]), _median(multibody["step_time"])
+            ratio = panda / paper
+            targets.append(
+                Target(
+                    "multibody_model_arm",
+                    description,
+                    f"{ratio:.2f}x ({panda:.3f} against {paper:.3f} ms per step)",
+                    bool(ratio <= MODEL_ARM_STEP_LIMIT and run["success"]),
                 )
             )
     return targets
@@ -389,7 +412,8 @@ def markdown_tables(data: dict) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     multibody = data["multibody"]
-    extra_runs = [multibody[key] for key in ("controller_1khz", "diff_drive") if key in multibody]
+    extra_keys = ("controller_1khz", "diff_drive", "model_arm")
+    extra_runs = [multibody[key] for key in extra_keys if "wall_time" in multibody.get(key, {})]
     for run in [*data["paper_simulations"], multibody, *extra_runs]:
         lines.append(
             f"| {run['scenario']} | {run['plant']} | {run['integrator']} | {run['simulated_time']:g} "
@@ -404,6 +428,11 @@ def markdown_tables(data: dict) -> str:
             f"the plant block alone under the fixed command {block['command']} (arm at rest) for "
             f"{block['simulated_time']:g} s, {_cell(block['step_time'], 3)}.",
         ]
+    if "step_time" in multibody.get("model_arm", {}):
+        lines.append(
+            f"The Panda on the differential drive ({multibody['model_arm']['scenario']}) per plant step (ms): "
+            f"{_cell(multibody['model_arm']['step_time'], 3)}."
+        )
     if data.get("whole_runs"):
         lines += [
             "",
