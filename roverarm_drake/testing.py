@@ -225,10 +225,15 @@ def assert_within_limits(result: SimulationResult, limits: LimitsConfig | None =
     - ``max_joint_rates``: each ``|thetadot_k|`` (rad/s);
     - ``joint_lower``, ``joint_upper``: each ``theta_k`` (rad).
 
+    An arm of a model file (``robot.arm: !ModelArm``) has its file's joint position and velocity limits
+    (m and m/s for a prismatic joint), as the controller does: the file's, unless ``limits`` tightens them
+    (``roverarm_drake.run.plan.model_file_joint_limits``), so they are checked also without a ``limits:`` section.
+
     Raises:
         AssertionError: one entry per limit exceeded: the quantity, its worst value, the time, the limit.
-        ValueError: neither the scenario nor the call gives limits, limits that do not belong to the
-            run's drive (as a scenario file would be refused), or a negative or non-finite ``tolerance``.
+        ValueError: neither the scenario, nor the call, nor a model file gives limits, limits that do not belong
+            to the run's drive or widen a model file's (as a scenario file would be refused), or a negative or
+            non-finite ``tolerance``.
         TypeError: a ``tolerance`` that is not a number.
     """
     __tracebackhide__ = True
@@ -236,7 +241,7 @@ def assert_within_limits(result: SimulationResult, limits: LimitsConfig | None =
 
     _check_tolerance(tolerance, "assert_within_limits", "tolerance")
     config = result.scenario.limits if limits is None else limits
-    if config is None:
+    if config is None and result.plan.limits.unlimited:
         raise ValueError("assert_within_limits: the scenario has no limits; pass limits=LimitsConfig(...)")
     _require_samples(result, "assert_within_limits")
     failures = limit_violations(result, config, tolerance)

@@ -18,6 +18,7 @@ from roverarm_drake.model.multibody_arm import MultibodyArm, installed_packages,
 from roverarm_drake.run.plan import make_control_plan
 from roverarm_drake.run.results import trajectory_columns
 from roverarm_drake.scenario.schema import ScenarioError, parse_scenario
+from roverarm_drake.testing import assert_within_limits
 
 try:
     importlib.metadata.distribution("example-robot-data")
@@ -350,8 +351,13 @@ def test_the_panda_on_the_rover_reaches_its_pick_pose():
     # The QP holds the no-slip row as an equality: its residual is round-off, 1e-9 m/s.
     assert summary["max_abs_nonholonomic_residual"] < 1e-9
     assert summary["max_abs_speed"] > 0.1  # not vacuous: the rover drove to the pose
-    # The Panda's joint limits (the scenario's limits) held at every sample.
+    # The Panda's joint limits of panda.urdf (the scenario has no limits: section) held at every sample.
+    assert scenario.limits is None
+    arm = result.plan.robot.arm
     columns = trajectory_columns(result)
     joints = np.column_stack([columns[f"panda_joint{k}"] for k in range(1, 8)])
-    assert np.all(joints >= np.array(scenario.limits.joint_lower) - 1e-9)
-    assert np.all(joints <= np.array(scenario.limits.joint_upper) + 1e-9)
+    assert np.all(joints >= arm.joint_position_limits.lower - 1e-9)
+    assert np.all(joints <= arm.joint_position_limits.upper + 1e-9)
+    rates = np.abs(result.signals["command"][:, result.plan.robot.layout.arm_command])
+    assert np.all(rates <= arm.joint_velocity_limits.upper + 1e-9)
+    assert_within_limits(result)

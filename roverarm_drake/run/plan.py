@@ -29,6 +29,7 @@ from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.tasks import ExtraTask
 from roverarm_drake.scenario.arm_config import MountConfig
 from roverarm_drake.scenario.schema import (
+    LimitsConfig,
     MotionConfig,
     Scenario,
     ScenarioError,
@@ -71,24 +72,84 @@ class ControlPlan:
         return [(m.start_time, w) for m, w in zip(self.phase_motions[1:], self.phase_weights[1:], strict=True)]
 
 
-def _rate_limits(scenario: Scenario) -> RateLimits:
-    """The scenario's ``limits:`` as the model's limits: the drive's keys into the drive's own limits."""
+def _rate_limits(scenario: Scenario, robot: RoverArm) -> RateLimits:
+    """The scenario's ``limits:`` as the model's limits: the drive's keys into the drive's own limits, and the
+    arm's joint limits: the scenario's, or for an arm of a model file the file's as the scenario tightens them
+    (:func:`model_file_joint_limits`)."""
     drive = scenario.geometry.drive
-    limits = scenario.limits
-    if limits is None:
-        return RateLimits(drive=drive.limits_type())
+    limits = scenario.limits or LimitsConfig()
 
     def array(values: list[float] | None) -> np.ndarray | None:
         return None if values is None else np.asarray(values, float)
 
+    arm_limits = {name: array(getattr(limits, name)) for name in ("max_joint_rates", "joint_lower", "joint_upper")}
+    if isinstance(robot.arm, MultibodyArm):
+        arm_limits = model_file_joint_limits(limits, robot.arm)
+        _check_start_inside(scenario, robot.arm, arm_limits)
     own = {name: getattr(limits, name) for name in drive.limit_names if getattr(limits, name) is not None}
-    return RateLimits(
-        drive=drive.limits_type(**own),
-        max_joint_rates=array(limits.max_joint_rates),
-        joint_lower=array(limits.joint_lower),
-        joint_upper=array(limits.joint_upper),
-        position_horizon=limits.position_horizon,
-    )
+    rate_limits = RateLimits(drive=drive.limits_type(**own), **arm_limits, position_horizon=limits.position_horizon)
+    if scenario.success.within_limits and rate_limits.unlimited:
+        raise ScenarioError(
+            "success.within_limits: the scenario has no limits to hold (no limits:, and the model file gives "
+            "its controlled joints none); add limits or remove it"
+        )
+    return rate_limits
+
+
+def _joint_unit(arm: MultibodyArm, k: int, rate: bool = False) -> str:
+    """The unit of joint ``k``'s position (rad or m) or rate (rad/s or m/s)."""
+    unit = "m" if arm.joint_types[k] == "prismatic" else "rad"
+    return f"{unit}/s" if rate else unit
+
+
+def model_file_joint_limits(limits: LimitsConfig, arm: MultibodyArm) -> dict[str, np.ndarray | None]:
+    """The joint limits of an arm of a model file: ``max_joint_rates``, ``joint_lower`` and ``joint_upper``.
+
+    The rule: the file's limits apply (its ``joint_position_limits``, and as ``max_joint_rates`` the smaller
+    magnitude of its ``joint_velocity_limits``' lower and upper ends); a key of the scenario's ``limits:``
+    replaces the file's limits of that key, entry by entry, and may only tighten them: an entry outside the
+    file's (a lower limit below the file's, an upper limit or a rate above it) is refused. A key whose limits are
+    all infinite (the file gives none, as for a continuous joint, and the scenario none) is None: no limit.
+
+    Raises:
+        ScenarioError: one line naming the entry of ``limits``, its joint and the file's limit.
+    """
+    velocity = arm.joint_velocity_limits
+    from_file = {
+        "max_joint_rates": np.minimum(-velocity.lower, velocity.upper),
+        "joint_lower": np.asarray(arm.joint_position_limits.lower, float),
+        "joint_upper": np.asarray(arm.joint_position_limits.upper, float),
+    }
+    merged: dict[str, np.ndarray | None] = {}
+    for name, file_values in from_file.items():
+        values = file_values
+        own = getattr(limits, name)
+        if own is not None:
+            values = np.asarray(own, float)
+            wider = values < file_values if name == "joint_lower" else values > file_values
+            for k in np.flatnonzero(wider)[:1]:
+                unit = _joint_unit(arm, int(k), rate=name == "max_joint_rates")
+                raise ScenarioError(
+                    f"limits.{name}[{k}]: {values[k]:.6g} {unit} is {'below' if name == 'joint_lower' else 'above'} "
+                    f"the model file's limit {file_values[k]:.6g} {unit} of {arm.joint_names[k]}; "
+                    "limits may tighten the file's joint limits, not widen them"
+                )
+        merged[name] = None if np.all(np.isinf(values)) else values
+    return merged
+
+
+def _check_start_inside(scenario: Scenario, arm: MultibodyArm, limits: dict[str, np.ndarray | None]) -> None:
+    """The start inside the joint position limits of the model file (the schema checks the scenario's own)."""
+    theta = np.asarray(scenario.initial_configuration, float)[scenario.geometry.layout.arm]
+    lower, upper = limits["joint_lower"], limits["joint_upper"]
+    lower = np.full(len(theta), -np.inf) if lower is None else lower
+    upper = np.full(len(theta), np.inf) if upper is None else upper
+    for k in np.flatnonzero((theta < lower) | (theta > upper))[:1]:
+        unit = _joint_unit(arm, int(k))
+        raise ScenarioError(
+            f"initial_configuration: {arm.joint_names[k]} starts at {theta[k]:.6g} {unit}, outside the model "
+            f"file's limits [{lower[k]:.6g}, {upper[k]:.6g}] {unit}"
+        )
 
 
 #: The names of :class:`~roverarm_drake.model.multibody_arm.MultibodyArm`'s arguments in a scenario's ``robot.arm``.
@@ -232,7 +293,7 @@ def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> Cont
 
     robust = scenario.controller.singularity_robust
     robustness = None if robust is None else SingularityRobustness(robust.threshold, robust.max_damping)
-    limits = _rate_limits(scenario)
+    limits = _rate_limits(scenario, robot)
     phase_weights = tuple(phase_weights)
     try:
         solver_settings = SolverSettings(

@@ -292,8 +292,9 @@ def _why_not_reached(result: SimulationResult, final: dict | None) -> list[str]:
     Never empty: when nothing in the logs explains it, the last entry states the error left.
     """
     signals, scenario = result.signals, result.scenario
-    command, theta = signals["command"], signals["configuration"][:, 3:]
     plan = result.plan
+    layout = plan.robot.layout
+    command, theta = signals["command"], signals["configuration"][:, layout.arm]
     reasons = []
     if not result.completed:
         reasons.append(f"the run stopped early ({result.stop_reason})")
@@ -333,7 +334,9 @@ def _why_not_reached(result: SimulationResult, final: dict | None) -> list[str]:
     limits = plan.limits
     at_limit = {check.name: check.at_limit() for check in scenario.geometry.drive.limit_checks(command, limits)}
     if limits.max_joint_rates is not None:
-        at_limit["joint rate"] = np.any(np.abs(command[:, 2:]) >= (1 - 1e-6) * limits.max_joint_rates, axis=1)
+        at_limit["joint rate"] = np.any(
+            np.abs(command[:, layout.arm_command]) >= (1 - 1e-6) * limits.max_joint_rates, axis=1
+        )
     for bound in (limits.joint_lower, limits.joint_upper):
         if bound is not None:
             at_limit["joint position"] = at_limit.get("joint position", False) | np.any(
@@ -412,22 +415,25 @@ def assess(result: SimulationResult) -> Verdict:
         return _assess(result)
 
 
-def limit_violations(result: SimulationResult, limits: LimitsConfig, tolerance: float = 1e-6) -> list[str]:
+def limit_violations(result: SimulationResult, limits: LimitsConfig | None, tolerance: float = 1e-6) -> list[str]:
     """Each limit of ``limits`` that the run's logged command or joint angles exceed by more than
     ``tolerance`` (in the limit's unit): the quantity, its worst value, the time, the limit.
 
     Checked on every drive: each of the drive's limits (its ``limit_checks``: ``max_speed`` on ``|v|``, P's
     speed on a holonomic base, ``max_steering_angle``, ``max_yaw_rate``, a differential drive's commanded
-    wheel speeds), ``max_joint_rates`` and the joint position limits.
+    wheel speeds), ``max_joint_rates`` and the joint position limits. The limits are those a scenario with
+    ``limits`` (None: no ``limits:`` section) plans for the run's robot: for an arm of a model file the
+    file's joint limits, tightened by ``limits`` (``roverarm_drake.run.plan.model_file_joint_limits``).
 
     Raises:
-        ScenarioError: limits that do not belong to the run's drive, as a scenario file with them is refused.
+        ScenarioError: limits that do not belong to the run's drive, or that widen a model file's joint limits,
+            as a scenario file with them is refused.
     """
     from roverarm_drake.run.plan import make_control_plan
 
     scenario = dataclasses.replace(result.scenario, limits=limits)  # checked as a file with these limits is
-    bounds = make_control_plan(scenario).limits
-    robot = result.scenario.geometry
+    robot = result.plan.robot
+    bounds = make_control_plan(scenario, robot).limits
     drive, layout = robot.drive, robot.layout
     command, theta = result.signals["command"], result.signals["configuration"][:, layout.arm]
     # (quantity, unit, values per sample, limit, whether the limit is an upper one)
@@ -435,16 +441,24 @@ def limit_violations(result: SimulationResult, limits: LimitsConfig, tolerance: 
         (check.label, check.unit, check.values, check.bound, True) for check in drive.limit_checks(command, bounds)
     ]
     arm_rates = command[:, layout.arm_command]
+    names, types = getattr(robot.arm, "joint_names", None), getattr(robot.arm, "joint_types", None)
     for k in range(theta.shape[1]):
+        if names:  # an arm of a model file: its joints by name, a prismatic one in m and m/s
+            unit = "m" if types[k] == "prismatic" else "rad"
+            rate_label, rate_unit, label = f"joint rate |d {names[k]}/dt|", f"{unit}/s", f"joint {names[k]}"
+        else:
+            rate_label, rate_unit = f"joint rate |thetadot_{k + 1}|", "rad/s"
+            label, unit = f"joint angle theta_{k + 1}", "rad"
         if bounds.max_joint_rates is not None:
-            rates = np.abs(arm_rates[:, k])
-            checks.append((f"joint rate |thetadot_{k + 1}|", "rad/s", rates, bounds.max_joint_rates[k], True))
+            checks.append((rate_label, rate_unit, np.abs(arm_rates[:, k]), bounds.max_joint_rates[k], True))
         if bounds.joint_upper is not None:
-            checks.append((f"joint angle theta_{k + 1}", "rad", theta[:, k], bounds.joint_upper[k], True))
+            checks.append((label, unit, theta[:, k], bounds.joint_upper[k], True))
         if bounds.joint_lower is not None:
-            checks.append((f"joint angle theta_{k + 1}", "rad", theta[:, k], bounds.joint_lower[k], False))
+            checks.append((label, unit, theta[:, k], bounds.joint_lower[k], False))
     failures = []
     for label, unit, values, bound, upper in checks:
+        if not np.isfinite(bound):  # a joint of a model file without this limit
+            continue
         excess = np.nan_to_num(values - bound if upper else bound - values, nan=np.inf)
         worst = int(np.argmax(excess))
         if excess[worst] > tolerance:

@@ -1082,7 +1082,8 @@ def _validate_success(scenario: Scenario) -> None:
     for k, task in enumerate(success.held_short):
         if task not in names:
             raise ScenarioError(f"success.held_short[{k}]: {shown(task)} is not one of {', '.join(names)}")
-    if success.within_limits and scenario.limits is None:
+    if success.within_limits and scenario.limits is None and scenario.model_arm is None:
+        # An arm of a model file has the file's joint limits: the planning step checks there are some.
         raise ScenarioError("success.within_limits: the scenario has no limits to hold; add limits or remove it")
     if success.max_joint_rate is not None:
         _positive(success.max_joint_rate, "success.max_joint_rate")

@@ -29,11 +29,7 @@ weights:
   end_effector: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
   extra_tasks: []
 feedback_gains: [0.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
-controller: {solver: qp}
-limits:                          # the Panda's joint limits (panda.urdf), held by the QP
-  max_joint_rates: [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]
-  joint_lower: [-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973]
-  joint_upper: [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973]
+controller: {solver: qp}          # holds the Panda's joint position and velocity limits of panda.urdf
 simulator_config:
   integration_scheme: runge_kutta3
   max_step_size: 0.01
@@ -43,4 +39,4 @@ simulation_duration: 4.0
 log_period: 0.01
 success:
   tolerance: 0.001               # m and rad: the tool point within 1 mm, each orientation axis within 1 mrad
-  within_limits: true            # the Panda's joint positions and rates at every logged sample
+  within_limits: true            # the Panda's joint positions and rates (panda.urdf's limits) at every sample
