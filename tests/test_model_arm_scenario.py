@@ -361,3 +361,32 @@ def test_the_panda_on_the_rover_reaches_its_pick_pose():
     rates = np.abs(result.signals["command"][:, result.plan.robot.layout.arm_command])
     assert np.all(rates <= arm.joint_velocity_limits.upper + 1e-9)
     assert_within_limits(result)
+
+
+@needs_robots
+def test_tiago_turns_drives_and_reaches_the_pose_behind_it_within_its_limits():
+    from roverarm_drake.run.results import summarize
+
+    scenario = load_scenario("tiago_reach")
+    result = simulate(scenario)
+    summary = summarize(result)
+    assert result.success, result.failure_reason
+    at_tau = summary["at_motion_end"]
+    assert scenario.simulation_duration == scenario.motion.duration  # the success criterion judges the end: tau
+    # At t = tau: the tool point within 1 mm and the tool frame within 1 mrad of the target pose.
+    assert at_tau["end_effector_error"] < 1e-3 and at_tau["end_effector_orientation_error"] < 1e-3
+    # The file's joint limits, the torso's (m, m/s) included, at every logged sample: no limits: entry for them.
+    arm, layout = result.plan.robot.arm, result.plan.robot.layout
+    assert scenario.limits.joint_lower is None and scenario.limits.max_joint_rates is None
+    joints = result.signals["configuration"][:, layout.arm]
+    rates = result.signals["command"][:, layout.arm_command]
+    assert np.all(joints >= arm.joint_position_limits.lower) and np.all(joints <= arm.joint_position_limits.upper)
+    assert np.all(rates >= arm.joint_velocity_limits.lower) and np.all(rates <= arm.joint_velocity_limits.upper)
+    assert_within_limits(result, tolerance=0.0)
+    # The differential drive's no-slip row: eq. 25 with W_r / W_v = 1e12 holds it to round-off, 1e-9 m/s.
+    assert summary["max_abs_nonholonomic_residual"] <= 1e-9
+    # Not vacuous: the base reversed, turned past 90 deg and drove; the torso and the arm moved.
+    command, q = result.signals["command"], result.signals["configuration"]
+    assert command[:, 0].min() < -0.1 and command[:, 0].max() > 0.3
+    assert q[-1, layout.heading] > np.pi / 2 and np.hypot(q[-1, layout.x], q[-1, layout.y]) > 1.0
+    assert np.ptp(joints[:, 0]) > 0.05 and np.all(np.ptp(joints[:, 1:], axis=0) > 0.05)
