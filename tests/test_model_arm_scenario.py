@@ -10,8 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydrake.systems.analysis import Simulator_
 
-from roverarm_drake import load_scenario, simulate
+from roverarm_drake import load_scenario, make_kinematic_diagram, simulate
 from roverarm_drake.apps.cli import main
 from roverarm_drake.model.arm import ArmOutline
 from roverarm_drake.model.multibody_arm import MultibodyArm, installed_packages, planar_arm_urdf
@@ -390,3 +391,44 @@ def test_tiago_turns_drives_and_reaches_the_pose_behind_it_within_its_limits():
     assert command[:, 0].min() < -0.1 and command[:, 0].max() > 0.3
     assert q[-1, layout.heading] > np.pi / 2 and np.hypot(q[-1, layout.x], q[-1, layout.y]) > 1.0
     assert np.ptp(joints[:, 0]) > 0.05 and np.all(np.ptp(joints[:, 1:], axis=0) > 0.05)
+
+
+def _tip_pose_at(diagram, scalar, q0: np.ndarray, end_time: float) -> np.ndarray:
+    """The end-effector task (tool point and rotation vector) at ``end_time`` of a run from ``q0``, fixed-step
+    RK3 of 0.01 s (the Simulator's default integrator; the scenario's error-controlled steps would depend on q0)."""
+    simulator = Simulator_[scalar](diagram)
+    integrator = simulator.get_mutable_integrator()
+    integrator.set_fixed_step_mode(True)
+    integrator.set_maximum_step_size(0.01)
+    context = simulator.get_mutable_context()
+    plant = diagram.GetSubsystemByName("nonholonomic_rover_arm_plant")
+    plant.GetMyMutableContextFromRoot(context).SetContinuousState(q0)
+    simulator.Initialize()
+    simulator.AdvanceTo(end_time)
+    return plant.GetOutputPort("end_effector_position").Eval(plant.GetMyContextFromRoot(context))
+
+
+@needs_robots
+def test_the_autodiff_gradient_of_tiagos_tip_pose_agrees_with_central_differences():
+    """d (tip pose at 0.5 s) / d q0 through ToAutoDiffXd of the kinematic diagram (the MultibodyArm's AutoDiffXd
+    plant, eq. 25 with the limits' scaling, the slerp), against central differences of float runs."""
+    from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
+
+    scenario = load_scenario("tiago_reach")
+    diagram = make_kinematic_diagram(scenario).diagram
+    q0 = np.asarray(scenario.initial_configuration, float)
+    end_time = 0.5  # shortened: the run's first 0.5 s of its 10 s
+    pose = _tip_pose_at(diagram.ToAutoDiffXd(), AutoDiffXd, InitializeAutoDiff(q0).ravel(), end_time)
+    gradient = ExtractGradient(pose)
+    assert gradient.shape == (6, len(q0))
+    # h = 1e-5: the float runs' round-off (1e-14) over 2h stays near 1e-9, the h^2 term below it.
+    h, differences = 1e-5, np.zeros_like(gradient)
+    for k in range(len(q0)):
+        for sign in (1.0, -1.0):
+            shifted = q0.copy()
+            shifted[k] += sign * h
+            differences[:, k] += sign * _tip_pose_at(diagram, float, shifted, end_time) / (2 * h)
+    # 1e-6 relative to the largest entry (some entries are 0 to round-off).
+    np.testing.assert_allclose(gradient, differences, rtol=1e-6, atol=1e-6 * np.abs(differences).max())
+    # Not vacuous: the pose at 0.5 s depends on the start of the base and of the torso and arm joints.
+    assert np.abs(gradient[:, :3]).max() > 0.01 and np.abs(gradient[:, 3:]).max() > 0.01
