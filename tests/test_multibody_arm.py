@@ -80,10 +80,25 @@ def test_the_fast_path_writes_what_the_plain_path_returns(planar_urdf_arm):
         position, jacobian = planar_urdf_arm.tip_position_and_jacobian(q, layout)
         written = np.full((2, layout.num_configurations), np.nan)
         returned = planar_urdf_arm.write_tip_jacobian(q, layout, written)
-        np.testing.assert_array_equal(written, jacobian)
-        np.testing.assert_array_equal(returned, position)
+        # One spatial Jacobian against the translational one and a product order of their own: round-off, 1e-15.
+        np.testing.assert_allclose(written, jacobian, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(returned, position, rtol=0, atol=1e-15)
     with pytest.raises(ValueError, match=r"jacobian must have shape \(2, 6\)"):
         planar_urdf_arm.write_tip_jacobian(q, layout, np.zeros((3, 6)))
+
+
+@pytest.mark.parametrize("tip_task", ["position", "pose"])
+def test_the_fast_path_of_a_mounted_3d_arm_writes_what_the_plain_path_returns(tip_task):
+    mount = RigidTransform(RollPitchYaw(np.pi / 2, 0.3, -0.4), [0.05, -0.02, 0.3])
+    arm = _planar(mount=mount, tip_task=tip_task, tip_offset=[0.01, 0.02, -0.03])
+    layout = _layout(arm)
+    for q in _random_configurations(layout.num_configurations):
+        position, jacobian = arm.tip_position_and_jacobian(q, layout)
+        written = np.full(jacobian.shape, np.nan)
+        returned = arm.write_tip_jacobian(q, layout, written)
+        # Round-off of two orders of the same products, 1e-15 (m, rad; m and rad per unit of q).
+        np.testing.assert_allclose(written, jacobian, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(returned, position, rtol=0, atol=1e-15)
 
 
 def test_a_mounted_arm_in_3d_has_the_autodiff_jacobian_of_its_position():

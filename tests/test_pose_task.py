@@ -133,3 +133,22 @@ def test_a_pose_motion_moves_its_orientation_by_slerp(time_scaling):
         inside = motion.inside(time)
         want_rate = slerp.angular_velocity(progress).ravel() * progress_rate / 2.0 if inside else np.zeros(3)
         np.testing.assert_allclose(rate[3:], want_rate, rtol=0, atol=1e-14, err_msg=str(time))
+
+
+def test_the_float_fast_paths_of_the_rotations_are_their_plain_forms():
+    from roverarm_drake.model.rotations import orientation_error_any_scalar, rotation_vector_any_scalar
+
+    generator = np.random.default_rng(7)
+    vectors = [*(generator.uniform(-1.8, 1.8, 3) for _ in range(20)), np.zeros(3), np.array([1e-9, 0.0, -2e-9])]
+    for vector in vectors:
+        rotation = rotation_matrix(vector)
+        # Round-off of the same formulas in another order, divided by sin(theta) in the log: these angles
+        # reach 2.96 rad (sin theta down to 0.015), 1e-14 rad.
+        np.testing.assert_allclose(rotation_vector(rotation), rotation_vector_any_scalar(rotation), rtol=0, atol=1e-14)
+        other = generator.uniform(-1.8, 1.8, 3)
+        np.testing.assert_allclose(
+            orientation_error(vector, other), orientation_error_any_scalar(vector, other), rtol=0, atol=1e-14
+        )
+    # A half turn: the fast path hands over to the plain form's branch.
+    half_turn = np.array([0.0, np.pi, 0.0])
+    np.testing.assert_allclose(orientation_error(half_turn, np.zeros(3)), [0.0, np.pi, 0.0], rtol=0, atol=1e-8)

@@ -306,6 +306,8 @@ class MultibodyArm:
 
         self.autodiff_plant = plant.ToAutoDiffXd()
         self._float = (plant, context, tip)
+        self._float_positions = positions.copy()  # the fast path's buffer: only the controlled entries change
+        self._float_world = plant.world_frame()
         autodiff_context = self.autodiff_plant.CreateDefaultContext()
         self._autodiff = (self.autodiff_plant, autodiff_context, self.autodiff_plant.get_frame(tip.index()))
         self._autodiff_offset = np.array([AutoDiffXd(v) for v in offset], dtype=object)
@@ -458,8 +460,13 @@ class MultibodyArm:
         return value, np.vstack([jacobian[rows], angular])
 
     def write_tip_jacobian(self, q: np.ndarray, layout: Layout, jacobian: np.ndarray) -> tuple[float, ...]:
-        """Float path of :meth:`tip_position_and_jacobian`: writes the Jacobian into ``jacobian`` (a float
-        array or view of shape (tip_dimension, size of q)) and returns the task's value.
+        """Float fast path of :meth:`tip_position_and_jacobian` (its plain form, which ``tests/test_multibody_arm.py``
+        holds equal to this to round-off): writes the Jacobian into ``jacobian`` (a float array or view of shape
+        (tip_dimension, size of q)) and returns the task's value.
+
+        One ``SetPositions`` into a buffer kept for it, one ``CalcPoseInWorld`` and one
+        ``CalcJacobianSpatialVelocity`` (angular rows, then the tool point's translational ones) give the pose and
+        every joint column; the base columns and the planar pose are written from ``cos phi`` and ``sin phi``.
 
         Raises:
             ValueError: ``jacobian`` has another shape.
@@ -467,8 +474,42 @@ class MultibodyArm:
         shape = (self.tip_dimension, layout.num_configurations)
         if jacobian.shape != shape:
             raise ValueError(f"jacobian must have shape {shape}, got {jacobian.shape}")
-        position, jacobian[...] = self.tip_position_and_jacobian(np.asarray(q, float), layout)
-        return tuple(position.tolist())
+        q = np.asarray(q, float)
+        plant, context, tip = self._float
+        positions = self._float_positions
+        positions[self._position_indices] = q[layout.arm]
+        plant.SetPositions(context, positions)
+        pose = tip.CalcPoseInWorld(context).GetAsMatrix34()  # [R_BT | p_BT]: the arm plant's world is B
+        spatial = plant.CalcJacobianSpatialVelocity(
+            context, JacobianWrtVariable.kQDot, tip, self.tip_offset, self._float_world, self._float_world
+        )
+        cos, sin = math.cos(q[layout.heading]), math.sin(q[layout.heading])
+        rotation = np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]])  # R_WP
+        base_rotation = rotation @ self._mount_rotation  # R_WB
+        # The joint columns of omega_WT and of the tool point's velocity, turned into the world in one product.
+        angular, translational = base_rotation @ spatial[:, self._position_indices].reshape(2, 3, -1)
+        # p_WE - p_WP = R_WP (p_PB + R_PB p_BE)
+        tool = pose[:, :3] @ self.tip_offset + pose[:, 3]
+        arm_x, arm_y, arm_z = (rotation @ (self._mount_translation + self._mount_rotation @ tool)).tolist()
+        task = self.tip_task
+        rows = task.position_rows
+        jacobian.fill(0.0)
+        jacobian[: len(rows), layout.arm] = translational[rows,]
+        position = (q[layout.x] + arm_x, q[layout.y] + arm_y, arm_z)
+        for row, axis in enumerate(rows):
+            if axis == 0:
+                jacobian[row, layout.x] = 1.0
+                jacobian[row, layout.heading] = -arm_y  # z x (p_WE - p_WP)
+            elif axis == 1:
+                jacobian[row, layout.y] = 1.0
+                jacobian[row, layout.heading] = arm_x
+        value = tuple(position[axis] for axis in rows)
+        if not task.orientation:
+            return value
+        first = len(rows)
+        jacobian[first : first + 3, layout.arm] = angular
+        jacobian[first + 2, layout.heading] = 1.0
+        return value + tuple(rotation_vector(base_rotation @ pose[:, :3]).tolist())
 
     def tip_orientation(self, q: np.ndarray, layout: Layout) -> np.ndarray:
         """``R_WT``, the tip frame's world rotation matrix (3 x 3), of ``q``'s scalar."""

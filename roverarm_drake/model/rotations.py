@@ -12,10 +12,16 @@ frame), so the angular rows of a pose task's Jacobian are those of ``omega`` and
 ``K e_R`` makes ``de_R/dt = -K e_R`` to first order.
 
 Every function runs on float arrays and on object arrays of ``AutoDiffXd`` (the branches are chosen on
-the values; the small-angle branches are the series, whose derivatives are finite at zero).
+the values; the small-angle branches are the series, whose derivatives are finite at zero). On float arrays
+:func:`rotation_vector` and :func:`orientation_error` take a fast path written on Python floats (the
+controller calls them at every evaluation); their plain forms, :func:`rotation_vector_any_scalar` and
+:func:`orientation_error_any_scalar`, run on any scalar, and ``tests/test_pose_task.py`` holds the two equal to
+round-off.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -47,7 +53,18 @@ def rotation_matrix(rotation_vector: np.ndarray) -> np.ndarray:
 
 
 def rotation_vector(rotation: np.ndarray) -> np.ndarray:
-    """``log(R)``: the rotation vector (rad, angle in [0, pi]) of a rotation matrix."""
+    """``log(R)``: the rotation vector (rad, angle in [0, pi]) of a rotation matrix; float arrays take the fast
+    path on Python floats."""
+    m = np.asarray(rotation)
+    if m.dtype == np.float64:
+        vector = _log_of_floats(m.tolist())
+        if vector is not None:
+            return np.array(vector)
+    return rotation_vector_any_scalar(m)
+
+
+def rotation_vector_any_scalar(rotation: np.ndarray) -> np.ndarray:
+    """:func:`rotation_vector` on any scalar (the plain form)."""
     m = np.asarray(rotation)
     # 2 sin(theta) a and 2 cos(theta) + 1.
     v = 0.5 * np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]])
@@ -68,5 +85,50 @@ def rotation_vector(rotation: np.ndarray) -> np.ndarray:
 
 
 def orientation_error(desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
-    """``log(R_d R^T)`` in the world frame (rad), of two orientations given as rotation vectors."""
-    return rotation_vector(rotation_matrix(desired) @ rotation_matrix(actual).T)
+    """``log(R_d R^T)`` in the world frame (rad), of two orientations given as rotation vectors; float arrays
+    take the fast path on Python floats."""
+    desired, actual = np.asarray(desired), np.asarray(actual)
+    if desired.dtype == np.float64 and actual.dtype == np.float64:
+        d, a = _exp_of_floats(desired.tolist()), _exp_of_floats(actual.tolist())
+        product = [[d[i][0] * a[j][0] + d[i][1] * a[j][1] + d[i][2] * a[j][2] for j in range(3)] for i in range(3)]
+        vector = _log_of_floats(product)
+        return np.array(vector) if vector is not None else rotation_vector_any_scalar(np.array(product))
+    return orientation_error_any_scalar(desired, actual)
+
+
+def orientation_error_any_scalar(desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
+    """:func:`orientation_error` on any scalar (the plain form)."""
+    return rotation_vector_any_scalar(rotation_matrix(desired) @ rotation_matrix(actual).T)
+
+
+def _exp_of_floats(vector: list[float]) -> list[list[float]]:
+    """:func:`rotation_matrix` of a rotation vector of floats, as rows: ``I + a K + b K^2``, ``K^2 = r r^T - t^2 I``."""
+    x, y, z = vector
+    angle_squared = x * x + y * y + z * z
+    if angle_squared < SMALL_ANGLE**2:
+        a, b = 1.0 - angle_squared / 6.0, 0.5 - angle_squared / 24.0
+    else:
+        angle = math.sqrt(angle_squared)
+        a, b = math.sin(angle) / angle, (1.0 - math.cos(angle)) / angle_squared
+    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
+    return [
+        [1.0 + b * (x * x - angle_squared), bxy - a * z, bxz + a * y],
+        [bxy + a * z, 1.0 + b * (y * y - angle_squared), byz - a * x],
+        [bxz - a * y, byz + a * x, 1.0 + b * (z * z - angle_squared)],
+    ]
+
+
+def _log_of_floats(m: list[list[float]]) -> list[float] | None:
+    """:func:`rotation_vector` of a rotation matrix of floats (rows), or None near a half turn (the plain form's
+    branch there)."""
+    vx, vy, vz = 0.5 * (m[2][1] - m[1][2]), 0.5 * (m[0][2] - m[2][0]), 0.5 * (m[1][0] - m[0][1])
+    cosine = 0.5 * (m[0][0] + m[1][1] + m[2][2] - 1.0)
+    sine_squared = vx * vx + vy * vy + vz * vz
+    if sine_squared < SMALL_ANGLE**2:
+        if cosine > 0:
+            factor = 1.0 + sine_squared / 6.0
+            return [vx * factor, vy * factor, vz * factor]
+        return None
+    sine = math.sqrt(sine_squared)
+    factor = math.atan2(sine, cosine) / sine
+    return [vx * factor, vy * factor, vz * factor]
