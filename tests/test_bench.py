@@ -111,6 +111,13 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     for key in ("controller_1khz", "diff_drive"):  # the other multibody runs, with their own plant step
         assert multibody[key]["success"] and multibody[key]["time_step"] == 1e-3, key
     assert multibody["plant_block"]["simulated_time"] > 0 and multibody["step_time"]["unit"] == "ms"
+    model_arm = data["model_arm"]  # TIAGo against the paper, in the same run (skipped without its package)
+    assert model_arm["scenario"] == "tiago_reach"
+    if "skipped" not in model_arm:
+        assert set(model_arm["controller_evaluation"]) == {"paper", "model_arm"}
+        assert model_arm["num_joints"] == 8 and model_arm["tip_task"] == "pose"
+        assert model_arm["model_arm_simulated_time"] > 0 and model_arm["model_arm_steps"] > 0
+        assert all(math.isfinite(ratio) and ratio > 0 for ratio in model_arm["ratios"].values())
     sweep = data["sweep"]
     assert sweep["count"] == BenchSettings.quick_settings().sweep_count
     assert 0 <= sweep["targets_reached"] <= sweep["completed"] <= sweep["count"]
@@ -133,6 +140,8 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         "multibody_overhead",
         "multibody_controller_1khz",
         "multibody_diff_drive",
+        "model_arm_controller",
+        "model_arm_run",
         "sweep",
         "sweep_dask_cost",
         "sweep_memory",
@@ -144,7 +153,10 @@ def test_quick_bench_draws_the_plot_and_writes_the_table(quick_bench):
     plot = quick_bench / "controller_step_vs_n.png"
     assert plot.stat().st_size > 10_000
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "| n | pure solve | port evaluation |" in (quick_bench / "bench.md").read_text()
+    table = (quick_bench / "bench.md").read_text()
+    assert "| n | pure solve | port evaluation |" in table
+    if "skipped" not in json.loads((quick_bench / "bench.json").read_text())["model_arm"]:
+        assert "| controller evaluation, command port (µs) |" in table
 
 
 @pytest.mark.parametrize("time", [0.0, 0.5, 1.0, 2.5])

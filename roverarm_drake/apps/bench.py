@@ -56,10 +56,11 @@ from roverarm_drake.model.kinematics import RoverArmGeometry
 from roverarm_drake.model.tasks import ElbowAngle, RoverHeading
 from roverarm_drake.multibody.diagram import sampled_commands
 from roverarm_drake.multibody.plant import make_multibody_plant
-from roverarm_drake.run.builders import RoverArmDiagram, make_kinematic_diagram
+from roverarm_drake.run.builders import RoverArmDiagram, make_controller, make_kinematic_diagram
+from roverarm_drake.run.plan import build_robot, make_control_plan
 from roverarm_drake.run.results import summarize
 from roverarm_drake.run.simulation import integrator_label, simulate
-from roverarm_drake.scenario.schema import Scenario, load_scenario, parse_scenario
+from roverarm_drake.scenario.schema import Scenario, ScenarioError, load_scenario, parse_scenario
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 
 #: Arm sizes of the controller-step figures.
@@ -357,6 +358,81 @@ def _run_figures(name: str, scenario: Scenario, plant: str, results: list) -> di
 def measure_paper_simulations(settings: BenchSettings) -> list[dict[str, object]]:
     """The kinematic paper scenario to 3 s, with RK3 at 1e-6 and with the paper's Euler at 0.01 s."""
     return [_simulation_figures(name, settings.simulation_repeats) for name in PAPER_SCENARIOS]
+
+
+#: The arm of a model file the bench sets against the paper's planar arm (needs the robots extra).
+MODEL_ARM_SCENARIO = "tiago_reach"
+#: Its simulated time in the quick setting (s): the per-second figure of a shortened run.
+QUICK_MODEL_ARM_DURATION = 0.5
+
+
+def _controller_evaluation(scenario: Scenario) -> Candidate:
+    """The command-port evaluation of a scenario's planned controller (Jacobian, solve, limits), at its start
+    and at a start 1e-3 away in every coordinate, alternating (each input change invalidates the cache)."""
+    plan = make_control_plan(scenario)
+    controller = make_controller(scenario, plan)
+    context = controller.CreateDefaultContext()
+    first = np.asarray(scenario.initial_configuration, float)
+    configurations = (first, first + 1e-3)
+    desired = controller.law.task_vector(first) + 0.01
+    fixed = controller.GetInputPort("configuration").FixValue(context, first)
+    controller.GetInputPort("desired_task").FixValue(context, desired)
+    controller.GetInputPort("desired_task_rate").FixValue(context, np.full(len(desired), 0.05))
+    command = controller.GetOutputPort("command")
+    commands = []
+    for q in configurations:
+        fixed.GetMutableData().get_mutable_value().SetFromVector(q)
+        commands.append(command.Eval(context).copy())
+    if np.array_equal(*commands):
+        raise RuntimeError("the command port did not change with its input: the timing would be a cache hit")
+
+    def evaluate(q: np.ndarray) -> None:
+        fixed.GetMutableData().get_mutable_value().SetFromVector(q)
+        command.Eval(context)
+
+    return Candidate(evaluate, configurations)
+
+
+def measure_model_arm(settings: BenchSettings) -> dict[str, object]:
+    """TIAGo (:data:`MODEL_ARM_SCENARIO`) against the paper's planar arm, in the same run: one controller
+    evaluation (the command port: the Jacobian from the arm's ``MultibodyPlant``, eq. 25, the limits) against the
+    paper's, timed interleaved, and the whole run's wall time per simulated second (``simulate``, logging
+    included) against the paper run's, run by run in turns. ``skipped`` says why when the model's package is
+    not installed."""
+    paper, name = load_scenario("paper"), MODEL_ARM_SCENARIO
+    try:
+        model_arm = load_scenario(name)
+        build_robot(model_arm)
+    except ScenarioError as error:
+        return {"scenario": name, "skipped": str(error)}
+    figures = time_candidates(
+        {"paper": _controller_evaluation(paper), "model_arm": _controller_evaluation(model_arm)},
+        repeats=settings.repeats,
+        batch_seconds=settings.batch_seconds,
+    )
+    duration = QUICK_MODEL_ARM_DURATION if settings.quick else None
+    paper_runs, model_arm_runs = [], []
+    for _ in range(settings.simulation_repeats):
+        paper_runs.append(simulate(paper, name="paper"))
+        model_arm_runs.append(simulate(model_arm, name=name, duration=duration))
+    last = model_arm_runs[-1]
+    return {
+        "scenario": name,
+        "num_joints": model_arm.geometry.num_links,
+        "tip_task": model_arm.model_arm.tip_task,
+        "solver": model_arm.controller.solver,
+        "controller_evaluation": figures,
+        "paper_run_per_simulated_second": Figure.from_samples([r.wall_time / r.final_time for r in paper_runs], "s/s"),
+        "model_arm_run_per_simulated_second": Figure.from_samples(
+            [r.wall_time / r.final_time for r in model_arm_runs], "s/s"
+        ),
+        "model_arm_simulated_time": last.final_time,
+        "model_arm_steps": last.num_steps,
+        "model_arm_derivative_evaluations": last.num_derivative_evaluations,
+        "paper_derivative_evaluations_per_second": paper_runs[-1].num_derivative_evaluations
+        / paper_runs[-1].final_time,
+        "model_arm_success": bool(last.success) if duration is None else None,
+    }
 
 
 #: The multibody plant block alone runs under this fixed command ``[v, gamma or omega]`` (arm at rest) ...
@@ -784,6 +860,8 @@ def run_benchmark(
     whole_runs = parts["whole_runs"] = _plain(measure_whole_runs(settings))
     say("multibody ...")
     multibody = parts["multibody"] = _plain(measure_multibody(settings))
+    say(f"{MODEL_ARM_SCENARIO} against the paper ...")
+    model_arm = parts["model_arm"] = _plain(measure_model_arm(settings))
     say(f"sweep of {settings.sweep_count} reaching tasks ...")
     sweep = parts["sweep"] = _plain(measure_sweep(settings))
     for run in simulations:
@@ -797,6 +875,7 @@ def run_benchmark(
             "paper_simulations": simulations,
             "whole_runs": whole_runs,
             "multibody": multibody,
+            "model_arm": model_arm,
             "sweep": sweep,
         }
     )

@@ -112,6 +112,8 @@ def add_ratios(data: dict) -> dict:
         run["ratios"] = whole_run_ratios(run)
     loop = data["closed_loop_derivative"]
     loop["ratio_diagram_over_plain"] = _ratio(loop["figures"]["diagram"], loop["figures"]["plain"])
+    if data.get("model_arm") and "skipped" not in data["model_arm"]:
+        data["model_arm"]["ratios"] = model_arm_ratios(data["model_arm"])
     sweep = data["sweep"]
     sweep["speed_up"] = sweep_speed_up(sweep)
     if "in_process" in sweep:
@@ -170,6 +172,8 @@ def evaluate_targets(data: dict) -> list[Target]:
         )
     )
     targets += multibody_targets(multibody)
+    if "model_arm" in data:
+        targets += model_arm_targets(data["model_arm"])
     sweep = data["sweep"]
     speed_up = sweep_speed_up(sweep)
     targets.append(
@@ -193,6 +197,61 @@ def evaluate_targets(data: dict) -> list[Target]:
     if "memory" in sweep:
         targets.append(memory_target(sweep["memory"]))
     return targets
+
+
+#: A controller evaluation and a run's wall time per simulated second of the arm of a model file (TIAGo) may take
+#: at most this many times the paper's.
+MODEL_ARM_LIMIT = 3.0
+
+
+def model_arm_ratios(model_arm: dict) -> dict[str, float]:
+    """TIAGo over the paper: one controller evaluation, and a whole run's wall time per simulated second."""
+    controller = model_arm["controller_evaluation"]
+    return {
+        "controller_evaluation": _ratio(controller["model_arm"], controller["paper"]),
+        "run_per_simulated_second": _ratio(
+            model_arm["model_arm_run_per_simulated_second"], model_arm["paper_run_per_simulated_second"]
+        ),
+    }
+
+
+def model_arm_targets(model_arm: dict) -> list[Target]:
+    """The targets of the arm of a model file against the paper's planar arm (not measured without its package)."""
+    name = model_arm["scenario"]
+    descriptions = {
+        "model_arm_controller": f"{name}: one controller evaluation (Jacobian from the plant, solve, limits) "
+        f"<= {MODEL_ARM_LIMIT:g}x the paper's",
+        "model_arm_run": f"{name}: wall time per simulated second, logging included, <= {MODEL_ARM_LIMIT:g}x "
+        "the paper run's",
+    }
+    if "skipped" in model_arm:
+        return [Target(key, text, f"not measured: {model_arm['skipped']}", None) for key, text in descriptions.items()]
+    ratios = model_arm_ratios(model_arm)
+    controller = model_arm["controller_evaluation"]
+    run_time = _median(model_arm["model_arm_run_per_simulated_second"])
+    paper_time = _median(model_arm["paper_run_per_simulated_second"])
+    controller_text = (
+        f"{ratios['controller_evaluation']:.2f}x ({_median(controller['model_arm']):.1f} µs against "
+        f"{_median(controller['paper']):.1f} µs)"
+    )
+    run_text = (
+        f"{ratios['run_per_simulated_second']:.2f}x ({run_time * 1e3:.0f} ms against {paper_time * 1e3:.0f} ms per "
+        f"simulated second)"
+    )
+    return [
+        Target(
+            "model_arm_controller",
+            descriptions["model_arm_controller"],
+            controller_text,
+            ratios["controller_evaluation"] <= MODEL_ARM_LIMIT,
+        ),
+        Target(
+            "model_arm_run",
+            descriptions["model_arm_run"],
+            run_text,
+            ratios["run_per_simulated_second"] <= MODEL_ARM_LIMIT,
+        ),
+    ]
 
 
 #: The multibody paper run per plant step may take at most this many times the plant block alone.
@@ -328,6 +387,11 @@ def memory_target(memory: dict) -> Target:
     )
 
 
+def _scaled(figure: dict, factor: float) -> dict:
+    """``figure`` with its median, min and max times ``factor``."""
+    return {**figure, **{key: figure[key] * factor for key in ("median", "min", "max")}}
+
+
 def _cell(figure: dict, digits: int = 1) -> str:
     """``median (min-max)``."""
     return f"{figure['median']:.{digits}f} ({figure['min']:.{digits}f}-{figure['max']:.{digits}f})"
@@ -403,6 +467,26 @@ def markdown_tables(data: dict) -> str:
             f"Multibody paper scenario per plant step (ms): the whole run {_cell(multibody['step_time'], 3)}; "
             f"the plant block alone under the fixed command {block['command']} (arm at rest) for "
             f"{block['simulated_time']:g} s, {_cell(block['step_time'], 3)}.",
+        ]
+    model_arm = data.get("model_arm")
+    if model_arm and "skipped" not in model_arm:
+        ratios = model_arm_ratios(model_arm)
+        controller = model_arm["controller_evaluation"]
+        lines += [
+            "",
+            f"An arm of a model file against the paper's planar arm: `{model_arm['scenario']}` "
+            f"({model_arm['num_joints']} joints, tip task {model_arm['tip_task']}, solver {model_arm['solver']}; "
+            f"its run {model_arm['model_arm_simulated_time']:g} s, {model_arm['model_arm_steps']} steps, "
+            f"{model_arm['model_arm_derivative_evaluations']} derivative evaluations), median (min-max):",
+            "",
+            "| figure | paper | model arm | model arm / paper |",
+            "|---|---|---|---|",
+            f"| controller evaluation, command port (µs) | {_cell(controller['paper'])} "
+            f"| {_cell(controller['model_arm'])} | {ratios['controller_evaluation']:.2f} |",
+            f"| whole run, wall time per simulated second, logging included (ms) "
+            f"| {_cell(_scaled(model_arm['paper_run_per_simulated_second'], 1e3))} "
+            f"| {_cell(_scaled(model_arm['model_arm_run_per_simulated_second'], 1e3))} "
+            f"| {ratios['run_per_simulated_second']:.2f} |",
         ]
     if data.get("whole_runs"):
         lines += [
