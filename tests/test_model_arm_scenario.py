@@ -10,14 +10,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydrake.systems.analysis import Simulator_
 
-from roverarm_drake import load_scenario, simulate
+from roverarm_drake import load_scenario, make_kinematic_diagram, simulate
 from roverarm_drake.apps.cli import main
 from roverarm_drake.model.arm import ArmOutline
 from roverarm_drake.model.multibody_arm import MultibodyArm, installed_packages, planar_arm_urdf
 from roverarm_drake.run.plan import make_control_plan
 from roverarm_drake.run.results import trajectory_columns
 from roverarm_drake.scenario.schema import ScenarioError, parse_scenario
+from roverarm_drake.testing import assert_within_limits
 
 try:
     importlib.metadata.distribution("example-robot-data")
@@ -346,8 +348,83 @@ def test_the_panda_on_the_rover_reaches_its_pick_pose():
     # The QP holds the no-slip row as an equality: its residual is round-off, 1e-9 m/s.
     assert summary["max_abs_nonholonomic_residual"] < 1e-9
     assert summary["max_abs_speed"] > 0.1  # not vacuous: the rover drove to the pose
-    # The Panda's joint limits (the scenario's limits) held at every sample.
+    # The Panda's joint limits of panda.urdf (the scenario has no limits: section) held at every sample.
+    assert scenario.limits is None
+    arm = result.plan.robot.arm
     columns = trajectory_columns(result)
     joints = np.column_stack([columns[f"panda_joint{k}"] for k in range(1, 8)])
-    assert np.all(joints >= np.array(scenario.limits.joint_lower) - 1e-9)
-    assert np.all(joints <= np.array(scenario.limits.joint_upper) + 1e-9)
+    assert np.all(joints >= arm.joint_position_limits.lower - 1e-9)
+    assert np.all(joints <= arm.joint_position_limits.upper + 1e-9)
+    rates = np.abs(result.signals["command"][:, result.plan.robot.layout.arm_command])
+    assert np.all(rates <= arm.joint_velocity_limits.upper + 1e-9)
+    assert_within_limits(result)
+
+
+@needs_robots
+def test_tiago_turns_drives_and_reaches_the_pose_behind_it_within_its_limits():
+    from roverarm_drake.run.results import summarize
+
+    scenario = load_scenario("tiago_reach")
+    result = simulate(scenario)
+    summary = summarize(result)
+    assert result.success, result.failure_reason
+    at_tau = summary["at_motion_end"]
+    assert scenario.simulation_duration == scenario.motion.duration  # the success criterion judges the end: tau
+    # At t = tau: the tool point within 1 mm and the tool frame within 1 mrad of the target pose.
+    assert at_tau["end_effector_error"] < 1e-3 and at_tau["end_effector_orientation_error"] < 1e-3
+    # The file's joint limits, the torso's (m, m/s) included, at every logged sample: no limits: entry for them.
+    arm, layout = result.plan.robot.arm, result.plan.robot.layout
+    assert scenario.limits.joint_lower is None and scenario.limits.max_joint_rates is None
+    joints = result.signals["configuration"][:, layout.arm]
+    rates = result.signals["command"][:, layout.arm_command]
+    assert np.all(joints >= arm.joint_position_limits.lower) and np.all(joints <= arm.joint_position_limits.upper)
+    assert np.all(rates >= arm.joint_velocity_limits.lower) and np.all(rates <= arm.joint_velocity_limits.upper)
+    assert_within_limits(result, tolerance=0.0)
+    # The differential drive's no-slip row: eq. 25 with W_r / W_v = 1e12 holds it to round-off, 1e-9 m/s.
+    assert summary["max_abs_nonholonomic_residual"] <= 1e-9
+    # Not vacuous: the base reversed, turned past 90 deg and drove; the torso and the arm moved.
+    command, q = result.signals["command"], result.signals["configuration"]
+    assert command[:, 0].min() < -0.1 and command[:, 0].max() > 0.3
+    assert q[-1, layout.heading] > np.pi / 2 and np.hypot(q[-1, layout.x], q[-1, layout.y]) > 1.0
+    assert np.ptp(joints[:, 0]) > 0.05 and np.all(np.ptp(joints[:, 1:], axis=0) > 0.05)
+
+
+def _tip_pose_at(diagram, scalar, q0: np.ndarray, end_time: float) -> np.ndarray:
+    """The end-effector task (tool point and rotation vector) at ``end_time`` of a run from ``q0``, fixed-step
+    RK3 of 0.01 s (the Simulator's default integrator; the scenario's error-controlled steps would depend on q0)."""
+    simulator = Simulator_[scalar](diagram)
+    integrator = simulator.get_mutable_integrator()
+    integrator.set_fixed_step_mode(True)
+    integrator.set_maximum_step_size(0.01)
+    context = simulator.get_mutable_context()
+    plant = diagram.GetSubsystemByName("nonholonomic_rover_arm_plant")
+    plant.GetMyMutableContextFromRoot(context).SetContinuousState(q0)
+    simulator.Initialize()
+    simulator.AdvanceTo(end_time)
+    return plant.GetOutputPort("end_effector_position").Eval(plant.GetMyContextFromRoot(context))
+
+
+@needs_robots
+def test_the_autodiff_gradient_of_tiagos_tip_pose_agrees_with_central_differences():
+    """d (tip pose at 0.5 s) / d q0 through ToAutoDiffXd of the kinematic diagram (the MultibodyArm's AutoDiffXd
+    plant, eq. 25 with the limits' scaling, the slerp), against central differences of float runs."""
+    from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
+
+    scenario = load_scenario("tiago_reach")
+    diagram = make_kinematic_diagram(scenario).diagram
+    q0 = np.asarray(scenario.initial_configuration, float)
+    end_time = 0.5  # shortened: the run's first 0.5 s of its 10 s
+    pose = _tip_pose_at(diagram.ToAutoDiffXd(), AutoDiffXd, InitializeAutoDiff(q0).ravel(), end_time)
+    gradient = ExtractGradient(pose)
+    assert gradient.shape == (6, len(q0))
+    # h = 1e-5: the float runs' round-off (1e-14) over 2h stays near 1e-9, the h^2 term below it.
+    h, differences = 1e-5, np.zeros_like(gradient)
+    for k in range(len(q0)):
+        for sign in (1.0, -1.0):
+            shifted = q0.copy()
+            shifted[k] += sign * h
+            differences[:, k] += sign * _tip_pose_at(diagram, float, shifted, end_time) / (2 * h)
+    # 1e-6 relative to the largest entry (some entries are 0 to round-off).
+    np.testing.assert_allclose(gradient, differences, rtol=1e-6, atol=1e-6 * np.abs(differences).max())
+    # Not vacuous: the pose at 0.5 s depends on the start of the base and of the torso and arm joints.
+    assert np.abs(gradient[:, :3]).max() > 0.01 and np.abs(gradient[:, 3:]).max() > 0.01
