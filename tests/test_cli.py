@@ -14,7 +14,8 @@ import pytest
 from roverarm_drake.run.results import read_trajectory_csv
 from roverarm_drake.scenario.schema import load_scenario
 
-from .conftest import SCENARIOS, assert_one_line_error, missing_model_packages
+from .conftest import SCENARIOS, assert_one_line_error, shipped_scenarios
+from .test_bad_input import run_main
 
 PAPER_COLUMNS = (
     "t,x_f,y_f,phi,theta_1,theta_2,x_e,y_e,x_e_desired,y_e_desired,v,gamma,rear_axle_lateral_speed,"
@@ -127,31 +128,40 @@ def test_diagrams_command_writes_graphs_that_name_the_systems(tmp_path):
         assert (tmp_path / "kinematic_diagram.svg").read_text().lstrip().startswith("<?xml")
 
 
-def test_every_shipped_scenario_runs_briefly(tmp_path):
-    for path in sorted(SCENARIOS.glob("*.yaml")):
-        out = tmp_path / path.stem
-        if missing_model_packages(path):  # refused in one line naming the model file, nothing written
-            completed = run_cli("simulate", str(path), "--out", str(out), "--duration", "0.2", "--no-figures")
-            assert_one_line_error(completed, "robot.arm.file")
-            assert "no package" in completed.stderr and not out.exists(), (path.name, completed.stderr)
-            continue
-        completed = run_cli("simulate", str(path), "--out", str(out), "--duration", "0.2", "--no-figures")
-        # Every shipped motion lasts longer than 0.2 s: the run completes, the targets are not reached.
-        assert completed.returncode == 1, (path.name, completed.stderr)
-        summary = json.loads((out / "summary.json").read_text())
-        assert summary["completed"] and not summary["success"], path.name
-        assert "after the run's end at t = 0.2 s" in summary["why_targets_not_reached"][0], path.name
-        columns = read_trajectory_csv(out / "trajectory.csv")
-        np.testing.assert_allclose(columns["t"][-1], 0.2, atol=1e-12, err_msg=path.name)
-        limits = load_scenario(path).limits
-        if limits is None:
-            tracking = np.hypot(columns["x_e"] - columns["x_e_desired"], columns["y_e"] - columns["y_e_desired"])
-            assert np.max(tracking) < 1e-3, path.name
-        else:
-            if limits.max_steering_angle is not None:
-                assert np.max(np.abs(columns["gamma"])) <= limits.max_steering_angle + 1e-9, path.name
-            if limits.max_speed is not None:
-                assert np.max(np.abs(columns["v"])) <= limits.max_speed * (1 + 1e-9), path.name
+@pytest.mark.parametrize("name", shipped_scenarios())
+def test_every_shipped_scenario_runs_briefly(name, tmp_path, capsys):
+    # In this process (``main``, as the console script calls it): the CLI's own start is tested elsewhere.
+    path, out = SCENARIOS / f"{name}.yaml", tmp_path / name
+    status, _, err = run_main(["simulate", str(path), "--out", str(out), "--duration", "0.2", "--no-figures"], capsys)
+    # Every shipped motion lasts longer than 0.2 s: the run completes, the targets are not reached.
+    assert status == 1, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] and not summary["success"]
+    assert "after the run's end at t = 0.2 s" in summary["why_targets_not_reached"][0]
+    columns = read_trajectory_csv(out / "trajectory.csv")
+    np.testing.assert_allclose(columns["t"][-1], 0.2, atol=1e-12)
+    limits = load_scenario(path).limits
+    if limits is None:
+        tracking = np.hypot(columns["x_e"] - columns["x_e_desired"], columns["y_e"] - columns["y_e_desired"])
+        assert np.max(tracking) < 1e-3
+    else:
+        if limits.max_steering_angle is not None:
+            assert np.max(np.abs(columns["gamma"])) <= limits.max_steering_angle + 1e-9
+        if limits.max_speed is not None:
+            assert np.max(np.abs(columns["v"])) <= limits.max_speed * (1 + 1e-9)
+
+
+def test_a_scenario_whose_model_package_is_not_installed_is_refused_in_one_line(tmp_path):
+    text = (
+        (SCENARIOS / "panda_on_rover.yaml")
+        .read_text()
+        .replace("package://example-robot-data/", "package://no-such-robots/")
+    )
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(text)
+    completed = run_cli("simulate", str(scenario), "--out", str(tmp_path / "out"), "--no-figures")
+    assert_one_line_error(completed, "robot.arm.file")
+    assert "no package 'no-such-robots'" in completed.stderr and not (tmp_path / "out").exists()
 
 
 def test_unusable_output_folders_and_durations_are_refused_before_running(tmp_path):
