@@ -10,12 +10,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
 from pydrake.systems.analysis import Simulator_
 
 from roverarm_drake import load_scenario, make_kinematic_diagram, simulate
 from roverarm_drake.apps.cli import main
 from roverarm_drake.model.arm import ArmOutline
 from roverarm_drake.model.multibody_arm import MultibodyArm, installed_packages, planar_arm_urdf
+from roverarm_drake.model.rotations import rotation_matrix
 from roverarm_drake.run.plan import make_control_plan
 from roverarm_drake.run.results import trajectory_columns
 from roverarm_drake.scenario.schema import ScenarioError, parse_scenario
@@ -352,6 +355,15 @@ def test_the_panda_on_the_rover_reaches_its_pick_pose():
     assert scenario.limits is None
     arm = result.plan.robot.arm
     columns = trajectory_columns(result)
+    # The orientation as a unit quaternion (w >= 0) beside its rotation vector: the same rotation, to 1e-12.
+    for suffix in ("", "_desired"):
+        wxyz = np.column_stack([columns[f"{name}{suffix}"] for name in ("qw_e", "qx_e", "qy_e", "qz_e")])
+        vectors = np.column_stack([columns[f"{name}{suffix}"] for name in ("rx_e", "ry_e", "rz_e")])
+        np.testing.assert_allclose(np.linalg.norm(wxyz, axis=1), 1.0, atol=1e-12)
+        assert np.all(wxyz[:, 0] >= 0.0)
+        for quaternion, vector in zip(wxyz[::50], vectors[::50], strict=True):
+            from_quaternion = RotationMatrix(Quaternion(quaternion)).matrix()
+            np.testing.assert_allclose(from_quaternion, rotation_matrix(vector), atol=1e-12)
     joints = np.column_stack([columns[f"panda_joint{k}"] for k in range(1, 8)])
     assert np.all(joints >= arm.joint_position_limits.lower - 1e-9)
     assert np.all(joints <= arm.joint_position_limits.upper + 1e-9)

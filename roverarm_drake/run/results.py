@@ -3,7 +3,9 @@
 ``trajectory.csv`` columns, in order (SI units: m, rad, s):
 ``t``; ``x_f, y_f, phi`` (front-axle midpoint P and heading); ``theta_1..theta_n`` (an arm of a model
 file: its joints' names); ``x_e, y_e`` (the plant's end-effector position; ``x_e, y_e, z_e`` for an arm of
-a model file with ``tip_task: position``) and the same names with ``_desired``;
+a model file with ``tip_task: position``; with ``tip_task: pose`` also ``rx_e, ry_e, rz_e``, the tip frame's
+world orientation as a rotation vector, then ``qw_e, qx_e, qy_e, qz_e``, the same as a unit quaternion
+with ``qw_e >= 0``) and the same names with ``_desired``;
 ``v, gamma`` (front-wheel speed and steering angle) for the car-like rover, or
 ``v, omega, omega_left, omega_right`` (forward speed of the axle midpoint R, yaw rate, and
 the left and right wheel speeds in rad/s) for a differential drive; ``rear_axle_lateral_speed``
@@ -30,10 +32,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from pydrake.math import RotationMatrix
 
 from roverarm_drake.control.motion import PhaseMotion
 from roverarm_drake.model.arm import TipTask, tip_task_of
 from roverarm_drake.model.robot import RoverArm
+from roverarm_drake.model.rotations import rotation_matrix
 from roverarm_drake.model.tasks import task_column_names
 from roverarm_drake.run.output_set import replace_atomically
 from roverarm_drake.scenario.schema import END_EFFECTOR_TASK, LimitsConfig, Scenario, SuccessConfig
@@ -61,6 +65,19 @@ def joint_column_names(robot: RoverArm) -> list[str]:
     return list(names) if names else [f"theta_{k}" for k in range(1, robot.num_links + 1)]
 
 
+#: The columns of a pose task's orientation as a unit quaternion, after its rotation vector's.
+QUATERNION_COLUMNS = ("qw_e", "qx_e", "qy_e", "qz_e")
+
+
+def quaternions_wxyz(rotation_vectors: np.ndarray) -> np.ndarray:
+    """The unit quaternions ``[w, x, y, z]`` (``w >= 0``) of rotation vectors (rad, one a row), by Drake's
+    ``RotationMatrix.ToQuaternion``."""
+    quaternions = np.array(
+        [RotationMatrix(rotation_matrix(vector)).ToQuaternion().wxyz() for vector in np.asarray(rotation_vectors)]
+    ).reshape(-1, 4)
+    return np.where(quaternions[:, :1] < 0.0, -quaternions, quaternions)
+
+
 def end_effector_task(result: SimulationResult) -> TipTask:
     """The run's end-effector task (its entries' names and how many are positions)."""
     return tip_task_of(result.plan.robot.arm)
@@ -76,9 +93,16 @@ def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
     names = task_column_names(result.tasks)
     columns = {"t": result.times, "x_f": q[:, layout.x], "y_f": q[:, layout.y], "phi": q[:, layout.heading]}
     columns.update({name: q[:, layout.joint(k)] for k, name in enumerate(joint_column_names(robot), start=1)})
-    tip_names = end_effector_task(result).entry_names
-    columns.update({name: ee[:, k] for k, name in enumerate(tip_names)})
-    columns.update({f"{name}_desired": desired[:, k] for k, name in enumerate(tip_names)})
+    tip = end_effector_task(result)
+    columns.update({name: ee[:, k] for k, name in enumerate(tip.entry_names)})
+    if tip.orientation:  # the orientation as a quaternion too, beside its rotation vector
+        columns.update(zip(QUATERNION_COLUMNS, quaternions_wxyz(ee[:, tip.orientation_entries]).T, strict=True))
+    columns.update({f"{name}_desired": desired[:, k] for k, name in enumerate(tip.entry_names)})
+    if tip.orientation:
+        quaternions = quaternions_wxyz(desired[:, tip.orientation_entries]).T
+        columns.update(
+            {f"{name}_desired": column for name, column in zip(QUATERNION_COLUMNS, quaternions, strict=True)}
+        )
     columns.update({name: command[:, k] for k, name in enumerate(drive.command_names)})
     if "wheel_speeds" in signals:  # the drive's plant outputs, as logged
         wheels = signals["wheel_speeds"]
