@@ -43,11 +43,12 @@ class _Solved(NamedTuple):
     direction: int
 
 
-def _same_arguments(held: tuple | None, arguments: tuple) -> bool:
+def _same_arguments(held: object, arguments: tuple) -> bool:
     """Whether the solve's cache value ``held`` ``(solution, direction, its arguments)`` was solved from
     ``arguments``: ``q``, ``X_d`` and ``Xdot_d`` (as bytes) and the direction by value, the weights by
-    identity (the weights cache makes new objects when the parameters change)."""
-    if held is None:
+    identity (the weights cache makes new objects when the parameters change). Before the first solve it holds
+    what ``Value[object]()`` allocates, no tuple (a ``Value[object]`` may not hold None on every Drake)."""
+    if not isinstance(held, tuple):
         return False
     kept = held[2]
     return (
@@ -270,7 +271,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 solve_prerequisites.add(self.discrete_state_ticket(self._memory_index))
             self._solve_cache = self.DeclareCacheEntry(
                 "rates of eq. 25 and the solver's driving direction",
-                ValueProducer(allocate=lambda: Value[object](None), calc=self._make_calc_solve()),
+                ValueProducer(allocate=Value[object]().Clone, calc=self._make_calc_solve()),
                 prerequisites_of_calc=solve_prerequisites,
             )
             # The command inside the limits, from the solve and the memory, with the solve's diagnostics:
