@@ -455,6 +455,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 (self._solver_uses_direction),
             )
             single_phase, active_phase, memory_index = self._single_phase, self._active_phase, self._memory_index
+            same_arguments = _same_arguments
 
             def calc(context: Context, value) -> None:
                 phases = weights_of(context).get_value()
@@ -462,10 +463,10 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 direction = int(context.get_discrete_state(memory_index).GetAtIndex(1)) if uses_direction else 1
                 q, desired, desired_rate = configuration(context), desired_task(context), desired_task_rate(context)
                 arguments = (q.tobytes(), desired.tobytes(), desired_rate.tobytes(), weights, direction)
-                if _same_arguments(value.get_value(), arguments):
+                if same_arguments(value.get_value(), arguments):
                     return  # recomputed at the arguments it holds: its value stands
                 solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
-                value.set_value((solution, chosen, arguments))
+                value.set_value((solution, chosen, arguments, q))
 
             return calc
 
@@ -479,47 +480,58 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             velocity, task_weights, gains = (context.get_numeric_parameter(i).CopyToVector() for i in indices)
             rates = self._law.solve_any_scalar(q, desired, desired_rate, velocity, task_weights, gains)
             memory = context.get_discrete_state(self._memory_index).CopyToVector()
-            value.set_value((_AnyScalarSolution(self._law, q, rates), int(memory[1].value()), None))
+            value.set_value((_AnyScalarSolution(self._law, q, rates), int(memory[1].value()), None, q))
 
         def _make_limit(self):
-            """``limited(context) -> _Solved``: eq. 9 (the drive's controls from the solve entry's rates and
-            the memory), the driving direction, and the command scaled into the limits."""
-            configuration, solve = self._configuration_port.Eval, self._solve_cache.EvalAbstract
-            drive, layout, deadband, limits, limits_off = (
-                self._drive,
-                self._layout,
-                self._speed_deadband,
-                self._limits,
-                self._limits_off,
-            )
+            """``limit(context) -> (solution, command, direction, q)``: eq. 9 (the drive's controls from the
+            solve entry's rates and the memory), the command before the limits, the driving direction,
+            and the ``q`` the solve used (the configuration input's value: the entry is up to date with it)."""
+            solve = self._solve_cache.EvalAbstract
+            drive, layout, deadband = self._drive, self._layout, self._speed_deadband
+            controls_of, direction_of = drive.controls, drive.direction
             memory_index, is_float = self._memory_index, self._is_float
-            heading, arm = layout.heading, layout.arm
+            heading = layout.heading
 
-            def limited(context: Context) -> _Solved:
-                q = configuration(context)
-                solution, direction, _ = solve(context).get_value()
+            def limit(context: Context) -> tuple:
+                solution, direction, _, q = solve(context).get_value()
                 memory_vector = context.get_discrete_state(memory_index)
                 memory = memory_vector.value().tolist() if is_float else memory_vector.CopyToVector()
                 rates = solution.configuration_rate
-                controls = drive.controls(float(q[heading]) if is_float else q[heading], rates, memory, deadband)
-                direction = int(drive.direction(controls, direction))
-                command = command_from_rates(controls, rates, layout)
-                if limits_off:
-                    return _Solved(solution, LimitedCommand(command, 1.0, False), direction)
-                return _Solved(solution, drive.limit(command, q[arm], limits), direction)
+                controls = controls_of(float(q[heading]) if is_float else q[heading], rates, memory, deadband)
+                return solution, command_from_rates(controls, rates, layout), int(direction_of(controls, direction)), q
 
-            return limited
+            return limit
 
         def _make_calc_limited(self):
-            """The calc of the limited command's cache entry (the diagnostics read it)."""
-            limited = self._make_limit()
-            return lambda context, value: value.set_value(limited(context))
+            """The calc of the limited command's cache entry (the diagnostics read it): :meth:`_make_limit`'s
+            command scaled into the limits."""
+            limit, drive, limits, limits_off, arm = (
+                self._make_limit(),
+                self._drive,
+                self._limits,
+                self._limits_off,
+                self._layout.arm,
+            )
+
+            def calc(context: Context, value) -> None:
+                solution, command, direction, q = limit(context)
+                limited = LimitedCommand(command, 1.0, False) if limits_off else drive.limit(command, q[arm], limits)
+                value.set_value(_Solved(solution, limited, direction))
+
+            return calc
 
         def _make_calc_command(self):
-            """The command port's calc (the hot path): the limited command from the solve entry, as the
-            limited command's entry computes it (one call into Python besides the solve's)."""
-            limited = self._make_limit()
-            return lambda context, output: output.SetFromVector(limited(context).limited.command)
+            """The command port's calc (the hot path): the command from the solve entry, limited as the
+            limited command's entry limits it (one call into Python besides the solve's)."""
+            limit, drive_limit, limits, arm = self._make_limit(), self._drive.limit, self._limits, self._layout.arm
+            if self._limits_off:
+                return lambda context, output: output.SetFromVector(limit(context)[1])
+
+            def calc(context: Context, output) -> None:
+                _, command, _, q = limit(context)
+                output.SetFromVector(drive_limit(command, q[arm], limits).command)
+
+            return calc
 
         def _remember_steering_and_direction(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
             # From the command port's (cached) value: the drive says what it remembers of it.
