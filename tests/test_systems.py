@@ -322,3 +322,20 @@ def test_the_controller_solves_once_per_state_for_every_port_and_the_memory_upda
     # met again (the first stage of each error-controlled step, the rover at rest) are not solved again.
     assert len(solves) <= result.num_derivative_evaluations, (len(solves), result.num_derivative_evaluations)
     assert len(solves) == len(set(solves))
+
+
+def test_the_controllers_lazy_memory_reads_what_its_plain_form_reads():
+    # _MemoryOf (the command path's memory, read only when the drive asks) against _memory_plain, on a
+    # context whose memory was written: the same floats, entry by entry, and the same length.
+    from roverarm_drake.systems.configuration_controller import _memory_plain, _MemoryOf
+
+    built = make_kinematic_diagram(load_scenario("reverse"))
+    controller = built.controller
+    context = controller.CreateDefaultContext()
+    index = controller._memory_index
+    for written in ([0.0, 1.0], [0.25, -1.0], [-1.2, 1.0]):
+        context.get_mutable_discrete_state(index).SetFromVector(written)
+        lazy, plain = _MemoryOf(context, index), _memory_plain(context, index)
+        assert plain == written
+        assert [lazy[1], lazy[0]] == [plain[1], plain[0]] and len(lazy) == len(plain) == 2
+        assert all(type(lazy[k]) is type(plain[k]) is float for k in range(2))

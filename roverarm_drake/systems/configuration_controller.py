@@ -43,8 +43,32 @@ class _Solved(NamedTuple):
     direction: int
 
 
+class _MemoryOf:
+    """The controller's memory ``[last steering angle, driving direction]`` in one float context, as
+    the drive reads it: the discrete state is read at the first entry asked for (a drive reads it only
+    near rest), once. :func:`_memory_plain` is its plain form; a test holds the two equal."""
+
+    __slots__ = ("_context", "_index", "_values")
+
+    def __init__(self, context: Context, index: int) -> None:
+        self._context, self._index, self._values = context, index, None
+
+    def __getitem__(self, entry: int) -> float:
+        if self._values is None:
+            self._values = _memory_plain(self._context, self._index)
+        return self._values[entry]
+
+    def __len__(self) -> int:
+        return len(INITIAL_MEMORY)
+
+
+def _memory_plain(context: Context, index: int) -> list[float]:
+    """The plain form of :class:`_MemoryOf`: the memory's entries as floats."""
+    return context.get_discrete_state(index).value().tolist()
+
+
 def _same_arguments(held: object, arguments: tuple) -> bool:
-    """Whether the solve's cache value ``held`` ``(solution, direction, its arguments)`` was solved from
+    """Whether the solve's cache value ``held`` ``(solution, direction, its arguments, q)`` was solved from
     ``arguments``: ``q``, ``X_d`` and ``Xdot_d`` (as bytes) and the direction by value, the weights by
     identity (the weights cache makes new objects when the parameters change). Before the first solve it holds
     what ``Value[object]()`` allocates, no tuple (a ``Value[object]`` may not hold None on every Drake)."""
@@ -494,8 +518,11 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
             def limit(context: Context) -> tuple:
                 solution, direction, _, q = solve(context).get_value()
-                memory_vector = context.get_discrete_state(memory_index)
-                memory = memory_vector.value().tolist() if is_float else memory_vector.CopyToVector()
+                memory = (
+                    _MemoryOf(context, memory_index)
+                    if is_float
+                    else context.get_discrete_state(memory_index).CopyToVector()
+                )
                 rates = solution.configuration_rate
                 controls = controls_of(float(q[heading]) if is_float else q[heading], rates, memory, deadband)
                 return solution, command_from_rates(controls, rates, layout), int(direction_of(controls, direction)), q
