@@ -94,7 +94,8 @@ def NonholonomicRoverArmPlant_(T):  # noqa: N803 - Drake's template naming
             return self._drive.configuration_rate(phi, self._command_port.Eval(context))
 
         def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
-            derivatives.get_mutable_vector().SetFromVector(self._configuration_rate(context))
+            # ContinuousState.SetFromVector: one call into Drake fewer than through get_mutable_vector().
+            derivatives.SetFromVector(self._configuration_rate(context))
 
         def _make_drive_output(self, name: str):
             def calc(context: Context, output) -> None:
