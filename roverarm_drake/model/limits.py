@@ -143,4 +143,6 @@ def command_array(command) -> np.ndarray:
 
 def scalar_value(x) -> float:
     """The value of an ``AutoDiffXd`` (or a float): for branches decided on values, on any scalar type."""
+    if type(x) is float:
+        return x  # the controller's float path: no attribute look-up that fails
     return x.value() if hasattr(x, "value") else float(x)
