@@ -156,7 +156,13 @@ def _load_model(
         package = model_file.removeprefix(PACKAGE_SCHEME).split("/", 1)[0]
         if not package_map.Contains(package):
             known = _listed(sorted(name for name in package_map.GetPackageNames() if "drake" not in name))
-            raise ValueError(f"model_file: {model_file!r}: no package {package!r} (known packages: {known})")
+            installable = {name: distribution for distribution, name, _ in _PYTHON_MODEL_PACKAGES}
+            hint = (
+                f"install it with pip install {installable[package]}, the robots extra"
+                if package in installable
+                else f"known packages: {known}"
+            )
+            raise ValueError(f"model_file: {model_file!r}: no package {package!r} ({hint})")
         path = Path(package_map.GetPath(package)) / model_file.removeprefix(PACKAGE_SCHEME).partition("/")[2]
         if not path.is_file():
             raise ValueError(f"model_file: {model_file!r} is not a file of package {package!r} ({path.parent})")
