@@ -101,6 +101,26 @@ def test_the_fast_path_of_a_mounted_3d_arm_writes_what_the_plain_path_returns(ti
         np.testing.assert_allclose(returned, position, rtol=0, atol=1e-15)
 
 
+@pytest.mark.parametrize("tip_task", ["planar_position", "position", "pose"])
+@pytest.mark.parametrize("turned", [False, True])
+def test_the_fast_path_picks_the_controlled_columns_past_a_held_joint(tip_task, turned):
+    # joint2 held between controlled ones: the plant's Jacobian columns of the controlled joints are not consecutive.
+    mount = RigidTransform(RollPitchYaw(0.2, 0.3, -0.4), [0.05, -0.02, 0.3]) if turned else RigidTransform([0, 0, 0.3])
+    text, joints = planar_arm_urdf((0.1, 0.07, 0.12, 0.05)), ["joint1", "joint3", "joint4"]
+    arm = MultibodyArm.from_text(
+        text, "urdf", "base", "tip", joints, locked={"joint2": 0.4}, mount=mount, tip_task=tip_task
+    )
+    layout = _layout(arm)
+    for q in _random_configurations(layout.num_configurations):
+        position, jacobian = arm.tip_position_and_jacobian(q, layout)
+        written = np.full(jacobian.shape, np.nan)
+        returned = arm.write_tip_jacobian(q, layout, written)
+        # Round-off of two orders of the same products, 1e-15 (m, rad; m and rad per unit of q).
+        np.testing.assert_allclose(written, jacobian, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(returned, position, rtol=0, atol=1e-15)
+        assert np.abs(written[:, layout.arm]).max(axis=0).min() > 1e-3  # not vacuous: every joint column is written
+
+
 def test_a_mounted_arm_in_3d_has_the_autodiff_jacobian_of_its_position():
     # The arm stands up (its plane vertical), turned and offset on the rover: every base and joint column
     # against the derivatives of the position, and the rotation composed from the mount.

@@ -135,8 +135,41 @@ def test_a_pose_motion_moves_its_orientation_by_slerp(time_scaling):
         np.testing.assert_allclose(rate[3:], want_rate, rtol=0, atol=1e-14, err_msg=str(time))
 
 
+@pytest.mark.parametrize("time_scaling", ["linear", "quintic"])
+@pytest.mark.parametrize("all_active", [True, False])
+def test_a_motion_from_its_start_is_the_motions_values_bit_for_bit(time_scaling, all_active):
+    """The float source's fast path (MotionFromStart) against PhaseMotion's plain desired and desired_rate."""
+    start = np.array([0.1, 0.2, 0.3, *_drake_rotation_vector(RotationMatrix(ROTATIONS[0])), 0.7])
+    target = np.array([0.5, -0.1, 0.6, *_drake_rotation_vector(RotationMatrix(ROTATIONS[1])), -0.2])
+    active = np.ones(7, bool) if all_active else np.array([True, True, True, True, True, True, False])
+    motion = PhaseMotion(0.5, 2.0, target, active, time_scaling, slice(3, 6))
+    fast = motion.from_start(start)
+    for time in np.linspace(0.0, 3.0, 31):
+        # The same operations in the same order: equal, not merely close.
+        np.testing.assert_array_equal(fast.desired(time), motion.desired(start, time))
+        np.testing.assert_array_equal(fast.desired_rate(time), motion.desired_rate(start, time))
+    assert not np.array_equal(fast.desired(1.0), fast.desired(2.0))  # not vacuous: the motion moves
+
+
+@pytest.mark.parametrize("time_scaling", ["linear", "quintic"])
+def test_the_time_scaling_is_numpys_polynomial_bit_for_bit(time_scaling):
+    from numpy.polynomial import polynomial
+
+    from roverarm_drake.control.motion import TIME_SCALINGS, time_scaling_progress
+
+    coefficients = TIME_SCALINGS[time_scaling]
+    for fraction in [*np.random.default_rng(5).uniform(0.0, 1.0, 200), 0.0, 1.0, 0.5]:
+        progress, rate = time_scaling_progress(time_scaling, float(fraction))
+        assert progress == float(polynomial.polyval(fraction, coefficients))
+        assert rate == float(polynomial.polyval(fraction, polynomial.polyder(coefficients)))
+
+
 def test_the_float_fast_paths_of_the_rotations_are_their_plain_forms():
-    from roverarm_drake.model.rotations import orientation_error_any_scalar, rotation_vector_any_scalar
+    from roverarm_drake.model.rotations import (
+        orientation_error_any_scalar,
+        rotation_vector_any_scalar,
+        rotation_vector_of_rows,
+    )
 
     generator = np.random.default_rng(7)
     vectors = [*(generator.uniform(-1.8, 1.8, 3) for _ in range(20)), np.zeros(3), np.array([1e-9, 0.0, -2e-9])]
@@ -145,6 +178,7 @@ def test_the_float_fast_paths_of_the_rotations_are_their_plain_forms():
         # Round-off of the same formulas in another order, divided by sin(theta) in the log: these angles
         # reach 2.96 rad (sin theta down to 0.015), 1e-14 rad.
         np.testing.assert_allclose(rotation_vector(rotation), rotation_vector_any_scalar(rotation), rtol=0, atol=1e-14)
+        assert rotation_vector_of_rows(rotation.tolist()) == rotation_vector(rotation).tolist()
         other = generator.uniform(-1.8, 1.8, 3)
         np.testing.assert_allclose(
             orientation_error(vector, other), orientation_error_any_scalar(vector, other), rtol=0, atol=1e-14
@@ -152,3 +186,5 @@ def test_the_float_fast_paths_of_the_rotations_are_their_plain_forms():
     # A half turn: the fast path hands over to the plain form's branch.
     half_turn = np.array([0.0, np.pi, 0.0])
     np.testing.assert_allclose(orientation_error(half_turn, np.zeros(3)), [0.0, np.pi, 0.0], rtol=0, atol=1e-8)
+    half_turn_rows = rotation_matrix(half_turn).tolist()
+    np.testing.assert_allclose(rotation_vector_of_rows(half_turn_rows), half_turn, rtol=0, atol=1e-8)

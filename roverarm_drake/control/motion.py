@@ -30,14 +30,27 @@ def time_scaling_progress(time_scaling: str, fraction: float) -> tuple[float, fl
     """Progress ``s(u)`` along a straight-line motion and ``ds/du`` at ``u`` in [0, 1].
 
     The polynomial of :data:`TIME_SCALINGS`: ``linear``: ``s = u`` (read directly, the same values);
-    ``quintic``: ``s = 10 u^3 - 15 u^4 + 6 u^5`` (:data:`QUINTIC`).
+    ``quintic``: ``s = 10 u^3 - 15 u^4 + 6 u^5`` (:data:`QUINTIC`). Both polynomials by Horner's rule on
+    floats: the operations of ``numpy.polynomial.polynomial.polyval`` on a float, without its array set-up
+    (``tests/test_pose_task.py`` holds the two equal bit for bit).
     """
     if time_scaling == "linear":
         return fraction, 1.0
-    coefficients = TIME_SCALINGS[time_scaling]
-    return float(polynomial.polyval(fraction, coefficients)), float(
-        polynomial.polyval(fraction, polynomial.polyder(coefficients))
-    )
+    fraction = float(fraction)
+    return _horner(TIME_SCALINGS[time_scaling], fraction), _horner(_DERIVATIVES[time_scaling], fraction)
+
+
+def _horner(coefficients: tuple[float, ...], x: float) -> float:
+    """``polyval(x, coefficients)`` (lowest first) on a float, as numpy evaluates it: ``c_n + 0 x``, then
+    ``c_k + value x`` downwards."""
+    value = coefficients[-1] + x * 0
+    for coefficient in coefficients[-2::-1]:
+        value = coefficient + value * x
+    return value
+
+
+#: ``ds/du`` of each time scaling, lowest first: ``polyder`` of :data:`TIME_SCALINGS` (exact integers).
+_DERIVATIVES = {name: tuple(polynomial.polyder(c).tolist()) for name, c in TIME_SCALINGS.items()}
 
 
 @dataclass(frozen=True)
@@ -90,6 +103,11 @@ class PhaseMotion:
             rates[self.orientation] = rate * turn / self.duration
         return rates
 
+    def from_start(self, start: np.ndarray) -> MotionFromStart:
+        """This motion from a float ``start``: :meth:`desired` and :meth:`desired_rate` with what depends on the
+        start alone computed once (the float source's fast path; the same values)."""
+        return MotionFromStart(self, np.array(start, float))
+
     def polynomial_coefficients(self, start: np.ndarray) -> np.ndarray:
         """``X_d`` inside the motion as polynomials of the time ``t - start_time`` (the same line as
         :meth:`desired`): ``X_0 + (X_1 - X_0) s(tau / duration)`` expanded, one row per entry,
@@ -111,3 +129,50 @@ class PhaseMotion:
         """``(X_d, Xdot_d)`` at ``time``; the rate is zero outside the motion."""
         rate = self.desired_rate(start, time) if self.inside(time) else np.zeros(len(start))
         return self.desired(start, time), rate
+
+
+class MotionFromStart:
+    """A :class:`PhaseMotion` from one float start: the float fast path of its :meth:`~PhaseMotion.desired` and
+    :meth:`~PhaseMotion.desired_rate` (their plain forms, which ``tests/test_pose_task.py`` holds equal to these
+    bit for bit).
+
+    What the plain forms compute at every call from the start alone is kept: ``X_1 - X_0``, and for an
+    orientation the turn ``log(R_1 R_0^T)`` and ``R_0``; the rest is the same operations in the same order.
+
+    Attributes:
+        motion: the motion.
+        start: ``X_0`` (read-only).
+    """
+
+    def __init__(self, motion: PhaseMotion, start: np.ndarray) -> None:
+        self.motion = motion
+        self.start = start
+        start.setflags(write=False)
+        self._change = motion.target - start
+        self._all_active = bool(np.all(motion.active))
+        orientation = motion.orientation
+        if orientation is not None:
+            self._turn = orientation_error(motion.target[orientation], start[orientation])
+            self._start_rotation = rotation_matrix(start[orientation])
+
+    def desired(self, time: float) -> np.ndarray:
+        """:meth:`PhaseMotion.desired` at ``time``."""
+        motion = self.motion
+        progress, _ = motion._progress(time)
+        desired = self.start + progress * self._change
+        if not self._all_active:
+            desired = np.where(motion.active, desired, self.start)
+        if motion.orientation is not None:
+            desired[motion.orientation] = rotation_vector(rotation_matrix(progress * self._turn) @ self._start_rotation)
+        return desired
+
+    def desired_rate(self, time: float) -> np.ndarray:
+        """:meth:`PhaseMotion.desired_rate` at ``time`` (inside the motion, ends included)."""
+        motion = self.motion
+        _, rate = motion._progress(time)
+        rates = rate * self._change / motion.duration
+        if not self._all_active:
+            rates = np.where(motion.active, rates, 0.0)
+        if motion.orientation is not None:
+            rates[motion.orientation] = rate * self._turn / motion.duration
+        return rates

@@ -24,6 +24,7 @@ the arm). An instance is not thread-safe: its contexts are set at every call.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib.metadata
 import itertools
 import logging
@@ -43,7 +44,7 @@ from pydrake.multibody.tree import FrameIndex, JacobianWrtVariable
 
 from roverarm_drake.model.arm import TIP_TASKS, TipTask
 from roverarm_drake.model.layout import Layout
-from roverarm_drake.model.rotations import rotation_vector
+from roverarm_drake.model.rotations import rotation_vector_of_rows
 
 #: Joint types a controlled joint may have (Drake's ``Joint.type_name()``): single-DOF, ``qdot = v``.
 CONTROLLED_JOINT_TYPES = ("revolute", "prismatic")
@@ -556,7 +557,9 @@ class MultibodyArm:
 
         One ``SetPositions`` into a buffer kept for it, one ``CalcPoseInWorld`` and one
         ``CalcJacobianSpatialVelocity`` (angular rows, then the tool point's translational ones) give the pose and
-        every joint column; the base columns and the planar pose are written from ``cos phi`` and ``sin phi``.
+        every joint column. ``R_WB`` turns both halves of that Jacobian in one product into a buffer that also
+        holds the base columns' entries (0, 1, ``-(y_E - y_P)``, ``x_E - x_P``), and one ``take`` with an index
+        table made once for the layout writes the whole Jacobian from it.
 
         Raises:
             ValueError: ``jacobian`` has another shape.
@@ -566,6 +569,7 @@ class MultibodyArm:
             raise ValueError(f"jacobian must have shape {shape}, got {jacobian.shape}")
         q = np.asarray(q, float)
         plant, context, tip = self._float
+        buffer, turned, tables, mount_turns = self._fast_path
         positions = self._float_positions
         positions[self._position_indices] = q[layout.arm]
         plant.SetPositions(context, positions)
@@ -575,31 +579,57 @@ class MultibodyArm:
         )
         cos, sin = math.cos(q[layout.heading]), math.sin(q[layout.heading])
         rotation = np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]])  # R_WP
-        base_rotation = rotation @ self._mount_rotation  # R_WB
-        # The joint columns of omega_WT and of the tool point's velocity, turned into the world in one product.
-        angular, translational = base_rotation @ spatial[:, self._position_indices].reshape(2, 3, -1)
+        base_rotation = rotation @ self._mount_rotation if mount_turns else rotation  # R_WB (exact on R_PB = I)
+        # Every column of omega_WT and of the tool point's velocity, turned into the world in one product.
+        np.matmul(base_rotation, spatial.reshape(2, 3, -1), out=turned)
         # p_WE - p_WP = R_WP (p_PB + R_PB p_BE)
         tool = pose[:, :3] @ self.tip_offset + pose[:, 3]
-        arm_x, arm_y, arm_z = (rotation @ (self._mount_translation + self._mount_rotation @ tool)).tolist()
+        if mount_turns:
+            tool = self._mount_rotation @ tool
+        arm_x, arm_y, arm_z = (rotation @ (self._mount_translation + tool)).tolist()
+        buffer[-2] = -arm_y  # z x (p_WE - p_WP), the heading's column
+        buffer[-1] = arm_x
+        table = tables.get(layout.num_base)
+        if table is None:
+            table = tables[layout.num_base] = self._jacobian_table(layout)
+        np.take(buffer, table, out=jacobian, mode="clip")
         task = self.tip_task
-        rows = task.position_rows
-        jacobian.fill(0.0)
-        jacobian[: len(rows), layout.arm] = translational[rows,]
         position = (q[layout.x] + arm_x, q[layout.y] + arm_y, arm_z)
-        for row, axis in enumerate(rows):
-            if axis == 0:
-                jacobian[row, layout.x] = 1.0
-                jacobian[row, layout.heading] = -arm_y  # z x (p_WE - p_WP)
-            elif axis == 1:
-                jacobian[row, layout.y] = 1.0
-                jacobian[row, layout.heading] = arm_x
-        value = tuple(position[axis] for axis in rows)
+        value = tuple(position[axis] for axis in task.position_rows)
         if not task.orientation:
             return value
-        first = len(rows)
-        jacobian[first : first + 3, layout.arm] = angular
-        jacobian[first + 2, layout.heading] = 1.0
-        return value + tuple(rotation_vector(base_rotation @ pose[:, :3]).tolist())
+        return value + tuple(rotation_vector_of_rows((base_rotation @ pose[:, :3]).tolist()))
+
+    @functools.cached_property
+    def _fast_path(self) -> tuple:
+        """What :meth:`write_tip_jacobian` keeps, made at its first call: the buffer of the world-frame spatial
+        Jacobian (6 x the plant's positions) followed by ``[0, 1, -(y_E - y_P), x_E - x_P]``, that Jacobian as a
+        (2, 3, positions) view of it, the index tables by the layout's base size, and whether ``R_PB`` turns."""
+        size = 6 * self.plant.num_positions()
+        buffer = np.zeros(size + 4)
+        buffer[size + 1] = 1.0
+        turned = buffer[:size].reshape(2, 3, -1)
+        return buffer, turned, {}, not np.array_equal(self._mount_rotation, np.eye(3))
+
+    def _jacobian_table(self, layout: Layout) -> np.ndarray:
+        """The index into :attr:`_fast_path`'s buffer of every entry of the task's Jacobian for ``layout``."""
+        buffer = self._fast_path[0]
+        count = self.plant.num_positions()
+        zero, one, minus_y, plus_x = range(len(buffer) - 4, len(buffer))
+        task = self.tip_task
+        table = np.full((self.tip_dimension, layout.num_configurations), zero, dtype=np.intp)
+        joints = np.arange(layout.num_configurations)[layout.arm]
+        for row, axis in enumerate(task.position_rows):  # the spatial Jacobian's translational rows: 3, 4, 5
+            table[row, joints] = (3 + axis) * count + self._position_indices
+            if axis == 0:
+                table[row, layout.x], table[row, layout.heading] = one, minus_y
+            elif axis == 1:
+                table[row, layout.y], table[row, layout.heading] = one, plus_x
+        if task.orientation:  # then omega_WT, the angular rows 0, 1, 2; the heading turns it about z
+            for axis in range(3):
+                table[task.num_position + axis, joints] = axis * count + self._position_indices
+            table[task.num_position + 2, layout.heading] = one
+        return table
 
     def tip_orientation(self, q: np.ndarray, layout: Layout) -> np.ndarray:
         """``R_WT``, the tip frame's world rotation matrix (3 x 3), of ``q``'s scalar."""

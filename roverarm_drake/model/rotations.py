@@ -63,6 +63,13 @@ def rotation_vector(rotation: np.ndarray) -> np.ndarray:
     return rotation_vector_any_scalar(m)
 
 
+def rotation_vector_of_rows(rows: list[list[float]]) -> list[float]:
+    """:func:`rotation_vector` of a rotation matrix of floats given as its rows (``matrix.tolist()``), as a list: the
+    same values without the array conversions."""
+    vector = _log_of_floats(rows)
+    return vector if vector is not None else rotation_vector_any_scalar(np.array(rows)).tolist()
+
+
 def rotation_vector_any_scalar(rotation: np.ndarray) -> np.ndarray:
     """:func:`rotation_vector` on any scalar (the plain form)."""
     m = np.asarray(rotation)

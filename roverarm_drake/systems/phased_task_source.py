@@ -10,7 +10,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, Context, DiscreteValues, EventStatus, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from roverarm_drake.control.motion import PhaseMotion
+from roverarm_drake.control.motion import MotionFromStart, PhaseMotion
 from roverarm_drake.model.limits import scalar_value
 from roverarm_drake.systems.events import declare_discrete_update_at
 
@@ -46,6 +46,8 @@ def PhasedTaskSource_(T):  # noqa: N803 - Drake's template naming
             self._initial_task = np.asarray(initial_task, float)
             size = len(initial_task)
             self._is_float = T is float
+            #: The float fast path of each motion (by id: its motions are held here) from its last start.
+            self._kept_starts: dict[int, tuple[bytes, MotionFromStart]] = {}
             self._task_port = self.DeclareVectorInputPort("task", size)
             self._start_index = self.DeclareDiscreteState(BasicVector_[T]([T(v) for v in self._initial_task]))
             self._phase_index = self.DeclareDiscreteState(1)
@@ -71,8 +73,20 @@ def PhasedTaskSource_(T):  # noqa: N803 - Drake's template naming
             phase = int(scalar_value(context.get_discrete_state(self._phase_index).GetAtIndex(0)))
             return self._motions[phase], context.get_discrete_state(self._start_index).CopyToVector()
 
+        def _from_start(self, motion: PhaseMotion, start: np.ndarray) -> MotionFromStart:
+            """The float fast path of ``motion`` from ``start``: made once for each start a phase has (a phase's
+            start changes only at its switch), the same values as ``motion.desired`` and ``motion.desired_rate``."""
+            key = start.tobytes()
+            kept = self._kept_starts.get(id(motion))
+            if kept is None or kept[0] != key:
+                kept = self._kept_starts[id(motion)] = (key, motion.from_start(start))
+            return kept[1]
+
         def _calc_desired_task(self, context: Context, output: BasicVector_[T]) -> None:
             motion, start = self._phase(context)
+            if self._is_float:
+                output.SetFromVector(self._from_start(motion, start).desired(context.get_time()))
+                return
             output.SetFromVector(motion.desired(start, self._time(context)))
 
         def _calc_desired_task_rate(self, context: Context, output: BasicVector_[T]) -> None:
@@ -81,6 +95,9 @@ def PhasedTaskSource_(T):  # noqa: N803 - Drake's template naming
             time = self._time(context)
             if finished or not motion.inside(time):
                 output.SetZero()
+                return
+            if self._is_float:
+                output.SetFromVector(self._from_start(motion, start).desired_rate(time))
                 return
             output.SetFromVector(motion.desired_rate(start, time))
 
