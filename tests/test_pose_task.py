@@ -115,6 +115,22 @@ def test_the_pose_feedback_uses_the_orientation_error_and_the_position_stays_as_
     np.testing.assert_allclose(rates, np.linalg.solve(normal, jacobian.T @ rhs), rtol=1e-9, atol=0)
 
 
+def test_the_pose_feedback_beside_extra_tasks_is_the_formula_entry_by_entry(posed_arm):
+    from roverarm_drake.model.tasks import ElbowAngle, RoverHeading
+
+    robot = RoverArm(Ackermann(0.2), posed_arm)
+    law = ConfigurationControlLaw(robot, [RoverHeading(), ElbowAngle(joint=2)])
+    q = np.array([0.1, -0.2, 0.4, 0.5, -0.3, 0.8])
+    task = law.task_vector(q)
+    desired = task + np.array([0.01, -0.02, 0.03, 0.2, -0.1, 0.3, 0.05, -0.04])
+    desired_rate = np.linspace(-0.1, 0.2, 8)
+    gains = np.array([0.0, *np.linspace(1.0, 4.5, 8)])
+    rhs = law.right_hand_side(q, desired, desired_rate, gains)
+    want = np.concatenate([[0.0], desired_rate + gains[1:] * (desired - task)])
+    want[4:7] = desired_rate[3:6] + gains[4:7] * orientation_error(desired[3:6], task[3:6])
+    np.testing.assert_array_equal(rhs, want)  # the same operations entry by entry: equal, not merely close
+
+
 @pytest.mark.parametrize("time_scaling", ["linear", "quintic"])
 def test_a_pose_motion_moves_its_orientation_by_slerp(time_scaling):
     start_rotation, end_rotation = RotationMatrix(ROTATIONS[0]), RotationMatrix(ROTATIONS[1])

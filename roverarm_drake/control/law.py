@@ -359,7 +359,8 @@ class ConfigurationControlLaw:
         self._drive.write_constraint_rows(q, jacobian[layout.constraint_rows])
         task = np.empty(layout.num_tasks)
         task[layout.end_effector] = self._arm.write_tip_jacobian(q, layout, jacobian[layout.end_effector_rows])
-        task[self._affine_slots] = self._affine_offsets + self._affine_rows @ q
+        if len(self._affine):
+            task[self._affine_slots] = self._affine_offsets + self._affine_rows @ q
         first_entry, first_row = layout.extra_tasks.start, layout.task_rows.start
         for k in self._general:
             task[first_entry + k] = self.tasks[k].value(self.robot, q)
@@ -375,14 +376,21 @@ class ConfigurationControlLaw:
         return self._rhs(task, desired_task, desired_task_rate, gains)
 
     def _rhs(self, task: np.ndarray, desired_task, desired_task_rate, gains) -> np.ndarray:
-        rows = self.layout.task_in_rows
-        rhs = np.empty(self.layout.num_rows)
-        rhs[self.layout.constraint_rows] = 0.0
-        rhs[rows] = desired_task_rate + gains[rows] * (desired_task - task)
-        if self._tip_error is not None:
-            entries, tip_rows = self.layout.end_effector, self.layout.end_effector_rows
-            error = self._tip_error(desired_task[entries], task[entries])
-            rhs[tip_rows] = desired_task_rate[entries] + gains[tip_rows] * error
+        layout = self.layout
+        rhs = np.empty(layout.num_rows)
+        rhs[layout.constraint_rows] = 0.0
+        if self._tip_error is None:
+            rows = layout.task_in_rows
+            rhs[rows] = desired_task_rate + gains[rows] * (desired_task - task)
+            return rhs
+        # The end effector's rows with its own error, the extra tasks' rows with X_d - X (entry by entry the
+        # values of the formula above).
+        entries, tip_rows = layout.end_effector, layout.end_effector_rows
+        error = self._tip_error(desired_task[entries], task[entries])
+        rhs[tip_rows] = desired_task_rate[entries] + gains[tip_rows] * error
+        if layout.num_extra_tasks:
+            extra, rows = layout.extra_tasks, layout.task_rows
+            rhs[rows] = desired_task_rate[extra] + gains[rows] * (desired_task[extra] - task[extra])
         return rhs
 
     def active_system(

@@ -14,6 +14,7 @@ the drive's ``limit``, ``rate_constraints`` and ``limit_checks`` that read it).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
@@ -83,7 +84,48 @@ class RateLimits:
         return lower, upper
 
     def joint_rate_ratios(self, arm_rates, theta: np.ndarray) -> list:
-        """The factors that bring each arm rate inside its rate and position limits (those exceeded)."""
+        """The factors that bring each arm rate inside its rate and position limits (those exceeded); float arrays
+        take the fast path on Python floats (the controller asks at every evaluation), any other scalar
+        :meth:`joint_rate_ratios_any_scalar`, the plain form, which ``tests/test_limits.py`` holds equal to it bit
+        for bit."""
+        if (
+            type(arm_rates) is np.ndarray
+            and type(theta) is np.ndarray
+            and arm_rates.dtype == np.float64
+            and theta.dtype == np.float64
+        ):
+            return self._joint_rate_ratios_of_floats(arm_rates.tolist(), theta.tolist())
+        return self.joint_rate_ratios_any_scalar(arm_rates, theta)
+
+    @functools.cached_property
+    def _float_bounds(self) -> tuple:
+        """``max_joint_rates``, ``joint_upper`` and ``joint_lower`` as lists of floats (None where not set)."""
+        return tuple(
+            None if values is None else np.asarray(values, float).tolist()
+            for values in (self.max_joint_rates, self.joint_upper, self.joint_lower)
+        )
+
+    def _joint_rate_ratios_of_floats(self, arm_rates: list[float], theta: list[float]) -> list[float]:
+        """:meth:`joint_rate_ratios_any_scalar` on lists of floats: the bounds of :meth:`joint_rate_bounds` joint by
+        joint, the same operations on floats."""
+        rates, upper_limits, lower_limits = self._float_bounds
+        horizon = self.position_horizon
+        ratios = []
+        for k, (rate, angle) in enumerate(zip(arm_rates, theta, strict=True)):
+            high = math.inf if rates is None else rates[k]
+            low = -high
+            if upper_limits is not None:
+                high = min(high, max(upper_limits[k] - angle, 0.0) / horizon)
+            if lower_limits is not None:
+                low = max(low, min(lower_limits[k] - angle, 0.0) / horizon)
+            if rate > high:
+                ratios.append(high / rate)
+            elif rate < low:
+                ratios.append(low / rate)
+        return ratios
+
+    def joint_rate_ratios_any_scalar(self, arm_rates, theta: np.ndarray) -> list:
+        """:meth:`joint_rate_ratios` on any scalar (the plain form)."""
         ratios = []
         lower, upper = self.joint_rate_bounds(theta)
         for rate, low, high in zip(arm_rates, lower, upper, strict=True):
