@@ -114,10 +114,15 @@ class RateLimits:
         for k, (rate, angle) in enumerate(zip(arm_rates, theta, strict=True)):
             high = math.inf if rates is None else rates[k]
             low = -high
+            # min(a, b) and max(a, b) written out (a unless b is smaller / larger), as numpy's minimum and maximum.
             if upper_limits is not None:
-                high = min(high, max(upper_limits[k] - angle, 0.0) / horizon)
+                room = upper_limits[k] - angle
+                bound = (0.0 if room < 0.0 else room) / horizon
+                high = bound if bound < high else high
             if lower_limits is not None:
-                low = max(low, min(lower_limits[k] - angle, 0.0) / horizon)
+                room = lower_limits[k] - angle
+                bound = (0.0 if room > 0.0 else room) / horizon
+                low = bound if bound > low else low
             if rate > high:
                 ratios.append(high / rate)
             elif rate < low:

@@ -29,6 +29,7 @@ import importlib.metadata
 import itertools
 import logging
 import math
+import operator
 import os
 import xml.etree.ElementTree as ElementTree
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -557,9 +558,9 @@ class MultibodyArm:
 
         One ``SetPositions`` into a buffer kept for it, one ``CalcPoseInWorld`` and one
         ``CalcJacobianSpatialVelocity`` (angular rows, then the tool point's translational ones) give the pose and
-        every joint column. ``R_WB`` turns both halves of that Jacobian in one product into a buffer that also
-        holds the base columns' entries (0, 1, ``-(y_E - y_P)``, ``x_E - x_P``), and one ``take`` with an index
-        table made once for the layout writes the whole Jacobian from it.
+        every joint column. ``diag(R_WB, R_WB)`` turns that whole Jacobian into the world in one product, into a
+        buffer that also holds the base columns' entries (0, 1, ``-(y_E - y_P)``, ``x_E - x_P``), and one ``take``
+        with an index table made once for the layout writes the Jacobian from it.
 
         Raises:
             ValueError: ``jacobian`` has another shape.
@@ -569,7 +570,7 @@ class MultibodyArm:
             raise ValueError(f"jacobian must have shape {shape}, got {jacobian.shape}")
         q = np.asarray(q, float)
         plant, context, tip = self._float
-        buffer, turned, tables, mount_turns = self._fast_path
+        buffer, turned, rotations, tables, pick, planar_rotation = self._fast_path
         positions = self._float_positions
         positions[self._position_indices] = q[layout.arm]
         plant.SetPositions(context, positions)
@@ -577,39 +578,53 @@ class MultibodyArm:
         spatial = plant.CalcJacobianSpatialVelocity(
             context, JacobianWrtVariable.kQDot, tip, self.tip_offset, self._float_world, self._float_world
         )
-        cos, sin = math.cos(q[layout.heading]), math.sin(q[layout.heading])
-        rotation = np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]])  # R_WP
-        base_rotation = rotation @ self._mount_rotation if mount_turns else rotation  # R_WB (exact on R_PB = I)
+        base = q.tolist()
+        cos, sin = math.cos(base[layout.heading]), math.sin(base[layout.heading])
+        # rotations: diag(R_WB, R_WB) (6 x 6); its first block is R_WP = R_WB on a mount that does not turn
+        # (R_PB = I: exact), else R_WP has a buffer of its own.
+        if planar_rotation is not None:
+            entries = planar_rotation.reshape(9)
+            entries[0], entries[1], entries[3], entries[4] = cos, -sin, sin, cos
+            rotation = planar_rotation
+            rotations[:3, :3] = rotations[3:, 3:] = base_rotation = np.dot(rotation, self._mount_rotation)
+        else:
+            flat = rotations.reshape(36)
+            flat[0], flat[1], flat[6], flat[7] = cos, -sin, sin, cos
+            flat[21], flat[22], flat[27], flat[28] = cos, -sin, sin, cos
+            rotation = base_rotation = rotations[:3, :3]
         # Every column of omega_WT and of the tool point's velocity, turned into the world in one product.
-        np.matmul(base_rotation, spatial.reshape(2, 3, -1), out=turned)
+        np.dot(rotations, spatial, out=turned)
         # p_WE - p_WP = R_WP (p_PB + R_PB p_BE)
-        tool = pose[:, :3] @ self.tip_offset + pose[:, 3]
-        if mount_turns:
-            tool = self._mount_rotation @ tool
-        arm_x, arm_y, arm_z = (rotation @ (self._mount_translation + tool)).tolist()
+        tool = np.dot(pose[:, :3], self.tip_offset) + pose[:, 3]
+        if planar_rotation is not None:
+            tool = np.dot(self._mount_rotation, tool)
+        arm_x, arm_y, arm_z = np.dot(rotation, self._mount_translation + tool).tolist()
         buffer[-2] = -arm_y  # z x (p_WE - p_WP), the heading's column
         buffer[-1] = arm_x
         table = tables.get(layout.num_base)
         if table is None:
             table = tables[layout.num_base] = self._jacobian_table(layout)
-        np.take(buffer, table, out=jacobian, mode="clip")
-        task = self.tip_task
-        position = (q[layout.x] + arm_x, q[layout.y] + arm_y, arm_z)
-        value = tuple(position[axis] for axis in task.position_rows)
-        if not task.orientation:
+        buffer.take(table, out=jacobian, mode="clip")
+        value = pick((base[layout.x] + arm_x, base[layout.y] + arm_y, arm_z))
+        if not self.tip_task.orientation:
             return value
-        return value + tuple(rotation_vector_of_rows((base_rotation @ pose[:, :3]).tolist()))
+        return value + tuple(rotation_vector_of_rows(np.dot(base_rotation, pose[:, :3]).tolist()))
 
     @functools.cached_property
     def _fast_path(self) -> tuple:
         """What :meth:`write_tip_jacobian` keeps, made at its first call: the buffer of the world-frame spatial
         Jacobian (6 x the plant's positions) followed by ``[0, 1, -(y_E - y_P), x_E - x_P]``, that Jacobian as a
-        (2, 3, positions) view of it, the index tables by the layout's base size, and whether ``R_PB`` turns."""
+        (6, positions) view of it, ``diag(R_WB, R_WB)`` (its constant entries set), the index tables by the
+        layout's base size, the task's position rows as a function of ``p_WE``, and ``R_WP`` (its constant entries
+        set) where ``R_PB`` turns, else None."""
         size = 6 * self.plant.num_positions()
         buffer = np.zeros(size + 4)
         buffer[size + 1] = 1.0
-        turned = buffer[:size].reshape(2, 3, -1)
-        return buffer, turned, {}, not np.array_equal(self._mount_rotation, np.eye(3))
+        turned = buffer[:size].reshape(6, -1)
+        rows = self.tip_task.position_rows
+        pick = operator.itemgetter(*rows) if len(rows) > 1 else lambda position: (position[rows[0]],)
+        turns = not np.array_equal(self._mount_rotation, np.eye(3))
+        return buffer, turned, np.eye(6), {}, pick, np.eye(3) if turns else None
 
     def _jacobian_table(self, layout: Layout) -> np.ndarray:
         """The index into :attr:`_fast_path`'s buffer of every entry of the task's Jacobian for ``layout``."""
