@@ -374,3 +374,20 @@ def test_the_closed_loops_linearization_is_the_planar_arms(paper_and_urdf_robot)
     # Round-off of the two kinematics through one solve of J: 1e-12 of entries of order 1.
     np.testing.assert_allclose(urdf_rates, rates, rtol=0, atol=1e-12)
     np.testing.assert_allclose(urdf_matrix, matrix, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("tip_task", ["planar_position", "position", "pose"])
+def test_the_tip_value_is_the_first_result_of_the_tip_and_jacobian_bit_for_bit(tip_task):
+    mount = RigidTransform(RollPitchYaw(0.2, 0.3, -0.4), [0.05, -0.02, 0.3])
+    arm = _planar(mount=mount, tip_task=tip_task, tip_offset=[0.01, 0.02, -0.03])
+    robot = RoverArm(Ackermann(0.2), arm)
+    for q in _random_configurations(robot.layout.num_configurations):
+        # The same operations without the Jacobians: equal, not merely close.
+        np.testing.assert_array_equal(robot.tip_value(q), robot.tip_position_and_jacobian(q)[0])
+        autodiff = InitializeAutoDiff(q).ravel()
+        value, want = robot.tip_value(autodiff), robot.tip_position_and_jacobian(autodiff)[0]
+        np.testing.assert_array_equal(ExtractValue(value), ExtractValue(want))
+        np.testing.assert_array_equal(ExtractGradient(value), ExtractGradient(want))
+    planar = RoverArm(Ackermann(0.2), PlanarArm(LENGTHS))  # an arm without tip_value: the same call's first result
+    q = _random_configurations(planar.layout.num_configurations)[0]
+    np.testing.assert_array_equal(planar.tip_value(q), planar.tip_position_and_jacobian(q)[0])

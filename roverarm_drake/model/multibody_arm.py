@@ -650,6 +650,13 @@ class MultibodyArm:
         """``R_WT``, the tip frame's world rotation matrix (3 x 3), of ``q``'s scalar."""
         return self.tip_pose(q, layout)[0]
 
+    def tip_value(self, q: np.ndarray, layout: Layout) -> np.ndarray:
+        """The end-effector task's value alone, of ``q``'s scalar: the first result of
+        :meth:`tip_position_and_jacobian` from :meth:`tip_pose`, the same operations without the Jacobians (the
+        plant's logged ``end_effector_position``)."""
+        rotation, position = self.tip_pose(q, layout)
+        return self.tip_task.value(position, rotation if self.tip_task.orientation else None)
+
 
 def planar_arm_urdf(
     link_lengths: Sequence[float],

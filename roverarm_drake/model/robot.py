@@ -74,6 +74,15 @@ class RoverArm:
         """The tip's world position and its Jacobian with respect to ``q`` (any scalar)."""
         return self.arm.tip_position_and_jacobian(q, self.layout)
 
+    def tip_value(self, q: np.ndarray) -> np.ndarray:
+        """The tip's world position alone (the end-effector task's value, any scalar): the arm's ``tip_value``
+        where it has one (the same values without the Jacobian), else the first result of
+        :meth:`tip_position_and_jacobian`."""
+        tip_value = getattr(self.arm, "tip_value", None)
+        if tip_value is None:
+            return self.arm.tip_position_and_jacobian(q, self.layout)[0]
+        return tip_value(q, self.layout)
+
 
 def planar_rover_arm(drive: DriveModel, link_lengths) -> RoverArm:
     """A :class:`RoverArm` of ``drive`` carrying the paper's planar arm of ``link_lengths`` (m)."""

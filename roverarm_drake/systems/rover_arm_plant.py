@@ -60,9 +60,7 @@ def NonholonomicRoverArmPlant_(T):  # noqa: N803 - Drake's template naming
             self.DeclareVectorOutputPort(
                 "end_effector_position",
                 layout.num_end_effector,
-                lambda context, out: out.SetFromVector(
-                    robot.tip_position_and_jacobian(self._configuration(context))[0]
-                ),
+                lambda context, out: out.SetFromVector(robot.tip_value(self._configuration(context))),
                 prerequisites_of_calc={self.xc_ticket()},
             )
             for name, output_size in self._drive.plant_outputs.items():
