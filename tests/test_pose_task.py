@@ -199,6 +199,11 @@ def test_the_float_fast_paths_of_the_rotations_are_their_plain_forms():
         np.testing.assert_allclose(
             orientation_error(vector, other), orientation_error_any_scalar(vector, other), rtol=0, atol=1e-14
         )
+    from roverarm_drake.model.rotations import rotation_matrix_any_scalar
+
+    for vector in [*vectors, np.array([3.0, -0.5, 0.2]), np.array([1e-8, 0.0, 0.0])]:
+        # The same operations without their set-up: equal, not merely close.
+        np.testing.assert_array_equal(rotation_matrix(vector), rotation_matrix_any_scalar(vector))
     # A half turn: the fast path hands over to the plain form's branch.
     half_turn = np.array([0.0, np.pi, 0.0])
     np.testing.assert_allclose(orientation_error(half_turn, np.zeros(3)), [0.0, np.pi, 0.0], rtol=0, atol=1e-8)

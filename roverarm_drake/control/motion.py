@@ -163,7 +163,8 @@ class MotionFromStart:
         if not self._all_active:
             desired = np.where(motion.active, desired, self.start)
         if motion.orientation is not None:
-            desired[motion.orientation] = rotation_vector(rotation_matrix(progress * self._turn) @ self._start_rotation)
+            turned = np.dot(rotation_matrix(progress * self._turn), self._start_rotation)
+            desired[motion.orientation] = rotation_vector(turned)
         return desired
 
     def desired_rate(self, time: float) -> np.ndarray:

@@ -16,7 +16,8 @@ the values; the small-angle branches are the series, whose derivatives are finit
 :func:`rotation_vector` and :func:`orientation_error` take a fast path written on Python floats (the
 controller calls them at every evaluation); their plain forms, :func:`rotation_vector_any_scalar` and
 :func:`orientation_error_any_scalar`, run on any scalar, and ``tests/test_pose_task.py`` holds the two equal to
-round-off.
+round-off. :func:`rotation_matrix` of a float array (the pose motion's slerp) is its plain form's operations
+without their set-up, held equal to :func:`rotation_matrix_any_scalar` bit for bit.
 """
 
 from __future__ import annotations
@@ -41,7 +42,35 @@ def skew(vector: np.ndarray) -> np.ndarray:
 
 
 def rotation_matrix(rotation_vector: np.ndarray) -> np.ndarray:
-    """``exp([r]_x)`` (Rodrigues): the rotation matrix of a rotation vector (rad)."""
+    """``exp([r]_x)`` (Rodrigues): the rotation matrix of a rotation vector (rad); float arrays take the fast path
+    (:func:`_rotation_matrix_of_floats`)."""
+    r = np.asarray(rotation_vector)
+    if r.dtype == np.float64:
+        return _rotation_matrix_of_floats(r)
+    return rotation_matrix_any_scalar(r)
+
+
+#: The identity, read-only: the first term of Rodrigues' formula.
+_IDENTITY = np.eye(3)
+_IDENTITY.setflags(write=False)
+
+
+def _rotation_matrix_of_floats(r: np.ndarray) -> np.ndarray:
+    """:func:`rotation_matrix_any_scalar` of a float array: the same products (``np.dot``, numpy's BLAS calls of
+    ``@``) and the same scalar operations on Python floats, without the generic set-up."""
+    angle_squared = float(np.dot(r, r))
+    x, y, z = r.tolist()
+    zero = 0.0 * x
+    k = np.array([[zero, -z, y], [z, zero, -x], [-y, x, zero]])
+    if angle_squared < SMALL_ANGLE**2:
+        return _IDENTITY + (1.0 - angle_squared / 6.0) * k + (0.5 - angle_squared / 24.0) * np.dot(k, k)
+    angle = math.sqrt(angle_squared)
+    sine, cosine = float(np.sin(angle)), float(np.cos(angle))  # numpy's, as the plain form's
+    return _IDENTITY + (sine / angle) * k + ((1.0 - cosine) / angle_squared) * np.dot(k, k)
+
+
+def rotation_matrix_any_scalar(rotation_vector: np.ndarray) -> np.ndarray:
+    """:func:`rotation_matrix` on any scalar (the plain form)."""
     r = np.asarray(rotation_vector)
     angle_squared = r @ r
     k = skew(r)
