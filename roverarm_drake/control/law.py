@@ -448,10 +448,11 @@ class ConfigurationControlLaw:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
         else:
             weighted_transpose = jacobian.T * task_weights
-            normal_matrix = weighted_transpose @ jacobian + weights.velocity_diagonal
+            # np.dot: the BLAS calls of @ with less set-up.
+            normal_matrix = np.dot(weighted_transpose, jacobian) + weights.velocity_diagonal
             if damping:
                 normal_matrix += damping * np.eye(len(q))
-            _, rates, info = lapack.dposv(normal_matrix, weighted_transpose @ rhs)
+            _, rates, info = lapack.dposv(normal_matrix, np.dot(weighted_transpose, rhs))
             if info != 0:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
         return RateSolution(rates, full_jacobian, jacobian, damping, values, task, self.layout.constraint_rows)

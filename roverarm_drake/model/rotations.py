@@ -126,7 +126,14 @@ def orientation_error(desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
     desired, actual = np.asarray(desired), np.asarray(actual)
     if desired.dtype == np.float64 and actual.dtype == np.float64:
         d, a = _exp_of_floats(desired.tolist()), _exp_of_floats(actual.tolist())
-        product = [[d[i][0] * a[j][0] + d[i][1] * a[j][1] + d[i][2] * a[j][2] for j in range(3)] for i in range(3)]
+        # R_d R^T, row i column j: d_i . a_j, summed left to right (written out: no comprehension frames).
+        (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = d
+        (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+        product = [
+            [d00 * a00 + d01 * a01 + d02 * a02, d00 * a10 + d01 * a11 + d02 * a12, d00 * a20 + d01 * a21 + d02 * a22],
+            [d10 * a00 + d11 * a01 + d12 * a02, d10 * a10 + d11 * a11 + d12 * a12, d10 * a20 + d11 * a21 + d12 * a22],
+            [d20 * a00 + d21 * a01 + d22 * a02, d20 * a10 + d21 * a11 + d22 * a12, d20 * a20 + d21 * a21 + d22 * a22],
+        ]
         vector = _log_of_floats(product)
         return np.array(vector) if vector is not None else rotation_vector_any_scalar(np.array(product))
     return orientation_error_any_scalar(desired, actual)
