@@ -30,7 +30,7 @@ import logging
 import math
 import os
 import xml.etree.ElementTree as ElementTree
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -177,14 +177,15 @@ def _load_model(
 DRAKE_NAMESPACE = "http://drake.mit.edu"
 
 
-def physical_model_text(text: str, file_type: str, folder: Path | None) -> str:
+def physical_model_text(text: str, file_type: str, folder: Path | None, keep_collisions: Collection[str] = ()) -> str:
     """The model text ``text`` (``"urdf"`` or ``"sdf"``) without what the physical rover leaves out.
 
     The physical rover carries the arm without collision geometry and holds every uncontrolled joint on
-    its own: each link's ``<collision>`` elements and every ``<mimic>`` element (a joint that follows
-    another) are dropped. Mesh files given by paths (a URDF ``<mesh filename>``, an SDFormat ``<uri>``)
-    become ``file://`` URLs, relative ones against ``folder``, the model file's folder, since the text is
-    parsed from a string.
+    its own: each link's ``<collision>`` elements (but those of the links named in ``keep_collisions``),
+    every ``<mimic>`` element (a joint that follows another) and every URDF ``<transmission>`` (the actuators
+    Drake's parser would add: the rover adds its own servos) are dropped. Mesh files given by paths (a
+    URDF ``<mesh filename>``, an SDFormat ``<uri>``) become ``file://`` URLs, relative ones against ``folder``,
+    the model file's folder, since the text is parsed from a string.
 
     Raises:
         ValueError: the text is not XML (one line).
@@ -196,7 +197,8 @@ def physical_model_text(text: str, file_type: str, folder: Path | None) -> str:
         raise ValueError(f"model_file: not readable as XML: {error}") from None
     for parent in root.iter():
         for child in list(parent):
-            if (child.tag == "collision" and parent.tag == "link") or child.tag == "mimic":
+            collision = child.tag == "collision" and parent.tag == "link"
+            if (collision and parent.get("name") not in keep_collisions) or child.tag in ("mimic", "transmission"):
                 parent.remove(child)
     if folder is not None:
 
@@ -378,9 +380,10 @@ class MultibodyArm:
         self._autodiff_offset = np.array([AutoDiffXd(v) for v in offset], dtype=object)
         self.reach = self._zero_posture_reach(controlled)
 
-    def add_to_plant(self, plant: MultibodyPlant) -> list:
+    def add_to_plant(self, plant: MultibodyPlant, keep_collisions: Collection[str] = ()) -> list:
         """Parse this arm's model into ``plant`` (a rover's, with its ``SceneGraph``) as
-        :func:`physical_model_text` has it: no collision geometry, no joint following another.
+        :func:`physical_model_text` has it: no collision geometry (but the links' in ``keep_collisions``),
+        no joint following another.
 
         Returns:
             The model instances added.
@@ -397,7 +400,7 @@ class MultibodyArm:
             raise ValueError(f"{field}: the physical rover reads .urdf and .sdf files, got {file_type!r}")
         parser = Parser(plant)
         _add_packages(parser, packages)
-        physical = physical_model_text(text, file_type, None if path is None else path.parent)
+        physical = physical_model_text(text, file_type, None if path is None else path.parent, keep_collisions)
         try:
             with _collected_parser_warnings():
                 return parser.AddModelsFromString(physical, file_type)

@@ -16,6 +16,7 @@ whole plant, so the chassis's tilt counts), every plant step, in C++.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,23 +76,49 @@ def mount_model_arm(plant: MultibodyPlant, arm: MultibodyArm, wheel_radius: floa
             instance, a joint the rover cannot hold still (not single-DOF revolute or prismatic).
         ValueError: from :meth:`MultibodyArm.add_to_plant` (a model or mesh that does not load).
     """
-    instances = arm.add_to_plant(plant)
-    if len(instances) != 1:
-        raise MultibodyConfigError(
-            f"robot.arm.file: the multibody rover carries a model file of one model, this one has {len(instances)}"
-        )
-    (instance,) = instances
-    for name, joint_type in arm.held_joint_types.items():
-        if joint_type not in CONTROLLED_JOINT_TYPES or len(arm.held_joint_positions[name]) != 1:
-            raise MultibodyConfigError(
-                f"robot.arm.locked: the multibody rover holds only single-DOF revolute or prismatic joints still; "
-                f"{name!r} is a {joint_type} joint"
-            )
+    instance = add_model_arm(plant, arm)
     chassis_p = plant.GetFrameByName("P")
     # The plant's P is at axle height, the mount's P on the ground plane below it.
     mount_in_plant_p = RigidTransform([0.0, 0.0, -wheel_radius]) @ arm.mount
     plant.WeldFrames(chassis_p, plant.GetFrameByName(arm.base_frame_name, instance), mount_in_plant_p)
-    held = {name: positions[0] for name, positions in arm.held_joint_positions.items()}
+    return actuate_model_arm(plant, arm, instance, gains)
+
+
+def add_model_arm(plant: MultibodyPlant, arm: MultibodyArm, keep_collisions: Collection[str] = ()) -> object:
+    """Parse ``arm``'s model into ``plant`` (before ``Finalize``): no collision geometry but the links' in
+    ``keep_collisions``. Returns its model instance.
+
+    Raises:
+        MultibodyConfigError: a model of more than one model instance (one line naming ``robot.arm.file``).
+        ValueError: from :meth:`MultibodyArm.add_to_plant` (a model or mesh that does not load).
+    """
+    instances = arm.add_to_plant(plant, keep_collisions)
+    if len(instances) != 1:
+        raise MultibodyConfigError(
+            f"robot.arm.file: the multibody rover carries a model file of one model, this one has {len(instances)}"
+        )
+    return instances[0]
+
+
+def actuate_model_arm(
+    plant: MultibodyPlant, arm: MultibodyArm, instance: object, gains: PdGains, free: Collection[str] = ()
+) -> MountedArm:
+    """A servo of ``gains`` on every joint of the arm's ``instance`` but those in ``free`` (before ``Finalize``):
+    the controlled joints, and the others held at the arm's locked positions.
+
+    Raises:
+        MultibodyConfigError: one line naming ``robot.arm.locked``: a held joint the rover cannot hold still
+            (not single-DOF revolute or prismatic).
+    """
+    held_joints = {name: value for name, value in arm.held_joint_positions.items() if name not in free}
+    for name in held_joints:
+        joint_type = arm.held_joint_types[name]
+        if joint_type not in CONTROLLED_JOINT_TYPES or len(held_joints[name]) != 1:
+            raise MultibodyConfigError(
+                f"robot.arm.locked: the multibody rover holds only single-DOF revolute or prismatic joints still; "
+                f"{name!r} is a {joint_type} joint"
+            )
+    held = {name: positions[0] for name, positions in held_joints.items()}
     for name in (*arm.joint_names, *held):
         joint = plant.GetJointByName(name, instance)
         actuator = plant.AddJointActuator(f"{name}_servo", joint, np.inf)

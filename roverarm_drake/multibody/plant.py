@@ -100,6 +100,11 @@ def check_multibody_scenario(scenario: Scenario) -> None:
     Raises:
         ScenarioError: one line naming the field.
     """
+    if scenario.multibody.own_base is not None:
+        from roverarm_drake.multibody.own_base import check_own_base  # it builds on this module
+
+        check_own_base(scenario)
+        return
     model_arm = scenario.model_arm is not None
     if model_arm and scenario.multibody.arm_height is not None:
         raise ScenarioError(
@@ -326,9 +331,13 @@ def _mount(plant: MultibodyPlant, arm: MultibodyArm, config: MultibodyConfig) ->
     except MultibodyConfigError as error:
         raise ScenarioError(str(error)) from None
     except ValueError as error:
-        name, _, message = str(error).partition(": ")
-        text = f"robot.arm.file: {message}" if name in ("model_file", "model_text") else str(error)
-        raise ScenarioError(text) from None
+        raise arm_file_refusal(error) from None
+
+
+def arm_file_refusal(error: ValueError) -> ScenarioError:
+    """A :class:`MultibodyArm`'s refusal to load its model into the rover's plant, naming ``robot.arm.file``."""
+    name, _, message = str(error).partition(": ")
+    return ScenarioError(f"robot.arm.file: {message}" if name in ("model_file", "model_text") else str(error))
 
 
 def make_multibody_plant(
@@ -345,7 +354,14 @@ def make_multibody_plant(
     Raises:
         ScenarioError: the geometry and the ``multibody:`` section do not fit together, or the rover cannot
             carry the arm of the model file.
+
+    With ``multibody.own_base`` the whole model of the arm's file is the plant, on its own wheels and casters
+    (:func:`~roverarm_drake.multibody.own_base.make_own_base_plant`).
     """
+    if scenario.multibody.own_base is not None:
+        from roverarm_drake.multibody.own_base import make_own_base_plant  # it builds on this module
+
+        return make_own_base_plant(scenario, robot, check_meshes=check_meshes)
     check_multibody_scenario(scenario)
     geometry = scenario.geometry
     model_arm = None
@@ -411,8 +427,32 @@ def make_multibody_plant(
         builder.Connect(arm_desired, plant.get_desired_state_input_port(mounted.instance))
         arm_mount.add_gravity_compensation(builder, plant, mounted)
     layout = _state_layout(plant, geometry, base, mounted)
+    return add_measurements(
+        builder, plant, scene_graph, scenario, layout, sampler, setpoints, sample_period, mounted, model_arm
+    )
+
+
+def add_measurements(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    scene_graph: SceneGraph,
+    scenario: Scenario,
+    layout: StateLayout,
+    sampler: ZeroOrderHold,
+    setpoints: LeafSystem,
+    sample_period: float,
+    mounted: arm_mount.MountedArm | None,
+    model_arm: MultibodyArm | None,
+) -> MultibodyRoverArm:
+    """The block's measurements and ports around the finalized, servoed ``plant``; builds the block.
+
+    The :class:`RoverArmMeasurement` (the divergence check at every sample), the entries of the state read
+    off by 0/1 selections (configuration, tilt, wheel speeds), the tip and axle speeds in C++ (the tip task
+    of an arm of a model file from its tip body's pose, :class:`ModelArmTip`), and the exported ports.
+    """
+    geometry = scenario.geometry
     measurement = builder.AddNamedSystem(
-        "rover_arm_measurement", RoverArmMeasurement(geometry, layout, config.tip_over_angle, sample_period)
+        "rover_arm_measurement", RoverArmMeasurement(geometry, layout, scenario.multibody.tip_over_angle, sample_period)
     )
     builder.Connect(plant.get_state_output_port(), measurement.GetInputPort("multibody_state"))
     builder.Connect(plant.get_body_poses_output_port(), measurement.GetInputPort("body_poses"))

@@ -37,6 +37,23 @@ class PdGains:
 
 
 @dataclass
+class OwnBaseConfig:
+    """The robot's own base from the arm's model file (``robot.arm: !ModelArm`` on a ``!DifferentialDrive``):
+    the whole model is the plant, its base frame floating on the ground, instead of the generated rover.
+
+    Attributes:
+        wheels: the model's two drive-wheel joints, left first (continuous or revolute, spin axis along the
+            base's y axis); each wheel link's collision cylinder (or sphere) gives the radius of the contact
+            sphere put in its place, with ``multibody.friction``.
+        casters: links of the model whose collision spheres are the casters' contact points, with
+            ``multibody.caster_friction``; every other collision element of the model is dropped.
+    """
+
+    wheels: list[str] = field(default_factory=list)
+    casters: list[str] = field(default_factory=list)
+
+
+@dataclass
 class MultibodyConfig:
     """Physical rover, contact and low-level control settings.
 
@@ -66,6 +83,8 @@ class MultibodyConfig:
         max_slip_ratio: a run whose rear axle slips sideways by more than this fraction
             of its forward speed (``max_rear_axle_lateral_slip_ratio`` in the summary) is
             not a success; in (0, 1].
+        own_base: the robot's own base from the arm's model file (:class:`OwnBaseConfig`); None: the
+            generated rover of ``robot.drive``.
     """
 
     time_step: float = 1e-3
@@ -88,11 +107,13 @@ class MultibodyConfig:
     arm_gains: PdGains = field(default_factory=lambda: PdGains(5.0, 0.2))
     tip_over_angle: float = 0.7853981634
     max_slip_ratio: float = 0.01
+    own_base: OwnBaseConfig | None = None
 
 
 def drive_specific_keys() -> tuple[str, ...]:
-    """The keys that only some drive's rover uses: those whose default is None."""
-    return tuple(entry.name for entry in fields(MultibodyConfig) if entry.default is None)
+    """The keys that only some drive's rover uses: those whose default is None (``own_base`` aside, which
+    replaces the generated rover)."""
+    return tuple(entry.name for entry in fields(MultibodyConfig) if entry.default is None and entry.name != "own_base")
 
 
 def _positive(value: float, name: str) -> None:
@@ -149,6 +170,8 @@ def validate_multibody_config(config: MultibodyConfig) -> None:
         raise MultibodyConfigError(
             f"multibody.track_width: must exceed wheel_width ({config.wheel_width} m), got {config.track_width}"
         )
+    if config.own_base is not None:
+        _validate_own_base(config.own_base)
     for name in ("steering_gains", "drive_gains", "arm_gains"):
         gains = getattr(config, name)
         if gains is None:
@@ -157,3 +180,15 @@ def validate_multibody_config(config: MultibodyConfig) -> None:
         _nonnegative(gains.d, f"{name}.d")
         if gains.p == 0 and gains.d == 0:
             raise MultibodyConfigError(f"multibody.{name}: p and d are both 0, the joint would not be driven")
+
+
+def _validate_own_base(own_base: OwnBaseConfig) -> None:
+    wheels, casters = own_base.wheels, own_base.casters
+    if len(wheels) != 2 or len(set(wheels)) != 2:
+        raise MultibodyConfigError(
+            f"multibody.own_base.wheels: the two drive-wheel joints of the model, left first, got {wheels}"
+        )
+    if not casters or len(set(casters)) != len(casters):
+        raise MultibodyConfigError(
+            f"multibody.own_base.casters: one or more distinct links with a collision sphere, got {casters}"
+        )
