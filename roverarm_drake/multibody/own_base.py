@@ -13,11 +13,12 @@ its own (:func:`~roverarm_drake.model.multibody_arm.physical_model_text`) but th
   balls: their joints are the file's, fixed in TIAGo's).
 
 The wheels' radius is their collision shape's, their track and axle position the wheel joints' origins;
-:func:`check_wheels` holds them to ``robot.drive`` (the controller's model), which must state the same. The
-wheel joints are speed servos (``multibody.drive_gains``) on the differential drive's set-points of the held
-``[v, omega]`` (:func:`~roverarm_drake.multibody.plant.wheel_setpoint_system`); every other joint is the arm's
-(:func:`~roverarm_drake.multibody.arm_mount.actuate_model_arm`: servoed on the controller's rates, or held,
-gravity compensated); the measurements are those of an arm of a model file on the generated rover
+:func:`wheel_links` and :func:`check_wheel_radii` hold them to ``robot.drive`` (the controller's model),
+which must state the same. The wheel joints are speed servos (``multibody.drive_gains``) on the
+differential drive's set-points of the held ``[v, omega]``
+(:func:`~roverarm_drake.multibody.plant.wheel_setpoint_system`); every other joint is the arm's
+(:func:`~roverarm_drake.multibody.arm_mount.actuate_model_arm`: servoed on the controller's rates, or
+held, gravity compensated); the measurements are those of an arm of a model file on the generated rover
 (:func:`~roverarm_drake.multibody.plant.add_measurements`).
 """
 
@@ -140,52 +141,97 @@ def add_contact_spheres(
     return radii
 
 
-def check_wheels(
-    plant: MultibodyPlant,
-    instance: object,
-    drive: DifferentialDrive,
-    wheels: tuple[str, str],
-    radii: tuple[float, float],
-) -> None:
-    """The model's wheels are ``drive``'s: spin axes along +y of P, centres at ``(-axle_offset, +/- w/2, 0)`` in P
-    (at axle height), radius ``drive.wheel_radius``, within :data:`WHEEL_TOLERANCE` (finalized ``plant``).
+def wheel_links(arm: MultibodyArm, drive: DifferentialDrive, wheels: tuple[str, str]) -> dict[str, str]:
+    """The wheel joints' links, once the model's wheels are found to be ``drive``'s (on the arm's own plant,
+    before the rover's is built): revolute joints that ``robot.arm.joints`` does not control, spinning about
+    +y of P, centres at ``(-axle_offset, +/- track_width / 2, 0)`` in P (at axle height), left first, within
+    :data:`WHEEL_TOLERANCE`. Their radius is :func:`check_wheel_radii`'s.
 
     Raises:
-        MultibodyConfigError: one line naming ``robot.drive``'s field (or ``multibody.own_base.wheels``) and
+        MultibodyConfigError: one line naming ``robot.drive``'s field or ``multibody.own_base.wheels``, with
             the model's value.
     """
+    plant = arm.plant  # its world is the base frame B
     context = plant.CreateDefaultContext()
-    frame_p = plant.GetFrameByName("P", instance)
-    centres = []
+    # P under B: X_PB is the mount with P on the ground, the plant's P one wheel radius up.
+    mount_in_p = RigidTransform([0.0, 0.0, -drive.wheel_radius]) @ arm.mount
+    links, centres = {}, []
     for name in wheels:
-        joint = plant.GetJointByName(name, instance)
-        pose_in_p = joint.frame_on_parent().CalcPose(context, frame_p)
-        axis = pose_in_p.rotation() @ joint.revolute_axis()
+        if not plant.HasJointNamed(name):
+            raise MultibodyConfigError(f"multibody.own_base.wheels: {name!r} is not a joint of the model")
+        joint = plant.GetJointByName(name)
+        if name in arm.joint_names:
+            raise MultibodyConfigError(
+                f"multibody.own_base.wheels: {name!r} is controlled (robot.arm.joints), not a drive wheel"
+            )
+        if joint.type_name() != "revolute":
+            raise MultibodyConfigError(f"multibody.own_base.wheels: {name!r} is a {joint.type_name()} joint")
+        axis = (
+            mount_in_p.rotation() @ joint.frame_on_parent().CalcPoseInWorld(context).rotation() @ joint.revolute_axis()
+        )
         if np.linalg.norm(axis - [0.0, 1.0, 0.0]) > WHEEL_TOLERANCE:
             raise MultibodyConfigError(
-                f"multibody.own_base.wheels: {name!r} spins about {np.round(axis, 6).tolist()} in the base frame; "
+                f"multibody.own_base.wheels: {name!r} spins about {np.round(axis, 6).tolist()} in P; "
                 f"the drive wheels spin about its y axis [0, 1, 0]"
             )
-        centres.append(joint.frame_on_child().CalcPose(context, frame_p).translation())
+        centres.append(mount_in_p @ joint.frame_on_child().CalcPoseInWorld(context).translation())
+        links[name] = joint.child_body().name()
     left, right = centres
-    found = {
-        "axle_offset": -(left[0] + right[0]) / 2,
-        "track_width": left[1] - right[1],
-        "wheel_radius": radii[0],
-    }
-    for key, value in found.items():
+    if left[1] <= right[1]:
+        raise MultibodyConfigError(
+            f"multibody.own_base.wheels: left first: {wheels[0]!r} is at y = {left[1]:.6g} m in P, "
+            f"{wheels[1]!r} at y = {right[1]:.6g} m"
+        )
+    for key, value in {"axle_offset": -(left[0] + right[0]) / 2, "track_width": left[1] - right[1]}.items():
         if abs(value - getattr(drive, key)) > WHEEL_TOLERANCE:
             raise MultibodyConfigError(
                 f"robot.drive.{key}: the model's wheels ({', '.join(wheels)}) have {key} {value:.6g} m; "
                 f"got {getattr(drive, key)}"
             )
-    if abs(left[0] - right[0]) > WHEEL_TOLERANCE or max(abs(left[2]), abs(right[2])) > WHEEL_TOLERANCE:
+    height = drive.wheel_radius + max(left[2], right[2], key=abs)  # above the ground, as robot.arm.mount has it
+    if abs(height - drive.wheel_radius) > WHEEL_TOLERANCE:
         raise MultibodyConfigError(
-            "multibody.own_base.wheels: the wheel centres are not on one axle at the base frame's height, "
-            f"got {np.round(left, 6).tolist()} and {np.round(right, 6).tolist()}"
+            f"robot.drive.wheel_radius: the model's wheel centres stand {height:.6g} m above the ground "
+            f"(robot.arm.mount); got {drive.wheel_radius}"
         )
-    if abs(radii[1] - radii[0]) > WHEEL_TOLERANCE:
-        raise MultibodyConfigError(f"multibody.own_base.wheels: the wheels' radii differ: {radii[0]} and {radii[1]} m")
+    if abs(left[0] - right[0]) > WHEEL_TOLERANCE or abs(left[2] - right[2]) > WHEEL_TOLERANCE:
+        raise MultibodyConfigError(
+            "multibody.own_base.wheels: the wheel centres are not on one axle, "
+            f"got {np.round(left, 6).tolist()} and {np.round(right, 6).tolist()} m in P"
+        )
+    return links
+
+
+def check_wheel_radii(drive: DifferentialDrive, wheels: tuple[str, str], radii: tuple[float, float]) -> None:
+    """The model's wheels (the radius of their collision shapes) are ``drive.wheel_radius``.
+
+    Raises:
+        MultibodyConfigError: one line naming ``robot.drive.wheel_radius`` with the model's radius.
+    """
+    for name, radius in zip(wheels, radii, strict=True):
+        if abs(radius - drive.wheel_radius) > WHEEL_TOLERANCE:
+            raise MultibodyConfigError(
+                f"robot.drive.wheel_radius: the model's wheels ({name} first) have wheel_radius {radius:.6g} m; "
+                f"got {drive.wheel_radius}"
+            )
+
+
+def _add_model(plant: MultibodyPlant, arm: MultibodyArm, contact_links: tuple[str, ...]) -> object:
+    """:func:`~roverarm_drake.multibody.arm_mount.add_model_arm` with the contact links' collision geometry.
+
+    Raises:
+        MultibodyConfigError: the model loads without that geometry and not with it (one line naming
+            ``multibody.own_base``: a mesh Drake's proximity engine cannot read).
+        ValueError: the model does not load at all (as on the generated rover).
+    """
+    try:
+        return arm_mount.add_model_arm(plant, arm, keep_collisions=contact_links)
+    except ValueError as error:
+        arm_mount.add_model_arm(AddMultibodyPlant(_plant_config(MultibodyConfig()), DiagramBuilder())[0], arm)
+        message = str(error).partition(": ")[2]
+        raise MultibodyConfigError(
+            f"multibody.own_base: the collision geometry of {', '.join(contact_links)} does not load: {message}"
+        ) from None
 
 
 def make_own_base_plant(
@@ -196,7 +242,8 @@ def make_own_base_plant(
 
     Raises:
         ScenarioError: one line naming the field: :func:`check_own_base`, the wheels and casters of
-            ``multibody.own_base``, the model's wheels against ``robot.drive`` (:func:`check_wheels`).
+            ``multibody.own_base``, the model's wheels against ``robot.drive`` (:func:`wheel_links`,
+            :func:`check_wheel_radii`).
     """
     check_own_base(scenario)
     geometry = scenario.geometry
@@ -209,18 +256,14 @@ def make_own_base_plant(
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(_plant_config(config), builder)
     try:
-        wheel_links = {}
-        for name in wheels:
-            if not model_arm.plant.HasJointNamed(name):
-                raise MultibodyConfigError(f"multibody.own_base.wheels: {name!r} is not a joint of the model")
-            wheel_links[name] = model_arm.plant.GetJointByName(name).child_body().name()
-        instance = arm_mount.add_model_arm(plant, model_arm, keep_collisions=(*wheel_links.values(), *own.casters))
+        links = wheel_links(model_arm, drive, wheels)
+        instance = _add_model(plant, model_arm, (*links.values(), *own.casters))
         Parser(plant).AddModelsFromString(ground_sdf(config), "sdf")
         radii = add_contact_spheres(
             plant,
             scene_graph,
             instance,
-            {link: config.friction for link in wheel_links.values()},
+            {link: config.friction for link in links.values()},
             "multibody.own_base.wheels",
         )
         add_contact_spheres(
@@ -230,17 +273,17 @@ def make_own_base_plant(
             dict.fromkeys(own.casters, config.caster_friction),
             "multibody.own_base.casters",
         )
-        # P under the base frame B: X_PB is the mount with P on the ground, the plant's P one wheel radius up.
+        # P under the base frame B, at axle height (as the mount has it: wheel_links).
         mount_in_p = RigidTransform([0.0, 0.0, -drive.wheel_radius]) @ model_arm.mount
         base_frame = plant.GetFrameByName(model_arm.base_frame_name, instance)
         frame_p = plant.AddFrame(FixedOffsetFrame("P", base_frame, mount_in_p.inverse(), instance))
         plant.AddJoint(RpyFloatingJoint("chassis_floating", plant.world_frame(), frame_p))
+        check_wheel_radii(drive, wheels, tuple(radii[links[name]] for name in wheels))
         mounted = arm_mount.actuate_model_arm(plant, model_arm, instance, config.arm_gains, free=wheels)
         for name in wheels:
             actuator = plant.AddJointActuator(f"{name}_drive", plant.GetJointByName(name, instance), np.inf)
             actuator.set_controller_gains(PdControllerGains(p=config.drive_gains.p, d=config.drive_gains.d))
         plant.Finalize()
-        check_wheels(plant, instance, drive, wheels, tuple(radii[wheel_links[name]] for name in wheels))
         if check_meshes:
             arm_mount.check_meshcat_meshes(plant, scene_graph, mounted)
     except MultibodyConfigError as error:
