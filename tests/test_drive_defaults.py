@@ -21,6 +21,10 @@ def test_every_shipped_scenario_has_a_multibody_rover_or_a_one_line_refusal(name
         code, _, err = run_main(["model", name], capsys)
         assert_refused(code, err, "robot.drive")
         return
+    if scenario.multibody.own_base is not None:  # the model's own base (checked against robot.drive when built)
+        rover = make_multibody_plant(scenario)
+        assert rover.mounted_arm is not None and rover.diagram.HasOutputPort("wheel_speeds")
+        return
     if scenario.model_arm is not None:  # an arm of a model file: carried, or refused in one line naming it
         try:
             rover = make_multibody_plant(scenario)

@@ -123,7 +123,7 @@ def test_the_wheels_turn_at_the_differential_drives_set_points(tiago, tiago_run)
     measured = result.signals["wheel_speeds"]
     peak = np.max(np.abs(wanted))
     assert peak > 5.0  # rad/s: the base drives (about 0.6 m/s)
-    # Measured: within 2 % of the peak after the first 0.1 s (the speed loops' lag on the held command).
+    # Measured: within 1.4 % of the peak after the first 0.1 s (the speed loops' lag on the held command).
     late = result.times > 0.1
     assert np.max(np.abs(measured[late] - wanted[late])) < 0.05 * peak
 
