@@ -87,9 +87,10 @@ def main() -> None:
         run(sys.executable, "sims/multibody_comparison.py", "--readme", ROOT / "README.md")
         from roverarm_drake.model.multibody_arm import installed_packages
 
-        if "example-robot-data" in installed_packages():  # the Panda's tables need the robots extra
-            panda = ("--scenario", "panda_on_diff_drive_multibody")
-            run(sys.executable, "sims/multibody_comparison.py", *panda, "--markdown", DOCS / "multibody.md")
+        if "example-robot-data" in installed_packages():  # the Panda's and TIAGo's tables need the robots extra
+            for robot in ("panda_on_diff_drive_multibody", "tiago_reach_multibody"):
+                scenario = ("--scenario", robot)
+                run(sys.executable, "sims/multibody_comparison.py", *scenario, "--markdown", DOCS / "multibody.md")
         meshcat_screenshot(scratch)
         if arguments.time_budget:
             run(sys.executable, "sims/multibody_time_budget.py", "--markdown", DOCS / "multibody.md")

@@ -12,11 +12,9 @@ from pydrake.geometry import Role, Sphere
 from pydrake.systems.analysis import Simulator
 
 from roverarm_drake.model.rotations import orientation_error
-from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import make_multibody_plant
 from roverarm_drake.run.plan import build_robot
 from roverarm_drake.run.results import summarize
-from roverarm_drake.run.simulation import simulate
 from roverarm_drake.scenario.schema import load_scenario
 
 from .conftest import SCENARIOS, missing_model_packages
@@ -44,8 +42,9 @@ def rover(tiago):
 
 
 @pytest.fixture(scope="module")
-def tiago_run(tiago):
-    result = simulate(tiago, name=TIAGO, plant="multibody", make_diagram=make_multibody_diagram)
+def tiago_run(simulate_scenario):
+    result = simulate_scenario(TIAGO)  # on the plant it names, multibody; shared with the session's other tests
+    assert result.plant == "multibody"
     return result, summarize(result)
 
 
