@@ -44,17 +44,17 @@ from roverarm_drake.multibody.bases import differential_drive as generated_diffe
 from roverarm_drake.multibody.model import ground_sdf
 from roverarm_drake.multibody.plant import (
     MultibodyRoverArm,
-    _plant_config,
-    _set_initial_configuration,
     add_desired_state,
     add_measurements,
     arm_file_refusal,
+    plant_config,
+    set_initial_configuration,
+    state_layout,
     wheel_setpoint_system,
 )
 from roverarm_drake.run.plan import build_robot
 from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError, drive_specific_keys
 from roverarm_drake.scenario.schema import Scenario, ScenarioError
-from roverarm_drake.systems.rover_arm_measurement import StateLayout
 from roverarm_drake.systems.wheel_and_arm_setpoints import ActuatorSlots
 
 #: How far the model's wheels may be from ``robot.drive``'s (m) and their axes from the base's y axis.
@@ -227,7 +227,7 @@ def _add_model(plant: MultibodyPlant, arm: MultibodyArm, contact_links: tuple[st
     try:
         return arm_mount.add_model_arm(plant, arm, keep_collisions=contact_links)
     except ValueError as error:
-        arm_mount.add_model_arm(AddMultibodyPlant(_plant_config(MultibodyConfig()), DiagramBuilder())[0], arm)
+        arm_mount.add_model_arm(AddMultibodyPlant(plant_config(MultibodyConfig()), DiagramBuilder())[0], arm)
         message = str(error).partition(": ")[2]
         raise MultibodyConfigError(
             f"multibody.own_base: the collision geometry of {', '.join(contact_links)} does not load: {message}"
@@ -254,7 +254,7 @@ def make_own_base_plant(
     wheels = tuple(own.wheels)
     q0 = np.asarray(scenario.initial_configuration, float)
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(_plant_config(config), builder)
+    plant, scene_graph = AddMultibodyPlant(plant_config(config), builder)
     try:
         links = wheel_links(model_arm, drive, wheels)
         instance = _add_model(plant, model_arm, (*links.values(), *own.casters))
@@ -290,7 +290,7 @@ def make_own_base_plant(
         raise ScenarioError(str(error)) from None
     except ValueError as error:  # from the model's parsing: name the file as the arm's refusals do
         raise arm_file_refusal(error) from None
-    _set_initial_configuration(plant, geometry, q0, drive.wheel_radius, mounted)
+    set_initial_configuration(plant, geometry, q0, drive.wheel_radius, mounted)
 
     # The servo loop: the held command's wheel speeds (a MatrixGain of the generated differential drive's
     # set-points), the controlled joints' integrated rates and the held joints, placed in the model's actuator
@@ -317,17 +317,7 @@ def make_own_base_plant(
     builder.Connect(desired, plant.get_desired_state_input_port(instance))
     arm_mount.add_gravity_compensation(builder, plant, mounted)
 
-    floating = plant.GetJointByName("chassis_floating")
-    tip = plant.GetFrameByName(mounted.tip_frame, instance)
-    layout = StateLayout(
-        floating_position_start=floating.position_start(),
-        floating_velocity_start=floating.velocity_start(),
-        arm_position_starts=tuple(plant.GetJointByName(name, instance).position_start() for name in mounted.controlled),
-        num_positions=plant.num_positions(),
-        end_effector_body=int(tip.body().index()),
-        p_LE=tuple(float(v) for v in tip.GetFixedPoseInBodyFrame() @ np.asarray(mounted.tip_offset)),
-        wheel_velocity_starts=tuple(plant.GetJointByName(name, instance).velocity_start() for name in wheels),
-    )
+    layout = state_layout(plant, geometry, wheels, mounted)
     return add_measurements(
         builder, plant, scene_graph, scenario, layout, sampler, setpoints, sample_period, mounted, model_arm
     )

@@ -120,7 +120,8 @@ def check_multibody_scenario(scenario: Scenario) -> None:
         raise ScenarioError(str(error)) from None
 
 
-def _plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
+def plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
+    """The ``MultibodyPlantConfig`` of the ``multibody:`` section: its step, contact approximation and model."""
     # Unsampled output ports: nothing here reads the reaction forces and contact results that
     # sampled ports compute and store as abstract state at every step (an unrestricted update);
     # without them the run is about 15 % faster. The step is then a plain discrete update,
@@ -134,9 +135,11 @@ def _plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
     )
 
 
-def _set_initial_configuration(
+def set_initial_configuration(
     plant: MultibodyPlant, geometry: RoverArm, q0: np.ndarray, radius: float, mounted: arm_mount.MountedArm | None
-):
+) -> None:
+    """The default state of ``plant``: P at ``q0``'s pose, ``radius`` (the axle height) above the ground, the arm
+    at ``q0``'s angles (an arm of a model file's other joints at their held positions)."""
     floating = plant.GetJointByName("chassis_floating")
     layout = geometry.layout
     floating.set_default_angles([0.0, 0.0, q0[layout.heading]])
@@ -171,9 +174,11 @@ def actuator_slots(
     )
 
 
-def _state_layout(
-    plant: MultibodyPlant, geometry: RoverArm, base: RoverBase, mounted: arm_mount.MountedArm | None
+def state_layout(
+    plant: MultibodyPlant, geometry: RoverArm, wheels: tuple[str, ...], mounted: arm_mount.MountedArm | None
 ) -> StateLayout:
+    """Where the measured quantities sit in the finalized ``plant``: its ``chassis_floating`` joint, the arm's
+    controlled joints and tip, and the measured ``wheels`` (joint names, left first)."""
     floating = plant.GetJointByName("chassis_floating")
     if mounted is None:
         tip = plant.GetFrameByName("end_effector")
@@ -188,7 +193,7 @@ def _state_layout(
         num_positions=plant.num_positions(),
         end_effector_body=int(body.index()),
         p_LE=tuple(float(v) for v in tool_in_body),
-        wheel_velocity_starts=tuple(plant.GetJointByName(name).velocity_start() for name in base.measured_wheels),
+        wheel_velocity_starts=tuple(plant.GetJointByName(name).velocity_start() for name in wheels),
     )
 
 
@@ -371,7 +376,7 @@ def make_multibody_plant(
     config = base.config  # with the drive's defaults and wheel sizes
     q0 = np.asarray(scenario.initial_configuration, float)
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(_plant_config(config), builder)
+    plant, scene_graph = AddMultibodyPlant(plant_config(config), builder)
     parser = Parser(plant)
     parser.AddModelsFromString(rover_arm_sdf(geometry, rover_config(scenario), planar_arm=model_arm is None), "sdf")
     parser.AddModelsFromString(ground_sdf(config), "sdf")
@@ -383,7 +388,7 @@ def make_multibody_plant(
             arm_mount.check_meshcat_meshes(plant, scene_graph, mounted)
         except MultibodyConfigError as error:
             raise ScenarioError(str(error)) from None
-    _set_initial_configuration(plant, geometry, q0, config.wheel_radius, mounted)
+    set_initial_configuration(plant, geometry, q0, config.wheel_radius, mounted)
 
     rover = plant.GetModelInstanceByName(ROVER_MODEL)
     # The low-level controller samples its command once per plant step, or at the controller's
@@ -426,7 +431,7 @@ def make_multibody_plant(
         )
         builder.Connect(arm_desired, plant.get_desired_state_input_port(mounted.instance))
         arm_mount.add_gravity_compensation(builder, plant, mounted)
-    layout = _state_layout(plant, geometry, base, mounted)
+    layout = state_layout(plant, geometry, base.measured_wheels, mounted)
     return add_measurements(
         builder, plant, scene_graph, scenario, layout, sampler, setpoints, sample_period, mounted, model_arm
     )
