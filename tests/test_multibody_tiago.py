@@ -152,3 +152,13 @@ def _refused(tmp_path: Path, capsys, old: str, new: str, field: str) -> None:
 )
 def test_what_the_own_base_cannot_be_is_refused_in_one_line(tmp_path, capsys, old, new, field):
     _refused(tmp_path, capsys, old, new, field)
+
+
+def test_the_own_base_of_a_planar_arm_is_refused_in_one_line(tmp_path, capsys):
+    text = (SCENARIOS / "diff_drive_multibody.yaml").read_text()
+    section = "\nmultibody:"
+    assert text.count(section) == 1
+    path = tmp_path / "planar.yaml"
+    path.write_text(text.replace(section, f"{section}\n  own_base: {{wheels: [left, right], casters: [caster]}}\n#"))
+    code, _, err = run_main(["simulate", str(path), "--out", str(tmp_path / "out")], capsys)
+    assert_refused(code, err, "multibody.own_base: the base comes from robot.arm's model file")
