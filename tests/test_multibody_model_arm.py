@@ -205,13 +205,56 @@ def test_what_the_rover_cannot_carry_is_refused_in_one_line(tmp_path, capsys, op
     assert not (tmp_path / "out").exists()
 
 
-def test_a_visual_mesh_meshcat_cannot_draw_is_refused_in_one_line_naming_it(tmp_path, capsys):
-    (tmp_path / "base.stl").write_text("solid base\nendsolid base\n")
-    path = write_arm_scenario(tmp_path, mesh="base.stl")
+TETRAHEDRON_FACES = [
+    ("0 0 0", "0 0.05 0", "0.05 0 0"),
+    ("0 0 0", "0.05 0 0", "0 0 0.05"),
+    ("0 0 0", "0 0 0.05", "0 0.05 0"),
+    ("0.05 0 0", "0 0.05 0", "0 0 0.05"),
+]
+TETRAHEDRON_STL = (
+    "solid t\n"
+    + "".join(
+        "facet normal 0 0 0\nouter loop\n" + "".join(f"vertex {v}\n" for v in face) + "endloop\nendfacet\n"
+        for face in TETRAHEDRON_FACES
+    )
+    + "endsolid t\n"
+)
+
+
+def test_an_stl_visual_mesh_is_drawn_from_an_in_memory_obj_of_its_triangles(tmp_path):
+    (tmp_path / "base.stl").write_text(TETRAHEDRON_STL)
+    scenario = load_scenario(write_arm_scenario(tmp_path, mesh="base.stl"))
+    meshcat = start_quiet_meshcat()
+    built = make_multibody_diagram(scenario, meshcat=meshcat)
+    built.diagram.ForcedPublish(built.diagram.CreateDefaultContext())
+    assert meshcat.HasPath("/drake/visualizer/test_arm/base")
+    plant = built.plant.GetSubsystemByName("plant")  # the MultibodyPlant inside the block
+    inspector = built.plant.GetSubsystemByName("scene_graph").model_inspector()
+    frame = plant.GetBodyFrameIdOrThrow(plant.GetBodyByName("base").index())
+    (geometry,) = inspector.GetGeometries(frame, Role.kIllustration)
+    source = inspector.GetShape(geometry).source()
+    assert source.is_in_memory() and source.extension() == ".obj"
+    obj = source.in_memory().mesh_file.contents().decode()
+    vertices = np.array([line.split()[1:] for line in obj.splitlines() if line.startswith("v ")], dtype=float)
+    # The STL's 12 corners are the tetrahedron's 4 vertices, exactly (its text has them to 2 digits).
+    np.testing.assert_array_equal(np.unique(vertices, axis=0), [[0, 0, 0], [0, 0, 0.05], [0, 0.05, 0], [0.05, 0, 0]])
+    assert sum(line.startswith("f ") for line in obj.splitlines()) == 4
+
+
+@pytest.mark.parametrize(
+    ("mesh", "text", "why"),
+    [
+        ("base.stl", "solid base\nendsolid base\n", "holds no triangles"),
+        ("base.ply", "ply\n", "is not one of .obj, .gltf, .glb, .dae, .stl"),
+    ],
+)
+def test_a_visual_mesh_meshcat_cannot_draw_is_refused_in_one_line_naming_it(tmp_path, capsys, mesh, text, why):
+    (tmp_path / mesh).write_text(text)
+    path = write_arm_scenario(tmp_path, mesh=mesh)
     html = tmp_path / "animation.html"
     args = ["simulate", str(path), "--out", str(tmp_path / "out"), "--html", str(html), "--no-figures"]
     code, _, err = run_main(args, capsys)
-    assert_refused(code, err, f"robot.arm.file: the visual mesh {tmp_path / 'base.stl'} is not one of .obj")
+    assert_refused(code, err, f"robot.arm.file: the visual mesh {tmp_path / mesh} {why}")
     assert not html.exists()
 
 

@@ -12,9 +12,11 @@ from pydrake.geometry import Role, Sphere
 from pydrake.systems.analysis import Simulator
 
 from roverarm_drake.model.rotations import orientation_error
+from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import make_multibody_plant
 from roverarm_drake.run.plan import build_robot
 from roverarm_drake.run.results import summarize
+from roverarm_drake.run.visualization import start_quiet_meshcat
 from roverarm_drake.scenario.schema import load_scenario
 
 from .conftest import SCENARIOS, missing_model_packages
@@ -162,3 +164,22 @@ def test_the_own_base_of_a_planar_arm_is_refused_in_one_line(tmp_path, capsys):
     path.write_text(text.replace(section, f"{section}\n  own_base: {{wheels: [left, right], casters: [caster]}}\n#"))
     code, _, err = run_main(["simulate", str(path), "--out", str(tmp_path / "out")], capsys)
     assert_refused(code, err, "multibody.own_base: the base comes from robot.arm's model file")
+
+
+def test_meshcat_draws_every_link_of_tiago_from_its_stl_visuals(tiago):
+    meshcat = start_quiet_meshcat()
+    built = make_multibody_diagram(tiago, meshcat=meshcat)
+    built.diagram.ForcedPublish(built.diagram.CreateDefaultContext())
+    plant, inspector = built.plant.GetSubsystemByName("plant"), built.plant.GetSubsystemByName("scene_graph")
+    inspector = inspector.model_inspector()
+    drawn = []
+    for body in plant.GetBodyIndices(plant.GetModelInstanceByName("tiago")):
+        frame = plant.GetBodyFrameIdIfExists(body)
+        for geometry in [] if frame is None else inspector.GetGeometries(frame, Role.kIllustration):
+            source = getattr(inspector.GetShape(geometry), "source", lambda: None)()
+            if source is not None:  # a mesh: every one is TIAGo's .stl, now an in-memory .obj
+                assert source.is_in_memory() and source.extension() == ".obj"
+                assert source.in_memory().mesh_file.filename_hint().endswith(".stl")
+                drawn.append(plant.get_body(body).name())
+    for link in ("base_link", "torso_lift_link", "arm_1_link", "arm_6_link", *WHEELS):
+        assert link in drawn and meshcat.HasPath(f"/drake/visualizer/tiago/{link}")

@@ -147,17 +147,23 @@ def held_desired_state(plant: MultibodyPlant, mounted: MountedArm) -> np.ndarray
 
 
 def check_meshcat_meshes(plant: MultibodyPlant, scene_graph, mounted: MountedArm) -> None:
-    """Every mesh of the arm's visual geometry is a file Meshcat draws.
+    """Make every mesh of the arm's visual geometry one that Meshcat draws.
+
+    Meshcat draws :data:`MESHCAT_MESH_EXTENSIONS` as they are. A ``.stl`` mesh (TIAGo's visuals) is read with
+    trimesh (the ``robots`` extra) and handed to ``SceneGraph.ChangeShape`` as an in-memory ``.obj`` of the same
+    triangles and scale (:func:`stl_as_obj_mesh`): nothing is written to disk. Call it before the diagram's
+    context is made.
 
     Raises:
-        MultibodyConfigError: one line naming ``robot.arm.file`` and the first mesh file that Meshcat cannot
-            draw (a missing file, or a kind other than :data:`MESHCAT_MESH_EXTENSIONS`).
+        MultibodyConfigError: one line naming ``robot.arm.file`` and the first mesh file that is missing,
+            unreadable, or of another kind.
     """
     from pathlib import Path
 
     from pydrake.geometry import Role
 
     inspector = scene_graph.model_inspector()
+    converted = {}  # (path, scale) -> its in-memory .obj Mesh: a mesh used by several links is read once
     for body in plant.GetBodyIndices(mounted.instance):
         frame = plant.GetBodyFrameIdIfExists(body)
         if frame is None:
@@ -170,9 +176,44 @@ def check_meshcat_meshes(plant: MultibodyPlant, scene_graph, mounted: MountedArm
             if not source.is_path():
                 continue
             path = Path(source.path())
-            if not path.is_file() or path.suffix.lower() not in MESHCAT_MESH_EXTENSIONS:
-                why = "is missing" if not path.is_file() else f"is not one of {', '.join(MESHCAT_MESH_EXTENSIONS)}"
-                raise MultibodyConfigError(f"robot.arm.file: the visual mesh {path} {why}; Meshcat cannot draw it")
+            suffix = path.suffix.lower()
+            if path.is_file() and suffix in MESHCAT_MESH_EXTENSIONS:
+                continue
+            if path.is_file() and suffix == ".stl":
+                key = (path, tuple(shape.scale3()))
+                if key not in converted:
+                    converted[key] = stl_as_obj_mesh(path, shape.scale3())
+                scene_graph.ChangeShape(plant.get_source_id(), geometry, converted[key])
+                continue
+            kinds = ", ".join((*MESHCAT_MESH_EXTENSIONS, ".stl"))
+            why = "is missing" if not path.is_file() else f"is not one of {kinds}"
+            raise MultibodyConfigError(f"robot.arm.file: the visual mesh {path} {why}; Meshcat cannot draw it")
+
+
+def stl_as_obj_mesh(path, scale: np.ndarray):
+    """The ``.stl`` file ``path`` as a Drake ``Mesh`` of in-memory ``.obj`` text (trimesh reads it), at ``scale``.
+
+    Raises:
+        MultibodyConfigError: one line: trimesh is not installed, or the file holds no triangles.
+    """
+    from pydrake.common import MemoryFile
+    from pydrake.geometry import InMemoryMesh, Mesh
+
+    try:
+        import trimesh
+    except ImportError:
+        raise MultibodyConfigError(
+            f"robot.arm.file: the visual mesh {path} is .stl, which Meshcat draws once trimesh converts it: "
+            "pip install 'roverarm-drake[robots]'"
+        ) from None
+    try:
+        triangles = trimesh.load_mesh(str(path), file_type="stl")
+    except Exception as error:  # trimesh raises many kinds for a damaged file
+        raise MultibodyConfigError(f"robot.arm.file: the visual mesh {path} is not readable as STL: {error}") from None
+    if len(triangles.faces) == 0:
+        raise MultibodyConfigError(f"robot.arm.file: the visual mesh {path} holds no triangles")
+    text = trimesh.exchange.obj.export_obj(triangles, include_normals=True, include_color=False, include_texture=False)
+    return Mesh(InMemoryMesh(mesh_file=MemoryFile(text, ".obj", str(path))), np.asarray(scale, dtype=float))
 
 
 def add_gravity_compensation(builder: DiagramBuilder, plant: MultibodyPlant, mounted: MountedArm) -> OutputPort:
