@@ -10,13 +10,15 @@ mount point P and the arm joints), and runs on float arrays and on object arrays
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from roverarm_drake.model.layout import Layout
-from roverarm_drake.model.rotations import orientation_error, rotation_vector
+from roverarm_drake.model.rotations import orientation_error, rotation_vector, swing_entries
 
 
 @runtime_checkable
@@ -56,6 +58,12 @@ class TipTask:
         orientation: whether its last three entries are the tip frame's world orientation ``R_WT`` as a
             rotation vector (rad, :mod:`~roverarm_drake.model.rotations`); their rows of the Jacobian are
             the spatial angular velocity's, and their desired rate is the desired angular velocity (world).
+        axis: for an approach-axis task, the unit axis ``a_T`` fixed in the tip frame whose world direction
+            ``a = R_WT a_T`` its last two entries are, as :func:`~roverarm_drake.model.rotations.swing_entries`
+            (rad: the rotation vector from the world's down to ``a``, its x and y); their rows of the Jacobian are
+            those entries' exact rates (:func:`~roverarm_drake.model.rotations.swing_rate_rows` times the
+            angular velocity's rows: the turn about ``a`` stays free), so their error is ``desired - actual``.
+            None for the other tasks.
     """
 
     name: str
@@ -64,6 +72,7 @@ class TipTask:
     description: str
     entry_names: tuple[str, ...]
     orientation: bool = False
+    axis: tuple[float, float, float] | None = None
 
     @property
     def num_position(self) -> int:
@@ -75,10 +84,34 @@ class TipTask:
         """The entries of its orientation (a rotation vector), or None."""
         return slice(self.num_position, self.num_position + 3) if self.orientation else None
 
+    @property
+    def axis_entries(self) -> slice | None:
+        """The two entries of its approach axis (:attr:`axis`), or None."""
+        return slice(self.num_position, self.num_position + 2) if self.axis is not None else None
+
+    def with_axis(self, axis) -> TipTask:
+        """This approach-axis task with the tip-frame axis ``axis`` (three numbers, normalised here).
+
+        Raises:
+            ValueError: the task has no axis, or ``axis`` is not three finite numbers of a positive length.
+        """
+        if self.axis is None:
+            raise ValueError(f"tip_axis: the tip task {self.name!r} has no axis (only position_and_axis has)")
+        vector = np.asarray(axis, float)
+        length = float(np.linalg.norm(vector)) if vector.shape == (3,) else math.nan
+        if not (math.isfinite(length) and length > 1e-9):
+            raise ValueError(
+                f"tip_axis: three finite numbers of a length > 0 (the tip frame's axis), got {vector.tolist()}"
+            )
+        return dataclasses.replace(self, axis=tuple((vector / length).tolist()))
+
     def value(self, position: np.ndarray, rotation: np.ndarray | None = None) -> np.ndarray:
         """Its entries for the tool point's world position ``p_WE`` (3) and the tip frame's world rotation
-        ``R_WT`` (3 x 3; needed with an orientation): the position rows, then ``log(R_WT)``. Any scalar."""
+        ``R_WT`` (3 x 3; needed with an orientation or an axis): the position rows, then ``log(R_WT)`` or the
+        swing entries of ``R_WT a_T``. Any scalar."""
         entries = np.asarray(position)[list(self.position_rows)]
+        if self.axis is not None:
+            return np.concatenate([entries, swing_entries(np.asarray(rotation) @ np.array(self.axis))])
         if not self.orientation:
             return entries
         return np.concatenate([entries, rotation_vector(rotation)])
@@ -106,6 +139,14 @@ TIP_TASKS: dict[str, TipTask] = {
         "world x, y, z of the tip, then its frame's world orientation as a rotation vector",
         ("x_e", "y_e", "z_e", "rx_e", "ry_e", "rz_e"),
         orientation=True,
+    ),
+    "position_and_axis": TipTask(
+        "position_and_axis",
+        5,
+        (0, 1, 2),
+        "world x, y, z of the tip, then the swing of its approach axis from the world's down (x and y)",
+        ("x_e", "y_e", "z_e", "swing_x_e", "swing_y_e"),
+        axis=(0.0, 0.0, 1.0),
     ),
 }
 

@@ -43,7 +43,7 @@ from pydrake.multibody.tree import FrameIndex, JacobianWrtVariable
 
 from roverarm_drake.model.arm import TIP_TASKS, TipTask
 from roverarm_drake.model.layout import Layout
-from roverarm_drake.model.rotations import rotation_vector
+from roverarm_drake.model.rotations import rotation_vector, swing_entries, swing_rate_rows
 
 #: Joint types a controlled joint may have (Drake's ``Joint.type_name()``): single-DOF, ``qdot = v``.
 CONTROLLED_JOINT_TYPES = ("revolute", "prismatic")
@@ -236,7 +236,10 @@ class MultibodyArm:
         mount: ``X_PB``, the pose of the base frame in the rover frame at P; the identity when None.
         tip_task: the end-effector task, a key of :data:`TIP_TASKS` (``"planar_position"``: the
             tip's world x, y; ``"position"``: x, y, z; ``"pose"``: x, y, z and the tip frame's world
-            orientation as a rotation vector).
+            orientation as a rotation vector; ``"position_and_axis"``: x, y, z and the world direction of the
+            approach axis ``tip_axis``, two entries).
+        tip_axis: the approach axis ``a_T`` in the tip frame of a ``"position_and_axis"`` task (normalised;
+            the tip frame's z axis when None); refused with another task.
 
     Attributes:
         num_joints: the controlled joints n.
@@ -268,10 +271,11 @@ class MultibodyArm:
         locked: Mapping[str, float | Sequence[float]] | None = None,
         mount: RigidTransform | None = None,
         tip_task: str = "planar_position",
+        tip_axis: Sequence[float] | np.ndarray | None = None,
     ) -> None:
         if tip_task not in TIP_TASKS:
             raise ValueError(f"tip_task: {tip_task!r} is not one of {', '.join(TIP_TASKS)}")
-        self.tip_task = TIP_TASKS[tip_task]
+        self.tip_task = TIP_TASKS[tip_task] if tip_axis is None else TIP_TASKS[tip_task].with_axis(tip_axis)
         self.tip_dimension = self.tip_task.dimension
         plant, add_models, path = _load_model(model_file, model_text, file_type, packages)
         self._source = (path, model_text, file_type, dict(packages or {}))
@@ -284,6 +288,7 @@ class MultibodyArm:
             ) from None
         self.parse_warnings = tuple(warnings)
         frames = self._frames_of(plant, instances)
+        self._named_frames = frames
         base = self._frame(plant, frames, base_frame, "base_frame")
         tip = self._frame(plant, frames, tip_frame, "tip_frame")
         try:
@@ -501,10 +506,51 @@ class MultibodyArm:
         """The tool point's world position ``p_WE`` (3, m) and ``d p_WE / dq`` (3 x size of q), of ``q``'s scalar."""
         q = np.asarray(q)
         plant, context, tip, offset = self._set_joints(q, layout)
-        pose = tip.CalcPoseInWorld(context).GetAsMatrix34()  # [R_BT | p_BT]: the arm plant's world is B
+        return self._point_kinematics(q, layout, plant, context, tip, offset)
+
+    def check_frame(self, name: str, field: str = "frame") -> None:
+        """Raise ``ValueError`` (one line naming ``field`` and listing the model's frames) unless ``name`` is a
+        frame of the model."""
+        self._frame(self.plant, self._named_frames, name, field)
+
+    def frame_kinematics(
+        self, q: np.ndarray, layout: Layout, frame: str, offset: Sequence[float] | np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The world position (3, m) of the point ``offset`` (m; the origin when None) of the model's frame
+        ``frame``, on the rover as the tip (:meth:`tip_kinematics`), and its Jacobian (3 x size of q), of ``q``'s
+        scalar.
+
+        Raises:
+            ValueError: ``frame`` is not a frame of the model (one line listing its frames).
+        """
+        q = np.asarray(q)
+        float_frame = self._frame(self.plant, self._named_frames, frame, "frame")
+        plant, context, _, _ = self._set_joints(q, layout)
+        point = np.zeros(3) if offset is None else np.asarray(offset, float)
+        if plant is self.autodiff_plant:
+            autodiff_point = np.array([AutoDiffXd(v) for v in point], dtype=object)
+            return self._point_kinematics(
+                q, layout, plant, context, plant.get_frame(float_frame.index()), autodiff_point
+            )
+        return self._point_kinematics(q, layout, plant, context, float_frame, point)
+
+    def arm_spatial_jacobian(self, q: np.ndarray, layout: Layout) -> np.ndarray:
+        """The joint columns (6 x n) of the tool point's spatial velocity, angular rows then translational,
+        expressed in the arm's base frame B (``R_WB`` turns them into the world), of ``q``'s scalar."""
+        q = np.asarray(q)
+        plant, context, tip, offset = self._set_joints(q, layout)
+        return plant.CalcJacobianSpatialVelocity(
+            context, JacobianWrtVariable.kQDot, tip, offset, plant.world_frame(), plant.world_frame()
+        )[:, self._position_indices]
+
+    def _point_kinematics(
+        self, q: np.ndarray, layout: Layout, plant, context, frame, offset: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The world position of the point ``offset`` of ``frame`` (set at ``q``'s joints) and its Jacobian."""
+        pose = frame.CalcPoseInWorld(context).GetAsMatrix34()  # [R_BF | p_BF]: the arm plant's world is B
         in_base = pose[:, :3] @ offset + pose[:, 3]
         joint_columns = plant.CalcJacobianTranslationalVelocity(
-            context, JacobianWrtVariable.kQDot, tip, offset, plant.world_frame(), plant.world_frame()
+            context, JacobianWrtVariable.kQDot, frame, offset, plant.world_frame(), plant.world_frame()
         )[:, self._position_indices]
         rotation, position, base_rotation = self._base_pose(q, layout)
         tool = position + rotation @ (self._mount_translation + self._mount_rotation @ in_base)
@@ -544,9 +590,11 @@ class MultibodyArm:
         """
         position, jacobian = self.tip_kinematics(q, layout)
         rows = list(self.tip_task.position_rows)
-        if not self.tip_task.orientation:
+        if not self.tip_task.orientation and self.tip_task.axis is None:
             return self.tip_task.value(position), jacobian[rows]
         rotation, angular = self.tip_orientation_kinematics(q, layout)
+        if self.tip_task.axis is not None:  # the swing entries' rates: swing_rate_rows(a) omega_WT
+            angular = swing_rate_rows(rotation @ np.array(self.tip_task.axis)) @ angular
         return self.tip_task.value(position, rotation), np.vstack([jacobian[rows], angular])
 
     def write_tip_jacobian(self, q: np.ndarray, layout: Layout, jacobian: np.ndarray) -> tuple[float, ...]:
@@ -594,9 +642,15 @@ class MultibodyArm:
                 jacobian[row, layout.y] = 1.0
                 jacobian[row, layout.heading] = arm_x
         value = tuple(position[axis] for axis in rows)
+        first = len(rows)
+        if task.axis is not None:  # swing_rate_rows(a) omega_WT, the heading's column of omega_WT being z
+            direction = base_rotation @ (pose[:, :3] @ task.axis)
+            swing_rows = swing_rate_rows(direction)
+            jacobian[first : first + 2, layout.arm] = swing_rows @ angular
+            jacobian[first : first + 2, layout.heading] = swing_rows[:, 2]
+            return value + tuple(swing_entries(direction).tolist())
         if not task.orientation:
             return value
-        first = len(rows)
         jacobian[first : first + 3, layout.arm] = angular
         jacobian[first + 2, layout.heading] = 1.0
         return value + tuple(rotation_vector(base_rotation @ pose[:, :3]).tolist())

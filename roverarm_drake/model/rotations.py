@@ -132,3 +132,55 @@ def _log_of_floats(m: list[list[float]]) -> list[float] | None:
     sine = math.sqrt(sine_squared)
     factor = math.atan2(sine, cosine) / sine
     return [vx * factor, vy * factor, vz * factor]
+
+
+#: The reference direction of :func:`swing_entries`: the world's down, -z.
+SWING_REFERENCE = (0.0, 0.0, -1.0)
+
+
+def _swing_factors(direction: np.ndarray) -> tuple:
+    """``f = theta / sin(theta)`` and ``df/dc`` of a unit direction ``a``, with ``c = cos(theta) = -a_z`` and
+    ``sin(theta) = |(a_x, a_y)|``: ``theta`` is the angle between ``a`` and the world's down. Near ``theta = 0``
+    the series ``1 + theta^2 / 6`` and ``-1/3``; undefined at ``theta = pi`` (``a`` straight up)."""
+    x, y, z = direction
+    sine_squared = x * x + y * y
+    if _value(sine_squared) < SMALL_ANGLE**2 and _value(z) < 0:
+        return 1.0 + sine_squared / 6.0, -1.0 / 3.0 + 0.0 * z
+    sine, cosine = np.sqrt(sine_squared), -z
+    angle = np.arctan2(sine, cosine)
+    return angle / sine, -(sine - angle * cosine) / (sine * sine_squared)
+
+
+def swing_entries(direction: np.ndarray) -> np.ndarray:
+    """The two entries ``(s_x, s_y)`` (rad) of a unit world direction ``a``: the world x and y components of
+    the rotation vector ``s`` of the shortest rotation that turns the world's down (``-z``) into ``a``
+    (``s = theta (-z x a) / |(-z x a)|``, perpendicular to z, ``|s| = theta`` the angle from straight down).
+    ``(0, 0)`` is straight down, ``(0, -pi/2)`` along world +x, ``(pi/2, 0)`` along +y. Regular for every ``a``
+    but straight up (``theta = pi``). Any scalar."""
+    x, y, _ = direction
+    factor, _ = _swing_factors(direction)
+    return np.array([factor * y, -factor * x])
+
+
+def swing_direction(entries: np.ndarray) -> np.ndarray:
+    """The unit world direction of :func:`swing_entries` ``(s_x, s_y)`` (its inverse), any scalar."""
+    s_x, s_y = entries
+    angle_squared = s_x * s_x + s_y * s_y
+    if _value(angle_squared) < SMALL_ANGLE**2:
+        sine_over_angle, cosine = 1.0 - angle_squared / 6.0, 1.0 - angle_squared / 2.0
+    else:
+        angle = np.sqrt(angle_squared)
+        sine_over_angle, cosine = np.sin(angle) / angle, np.cos(angle)
+    return np.array([-sine_over_angle * s_y, sine_over_angle * s_x, -cosine])
+
+
+def swing_rate_rows(direction: np.ndarray) -> np.ndarray:
+    """``d(s_x, s_y)/d omega`` (2 x 3): the rates of :func:`swing_entries` of a direction ``a`` turned by the
+    angular velocity ``omega`` (world), ``da/dt = omega x a``; the component of ``omega`` along ``a`` does
+    not move it, so the rows are perpendicular to ``a``. Any scalar."""
+    x, y, _ = direction
+    factor, slope = _swing_factors(direction)
+    # d(s_x, s_y)/da, with c = -a_z: [[0, f, -f' a_y], [-f, 0, f' a_x]].
+    zero = 0.0 * x
+    entries_by_direction = np.array([[zero, factor, -slope * y], [-factor, zero, slope * x]])
+    return entries_by_direction @ -skew(direction)

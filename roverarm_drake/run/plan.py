@@ -179,6 +179,7 @@ def build_robot(scenario: Scenario) -> RoverArm:
             locked=arm.locked,
             mount=RigidTransform(RollPitchYaw(mount.rpy), mount.xyz),
             tip_task=arm.tip_task,
+            tip_axis=arm.tip_axis,
         )
     except ValueError as error:
         name, _, message = str(error).partition(": ")

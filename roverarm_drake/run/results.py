@@ -5,7 +5,9 @@
 file: its joints' names); ``x_e, y_e`` (the plant's end-effector position; ``x_e, y_e, z_e`` for an arm of
 a model file with ``tip_task: position``; with ``tip_task: pose`` also ``rx_e, ry_e, rz_e``, the tip frame's
 world orientation as a rotation vector, then ``qw_e, qx_e, qy_e, qz_e``, the same as a unit quaternion
-with ``qw_e >= 0``) and the same names with ``_desired``;
+with ``qw_e >= 0``; with ``tip_task: position_and_axis`` ``x_e, y_e, z_e, swing_x_e, swing_y_e``, the approach
+axis's swing from the world's down, then ``axis_x_e, axis_y_e, axis_z_e``, its unit world direction) and the same
+names with ``_desired``;
 ``v, gamma`` (front-wheel speed and steering angle) for the car-like rover, or
 ``v, omega, omega_left, omega_right`` (forward speed of the axle midpoint R, yaw rate, and
 the left and right wheel speeds in rad/s) for a differential drive; ``rear_axle_lateral_speed``
@@ -37,7 +39,7 @@ from pydrake.math import RotationMatrix
 from roverarm_drake.control.motion import PhaseMotion
 from roverarm_drake.model.arm import TipTask, tip_task_of
 from roverarm_drake.model.robot import RoverArm
-from roverarm_drake.model.rotations import rotation_matrix
+from roverarm_drake.model.rotations import rotation_matrix, swing_direction
 from roverarm_drake.model.tasks import task_column_names
 from roverarm_drake.run.output_set import replace_atomically
 from roverarm_drake.scenario.schema import END_EFFECTOR_TASK, LimitsConfig, Scenario, SuccessConfig
@@ -69,6 +71,10 @@ def joint_column_names(robot: RoverArm) -> list[str]:
 QUATERNION_COLUMNS = ("qw_e", "qx_e", "qy_e", "qz_e")
 
 
+#: The columns of an approach-axis task's axis as a unit world direction, after its swing entries.
+AXIS_COLUMNS = ("axis_x_e", "axis_y_e", "axis_z_e")
+
+
 def quaternions_wxyz(rotation_vectors: np.ndarray) -> np.ndarray:
     """The unit quaternions ``[w, x, y, z]`` (``w >= 0``) of rotation vectors (rad, one a row), by Drake's
     ``RotationMatrix.ToQuaternion``."""
@@ -97,7 +103,13 @@ def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
     columns.update({name: ee[:, k] for k, name in enumerate(tip.entry_names)})
     if tip.orientation:  # the orientation as a quaternion too, beside its rotation vector
         columns.update(zip(QUATERNION_COLUMNS, quaternions_wxyz(ee[:, tip.orientation_entries]).T, strict=True))
+    if tip.axis is not None:  # the axis as a unit direction too, beside its swing entries
+        axes = np.array([swing_direction(entries) for entries in ee[:, tip.axis_entries]]).reshape(-1, 3)
+        columns.update(zip(AXIS_COLUMNS, axes.T, strict=True))
     columns.update({f"{name}_desired": desired[:, k] for k, name in enumerate(tip.entry_names)})
+    if tip.axis is not None:
+        axes = np.array([swing_direction(entries) for entries in desired[:, tip.axis_entries]]).reshape(-1, 3)
+        columns.update({f"{name}_desired": column for name, column in zip(AXIS_COLUMNS, axes.T, strict=True)})
     if tip.orientation:
         quaternions = quaternions_wxyz(desired[:, tip.orientation_entries]).T
         columns.update(
@@ -224,6 +236,9 @@ def _task_errors(
     if tip.orientation:  # the angle between the tip frame's orientation and its target
         orientation = tip.orientation_entries
         entries["end_effector_orientation_error"] = float(np.linalg.norm(errors_of_plant[orientation]))
+    if tip.axis is not None:  # the angle between the approach axis and its target
+        axis, target = swing_direction(position[tip.axis_entries]), swing_direction(motion.target[tip.axis_entries])
+        entries["end_effector_axis_error"] = float(np.arctan2(np.linalg.norm(np.cross(axis, target)), axis @ target))
     if None in extra:
         entries["extra_task_errors_null_reason"] = "null for an extra task that is not active in this phase"
     return entries
@@ -660,6 +675,7 @@ DEFINITIONS = {
     "controller regulates; equals end_effector_error on the kinematic plant",
     "end_effector_orientation_error": "a pose task's: the angle of log(R R_target^T) between the tip frame's "
     "orientation and its target (rad)",
+    "end_effector_axis_error": "a position_and_axis task's: the angle between the approach axis and its target (rad)",
     "completed": "the run reached its end time with every logged signal finite",
     "targets_reached": "every active task of the last phase within target_tolerance (m or rad) at the final time, "
     "E measured as end_effector_error per axis",

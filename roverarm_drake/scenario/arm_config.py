@@ -48,7 +48,9 @@ class ModelArm:
         joints: the controlled joints, from the base to the tip (single-DOF revolute or prismatic).
         locked: positions of other single-DOF joints (rad or m); the rest are locked at 0.
         mount: the base frame's pose on the rover at P; P itself when absent.
-        tip_task: the end-effector task: ``planar_position`` (x, y), ``position`` (x, y, z).
+        tip_task: the end-effector task: ``planar_position`` (x, y), ``position`` (x, y, z), ``pose`` (x, y, z
+            and the tip frame's orientation), ``position_and_axis`` (x, y, z and the approach axis's direction).
+        tip_axis: the approach axis in the tip frame of ``position_and_axis`` (normalised); its z axis when absent.
     """
 
     file: str = field(default="", metadata=_REQUIRED)
@@ -60,6 +62,7 @@ class ModelArm:
     locked: dict[str, float] = field(default_factory=dict)
     mount: MountConfig | None = None
     tip_task: str = "planar_position"
+    tip_axis: list[float] | None = None
 
     @property
     def is_package_url(self) -> bool:

@@ -176,6 +176,7 @@ class LimitsConfig:
 END_EFFECTOR_ENTRIES = {
     2: "x_e, y_e in m",
     3: "x_e, y_e, z_e in m",
+    5: "x_e, y_e, z_e in m, then the approach axis's swing from the world's down, x and y, in rad",
     6: "x_e, y_e, z_e in m, then the tip frame's world orientation as a rotation vector in rad",
 }
 #: The stops a scenario's success criterion can expect (``success.expect_stop``).
@@ -1044,6 +1045,12 @@ def _validate_arm(robot: RobotConfig) -> None:
         raise ScenarioError(f"robot.arm.joints: each joint once; repeated: {', '.join(repeated)}")
     if arm.tip_task not in TIP_TASKS:
         raise ScenarioError(f"robot.arm.tip_task: {shown(arm.tip_task)} is not one of {', '.join(TIP_TASKS)}")
+    if arm.tip_axis is not None:
+        if TIP_TASKS[arm.tip_task].axis is None:
+            raise ScenarioError(f"robot.arm.tip_axis: only tip_task position_and_axis has one, not {arm.tip_task}")
+        axis = _vector(arm.tip_axis, "robot.arm.tip_axis", 3, why="x, y, z in the tip frame", limit=MAX_LENGTH)
+        if not np.linalg.norm(axis) > 1e-9:
+            raise ScenarioError(f"robot.arm.tip_axis: must have a length > 0, got {axis.tolist()}")
     if arm.tip_offset is not None:
         _vector(arm.tip_offset, "robot.arm.tip_offset", 3, why="x, y, z in the tip frame, m", limit=MAX_LENGTH)
     for joint, value in arm.locked.items():
