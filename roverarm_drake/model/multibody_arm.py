@@ -492,6 +492,10 @@ class MultibodyArm:
         position = np.array([q[layout.x], q[layout.y], zero])
         return rotation, position, rotation @ self._mount_rotation
 
+    def base_frame_rotation(self, q: np.ndarray, layout: Layout) -> np.ndarray:
+        """``R_WB = R_WP R_PB``: the arm's base frame's world rotation on the rover (3 x 3), of ``q``'s scalar."""
+        return self._base_pose(np.asarray(q), layout)[2]
+
     def tip_pose(self, q: np.ndarray, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
         """``(R_WT, p_WE)``: the tip frame's world rotation and the tool point's world position (m)."""
         q = np.asarray(q)

@@ -16,7 +16,6 @@ analytic and written with numpy operations that also run on object arrays of
 ``AutoDiffXd`` (no ``np.linalg`` on ``q``-dependent matrices).
 """
 
-import abc
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -26,38 +25,10 @@ import numpy as np
 from roverarm_drake.model.kinematics import arm_jacobian, arm_jacobian_derivatives
 from roverarm_drake.model.layout import Layout
 from roverarm_drake.model.robot import RoverArm
+from roverarm_drake.model.spatial_tasks import SPATIAL_TASK_TYPES
+from roverarm_drake.model.task_base import ExtraTask, sparse_row
 
 X_F, Y_F, PHI = Layout.x, Layout.y, Layout.heading
-
-
-class ExtraTask(abc.ABC):
-    """One scalar task function of the configuration.
-
-    Attributes:
-        unit: ``"rad"``, ``"m"``, ``"m^2"`` or ``"1"`` (dimensionless); figures
-            show rad in degrees, m in cm, m^2 in cm^2 and ``"1"`` as is.
-        affine: True only if ``g(q) = c + J q`` with a constant ``J``; the control
-            law then builds the row once and evaluates ``g`` as ``c + J q``.
-    """
-
-    unit: str = "rad"
-    affine: bool = False
-
-    @abc.abstractmethod
-    def value(self, robot: RoverArm, q: np.ndarray):
-        """``z = g(q)``, a scalar (float, or AutoDiffXd for object arrays)."""
-
-    @abc.abstractmethod
-    def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
-        """``dg/dq``, shape (n + 3,)."""
-
-    def validate(self, robot: RoverArm) -> None:  # noqa: B027 - optional hook
-        """Raise ``ValueError`` if the task does not fit ``robot``."""
-
-    @property
-    def label(self) -> str:
-        """Short human-readable name, e.g. ``ElbowAngle(joint=2)``."""
-        return repr(self)
 
 
 class _JointTask(ExtraTask):
@@ -125,18 +96,6 @@ class ElbowAngle(_JointTask):
         return row
 
 
-def _sparse_row(robot: RoverArm, entries: dict[int, object]) -> np.ndarray:
-    """A Jacobian row, shape (n + 3,), with ``entries`` (index -> value) and zeros elsewhere.
-
-    The row has object dtype when an entry is an ``AutoDiffXd``, float dtype otherwise.
-    """
-    dtype = np.result_type(float, *(np.asarray(entry).dtype for entry in entries.values()))
-    row = np.zeros(robot.num_configurations, dtype=dtype)
-    for index, entry in entries.items():
-        row[index] = entry
-    return row
-
-
 @dataclass
 class RoverPosition(ExtraTask):
     """``z = x_f`` or ``z = y_f``: one world coordinate of the front-axle midpoint P (m).
@@ -167,7 +126,7 @@ class RoverPosition(ExtraTask):
         return q[self._index(robot)]
 
     def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
-        return _sparse_row(robot, {self._index(robot): 1.0})
+        return sparse_row(robot, {self._index(robot): 1.0})
 
 
 @dataclass
@@ -212,7 +171,7 @@ class HeadingToward(ExtraTask):
     def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
         dx, dy = self._offset(q)
         squared_distance = dx * dx + dy * dy
-        return _sparse_row(robot, {X_F: -dy / squared_distance, Y_F: dx / squared_distance, PHI: 1.0})
+        return sparse_row(robot, {X_F: -dy / squared_distance, Y_F: dx / squared_distance, PHI: 1.0})
 
 
 def _arm_gram_determinant(jacobian: np.ndarray):
@@ -388,7 +347,7 @@ class JointLimitDistance(_JointTask):
 
     def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
         offset, half_range = self._offset(robot, q)
-        return _sparse_row(robot, {self._index(robot): 2.0 * offset / half_range})
+        return sparse_row(robot, {self._index(robot): 2.0 * offset / half_range})
 
 
 @dataclass
@@ -413,7 +372,7 @@ class ElbowSide(_JointTask):
         return np.sin(q[self._index(robot)])
 
     def jacobian(self, robot: RoverArm, q: np.ndarray) -> np.ndarray:
-        return _sparse_row(robot, {self._index(robot): np.cos(q[self._index(robot)])})
+        return sparse_row(robot, {self._index(robot): np.cos(q[self._index(robot)])})
 
 
 #: The task kinds a scenario file can name, by tag.
@@ -426,6 +385,7 @@ TASK_TYPES: tuple[type[ExtraTask], ...] = (
     Manipulability,
     JointLimitDistance,
     ElbowSide,
+    *SPATIAL_TASK_TYPES,
 )
 
 
@@ -434,13 +394,13 @@ def _task_base_name(task: ExtraTask) -> str:
     if dataclasses.is_dataclass(task):
         for item in dataclasses.fields(task):
             value = getattr(task, item.name)
-            if isinstance(value, int | str) and not isinstance(value, bool):
+            if isinstance(value, int | str) and not isinstance(value, bool) and value != "":
                 parts.append(str(value))
     return "_".join(parts)
 
 
 def task_column_names(tasks: tuple[ExtraTask, ...] | list[ExtraTask]) -> list[str]:
-    """Column names of the extra tasks: the task's class, then its integer or text settings.
+    """Column names of the extra tasks: the task's class, then its integer or (non-empty) text settings.
 
     For example ``RoverHeading``, ``ElbowAngle_2`` (joint 2), ``RoverPosition_x``. Tasks
     that would share a name get ``_task<k>`` (their place in the task vector, from 1).
