@@ -139,7 +139,7 @@ def test_a_3d_tip_task_sizes_the_targets_weights_and_gains(tmp_path):
         ({"joints: [joint1, joint2]": "joints: []"}, r"^robot.arm.joints: name at least one"),
         (
             {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    tip_task: wrench"},
-            r"^robot.arm.tip_task: 'wrench' is not one of planar_position, position, pose",
+            r"^robot.arm.tip_task: 'wrench' is not one of planar_position, position, pose, position_and_axis$",
         ),
         (
             {"joints: [joint1, joint2]": "joints: [joint1, joint2]\n    tip_offset: [0.1]"},

@@ -199,7 +199,10 @@ def test_a_model_file_is_read_from_its_path(tmp_path: Path):
         ({"locked": {"wrist": 0.1}}, r"^locked: 'wrist' is not a joint of the model; its joints: shoulder, "),
         ({"locked": {"shoulder": 0.1}}, r"^locked: 'shoulder' is also among the controlled joints"),
         ({"locked": {"extension": [0.1, 0.2]}}, r"^locked: 'extension' \(prismatic\) takes 1 finite position"),
-        ({"tip_task": "wrench"}, r"^tip_task: 'wrench' is not one of planar_position, position, pose$"),
+        (
+            {"tip_task": "wrench"},
+            r"^tip_task: 'wrench' is not one of planar_position, position, pose, position_and_axis$",
+        ),
         ({"tip_offset": [0.1, 0.2]}, r"^tip_offset: three finite numbers"),
     ],
 )

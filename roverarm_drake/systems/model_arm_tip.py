@@ -11,7 +11,8 @@ from roverarm_drake.model.arm import TipTask
 
 
 class ModelArmTip(LeafSystem):
-    """The tip task's value ``[p_WE rows, log(R_WT)]`` of the physical rover's arm, from the tip body's pose.
+    """The tip task's value (``[p_WE rows, log(R_WT)]``, or the swing of an approach axis) of the physical rover's arm,
+    from the tip body's pose.
 
     The tool point E and the tip frame T are fixed in one body L of the plant: ``X_LT`` and ``p_TE``. Its
     world pose comes from the plant's body poses, so the chassis's roll and pitch count; the entries are
