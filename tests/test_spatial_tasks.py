@@ -329,11 +329,39 @@ def test_the_schema_refuses_bad_fields_in_one_line(tag, message):
     assert "\n" not in str(raised.value)
 
 
-def test_a_frame_task_refuses_the_planar_arm_in_one_line():
-    text = _text("paper").replace("!RoverHeading {}", "!SwivelAngle {shoulder: a, elbow: b, wrist: c}")
-    with pytest.raises(ScenarioError, match=r"^extra_tasks\[0\]: SwivelAngle needs an arm of a model file") as raised:
+@pytest.mark.parametrize(
+    ("tag", "message"),
+    [
+        ("!SwivelAngle {shoulder: a, elbow: b, wrist: c}", r"SwivelAngle needs an arm of a model file"),
+        ("!SpatialManipulability {}", r"SpatialManipulability needs an arm of a model file"),
+        ("!TorsoHeight {frame: a}", r"TorsoHeight needs an arm of a model file"),
+        (
+            "!TorsoHeight {joint: theta_1}",
+            r"TorsoHeight.joint needs a prismatic joint; this robot's arm is a PlanarArm",
+        ),
+    ],
+)
+def test_a_spatial_task_refuses_the_planar_arm_in_one_line(tag, message):
+    text = _text("paper").replace("!RoverHeading {}", tag)
+    with pytest.raises(ScenarioError, match=rf"^extra_tasks\[0\]: {message}") as raised:
         _parse(text)
     assert "\n" not in str(raised.value)
+
+
+def test_joint_centering_and_the_limit_margin_run_on_the_planar_arm():
+    # The paper's arm, its joints named theta_1, theta_2 as in trajectory.csv: the rows on a planar arm too.
+    scenario = load_scenario("paper")
+    robot = scenario.geometry
+    q = np.asarray(scenario.initial_configuration)
+    centering = JointCentering(joints=["theta_2"], nominal=[1.0])
+    margin = JointLimitMargin(lower=[-3.0, -3.0], upper=[3.0, 3.0])
+    for task in (centering, margin):
+        task.validate(robot)
+        differences = _central_differences(lambda x, task=task: np.atleast_1d(task.value(robot, x)), q).ravel()
+        np.testing.assert_allclose(task.jacobian(robot, q), differences, rtol=0, atol=1e-6)
+    assert centering.value(robot, q) == pytest.approx(abs(q[robot.layout.joint(2)] - 1.0), rel=1e-15)
+    with pytest.raises(ValueError, match="JointLimitMargin needs lower and upper"):
+        JointLimitMargin().validate(robot)
 
 
 @needs_robots

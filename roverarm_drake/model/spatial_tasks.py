@@ -367,6 +367,11 @@ class TorsoHeight(ExtraTask):
         if self.joint:
             slot = _joint_slots(self, robot, [self.joint])[0]
             types = getattr(robot.arm, "joint_types", None)
+            if types is None and not isinstance(robot.arm, ArmOutline):  # the planar arm's joints are revolute
+                raise ValueError(
+                    f"extra_tasks: TorsoHeight.joint needs a prismatic joint; this robot's arm is a "
+                    f"{type(robot.arm).__name__} of revolute joints"
+                )
             if types is not None and types[slot] != "prismatic":
                 raise ValueError(
                     f"extra_tasks: TorsoHeight.joint: {self.joint!r} is a {types[slot]} joint; it must be prismatic"
