@@ -202,11 +202,10 @@ def _spd_determinant(matrix: np.ndarray):
     determinant = 1.0
     for k in range(m.shape[0]):
         pivot = m[k, k]
+        if not (pivot.value() if hasattr(pivot, "value") else pivot) > 0:  # singular (or negative by round-off)
+            return 0.0 * pivot
         determinant = determinant * pivot
-        if k + 1 < m.shape[0]:
-            if not (pivot.value() if hasattr(pivot, "value") else pivot) > 0:
-                return 0.0 * pivot
-            m[k + 1 :, k + 1 :] = m[k + 1 :, k + 1 :] - np.outer(m[k + 1 :, k], m[k, k + 1 :]) / pivot
+        m[k + 1 :, k + 1 :] = m[k + 1 :, k + 1 :] - np.outer(m[k + 1 :, k], m[k, k + 1 :]) / pivot
     return determinant
 
 
