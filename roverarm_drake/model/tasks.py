@@ -13,7 +13,8 @@ library holds the kinds section 3 of the paper names: more geometric variables
 gradient the controller projects (:class:`Manipulability`,
 :class:`JointLimitDistance`, :class:`ElbowSide`). Every value and Jacobian is
 analytic and written with numpy operations that also run on object arrays of
-``AutoDiffXd`` (no ``np.linalg`` on ``q``-dependent matrices).
+``AutoDiffXd`` (no ``np.linalg`` on ``q``-dependent matrices). The tasks of a spatial arm (an arm of a
+model file) are in :mod:`~roverarm_drake.model.spatial_tasks`; :data:`TASK_TYPES` ends with them.
 """
 
 import dataclasses
