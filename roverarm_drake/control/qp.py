@@ -88,7 +88,7 @@ def _solve_direction(
     return result.GetSolution(rates), float(result.get_optimal_cost())
 
 
-def _takes_other(
+def takes_other_direction(
     chosen: tuple[np.ndarray, float] | None, other: tuple[np.ndarray, float] | None, phi: float, layout: Layout
 ) -> bool:
     """Whether the other driving direction's ``(rates, cost)`` replaces the chosen one's: it is feasible, and
@@ -145,7 +145,7 @@ def solve_limited_rates(
     chosen = _solve_direction(*arguments, direction, drive, layout, options)
     if drive.solves_both_directions(limits):
         other = _solve_direction(*arguments, -direction, drive, layout, options)
-        if _takes_other(chosen, other, phi, layout):
+        if takes_other_direction(chosen, other, phi, layout):
             chosen, direction = other, -direction
     if chosen is None:
         raise InfeasibleRatesError(f"no rates satisfy the limits at q = {np.array2string(q, precision=5)}")
@@ -296,7 +296,7 @@ class LimitedRatesQP:
         chosen, active = solve(direction)
         if self._both and active:
             other, _ = solve(-direction)
-            if _takes_other(chosen, other, phi, layout):
+            if takes_other_direction(chosen, other, phi, layout):
                 chosen, direction = other, -direction
         if chosen is None:
             raise InfeasibleRatesError(f"no rates satisfy the limits at q = {np.array2string(q, precision=5)}")

@@ -24,6 +24,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from roverarm_drake.control.diffik import DifferentialIk
+from roverarm_drake.control.holistic import HolisticQP, solve_holistic_plain
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution, SingularityRobustness
 from roverarm_drake.control.qp import LimitedRatesQP, solve_limited_rates
 from roverarm_drake.model.limits import RateLimits
@@ -187,14 +189,69 @@ def prepare_quadratic_program(
     return LimitedRatesQP(law, limits, robustness)
 
 
-def _qp_refusal(settings: SolverSettings) -> str | None:
+def _no_slip_refusal(settings: SolverSettings, solver: str) -> str | None:
     for phase, weights in enumerate(settings.phase_weights):
         if not np.all(weights.task[settings.constraint_rows] > 0):
             return (
-                f"{_weights_field(phase, 'nonholonomic')}: the qp solver holds the no-slip row as an equality, "
+                f"{_weights_field(phase, 'nonholonomic')}: the {solver} solver holds the no-slip row as an equality, "
                 "so its weight must be > 0 (or use controller.solver: dls)"
             )
     return None
+
+
+def _qp_refusal(settings: SolverSettings) -> str | None:
+    return _no_slip_refusal(settings, "qp")
+
+
+def solve_holistic(problem: RateProblem) -> tuple[RateSolution, int]:
+    """Haviland et al.'s holistic QP (:mod:`~roverarm_drake.control.holistic`) in its plain form: the base's
+    reduced velocities, the arm rates and a slack on the active task rows, its own P-servo gain and weights
+    (``W_t`` selects the rows; ``W_v`` and ``K`` are eq. 25's and are not read)."""
+    return solve_holistic_plain(
+        problem.law,
+        problem.q,
+        problem.desired_task,
+        problem.desired_task_rate,
+        problem.weights,
+        problem.limits,
+        problem.previous_direction,
+    )
+
+
+def prepare_holistic(
+    law: ConfigurationControlLaw, robustness: SingularityRobustness | None, limits: RateLimits
+) -> BoundRateSolver:
+    """:func:`solve_holistic` prepared once (:class:`~roverarm_drake.control.holistic.HolisticQP`, DAQP)."""
+    return HolisticQP(law, limits)
+
+
+def solve_differential_ik(problem: RateProblem) -> tuple[RateSolution, int]:
+    """Drake's ``DoDifferentialInverseKinematics`` on the reduced velocities
+    (:mod:`~roverarm_drake.control.diffik`), its parameters made for this one problem: ``W_t`` selects the
+    rows, ``K`` makes the desired velocity; ``W_v`` is not read."""
+    return DifferentialIk(problem.law, problem.limits)(
+        problem.q, problem.desired_task, problem.desired_task_rate, problem.weights, problem.previous_direction
+    )
+
+
+def prepare_differential_ik(
+    law: ConfigurationControlLaw, robustness: SingularityRobustness | None, limits: RateLimits
+) -> BoundRateSolver:
+    """:func:`solve_differential_ik` with its parameters made once
+    (:class:`~roverarm_drake.control.diffik.DifferentialIk`)."""
+    return DifferentialIk(law, limits)
+
+
+def _baseline_refusal(settings: SolverSettings, solver: str) -> str | None:
+    if settings.robustness is not None:
+        return (
+            f"controller.singularity_robust: the {solver} solver has no singularity-robust damping "
+            "(remove it, or use controller.solver: dls or qp)"
+        )
+    count = settings.constraint_rows.stop - settings.constraint_rows.start
+    if count > 1:
+        return f"robot.drive: the {solver} solver takes a drive of at most one constraint row, this one has {count}"
+    return _no_slip_refusal(settings, solver)
 
 
 #: The solvers ``controller.solver`` can name.
@@ -206,5 +263,19 @@ SOLVERS: dict[str, SolverEntry] = {
         True,
         _qp_refusal,
         prepare_quadratic_program,
+    ),
+    "holistic": SolverEntry(
+        solve_holistic,
+        "Haviland et al.'s holistic QP: slack, manipulability, base angle, velocity dampers",
+        True,
+        lambda settings: _baseline_refusal(settings, "holistic"),
+        prepare_holistic,
+    ),
+    "diffik": SolverEntry(
+        solve_differential_ik,
+        "Drake's DoDifferentialInverseKinematics on the base's reduced velocities",
+        False,
+        lambda settings: _baseline_refusal(settings, "diffik"),
+        prepare_differential_ik,
     ),
 }

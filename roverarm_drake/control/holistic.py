@@ -1,0 +1,384 @@
+"""The holistic QP of Haviland, Suenderhauf and Corke ("A Holistic Approach to Reactive Mobile
+Manipulation", IEEE RA-L 7(2), 2022; their code: github.com/jhavl/holistic), on this package's robots.
+
+Its variables are the reduced velocities ``u`` of the base and arm (:mod:`~roverarm_drake.model.base_velocities`,
+``qdot = S(q) u``: the base never slips) and a slack ``delta`` of one entry per active task row. It minimises
+
+    ``1/2 u^T W_u u + 1/(2 e) |delta|^2 + c^T u``  subject to  ``J S u + delta = nu``
+
+with the P-servo ``nu = Xdot_d + k_s (X_d - X)`` on the task rows whose weight ``W_t`` is positive (the
+orientation rows of a pose tip at ``1.3 k_s``), ``e`` the tip's position error (its 1-norm, m, floored at
+``min_error``), ``W_u = lambda diag(1/e on the base, 1 on the arm)``, and the linear term ``c``: minus
+the gradient of the arm's manipulability ``sqrt(det(J_a J_a^T))`` (``J_a`` the tip rows' arm columns) on the arm
+rates and ``-k_eps theta_eps`` on the yaw rate, ``theta_eps`` the angle of the tip seen from P in the
+rover's frame (so the base turns to face the tip). As the error shrinks the slack costs more and the
+base less, so that the tip converges and the arm does the last of the motion. The inequalities: a
+velocity damper on each limited joint (``thetadot <= xi (rho - rho_s) / (rho_i - rho_s)`` within ``rho_i`` of a
+limit, ``rho`` the distance to it), the joint rate limits, ``|delta| <= slack_bound``, and the drive's rate
+constraints on ``S u`` (:meth:`~roverarm_drake.model.DriveModel.rate_constraints`; with a steering limit both
+driving directions are solved and the cheaper is taken, with the hysteresis of the limited QP).
+
+Two forms of the same QP: :class:`HolisticQP`, prepared once per controller and solved by DAQP, and
+:func:`solve_holistic_plain`, a Drake ``MathematicalProgram`` per solve; a test holds the two equal.
+The parameters and their sources are in docs/baselines.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import daqp
+import numpy as np
+from pydrake.solvers import MathematicalProgram, Solve, SolverOptions
+
+from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution
+from roverarm_drake.control.qp import DAQP_PRIMAL_TOLERANCE, InfeasibleRatesError, takes_other_direction
+from roverarm_drake.model.arm import tip_task_of
+from roverarm_drake.model.base_velocities import num_reduced_velocities, reduced_velocity_basis
+from roverarm_drake.model.layout import Layout
+from roverarm_drake.model.limits import RateLimits
+
+#: DAQP's exit flags (an optimum; no point inside the constraints) and its sense flag of an equality row.
+_DAQP_OPTIMAL, _DAQP_INFEASIBLE, _DAQP_EQUALITY = 1, -1, 5
+#: Step (rad) of the central differences of the manipulability.
+_GRADIENT_STEP = 1e-6
+
+
+@dataclass(frozen=True)
+class HolisticParameters:
+    """The holistic QP's parameters; the defaults are those of Haviland et al.'s code (docs/baselines.md).
+
+    Attributes:
+        velocity_weight: ``lambda``, the weight of the joint rates (their ``Y = 0.01``).
+        servo_gain: ``k_s`` of the P-servo (1/s; their ``p_servo`` gain 1.5).
+        angular_gain_factor: the P-servo's factor on the orientation rows of a pose tip (their 1.3).
+        base_angle_gain: ``k_eps`` of the base-angle term (1/s; their 0.5).
+        damper_stop: ``rho_s`` (rad), the closest a joint may come to a limit (their 0.1).
+        damper_influence: ``rho_i`` (rad), where the damper starts acting (their 0.9).
+        damper_gain: ``xi`` (1/s; the toolbox's ``joint_velocity_damper`` default 1.0).
+        slack_bound: ``|delta_i|`` at most this (m/s, rad/s; their 10).
+        min_error: the floor of ``e`` (m; this package's: their loop stops at 0.02 m, this one holds the target).
+    """
+
+    velocity_weight: float = 0.01
+    servo_gain: float = 1.5
+    angular_gain_factor: float = 1.3
+    base_angle_gain: float = 0.5
+    damper_stop: float = 0.1
+    damper_influence: float = 0.9
+    damper_gain: float = 1.0
+    slack_bound: float = 10.0
+    min_error: float = 1e-4
+
+    def __post_init__(self) -> None:
+        for item in dataclasses.fields(self):
+            value = getattr(self, item.name)
+            positive = item.name != "base_angle_gain"
+            if not math.isfinite(value) or value < 0 or (positive and value == 0):
+                raise ValueError(f"HolisticParameters.{item.name}: expected a finite number > 0, got {value!r}")
+        if not self.damper_influence > self.damper_stop:
+            raise ValueError(
+                f"HolisticParameters.damper_influence: must exceed damper_stop ({self.damper_stop}), "
+                f"got {self.damper_influence}"
+            )
+
+
+def manipulability(law: ConfigurationControlLaw, q: np.ndarray) -> float:
+    """``sqrt(det(J_a J_a^T))`` of the tip rows' arm columns ``J_a`` at float ``q`` (0 when they have more rows
+    than the arm has joints, or are singular)."""
+    layout = law.layout
+    jacobian = law.jacobian(q)[layout.end_effector_rows, layout.arm]
+    if jacobian.shape[0] > jacobian.shape[1]:
+        return 0.0
+    return math.sqrt(max(float(np.linalg.det(jacobian @ jacobian.T)), 0.0))
+
+
+def manipulability_gradient(law: ConfigurationControlLaw, q: np.ndarray) -> np.ndarray:
+    """The gradient of :func:`manipulability` in the arm joints (central differences, any arm)."""
+    layout = law.layout
+    q = np.asarray(q, float)
+    gradient = np.zeros(layout.num_joints)
+    for k, index in enumerate(range(layout.arm.start, layout.arm.stop)):
+        ahead, behind = q.copy(), q.copy()
+        ahead[index] += _GRADIENT_STEP
+        behind[index] -= _GRADIENT_STEP
+        gradient[k] = (manipulability(law, ahead) - manipulability(law, behind)) / (2 * _GRADIENT_STEP)
+    return gradient
+
+
+def damper_bounds(
+    theta: np.ndarray, limits: RateLimits, parameters: HolisticParameters
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds on ``thetadot`` (rad/s): the joint rate limits and the velocity dampers."""
+    n = len(theta)
+    upper = np.full(n, math.inf) if limits.max_joint_rates is None else np.asarray(limits.max_joint_rates, float)
+    lower = -upper
+    span = parameters.damper_influence - parameters.damper_stop
+    gain, stop, influence = parameters.damper_gain, parameters.damper_stop, parameters.damper_influence
+    if limits.joint_upper is not None:
+        distance = np.asarray(limits.joint_upper, float) - theta
+        near = distance < influence
+        upper = np.where(near, np.minimum(upper, gain * (distance - stop) / span), upper)
+    if limits.joint_lower is not None:
+        distance = theta - np.asarray(limits.joint_lower, float)
+        near = distance < influence
+        lower = np.where(near, np.maximum(lower, -gain * (distance - stop) / span), lower)
+    return lower, upper
+
+
+class HolisticData(NamedTuple):
+    """One holistic QP, ``x = [u, delta]``: cost ``1/2 x^T diag(hessian) x + linear . x``, equalities
+    ``equality x = nu``, bounds ``lower <= x <= upper``; the drive's rows (in ``qdot``) come per direction.
+
+    Attributes:
+        hessian: the diagonal of the cost's Hessian.
+        linear: the linear term.
+        equality: ``[J S, I]`` on the active task rows.
+        nu: the P-servo's velocity on them.
+        lower, upper: the bounds of ``x``.
+        basis: ``S(q)``.
+        full_jacobian, jacobian, task: ``J`` at ``q``, its active task rows, ``X(q)``.
+        constant: ``1/2 sum(linear^2 / hessian)``: added to the cost, it makes the unconstrained minimum 0
+            (the costs of the two driving directions are compared with a relative hysteresis).
+    """
+
+    hessian: np.ndarray
+    linear: np.ndarray
+    equality: np.ndarray
+    nu: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    basis: np.ndarray
+    full_jacobian: np.ndarray
+    jacobian: np.ndarray
+    task: np.ndarray
+    constant: float
+
+
+def servo_gains(layout: Layout, law: ConfigurationControlLaw, parameters: HolisticParameters) -> np.ndarray:
+    """The P-servo's gain on each row of ``J``: 0 on the constraint rows, ``k_s`` on the others, times the
+    angular factor on the orientation rows of a pose tip."""
+    gains = np.full(layout.num_rows, parameters.servo_gain)
+    gains[layout.constraint_rows] = 0.0
+    orientation = tip_task_of(law.robot.arm).orientation_entries
+    if orientation is not None:
+        start = layout.end_effector_rows.start
+        gains[start + orientation.start : start + orientation.stop] *= parameters.angular_gain_factor
+    return gains
+
+
+def holistic_data(
+    law: ConfigurationControlLaw,
+    parameters: HolisticParameters,
+    limits: RateLimits,
+    q: np.ndarray,
+    desired_task: np.ndarray,
+    desired_task_rate: np.ndarray,
+    servo_weights: ControlWeights,
+) -> HolisticData:
+    """The holistic QP at ``q``; ``servo_weights`` are the problem's task weights (zero on the constraint
+    rows) with the P-servo's gains (:func:`servo_gains`)."""
+    layout = law.layout
+    system = law.active_system(q, desired_task, desired_task_rate, servo_weights)
+    jacobian, nu, task = system.jacobian, system.rhs, system.task
+    rows = np.zeros((layout.num_constraints, layout.num_configurations))
+    law.robot.drive.write_constraint_rows(q, rows)
+    basis = reduced_velocity_basis(rows, layout)
+    size, slack = basis.shape[1], len(nu)
+    num_base = size - layout.num_joints
+    tip = tip_task_of(law.robot.arm)
+    position = layout.end_effector.start + np.arange(tip.num_position)
+    error = max(float(np.sum(np.abs(desired_task[position] - task[position]))), parameters.min_error)
+    weight = parameters.velocity_weight
+    hessian = np.concatenate([np.full(num_base, weight / error), np.full(layout.num_joints, weight)])
+    hessian = np.concatenate([hessian, np.full(slack, 1.0 / error)])
+    linear = np.zeros(size + slack)
+    linear[num_base:size] = -manipulability_gradient(law, q)
+    phi = float(q[layout.heading])
+    dx, dy = task[0] - q[layout.x], task[1] - q[layout.y]
+    theta_eps = math.atan2(-math.sin(phi) * dx + math.cos(phi) * dy, math.cos(phi) * dx + math.sin(phi) * dy)
+    linear[num_base - 1] = -parameters.base_angle_gain * theta_eps
+    equality = np.hstack([jacobian @ basis, np.eye(slack)])
+    lower_rate, upper_rate = damper_bounds(q[layout.arm], limits, parameters)
+    bound = parameters.slack_bound
+    lower = np.concatenate([np.full(num_base, -math.inf), lower_rate, np.full(slack, -bound)])
+    upper = np.concatenate([np.full(num_base, math.inf), upper_rate, np.full(slack, bound)])
+    constant = 0.5 * float(np.sum(linear * linear / hessian))
+    return HolisticData(
+        hessian, linear, equality, nu, lower, upper, basis, system.full_jacobian, jacobian, task, constant
+    )
+
+
+def drive_rows(
+    law: ConfigurationControlLaw, data: HolisticData, q: np.ndarray, limits: RateLimits, direction: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The drive's rate constraints ``A qdot <= b`` in ``x``: ``[A S, 0] x <= b``."""
+    layout = law.layout
+    rows, bounds = law.robot.drive.rate_constraints(
+        float(q[layout.heading]), layout.num_configurations, limits, direction
+    )
+    rows = np.array(rows, float).reshape(len(rows), layout.num_configurations) @ data.basis
+    padded = np.hstack([rows, np.zeros((len(rows), len(data.nu)))])
+    return padded, np.array(bounds, float)
+
+
+def _solution(
+    law: ConfigurationControlLaw,
+    data: HolisticData,
+    chosen: tuple[np.ndarray, float] | None,
+    q: np.ndarray,
+    direction: int,
+) -> tuple[RateSolution, int]:
+    if chosen is None:
+        raise InfeasibleRatesError(f"no rates satisfy the limits at q = {np.array2string(q, precision=5)}")
+    rates = chosen[0]
+    layout = law.layout
+    return (
+        RateSolution(rates, data.full_jacobian, data.jacobian, 0.0, None, data.task, layout.constraint_rows),
+        direction,
+    )
+
+
+def _choose(
+    law: ConfigurationControlLaw,
+    limits: RateLimits,
+    q: np.ndarray,
+    data: HolisticData,
+    previous_direction: int,
+    solve,
+) -> tuple[RateSolution, int]:
+    """The solve in the previous driving direction, and in the other one when the drive's feasible rates are
+    two cones, ``solve(direction) -> (qdot, cost) | None``; the other taken as the limited QP takes it."""
+    direction = previous_direction
+    chosen = solve(direction)
+    if law.robot.drive.solves_both_directions(limits):
+        other = solve(-direction)
+        if takes_other_direction(chosen, other, float(q[law.layout.heading]), law.layout):
+            chosen, direction = other, -direction
+    return _solution(law, data, chosen, q, direction)
+
+
+def _servo_weights(weights: ControlWeights, gains: np.ndarray, layout: Layout) -> ControlWeights:
+    task = np.array(weights.task, float)
+    task[layout.constraint_rows] = 0.0
+    return ControlWeights(weights.velocity, task, gains)
+
+
+def solve_holistic_plain(
+    law: ConfigurationControlLaw,
+    q: np.ndarray,
+    desired_task: np.ndarray,
+    desired_task_rate: np.ndarray,
+    weights: ControlWeights,
+    limits: RateLimits,
+    previous_direction: int = 1,
+    parameters: HolisticParameters | None = None,
+    options: SolverOptions | None = None,
+) -> tuple[RateSolution, int]:
+    """The holistic QP as a Drake ``MathematicalProgram`` per solve (Drake's default solver, ``options`` to
+    ``Solve``): the plain form of :class:`HolisticQP`.
+
+    Returns:
+        The solution (``qdot = S u``) and the driving direction.
+
+    Raises:
+        InfeasibleRatesError: no rates satisfy the limits and dampers.
+    """
+    parameters = parameters or HolisticParameters()
+    q = np.asarray(q, float)
+    servo = _servo_weights(weights, servo_gains(law.layout, law, parameters), law.layout)
+    data = holistic_data(law, parameters, limits, q, desired_task, desired_task_rate, servo)
+
+    def solve(direction: int) -> tuple[np.ndarray, float] | None:
+        program = MathematicalProgram()
+        x = program.NewContinuousVariables(len(data.hessian), "x")
+        program.AddQuadraticCost(np.diag(data.hessian), data.linear, data.constant, x, True)
+        if len(data.nu):
+            program.AddLinearEqualityConstraint(data.equality, data.nu, x)
+        rows, bounds = drive_rows(law, data, q, limits, direction)
+        if len(rows):
+            program.AddLinearConstraint(rows, np.full(len(rows), -np.inf), bounds, x)
+        program.AddBoundingBoxConstraint(data.lower, data.upper, x)
+        result = Solve(program, None, options)
+        if not result.is_success():
+            return None
+        u = result.GetSolution(x)[: data.basis.shape[1]]
+        return data.basis @ u, float(result.get_optimal_cost())
+
+    return _choose(law, limits, q, data, previous_direction, solve)
+
+
+class HolisticQP:
+    """The holistic QP prepared once for one control law, its limits and its parameters, solved by DAQP
+    (a dual active-set method: exact up to rounding and ``DAQP_PRIMAL_TOLERANCE``): the form the
+    controller calls, ``(q, X_d, Xdot_d, weights, previous direction) -> (solution, direction)``.
+
+    Args:
+        law: the control law.
+        limits: the rover and arm limits.
+        parameters: the QP's parameters (default: Haviland et al.'s).
+    """
+
+    def __init__(
+        self, law: ConfigurationControlLaw, limits: RateLimits, parameters: HolisticParameters | None = None
+    ) -> None:
+        self._law, self._limits = law, limits
+        self._parameters = parameters or HolisticParameters()
+        self._layout = law.layout
+        self._gains = servo_gains(law.layout, law, self._parameters)
+        self._size = num_reduced_velocities(law.layout)
+        self._servo: tuple[ControlWeights, ControlWeights] | None = None
+
+    def _servo_weights(self, weights: ControlWeights) -> ControlWeights:
+        # The phase's weights are the same object from one solve to the next: converted once.
+        if self._servo is None or self._servo[0] is not weights:
+            self._servo = (weights, _servo_weights(weights, self._gains, self._layout))
+        return self._servo[1]
+
+    def __call__(
+        self,
+        q: np.ndarray,
+        desired_task: np.ndarray,
+        desired_task_rate: np.ndarray,
+        weights: ControlWeights,
+        previous_direction: int = 1,
+    ) -> tuple[RateSolution, int]:
+        """The solution and the driving direction, as :func:`solve_holistic_plain` gives them.
+
+        Raises:
+            InfeasibleRatesError: no rates satisfy the limits and dampers.
+        """
+        q = np.asarray(q, float)
+        law, limits = self._law, self._limits
+        data = holistic_data(
+            law, self._parameters, limits, q, desired_task, desired_task_rate, self._servo_weights(weights)
+        )
+        hessian = np.diag(data.hessian)
+        slack = len(data.nu)
+
+        def solve(direction: int) -> tuple[np.ndarray, float] | None:
+            rows, bounds = drive_rows(law, data, q, limits, direction)
+            constraints = np.vstack([data.equality, rows]) if len(rows) else data.equality
+            upper = np.concatenate([data.upper, data.nu, bounds])
+            lower = np.concatenate([data.lower, data.nu, np.full(len(bounds), -math.inf)])
+            sense = np.zeros(len(upper), dtype=np.int32)
+            sense[len(data.upper) : len(data.upper) + slack] = _DAQP_EQUALITY
+            x, value, flag, _ = daqp.solve(
+                hessian,
+                data.linear,
+                np.ascontiguousarray(constraints),
+                upper,
+                lower,
+                sense,
+                primal_tol=DAQP_PRIMAL_TOLERANCE,
+            )
+            if flag == _DAQP_OPTIMAL:
+                return data.basis @ x[: self._size], float(value) + data.constant
+            if flag == _DAQP_INFEASIBLE:
+                return None
+            raise InfeasibleRatesError(f"DAQP stopped with exit flag {flag} at q = {np.array2string(q, precision=5)}")
+
+        return _choose(law, limits, q, data, previous_direction, solve)
