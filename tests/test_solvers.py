@@ -56,7 +56,7 @@ def test_every_solver_takes_the_same_problem_and_agrees_without_limits(paper):
 
 
 def test_an_unknown_solver_is_refused_by_the_planning_step(paper):
-    with pytest.raises(ScenarioError, match=r"^controller\.solver: 'newton' is not one of dls, qp$"):
+    with pytest.raises(ScenarioError, match=r"^controller\.solver: 'newton' is not one of dls, qp, holistic, diffik$"):
         make_control_plan(_with_solver(paper, "newton"))
 
 
@@ -127,7 +127,8 @@ def test_the_settings_are_checked_once_in_a_run_and_by_a_controller_built_alone(
     ConfigurationController(paper.geometry, plan.tasks, plan.phase_weights[0], **arguments)
     assert len(checks) == 2
     # ... and refuses, in the planning step's words, what the plan would refuse.
-    with pytest.raises(ValueError, match=r"^controller\.solver: 'newton' is not one of dls, qp, counting$"):
+    known = r"dls, qp, holistic, diffik, counting"
+    with pytest.raises(ValueError, match=rf"^controller\.solver: 'newton' is not one of {known}$"):
         ConfigurationController(paper.geometry, plan.tasks, plan.phase_weights[0], solver="newton")
     other = dataclasses.replace(plan.phase_weights[0], gains=2 * plan.phase_weights[0].gains)
     ConfigurationController(paper.geometry, plan.tasks, other, **arguments, solver_settings=plan.solver_settings)
