@@ -19,10 +19,15 @@ from roverarm_drake.control.holistic import (
     manipulability_gradient,
     solve_holistic_plain,
 )
-from roverarm_drake.control.law import ConfigurationControlLaw, SingularityRobustness
+from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, SingularityRobustness
 from roverarm_drake.control.solvers import SOLVERS, RateProblem, SolverSettings, SolverSettingsError
 from roverarm_drake.model.base_velocities import reduced_velocity_basis
+from roverarm_drake.model.drives.ackermann import Ackermann
+from roverarm_drake.model.drives.differential_drive import DifferentialDrive
 from roverarm_drake.model.limits import RateLimits
+from roverarm_drake.model.multibody_arm import MultibodyArm
+from roverarm_drake.model.robot import RoverArm
+from roverarm_drake.model.rotations import orientation_error
 from roverarm_drake.model.tasks import Manipulability
 from roverarm_drake.run.plan import make_control_plan
 from roverarm_drake.scenario.schema import ScenarioError, load_scenario, parse_scenario
@@ -329,3 +334,57 @@ def test_a_base_of_more_than_one_constraint_row_is_refused(paper):
         _settings(paper, "holistic", constraint_rows=slice(0, 2))
     with pytest.raises(ValueError, match="at most one constraint row"):
         reduced_velocity_basis(np.zeros((2, 6)), dataclasses.replace(paper.geometry.layout, num_constraints=2))
+
+
+def _spatial_arm_urdf() -> str:
+    """A 6R arm as URDF text (yaw, pitch, pitch, roll, pitch, roll; links 5 to 15 cm): frames ``base`` and ``tip``."""
+    axes = ["0 0 1", "0 1 0", "0 1 0", "1 0 0", "0 1 0", "1 0 0"]
+    offsets = ["0 0 0.1", "0 0 0.05", "0.15 0 0", "0.12 0 0", "0.05 0 0", "0.05 0 0"]
+    inertial = (
+        '<inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
+    )
+    parts = ['<?xml version="1.0"?>', '<robot name="spatial">', '  <link name="base"/>']
+    for k, (axis, xyz) in enumerate(zip(axes, offsets, strict=True), start=1):
+        parent = "base" if k == 1 else f"link{k - 1}"
+        parts += [
+            f'  <link name="link{k}">{inertial}</link>',
+            f'  <joint name="joint{k}" type="continuous"><parent link="{parent}"/><child link="link{k}"/>'
+            f'<origin xyz="{xyz}"/><axis xyz="{axis}"/></joint>',
+        ]
+    parts += [
+        '  <link name="tip"/>',
+        '  <joint name="tool" type="fixed"><parent link="link6"/><child link="tip"/><origin xyz="0.04 0 0"/></joint>',
+        "</robot>",
+    ]
+    return "\n".join(parts)
+
+
+# After 8 s of Euler steps of 10 ms toward a fixed reachable target (gain 2 /s), measured on both drives: holistic
+# 4.5e-6 m (position), 2.4e-6 m and 1.2e-7 rad (pose), held off by the floor of e; diffik 2.6e-8 m and 4.1e-8 rad.
+@pytest.mark.parametrize("tip_task", ["position", "pose"])
+@pytest.mark.parametrize("drive", [Ackermann(0.3), DifferentialDrive(0.1, 0.3, 0.05)], ids=lambda d: type(d).__name__)
+@pytest.mark.parametrize(("solver", "tolerance"), [("holistic", 1e-5), ("diffik", 1e-7)])
+def test_each_baseline_servos_a_spatial_arm_to_a_3d_position_and_a_6d_pose(tip_task, drive, solver, tolerance):
+    arm = MultibodyArm.from_text(
+        _spatial_arm_urdf(), "urdf", "base", "tip", [f"joint{k}" for k in range(1, 7)], tip_task=tip_task
+    )
+    law = ConfigurationControlLaw(RoverArm(drive, arm), [])
+    layout = law.layout
+    assert layout.num_end_effector == (3 if tip_task == "position" else 6)
+    start = np.array([0.0, 0.0, 0.0, 0.3, 0.6, -0.9, 0.4, 0.7, 0.2])
+    target = law.task_vector(start + np.array([0.3, -0.2, 0.4, -0.3, 0.2, -0.2, 0.3, -0.2, 0.1]))
+    gains = np.full(layout.num_rows, 2.0)
+    gains[layout.constraint_rows] = 0.0
+    weights = ControlWeights(np.full(9, 1e-3), np.ones(layout.num_rows), gains)
+    limits = drive.with_own_limits(RateLimits())
+    solve = rate_solver(SOLVERS[solver], law, None, limits)
+    q, direction = start.copy(), 1
+    for _ in range(800):
+        solution, direction = solve(q, target, np.zeros(layout.num_tasks), weights, direction)
+        assert abs(float(law.jacobian(q)[0] @ solution.configuration_rate)) <= 1e-12  # the no-slip row
+        q = q + 0.01 * solution.configuration_rate
+    reached = law.task_vector(q)
+    assert np.max(np.abs(reached[:3] - target[:3])) <= tolerance, reached - target
+    if tip_task == "pose":
+        assert np.max(np.abs(orientation_error(target[3:], reached[3:]))) <= tolerance
+    assert np.max(np.abs(start[:3] - q[:3])) > 0.05  # not vacuous: the base moved
