@@ -34,7 +34,7 @@ import daqp
 import numpy as np
 from pydrake.solvers import MathematicalProgram, Solve, SolverOptions
 
-from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution
+from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution, singular_values
 from roverarm_drake.control.qp import DAQP_PRIMAL_TOLERANCE, InfeasibleRatesError, takes_other_direction
 from roverarm_drake.model.arm import tip_task_of
 from roverarm_drake.model.base_velocities import num_reduced_velocities, reduced_velocity_basis
@@ -88,19 +88,24 @@ class HolisticParameters:
 
 def manipulability(law: ConfigurationControlLaw, q: np.ndarray) -> float:
     """``sqrt(det(J_a J_a^T))`` of the tip rows' arm columns ``J_a`` at float ``q`` (0 when they have more rows
-    than the arm has joints, or are singular)."""
+    than the arm has joints, or are singular): the arm's float fast path, no other row of ``J``."""
     layout = law.layout
-    jacobian = law.jacobian(q)[layout.end_effector_rows, layout.arm]
-    if jacobian.shape[0] > jacobian.shape[1]:
+    jacobian = np.zeros((layout.num_end_effector, layout.num_configurations))
+    law.robot.arm.write_tip_jacobian(np.asarray(q, float), layout, jacobian)
+    arm = jacobian[:, layout.arm]
+    if arm.shape[0] > arm.shape[1]:
         return 0.0
-    return math.sqrt(max(float(np.linalg.det(jacobian @ jacobian.T)), 0.0))
+    # The product of J_a's singular values (LAPACK directly: a determinant through numpy costs more).
+    return math.prod(singular_values(arm).tolist())
 
 
 def manipulability_gradient(law: ConfigurationControlLaw, q: np.ndarray) -> np.ndarray:
-    """The gradient of :func:`manipulability` in the arm joints (central differences, any arm)."""
+    """The gradient of :func:`manipulability` in the arm joints (central differences of step 1e-6 rad, any arm)."""
     layout = law.layout
     q = np.asarray(q, float)
     gradient = np.zeros(layout.num_joints)
+    if layout.num_end_effector > layout.num_joints:
+        return gradient  # the measure is 0 at every configuration
     for k, index in enumerate(range(layout.arm.start, layout.arm.stop)):
         ahead, behind = q.copy(), q.copy()
         ahead[index] += _GRADIENT_STEP
