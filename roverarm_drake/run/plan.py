@@ -48,7 +48,8 @@ class ControlPlan:
         phase_motions: one ``PhaseMotion`` per phase.
         robustness: singularity-robust damping, or None.
         limits: rover and arm limits.
-        solver: the name of an entry of :data:`~roverarm_drake.control.solvers.SOLVERS` (``"dls"``, ``"qp"``).
+        solver: the name of an entry of :data:`~roverarm_drake.control.solvers.SOLVERS` (``"dls"``, ``"qp"``,
+            ``"holistic"``, ``"diffik"``).
         robot: the robot model the controller, the source and the kinematic plant are built on: the
             scenario's ``geometry``, or the robot given to :func:`make_control_plan` (an arm of a model file).
         sample_period: the controller's sample period (s), or None.

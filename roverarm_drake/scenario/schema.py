@@ -144,8 +144,9 @@ class SingularityRobustConfig:
 
 @dataclass
 class ControllerConfig:
-    """How the controller solves: ``solver`` ``dls`` (eq. 25, then scaling into the limits)
-    or ``qp`` (limits as inequalities); optional singularity-robust damping; optional
+    """How the controller solves: ``solver`` ``dls`` (eq. 25, then scaling into the limits),
+    ``qp`` (limits as inequalities), or the baselines ``holistic`` and ``diffik`` (docs/baselines.md);
+    optional singularity-robust damping; optional
     ``sample_period`` (s) of a digital implementation: the multibody block samples the
     command at that period, and the controller's memory follows those samples."""
 

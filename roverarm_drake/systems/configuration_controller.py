@@ -139,11 +139,12 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
         ``DIRECTION_SWITCH_SPEED`` (1 mm/s); a slower reversal waits at ``v = 0``.
         ``solver`` names an entry of :data:`roverarm_drake.control.solvers.SOLVERS`, which all take
         the same inputs (active rows, weights, singularity robustness, limits): ``dls``
-        (eq. 25, then scaling into the limits) or ``qp`` (the same weighted problem with the
-        limits as inequalities, :mod:`roverarm_drake.control.qp`). The solver settings are checked
-        once (:class:`~roverarm_drake.control.solvers.SolverSettings`): ``solver_settings``, the
-        planning step's (``make_controller`` hands them on), are taken as they are when they hold
-        these very weights, damping and limits; otherwise the settings are checked here.
+        (eq. 25, then scaling into the limits), ``qp`` (the same weighted problem with the
+        limits as inequalities, :mod:`roverarm_drake.control.qp`), or the baselines ``holistic``
+        and ``diffik`` (:mod:`roverarm_drake.control.holistic`, :mod:`roverarm_drake.control.diffik`).
+        The solver settings are checked once (:class:`~roverarm_drake.control.solvers.SolverSettings`):
+        ``solver_settings``, the planning step's (``make_controller`` hands them on), are taken as they
+        are when they hold these very weights, damping and limits; otherwise the settings are checked here.
 
         With ``sample_period`` the discrete memory updates at that period (the rate at
         which a digital implementation samples the command, as the multibody block
@@ -417,7 +418,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
         @property
         def solver(self) -> str:
-            """``"dls"`` or ``"qp"``."""
+            """Its entry of :data:`~roverarm_drake.control.solvers.SOLVERS`: ``"dls"``, ``"qp"``, ``"holistic"``
+            or ``"diffik"``."""
             return self._solver
 
         @property
