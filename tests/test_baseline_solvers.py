@@ -20,6 +20,7 @@ from roverarm_drake.control.holistic import (
     solve_holistic_plain,
 )
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, SingularityRobustness
+from roverarm_drake.control.qp import InfeasibleRatesError
 from roverarm_drake.control.solvers import SOLVERS, RateProblem, SolverSettings, SolverSettingsError
 from roverarm_drake.model.base_velocities import reduced_velocity_basis
 from roverarm_drake.model.drives.ackermann import Ackermann
@@ -388,3 +389,22 @@ def test_each_baseline_servos_a_spatial_arm_to_a_3d_position_and_a_6d_pose(tip_t
     if tip_task == "pose":
         assert np.max(np.abs(orientation_error(target[3:], reached[3:]))) <= tolerance
     assert np.max(np.abs(start[:3] - q[:3])) > 0.05  # not vacuous: the base moved
+
+
+def test_a_state_no_rates_can_honour_raises_in_every_form():
+    # The elbow 0.5 rad past its upper limit: its damper asks thetadot <= -0.75 rad/s, its rate limit allows
+    # -0.5 at most, and the differential IK's look-ahead (0.1 s) asks -5 rad/s.
+    scenario = load_scenario("paper")
+    plan = make_control_plan(scenario)
+    law = ConfigurationControlLaw(scenario.geometry, plan.tasks)
+    limits = scenario.geometry.drive.with_own_limits(
+        RateLimits(max_joint_rates=np.full(2, 0.5), joint_lower=np.full(2, -3.0), joint_upper=np.full(2, 2.0))
+    )
+    q = np.asarray(scenario.initial_configuration, float)
+    q[law.layout.joint(2)] = 2.5
+    arguments = (q, law.task_vector(q), np.zeros(4), plan.phase_weights[0], 1)
+    for solve in (HolisticQP(law, limits), DifferentialIk(law, limits)):
+        with pytest.raises(InfeasibleRatesError, match=r"at q = \["):
+            solve(*arguments)
+    with pytest.raises(InfeasibleRatesError):
+        solve_holistic_plain(law, *arguments[:4], limits)

@@ -203,6 +203,7 @@ def holistic_data(
     linear = np.zeros(size + slack)
     linear[num_base:size] = -manipulability_gradient(law, q)
     phi = float(q[layout.heading])
+    # The first two entries of every tip task are the tip's world x and y.
     dx, dy = task[0] - q[layout.x], task[1] - q[layout.y]
     theta_eps = math.atan2(-math.sin(phi) * dx + math.cos(phi) * dy, math.cos(phi) * dx + math.sin(phi) * dy)
     linear[num_base - 1] = -parameters.base_angle_gain * theta_eps
@@ -272,6 +273,32 @@ def _servo_weights(weights: ControlWeights, gains: np.ndarray, layout: Layout) -
     return ControlWeights(weights.velocity, task, gains)
 
 
+def _plain_direction(
+    law: ConfigurationControlLaw,
+    data: HolisticData,
+    q: np.ndarray,
+    limits: RateLimits,
+    direction: int,
+    options: SolverOptions | None = None,
+) -> tuple[np.ndarray, float] | None:
+    """One driving direction of the holistic QP as a ``MathematicalProgram``: ``(qdot, cost)``, or None if
+    infeasible."""
+    program = MathematicalProgram()
+    x = program.NewContinuousVariables(len(data.hessian), "x")
+    program.AddQuadraticCost(np.diag(data.hessian), data.linear, data.constant, x, True)
+    if len(data.nu):
+        program.AddLinearEqualityConstraint(data.equality, data.nu, x)
+    rows, bounds = drive_rows(law, data, q, limits, direction)
+    if len(rows):
+        program.AddLinearConstraint(rows, np.full(len(rows), -np.inf), bounds, x)
+    program.AddBoundingBoxConstraint(data.lower, data.upper, x)
+    result = Solve(program, None, options)
+    if not result.is_success():
+        return None
+    u = result.GetSolution(x)[: data.basis.shape[1]]
+    return data.basis @ u, float(result.get_optimal_cost())
+
+
 def solve_holistic_plain(
     law: ConfigurationControlLaw,
     q: np.ndarray,
@@ -298,20 +325,7 @@ def solve_holistic_plain(
     data = holistic_data(law, parameters, limits, q, desired_task, desired_task_rate, servo)
 
     def solve(direction: int) -> tuple[np.ndarray, float] | None:
-        program = MathematicalProgram()
-        x = program.NewContinuousVariables(len(data.hessian), "x")
-        program.AddQuadraticCost(np.diag(data.hessian), data.linear, data.constant, x, True)
-        if len(data.nu):
-            program.AddLinearEqualityConstraint(data.equality, data.nu, x)
-        rows, bounds = drive_rows(law, data, q, limits, direction)
-        if len(rows):
-            program.AddLinearConstraint(rows, np.full(len(rows), -np.inf), bounds, x)
-        program.AddBoundingBoxConstraint(data.lower, data.upper, x)
-        result = Solve(program, None, options)
-        if not result.is_success():
-            return None
-        u = result.GetSolution(x)[: data.basis.shape[1]]
-        return data.basis @ u, float(result.get_optimal_cost())
+        return _plain_direction(law, data, q, limits, direction, options)
 
     return _choose(law, limits, q, data, previous_direction, solve)
 
@@ -384,6 +398,7 @@ class HolisticQP:
                 return data.basis @ x[: self._size], float(value) + data.constant
             if flag == _DAQP_INFEASIBLE:
                 return None
-            raise InfeasibleRatesError(f"DAQP stopped with exit flag {flag} at q = {np.array2string(q, precision=5)}")
+            # Another exit (an iteration limit): the plain form solves this direction.
+            return _plain_direction(law, data, q, limits, direction)
 
         return _choose(law, limits, q, data, previous_direction, solve)
