@@ -163,9 +163,10 @@ class HolisticData(NamedTuple):
     constant: float
 
 
-def servo_gains(layout: Layout, law: ConfigurationControlLaw, parameters: HolisticParameters) -> np.ndarray:
+def servo_gains(law: ConfigurationControlLaw, parameters: HolisticParameters) -> np.ndarray:
     """The P-servo's gain on each row of ``J``: 0 on the constraint rows, ``k_s`` on the others, times the
     angular factor on the orientation rows of a pose tip."""
+    layout = law.layout
     gains = np.full(layout.num_rows, parameters.servo_gain)
     gains[layout.constraint_rows] = 0.0
     orientation = tip_task_of(law.robot.arm).orientation_entries
@@ -321,7 +322,7 @@ def solve_holistic_plain(
     """
     parameters = parameters or HolisticParameters()
     q = np.asarray(q, float)
-    servo = _servo_weights(weights, servo_gains(law.layout, law, parameters), law.layout)
+    servo = _servo_weights(weights, servo_gains(law, parameters), law.layout)
     data = holistic_data(law, parameters, limits, q, desired_task, desired_task_rate, servo)
 
     def solve(direction: int) -> tuple[np.ndarray, float] | None:
@@ -347,7 +348,7 @@ class HolisticQP:
         self._law, self._limits = law, limits
         self._parameters = parameters or HolisticParameters()
         self._layout = law.layout
-        self._gains = servo_gains(law.layout, law, self._parameters)
+        self._gains = servo_gains(law, self._parameters)
         self._size = num_reduced_velocities(law.layout)
         self._servo: tuple[ControlWeights, ControlWeights] | None = None
 

@@ -189,18 +189,18 @@ def prepare_quadratic_program(
     return LimitedRatesQP(law, limits, robustness)
 
 
-def _no_slip_refusal(settings: SolverSettings, solver: str) -> str | None:
+def _no_slip_refusal(settings: SolverSettings, holds: str) -> str | None:
     for phase, weights in enumerate(settings.phase_weights):
         if not np.all(weights.task[settings.constraint_rows] > 0):
             return (
-                f"{_weights_field(phase, 'nonholonomic')}: the {solver} solver holds the no-slip row as an equality, "
-                "so its weight must be > 0 (or use controller.solver: dls)"
+                f"{_weights_field(phase, 'nonholonomic')}: {holds}, so its weight must be > 0 "
+                "(or use controller.solver: dls)"
             )
     return None
 
 
 def _qp_refusal(settings: SolverSettings) -> str | None:
-    return _no_slip_refusal(settings, "qp")
+    return _no_slip_refusal(settings, "the qp solver holds the no-slip row as an equality")
 
 
 def solve_holistic(problem: RateProblem) -> tuple[RateSolution, int]:
@@ -251,7 +251,7 @@ def _baseline_refusal(settings: SolverSettings, solver: str) -> str | None:
     count = settings.constraint_rows.stop - settings.constraint_rows.start
     if count > 1:
         return f"robot.drive: the {solver} solver takes a drive of at most one constraint row, this one has {count}"
-    return _no_slip_refusal(settings, solver)
+    return _no_slip_refusal(settings, f"the {solver} solver holds the no-slip row exactly (qdot = S(q) u)")
 
 
 #: The solvers ``controller.solver`` can name.
