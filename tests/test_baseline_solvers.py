@@ -408,3 +408,17 @@ def test_a_state_no_rates_can_honour_raises_in_every_form():
             solve(*arguments)
     with pytest.raises(InfeasibleRatesError):
         solve_holistic_plain(law, *arguments[:4], limits)
+
+
+@pytest.mark.parametrize("solver", BASELINES)
+def test_the_diagnostics_are_of_the_rows_dls_reports(paper, solver):
+    plan = make_control_plan(paper)
+    law = ConfigurationControlLaw(paper.geometry, plan.tasks)
+    q = np.asarray(paper.initial_configuration, float)
+    weights = plan.phase_weights[0]
+    problem = RateProblem(law, q, law.task_vector(q) + 0.01, np.zeros(4), weights, None, RateLimits(), 1)
+    baseline, _ = SOLVERS[solver].solve(problem)
+    dls, _ = SOLVERS["dls"].solve(problem)
+    np.testing.assert_array_equal(baseline.jacobian, dls.jacobian)
+    assert baseline.singularity_measure == pytest.approx(dls.singularity_measure, rel=1e-12)
+    assert baseline.jacobian_determinant == pytest.approx(dls.jacobian_determinant, rel=1e-12)

@@ -31,6 +31,7 @@ from pydrake.multibody.inverse_kinematics import (
     DoDifferentialInverseKinematics,
 )
 
+from roverarm_drake.control.holistic import active_rows_of
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution
 from roverarm_drake.control.qp import InfeasibleRatesError
 from roverarm_drake.model.base_velocities import num_reduced_velocities, reduced_velocity_basis
@@ -157,7 +158,8 @@ class DifferentialIk:
         if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound:
             raise InfeasibleRatesError(f"differential IK found no rates at q = {np.array2string(q, precision=5)}")
         rates = basis @ np.asarray(result.joint_velocities, float)
+        full = system.full_jacobian
         solution = RateSolution(
-            rates, system.full_jacobian, system.jacobian, 0.0, None, system.task, layout.constraint_rows
+            rates, full, active_rows_of(full, weights), 0.0, None, system.task, layout.constraint_rows
         )
         return solution, previous_direction

@@ -232,21 +232,27 @@ def drive_rows(
     return padded, np.array(bounds, float)
 
 
+def active_rows_of(full_jacobian: np.ndarray, weights: ControlWeights) -> np.ndarray:
+    """The rows of ``J`` whose weight is positive, as the ``dls`` and ``qp`` solvers report them (the
+    diagnostics' determinant and smallest singular value are of these)."""
+    return full_jacobian if weights.active_rows is None else full_jacobian[weights.active_rows]
+
+
 def _solution(
     law: ConfigurationControlLaw,
     data: HolisticData,
     chosen: tuple[np.ndarray, float] | None,
     q: np.ndarray,
     direction: int,
+    weights: ControlWeights,
 ) -> tuple[RateSolution, int]:
     if chosen is None:
         raise InfeasibleRatesError(f"no rates satisfy the limits at q = {np.array2string(q, precision=5)}")
-    rates = chosen[0]
-    layout = law.layout
-    return (
-        RateSolution(rates, data.full_jacobian, data.jacobian, 0.0, None, data.task, layout.constraint_rows),
-        direction,
+    full, layout = data.full_jacobian, law.layout
+    solution = RateSolution(
+        chosen[0], full, active_rows_of(full, weights), 0.0, None, data.task, layout.constraint_rows
     )
+    return solution, direction
 
 
 def _choose(
@@ -255,6 +261,7 @@ def _choose(
     q: np.ndarray,
     data: HolisticData,
     previous_direction: int,
+    weights: ControlWeights,
     solve,
 ) -> tuple[RateSolution, int]:
     """The solve in the previous driving direction, and in the other one when the drive's feasible rates are
@@ -265,7 +272,7 @@ def _choose(
         other = solve(-direction)
         if takes_other_direction(chosen, other, float(q[law.layout.heading]), law.layout):
             chosen, direction = other, -direction
-    return _solution(law, data, chosen, q, direction)
+    return _solution(law, data, chosen, q, direction, weights)
 
 
 def _servo_weights(weights: ControlWeights, gains: np.ndarray, layout: Layout) -> ControlWeights:
@@ -328,7 +335,7 @@ def solve_holistic_plain(
     def solve(direction: int) -> tuple[np.ndarray, float] | None:
         return _plain_direction(law, data, q, limits, direction, options)
 
-    return _choose(law, limits, q, data, previous_direction, solve)
+    return _choose(law, limits, q, data, previous_direction, weights, solve)
 
 
 class HolisticQP:
@@ -402,4 +409,4 @@ class HolisticQP:
             # Another exit (an iteration limit): the plain form solves this direction.
             return _plain_direction(law, data, q, limits, direction)
 
-        return _choose(law, limits, q, data, previous_direction, solve)
+        return _choose(law, limits, q, data, previous_direction, weights, solve)
