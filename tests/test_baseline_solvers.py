@@ -422,3 +422,29 @@ def test_the_diagnostics_are_of_the_rows_dls_reports(paper, solver):
     np.testing.assert_array_equal(baseline.jacobian, dls.jacobian)
     assert baseline.singularity_measure == pytest.approx(dls.singularity_measure, rel=1e-12)
     assert baseline.jacobian_determinant == pytest.approx(dls.jacobian_determinant, rel=1e-12)
+
+
+# reverse.yaml (a 0.09 rad steering limit, the target behind the rover), measured at 4 s: holistic 7.6e-5 m
+# from the tip target and 1.4e-3 rad from the heading's, diffik 7.4e-4 m and 2.3e-3 rad (the clipped steering
+# slows the heading's last correction; the dls run's criterion allows 5e-3 rad).
+@pytest.mark.parametrize(("solver", "tip_tolerance"), [("holistic", 2e-4), ("diffik", 2e-3)])
+def test_each_baseline_reverses_the_car_like_rover_under_a_steering_limit(simulate_scenario, solver, tip_tolerance):
+    result = simulate_scenario("reverse", overrides={"controller.solver": solver})
+    assert result.completed, result.stop_reason
+    final = result.signals["task"][-1]
+    assert np.max(np.abs(final[:2] - [-0.35, 0.08])) <= tip_tolerance, final
+    assert abs(final[2] - 0.2) <= 5e-3, final
+    command = result.signals["command"]
+    assert command[:, 0].min() < -0.1  # it drove in reverse
+    assert np.abs(command[:, 1]).max() <= 0.09 + 1e-12  # and the steering limit held
+
+
+def test_the_steering_cone_of_one_driving_direction_bounds_no_reduced_velocity():
+    scenario = load_scenario("reverse")
+    plan = make_control_plan(scenario)
+    law = ConfigurationControlLaw(scenario.geometry, plan.tasks)
+    q = np.asarray(scenario.initial_configuration, float)
+    basis = reduced_velocity_basis(law.jacobian(q)[law.layout.constraint_rows], law.layout)
+    lower, upper = reduced_velocity_bounds(law, q, basis, plan.limits)
+    # Forward-only (v >= 0) would come from the forward cone's row -forward . qdot <= 0.
+    assert np.all(np.isinf(lower)) and np.all(np.isinf(upper)), (lower, upper)

@@ -59,7 +59,8 @@ def reduced_velocity_bounds(
     law: ConfigurationControlLaw, q: np.ndarray, basis: np.ndarray, limits: RateLimits
 ) -> tuple[np.ndarray, np.ndarray]:
     """Bounds on ``u``: the joint rate limits, and each of the drive's rate constraints that is a bound on
-    one entry of ``u`` (a row of ``A S`` with one non-zero entry)."""
+    one entry of ``u`` (a row of ``A S`` with one non-zero entry) in both driving directions (the car's
+    steering cone, one per direction, bounds no entry: ``diffik`` drives either way)."""
     layout = law.layout
     size = basis.shape[1]
     lower, upper = np.full(size, -math.inf), np.full(size, math.inf)
@@ -67,8 +68,12 @@ def reduced_velocity_bounds(
         rates = np.asarray(limits.max_joint_rates, float)
         arm = slice(size - layout.num_joints, size)
         lower[arm], upper[arm] = -rates, rates
-    rows, bounds = law.robot.drive.rate_constraints(float(q[layout.heading]), layout.num_configurations, limits, 1)
+    phi, drive = float(q[layout.heading]), law.robot.drive
+    rows, bounds = drive.rate_constraints(phi, layout.num_configurations, limits, 1)
+    reverse = list(zip(*drive.rate_constraints(phi, layout.num_configurations, limits, -1), strict=True))
     for row, bound in zip(rows, bounds, strict=True):
+        if not any(other == bound and np.array_equal(row, other_row) for other_row, other in reverse):
+            continue  # a row of one driving direction only
         reduced = np.asarray(row, float) @ basis
         entries = np.flatnonzero(np.abs(reduced) > 1e-12 * max(1.0, float(np.max(np.abs(reduced)))))
         if len(entries) != 1:
