@@ -101,7 +101,7 @@ def test_the_fast_path_of_a_mounted_3d_arm_writes_what_the_plain_path_returns(ti
         np.testing.assert_allclose(returned, position, rtol=0, atol=1e-15)
 
 
-@pytest.mark.parametrize("tip_task", ["planar_position", "position", "pose"])
+@pytest.mark.parametrize("tip_task", ["planar_position", "position", "pose", "position_and_axis"])
 @pytest.mark.parametrize("turned", [False, True])
 def test_the_fast_path_picks_the_controlled_columns_past_a_held_joint(tip_task, turned):
     # joint2 held between controlled ones: the plant's Jacobian columns of the controlled joints are not consecutive.
@@ -219,7 +219,10 @@ def test_a_model_file_is_read_from_its_path(tmp_path: Path):
         ({"locked": {"wrist": 0.1}}, r"^locked: 'wrist' is not a joint of the model; its joints: shoulder, "),
         ({"locked": {"shoulder": 0.1}}, r"^locked: 'shoulder' is also among the controlled joints"),
         ({"locked": {"extension": [0.1, 0.2]}}, r"^locked: 'extension' \(prismatic\) takes 1 finite position"),
-        ({"tip_task": "wrench"}, r"^tip_task: 'wrench' is not one of planar_position, position, pose$"),
+        (
+            {"tip_task": "wrench"},
+            r"^tip_task: 'wrench' is not one of planar_position, position, pose, position_and_axis$",
+        ),
         ({"tip_offset": [0.1, 0.2]}, r"^tip_offset: three finite numbers"),
     ],
 )
@@ -376,7 +379,7 @@ def test_the_closed_loops_linearization_is_the_planar_arms(paper_and_urdf_robot)
     np.testing.assert_allclose(urdf_matrix, matrix, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("tip_task", ["planar_position", "position", "pose"])
+@pytest.mark.parametrize("tip_task", ["planar_position", "position", "pose", "position_and_axis"])
 def test_the_tip_value_is_the_first_result_of_the_tip_and_jacobian_bit_for_bit(tip_task):
     mount = RigidTransform(RollPitchYaw(0.2, 0.3, -0.4), [0.05, -0.02, 0.3])
     arm = _planar(mount=mount, tip_task=tip_task, tip_offset=[0.01, 0.02, -0.03])

@@ -100,6 +100,11 @@ def check_multibody_scenario(scenario: Scenario) -> None:
     Raises:
         ScenarioError: one line naming the field.
     """
+    if scenario.multibody.own_base is not None:
+        from roverarm_drake.multibody.own_base import check_own_base  # it builds on this module
+
+        check_own_base(scenario)
+        return
     model_arm = scenario.model_arm is not None
     if model_arm and scenario.multibody.arm_height is not None:
         raise ScenarioError(
@@ -115,7 +120,8 @@ def check_multibody_scenario(scenario: Scenario) -> None:
         raise ScenarioError(str(error)) from None
 
 
-def _plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
+def plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
+    """The ``MultibodyPlantConfig`` of the ``multibody:`` section: its step, contact approximation and model."""
     # Unsampled output ports: nothing here reads the reaction forces and contact results that
     # sampled ports compute and store as abstract state at every step (an unrestricted update);
     # without them the run is about 15 % faster. The step is then a plain discrete update,
@@ -129,9 +135,11 @@ def _plant_config(config: MultibodyConfig) -> MultibodyPlantConfig:
     )
 
 
-def _set_initial_configuration(
+def set_initial_configuration(
     plant: MultibodyPlant, geometry: RoverArm, q0: np.ndarray, radius: float, mounted: arm_mount.MountedArm | None
-):
+) -> None:
+    """The default state of ``plant``: P at ``q0``'s pose, ``radius`` (the axle height) above the ground, the arm
+    at ``q0``'s angles (an arm of a model file's other joints at their held positions)."""
     floating = plant.GetJointByName("chassis_floating")
     layout = geometry.layout
     floating.set_default_angles([0.0, 0.0, q0[layout.heading]])
@@ -166,9 +174,11 @@ def actuator_slots(
     )
 
 
-def _state_layout(
-    plant: MultibodyPlant, geometry: RoverArm, base: RoverBase, mounted: arm_mount.MountedArm | None
+def state_layout(
+    plant: MultibodyPlant, geometry: RoverArm, wheels: tuple[str, ...], mounted: arm_mount.MountedArm | None
 ) -> StateLayout:
+    """Where the measured quantities sit in the finalized ``plant``: its ``chassis_floating`` joint, the arm's
+    controlled joints and tip, and the measured ``wheels`` (joint names, left first)."""
     floating = plant.GetJointByName("chassis_floating")
     if mounted is None:
         tip = plant.GetFrameByName("end_effector")
@@ -183,7 +193,7 @@ def _state_layout(
         num_positions=plant.num_positions(),
         end_effector_body=int(body.index()),
         p_LE=tuple(float(v) for v in tool_in_body),
-        wheel_velocity_starts=tuple(plant.GetJointByName(name).velocity_start() for name in base.measured_wheels),
+        wheel_velocity_starts=tuple(plant.GetJointByName(name).velocity_start() for name in wheels),
     )
 
 
@@ -326,9 +336,13 @@ def _mount(plant: MultibodyPlant, arm: MultibodyArm, config: MultibodyConfig) ->
     except MultibodyConfigError as error:
         raise ScenarioError(str(error)) from None
     except ValueError as error:
-        name, _, message = str(error).partition(": ")
-        text = f"robot.arm.file: {message}" if name in ("model_file", "model_text") else str(error)
-        raise ScenarioError(text) from None
+        raise arm_file_refusal(error) from None
+
+
+def arm_file_refusal(error: ValueError) -> ScenarioError:
+    """A :class:`MultibodyArm`'s refusal to load its model into the rover's plant, naming ``robot.arm.file``."""
+    name, _, message = str(error).partition(": ")
+    return ScenarioError(f"robot.arm.file: {message}" if name in ("model_file", "model_text") else str(error))
 
 
 def make_multibody_plant(
@@ -345,7 +359,14 @@ def make_multibody_plant(
     Raises:
         ScenarioError: the geometry and the ``multibody:`` section do not fit together, or the rover cannot
             carry the arm of the model file.
+
+    With ``multibody.own_base`` the whole model of the arm's file is the plant, on its own wheels and casters
+    (:func:`~roverarm_drake.multibody.own_base.make_own_base_plant`).
     """
+    if scenario.multibody.own_base is not None:
+        from roverarm_drake.multibody.own_base import make_own_base_plant  # it builds on this module
+
+        return make_own_base_plant(scenario, robot, check_meshes=check_meshes)
     check_multibody_scenario(scenario)
     geometry = scenario.geometry
     model_arm = None
@@ -355,7 +376,7 @@ def make_multibody_plant(
     config = base.config  # with the drive's defaults and wheel sizes
     q0 = np.asarray(scenario.initial_configuration, float)
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(_plant_config(config), builder)
+    plant, scene_graph = AddMultibodyPlant(plant_config(config), builder)
     parser = Parser(plant)
     parser.AddModelsFromString(rover_arm_sdf(geometry, rover_config(scenario), planar_arm=model_arm is None), "sdf")
     parser.AddModelsFromString(ground_sdf(config), "sdf")
@@ -367,7 +388,7 @@ def make_multibody_plant(
             arm_mount.check_meshcat_meshes(plant, scene_graph, mounted)
         except MultibodyConfigError as error:
             raise ScenarioError(str(error)) from None
-    _set_initial_configuration(plant, geometry, q0, config.wheel_radius, mounted)
+    set_initial_configuration(plant, geometry, q0, config.wheel_radius, mounted)
 
     rover = plant.GetModelInstanceByName(ROVER_MODEL)
     # The low-level controller samples its command once per plant step, or at the controller's
@@ -410,9 +431,33 @@ def make_multibody_plant(
         )
         builder.Connect(arm_desired, plant.get_desired_state_input_port(mounted.instance))
         arm_mount.add_gravity_compensation(builder, plant, mounted)
-    layout = _state_layout(plant, geometry, base, mounted)
+    layout = state_layout(plant, geometry, base.measured_wheels, mounted)
+    return add_measurements(
+        builder, plant, scene_graph, scenario, layout, sampler, setpoints, sample_period, mounted, model_arm
+    )
+
+
+def add_measurements(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    scene_graph: SceneGraph,
+    scenario: Scenario,
+    layout: StateLayout,
+    sampler: ZeroOrderHold,
+    setpoints: LeafSystem,
+    sample_period: float,
+    mounted: arm_mount.MountedArm | None,
+    model_arm: MultibodyArm | None,
+) -> MultibodyRoverArm:
+    """The block's measurements and ports around the finalized, servoed ``plant``; builds the block.
+
+    The :class:`RoverArmMeasurement` (the divergence check at every sample), the entries of the state read
+    off by 0/1 selections (configuration, tilt, wheel speeds), the tip and axle speeds in C++ (the tip task
+    of an arm of a model file from its tip body's pose, :class:`ModelArmTip`), and the exported ports.
+    """
+    geometry = scenario.geometry
     measurement = builder.AddNamedSystem(
-        "rover_arm_measurement", RoverArmMeasurement(geometry, layout, config.tip_over_angle, sample_period)
+        "rover_arm_measurement", RoverArmMeasurement(geometry, layout, scenario.multibody.tip_over_angle, sample_period)
     )
     builder.Connect(plant.get_state_output_port(), measurement.GetInputPort("multibody_state"))
     builder.Connect(plant.get_body_poses_output_port(), measurement.GetInputPort("body_poses"))
