@@ -107,8 +107,10 @@ def test_the_fast_path_picks_the_controlled_columns_past_a_held_joint(tip_task, 
     # joint2 held between controlled ones: the plant's Jacobian columns of the controlled joints are not consecutive.
     mount = RigidTransform(RollPitchYaw(0.2, 0.3, -0.4), [0.05, -0.02, 0.3]) if turned else RigidTransform([0, 0, 0.3])
     text, joints = planar_arm_urdf((0.1, 0.07, 0.12, 0.05)), ["joint1", "joint3", "joint4"]
+    # The tip's x axis as the approach axis: its z axis stays vertical on the upright mount (a swing of a half turn).
+    axis = {"tip_axis": [1.0, 0.0, 0.0]} if tip_task == "position_and_axis" else {}
     arm = MultibodyArm.from_text(
-        text, "urdf", "base", "tip", joints, locked={"joint2": 0.4}, mount=mount, tip_task=tip_task
+        text, "urdf", "base", "tip", joints, locked={"joint2": 0.4}, mount=mount, tip_task=tip_task, **axis
     )
     layout = _layout(arm)
     for q in _random_configurations(layout.num_configurations):
