@@ -16,7 +16,8 @@ the values; the small-angle branches are the series, whose derivatives are finit
 :func:`rotation_vector` and :func:`orientation_error` take a fast path written on Python floats (the
 controller calls them at every evaluation); their plain forms, :func:`rotation_vector_any_scalar` and
 :func:`orientation_error_any_scalar`, run on any scalar, and ``tests/test_pose_task.py`` holds the two equal to
-round-off.
+round-off. :func:`rotation_matrix` of a float array (the pose motion's slerp) is its plain form's operations
+without their set-up, held equal to :func:`rotation_matrix_any_scalar` bit for bit.
 """
 
 from __future__ import annotations
@@ -41,7 +42,35 @@ def skew(vector: np.ndarray) -> np.ndarray:
 
 
 def rotation_matrix(rotation_vector: np.ndarray) -> np.ndarray:
-    """``exp([r]_x)`` (Rodrigues): the rotation matrix of a rotation vector (rad)."""
+    """``exp([r]_x)`` (Rodrigues): the rotation matrix of a rotation vector (rad); float arrays take the fast path
+    (:func:`_rotation_matrix_of_floats`)."""
+    r = np.asarray(rotation_vector)
+    if r.dtype == np.float64:
+        return _rotation_matrix_of_floats(r)
+    return rotation_matrix_any_scalar(r)
+
+
+#: The identity, read-only: the first term of Rodrigues' formula.
+_IDENTITY = np.eye(3)
+_IDENTITY.setflags(write=False)
+
+
+def _rotation_matrix_of_floats(r: np.ndarray) -> np.ndarray:
+    """:func:`rotation_matrix_any_scalar` of a float array: the same products (``np.dot``, numpy's BLAS calls of
+    ``@``) and the same scalar operations on Python floats, without the generic set-up."""
+    angle_squared = float(np.dot(r, r))
+    x, y, z = r.tolist()
+    zero = 0.0 * x
+    k = np.array([[zero, -z, y], [z, zero, -x], [-y, x, zero]])
+    if angle_squared < SMALL_ANGLE**2:
+        return _IDENTITY + (1.0 - angle_squared / 6.0) * k + (0.5 - angle_squared / 24.0) * np.dot(k, k)
+    angle = math.sqrt(angle_squared)
+    sine, cosine = float(np.sin(angle)), float(np.cos(angle))  # numpy's, as the plain form's
+    return _IDENTITY + (sine / angle) * k + ((1.0 - cosine) / angle_squared) * np.dot(k, k)
+
+
+def rotation_matrix_any_scalar(rotation_vector: np.ndarray) -> np.ndarray:
+    """:func:`rotation_matrix` on any scalar (the plain form)."""
     r = np.asarray(rotation_vector)
     angle_squared = r @ r
     k = skew(r)
@@ -61,6 +90,13 @@ def rotation_vector(rotation: np.ndarray) -> np.ndarray:
         if vector is not None:
             return np.array(vector)
     return rotation_vector_any_scalar(m)
+
+
+def rotation_vector_of_rows(rows: list[list[float]]) -> list[float]:
+    """:func:`rotation_vector` of a rotation matrix of floats given as its rows (``matrix.tolist()``), as a list: the
+    same values without the array conversions."""
+    vector = _log_of_floats(rows)
+    return vector if vector is not None else rotation_vector_any_scalar(np.array(rows)).tolist()
 
 
 def rotation_vector_any_scalar(rotation: np.ndarray) -> np.ndarray:
@@ -90,7 +126,14 @@ def orientation_error(desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
     desired, actual = np.asarray(desired), np.asarray(actual)
     if desired.dtype == np.float64 and actual.dtype == np.float64:
         d, a = _exp_of_floats(desired.tolist()), _exp_of_floats(actual.tolist())
-        product = [[d[i][0] * a[j][0] + d[i][1] * a[j][1] + d[i][2] * a[j][2] for j in range(3)] for i in range(3)]
+        # R_d R^T, row i column j: d_i . a_j, summed left to right (written out: no comprehension frames).
+        (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = d
+        (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+        product = [
+            [d00 * a00 + d01 * a01 + d02 * a02, d00 * a10 + d01 * a11 + d02 * a12, d00 * a20 + d01 * a21 + d02 * a22],
+            [d10 * a00 + d11 * a01 + d12 * a02, d10 * a10 + d11 * a11 + d12 * a12, d10 * a20 + d11 * a21 + d12 * a22],
+            [d20 * a00 + d21 * a01 + d22 * a02, d20 * a10 + d21 * a11 + d22 * a12, d20 * a20 + d21 * a21 + d22 * a22],
+        ]
         vector = _log_of_floats(product)
         return np.array(vector) if vector is not None else rotation_vector_any_scalar(np.array(product))
     return orientation_error_any_scalar(desired, actual)
