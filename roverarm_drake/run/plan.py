@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
+from roverarm_drake.control.avoidance import AvoidanceSettings
 from roverarm_drake.control.law import (
     ConfigurationControlLaw,
     ControlWeights,
@@ -23,11 +24,13 @@ from roverarm_drake.control.law import (
 from roverarm_drake.control.motion import PhaseMotion
 from roverarm_drake.control.solvers import SolverSettings, SolverSettingsError
 from roverarm_drake.model.arm import tip_task_of
+from roverarm_drake.model.collision import CollisionGeometry, Obstacle, nearest_pair_at
 from roverarm_drake.model.limits import RateLimits
 from roverarm_drake.model.multibody_arm import MultibodyArm
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.tasks import ExtraTask
 from roverarm_drake.scenario.arm_config import MountConfig
+from roverarm_drake.scenario.obstacles_config import to_obstacle
 from roverarm_drake.scenario.schema import (
     LimitsConfig,
     MotionConfig,
@@ -54,6 +57,10 @@ class ControlPlan:
         sample_period: the controller's sample period (s), or None.
         solver_settings: the solver with the weights, damping and limits it was checked to honour
             (the controller takes them as they are).
+        obstacles: the scenario's obstacles (none: no SceneGraph in the loop).
+        collision_geometry: the sizes of the robot's collision primitives, with obstacles.
+        avoidance: the distance rows' settings, when the controller avoids the obstacles
+            (``avoidance.enabled``).
     """
 
     tasks: tuple[ExtraTask, ...]
@@ -65,6 +72,9 @@ class ControlPlan:
     robot: RoverArm
     sample_period: float | None = None
     solver_settings: SolverSettings | None = None
+    obstacles: tuple[Obstacle, ...] = ()
+    collision_geometry: CollisionGeometry | None = None
+    avoidance: AvoidanceSettings | None = None
 
     @property
     def weight_schedule(self) -> list[tuple[float, ControlWeights]]:
@@ -225,6 +235,23 @@ def check_regular_start(scenario: Scenario, robot: RoverArm | None = None) -> No
         )
 
 
+def check_start_clear(
+    scenario: Scenario, robot: RoverArm, geometry: CollisionGeometry, obstacles: tuple[Obstacle, ...]
+) -> None:
+    """The robot must start outside every obstacle (a signed distance > 0).
+
+    Raises:
+        ScenarioError: one line naming ``initial_configuration``, the pair and its distance.
+    """
+    start = np.asarray(scenario.initial_configuration, float)
+    distance, primitive, obstacle = nearest_pair_at(robot, geometry, obstacles, start)
+    if not distance > 0:
+        raise ScenarioError(
+            f"initial_configuration: the robot starts inside obstacle {obstacle} ({primitive} at signed distance "
+            f"{distance:.4g} m); move the start or the obstacle"
+        )
+
+
 def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> ControlPlan:
     """Resolve the phases of a validated scenario over the union of its tasks.
 
@@ -301,7 +328,20 @@ def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> Cont
         )
     except SolverSettingsError as error:
         raise ScenarioError(str(error)) from None
+    obstacles = tuple(to_obstacle(obstacle, k) for k, obstacle in enumerate(scenario.obstacles))
+    collision_geometry = scenario.avoidance.collision_geometry() if obstacles else None
+    if obstacles:
+        check_start_clear(scenario, robot, collision_geometry, obstacles)
+    config = scenario.avoidance
+    avoidance = (
+        AvoidanceSettings(config.safety_distance, config.influence_distance, config.max_weight, config.gain)
+        if obstacles and config.enabled
+        else None
+    )
     return ControlPlan(
+        obstacles=obstacles,
+        collision_geometry=collision_geometry,
+        avoidance=avoidance,
         tasks=tuple(union),
         phase_weights=phase_weights,
         phase_motions=tuple(phase_motions),

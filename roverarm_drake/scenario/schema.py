@@ -36,6 +36,12 @@ from roverarm_drake.model.robot import RoverArm, planar_rover_arm
 from roverarm_drake.model.tasks import TASK_TYPES, ExtraTask, HeadingToward, task_column_names
 from roverarm_drake.scenario.arm_config import ARM_TYPES, ArmConfig, ModelArm, MountConfig, PlanarArm
 from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
+from roverarm_drake.scenario.obstacles_config import (
+    OBSTACLE_TYPES,
+    AvoidanceConfig,
+    ObstacleConfig,
+    validate_obstacles,
+)
 from roverarm_drake.scenario.safe_yaml import (
     MAX_FILE_BYTES,
     YamlInputError,
@@ -263,6 +269,8 @@ class Scenario:
     multibody: MultibodyConfig = field(default_factory=MultibodyConfig)
     plant: str = "kinematic"
     success: SuccessConfig = field(default_factory=SuccessConfig)
+    obstacles: list[ObstacleConfig] = field(default_factory=list)
+    avoidance: AvoidanceConfig = field(default_factory=AvoidanceConfig)
 
     def __post_init__(self) -> None:
         """Check a scenario built in Python: the kind of every value, then :func:`validate_scenario`.
@@ -380,6 +388,14 @@ def _check_built(instance: object, path: str) -> None:
                 raise ScenarioError(f"{name}: expected an arm ({allowed}), got {shown(value)}")
             _check_built(value, name)
             continue
+        if _is_obstacle_list(annotation):
+            if not isinstance(value, list | tuple) or not all(isinstance(entry, OBSTACLE_TYPES) for entry in value):
+                allowed = ", ".join(kind.__name__ for kind in OBSTACLE_TYPES)
+                raise ScenarioError(f"{name}: expected a list of obstacles ({allowed}), got {shown(value)}")
+            setattr(instance, item.name, list(value))
+            for k, entry in enumerate(value):
+                _check_built(entry, f"{name}[{k}]")
+            continue
         if _is_task_list(annotation):
             if not isinstance(value, list | tuple) or not all(isinstance(task, TASK_TYPES) for task in value):
                 allowed = ", ".join(kind.__name__ for kind in TASK_TYPES)
@@ -481,6 +497,11 @@ def _is_task_list(annotation: object) -> bool:
     return typing.get_origin(annotation) is list and typing.get_args(annotation) == (ExtraTaskConfig,)
 
 
+def _is_obstacle_list(annotation: object) -> bool:
+    """Whether ``annotation`` is ``list[ObstacleConfig]``."""
+    return typing.get_origin(annotation) is list and typing.get_args(annotation) == (ObstacleConfig,)
+
+
 def _is_drive(annotation: object) -> bool:
     """Whether ``annotation`` is ``DriveConfig | None``."""
     return set(typing.get_args(annotation)) == {*DRIVE_TYPES, type(None)}
@@ -552,6 +573,12 @@ def _check_keys(raw: object, schema: type, path: str) -> None:
         if _is_arm(annotation):
             if value is not None:
                 _check_tagged_entry(value, name, ARM_TYPES, "arm")
+            continue
+        if _is_obstacle_list(annotation):
+            if not isinstance(value, list):
+                raise ScenarioError(f"{name}: expected a list of tagged obstacles, got {shown(value)}")
+            for k, entry in enumerate(value):
+                _check_tagged_entry(entry, f"{name}[{k}]", OBSTACLE_TYPES, "obstacle")
             continue
         if _is_task_list(annotation):
             if value is None:
@@ -1000,7 +1027,25 @@ def validate_scenario(scenario: Scenario) -> None:
 
     _check_tasks_defined_at_start(scenario)
     _validate_success(scenario)
+    _validate_obstacles(scenario)
     check_run_cost(scenario)
+
+
+def _validate_obstacles(scenario: Scenario) -> None:
+    """``obstacles`` and ``avoidance``: sizes, poses, the settings; the robot's collision geometry needs the
+    planar arm and a body of some length, and the obstacles run on the kinematic plant."""
+    try:
+        validate_obstacles(scenario.obstacles, scenario.avoidance)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+    if not scenario.obstacles:
+        return
+    if scenario.model_arm is not None:
+        raise ScenarioError("obstacles: the robot's collision geometry needs the planar arm (robot.link_lengths)")
+    if scenario.plant != "kinematic":
+        raise ScenarioError(f"obstacles: run on the kinematic plant only (plant: kinematic), got {scenario.plant}")
+    if not scenario.avoidance.collision_geometry().length_of_body(scenario.geometry) > 0:
+        raise ScenarioError("avoidance.body_length: the drive has no lever (R to P); give the body's length (m)")
 
 
 def _per_joint(scenario: Scenario) -> str:

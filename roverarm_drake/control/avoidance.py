@@ -1,0 +1,110 @@
+"""Obstacle avoidance as inequality rows of the control law: a signed distance ``d >= d_s``.
+
+A robot-obstacle pair closer than the influence distance ``d_i`` gives one row: its signed
+distance ``d`` and its Jacobian ``n^T J_C`` (``d dot = n^T J_C q dot``, the witness point's
+Jacobian along the normal). The damped least squares of eq. 25 takes each row as a weighted
+task (:func:`solve_with_distance_rows`):
+
+- its weight ``w(d) = w_max s(u)``, ``u = (d_i - d) / (d_i - d_s)`` clipped to ``[0, 1]``,
+  ``s(u) = 3 u^2 - 2 u^3``: 0 at ``d_i`` with zero slope, ``w_max`` from ``d_s`` down
+  (:meth:`AvoidanceSettings.weight`), so a row enters and leaves without a jump in the command;
+- its target is the safety distance, approached no faster than ``d dot = -k (d - d_s)``: the row
+  asks for ``max(-k (d - d_s), n^T J_C q dot_0)``, ``q dot_0`` the solve without the rows. A pair
+  the free motion leaves, or approaches slowly enough, asks for what that motion does already,
+  which leaves it the optimum; a pair approached too fast is slowed down to the rate that reaches
+  ``d_s`` only asymptotically. Both terms are continuous in ``q``, so is the command.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from scipy.linalg import lapack
+
+from roverarm_drake.control.law import ActiveSystem, RateSolution, SingularJacobianError
+
+
+class DistanceRows(NamedTuple):
+    """The robot-obstacle pairs inside the influence distance at one ``q``.
+
+    Attributes:
+        distances: signed distances ``d`` (m), one a pair.
+        jacobian: ``d d / d q`` of each pair, shape (pairs, size of q).
+        pairs: each pair's ``(robot primitive, obstacle)`` names.
+    """
+
+    distances: np.ndarray
+    jacobian: np.ndarray
+    pairs: tuple[tuple[str, str], ...]
+
+
+def no_distance_rows(size: int) -> DistanceRows:
+    """No pair inside the influence distance, for ``q`` of ``size`` entries."""
+    return DistanceRows(np.zeros(0), np.zeros((0, size)), ())
+
+
+@dataclass(frozen=True)
+class AvoidanceSettings:
+    """The distance rows' schedule.
+
+    Attributes:
+        safety_distance: ``d_s`` (m), the smallest signed distance the rows keep.
+        influence_distance: ``d_i > d_s`` (m): a pair farther than this has no row.
+        max_weight: ``w_max``, the row's task weight at and below ``d_s``.
+        gain: ``k`` (1/s), the fastest approach ``-k (d - d_s)`` a row allows.
+    """
+
+    safety_distance: float = 0.02
+    influence_distance: float = 0.1
+    max_weight: float = 1e3
+    gain: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.safety_distance < self.influence_distance:
+            raise ValueError(
+                f"avoidance.influence_distance: must exceed safety_distance ({self.safety_distance} m), "
+                f"got {self.influence_distance}"
+            )
+
+    def weight(self, distances: np.ndarray) -> np.ndarray:
+        """``w(d)`` of each distance (the module's schedule)."""
+        d_s, d_i = self.safety_distance, self.influence_distance
+        u = np.clip((d_i - np.asarray(distances, float)) / (d_i - d_s), 0.0, 1.0)
+        return self.max_weight * u * u * (3.0 - 2.0 * u)
+
+    def slowest_approach(self, distances: np.ndarray) -> np.ndarray:
+        """``-k (d - d_s)``: the fastest rate at which a row lets its distance fall (m/s)."""
+        return -self.gain * (np.asarray(distances, float) - self.safety_distance)
+
+
+def solve_with_distance_rows(
+    system: ActiveSystem,
+    velocity_weights: np.ndarray,
+    free: RateSolution,
+    rows: DistanceRows,
+    settings: AvoidanceSettings,
+) -> RateSolution:
+    """Eq. 25 with the distance rows as weighted tasks (the module's schedule): the normal equations
+    ``(J^T W_t J + W_v + lambda^2 I + J_d^T W_d J_d) qdot = J^T W_t rhs + J_d^T W_d rhs_d``, ``free`` the
+    solve without them (its damping ``lambda^2`` kept). ``free`` itself when no row has a weight.
+
+    Raises:
+        SingularJacobianError: the normal matrix is not positive definite.
+    """
+    weights = settings.weight(rows.distances)
+    if not np.any(weights):
+        return free
+    free_rates = free.configuration_rate
+    targets = np.maximum(settings.slowest_approach(rows.distances), rows.jacobian @ free_rates)
+    jacobian = system.jacobian
+    weighted_transpose = jacobian.T * system.task_weights
+    rows_transpose = rows.jacobian.T * weights
+    normal_matrix = weighted_transpose @ jacobian + rows_transpose @ rows.jacobian + np.diag(velocity_weights)
+    if free.damping:
+        normal_matrix += free.damping * np.eye(len(free_rates))
+    _, rates, info = lapack.dposv(normal_matrix, weighted_transpose @ system.rhs + rows_transpose @ targets)
+    if info != 0:
+        raise SingularJacobianError("the normal matrix with the distance rows is not positive definite")
+    return RateSolution(rates, system.full_jacobian, jacobian, free.damping, None, system.task, free.constraint_rows)

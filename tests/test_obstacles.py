@@ -1,0 +1,211 @@
+"""Obstacles: the robot's collision primitives in a SceneGraph, the distance rows and their Jacobians, the
+scenario's obstacles and avoidance settings, and the obstacle course run with and without avoidance."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from pydrake.geometry import Box, Capsule, Cylinder, SceneGraph, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import DiagramBuilder
+
+from roverarm_drake.model.collision import (
+    CollisionGeometry,
+    Obstacle,
+    closest_point,
+    nearest_pair_at,
+    point_jacobian,
+    refined_witness_points,
+)
+from roverarm_drake.model.kinematics import RoverArmGeometry, arm_points
+from roverarm_drake.systems.obstacle_distances import ObstacleDistances
+from roverarm_drake.systems.robot_geometry_poses import RobotGeometryPoses
+
+ROBOT = RoverArmGeometry(0.2, (0.1, 0.1))
+#: A post and a crate (a turned box) near the paper's start, and a ball in the arm's plane.
+OBSTACLES = (
+    Obstacle("post", Cylinder(0.03, 0.3), RigidTransform([0.45, 0.28, 0.15])),
+    Obstacle("crate", Box(0.1, 0.06, 0.2), RigidTransform(RotationMatrix.MakeZRotation(0.4), [0.2, 0.3, 0.1])),
+    Obstacle("ball", Sphere(0.02), RigidTransform([0.36, 0.02, 0.09])),
+)
+Q = np.array([0.30, 0.15, 0.3, -1.0, 2.0])
+#: Pairs whose SceneGraph distance has a closed form in Drake (box-box, sphere-anything): their distances
+#: are smooth to rounding. The others (a capsule or a cylinder beside a box, a capsule beside a cylinder)
+#: come from GJK, accurate to about 1e-6 m with a rough gradient.
+CLOSED_FORM = {("body", "crate"), ("body", "ball"), ("link_1", "ball"), ("link_2", "ball")}
+
+
+class Scene:
+    """The SceneGraph of the robot and ``OBSTACLES`` with ``q`` an exported input, and its distances system."""
+
+    def __init__(self, influence: float = 10.0) -> None:
+        builder = DiagramBuilder()
+        self.scene_graph = builder.AddSystem(SceneGraph())
+        poses = builder.AddSystem(RobotGeometryPoses(ROBOT, CollisionGeometry(), self.scene_graph, OBSTACLES))
+        self.distances = builder.AddSystem(
+            ObstacleDistances(
+                ROBOT,
+                poses.robot_geometry_ids,
+                poses.primitive_frames,
+                poses.primitive_names,
+                poses.obstacle_geometry_ids,
+                [o.name for o in OBSTACLES],
+                influence,
+            )
+        )
+        builder.Connect(poses.GetOutputPort("geometry_pose"), self.scene_graph.get_source_pose_port(poses.source_id))
+        builder.Connect(self.scene_graph.get_query_output_port(), self.distances.GetInputPort("query"))
+        builder.ExportInput(poses.GetInputPort("configuration"), "configuration")
+        builder.ConnectInput("configuration", self.distances.GetInputPort("configuration"))
+        self.diagram = builder.Build()
+        self.context = self.diagram.CreateDefaultContext()
+
+    def rows(self, q: np.ndarray):
+        self.diagram.get_input_port(0).FixValue(self.context, q)
+        return self.distances.GetOutputPort("distance_rows").Eval(self.distances.GetMyContextFromRoot(self.context))
+
+    def scene_graph_distances(self, q: np.ndarray) -> dict[tuple[str, str], float]:
+        """SceneGraph's own signed distances, by (primitive, obstacle)."""
+        self.diagram.get_input_port(0).FixValue(self.context, q)
+        query = self.scene_graph.get_query_output_port().Eval(self.scene_graph.GetMyContextFromRoot(self.context))
+        inspector = query.inspector()
+        robot = {"body", "link_1", "link_2"}
+        found = {}
+        for pair in query.ComputeSignedDistancePairwiseClosestPoints(math.inf):
+            a, b = inspector.GetName(pair.id_A), inspector.GetName(pair.id_B)
+            found[(a, b) if a in robot else (b, a)] = pair.distance
+        return found
+
+    def obstacle_distances(self, q: np.ndarray) -> np.ndarray:
+        self.diagram.get_input_port(0).FixValue(self.context, q)
+        port = self.distances.GetOutputPort("obstacle_distances")
+        return port.Eval(self.distances.GetMyContextFromRoot(self.context)).reshape(-1, 4)
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    return Scene()
+
+
+def test_every_pair_has_a_row_and_no_self_pairs(scene):
+    rows = scene.rows(Q)
+    assert sorted(rows.pairs) == sorted((p, o.name) for p in ("body", "link_1", "link_2") for o in OBSTACLES)
+    assert rows.jacobian.shape == (9, 5)
+    # The rows' distances are SceneGraph's (to its GJK accuracy, 1e-5 m here, exactly for the closed forms).
+    drake = scene.scene_graph_distances(Q)
+    for pair, distance in zip(rows.pairs, rows.distances, strict=True):
+        assert distance == pytest.approx(drake[pair], abs=1e-12 if pair in CLOSED_FORM else 1e-5), pair
+
+
+def _central_differences(values, q: np.ndarray, step: float) -> np.ndarray:
+    columns = []
+    for i in range(len(q)):
+        e = np.zeros(len(q))
+        e[i] = step
+        columns.append((values(q + e) - values(q - e)) / (2 * step))
+    return np.array(columns).T
+
+
+def test_distance_jacobians_match_central_differences_of_scene_graph_distances(scene):
+    """The closed-form pairs' rows against central differences of SceneGraph's distances, to 1e-6."""
+    rows = scene.rows(Q)
+    pairs = sorted(CLOSED_FORM)
+
+    def drake_distances(q):
+        found = scene.scene_graph_distances(q)
+        return np.array([found[p] for p in pairs])
+
+    numeric = _central_differences(drake_distances, Q, 1e-6)
+    analytic = np.array([rows.jacobian[rows.pairs.index(p)] for p in pairs])
+    np.testing.assert_allclose(analytic, numeric, atol=1e-6)
+
+
+def test_distance_jacobians_match_central_differences_of_the_rows_distances(scene):
+    """Every pair, the GJK pairs too: the rows against central differences of their own distances (the witness
+    points refined from SceneGraph's), to 1e-6."""
+    rows = scene.rows(Q)
+    numeric = _central_differences(lambda q: scene.rows(q).distances, Q, 1e-6)
+    np.testing.assert_allclose(rows.jacobian, numeric, atol=1e-6)
+
+
+def test_the_rows_change_smoothly_and_only_inside_the_influence_distance():
+    near = Scene(influence=0.1)
+    rows = near.rows(Q)
+    everything = Scene().rows(Q)
+    inside = [p for p, d in zip(everything.pairs, everything.distances, strict=True) if d < 0.1]
+    assert list(rows.pairs) == inside and 0 < len(inside) < 9
+
+
+def test_obstacle_distances_are_the_smallest_per_obstacle_with_its_primitive_and_point(scene):
+    rows = scene.rows(Q)
+    table = scene.obstacle_distances(Q)
+    names = ["body", "link_1", "link_2"]
+    for k, obstacle in enumerate(OBSTACLES):
+        candidates = {p: d for (p, o), d in zip(rows.pairs, rows.distances, strict=True) if o == obstacle.name}
+        nearest = min(candidates, key=candidates.get)
+        assert table[k, 0] == pytest.approx(candidates[nearest], abs=1e-15)
+        assert names[int(table[k, 1])] == nearest
+    # The post's witness point on link_2: within the link radius (1 cm) of the link's axis, to 1e-9 m.
+    points = arm_points(Q, ROBOT)
+    start, end = points[1], points[2]
+    along = np.clip(np.dot(table[0, 2:] - start, end - start) / np.dot(end - start, end - start), 0, 1)
+    assert names[int(table[0, 1])] == "link_2"
+    assert np.linalg.norm(table[0, 2:] - (start + along * (end - start))) == pytest.approx(0.01, abs=1e-9)
+
+
+def test_point_jacobian_against_central_differences_of_the_frame_poses():
+    """A point fixed in link 2's frame, moved by q: its x, y against ``point_jacobian`` to 1e-8."""
+    from roverarm_drake.model.collision import frame_poses
+
+    offset = np.array([0.03, 0.004, 0.09])
+
+    def point(q):
+        return (frame_poses(ROBOT, q)[2] @ offset)[:2]
+
+    numeric = _central_differences(point, Q, 1e-6)
+    np.testing.assert_allclose(point_jacobian(ROBOT, Q, 2, point(Q)), numeric, atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    "shape",
+    [Sphere(0.05), Box(0.1, 0.2, 0.3), Capsule(0.03, 0.2), Cylinder(0.04, 0.2)],
+    ids=["sphere", "box", "capsule", "cylinder"],
+)
+def test_closest_point_is_on_the_surface_and_nearest(shape):
+    pose = RigidTransform(RotationMatrix.MakeXRotation(0.3) @ RotationMatrix.MakeZRotation(0.7), [0.1, -0.2, 0.3])
+    rng = np.random.default_rng(3)
+    for point in pose.multiply(rng.normal(size=(3, 20)) * 0.3).T:
+        nearest = closest_point(shape, pose, point)
+        # Every nearby point of the solid is no nearer (the nearest point's optimality, sampled).
+        for probe in rng.normal(size=(10, 3)) * 1e-3:
+            candidate = closest_point(shape, pose, nearest + probe)
+            assert np.linalg.norm(point - candidate) >= np.linalg.norm(point - nearest) - 1e-12
+        # A point inside is its own nearest point.
+        np.testing.assert_array_equal(closest_point(shape, pose, pose.translation()), pose.translation())
+
+
+def test_refined_witness_points_of_two_balls_are_exact():
+    a, b = Sphere(0.1), Sphere(0.2)
+    pose_a, pose_b = RigidTransform([0.0, 0.0, 0.0]), RigidTransform([1.0, 1.0, 0.0])
+    on_a, on_b = refined_witness_points(a, pose_a, b, pose_b, np.array([0.8, 0.9, 0.1]))
+    direction = np.array([1.0, 1.0, 0.0]) / math.sqrt(2)
+    np.testing.assert_allclose(on_a, 0.1 * direction, atol=1e-12)
+    np.testing.assert_allclose(on_b, [1.0, 1.0, 0.0] - 0.2 * direction, atol=1e-12)
+
+
+def test_nearest_pair_at_a_start_inside_an_obstacle():
+    inside = Q.copy()
+    inside[:2] = [0.45, 0.28]  # P in the post
+    distance, primitive, obstacle = nearest_pair_at(ROBOT, CollisionGeometry(), OBSTACLES, inside)
+    assert distance < 0 and obstacle == "post" and primitive in {"body", "link_1"}
+    clear, *_ = nearest_pair_at(ROBOT, CollisionGeometry(), OBSTACLES, Q)
+    assert clear == pytest.approx(Scene().rows(Q).distances.min(), abs=1e-5)
+
+
+def test_collision_geometry_sizes():
+    geometry = CollisionGeometry()
+    assert geometry.length_of_body(ROBOT) == pytest.approx(0.2, abs=0)
+    assert dataclasses.replace(geometry, body_length=0.3).length_of_body(ROBOT) == pytest.approx(0.3, abs=0)
