@@ -209,3 +209,80 @@ def test_collision_geometry_sizes():
     geometry = CollisionGeometry()
     assert geometry.length_of_body(ROBOT) == pytest.approx(0.2, abs=0)
     assert dataclasses.replace(geometry, body_length=0.3).length_of_body(ROBOT) == pytest.approx(0.3, abs=0)
+
+
+# The distance rows in the damped least squares.
+
+from roverarm_drake.control.avoidance import AvoidanceSettings, DistanceRows, solve_with_distance_rows  # noqa: E402
+from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights  # noqa: E402
+from roverarm_drake.model.tasks import ElbowAngle, RoverHeading  # noqa: E402
+
+SETTINGS = AvoidanceSettings(safety_distance=0.02, influence_distance=0.1, max_weight=1e3, gain=1.0)
+
+
+def test_weight_schedule_rises_smoothly_from_zero_at_the_influence_distance():
+    d = np.linspace(0.0, 0.15, 3001)
+    w = SETTINGS.weight(d)
+    assert np.all(w[d >= 0.1] == 0) and np.all(w[d <= 0.02] == 1e3)
+    assert np.all(np.diff(w) <= 0)  # falls as the distance grows
+    # Zero slope at the influence distance: h inside it the weight is 3 w_max (h / (d_i - d_s))^2, to 1e-3.
+    h = 1e-4
+    assert SETTINGS.weight(0.1 - h) == pytest.approx(1e3 * 3 * (h / 0.08) ** 2, rel=1e-3)
+    assert SETTINGS.weight(0.06) == pytest.approx(500.0, abs=1e-9)  # the ramp's middle: half the weight
+
+
+def test_influence_distance_must_exceed_the_safety_distance():
+    with pytest.raises(ValueError, match=r"avoidance\.influence_distance"):
+        AvoidanceSettings(safety_distance=0.05, influence_distance=0.05)
+
+
+def _paper_law():
+    law = ConfigurationControlLaw(ROBOT, [RoverHeading(), ElbowAngle(joint=2)])
+    weights = ControlWeights(np.full(5, 1e-4), np.ones(5), np.array([0.0, 1.0, 1.0, 1.0, 1.0]))
+    desired = law.task_vector(Q) + np.array([0.05, 0.0, 0.0, 0.0])
+    return law, weights, desired, np.array([0.1, 0.0, 0.0, 0.0])
+
+
+def test_a_row_the_free_motion_keeps_safe_changes_nothing():
+    law, weights, desired, rate = _paper_law()
+    free = law.solve(Q, desired, rate, weights)
+    system = law.active_system(Q, desired, rate, weights)
+    row = np.array([[-1.0, 0.0, 0.0, 0.0, 0.0]])  # d grows as x falls: the free motion (x ahead) approaches
+    receding = DistanceRows(np.array([0.05]), -row, (("link_2", "post"),))
+    unchanged = solve_with_distance_rows(system, weights.velocity, free, receding, SETTINGS)
+    np.testing.assert_allclose(unchanged.configuration_rate, free.configuration_rate, atol=1e-12)
+    # Outside the influence distance the free solution itself is returned.
+    far = DistanceRows(np.array([0.2]), row, (("link_2", "post"),))
+    assert solve_with_distance_rows(system, weights.velocity, free, far, SETTINGS) is free
+
+
+def test_a_row_approached_too_fast_is_slowed_to_its_rate_near_the_safety_distance():
+    law, weights, desired, rate = _paper_law()
+    free = law.solve(Q, desired, rate, weights)
+    system = law.active_system(Q, desired, rate, weights)
+    row = np.array([[-1.0, 0.0, 0.0, 0.0, 0.0]])
+    assert (row @ free.configuration_rate)[0] < -0.01  # the free motion approaches at more than 1 cm/s
+    for distance in (0.03, 0.021):
+        rows = DistanceRows(np.array([distance]), row, (("link_2", "post"),))
+        solved = solve_with_distance_rows(system, weights.velocity, free, rows, SETTINGS)
+        approach = (row @ solved.configuration_rate)[0]
+        allowed = -SETTINGS.gain * (distance - 0.02)
+        # The row's weight (1e3) against the task weights (1) holds the approach to within 1 % of the task's pull.
+        assert allowed - 1e-3 * abs((row @ free.configuration_rate)[0]) * 10 <= approach
+        assert approach > (row @ free.configuration_rate)[0]
+
+
+def test_the_solve_is_continuous_as_a_row_enters():
+    """The row's weight is 0 at the influence distance: just inside it, the rates differ from the free ones
+    by the square of the depth (the schedule's zero slope)."""
+    law, weights, desired, rate = _paper_law()
+    free = law.solve(Q, desired, rate, weights)
+    system = law.active_system(Q, desired, rate, weights)
+    row = np.array([[-1.0, 0.0, 0.0, 0.0, 0.0]])
+    changes = []
+    for depth in (1e-5, 1e-6):
+        rows = DistanceRows(np.array([0.1 - depth]), row, (("link_2", "post"),))
+        solved = solve_with_distance_rows(system, weights.velocity, free, rows, SETTINGS)
+        changes.append(np.abs(solved.configuration_rate - free.configuration_rate).max())
+    assert changes[0] > 0
+    assert changes[1] == pytest.approx(changes[0] / 100, rel=0.05)

@@ -6,7 +6,8 @@ from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
+from pydrake.geometry import SceneGraph
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -15,7 +16,9 @@ from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.run.plan import ControlPlan, make_control_plan
 from roverarm_drake.scenario.schema import Scenario
 from roverarm_drake.systems.configuration_controller import ConfigurationController
+from roverarm_drake.systems.obstacle_distances import ObstacleDistances
 from roverarm_drake.systems.phased_task_source import PhasedTaskSource
+from roverarm_drake.systems.robot_geometry_poses import RobotGeometryPoses
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
 from roverarm_drake.systems.task_trajectory_source import TaskTrajectorySource, straight_line_task_trajectory
 
@@ -46,6 +49,8 @@ class RoverArmDiagram:
             ``diagnostics`` log into its signals.
         visualizer: the MeshcatVisualizer, when a Meshcat was given.
         plan: the control plan the source and controller were built from (made once per build).
+        scene_graph: the SceneGraph of the robot's primitives and the obstacles, when the scenario has obstacles.
+        obstacle_distances: the ObstacleDistances system reading it (its ``obstacle_distances`` is logged).
     """
 
     diagram: Diagram
@@ -55,6 +60,8 @@ class RoverArmDiagram:
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
     visualizer: System | None = None
     plan: ControlPlan | None = None
+    scene_graph: SceneGraph | None = None
+    obstacle_distances: ObstacleDistances | None = None
 
     def logged_signals(self, root_context: Context) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """The sample times and every logged signal, shape (samples, size), by signal name: each
@@ -140,6 +147,7 @@ def make_controller(scenario: Scenario, plan: ControlPlan | None = None) -> Conf
         solver=plan.solver,
         sample_period=plan.sample_period,
         solver_settings=plan.solver_settings,
+        avoidance=plan.avoidance,
     )
 
 
@@ -150,6 +158,35 @@ def make_kinematic_plant(scenario: Scenario, robot: RoverArm | None = None) -> N
     plant = NonholonomicRoverArmPlant(robot, np.asarray(scenario.initial_configuration, float))
     plant.set_name("nonholonomic_rover_arm_plant")
     return plant
+
+
+def add_obstacle_scene(
+    builder: DiagramBuilder, plan: ControlPlan, configuration: OutputPort
+) -> tuple[SceneGraph, ObstacleDistances]:
+    """The SceneGraph beside the kinematic plant: the robot's primitives posed from ``configuration`` and the
+    plan's obstacles (:class:`RobotGeometryPoses`), and the :class:`ObstacleDistances` reading its query port."""
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    poses = builder.AddNamedSystem(
+        "robot_geometry_poses", RobotGeometryPoses(plan.robot, plan.collision_geometry, scene_graph, plan.obstacles)
+    )
+    influence = plan.avoidance.influence_distance if plan.avoidance is not None else 0.0
+    distances = builder.AddNamedSystem(
+        "obstacle_distances",
+        ObstacleDistances(
+            plan.robot,
+            poses.robot_geometry_ids,
+            poses.primitive_frames,
+            poses.primitive_names,
+            poses.obstacle_geometry_ids,
+            [obstacle.name for obstacle in plan.obstacles],
+            influence,
+        ),
+    )
+    builder.Connect(configuration, poses.GetInputPort("configuration"))
+    builder.Connect(poses.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(poses.source_id))
+    builder.Connect(configuration, distances.GetInputPort("configuration"))
+    builder.Connect(scene_graph.get_query_output_port(), distances.GetInputPort("query"))
+    return scene_graph, distances
 
 
 def build_rover_arm_diagram(
@@ -203,6 +240,11 @@ def build_rover_arm_diagram(
     builder.Connect(source.GetOutputPort("desired_task_rate"), controller.GetInputPort("desired_task_rate"))
     builder.Connect(plant.GetOutputPort("configuration"), controller.GetInputPort("configuration"))
     builder.Connect(controller.GetOutputPort("command"), plant.GetInputPort("command"))
+    scene_graph = distances = None
+    if plan.obstacles:
+        scene_graph, distances = add_obstacle_scene(builder, plan, plant.GetOutputPort("configuration"))
+        if plan.avoidance is not None:
+            builder.Connect(distances.GetOutputPort("distance_rows"), controller.GetInputPort("distance_rows"))
 
     period = scenario.log_period if log_period is None else log_period
     # The drive's own outputs where the plant has them (a plant of one's own may leave out its extras).
@@ -211,6 +253,8 @@ def build_rover_arm_diagram(
     ports["desired_task"] = source.GetOutputPort("desired_task")
     ports.update({port: controller.GetOutputPort(port) for port in CONTROLLER_LOGS})
     ports.update({port: plant.GetOutputPort(port) for port in extra_plant_logs})
+    if distances is not None:
+        ports["obstacle_distances"] = distances.GetOutputPort("obstacle_distances")
     if logged_ports is not None:
         unknown = sorted(set(logged_ports) - set(ports))
         if unknown:
@@ -223,7 +267,9 @@ def build_rover_arm_diagram(
         loggers[signal] = logger
     diagram = builder.Build()
     diagram.set_name(name)
-    return RoverArmDiagram(diagram, source, controller, plant, loggers, plan=plan)
+    return RoverArmDiagram(
+        diagram, source, controller, plant, loggers, plan=plan, scene_graph=scene_graph, obstacle_distances=distances
+    )
 
 
 def make_kinematic_diagram(scenario: Scenario, **kwargs) -> RoverArmDiagram:

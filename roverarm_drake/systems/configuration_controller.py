@@ -20,6 +20,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from roverarm_drake.control.avoidance import AvoidanceSettings, solve_with_distance_rows
 from roverarm_drake.control.law import (
     ConfigurationControlLaw,
     ControlWeights,
@@ -160,6 +161,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             configuration: ``q = [x_f, y_f, phi, theta_1..n]`` (m, rad), size n + 3.
             desired_task: ``X_d = [x_e, y_e, z_1..r]``, size 2 + r.
             desired_task_rate: ``Xdot_d``, size 2 + r.
+            distance_rows: with ``avoidance`` only: the robot-obstacle pairs inside the influence distance
+                (abstract :class:`~roverarm_drake.control.avoidance.DistanceRows`), weighted rows of the
+                ``dls`` solve (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`).
 
         Output ports:
             command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s) for the car-like rover,
@@ -194,6 +198,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             singular_tolerance: float = 1e-6,
             sample_period: float | None = None,
             solver_settings: SolverSettings | None = None,
+            avoidance: AvoidanceSettings | None = None,
             converter=None,
         ) -> None:
             LeafSystem_[T].__init__(self, converter)
@@ -209,8 +214,12 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 singular_tolerance=singular_tolerance,
                 sample_period=sample_period,
                 solver_settings=solver_settings,
+                avoidance=avoidance,
             )
             self._is_float = T is float
+            self._avoidance = avoidance
+            if avoidance is not None and (not self._is_float or solver != "dls"):
+                raise RuntimeError("the controller avoids obstacles with the float dls solver only")
             if not self._is_float and (solver != "dls" or robustness is not None):
                 raise RuntimeError(
                     "the controller converts to AutoDiffXd with the dls solver and no singularity-robust damping only"
@@ -271,6 +280,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 self._desired_task_port.ticket(),
                 self._desired_task_rate_port.ticket(),
             }
+            if avoidance is not None:
+                self._distance_rows_port = self.DeclareAbstractInputPort("distance_rows", Value[object]())
+                inputs.add(self._distance_rows_port.ticket())
             # The weights of every phase change only with the parameters: cached apart (a discrete
             # update of the diagram would invalidate anything that depends on the phase index too).
             self._weights_cache = self.DeclareCacheEntry(
@@ -466,6 +478,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             """The calc of the solve's cache entry: ``(solution, direction)`` of the registered solver."""
             if not self._is_float:
                 return self._calc_solve_any_scalar
+            if self._avoidance is not None:
+                return self._make_calc_solve_avoiding()
             # The hot path: the ports, the settings and the entries bound once (an attribute lookup on a
             # pybind object costs what a dozen on a closure's cell do).
             configuration, desired_task, desired_task_rate = (
@@ -491,6 +505,27 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                     return  # recomputed at the arguments it holds: its value stands
                 solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
                 value.set_value((solution, chosen, arguments, q))
+
+            return calc
+
+        def _make_calc_solve_avoiding(self):
+            """The solve's calc with the distance rows: eq. 25, then the rows inside the influence distance
+            as weighted tasks (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`)."""
+            law, settings, rows_of = self._law, self._avoidance, self._distance_rows_port.Eval
+            solve_rates, weights_of = self._solve_rates, self._weights_cache.EvalAbstract
+
+            def calc(context: Context, value) -> None:
+                phases = weights_of(context).get_value()
+                weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
+                q = self._configuration_port.Eval(context)
+                desired = self._desired_task_port.Eval(context)
+                desired_rate = self._desired_task_rate_port.Eval(context)
+                solution, chosen = solve_rates(q, desired, desired_rate, weights, 1)
+                rows = rows_of(context)
+                if len(rows.distances):
+                    system = law.active_system(q, desired, desired_rate, weights)
+                    solution = solve_with_distance_rows(system, weights.velocity, solution, rows, settings)
+                value.set_value((solution, chosen, None, q))
 
             return calc
 
