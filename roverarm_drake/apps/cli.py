@@ -286,6 +286,8 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
         raise UsageError(f"--html: {shown(str(html))} is the run's own {own}, a file of the run's own set in --out")
     if plant == "multibody":
         check_multibody_scenario(scenario)
+        if scenario.obstacles:
+            raise ScenarioError("obstacles: run on the kinematic plant only (--plant kinematic)")
     with OutputSet(arguments.out) as output:
         if control.stop_requested:
             return _interrupted(control, None)

@@ -13,7 +13,7 @@ from roverarm_drake.multibody.bases import base_of
 from roverarm_drake.multibody.plant import EXTRA_OUTPUTS, make_multibody_plant, rover_config
 from roverarm_drake.run.builders import RoverArmDiagram, build_rover_arm_diagram, make_tip_path
 from roverarm_drake.run.plan import make_control_plan
-from roverarm_drake.scenario.schema import Scenario
+from roverarm_drake.scenario.schema import Scenario, ScenarioError
 
 
 def make_multibody_diagram(
@@ -32,8 +32,11 @@ def make_multibody_diagram(
         The built diagram; its loggers also hold ``rear_axle_forward_speed`` and ``chassis_tilt``.
 
     Raises:
-        ScenarioError: the geometry and the ``multibody:`` section do not fit together.
+        ScenarioError: the geometry and the ``multibody:`` section do not fit together, or the scenario has
+            obstacles (the kinematic plant's only).
     """
+    if scenario.obstacles:
+        raise ScenarioError("obstacles: run on the kinematic plant only (plant: kinematic, or --plant kinematic)")
     builder = DiagramBuilder()
     plan = make_control_plan(scenario)
     rover = make_multibody_plant(scenario, plan.robot, check_meshes=meshcat is not None)

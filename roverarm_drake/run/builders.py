@@ -6,7 +6,7 @@ from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.geometry import SceneGraph
+from pydrake.geometry import Meshcat, SceneGraph
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
@@ -199,6 +199,7 @@ def build_rover_arm_diagram(
     plan: ControlPlan | None = None,
     logged_ports: Collection[str] | None = None,
     extra_plant_logs: Sequence[str] = (),
+    meshcat: Meshcat | None = None,
 ) -> RoverArmDiagram:
     """Wire source, controller and plant in a DiagramBuilder, with loggers.
 
@@ -217,6 +218,9 @@ def build_rover_arm_diagram(
             logged port costs its evaluation at every log sample (``simulate`` needs them all).
         extra_plant_logs: further plant output ports to log, after the controller's (the
             multibody plant's measurements).
+        meshcat: with obstacles, a MeshcatVisualizer of the SceneGraph beside the kinematic plant draws the
+            robot's primitives and the obstacles there, with the desired end-effector path
+            (:func:`~roverarm_drake.run.visualization.add_meshcat_visualizer`); unused without obstacles.
 
     Raises:
         ValueError: ``logged_ports`` names a port that is not logged.
@@ -245,6 +249,17 @@ def build_rover_arm_diagram(
         scene_graph, distances = add_obstacle_scene(builder, plan, plant.GetOutputPort("configuration"))
         if plan.avoidance is not None:
             builder.Connect(distances.GetOutputPort("distance_rows"), controller.GetInputPort("distance_rows"))
+    visualizer = None
+    if scene_graph is not None and meshcat is not None:
+        from roverarm_drake.run.visualization import add_meshcat_visualizer  # only with a Meshcat
+
+        visualizer = add_meshcat_visualizer(
+            builder,
+            scene_graph.get_query_output_port(),
+            meshcat,
+            make_tip_path(scenario, plan),
+            line_height=plan.collision_geometry.arm_height,
+        )
 
     period = scenario.log_period if log_period is None else log_period
     # The drive's own outputs where the plant has them (a plant of one's own may leave out its extras).
@@ -268,7 +283,15 @@ def build_rover_arm_diagram(
     diagram = builder.Build()
     diagram.set_name(name)
     return RoverArmDiagram(
-        diagram, source, controller, plant, loggers, plan=plan, scene_graph=scene_graph, obstacle_distances=distances
+        diagram,
+        source,
+        controller,
+        plant,
+        loggers,
+        visualizer=visualizer,
+        plan=plan,
+        scene_graph=scene_graph,
+        obstacle_distances=distances,
     )
 
 

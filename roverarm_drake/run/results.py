@@ -39,6 +39,7 @@ from roverarm_drake.model.arm import TipTask, tip_task_of
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.rotations import rotation_matrix
 from roverarm_drake.model.tasks import task_column_names
+from roverarm_drake.run.obstacle_results import COLLISION, collision, obstacle_metrics
 from roverarm_drake.run.output_set import replace_atomically
 from roverarm_drake.scenario.schema import END_EFFECTOR_TASK, LimitsConfig, Scenario, SuccessConfig
 
@@ -416,6 +417,7 @@ class Verdict:
         failure_reason: None on success, else the first reason it is not one.
         why_targets_not_reached: the evidence, empty when the targets were reached.
         criterion: the success criterion the verdict judged, in words (the scenario's ``success``).
+        failure_kind: ``collision`` when a signed distance to an obstacle fell below zero, else None.
     """
 
     completed: bool
@@ -425,6 +427,7 @@ class Verdict:
     failure_reason: str | None
     why_targets_not_reached: tuple[str, ...]
     criterion: str
+    failure_kind: str | None = None
 
 
 def _final_errors(result: SimulationResult) -> dict | None:
@@ -520,8 +523,20 @@ def _assess(result: SimulationResult) -> Verdict:
             f"rear-axle slip {slip['max_rear_axle_lateral_slip_ratio']:.3%} exceeds multibody.max_slip_ratio "
             f"({slip['max_slip_ratio']:.3%})"
         )
+    collided = collision(result) if "obstacle_distances" in result.signals else None
+    if collided is not None:
+        reasons.insert(0, collided)
     reason = "; ".join(reasons) if reasons else None
-    return Verdict(result.completed, reached, slip_ok, reason is None, reason, why, describe_criterion(criterion))
+    return Verdict(
+        result.completed,
+        reached,
+        slip_ok,
+        reason is None,
+        reason,
+        why,
+        describe_criterion(criterion),
+        COLLISION if collided is not None else None,
+    )
 
 
 #: What each ``success.expect_stop`` looks for in the run's stop reason.
@@ -803,6 +818,9 @@ def _summary(result: SimulationResult) -> dict:
         explain_nulls(summary, {key: no_samples for key, value in summary.items() if value is None})
     if "rear_axle_forward_speed" in signals:
         summary["multibody"] = multibody_metrics(result)
+    if "obstacle_distances" in signals:
+        summary["failure_kind"] = verdict.failure_kind
+        summary["obstacles"] = obstacle_metrics(result)
     return summary
 
 
