@@ -24,6 +24,8 @@ from roverarm_drake.model.kinematics import RoverArmGeometry, arm_points
 from roverarm_drake.systems.obstacle_distances import ObstacleDistances
 from roverarm_drake.systems.robot_geometry_poses import RobotGeometryPoses
 
+from .conftest import SCENARIOS
+
 ROBOT = RoverArmGeometry(0.2, (0.1, 0.1))
 #: A post and a crate (a turned box) near the paper's start, and a ball in the arm's plane.
 OBSTACLES = (
@@ -286,3 +288,138 @@ def test_the_solve_is_continuous_as_a_row_enters():
         changes.append(np.abs(solved.configuration_rate - free.configuration_rate).max())
     assert changes[0] > 0
     assert changes[1] == pytest.approx(changes[0] / 100, rel=0.05)
+
+
+# The obstacle course, with and without avoidance.
+
+from roverarm_drake import load_scenario, simulate  # noqa: E402
+from roverarm_drake.run.results import summarize  # noqa: E402
+
+
+def _course(enabled: bool = True, **changes):
+    scenario = load_scenario("obstacle_course")
+    avoidance = dataclasses.replace(scenario.avoidance, enabled=enabled)
+    return dataclasses.replace(scenario, avoidance=avoidance, **changes)
+
+
+@pytest.fixture(scope="module")
+def course():
+    return simulate(_course())
+
+
+@pytest.fixture(scope="module")
+def course_without_avoidance():
+    return simulate(_course(enabled=False))
+
+
+def test_obstacle_course_reaches_its_target_and_keeps_the_safety_margin(course):
+    summary = summarize(course)
+    assert course.success and summary["success"] and summary["failure_kind"] is None
+    final = course.signals["end_effector_position"][-1]
+    np.testing.assert_allclose(final, [0.995, 0.298], atol=1e-3)
+    post = summary["obstacles"]["per_obstacle"]["post"]
+    # The smallest signed distance over the run stays above the safety distance, 2 cm.
+    assert post["min_signed_distance"] >= 0.02
+    assert np.min(course.signals["obstacle_distances"][:, 0]) == pytest.approx(post["min_signed_distance"], abs=0)
+    assert post["robot_part"] in {"body", "link_1", "link_2"} and 0 < post["time"] < course.final_time
+
+
+def test_without_avoidance_the_course_collides(course_without_avoidance):
+    result = course_without_avoidance
+    summary = summarize(result)
+    assert not result.success and summary["failure_kind"] == "collision"
+    assert summary["failure_reason"].startswith("collision: link_2 touches post at (")
+    assert summary["obstacles"]["per_obstacle"]["post"]["min_signed_distance"] < 0
+    assert summary["obstacles"]["avoidance"] is False
+    # It still reaches the target: the kinematic plant drives through the post.
+    np.testing.assert_allclose(result.signals["end_effector_position"][-1], [0.995, 0.298], atol=1e-3)
+
+
+def test_the_command_has_no_jump_when_the_rows_switch(course, course_without_avoidance):
+    """The largest step of the command from one 10 ms sample to the next, with the rows and without: v (m/s)
+    and the joint rates (rad/s) stay below the bounds docs/obstacles.md states."""
+    steps = np.array(summarize(course)["obstacles"]["max_command_step"])
+    assert steps[0] <= 0.1 and steps[2] <= 0.25 and steps[3] <= 0.25
+    # The rows enter where the weight is zero: the samples where a pair crosses the influence distance.
+    distances = course.signals["obstacle_distances"][:, 0]
+    crossing = np.flatnonzero(np.diff(np.sign(distances - 0.12)) != 0)
+    assert len(crossing) >= 1  # the post's pair enters (and ends inside, at rest)
+    command = course.signals["command"]
+    at_crossing = np.abs(command[crossing + 1] - command[crossing])
+    without = np.abs(np.diff(course_without_avoidance.signals["command"], axis=0)).max(axis=0)
+    # There the step is that of the run without the rows, to 1 mm/s and 10 mrad/s.
+    assert np.all(at_crossing[:, [0, 2, 3]] <= without[[0, 2, 3]] + np.array([1e-3, 1e-2, 1e-2]))
+
+
+def test_a_course_diagram_with_meshcat_draws_the_obstacles():
+    from pydrake.systems.analysis import Simulator
+
+    from roverarm_drake.run.builders import make_kinematic_diagram
+    from roverarm_drake.run.visualization import DESIRED_PATH, start_quiet_meshcat
+
+    meshcat = start_quiet_meshcat()
+    built = make_kinematic_diagram(_course(), meshcat=meshcat)
+    Simulator(built.diagram).AdvanceTo(0.02)
+    assert built.visualizer is not None
+    assert meshcat.HasPath("/drake/visualizer/post") and meshcat.HasPath(DESIRED_PATH)
+
+
+def test_a_scenario_without_obstacles_builds_no_scene_graph(paper):
+    from roverarm_drake.run.builders import make_kinematic_diagram
+
+    built = make_kinematic_diagram(paper)
+    assert built.scene_graph is None and "obstacle_distances" not in built.loggers
+    assert not built.controller.HasInputPort("distance_rows")
+
+
+# Bad input: each refused in one line naming the field.
+
+COURSE_TEXT = (SCENARIOS / "obstacle_course.yaml").read_text()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("pose: {xyz: [0.65, 0.305, 0.15]}", "pose: {xyz: [0.30, 0.15, 0.15]}", "initial_configuration"),
+        ("radius: 0.02, length", "radius: 0.0, length", "obstacles[0].radius"),
+        ("radius: 0.02, length: 0.3", "radius: 0.02, length: -0.3", "obstacles[0].length"),
+        (
+            "!Cylinder {name: post, radius: 0.02, length: 0.3,",
+            "!Box {name: post, size: [0.1, 0.0, 0.3],",
+            "obstacles[0].size",
+        ),
+        ("influence_distance: 0.12", "influence_distance: 0.01", "avoidance.influence_distance"),
+        ("safety_distance: 0.02", "safety_distance: -0.02", "avoidance.safety_distance"),
+        ("!Cylinder {name: post,", "!Cone {name: post,", "obstacles[0]"),
+        ("!Cylinder {name: post,", "!Cylinder {colour: red, name: post,", "obstacles[0].colour"),
+    ],
+    ids=[
+        "start-inside",
+        "zero-radius",
+        "negative-length",
+        "zero-box-size",
+        "influence-below-safety",
+        "negative-safety",
+        "unknown-shape",
+        "unknown-key",
+    ],
+)
+def test_bad_obstacle_input_is_refused_in_one_line(old, new, field, tmp_path, capsys):
+    from .test_bad_input import assert_refused, run_main
+
+    assert old in COURSE_TEXT
+    path = tmp_path / "course.yaml"
+    path.write_text(COURSE_TEXT.replace(old, new))
+    status, _, err = run_main(["simulate", str(path), "--out", str(tmp_path / "out"), "--no-figures"], capsys)
+    assert_refused(status, err, field)
+    assert not (tmp_path / "out").exists()
+
+
+def test_obstacles_on_the_multibody_plant_are_refused(tmp_path, capsys):
+    from .test_bad_input import assert_refused, run_main
+
+    path = tmp_path / "course.yaml"
+    path.write_text(COURSE_TEXT)
+    args = ["simulate", str(path), "--out", str(tmp_path / "out"), "--plant", "multibody", "--no-figures"]
+    status, _, err = run_main(args, capsys)
+    assert_refused(status, err, "obstacles")
