@@ -423,3 +423,17 @@ def test_obstacles_on_the_multibody_plant_are_refused(tmp_path, capsys):
     args = ["simulate", str(path), "--out", str(tmp_path / "out"), "--plant", "multibody", "--no-figures"]
     status, _, err = run_main(args, capsys)
     assert_refused(status, err, "obstacles")
+
+
+def test_the_path_figures_draw_the_obstacles(course):
+    from roverarm_drake.run.plotting import make_figures, obstacle_outline
+
+    figures = make_figures(course)
+    for key in ("3a", "3c"):
+        patches = [p for p in figures[key].axes[0].patches if p.get_label() == "obstacles"]
+        assert len(patches) == 1
+    # The post's outline from above: its 2 cm circle around (65, 30.5) cm, to 1e-9 m.
+    outline = obstacle_outline(course.plan.obstacles[0])
+    np.testing.assert_allclose(np.hypot(outline[:, 0] - 0.65, outline[:, 1] - 0.305), 0.02, atol=1e-9)
+    box = Obstacle("crate", Box(0.2, 0.1, 0.3), RigidTransform(RotationMatrix.MakeZRotation(0.5), [1.0, 2.0, 0.15]))
+    assert len(obstacle_outline(box)) == 4

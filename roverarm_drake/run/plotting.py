@@ -6,7 +6,10 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from pydrake.geometry import Box, Cylinder, Sphere
+from scipy.spatial import ConvexHull
 
+from roverarm_drake.model.collision import Obstacle
 from roverarm_drake.model.kinematics import arm_points, rear_axle_position
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.rotations import orientation_error
@@ -57,6 +60,32 @@ def draw_rover_arm(axes, q: np.ndarray, geometry: RoverArm, color: str, label: s
 DESIRED_STYLE = {"color": "k", "ls": "--", "lw": 1.0, "zorder": 3}
 
 
+def obstacle_outline(obstacle: Obstacle) -> np.ndarray:
+    """The obstacle's outline seen from above: the convex hull of its surface's points in x, y, shape (k, 2), m."""
+    shape, angles = obstacle.shape, np.linspace(0.0, 2 * np.pi, 65)[:-1]
+    if isinstance(shape, Box):
+        half = 0.5 * np.asarray(shape.size())
+        local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    elif isinstance(shape, Cylinder):
+        ring = np.column_stack([shape.radius() * np.cos(angles), shape.radius() * np.sin(angles)])
+        local = np.vstack([np.column_stack([ring, np.full(64, z)]) for z in (-0.5, 0.5) * np.array(shape.length())])
+    elif isinstance(shape, Sphere):
+        local = np.column_stack([shape.radius() * np.cos(angles), shape.radius() * np.sin(angles), np.zeros(64)])
+    else:
+        raise ValueError(f"obstacle_outline: no {type(shape).__name__}")
+    points = obstacle.pose.multiply(local.T).T[:, :2]
+    return points[ConvexHull(points).vertices]
+
+
+def draw_obstacles(axes, obstacles) -> None:
+    """Each obstacle's outline from above, filled, with its name (cm)."""
+    for k, obstacle in enumerate(obstacles):
+        outline = obstacle_outline(obstacle) * CM
+        axes.fill(outline[:, 0], outline[:, 1], color="0.55", alpha=0.6, label="obstacles" if k == 0 else None)
+        centre = obstacle.pose.translation()[:2] * CM
+        axes.annotate(obstacle.name, centre, fontsize=7, ha="center", va="center")
+
+
 def make_figures(result: SimulationResult) -> dict[str, Figure]:
     """The run's figures by ``FIGURE_FILES`` key, not yet written (see :func:`plot_figures`)."""
     columns = trajectory_columns(result)
@@ -76,6 +105,7 @@ def make_figures(result: SimulationResult) -> dict[str, Figure]:
             axes.text(0.5, 0.5, "none", transform=axes.transAxes, ha="center", va="center", color="0.5")
 
     def draw_start_and_end(axes) -> None:
+        draw_obstacles(axes, result.plan.obstacles)
         if len(q):
             draw_rover_arm(axes, q[0], geometry, "C2", "start")
             draw_rover_arm(axes, q[-1], geometry, "C3", "end")
