@@ -392,6 +392,7 @@ COURSE_TEXT = (SCENARIOS / "obstacle_course.yaml").read_text()
         ("safety_distance: 0.02", "safety_distance: -0.02", "avoidance.safety_distance"),
         ("!Cylinder {name: post,", "!Cone {name: post,", "obstacles[0]"),
         ("!Cylinder {name: post,", "!Cylinder {colour: red, name: post,", "obstacles[0].colour"),
+        ("avoidance:\n", "controller: {solver: qp}\navoidance:\n", "avoidance.enabled"),
     ],
     ids=[
         "start-inside",
@@ -402,6 +403,7 @@ COURSE_TEXT = (SCENARIOS / "obstacle_course.yaml").read_text()
         "negative-safety",
         "unknown-shape",
         "unknown-key",
+        "qp-with-rows",
     ],
 )
 def test_bad_obstacle_input_is_refused_in_one_line(old, new, field, tmp_path, capsys):

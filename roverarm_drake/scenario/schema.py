@@ -1044,6 +1044,11 @@ def _validate_obstacles(scenario: Scenario) -> None:
         raise ScenarioError("obstacles: the robot's collision geometry needs the planar arm (robot.link_lengths)")
     if scenario.plant != "kinematic":
         raise ScenarioError(f"obstacles: run on the kinematic plant only (plant: kinematic), got {scenario.plant}")
+    if scenario.avoidance.enabled and scenario.controller.solver != "dls":
+        raise ScenarioError(
+            f"avoidance.enabled: the distance rows need controller.solver: dls, got {scenario.controller.solver}; "
+            "or avoidance.enabled: false"
+        )
     if not scenario.avoidance.collision_geometry().length_of_body(scenario.geometry) > 0:
         raise ScenarioError("avoidance.body_length: the drive has no lever (R to P); give the body's length (m)")
 
