@@ -392,7 +392,7 @@ COURSE_TEXT = (SCENARIOS / "obstacle_course.yaml").read_text()
         ("safety_distance: 0.02", "safety_distance: -0.02", "avoidance.safety_distance"),
         ("!Cylinder {name: post,", "!Cone {name: post,", "obstacles[0]"),
         ("!Cylinder {name: post,", "!Cylinder {colour: red, name: post,", "obstacles[0].colour"),
-        ("avoidance:\n", "controller: {solver: qp}\navoidance:\n", "avoidance.enabled"),
+        ("gain: 1.0 ", "damper_speed: 0.0\n  gain: 1.0 ", "avoidance.damper_speed"),
     ],
     ids=[
         "start-inside",
@@ -403,7 +403,7 @@ COURSE_TEXT = (SCENARIOS / "obstacle_course.yaml").read_text()
         "negative-safety",
         "unknown-shape",
         "unknown-key",
-        "qp-with-rows",
+        "zero-damper-speed",
     ],
 )
 def test_bad_obstacle_input_is_refused_in_one_line(old, new, field, tmp_path, capsys):
@@ -439,3 +439,38 @@ def test_the_path_figures_draw_the_obstacles(course):
     np.testing.assert_allclose(np.hypot(outline[:, 0] - 0.65, outline[:, 1] - 0.305), 0.02, atol=1e-9)
     box = Obstacle("crate", Box(0.2, 0.1, 0.3), RigidTransform(RotationMatrix.MakeZRotation(0.5), [1.0, 2.0, 0.15]))
     assert len(obstacle_outline(box)) == 4
+
+
+# The QP's velocity dampers.
+
+from roverarm_drake.control.avoidance import velocity_dampers  # noqa: E402
+
+
+def test_velocity_dampers_enter_unbounded_and_close_at_the_safety_distance():
+    settings = AvoidanceSettings(safety_distance=0.02, influence_distance=0.1, damper_speed=0.1)
+    row = np.array([[1.0, 0.0, 0.0, 0.0, 0.0]])
+    for distance, bound in [(0.06, -0.1 * 0.04 / 0.04), (0.02, 0.0), (0.01, 0.1 * 0.01 / 0.09)]:
+        rows, bounds = velocity_dampers(DistanceRows(np.array([distance]), row, (("body", "post"),)), settings)
+        assert bounds[0] == pytest.approx(bound, abs=1e-15) and rows.shape == (1, 5)
+    # Just inside d_i the bound is below -MAX_DAMPED_APPROACH (-0.1 * 0.08 / 1e-6 m/s): not in the QP yet.
+    rows, bounds = velocity_dampers(DistanceRows(np.array([0.1 - 1e-6]), row, (("body", "post"),)), settings)
+    assert len(bounds) == 0 and rows.shape == (0, 5)
+
+
+@pytest.fixture(scope="module")
+def course_qp():
+    scenario = load_scenario("obstacle_course")
+    controller = dataclasses.replace(scenario.controller, solver="qp")
+    # The QP holds the no-slip row as an equality: its weight in the cost stays 1 (1e6 stalls Clarabel).
+    weights = dataclasses.replace(scenario.weights, nonholonomic=1.0)
+    return simulate(dataclasses.replace(scenario, controller=controller, weights=weights))
+
+
+def test_the_qp_with_velocity_dampers_passes_the_post(course_qp):
+    summary = summarize(course_qp)
+    assert course_qp.success and summary["controller_solver"] == "qp"
+    assert summary["obstacles"]["per_obstacle"]["post"]["min_signed_distance"] >= 0.02
+    np.testing.assert_allclose(course_qp.signals["end_effector_position"][-1], [0.995, 0.298], atol=1e-3)
+    # Its command steps per 10 ms sample, the steering angle's too (the rover does not reverse here).
+    steps = np.array(summary["obstacles"]["max_command_step"])
+    assert np.all(steps <= [0.06, 0.03, 0.25, 0.2])

@@ -54,12 +54,14 @@ class AvoidanceSettings:
         influence_distance: ``d_i > d_s`` (m): a pair farther than this has no row.
         max_weight: ``w_max``, the row's task weight at and below ``d_s``.
         gain: ``k`` (1/s), the fastest approach ``-k (d - d_s)`` a row allows.
+        damper_speed: ``xi`` (m/s), the QP's velocity damper's scale (:func:`velocity_dampers`).
     """
 
     safety_distance: float = 0.02
     influence_distance: float = 0.1
     max_weight: float = 1e3
     gain: float = 2.0
+    damper_speed: float = 0.1
 
     def __post_init__(self) -> None:
         if not 0 <= self.safety_distance < self.influence_distance:
@@ -108,3 +110,22 @@ def solve_with_distance_rows(
     if info != 0:
         raise SingularJacobianError("the normal matrix with the distance rows is not positive definite")
     return RateSolution(rates, system.full_jacobian, jacobian, free.damping, None, system.task, free.constraint_rows)
+
+
+#: The fastest approach (m/s) a velocity damper is kept for; a row allowing more is left out of the QP.
+MAX_DAMPED_APPROACH = 10.0
+
+
+def velocity_dampers(rows: DistanceRows, settings: AvoidanceSettings) -> tuple[np.ndarray, np.ndarray]:
+    """The QP's inequalities ``n^T J_C qdot >= -xi (d - d_s) / (d_i - d)``, as ``(A, b)`` of ``A qdot >= b``.
+
+    NEO's velocity damper bounds the approach by ``xi (d - d_s) / (d_i - d_s)``; here the denominator is
+    ``d_i - d``, so that the bound falls to ``-inf`` towards the influence distance and a row enters the QP
+    inactive (no jump in the command), tightens to 0 at ``d_s`` and pushes out below it. A row is in the
+    QP once its bound is above ``-MAX_DAMPED_APPROACH`` (the solver does not meet the huge bounds just
+    inside ``d_i``), still inactive there for any slower approach."""
+    d = np.asarray(rows.distances, float)
+    room = np.maximum(settings.influence_distance - d, 1e-12)
+    bounds = -settings.damper_speed * (d - settings.safety_distance) / room
+    kept = bounds > -MAX_DAMPED_APPROACH
+    return rows.jacobian[kept], bounds[kept]

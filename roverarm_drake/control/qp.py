@@ -64,8 +64,10 @@ def _solve_direction(
     drive: DriveModel,
     layout: Layout,
     options: SolverOptions | None = None,
+    inequalities: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, float] | None:
-    """The QP with the rover driving in ``direction`` (+1 forward, -1 reverse); None if infeasible."""
+    """The QP with the rover driving in ``direction`` (+1 forward, -1 reverse); None if infeasible.
+    ``inequalities`` ``(A, b)`` adds ``A qdot >= b`` (the velocity dampers of obstacles)."""
     jacobian, rhs, task_weights = system.jacobian, system.rhs, system.task_weights
     size = jacobian.shape[1]
     program = MathematicalProgram()
@@ -82,6 +84,9 @@ def _solve_direction(
         program.AddLinearConstraint(np.array(rows), np.full(len(rows), -np.inf), np.array(bounds), rates)
     lower_rate, upper_rate = limits.joint_rate_bounds(theta)
     program.AddBoundingBoxConstraint(lower_rate, upper_rate, rates[layout.arm])
+    if inequalities is not None and len(inequalities[1]):
+        damped, lower = inequalities
+        program.AddLinearConstraint(damped, lower, np.full(len(lower), np.inf), rates)
     result = Solve(program, None, options)
     if not result.is_success():
         return None
@@ -115,6 +120,7 @@ def solve_limited_rates(
     previous_direction: int = 1,
     robustness: SingularityRobustness | None = None,
     options: SolverOptions | None = None,
+    inequalities: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[RateSolution, int]:
     """The constrained counterpart of :meth:`ConfigurationControlLaw.solve`: the plain form.
 
@@ -123,7 +129,8 @@ def solve_limited_rates(
     moves P faster than ``DIRECTION_SWITCH_SPEED``. With ``robustness``, the
     singularity-robust ``lambda^2`` of the active ``J``'s smallest singular value
     is added to ``W_v``, as in the damped least squares. ``options`` go to Drake's ``Solve``
-    (for example tighter tolerances of its default solver).
+    (for example tighter tolerances of its default solver). ``inequalities`` ``(A, b)`` adds ``A qdot >= b``
+    (:func:`~roverarm_drake.control.avoidance.velocity_dampers`).
 
     Returns:
         The solution and the driving direction chosen (+1 forward, -1 reverse).
@@ -142,9 +149,9 @@ def solve_limited_rates(
     phi = q[layout.heading]
     arguments = (system, velocity_weights, phi, q[layout.arm], limits)
     direction = previous_direction
-    chosen = _solve_direction(*arguments, direction, drive, layout, options)
+    chosen = _solve_direction(*arguments, direction, drive, layout, options, inequalities)
     if drive.solves_both_directions(limits):
-        other = _solve_direction(*arguments, -direction, drive, layout, options)
+        other = _solve_direction(*arguments, -direction, drive, layout, options, inequalities)
         if _takes_other(chosen, other, phi, layout):
             chosen, direction = other, -direction
     if chosen is None:

@@ -334,7 +334,9 @@ def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> Cont
         check_start_clear(scenario, robot, collision_geometry, obstacles)
     config = scenario.avoidance
     avoidance = (
-        AvoidanceSettings(config.safety_distance, config.influence_distance, config.max_weight, config.gain)
+        AvoidanceSettings(
+            config.safety_distance, config.influence_distance, config.max_weight, config.gain, config.damper_speed
+        )
         if obstacles and config.enabled
         else None
     )

@@ -73,6 +73,7 @@ class AvoidanceConfig:
         influence_distance: ``d_i > d_s`` (m): a pair farther than this has no row.
         max_weight: the row's task weight from ``d_s`` down.
         gain: ``k`` (1/s): the fastest approach ``-k (d - d_s)`` a row allows.
+        damper_speed: ``xi`` (m/s): the ``qp`` solver's velocity damper, ``d dot >= -xi (d - d_s) / (d_i - d)``.
         link_radius: each link's capsule radius (m).
         body_width: the rover body box's width (m).
         body_length: its length (m); the drive's lever (R to P) when absent.
@@ -84,6 +85,7 @@ class AvoidanceConfig:
     influence_distance: float = 0.1
     max_weight: float = 1e3
     gain: float = 2.0
+    damper_speed: float = 0.1
     link_radius: float = 0.01
     body_width: float = 0.14
     body_length: float | None = None
@@ -146,7 +148,8 @@ def validate_obstacles(obstacles: list[ObstacleConfig], avoidance: AvoidanceConf
             raise ValueError(f"{where}.name: {name!r} is given twice")
         names.add(name)
     a = avoidance
-    for key in ("influence_distance", "max_weight", "gain", "link_radius", "body_width", "arm_height"):
+    keys = ("influence_distance", "max_weight", "gain", "damper_speed", "link_radius", "body_width", "arm_height")
+    for key in keys:
         _positive(getattr(a, key), f"avoidance.{key}")
     if a.body_length is not None:
         _positive(a.body_length, "avoidance.body_length")

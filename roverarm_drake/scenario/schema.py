@@ -1044,10 +1044,9 @@ def _validate_obstacles(scenario: Scenario) -> None:
         raise ScenarioError("obstacles: the robot's collision geometry needs the planar arm (robot.link_lengths)")
     if scenario.plant != "kinematic":
         raise ScenarioError(f"obstacles: run on the kinematic plant only (plant: kinematic), got {scenario.plant}")
-    if scenario.avoidance.enabled and scenario.controller.solver != "dls":
+    if scenario.avoidance.enabled and scenario.controller.solver not in ("dls", "qp"):
         raise ScenarioError(
-            f"avoidance.enabled: the distance rows need controller.solver: dls, got {scenario.controller.solver}; "
-            "or avoidance.enabled: false"
+            f"avoidance.enabled: the distance rows need controller.solver dls or qp, got {scenario.controller.solver}"
         )
     if not scenario.avoidance.collision_geometry().length_of_body(scenario.geometry) > 0:
         raise ScenarioError("avoidance.body_length: the drive has no lever (R to P); give the body's length (m)")

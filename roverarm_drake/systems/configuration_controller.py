@@ -20,7 +20,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from roverarm_drake.control.avoidance import AvoidanceSettings, solve_with_distance_rows
+from roverarm_drake.control.avoidance import AvoidanceSettings, solve_with_distance_rows, velocity_dampers
 from roverarm_drake.control.law import (
     ConfigurationControlLaw,
     ControlWeights,
@@ -28,6 +28,7 @@ from roverarm_drake.control.law import (
     SingularityRobustness,
     command_from_rates,
 )
+from roverarm_drake.control.qp import solve_limited_rates
 from roverarm_drake.control.solvers import RateProblem, SolverEntry, SolverSettings, solve_damped_least_squares
 from roverarm_drake.model.drives import INITIAL_MEMORY
 from roverarm_drake.model.limits import LimitedCommand, RateLimits, scalar_value
@@ -163,7 +164,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             desired_task_rate: ``Xdot_d``, size 2 + r.
             distance_rows: with ``avoidance`` only: the robot-obstacle pairs inside the influence distance
                 (abstract :class:`~roverarm_drake.control.avoidance.DistanceRows`), weighted rows of the
-                ``dls`` solve (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`).
+                ``dls`` solve (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`), velocity
+                dampers of the ``qp`` solve (:func:`~roverarm_drake.control.avoidance.velocity_dampers`, the
+                QP's plain form at every solve).
 
         Output ports:
             command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s) for the car-like rover,
@@ -218,8 +221,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             )
             self._is_float = T is float
             self._avoidance = avoidance
-            if avoidance is not None and (not self._is_float or solver != "dls"):
-                raise RuntimeError("the controller avoids obstacles with the float dls solver only")
+            if avoidance is not None and (not self._is_float or solver not in ("dls", "qp")):
+                raise RuntimeError("the controller avoids obstacles with the float dls or qp solver only")
             if not self._is_float and (solver != "dls" or robustness is not None):
                 raise RuntimeError(
                     "the controller converts to AutoDiffXd with the dls solver and no singularity-robust damping only"
@@ -509,10 +512,29 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             return calc
 
         def _make_calc_solve_avoiding(self):
-            """The solve's calc with the distance rows: eq. 25, then the rows inside the influence distance
-            as weighted tasks (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`)."""
+            """The solve's calc with the distance rows: ``dls``: eq. 25, then the rows inside the influence
+            distance as weighted tasks (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`);
+            ``qp``: the QP's plain form with their velocity dampers (with no row too, so that a row's
+            entry does not switch solvers)."""
             law, settings, rows_of = self._law, self._avoidance, self._distance_rows_port.Eval
             solve_rates, weights_of = self._solve_rates, self._weights_cache.EvalAbstract
+            if self._solver == "qp":
+                limits, robustness, memory_index = self._limits, self._robustness, self._memory_index
+
+                def calc_qp(context: Context, value) -> None:
+                    phases = weights_of(context).get_value()
+                    weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
+                    q = self._configuration_port.Eval(context)
+                    desired = self._desired_task_port.Eval(context)
+                    desired_rate = self._desired_task_rate_port.Eval(context)
+                    direction = int(context.get_discrete_state(memory_index).GetAtIndex(1))
+                    dampers = velocity_dampers(rows_of(context), settings)
+                    solution, chosen = solve_limited_rates(
+                        law, q, desired, desired_rate, weights, limits, direction, robustness, inequalities=dampers
+                    )
+                    value.set_value((solution, chosen, None, q))
+
+                return calc_qp
 
             def calc(context: Context, value) -> None:
                 phases = weights_of(context).get_value()
