@@ -16,6 +16,7 @@ whole plant, so the chassis's tilt counts), every plant step, in C++.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,23 +76,49 @@ def mount_model_arm(plant: MultibodyPlant, arm: MultibodyArm, wheel_radius: floa
             instance, a joint the rover cannot hold still (not single-DOF revolute or prismatic).
         ValueError: from :meth:`MultibodyArm.add_to_plant` (a model or mesh that does not load).
     """
-    instances = arm.add_to_plant(plant)
-    if len(instances) != 1:
-        raise MultibodyConfigError(
-            f"robot.arm.file: the multibody rover carries a model file of one model, this one has {len(instances)}"
-        )
-    (instance,) = instances
-    for name, joint_type in arm.held_joint_types.items():
-        if joint_type not in CONTROLLED_JOINT_TYPES or len(arm.held_joint_positions[name]) != 1:
-            raise MultibodyConfigError(
-                f"robot.arm.locked: the multibody rover holds only single-DOF revolute or prismatic joints still; "
-                f"{name!r} is a {joint_type} joint"
-            )
+    instance = add_model_arm(plant, arm)
     chassis_p = plant.GetFrameByName("P")
     # The plant's P is at axle height, the mount's P on the ground plane below it.
     mount_in_plant_p = RigidTransform([0.0, 0.0, -wheel_radius]) @ arm.mount
     plant.WeldFrames(chassis_p, plant.GetFrameByName(arm.base_frame_name, instance), mount_in_plant_p)
-    held = {name: positions[0] for name, positions in arm.held_joint_positions.items()}
+    return actuate_model_arm(plant, arm, instance, gains)
+
+
+def add_model_arm(plant: MultibodyPlant, arm: MultibodyArm, keep_collisions: Collection[str] = ()) -> object:
+    """Parse ``arm``'s model into ``plant`` (before ``Finalize``): no collision geometry but the links' in
+    ``keep_collisions``. Returns its model instance.
+
+    Raises:
+        MultibodyConfigError: a model of more than one model instance (one line naming ``robot.arm.file``).
+        ValueError: from :meth:`MultibodyArm.add_to_plant` (a model or mesh that does not load).
+    """
+    instances = arm.add_to_plant(plant, keep_collisions)
+    if len(instances) != 1:
+        raise MultibodyConfigError(
+            f"robot.arm.file: the multibody rover carries a model file of one model, this one has {len(instances)}"
+        )
+    return instances[0]
+
+
+def actuate_model_arm(
+    plant: MultibodyPlant, arm: MultibodyArm, instance: object, gains: PdGains, free: Collection[str] = ()
+) -> MountedArm:
+    """A servo of ``gains`` on every joint of the arm's ``instance`` but those in ``free`` (before ``Finalize``):
+    the controlled joints, and the others held at the arm's locked positions.
+
+    Raises:
+        MultibodyConfigError: one line naming ``robot.arm.locked``: a held joint the rover cannot hold still
+            (not single-DOF revolute or prismatic).
+    """
+    held_joints = {name: value for name, value in arm.held_joint_positions.items() if name not in free}
+    for name in held_joints:
+        joint_type = arm.held_joint_types[name]
+        if joint_type not in CONTROLLED_JOINT_TYPES or len(held_joints[name]) != 1:
+            raise MultibodyConfigError(
+                f"robot.arm.locked: the multibody rover holds only single-DOF revolute or prismatic joints still; "
+                f"{name!r} is a {joint_type} joint"
+            )
+    held = {name: positions[0] for name, positions in held_joints.items()}
     for name in (*arm.joint_names, *held):
         joint = plant.GetJointByName(name, instance)
         actuator = plant.AddJointActuator(f"{name}_servo", joint, np.inf)
@@ -120,17 +147,23 @@ def held_desired_state(plant: MultibodyPlant, mounted: MountedArm) -> np.ndarray
 
 
 def check_meshcat_meshes(plant: MultibodyPlant, scene_graph, mounted: MountedArm) -> None:
-    """Every mesh of the arm's visual geometry is a file Meshcat draws.
+    """Make every mesh of the arm's visual geometry one that Meshcat draws.
+
+    Meshcat draws :data:`MESHCAT_MESH_EXTENSIONS` as they are. A ``.stl`` mesh (TIAGo's visuals) is read with
+    trimesh (the ``robots`` extra) and handed to ``SceneGraph.ChangeShape`` as an in-memory ``.obj`` of the same
+    triangles and scale (:func:`stl_as_obj_mesh`): nothing is written to disk. Call it before the diagram's
+    context is made.
 
     Raises:
-        MultibodyConfigError: one line naming ``robot.arm.file`` and the first mesh file that Meshcat cannot
-            draw (a missing file, or a kind other than :data:`MESHCAT_MESH_EXTENSIONS`).
+        MultibodyConfigError: one line naming ``robot.arm.file`` and the first mesh file that is missing,
+            unreadable, or of another kind.
     """
     from pathlib import Path
 
     from pydrake.geometry import Role
 
     inspector = scene_graph.model_inspector()
+    converted = {}  # (path, scale) -> its in-memory .obj Mesh: a mesh used by several links is read once
     for body in plant.GetBodyIndices(mounted.instance):
         frame = plant.GetBodyFrameIdIfExists(body)
         if frame is None:
@@ -143,9 +176,44 @@ def check_meshcat_meshes(plant: MultibodyPlant, scene_graph, mounted: MountedArm
             if not source.is_path():
                 continue
             path = Path(source.path())
-            if not path.is_file() or path.suffix.lower() not in MESHCAT_MESH_EXTENSIONS:
-                why = "is missing" if not path.is_file() else f"is not one of {', '.join(MESHCAT_MESH_EXTENSIONS)}"
-                raise MultibodyConfigError(f"robot.arm.file: the visual mesh {path} {why}; Meshcat cannot draw it")
+            suffix = path.suffix.lower()
+            if path.is_file() and suffix in MESHCAT_MESH_EXTENSIONS:
+                continue
+            if path.is_file() and suffix == ".stl":
+                key = (path, tuple(shape.scale3()))
+                if key not in converted:
+                    converted[key] = stl_as_obj_mesh(path, shape.scale3())
+                scene_graph.ChangeShape(plant.get_source_id(), geometry, converted[key])
+                continue
+            kinds = ", ".join((*MESHCAT_MESH_EXTENSIONS, ".stl"))
+            why = "is missing" if not path.is_file() else f"is not one of {kinds}"
+            raise MultibodyConfigError(f"robot.arm.file: the visual mesh {path} {why}; Meshcat cannot draw it")
+
+
+def stl_as_obj_mesh(path, scale: np.ndarray):
+    """The ``.stl`` file ``path`` as a Drake ``Mesh`` of in-memory ``.obj`` text (trimesh reads it), at ``scale``.
+
+    Raises:
+        MultibodyConfigError: one line: trimesh is not installed, or the file holds no triangles.
+    """
+    from pydrake.common import MemoryFile
+    from pydrake.geometry import InMemoryMesh, Mesh
+
+    try:
+        import trimesh
+    except ImportError:
+        raise MultibodyConfigError(
+            f"robot.arm.file: the visual mesh {path} is .stl, which Meshcat draws once trimesh converts it: "
+            "pip install 'roverarm-drake[robots]'"
+        ) from None
+    try:
+        triangles = trimesh.load_mesh(str(path), file_type="stl")
+    except Exception as error:  # trimesh raises many kinds for a damaged file
+        raise MultibodyConfigError(f"robot.arm.file: the visual mesh {path} is not readable as STL: {error}") from None
+    if len(triangles.faces) == 0:
+        raise MultibodyConfigError(f"robot.arm.file: the visual mesh {path} holds no triangles")
+    text = trimesh.exchange.obj.export_obj(triangles, include_normals=True, include_color=False, include_texture=False)
+    return Mesh(InMemoryMesh(mesh_file=MemoryFile(text, ".obj", str(path))), np.asarray(scale, dtype=float))
 
 
 def add_gravity_compensation(builder: DiagramBuilder, plant: MultibodyPlant, mounted: MountedArm) -> OutputPort:
