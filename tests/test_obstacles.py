@@ -474,3 +474,25 @@ def test_the_qp_with_velocity_dampers_passes_the_post(course_qp):
     # Its command steps per 10 ms sample, the steering angle's too (the rover does not reverse here).
     steps = np.array(summary["obstacles"]["max_command_step"])
     assert np.all(steps <= [0.06, 0.03, 0.25, 0.2])
+
+
+def test_the_obstacle_systems_ports_and_feedthrough(scene):
+    from roverarm_drake.systems.configuration_controller import ConfigurationController
+
+    poses = scene.diagram.GetSystems()[1]
+    assert [poses.get_input_port(i).get_name() for i in range(poses.num_input_ports())] == ["configuration"]
+    assert [poses.get_output_port(i).get_name() for i in range(poses.num_output_ports())] == ["geometry_pose"]
+    distances = scene.distances
+    inputs = [distances.get_input_port(i).get_name() for i in range(distances.num_input_ports())]
+    outputs = [distances.get_output_port(i).get_name() for i in range(distances.num_output_ports())]
+    assert inputs == ["configuration", "query"] and outputs == ["distance_rows", "obstacle_distances"]
+    assert distances.GetOutputPort("obstacle_distances").size() == 4 * len(OBSTACLES)
+    assert all(distances.HasDirectFeedthrough(i, o) for i in range(2) for o in range(2))
+    law = ConfigurationControlLaw(ROBOT, [RoverHeading(), ElbowAngle(joint=2)])
+    weights = ControlWeights(np.full(5, 1e-4), np.ones(5), np.zeros(5))
+    controller = ConfigurationController(ROBOT, law.tasks, weights, avoidance=SETTINGS)
+    rows = controller.GetInputPort("distance_rows")
+    command = controller.GetOutputPort("command")
+    assert controller.HasDirectFeedthrough(rows.get_index(), command.get_index())
+    with pytest.raises(RuntimeError, match="dls or qp"):
+        ConfigurationController(ROBOT, law.tasks, weights, avoidance=SETTINGS, solver="holistic")
