@@ -496,3 +496,11 @@ def test_the_obstacle_systems_ports_and_feedthrough(scene):
     assert controller.HasDirectFeedthrough(rows.get_index(), command.get_index())
     with pytest.raises(RuntimeError, match="dls or qp"):
         ConfigurationController(ROBOT, law.tasks, weights, avoidance=SETTINGS, solver="holistic")
+
+
+def test_trajectory_csv_has_the_distance_to_each_obstacle(course):
+    from roverarm_drake.run.results import trajectory_columns
+
+    columns = trajectory_columns(course)
+    np.testing.assert_array_equal(columns["distance_post"], course.signals["obstacle_distances"][:, 0])
+    assert list(columns)[-1] == "distance_post"

@@ -27,6 +27,12 @@ def _primitive_names(result: SimulationResult) -> list[str]:
     return [p.name for p in collision_primitives(result.plan.robot, result.plan.collision_geometry)]
 
 
+def obstacle_distance_columns(result: SimulationResult) -> dict[str, np.ndarray]:
+    """``trajectory.csv``'s columns ``distance_<obstacle>``: the smallest signed distance to each (m)."""
+    table = _table(result)
+    return {f"distance_{o.name}": table[:, k, 0] for k, o in enumerate(result.plan.obstacles)}
+
+
 def obstacle_metrics(result: SimulationResult) -> dict:
     """Per obstacle (by name): the smallest signed distance to the robot over the logged samples (m), when
     (s), the robot's primitive there and its witness point (m); ``avoidance``: whether the controller

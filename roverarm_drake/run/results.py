@@ -14,7 +14,8 @@ the left and right wheel speeds in rad/s) for a differential drive; ``rear_axle_
 (sideways speed of the axle that cannot slip);
 then one column per extra task, named after the task (see :func:`task_column_names`,
 e.g. ``RoverHeading``, ``ElbowAngle_2``), in the task vector's order, followed by the
-same names with ``_desired``.
+same names with ``_desired``; with obstacles, ``distance_<name>`` per obstacle (the smallest signed
+distance to the robot, m).
 
 The end-effector error of the summary is always the distance of the plant's
 ``end_effector_position`` output from the target: eq. 11 on the kinematic plant,
@@ -41,7 +42,7 @@ from roverarm_drake.model.arm import TipTask, tip_task_of
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.rotations import rotation_matrix, swing_direction
 from roverarm_drake.model.tasks import task_column_names
-from roverarm_drake.run.obstacle_results import COLLISION, collision, obstacle_metrics
+from roverarm_drake.run.obstacle_results import COLLISION, collision, obstacle_distance_columns, obstacle_metrics
 from roverarm_drake.run.output_set import replace_atomically
 from roverarm_drake.scenario.schema import END_EFFECTOR_TASK, LimitsConfig, Scenario, SuccessConfig
 
@@ -125,6 +126,8 @@ def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
     first = layout.extra_tasks.start
     columns.update({name: task[:, first + k] for k, name in enumerate(names)})
     columns.update({f"{name}_desired": desired[:, first + k] for k, name in enumerate(names)})
+    if "obstacle_distances" in signals:  # with obstacles: the smallest signed distance to each
+        columns.update(obstacle_distance_columns(result))
     return columns
 
 
