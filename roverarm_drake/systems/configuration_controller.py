@@ -67,16 +67,23 @@ def _memory_plain(context: Context, index: int) -> list[float]:
     return context.get_discrete_state(index).value().tolist()
 
 
-def _same_arguments(held: object, arguments: tuple) -> bool:
+def _same_arguments(held: object, q_bytes: bytes, desired, desired_rate, weights, direction: int) -> bool:
     """Whether the solve's cache value ``held`` ``(solution, direction, its arguments, q)`` was solved from
-    ``arguments``: ``q``, ``X_d`` and ``Xdot_d`` (as bytes) and the direction by value, the weights by
-    identity (the weights cache makes new objects when the parameters change). Before the first solve it holds
-    what ``Value[object]()`` allocates, no tuple (a ``Value[object]`` may not hold None on every Drake)."""
-    if not isinstance(held, tuple):
+    these arguments: ``q`` (as bytes), the weights by identity (the weights cache makes new objects when the
+    parameters change), the direction by value, then ``X_d`` and ``Xdot_d`` by their bytes (compared only
+    when the rest is equal: on the derivative path ``q`` differs). It keeps
+    ``(q bytes, X_d, Xdot_d, weights, direction)``, the arrays as the input ports gave them (fresh copies,
+    which nothing writes). Before the first solve it holds what ``Value[object]()`` allocates, no tuple
+    (a ``Value[object]`` may not hold None on every Drake)."""
+    if held.__class__ is not tuple:
         return False
     kept = held[2]
     return (
-        kept[0] == arguments[0] and kept[3] is arguments[3] and kept[4] == arguments[4] and kept[1:3] == arguments[1:3]
+        kept[0] == q_bytes
+        and kept[3] is weights
+        and kept[4] == direction
+        and kept[1].tobytes() == desired.tobytes()
+        and kept[2].tobytes() == desired_rate.tobytes()
     )
 
 
@@ -486,11 +493,11 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 weights = phases[0] if single_phase else phases[active_phase(context)]
                 direction = int(context.get_discrete_state(memory_index).GetAtIndex(1)) if uses_direction else 1
                 q, desired, desired_rate = configuration(context), desired_task(context), desired_task_rate(context)
-                arguments = (q.tobytes(), desired.tobytes(), desired_rate.tobytes(), weights, direction)
-                if same_arguments(value.get_value(), arguments):
+                q_bytes = q.tobytes()
+                if same_arguments(value.get_value(), q_bytes, desired, desired_rate, weights, direction):
                     return  # recomputed at the arguments it holds: its value stands
                 solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
-                value.set_value((solution, chosen, arguments, q))
+                value.set_value((solution, chosen, (q_bytes, desired, desired_rate, weights, direction), q))
 
             return calc
 
@@ -508,11 +515,13 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
         def _make_limit(self):
             """``limit(context) -> (solution, command, direction, q)``: eq. 9 (the drive's controls from the
-            solve entry's rates and the memory), the command before the limits, the driving direction,
-            and the ``q`` the solve used (the configuration input's value: the entry is up to date with it)."""
+            solve entry's rates and the memory), the command before the limits, the solver's driving
+            direction, and the ``q`` the solve used (the configuration input's value: the entry is up to
+            date with it). The driving direction after the command is the drive's ``direction`` of it (the
+            command starts with the controls): the limited entry asks, the command port does not."""
             solve = self._solve_cache.EvalAbstract
             drive, layout, deadband = self._drive, self._layout, self._speed_deadband
-            controls_of, direction_of = drive.controls, drive.direction
+            controls_of = drive.controls
             memory_index, is_float = self._memory_index, self._is_float
             heading = layout.heading
 
@@ -525,13 +534,13 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 )
                 rates = solution.configuration_rate
                 controls = controls_of(float(q[heading]) if is_float else q[heading], rates, memory, deadband)
-                return solution, command_from_rates(controls, rates, layout), int(direction_of(controls, direction)), q
+                return solution, command_from_rates(controls, rates, layout), direction, q
 
             return limit
 
         def _make_calc_limited(self):
             """The calc of the limited command's cache entry (the diagnostics read it): :meth:`_make_limit`'s
-            command scaled into the limits."""
+            command scaled into the limits, and the driving direction after it."""
             limit, drive, limits, limits_off, arm = (
                 self._make_limit(),
                 self._drive,
@@ -543,7 +552,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             def calc(context: Context, value) -> None:
                 solution, command, direction, q = limit(context)
                 limited = LimitedCommand(command, 1.0, False) if limits_off else drive.limit(command, q[arm], limits)
-                value.set_value(_Solved(solution, limited, direction))
+                value.set_value(_Solved(solution, limited, int(drive.direction(command, direction))))
 
             return calc
 

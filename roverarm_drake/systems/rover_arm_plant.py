@@ -55,6 +55,7 @@ def NonholonomicRoverArmPlant_(T):  # noqa: N803 - Drake's template naming
                 raise ValueError(f"initial_configuration must have {size} entries, got {initial_configuration.shape}")
             self._initial_configuration = initial_configuration
             self._command_port = self.DeclareVectorInputPort("command", layout.num_commands)
+            self._configuration_rate = self._make_configuration_rate()
             state_index = self.DeclareContinuousState(BasicVector_[T]([T(v) for v in initial_configuration]))
             self.DeclareStateOutputPort("configuration", state_index)
             self.DeclareVectorOutputPort(
@@ -89,9 +90,15 @@ def NonholonomicRoverArmPlant_(T):  # noqa: N803 - Drake's template naming
         def _configuration(context: Context) -> np.ndarray:
             return context.get_continuous_state_vector().CopyToVector()
 
-        def _configuration_rate(self, context: Context) -> np.ndarray:
-            phi = context.get_continuous_state_vector().GetAtIndex(self._heading)
-            return self._drive.configuration_rate(phi, self._command_port.Eval(context))
+        def _make_configuration_rate(self):
+            """``qdot(context)``: the drive's rates from the heading and the command, with the drive, the
+            heading's index and the input port bound once (it runs at every derivative evaluation)."""
+            rate_of, heading, command = self._drive.configuration_rate, self._heading, self._command_port.Eval
+
+            def configuration_rate(context: Context) -> np.ndarray:
+                return rate_of(context.get_continuous_state_vector().GetAtIndex(heading), command(context))
+
+            return configuration_rate
 
         def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
             # ContinuousState.SetFromVector: one call into Drake fewer than through get_mutable_vector().

@@ -97,15 +97,16 @@ def TaskTrajectorySource_(T):  # noqa: N803 - Drake's template naming
             value, rate = self._trajectory.value, self._rate.value
             start, end, finished_index = self._start_time, self._end_time, self._finished_index
 
+            # The trajectory's (rows, 1) value set as it is: Eigen takes a column for a vector.
             def task(context: Context, output) -> None:
-                output.SetFromVector(value(min(max(context.get_time(), start), end))[:, 0])
+                output.SetFromVector(value(min(max(context.get_time(), start), end)))
 
             def task_rate(context: Context, output) -> None:
                 time = context.get_time()
                 if start <= time < end or (
                     time == end and not context.get_discrete_state(finished_index).GetAtIndex(0) > 0
                 ):
-                    output.SetFromVector(rate(time)[:, 0])
+                    output.SetFromVector(rate(time))
                 else:
                     output.SetZero()
 

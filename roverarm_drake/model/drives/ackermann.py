@@ -97,9 +97,12 @@ def controls_from_rover_rates(
     Returns:
         ``(v, gamma)`` in m/s and rad.
     """
-    if np.asarray(rover_rates).dtype == object:
+    rover_rates = np.asarray(rover_rates)
+    if rover_rates.dtype == object:
         return _controls_any_scalar(phi, rover_rates, rover_length, previous_steering_angle, speed_deadband)
-    xdot, ydot, phidot = float(rover_rates[X]), float(rover_rates[Y]), float(rover_rates[HEADING])
+    # One list (cheaper than three numpy scalars): the same floats.
+    values = rover_rates.tolist()
+    xdot, ydot, phidot = float(values[X]), float(values[Y]), float(values[HEADING])
     cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     forward = xdot * cos_phi + ydot * sin_phi
     lateral = 0.5 * ((-xdot * sin_phi + ydot * cos_phi) + rover_length * phidot)
