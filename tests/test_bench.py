@@ -246,13 +246,13 @@ def test_targets_score_the_port_net_of_the_input_change_and_the_qp_against_the_s
     assert ratios["qp_bounded_over_pure"] == pytest.approx(61.0 / 12.0, rel=1e-12)
     data = {
         "controller_step": steps,
-        "closed_loop_derivative": {"figures": {"diagram": {"median": 30.0}, "plain": {"median": 16.0}}},
+        "closed_loop_derivative": {"figures": {"diagram": {"median": 24.0}, "plain": {"median": 16.0}}},
         "multibody": {"real_time_factor": {"median": 5.2}, "time_step": 1e-3, "success": True},
         "sweep": {"parallel": {"median": 29.0}, "serial": {"median": 16.0}, "workers": 2},
     }
     met = {target.name: target.met for target in evaluate_targets(data)}
     assert met == {
-        "closed_loop": True,  # 1.875x
+        "closed_loop": True,  # 1.5x
         "port_overhead_n2": True,  # 9.5 us net, 11.0 as timed
         "port_n20": True,
         "vs_bounded_qp": True,  # 5.08x the pure solve at n = 2 (2.65x the port)
@@ -260,8 +260,9 @@ def test_targets_score_the_port_net_of_the_input_change_and_the_qp_against_the_s
         "sweep": True,  # 1.81x
     }
     steps[0] = _synthetic_step(2, 12.0, 23.0, 0.5, 59.0)  # 10.5 us net; 4.92x
+    data["closed_loop_derivative"]["figures"]["diagram"]["median"] = 24.5  # 1.53x
     met = {target.name: target.met for target in evaluate_targets(data)}
-    assert not met["port_overhead_n2"] and not met["vs_bounded_qp"]
+    assert not met["port_overhead_n2"] and not met["vs_bounded_qp"] and not met["closed_loop"]
 
 
 def _solver_cost(dls: float, qp: float, qp_no_steering: float) -> dict:

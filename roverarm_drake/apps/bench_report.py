@@ -153,6 +153,10 @@ def add_ratios(data: dict) -> dict:
     return data
 
 
+#: The closed-loop derivative's target: the diagram's evaluation at most this many times the plain function's.
+CLOSED_LOOP_LIMIT = 1.5
+
+
 def evaluate_targets(data: dict) -> list[Target]:
     """The benchmark's targets on this machine, each with its measured value."""
     steps = {step["num_links"]: step for step in data["controller_step"]}
@@ -161,7 +165,10 @@ def evaluate_targets(data: dict) -> list[Target]:
     ratio = _ratio(loop["figures"]["diagram"], loop["figures"]["plain"])
     targets.append(
         Target(
-            "closed_loop", "closed-loop derivative: diagram <= 2x the plain numpy function", f"{ratio:.2f}x", ratio <= 2
+            "closed_loop",
+            f"closed-loop derivative: diagram <= {CLOSED_LOOP_LIMIT}x the plain numpy function",
+            f"{ratio:.2f}x",
+            ratio <= CLOSED_LOOP_LIMIT,
         )
     )
     if 2 in steps:

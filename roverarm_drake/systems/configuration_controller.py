@@ -67,17 +67,20 @@ def _memory_plain(context: Context, index: int) -> list[float]:
     return context.get_discrete_state(index).value().tolist()
 
 
-def _same_arguments(held: object, q_bytes: bytes, desired, desired_rate, weights, direction: int) -> bool:
-    """Whether the solve's cache value ``held`` ``(solution, direction, its arguments, q)`` was solved from
+#: What the solve entry holds before its first solve: ``[solution, direction, arguments, q]``, none set.
+_UNSOLVED = [None, 0, None, None]
+
+
+def _same_arguments(held: list, q_bytes: bytes, desired, desired_rate, weights, direction: int) -> bool:
+    """Whether the solve's cache value ``held`` ``[solution, direction, its arguments, q]`` was solved from
     these arguments: ``q`` (as bytes), the weights by identity (the weights cache makes new objects when the
     parameters change), the direction by value, then ``X_d`` and ``Xdot_d`` by their bytes (compared only
     when the rest is equal: on the derivative path ``q`` differs). It keeps
     ``(q bytes, X_d, Xdot_d, weights, direction)``, the arrays as the input ports gave them (fresh copies,
-    which nothing writes). Before the first solve it holds what ``Value[object]()`` allocates, no tuple
-    (a ``Value[object]`` may not hold None on every Drake)."""
-    if held.__class__ is not tuple:
-        return False
+    which nothing writes); before the first solve, None (:data:`_UNSOLVED`)."""
     kept = held[2]
+    if kept is None:
+        return False
     return (
         kept[0] == q_bytes
         and kept[3] is weights
@@ -302,7 +305,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 solve_prerequisites.add(self.discrete_state_ticket(self._memory_index))
             self._solve_cache = self.DeclareCacheEntry(
                 "rates of eq. 25 and the solver's driving direction",
-                ValueProducer(allocate=Value[object]().Clone, calc=self._make_calc_solve()),
+                # Its value a list the calc writes in place (one call into Drake fewer than set_value);
+                # each context's entry is its own copy (Value[object] clones by deep copy).
+                ValueProducer(allocate=Value[object](_UNSOLVED).Clone, calc=self._make_calc_solve()),
                 prerequisites_of_calc=solve_prerequisites,
             )
             # The command inside the limits, from the solve and the memory, with the solve's diagnostics:
@@ -493,11 +498,11 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 weights = phases[0] if single_phase else phases[active_phase(context)]
                 direction = int(context.get_discrete_state(memory_index).GetAtIndex(1)) if uses_direction else 1
                 q, desired, desired_rate = configuration(context), desired_task(context), desired_task_rate(context)
-                q_bytes = q.tobytes()
-                if same_arguments(value.get_value(), q_bytes, desired, desired_rate, weights, direction):
+                q_bytes, held = q.tobytes(), value.get_mutable_value()
+                if same_arguments(held, q_bytes, desired, desired_rate, weights, direction):
                     return  # recomputed at the arguments it holds: its value stands
                 solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
-                value.set_value((solution, chosen, (q_bytes, desired, desired_rate, weights, direction), q))
+                held[:] = solution, chosen, (q_bytes, desired, desired_rate, weights, direction), q
 
             return calc
 
@@ -511,7 +516,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             velocity, task_weights, gains = (context.get_numeric_parameter(i).CopyToVector() for i in indices)
             rates = self._law.solve_any_scalar(q, desired, desired_rate, velocity, task_weights, gains)
             memory = context.get_discrete_state(self._memory_index).CopyToVector()
-            value.set_value((_AnyScalarSolution(self._law, q, rates), int(memory[1].value()), None, q))
+            value.get_mutable_value()[:] = _AnyScalarSolution(self._law, q, rates), int(memory[1].value()), None, q
 
         def _make_limit(self):
             """``limit(context) -> (solution, command, direction, q)``: eq. 9 (the drive's controls from the
