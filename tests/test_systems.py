@@ -12,6 +12,7 @@ from roverarm_drake.model.kinematics import RoverArmGeometry, end_effector_posit
 from roverarm_drake.model.tasks import ElbowAngle, JointAngle, RoverHeading
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.run.builders import make_kinematic_diagram
+from roverarm_drake.run.simulation import simulate
 from roverarm_drake.scenario.schema import load_scenario
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 from roverarm_drake.systems.rover_arm_plant import NonholonomicRoverArmPlant
@@ -339,3 +340,30 @@ def test_the_controllers_lazy_memory_reads_what_its_plain_form_reads():
         assert plain == written
         assert [lazy[1], lazy[0]] == [plain[1], plain[0]] and len(lazy) == len(plain) == 2
         assert all(type(lazy[k]) is type(plain[k]) is float for k in range(2))
+
+
+@pytest.mark.parametrize("name", ["paper", "three_link", "omni", "diff_drive", "turn_in_place", "phases", "reverse"])
+def test_the_command_port_writes_the_limited_entrys_command(name):
+    # Without limits the float command port computes its command in its own calc (no tuple); the limited
+    # entry (which the diagnostics read) builds it through _make_limit. The same floats, bit for bit, at
+    # states spread over the motion and after it (the rover at rest) and with each memory a drive may
+    # hold; reverse (with limits) holds the limited path to it too.
+    scenario = load_scenario(name)
+    built = make_kinematic_diagram(scenario)
+    controller, plant = built.controller, built.plant
+    assert controller.limits.unlimited == (name != "reverse")
+    context = built.diagram.CreateDefaultContext()
+    own, plant_context = controller.GetMyContextFromRoot(context), plant.GetMyContextFromRoot(context)
+    run = simulate(scenario, name=name)
+    samples = [*range(0, len(run.times), 40), len(run.times) - 1]
+    speeds = []
+    for k in samples:
+        context.SetTime(float(run.times[k]))
+        plant.set_configuration(plant_context, run.signals["configuration"][k])
+        for memory in ([0.0, 1.0], [0.3, -1.0]):
+            own.get_mutable_discrete_state(controller._memory_index).SetFromVector(memory)
+            command = controller.GetOutputPort("command").Eval(own)
+            assert np.array_equal(command, controller._solved(own).limited.command), (name, k, memory)
+            speeds.append(abs(command[0]))
+    # The last sample is the rover at rest (where the car-like rover's memory decides gamma).
+    assert len(speeds) == 2 * len(samples) >= 8 and min(speeds) < 1e-3, (len(speeds), min(speeds))

@@ -565,6 +565,26 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             """The command port's calc (the hot path): the command from the solve entry, limited as the
             limited command's entry limits it (one call into Python besides the solve's)."""
             limit, drive_limit, limits, arm = self._make_limit(), self._drive.limit, self._limits, self._layout.arm
+            if self._limits_off and self._is_float:
+                # No limit set (the usual controller): :meth:`_make_limit`'s command written as it is
+                # computed, without its tuple (a test holds this port to the limited entry's command).
+                solve, controls_of = self._solve_cache.EvalAbstract, self._drive.controls
+                layout, memory_index, heading, deadband = (
+                    self._layout,
+                    self._memory_index,
+                    self._layout.heading,
+                    self._speed_deadband,
+                )
+
+                def calc_unlimited(context: Context, output) -> None:
+                    solution, _, _, q = solve(context).get_value()
+                    rates = solution.configuration_rate
+                    memory = _MemoryOf(context, memory_index)
+                    output.SetFromVector(
+                        command_from_rates(controls_of(float(q[heading]), rates, memory, deadband), rates, layout)
+                    )
+
+                return calc_unlimited
             if self._limits_off:
                 return lambda context, output: output.SetFromVector(limit(context)[1])
 
