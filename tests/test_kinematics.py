@@ -194,3 +194,26 @@ def test_the_commands_fast_form_equals_its_plain_form_on_every_drive():
         rates = np.array([AutoDiffXd(v, [1.0]) for v in rng.normal(size=layout.num_configurations)])
         command = command_from_rates((0.5,) * layout.num_controls, rates, layout)
         assert command.dtype == object and [c.derivatives()[0] for c in command[layout.num_controls :]] == [1.0, 1.0]
+
+
+def test_every_drives_float_command_equals_its_controls_then_the_arm_rates():
+    # DriveModel.float_command (the controller's command path without limits; the car-like rover's fused
+    # form) against command_from_rates of the drive's controls: bit for bit, moving and near rest (where
+    # the memory decides), forward and in reverse, with each memory a drive may hold.
+    from roverarm_drake.control.law import command_from_rates_plain
+    from roverarm_drake.model.drives.ackermann import Ackermann
+    from roverarm_drake.model.drives.differential_drive import DifferentialDrive
+    from roverarm_drake.model.drives.omnidirectional import Omnidirectional
+
+    rng = np.random.default_rng(4)
+    drives = (Ackermann(0.2), DifferentialDrive(axle_offset=0.2, track_width=0.3, wheel_radius=0.05), Omnidirectional())
+    for drive in drives:
+        layout = RoverArmGeometry(0.2, (0.1, 0.1, 0.1), drive=drive).layout
+        cases = [rng.normal(size=layout.num_configurations) * scale for scale in (1.0, 1e-4, 1e-10) for _ in range(8)]
+        cases += [np.zeros(layout.num_configurations)]
+        for rates in cases:
+            phi = float(rng.uniform(-np.pi, np.pi))
+            for memory in ([0.0, 1.0], [0.3, -1.0], [-0.2, 1.0]):
+                fast = drive.float_command(phi, rates, memory, 1e-9)
+                plain = command_from_rates_plain(drive.controls(phi, rates, memory, 1e-9), rates, layout)
+                assert fast.dtype == np.float64 and np.array_equal(fast, plain), (type(drive).__name__, rates, memory)

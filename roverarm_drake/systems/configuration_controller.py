@@ -566,23 +566,15 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             limited command's entry limits it (one call into Python besides the solve's)."""
             limit, drive_limit, limits, arm = self._make_limit(), self._drive.limit, self._limits, self._layout.arm
             if self._limits_off and self._is_float:
-                # No limit set (the usual controller): :meth:`_make_limit`'s command written as it is
-                # computed, without its tuple (a test holds this port to the limited entry's command).
-                solve, controls_of = self._solve_cache.EvalAbstract, self._drive.controls
-                layout, memory_index, heading, deadband = (
-                    self._layout,
-                    self._memory_index,
-                    self._layout.heading,
-                    self._speed_deadband,
-                )
+                # No limit set (the usual controller): the drive's float command (its fused form where it
+                # has one), written as it is computed (a test holds this port to the limited entry's command).
+                solve, command_of = self._solve_cache.EvalAbstract, self._drive.float_command
+                memory_index, heading, deadband = self._memory_index, self._layout.heading, self._speed_deadband
 
                 def calc_unlimited(context: Context, output) -> None:
                     solution, _, _, q = solve(context).get_value()
-                    rates = solution.configuration_rate
                     memory = _MemoryOf(context, memory_index)
-                    output.SetFromVector(
-                        command_from_rates(controls_of(float(q[heading]), rates, memory, deadband), rates, layout)
-                    )
+                    output.SetFromVector(command_of(float(q[heading]), solution.configuration_rate, memory, deadband))
 
                 return calc_unlimited
             if self._limits_off:

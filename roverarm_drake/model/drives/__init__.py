@@ -126,6 +126,13 @@ class DriveModel(abc.ABC):
             deadband: speed below which the base is at rest (m/s).
         """
 
+    def float_command(self, phi: float, rates: np.ndarray, memory: Sequence, deadband: float) -> np.ndarray:
+        """The controller's command for float solved rates ``qdot``: :meth:`controls`, then the arm rates
+        (``qdot``'s entries after the base ``x, y, phi``), one float array: the command path without
+        limits. A drive may give a fused form (the car-like rover does); this is the plain one, and a
+        test holds every drive's to ``command_from_rates`` of its :meth:`controls`."""
+        return np.array([*self.controls(phi, rates, memory, deadband), *rates[HEADING + 1 :].tolist()])
+
     def direction(self, controls: Sequence, previous: int) -> int:
         """The driving direction (+1 forward, -1 reverse) after ``controls``: the sign of the forward speed,
         kept at rest."""

@@ -103,6 +103,19 @@ def controls_from_rover_rates(
     # One list (cheaper than three numpy scalars): the same floats.
     values = rover_rates.tolist()
     xdot, ydot, phidot = float(values[X]), float(values[Y]), float(values[HEADING])
+    return _controls_of_floats(phi, xdot, ydot, phidot, rover_length, previous_steering_angle, speed_deadband)
+
+
+def _controls_of_floats(
+    phi: float,
+    xdot: float,
+    ydot: float,
+    phidot: float,
+    rover_length: float,
+    previous_steering_angle: float,
+    speed_deadband: float,
+) -> tuple[float, float]:
+    """Eq. 9 of :func:`controls_from_rover_rates` on float rates, in scalar math."""
     cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     forward = xdot * cos_phi + ydot * sin_phi
     lateral = 0.5 * ((-xdot * sin_phi + ydot * cos_phi) + rover_length * phidot)
@@ -295,6 +308,15 @@ class Ackermann(LeverDrive):
         """Eq. 9 (generalised to reverse driving); near rest the memory decides (:func:`hold_at_rest`)."""
         speed, steering = controls_from_rover_rates(phi, rates, self.rover_length, 0.0, deadband)
         return hold_at_rest(speed, steering, memory)
+
+    def float_command(self, phi: float, rates: np.ndarray, memory, deadband: float) -> np.ndarray:
+        """The fused float form: qdot read as one list, eq. 9 in scalar math, the memory asked only near
+        rest (where :func:`hold_at_rest` reads it), the command built as one array."""
+        xdot, ydot, phidot, *arm_rates = rates.tolist()
+        speed, steering = _controls_of_floats(phi, xdot, ydot, phidot, self.rover_length, 0.0, deadband)
+        if -DIRECTION_SWITCH_SPEED < speed < DIRECTION_SWITCH_SPEED:
+            speed, steering = hold_at_rest(speed, steering, memory)
+        return np.array([speed, steering, *arm_rates])
 
     def limit(self, command: np.ndarray, theta: np.ndarray, limits: RateLimits) -> LimitedCommand:
         """One factor on ``v`` and ``thetadot``, ``gamma`` clipped (:func:`limit_command`)."""
