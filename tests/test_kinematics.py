@@ -168,39 +168,11 @@ def test_fast_jacobian_writes_through_a_strided_view_and_refuses_a_wrong_shape()
             write_end_effector_jacobian(q, geometry, np.zeros(shape))
 
 
-def test_the_commands_fast_form_equals_its_plain_form_on_every_drive():
-    # command_from_rates takes one array from a list for float rates; command_from_rates_plain copies the
-    # tail of qdot for any scalar. Bit for bit the same floats (exact equality), and the AutoDiffXd form
-    # keeps its derivatives.
-    from pydrake.autodiffutils import AutoDiffXd
-
-    from roverarm_drake.control.law import command_from_rates, command_from_rates_plain
-    from roverarm_drake.model.drives.ackermann import Ackermann
-    from roverarm_drake.model.drives.differential_drive import DifferentialDrive
-    from roverarm_drake.model.drives.omnidirectional import Omnidirectional
-
-    rng = np.random.default_rng(3)
-    drives = (Ackermann(0.2), DifferentialDrive(axle_offset=0.2, track_width=0.3, wheel_radius=0.05), Omnidirectional())
-    for drive in drives:
-        name = type(drive).__name__
-        geometry = RoverArmGeometry(0.2, (0.1, 0.1), drive=drive)
-        layout = geometry.layout
-        for _ in range(20):
-            rates = rng.normal(size=layout.num_configurations)
-            controls = tuple(rng.normal(size=layout.num_controls).tolist())
-            fast, plain = command_from_rates(controls, rates, layout), command_from_rates_plain(controls, rates, layout)
-            assert fast.dtype == plain.dtype == np.float64 and fast.shape == (layout.num_commands,)
-            assert np.array_equal(fast, plain), (name, fast, plain)
-        rates = np.array([AutoDiffXd(v, [1.0]) for v in rng.normal(size=layout.num_configurations)])
-        command = command_from_rates((0.5,) * layout.num_controls, rates, layout)
-        assert command.dtype == object and [c.derivatives()[0] for c in command[layout.num_controls :]] == [1.0, 1.0]
-
-
 def test_every_drives_float_command_equals_its_controls_then_the_arm_rates():
     # DriveModel.float_command (the controller's command path without limits; the car-like rover's fused
     # form) against command_from_rates of the drive's controls: bit for bit, moving and near rest (where
     # the memory decides), forward and in reverse, with each memory a drive may hold.
-    from roverarm_drake.control.law import command_from_rates_plain
+    from roverarm_drake.control.law import command_from_rates
     from roverarm_drake.model.drives.ackermann import Ackermann
     from roverarm_drake.model.drives.differential_drive import DifferentialDrive
     from roverarm_drake.model.drives.omnidirectional import Omnidirectional
@@ -215,5 +187,5 @@ def test_every_drives_float_command_equals_its_controls_then_the_arm_rates():
             phi = float(rng.uniform(-np.pi, np.pi))
             for memory in ([0.0, 1.0], [0.3, -1.0], [-0.2, 1.0]):
                 fast = drive.float_command(phi, rates, memory, 1e-9)
-                plain = command_from_rates_plain(drive.controls(phi, rates, memory, 1e-9), rates, layout)
+                plain = command_from_rates(drive.controls(phi, rates, memory, 1e-9), rates, layout)
                 assert fast.dtype == np.float64 and np.array_equal(fast, plain), (type(drive).__name__, rates, memory)

@@ -516,15 +516,7 @@ class ConfigurationControlLaw:
 
 def command_from_rates(controls: Sequence, configuration_rate: np.ndarray, layout: Layout) -> np.ndarray:
     """The command: the drive's ``controls`` (``[v, gamma]``, ``[v, omega]``, ``[v_x, v_y, omega]``) and
-    the arm rates of ``qdot``. A float ``qdot`` takes one array from a list (the controller's hot path);
-    :func:`command_from_rates_plain` is the plain form, and a test holds the two equal."""
-    if configuration_rate.dtype == np.float64:
-        return np.array([*controls, *configuration_rate[layout.num_base :].tolist()])
-    return command_from_rates_plain(controls, configuration_rate, layout)
-
-
-def command_from_rates_plain(controls: Sequence, configuration_rate: np.ndarray, layout: Layout) -> np.ndarray:
-    """The plain form of :func:`command_from_rates`, for any scalar type."""
+    the arm rates of ``qdot``."""
     # The arm rates end qdot: copy its tail from where the command starts and overwrite the controls
     # (one allocation).
     start = layout.num_base - layout.num_controls

@@ -574,7 +574,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 def calc_unlimited(context: Context, output) -> None:
                     solution, _, _, q = solve(context).get_value()
                     memory = _MemoryOf(context, memory_index)
-                    output.SetFromVector(command_of(float(q[heading]), solution.configuration_rate, memory, deadband))
+                    output.SetFromVector(command_of(q.item(heading), solution.configuration_rate, memory, deadband))
 
                 return calc_unlimited
             if self._limits_off:
