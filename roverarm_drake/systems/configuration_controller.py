@@ -499,7 +499,12 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 direction = int(context.get_discrete_state(memory_index).GetAtIndex(1)) if uses_direction else 1
                 q, desired, desired_rate = configuration(context), desired_task(context), desired_task_rate(context)
                 q_bytes, held = q.tobytes(), value.get_mutable_value()
-                if same_arguments(held, q_bytes, desired, desired_rate, weights, direction):
+                kept = held[2]  # q first, here: on the derivative path it differs
+                if (
+                    kept is not None
+                    and kept[0] == q_bytes
+                    and same_arguments(held, q_bytes, desired, desired_rate, weights, direction)
+                ):
                     return  # recomputed at the arguments it holds: its value stands
                 solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
                 held[:] = solution, chosen, (q_bytes, desired, desired_rate, weights, direction), q
