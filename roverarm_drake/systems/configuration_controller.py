@@ -249,6 +249,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             entry = solver_settings.entry
             self._solver_uses_direction = entry.uses_direction
             self._solve_rates = rate_solver(entry, law, robustness, self._limits)
+            # The dls entry's eq. 25 call itself, for the hot path (rate_solver's dls form without its tuple).
+            self._solve_eq25 = law.solve if entry.solve is solve_damped_least_squares else None
 
             self._configuration_port = self.DeclareVectorInputPort("configuration", geometry.num_configurations)
             self._desired_task_port = self.DeclareVectorInputPort("desired_task", law.num_tasks)
@@ -491,7 +493,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 (self._solver_uses_direction),
             )
             single_phase, active_phase, memory_index = self._single_phase, self._active_phase, self._memory_index
-            same_arguments = _same_arguments
+            same_arguments, solve_eq25, robustness = _same_arguments, self._solve_eq25, self._robustness
 
             def calc(context: Context, value) -> None:
                 phases = weights_of(context).get_value()
@@ -506,8 +508,12 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                     and same_arguments(held, q_bytes, desired, desired_rate, weights, direction)
                 ):
                     return  # recomputed at the arguments it holds: its value stands
+                arguments = (q_bytes, desired, desired_rate, weights, direction)
+                if solve_eq25 is not None:  # dls: eq. 25, the driving direction as it is
+                    held[:] = solve_eq25(q, desired, desired_rate, weights, robustness), direction, arguments, q
+                    return
                 solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
-                held[:] = solution, chosen, (q_bytes, desired, desired_rate, weights, direction), q
+                held[:] = solution, chosen, arguments, q
 
             return calc
 
