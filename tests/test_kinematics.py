@@ -189,3 +189,25 @@ def test_every_drives_float_command_equals_its_controls_then_the_arm_rates():
                 fast = drive.float_command(phi, rates, memory, 1e-9)
                 plain = command_from_rates(drive.controls(phi, rates, memory, 1e-9), rates, layout)
                 assert fast.dtype == np.float64 and np.array_equal(fast, plain), (type(drive).__name__, rates, memory)
+
+
+def test_every_drives_configuration_rate_function_is_its_configuration_rate():
+    # What the plant binds (the car-like rover's eq. 8 without the method's frame) against the method, on
+    # floats and on AutoDiffXd commands: the same values, bit for bit.
+    from pydrake.autodiffutils import AutoDiffXd
+
+    from roverarm_drake.model.drives.ackermann import Ackermann
+    from roverarm_drake.model.drives.differential_drive import DifferentialDrive
+    from roverarm_drake.model.drives.omnidirectional import Omnidirectional
+
+    rng = np.random.default_rng(6)
+    drives = (Ackermann(0.2), DifferentialDrive(axle_offset=0.2, track_width=0.3, wheel_radius=0.05), Omnidirectional())
+    for drive in drives:
+        layout = RoverArmGeometry(0.2, (0.1, 0.1), drive=drive).layout
+        function = drive.configuration_rate_function()
+        for _ in range(10):
+            phi, command = float(rng.uniform(-np.pi, np.pi)), rng.normal(size=layout.num_commands)
+            assert np.array_equal(function(phi, command), drive.configuration_rate(phi, command))
+            symbolic = np.array([AutoDiffXd(v, [1.0]) for v in command])
+            values = [r.value() for r in function(AutoDiffXd(phi, [0.0]), symbolic)]
+            assert values == [r.value() for r in drive.configuration_rate(AutoDiffXd(phi, [0.0]), symbolic)]

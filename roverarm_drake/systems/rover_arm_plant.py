@@ -91,9 +91,11 @@ def NonholonomicRoverArmPlant_(T):  # noqa: N803 - Drake's template naming
             return context.get_continuous_state_vector().CopyToVector()
 
         def _make_configuration_rate(self):
-            """``qdot(context)``: the drive's rates from the heading and the command, with the drive, the
-            heading's index and the input port bound once (it runs at every derivative evaluation)."""
-            rate_of, heading, command = self._drive.configuration_rate, self._heading, self._command_port.Eval
+            """``qdot(context)``: the drive's rates from the heading and the command, with the drive's
+            function (``configuration_rate_function``), the heading's index and the input port bound once
+            (it runs at every derivative evaluation)."""
+            rate_of, heading = self._drive.configuration_rate_function(), self._heading
+            command = self._command_port.Eval
 
             def configuration_rate(context: Context) -> np.ndarray:
                 return rate_of(context.get_continuous_state_vector().GetAtIndex(heading), command(context))

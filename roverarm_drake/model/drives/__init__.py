@@ -20,7 +20,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -114,6 +114,12 @@ class DriveModel(abc.ABC):
     def configuration_rate(self, phi, command: np.ndarray) -> np.ndarray:
         """``qdot`` from the command: the base rates from the drive's controls, the arm rates as they are
         (floats, or object arrays of ``AutoDiffXd`` / ``Expression``)."""
+
+    def configuration_rate_function(self) -> Callable[[Any, np.ndarray], np.ndarray]:
+        """:meth:`configuration_rate` as a function of ``(phi, command)``, which the plant binds once and
+        calls at every derivative evaluation (a drive may bind its own function, without the method's
+        frame; a test holds the two equal)."""
+        return self.configuration_rate
 
     @abc.abstractmethod
     def controls(self, phi, rates: np.ndarray, memory: Sequence, deadband: float) -> tuple:

@@ -8,6 +8,7 @@ its limits :class:`AckermannLimits` (``max_speed``, ``max_steering_angle``). At 
 (No ``from __future__ import annotations``: the YAML loader reads the field types.)
 """
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -303,6 +304,10 @@ class Ackermann(LeverDrive):
     def configuration_rate(self, phi, command: np.ndarray) -> np.ndarray:
         """Eq. 8."""
         return configuration_rate_from_command(phi, command, self.rover_length)
+
+    def configuration_rate_function(self):
+        """Eq. 8 (:func:`configuration_rate_from_command`) with this rover's length bound."""
+        return functools.partial(configuration_rate_from_command, rover_length=self.rover_length)
 
     def controls(self, phi, rates: np.ndarray, memory, deadband: float) -> tuple:
         """Eq. 9 (generalised to reverse driving); near rest the memory decides (:func:`hold_at_rest`)."""
