@@ -69,16 +69,26 @@ def _memory_plain(context: Context, index: int) -> list[float]:
     return context.get_discrete_state(index).value().tolist()
 
 
-def _same_arguments(held: object, arguments: tuple) -> bool:
-    """Whether the solve's cache value ``held`` ``(solution, direction, its arguments, q)`` was solved from
-    ``arguments``: ``q``, ``X_d`` and ``Xdot_d`` (as bytes) and the direction by value, the weights by
-    identity (the weights cache makes new objects when the parameters change). Before the first solve it holds
-    what ``Value[object]()`` allocates, no tuple (a ``Value[object]`` may not hold None on every Drake)."""
-    if not isinstance(held, tuple):
-        return False
+#: What the solve entry holds before its first solve: ``[solution, direction, arguments, q]``, none set.
+_UNSOLVED = [None, 0, None, None]
+
+
+def _same_arguments(held: list, q_bytes: bytes, desired, desired_rate, weights, direction: int) -> bool:
+    """Whether the solve's cache value ``held`` ``[solution, direction, its arguments, q]`` was solved from
+    these arguments: ``q`` (as bytes), the weights by identity (the weights cache makes new objects when the
+    parameters change), the direction by value, then ``X_d`` and ``Xdot_d`` by their bytes (compared only
+    when the rest is equal: on the derivative path ``q`` differs). It keeps
+    ``(q bytes, X_d, Xdot_d, weights, direction)``, the arrays as the input ports gave them (fresh copies,
+    which nothing writes); before the first solve, None (:data:`_UNSOLVED`)."""
     kept = held[2]
+    if kept is None:
+        return False
     return (
-        kept[0] == arguments[0] and kept[3] is arguments[3] and kept[4] == arguments[4] and kept[1:3] == arguments[1:3]
+        kept[0] == q_bytes
+        and kept[3] is weights
+        and kept[4] == direction
+        and kept[1].tobytes() == desired.tobytes()
+        and kept[2].tobytes() == desired_rate.tobytes()
     )
 
 
@@ -252,6 +262,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             entry = solver_settings.entry
             self._solver_uses_direction = entry.uses_direction
             self._solve_rates = rate_solver(entry, law, robustness, self._limits)
+            # The dls entry's eq. 25 call itself, for the hot path (rate_solver's dls form without its tuple).
+            self._solve_eq25 = law.solve if entry.solve is solve_damped_least_squares else None
 
             self._configuration_port = self.DeclareVectorInputPort("configuration", geometry.num_configurations)
             self._desired_task_port = self.DeclareVectorInputPort("desired_task", law.num_tasks)
@@ -311,7 +323,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 solve_prerequisites.add(self.discrete_state_ticket(self._memory_index))
             self._solve_cache = self.DeclareCacheEntry(
                 "rates of eq. 25 and the solver's driving direction",
-                ValueProducer(allocate=Value[object]().Clone, calc=self._make_calc_solve()),
+                # Its value a list the calc writes in place (one call into Drake fewer than set_value);
+                # each context's entry is its own copy (Value[object] clones by deep copy).
+                ValueProducer(allocate=Value[object](_UNSOLVED).Clone, calc=self._make_calc_solve()),
                 prerequisites_of_calc=solve_prerequisites,
             )
             # The command inside the limits, from the solve and the memory, with the solve's diagnostics:
@@ -498,18 +512,27 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 (self._solver_uses_direction),
             )
             single_phase, active_phase, memory_index = self._single_phase, self._active_phase, self._memory_index
-            same_arguments = _same_arguments
+            same_arguments, solve_eq25, robustness = _same_arguments, self._solve_eq25, self._robustness
 
             def calc(context: Context, value) -> None:
                 phases = weights_of(context).get_value()
                 weights = phases[0] if single_phase else phases[active_phase(context)]
                 direction = int(context.get_discrete_state(memory_index).GetAtIndex(1)) if uses_direction else 1
                 q, desired, desired_rate = configuration(context), desired_task(context), desired_task_rate(context)
-                arguments = (q.tobytes(), desired.tobytes(), desired_rate.tobytes(), weights, direction)
-                if same_arguments(value.get_value(), arguments):
+                q_bytes, held = q.tobytes(), value.get_mutable_value()
+                kept = held[2]  # q first, here: on the derivative path it differs
+                if (
+                    kept is not None
+                    and kept[0] == q_bytes
+                    and same_arguments(held, q_bytes, desired, desired_rate, weights, direction)
+                ):
                     return  # recomputed at the arguments it holds: its value stands
+                arguments = (q_bytes, desired, desired_rate, weights, direction)
+                if solve_eq25 is not None:  # dls: eq. 25, the driving direction as it is
+                    held[:] = solve_eq25(q, desired, desired_rate, weights, robustness), direction, arguments, q
+                    return
                 solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
-                value.set_value((solution, chosen, arguments, q))
+                held[:] = solution, chosen, arguments, q
 
             return calc
 
@@ -563,15 +586,17 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             velocity, task_weights, gains = (context.get_numeric_parameter(i).CopyToVector() for i in indices)
             rates = self._law.solve_any_scalar(q, desired, desired_rate, velocity, task_weights, gains)
             memory = context.get_discrete_state(self._memory_index).CopyToVector()
-            value.set_value((_AnyScalarSolution(self._law, q, rates), int(memory[1].value()), None, q))
+            value.get_mutable_value()[:] = _AnyScalarSolution(self._law, q, rates), int(memory[1].value()), None, q
 
         def _make_limit(self):
             """``limit(context) -> (solution, command, direction, q)``: eq. 9 (the drive's controls from the
-            solve entry's rates and the memory), the command before the limits, the driving direction,
-            and the ``q`` the solve used (the configuration input's value: the entry is up to date with it)."""
+            solve entry's rates and the memory), the command before the limits, the solver's driving
+            direction, and the ``q`` the solve used (the configuration input's value: the entry is up to
+            date with it). The driving direction after the command is the drive's ``direction`` of it (the
+            command starts with the controls): the limited entry asks, the command port does not."""
             solve = self._solve_cache.EvalAbstract
             drive, layout, deadband = self._drive, self._layout, self._speed_deadband
-            controls_of, direction_of = drive.controls, drive.direction
+            controls_of = drive.controls
             memory_index, is_float = self._memory_index, self._is_float
             heading = layout.heading
 
@@ -584,13 +609,13 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 )
                 rates = solution.configuration_rate
                 controls = controls_of(float(q[heading]) if is_float else q[heading], rates, memory, deadband)
-                return solution, command_from_rates(controls, rates, layout), int(direction_of(controls, direction)), q
+                return solution, command_from_rates(controls, rates, layout), direction, q
 
             return limit
 
         def _make_calc_limited(self):
             """The calc of the limited command's cache entry (the diagnostics read it): :meth:`_make_limit`'s
-            command scaled into the limits."""
+            command scaled into the limits, and the driving direction after it."""
             limit, drive, limits, limits_off, arm = (
                 self._make_limit(),
                 self._drive,
@@ -602,7 +627,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             def calc(context: Context, value) -> None:
                 solution, command, direction, q = limit(context)
                 limited = LimitedCommand(command, 1.0, False) if limits_off else drive.limit(command, q[arm], limits)
-                value.set_value(_Solved(solution, limited, direction))
+                value.set_value(_Solved(solution, limited, int(drive.direction(command, direction))))
 
             return calc
 
@@ -610,6 +635,18 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             """The command port's calc (the hot path): the command from the solve entry, limited as the
             limited command's entry limits it (one call into Python besides the solve's)."""
             limit, drive_limit, limits, arm = self._make_limit(), self._drive.limit, self._limits, self._layout.arm
+            if self._limits_off and self._is_float:
+                # No limit set (the usual controller): the drive's float command (its fused form where it
+                # has one), written as it is computed (a test holds this port to the limited entry's command).
+                solve, command_of = self._solve_cache.EvalAbstract, self._drive.float_command
+                memory_index, heading, deadband = self._memory_index, self._layout.heading, self._speed_deadband
+
+                def calc_unlimited(context: Context, output) -> None:
+                    solution, _, _, q = solve(context).get_value()
+                    memory = _MemoryOf(context, memory_index)
+                    output.SetFromVector(command_of(q.item(heading), solution.configuration_rate, memory, deadband))
+
+                return calc_unlimited
             if self._limits_off:
                 return lambda context, output: output.SetFromVector(limit(context)[1])
 

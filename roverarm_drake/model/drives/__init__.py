@@ -20,7 +20,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -115,6 +115,12 @@ class DriveModel(abc.ABC):
         """``qdot`` from the command: the base rates from the drive's controls, the arm rates as they are
         (floats, or object arrays of ``AutoDiffXd`` / ``Expression``)."""
 
+    def configuration_rate_function(self) -> Callable[[Any, np.ndarray], np.ndarray]:
+        """:meth:`configuration_rate` as a function of ``(phi, command)``, which the plant binds once and
+        calls at every derivative evaluation (a drive may bind its own function, without the method's
+        frame; a test holds the two equal)."""
+        return self.configuration_rate
+
     @abc.abstractmethod
     def controls(self, phi, rates: np.ndarray, memory: Sequence, deadband: float) -> tuple:
         """The drive's entries of the command for the solved rates ``qdot`` (the base entries are read).
@@ -125,6 +131,13 @@ class DriveModel(abc.ABC):
             memory: the controller's memory ``[last steering angle, driving direction]``.
             deadband: speed below which the base is at rest (m/s).
         """
+
+    def float_command(self, phi: float, rates: np.ndarray, memory: Sequence, deadband: float) -> np.ndarray:
+        """The controller's command for float solved rates ``qdot``: :meth:`controls`, then the arm rates
+        (``qdot``'s entries after the base ``x, y, phi``), one float array: the command path without
+        limits. A drive may give a fused form (the car-like rover does); this is the plain one, and a
+        test holds every drive's to ``command_from_rates`` of its :meth:`controls`."""
+        return np.array([*self.controls(phi, rates, memory, deadband), *rates[HEADING + 1 :].tolist()])
 
     def direction(self, controls: Sequence, previous: int) -> int:
         """The driving direction (+1 forward, -1 reverse) after ``controls``: the sign of the forward speed,
