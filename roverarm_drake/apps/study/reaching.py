@@ -1,24 +1,33 @@
 """Random reaching tasks, seeded and reproducible: the ``generator: reaching`` base of a sweep.
 
-A reaching task is a random rover (1 to 3 links) that must move its arm tip
-by up to 30 cm in x and y, turn by up to 0.5 rad and change each elbow angle
-by up to 0.3 rad, with ``W_v = 0`` and a square ``J`` (heading and elbow
-angles as extra tasks). :func:`reaching_scenario_yaml` turns one task into
-scenario YAML; :func:`random_reaching_task` draws one from a
-``random.Random`` (the property tests draw the same fields with hypothesis).
+Two modes (``reaching.mode``):
+
+- ``fixed_tasks``: a random rover (1 to 3 links) must move its arm tip by up to
+  30 cm in x and y, turn by up to 0.5 rad and change each elbow angle by up to
+  0.3 rad, with ``W_v = 0`` and a square ``J`` (heading and elbow angles as extra
+  tasks). :func:`reaching_scenario_yaml` turns one task into scenario YAML;
+  :func:`random_reaching_task` draws one from a ``random.Random`` (the property
+  tests draw the same fields with hypothesis).
+- ``tip_only``: the same random rover must bring its tip to a point drawn
+  anywhere in a disc of ``target_radius`` around P (behind the rover, and beyond
+  the arm's reach, so that the base must drive); only the tip's target is named,
+  and the redundancy goes to the default soft tasks of
+  :mod:`roverarm_drake.model.reaching_tasks` (:func:`tip_only_scenario_yaml`,
+  :func:`random_tip_only_task`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import random
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from roverarm_drake.apps.study.parsed import parse_scenario_once
 from roverarm_drake.model.kinematics import RoverArmGeometry, end_effector_position
+from roverarm_drake.model.reaching_tasks import TIP_ONLY_WEIGHTS, tip_only_soft_tasks
 from roverarm_drake.run.plan import make_control_plan
 from roverarm_drake.scenario.schema import ScenarioError, parse_scenario
 
@@ -31,6 +40,10 @@ ANGLE_RANGE = (-2.5, 2.5)
 HEADING_OFFSET_RANGE = (-0.5, 0.5)
 ELBOW_OFFSET_RANGE = (-0.3, 0.3)
 END_EFFECTOR_OFFSET_RANGE = (-0.3, 0.3)
+#: The generator's modes: the heading and elbow angles fixed (``J`` square), or the tip's target alone.
+MODES = ("fixed_tasks", "tip_only")
+#: ``tip_only``: no target nearer to P than this (m): the heading toward a point is undefined on it.
+MIN_TARGET_DISTANCE = 0.05
 #: Draws in a row that may be refused before a task is given up (a refused draw is drawn again): a
 #: singular start is rare, so only settings that refuse every draw reach it.
 MAX_DRAWS = 100
@@ -50,7 +63,7 @@ log_period: {log_period!r}
 """
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class ReachingTask:
     """The random draws of one reaching task.
 
@@ -61,6 +74,8 @@ class ReachingTask:
         heading_offset: target heading minus the initial one (rad).
         elbow_offsets: for joints 2..n, target elbow angle minus ``pi - theta_k`` at the start (rad).
         end_effector_offset: target tip position minus the initial one (m).
+        tip_target: ``tip_only``: the tip's target ``[x, y]`` in the world (m); None for ``fixed_tasks``
+            (whose heading and elbow offsets the ``tip_only`` mode leaves at 0).
     """
 
     rover_length: float
@@ -69,6 +84,7 @@ class ReachingTask:
     heading_offset: float
     elbow_offsets: tuple[float, ...]
     end_effector_offset: tuple[float, float]
+    tip_target: tuple[float, float] | None = None
 
 
 def _floats(values: Sequence[float]) -> str:
@@ -122,6 +138,85 @@ def reaching_scenario_yaml(
     if sample_period is not None:
         text += f"controller: {{sample_period: {float(sample_period)!r}}}\n"
     return text
+
+
+_TIP_ONLY_TEMPLATE = """
+robot: {{rover_length: {rover_length!r}, link_lengths: {links}}}
+initial_configuration: {q0}
+extra_tasks: {tasks}
+motion:
+  {{duration: {motion_duration!r}, time_scaling: {time_scaling},
+   end_effector_target: {ee_target}, extra_task_target: {task_target}}}
+weights:
+  {{rover_rates: {rover_rates}, arm_rates: {arm_rates}, nonholonomic: 1, end_effector: [1, 1],
+   extra_tasks: {task_weights}}}
+feedback_gains: {gains}
+simulator_config: {{integration_scheme: runge_kutta3, max_step_size: 0.01, accuracy: 1.0e-6, use_error_control: true}}
+simulation_duration: {simulation_duration!r}
+log_period: {log_period!r}
+"""
+
+
+def tip_only_scenario_yaml(
+    task: ReachingTask,
+    simulation_duration: float = 10.0,
+    motion_duration: float = 1.0,
+    *,
+    time_scaling: str = "linear",
+    feedback_gain: float = 1.0,
+    log_period: float = 0.05,
+    sample_period: float | None = None,
+) -> str:
+    """Scenario YAML for a ``tip_only`` ``task``: the tip's target and the default soft tasks
+    (:func:`~roverarm_drake.model.reaching_tasks.tip_only_soft_tasks`), RK3 at 1e-6.
+
+    The arguments are those of :func:`reaching_scenario_yaml`; ``feedback_gain`` is the tip rows' ``K``
+    (the soft tasks have their own).
+    """
+    if task.tip_target is None:
+        raise ValueError("tip_only_scenario_yaml: the task has no tip_target (a fixed_tasks draw)")
+    n = len(task.link_lengths)
+    geometry = RoverArmGeometry(task.rover_length, task.link_lengths)
+    soft = tip_only_soft_tasks(geometry, task.tip_target)
+    tags = ["!HeadingToward {}"] + ["!Manipulability {}"] * (len(soft.tasks) - 1)
+    rates = TIP_ONLY_WEIGHTS.rates
+    text = _TIP_ONLY_TEMPLATE.format(
+        rover_length=float(task.rover_length),
+        links=_floats(task.link_lengths),
+        q0=_floats(task.initial_configuration),
+        tasks="[" + ", ".join(tags) + "]",
+        motion_duration=float(motion_duration),
+        time_scaling=time_scaling,
+        ee_target=_floats(task.tip_target),
+        task_target=_floats(soft.targets),
+        rover_rates=_floats([rates] * 3),
+        arm_rates=_floats([rates] * n),
+        task_weights=_floats(soft.weights),
+        gains=_floats([0.0, feedback_gain, feedback_gain, *soft.gains]),
+        simulation_duration=float(simulation_duration),
+        log_period=float(log_period),
+    )
+    if sample_period is not None:
+        text += f"controller: {{sample_period: {float(sample_period)!r}}}\n"
+    return text
+
+
+def random_tip_only_task(rng: random.Random, target_radius: float) -> ReachingTask:
+    """Draw one ``tip_only`` task from ``rng``: the rover and start of :func:`random_reaching_task` (the
+    same draws), then the tip's target uniform over the disc of ``target_radius`` (m) around P, less
+    the :data:`MIN_TARGET_DISTANCE` around P."""
+    task = random_reaching_task(rng)
+    distance = np.sqrt(rng.uniform(MIN_TARGET_DISTANCE**2, max(target_radius, MIN_TARGET_DISTANCE) ** 2))
+    bearing = rng.uniform(-np.pi, np.pi)  # from the rover's axis
+    x, y, heading = task.initial_configuration[:3]
+    target = (x + distance * np.cos(heading + bearing), y + distance * np.sin(heading + bearing))
+    return dataclasses.replace(
+        task,
+        heading_offset=0.0,
+        elbow_offsets=(0.0,) * len(task.elbow_offsets),
+        end_effector_offset=(0.0, 0.0),
+        tip_target=(float(target[0]), float(target[1])),
+    )
 
 
 def random_reaching_task(rng: random.Random) -> ReachingTask:
@@ -179,7 +274,12 @@ KEPT_TASKS = 8
 
 @functools.lru_cache(maxsize=KEPT_TASKS)
 def reaching_task_at(
-    seed: int, index: int, simulation_duration: float = 3.0, **options: object
+    seed: int,
+    index: int,
+    simulation_duration: float = 3.0,
+    mode: str = "fixed_tasks",
+    target_radius: float = 1.0,
+    **options: object,
 ) -> tuple[ReachingTask, str]:
     """Task ``index`` of the study seeded ``seed``, and its scenario YAML: the same for the same pair, anywhere.
 
@@ -195,12 +295,19 @@ def reaching_task_at(
         seed: the study's seed.
         index: the task's index.
         simulation_duration: simulated time (s).
+        mode: ``fixed_tasks`` or ``tip_only`` (:data:`MODES`); task ``index`` of both has the same rover and
+            start (the same draws), unless a draw was refused.
+        target_radius: ``tip_only``: the radius of the targets' disc around P (m).
         **options: further keyword arguments of :func:`reaching_scenario_yaml`.
     """
     rng = random.Random(f"reaching/{seed}/{index}")
     for _ in range(MAX_DRAWS):
-        task = random_reaching_task(rng)
-        text = reaching_scenario_yaml(task, simulation_duration, **options)
+        if mode == "tip_only":
+            task = random_tip_only_task(rng, target_radius)
+            text = tip_only_scenario_yaml(task, simulation_duration, **options)
+        else:
+            task = random_reaching_task(rng)
+            text = reaching_scenario_yaml(task, simulation_duration, **options)
         try:
             make_control_plan(parse_scenario_once(text))  # the plan refuses a singular start
         except ScenarioError as error:
@@ -211,7 +318,18 @@ def reaching_task_at(
 
 
 def reaching_parameters(task: ReachingTask) -> dict[str, float | int]:
-    """The draws of ``task`` a study bins its success rate by: links, offsets (m, rad)."""
+    """The draws of ``task`` a study bins its success rate by: links, offsets (m, rad); for a ``tip_only``
+    task the target's distance from P and its bearing from the rover's axis, ``|bearing|`` (rad)."""
+    if task.tip_target is not None:
+        x, y, heading = task.initial_configuration[:3]
+        dx, dy = task.tip_target[0] - x, task.tip_target[1] - y
+        bearing = np.arctan2(np.sin(np.arctan2(dy, dx) - heading), np.cos(np.arctan2(dy, dx) - heading))
+        return {
+            "reaching.num_links": len(task.link_lengths),
+            "reaching.target_distance": float(np.hypot(dx, dy)),
+            "reaching.target_bearing": float(abs(bearing)),
+            "reaching.rover_length": float(task.rover_length),
+        }
     return {
         "reaching.num_links": len(task.link_lengths),
         "reaching.end_effector_distance": float(np.hypot(*task.end_effector_offset)),

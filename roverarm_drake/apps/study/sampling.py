@@ -127,6 +127,8 @@ def run_scenario_text(
                 spec.seed,
                 draw,
                 spec.simulation_duration or 3.0,
+                mode=options.mode,
+                target_radius=options.target_radius,
                 motion_duration=options.motion_duration,
                 time_scaling=options.time_scaling,
                 feedback_gain=options.feedback_gain,

@@ -44,8 +44,10 @@ class SpecError(ValueError):
 class ReachingOptions:
     """Settings of the ``reaching`` generator's scenarios (SI).
 
-    ``feedback_gain`` is every entry of ``K`` but the non-holonomic row's (1/s);
-    ``sample_period`` (s) samples the controller, None for a continuous one.
+    ``feedback_gain`` is every entry of ``K`` but the non-holonomic row's (1/s; in ``tip_only`` the
+    tip rows', the soft tasks have their own); ``sample_period`` (s) samples the controller, None for a
+    continuous one. ``mode`` is ``fixed_tasks`` (heading and elbow angles prescribed, ``J`` square) or
+    ``tip_only`` (the tip's target alone, anywhere within ``target_radius`` (m) of P).
     """
 
     motion_duration: float = 1.0
@@ -53,6 +55,8 @@ class ReachingOptions:
     feedback_gain: float = 1.0
     log_period: float = 0.05
     sample_period: float | None = None
+    mode: str = "fixed_tasks"
+    target_radius: float = 1.0
 
 
 @dataclass
@@ -151,7 +155,7 @@ class SweepSpec:
             "seed": self.seed,
             "base_text": self.base_text,
             "generator": self.generator,
-            "reaching": dataclasses.asdict(self.reaching) if self.generator else None,
+            "reaching": _reaching_content(self.reaching) if self.generator else None,
             "plant": self.plant,
             "tolerance": self.tolerance,
             "simulation_duration": self.simulation_duration,
@@ -166,6 +170,18 @@ class SweepSpec:
             # was grid point k // samples holds other parameter sets under the same keys: another sweep.
             content["grid_order"] = "draw-major"
         return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _reaching_content(options: ReachingOptions) -> dict[str, object]:
+    """The generator's settings in a fingerprint: a setting at its default is left out, so a sweep stored
+    before the setting existed keeps its fingerprint."""
+    defaults = dataclasses.asdict(ReachingOptions())
+    content = dataclasses.asdict(options)
+    return {key: value for key, value in content.items() if key in _FINGERPRINTED or value != defaults[key]}
+
+
+#: The generator's settings that every fingerprint holds (the others only away from their defaults).
+_FINGERPRINTED = ("motion_duration", "time_scaling", "feedback_gain", "log_period", "sample_period")
 
 
 def count_pending(spec: SweepSpec, done: set[tuple[int, str]]) -> int:
@@ -382,6 +398,17 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         raise SpecError(f"generator: {fixed.generator!r} is not one of {', '.join(GENERATORS)}")
     if fixed.reaching is not None and fixed.generator is None:
         raise SpecError("reaching: settings of the reaching generator; needs generator: reaching")
+    if fixed.reaching is not None:
+        # Local import: the generator's module imports this one's neighbours (sampling, runner).
+        from roverarm_drake.apps.study.reaching import MIN_TARGET_DISTANCE, MODES
+
+        if fixed.reaching.mode not in MODES:
+            raise SpecError(f"reaching.mode: {fixed.reaching.mode!r} is not one of {', '.join(MODES)}")
+        radius = fixed.reaching.target_radius
+        if not (math.isfinite(radius) and MIN_TARGET_DISTANCE < radius <= 100.0):
+            raise SpecError(
+                f"reaching.target_radius: must be a finite number in ({MIN_TARGET_DISTANCE:g}, 100] m, got {radius}"
+            )
     if fixed.plant is not None and fixed.plant not in PLANTS:
         raise SpecError(f"plant: {fixed.plant!r} is not one of {', '.join(PLANTS)}")
     if not (math.isfinite(fixed.tolerance) and fixed.tolerance > 0):
