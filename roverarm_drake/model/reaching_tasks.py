@@ -45,7 +45,7 @@ class TipOnlyWeights:
     """
 
     heading: float = 1.0e-2
-    manipulability: float = 1.0e-3
+    manipulability: float = 0.0
     rates: float = 1.0e-4
     heading_gain: float = 1.0
     manipulability_gain: float = 1.0
@@ -71,11 +71,11 @@ def tip_only_soft_tasks(
     """The default soft tasks of ``robot`` reaching ``tip_target`` ``[x, y]`` (m).
 
     Heading toward the target for every arm; the arm's manipulability toward its largest value for
-    two links or more (one link has none: ``det(J_a J_a^T)`` is 0 everywhere).
+    two links or more (one link has none: ``det(J_a J_a^T)`` is 0 everywhere), unless its weight is 0.
     """
     tasks: list[ExtraTask] = [HeadingToward(target=[float(tip_target[0]), float(tip_target[1])])]
     targets, task_weights, gains = [0.0], [weights.heading], [weights.heading_gain]
-    if robot.num_links >= 2:
+    if robot.num_links >= 2 and weights.manipulability > 0:
         largest = maximum_manipulability(robot)
         tasks.append(Manipulability())
         targets.append(largest)

@@ -16,6 +16,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
@@ -230,6 +231,16 @@ def _slow_block(time: float, block_start: float, end_time: float, steps: int, ma
     )
 
 
+class RunWatch(Protocol):
+    """What :func:`simulate`'s ``watch`` is: every ``period`` s of simulated time (at the first integrator
+    step at or after it), called with the time (s), the task vector ``X`` the controller computes and the
+    integrator steps taken; a returned text ends the run there, as its ``stop_reason``."""
+
+    period: float
+
+    def __call__(self, time: float, task: np.ndarray, steps: int) -> str | None: ...
+
+
 def _monitor(
     diagram: Diagram,
     control: RunControl | None,
@@ -237,11 +248,14 @@ def _monitor(
     simulator: Simulator,
     max_steps: int | None,
     end_time: float = math.inf,
+    watch: Callable[[Context], str | None] | None = None,
 ) -> Callable[[Context], EventStatus]:
     """The Simulator monitor: ends the run at the first step after a stop request or ``max_steps``
     integrator steps, within ``FINITE_CHECK_EVERY`` steps of a non-finite state and, with
     ``max_steps``, at the end of the :data:`STALL_BLOCKS`-th slow block of :data:`STALL_WINDOW` steps
     in a row (:func:`_slow_block`: its pace cannot reach ``end_time`` within them).
+
+    ``watch`` (of the root context) ends the run when it returns a reason.
 
     The reason goes into ``stop["reason"]``, and ``stop["interrupted"]`` says whether it was a
     stop request (the monitor's return value only ends ``AdvanceTo``).
@@ -263,6 +277,11 @@ def _monitor(
             block.update(steps=steps, start=context.get_time(), slow=block["slow"] + 1 if stalled else 0)
             if block["slow"] >= STALL_BLOCKS:
                 stop.update(reason=f"stopped at t = {context.get_time():.4g} s: {stalled}")
+                return EventStatus.ReachedTermination(diagram, stop["reason"])
+        if watch is not None:
+            ended = watch(context)
+            if ended is not None:
+                stop.update(reason=f"stopped at t = {context.get_time():.4g} s: {ended}")
                 return EventStatus.ReachedTermination(diagram, stop["reason"])
         # The state is checked every FINITE_CHECK_EVERY steps (a Python walk over its groups costs
         # several microseconds a step); the logs are checked sample by sample after the run.
@@ -286,6 +305,7 @@ def simulate(
     make_diagram: Callable[[Scenario], RoverArmDiagram] | None = None,
     control: RunControl | None = None,
     max_steps: int | None = None,
+    watch: RunWatch | None = None,
 ) -> SimulationResult:
     """Simulate ``scenario`` and return its logs.
 
@@ -306,6 +326,8 @@ def simulate(
             sooner as ``stalled`` once the pace of each of :data:`STALL_BLOCKS` blocks of
             :data:`STALL_WINDOW` steps in a row needs more than :data:`STALL_FACTOR` times the steps
             it has left to reach its end.
+        watch: a :class:`RunWatch` that may end the run early (a sweep's hold and no-progress rules),
+            its reason the run's ``stop_reason``; None: none.
 
     Returns:
         A :class:`SimulationResult`. A run that stops early returns too, with ``completed``
@@ -361,7 +383,18 @@ def simulate(
 
     end_time = scenario.simulation_duration if duration is None else duration
     stop = {"reason": None, "interrupted": False}
-    simulator.set_monitor(_monitor(built.diagram, control, stop, simulator, max_steps, end_time))
+    watched = None
+    if watch is not None:
+        next_check = [0.0]
+
+        def watched(context: Context) -> str | None:
+            now = context.get_time()
+            if now < next_check[0]:
+                return None
+            next_check[0] = now + watch.period
+            return watch(now, task_port.Eval(controller_context), simulator.get_num_steps_taken())
+
+    simulator.set_monitor(_monitor(built.diagram, control, stop, simulator, max_steps, end_time, watched))
     # Error control may shrink the steps without end (a stiff or near-singular loop): below a step
     # a thousand times shorter than one that spends the whole step budget on this run, it throws instead.
     integrator = simulator.get_mutable_integrator()

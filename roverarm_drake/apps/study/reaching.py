@@ -151,7 +151,7 @@ weights:
   {{rover_rates: {rover_rates}, arm_rates: {arm_rates}, nonholonomic: 1, end_effector: [1, 1],
    extra_tasks: {task_weights}}}
 feedback_gains: {gains}
-simulator_config: {{integration_scheme: runge_kutta3, max_step_size: 0.01, accuracy: 1.0e-6, use_error_control: true}}
+simulator_config: {{integration_scheme: runge_kutta3, max_step_size: 0.02, accuracy: 1.0e-3, use_error_control: true}}
 simulation_duration: {simulation_duration!r}
 log_period: {log_period!r}
 """
@@ -168,7 +168,9 @@ def tip_only_scenario_yaml(
     sample_period: float | None = None,
 ) -> str:
     """Scenario YAML for a ``tip_only`` ``task``: the tip's target and the default soft tasks
-    (:func:`~roverarm_drake.model.reaching_tasks.tip_only_soft_tasks`), RK3 at 1e-6.
+    (:func:`~roverarm_drake.model.reaching_tasks.tip_only_soft_tasks`), RK3 at an accuracy of 1e-3 with
+    steps up to 20 ms (a tenth of the cost of 1e-6 and 10 ms; the closed loop corrects what the
+    integration errs, and each of the first 30 tasks ends within 1 mm of its target either way).
 
     The arguments are those of :func:`reaching_scenario_yaml`; ``feedback_gain`` is the tip rows' ``K``
     (the soft tasks have their own).

@@ -62,6 +62,123 @@ class VariantSummary:
         return self.successes / self.runs if self.runs else 0.0
 
 
+#: What the report sets the controller's compute time per control step beside (s): NEO's reported solve time
+#: and the period of Holistic's 40 Hz control loop.
+NEO_CONTROL_STEP = 9.8e-3
+HOLISTIC_CONTROL_PERIOD = 1.0 / 40.0
+
+
+@dataclass(frozen=True)
+class VariantMetrics:
+    """The further measures of one variant's stored runs (each None where no run has it).
+
+    Attributes:
+        variant: its name.
+        runs: its stored runs.
+        strict_successes: runs within the spec's ``strict_tolerance`` at the end (None without one).
+        strict_wilson: its 95 % Wilson interval.
+        median_strict_time: median time to target at the strict tolerance of those runs (s).
+        limited_runs: runs with joint position limits; ``violating_runs``: those with a logged sample past one.
+        median_base_path: median length of P's path over the runs that reached (m).
+        median_min_manipulability: median over the runs of each run's smallest arm manipulability (m^2).
+        step_median, step_p99: medians over the runs of each run's median and 99th percentile of the
+            controller's compute time per control step (s).
+        early_ends: how the sweep's rules ended runs (``held``, ``no progress``, ``stalled``) -> count.
+    """
+
+    variant: str
+    runs: int
+    strict_successes: int | None
+    strict_wilson: tuple[float, float] | None
+    median_strict_time: float | None
+    limited_runs: int
+    violating_runs: int
+    median_base_path: float | None
+    median_min_manipulability: float | None
+    step_median: float | None
+    step_p99: float | None
+    early_ends: dict[str, int]
+
+
+def _median_of(values: list[object]) -> float | None:
+    numbers = [float(v) for v in values if isinstance(v, int | float) and np.isfinite(v)]
+    return float(np.median(numbers)) if numbers else None
+
+
+def variant_metrics(spec: SweepSpec, rows: list[dict]) -> list[VariantMetrics]:
+    """One :class:`VariantMetrics` per variant of ``spec``, in spec order, over the spec's samples."""
+    metrics = []
+    for variant in spec.variants:
+        mine = [r for r in rows if r["variant"] == variant and r["sample"] < spec.num_samples]
+        strict = None if spec.strict_tolerance is None else sum(bool(r.get("strict_success")) for r in mine)
+        limited = [r for r in mine if r.get("joint_limit_violations") is not None]
+        metrics.append(
+            VariantMetrics(
+                variant=variant,
+                runs=len(mine),
+                strict_successes=strict,
+                strict_wilson=None if strict is None else wilson_interval(strict, len(mine)),
+                median_strict_time=_median_of([r.get("strict_time_to_target") for r in mine]),
+                limited_runs=len(limited),
+                violating_runs=sum(1 for r in limited if r["joint_limit_violations"] > 0),
+                median_base_path=_median_of([r.get("base_path_length") for r in mine if r["success"]]),
+                median_min_manipulability=_median_of([r.get("min_manipulability") for r in mine]),
+                step_median=_median_of([r.get("control_step_median") for r in mine]),
+                step_p99=_median_of([r.get("control_step_p99") for r in mine]),
+                early_ends=dict(Counter(r["early_end"] for r in mine if r.get("early_end")).most_common()),
+            )
+        )
+    return metrics
+
+
+def _milliseconds(value: float | None) -> str:
+    return "n/a" if value is None else f"{value * 1e3:.2f}"
+
+
+def metrics_table(spec: SweepSpec, metrics: list[VariantMetrics]) -> str:
+    """The further measures per variant in markdown, and a line on what they mean."""
+    strict = spec.strict_tolerance is not None
+    head = "| variant |"
+    rule = "|---|"
+    if strict:
+        head += f" within {spec.strict_tolerance:g} (95 % Wilson) | median time to {spec.strict_tolerance:g} (s) |"
+        rule += "---|---|"
+    head += (
+        " runs past a joint limit | median base path, reached (m) | median smallest manipulability (m^2) "
+        "| control step, median (ms) | control step, 99th pct. (ms) | ended early |"
+    )
+    rule += "---|---|---|---|---|---|"
+    lines = [head, rule]
+    for m in metrics:
+        line = f"| {m.variant} |"
+        if strict:
+            low, high = m.strict_wilson or (0.0, 1.0)
+            rate = m.strict_successes / m.runs if m.runs else 0.0
+            line += (
+                f" {m.strict_successes} of {m.runs}: {rate:.1%} ({low:.1%}-{high:.1%}) "
+                f"| {_seconds(m.median_strict_time)} |"
+            )
+        violations = f"{m.violating_runs} of {m.limited_runs}" if m.limited_runs else "no limits"
+        path = "n/a" if m.median_base_path is None else f"{m.median_base_path:.2f}"
+        manipulability = "n/a" if m.median_min_manipulability is None else f"{m.median_min_manipulability:.2g}"
+        ends = "; ".join(f"{kind}: {count}" for kind, count in m.early_ends.items()) or "none"
+        line += (
+            f" {violations} | {path} | {manipulability} | {_milliseconds(m.step_median)} "
+            f"| {_milliseconds(m.step_p99)} | {ends} |"
+        )
+        lines.append(line)
+    lines += [
+        "",
+        "Control step: one evaluation of the controller's command at a logged state of the run (the solve, the "
+        "drive's controls, the limits), timed after the run on its worker; medians over the runs of each run's "
+        f"median and 99th percentile, beside NEO's {NEO_CONTROL_STEP * 1e3:.1f} ms and the "
+        f"{HOLISTIC_CONTROL_PERIOD * 1e3:.0f} ms period of Holistic's 40 Hz loop. Manipulability: "
+        "sqrt(det(J_a J_a^T)) of an arm of two links or more. Ended early: held (within the smallest tolerance for "
+        "hold_time after the motion), no progress, stalled (the spec's rules).",
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def wilson_interval(successes: int, runs: int, confidence: float = 0.95) -> tuple[float, float]:
     """The Wilson score interval of ``successes`` in ``runs`` ((0, 1) without runs)."""
     if runs == 0:
@@ -107,14 +224,54 @@ def _failures(failures: dict[str, int]) -> str:
     return "; ".join(f"{kind}: {count}" for kind, count in failures.items()) or "none"
 
 
-def write_csv(summaries: list[VariantSummary], path: Path, planned: int, partial: bool = False) -> Path:
+def write_csv(
+    summaries: list[VariantSummary],
+    path: Path,
+    planned: int,
+    partial: bool = False,
+    metrics: list[VariantMetrics] | None = None,
+) -> Path:
     """``summary.csv``: one row per variant (rates as fractions, times in s), with the runs ``planned`` for
-    each variant and whether the summary is ``partial`` (a stopped sweep, or one that lost runs)."""
-    replace_atomically(path, lambda stream: _write_csv_rows(summaries, stream, planned, partial))
+    each variant, whether the summary is ``partial`` (a stopped sweep, or one that lost runs) and the
+    further measures of ``metrics`` (:func:`variant_metrics`; m, m^2, s)."""
+    replace_atomically(path, lambda stream: _write_csv_rows(summaries, stream, planned, partial, metrics))
     return path
 
 
-def _write_csv_rows(summaries: list[VariantSummary], stream, planned: int, partial: bool) -> None:
+_METRIC_COLUMNS = (
+    "strict_successes",
+    "strict_wilson_low",
+    "strict_wilson_high",
+    "median_strict_time_to_target",
+    "runs_with_joint_limits",
+    "runs_past_a_joint_limit",
+    "median_base_path_length",
+    "median_min_manipulability",
+    "control_step_median",
+    "control_step_p99",
+)
+
+
+def _metric_cells(m: VariantMetrics) -> list[str]:
+    def cell(value: float | None) -> str:
+        return "" if value is None else f"{value:.6g}"
+
+    wilson = m.strict_wilson or (None, None)
+    return [
+        "" if m.strict_successes is None else str(m.strict_successes),
+        cell(wilson[0]),
+        cell(wilson[1]),
+        cell(m.median_strict_time),
+        str(m.limited_runs),
+        str(m.violating_runs),
+        cell(m.median_base_path),
+        cell(m.median_min_manipulability),
+        cell(m.step_median),
+        cell(m.step_p99),
+    ]
+
+
+def _write_csv_rows(summaries: list[VariantSummary], stream, planned: int, partial: bool, metrics=None) -> None:
     writer = csv.writer(stream)
     writer.writerow(
         [
@@ -130,13 +287,16 @@ def _write_csv_rows(summaries: list[VariantSummary], stream, planned: int, parti
             "failures",
             "planned_runs",
             "partial",
+            *(_METRIC_COLUMNS if metrics is not None else ()),
         ]
     )
+    by_variant = {m.variant: m for m in metrics or []}
     for s in summaries:
         writer.writerow(
             [s.variant, s.runs, s.successes, f"{s.rate:.6f}", f"{s.wilson[0]:.6f}", f"{s.wilson[1]:.6f}"]
             + ["" if t is None else f"{t:.6f}" for t in (s.median_time, s.p95_time)]
             + [s.untimed, _failures(s.failures), planned, "true" if partial else "false"]
+            + (_metric_cells(by_variant[s.variant]) if metrics is not None else [])
         )
 
 
@@ -380,6 +540,7 @@ def summary_markdown(
         f"{stored} of {spec.num_runs} runs stored.",
         "",
         markdown_table(summaries),
+        metrics_table(spec, variant_metrics(spec, rows)),
         _wall_time_line(sessions),
     ]
     untimed = {s.variant: s.untimed for s in summaries if s.untimed}
@@ -418,7 +579,8 @@ def write_reports(
     ``summary.md`` says it in its first line and ``summary.csv`` in its ``partial`` column.
     """
     summaries = summarize_variants(spec, rows)
-    written = {"csv": write_csv(summaries, folder / CSV_NAME, spec.num_samples, partial is not None)}
+    metrics = variant_metrics(spec, rows)
+    written = {"csv": write_csv(summaries, folder / CSV_NAME, spec.num_samples, partial is not None, metrics)}
     plots = {
         "success by parameter": plot_success_by_parameter(spec, rows, folder / PARAMETERS_PLOT),
         "paired time to target": plot_paired_times(spec, rows, folder / PAIRED_PLOT),

@@ -18,6 +18,13 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
+from roverarm_drake.apps.study.metrics import (
+    ReachWatch,
+    base_path_length,
+    control_step_times,
+    joint_limit_violations,
+    smallest_manipulability,
+)
 from roverarm_drake.apps.study.parsed import parse_scenario_once
 from roverarm_drake.apps.study.sampling import reaching_error, run_scenario_text
 from roverarm_drake.apps.study.spec import SpecError, SweepSpec
@@ -49,6 +56,14 @@ ROW_FIELDS = (
     "final_time",
     "wall_time",
     "num_steps",
+    "strict_success",
+    "strict_time_to_target",
+    "early_end",
+    "base_path_length",
+    "min_manipulability",
+    "joint_limit_violations",
+    "control_step_median",
+    "control_step_p99",
 )
 
 
@@ -86,28 +101,67 @@ def _largest(values: np.ndarray) -> float | None:
     return float(np.max(np.abs(values))) if values.size else None
 
 
-def _row_from_result(result: SimulationResult, tolerance: float) -> dict[str, object]:
-    """The metrics of a simulated run (success, errors, rates, slip, cost)."""
+def judged_entries(plan_active: np.ndarray, num_end_effector: int, judged: str) -> np.ndarray:
+    """Which entries of the task vector a sweep judges: the active ones (``all``), or the tip's alone."""
+    active = np.asarray(plan_active, bool).copy()
+    if judged == "end_effector":
+        active[num_end_effector:] = False
+    return active
+
+
+def reach_watch(spec: SweepSpec, scenario: Scenario) -> ReachWatch | None:
+    """The spec's hold and no-progress rules for a run of ``scenario``, None when the spec has neither."""
+    if spec.hold_time is None and spec.no_progress_time is None:
+        return None
+    plan = make_control_plan(scenario)
+    last = plan.phase_motions[-1]
+    judged = judged_entries(last.active, plan.robot.layout.num_end_effector, spec.judged)
+    return ReachWatch(
+        target=np.asarray(last.target, float),
+        judged=judged,
+        settled_after=last.start_time + last.duration,
+        hold_tolerance=min(spec.tolerances),
+        hold_time=spec.hold_time,
+        no_progress_time=spec.no_progress_time,
+        max_steps=spec.max_steps,
+        end_time=scenario.simulation_duration,
+    )
+
+
+def _row_from_result(result: SimulationResult, spec: SweepSpec, watch: ReachWatch | None = None) -> dict[str, object]:
+    """The metrics of a simulated run (success at each tolerance, errors, rates, slip, path, cost)."""
+    tolerance = spec.tolerance
     last = result.plan.phase_motions[-1]  # the plan the run's diagram was built from
-    active = np.asarray(last.active, bool)
+    active = judged_entries(last.active, result.plan.robot.layout.num_end_effector, spec.judged)
     final_errors = np.abs(result.final_task - last.target)[active]
     logged = np.abs(result.signals["task"] - last.target)[:, active]
     signals = result.signals
     command = signals["command"]
-    # The sweep's success: the run completes and every active task is within the spec's tolerance at
-    # the end (not the run's own verdict, whose tolerance is TARGET_TOLERANCE and which also judges
-    # the slip: a sweep reports the slip in its own column).
-    reached = bool(result.completed and np.all(np.isfinite(final_errors)) and np.max(final_errors) <= tolerance)
-    if not result.completed:
+    # A run the watch ended (held, or no progress) ended as the sweep's rules end it: judged on its errors then.
+    ended = result.completed or (watch is not None and watch.ended in ("held", "no progress"))
+    finite = bool(np.all(np.isfinite(final_errors)))
+
+    def within(limit: float) -> bool:
+        return bool(ended and finite and np.max(final_errors) <= limit)
+
+    # The sweep's success: the run ends (completes, or is ended by the watch) with every judged task within
+    # the spec's tolerance (not the run's own verdict, whose tolerance is TARGET_TOLERANCE and which also
+    # judges the slip: a sweep reports the slip in its own column).
+    reached = within(tolerance)
+    if not ended:
         kind, message = failure_kind(result.stop_reason or ""), result.stop_reason
     elif not reached:
-        kind = "not reached"
+        kind = "no progress" if watch is not None and watch.ended == "no progress" else "not reached"
         message = f"largest final task error {np.max(final_errors):.3g} > tolerance {tolerance:g}"
+        if kind == "no progress":
+            message = f"{result.stop_reason}; {message}"
     else:
         kind, message = None, None
     slip = None
     if "rear_axle_forward_speed" in signals:
         slip = multibody_metrics(result)["max_rear_axle_lateral_slip_ratio"]
+    strict = spec.strict_tolerance
+    steps = control_step_times(result)
     return {
         "success": reached,
         "failure_kind": kind,
@@ -125,6 +179,16 @@ def _row_from_result(result: SimulationResult, tolerance: float) -> dict[str, ob
         "final_time": result.final_time,
         "wall_time": result.wall_time,
         "num_steps": result.num_steps,
+        "strict_success": None if strict is None else within(strict),
+        "strict_time_to_target": (
+            time_to_target(result.times, logged, strict) if strict is not None and within(strict) else None
+        ),
+        "early_end": None if watch is None else watch.ended,
+        "base_path_length": base_path_length(result),
+        "min_manipulability": smallest_manipulability(result),
+        "joint_limit_violations": joint_limit_violations(result),
+        "control_step_median": float(np.median(steps)) if steps.size else None,
+        "control_step_p99": float(np.percentile(steps, 99)) if steps.size else None,
     }
 
 
@@ -175,13 +239,19 @@ def run_sample(spec: SweepSpec, sample: int, variant: str) -> dict[str, object]:
     try:
         text, row["parameters"] = run_scenario_text(spec, sample, variant)
         scenario = checked_scenario(spec, text)
+        watch = reach_watch(spec, scenario)
         if spec.plant == "multibody":
             result = simulate(
-                scenario, name="sweep", plant="multibody", make_diagram=make_multibody_diagram, max_steps=spec.max_steps
+                scenario,
+                name="sweep",
+                plant="multibody",
+                make_diagram=make_multibody_diagram,
+                max_steps=spec.max_steps,
+                watch=watch,
             )
         else:
-            result = simulate(scenario, name="sweep", plant="kinematic", max_steps=spec.max_steps)
-        row.update(_row_from_result(result, spec.tolerance))
+            result = simulate(scenario, name="sweep", plant="kinematic", max_steps=spec.max_steps, watch=watch)
+        row.update(_row_from_result(result, spec, watch))
     except ScenarioError as error:
         row.update(failure_kind="invalid", failure_message=str(error))
     except Exception as error:  # one bad run is a row, not the end of the sweep

@@ -9,6 +9,7 @@ comparisons are paired. A draw depends only on the seed and its index.
 
 from __future__ import annotations
 
+import dataclasses
 import random
 import typing
 
@@ -121,7 +122,10 @@ def run_scenario_text(
     overrides = spec.variants[variant] if variant is not None else {}
     parameters: dict[str, object] = {}
     if spec.generator == "reaching":
-        options = spec.reaching
+        # A variant's reaching.KEY overrides the generator's setting (its mode, its motion...).
+        settings = {path.removeprefix("reaching."): v for path, v in overrides.items() if path.startswith("reaching.")}
+        overrides = {path: v for path, v in overrides.items() if not path.startswith("reaching.")}
+        options = dataclasses.replace(spec.reaching, **settings)
         try:
             task, text = reaching_task_at(
                 spec.seed,

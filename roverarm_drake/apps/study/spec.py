@@ -29,6 +29,8 @@ from roverarm_drake.scenario.schema import Scenario
 PLANTS = ("kinematic", "multibody")
 #: Random bases a sweep can draw from instead of a scenario.
 GENERATORS = ("reaching",)
+#: What a sweep's success judges: every active task, or the tip's entries alone.
+JUDGED = ("all", "end_effector")
 #: Distributions of a ``vary`` entry.
 DISTRIBUTIONS = ("uniform", "choice", "grid")
 _REQUIRED = {"required": True}
@@ -70,6 +72,10 @@ class _FixedKeys:
     reaching: ReachingOptions | None = None
     plant: str | None = None
     tolerance: float = 1e-3
+    strict_tolerance: float | None = None
+    judged: str = "all"
+    hold_time: float | None = None
+    no_progress_time: float | None = None
     simulation_duration: float | None = None
     max_steps: int = 2000
     paired: list[str] | None = None
@@ -104,7 +110,15 @@ class SweepSpec:
         reaching: the generator's settings.
         plant: ``kinematic`` or ``multibody``: the spec's ``plant``, else the base scenario's, else
             ``kinematic``; every run drives it, whatever its scenario's ``plant`` says.
-        tolerance: largest error of every active task at the end for success (m or rad).
+        tolerance: largest error of every judged task at the end for success (m or rad).
+        strict_tolerance: a second, stricter tolerance whose success the rows and the report also give
+            (m or rad), or None.
+        judged: which tasks success judges: ``all`` (every active task) or ``end_effector`` (the tip's
+            entries alone: a tip-only study, whose soft tasks are no requirement).
+        hold_time: a run ends once every judged task has stayed within the smallest tolerance for this
+            long after its last motion (s), or None (:class:`~roverarm_drake.apps.study.metrics.ReachWatch`).
+        no_progress_time: a run ends once its largest judged error, outside the smallest tolerance, fell
+            by less than 1 % over this long after its last motion (s), or None.
         simulation_duration: overrides the base's simulated time (s), or None.
         max_steps: integrator steps after which a run stops as failed (``step limit``); a run whose
             step size collapses stops sooner, as ``stalled``, once its pace cannot reach its end within
@@ -127,6 +141,15 @@ class SweepSpec:
     vary: tuple[Distribution, ...]
     variants: dict[str, dict[str, object]]
     paired: tuple[str, ...]
+    strict_tolerance: float | None = None
+    judged: str = "all"
+    hold_time: float | None = None
+    no_progress_time: float | None = None
+
+    @property
+    def tolerances(self) -> tuple[float, ...]:
+        """The tolerances the sweep judges: ``tolerance``, then ``strict_tolerance`` if any."""
+        return (self.tolerance,) if self.strict_tolerance is None else (self.tolerance, self.strict_tolerance)
 
     @property
     def grid(self) -> tuple[Distribution, ...]:
@@ -165,6 +188,12 @@ class SweepSpec:
         }
         # A run's stop rules decide its row too: a stall stops a run sooner than its step limit.
         content["stall"] = [STALL_WINDOW, STALL_FACTOR, STALL_BLOCKS]
+        # The settings a sweep stored before they existed did not have: in the fingerprint when set.
+        for key in ("strict_tolerance", "hold_time", "no_progress_time"):
+            if getattr(self, key) is not None:
+                content[key] = getattr(self, key)
+        if self.judged != "all":
+            content["judged"] = self.judged
         if self.grid:
             # Sample k is draw k // grid_size at grid point k % grid_size; a sweep stored when sample k
             # was grid point k // samples holds other parameter sets under the same keys: another sweep.
@@ -314,7 +343,26 @@ def _distribution(path: str, raw: object, base_raw: dict | None) -> Distribution
     return Distribution(path, "uniform" if pair else "uniform_each", stored)
 
 
-def _variants(raw: object, base_raw: dict | None) -> dict[str, dict[str, object]]:
+def _check_generator_setting(path: str, value: object, where: str, generator: str | None) -> None:
+    """A variant's ``reaching.KEY``: a setting of the generator, of its kind (a mode of :data:`MODES`)."""
+    # Local import: the generator's module imports this one's neighbours (sampling, runner).
+    from roverarm_drake.apps.study.reaching import MODES
+
+    key = path.removeprefix("reaching.")
+    options = {f.name: f for f in dataclasses.fields(ReachingOptions)}
+    if generator is None:
+        raise SpecError(f"{where}: {path} is a setting of the reaching generator; needs generator: reaching")
+    if key not in options:
+        raise SpecError(f"{where}: {path!r} is not a reaching setting (allowed: {', '.join(options)})")
+    if key == "mode" and value not in MODES:
+        raise SpecError(f"{where}: reaching.mode takes one of {', '.join(MODES)}, got {value!r}")
+    if key in ("mode", "time_scaling") and not isinstance(value, str):
+        raise SpecError(f"{where}: {path} takes a string, got {value!r}")
+    if key not in ("mode", "time_scaling") and not (_is_number(value) or (key == "sample_period" and value is None)):
+        raise SpecError(f"{where}: {path} takes a number, got {value!r}")
+
+
+def _variants(raw: object, base_raw: dict | None, generator: str | None = None) -> dict[str, dict[str, object]]:
     if raw is None:
         return {"base": {}}
     if not isinstance(raw, dict) or not raw:
@@ -328,6 +376,9 @@ def _variants(raw: object, base_raw: dict | None) -> dict[str, dict[str, object]
             raise SpecError(f"variants.{name}: expected a mapping of dotted scenario keys to values, got {overrides!r}")
         for path, value in overrides.items():
             _refuse_plant(str(path), f"variants.{name}.plant")
+            if str(path).startswith("reaching."):
+                _check_generator_setting(str(path), value, f"variants.{name}", generator)
+                continue
             try:
                 check_value(str(path), value, f"variants.{name}", _base_size(str(path), base_raw))
             except SpecError as error:
@@ -418,6 +469,17 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         raise SpecError(f"simulation_duration: must be a finite number > 0 s, got {duration}")
     if fixed.max_steps <= 0:
         raise SpecError(f"max_steps: must be an integer > 0, got {fixed.max_steps}")
+    if fixed.strict_tolerance is not None and not (0 < fixed.strict_tolerance <= fixed.tolerance):
+        raise SpecError(
+            f"strict_tolerance: must be a number > 0 and <= tolerance ({fixed.tolerance:g}), "
+            f"got {fixed.strict_tolerance}"
+        )
+    if fixed.judged not in JUDGED:
+        raise SpecError(f"judged: {fixed.judged!r} is not one of {', '.join(JUDGED)}")
+    for key in ("hold_time", "no_progress_time"):
+        value = getattr(fixed, key)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise SpecError(f"{key}: must be a finite number > 0 s, got {value}")
     base_text = _resolve_base(fixed.base, folder or Path.cwd()) if fixed.base is not None else None
     try:
         base_raw = yaml_load(data=base_text) if base_text is not None else None
@@ -430,7 +492,7 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
     if not isinstance(vary_raw, dict):
         raise SpecError(f"vary: expected a mapping of dotted scenario keys to distributions, got {vary_raw!r}")
     vary = tuple(_distribution(str(path), value, base_raw) for path, value in vary_raw.items())
-    variants = _variants(raw.get("variants"), base_raw)
+    variants = _variants(raw.get("variants"), base_raw, fixed.generator)
     paired = tuple(fixed.paired) if fixed.paired is not None else tuple(list(variants)[:2])
     if fixed.paired is not None and (len(paired) != 2 or any(name not in variants for name in paired)):
         raise SpecError(f"paired: expected two of the variants ({', '.join(variants)}), got {list(paired)}")
@@ -448,6 +510,10 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         vary=vary,
         variants=variants,
         paired=paired,
+        strict_tolerance=fixed.strict_tolerance,
+        judged=fixed.judged,
+        hold_time=fixed.hold_time,
+        no_progress_time=fixed.no_progress_time,
     )
     if spec.num_runs > MAX_RUNS:
         raise SpecError(

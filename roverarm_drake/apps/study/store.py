@@ -49,6 +49,14 @@ _COLUMNS = {
     "final_time": "REAL",
     "wall_time": "REAL",
     "num_steps": "INTEGER",
+    "strict_success": "INTEGER",
+    "strict_time_to_target": "REAL",
+    "early_end": "TEXT",
+    "base_path_length": "REAL",
+    "min_manipulability": "REAL",
+    "joint_limit_violations": "INTEGER",
+    "control_step_median": "REAL",
+    "control_step_p99": "REAL",
 }
 
 
@@ -252,6 +260,8 @@ class SweepStore:
         """Store one run's row, in its own transaction (a pair stored before is replaced)."""
         values = [_strict_json(row[c]) if c in _JSON_COLUMNS else row[c] for c in _COLUMNS]
         values[list(_COLUMNS).index("success")] = int(bool(row["success"]))
+        if row.get("strict_success") is not None:
+            values[list(_COLUMNS).index("strict_success")] = int(bool(row["strict_success"]))
         marks = ", ".join("?" for _ in _COLUMNS)
         with _writing(self.path, self.count), self.connection:
             self.connection.execute(f"INSERT OR REPLACE INTO runs ({', '.join(_COLUMNS)}) VALUES ({marks})", values)
@@ -284,6 +294,8 @@ class SweepStore:
                         f"{str(row['variant'])[:40]!r}) is not JSON; it is left as it is: give another folder"
                     ) from None
             row["success"] = bool(row["success"])
+            if row["strict_success"] is not None:
+                row["strict_success"] = bool(row["strict_success"])
             rows.append(row)
         return rows
 
