@@ -9,6 +9,7 @@ Runs, from the repository root, the commands that write each artifact:
 - ``sims/make_figures.py``, ``sims/capabilities.py`` and ``sims/multibody_comparison.py`` (also the README's table)
   into ``docs/figures/`` and the generated blocks of ``docs/capabilities.md`` and ``docs/multibody.md``;
 - ``sims/reproduce_paper.py`` into the generated block of ``docs/reproduction.md``;
+- ``sims/tip_only_figure.py`` into ``docs/figures/sweep_reaching_planar_why.png`` (docs/sweeps.md);
 - the Meshcat screenshot ``docs/figures/paper_multibody_meshcat.png`` (when Chromium is installed);
 - the tables of ``docs/performance.md`` from the committed ``docs/bench.json``.
 
@@ -82,6 +83,7 @@ def main() -> None:
             DOCS / "reproduction.md",
         )
         run(sys.executable, "sims/capabilities.py", "--figures", FIGURES, "--markdown", DOCS / "capabilities.md")
+        run(sys.executable, "sims/tip_only_figure.py", "--out", FIGURES / "sweep_reaching_planar_why.png")
         comparison = FIGURES / "paper_multibody_comparison.png"
         run(sys.executable, "sims/multibody_comparison.py", "--markdown", DOCS / "multibody.md", "--figure", comparison)
         run(sys.executable, "sims/multibody_comparison.py", "--readme", ROOT / "README.md")

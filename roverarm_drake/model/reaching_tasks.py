@@ -9,19 +9,23 @@ tasks (configuration control's ``W_c`` and ``W_v``):
   (rad), weight :attr:`TipOnlyWeights.heading`: the rover turns toward where
   the tip must go, so it drives there instead of asking the arm for what only
   the base can give (a car-like rover cannot move sideways);
-- :class:`~roverarm_drake.model.tasks.Manipulability` of the arm, target its
+- optionally (:attr:`TipOnlyWeights.manipulability` > 0; 0 by default)
+  :class:`~roverarm_drake.model.tasks.Manipulability` of the arm, target its
   largest value (m^2, two links or more), weight
   :attr:`TipOnlyWeights.manipulability` over that largest value squared (so
-  the weight is that of the relative error): the arm stays away from its
-  stretched and folded singular postures;
+  the weight is that of the relative error): the arm kept away from its
+  stretched and folded postures. It is off by default: on the first 30 tasks
+  of ``sims/sweeps/reaching_planar.yaml`` the heading alone reaches each of
+  them within 1 mm as it does with it, and its analytic gradient doubles the
+  cost of a solve;
 - ``W_v``: every rate weighted :attr:`TipOnlyWeights.rates` (damping: the
   least-norm rates in the directions no task asks for, and a finite solve at
   every configuration).
 
 The tip and the no-slip row keep weight 1, the soft tasks far less, so the tip
 is what the solve meets first. The tasks agree at the end (the rover facing the
-target from the distance where the arm reaches it at its largest
-manipulability), so a reached tip is not pulled off by them.
+target from where the arm reaches it, at its largest manipulability when that
+task is on), so a reached tip is not pulled off by them.
 """
 
 from __future__ import annotations
