@@ -13,7 +13,7 @@ import psutil
 import pytest
 
 from roverarm_drake.apps.study.child import RunProcess, RunProcessDiedError, run_in_child, run_process_rss
-from roverarm_drake.apps.study.runner import run_sample
+from roverarm_drake.apps.study.runner import TIMING_FIELDS, run_sample
 from roverarm_drake.apps.study.spec import load_spec, parse_spec
 
 from .conftest import REPO
@@ -25,7 +25,7 @@ SHORT = parse_spec("base: paper\nsamples: 2\nseed: 0\nsimulation_duration: 0.5\n
 
 
 def _outcome(row: dict) -> dict:
-    return {key: value for key, value in row.items() if key != "wall_time"}
+    return {key: value for key, value in row.items() if key not in TIMING_FIELDS}
 
 
 def _gone(pid: int, timeout: float) -> bool:

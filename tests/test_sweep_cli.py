@@ -18,7 +18,7 @@ import psutil
 import pytest
 
 from roverarm_drake.apps.study.engine import MAX_SUBMISSIONS, THREADS_PER_WORKER
-from roverarm_drake.apps.study.runner import run_sample
+from roverarm_drake.apps.study.runner import TIMING_FIELDS, run_sample
 from roverarm_drake.apps.study.spec import parse_spec
 
 from .conftest import REPO, assert_one_line_error
@@ -182,7 +182,7 @@ def test_another_spec_into_the_same_folder_is_refused_and_nothing_is_lost(local_
 
 
 def _outcome(rows: list[dict]) -> list[dict]:
-    return [{k: v for k, v in row.items() if k != "wall_time"} for row in rows]
+    return [{k: v for k, v in row.items() if k not in TIMING_FIELDS} for row in rows]
 
 
 def test_run_processes_past_the_memory_budget_are_replaced_and_no_row_is_lost_or_doubled(

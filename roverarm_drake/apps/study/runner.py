@@ -65,6 +65,8 @@ ROW_FIELDS = (
     "control_step_median",
     "control_step_p99",
 )
+#: The columns that are timings (s): they differ run to run, the rest of a row is the same anywhere.
+TIMING_FIELDS = ("wall_time", "control_step_median", "control_step_p99")
 
 
 def failure_kind(reason: str) -> str:
