@@ -3,7 +3,8 @@
 # plant. tip_only: only the tip's target is named, anywhere within 1 m of P (behind the rover, beyond
 # the arm's reach), and the controller resolves the rest with the default soft tasks
 # (roverarm_drake/model/reaching_tasks.py); fixed_tasks: the reaching_success.yaml tasks, heading and
-# elbow angles prescribed (J square). Success as Holistic defines it: the tip within 2 cm within 10 s
+# elbow angles prescribed (J square); holistic: Haviland et al.'s QP (docs/baselines.md) on the same
+# tip-only tasks, its soft task's weight 0 (it has its own base-angle term). Success as Holistic defines it: the tip within 2 cm within 10 s
 # simulated; the rows also give the project's 1 mm. A run ends once its tip has stayed within 1 mm for
 # 0.25 s after its motion, or when it makes no progress for 1 s, or stalls. Run with:
 #   roverarm-drake sweep sims/sweeps/reaching_planar.yaml --out results/reaching_planar --workers 2 --markdown docs/sweeps.md
@@ -25,5 +26,7 @@ variants:
   tip_only_qp_limits:                                                       # the QP with steering and speed limits
     controller.solver: qp
     limits: {max_steering_angle: 0.6, max_speed: 0.3}
-  # holistic: {controller.solver: holistic}                                 # once that solver is on main
+  holistic:                                                                 # Haviland et al.'s QP on the tip alone
+    controller.solver: holistic                                             # (its own base-angle term, no soft task)
+    weights.extra_tasks: [0.0]
 paired: [fixed_tasks, tip_only]
