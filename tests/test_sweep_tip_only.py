@@ -188,7 +188,7 @@ def _markdown_tables(text: str) -> list[dict[str, list[str]]]:
 
 def test_the_small_study_s_tables_are_its_stored_rows(small_study):
     rows = _rows(small_study)
-    variants = ("fixed_tasks", "tip_only", "tip_only_qp_limits")
+    variants = ("fixed_tasks", "tip_only", "tip_only_qp_limits", "holistic")
     assert sorted({r["variant"] for r in rows}) == sorted(variants) and len(rows) == 12 * len(variants)
     main, further = _markdown_tables((small_study / "summary.md").read_text())
     with open(small_study / "summary.csv", newline="") as stream:
