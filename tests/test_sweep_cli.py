@@ -167,7 +167,7 @@ def test_a_table_page_gets_the_summary_without_plots(local_sweep, tiny_spec, tmp
     assert text.startswith("# A readme\n\n<!-- sweep:tiny -->\n") and text.endswith(
         "<!-- /sweep:tiny -->\n\nThe end.\n"
     )
-    assert "| dls | 4 |" in text and "old" not in text and "![" not in text
+    assert "| dls | 4 |" in text and "\nold\n" not in text and "![" not in text  # the block's old line is gone
     assert not (page.parent / "figures").exists()
 
 
