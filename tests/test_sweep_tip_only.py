@@ -137,7 +137,7 @@ def test_the_watch_ends_a_held_run_a_settled_one_and_a_stalled_one_and_nothing_e
     ends = {round(t, 2): watch(t, np.array([2.0, 0.0, 0.0]), int(t * 2000)) for t in np.arange(0.0, 1.0, 0.05)}
     first = min(t for t, end in ends.items() if end)
     assert first == pytest.approx(2 * PACE_WINDOW, abs=1e-9) and watch.ended == "stalled"
-    assert ends[first].startswith("stalled: 2 windows of 0.2 s in a row at a pace of 2000 integrator steps a second")
+    assert ends[first].startswith(f"stalled: 2 windows of {PACE_WINDOW:g} s in a row at a pace of 2000 integrator")
     # The pace a step limit allows does not.
     watch = _watch(max_steps=1000, end_time=10.0, no_progress_time=None)
     assert not any(watch(t, np.array([2.0, 0.0, 0.0]), int(t * 90)) for t in np.arange(0.0, 10.0, 0.05))

@@ -22,7 +22,7 @@ PROGRESS_FRACTION = 0.01
 #: ``stalled``: the pace of the integrator's steps is measured over windows of this much simulated time (s)
 #: (a window of steps would count the short first steps of every run, and the last steps of a run that
 #: nears a singular ``J`` and stops there for that reason) ...
-PACE_WINDOW = 0.2
+PACE_WINDOW = 0.1
 #: ... and a run stops after this many windows in a row at whose pace it would pass its step limit.
 PACE_WINDOWS = 2
 #: Logged samples at most at which the controller's compute time is measured after a run ...

@@ -194,6 +194,12 @@ class SweepSpec:
                 content[key] = getattr(self, key)
         if self.judged != "all":
             content["judged"] = self.judged
+        if self.hold_time is not None or self.no_progress_time is not None:
+            # Local import: the watch's module imports the systems (this one is read by the run processes).
+            from roverarm_drake.apps.study import metrics
+
+            rules = (metrics.WATCH_PERIOD, metrics.PACE_WINDOW, metrics.PACE_WINDOWS, metrics.PROGRESS_FRACTION)
+            content["watch"] = list(rules)
         if self.grid:
             # Sample k is draw k // grid_size at grid point k % grid_size; a sweep stored when sample k
             # was grid point k // samples holds other parameter sets under the same keys: another sweep.
