@@ -21,8 +21,9 @@ WATCH_PERIOD = 0.05
 PROGRESS_FRACTION = 0.01
 #: ``stalled``: the pace of the integrator's steps is measured over windows of this much simulated time (s)
 #: (a window of steps would count the short first steps of every run, and the last steps of a run that
-#: nears a singular ``J`` and stops there for that reason) ...
-PACE_WINDOW = 0.1
+#: nears a singular ``J`` and stops there for that reason); at 0.1 s it stopped 3 of the first 100 QP
+#: runs with limits of reaching_planar.yaml that reach at 0.2 s ...
+PACE_WINDOW = 0.2
 #: ... and a run stops after this many windows in a row at whose pace it would pass its step limit.
 PACE_WINDOWS = 2
 #: Logged samples at most at which the controller's compute time is measured after a run ...
