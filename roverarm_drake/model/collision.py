@@ -39,6 +39,8 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform, RotationMatrix
 
+from roverarm_drake.model.file_collision import link_shapes
+from roverarm_drake.model.multibody_arm import MultibodyArm
 from roverarm_drake.model.planar_arm import PlanarArm
 from roverarm_drake.model.robot import RoverArm
 
@@ -94,10 +96,29 @@ def _planar_arm(robot: RoverArm) -> PlanarArm:
     return robot.arm
 
 
+def _file_arm(robot: RoverArm) -> MultibodyArm | None:
+    return robot.arm if isinstance(robot.arm, MultibodyArm) else None
+
+
+def frame_names(robot: RoverArm) -> list[str]:
+    """The robot's collision frames: ``body``, ``link_1`` .. of the planar arm; a model file's arm's links
+    that have collision shapes, in the file's order (:func:`~roverarm_drake.model.file_collision.link_shapes`)."""
+    arm = _file_arm(robot)
+    if arm is None:
+        return ["body", *(f"link_{k}" for k in range(1, robot.num_links + 1))]
+    return list(dict.fromkeys(shape.link for shape in link_shapes(arm)))
+
+
 def collision_primitives(robot: RoverArm, geometry: CollisionGeometry) -> list[CollisionPrimitive]:
-    """The body box and one capsule a link, each in its frame: the body's origin is at P, its x axis
-    along the rover; link k's origin is at joint k, its x axis along the link. A capsule's axis is its
-    frame's z axis in Drake, so it is turned onto x."""
+    """The planar arm's: the body box and one capsule a link, each in its frame: the body's origin is at P,
+    its x axis along the rover; link k's origin is at joint k, its x axis along the link. A capsule's axis
+    is its frame's z axis in Drake, so it is turned onto x. A model file's arm's: its links' collision shapes
+    (:func:`~roverarm_drake.model.file_collision.link_shapes`; ``geometry`` unused), frame k the k-th of
+    :func:`frame_names`."""
+    file_arm = _file_arm(robot)
+    if file_arm is not None:
+        frames = {name: k for k, name in enumerate(frame_names(robot))}
+        return [CollisionPrimitive(s.name, s.shape, frames[s.link], s.pose_in_link) for s in link_shapes(file_arm)]
     arm = _planar_arm(robot)
     length = geometry.length_of_body(robot)
     height = geometry.arm_height
@@ -133,7 +154,11 @@ def frame_origins_and_angles(robot: RoverArm, q: np.ndarray) -> tuple[np.ndarray
 
 
 def frame_poses(robot: RoverArm, q: np.ndarray) -> list[RigidTransform]:
-    """``X_WF`` of every frame (body, then link 1..n) at ``q``, on the ground plane."""
+    """``X_WF`` of every frame of :func:`frame_names` at ``q``: the planar arm's on the ground plane, a model
+    file's arm's from its kinematics (:meth:`~roverarm_drake.model.multibody_arm.MultibodyArm.frame_poses`)."""
+    file_arm = _file_arm(robot)
+    if file_arm is not None:
+        return file_arm.frame_poses(np.asarray(q, float), robot.layout, frame_names(robot))
     origins, angles = frame_origins_and_angles(robot, q)
     return [
         RigidTransform(RotationMatrix.MakeZRotation(angle), [x, y, 0.0])
@@ -142,8 +167,16 @@ def frame_poses(robot: RoverArm, q: np.ndarray) -> list[RigidTransform]:
 
 
 def point_jacobian(robot: RoverArm, q: np.ndarray, frame: int, point: np.ndarray) -> np.ndarray:
-    """``d p / d q`` of a point fixed in ``frame`` at world position ``point`` (its x and y; m), shape
-    (2, size of q): the rows of the module's docstring."""
+    """``d p / d q`` of a point fixed in ``frame`` at world position ``point`` (m): of the planar arm its x and
+    y, shape (2, size of q), the rows of the module's docstring; of a model file's arm x, y and z, shape
+    (3, size of q), from the arm's frame kinematics (the point's offset in its link's frame)."""
+    file_arm = _file_arm(robot)
+    if file_arm is not None:
+        q = np.asarray(q, float)
+        name = frame_names(robot)[frame]
+        pose = file_arm.frame_poses(q, robot.layout, [name])[0]
+        offset = pose.inverse() @ np.asarray(point, float)
+        return file_arm.frame_kinematics(q, robot.layout, name, offset)[1]
     layout = robot.layout
     origins, _ = frame_origins_and_angles(robot, q)
     p = np.asarray(point, float)[:2]
@@ -252,7 +285,7 @@ def register_scene(
     geometry, with the proximity and illustration roles; the robot's own pairs are filtered out."""
     primitives = tuple(collision_primitives(robot, geometry))
     source_id = scene_graph.RegisterSource("rover_arm")
-    names = ["body", *(f"link_{k}" for k in range(1, robot.num_links + 1))]
+    names = frame_names(robot)
     frames = tuple(scene_graph.RegisterFrame(source_id, GeometryFrame(name)) for name in names)
     robot_ids = tuple(
         scene_graph.RegisterGeometry(

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FrameIndex, JacobianWrtVariable
@@ -542,6 +542,20 @@ class MultibodyArm:
                 q, layout, plant, context, plant.get_frame(float_frame.index()), autodiff_point
             )
         return self._point_kinematics(q, layout, plant, context, float_frame, point)
+
+    def frame_poses(self, q: np.ndarray, layout: Layout, frames: Sequence[str]) -> list[RigidTransform]:
+        """``X_WF`` of each of the model's ``frames`` (by name) on the rover at float ``q``:
+        ``X_WP X_PB X_BF``, the plant set once.
+
+        Raises:
+            ValueError: a name is not a frame of the model (one line listing its frames).
+        """
+        q = np.asarray(q, float)
+        found = [self._frame(self.plant, self._named_frames, frame, "frame") for frame in frames]
+        _, context, _, _ = self._set_joints(q, layout)
+        rotation, position, _ = self._base_pose(q, layout)
+        rover = RigidTransform(RotationMatrix(rotation), position) @ self.mount
+        return [rover @ frame.CalcPoseInWorld(context) for frame in found]
 
     def arm_spatial_jacobian(self, q: np.ndarray, layout: Layout) -> np.ndarray:
         """The joint columns (6 x n) of the tool point's spatial velocity, angular rows then translational,

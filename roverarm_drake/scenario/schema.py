@@ -1035,22 +1035,26 @@ def validate_scenario(scenario: Scenario) -> None:
 
 def _validate_obstacles(scenario: Scenario) -> None:
     """``obstacles`` and ``avoidance``: sizes, poses, the settings; the robot's collision geometry needs the
-    planar arm and a body of some length, and the obstacles run on the kinematic plant."""
+    planar arm and a body of some length, or an arm of a URDF file (its links' collision geometry), and the
+    obstacles run on the kinematic plant."""
     try:
         validate_obstacles(scenario.obstacles, scenario.avoidance)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     if not scenario.obstacles:
         return
-    if scenario.model_arm is not None:
-        raise ScenarioError("obstacles: the robot's collision geometry needs the planar arm (robot.link_lengths)")
+    model_arm = scenario.model_arm
+    if model_arm is not None and not model_arm.file.lower().endswith(".urdf"):
+        raise ScenarioError(
+            f"obstacles: a model arm's collision geometry is read from its .urdf file, got {model_arm.file!r}"
+        )
     if scenario.plant != "kinematic":
         raise ScenarioError(f"obstacles: run on the kinematic plant only (plant: kinematic), got {scenario.plant}")
     if scenario.avoidance.enabled and scenario.controller.solver not in ("dls", "qp"):
         raise ScenarioError(
             f"avoidance.enabled: the distance rows need controller.solver dls or qp, got {scenario.controller.solver}"
         )
-    if not scenario.avoidance.collision_geometry().length_of_body(scenario.geometry) > 0:
+    if model_arm is None and not scenario.avoidance.collision_geometry().length_of_body(scenario.geometry) > 0:
         raise ScenarioError("avoidance.body_length: the drive has no lever (R to P); give the body's length (m)")
 
 

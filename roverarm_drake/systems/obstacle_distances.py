@@ -23,8 +23,10 @@ class ObstacleDistances(LeafSystem):
 
     A pair's row is ``n^T J_C``: ``n`` the unit normal of the pair (from the obstacle to the robot, Drake's
     ``nhat_BA_W`` turned so), ``J_C`` the planar Jacobian of the robot's witness point, fixed in its
-    primitive's frame (:func:`~roverarm_drake.model.collision.point_jacobian`); the obstacle's witness point
-    does not move. Evaluated when read (a cache entry per state).
+    primitive's frame (:func:`~roverarm_drake.model.collision.point_jacobian`: planar, or spatial for a model
+    file's arm); the obstacle's witness point does not move. The pairs inside the influence distance have their
+    witness points refined (:func:`~roverarm_drake.model.collision.refined_witness_points`). Evaluated when read
+    (a cache entry per state).
 
     Input ports:
         configuration: ``q`` (m, rad), size of the robot's ``q``.
@@ -107,7 +109,7 @@ class ObstacleDistances(LeafSystem):
                 continue
             point = query.GetPoseInWorld(robot_id) @ p_robot
             distance = pair.distance
-            if distance > 0:
+            if 0 < distance < self._influence:  # a row's pair; the others' GJK distances are accurate to ~1e-6 m
                 obstacle_id = pair.id_B if robot_id == pair.id_A else pair.id_A
                 point, on_obstacle = refined_witness_points(
                     inspector.GetShape(robot_id),
@@ -122,7 +124,8 @@ class ObstacleDistances(LeafSystem):
                 nearest[obstacle] = [distance, primitive, point[0], point[1]]
             if distance < self._influence:
                 distances.append(distance)
-                rows.append(normal[:2] @ point_jacobian(self._robot, q, self._frames[primitive], point))
+                jacobian = point_jacobian(self._robot, q, self._frames[primitive], point)
+                rows.append(normal[: len(jacobian)] @ jacobian)
                 names.append((self._primitive_names[primitive], self._obstacle_names[obstacle]))
         size = self._robot.num_configurations
         found = DistanceRows(np.array(distances, float), np.array(rows, float).reshape(len(rows), size), tuple(names))
