@@ -218,6 +218,16 @@ def _onto_ball(point: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarr
     return point if length <= radius else centre + offset * (radius / length)
 
 
+def closed_form(shape_a: Shape, shape_b: Shape) -> bool:
+    """Whether Drake computes the signed distance of the pair in closed form, witness points exact: two boxes,
+    or a sphere beside any shape (the others come from GJK)."""
+    return (
+        isinstance(shape_a, Sphere)
+        or isinstance(shape_b, Sphere)
+        or (isinstance(shape_a, Box) and isinstance(shape_b, Box))
+    )
+
+
 #: Alternating projections of :func:`refined_witness_points`: at most this many, to this change (m).
 REFINEMENT_STEPS = 100
 REFINEMENT_TOLERANCE = 1e-15

@@ -13,8 +13,10 @@ robot:
     joints: [torso_lift_joint, arm_1_joint, arm_2_joint, arm_3_joint, arm_4_joint, arm_5_joint, arm_6_joint, arm_7_joint]
     mount: {xyz: [0.0, 0.0, 0.0985]}   # base_link above P: the file's base_footprint_joint (z = wheel radius)
     tip_task: position
-# q = [x_P, y_P, phi, torso_lift_joint (m), arm_1..7_joint (rad)]: tiago_reach's start, the hand at 0.91 m.
-initial_configuration: [0.0, 0.0, 0.0, 0.20, 0.9, 0.2, -1.5, 1.8, 0.0, -0.4, 0.0]
+# q = [x_P, y_P, phi, torso_lift_joint (m), arm_1..7_joint (rad)]: tiago_reach's arm, the torso lower (the tool
+# point at (0.63, 0.08, 0.76) m). On the straight line to the target the elbow (arm_4_link) runs into the right
+# board's front edge without the rows (docs/obstacles.md); with them the arm keeps 2 cm off every board.
+initial_configuration: [0.0, 0.0, 0.0, 0.05, 0.9, 0.2, -1.5, 1.8, 0.0, -0.4, 0.0]
 extra_tasks: []
 motion:
   duration: 8.0
@@ -42,12 +44,11 @@ avoidance:
 controller: {solver: dls}
 limits:
   max_wheel_speed: 10.152284264  # rad/s: the file's velocity limit of wheel_left/right_joint
-simulator_config:
+simulator_config:                # fixed steps: the rows' steep weights make error control take tiny steps
   integration_scheme: runge_kutta3
   max_step_size: 0.01
-  accuracy: 1.0e-6
-  use_error_control: true
-simulation_duration: 10.0
+  use_error_control: false
+simulation_duration: 8.0         # the end is tau: the criterion judges the tip at the motion's end
 log_period: 0.01
 success:
   tolerance: 0.001

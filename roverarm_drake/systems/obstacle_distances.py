@@ -10,7 +10,7 @@ from pydrake.geometry import GeometryId, QueryObject
 from pydrake.systems.framework import Context, LeafSystem, ValueProducer
 
 from roverarm_drake.control.avoidance import DistanceRows
-from roverarm_drake.model.collision import point_jacobian, refined_witness_points
+from roverarm_drake.model.collision import closed_form, point_jacobian, refined_witness_points
 from roverarm_drake.model.robot import RoverArm
 
 #: Entries of ``obstacle_distances`` per obstacle: the distance, the primitive's index, the witness point's x, y.
@@ -25,7 +25,8 @@ class ObstacleDistances(LeafSystem):
     ``nhat_BA_W`` turned so), ``J_C`` the planar Jacobian of the robot's witness point, fixed in its
     primitive's frame (:func:`~roverarm_drake.model.collision.point_jacobian`: planar, or spatial for a model
     file's arm); the obstacle's witness point does not move. The pairs inside the influence distance have their
-    witness points refined (:func:`~roverarm_drake.model.collision.refined_witness_points`). Evaluated when read
+    witness points refined (:func:`~roverarm_drake.model.collision.refined_witness_points`) but where Drake's
+    distance is closed-form (:func:`~roverarm_drake.model.collision.closed_form`). Evaluated when read
     (a cache entry per state).
 
     Input ports:
@@ -107,10 +108,15 @@ class ObstacleDistances(LeafSystem):
             primitive = self._robot_index.get(robot_id)
             if obstacle is None or primitive is None:
                 continue
-            point = query.GetPoseInWorld(robot_id) @ p_robot
             distance = pair.distance
-            if 0 < distance < self._influence:  # a row's pair; the others' GJK distances are accurate to ~1e-6 m
-                obstacle_id = pair.id_B if robot_id == pair.id_A else pair.id_A
+            if distance >= self._influence and distance >= nearest[obstacle, 0]:
+                continue  # neither a row nor the obstacle's nearest so far
+            point = query.GetPoseInWorld(robot_id) @ p_robot
+            obstacle_id = pair.id_B if robot_id == pair.id_A else pair.id_A
+            # A row's pair without Drake's closed form; the others' GJK distances are accurate to ~1e-6 m.
+            if 0 < distance < self._influence and not closed_form(
+                inspector.GetShape(robot_id), inspector.GetShape(obstacle_id)
+            ):
                 point, on_obstacle = refined_witness_points(
                     inspector.GetShape(robot_id),
                     query.GetPoseInWorld(robot_id),
