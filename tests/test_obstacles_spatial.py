@@ -42,11 +42,12 @@ def plan():
 class Scene:
     """The SceneGraph of TIAGo's collision shapes and the shelf, ``q`` an exported input."""
 
-    def __init__(self, plan, influence: float = 10.0) -> None:
+    def __init__(self, plan, influence: float = 10.0, self_collision: bool = False) -> None:
         builder = DiagramBuilder()
         self.scene_graph = builder.AddSystem(SceneGraph())
+        self_pairs = plan.self_collision_pairs if self_collision else ()
         poses = builder.AddSystem(
-            RobotGeometryPoses(plan.robot, plan.collision_geometry, self.scene_graph, plan.obstacles)
+            RobotGeometryPoses(plan.robot, plan.collision_geometry, self.scene_graph, plan.obstacles, self_pairs)
         )
         self.robot_names = set(poses.primitive_names)
         self.distances = builder.AddSystem(
@@ -58,6 +59,8 @@ class Scene:
                 poses.obstacle_geometry_ids,
                 [o.name for o in plan.obstacles],
                 influence,
+                self_collision=self_collision,
+                self_collision_rows=self_collision,
             )
         )
         builder.Connect(poses.GetOutputPort("geometry_pose"), self.scene_graph.get_source_pose_port(poses.source_id))
@@ -87,6 +90,11 @@ class Scene:
 @pytest.fixture(scope="module")
 def scene(plan) -> Scene:
     return Scene(plan)
+
+
+@pytest.fixture(scope="module")
+def self_scene(plan) -> Scene:
+    return Scene(plan, self_collision=True)
 
 
 def _central_differences(values, q: np.ndarray, step: float) -> np.ndarray:
@@ -141,11 +149,13 @@ def test_frame_poses_follow_the_arms_kinematics(plan):
     assert "arm_tool_link" in names
 
 
-def test_spatial_distance_rows_match_central_differences_of_scene_graph_distances(scene):
-    """The closed-form pairs (box beside box, sphere beside anything) within 12 cm: their rows
-    ``n^T (J_Ca - J_Cb)`` against central differences of SceneGraph's distances, to 1e-6."""
+def _closed_form_rows_against_scene_graph(scene: Scene, own: bool) -> None:
+    """The closed-form pairs (box beside box, sphere beside anything) within 12 cm (the robot's own pairs
+    when ``own``, else the robot-board pairs): their rows ``n^T (J_Ca - J_Cb)`` against central differences
+    of SceneGraph's distances, to 1e-6."""
     rows = scene.rows(Q_NEAR)
     found, shapes = scene.scene_graph_distances(Q_NEAR)
+    found = {p: d for p, d in found.items() if (p[1] in scene.robot_names) == own}
     pairs = sorted(
         p
         for p, d in found.items()
@@ -165,6 +175,26 @@ def test_spatial_distance_rows_match_central_differences_of_scene_graph_distance
     analytic = np.array([rows.jacobian[rows.pairs.index(p)] for p in pairs])
     assert np.abs(analytic).max() > 0.1
     np.testing.assert_allclose(analytic, numeric, atol=1e-6)
+
+
+def test_spatial_distance_rows_match_central_differences_of_scene_graph_distances(scene):
+    _closed_form_rows_against_scene_graph(scene, own=False)
+
+
+def test_self_collision_rows_match_central_differences_of_scene_graph_distances(self_scene):
+    """The robot's own pairs (non-adjacent links): ``n^T (J_Ca - J_Cb)``, both witness points moving."""
+    _closed_form_rows_against_scene_graph(self_scene, own=True)
+
+
+def test_self_collision_pairs_are_non_adjacent_links_that_move_apart(plan):
+    names = [p.name for p in collision_primitives(plan.robot, plan.collision_geometry)]
+    pairs = {(names[a], names[b]) for a, b in plan.self_collision_pairs}
+    assert len(pairs) == 217
+    assert ("head_1_link", "arm_4_link") in pairs and ("arm_1_link", "arm_4_link") in pairs
+    # Adjacent links (a joint between them), links that no controlled joint moves apart, and pairs within the
+    # safety distance at the start (a box beside the next link's but one) are left out.
+    assert not pairs & {("arm_3_link", "arm_4_link"), ("base_link", "torso_fixed_link_0"), ("arm_5_link", "arm_6_link")}
+    assert ("base_link", "arm_1_link") in pairs
 
 
 def test_spatial_distance_rows_match_central_differences_of_the_rows_distances(scene):
@@ -204,6 +234,10 @@ def test_tiago_shelf_reaches_into_the_shelf_and_keeps_the_safety_margin(shelf):
     for name in BOARDS:
         assert per_obstacle[name]["min_signed_distance"] >= 0.02, (name, per_obstacle[name])
         assert 0 <= per_obstacle[name]["time"] <= shelf.final_time
+    # The robot's own pairs are watched (avoidance.self_collision: watch): no row, the smallest distance reported.
+    own = summary["obstacles"]["self_collision"]
+    assert own["pairs"] == 217 and 0 < own["min_signed_distance"] < 0.1 and len(own["robot_parts"]) == 2
+    assert np.min(shelf.signals["self_collision_distance"][:, 0]) == own["min_signed_distance"]
 
 
 def test_without_avoidance_tiago_collides_with_the_shelf(shelf_without_avoidance):

@@ -39,7 +39,7 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform, RotationMatrix
 
-from roverarm_drake.model.file_collision import link_shapes
+from roverarm_drake.model.file_collision import link_shapes, moving_link_pairs
 from roverarm_drake.model.multibody_arm import MultibodyArm
 from roverarm_drake.model.planar_arm import PlanarArm
 from roverarm_drake.model.robot import RoverArm
@@ -289,10 +289,15 @@ def _instance(pose: RigidTransform, shape: Shape, name: str, colour: Rgba) -> Ge
 
 
 def register_scene(
-    scene_graph: SceneGraph, robot: RoverArm, geometry: CollisionGeometry, obstacles: Sequence[Obstacle]
+    scene_graph: SceneGraph,
+    robot: RoverArm,
+    geometry: CollisionGeometry,
+    obstacles: Sequence[Obstacle],
+    self_pairs: Sequence[tuple[int, int]] = (),
 ) -> RegisteredScene:
     """Register the robot's primitives on frames of a new source ``rover_arm`` and the obstacles as anchored
-    geometry, with the proximity and illustration roles; the robot's own pairs are filtered out."""
+    geometry, with the proximity and illustration roles; the robot's own pairs are filtered out but those
+    of ``self_pairs`` (primitive indices: the self-collision pairs, :func:`self_collision_pairs`)."""
     primitives = tuple(collision_primitives(robot, geometry))
     source_id = scene_graph.RegisterSource("rover_arm")
     names = frame_names(robot)
@@ -307,7 +312,10 @@ def register_scene(
         scene_graph.RegisterAnchoredGeometry(source_id, _instance(o.pose, o.shape, o.name, OBSTACLE_COLOUR))
         for o in obstacles
     )
-    scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(robot_ids)))
+    declaration = CollisionFilterDeclaration().ExcludeWithin(GeometrySet(robot_ids))
+    for a, b in self_pairs:
+        declaration.AllowBetween(GeometrySet([robot_ids[a]]), GeometrySet([robot_ids[b]]))
+    scene_graph.collision_filter_manager().Apply(declaration)
     return RegisteredScene(source_id, frames, primitives, robot_ids, obstacle_ids)
 
 
@@ -329,3 +337,35 @@ def nearest_pair_at(
         if pair.distance < best[0]:
             best = (pair.distance, names[robot_id], names[other])
     return best
+
+
+def self_collision_pairs(
+    robot: RoverArm, geometry: CollisionGeometry, q: np.ndarray, clearance: float
+) -> tuple[tuple[int, int], ...]:
+    """The robot's own pairs of primitives (indices) whose signed distance is watched: of an arm of a model
+    file, the shapes of links that a controlled joint moves against each other and that no joint joins
+    (:func:`~roverarm_drake.model.file_collision.moving_link_pairs`), and farther apart than ``clearance``
+    (m) at ``q`` (the start; nearer pairs, a conservative box beside the next link's, are left out, as an
+    SRDF's disabled pairs). None of the planar robot (its links meet at their joints)."""
+    file_arm = _file_arm(robot)
+    if file_arm is None:
+        return ()
+    primitives = collision_primitives(robot, geometry)
+    links = set(moving_link_pairs(file_arm, frame_names(robot)))
+    candidates = [
+        (a, b)
+        for a in range(len(primitives))
+        for b in range(a + 1, len(primitives))
+        if tuple(sorted((primitives[a].frame, primitives[b].frame))) in links
+    ]
+    scene_graph = SceneGraph()
+    scene = register_scene(scene_graph, robot, geometry, (), candidates)
+    context = scene_graph.CreateDefaultContext()
+    scene_graph.get_source_pose_port(scene.source_id).FixValue(context, scene.frame_pose_vector(robot, q))
+    query = scene_graph.get_query_output_port().Eval(context)
+    index = {gid: k for k, gid in enumerate(scene.robot_ids)}
+    kept = []
+    for pair in query.ComputeSignedDistancePairwiseClosestPoints(math.inf):
+        if pair.distance > clearance:
+            kept.append(tuple(sorted((index[pair.id_A], index[pair.id_B]))))
+    return tuple(sorted(kept))

@@ -142,3 +142,32 @@ def link_shapes(arm: MultibodyArm) -> tuple[LinkShape, ...]:
     result = tuple(shapes)
     _CACHE[arm] = result
     return result
+
+
+def moving_link_pairs(arm: MultibodyArm, links: list[str]) -> list[tuple[int, int]]:
+    """The pairs ``(i, j)``, ``i < j``, of ``links`` (frames of the model, by index) that a controlled joint
+    moves against each other and that no joint joins directly (non-adjacent): the candidates of
+    self-collision. Links welded together, or moved only by held joints, keep their distance."""
+    plant = arm.plant
+    parent: dict[int, tuple[int, str]] = {}
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        parent[int(joint.child_body().index())] = (int(joint.parent_body().index()), joint.name())
+    controlled = set(arm.joint_names)
+    bodies = [int(plant.GetFrameByName(name).body().index()) for name in links]
+
+    def controlled_above(body: int) -> set[str]:
+        found = set()
+        while body in parent:
+            body, joint = parent[body]
+            found |= {joint} & controlled
+        return found
+
+    above = [controlled_above(body) for body in bodies]
+    pairs = []
+    for i in range(len(links)):
+        for j in range(i + 1, len(links)):
+            adjacent = parent.get(bodies[i], (None,))[0] == bodies[j] or parent.get(bodies[j], (None,))[0] == bodies[i]
+            if above[i] != above[j] and not adjacent:
+                pairs.append((i, j))
+    return pairs

@@ -167,7 +167,8 @@ def add_obstacle_scene(
     plan's obstacles (:class:`RobotGeometryPoses`), and the :class:`ObstacleDistances` reading its query port."""
     scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
     poses = builder.AddNamedSystem(
-        "robot_geometry_poses", RobotGeometryPoses(plan.robot, plan.collision_geometry, scene_graph, plan.obstacles)
+        "robot_geometry_poses",
+        RobotGeometryPoses(plan.robot, plan.collision_geometry, scene_graph, plan.obstacles, plan.self_collision_pairs),
     )
     influence = plan.avoidance.influence_distance if plan.avoidance is not None else 0.0
     distances = builder.AddNamedSystem(
@@ -180,6 +181,8 @@ def add_obstacle_scene(
             poses.obstacle_geometry_ids,
             [obstacle.name for obstacle in plan.obstacles],
             influence,
+            self_collision=bool(plan.self_collision_pairs),
+            self_collision_rows=plan.self_collision_rows,
         ),
     )
     builder.Connect(configuration, poses.GetInputPort("configuration"))
@@ -270,6 +273,8 @@ def build_rover_arm_diagram(
     ports.update({port: plant.GetOutputPort(port) for port in extra_plant_logs})
     if distances is not None:
         ports["obstacle_distances"] = distances.GetOutputPort("obstacle_distances")
+        if distances.HasOutputPort("self_collision_distance"):
+            ports["self_collision_distance"] = distances.GetOutputPort("self_collision_distance")
     if logged_ports is not None:
         unknown = sorted(set(logged_ports) - set(ports))
         if unknown:

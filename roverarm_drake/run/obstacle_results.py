@@ -35,7 +35,9 @@ def obstacle_distance_columns(result: SimulationResult) -> dict[str, np.ndarray]
 
 def obstacle_metrics(result: SimulationResult) -> dict:
     """Per obstacle (by name): the smallest signed distance to the robot over the logged samples (m), when
-    (s), the robot's primitive there and its witness point (m); ``avoidance``: whether the controller
+    (s), the robot's primitive there and its witness point (m); ``self_collision`` (with the robot's own pairs
+    watched): the smallest signed distance of those pairs (m), when (s), the two parts and the pairs' count;
+    ``avoidance``: whether the controller
     avoided them, with the safety and influence distances; ``max_command_step``: the largest change of each
     command entry from one logged sample to the next (the command's unit)."""
     plan, table, times = result.plan, _table(result), result.times
@@ -54,6 +56,16 @@ def obstacle_metrics(result: SimulationResult) -> dict:
             "point": [float(x), float(y)],
         }
     scenario = result.scenario
+    metrics = {}
+    own = result.signals.get("self_collision_distance")
+    if own is not None and len(times):
+        at = int(np.argmin(own[:, 0]))
+        metrics["self_collision"] = {
+            "min_signed_distance": float(own[at, 0]),
+            "time": float(times[at]),
+            "robot_parts": [names[int(own[at, 1])], names[int(own[at, 2])]],
+            "pairs": len(plan.self_collision_pairs),
+        }
     command = result.signals["command"]
     steps = np.abs(np.diff(command, axis=0)).max(axis=0) if len(command) > 1 else np.full(command.shape[1], np.nan)
     return {
@@ -62,6 +74,7 @@ def obstacle_metrics(result: SimulationResult) -> dict:
         "influence_distance": scenario.avoidance.influence_distance,
         "per_obstacle": per_obstacle,
         "max_command_step": [float(s) for s in steps],
+        **metrics,
     }
 
 
@@ -69,9 +82,17 @@ def collision(result: SimulationResult) -> str | None:
     """A collision, when a logged signed distance fell below zero: the pair, where and when it first did,
     and the deepest; None otherwise."""
     table = _table(result)
+    names = _primitive_names(result)
+    own = result.signals.get("self_collision_distance")
+    if own is not None and np.any(own[:, 0] < 0) and not (len(table) and np.any(table[:, :, 0] < 0)):
+        sample = int(np.argwhere(own[:, 0] < 0)[0, 0])
+        a, b = (names[int(k)] for k in own[sample, 1:])
+        return (
+            f"{COLLISION}: {a} touches {b} (self-collision), t = {result.times[sample]:.4g} s (signed distance "
+            f"down to {float(own[:, 0].min()):.4g} m)"
+        )
     if not len(table) or not np.any(table[:, :, 0] < 0):
         return None
-    names = _primitive_names(result)
     sample, obstacle = (int(i) for i in np.argwhere(table[:, :, 0] < 0)[0])
     _, primitive, x, y = table[sample, obstacle]
     deepest = float(table[:, :, 0].min())

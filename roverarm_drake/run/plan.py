@@ -24,7 +24,7 @@ from roverarm_drake.control.law import (
 from roverarm_drake.control.motion import PhaseMotion
 from roverarm_drake.control.solvers import SolverSettings, SolverSettingsError
 from roverarm_drake.model.arm import tip_task_of
-from roverarm_drake.model.collision import CollisionGeometry, Obstacle, nearest_pair_at
+from roverarm_drake.model.collision import CollisionGeometry, Obstacle, nearest_pair_at, self_collision_pairs
 from roverarm_drake.model.limits import RateLimits
 from roverarm_drake.model.multibody_arm import MultibodyArm
 from roverarm_drake.model.robot import RoverArm
@@ -62,6 +62,9 @@ class ControlPlan:
         collision_geometry: the sizes of the robot's collision primitives, with obstacles.
         avoidance: the distance rows' settings, when the controller avoids the obstacles
             (``avoidance.enabled``).
+        self_collision_pairs: the robot's own pairs of collision primitives (indices) whose distances are
+            watched (an arm of a model file with ``avoidance.self_collision``: ``self_collision_pairs``).
+        self_collision_rows: whether their rows join the controller's (``avoidance.self_collision: rows``).
     """
 
     tasks: tuple[ExtraTask, ...]
@@ -76,6 +79,8 @@ class ControlPlan:
     obstacles: tuple[Obstacle, ...] = ()
     collision_geometry: CollisionGeometry | None = None
     avoidance: AvoidanceSettings | None = None
+    self_collision_pairs: tuple[tuple[int, int], ...] = ()
+    self_collision_rows: bool = False
 
     @property
     def weight_schedule(self) -> list[tuple[float, ControlWeights]]:
@@ -335,6 +340,13 @@ def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> Cont
     if obstacles:
         check_start_clear(scenario, robot, collision_geometry, obstacles)
     config = scenario.avoidance
+    self_pairs = (
+        self_collision_pairs(
+            robot, collision_geometry, np.asarray(scenario.initial_configuration, float), config.safety_distance
+        )
+        if obstacles and config.self_collision != "off"
+        else ()
+    )
     avoidance = (
         AvoidanceSettings(
             config.safety_distance, config.influence_distance, config.max_weight, config.gain, config.damper_speed
@@ -346,6 +358,8 @@ def make_control_plan(scenario: Scenario, robot: RoverArm | None = None) -> Cont
         obstacles=obstacles,
         collision_geometry=collision_geometry,
         avoidance=avoidance,
+        self_collision_pairs=self_pairs,
+        self_collision_rows=config.self_collision == "rows",
         tasks=tuple(union),
         phase_weights=phase_weights,
         phase_motions=tuple(phase_motions),

@@ -78,6 +78,9 @@ class AvoidanceConfig:
         body_width: the rover body box's width (m).
         body_length: its length (m); the drive's lever (R to P) when absent.
         arm_height: the arm's plane above the ground (m); the body box reaches up to it.
+        self_collision: an arm of a model file's own pairs of non-adjacent links (those farther apart than
+            ``safety_distance`` at the start): ``watch`` (their smallest distance in the summary, a collision
+            below zero), ``rows`` (also distance rows, with ``enabled``), ``off``.
     """
 
     enabled: bool = True
@@ -90,10 +93,15 @@ class AvoidanceConfig:
     body_width: float = 0.14
     body_length: float | None = None
     arm_height: float = 0.09
+    self_collision: str = "watch"
 
     def collision_geometry(self) -> CollisionGeometry:
         """The robot's primitives' sizes."""
         return CollisionGeometry(self.link_radius, self.body_width, self.body_length, self.arm_height)
+
+
+#: The values of ``avoidance.self_collision``.
+SELF_COLLISION = ("watch", "rows", "off")
 
 
 def obstacle_name(obstacle: ObstacleConfig, index: int) -> str:
@@ -153,6 +161,8 @@ def validate_obstacles(obstacles: list[ObstacleConfig], avoidance: AvoidanceConf
         _positive(getattr(a, key), f"avoidance.{key}")
     if a.body_length is not None:
         _positive(a.body_length, "avoidance.body_length")
+    if a.self_collision not in SELF_COLLISION:
+        raise ValueError(f"avoidance.self_collision: one of {', '.join(SELF_COLLISION)}, got {a.self_collision!r}")
     safety = a.safety_distance
     if isinstance(safety, bool) or not isinstance(safety, int | float) or not (math.isfinite(safety) and safety >= 0):
         raise ValueError(f"avoidance.safety_distance: must be a finite number >= 0 (m), got {safety!r}")

@@ -39,6 +39,10 @@ class ObstacleDistances(LeafSystem):
         obstacle_distances: for each obstacle ``[d, primitive, x, y]``: the smallest signed distance to the
             robot (m), the index of the robot's primitive there, and that primitive's witness point (m), size
             4 per obstacle.
+        self_collision_distance: with ``self_collision``, ``[d, a, b]``: the smallest signed distance of the
+            robot's own pairs that the SceneGraph does not filter out (m) and the indices of its two primitives
+            (with ``self_collision_rows`` their rows ``n^T (J_Ca - J_Cb)``, ``n`` from b to a, join
+            ``distance_rows``, named ``(a's name, b's name)``), size 3.
     """
 
     def __init__(
@@ -50,6 +54,8 @@ class ObstacleDistances(LeafSystem):
         obstacle_geometry_ids: Sequence[GeometryId],
         obstacle_names: Sequence[str],
         influence_distance: float,
+        self_collision: bool = False,
+        self_collision_rows: bool = False,
     ) -> None:
         super().__init__()
         self._robot = robot
@@ -78,6 +84,15 @@ class ObstacleDistances(LeafSystem):
             lambda context, output: output.SetFromVector(self._pairs(context)[1]),
             prerequisites_of_calc={self._pairs_cache.ticket()},
         )
+        self._self_collision = bool(self_collision)
+        self._self_rows = bool(self_collision_rows)
+        if self._self_collision:
+            self.DeclareVectorOutputPort(
+                "self_collision_distance",
+                3,
+                lambda context, output: output.SetFromVector(self._pairs(context)[2]),
+                prerequisites_of_calc={self._pairs_cache.ticket()},
+            )
 
     @property
     def obstacle_names(self) -> list[str]:
@@ -89,7 +104,7 @@ class ObstacleDistances(LeafSystem):
         """The robot's primitives' names, by the index ``obstacle_distances`` gives."""
         return list(self._primitive_names)
 
-    def _pairs(self, context: Context) -> tuple[DistanceRows, np.ndarray]:
+    def _pairs(self, context: Context) -> tuple[DistanceRows, np.ndarray, np.ndarray]:
         return self._pairs_cache.EvalAbstract(context).get_value()
 
     def _calc_pairs(self, context: Context, value) -> None:
@@ -98,7 +113,12 @@ class ObstacleDistances(LeafSystem):
         inspector = query.inspector()
         nearest = np.full((len(self._obstacle_names), ENTRIES_PER_OBSTACLE), np.inf)
         distances, rows, names = [], [], []
+        nearest_self = np.array([np.inf, -1.0, -1.0])
         for pair in query.ComputeSignedDistancePairwiseClosestPoints(np.inf):
+            if pair.id_A in self._robot_index and pair.id_B in self._robot_index:
+                if self._self_collision:
+                    self._self_pair(q, query, pair, nearest_self, distances, rows, names)
+                continue
             if pair.id_A in self._robot_index:
                 robot_id, p_robot, normal = pair.id_A, pair.p_ACa, pair.nhat_BA_W
                 obstacle = self._obstacle_index.get(pair.id_B)
@@ -135,4 +155,30 @@ class ObstacleDistances(LeafSystem):
                 names.append((self._primitive_names[primitive], self._obstacle_names[obstacle]))
         size = self._robot.num_configurations
         found = DistanceRows(np.array(distances, float), np.array(rows, float).reshape(len(rows), size), tuple(names))
-        value.set_value((found, nearest.reshape(-1)))
+        value.set_value((found, nearest.reshape(-1), nearest_self))
+
+    def _self_pair(self, q, query, pair, nearest_self, distances, rows, names) -> None:
+        """A pair of the robot's own primitives: ``d dot = n^T (J_Ca - J_Cb) q dot``, ``n`` from b to a."""
+        a, b = self._robot_index[pair.id_A], self._robot_index[pair.id_B]
+        distance = pair.distance
+        if distance >= self._influence and distance >= nearest_self[0]:
+            return
+        if distance < nearest_self[0]:
+            nearest_self[:] = [distance, a, b]
+        if distance >= self._influence or not self._self_rows:
+            return
+        inspector = query.inspector()
+        pose_a, pose_b = query.GetPoseInWorld(pair.id_A), query.GetPoseInWorld(pair.id_B)
+        point_a, point_b, normal = pose_a @ pair.p_ACa, pose_b @ pair.p_BCb, pair.nhat_BA_W
+        shape_a, shape_b = inspector.GetShape(pair.id_A), inspector.GetShape(pair.id_B)
+        if distance > 0 and not closed_form(shape_a, shape_b):
+            point_a, point_b = refined_witness_points(shape_a, pose_a, shape_b, pose_b, point_b)
+            distance = float(np.linalg.norm(point_a - point_b))
+            normal = (point_a - point_b) / distance
+            nearest_self[0] = min(nearest_self[0], distance)
+        jacobian = point_jacobian(self._robot, q, self._frames[a], point_a) - point_jacobian(
+            self._robot, q, self._frames[b], point_b
+        )
+        distances.append(distance)
+        rows.append(normal[: len(jacobian)] @ jacobian)
+        names.append((self._primitive_names[a], self._primitive_names[b]))

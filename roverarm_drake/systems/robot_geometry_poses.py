@@ -17,7 +17,7 @@ class RobotGeometryPoses(LeafSystem):
     """A geometry source of ``scene_graph`` (:func:`~roverarm_drake.model.collision.register_scene`): the
     robot's primitives (the body box and a capsule a link) on frames posed from ``q``, and the obstacles as
     anchored geometry, with the proximity and illustration roles; the robot's own pairs are filtered out of
-    the proximity queries (no self-collision).
+    the proximity queries but those of ``self_pairs`` (primitive indices: self-collision).
 
     Input ports:
         configuration: ``q`` (m, rad), size of the robot's ``q``.
@@ -32,10 +32,11 @@ class RobotGeometryPoses(LeafSystem):
         geometry: CollisionGeometry,
         scene_graph: SceneGraph,
         obstacles: Sequence[Obstacle] = (),
+        self_pairs: Sequence[tuple[int, int]] = (),
     ) -> None:
         super().__init__()
         self._robot = robot
-        self._scene = register_scene(scene_graph, robot, geometry, obstacles)
+        self._scene = register_scene(scene_graph, robot, geometry, obstacles, self_pairs)
         self._configuration_port = self.DeclareVectorInputPort("configuration", robot.num_configurations)
         self.DeclareAbstractOutputPort(
             "geometry_pose",
