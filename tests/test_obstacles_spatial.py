@@ -247,3 +247,25 @@ def test_without_avoidance_tiago_collides_with_the_shelf(shelf_without_avoidance
     assert summary["failure_reason"].startswith("collision: ")
     assert min(summary["obstacles"]["per_obstacle"][b]["min_signed_distance"] for b in BOARDS) < 0
     np.testing.assert_allclose(result.signals["end_effector_position"][-1], [1.0, 0.0, 0.70], atol=1e-3)
+
+
+SHELF_TEXT = (SCENARIOS / "tiago_shelf.yaml").read_text()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("  gain: 2.0\n", "  gain: 2.0\n  self_collision: maybe\n", "avoidance.self_collision"),
+        ("tiago_no_hand.urdf", "tiago_no_hand.sdf", "obstacles"),
+    ],
+    ids=["unknown-self-collision", "sdf-arm"],
+)
+def test_bad_input_of_a_file_robot_with_obstacles_is_refused_in_one_line(old, new, field, tmp_path, capsys):
+    from .test_bad_input import assert_refused, run_main
+
+    assert old in SHELF_TEXT
+    path = tmp_path / "shelf.yaml"
+    path.write_text(SHELF_TEXT.replace(old, new))
+    status, _, err = run_main(["simulate", str(path), "--out", str(tmp_path / "out"), "--no-figures"], capsys)
+    assert_refused(status, err, field)
+    assert not (tmp_path / "out").exists()

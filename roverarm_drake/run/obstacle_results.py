@@ -28,9 +28,13 @@ def _primitive_names(result: SimulationResult) -> list[str]:
 
 
 def obstacle_distance_columns(result: SimulationResult) -> dict[str, np.ndarray]:
-    """``trajectory.csv``'s columns ``distance_<obstacle>``: the smallest signed distance to each (m)."""
+    """``trajectory.csv``'s columns ``distance_<obstacle>``: the smallest signed distance to each (m); then
+    ``distance_self_collision``, that of the robot's own watched pairs, when they are."""
     table = _table(result)
-    return {f"distance_{o.name}": table[:, k, 0] for k, o in enumerate(result.plan.obstacles)}
+    columns = {f"distance_{o.name}": table[:, k, 0] for k, o in enumerate(result.plan.obstacles)}
+    if "self_collision_distance" in result.signals:
+        columns["distance_self_collision"] = result.signals["self_collision_distance"][:, 0]
+    return columns
 
 
 def obstacle_metrics(result: SimulationResult) -> dict:
