@@ -39,6 +39,8 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform, RotationMatrix
 
+from roverarm_drake.model.file_collision import link_shapes, moving_link_pairs
+from roverarm_drake.model.multibody_arm import MultibodyArm
 from roverarm_drake.model.planar_arm import PlanarArm
 from roverarm_drake.model.robot import RoverArm
 
@@ -94,10 +96,29 @@ def _planar_arm(robot: RoverArm) -> PlanarArm:
     return robot.arm
 
 
+def _file_arm(robot: RoverArm) -> MultibodyArm | None:
+    return robot.arm if isinstance(robot.arm, MultibodyArm) else None
+
+
+def frame_names(robot: RoverArm) -> list[str]:
+    """The robot's collision frames: ``body``, ``link_1`` .. of the planar arm; a model file's arm's links
+    that have collision shapes, in the file's order (:func:`~roverarm_drake.model.file_collision.link_shapes`)."""
+    arm = _file_arm(robot)
+    if arm is None:
+        return ["body", *(f"link_{k}" for k in range(1, robot.num_links + 1))]
+    return list(dict.fromkeys(shape.link for shape in link_shapes(arm)))
+
+
 def collision_primitives(robot: RoverArm, geometry: CollisionGeometry) -> list[CollisionPrimitive]:
-    """The body box and one capsule a link, each in its frame: the body's origin is at P, its x axis
-    along the rover; link k's origin is at joint k, its x axis along the link. A capsule's axis is its
-    frame's z axis in Drake, so it is turned onto x."""
+    """The planar arm's: the body box and one capsule a link, each in its frame: the body's origin is at P,
+    its x axis along the rover; link k's origin is at joint k, its x axis along the link. A capsule's axis
+    is its frame's z axis in Drake, so it is turned onto x. A model file's arm's: its links' collision shapes
+    (:func:`~roverarm_drake.model.file_collision.link_shapes`; ``geometry`` unused), frame k the k-th of
+    :func:`frame_names`."""
+    file_arm = _file_arm(robot)
+    if file_arm is not None:
+        frames = {name: k for k, name in enumerate(frame_names(robot))}
+        return [CollisionPrimitive(s.name, s.shape, frames[s.link], s.pose_in_link) for s in link_shapes(file_arm)]
     arm = _planar_arm(robot)
     length = geometry.length_of_body(robot)
     height = geometry.arm_height
@@ -133,7 +154,11 @@ def frame_origins_and_angles(robot: RoverArm, q: np.ndarray) -> tuple[np.ndarray
 
 
 def frame_poses(robot: RoverArm, q: np.ndarray) -> list[RigidTransform]:
-    """``X_WF`` of every frame (body, then link 1..n) at ``q``, on the ground plane."""
+    """``X_WF`` of every frame of :func:`frame_names` at ``q``: the planar arm's on the ground plane, a model
+    file's arm's from its kinematics (:meth:`~roverarm_drake.model.multibody_arm.MultibodyArm.frame_poses`)."""
+    file_arm = _file_arm(robot)
+    if file_arm is not None:
+        return file_arm.frame_poses(np.asarray(q, float), robot.layout, frame_names(robot))
     origins, angles = frame_origins_and_angles(robot, q)
     return [
         RigidTransform(RotationMatrix.MakeZRotation(angle), [x, y, 0.0])
@@ -142,8 +167,16 @@ def frame_poses(robot: RoverArm, q: np.ndarray) -> list[RigidTransform]:
 
 
 def point_jacobian(robot: RoverArm, q: np.ndarray, frame: int, point: np.ndarray) -> np.ndarray:
-    """``d p / d q`` of a point fixed in ``frame`` at world position ``point`` (its x and y; m), shape
-    (2, size of q): the rows of the module's docstring."""
+    """``d p / d q`` of a point fixed in ``frame`` at world position ``point`` (m): of the planar arm its x and
+    y, shape (2, size of q), the rows of the module's docstring; of a model file's arm x, y and z, shape
+    (3, size of q), from the arm's frame kinematics (the point's offset in its link's frame)."""
+    file_arm = _file_arm(robot)
+    if file_arm is not None:
+        q = np.asarray(q, float)
+        name = frame_names(robot)[frame]
+        pose = file_arm.frame_poses(q, robot.layout, [name])[0]
+        offset = pose.inverse() @ np.asarray(point, float)
+        return file_arm.frame_kinematics(q, robot.layout, name, offset)[1]
     layout = robot.layout
     origins, _ = frame_origins_and_angles(robot, q)
     p = np.asarray(point, float)[:2]
@@ -183,6 +216,16 @@ def _onto_ball(point: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarr
     offset = point - centre
     length = float(np.linalg.norm(offset))
     return point if length <= radius else centre + offset * (radius / length)
+
+
+def closed_form(shape_a: Shape, shape_b: Shape) -> bool:
+    """Whether Drake computes the signed distance of the pair in closed form, witness points exact: two boxes,
+    or a sphere beside any shape (the others come from GJK)."""
+    return (
+        isinstance(shape_a, Sphere)
+        or isinstance(shape_b, Sphere)
+        or (isinstance(shape_a, Box) and isinstance(shape_b, Box))
+    )
 
 
 #: Alternating projections of :func:`refined_witness_points`: at most this many, to this change (m).
@@ -246,13 +289,18 @@ def _instance(pose: RigidTransform, shape: Shape, name: str, colour: Rgba) -> Ge
 
 
 def register_scene(
-    scene_graph: SceneGraph, robot: RoverArm, geometry: CollisionGeometry, obstacles: Sequence[Obstacle]
+    scene_graph: SceneGraph,
+    robot: RoverArm,
+    geometry: CollisionGeometry,
+    obstacles: Sequence[Obstacle],
+    self_pairs: Sequence[tuple[int, int]] = (),
 ) -> RegisteredScene:
     """Register the robot's primitives on frames of a new source ``rover_arm`` and the obstacles as anchored
-    geometry, with the proximity and illustration roles; the robot's own pairs are filtered out."""
+    geometry, with the proximity and illustration roles; the robot's own pairs are filtered out but those
+    of ``self_pairs`` (primitive indices: the self-collision pairs, :func:`self_collision_pairs`)."""
     primitives = tuple(collision_primitives(robot, geometry))
     source_id = scene_graph.RegisterSource("rover_arm")
-    names = ["body", *(f"link_{k}" for k in range(1, robot.num_links + 1))]
+    names = frame_names(robot)
     frames = tuple(scene_graph.RegisterFrame(source_id, GeometryFrame(name)) for name in names)
     robot_ids = tuple(
         scene_graph.RegisterGeometry(
@@ -264,7 +312,10 @@ def register_scene(
         scene_graph.RegisterAnchoredGeometry(source_id, _instance(o.pose, o.shape, o.name, OBSTACLE_COLOUR))
         for o in obstacles
     )
-    scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(robot_ids)))
+    declaration = CollisionFilterDeclaration().ExcludeWithin(GeometrySet(robot_ids))
+    for a, b in self_pairs:
+        declaration.AllowBetween(GeometrySet([robot_ids[a]]), GeometrySet([robot_ids[b]]))
+    scene_graph.collision_filter_manager().Apply(declaration)
     return RegisteredScene(source_id, frames, primitives, robot_ids, obstacle_ids)
 
 
@@ -286,3 +337,35 @@ def nearest_pair_at(
         if pair.distance < best[0]:
             best = (pair.distance, names[robot_id], names[other])
     return best
+
+
+def self_collision_pairs(
+    robot: RoverArm, geometry: CollisionGeometry, q: np.ndarray, clearance: float
+) -> tuple[tuple[int, int], ...]:
+    """The robot's own pairs of primitives (indices) whose signed distance is watched: of an arm of a model
+    file, the shapes of links that a controlled joint moves against each other and that no joint joins
+    (:func:`~roverarm_drake.model.file_collision.moving_link_pairs`), and farther apart than ``clearance``
+    (m) at ``q`` (the start; nearer pairs, a conservative box beside the next link's, are left out, as an
+    SRDF's disabled pairs). None of the planar robot (its links meet at their joints)."""
+    file_arm = _file_arm(robot)
+    if file_arm is None:
+        return ()
+    primitives = collision_primitives(robot, geometry)
+    links = set(moving_link_pairs(file_arm, frame_names(robot)))
+    candidates = [
+        (a, b)
+        for a in range(len(primitives))
+        for b in range(a + 1, len(primitives))
+        if tuple(sorted((primitives[a].frame, primitives[b].frame))) in links
+    ]
+    scene_graph = SceneGraph()
+    scene = register_scene(scene_graph, robot, geometry, (), candidates)
+    context = scene_graph.CreateDefaultContext()
+    scene_graph.get_source_pose_port(scene.source_id).FixValue(context, scene.frame_pose_vector(robot, q))
+    query = scene_graph.get_query_output_port().Eval(context)
+    index = {gid: k for k, gid in enumerate(scene.robot_ids)}
+    kept = []
+    for pair in query.ComputeSignedDistancePairwiseClosestPoints(math.inf):
+        if pair.distance > clearance:
+            kept.append(tuple(sorted((index[pair.id_A], index[pair.id_B]))))
+    return tuple(sorted(kept))
