@@ -29,7 +29,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from roverarm_drake.model.multibody_arm import PACKAGE_SCHEME, MultibodyArm, _add_packages
+from roverarm_drake.model.multibody_arm import PACKAGE_SCHEME, MultibodyArm
 
 
 @dataclass(frozen=True)
@@ -97,14 +97,11 @@ def link_shapes(arm: MultibodyArm) -> tuple[LinkShape, ...]:
     cached = _CACHE.get(arm)
     if cached is not None:
         return cached
-    path, text, file_type, packages = arm._source
-    if path is not None:
-        text, file_type = path.read_text(), path.suffix.removeprefix(".").lower()
+    text, file_type, folder = arm.model_source()
     if file_type != "urdf":
         raise ValueError(f"obstacles: a model arm's collision geometry is read from URDF files, got {file_type!r}")
     parser = Parser(MultibodyPlant(0.0))
-    _add_packages(parser, packages)
-    folder = None if path is None else path.parent
+    arm.add_packages(parser)
     found: list[tuple[str, Shape, RigidTransform, str | None]] = []
     for link in ElementTree.fromstring(text).iter("link"):
         for collision in link.findall("collision"):

@@ -387,6 +387,18 @@ class MultibodyArm:
         self._autodiff_offset = np.array([AutoDiffXd(v) for v in offset], dtype=object)
         self.reach = self._zero_posture_reach(controlled)
 
+    def model_source(self) -> tuple[str, str, Path | None]:
+        """The model's text, its file type (``"urdf"`` or ``"sdf"``, from the file's suffix) and the folder its
+        relative mesh paths start from (None for model text)."""
+        path, text, file_type, _ = self._source
+        if path is None:
+            return text, file_type, None
+        return path.read_text(), path.suffix.removeprefix(".").lower(), path.parent
+
+    def add_packages(self, parser: Parser) -> None:
+        """Register the arm's ``packages`` and the :func:`installed_packages` in ``parser``'s ``PackageMap``."""
+        _add_packages(parser, self._source[3])
+
     def add_to_plant(self, plant: MultibodyPlant, keep_collisions: Collection[str] = ()) -> list:
         """Parse this arm's model into ``plant`` (a rover's, with its ``SceneGraph``) as
         :func:`physical_model_text` has it: no collision geometry (but the links' in ``keep_collisions``),
@@ -399,15 +411,13 @@ class MultibodyArm:
             ValueError: one line naming ``model_file`` (or ``model_text``): the model does not parse there,
                 a mesh file that does not load among them.
         """
-        path, text, file_type, packages = self._source
-        field = "model_text" if path is None else "model_file"
-        if path is not None:
-            text, file_type = path.read_text(), path.suffix.removeprefix(".").lower()
+        text, file_type, folder = self.model_source()
+        field = "model_text" if self._source[0] is None else "model_file"
         if file_type not in ("urdf", "sdf"):
             raise ValueError(f"{field}: the physical rover reads .urdf and .sdf files, got {file_type!r}")
         parser = Parser(plant)
-        _add_packages(parser, packages)
-        physical = physical_model_text(text, file_type, None if path is None else path.parent, keep_collisions)
+        self.add_packages(parser)
+        physical = physical_model_text(text, file_type, folder, keep_collisions)
         try:
             with _collected_parser_warnings():
                 return parser.AddModelsFromString(physical, file_type)
