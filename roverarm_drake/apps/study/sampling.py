@@ -16,6 +16,7 @@ import typing
 from pydrake.common.yaml import yaml_dump, yaml_load
 
 from roverarm_drake.apps.study.reaching import reaching_parameters, reaching_task_at
+from roverarm_drake.apps.study.spatial_reaching import spatial_parameters, spatial_task_at
 from roverarm_drake.apps.study.spec import SweepSpec, path_annotation
 from roverarm_drake.scenario.schema import ScenarioError
 
@@ -105,6 +106,23 @@ def reaching_error(message: str) -> str:
     return f"{REACHING_KEYS[key]}{colon}{rest}" if key in REACHING_KEYS else message
 
 
+def _spatial_text(spec: SweepSpec, draw: int, parameters: dict[str, object]) -> str:
+    """The ``spatial_reaching`` generator's scenario of draw ``draw``; its draws go into ``parameters``."""
+    options = spec.spatial_reaching
+    task, text = spatial_task_at(
+        spec.robot_text or "",
+        spec.seed,
+        draw,
+        options.base_radius,
+        spec.simulation_duration or 10.0,
+        motion_duration=options.motion_duration,
+        feedback_gain=options.feedback_gain,
+        log_period=options.log_period,
+    )
+    parameters.update(spatial_parameters(task))
+    return text
+
+
 def run_scenario_text(
     spec: SweepSpec, sample: int, variant: str | None, *, drawn: bool = True
 ) -> tuple[str, dict[str, object]]:
@@ -145,6 +163,10 @@ def run_scenario_text(
         if (not spec.vary or not drawn) and not overrides:
             # Nothing to change (no grid either: a grid is part of vary): the generator's text, whose
             # simulation_duration is the spec's, and which its check has parsed already.
+            return text, parameters
+    elif spec.generator == "spatial_reaching":
+        text = _spatial_text(spec, draw, parameters)
+        if (not spec.vary or not drawn) and not overrides:
             return text, parameters
     else:
         text = spec.base_text or ""

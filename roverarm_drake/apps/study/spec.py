@@ -28,7 +28,7 @@ from roverarm_drake.scenario.schema import Scenario
 #: Plants a sweep can drive.
 PLANTS = ("kinematic", "multibody")
 #: Random bases a sweep can draw from instead of a scenario.
-GENERATORS = ("reaching",)
+GENERATORS = ("reaching", "spatial_reaching")
 #: What a sweep's success judges: every active task, or the tip's entries alone.
 JUDGED = ("all", "end_effector")
 #: Distributions of a ``vary`` entry.
@@ -62,6 +62,24 @@ class ReachingOptions:
 
 
 @dataclass
+class SpatialReachingOptions:
+    """Settings of the ``spatial_reaching`` generator's scenarios (SI;
+    :mod:`~roverarm_drake.apps.study.spatial_reaching`).
+
+    ``robot`` is a scenario whose arm is a model file with a pose tip task (a built-in name such as
+    ``tiago_reach`` or ``panda_on_rover``, or a path relative to the spec's folder): the robot, its
+    limits and its controller. ``base_radius`` is the radius of the disc of the target's base positions
+    (m), ``motion_duration`` the quintic motion's time (s), ``feedback_gain`` the tip rows' ``K`` (1/s).
+    """
+
+    robot: str = "tiago_reach"
+    base_radius: float = 1.5
+    motion_duration: float = 5.0
+    feedback_gain: float = 5.0
+    log_period: float = 0.05
+
+
+@dataclass
 class _FixedKeys:
     """The keys of a spec that ``yaml_load_typed`` reads (``vary`` and ``variants`` are free-form)."""
 
@@ -70,6 +88,7 @@ class _FixedKeys:
     base: str | None = None
     generator: str | None = None
     reaching: ReachingOptions | None = None
+    spatial_reaching: SpatialReachingOptions | None = None
     plant: str | None = None
     tolerance: float = 1e-3
     strict_tolerance: float | None = None
@@ -106,7 +125,7 @@ class SweepSpec:
         seed: every run is reproducible from it and the run's sample index.
         base: the base scenario's name or path, or None with a generator.
         base_text: the base scenario's YAML text (None with a generator).
-        generator: ``reaching`` or None.
+        generator: ``reaching``, ``spatial_reaching`` or None.
         reaching: the generator's settings.
         plant: ``kinematic`` or ``multibody``: the spec's ``plant``, else the base scenario's, else
             ``kinematic``; every run drives it, whatever its scenario's ``plant`` says.
@@ -145,6 +164,8 @@ class SweepSpec:
     judged: str = "all"
     hold_time: float | None = None
     no_progress_time: float | None = None
+    spatial_reaching: SpatialReachingOptions | None = None
+    robot_text: str | None = None
 
     @property
     def tolerances(self) -> tuple[float, ...]:
@@ -178,7 +199,7 @@ class SweepSpec:
             "seed": self.seed,
             "base_text": self.base_text,
             "generator": self.generator,
-            "reaching": _reaching_content(self.reaching) if self.generator else None,
+            "reaching": _reaching_content(self.reaching) if self.generator == "reaching" else None,
             "plant": self.plant,
             "tolerance": self.tolerance,
             "simulation_duration": self.simulation_duration,
@@ -192,6 +213,9 @@ class SweepSpec:
         for key in ("strict_tolerance", "hold_time", "no_progress_time"):
             if getattr(self, key) is not None:
                 content[key] = getattr(self, key)
+        if self.generator == "spatial_reaching":
+            content["spatial_reaching"] = dataclasses.asdict(self.spatial_reaching or SpatialReachingOptions())
+            content["robot_text"] = self.robot_text
         if self.judged != "all":
             content["judged"] = self.judged
         if self.grid:
@@ -350,7 +374,7 @@ def _check_generator_setting(path: str, value: object, where: str, generator: st
 
     key = path.removeprefix("reaching.")
     options = {f.name: f for f in dataclasses.fields(ReachingOptions)}
-    if generator is None:
+    if generator != "reaching":
         raise SpecError(f"{where}: {path} is a setting of the reaching generator; needs generator: reaching")
     if key not in options:
         raise SpecError(f"{where}: {path!r} is not a reaching setting (allowed: {', '.join(options)})")
@@ -405,6 +429,33 @@ def _resolve_base(base: str, folder: Path) -> str:
     return text
 
 
+def _spatial_options(fixed: _FixedKeys, folder: Path) -> tuple[SpatialReachingOptions | None, str | None]:
+    """The ``spatial_reaching`` generator's settings and its robot scenario's text (None, None without it).
+
+    Raises:
+        SpecError: settings without the generator, a number out of range, a robot that is no scenario.
+    """
+    options = fixed.spatial_reaching
+    if fixed.generator != "spatial_reaching":
+        if options is not None:
+            raise SpecError("spatial_reaching: settings of that generator; needs generator: spatial_reaching")
+        return None, None
+    options = options or SpatialReachingOptions()
+    if not (math.isfinite(options.base_radius) and 0 <= options.base_radius <= 100.0):
+        raise SpecError(
+            f"spatial_reaching.base_radius: must be a finite number in [0, 100] m, got {options.base_radius}"
+        )
+    for key in ("motion_duration", "feedback_gain", "log_period"):
+        value = getattr(options, key)
+        if not (math.isfinite(value) and value > 0):
+            raise SpecError(f"spatial_reaching.{key}: must be a finite number > 0, got {value}")
+    try:
+        robot_text = _resolve_base(options.robot, folder)
+    except SpecError as error:
+        raise SpecError(f"spatial_reaching.robot{str(error).removeprefix('base')}") from None
+    return options, robot_text
+
+
 def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
     """Parse and validate sweep spec YAML text.
 
@@ -432,11 +483,12 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
     fixed_raw = {key: value for key, value in raw.items() if key not in ("vary", "variants")}
     if not isinstance(fixed_raw.get("samples"), int) or isinstance(fixed_raw.get("samples"), bool):
         raise SpecError(f"samples: expected an integer > 0, got {fixed_raw.get('samples')!r}")
-    if isinstance(fixed_raw.get("reaching"), dict):
-        options = [f.name for f in dataclasses.fields(ReachingOptions)]
-        for key in fixed_raw["reaching"]:
-            if key not in options:
-                raise SpecError(f"reaching.{key}: unknown key (allowed: {', '.join(options)})")
+    for name, kind in (("reaching", ReachingOptions), ("spatial_reaching", SpatialReachingOptions)):
+        if isinstance(fixed_raw.get(name), dict):
+            options = [f.name for f in dataclasses.fields(kind)]
+            for key in fixed_raw[name]:
+                if key not in options:
+                    raise SpecError(f"{name}.{key}: unknown key (allowed: {', '.join(options)})")
     try:
         fixed = yaml_load_typed(schema=_FixedKeys, data=yaml.safe_dump(fixed_raw))
     except (RuntimeError, TypeError, ValueError) as error:
@@ -444,10 +496,12 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
     if fixed.samples <= 0:
         raise SpecError(f"samples: must be an integer > 0, got {fixed.samples}")
     if (fixed.base is None) == (fixed.generator is None):
-        raise SpecError("base: give exactly one of base (a scenario name or path) and generator (reaching)")
+        raise SpecError(
+            f"base: give exactly one of base (a scenario name or path) and generator ({', '.join(GENERATORS)})"
+        )
     if fixed.generator is not None and fixed.generator not in GENERATORS:
         raise SpecError(f"generator: {fixed.generator!r} is not one of {', '.join(GENERATORS)}")
-    if fixed.reaching is not None and fixed.generator is None:
+    if fixed.reaching is not None and fixed.generator != "reaching":
         raise SpecError("reaching: settings of the reaching generator; needs generator: reaching")
     if fixed.reaching is not None:
         # Local import: the generator's module imports this one's neighbours (sampling, runner).
@@ -481,6 +535,7 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         if value is not None and not (math.isfinite(value) and value > 0):
             raise SpecError(f"{key}: must be a finite number > 0 s, got {value}")
     base_text = _resolve_base(fixed.base, folder or Path.cwd()) if fixed.base is not None else None
+    spatial, robot_text = _spatial_options(fixed, folder or Path.cwd())
     try:
         base_raw = yaml_load(data=base_text) if base_text is not None else None
     except yaml.YAMLError as error:
@@ -514,6 +569,8 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         judged=fixed.judged,
         hold_time=fixed.hold_time,
         no_progress_time=fixed.no_progress_time,
+        spatial_reaching=spatial,
+        robot_text=robot_text,
     )
     if spec.num_runs > MAX_RUNS:
         raise SpecError(
