@@ -106,11 +106,12 @@ def reaching_error(message: str) -> str:
     return f"{REACHING_KEYS[key]}{colon}{rest}" if key in REACHING_KEYS else message
 
 
-def _spatial_text(spec: SweepSpec, draw: int, parameters: dict[str, object]) -> str:
-    """The ``spatial_reaching`` generator's scenario of draw ``draw``; its draws go into ``parameters``."""
+def _spatial_text(spec: SweepSpec, robot_text: str, draw: int, parameters: dict[str, object]) -> str:
+    """The ``spatial_reaching`` generator's scenario of draw ``draw`` on the robot of ``robot_text``; its draws go
+    into ``parameters``."""
     options = spec.spatial_reaching
     task, text = spatial_task_at(
-        spec.robot_text or "",
+        robot_text,
         spec.seed,
         draw,
         options.base_radius,
@@ -165,7 +166,10 @@ def run_scenario_text(
             # simulation_duration is the spec's, and which its check has parsed already.
             return text, parameters
     elif spec.generator == "spatial_reaching":
-        text = _spatial_text(spec, draw, parameters)
+        # A variant's spatial_reaching.robot takes its robot from another scenario (a Panda on another drive).
+        overrides = {path: v for path, v in overrides.items() if not path.startswith("spatial_reaching.")}
+        robot_text = spec.variant_robot_texts.get(variant or "", spec.robot_text or "")
+        text = _spatial_text(spec, robot_text, draw, parameters)
         if (not spec.vary or not drawn) and not overrides:
             return text, parameters
     else:

@@ -33,7 +33,7 @@ from pydrake.common.yaml import yaml_dump, yaml_load
 from roverarm_drake.apps.study.parsed import parse_scenario_once
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.run.plan import build_robot, make_control_plan, model_file_joint_limits
-from roverarm_drake.scenario.schema import ScenarioError
+from roverarm_drake.scenario.schema import LimitsConfig, ScenarioError
 
 #: Each joint's draw keeps this far from each limit (rad, or m for a prismatic joint): the stop distance
 #: ``rho_s`` of the ``holistic`` solver's velocity dampers, so that no drawn start is one they refuse.
@@ -140,7 +140,7 @@ def _robot_of(robot_text: str) -> _Robot:
             f"robot.arm.tip_task: the spatial_reaching generator needs pose, got {scenario.model_arm.tip_task!r}"
         )
     robot = build_robot(scenario)
-    limits = model_file_joint_limits(scenario.limits, robot.arm)
+    limits = model_file_joint_limits(scenario.limits or LimitsConfig(), robot.arm)
     n = len(robot.arm.joint_names)
     lower = np.full(n, -np.inf) if limits["joint_lower"] is None else np.asarray(limits["joint_lower"], float)
     upper = np.full(n, np.inf) if limits["joint_upper"] is None else np.asarray(limits["joint_upper"], float)

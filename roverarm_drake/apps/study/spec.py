@@ -166,6 +166,7 @@ class SweepSpec:
     no_progress_time: float | None = None
     spatial_reaching: SpatialReachingOptions | None = None
     robot_text: str | None = None
+    variant_robot_texts: dict[str, str] = field(default_factory=dict)
 
     @property
     def tolerances(self) -> tuple[float, ...]:
@@ -216,6 +217,7 @@ class SweepSpec:
         if self.generator == "spatial_reaching":
             content["spatial_reaching"] = dataclasses.asdict(self.spatial_reaching or SpatialReachingOptions())
             content["robot_text"] = self.robot_text
+            content["variant_robot_texts"] = self.variant_robot_texts
         if self.judged != "all":
             content["judged"] = self.judged
         if self.grid:
@@ -403,6 +405,13 @@ def _variants(raw: object, base_raw: dict | None, generator: str | None = None) 
             if str(path).startswith("reaching."):
                 _check_generator_setting(str(path), value, f"variants.{name}", generator)
                 continue
+            if str(path).startswith("spatial_reaching."):
+                if generator != "spatial_reaching" or path != "spatial_reaching.robot" or not isinstance(value, str):
+                    raise SpecError(
+                        f"variants.{name}: {path} may only be spatial_reaching.robot (a scenario name or path), "
+                        "with generator: spatial_reaching"
+                    )
+                continue
             try:
                 check_value(str(path), value, f"variants.{name}", _base_size(str(path), base_raw))
             except SpecError as error:
@@ -449,11 +458,16 @@ def _spatial_options(fixed: _FixedKeys, folder: Path) -> tuple[SpatialReachingOp
         value = getattr(options, key)
         if not (math.isfinite(value) and value > 0):
             raise SpecError(f"spatial_reaching.{key}: must be a finite number > 0, got {value}")
+    return options, _robot_text(options.robot, folder)
+
+
+def _robot_text(robot: str, folder: Path, where: str = "") -> str:
+    """The text of the robot scenario ``robot`` (a built-in name or a path); refused as
+    ``{where}spatial_reaching.robot``."""
     try:
-        robot_text = _resolve_base(options.robot, folder)
+        return _resolve_base(robot, folder)
     except SpecError as error:
-        raise SpecError(f"spatial_reaching.robot{str(error).removeprefix('base')}") from None
-    return options, robot_text
+        raise SpecError(f"{where}spatial_reaching.robot{str(error).removeprefix('base')}") from None
 
 
 def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
@@ -571,6 +585,11 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
         no_progress_time=fixed.no_progress_time,
         spatial_reaching=spatial,
         robot_text=robot_text,
+        variant_robot_texts={
+            name: _robot_text(str(overrides["spatial_reaching.robot"]), folder or Path.cwd(), f"variants.{name}.")
+            for name, overrides in variants.items()
+            if "spatial_reaching.robot" in overrides
+        },
     )
     if spec.num_runs > MAX_RUNS:
         raise SpecError(

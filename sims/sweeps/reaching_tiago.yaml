@@ -1,0 +1,31 @@
+# Spatial reaching on TIAGo (roverarm_drake/scenarios/tiago_reach.yaml's robot: its differential drive, torso
+# lift and 7-joint arm, the file's joint position and velocity limits). 500 random tasks drawn as Holistic and
+# MMC draw theirs (roverarm_drake/apps/study/spatial_reaching.py): the target is the tool frame's pose at a
+# random configuration within the joint limits (0.1 rad or m inside each) with the base anywhere in a disc of
+# 1.5 m around the start; the start is another random configuration. Only the tip's 6-D pose is prescribed;
+# configuration control gives the redundancy to a joint-limit-margin soft task with W_v damping. Reached
+# along a quintic in 5 s. Success as Holistic defines it: the tip within 2 cm (and each orientation entry
+# within 0.02 rad) within 10 s simulated; the rows also give the project's 1 mm / 1 mrad. A run ends once
+# its tip has stayed within 1 mm for 0.25 s after its motion, when it makes no progress for 1 s, or stalls.
+# Run with:
+#   roverarm-drake sweep sims/sweeps/reaching_tiago.yaml --out results/reaching_tiago --workers 2 --markdown docs/sweeps.md
+generator: spatial_reaching
+spatial_reaching: {robot: tiago_reach, base_radius: 1.5, motion_duration: 5.0, feedback_gain: 5.0}
+samples: 500
+seed: 0
+plant: kinematic
+tolerance: 0.02                 # Holistic's success: the tip within 2 cm (and 0.02 rad) ...
+simulation_duration: 10.0       # ... within 10 s
+strict_tolerance: 1.0e-3        # the project's 1 mm / 1 mrad, reported beside it
+judged: end_effector            # the tip's pose: the soft tasks are no requirement
+hold_time: 0.25
+no_progress_time: 1.0
+max_steps: 3000
+variants:
+  tip_only: {}                                  # configuration control, eq. 25 (dls) scaled into the limits
+  tip_only_qp_limits:                           # the QP with the file's limits as constraints, the no-slip row an equality
+    controller.solver: qp
+    weights.nonholonomic: 1.0                   # (1e8 is for eq. 25's weighted row; the QP holds it exactly)
+  holistic: {controller.solver: holistic}       # Haviland et al.'s QP (docs/baselines.md)
+  diffik: {controller.solver: diffik}           # Drake's DoDifferentialInverseKinematics
+paired: [tip_only_qp_limits, holistic]
