@@ -24,10 +24,12 @@ the arm). An instance is not thread-safe: its contexts are set at every call.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib.metadata
 import itertools
 import logging
 import math
+import operator
 import os
 import xml.etree.ElementTree as ElementTree
 from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
@@ -43,7 +45,7 @@ from pydrake.multibody.tree import FrameIndex, JacobianWrtVariable
 
 from roverarm_drake.model.arm import TIP_TASKS, TipTask
 from roverarm_drake.model.layout import Layout
-from roverarm_drake.model.rotations import rotation_vector, swing_entries, swing_rate_rows
+from roverarm_drake.model.rotations import rotation_vector_of_rows, swing_entries, swing_rate_rows
 
 #: Joint types a controlled joint may have (Drake's ``Joint.type_name()``): single-DOF, ``qdot = v``.
 CONTROLLED_JOINT_TYPES = ("revolute", "prismatic")
@@ -611,7 +613,10 @@ class MultibodyArm:
 
         One ``SetPositions`` into a buffer kept for it, one ``CalcPoseInWorld`` and one
         ``CalcJacobianSpatialVelocity`` (angular rows, then the tool point's translational ones) give the pose and
-        every joint column; the base columns and the planar pose are written from ``cos phi`` and ``sin phi``.
+        every joint column. ``diag(R_WB, R_WB)`` turns that whole Jacobian into the world in one product, into a
+        buffer that also holds the base columns' entries (0, 1, ``-(y_E - y_P)``, ``x_E - x_P``), and one ``take``
+        with an index table made once for the layout writes the Jacobian from it (an approach axis's two rows, the
+        swing rates of the angular velocity's, after it).
 
         Raises:
             ValueError: ``jacobian`` has another shape.
@@ -621,6 +626,7 @@ class MultibodyArm:
             raise ValueError(f"jacobian must have shape {shape}, got {jacobian.shape}")
         q = np.asarray(q, float)
         plant, context, tip = self._float
+        buffer, turned, rotations, tables, pick, planar_rotation = self._fast_path
         positions = self._float_positions
         positions[self._position_indices] = q[layout.arm]
         plant.SetPositions(context, positions)
@@ -628,43 +634,92 @@ class MultibodyArm:
         spatial = plant.CalcJacobianSpatialVelocity(
             context, JacobianWrtVariable.kQDot, tip, self.tip_offset, self._float_world, self._float_world
         )
-        cos, sin = math.cos(q[layout.heading]), math.sin(q[layout.heading])
-        rotation = np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]])  # R_WP
-        base_rotation = rotation @ self._mount_rotation  # R_WB
-        # The joint columns of omega_WT and of the tool point's velocity, turned into the world in one product.
-        angular, translational = base_rotation @ spatial[:, self._position_indices].reshape(2, 3, -1)
+        base = q.tolist()
+        cos, sin = math.cos(base[layout.heading]), math.sin(base[layout.heading])
+        # rotations: diag(R_WB, R_WB) (6 x 6); its first block is R_WP = R_WB on a mount that does not turn
+        # (R_PB = I: exact), else R_WP has a buffer of its own.
+        if planar_rotation is not None:
+            entries = planar_rotation.reshape(9)
+            entries[0], entries[1], entries[3], entries[4] = cos, -sin, sin, cos
+            rotation = planar_rotation
+            rotations[:3, :3] = rotations[3:, 3:] = base_rotation = np.dot(rotation, self._mount_rotation)
+        else:
+            flat = rotations.reshape(36)
+            flat[0], flat[1], flat[6], flat[7] = cos, -sin, sin, cos
+            flat[21], flat[22], flat[27], flat[28] = cos, -sin, sin, cos
+            rotation = base_rotation = rotations[:3, :3]
+        # Every column of omega_WT and of the tool point's velocity, turned into the world in one product.
+        np.dot(rotations, spatial, out=turned)
         # p_WE - p_WP = R_WP (p_PB + R_PB p_BE)
-        tool = pose[:, :3] @ self.tip_offset + pose[:, 3]
-        arm_x, arm_y, arm_z = (rotation @ (self._mount_translation + self._mount_rotation @ tool)).tolist()
+        tool = np.dot(pose[:, :3], self.tip_offset) + pose[:, 3]
+        if planar_rotation is not None:
+            tool = np.dot(self._mount_rotation, tool)
+        arm_x, arm_y, arm_z = np.dot(rotation, self._mount_translation + tool).tolist()
+        buffer[-2] = -arm_y  # z x (p_WE - p_WP), the heading's column
+        buffer[-1] = arm_x
+        table = tables.get(layout.num_base)
+        if table is None:
+            table = tables[layout.num_base] = self._jacobian_table(layout)
+        buffer.take(table, out=jacobian, mode="clip")
         task = self.tip_task
-        rows = task.position_rows
-        jacobian.fill(0.0)
-        jacobian[: len(rows), layout.arm] = translational[rows,]
-        position = (q[layout.x] + arm_x, q[layout.y] + arm_y, arm_z)
-        for row, axis in enumerate(rows):
-            if axis == 0:
-                jacobian[row, layout.x] = 1.0
-                jacobian[row, layout.heading] = -arm_y  # z x (p_WE - p_WP)
-            elif axis == 1:
-                jacobian[row, layout.y] = 1.0
-                jacobian[row, layout.heading] = arm_x
-        value = tuple(position[axis] for axis in rows)
-        first = len(rows)
+        value = pick((base[layout.x] + arm_x, base[layout.y] + arm_y, arm_z))
         if task.axis is not None:  # swing_rate_rows(a) omega_WT, the heading's column of omega_WT being z
+            first = task.num_position
             direction = base_rotation @ (pose[:, :3] @ task.axis)
             swing_rows = swing_rate_rows(direction)
-            jacobian[first : first + 2, layout.arm] = swing_rows @ angular
+            jacobian[first : first + 2, layout.arm] = swing_rows @ turned[:3, self._position_indices]
             jacobian[first : first + 2, layout.heading] = swing_rows[:, 2]
             return value + tuple(swing_entries(direction).tolist())
         if not task.orientation:
             return value
-        jacobian[first : first + 3, layout.arm] = angular
-        jacobian[first + 2, layout.heading] = 1.0
-        return value + tuple(rotation_vector(base_rotation @ pose[:, :3]).tolist())
+        return value + tuple(rotation_vector_of_rows(np.dot(base_rotation, pose[:, :3]).tolist()))
+
+    @functools.cached_property
+    def _fast_path(self) -> tuple:
+        """What :meth:`write_tip_jacobian` keeps, made at its first call: the buffer of the world-frame spatial
+        Jacobian (6 x the plant's positions) followed by ``[0, 1, -(y_E - y_P), x_E - x_P]``, that Jacobian as a
+        (6, positions) view of it, ``diag(R_WB, R_WB)`` (its constant entries set), the index tables by the
+        layout's base size, the task's position rows as a function of ``p_WE``, and ``R_WP`` (its constant entries
+        set) where ``R_PB`` turns, else None."""
+        size = 6 * self.plant.num_positions()
+        buffer = np.zeros(size + 4)
+        buffer[size + 1] = 1.0
+        turned = buffer[:size].reshape(6, -1)
+        rows = self.tip_task.position_rows
+        pick = operator.itemgetter(*rows) if len(rows) > 1 else lambda position: (position[rows[0]],)
+        turns = not np.array_equal(self._mount_rotation, np.eye(3))
+        return buffer, turned, np.eye(6), {}, pick, np.eye(3) if turns else None
+
+    def _jacobian_table(self, layout: Layout) -> np.ndarray:
+        """The index into :attr:`_fast_path`'s buffer of every entry of the task's Jacobian for ``layout``."""
+        buffer = self._fast_path[0]
+        count = self.plant.num_positions()
+        zero, one, minus_y, plus_x = range(len(buffer) - 4, len(buffer))
+        task = self.tip_task
+        table = np.full((self.tip_dimension, layout.num_configurations), zero, dtype=np.intp)
+        joints = np.arange(layout.num_configurations)[layout.arm]
+        for row, axis in enumerate(task.position_rows):  # the spatial Jacobian's translational rows: 3, 4, 5
+            table[row, joints] = (3 + axis) * count + self._position_indices
+            if axis == 0:
+                table[row, layout.x], table[row, layout.heading] = one, minus_y
+            elif axis == 1:
+                table[row, layout.y], table[row, layout.heading] = one, plus_x
+        if task.orientation:  # then omega_WT, the angular rows 0, 1, 2; the heading turns it about z
+            for axis in range(3):
+                table[task.num_position + axis, joints] = axis * count + self._position_indices
+            table[task.num_position + 2, layout.heading] = one
+        return table
 
     def tip_orientation(self, q: np.ndarray, layout: Layout) -> np.ndarray:
         """``R_WT``, the tip frame's world rotation matrix (3 x 3), of ``q``'s scalar."""
         return self.tip_pose(q, layout)[0]
+
+    def tip_value(self, q: np.ndarray, layout: Layout) -> np.ndarray:
+        """The end-effector task's value alone, of ``q``'s scalar: the first result of
+        :meth:`tip_position_and_jacobian` from :meth:`tip_pose`, the same operations without the Jacobians (the
+        plant's logged ``end_effector_position``)."""
+        rotation, position = self.tip_pose(q, layout)
+        return self.tip_task.value(position, rotation)
 
 
 def planar_arm_urdf(

@@ -14,7 +14,8 @@ the left and right wheel speeds in rad/s) for a differential drive; ``rear_axle_
 (sideways speed of the axle that cannot slip);
 then one column per extra task, named after the task (see :func:`task_column_names`,
 e.g. ``RoverHeading``, ``ElbowAngle_2``), in the task vector's order, followed by the
-same names with ``_desired``.
+same names with ``_desired``; with obstacles, ``distance_<name>`` per obstacle (the smallest signed
+distance to the robot, m).
 
 The end-effector error of the summary is always the distance of the plant's
 ``end_effector_position`` output from the target: eq. 11 on the kinematic plant,
@@ -41,6 +42,7 @@ from roverarm_drake.model.arm import TipTask, tip_task_of
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.model.rotations import rotation_matrix, swing_direction
 from roverarm_drake.model.tasks import task_column_names
+from roverarm_drake.run.obstacle_results import COLLISION, collision, obstacle_distance_columns, obstacle_metrics
 from roverarm_drake.run.output_set import replace_atomically
 from roverarm_drake.scenario.schema import END_EFFECTOR_TASK, LimitsConfig, Scenario, SuccessConfig
 
@@ -124,6 +126,8 @@ def trajectory_columns(result: SimulationResult) -> dict[str, np.ndarray]:
     first = layout.extra_tasks.start
     columns.update({name: task[:, first + k] for k, name in enumerate(names)})
     columns.update({f"{name}_desired": desired[:, first + k] for k, name in enumerate(names)})
+    if "obstacle_distances" in signals:  # with obstacles: the smallest signed distance to each
+        columns.update(obstacle_distance_columns(result))
     return columns
 
 
@@ -431,6 +435,7 @@ class Verdict:
         failure_reason: None on success, else the first reason it is not one.
         why_targets_not_reached: the evidence, empty when the targets were reached.
         criterion: the success criterion the verdict judged, in words (the scenario's ``success``).
+        failure_kind: ``collision`` when a signed distance to an obstacle fell below zero, else None.
     """
 
     completed: bool
@@ -440,6 +445,7 @@ class Verdict:
     failure_reason: str | None
     why_targets_not_reached: tuple[str, ...]
     criterion: str
+    failure_kind: str | None = None
 
 
 def _final_errors(result: SimulationResult) -> dict | None:
@@ -535,8 +541,20 @@ def _assess(result: SimulationResult) -> Verdict:
             f"rear-axle slip {slip['max_rear_axle_lateral_slip_ratio']:.3%} exceeds multibody.max_slip_ratio "
             f"({slip['max_slip_ratio']:.3%})"
         )
+    collided = collision(result) if "obstacle_distances" in result.signals else None
+    if collided is not None:
+        reasons.insert(0, collided)
     reason = "; ".join(reasons) if reasons else None
-    return Verdict(result.completed, reached, slip_ok, reason is None, reason, why, describe_criterion(criterion))
+    return Verdict(
+        result.completed,
+        reached,
+        slip_ok,
+        reason is None,
+        reason,
+        why,
+        describe_criterion(criterion),
+        COLLISION if collided is not None else None,
+    )
 
 
 #: What each ``success.expect_stop`` looks for in the run's stop reason.
@@ -819,6 +837,9 @@ def _summary(result: SimulationResult) -> dict:
         explain_nulls(summary, {key: no_samples for key, value in summary.items() if value is None})
     if "rear_axle_forward_speed" in signals:
         summary["multibody"] = multibody_metrics(result)
+    if "obstacle_distances" in signals:
+        summary["failure_kind"] = verdict.failure_kind
+        summary["obstacles"] = obstacle_metrics(result)
     return summary
 
 

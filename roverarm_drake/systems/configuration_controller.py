@@ -20,6 +20,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from roverarm_drake.control.avoidance import AvoidanceSettings, solve_with_distance_rows, velocity_dampers
 from roverarm_drake.control.law import (
     ConfigurationControlLaw,
     ControlWeights,
@@ -27,6 +28,7 @@ from roverarm_drake.control.law import (
     SingularityRobustness,
     command_from_rates,
 )
+from roverarm_drake.control.qp import solve_limited_rates
 from roverarm_drake.control.solvers import RateProblem, SolverEntry, SolverSettings, solve_damped_least_squares
 from roverarm_drake.model.drives import INITIAL_MEMORY
 from roverarm_drake.model.limits import LimitedCommand, RateLimits, scalar_value
@@ -67,16 +69,26 @@ def _memory_plain(context: Context, index: int) -> list[float]:
     return context.get_discrete_state(index).value().tolist()
 
 
-def _same_arguments(held: object, arguments: tuple) -> bool:
-    """Whether the solve's cache value ``held`` ``(solution, direction, its arguments, q)`` was solved from
-    ``arguments``: ``q``, ``X_d`` and ``Xdot_d`` (as bytes) and the direction by value, the weights by
-    identity (the weights cache makes new objects when the parameters change). Before the first solve it holds
-    what ``Value[object]()`` allocates, no tuple (a ``Value[object]`` may not hold None on every Drake)."""
-    if not isinstance(held, tuple):
-        return False
+#: What the solve entry holds before its first solve: ``[solution, direction, arguments, q]``, none set.
+_UNSOLVED = [None, 0, None, None]
+
+
+def _same_arguments(held: list, q_bytes: bytes, desired, desired_rate, weights, direction: int) -> bool:
+    """Whether the solve's cache value ``held`` ``[solution, direction, its arguments, q]`` was solved from
+    these arguments: ``q`` (as bytes), the weights by identity (the weights cache makes new objects when the
+    parameters change), the direction by value, then ``X_d`` and ``Xdot_d`` by their bytes (compared only
+    when the rest is equal: on the derivative path ``q`` differs). It keeps
+    ``(q bytes, X_d, Xdot_d, weights, direction)``, the arrays as the input ports gave them (fresh copies,
+    which nothing writes); before the first solve, None (:data:`_UNSOLVED`)."""
     kept = held[2]
+    if kept is None:
+        return False
     return (
-        kept[0] == arguments[0] and kept[3] is arguments[3] and kept[4] == arguments[4] and kept[1:3] == arguments[1:3]
+        kept[0] == q_bytes
+        and kept[3] is weights
+        and kept[4] == direction
+        and kept[1].tobytes() == desired.tobytes()
+        and kept[2].tobytes() == desired_rate.tobytes()
     )
 
 
@@ -161,6 +173,11 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             configuration: ``q = [x_f, y_f, phi, theta_1..n]`` (m, rad), size n + 3.
             desired_task: ``X_d = [x_e, y_e, z_1..r]``, size 2 + r.
             desired_task_rate: ``Xdot_d``, size 2 + r.
+            distance_rows: with ``avoidance`` only: the robot-obstacle pairs inside the influence distance
+                (abstract :class:`~roverarm_drake.control.avoidance.DistanceRows`), weighted rows of the
+                ``dls`` solve (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`), velocity
+                dampers of the ``qp`` solve (:func:`~roverarm_drake.control.avoidance.velocity_dampers`, the
+                QP's plain form at every solve).
 
         Output ports:
             command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s) for the car-like rover,
@@ -195,6 +212,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             singular_tolerance: float = 1e-6,
             sample_period: float | None = None,
             solver_settings: SolverSettings | None = None,
+            avoidance: AvoidanceSettings | None = None,
             converter=None,
         ) -> None:
             LeafSystem_[T].__init__(self, converter)
@@ -210,8 +228,12 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 singular_tolerance=singular_tolerance,
                 sample_period=sample_period,
                 solver_settings=solver_settings,
+                avoidance=avoidance,
             )
             self._is_float = T is float
+            self._avoidance = avoidance
+            if avoidance is not None and (not self._is_float or solver not in ("dls", "qp")):
+                raise RuntimeError("the controller avoids obstacles with the float dls or qp solver only")
             if not self._is_float and (solver != "dls" or robustness is not None):
                 raise RuntimeError(
                     "the controller converts to AutoDiffXd with the dls solver and no singularity-robust damping only"
@@ -240,6 +262,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             entry = solver_settings.entry
             self._solver_uses_direction = entry.uses_direction
             self._solve_rates = rate_solver(entry, law, robustness, self._limits)
+            # The dls entry's eq. 25 call itself, for the hot path (rate_solver's dls form without its tuple).
+            self._solve_eq25 = law.solve if entry.solve is solve_damped_least_squares else None
 
             self._configuration_port = self.DeclareVectorInputPort("configuration", geometry.num_configurations)
             self._desired_task_port = self.DeclareVectorInputPort("desired_task", law.num_tasks)
@@ -272,6 +296,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 self._desired_task_port.ticket(),
                 self._desired_task_rate_port.ticket(),
             }
+            if avoidance is not None:
+                self._distance_rows_port = self.DeclareAbstractInputPort("distance_rows", Value[object]())
+                inputs.add(self._distance_rows_port.ticket())
             # The weights of every phase change only with the parameters: cached apart (a discrete
             # update of the diagram would invalidate anything that depends on the phase index too).
             self._weights_cache = self.DeclareCacheEntry(
@@ -296,7 +323,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 solve_prerequisites.add(self.discrete_state_ticket(self._memory_index))
             self._solve_cache = self.DeclareCacheEntry(
                 "rates of eq. 25 and the solver's driving direction",
-                ValueProducer(allocate=Value[object]().Clone, calc=self._make_calc_solve()),
+                # Its value a list the calc writes in place (one call into Drake fewer than set_value);
+                # each context's entry is its own copy (Value[object] clones by deep copy).
+                ValueProducer(allocate=Value[object](_UNSOLVED).Clone, calc=self._make_calc_solve()),
                 prerequisites_of_calc=solve_prerequisites,
             )
             # The command inside the limits, from the solve and the memory, with the solve's diagnostics:
@@ -468,6 +497,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             """The calc of the solve's cache entry: ``(solution, direction)`` of the registered solver."""
             if not self._is_float:
                 return self._calc_solve_any_scalar
+            if self._avoidance is not None:
+                return self._make_calc_solve_avoiding()
             # The hot path: the ports, the settings and the entries bound once (an attribute lookup on a
             # pybind object costs what a dozen on a closure's cell do).
             configuration, desired_task, desired_task_rate = (
@@ -481,18 +512,67 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 (self._solver_uses_direction),
             )
             single_phase, active_phase, memory_index = self._single_phase, self._active_phase, self._memory_index
-            same_arguments = _same_arguments
+            same_arguments, solve_eq25, robustness = _same_arguments, self._solve_eq25, self._robustness
 
             def calc(context: Context, value) -> None:
                 phases = weights_of(context).get_value()
                 weights = phases[0] if single_phase else phases[active_phase(context)]
                 direction = int(context.get_discrete_state(memory_index).GetAtIndex(1)) if uses_direction else 1
                 q, desired, desired_rate = configuration(context), desired_task(context), desired_task_rate(context)
-                arguments = (q.tobytes(), desired.tobytes(), desired_rate.tobytes(), weights, direction)
-                if same_arguments(value.get_value(), arguments):
+                q_bytes, held = q.tobytes(), value.get_mutable_value()
+                kept = held[2]  # q first, here: on the derivative path it differs
+                if (
+                    kept is not None
+                    and kept[0] == q_bytes
+                    and same_arguments(held, q_bytes, desired, desired_rate, weights, direction)
+                ):
                     return  # recomputed at the arguments it holds: its value stands
+                arguments = (q_bytes, desired, desired_rate, weights, direction)
+                if solve_eq25 is not None:  # dls: eq. 25, the driving direction as it is
+                    held[:] = solve_eq25(q, desired, desired_rate, weights, robustness), direction, arguments, q
+                    return
                 solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
-                value.set_value((solution, chosen, arguments, q))
+                held[:] = solution, chosen, arguments, q
+
+            return calc
+
+        def _make_calc_solve_avoiding(self):
+            """The solve's calc with the distance rows: ``dls``: eq. 25, then the rows inside the influence
+            distance as weighted tasks (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`);
+            ``qp``: the QP's plain form with their velocity dampers (with no row too, so that a row's
+            entry does not switch solvers)."""
+            law, settings, rows_of = self._law, self._avoidance, self._distance_rows_port.Eval
+            solve_rates, weights_of = self._solve_rates, self._weights_cache.EvalAbstract
+            if self._solver == "qp":
+                limits, robustness, memory_index = self._limits, self._robustness, self._memory_index
+
+                def calc_qp(context: Context, value) -> None:
+                    phases = weights_of(context).get_value()
+                    weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
+                    q = self._configuration_port.Eval(context)
+                    desired = self._desired_task_port.Eval(context)
+                    desired_rate = self._desired_task_rate_port.Eval(context)
+                    direction = int(context.get_discrete_state(memory_index).GetAtIndex(1))
+                    dampers = velocity_dampers(rows_of(context), settings)
+                    solution, chosen = solve_limited_rates(
+                        law, q, desired, desired_rate, weights, limits, direction, robustness, inequalities=dampers
+                    )
+                    value.set_value((solution, chosen, None, q))
+
+                return calc_qp
+
+            def calc(context: Context, value) -> None:
+                phases = weights_of(context).get_value()
+                weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
+                q = self._configuration_port.Eval(context)
+                desired = self._desired_task_port.Eval(context)
+                desired_rate = self._desired_task_rate_port.Eval(context)
+                solution, chosen = solve_rates(q, desired, desired_rate, weights, 1)
+                rows = rows_of(context)
+                if len(rows.distances):
+                    system = law.active_system(q, desired, desired_rate, weights)
+                    solution = solve_with_distance_rows(system, weights.velocity, solution, rows, settings)
+                value.set_value((solution, chosen, None, q))
 
             return calc
 
@@ -506,15 +586,17 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             velocity, task_weights, gains = (context.get_numeric_parameter(i).CopyToVector() for i in indices)
             rates = self._law.solve_any_scalar(q, desired, desired_rate, velocity, task_weights, gains)
             memory = context.get_discrete_state(self._memory_index).CopyToVector()
-            value.set_value((_AnyScalarSolution(self._law, q, rates), int(memory[1].value()), None, q))
+            value.get_mutable_value()[:] = _AnyScalarSolution(self._law, q, rates), int(memory[1].value()), None, q
 
         def _make_limit(self):
             """``limit(context) -> (solution, command, direction, q)``: eq. 9 (the drive's controls from the
-            solve entry's rates and the memory), the command before the limits, the driving direction,
-            and the ``q`` the solve used (the configuration input's value: the entry is up to date with it)."""
+            solve entry's rates and the memory), the command before the limits, the solver's driving
+            direction, and the ``q`` the solve used (the configuration input's value: the entry is up to
+            date with it). The driving direction after the command is the drive's ``direction`` of it (the
+            command starts with the controls): the limited entry asks, the command port does not."""
             solve = self._solve_cache.EvalAbstract
             drive, layout, deadband = self._drive, self._layout, self._speed_deadband
-            controls_of, direction_of = drive.controls, drive.direction
+            controls_of = drive.controls
             memory_index, is_float = self._memory_index, self._is_float
             heading = layout.heading
 
@@ -527,13 +609,13 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 )
                 rates = solution.configuration_rate
                 controls = controls_of(float(q[heading]) if is_float else q[heading], rates, memory, deadband)
-                return solution, command_from_rates(controls, rates, layout), int(direction_of(controls, direction)), q
+                return solution, command_from_rates(controls, rates, layout), direction, q
 
             return limit
 
         def _make_calc_limited(self):
             """The calc of the limited command's cache entry (the diagnostics read it): :meth:`_make_limit`'s
-            command scaled into the limits."""
+            command scaled into the limits, and the driving direction after it."""
             limit, drive, limits, limits_off, arm = (
                 self._make_limit(),
                 self._drive,
@@ -545,7 +627,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             def calc(context: Context, value) -> None:
                 solution, command, direction, q = limit(context)
                 limited = LimitedCommand(command, 1.0, False) if limits_off else drive.limit(command, q[arm], limits)
-                value.set_value(_Solved(solution, limited, direction))
+                value.set_value(_Solved(solution, limited, int(drive.direction(command, direction))))
 
             return calc
 
@@ -553,6 +635,18 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             """The command port's calc (the hot path): the command from the solve entry, limited as the
             limited command's entry limits it (one call into Python besides the solve's)."""
             limit, drive_limit, limits, arm = self._make_limit(), self._drive.limit, self._limits, self._layout.arm
+            if self._limits_off and self._is_float:
+                # No limit set (the usual controller): the drive's float command (its fused form where it
+                # has one), written as it is computed (a test holds this port to the limited entry's command).
+                solve, command_of = self._solve_cache.EvalAbstract, self._drive.float_command
+                memory_index, heading, deadband = self._memory_index, self._layout.heading, self._speed_deadband
+
+                def calc_unlimited(context: Context, output) -> None:
+                    solution, _, _, q = solve(context).get_value()
+                    memory = _MemoryOf(context, memory_index)
+                    output.SetFromVector(command_of(q.item(heading), solution.configuration_rate, memory, deadband))
+
+                return calc_unlimited
             if self._limits_off:
                 return lambda context, output: output.SetFromVector(limit(context)[1])
 

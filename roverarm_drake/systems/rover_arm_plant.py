@@ -55,14 +55,13 @@ def NonholonomicRoverArmPlant_(T):  # noqa: N803 - Drake's template naming
                 raise ValueError(f"initial_configuration must have {size} entries, got {initial_configuration.shape}")
             self._initial_configuration = initial_configuration
             self._command_port = self.DeclareVectorInputPort("command", layout.num_commands)
+            self._configuration_rate = self._make_configuration_rate()
             state_index = self.DeclareContinuousState(BasicVector_[T]([T(v) for v in initial_configuration]))
             self.DeclareStateOutputPort("configuration", state_index)
             self.DeclareVectorOutputPort(
                 "end_effector_position",
                 layout.num_end_effector,
-                lambda context, out: out.SetFromVector(
-                    robot.tip_position_and_jacobian(self._configuration(context))[0]
-                ),
+                lambda context, out: out.SetFromVector(robot.tip_value(self._configuration(context))),
                 prerequisites_of_calc={self.xc_ticket()},
             )
             for name, output_size in self._drive.plant_outputs.items():
@@ -89,9 +88,17 @@ def NonholonomicRoverArmPlant_(T):  # noqa: N803 - Drake's template naming
         def _configuration(context: Context) -> np.ndarray:
             return context.get_continuous_state_vector().CopyToVector()
 
-        def _configuration_rate(self, context: Context) -> np.ndarray:
-            phi = context.get_continuous_state_vector().GetAtIndex(self._heading)
-            return self._drive.configuration_rate(phi, self._command_port.Eval(context))
+        def _make_configuration_rate(self):
+            """``qdot(context)``: the drive's rates from the heading and the command, with the drive's
+            function (``configuration_rate_function``), the heading's index and the input port bound once
+            (it runs at every derivative evaluation)."""
+            rate_of, heading = self._drive.configuration_rate_function(), self._heading
+            command = self._command_port.Eval
+
+            def configuration_rate(context: Context) -> np.ndarray:
+                return rate_of(context.get_continuous_state_vector().GetAtIndex(heading), command(context))
+
+            return configuration_rate
 
         def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
             # ContinuousState.SetFromVector: one call into Drake fewer than through get_mutable_vector().
