@@ -134,10 +134,10 @@ def _robot_of(robot_text: str) -> _Robot:
     """
     scenario = parse_scenario_once(robot_text)
     if scenario.model_arm is None:
-        raise ScenarioError("robot: the spatial_reaching generator needs an arm of a model file (robot.arm: !ModelArm)")
+        raise ScenarioError("spatial_reaching.robot: the generator needs an arm of a model file (robot.arm: !ModelArm)")
     if scenario.model_arm.tip_task != "pose":
         raise ScenarioError(
-            f"robot.arm.tip_task: the spatial_reaching generator needs pose, got {scenario.model_arm.tip_task!r}"
+            f"spatial_reaching.robot: the generator needs robot.arm.tip_task: pose, got {scenario.model_arm.tip_task!r}"
         )
     robot = build_robot(scenario)
     limits = model_file_joint_limits(scenario.limits or LimitsConfig(), robot.arm)
