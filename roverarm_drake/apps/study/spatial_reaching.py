@@ -16,8 +16,8 @@ the way Holistic (Haviland et al.) and MMC draw theirs, so that the target is re
 
 Only the tip's pose is prescribed. The redundancy (TIAGo: 11 coordinates against the no-slip row
 and 6 pose rows) goes to the soft tasks of :class:`SpatialSoftTasks`, weighted far below the tip,
-with ``W_v`` damping. The robot scenario keeps its drive, arm, ``limits:``, ``controller:``,
-``simulator_config`` and no-slip weight; the rest of the scenario is the task's.
+with ``W_v`` damping. The robot scenario keeps its drive, arm, ``limits:``, ``controller:`` and
+no-slip weight; the rest of the scenario is the task's (the integrator :data:`SIMULATOR_CONFIG`).
 """
 
 from __future__ import annotations
@@ -62,22 +62,27 @@ KEPT_TASKS = 8
 class SpatialSoftTasks:
     """The soft tasks of a spatial reaching scenario and ``W_v``, against the tip rows' weight 1.
 
+    A task of weight 0 is left out. By default only the joint-limit margin is written:
+
+    - ``JointLimitMargin`` over every arm joint (the model file's limits), target
+      :attr:`limit_margin_target` (1: every joint centred), weight :attr:`limit_margin`, gain
+      :attr:`limit_margin_gain`, sharpness :attr:`limit_margin_sharpness`: the joints nearest their
+      limits are pushed inward, so that the tip's motion does not run one into its limit (where eq. 25's
+      command is scaled to nothing);
     - ``JointCentering`` of every arm joint toward the middle of its drawn range (target 0 rad; a
-      prismatic joint's metres count as radians), weight :attr:`centering` and gain
-      :attr:`centering_gain`: the arm keeps away from its limits and folded postures with the
-      freedom the tip leaves;
-    - ``HeadingToward`` the target's tool point (target 0 rad), weight :attr:`heading` (0 leaves it
-      out) and gain :attr:`heading_gain`: the base turns to face where the tip must go;
-    - ``W_v``: :attr:`rates` on every rover and arm rate (damping), :attr:`prismatic_rates` on a
-      prismatic joint's (a torso lift, slow).
+      prismatic joint's metres count as radians), weight :attr:`centering`, gain :attr:`centering_gain`;
+    - ``HeadingToward`` the target's tool point (target 0 rad), weight :attr:`heading`, gain
+      :attr:`heading_gain`;
+    - ``W_v``: :attr:`rates` on each rover rate, :attr:`arm_rates` on each revolute arm joint's,
+      :attr:`prismatic_rates` on a prismatic joint's (TIAGo's torso lift, slow: tiago_reach.yaml's 30 times).
 
     Attributes:
-        centering: ``W_c`` of the joint centering (per rad^2 against the tip's per m^2).
-        centering_gain: its ``K`` (1/s).
-        heading: ``W_c`` of the heading toward the target (per rad^2).
-        heading_gain: its ``K`` (1/s).
-        rates: ``W_v`` of each rover and revolute arm rate.
-        prismatic_rates: ``W_v`` of each prismatic arm rate.
+        centering, heading, limit_margin: ``W_c`` of each task (per rad^2, or per unit^2 of the margin,
+            against the tip's per m^2).
+        centering_gain, heading_gain, limit_margin_gain: their ``K`` (1/s).
+        limit_margin_target: the margin's target (1 centred, 0 at a limit).
+        limit_margin_sharpness: the margin's soft-minimum sharpness ``beta``.
+        rates, arm_rates, prismatic_rates: ``W_v`` entries.
     """
 
     centering: float = 0.0
@@ -192,10 +197,11 @@ def spatial_scenario_yaml(
 ) -> str:
     """Scenario YAML for ``task`` on the robot of ``robot_text``: the tip's pose target reached along a
     quintic in ``motion_duration`` (s), the soft tasks of ``soft``, ``K`` = ``feedback_gain`` (1/s) on the tip
-    rows.
+    rows, the integrator :data:`SIMULATOR_CONFIG`.
 
-    The robot scenario's ``robot``, ``limits``, ``controller``, ``simulator_config`` and no-slip weight are
-    kept; its ``success``, ``phases`` and ``obstacles`` are dropped (a sweep judges its own success).
+    The robot scenario's ``robot``, ``limits``, ``controller``, ``plant`` and no-slip weight are kept; the rest
+    (its start, motion, tasks, weights, ``success``, ``phases``, ``obstacles``) is the task's or dropped (a
+    sweep judges its own success).
     """
     model = _robot_of(robot_text)
     document = {
