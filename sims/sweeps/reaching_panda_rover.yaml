@@ -18,7 +18,7 @@ strict_tolerance: 1.0e-3
 judged: end_effector
 hold_time: 0.25
 no_progress_time: 1.0
-max_steps: 3000
+max_steps: 10000                # 1000 steps a second: the pace rule (stalled) ends only runs whose steps collapse
 variants:
   tip_only_qp_limits: {}                                          # car-like rover: panda_on_rover.yaml's QP with the limits
   holistic: {controller.solver: holistic}

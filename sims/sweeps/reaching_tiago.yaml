@@ -20,7 +20,7 @@ strict_tolerance: 1.0e-3        # the project's 1 mm / 1 mrad, reported beside i
 judged: end_effector            # the tip's pose: the soft tasks are no requirement
 hold_time: 0.25
 no_progress_time: 1.0
-max_steps: 3000
+max_steps: 10000                # 1000 steps a second: the pace rule (stalled) ends only runs whose steps collapse
 variants:
   tip_only: {}                                  # configuration control, eq. 25 (dls) scaled into the limits
   tip_only_qp_limits:                           # the QP with the file's limits as constraints, the no-slip row an equality
