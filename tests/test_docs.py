@@ -204,11 +204,11 @@ def test_the_readme_study_table_is_the_one_of_docs_sweeps():
     summary, the README's without the plots."""
 
     def block(text: str) -> list[str]:
-        inside = text.split("<!-- sweep:reaching_success -->", 1)[1].split("<!-- /sweep:reaching_success -->", 1)[0]
+        inside = text.split("<!-- sweep:reaching_planar -->", 1)[1].split("<!-- /sweep:reaching_planar -->", 1)[0]
         return [line for line in inside.splitlines() if line and not line.startswith("![")]
 
     readme, sweeps = block((REPO / "README.md").read_text()), block(_page("sweeps.md"))
-    assert readme == sweeps and any(line.startswith("| dls |") for line in readme)
+    assert readme == sweeps and any(line.startswith("| tip_only |") for line in readme)
 
 
 # References to files: markdown links, and backticked paths that name a file of the repository.
