@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from pydrake.common.yaml import yaml_load, yaml_load_typed
+from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from roverarm_drake.control.motion import TIME_SCALINGS
@@ -50,6 +50,7 @@ from roverarm_drake.scenario.safe_yaml import (
     read_text_file,
     shown,
 )
+from roverarm_drake.scenario.yaml_data import load_yaml_data
 
 #: A task entry of a scenario: one of the tagged task kinds (``!RoverHeading {}``...).
 ExtraTaskConfig = typing.Union[TASK_TYPES]  # noqa: UP007 - yaml_load_typed reads typing.Union
@@ -662,7 +663,7 @@ def parse_scenario(text: str, folder: str | os.PathLike | None = None) -> Scenar
     except YamlInputError as error:
         raise ScenarioError(str(error)) from None
     try:
-        raw = yaml_load(data=text)
+        raw = load_yaml_data(text)
     except yaml.YAMLError as error:
         raise ScenarioError(f"scenario: invalid YAML: {one_line(error)}") from None
     _check_keys(raw, Scenario, "")

@@ -13,12 +13,13 @@ import dataclasses
 import random
 import typing
 
-from pydrake.common.yaml import yaml_dump, yaml_load
+from pydrake.common.yaml import yaml_dump
 
 from roverarm_drake.apps.study.reaching import reaching_parameters, reaching_task_at
 from roverarm_drake.apps.study.spatial_reaching import spatial_parameters, spatial_task_at
 from roverarm_drake.apps.study.spec import SweepSpec, path_annotation
 from roverarm_drake.scenario.schema import ScenarioError
+from roverarm_drake.scenario.yaml_data import load_yaml_data
 
 
 def set_path(document: dict, path: str, value: object) -> None:
@@ -174,7 +175,7 @@ def run_scenario_text(
             return text, parameters
     else:
         text = spec.base_text or ""
-    document = yaml_load(data=text)
+    document = load_yaml_data(text)
     if spec.simulation_duration is not None:
         document["simulation_duration"] = spec.simulation_duration
     values = {**grid_point(spec, sample), **_draw(spec, draw, document)} if drawn else {}
