@@ -90,8 +90,15 @@ def manipulability(law: ConfigurationControlLaw, q: np.ndarray) -> float:
     """``sqrt(det(J_a J_a^T))`` of the tip rows' arm columns ``J_a`` at float ``q`` (0 when they have more rows
     than the arm has joints, or are singular): the arm's float fast path, no other row of ``J``."""
     layout = law.layout
-    jacobian = np.zeros((layout.num_end_effector, layout.num_configurations))
-    law.robot.arm.write_tip_jacobian(np.asarray(q, float), layout, jacobian)
+    return _manipulability_into(
+        law, np.asarray(q, float), np.zeros((layout.num_end_effector, layout.num_configurations))
+    )
+
+
+def _manipulability_into(law: ConfigurationControlLaw, q: np.ndarray, jacobian: np.ndarray) -> float:
+    """:func:`manipulability` at float ``q``, the tip rows written into ``jacobian`` (every entry overwritten)."""
+    layout = law.layout
+    law.robot.arm.write_tip_jacobian(q, layout, jacobian)
     arm = jacobian[:, layout.arm]
     if arm.shape[0] > arm.shape[1]:
         return 0.0
@@ -106,11 +113,14 @@ def manipulability_gradient(law: ConfigurationControlLaw, q: np.ndarray) -> np.n
     gradient = np.zeros(layout.num_joints)
     if layout.num_end_effector > layout.num_joints:
         return gradient  # the measure is 0 at every configuration
+    jacobian = np.zeros((layout.num_end_effector, layout.num_configurations))  # one buffer for every evaluation
     for k, index in enumerate(range(layout.arm.start, layout.arm.stop)):
         ahead, behind = q.copy(), q.copy()
         ahead[index] += _GRADIENT_STEP
         behind[index] -= _GRADIENT_STEP
-        gradient[k] = (manipulability(law, ahead) - manipulability(law, behind)) / (2 * _GRADIENT_STEP)
+        gradient[k] = (_manipulability_into(law, ahead, jacobian) - _manipulability_into(law, behind, jacobian)) / (
+            2 * _GRADIENT_STEP
+        )
     return gradient
 
 
@@ -199,8 +209,8 @@ def holistic_data(
     position = layout.end_effector.start + np.arange(tip.num_position)
     error = max(float(np.sum(np.abs(desired_task[position] - task[position]))), parameters.min_error)
     weight = parameters.velocity_weight
-    hessian = np.concatenate([np.full(num_base, weight / error), np.full(layout.num_joints, weight)])
-    hessian = np.concatenate([hessian, np.full(slack, 1.0 / error)])
+    hessian = np.empty(size + slack)
+    hessian[:num_base], hessian[num_base:size], hessian[size:] = weight / error, weight, 1.0 / error
     linear = np.zeros(size + slack)
     linear[num_base:size] = -manipulability_gradient(law, q)
     phi = float(q[layout.heading])
@@ -208,11 +218,14 @@ def holistic_data(
     dx, dy = task[0] - q[layout.x], task[1] - q[layout.y]
     theta_eps = math.atan2(-math.sin(phi) * dx + math.cos(phi) * dy, math.cos(phi) * dx + math.sin(phi) * dy)
     linear[num_base - 1] = -parameters.base_angle_gain * theta_eps
-    equality = np.hstack([jacobian @ basis, np.eye(slack)])
+    equality = np.zeros((slack, size + slack))
+    equality[:, :size] = jacobian @ basis
+    equality[:, size:].flat[:: slack + 1] = 1.0  # [J S, I]
     lower_rate, upper_rate = damper_bounds(q[layout.arm], limits, parameters)
     bound = parameters.slack_bound
-    lower = np.concatenate([np.full(num_base, -math.inf), lower_rate, np.full(slack, -bound)])
-    upper = np.concatenate([np.full(num_base, math.inf), upper_rate, np.full(slack, bound)])
+    lower, upper = np.empty(size + slack), np.empty(size + slack)
+    lower[:num_base], lower[num_base:size], lower[size:] = -math.inf, lower_rate, -bound
+    upper[:num_base], upper[num_base:size], upper[size:] = math.inf, upper_rate, bound
     constant = 0.5 * float(np.sum(linear * linear / hessian))
     return HolisticData(
         hessian, linear, equality, nu, lower, upper, basis, system.full_jacobian, jacobian, task, constant
