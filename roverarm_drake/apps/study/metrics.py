@@ -174,10 +174,14 @@ def control_step_times(result: SimulationResult, samples: int = TIMED_SAMPLES) -
     ports[2].FixValue(context, np.zeros(desired.shape[1]))
     picked = np.unique(np.linspace(0, len(q) - 1, min(samples, len(q)) + 1).astype(int))
     least = np.full(len(picked), math.inf)
+    # Fixed once, then set in place (cheaper than a new fixed value per evaluation; either invalidates
+    # the controller's cached values, so each timed evaluation solves).
+    fixed_q = ports[0].FixValue(context, q[picked[0]]).GetMutableData
+    fixed_desired = ports[1].FixValue(context, desired[picked[0]]).GetMutableData
     for _ in range(TIMED_REPEATS):  # passes over the states: each evaluation is at another q than the last
         for k, index in enumerate(picked):
-            ports[0].FixValue(context, q[index])
-            ports[1].FixValue(context, desired[index])
+            fixed_q().get_mutable_value().SetFromVector(q[index])
+            fixed_desired().get_mutable_value().SetFromVector(desired[index])
             start = time.perf_counter()
             try:
                 command.Eval(context)
