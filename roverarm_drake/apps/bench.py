@@ -64,6 +64,7 @@ from roverarm_drake.run.results import summarize
 from roverarm_drake.run.simulation import integrator_label, simulate
 from roverarm_drake.scenario.schema import Scenario, ScenarioError, load_scenario, parse_scenario
 from roverarm_drake.systems.configuration_controller import ConfigurationController
+from roverarm_drake.systems.obstacle_distances import ENTRIES_PER_OBSTACLE
 
 #: Arm sizes of the controller-step figures.
 LINK_COUNTS = (2, 3, 5, 7, 10, 20)
@@ -537,6 +538,70 @@ def measure_model_arm(settings: BenchSettings) -> dict[str, object]:
     }
 
 
+#: The scenario of the obstacle figures: a post on the straight path of the tip, its distance rows active.
+OBSTACLE_SCENARIO = "obstacle_course"
+
+
+def _obstacle_states(scenario: Scenario) -> tuple[float, list[np.ndarray]]:
+    """The time of the logged sample of the scenario's run nearest an obstacle, and the configurations there
+    and at the next sample (the distance rows active at both)."""
+    run = simulate(scenario, name=OBSTACLE_SCENARIO)
+    if not run.success:
+        raise RuntimeError(f"the {OBSTACLE_SCENARIO} run failed: {run.failure_reason}")
+    nearest = np.min(np.asarray(run.signals["obstacle_distances"], float)[:, ::ENTRIES_PER_OBSTACLE], axis=1)
+    k = min(int(np.argmin(nearest)), len(run.times) - 2)
+    return float(run.times[k]), [np.asarray(run.signals["configuration"][j], float) for j in (k, k + 1)]
+
+
+def _diagram_port(scenario: Scenario, time: float, system: str, port: str, states: list[np.ndarray]) -> Candidate:
+    """The kinematic diagram's ``port`` of its subsystem ``system`` evaluated at the time ``time`` and each of
+    ``states`` in turn (setting the plant's state invalidates everything that depends on ``q``)."""
+    built = make_kinematic_diagram(scenario)
+    context = built.diagram.CreateDefaultContext()
+    context.SetTime(time)
+    subsystem = built.diagram.GetSubsystemByName(system)
+    own = subsystem.GetMyContextFromRoot(context)
+    output = subsystem.GetOutputPort(port)
+
+    def evaluate(q: np.ndarray) -> object:
+        context.SetContinuousState(q)
+        return output.Eval(own)
+
+    return Candidate(evaluate, states)
+
+
+def measure_obstacles(settings: BenchSettings) -> dict[str, object]:
+    """The cost of the obstacle path in :data:`OBSTACLE_SCENARIO`, in the same run, at the logged sample
+    nearest the post and the next one (its distance rows active): the kinematic diagram's command evaluation
+    with the obstacles (the plant's output, the SceneGraph's poses and signed-distance query, the rows of
+    :class:`~roverarm_drake.systems.obstacle_distances.ObstacleDistances`, the solve with the rows), the
+    ``distance_rows`` output alone (query and rows), and the same scenario's command evaluation without
+    obstacles, on the same states, timed interleaved.
+
+    Raises:
+        RuntimeError: no distance row is active at the states (the figure would not measure the rows).
+    """
+    scenario = load_scenario(OBSTACLE_SCENARIO)
+    time, states = _obstacle_states(scenario)
+    controller = "configuration_controller"
+    candidates = {
+        "with_obstacles": _diagram_port(scenario, time, controller, "command", states),
+        "distance_rows": _diagram_port(scenario, time, "obstacle_distances", "distance_rows", states),
+        "without_obstacles": _diagram_port(replace(scenario, obstacles=[]), time, controller, "command", states),
+    }
+    rows = [candidates["distance_rows"].function(q) for q in states]
+    settings_of = make_control_plan(scenario).avoidance
+    if not all(np.any(settings_of.weight(found.distances)) for found in rows):
+        raise RuntimeError(f"no distance row is active at the {OBSTACLE_SCENARIO} states of the bench")
+    figures = time_candidates(candidates, repeats=settings.repeats, batch_seconds=settings.batch_seconds)
+    return {
+        "scenario": OBSTACLE_SCENARIO,
+        "time": time,
+        "rows": [len(found.distances) for found in rows],
+        "figures": figures,
+    }
+
+
 #: The multibody plant block alone runs under this fixed command ``[v, gamma or omega]`` (arm at rest) ...
 PLANT_BLOCK_COMMAND = (0.05, 0.1)
 #: ... for this long (s).
@@ -983,6 +1048,8 @@ def run_benchmark(
     multibody = parts["multibody"] = _plain(measure_multibody(settings))
     say(f"{MODEL_ARM_SCENARIO} against the paper ...")
     model_arm = parts["model_arm"] = _plain(measure_model_arm(settings))
+    say(f"{OBSTACLE_SCENARIO}: distance queries and rows ...")
+    obstacles = parts["obstacles"] = _plain(measure_obstacles(settings))
     say(f"sweep of {settings.sweep_count} reaching tasks ...")
     sweep = parts["sweep"] = _plain(measure_sweep(settings))
     for run in simulations:
@@ -998,6 +1065,7 @@ def run_benchmark(
             "whole_runs": whole_runs,
             "multibody": multibody,
             "model_arm": model_arm,
+            "obstacles": obstacles,
             "sweep": sweep,
         }
     )

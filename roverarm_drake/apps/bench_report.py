@@ -145,6 +145,8 @@ def add_ratios(data: dict) -> dict:
     loop["ratio_diagram_over_plain"] = _ratio(loop["figures"]["diagram"], loop["figures"]["plain"])
     if data.get("model_arm") and "skipped" not in data["model_arm"]:
         data["model_arm"]["ratios"] = model_arm_ratios(data["model_arm"])
+    if "obstacles" in data:
+        data["obstacles"]["ratios"] = obstacle_ratios(data["obstacles"])
     sweep = data["sweep"]
     sweep["speed_up"] = sweep_speed_up(sweep)
     if "in_process" in sweep:
@@ -214,6 +216,8 @@ def evaluate_targets(data: dict) -> list[Target]:
     targets += multibody_targets(multibody)
     if "model_arm" in data:
         targets += model_arm_targets(data["model_arm"])
+    if "obstacles" in data:
+        targets.append(obstacle_target(data["obstacles"]))
     sweep = data["sweep"]
     speed_up = sweep_speed_up(sweep)
     targets.append(
@@ -292,6 +296,37 @@ def model_arm_targets(model_arm: dict) -> list[Target]:
             ratios["run_per_simulated_second"] <= MODEL_ARM_LIMIT,
         ),
     ]
+
+
+#: The obstacle path (distance queries and rows, the solve's extra cost with them) may cost at most this many
+#: times a controller evaluation of the same scenario without obstacles.
+OBSTACLE_LIMIT = 2.0
+
+
+def obstacle_ratios(obstacles: dict) -> dict[str, float]:
+    """The obstacle path over the controller evaluation without obstacles: the whole extra cost (the command
+    with obstacles less the command without), and the ``distance_rows`` output alone."""
+    f = obstacles["figures"]
+    without = _median(f["without_obstacles"])
+    return {
+        "extra_over_controller": (_median(f["with_obstacles"]) - without) / without,
+        "distance_rows_over_controller": _median(f["distance_rows"]) / without,
+    }
+
+
+def obstacle_target(obstacles: dict) -> Target:
+    """The obstacle path's target: its extra cost at most :data:`OBSTACLE_LIMIT` times the controller's."""
+    ratios = obstacle_ratios(obstacles)
+    f = obstacles["figures"]
+    return Target(
+        "obstacles",
+        f"{obstacles['scenario']}: distance queries and rows, and the solve's extra cost with them, "
+        f"<= {OBSTACLE_LIMIT:g}x a controller evaluation without obstacles",
+        f"{ratios['extra_over_controller']:.2f}x ({_median(f['with_obstacles']) - _median(f['without_obstacles']):.1f}"
+        f" µs above {_median(f['without_obstacles']):.1f} µs; the distance rows alone "
+        f"{ratios['distance_rows_over_controller']:.2f}x)",
+        ratios["extra_over_controller"] <= OBSTACLE_LIMIT,
+    )
 
 
 #: The multibody paper run per plant step may take at most this many times the plant block alone.

@@ -144,12 +144,24 @@ def collision_primitives(robot: RoverArm, geometry: CollisionGeometry) -> list[C
 def frame_origins_and_angles(robot: RoverArm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The planar pose of every frame at float ``q``: origins (frames 0..n: P, then joint k for link k),
     shape (n + 1, 2), m, and angles (``phi``, then each link's world angle), rad."""
+    origins, angles = _planar_frames(robot, q)
+    return np.array(origins), np.array(angles)
+
+
+def _planar_frames(robot: RoverArm, q: np.ndarray) -> tuple[list[tuple[float, float]], list[float]]:
+    """:func:`frame_origins_and_angles` as plain floats (scalar ``math``: the distance rows' hot path, as
+    the planar arm's :meth:`~roverarm_drake.model.planar_arm.PlanarArm.write_tip_jacobian`)."""
     arm = _planar_arm(robot)
     layout = robot.layout
-    q = np.asarray(q, float)
-    points = arm.points(q, layout)
-    origins = np.vstack([points[:1], points[:-1]])
-    angles = np.concatenate([[q[layout.heading]], arm.absolute_link_angles(q, layout)])
+    values = np.asarray(q, float).tolist()
+    x, y, angle = values[layout.x], values[layout.y], values[layout.heading]
+    origins, angles = [(x, y)], [angle]
+    for theta, length in zip(values[layout.arm], arm.link_lengths, strict=True):
+        angle += theta
+        origins.append((x, y))
+        angles.append(angle)
+        x, y = x + length * math.cos(angle), y + length * math.sin(angle)
+    # Frame k (link k) is at joint k: P for link 1, the end of link k - 1 for the others.
     return origins, angles
 
 
@@ -159,10 +171,10 @@ def frame_poses(robot: RoverArm, q: np.ndarray) -> list[RigidTransform]:
     file_arm = _file_arm(robot)
     if file_arm is not None:
         return file_arm.frame_poses(np.asarray(q, float), robot.layout, frame_names(robot))
-    origins, angles = frame_origins_and_angles(robot, q)
+    origins, angles = _planar_frames(robot, q)
     return [
         RigidTransform(RotationMatrix.MakeZRotation(angle), [x, y, 0.0])
-        for (x, y), angle in zip(origins.tolist(), angles.tolist(), strict=True)
+        for (x, y), angle in zip(origins, angles, strict=True)
     ]
 
 
@@ -178,15 +190,14 @@ def point_jacobian(robot: RoverArm, q: np.ndarray, frame: int, point: np.ndarray
         offset = pose.inverse() @ np.asarray(point, float)
         return file_arm.frame_kinematics(q, robot.layout, name, offset)[1]
     layout = robot.layout
-    origins, _ = frame_origins_and_angles(robot, q)
-    p = np.asarray(point, float)[:2]
+    origins, _ = _planar_frames(robot, q)
+    px, py = float(point[0]), float(point[1])
     jacobian = np.zeros((2, layout.num_configurations))
     jacobian[0, layout.x] = jacobian[1, layout.y] = 1.0
-    lever = p - origins[0]
-    jacobian[:, layout.heading] = [-lever[1], lever[0]]
-    for j in range(1, frame + 1):
-        lever = p - origins[j]
-        jacobian[:, layout.joint(j)] = [-lever[1], lever[0]]
+    # perp(C - origin) of P (the heading's column) and of each joint up to the frame's link.
+    columns = [layout.heading] + [layout.joint(j) for j in range(1, frame + 1)]
+    for column, (x, y) in zip(columns, origins, strict=False):
+        jacobian[0, column], jacobian[1, column] = y - py, px - x
     return jacobian
 
 
@@ -194,28 +205,64 @@ def closest_point(shape: Shape, pose: RigidTransform, point: np.ndarray) -> np.n
     """The point of the solid ``shape`` at ``pose`` (``X_WG``) nearest to the world ``point`` (``point``
     itself inside): a sphere, a box, a capsule or a cylinder (Drake's axes: a capsule's and a cylinder's
     along z)."""
-    local = pose.inverse() @ np.asarray(point, float)
+    return np.array(_projection(shape, pose)(tuple(float(v) for v in np.asarray(point, float))))
+
+
+Point = tuple[float, float, float]
+
+
+def _onto_segment_ball(x: float, y: float, z: float, half: float, radius: float) -> Point:
+    """The point of the ball of ``radius`` about the segment ``|z| <= half`` of the z axis nearest ``(x, y, z)``."""
+    centre = min(max(z, -half), half)
+    dz = z - centre
+    length = math.sqrt(x * x + y * y + dz * dz)
+    if length <= radius:
+        return x, y, z
+    scale = radius / length
+    return x * scale, y * scale, centre + dz * scale
+
+
+def _projection(shape: Shape, pose: RigidTransform):
+    """``closest_point`` of ``shape`` at ``pose`` as a function of a world point ``(x, y, z)`` in plain floats
+    (the pose's rotation and translation read once: the alternating projections call it many times)."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = pose.rotation().matrix().tolist()
+    px, py, pz = pose.translation().tolist()
     if isinstance(shape, Sphere):
-        nearest = _onto_ball(local, np.zeros(3), shape.radius())
+        radius = shape.radius()
+
+        def local(x: float, y: float, z: float) -> Point:
+            return _onto_segment_ball(x, y, z, 0.0, radius)
     elif isinstance(shape, Box):
-        nearest = np.clip(local, -0.5 * shape.size(), 0.5 * shape.size())
+        hx, hy, hz = (0.5 * shape.size()).tolist()
+
+        def local(x: float, y: float, z: float) -> Point:
+            return min(max(x, -hx), hx), min(max(y, -hy), hy), min(max(z, -hz), hz)
     elif isinstance(shape, Capsule):
-        half = 0.5 * shape.length()
-        nearest = _onto_ball(local, np.array([0.0, 0.0, min(max(local[2], -half), half)]), shape.radius())
+        radius, half = shape.radius(), 0.5 * shape.length()
+
+        def local(x: float, y: float, z: float) -> Point:
+            return _onto_segment_ball(x, y, z, half, radius)
     elif isinstance(shape, Cylinder):
-        radial = math.hypot(local[0], local[1])
-        scale = min(1.0, shape.radius() / radial) if radial > 0 else 1.0
-        half = 0.5 * shape.length()
-        nearest = np.array([scale * local[0], scale * local[1], min(max(local[2], -half), half)])
+        radius, half = shape.radius(), 0.5 * shape.length()
+
+        def local(x: float, y: float, z: float) -> Point:
+            radial = math.hypot(x, y)
+            scale = min(1.0, radius / radial) if radial > 0 else 1.0
+            return scale * x, scale * y, min(max(z, -half), half)
     else:
         raise ValueError(f"closest_point: no {type(shape).__name__}")
-    return pose @ nearest
 
+    def project(point: Point) -> Point:
+        dx, dy, dz = point[0] - px, point[1] - py, point[2] - pz
+        # R^T (p_W - p): the point in the shape's frame, projected, and back.
+        x, y, z = local(r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz)
+        return (
+            px + r00 * x + r01 * y + r02 * z,
+            py + r10 * x + r11 * y + r12 * z,
+            pz + r20 * x + r21 * y + r22 * z,
+        )
 
-def _onto_ball(point: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
-    offset = point - centre
-    length = float(np.linalg.norm(offset))
-    return point if length <= radius else centre + offset * (radius / length)
+    return project
 
 
 def closed_form(shape_a: Shape, shape_b: Shape) -> bool:
@@ -241,16 +288,24 @@ def refined_witness_points(
     convex sets. Drake's signed distances of pairs without a closed form (GJK: a capsule or a cylinder
     beside a box, a capsule beside a cylinder) are accurate, their witness points to about 1e-3 m; these
     are accurate to rounding, so that ``n^T J_C`` is the distance's gradient."""
-    on_b = np.asarray(point_b, float)
-    on_a = closest_point(shape_a, pose_a, on_b)
+    onto_a, onto_b = _projection(shape_a, pose_a), _projection(shape_b, pose_b)
+    on_b = tuple(float(v) for v in np.asarray(point_b, float))
+    on_a = onto_a(on_b)
     for _ in range(REFINEMENT_STEPS):
-        next_b = closest_point(shape_b, pose_b, on_a)
-        next_a = closest_point(shape_a, pose_a, next_b)
-        change = max(float(np.abs(next_a - on_a).max()), float(np.abs(next_b - on_b).max()))
+        next_b = onto_b(on_a)
+        next_a = onto_a(next_b)
+        change = max(
+            abs(next_a[0] - on_a[0]),
+            abs(next_a[1] - on_a[1]),
+            abs(next_a[2] - on_a[2]),
+            abs(next_b[0] - on_b[0]),
+            abs(next_b[1] - on_b[1]),
+            abs(next_b[2] - on_b[2]),
+        )
         on_a, on_b = next_a, next_b
         if change <= REFINEMENT_TOLERANCE:
             break
-    return on_a, on_b
+    return np.array(on_a), np.array(on_b)
 
 
 #: The colours of the illustration role: the robot's primitives and the obstacles.

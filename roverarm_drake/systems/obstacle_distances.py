@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.geometry import GeometryId, QueryObject
+from pydrake.geometry import GeometryId, QueryObject, Shape
 from pydrake.systems.framework import Context, LeafSystem, ValueProducer
 
 from roverarm_drake.control.avoidance import DistanceRows
@@ -65,6 +65,7 @@ class ObstacleDistances(LeafSystem):
         self._primitive_names = list(primitive_names)
         self._obstacle_names = list(obstacle_names)
         self._influence = float(influence_distance)
+        self._shapes: dict[tuple[GeometryId, GeometryId], tuple[Shape, Shape] | None] = {}
         self._configuration_port = self.DeclareVectorInputPort("configuration", robot.num_configurations)
         self._query_port = self.DeclareAbstractInputPort("query", Value[QueryObject]())
         self._pairs_cache = self.DeclareCacheEntry(
@@ -104,6 +105,15 @@ class ObstacleDistances(LeafSystem):
         """The robot's primitives' names, by the index ``obstacle_distances`` gives."""
         return list(self._primitive_names)
 
+    def _shapes_of(self, inspector, robot_id: GeometryId, obstacle_id: GeometryId) -> tuple[Shape, Shape] | None:
+        """The two shapes of a robot-obstacle pair, or None where Drake's distance is closed-form (kept
+        from the first query: the geometry does not change)."""
+        key = (robot_id, obstacle_id)
+        if key not in self._shapes:
+            shapes = inspector.GetShape(robot_id), inspector.GetShape(obstacle_id)
+            self._shapes[key] = None if closed_form(*shapes) else shapes
+        return self._shapes[key]
+
     def _pairs(self, context: Context) -> tuple[DistanceRows, np.ndarray, np.ndarray]:
         return self._pairs_cache.EvalAbstract(context).get_value()
 
@@ -131,21 +141,18 @@ class ObstacleDistances(LeafSystem):
             distance = pair.distance
             if distance >= self._influence and distance >= nearest[obstacle, 0]:
                 continue  # neither a row nor the obstacle's nearest so far
-            point = query.GetPoseInWorld(robot_id) @ p_robot
+            pose = query.GetPoseInWorld(robot_id)
+            point = pose @ p_robot
             obstacle_id = pair.id_B if robot_id == pair.id_A else pair.id_A
             # A row's pair without Drake's closed form; the others' GJK distances are accurate to ~1e-6 m.
-            if 0 < distance < self._influence and not closed_form(
-                inspector.GetShape(robot_id), inspector.GetShape(obstacle_id)
-            ):
-                point, on_obstacle = refined_witness_points(
-                    inspector.GetShape(robot_id),
-                    query.GetPoseInWorld(robot_id),
-                    inspector.GetShape(obstacle_id),
-                    query.GetPoseInWorld(obstacle_id),
-                    query.GetPoseInWorld(obstacle_id) @ (pair.p_BCb if robot_id == pair.id_A else pair.p_ACa),
-                )
-                distance = float(np.linalg.norm(point - on_obstacle))
-                normal = (point - on_obstacle) / distance
+            if 0 < distance < self._influence:
+                shapes = self._shapes_of(inspector, robot_id, obstacle_id)
+                if shapes is not None:
+                    obstacle_pose = query.GetPoseInWorld(obstacle_id)
+                    on_obstacle = obstacle_pose @ (pair.p_BCb if robot_id == pair.id_A else pair.p_ACa)
+                    point, on_obstacle = refined_witness_points(shapes[0], pose, shapes[1], obstacle_pose, on_obstacle)
+                    distance = float(np.linalg.norm(point - on_obstacle))
+                    normal = (point - on_obstacle) / distance
             if distance < nearest[obstacle, 0]:
                 nearest[obstacle] = [distance, primitive, point[0], point[1]]
             if distance < self._influence:
