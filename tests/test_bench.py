@@ -20,6 +20,8 @@ from roverarm_drake.apps.bench_report import (
     controller_ratios,
     evaluate_targets,
     memory_target,
+    obstacle_ratios,
+    obstacle_target,
     solver_cost_lines,
     solver_cost_target,
 )
@@ -127,6 +129,11 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
     assert multibody["plant_block"]["simulated_time"] > 0 and multibody["step_time"]["unit"] == "ms"
     model_arm = multibody["model_arm"]  # the Panda on the differential drive, or why it was not measured
     assert model_arm.get("skipped") or (model_arm["success"] and model_arm["step_time"]["unit"] == "ms")
+    obstacles = data["obstacles"]  # the distance path of obstacle_course, at states with a row active
+    assert obstacles["scenario"] == "obstacle_course" and min(obstacles["rows"]) >= 1
+    assert set(obstacles["figures"]) == {"with_obstacles", "distance_rows", "without_obstacles"}
+    assert set(obstacles["ratios"]) == {"extra_over_controller", "distance_rows_over_controller"}
+    assert "obstacles" in {target["name"] for target in data["targets"]}
     model_arm = data["model_arm"]  # TIAGo against the paper, in the same run (skipped without its package)
     assert model_arm["scenario"] == "tiago_reach"
     if "skipped" not in model_arm:
@@ -288,6 +295,23 @@ def test_the_qp_over_dls_target_holds_with_and_without_a_steering_limit():
     table = "\n".join(solver_cost_lines(_solver_cost(40.0, 80.0, 120.0)))
     row = "| with a steering limit | 40.0 (40.0-40.0) | 80.0 (80.0-80.0) | 2.00 | 240.0 (240.0-240.0) | 6.00 |"
     assert row in table
+
+
+def _obstacles(with_obstacles: float, distance_rows: float, without: float) -> dict:
+    def figure(median: float) -> dict:
+        return {"median": median, "min": median, "max": median, "unit": "us", "repeats": 1, "batch": 1}
+
+    figures = {"with_obstacles": with_obstacles, "distance_rows": distance_rows, "without_obstacles": without}
+    return {"scenario": "obstacle_course", "figures": {key: figure(value) for key, value in figures.items()}}
+
+
+def test_the_obstacle_target_scores_the_extra_cost_against_the_controller_without_obstacles():
+    ratios = obstacle_ratios(_obstacles(300.0, 150.0, 100.0))  # 200 µs above 100 µs
+    assert ratios["extra_over_controller"] == pytest.approx(2.0, rel=1e-12)
+    assert ratios["distance_rows_over_controller"] == pytest.approx(1.5, rel=1e-12)
+    target = obstacle_target(_obstacles(300.0, 150.0, 100.0))
+    assert target.met and target.measured.startswith("2.00x (200.0 µs above 100.0 µs")
+    assert not obstacle_target(_obstacles(301.0, 150.0, 100.0)).met  # 2.01x
 
 
 def _memory(peak: float, end: float, lost: int = 0, budget: float = 800.0, worker_end: float = 182.0) -> dict:

@@ -563,7 +563,8 @@ def _diagram_port(scenario: Scenario, time: float, system: str, port: str, state
     own = subsystem.GetMyContextFromRoot(context)
     output = subsystem.GetOutputPort(port)
 
-    def evaluate(q: np.ndarray) -> object:
+    def evaluate(q: np.ndarray, built: RoverArmDiagram = built) -> object:
+        # ``built`` held by the function: the diagram outlives the context that is timed.
         context.SetContinuousState(q)
         return output.Eval(own)
 

@@ -106,11 +106,11 @@ class ObstacleDistances(LeafSystem):
         return list(self._primitive_names)
 
     def _shapes_of(self, inspector, robot_id: GeometryId, obstacle_id: GeometryId) -> tuple[Shape, Shape] | None:
-        """The two shapes of a robot-obstacle pair, or None where Drake's distance is closed-form (kept
-        from the first query: the geometry does not change)."""
+        """The two shapes of a robot-obstacle pair, or None where Drake's distance is closed-form (copies kept
+        from the first query, the inspector's belonging to its context: the geometry does not change)."""
         key = (robot_id, obstacle_id)
         if key not in self._shapes:
-            shapes = inspector.GetShape(robot_id), inspector.GetShape(obstacle_id)
+            shapes = inspector.GetShape(robot_id).Clone(), inspector.GetShape(obstacle_id).Clone()
             self._shapes[key] = None if closed_form(*shapes) else shapes
         return self._shapes[key]
 
@@ -124,18 +124,20 @@ class ObstacleDistances(LeafSystem):
         nearest = np.full((len(self._obstacle_names), ENTRIES_PER_OBSTACLE), np.inf)
         distances, rows, names = [], [], []
         nearest_self = np.array([np.inf, -1.0, -1.0])
+        robot_index, obstacle_index = self._robot_index, self._obstacle_index
         for pair in query.ComputeSignedDistancePairwiseClosestPoints(np.inf):
-            if pair.id_A in self._robot_index and pair.id_B in self._robot_index:
+            id_a, id_b = pair.id_A, pair.id_B
+            index_a, index_b = robot_index.get(id_a), robot_index.get(id_b)
+            if index_a is not None and index_b is not None:
                 if self._self_collision:
                     self._self_pair(q, query, pair, nearest_self, distances, rows, names)
                 continue
-            if pair.id_A in self._robot_index:
-                robot_id, p_robot, normal = pair.id_A, pair.p_ACa, pair.nhat_BA_W
-                obstacle = self._obstacle_index.get(pair.id_B)
+            if index_a is not None:
+                robot_id, obstacle_id, primitive, obstacle = id_a, id_b, index_a, obstacle_index.get(id_b)
+                p_robot, p_obstacle, normal = pair.p_ACa, pair.p_BCb, pair.nhat_BA_W
             else:
-                robot_id, p_robot, normal = pair.id_B, pair.p_BCb, -pair.nhat_BA_W
-                obstacle = self._obstacle_index.get(pair.id_A)
-            primitive = self._robot_index.get(robot_id)
+                robot_id, obstacle_id, primitive, obstacle = id_b, id_a, index_b, obstacle_index.get(id_a)
+                p_robot, p_obstacle, normal = pair.p_BCb, pair.p_ACa, -pair.nhat_BA_W
             if obstacle is None or primitive is None:
                 continue
             distance = pair.distance
@@ -143,13 +145,12 @@ class ObstacleDistances(LeafSystem):
                 continue  # neither a row nor the obstacle's nearest so far
             pose = query.GetPoseInWorld(robot_id)
             point = pose @ p_robot
-            obstacle_id = pair.id_B if robot_id == pair.id_A else pair.id_A
             # A row's pair without Drake's closed form; the others' GJK distances are accurate to ~1e-6 m.
             if 0 < distance < self._influence:
                 shapes = self._shapes_of(inspector, robot_id, obstacle_id)
                 if shapes is not None:
                     obstacle_pose = query.GetPoseInWorld(obstacle_id)
-                    on_obstacle = obstacle_pose @ (pair.p_BCb if robot_id == pair.id_A else pair.p_ACa)
+                    on_obstacle = obstacle_pose @ p_obstacle
                     point, on_obstacle = refined_witness_points(shapes[0], pose, shapes[1], obstacle_pose, on_obstacle)
                     distance = float(np.linalg.norm(point - on_obstacle))
                     normal = (point - on_obstacle) / distance
