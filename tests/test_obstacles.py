@@ -504,3 +504,53 @@ def test_trajectory_csv_has_the_distance_to_each_obstacle(course):
     columns = trajectory_columns(course)
     np.testing.assert_array_equal(columns["distance_post"], course.signals["obstacle_distances"][:, 0])
     assert list(columns)[-1] == "distance_post"
+
+
+def test_the_prepared_qp_with_dampers_equals_the_plain_form(course_qp):
+    # The controller's QP (DAQP) with the velocity dampers against the plain form (Clarabel to tight
+    # tolerances) at the logged states of the qp course where a damper is in the QP: rates to 1e-8 (m/s, rad/s).
+    from roverarm_drake.control.qp import LimitedRatesQP, solve_limited_rates
+    from roverarm_drake.run.builders import make_kinematic_diagram
+    from roverarm_drake.run.plan import make_control_plan
+
+    from .test_solvers import _tight_clarabel
+
+    scenario = load_scenario("obstacle_course")
+    scenario = dataclasses.replace(
+        scenario,
+        controller=dataclasses.replace(scenario.controller, solver="qp"),
+        weights=dataclasses.replace(scenario.weights, nonholonomic=1.0),
+    )
+    built = make_kinematic_diagram(scenario)
+    controller = built.controller
+    context = built.diagram.CreateDefaultContext()
+    own = controller.GetMyContextFromRoot(context)
+    prepared = LimitedRatesQP(controller.law, controller.limits, controller.robustness)
+    settings = make_control_plan(scenario).avoidance
+    compared, worst = 0, 0.0
+    for k in range(0, len(course_qp.times), 5):
+        context.SetTime(float(course_qp.times[k]))
+        context.SetContinuousState(course_qp.signals["configuration"][k])
+        dampers = velocity_dampers(controller.GetInputPort("distance_rows").Eval(own), settings)
+        if not len(dampers[1]):
+            continue
+        inputs = [
+            controller.GetInputPort(name).Eval(own) for name in ("configuration", "desired_task", "desired_task_rate")
+        ]
+        weights = controller.weights(own)
+        for direction in (1, -1):
+            fast, fast_direction = prepared(*inputs, weights, direction, inequalities=dampers)
+            plain, plain_direction = solve_limited_rates(
+                controller.law,
+                *inputs,
+                weights,
+                controller.limits,
+                direction,
+                controller.robustness,
+                _tight_clarabel(),
+                inequalities=dampers,
+            )
+            assert fast_direction == plain_direction
+            worst = max(worst, float(np.max(np.abs(fast.configuration_rate - plain.configuration_rate))))
+        compared += 1
+    assert compared >= 5 and worst <= 1e-8, (compared, worst)

@@ -255,8 +255,10 @@ class LimitedRatesQP:
         desired_task_rate: np.ndarray,
         weights: ControlWeights,
         previous_direction: int = 1,
+        inequalities: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[RateSolution, int]:
-        """The solution and the driving direction, as :func:`solve_limited_rates` gives them.
+        """The solution and the driving direction, as :func:`solve_limited_rates` gives them; ``inequalities``
+        ``(A, b)`` adds ``A qdot >= b`` (the velocity dampers of obstacles) after the drive's rows.
 
         Raises:
             InfeasibleRatesError: no direction admits rates inside the limits.
@@ -279,6 +281,7 @@ class LimitedRatesQP:
         lower_rate, upper_rate = self._limits.joint_rate_bounds(q[layout.arm])
         constraint_rows = system.full_jacobian[layout.constraint_rows]
         velocity_weights = np.asarray(weights.velocity, float) + damping
+        damped = inequalities is not None and len(inequalities[1]) > 0
 
         def solve(direction: int) -> tuple[tuple[np.ndarray, float] | None, bool]:
             """``(rates, cost)`` or None, and whether a drive row may be active there."""
@@ -286,16 +289,30 @@ class LimitedRatesQP:
             upper, lower = prepared.upper.copy(), prepared.lower.copy()
             upper[layout.arm], lower[layout.arm] = upper_rate, lower_rate
             rows = np.concatenate([constraint_rows, prepared.drive_rows(phi)])
+            sense, drive_end = prepared.sense, len(upper)
+            if damped:
+                rows = np.concatenate([rows, inequalities[0]])
+                upper = np.concatenate([upper, np.full(len(inequalities[1]), math.inf)])
+                lower = np.concatenate([lower, inequalities[1]])
+                sense = np.concatenate([sense, np.zeros(len(inequalities[1]), dtype=np.int32)])
             rates, value, flag, info = daqp.solve(
-                hessian, linear, rows, upper, lower, prepared.sense, primal_tol=DAQP_PRIMAL_TOLERANCE
+                hessian, linear, rows, upper, lower, sense, primal_tol=DAQP_PRIMAL_TOLERANCE
             )
             if flag == _DAQP_OPTIMAL:
-                active = bool(info["lam"][len(upper) - prepared.num_rows :].any())
+                active = bool(info["lam"][drive_end - prepared.num_rows : drive_end].any())
                 return (rates, 2.0 * value + constant), active
             if flag == _DAQP_INFEASIBLE:
                 return None, True
             plain = _solve_direction(
-                system, velocity_weights, phi, q[layout.arm], self._limits, direction, self._drive, layout
+                system,
+                velocity_weights,
+                phi,
+                q[layout.arm],
+                self._limits,
+                direction,
+                self._drive,
+                layout,
+                inequalities=inequalities,
             )
             return plain, True
 

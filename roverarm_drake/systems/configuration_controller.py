@@ -28,7 +28,6 @@ from roverarm_drake.control.law import (
     SingularityRobustness,
     command_from_rates,
 )
-from roverarm_drake.control.qp import solve_limited_rates
 from roverarm_drake.control.solvers import RateProblem, SolverEntry, SolverSettings, solve_damped_least_squares
 from roverarm_drake.model.drives import INITIAL_MEMORY
 from roverarm_drake.model.limits import LimitedCommand, RateLimits, scalar_value
@@ -176,8 +175,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             distance_rows: with ``avoidance`` only: the robot-obstacle pairs inside the influence distance
                 (abstract :class:`~roverarm_drake.control.avoidance.DistanceRows`), weighted rows of the
                 ``dls`` solve (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`), velocity
-                dampers of the ``qp`` solve (:func:`~roverarm_drake.control.avoidance.velocity_dampers`, the
-                QP's plain form at every solve).
+                dampers of the ``qp`` solve (:func:`~roverarm_drake.control.avoidance.velocity_dampers`, in the
+                prepared QP).
 
         Output ports:
             command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s) for the car-like rover,
@@ -539,12 +538,12 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
         def _make_calc_solve_avoiding(self):
             """The solve's calc with the distance rows: ``dls``: eq. 25, then the rows inside the influence
             distance as weighted tasks (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`);
-            ``qp``: the QP's plain form with their velocity dampers (with no row too, so that a row's
-            entry does not switch solvers)."""
+            ``qp``: the prepared QP (:class:`~roverarm_drake.control.qp.LimitedRatesQP`, DAQP) with their
+            velocity dampers."""
             law, settings, rows_of = self._law, self._avoidance, self._distance_rows_port.Eval
             solve_rates, weights_of = self._solve_rates, self._weights_cache.EvalAbstract
             if self._solver == "qp":
-                limits, robustness, memory_index = self._limits, self._robustness, self._memory_index
+                memory_index = self._memory_index
 
                 def calc_qp(context: Context, value) -> None:
                     phases = weights_of(context).get_value()
@@ -554,9 +553,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                     desired_rate = self._desired_task_rate_port.Eval(context)
                     direction = int(context.get_discrete_state(memory_index).GetAtIndex(1))
                     dampers = velocity_dampers(rows_of(context), settings)
-                    solution, chosen = solve_limited_rates(
-                        law, q, desired, desired_rate, weights, limits, direction, robustness, inequalities=dampers
-                    )
+                    solution, chosen = solve_rates(q, desired, desired_rate, weights, direction, inequalities=dampers)
                     value.set_value((solution, chosen, None, q))
 
                 return calc_qp
