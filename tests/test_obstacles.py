@@ -494,8 +494,8 @@ def test_the_obstacle_systems_ports_and_feedthrough(scene):
     rows = controller.GetInputPort("distance_rows")
     command = controller.GetOutputPort("command")
     assert controller.HasDirectFeedthrough(rows.get_index(), command.get_index())
-    with pytest.raises(RuntimeError, match="dls or qp"):
-        ConfigurationController(ROBOT, law.tasks, weights, avoidance=SETTINGS, solver="holistic")
+    with pytest.raises(RuntimeError, match="dls, qp or holistic"):
+        ConfigurationController(ROBOT, law.tasks, weights, avoidance=SETTINGS, solver="diffik")
 
 
 def test_trajectory_csv_has_the_distance_to_each_obstacle(course):
@@ -548,6 +548,79 @@ def test_the_prepared_qp_with_dampers_equals_the_plain_form(course_qp):
                 direction,
                 controller.robustness,
                 _tight_clarabel(),
+                inequalities=dampers,
+            )
+            assert fast_direction == plain_direction
+            worst = max(worst, float(np.max(np.abs(fast.configuration_rate - plain.configuration_rate))))
+        compared += 1
+    assert compared >= 5 and worst <= 1e-8, (compared, worst)
+
+
+def test_neo_dampers_bound_the_approach_from_xi_at_the_influence_distance_to_zero_at_the_safety_distance():
+    from roverarm_drake.control.avoidance import neo_velocity_dampers
+
+    settings = AvoidanceSettings(safety_distance=0.02, influence_distance=0.1, damper_speed=0.1)
+    row = np.array([[1.0, 0.0, 0.0, 0.0, 0.0]] * 3)
+    rows, bounds = neo_velocity_dampers(
+        DistanceRows(np.array([0.1, 0.06, 0.02]), row, (("body", "post"),) * 3), settings
+    )
+    np.testing.assert_allclose(bounds, [-0.1, -0.05, 0.0], rtol=0, atol=1e-15)
+    assert rows.shape == (3, 5)
+
+
+@pytest.fixture(scope="module")
+def course_holistic():
+    scenario = load_scenario("obstacle_course")
+    return scenario, simulate(
+        dataclasses.replace(scenario, controller=dataclasses.replace(scenario.controller, solver="holistic"))
+    )
+
+
+def test_the_holistic_qp_with_neo_dampers_passes_the_post(course_holistic):
+    _, run = course_holistic
+    summary = summarize(run)
+    assert run.success and summary["controller_solver"] == "holistic"
+    assert summary["obstacles"]["per_obstacle"]["post"]["min_signed_distance"] >= 0.02
+    np.testing.assert_allclose(run.signals["end_effector_position"][-1], [0.995, 0.298], atol=1e-3)
+
+
+def test_the_prepared_holistic_qp_with_dampers_equals_the_plain_form(course_holistic):
+    # The holistic QP (DAQP) with NEO's dampers against its plain form (Clarabel to tight tolerances) at the
+    # logged states of the holistic course where a damper is in the QP: rates to 1e-8 (m/s, rad/s).
+    from roverarm_drake.control.avoidance import neo_velocity_dampers
+    from roverarm_drake.control.holistic import HolisticQP, solve_holistic_plain
+    from roverarm_drake.run.builders import make_kinematic_diagram
+    from roverarm_drake.run.plan import make_control_plan
+
+    from .test_solvers import _tight_clarabel
+
+    scenario, run = course_holistic
+    scenario = dataclasses.replace(scenario, controller=dataclasses.replace(scenario.controller, solver="holistic"))
+    built = make_kinematic_diagram(scenario)
+    controller = built.controller
+    context = built.diagram.CreateDefaultContext()
+    own = controller.GetMyContextFromRoot(context)
+    prepared = HolisticQP(controller.law, controller.limits)
+    settings = make_control_plan(scenario).avoidance
+    compared, worst = 0, 0.0
+    for k in range(0, len(run.times), 5):
+        context.SetTime(float(run.times[k]))
+        context.SetContinuousState(run.signals["configuration"][k])
+        dampers = neo_velocity_dampers(controller.GetInputPort("distance_rows").Eval(own), settings)
+        if not len(dampers[1]):
+            continue
+        names = ("configuration", "desired_task", "desired_task_rate")
+        inputs = [controller.GetInputPort(name).Eval(own) for name in names]
+        weights = controller.weights(own)
+        for direction in (1, -1):
+            fast, fast_direction = prepared(*inputs, weights, direction, inequalities=dampers)
+            plain, plain_direction = solve_holistic_plain(
+                controller.law,
+                *inputs,
+                weights,
+                controller.limits,
+                direction,
+                options=_tight_clarabel(),
                 inequalities=dampers,
             )
             assert fast_direction == plain_direction

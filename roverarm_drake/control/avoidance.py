@@ -129,3 +129,12 @@ def velocity_dampers(rows: DistanceRows, settings: AvoidanceSettings) -> tuple[n
     bounds = -settings.damper_speed * (d - settings.safety_distance) / room
     kept = bounds > -MAX_DAMPED_APPROACH
     return rows.jacobian[kept], bounds[kept]
+
+
+def neo_velocity_dampers(rows: DistanceRows, settings: AvoidanceSettings) -> tuple[np.ndarray, np.ndarray]:
+    """NEO's velocity dampers, the holistic QP's: ``n^T J_C qdot >= -xi (d - d_s) / (d_i - d_s)`` for every row
+    (the approach ``-d dot`` at most ``xi`` at ``d_i``, 0 at ``d_s``), as ``(A, b)`` of ``A qdot >= b``. Unlike
+    :func:`velocity_dampers` a row is in the QP as soon as it is inside ``d_i``: its bound there is ``-xi``."""
+    d = np.asarray(rows.distances, float)
+    span = settings.influence_distance - settings.safety_distance
+    return rows.jacobian, -settings.damper_speed * (d - settings.safety_distance) / span

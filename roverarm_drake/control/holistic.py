@@ -232,6 +232,17 @@ def drive_rows(
     return padded, np.array(bounds, float)
 
 
+def damper_rows(
+    data: HolisticData, inequalities: tuple[np.ndarray, np.ndarray] | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The velocity dampers ``A qdot >= b`` of obstacles in ``x`` as ``[-A S, 0] x <= -b`` (none: no rows)."""
+    width = data.basis.shape[1] + len(data.nu)
+    if inequalities is None or not len(inequalities[1]):
+        return np.zeros((0, width)), np.zeros(0)
+    rows = -np.asarray(inequalities[0], float) @ data.basis
+    return np.hstack([rows, np.zeros((len(rows), len(data.nu)))]), -np.asarray(inequalities[1], float)
+
+
 def active_rows_of(full_jacobian: np.ndarray, weights: ControlWeights) -> np.ndarray:
     """The rows of ``J`` whose weight is positive, as the ``dls`` and ``qp`` solvers report them (the
     diagnostics' determinant and smallest singular value are of these)."""
@@ -288,15 +299,18 @@ def _plain_direction(
     limits: RateLimits,
     direction: int,
     options: SolverOptions | None = None,
+    inequalities: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, float] | None:
     """One driving direction of the holistic QP as a ``MathematicalProgram``: ``(qdot, cost)``, or None if
-    infeasible."""
+    infeasible; ``inequalities`` ``(A, b)`` adds ``A qdot >= b`` (:func:`damper_rows`)."""
     program = MathematicalProgram()
     x = program.NewContinuousVariables(len(data.hessian), "x")
     program.AddQuadraticCost(np.diag(data.hessian), data.linear, data.constant, x, True)
     if len(data.nu):
         program.AddLinearEqualityConstraint(data.equality, data.nu, x)
     rows, bounds = drive_rows(law, data, q, limits, direction)
+    dampers, damper_upper = damper_rows(data, inequalities)
+    rows, bounds = np.vstack([rows, dampers]), np.concatenate([bounds, damper_upper])
     if len(rows):
         program.AddLinearConstraint(rows, np.full(len(rows), -np.inf), bounds, x)
     program.AddBoundingBoxConstraint(data.lower, data.upper, x)
@@ -317,9 +331,11 @@ def solve_holistic_plain(
     previous_direction: int = 1,
     parameters: HolisticParameters | None = None,
     options: SolverOptions | None = None,
+    inequalities: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[RateSolution, int]:
     """The holistic QP as a Drake ``MathematicalProgram`` per solve (Drake's default solver, ``options`` to
-    ``Solve``): the plain form of :class:`HolisticQP`.
+    ``Solve``): the plain form of :class:`HolisticQP`. ``inequalities`` ``(A, b)`` adds ``A qdot >= b``, the
+    velocity dampers of obstacles (:func:`~roverarm_drake.control.avoidance.neo_velocity_dampers`).
 
     Returns:
         The solution (``qdot = S u``) and the driving direction.
@@ -333,7 +349,7 @@ def solve_holistic_plain(
     data = holistic_data(law, parameters, limits, q, desired_task, desired_task_rate, servo)
 
     def solve(direction: int) -> tuple[np.ndarray, float] | None:
-        return _plain_direction(law, data, q, limits, direction, options)
+        return _plain_direction(law, data, q, limits, direction, options, inequalities)
 
     return _choose(law, limits, q, data, previous_direction, weights, solve)
 
@@ -372,8 +388,10 @@ class HolisticQP:
         desired_task_rate: np.ndarray,
         weights: ControlWeights,
         previous_direction: int = 1,
+        inequalities: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[RateSolution, int]:
-        """The solution and the driving direction, as :func:`solve_holistic_plain` gives them.
+        """The solution and the driving direction, as :func:`solve_holistic_plain` gives them (``inequalities``
+        as there).
 
         Raises:
             InfeasibleRatesError: no rates satisfy the limits and dampers.
@@ -385,9 +403,11 @@ class HolisticQP:
         )
         hessian = np.diag(data.hessian)
         slack = len(data.nu)
+        dampers, damper_upper = damper_rows(data, inequalities)
 
         def solve(direction: int) -> tuple[np.ndarray, float] | None:
             rows, bounds = drive_rows(law, data, q, limits, direction)
+            rows, bounds = np.vstack([rows, dampers]), np.concatenate([bounds, damper_upper])
             constraints = np.vstack([data.equality, rows]) if len(rows) else data.equality
             upper = np.concatenate([data.upper, data.nu, bounds])
             lower = np.concatenate([data.lower, data.nu, np.full(len(bounds), -math.inf)])
@@ -407,6 +427,6 @@ class HolisticQP:
             if flag == _DAQP_INFEASIBLE:
                 return None
             # Another exit (an iteration limit): the plain form solves this direction.
-            return _plain_direction(law, data, q, limits, direction)
+            return _plain_direction(law, data, q, limits, direction, inequalities=inequalities)
 
         return _choose(law, limits, q, data, previous_direction, weights, solve)

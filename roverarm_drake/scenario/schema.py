@@ -1050,9 +1050,10 @@ def _validate_obstacles(scenario: Scenario) -> None:
         )
     if scenario.plant != "kinematic":
         raise ScenarioError(f"obstacles: run on the kinematic plant only (plant: kinematic), got {scenario.plant}")
-    if scenario.avoidance.enabled and scenario.controller.solver not in ("dls", "qp"):
+    if scenario.avoidance.enabled and scenario.controller.solver not in ("dls", "qp", "holistic"):
         raise ScenarioError(
-            f"avoidance.enabled: the distance rows need controller.solver dls or qp, got {scenario.controller.solver}"
+            "avoidance.enabled: the distance rows need controller.solver dls, qp or holistic, "
+            f"got {scenario.controller.solver}"
         )
     if model_arm is None and not scenario.avoidance.collision_geometry().length_of_body(scenario.geometry) > 0:
         raise ScenarioError("avoidance.body_length: the drive has no lever (R to P); give the body's length (m)")

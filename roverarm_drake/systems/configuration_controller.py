@@ -20,7 +20,12 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from roverarm_drake.control.avoidance import AvoidanceSettings, solve_with_distance_rows, velocity_dampers
+from roverarm_drake.control.avoidance import (
+    AvoidanceSettings,
+    neo_velocity_dampers,
+    solve_with_distance_rows,
+    velocity_dampers,
+)
 from roverarm_drake.control.law import (
     ConfigurationControlLaw,
     ControlWeights,
@@ -176,7 +181,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 (abstract :class:`~roverarm_drake.control.avoidance.DistanceRows`), weighted rows of the
                 ``dls`` solve (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`), velocity
                 dampers of the ``qp`` solve (:func:`~roverarm_drake.control.avoidance.velocity_dampers`, in the
-                prepared QP).
+                prepared QP), NEO's of the ``holistic`` one
+                (:func:`~roverarm_drake.control.avoidance.neo_velocity_dampers`).
 
         Output ports:
             command: ``[v, gamma, thetadot_1..n]`` (m/s, rad, rad/s) for the car-like rover,
@@ -231,8 +237,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             )
             self._is_float = T is float
             self._avoidance = avoidance
-            if avoidance is not None and (not self._is_float or solver not in ("dls", "qp")):
-                raise RuntimeError("the controller avoids obstacles with the float dls or qp solver only")
+            if avoidance is not None and (not self._is_float or solver not in ("dls", "qp", "holistic")):
+                raise RuntimeError("the controller avoids obstacles with the float dls, qp or holistic solver only")
             if not self._is_float and (solver != "dls" or robustness is not None):
                 raise RuntimeError(
                     "the controller converts to AutoDiffXd with the dls solver and no singularity-robust damping only"
@@ -539,11 +545,13 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             """The solve's calc with the distance rows: ``dls``: eq. 25, then the rows inside the influence
             distance as weighted tasks (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`);
             ``qp``: the prepared QP (:class:`~roverarm_drake.control.qp.LimitedRatesQP`, DAQP) with their
-            velocity dampers."""
+            velocity dampers; ``holistic``: the prepared holistic QP with NEO's
+            (:func:`~roverarm_drake.control.avoidance.neo_velocity_dampers`)."""
             law, settings, rows_of = self._law, self._avoidance, self._distance_rows_port.Eval
             solve_rates, weights_of = self._solve_rates, self._weights_cache.EvalAbstract
-            if self._solver == "qp":
+            if self._solver in ("qp", "holistic"):
                 memory_index = self._memory_index
+                dampers_of = velocity_dampers if self._solver == "qp" else neo_velocity_dampers
 
                 def calc_qp(context: Context, value) -> None:
                     phases = weights_of(context).get_value()
@@ -552,7 +560,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                     desired = self._desired_task_port.Eval(context)
                     desired_rate = self._desired_task_rate_port.Eval(context)
                     direction = int(context.get_discrete_state(memory_index).GetAtIndex(1))
-                    dampers = velocity_dampers(rows_of(context), settings)
+                    dampers = dampers_of(rows_of(context), settings)
                     solution, chosen = solve_rates(q, desired, desired_rate, weights, direction, inequalities=dampers)
                     value.set_value((solution, chosen, None, q))
 
