@@ -16,6 +16,7 @@ from roverarm_drake.control.holistic import (
     HolisticParameters,
     HolisticQP,
     damper_bounds,
+    damper_scales,
     manipulability_gradient,
     solve_holistic_plain,
 )
@@ -167,6 +168,30 @@ def test_the_holistic_answer_keeps_its_limits_dampers_and_the_no_slip_row():
             rows, bounds = law.robot.drive.rate_constraints(q[layout.heading], layout.num_configurations, limits, 1)
             if rows:
                 assert np.all(np.array(rows) @ rates <= np.array(bounds) + 1e-9)
+
+
+def test_a_prismatic_joints_dampers_are_its_travels_fractions_of_a_revolute_turn():
+    # TIAGo's torso (prismatic, 0..0.35 m) and a revolute joint (-2..2 rad): the revolute one keeps 0.1 and 0.9 rad,
+    # the torso 0.1 and 0.9 times 0.35 m / (2 pi) (5.6 mm and 50 mm), so its mid-travel is outside the dampers.
+    arm = dataclasses.make_dataclass("Arm", ["joint_types"])(("prismatic", "revolute"))
+    limits = RateLimits(max_joint_rates=(0.07, 2.0), joint_lower=(0.0, -2.0), joint_upper=(0.35, 2.0))
+    scales = damper_scales(arm, limits, 2)
+    np.testing.assert_allclose(scales, [0.35 / (2 * np.pi), 1.0], rtol=1e-15)
+    parameters = HolisticParameters()
+    lower, upper = damper_bounds(np.array([0.175, 0.0]), limits, parameters, scales)
+    np.testing.assert_array_equal(lower, [-0.07, -2.0])  # only the rate limits
+    np.testing.assert_array_equal(upper, [0.07, 2.0])
+    # 20 mm from the top: xi s (rho - rho_s) / (s (rho_i - rho_s)) = 0.0557 (0.02 - 0.00557) / 0.0446 = 0.0180 m/s.
+    s = scales[0]
+    _, upper = damper_bounds(np.array([0.33, 1.5]), limits, parameters, scales)
+    expected = s * (0.02 - 0.1 * s) / (0.8 * s)
+    np.testing.assert_allclose(upper, [expected, (0.5 - 0.1) / 0.8], rtol=1e-12)
+    # Unscaled (metres read as radians) the whole travel is inside the influence of 0.9 m and the top 0.1 m
+    # past the stop: 50 mm from the top the torso is driven down at (0.05 - 0.1) / 0.8 = -0.0625 m/s.
+    _, upper = damper_bounds(np.array([0.30, 0.0]), limits, parameters)
+    np.testing.assert_allclose(upper[0], -0.0625, rtol=1e-12)
+    _, upper = damper_bounds(np.array([0.30, 0.0]), limits, parameters, scales)
+    assert upper[0] > 0
 
 
 def test_the_manipulability_gradient_equals_the_analytic_one_of_the_planar_arm():

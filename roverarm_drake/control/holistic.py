@@ -114,15 +114,35 @@ def manipulability_gradient(law: ConfigurationControlLaw, q: np.ndarray) -> np.n
     return gradient
 
 
+def damper_scales(arm: object, limits: RateLimits, num_joints: int) -> np.ndarray:
+    """Each arm joint's factor on the damper's ``rho_s``, ``rho_i`` and ``xi``: 1 on a revolute joint (their
+    values are radians), ``range / (2 pi)`` on a prismatic joint with both position limits (its travel plays
+    a revolute joint's full turn, so the damper keeps the same fractions of it and the same slope
+    ``xi / (rho_i - rho_s)``; TIAGo's 0.35 m torso: 5.6 mm and 50 mm), 1 on a prismatic joint without two (an arm
+    that gives no ``joint_types``, a planar one, is revolute)."""
+    types = getattr(arm, "joint_types", None)
+    scales = np.ones(num_joints)
+    if types is None or limits.joint_lower is None or limits.joint_upper is None:
+        return scales
+    travel = np.asarray(limits.joint_upper, float) - np.asarray(limits.joint_lower, float)
+    for k, kind in enumerate(types):
+        if kind == "prismatic" and math.isfinite(travel[k]) and travel[k] > 0:
+            scales[k] = travel[k] / (2 * math.pi)
+    return scales
+
+
 def damper_bounds(
-    theta: np.ndarray, limits: RateLimits, parameters: HolisticParameters
+    theta: np.ndarray, limits: RateLimits, parameters: HolisticParameters, scales: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper bounds on ``thetadot`` (rad/s): the joint rate limits and the velocity dampers."""
+    """Lower and upper bounds on ``thetadot`` (rad/s, m/s): the joint rate limits and the velocity dampers,
+    their ``rho_s``, ``rho_i`` and ``xi`` times ``scales`` (:func:`damper_scales`; default 1 on each joint)."""
     n = len(theta)
     upper = np.full(n, math.inf) if limits.max_joint_rates is None else np.asarray(limits.max_joint_rates, float)
     lower = -upper
-    span = parameters.damper_influence - parameters.damper_stop
-    gain, stop, influence = parameters.damper_gain, parameters.damper_stop, parameters.damper_influence
+    scales = np.ones(n) if scales is None else np.asarray(scales, float)
+    gain, stop = parameters.damper_gain * scales, parameters.damper_stop * scales
+    influence = parameters.damper_influence * scales
+    span = influence - stop
     if limits.joint_upper is not None:
         distance = np.asarray(limits.joint_upper, float) - theta
         near = distance < influence
@@ -209,7 +229,9 @@ def holistic_data(
     theta_eps = math.atan2(-math.sin(phi) * dx + math.cos(phi) * dy, math.cos(phi) * dx + math.sin(phi) * dy)
     linear[num_base - 1] = -parameters.base_angle_gain * theta_eps
     equality = np.hstack([jacobian @ basis, np.eye(slack)])
-    lower_rate, upper_rate = damper_bounds(q[layout.arm], limits, parameters)
+    lower_rate, upper_rate = damper_bounds(
+        q[layout.arm], limits, parameters, damper_scales(law.robot.arm, limits, layout.num_joints)
+    )
     bound = parameters.slack_bound
     lower = np.concatenate([np.full(num_base, -math.inf), lower_rate, np.full(slack, -bound)])
     upper = np.concatenate([np.full(num_base, math.inf), upper_rate, np.full(slack, bound)])
