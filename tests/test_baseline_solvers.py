@@ -231,6 +231,19 @@ def test_the_reduced_velocities_are_the_drives_own_controls(name):
         np.testing.assert_allclose(basis @ np.asarray(u), expected, rtol=0, atol=1e-14)
 
 
+def test_the_differential_ik_gives_osqp_a_fixed_rho():
+    # OSQP's default adapts rho on a timer (run-dependent; near TIAGo's singular J S it cycled to its iteration
+    # limit, and Drake reported no solution): the parameters fix rho and allow 40000 iterations.
+    from roverarm_drake.control.diffik import OSQP_OPTIONS
+
+    scenario = load_scenario("diff_drive")
+    plan = make_control_plan(scenario)
+    solve = DifferentialIk(ConfigurationControlLaw(scenario.geometry, plan.tasks), plan.limits)
+    options = solve._parameters.get_mutable_solver_options().options["OSQP"]
+    assert OSQP_OPTIONS == {"adaptive_rho": 0, "max_iter": 40000}
+    assert {name: options[name] for name in OSQP_OPTIONS} == OSQP_OPTIONS
+
+
 @pytest.mark.parametrize("name", ["limits_qp", "diff_drive", "joint_limits"])
 def test_the_differential_ik_keeps_the_no_slip_row_and_its_limits(name):
     scenario = load_scenario(name)

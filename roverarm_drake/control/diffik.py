@@ -17,7 +17,7 @@ one reduced velocity (a differential drive's ``max_speed`` and ``max_yaw_rate``)
 others). The drive's other limits (a speed circle, a steering angle, wheel speeds) are kept as the
 ``dls`` solver keeps them: the controller scales the command into them. Drake's end-effector velocity
 flag selects rows in its ``MultibodyPlant`` overloads only; here the rows are selected by ``W_t``.
-Drake solves the QP with OSQP, its adaptive ``rho`` every :data:`OSQP_ADAPTIVE_RHO_INTERVAL` iterations.
+Drake solves the QP with OSQP, with :data:`OSQP_OPTIONS` (a fixed ``rho``).
 """
 
 from __future__ import annotations
@@ -89,11 +89,10 @@ def reduced_velocity_bounds(
     return lower, upper
 
 
-#: OSQP's ``adaptive_rho_interval`` for Drake's QP (iterations): OSQP's default (0) adapts ``rho`` on a timer, which
-#: makes it vary from run to run and, on TIAGo near a singular ``J S`` (a singular value of 4e-4), cycle through
-#: the same three ``rho`` values until its 4000 iterations are spent, so that Drake reports no solution where
-#: ``u = 0, alpha = 0`` is feasible; every 25 iterations it converges, the same way each run.
-OSQP_ADAPTIVE_RHO_INTERVAL = 25
+#: OSQP's options for Drake's QP: a fixed ``rho`` (OSQP's default adapts it on a timer, which makes it vary from
+#: run to run and, on TIAGo near a singular ``J S``, cycle through the same values until its 4000 iterations are
+#: spent, so that Drake reports no solution where ``u = 0, alpha = 0`` is feasible) and up to 40000 iterations.
+OSQP_OPTIONS: dict[str, int] = {"adaptive_rho": 0, "max_iter": 40000}
 
 
 class DifferentialIk:
@@ -118,9 +117,8 @@ class DifferentialIk:
         size, nq = num_reduced_velocities(layout), layout.num_configurations
         parameters = DifferentialInverseKinematicsParameters(nq, size)
         parameters.set_time_step(limits.position_horizon)
-        parameters.get_mutable_solver_options().SetOption(
-            OsqpSolver.id(), "adaptive_rho_interval", OSQP_ADAPTIVE_RHO_INTERVAL
-        )
+        for name, value in OSQP_OPTIONS.items():
+            parameters.get_mutable_solver_options().SetOption(OsqpSolver.id(), name, value)
         lower, upper = np.full(nq, -math.inf), np.full(nq, math.inf)
         if limits.joint_lower is not None:
             lower[layout.arm] = limits.joint_lower
