@@ -16,6 +16,7 @@ from roverarm_drake.control.holistic import (
     HolisticParameters,
     HolisticQP,
     damper_bounds,
+    damper_scales,
     manipulability_gradient,
     solve_holistic_plain,
 )
@@ -169,6 +170,30 @@ def test_the_holistic_answer_keeps_its_limits_dampers_and_the_no_slip_row():
                 assert np.all(np.array(rows) @ rates <= np.array(bounds) + 1e-9)
 
 
+def test_a_prismatic_joints_dampers_are_its_travels_fractions_of_a_revolute_turn():
+    # TIAGo's torso (prismatic, 0..0.35 m) and a revolute joint (-2..2 rad): the revolute one keeps 0.1 and 0.9 rad,
+    # the torso 0.1 and 0.9 times 0.35 m / (2 pi) (5.6 mm and 50 mm), so its mid-travel is outside the dampers.
+    arm = dataclasses.make_dataclass("Arm", ["joint_types"])(("prismatic", "revolute"))
+    limits = RateLimits(max_joint_rates=(0.07, 2.0), joint_lower=(0.0, -2.0), joint_upper=(0.35, 2.0))
+    scales = damper_scales(arm, limits, 2)
+    np.testing.assert_allclose(scales, [0.35 / (2 * np.pi), 1.0], rtol=1e-15)
+    parameters = HolisticParameters()
+    lower, upper = damper_bounds(np.array([0.175, 0.0]), limits, parameters, scales)
+    np.testing.assert_array_equal(lower, [-0.07, -2.0])  # only the rate limits
+    np.testing.assert_array_equal(upper, [0.07, 2.0])
+    # 20 mm from the top: xi s (rho - rho_s) / (s (rho_i - rho_s)) = 0.0557 (0.02 - 0.00557) / 0.0446 = 0.0180 m/s.
+    s = scales[0]
+    _, upper = damper_bounds(np.array([0.33, 1.5]), limits, parameters, scales)
+    expected = s * (0.02 - 0.1 * s) / (0.8 * s)
+    np.testing.assert_allclose(upper, [expected, (0.5 - 0.1) / 0.8], rtol=1e-12)
+    # Unscaled (metres read as radians) the whole travel is inside the influence of 0.9 m and the top 0.1 m
+    # past the stop: 50 mm from the top the torso is driven down at (0.05 - 0.1) / 0.8 = -0.0625 m/s.
+    _, upper = damper_bounds(np.array([0.30, 0.0]), limits, parameters)
+    np.testing.assert_allclose(upper[0], -0.0625, rtol=1e-12)
+    _, upper = damper_bounds(np.array([0.30, 0.0]), limits, parameters, scales)
+    assert upper[0] > 0
+
+
 def test_the_manipulability_gradient_equals_the_analytic_one_of_the_planar_arm():
     scenario = load_scenario("three_link")
     plan = make_control_plan(scenario)
@@ -204,6 +229,19 @@ def test_the_reduced_velocities_are_the_drives_own_controls(name):
             # The holonomic base's u is qdot itself: its controls are in the rover frame.
             u = expected
         np.testing.assert_allclose(basis @ np.asarray(u), expected, rtol=0, atol=1e-14)
+
+
+def test_the_differential_ik_gives_osqp_a_fixed_rho():
+    # OSQP's default adapts rho on a timer (run-dependent; near TIAGo's singular J S it cycled to its iteration
+    # limit, and Drake reported no solution): the parameters fix rho and allow 40000 iterations.
+    from roverarm_drake.control.diffik import OSQP_OPTIONS
+
+    scenario = load_scenario("diff_drive")
+    plan = make_control_plan(scenario)
+    solve = DifferentialIk(ConfigurationControlLaw(scenario.geometry, plan.tasks), plan.limits)
+    options = solve._parameters.get_mutable_solver_options().options["OSQP"]
+    assert OSQP_OPTIONS == {"adaptive_rho": 0, "max_iter": 40000}
+    assert {name: options[name] for name in OSQP_OPTIONS} == OSQP_OPTIONS
 
 
 @pytest.mark.parametrize("name", ["limits_qp", "diff_drive", "joint_limits"])

@@ -17,6 +17,7 @@ one reduced velocity (a differential drive's ``max_speed`` and ``max_yaw_rate``)
 others). The drive's other limits (a speed circle, a steering angle, wheel speeds) are kept as the
 ``dls`` solver keeps them: the controller scales the command into them. Drake's end-effector velocity
 flag selects rows in its ``MultibodyPlant`` overloads only; here the rows are selected by ``W_t``.
+Drake solves the QP with OSQP, with :data:`OSQP_OPTIONS` (a fixed ``rho``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsStatus,
     DoDifferentialInverseKinematics,
 )
+from pydrake.solvers import OsqpSolver
 
 from roverarm_drake.control.holistic import active_rows_of
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution
@@ -87,6 +89,12 @@ def reduced_velocity_bounds(
     return lower, upper
 
 
+#: OSQP's options for Drake's QP: a fixed ``rho`` (OSQP's default adapts it on a timer, which makes it vary from
+#: run to run and, on TIAGo near a singular ``J S``, cycle through the same values until its 4000 iterations are
+#: spent, so that Drake reports no solution where ``u = 0, alpha = 0`` is feasible) and up to 40000 iterations.
+OSQP_OPTIONS: dict[str, int] = {"adaptive_rho": 0, "max_iter": 40000}
+
+
 class DifferentialIk:
     """Drake's ``DoDifferentialInverseKinematics`` on the reduced velocities, its parameters made once per
     controller (the position limits, the nominal posture, the centering gain and the time step); the
@@ -109,6 +117,8 @@ class DifferentialIk:
         size, nq = num_reduced_velocities(layout), layout.num_configurations
         parameters = DifferentialInverseKinematicsParameters(nq, size)
         parameters.set_time_step(limits.position_horizon)
+        for name, value in OSQP_OPTIONS.items():
+            parameters.get_mutable_solver_options().SetOption(OsqpSolver.id(), name, value)
         lower, upper = np.full(nq, -math.inf), np.full(nq, math.inf)
         if limits.joint_lower is not None:
             lower[layout.arm] = limits.joint_lower
