@@ -160,6 +160,7 @@ def test_quick_bench_writes_well_formed_json(quick_bench):
         "port_n20",
         "vs_bounded_qp",
         "qp_over_dls",
+        "obstacles",
         "multibody",
         "multibody_overhead",
         "multibody_controller_1khz",

@@ -49,6 +49,7 @@ from roverarm_drake.apps.study.engine import (
     run_process_memory,
     worker_rss,
 )
+from roverarm_drake.apps.study.runner import TIMING_FIELDS
 from roverarm_drake.apps.study.spec import SweepSpec, parse_spec
 from roverarm_drake.apps.timing import Candidate, Figure, time_call, time_candidates
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution
@@ -871,8 +872,8 @@ def reaching_sweep_spec(count: int, seed: int, duration: float) -> SweepSpec:
 
 
 def _comparable(rows: list[dict]) -> list[dict]:
-    """Rows without what depends on the machine's load (wall time)."""
-    return [{key: value for key, value in row.items() if key != "wall_time"} for row in rows]
+    """Rows without what depends on the machine's load (the run's wall time, its control step's timings)."""
+    return [{key: value for key, value in row.items() if key not in TIMING_FIELDS} for row in rows]
 
 
 def _megabytes(rss: dict[str, int]) -> list[float]:

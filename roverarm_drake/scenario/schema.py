@@ -629,7 +629,7 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     """
     text = str(name_or_path)
     if not text:
-        raise ScenarioError(f"scenario: empty name (allowed names: {', '.join(builtin_scenario_names())}, or a file)")
+        raise ScenarioError(f"scenario: empty name (allowed: {builtin_names_in_short()}, or a file)")
     is_path = isinstance(name_or_path, Path) or looks_like_a_path(text)
     if not is_path and text in builtin_scenario_names():
         return Path(str(resources.files("roverarm_drake") / "scenarios" / f"{text}.yaml"))
@@ -642,8 +642,18 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
         return path
     raise ScenarioError(
         f"scenario: {shown(text)} is neither a file nor a built-in name "
-        f"(allowed names: {', '.join(builtin_scenario_names())})"
+        f"(allowed: {builtin_names_in_short()})"
     )
+
+
+def builtin_names_in_short(most: int = 8) -> str:
+    """The built-in scenario names for a one-line refusal: all of them, or the first ``most`` and where the rest
+    are listed."""
+    names = sorted(builtin_scenario_names(), key=lambda name: name != "paper")  # the paper's first
+    if len(names) <= most:
+        return "built-in names " + ", ".join(names)
+    shown_names = ", ".join(names[:most])
+    return f"built-in names {shown_names} and {len(names) - most} more, all in 'roverarm-drake simulate --help'"
 
 
 def parse_scenario(text: str, folder: str | os.PathLike | None = None) -> Scenario:
