@@ -641,8 +641,7 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     if exists or is_path:
         return path
     raise ScenarioError(
-        f"scenario: {shown(text)} is neither a file nor a built-in name "
-        f"(allowed: {builtin_names_in_short()})"
+        f"scenario: {shown(text)} is neither a file nor a built-in name (allowed: {builtin_names_in_short()})"
     )
 
 
