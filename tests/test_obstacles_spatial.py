@@ -9,8 +9,9 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.geometry import Box, Cylinder, SceneGraph, Sphere
+from pydrake.geometry import Box, Cylinder, Sphere
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import PassThrough
 
 pytest.importorskip("trimesh", reason="needs the robots extra (trimesh)")
 pytest.importorskip("collada", reason="needs the robots extra (pycollada)")
@@ -18,10 +19,9 @@ pytest.importorskip("collada", reason="needs the robots extra (pycollada)")
 from roverarm_drake import load_scenario, simulate
 from roverarm_drake.model.collision import collision_primitives, frame_poses
 from roverarm_drake.model.file_collision import link_shapes
+from roverarm_drake.run.builders import add_obstacle_scene
 from roverarm_drake.run.plan import make_control_plan
 from roverarm_drake.run.results import summarize
-from roverarm_drake.systems.obstacle_distances import ObstacleDistances
-from roverarm_drake.systems.robot_geometry_poses import RobotGeometryPoses
 
 from .conftest import SCENARIOS, missing_model_packages
 
@@ -43,30 +43,19 @@ class Scene:
     """The SceneGraph of TIAGo's collision shapes and the shelf, ``q`` an exported input."""
 
     def __init__(self, plan, influence: float = 10.0, self_collision: bool = False) -> None:
+        # The builders' own wiring (add_obstacle_scene), of the plan with its influence distance and its own
+        # pairs' rows as asked.
+        plan = dataclasses.replace(
+            plan,
+            avoidance=dataclasses.replace(plan.avoidance, influence_distance=influence),
+            self_collision_pairs=plan.self_collision_pairs if self_collision else (),
+            self_collision_rows=self_collision,
+        )
         builder = DiagramBuilder()
-        self.scene_graph = builder.AddSystem(SceneGraph())
-        self_pairs = plan.self_collision_pairs if self_collision else ()
-        poses = builder.AddSystem(
-            RobotGeometryPoses(plan.robot, plan.collision_geometry, self.scene_graph, plan.obstacles, self_pairs)
-        )
-        self.robot_names = set(poses.primitive_names)
-        self.distances = builder.AddSystem(
-            ObstacleDistances(
-                plan.robot,
-                poses.robot_geometry_ids,
-                poses.primitive_frames,
-                poses.primitive_names,
-                poses.obstacle_geometry_ids,
-                [o.name for o in plan.obstacles],
-                influence,
-                self_collision=self_collision,
-                self_collision_rows=self_collision,
-            )
-        )
-        builder.Connect(poses.GetOutputPort("geometry_pose"), self.scene_graph.get_source_pose_port(poses.source_id))
-        builder.Connect(self.scene_graph.get_query_output_port(), self.distances.GetInputPort("query"))
-        builder.ExportInput(poses.GetInputPort("configuration"), "configuration")
-        builder.ConnectInput("configuration", self.distances.GetInputPort("configuration"))
+        configuration = builder.AddSystem(PassThrough(plan.robot.num_configurations))
+        builder.ExportInput(configuration.get_input_port(), "configuration")
+        self.scene_graph, self.distances = add_obstacle_scene(builder, plan, configuration.get_output_port())
+        self.robot_names = set(builder.GetSubsystemByName("robot_geometry_poses").primitive_names)
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
 
