@@ -22,8 +22,10 @@ from roverarm_drake.model.rotations import orientation_error, rotation_matrix, r
 #: Coefficients of the quintic time scaling ``s(u) = 10 u^3 - 15 u^4 + 6 u^5``, u in [0, 1], lowest first.
 QUINTIC = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)
 #: Time scalings of a straight-line motion: name -> the coefficients of its progress ``s(u)``, u in
-#: [0, 1], lowest first (``linear``: ``s = u``).
-TIME_SCALINGS: dict[str, tuple[float, ...]] = {"linear": (0.0, 1.0), "quintic": QUINTIC}
+#: [0, 1], lowest first (``linear``: ``s = u``; ``step``: ``s = 1``, the target from the motion's start with
+#: no feed-forward: a set-point, which the feedback ``K (X_d - X)`` alone servoes to, as a position-based
+#: servo does).
+TIME_SCALINGS: dict[str, tuple[float, ...]] = {"linear": (0.0, 1.0), "quintic": QUINTIC, "step": (1.0,)}
 
 
 def time_scaling_progress(time_scaling: str, fraction: float) -> tuple[float, float]:

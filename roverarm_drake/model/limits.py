@@ -51,6 +51,9 @@ class RateLimits:
         max_joint_rates: largest ``|thetadot_k|`` (rad/s), size n.
         joint_lower, joint_upper: joint position limits (rad), size n.
         position_horizon: look-ahead (s) that turns position limits into rate limits.
+        clamp_joints: the ``dls`` solver clamps a joint that would cross its position limit and solves eq. 25
+            again for the rest (:mod:`roverarm_drake.control.joint_clamping`); False: the whole command is
+            scaled into the position limits with the others.
     """
 
     drive: DriveLimits | None = None
@@ -58,9 +61,16 @@ class RateLimits:
     joint_lower: np.ndarray | None = None
     joint_upper: np.ndarray | None = None
     position_horizon: float = 0.1
+    clamp_joints: bool = False
 
     #: The fields that are the arm's (the ``limits:`` keys besides the drive's).
-    arm_fields: ClassVar[tuple[str, ...]] = ("max_joint_rates", "joint_lower", "joint_upper", "position_horizon")
+    arm_fields: ClassVar[tuple[str, ...]] = (
+        "max_joint_rates",
+        "joint_lower",
+        "joint_upper",
+        "position_horizon",
+        "clamp_joints",
+    )
 
     @property
     def unlimited(self) -> bool:

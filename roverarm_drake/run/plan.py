@@ -103,7 +103,22 @@ def _rate_limits(scenario: Scenario, robot: RoverArm) -> RateLimits:
         arm_limits = model_file_joint_limits(limits, robot.arm)
         _check_start_inside(scenario, robot.arm, arm_limits)
     own = {name: getattr(limits, name) for name in drive.limit_names if getattr(limits, name) is not None}
-    rate_limits = RateLimits(drive=drive.limits_type(**own), **arm_limits, position_horizon=limits.position_horizon)
+    rate_limits = RateLimits(
+        drive=drive.limits_type(**own),
+        **arm_limits,
+        position_horizon=limits.position_horizon,
+        clamp_joints=limits.clamp_joints,
+    )
+    if limits.clamp_joints and rate_limits.joint_lower is None and rate_limits.joint_upper is None:
+        raise ScenarioError(
+            "limits.clamp_joints: there are no joint position limits to clamp at (no limits.joint_lower or "
+            "joint_upper, and no model file's); add them or remove clamp_joints"
+        )
+    if limits.clamp_joints and scenario.controller.solver != "dls":
+        raise ScenarioError(
+            f"limits.clamp_joints: applies to controller.solver: dls, not {scenario.controller.solver!r} "
+            "(the other solvers hold the position limits themselves); remove it"
+        )
     if scenario.success.within_limits and rate_limits.unlimited:
         raise ScenarioError(
             "success.within_limits: the scenario has no limits to hold (no limits:, and the model file gives "

@@ -119,8 +119,10 @@ class MotionConfig:
     """Eq. 30: straight lines in task space from the start over ``duration`` (s), then hold.
 
     ``time_scaling`` (optional) is how the motion runs along its line: ``linear``
-    (the paper's constant rate, a step of speed at both ends) or ``quintic``
-    (``10 s^3 - 15 s^4 + 6 s^5``: zero rate and acceleration at both ends).
+    (the paper's constant rate, a step of speed at both ends), ``quintic``
+    (``10 s^3 - 15 s^4 + 6 s^5``: zero rate and acceleration at both ends) or ``step`` (the target
+    from the start, no feed-forward: a set-point that the feedback gains alone servo to, as a
+    position-based servo does; ``duration`` then only marks when the motion counts as done).
     """
 
     duration: float = field(default=math.nan, metadata=_REQUIRED)
@@ -178,6 +180,7 @@ class LimitsConfig:
     joint_lower: list[float] | None = None
     joint_upper: list[float] | None = None
     position_horizon: float = 0.1
+    clamp_joints: bool = False
 
 
 #: What the end-effector entries of a task vector are, by their number (an arm of a model file's ``tip_task``).

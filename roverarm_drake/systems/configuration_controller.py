@@ -102,7 +102,7 @@ def rate_solver(entry: SolverEntry, law: ConfigurationControlLaw, robustness, li
     (no :class:`RateProblem` per call: the controller's hot path), an entry with ``prepare`` as what
     that makes (the ``qp`` entry's prepared QP), any other through its :class:`RateProblem`. Tests
     hold each fast form equal to :func:`rate_solver_plain`."""
-    if entry.solve is solve_damped_least_squares:
+    if entry.solve is solve_damped_least_squares and not limits.clamp_joints:
         law_solve = law.solve
         return lambda q, desired, desired_rate, weights, direction: (
             law_solve(q, desired, desired_rate, weights, robustness),
@@ -268,7 +268,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             self._solver_uses_direction = entry.uses_direction
             self._solve_rates = rate_solver(entry, law, robustness, self._limits)
             # The dls entry's eq. 25 call itself, for the hot path (rate_solver's dls form without its tuple).
-            self._solve_eq25 = law.solve if entry.solve is solve_damped_least_squares else None
+            clamps = self._limits.clamp_joints
+            self._solve_eq25 = law.solve if entry.solve is solve_damped_least_squares and not clamps else None
 
             self._configuration_port = self.DeclareVectorInputPort("configuration", geometry.num_configurations)
             self._desired_task_port = self.DeclareVectorInputPort("desired_task", law.num_tasks)

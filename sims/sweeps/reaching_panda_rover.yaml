@@ -21,15 +21,18 @@ no_progress_time: 1.0
 max_steps: 10000                # 1000 steps a second: the pace rule (stalled) ends only runs whose steps collapse
 variants:
   tip_only_qp_limits: {}                                          # car-like rover: panda_on_rover.yaml's QP with the limits
-  holistic: {controller.solver: holistic}
-  diffik: {controller.solver: diffik}
+  holistic: {controller.solver: holistic, motion.time_scaling: step, weights.extra_tasks: [0.0]}
+  diffik: {controller.solver: diffik, weights.extra_tasks: [0.0]}
   diff_drive_tip_only_qp_limits:                                  # the differential drive's robot, the same QP
     spatial_reaching.robot: panda_on_diff_drive_multibody
     controller.solver: qp
   diff_drive_holistic:
     spatial_reaching.robot: panda_on_diff_drive_multibody
     controller.solver: holistic
+    motion.time_scaling: step
+    weights.extra_tasks: [0.0]
   diff_drive_diffik:
     spatial_reaching.robot: panda_on_diff_drive_multibody
     controller.solver: diffik
+    weights.extra_tasks: [0.0]
 paired: [tip_only_qp_limits, diff_drive_tip_only_qp_limits]

@@ -3,10 +3,14 @@
 # MMC draw theirs (roverarm_drake/apps/study/spatial_reaching.py): the target is the tool frame's pose at a
 # random configuration within the joint limits (0.1 rad or m inside each) with the base anywhere in a disc of
 # 1.5 m around the start; the start is another random configuration. Only the tip's 6-D pose is prescribed;
-# configuration control gives the redundancy to a joint-limit-margin soft task with W_v damping. Reached
-# along a quintic in 5 s. Success as Holistic defines it: the tip within 2 cm (and each orientation entry
-# within 0.02 rad) within 10 s simulated; the rows also give the project's 1 mm / 1 mrad. A run ends once
-# its tip has stayed within 1 mm for 0.25 s after its motion, when it makes no progress for 1 s, or stalls.
+# configuration control gives the redundancy to a joint-limit-margin soft task with W_v damping, reached
+# along a quintic in 5 s, and clamps a joint that would cross its position limit (limits.clamp_joints).
+# The baselines get the tip rows alone (their own redundancy resolution: weights.extra_tasks 0), and
+# holistic servoes to the target as a set-point (motion.time_scaling: step), as its authors' loop does.
+# Success as Holistic defines it: the tip within 2 cm (and each entry of the orientation error
+# log(R R_target^T) within 0.02 rad) within 10 s simulated; the rows also give the project's 1 mm / 1 mrad.
+# A run ends once its tip has stayed within 1 mm for 0.25 s after its motion, when it makes no progress
+# for 1 s, or stalls.
 # Run with:
 #   roverarm-drake sweep sims/sweeps/reaching_tiago.yaml --out results/reaching_tiago --workers 2 --markdown docs/sweeps.md
 generator: spatial_reaching
@@ -22,10 +26,16 @@ hold_time: 0.25
 no_progress_time: 1.0
 max_steps: 10000                # 1000 steps a second: the pace rule (stalled) ends only runs whose steps collapse
 variants:
-  tip_only: {}                                  # configuration control, eq. 25 (dls) scaled into the limits
+  tip_only:                                     # configuration control: eq. 25 (dls), joints clamped at their
+    limits.clamp_joints: true                   # position limits, the command scaled into the rate limits
   tip_only_qp_limits:                           # the QP with the file's limits as constraints, the no-slip row an equality
     controller.solver: qp
     weights.nonholonomic: 1.0                   # (1e8 is for eq. 25's weighted row; the QP holds it exactly)
-  holistic: {controller.solver: holistic}       # Haviland et al.'s QP (docs/baselines.md)
-  diffik: {controller.solver: diffik}           # Drake's DoDifferentialInverseKinematics
-paired: [tip_only_qp_limits, holistic]
+  holistic:                                     # Haviland et al.'s QP (docs/baselines.md) on the tip alone,
+    controller.solver: holistic                 # servoing to the target as a set-point
+    motion.time_scaling: step
+    weights.extra_tasks: [0.0]
+  diffik:                                       # Drake's DoDifferentialInverseKinematics on the tip alone
+    controller.solver: diffik                   # (its own joint centering in the null space)
+    weights.extra_tasks: [0.0]
+paired: [tip_only, holistic]

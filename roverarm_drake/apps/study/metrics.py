@@ -11,7 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from roverarm_drake.model.arm import TipTask
 from roverarm_drake.model.tasks import Manipulability
+from roverarm_drake.run.results import task_errors
 from roverarm_drake.run.simulation import SimulationResult
 from roverarm_drake.systems.configuration_controller import ConfigurationController
 
@@ -69,6 +71,7 @@ class ReachWatch:
     end_time: float = math.inf
     period: float = WATCH_PERIOD
     ended: str | None = None
+    tip: TipTask | None = None
     _within_since: float | None = None
     _history: list[tuple[float, float]] = field(default_factory=list)
     _pace: list = field(default_factory=lambda: [0.0, 0, 0])  # window start (s), its steps, slow windows
@@ -97,7 +100,7 @@ class ReachWatch:
             return stalled
         if now < self.settled_after:
             return None
-        error = float(np.max(np.abs(np.asarray(task) - self.target)[self.judged]))
+        error = float(np.max(np.abs(judged_errors(self.tip, task, self.target))[self.judged]))
         if not math.isfinite(error):
             return None
         if error <= self.hold_tolerance:
@@ -121,6 +124,18 @@ class ReachWatch:
                 f"{PROGRESS_FRACTION:.0%} in {self.no_progress_time:g} s (from {earlier:.3g})"
             )
         return None
+
+
+def judged_errors(tip: TipTask | None, task: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """``X - X_target`` of a task vector (or of logged rows of them), on a pose task's orientation entries the
+    components of ``log(R R_target^T)`` (:func:`~roverarm_drake.run.results.task_errors`), not the difference of
+    two rotation vectors (which flips near a half turn); ``tip`` None: entry by entry."""
+    task = np.asarray(task, float)
+    if tip is None or not tip.orientation:
+        return task - target
+    if task.ndim == 1:
+        return task_errors(tip, task, target)
+    return np.array([task_errors(tip, row, target) for row in task]).reshape(task.shape)
 
 
 def base_path_length(result: SimulationResult) -> float:

@@ -23,11 +23,13 @@ from roverarm_drake.apps.study.metrics import (
     base_path_length,
     control_step_times,
     joint_limit_violations,
+    judged_errors,
     smallest_manipulability,
 )
 from roverarm_drake.apps.study.parsed import parse_scenario_once
 from roverarm_drake.apps.study.sampling import reaching_error, run_scenario_text
 from roverarm_drake.apps.study.spec import SpecError, SweepSpec
+from roverarm_drake.model.arm import tip_task_of
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario
 from roverarm_drake.run.plan import make_control_plan
@@ -127,6 +129,7 @@ def reach_watch(spec: SweepSpec, scenario: Scenario) -> ReachWatch | None:
         no_progress_time=spec.no_progress_time,
         max_steps=spec.max_steps,
         end_time=scenario.simulation_duration,
+        tip=tip_task_of(plan.robot.arm),
     )
 
 
@@ -135,8 +138,9 @@ def _row_from_result(result: SimulationResult, spec: SweepSpec, watch: ReachWatc
     tolerance = spec.tolerance
     last = result.plan.phase_motions[-1]  # the plan the run's diagram was built from
     active = judged_entries(last.active, result.plan.robot.layout.num_end_effector, spec.judged)
-    final_errors = np.abs(result.final_task - last.target)[active]
-    logged = np.abs(result.signals["task"] - last.target)[:, active]
+    tip = tip_task_of(result.plan.robot.arm)
+    final_errors = np.abs(judged_errors(tip, result.final_task, last.target))[active]
+    logged = np.abs(judged_errors(tip, result.signals["task"], last.target))[:, active]
     signals = result.signals
     command = signals["command"]
     # A run the watch ended (held, or no progress) ended as the sweep's rules end it: judged on its errors then.
