@@ -15,6 +15,7 @@ block. The command line exits 0 exactly when ``SimulationResult.success`` holds,
 
 import argparse
 import copy
+import dataclasses
 import math
 from pathlib import Path
 
@@ -78,8 +79,9 @@ def format_outcomes(results: dict) -> str:
 RUNS: dict = {}
 
 
-def run(name: str, solver: str | None = None):
-    """Simulate a shipped scenario on its own plant, optionally with another solver; each as-is run once."""
+def run(name: str, solver: str | None = None, clamp_joints: bool = False):
+    """Simulate a shipped scenario on its own plant, optionally with another solver (and the dls solver's joints
+    clamped at their position limits); each as-is run once."""
     if solver is None and name in RUNS:
         return RUNS[name], summarize(RUNS[name])
     scenario = load_scenario(SCENARIOS / f"{name}.yaml")
@@ -87,6 +89,8 @@ def run(name: str, solver: str | None = None):
         scenario = copy.copy(scenario)
         scenario.controller = copy.copy(scenario.controller)
         scenario.controller.solver = solver
+        if clamp_joints:
+            scenario.limits = dataclasses.replace(scenario.limits, clamp_joints=True)
     result = simulate(scenario, name=name if solver is None else f"{name} ({solver})")
     if solver is None:
         RUNS[name] = result
@@ -148,6 +152,7 @@ def main() -> None:
         )
 
     limited_joints = {solver: run("joint_limits", solver) for solver in ("qp", "dls")}
+    limited_joints["dls, joints clamped"] = run("joint_limits", "dls", clamp_joints=True)
     for solver, (result, summary) in limited_joints.items():
         final = summary["at_final_time"]
         rows.append(
