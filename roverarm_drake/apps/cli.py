@@ -29,6 +29,7 @@ import roverarm_drake
 from roverarm_drake.apps.study.cli import add_sweep_parser, run_sweep_command
 from roverarm_drake.multibody.bases import has_multibody_rover
 from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.obstacles import check_multibody_obstacles
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
 from roverarm_drake.run.graphs import export_diagram_graph
 from roverarm_drake.run.output_set import MANIFEST_NAME, OutputError, OutputSet, write_text_atomically
@@ -286,8 +287,7 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
         raise UsageError(f"--html: {shown(str(html))} is the run's own {own}, a file of the run's own set in --out")
     if plant == "multibody":
         check_multibody_scenario(scenario)
-        if scenario.obstacles:
-            raise ScenarioError("obstacles: run on the kinematic plant only (--plant kinematic)")
+        check_multibody_obstacles(scenario)
     with OutputSet(arguments.out) as output:
         if control.stop_requested:
             return _interrupted(control, None)
@@ -320,6 +320,7 @@ def _command_compare(arguments: argparse.Namespace, control: RunControl) -> int:
     scenario, name = _load(arguments.scenario)
     _check_duration(arguments.duration, scenario)
     check_multibody_scenario(scenario)
+    check_multibody_obstacles(scenario)
     with OutputSet(arguments.out) as output:
         _note_unsampled_controller(scenario)  # once every input is known to be good
         results = {}

@@ -10,10 +10,11 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from roverarm_drake.model.arm import tip_task_of
 from roverarm_drake.multibody.bases import base_of
+from roverarm_drake.multibody.obstacles import check_multibody_obstacles
 from roverarm_drake.multibody.plant import EXTRA_OUTPUTS, make_multibody_plant, rover_config
 from roverarm_drake.run.builders import RoverArmDiagram, build_rover_arm_diagram, make_tip_path
 from roverarm_drake.run.plan import make_control_plan
-from roverarm_drake.scenario.schema import Scenario, ScenarioError
+from roverarm_drake.scenario.schema import Scenario
 
 
 def make_multibody_diagram(
@@ -29,17 +30,18 @@ def make_multibody_diagram(
         kwargs: passed to :func:`~roverarm_drake.build_rover_arm_diagram` (``name``, ``logged_ports``).
 
     Returns:
-        The built diagram; its loggers also hold ``rear_axle_forward_speed`` and ``chassis_tilt``.
+        The built diagram; its loggers also hold ``rear_axle_forward_speed`` and ``chassis_tilt``. With
+        obstacles they are in the plant's own SceneGraph (``scene_graph``, :mod:`~roverarm_drake.multibody.obstacles`),
+        whose query port the ``obstacle_distances`` read.
 
     Raises:
         ScenarioError: the geometry and the ``multibody:`` section do not fit together, or the scenario has
-            obstacles (the kinematic plant's only).
+            obstacles that do not fit the rover (:func:`~roverarm_drake.multibody.obstacles.check_multibody_obstacles`).
     """
-    if scenario.obstacles:
-        raise ScenarioError("obstacles: run on the kinematic plant only (plant: kinematic, or --plant kinematic)")
+    check_multibody_obstacles(scenario)
     builder = DiagramBuilder()
     plan = make_control_plan(scenario)
-    rover = make_multibody_plant(scenario, plan.robot, check_meshes=meshcat is not None)
+    rover = make_multibody_plant(scenario, plan.robot, check_meshes=meshcat is not None, plan=plan)
     plant = builder.AddSystem(rover.diagram)
     visualizer = None
     if meshcat is not None:
@@ -57,9 +59,18 @@ def make_multibody_diagram(
             height_row=tip_task.position_rows.index(2) if spatial else None,
         )
     built = build_rover_arm_diagram(
-        scenario, plant, builder=builder, log_period=log_period, plan=plan, extra_plant_logs=EXTRA_OUTPUTS, **kwargs
+        scenario,
+        plant,
+        builder=builder,
+        log_period=log_period,
+        plan=plan,
+        extra_plant_logs=EXTRA_OUTPUTS,
+        plant_obstacles=rover.obstacle_geometry,
+        **kwargs,
     )
     built.visualizer = visualizer
+    if rover.obstacle_geometry is not None:
+        built.scene_graph = rover.scene_graph
     return built
 
 

@@ -38,8 +38,13 @@ from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.multibody import arm_mount
 from roverarm_drake.multibody.bases import RoverBase, base_of
 from roverarm_drake.multibody.model import ROVER_MODEL, check_model_geometry, ground_sdf, rover_arm_sdf
+from roverarm_drake.multibody.obstacles import (
+    PlantObstacleGeometry,
+    filter_obstacle_collisions,
+    register_obstacle_geometry,
+)
 from roverarm_drake.multibody.sdf import RoverDimensions
-from roverarm_drake.run.plan import build_robot
+from roverarm_drake.run.plan import ControlPlan, build_robot
 from roverarm_drake.scenario.arm_config import MountConfig
 from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError
 from roverarm_drake.scenario.schema import Scenario, ScenarioError
@@ -69,6 +74,8 @@ class MultibodyRoverArm:
             a SymbolicVectorSystem, or a WheelSetpoints block.
         measurement: the RoverArmMeasurement block (tip, axle speeds, divergence check).
         mounted_arm: an arm of a model file, its parts in the plant; None for the planar arm.
+        obstacle_geometry: the obstacles and the robot's collision primitives in the plant's SceneGraph
+            (:mod:`~roverarm_drake.multibody.obstacles`), when the plan has obstacles.
     """
 
     diagram: Diagram
@@ -78,6 +85,7 @@ class MultibodyRoverArm:
     setpoints: LeafSystem
     measurement: RoverArmMeasurement
     mounted_arm: arm_mount.MountedArm | None = None
+    obstacle_geometry: PlantObstacleGeometry | None = None
 
 
 def _mount_height(scenario: Scenario) -> float:
@@ -346,7 +354,11 @@ def arm_file_refusal(error: ValueError) -> ScenarioError:
 
 
 def make_multibody_plant(
-    scenario: Scenario, robot: RoverArm | None = None, *, check_meshes: bool = False
+    scenario: Scenario,
+    robot: RoverArm | None = None,
+    *,
+    check_meshes: bool = False,
+    plan: ControlPlan | None = None,
 ) -> MultibodyRoverArm:
     """The physical rover-mounted arm of ``scenario`` as one block with the kinematic plant's ports.
 
@@ -355,10 +367,12 @@ def make_multibody_plant(
         robot: the robot model of the scenario's plan (an arm of a model file: its ``MultibodyArm``, built
             from the scenario when None).
         check_meshes: refuse an arm whose visual meshes Meshcat cannot draw (for a diagram with Meshcat).
+        plan: the scenario's control plan; with obstacles, they and the robot's collision primitives join the
+            plant's SceneGraph (:mod:`~roverarm_drake.multibody.obstacles`; the planar arm only).
 
     Raises:
-        ScenarioError: the geometry and the ``multibody:`` section do not fit together, or the rover cannot
-            carry the arm of the model file.
+        ScenarioError: the geometry and the ``multibody:`` section do not fit together, the rover cannot
+            carry the arm of the model file, or the plan's obstacles do not fit the rover.
 
     With ``multibody.own_base`` the whole model of the arm's file is the plant, on its own wheels and casters
     (:func:`~roverarm_drake.multibody.own_base.make_own_base_plant`).
@@ -382,7 +396,17 @@ def make_multibody_plant(
     parser.AddModelsFromString(ground_sdf(config), "sdf")
     plant.AddJoint(RpyFloatingJoint("chassis_floating", plant.world_frame(), plant.GetFrameByName("P")))
     mounted = None if model_arm is None else _mount(plant, model_arm, config)
+    obstacle_geometry = None
+    if plan is not None and plan.obstacles:
+        try:
+            obstacle_geometry = register_obstacle_geometry(
+                plant, plan.robot, plan.collision_geometry, plan.obstacles, config
+            )
+        except MultibodyConfigError as error:
+            raise ScenarioError(str(error)) from None
     plant.Finalize()
+    if obstacle_geometry is not None:
+        filter_obstacle_collisions(plant, scene_graph, obstacle_geometry, plan.self_collision_pairs)
     if mounted is not None and check_meshes:
         try:
             arm_mount.check_meshcat_meshes(plant, scene_graph, mounted)
@@ -432,9 +456,10 @@ def make_multibody_plant(
         builder.Connect(arm_desired, plant.get_desired_state_input_port(mounted.instance))
         arm_mount.add_gravity_compensation(builder, plant, mounted)
     layout = state_layout(plant, geometry, base.measured_wheels, mounted)
-    return add_measurements(
+    block = add_measurements(
         builder, plant, scene_graph, scenario, layout, sampler, setpoints, sample_period, mounted, model_arm
     )
+    return dataclasses.replace(block, obstacle_geometry=obstacle_geometry)
 
 
 def add_measurements(

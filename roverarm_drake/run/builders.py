@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
-from pydrake.geometry import Meshcat, SceneGraph
+from pydrake.geometry import GeometryId, Meshcat, SceneGraph
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
@@ -170,26 +171,50 @@ def add_obstacle_scene(
         "robot_geometry_poses",
         RobotGeometryPoses(plan.robot, plan.collision_geometry, scene_graph, plan.obstacles, plan.self_collision_pairs),
     )
+    builder.Connect(configuration, poses.GetInputPort("configuration"))
+    builder.Connect(poses.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(poses.source_id))
+    distances = add_obstacle_distances(builder, plan, poses, configuration, scene_graph.get_query_output_port())
+    return scene_graph, distances
+
+
+class ObstacleGeometryIds(Protocol):
+    """The geometry of the robot's primitives and the obstacles in a SceneGraph, as ``ObstacleDistances`` reads it."""
+
+    robot_geometry_ids: Sequence[GeometryId]
+    primitive_frames: Sequence[int]
+    primitive_names: Sequence[str]
+    obstacle_geometry_ids: Sequence[GeometryId]
+
+
+def add_obstacle_distances(
+    builder: DiagramBuilder,
+    plan: ControlPlan,
+    registered: ObstacleGeometryIds,
+    configuration: OutputPort,
+    query: OutputPort,
+) -> ObstacleDistances:
+    """The :class:`ObstacleDistances` of the plan's obstacles on the ``query`` port of the SceneGraph that holds
+    them: ``registered`` names the geometry there (``robot_geometry_ids``, ``primitive_frames``,
+    ``primitive_names``, ``obstacle_geometry_ids``: a :class:`RobotGeometryPoses` beside the kinematic plant,
+    a multibody plant's ``PlantObstacleGeometry``)."""
     influence = plan.avoidance.influence_distance if plan.avoidance is not None else 0.0
     distances = builder.AddNamedSystem(
         "obstacle_distances",
         ObstacleDistances(
             plan.robot,
-            poses.robot_geometry_ids,
-            poses.primitive_frames,
-            poses.primitive_names,
-            poses.obstacle_geometry_ids,
+            registered.robot_geometry_ids,
+            registered.primitive_frames,
+            registered.primitive_names,
+            registered.obstacle_geometry_ids,
             [obstacle.name for obstacle in plan.obstacles],
             influence,
             self_collision=bool(plan.self_collision_pairs),
             self_collision_rows=plan.self_collision_rows,
         ),
     )
-    builder.Connect(configuration, poses.GetInputPort("configuration"))
-    builder.Connect(poses.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(poses.source_id))
     builder.Connect(configuration, distances.GetInputPort("configuration"))
-    builder.Connect(scene_graph.get_query_output_port(), distances.GetInputPort("query"))
-    return scene_graph, distances
+    builder.Connect(query, distances.GetInputPort("query"))
+    return distances
 
 
 def build_rover_arm_diagram(
@@ -203,6 +228,7 @@ def build_rover_arm_diagram(
     logged_ports: Collection[str] | None = None,
     extra_plant_logs: Sequence[str] = (),
     meshcat: Meshcat | None = None,
+    plant_obstacles: ObstacleGeometryIds | None = None,
 ) -> RoverArmDiagram:
     """Wire source, controller and plant in a DiagramBuilder, with loggers.
 
@@ -224,6 +250,9 @@ def build_rover_arm_diagram(
         meshcat: with obstacles, a MeshcatVisualizer of the SceneGraph beside the kinematic plant draws the
             robot's primitives and the obstacles there, with the desired end-effector path
             (:func:`~roverarm_drake.run.visualization.add_meshcat_visualizer`); unused without obstacles.
+        plant_obstacles: with obstacles, the plant holds them in a SceneGraph of its own (the multibody plant:
+            its ``PlantObstacleGeometry``): the distances read the plant's ``query_object`` port instead of a
+            SceneGraph beside it.
 
     Raises:
         ValueError: ``logged_ports`` names a port that is not logged.
@@ -248,10 +277,14 @@ def build_rover_arm_diagram(
     builder.Connect(plant.GetOutputPort("configuration"), controller.GetInputPort("configuration"))
     builder.Connect(controller.GetOutputPort("command"), plant.GetInputPort("command"))
     scene_graph = distances = None
-    if plan.obstacles:
+    if plan.obstacles and plant_obstacles is not None:
+        configuration = plant.GetOutputPort("configuration")
+        query = plant.GetOutputPort("query_object")
+        distances = add_obstacle_distances(builder, plan, plant_obstacles, configuration, query)
+    elif plan.obstacles:
         scene_graph, distances = add_obstacle_scene(builder, plan, plant.GetOutputPort("configuration"))
-        if plan.avoidance is not None:
-            builder.Connect(distances.GetOutputPort("distance_rows"), controller.GetInputPort("distance_rows"))
+    if distances is not None and plan.avoidance is not None:
+        builder.Connect(distances.GetOutputPort("distance_rows"), controller.GetInputPort("distance_rows"))
     visualizer = None
     if scene_graph is not None and meshcat is not None:
         from roverarm_drake.run.visualization import add_meshcat_visualizer  # only with a Meshcat

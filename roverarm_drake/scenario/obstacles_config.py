@@ -102,6 +102,11 @@ class AvoidanceConfig:
 
 #: The values of ``avoidance.self_collision``.
 SELF_COLLISION = ("watch", "rows", "off")
+#: The refusal of obstacles on the multibody plant with an arm of a model file.
+MULTIBODY_MODEL_ARM_REFUSAL = (
+    "obstacles: on the multibody plant only with the planar arm (robot.link_lengths); "
+    "an arm of a model file runs them on the kinematic plant (--plant kinematic)"
+)
 
 
 def obstacle_name(obstacle: ObstacleConfig, index: int) -> str:

@@ -37,6 +37,7 @@ from roverarm_drake.model.tasks import TASK_TYPES, ExtraTask, HeadingToward, tas
 from roverarm_drake.scenario.arm_config import ARM_TYPES, ArmConfig, ModelArm, MountConfig, PlanarArm
 from roverarm_drake.scenario.multibody_config import MultibodyConfig, MultibodyConfigError, validate_multibody_config
 from roverarm_drake.scenario.obstacles_config import (
+    MULTIBODY_MODEL_ARM_REFUSAL,
     OBSTACLE_TYPES,
     AvoidanceConfig,
     ObstacleConfig,
@@ -1048,8 +1049,8 @@ def validate_scenario(scenario: Scenario) -> None:
 
 def _validate_obstacles(scenario: Scenario) -> None:
     """``obstacles`` and ``avoidance``: sizes, poses, the settings; the robot's collision geometry needs the
-    planar arm and a body of some length, or an arm of a URDF file (its links' collision geometry), and the
-    obstacles run on the kinematic plant."""
+    planar arm and a body of some length, or an arm of a URDF file (its links' collision geometry) on the
+    kinematic plant."""
     try:
         validate_obstacles(scenario.obstacles, scenario.avoidance)
     except ValueError as error:
@@ -1061,8 +1062,8 @@ def _validate_obstacles(scenario: Scenario) -> None:
         raise ScenarioError(
             f"obstacles: a model arm's collision geometry is read from its .urdf file, got {model_arm.file!r}"
         )
-    if scenario.plant != "kinematic":
-        raise ScenarioError(f"obstacles: run on the kinematic plant only (plant: kinematic), got {scenario.plant}")
+    if scenario.plant == "multibody" and model_arm is not None:
+        raise ScenarioError(MULTIBODY_MODEL_ARM_REFUSAL)
     if scenario.avoidance.enabled and scenario.controller.solver not in ("dls", "qp", "holistic"):
         raise ScenarioError(
             "avoidance.enabled: the distance rows need controller.solver dls, qp or holistic, "
