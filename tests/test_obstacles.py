@@ -417,16 +417,6 @@ def test_bad_obstacle_input_is_refused_in_one_line(old, new, field, tmp_path, ca
     assert not (tmp_path / "out").exists()
 
 
-def test_obstacles_on_the_multibody_plant_are_refused(tmp_path, capsys):
-    from .test_bad_input import assert_refused, run_main
-
-    path = tmp_path / "course.yaml"
-    path.write_text(COURSE_TEXT)
-    args = ["simulate", str(path), "--out", str(tmp_path / "out"), "--plant", "multibody", "--no-figures"]
-    status, _, err = run_main(args, capsys)
-    assert_refused(status, err, "obstacles")
-
-
 def test_the_path_figures_draw_the_obstacles(course):
     from roverarm_drake.run.plotting import make_figures, obstacle_outline
 

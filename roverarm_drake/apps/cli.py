@@ -286,8 +286,8 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
         own = inside.as_posix()
         raise UsageError(f"--html: {shown(str(html))} is the run's own {own}, a file of the run's own set in --out")
     if plant == "multibody":
-        check_multibody_scenario(scenario)
         check_multibody_obstacles(scenario)
+        check_multibody_scenario(scenario)
     with OutputSet(arguments.out) as output:
         if control.stop_requested:
             return _interrupted(control, None)
@@ -319,8 +319,8 @@ def _command_compare(arguments: argparse.Namespace, control: RunControl) -> int:
 
     scenario, name = _load(arguments.scenario)
     _check_duration(arguments.duration, scenario)
-    check_multibody_scenario(scenario)
     check_multibody_obstacles(scenario)
+    check_multibody_scenario(scenario)
     with OutputSet(arguments.out) as output:
         _note_unsampled_controller(scenario)  # once every input is known to be good
         results = {}
