@@ -19,6 +19,8 @@ from .test_bad_input import assert_refused, run_main
 
 NAME = "obstacle_course_multibody"
 TARGET = [0.995, 0.298]
+#: The robot's collision primitives (the model's: the body box, a capsule a link).
+PRIMITIVES = {"body", "link_1", "link_2"}
 
 
 def _course(enabled: bool = True):
@@ -171,3 +173,22 @@ def test_an_avoidance_arm_height_off_the_rovers_arm_plane_is_refused_in_one_line
         status, _, err = run_main(args, capsys)
         assert_refused(status, err, "avoidance.arm_height")
         assert not out.exists()
+
+
+def test_a_multibody_course_diagram_with_meshcat_draws_the_post():
+    from pydrake.systems.analysis import Simulator
+
+    from roverarm_drake.run.visualization import DESIRED_PATH, start_quiet_meshcat
+
+    meshcat = start_quiet_meshcat()
+    built = make_multibody_diagram(load_scenario(NAME), meshcat=meshcat)
+    Simulator(built.diagram).AdvanceTo(0.02)
+    assert built.visualizer is not None and meshcat.HasPath(DESIRED_PATH)
+    # The plant's illustration geometry: the post on the world body; the robot's primitives have the proximity
+    # role only (the rover's own visuals draw it).
+    assert meshcat.HasPath("/drake/visualizer/obstacle_post")
+    inspector = built.scene_graph.model_inspector()
+    primitives = [gid for gid in inspector.GetAllGeometryIds() if inspector.GetName(gid).split("::")[-1] in PRIMITIVES]
+    assert len(primitives) == len(PRIMITIVES)
+    assert all(inspector.GetProperties(gid, Role.kProximity) is not None for gid in primitives)
+    assert all(inspector.GetProperties(gid, Role.kIllustration) is None for gid in primitives)
