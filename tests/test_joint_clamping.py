@@ -1,13 +1,15 @@
-"""Joint clamping (``limits.clamp_joints``): a joint that would cross its position limit is held at its bound
-and eq. 25 solved again for the rest; the step time scaling; the study's orientation errors."""
+"""Joint clamping (``limits.clamp_joints``): a joint that would cross its position or rate limit is held at its
+bound and eq. 25 solved again for the rest; the step time scaling; the study's orientation errors."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
 
 from roverarm_drake.apps.study.metrics import judged_errors
-from roverarm_drake.control.joint_clamping import clamp_at_position_limits, position_rate_bounds
+from roverarm_drake.control.joint_clamping import clamp_at_joint_limits
 from roverarm_drake.control.law import ConfigurationControlLaw
 from roverarm_drake.control.motion import PhaseMotion
 from roverarm_drake.model.arm import TIP_TASKS
@@ -35,10 +37,10 @@ def test_a_joint_leaving_its_bound_is_clamped_and_the_rest_solved_again(elbow_pr
     rate = np.zeros(law.num_tasks)
     free = law.solve(q, target, rate, weights)
     arm = law.layout.arm
-    lower, upper = position_rate_bounds(limits, q[arm])
+    lower, upper = limits.joint_rate_bounds(q[arm])
     elbow = arm.start + 1
     assert free.configuration_rate[elbow] < lower[1] - 0.1  # eq. 25 alone drives the elbow through its limit
-    clamped = clamp_at_position_limits(law, q, target, rate, weights, None, limits, free).configuration_rate
+    clamped = clamp_at_joint_limits(law, q, target, rate, weights, None, limits, free).configuration_rate
     # The elbow at its bound (0.01 rad over the 0.05 s horizon), every joint inside its bounds.
     assert clamped[elbow] == pytest.approx(lower[1], abs=1e-12)
     assert np.all(clamped[arm] >= lower - 1e-12) and np.all(clamped[arm] <= upper + 1e-12)
@@ -53,12 +55,46 @@ def test_a_joint_leaving_its_bound_is_clamped_and_the_rest_solved_again(elbow_pr
     np.testing.assert_allclose(clamped[others], expected, rtol=1e-9, atol=1e-12)
 
 
+def _reduced_least_squares(law, q, target, rate, weights, held: dict[int, float]) -> np.ndarray:
+    """Eq. 25's weighted least squares with the coordinates of ``held`` fixed at their values (normal equations)."""
+    system = law.active_system(q, target, rate, weights)
+    others = np.ones(len(q), bool)
+    others[list(held)] = False
+    reduced = system.jacobian[:, others]
+    normal = reduced.T @ np.diag(system.task_weights) @ reduced + np.diag(weights.velocity[others])
+    rhs = system.rhs - system.jacobian[:, list(held)] @ np.array(list(held.values()))
+    return np.linalg.solve(normal, reduced.T @ np.diag(system.task_weights) @ rhs)
+
+
+def test_a_joint_past_its_rate_limit_is_held_at_that_rate_and_the_rest_solved_again(elbow_problem):
+    """Away from its position limits, the elbow's rate bound is its max_joint_rates: eq. 25 asks for more, the
+    clamp holds it at that rate and gives the rest of the motion to the other coordinates."""
+    law, plan, q, target = elbow_problem
+    weights = plan.phase_weights[0]
+    inside = q.copy()
+    elbow = law.layout.arm.start + 1
+    inside[elbow] = 2.5
+    rate = np.zeros(law.num_tasks)
+    free = law.solve(inside, target, rate, weights).configuration_rate
+    cap = 0.5 * abs(free[elbow])
+    assert cap > 1e-3  # eq. 25 moves the elbow here
+    max_rates = np.full(law.layout.num_joints, 10.0 * np.max(np.abs(free)))
+    max_rates[1] = cap
+    limits = dataclasses.replace(plan.limits, max_joint_rates=max_rates)
+    solution = law.solve(inside, target, rate, weights)
+    clamped = clamp_at_joint_limits(law, inside, target, rate, weights, None, limits, solution).configuration_rate
+    assert clamped[elbow] == pytest.approx(np.sign(free[elbow]) * cap, abs=1e-12)
+    others = np.arange(len(q)) != elbow
+    expected = _reduced_least_squares(law, inside, target, rate, weights, {elbow: clamped[elbow]})
+    np.testing.assert_allclose(clamped[others], expected, rtol=1e-9, atol=1e-12)
+
+
 def test_a_solution_inside_the_bounds_is_unchanged(elbow_problem):
     law, plan, q, target = elbow_problem
     inside = q.copy()
     inside[law.layout.arm.start + 1] = 2.5
     solution = law.solve(inside, target, np.zeros(law.num_tasks), plan.phase_weights[0])
-    clamped = clamp_at_position_limits(
+    clamped = clamp_at_joint_limits(
         law, inside, target, np.zeros(law.num_tasks), plan.phase_weights[0], None, plan.limits, solution
     )
     assert clamped is solution
@@ -80,7 +116,7 @@ def test_clamping_lets_dls_trade_off_only_the_infeasible_task(simulate_scenario)
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        ({"limits": LimitsConfig(clamp_joints=True)}, "limits.clamp_joints: there are no joint position limits"),
+        ({"limits": LimitsConfig(clamp_joints=True)}, "limits.clamp_joints: there are no joint limits"),
         ({"limits.clamp_joints": True}, "limits.clamp_joints: applies to controller.solver: dls, not 'qp'"),
     ],
 )

@@ -1,18 +1,18 @@
-"""Joint position limits in eq. 25 as inequality rows: a joint that would cross its limit is clamped.
+"""Joint limits in eq. 25 as inequality rows: a joint that would cross a position or rate limit is clamped.
 
 Seraji's configuration control treats a joint limit as a kinematic inequality: nothing while it holds,
-an equality once it would be violated. :func:`clamp_at_position_limits` applies that to the solution of
+an equality once it would be violated. :func:`clamp_at_joint_limits` applies that to the solution of
 eq. 25 (``limits.clamp_joints: true`` with the ``dls`` solver): each arm joint ``k`` has the rate bounds
-that its position limits allow within ``position_horizon`` (the bounds of
-:meth:`~roverarm_drake.model.limits.RateLimits.joint_rate_bounds` without ``max_joint_rates``). A joint
-whose solved rate leaves them gets the row ``thetadot_k = bound`` instead, held exactly: its column
-leaves ``J``, its contribution moves to the right-hand side, and eq. 25 is solved again for the other
-coordinates with the same weights and damping. That repeats while a free joint leaves its bounds (at most
-once per joint). The motion near a limit thereby goes on with the other joints, where scaling the whole
-command into the limits would stop it.
+of :meth:`~roverarm_drake.model.limits.RateLimits.joint_rate_bounds`, its ``max_joint_rates`` and what its
+position limits allow within ``position_horizon``. A joint whose solved rate leaves them gets the row
+``thetadot_k = bound`` instead, held exactly: its column leaves ``J``, its contribution moves to the
+right-hand side, and eq. 25 is solved again for the other coordinates with the same weights and damping.
+That repeats while a free joint leaves its bounds (at most once per joint), the joint that leaves them by
+the most first, as the saturation in the null space of Flacco et al. does. The motion near a limit thereby
+goes on with the other joints, where scaling the whole command into the limits would stop or slow it.
 
-The rate limits (``max_joint_rates``, the drive's) are applied afterwards by the controller's scaling,
-as without clamping; a clamped joint is at its bound, so the position limits do not scale the command.
+The drive's limits (speed, wheel speeds, steering) are applied afterwards by the controller's scaling, as
+without clamping; a clamped joint is at its bound, so the joint limits do not scale the command.
 """
 
 from __future__ import annotations
@@ -24,19 +24,7 @@ from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, 
 from roverarm_drake.model.limits import RateLimits
 
 
-def position_rate_bounds(limits: RateLimits, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The lower and upper bounds on each arm rate that the position limits allow at ``theta`` (rad/s; +-inf
-    where a joint has no position limit): ``(limit - theta) / position_horizon``, zero past the limit."""
-    n = len(theta)
-    upper, lower = np.full(n, np.inf), np.full(n, -np.inf)
-    if limits.joint_upper is not None:
-        upper = np.maximum(np.asarray(limits.joint_upper, float) - theta, 0.0) / limits.position_horizon
-    if limits.joint_lower is not None:
-        lower = np.minimum(np.asarray(limits.joint_lower, float) - theta, 0.0) / limits.position_horizon
-    return lower, upper
-
-
-def clamp_at_position_limits(
+def clamp_at_joint_limits(
     law: ConfigurationControlLaw,
     q: np.ndarray,
     desired_task: np.ndarray,
@@ -46,14 +34,14 @@ def clamp_at_position_limits(
     limits: RateLimits,
     solution: RateSolution,
 ) -> RateSolution:
-    """``solution`` (eq. 25 at ``q``) with every arm joint that would leave its position bounds clamped to
-    its bound and eq. 25 solved again for the rest (the module's rule); ``solution`` itself when no joint
+    """``solution`` (eq. 25 at ``q``) with every arm joint that would leave its rate bounds clamped to its
+    bound and eq. 25 solved again for the rest (the module's rule); ``solution`` itself when no joint
     leaves them, or when the reduced system cannot be solved (the scaling then holds the limits)."""
-    if limits.joint_lower is None and limits.joint_upper is None:
+    if limits.joint_lower is None and limits.joint_upper is None and limits.max_joint_rates is None:
         return solution
     q = np.asarray(q, float)
     arm = law.layout.arm
-    lower, upper = position_rate_bounds(limits, q[arm])
+    lower, upper = limits.joint_rate_bounds(q[arm])
     rates = solution.configuration_rate
     if np.all((rates[arm] <= upper) & (rates[arm] >= lower)):
         return solution

@@ -26,7 +26,7 @@ import numpy as np
 
 from roverarm_drake.control.diffik import DifferentialIk
 from roverarm_drake.control.holistic import HolisticQP, solve_holistic_plain
-from roverarm_drake.control.joint_clamping import clamp_at_position_limits
+from roverarm_drake.control.joint_clamping import clamp_at_joint_limits
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, RateSolution, SingularityRobustness
 from roverarm_drake.control.qp import LimitedRatesQP, solve_limited_rates
 from roverarm_drake.model.limits import RateLimits
@@ -159,13 +159,13 @@ class SolverEntry:
 
 def solve_damped_least_squares(problem: RateProblem) -> tuple[RateSolution, int]:
     """Eq. 25 (:meth:`ConfigurationControlLaw.solve`), with the singularity-robust damping; with
-    ``limits.clamp_joints`` the joints that would cross a position limit clamped
-    (:func:`~roverarm_drake.control.joint_clamping.clamp_at_position_limits`). The controller then scales
+    ``limits.clamp_joints`` the joints that would cross a position or rate limit clamped
+    (:func:`~roverarm_drake.control.joint_clamping.clamp_at_joint_limits`). The controller then scales
     the command into the limits. The driving direction is not an input of eq. 25: it is passed through."""
     arguments = (problem.q, problem.desired_task, problem.desired_task_rate, problem.weights, problem.robustness)
     solution = problem.law.solve(*arguments)
     if problem.limits.clamp_joints:
-        solution = clamp_at_position_limits(problem.law, *arguments, problem.limits, solution)
+        solution = clamp_at_joint_limits(problem.law, *arguments, problem.limits, solution)
     return solution, problem.previous_direction
 
 

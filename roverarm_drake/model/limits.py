@@ -51,9 +51,9 @@ class RateLimits:
         max_joint_rates: largest ``|thetadot_k|`` (rad/s), size n.
         joint_lower, joint_upper: joint position limits (rad), size n.
         position_horizon: look-ahead (s) that turns position limits into rate limits.
-        clamp_joints: the ``dls`` solver clamps a joint that would cross its position limit and solves eq. 25
-            again for the rest (:mod:`roverarm_drake.control.joint_clamping`); False: the whole command is
-            scaled into the position limits with the others.
+        clamp_joints: the ``dls`` solver clamps a joint that would cross its position or rate limit and
+            solves eq. 25 again for the rest (:mod:`roverarm_drake.control.joint_clamping`); False: the whole
+            command is scaled into the joint limits with the others.
     """
 
     drive: DriveLimits | None = None

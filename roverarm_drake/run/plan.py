@@ -109,10 +109,12 @@ def _rate_limits(scenario: Scenario, robot: RoverArm) -> RateLimits:
         position_horizon=limits.position_horizon,
         clamp_joints=limits.clamp_joints,
     )
-    if limits.clamp_joints and rate_limits.joint_lower is None and rate_limits.joint_upper is None:
+    if limits.clamp_joints and all(
+        getattr(rate_limits, name) is None for name in ("joint_lower", "joint_upper", "max_joint_rates")
+    ):
         raise ScenarioError(
-            "limits.clamp_joints: there are no joint position limits to clamp at (no limits.joint_lower or "
-            "joint_upper, and no model file's); add them or remove clamp_joints"
+            "limits.clamp_joints: there are no joint limits to clamp at (no limits.joint_lower, joint_upper or "
+            "max_joint_rates, and no model file's); add them or remove clamp_joints"
         )
     if limits.clamp_joints and scenario.controller.solver != "dls":
         raise ScenarioError(
