@@ -73,7 +73,8 @@ class AvoidanceSettings:
     def weight(self, distances: np.ndarray) -> np.ndarray:
         """``w(d)`` of each distance (the module's schedule)."""
         d_s, d_i = self.safety_distance, self.influence_distance
-        u = np.clip((d_i - np.asarray(distances, float)) / (d_i - d_s), 0.0, 1.0)
+        # minimum of maximum: np.clip's dispatch costs more than the two on these few entries.
+        u = np.minimum(np.maximum((d_i - np.asarray(distances, float)) / (d_i - d_s), 0.0), 1.0)
         return self.max_weight * u * u * (3.0 - 2.0 * u)
 
     def slowest_approach(self, distances: np.ndarray) -> np.ndarray:
@@ -96,20 +97,22 @@ def solve_with_distance_rows(
         SingularJacobianError: the normal matrix is not positive definite.
     """
     weights = settings.weight(rows.distances)
-    if not np.any(weights):
+    if not weights.any():
         return free
     free_rates = free.configuration_rate
-    targets = np.maximum(settings.slowest_approach(rows.distances), rows.jacobian @ free_rates)
-    jacobian = system.jacobian
-    weighted_transpose = jacobian.T * system.task_weights
-    rows_transpose = rows.jacobian.T * weights
-    normal_matrix = weighted_transpose @ jacobian + rows_transpose @ rows.jacobian + np.diag(velocity_weights)
-    if free.damping:
-        normal_matrix += free.damping * np.eye(len(free_rates))
-    _, rates, info = lapack.dposv(normal_matrix, weighted_transpose @ system.rhs + rows_transpose @ targets)
+    targets = np.maximum(settings.slowest_approach(rows.distances), np.dot(rows.jacobian, free_rates))
+    # The active rows of J and the distance rows stacked, each with its weight: one product each way.
+    stacked = np.concatenate((system.jacobian, rows.jacobian))
+    weighted_transpose = stacked.T * np.concatenate((system.task_weights, weights))
+    normal_matrix = np.dot(weighted_transpose, stacked)
+    normal_matrix.flat[:: len(free_rates) + 1] += velocity_weights + free.damping
+    rhs = np.dot(weighted_transpose, np.concatenate((system.rhs, targets)))
+    _, rates, info = lapack.dposv(normal_matrix, rhs)
     if info != 0:
         raise SingularJacobianError("the normal matrix with the distance rows is not positive definite")
-    return RateSolution(rates, system.full_jacobian, jacobian, free.damping, None, system.task, free.constraint_rows)
+    return RateSolution(
+        rates, system.full_jacobian, system.jacobian, free.damping, None, system.task, free.constraint_rows
+    )
 
 
 #: The fastest approach (m/s) a velocity damper is kept for; a row allowing more is left out of the QP.

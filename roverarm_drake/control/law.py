@@ -398,6 +398,18 @@ class ConfigurationControlLaw:
     ) -> ActiveSystem:
         """The rows of ``J`` and ``rhs`` whose task weight is positive, at ``q``."""
         task, full_jacobian = self._task_and_jacobian(np.asarray(q, float))
+        return self._active_system(task, full_jacobian, desired_task, desired_task_rate, weights)
+
+    def active_system_of(
+        self, solution: RateSolution, desired_task: np.ndarray, desired_task_rate: np.ndarray, weights: ControlWeights
+    ) -> ActiveSystem:
+        """:meth:`active_system` at the ``q`` of ``solution``, a solve of eq. 25 there (its ``X`` and ``J``, not
+        computed again)."""
+        return self._active_system(solution.task, solution.full_jacobian, desired_task, desired_task_rate, weights)
+
+    def _active_system(
+        self, task: np.ndarray, full_jacobian: np.ndarray, desired_task, desired_task_rate, weights: ControlWeights
+    ) -> ActiveSystem:
         rhs = self._rhs(task, desired_task, desired_task_rate, weights.gains)
         active = weights.active_rows
         if active is None:

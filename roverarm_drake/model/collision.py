@@ -173,7 +173,8 @@ def frame_poses(robot: RoverArm, q: np.ndarray) -> list[RigidTransform]:
         return file_arm.frame_poses(np.asarray(q, float), robot.layout, frame_names(robot))
     origins, angles = _planar_frames(robot, q)
     return [
-        RigidTransform(RotationMatrix.MakeZRotation(angle), [x, y, 0.0])
+        # An array, not a list, for the translation: pydrake converts it several times faster.
+        RigidTransform(RotationMatrix.MakeZRotation(angle), np.array([x, y, 0.0]))
         for (x, y), angle in zip(origins, angles, strict=True)
     ]
 
@@ -199,6 +200,13 @@ def point_jacobian(robot: RoverArm, q: np.ndarray, frame: int, point: np.ndarray
     for column, (x, y) in zip(columns, origins, strict=False):
         jacobian[0, column], jacobian[1, column] = y - py, px - x
     return jacobian
+
+
+def in_world(pose: RigidTransform, point: np.ndarray) -> np.ndarray:
+    """``pose @ point``, ``X_WG p_G`` (m), of one point, from the pose's 3x4 matrix: pydrake's ``@`` of a point
+    goes through a Python wrapper matching the input's shape, several times dearer."""
+    matrix = pose.GetAsMatrix34()
+    return matrix[:, :3] @ point + matrix[:, 3]
 
 
 def closest_point(shape: Shape, pose: RigidTransform, point: np.ndarray) -> np.ndarray:
@@ -306,6 +314,124 @@ def refined_witness_points(
         if change <= REFINEMENT_TOLERANCE:
             break
     return np.array(on_a), np.array(on_b)
+
+
+#: A frame's axis is taken as vertical (along world z) or horizontal where its z entry is within this of 1 or 0.
+LEVEL_TOLERANCE = 1e-12
+
+#: A solid reduced to the ground plane (:func:`_on_ground_plane`): its core's vertices in the plane (a point, a
+#: segment's ends, or a rectangle's centre, axes and half sizes), its radius about the core, and the heights
+#: it spans (``lo == hi``: flat, a point, segment or ball at one height).
+_Planar = tuple[str, tuple[float, ...], float, float, float]
+
+
+def _on_ground_plane(shape: Shape, rows: list[list[float]]) -> _Planar | None:
+    """``shape`` at the pose of the 3x4 ``rows`` ``[R | p]`` as the product of a convex core in the ground plane
+    and heights, or None: an upright box (its z axis vertical) or cylinder spans its heights; a horizontal
+    capsule (its axis level) and a ball are flat."""
+    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = rows
+    upright = abs(r20) <= LEVEL_TOLERANCE and abs(r21) <= LEVEL_TOLERANCE
+    if isinstance(shape, Cylinder) and upright:
+        half = 0.5 * shape.length()
+        return "point", (px, py), shape.radius(), pz - half, pz + half
+    if isinstance(shape, Box) and upright:
+        hx, hy, hz = (0.5 * shape.size()).tolist()
+        return "rectangle", (px, py, r00, r10, r01, r11, hx, hy), 0.0, pz - hz, pz + hz
+    if isinstance(shape, Capsule) and abs(r22) <= LEVEL_TOLERANCE:
+        half = 0.5 * shape.length()
+        return "segment", (px - half * r02, py - half * r12, px + half * r02, py + half * r12), shape.radius(), pz, pz
+    if isinstance(shape, Sphere):
+        return "point", (px, py), shape.radius(), pz, pz
+    return None
+
+
+def _core_vertices(kind: str, core: tuple[float, ...]) -> list[tuple[float, float]]:
+    if kind == "point":
+        return [core]
+    if kind == "segment":
+        return [core[:2], core[2:]]
+    cx, cy, ux, uy, vx, vy, hx, hy = core
+    return [
+        (cx + a * hx * ux + b * hy * vx, cy + a * hx * uy + b * hy * vy)
+        for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+    ]
+
+
+def _onto_core(kind: str, core: tuple[float, ...], x: float, y: float) -> tuple[float, float]:
+    """The point of a planar core nearest ``(x, y)``."""
+    if kind == "point":
+        return core
+    if kind == "segment":
+        ax, ay, bx, by = core
+        dx, dy = bx - ax, by - ay
+        squared = dx * dx + dy * dy
+        t = min(max(((x - ax) * dx + (y - ay) * dy) / squared, 0.0), 1.0) if squared > 0 else 0.0
+        return ax + t * dx, ay + t * dy
+    cx, cy, ux, uy, vx, vy, hx, hy = core
+    a = min(max((x - cx) * ux + (y - cy) * uy, -hx), hx)
+    b = min(max((x - cx) * vx + (y - cy) * vy, -hy), hy)
+    return cx + a * ux + b * vx, cy + a * uy + b * vy
+
+
+def planar_witness_points(
+    shape_a: Shape, pose_a: RigidTransform, shape_b: Shape, pose_b: RigidTransform, point_b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`refined_witness_points` in closed form where the pair reduces to the ground plane, else None.
+
+    Where one solid is an upright box or cylinder and the other an upright box or cylinder whose heights
+    overlap its own, or a horizontal capsule or a ball at a height it spans (the planar robot's primitives
+    beside upright obstacles), the distance of the two is that of their planar cores less their radii, and
+    the closest points of two disjoint convex polygons include a vertex of one of them: the nearest of the
+    vertices' projections onto the other core, checked to be separated along the normal. The height is the
+    flat solid's, else that of ``point_b`` brought into both solids' heights, as the alternating projections
+    leave it. None where the cores are not separated by more than the radii (the alternating projections
+    decide)."""
+    rows_a, rows_b = pose_a.GetAsMatrix34().tolist(), pose_b.GetAsMatrix34().tolist()
+    planar_a, planar_b = _on_ground_plane(shape_a, rows_a), _on_ground_plane(shape_b, rows_b)
+    if planar_a is None or planar_b is None:
+        return None
+    kind_a, core_a, radius_a, lo_a, hi_a = planar_a
+    kind_b, core_b, radius_b, lo_b, hi_b = planar_b
+    if max(lo_a, lo_b) > min(hi_a, hi_b) or (lo_a == hi_a and lo_b == hi_b and lo_a != lo_b):
+        return None  # no height in common, or two flat solids at different heights
+    if lo_a == hi_a:
+        z = lo_a
+    elif lo_b == hi_b:
+        z = lo_b
+    else:
+        z = min(max(min(max(float(point_b[2]), lo_a), hi_a), lo_b), hi_b)
+    vertices_a, vertices_b = _core_vertices(kind_a, core_a), _core_vertices(kind_b, core_b)
+    best = math.inf
+    for x, y in vertices_a:
+        bx, by = _onto_core(kind_b, core_b, x, y)
+        if (x - bx) ** 2 + (y - by) ** 2 < best:
+            best, (ax, ay, cx, cy) = (x - bx) ** 2 + (y - by) ** 2, (x, y, bx, by)
+    for x, y in vertices_b:
+        px, py = _onto_core(kind_a, core_a, x, y)
+        if (px - x) ** 2 + (py - y) ** 2 < best:
+            best, (ax, ay, cx, cy) = (px - x) ** 2 + (py - y) ** 2, (px, py, x, y)
+    gap = math.sqrt(best)
+    if not gap > radius_a + radius_b:
+        return None
+    nx, ny = (ax - cx) / gap, (ay - cy) / gap
+    # A closest pair of the cores: every vertex of a on its side of the gap along n, every vertex of b on its own.
+    slack = LEVEL_TOLERANCE * (1.0 + abs(ax) + abs(ay))
+    if min(nx * x + ny * y for x, y in vertices_a) < nx * ax + ny * ay - slack:
+        return None
+    if max(nx * x + ny * y for x, y in vertices_b) > nx * cx + ny * cy + slack:
+        return None
+    on_a = np.array([ax - radius_a * nx, ay - radius_a * ny, z])
+    on_b = np.array([cx + radius_b * nx, cy + radius_b * ny, z])
+    return on_a, on_b
+
+
+def witness_points(
+    shape_a: Shape, pose_a: RigidTransform, shape_b: Shape, pose_b: RigidTransform, point_b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The closest points of two disjoint convex solids: :func:`planar_witness_points` where the pair reduces
+    to the ground plane, else :func:`refined_witness_points` (the plain form, equal to rounding)."""
+    found = planar_witness_points(shape_a, pose_a, shape_b, pose_b, point_b)
+    return refined_witness_points(shape_a, pose_a, shape_b, pose_b, point_b) if found is None else found
 
 
 #: The colours of the illustration role: the robot's primitives and the obstacles.

@@ -576,7 +576,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 solution, chosen = solve_rates(q, desired, desired_rate, weights, 1)
                 rows = rows_of(context)
                 if len(rows.distances):
-                    system = law.active_system(q, desired, desired_rate, weights)
+                    system = law.active_system_of(solution, desired, desired_rate, weights)
                     solution = solve_with_distance_rows(system, weights.velocity, solution, rows, settings)
                 value.set_value((solution, chosen, None, q))
 

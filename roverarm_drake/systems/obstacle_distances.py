@@ -2,19 +2,24 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.geometry import GeometryId, QueryObject, Shape
+from pydrake.geometry import GeometryId, QueryObject, Shape, SignedDistancePair
 from pydrake.systems.framework import Context, LeafSystem, ValueProducer
 
 from roverarm_drake.control.avoidance import DistanceRows
-from roverarm_drake.model.collision import closed_form, point_jacobian, refined_witness_points
+from roverarm_drake.model.collision import closed_form, in_world, point_jacobian, witness_points
 from roverarm_drake.model.robot import RoverArm
 
 #: Entries of ``obstacle_distances`` per obstacle: the distance, the primitive's index, the witness point's x, y.
 ENTRIES_PER_OBSTACLE = 4
+
+
+def _distance(pair: SignedDistancePair) -> float:
+    return pair.distance
 
 
 class ObstacleDistances(LeafSystem):
@@ -121,11 +126,13 @@ class ObstacleDistances(LeafSystem):
         q = np.asarray(self._configuration_port.Eval(context), float)
         query = self._query_port.Eval(context)
         inspector = query.inspector()
-        nearest = np.full((len(self._obstacle_names), ENTRIES_PER_OBSTACLE), np.inf)
+        nearest = [[math.inf, -1.0, math.inf, math.inf] for _ in self._obstacle_names]
         distances, rows, names = [], [], []
         nearest_self = np.array([np.inf, -1.0, -1.0])
-        robot_index, obstacle_index = self._robot_index, self._obstacle_index
-        for pair in query.ComputeSignedDistancePairwiseClosestPoints(np.inf):
+        robot_index, obstacle_index, influence = self._robot_index, self._obstacle_index, self._influence
+        # Nearest first: a farther pair outside the influence distance is then not the obstacle's nearest either.
+        pairs = sorted(query.ComputeSignedDistancePairwiseClosestPoints(math.inf), key=_distance)
+        for pair in pairs:
             id_a, id_b = pair.id_A, pair.id_B
             index_a, index_b = robot_index.get(id_a), robot_index.get(id_b)
             if index_a is not None and index_b is not None:
@@ -134,36 +141,36 @@ class ObstacleDistances(LeafSystem):
                 continue
             if index_a is not None:
                 robot_id, obstacle_id, primitive, obstacle = id_a, id_b, index_a, obstacle_index.get(id_b)
-                p_robot, p_obstacle, normal = pair.p_ACa, pair.p_BCb, pair.nhat_BA_W
             else:
                 robot_id, obstacle_id, primitive, obstacle = id_b, id_a, index_b, obstacle_index.get(id_a)
-                p_robot, p_obstacle, normal = pair.p_BCb, pair.p_ACa, -pair.nhat_BA_W
             if obstacle is None or primitive is None:
                 continue
             distance = pair.distance
-            if distance >= self._influence and distance >= nearest[obstacle, 0]:
+            if distance >= influence and distance >= nearest[obstacle][0]:
                 continue  # neither a row nor the obstacle's nearest so far
             pose = query.GetPoseInWorld(robot_id)
-            point = pose @ p_robot
             # A row's pair without Drake's closed form; the others' GJK distances are accurate to ~1e-6 m.
-            if 0 < distance < self._influence:
-                shapes = self._shapes_of(inspector, robot_id, obstacle_id)
-                if shapes is not None:
-                    obstacle_pose = query.GetPoseInWorld(obstacle_id)
-                    on_obstacle = obstacle_pose @ p_obstacle
-                    point, on_obstacle = refined_witness_points(shapes[0], pose, shapes[1], obstacle_pose, on_obstacle)
-                    distance = float(np.linalg.norm(point - on_obstacle))
-                    normal = (point - on_obstacle) / distance
-            if distance < nearest[obstacle, 0]:
+            shapes = self._shapes_of(inspector, robot_id, obstacle_id) if 0 < distance < influence else None
+            if shapes is not None:
+                obstacle_pose = query.GetPoseInWorld(obstacle_id)
+                on_obstacle = in_world(obstacle_pose, pair.p_BCb if index_a is not None else pair.p_ACa)
+                point, on_obstacle = witness_points(shapes[0], pose, shapes[1], obstacle_pose, on_obstacle)
+                distance = float(np.linalg.norm(point - on_obstacle))
+                normal = (point - on_obstacle) / distance
+            elif index_a is not None:
+                point, normal = in_world(pose, pair.p_ACa), pair.nhat_BA_W
+            else:
+                point, normal = in_world(pose, pair.p_BCb), -pair.nhat_BA_W
+            if distance < nearest[obstacle][0]:
                 nearest[obstacle] = [distance, primitive, point[0], point[1]]
-            if distance < self._influence:
+            if distance < influence:
                 distances.append(distance)
                 jacobian = point_jacobian(self._robot, q, self._frames[primitive], point)
                 rows.append(normal[: len(jacobian)] @ jacobian)
                 names.append((self._primitive_names[primitive], self._obstacle_names[obstacle]))
         size = self._robot.num_configurations
         found = DistanceRows(np.array(distances, float), np.array(rows, float).reshape(len(rows), size), tuple(names))
-        value.set_value((found, nearest.reshape(-1), nearest_self))
+        value.set_value((found, np.array(nearest, float).reshape(-1), nearest_self))
 
     def _self_pair(self, q, query, pair, nearest_self, distances, rows, names) -> None:
         """A pair of the robot's own primitives: ``d dot = n^T (J_Ca - J_Cb) q dot``, ``n`` from b to a."""
@@ -177,10 +184,10 @@ class ObstacleDistances(LeafSystem):
             return
         inspector = query.inspector()
         pose_a, pose_b = query.GetPoseInWorld(pair.id_A), query.GetPoseInWorld(pair.id_B)
-        point_a, point_b, normal = pose_a @ pair.p_ACa, pose_b @ pair.p_BCb, pair.nhat_BA_W
+        point_a, point_b, normal = in_world(pose_a, pair.p_ACa), in_world(pose_b, pair.p_BCb), pair.nhat_BA_W
         shape_a, shape_b = inspector.GetShape(pair.id_A), inspector.GetShape(pair.id_B)
         if distance > 0 and not closed_form(shape_a, shape_b):
-            point_a, point_b = refined_witness_points(shape_a, pose_a, shape_b, pose_b, point_b)
+            point_a, point_b = witness_points(shape_a, pose_a, shape_b, pose_b, point_b)
             distance = float(np.linalg.norm(point_a - point_b))
             normal = (point_a - point_b) / distance
             nearest_self[0] = min(nearest_self[0], distance)
