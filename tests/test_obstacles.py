@@ -16,6 +16,7 @@ from roverarm_drake.model.collision import (
     CollisionGeometry,
     Obstacle,
     closest_point,
+    collision_primitives,
     nearest_pair_at,
     point_jacobian,
     refined_witness_points,
@@ -53,8 +54,9 @@ class Scene:
                 poses.robot_geometry_ids,
                 poses.primitive_frames,
                 poses.primitive_names,
+                [p.shape for p in collision_primitives(ROBOT, CollisionGeometry())],
                 poses.obstacle_geometry_ids,
-                [o.name for o in OBSTACLES],
+                OBSTACLES,
                 influence,
             )
         )

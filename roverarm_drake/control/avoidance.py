@@ -23,7 +23,13 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import lapack
 
-from roverarm_drake.control.law import ActiveSystem, RateSolution, SingularJacobianError
+from roverarm_drake.control.law import (
+    ActiveSystem,
+    ConfigurationControlLaw,
+    ControlWeights,
+    RateSolution,
+    SingularJacobianError,
+)
 
 
 class DistanceRows(NamedTuple):
@@ -70,16 +76,28 @@ class AvoidanceSettings:
                 f"got {self.influence_distance}"
             )
 
-    def weight(self, distances: np.ndarray) -> np.ndarray:
-        """``w(d)`` of each distance (the module's schedule)."""
+    def weight_of(self, distance: float) -> float:
+        """``w(d)`` of one distance (the module's schedule)."""
         d_s, d_i = self.safety_distance, self.influence_distance
-        # minimum of maximum: np.clip's dispatch costs more than the two on these few entries.
-        u = np.minimum(np.maximum((d_i - np.asarray(distances, float)) / (d_i - d_s), 0.0), 1.0)
+        u = min(max((d_i - distance) / (d_i - d_s), 0.0), 1.0)
         return self.max_weight * u * u * (3.0 - 2.0 * u)
 
+    def weight(self, distances: np.ndarray) -> np.ndarray:
+        """``w(d)`` of each distance (:meth:`weight_of` entry by entry: the rows are few, numpy's calls on
+        them cost more than the floats)."""
+        distances = np.asarray(distances, float)
+        weight_of = self.weight_of
+        return np.array([weight_of(d) for d in distances.ravel().tolist()]).reshape(distances.shape)
+
+    def slowest_approach_of(self, distance: float) -> float:
+        """``-k (d - d_s)``: the fastest rate at which a row lets its distance ``d`` fall (m/s)."""
+        return -self.gain * (distance - self.safety_distance)
+
     def slowest_approach(self, distances: np.ndarray) -> np.ndarray:
-        """``-k (d - d_s)``: the fastest rate at which a row lets its distance fall (m/s)."""
-        return -self.gain * (np.asarray(distances, float) - self.safety_distance)
+        """:meth:`slowest_approach_of` of each distance."""
+        distances = np.asarray(distances, float)
+        approach_of = self.slowest_approach_of
+        return np.array([approach_of(d) for d in distances.ravel().tolist()]).reshape(distances.shape)
 
 
 def solve_with_distance_rows(
@@ -100,19 +118,57 @@ def solve_with_distance_rows(
     if not weights.any():
         return free
     free_rates = free.configuration_rate
-    targets = np.maximum(settings.slowest_approach(rows.distances), np.dot(rows.jacobian, free_rates))
-    # The active rows of J and the distance rows stacked, each with its weight: one product each way.
-    stacked = np.concatenate((system.jacobian, rows.jacobian))
-    weighted_transpose = stacked.T * np.concatenate((system.task_weights, weights))
-    normal_matrix = np.dot(weighted_transpose, stacked)
-    normal_matrix.flat[:: len(free_rates) + 1] += velocity_weights + free.damping
-    rhs = np.dot(weighted_transpose, np.concatenate((system.rhs, targets)))
-    _, rates, info = lapack.dposv(normal_matrix, rhs)
+    targets = np.maximum(settings.slowest_approach(rows.distances), rows.jacobian @ free_rates)
+    jacobian = system.jacobian
+    weighted_transpose = jacobian.T * system.task_weights
+    rows_transpose = rows.jacobian.T * weights
+    normal_matrix = weighted_transpose @ jacobian + rows_transpose @ rows.jacobian + np.diag(velocity_weights)
+    if free.damping:
+        normal_matrix += free.damping * np.eye(len(free_rates))
+    _, rates, info = lapack.dposv(normal_matrix, weighted_transpose @ system.rhs + rows_transpose @ targets)
     if info != 0:
         raise SingularJacobianError("the normal matrix with the distance rows is not positive definite")
-    return RateSolution(
-        rates, system.full_jacobian, system.jacobian, free.damping, None, system.task, free.constraint_rows
+    return RateSolution(rates, system.full_jacobian, jacobian, free.damping, None, system.task, free.constraint_rows)
+
+
+def solve_adding_distance_rows(
+    law: ConfigurationControlLaw,
+    free: RateSolution,
+    desired_task: np.ndarray,
+    desired_task_rate: np.ndarray,
+    weights: ControlWeights,
+    rows: DistanceRows,
+    settings: AvoidanceSettings,
+) -> RateSolution:
+    """:func:`solve_with_distance_rows` at the ``q`` of ``free``, a solve of eq. 25 by ``law`` there, from the
+    normal equations ``free`` solved (:attr:`~roverarm_drake.control.law.RateSolution.normal_equations`, its
+    ``lambda^2`` in them): the rows' ``J_d^T W_d J_d`` and ``J_d^T W_d rhs_d`` added, the active system not
+    built again. The plain form on :meth:`~roverarm_drake.control.law.ConfigurationControlLaw.active_system_of`
+    where ``free`` has none (a square ``J qdot = rhs``, another solver). Equal to the plain form to rounding.
+
+    Raises:
+        SingularJacobianError: the normal matrix is not positive definite.
+    """
+    if free.normal_equations is None:
+        system = law.active_system_of(free, desired_task, desired_task_rate, weights)
+        return solve_with_distance_rows(system, weights.velocity, free, rows, settings)
+    distances = rows.distances.tolist()
+    weight_of, approach_of = settings.weight_of, settings.slowest_approach_of
+    row_weights = [weight_of(d) for d in distances]
+    if not any(row_weights):
+        return free
+    normal_matrix, normal_rhs = free.normal_equations
+    jacobian = rows.jacobian
+    # The rows' targets in floats: max(-k (d - d_s), n^T J_C qdot_0).
+    approaches = np.dot(jacobian, free.configuration_rate).tolist()
+    targets = [max(approach_of(d), a) for d, a in zip(distances, approaches, strict=True)]
+    rows_transpose = jacobian.T * row_weights
+    _, rates, info = lapack.dposv(
+        normal_matrix + np.dot(rows_transpose, jacobian), normal_rhs + np.dot(rows_transpose, targets)
     )
+    if info != 0:
+        raise SingularJacobianError("the normal matrix with the distance rows is not positive definite")
+    return RateSolution(rates, free.full_jacobian, free.jacobian, free.damping, None, free.task, free.constraint_rows)
 
 
 #: The fastest approach (m/s) a velocity damper is kept for; a row allowing more is left out of the QP.

@@ -202,6 +202,26 @@ def point_jacobian(robot: RoverArm, q: np.ndarray, frame: int, point: np.ndarray
     return jacobian
 
 
+def distance_row(robot: RoverArm, q: np.ndarray, frame: int, point: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """``n^T J_C``, a signed distance's rate per unit rate of each entry of ``q``: the world ``normal`` ``n`` (unit)
+    times :func:`point_jacobian` of the point fixed in ``frame`` at world ``point`` (the plain form, a model file's
+    arm's); of the planar arm in closed form, ``n_x`` and ``n_y`` on x and y and ``n . perp(C - origin)`` on the
+    heading and each joint up to the frame's link, in floats (equal to the plain form to rounding)."""
+    if _file_arm(robot) is not None:
+        jacobian = point_jacobian(robot, q, frame, point)
+        return np.dot(normal[: len(jacobian)], jacobian)
+    layout = robot.layout
+    origins, _ = _planar_frames(robot, q)
+    px, py = float(point[0]), float(point[1])
+    nx, ny = float(normal[0]), float(normal[1])
+    row = [0.0] * layout.num_configurations
+    row[layout.x], row[layout.y] = nx, ny
+    columns = [layout.heading] + [layout.joint(j) for j in range(1, frame + 1)]
+    for column, (x, y) in zip(columns, origins, strict=False):
+        row[column] = nx * (y - py) + ny * (px - x)
+    return np.array(row)
+
+
 def in_world(pose: RigidTransform, point: np.ndarray) -> np.ndarray:
     """``pose @ point``, ``X_WG p_G`` (m), of one point, from the pose's 3x4 matrix: pydrake's ``@`` of a point
     goes through a Python wrapper matching the input's shape, several times dearer."""

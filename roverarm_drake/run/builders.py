@@ -13,6 +13,7 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
 from roverarm_drake.control.law import ConfigurationControlLaw
+from roverarm_drake.model.collision import collision_primitives
 from roverarm_drake.model.robot import RoverArm
 from roverarm_drake.run.plan import ControlPlan, make_control_plan
 from roverarm_drake.scenario.schema import Scenario
@@ -196,7 +197,8 @@ def add_obstacle_distances(
     """The :class:`ObstacleDistances` of the plan's obstacles on the ``query`` port of the SceneGraph that holds
     them: ``registered`` names the geometry there (``robot_geometry_ids``, ``primitive_frames``,
     ``primitive_names``, ``obstacle_geometry_ids``: a :class:`RobotGeometryPoses` beside the kinematic plant,
-    a multibody plant's ``PlantObstacleGeometry``)."""
+    a multibody plant's ``PlantObstacleGeometry``, both of the plan's primitives in the order of
+    ``collision_primitives`` and of its obstacles at their poses), whose shapes the system is given."""
     influence = plan.avoidance.influence_distance if plan.avoidance is not None else 0.0
     distances = builder.AddNamedSystem(
         "obstacle_distances",
@@ -205,8 +207,9 @@ def add_obstacle_distances(
             registered.robot_geometry_ids,
             registered.primitive_frames,
             registered.primitive_names,
+            [primitive.shape for primitive in collision_primitives(plan.robot, plan.collision_geometry)],
             registered.obstacle_geometry_ids,
-            [obstacle.name for obstacle in plan.obstacles],
+            plan.obstacles,
             influence,
             self_collision=bool(plan.self_collision_pairs),
             self_collision_rows=plan.self_collision_rows,

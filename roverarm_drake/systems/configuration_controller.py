@@ -23,7 +23,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from roverarm_drake.control.avoidance import (
     AvoidanceSettings,
     neo_velocity_dampers,
-    solve_with_distance_rows,
+    solve_adding_distance_rows,
     velocity_dampers,
 )
 from roverarm_drake.control.law import (
@@ -544,7 +544,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
         def _make_calc_solve_avoiding(self):
             """The solve's calc with the distance rows: ``dls``: eq. 25, then the rows inside the influence
-            distance as weighted tasks (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`);
+            distance as weighted tasks (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`, added
+            to the solve's normal equations: :func:`~roverarm_drake.control.avoidance.solve_adding_distance_rows`);
             ``qp``: the prepared QP (:class:`~roverarm_drake.control.qp.LimitedRatesQP`, DAQP) with their
             velocity dampers; ``holistic``: the prepared holistic QP with NEO's
             (:func:`~roverarm_drake.control.avoidance.neo_velocity_dampers`)."""
@@ -567,17 +568,22 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
                 return calc_qp
 
+            # The ports and settings bound once, as on the hot path without the rows.
+            configuration, desired_task, desired_task_rate = (
+                self._configuration_port.Eval,
+                self._desired_task_port.Eval,
+                self._desired_task_rate_port.Eval,
+            )
+            single_phase, active_phase = self._single_phase, self._active_phase
+
             def calc(context: Context, value) -> None:
                 phases = weights_of(context).get_value()
-                weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
-                q = self._configuration_port.Eval(context)
-                desired = self._desired_task_port.Eval(context)
-                desired_rate = self._desired_task_rate_port.Eval(context)
+                weights = phases[0] if single_phase else phases[active_phase(context)]
+                q, desired, desired_rate = configuration(context), desired_task(context), desired_task_rate(context)
                 solution, chosen = solve_rates(q, desired, desired_rate, weights, 1)
                 rows = rows_of(context)
                 if len(rows.distances):
-                    system = law.active_system_of(solution, desired, desired_rate, weights)
-                    solution = solve_with_distance_rows(system, weights.velocity, solution, rows, settings)
+                    solution = solve_adding_distance_rows(law, solution, desired, desired_rate, weights, rows, settings)
                 value.set_value((solution, chosen, None, q))
 
             return calc
