@@ -141,15 +141,18 @@ def solve_adding_distance_rows(
     settings: AvoidanceSettings,
 ) -> RateSolution:
     """:func:`solve_with_distance_rows` at the ``q`` of ``free``, a solve of eq. 25 by ``law`` there, from the
-    normal equations ``free`` solved (:attr:`~roverarm_drake.control.law.RateSolution.normal_equations`, its
-    ``lambda^2`` in them): the rows' ``J_d^T W_d J_d`` and ``J_d^T W_d rhs_d`` added, the active system not
-    built again. The plain form on :meth:`~roverarm_drake.control.law.ConfigurationControlLaw.active_system_of`
-    where ``free`` has none (a square ``J qdot = rhs``, another solver). Equal to the plain form to rounding.
+    Cholesky factor of the normal matrix ``N`` that ``free`` solved with
+    (:attr:`~roverarm_drake.control.law.RateSolution.normal_factor`, its ``lambda^2`` in it), the active system not
+    built again: by the Woodbury identity the rows' solve is ``qdot_0 + U M^-1 (rhs_d - J_d qdot_0)``, ``U =
+    N^-1 J_d^T`` (one solve with the factor), ``M = W_d^-1 + J_d U`` (as many rows and columns as rows with a
+    weight). The plain form on :meth:`~roverarm_drake.control.law.ConfigurationControlLaw.active_system_of` where
+    ``free`` has no factor (a square ``J qdot = rhs``, another solver). Equal to the plain form to rounding.
 
     Raises:
         SingularJacobianError: the normal matrix is not positive definite.
     """
-    if free.normal_equations is None:
+    factor = free.normal_factor
+    if factor is None:
         system = law.active_system_of(free, desired_task, desired_task_rate, weights)
         return solve_with_distance_rows(system, weights.velocity, free, rows, settings)
     distances = rows.distances.tolist()
@@ -157,17 +160,23 @@ def solve_adding_distance_rows(
     row_weights = [weight_of(d) for d in distances]
     if not any(row_weights):
         return free
-    normal_matrix, normal_rhs = free.normal_equations
     jacobian = rows.jacobian
-    # The rows' targets in floats: max(-k (d - d_s), n^T J_C qdot_0).
-    approaches = np.dot(jacobian, free.configuration_rate).tolist()
-    targets = [max(approach_of(d), a) for d, a in zip(distances, approaches, strict=True)]
-    rows_transpose = jacobian.T * row_weights
-    _, rates, info = lapack.dposv(
-        normal_matrix + np.dot(rows_transpose, jacobian), normal_rhs + np.dot(rows_transpose, targets)
-    )
+    if not all(row_weights):  # a row at the influence distance adds nothing: left out
+        kept = [k for k, w in enumerate(row_weights) if w]
+        jacobian, distances, row_weights = jacobian[kept], [distances[k] for k in kept], [row_weights[k] for k in kept]
+    free_rates = free.configuration_rate
+    spread, info = lapack.dpotrs(factor, jacobian.T)
     if info != 0:
         raise SingularJacobianError("the normal matrix with the distance rows is not positive definite")
+    approaches = np.dot(jacobian, free_rates).tolist()
+    # Each row's target less the free motion's rate: max(-k (d - d_s), n^T J_C qdot_0) - n^T J_C qdot_0.
+    shortfalls = [max(approach_of(d), a) - a for d, a in zip(distances, approaches, strict=True)]
+    coupling = np.dot(jacobian, spread)
+    if len(shortfalls) == 1:
+        rates = free_rates + spread[:, 0] * (shortfalls[0] / (1.0 / row_weights[0] + coupling.item()))
+    else:
+        coupling.flat[:: len(shortfalls) + 1] += [1.0 / w for w in row_weights]
+        rates = free_rates + np.dot(spread, np.linalg.solve(coupling, shortfalls))
     return RateSolution(rates, free.full_jacobian, free.jacobian, free.damping, None, free.task, free.constraint_rows)
 
 

@@ -161,8 +161,9 @@ class RateSolution:
         task: the task vector ``X(q)`` at the solve's ``q``, size 2 + r (None when not given).
         constraint_rows: the rows of ``J`` that are the drive's constraints (its layout's
             ``constraint_rows``; empty for a holonomic base).
-        normal_equations: ``(J^T W_t J + W_v + lambda^2 I, J^T W_t rhs)``, the normal equations the solve
-            solved, when it solved them (None: a square ``J qdot = rhs`` or another solver).
+        normal_factor: the upper Cholesky factor ``C`` of the normal matrix ``C^T C = J^T W_t J + W_v + lambda^2 I``
+            the solve factored (LAPACK's ``dposv``), when it solved the normal equations (None: a square
+            ``J qdot = rhs``, or another solver).
     """
 
     def __init__(
@@ -174,10 +175,10 @@ class RateSolution:
         singular_values: np.ndarray | None = None,
         task: np.ndarray | None = None,
         constraint_rows: slice = slice(0, 0),
-        normal_equations: tuple[np.ndarray, np.ndarray] | None = None,
+        normal_factor: np.ndarray | None = None,
     ) -> None:
         self.configuration_rate = configuration_rate
-        self.normal_equations = normal_equations
+        self.normal_factor = normal_factor
         self.constraint_rows = constraint_rows
         self.full_jacobian = full_jacobian
         self.jacobian = full_jacobian if jacobian is None else jacobian
@@ -445,7 +446,7 @@ class ConfigurationControlLaw:
         full_jacobian, jacobian, rhs, task_weights, task = self.active_system(
             q, desired_task, desired_task_rate, weights
         )
-        values = normal_equations = None
+        values = normal_factor = None
         damping = 0.0
         if robustness is not None:
             values = singular_values(jacobian)
@@ -468,12 +469,11 @@ class ConfigurationControlLaw:
             normal_matrix = np.dot(weighted_transpose, jacobian) + weights.velocity_diagonal
             if damping:
                 normal_matrix += damping * np.eye(len(q))
-            normal_equations = normal_matrix, np.dot(weighted_transpose, rhs)
-            _, rates, info = lapack.dposv(*normal_equations)
+            normal_factor, rates, info = lapack.dposv(normal_matrix, np.dot(weighted_transpose, rhs))
             if info != 0:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
         return RateSolution(
-            rates, full_jacobian, jacobian, damping, values, task, self.layout.constraint_rows, normal_equations
+            rates, full_jacobian, jacobian, damping, values, task, self.layout.constraint_rows, normal_factor
         )
 
     def jacobian_any_scalar(self, q: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ Obstacles are Drake shapes anchored in the world (:class:`Obstacle`).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -339,42 +339,69 @@ def refined_witness_points(
 #: A frame's axis is taken as vertical (along world z) or horizontal where its z entry is within this of 1 or 0.
 LEVEL_TOLERANCE = 1e-12
 
-#: A solid reduced to the ground plane (:func:`_on_ground_plane`): its core's vertices in the plane (a point, a
-#: segment's ends, or a rectangle's centre, axes and half sizes), its radius about the core, and the heights
-#: it spans (``lo == hi``: flat, a point, segment or ball at one height).
-_Planar = tuple[str, tuple[float, ...], float, float, float]
+#: A solid reduced to the ground plane (:func:`_on_ground_plane`): the kind of its convex core in the plane (a
+#: point, a segment or a rectangle), the core's data (the point; the segment's ends; the rectangle's centre, axes
+#: and half sizes), its vertices, the solid's radius about the core, and the heights it spans (``lo == hi``: flat,
+#: a segment or ball at one height).
+_Planar = tuple[str, tuple[float, ...], list[tuple[float, float]], float, float, float]
 
 
-def _on_ground_plane(shape: Shape, rows: list[list[float]]) -> _Planar | None:
+def _ground_plane_form(shape: Shape) -> Callable[[list[list[float]]], _Planar | None]:
     """``shape`` at the pose of the 3x4 ``rows`` ``[R | p]`` as the product of a convex core in the ground plane
-    and heights, or None: an upright box (its z axis vertical) or cylinder spans its heights; a horizontal
-    capsule (its axis level) and a ball are flat."""
-    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = rows
-    upright = abs(r20) <= LEVEL_TOLERANCE and abs(r21) <= LEVEL_TOLERANCE
-    if isinstance(shape, Cylinder) and upright:
-        half = 0.5 * shape.length()
-        return "point", (px, py), shape.radius(), pz - half, pz + half
-    if isinstance(shape, Box) and upright:
+    and heights, or None, as a function of ``rows`` (the shape's kind and sizes read once): an upright box (its z
+    axis vertical) or cylinder spans its heights; a horizontal capsule (its axis level) and a ball are flat."""
+    if isinstance(shape, Cylinder):
+        radius, half = shape.radius(), 0.5 * shape.length()
+
+        def cylinder(rows: list[list[float]]) -> _Planar | None:
+            (_, _, _, px), (_, _, _, py), (r20, r21, _, pz) = rows
+            if abs(r20) > LEVEL_TOLERANCE or abs(r21) > LEVEL_TOLERANCE:
+                return None
+            return "point", (px, py), [(px, py)], radius, pz - half, pz + half
+
+        return cylinder
+    if isinstance(shape, Box):
         hx, hy, hz = (0.5 * shape.size()).tolist()
-        return "rectangle", (px, py, r00, r10, r01, r11, hx, hy), 0.0, pz - hz, pz + hz
-    if isinstance(shape, Capsule) and abs(r22) <= LEVEL_TOLERANCE:
-        half = 0.5 * shape.length()
-        return "segment", (px - half * r02, py - half * r12, px + half * r02, py + half * r12), shape.radius(), pz, pz
+
+        def box(rows: list[list[float]]) -> _Planar | None:
+            (r00, r01, _, px), (r10, r11, _, py), (r20, r21, _, pz) = rows
+            if abs(r20) > LEVEL_TOLERANCE or abs(r21) > LEVEL_TOLERANCE:
+                return None
+            ax, ay, bx, by = hx * r00, hx * r10, hy * r01, hy * r11  # the half sizes along the box's x and y axes
+            corners = [(px + ax + bx, py + ay + by), (px - ax + bx, py - ay + by), (px - ax - bx, py - ay - by)]
+            corners.append((px + ax - bx, py + ay - by))
+            return "rectangle", (px, py, r00, r10, r01, r11, hx, hy), corners, 0.0, pz - hz, pz + hz
+
+        return box
+    if isinstance(shape, Capsule):
+        radius, half = shape.radius(), 0.5 * shape.length()
+
+        def capsule(rows: list[list[float]]) -> _Planar | None:
+            (_, _, r02, px), (_, _, r12, py), (_, _, r22, pz) = rows
+            if abs(r22) > LEVEL_TOLERANCE:
+                return None
+            ends = [(px - half * r02, py - half * r12), (px + half * r02, py + half * r12)]
+            return "segment", (*ends[0], *ends[1]), ends, radius, pz, pz
+
+        return capsule
     if isinstance(shape, Sphere):
-        return "point", (px, py), shape.radius(), pz, pz
+        radius = shape.radius()
+
+        def ball(rows: list[list[float]]) -> _Planar | None:
+            (_, _, _, px), (_, _, _, py), (_, _, _, pz) = rows
+            return "point", (px, py), [(px, py)], radius, pz, pz
+
+        return ball
+    return _no_ground_plane_form
+
+
+def _no_ground_plane_form(rows: list[list[float]]) -> None:
     return None
 
 
-def _core_vertices(kind: str, core: tuple[float, ...]) -> list[tuple[float, float]]:
-    if kind == "point":
-        return [core]
-    if kind == "segment":
-        return [core[:2], core[2:]]
-    cx, cy, ux, uy, vx, vy, hx, hy = core
-    return [
-        (cx + a * hx * ux + b * hy * vx, cy + a * hx * uy + b * hy * vy)
-        for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))
-    ]
+def _on_ground_plane(shape: Shape, rows: list[list[float]]) -> _Planar | None:
+    """:func:`_ground_plane_form` of ``shape`` at the pose of ``rows``."""
+    return _ground_plane_form(shape)(rows)
 
 
 def _onto_core(kind: str, core: tuple[float, ...], x: float, y: float) -> tuple[float, float]:
@@ -393,6 +420,50 @@ def _onto_core(kind: str, core: tuple[float, ...], x: float, y: float) -> tuple[
     return cx + a * ux + b * vx, cy + a * uy + b * vy
 
 
+def _planar_closest_points(
+    planar_a: _Planar, planar_b: _Planar, height: float
+) -> tuple[float, float, float, float, float] | None:
+    """The closest points ``(x_a, y_a, x_b, y_b, z)`` of two solids on the ground plane (:func:`_on_ground_plane`),
+    or None (see :func:`planar_witness_points`); ``height``: the z where both span heights."""
+    kind_a, core_a, vertices_a, radius_a, lo_a, hi_a = planar_a
+    kind_b, core_b, vertices_b, radius_b, lo_b, hi_b = planar_b
+    if max(lo_a, lo_b) > min(hi_a, hi_b) or (lo_a == hi_a and lo_b == hi_b and lo_a != lo_b):
+        return None  # no height in common, or two flat solids at different heights
+    if lo_a == hi_a:
+        z = lo_a
+    elif lo_b == hi_b:
+        z = lo_b
+    else:
+        z = min(max(min(max(height, lo_a), hi_a), lo_b), hi_b)
+    best = math.inf
+    for x, y in vertices_a:
+        bx, by = _onto_core(kind_b, core_b, x, y)
+        squared = (x - bx) ** 2 + (y - by) ** 2
+        if squared < best:
+            best, ax, ay, cx, cy = squared, x, y, bx, by
+    for x, y in vertices_b:
+        px, py = _onto_core(kind_a, core_a, x, y)
+        squared = (px - x) ** 2 + (py - y) ** 2
+        if squared < best:
+            best, ax, ay, cx, cy = squared, px, py, x, y
+    gap = math.sqrt(best)
+    if not gap > radius_a + radius_b:
+        return None
+    nx, ny = (ax - cx) / gap, (ay - cy) / gap
+    if kind_a != "point" and kind_b != "point":
+        # A closest pair of the cores where neither is a point (whose projection is the distance itself): every
+        # vertex of a on its side of the gap along n, every vertex of b on its own (else the cores cross).
+        slack = LEVEL_TOLERANCE * (1.0 + abs(ax) + abs(ay))
+        side_a, side_b = nx * ax + ny * ay - slack, nx * cx + ny * cy + slack
+        for x, y in vertices_a:
+            if nx * x + ny * y < side_a:
+                return None
+        for x, y in vertices_b:
+            if nx * x + ny * y > side_b:
+                return None
+    return ax - radius_a * nx, ay - radius_a * ny, cx + radius_b * nx, cy + radius_b * ny, z
+
+
 def planar_witness_points(
     shape_a: Shape, pose_a: RigidTransform, shape_b: Shape, pose_b: RigidTransform, point_b: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray] | None:
@@ -406,43 +477,17 @@ def planar_witness_points(
     flat solid's, else that of ``point_b`` brought into both solids' heights, as the alternating projections
     leave it. None where the cores are not separated by more than the radii (the alternating projections
     decide)."""
-    rows_a, rows_b = pose_a.GetAsMatrix34().tolist(), pose_b.GetAsMatrix34().tolist()
-    planar_a, planar_b = _on_ground_plane(shape_a, rows_a), _on_ground_plane(shape_b, rows_b)
-    if planar_a is None or planar_b is None:
+    planar_a = _on_ground_plane(shape_a, pose_a.GetAsMatrix34().tolist())
+    if planar_a is None:
         return None
-    kind_a, core_a, radius_a, lo_a, hi_a = planar_a
-    kind_b, core_b, radius_b, lo_b, hi_b = planar_b
-    if max(lo_a, lo_b) > min(hi_a, hi_b) or (lo_a == hi_a and lo_b == hi_b and lo_a != lo_b):
-        return None  # no height in common, or two flat solids at different heights
-    if lo_a == hi_a:
-        z = lo_a
-    elif lo_b == hi_b:
-        z = lo_b
-    else:
-        z = min(max(min(max(float(point_b[2]), lo_a), hi_a), lo_b), hi_b)
-    vertices_a, vertices_b = _core_vertices(kind_a, core_a), _core_vertices(kind_b, core_b)
-    best = math.inf
-    for x, y in vertices_a:
-        bx, by = _onto_core(kind_b, core_b, x, y)
-        if (x - bx) ** 2 + (y - by) ** 2 < best:
-            best, (ax, ay, cx, cy) = (x - bx) ** 2 + (y - by) ** 2, (x, y, bx, by)
-    for x, y in vertices_b:
-        px, py = _onto_core(kind_a, core_a, x, y)
-        if (px - x) ** 2 + (py - y) ** 2 < best:
-            best, (ax, ay, cx, cy) = (px - x) ** 2 + (py - y) ** 2, (px, py, x, y)
-    gap = math.sqrt(best)
-    if not gap > radius_a + radius_b:
+    planar_b = _on_ground_plane(shape_b, pose_b.GetAsMatrix34().tolist())
+    if planar_b is None:
         return None
-    nx, ny = (ax - cx) / gap, (ay - cy) / gap
-    # A closest pair of the cores: every vertex of a on its side of the gap along n, every vertex of b on its own.
-    slack = LEVEL_TOLERANCE * (1.0 + abs(ax) + abs(ay))
-    if min(nx * x + ny * y for x, y in vertices_a) < nx * ax + ny * ay - slack:
+    found = _planar_closest_points(planar_a, planar_b, float(point_b[2]))
+    if found is None:
         return None
-    if max(nx * x + ny * y for x, y in vertices_b) > nx * cx + ny * cy + slack:
-        return None
-    on_a = np.array([ax - radius_a * nx, ay - radius_a * ny, z])
-    on_b = np.array([cx + radius_b * nx, cy + radius_b * ny, z])
-    return on_a, on_b
+    ax, ay, bx, by, z = found
+    return np.array([ax, ay, z]), np.array([bx, by, z])
 
 
 def witness_points(
@@ -452,6 +497,41 @@ def witness_points(
     to the ground plane, else :func:`refined_witness_points` (the plain form, equal to rounding)."""
     found = planar_witness_points(shape_a, pose_a, shape_b, pose_b, point_b)
     return refined_witness_points(shape_a, pose_a, shape_b, pose_b, point_b) if found is None else found
+
+
+class AnchoredWitnessPoints:
+    """:func:`witness_points` of a moving solid ``shape_a`` and a solid ``shape_b`` anchored at ``pose_b``
+    (``X_WB``), what does not move read once here: a's kind and sizes, b's pose and its planar form
+    (:func:`planar_witness_points`). The robot-obstacle pairs' hot path; equal to :func:`refined_witness_points`
+    to rounding (tests hold it)."""
+
+    def __init__(self, shape_a: Shape, shape_b: Shape, pose_b: RigidTransform) -> None:
+        self._shape_a, self._shape_b, self._pose_b = shape_a, shape_b, pose_b
+        self._form_a = _ground_plane_form(shape_a)
+        self._rows_b = pose_b.GetAsMatrix34().tolist()
+        self._planar_b = _on_ground_plane(shape_b, self._rows_b)
+
+    def __call__(self, pose_a: RigidTransform, p_b: np.ndarray) -> tuple[Point, Point, float, Point]:
+        """The closest points ``(on_a, on_b)`` (world, m), their distance (m) and the unit normal from b to a, each
+        point and the normal as three floats, at a's pose ``X_WA``; ``p_b``: a point of b near its witness point,
+        in b's frame (Drake's ``p_BCb``)."""
+        (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = self._rows_b
+        x, y, z = p_b.tolist()
+        height = r20 * x + r21 * y + r22 * z + pz
+        if self._planar_b is not None:
+            planar_a = self._form_a(pose_a.GetAsMatrix34().tolist())
+            found = None if planar_a is None else _planar_closest_points(planar_a, self._planar_b, height)
+            if found is not None:
+                ax, ay, bx, by, level = found
+                gx, gy = ax - bx, ay - by
+                distance = math.sqrt(gx * gx + gy * gy)
+                return (ax, ay, level), (bx, by, level), distance, (gx / distance, gy / distance, 0.0)
+        point_b = np.array([r00 * x + r01 * y + r02 * z + px, r10 * x + r11 * y + r12 * z + py, height])
+        on_a, on_b = refined_witness_points(self._shape_a, pose_a, self._shape_b, self._pose_b, point_b)
+        gap = (on_a - on_b).tolist()
+        distance = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
+        normal = (gap[0] / distance, gap[1] / distance, gap[2] / distance)
+        return tuple(on_a.tolist()), tuple(on_b.tolist()), distance, normal
 
 
 #: The colours of the illustration role: the robot's primitives and the obstacles.
