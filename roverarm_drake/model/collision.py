@@ -511,10 +511,10 @@ class AnchoredWitnessPoints:
         self._rows_b = pose_b.GetAsMatrix34().tolist()
         self._planar_b = _on_ground_plane(shape_b, self._rows_b)
 
-    def __call__(self, pose_a: RigidTransform, p_b: np.ndarray) -> tuple[Point, Point, float, Point]:
+    def __call__(self, pose_a: RigidTransform, p_b: np.ndarray) -> tuple[Point, Point, float, Point] | None:
         """The closest points ``(on_a, on_b)`` (world, m), their distance (m) and the unit normal from b to a, each
         point and the normal as three floats, at a's pose ``X_WA``; ``p_b``: a point of b near its witness point,
-        in b's frame (Drake's ``p_BCb``)."""
+        in b's frame (Drake's ``p_BCb``). None where the projections meet (the solids touch: no normal)."""
         (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = self._rows_b
         x, y, z = p_b.tolist()
         height = r20 * x + r21 * y + r22 * z + pz
@@ -530,6 +530,8 @@ class AnchoredWitnessPoints:
         on_a, on_b = refined_witness_points(self._shape_a, pose_a, self._shape_b, self._pose_b, point_b)
         gap = (on_a - on_b).tolist()
         distance = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
+        if distance == 0.0:
+            return None
         normal = (gap[0] / distance, gap[1] / distance, gap[2] / distance)
         return tuple(on_a.tolist()), tuple(on_b.tolist()), distance, normal
 

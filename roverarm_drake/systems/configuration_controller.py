@@ -544,8 +544,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
 
         def _make_calc_solve_avoiding(self):
             """The solve's calc with the distance rows: ``dls``: eq. 25, then the rows inside the influence
-            distance as weighted tasks (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`, added
-            to the solve's normal equations: :func:`~roverarm_drake.control.avoidance.solve_adding_distance_rows`);
+            distance as weighted tasks (:func:`~roverarm_drake.control.avoidance.solve_with_distance_rows`, from
+            the free solve's Cholesky factor: :func:`~roverarm_drake.control.avoidance.solve_adding_distance_rows`);
             ``qp``: the prepared QP (:class:`~roverarm_drake.control.qp.LimitedRatesQP`, DAQP) with their
             velocity dampers; ``holistic``: the prepared holistic QP with NEO's
             (:func:`~roverarm_drake.control.avoidance.neo_velocity_dampers`)."""

@@ -179,8 +179,11 @@ class ObstacleDistances(LeafSystem):
                 robot_first, primitive, obstacle, witness = part
                 pose = query.GetPoseInWorld(id_a if robot_first else id_b)
                 # A row's pair without Drake's closed form; the others' GJK distances are accurate to ~1e-6 m.
+                refined = None
                 if witness is not None and distance > 0:
-                    point, _, distance, normal = witness(pose, pair.p_BCb if robot_first else pair.p_ACa)
+                    refined = witness(pose, pair.p_BCb if robot_first else pair.p_ACa)
+                if refined is not None:
+                    point, _, distance, normal = refined
                 elif robot_first:
                     point, normal = in_world(pose, pair.p_ACa), pair.nhat_BA_W
                 else:
