@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
 from pydrake.common.value import Value
 from pydrake.geometry import FramePoseVector, GeometryId, SceneGraph
 from pydrake.systems.framework import Context, LeafSystem
@@ -41,7 +40,7 @@ class RobotGeometryPoses(LeafSystem):
         self.DeclareAbstractOutputPort(
             "geometry_pose",
             lambda: Value[FramePoseVector](FramePoseVector()),
-            self._calc_poses,
+            self._make_calc_poses(),
             prerequisites_of_calc={self._configuration_port.ticket()},
         )
 
@@ -70,6 +69,15 @@ class RobotGeometryPoses(LeafSystem):
         """The obstacles' geometry ids, in their order."""
         return list(self._scene.obstacle_ids)
 
-    def _calc_poses(self, context: Context, output) -> None:
-        q = np.asarray(self._configuration_port.Eval(context))
-        self._scene.frame_pose_vector(self._robot, q, output.get_mutable_value())
+    def _make_calc_poses(self):
+        """The pose port's calc, the system's parts bound once (on the distance rows' path)."""
+        configuration_of, frame_pose_vector, robot = (
+            self._configuration_port.Eval,
+            self._scene.frame_pose_vector,
+            self._robot,
+        )
+
+        def calc(context: Context, output) -> None:
+            frame_pose_vector(robot, configuration_of(context), output.get_mutable_value())
+
+        return calc
