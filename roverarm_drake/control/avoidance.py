@@ -23,7 +23,13 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import lapack
 
-from roverarm_drake.control.law import ActiveSystem, RateSolution, SingularJacobianError
+from roverarm_drake.control.law import (
+    ActiveSystem,
+    ConfigurationControlLaw,
+    ControlWeights,
+    RateSolution,
+    SingularJacobianError,
+)
 
 
 class DistanceRows(NamedTuple):
@@ -70,15 +76,28 @@ class AvoidanceSettings:
                 f"got {self.influence_distance}"
             )
 
-    def weight(self, distances: np.ndarray) -> np.ndarray:
-        """``w(d)`` of each distance (the module's schedule)."""
+    def weight_of(self, distance: float) -> float:
+        """``w(d)`` of one distance (the module's schedule)."""
         d_s, d_i = self.safety_distance, self.influence_distance
-        u = np.clip((d_i - np.asarray(distances, float)) / (d_i - d_s), 0.0, 1.0)
+        u = min(max((d_i - distance) / (d_i - d_s), 0.0), 1.0)
         return self.max_weight * u * u * (3.0 - 2.0 * u)
 
+    def weight(self, distances: np.ndarray) -> np.ndarray:
+        """``w(d)`` of each distance (:meth:`weight_of` entry by entry: the rows are few, numpy's calls on
+        them cost more than the floats)."""
+        distances = np.asarray(distances, float)
+        weight_of = self.weight_of
+        return np.array([weight_of(d) for d in distances.ravel().tolist()]).reshape(distances.shape)
+
+    def slowest_approach_of(self, distance: float) -> float:
+        """``-k (d - d_s)``: the fastest rate at which a row lets its distance ``d`` fall (m/s)."""
+        return -self.gain * (distance - self.safety_distance)
+
     def slowest_approach(self, distances: np.ndarray) -> np.ndarray:
-        """``-k (d - d_s)``: the fastest rate at which a row lets its distance fall (m/s)."""
-        return -self.gain * (np.asarray(distances, float) - self.safety_distance)
+        """:meth:`slowest_approach_of` of each distance."""
+        distances = np.asarray(distances, float)
+        approach_of = self.slowest_approach_of
+        return np.array([approach_of(d) for d in distances.ravel().tolist()]).reshape(distances.shape)
 
 
 def solve_with_distance_rows(
@@ -96,7 +115,7 @@ def solve_with_distance_rows(
         SingularJacobianError: the normal matrix is not positive definite.
     """
     weights = settings.weight(rows.distances)
-    if not np.any(weights):
+    if not weights.any():
         return free
     free_rates = free.configuration_rate
     targets = np.maximum(settings.slowest_approach(rows.distances), rows.jacobian @ free_rates)
@@ -110,6 +129,55 @@ def solve_with_distance_rows(
     if info != 0:
         raise SingularJacobianError("the normal matrix with the distance rows is not positive definite")
     return RateSolution(rates, system.full_jacobian, jacobian, free.damping, None, system.task, free.constraint_rows)
+
+
+def solve_adding_distance_rows(
+    law: ConfigurationControlLaw,
+    free: RateSolution,
+    desired_task: np.ndarray,
+    desired_task_rate: np.ndarray,
+    weights: ControlWeights,
+    rows: DistanceRows,
+    settings: AvoidanceSettings,
+) -> RateSolution:
+    """:func:`solve_with_distance_rows` at the ``q`` of ``free``, a solve of eq. 25 by ``law`` there, from the
+    Cholesky factor of the normal matrix ``N`` that ``free`` solved with
+    (:attr:`~roverarm_drake.control.law.RateSolution.normal_factor`, its ``lambda^2`` in it), the active system not
+    built again: by the Woodbury identity the rows' solve is ``qdot_0 + U M^-1 (rhs_d - J_d qdot_0)``, ``U =
+    N^-1 J_d^T`` (one solve with the factor), ``M = W_d^-1 + J_d U`` (as many rows and columns as rows with a
+    weight). The plain form on :meth:`~roverarm_drake.control.law.ConfigurationControlLaw.active_system_of` where
+    ``free`` has no factor (a square ``J qdot = rhs``, another solver). Equal to the plain form to rounding.
+
+    Raises:
+        SingularJacobianError: the normal matrix is not positive definite.
+    """
+    factor = free.normal_factor
+    if factor is None:
+        system = law.active_system_of(free, desired_task, desired_task_rate, weights)
+        return solve_with_distance_rows(system, weights.velocity, free, rows, settings)
+    distances = rows.distances.tolist()
+    weight_of, approach_of = settings.weight_of, settings.slowest_approach_of
+    row_weights = [weight_of(d) for d in distances]
+    if not any(row_weights):
+        return free
+    jacobian = rows.jacobian
+    if not all(row_weights):  # a row at the influence distance adds nothing: left out
+        kept = [k for k, w in enumerate(row_weights) if w]
+        jacobian, distances, row_weights = jacobian[kept], [distances[k] for k in kept], [row_weights[k] for k in kept]
+    free_rates = free.configuration_rate
+    spread, info = lapack.dpotrs(factor, jacobian.T)
+    if info != 0:
+        raise SingularJacobianError("the normal matrix with the distance rows is not positive definite")
+    approaches = np.dot(jacobian, free_rates).tolist()
+    # Each row's target less the free motion's rate: max(-k (d - d_s), n^T J_C qdot_0) - n^T J_C qdot_0.
+    shortfalls = [max(approach_of(d), a) - a for d, a in zip(distances, approaches, strict=True)]
+    coupling = np.dot(jacobian, spread)
+    if len(shortfalls) == 1:
+        rates = free_rates + spread[:, 0] * (shortfalls[0] / (1.0 / row_weights[0] + coupling.item()))
+    else:
+        coupling.flat[:: len(shortfalls) + 1] += [1.0 / w for w in row_weights]
+        rates = free_rates + np.dot(spread, np.linalg.solve(coupling, shortfalls))
+    return RateSolution(rates, free.full_jacobian, free.jacobian, free.damping, None, free.task, free.constraint_rows)
 
 
 #: The fastest approach (m/s) a velocity damper is kept for; a row allowing more is left out of the QP.

@@ -161,6 +161,9 @@ class RateSolution:
         task: the task vector ``X(q)`` at the solve's ``q``, size 2 + r (None when not given).
         constraint_rows: the rows of ``J`` that are the drive's constraints (its layout's
             ``constraint_rows``; empty for a holonomic base).
+        normal_factor: the upper Cholesky factor ``C`` of the normal matrix ``C^T C = J^T W_t J + W_v + lambda^2 I``
+            the solve factored (LAPACK's ``dposv``), when it solved the normal equations (None: a square
+            ``J qdot = rhs``, or another solver).
     """
 
     def __init__(
@@ -172,8 +175,10 @@ class RateSolution:
         singular_values: np.ndarray | None = None,
         task: np.ndarray | None = None,
         constraint_rows: slice = slice(0, 0),
+        normal_factor: np.ndarray | None = None,
     ) -> None:
         self.configuration_rate = configuration_rate
+        self.normal_factor = normal_factor
         self.constraint_rows = constraint_rows
         self.full_jacobian = full_jacobian
         self.jacobian = full_jacobian if jacobian is None else jacobian
@@ -398,6 +403,18 @@ class ConfigurationControlLaw:
     ) -> ActiveSystem:
         """The rows of ``J`` and ``rhs`` whose task weight is positive, at ``q``."""
         task, full_jacobian = self._task_and_jacobian(np.asarray(q, float))
+        return self._active_system(task, full_jacobian, desired_task, desired_task_rate, weights)
+
+    def active_system_of(
+        self, solution: RateSolution, desired_task: np.ndarray, desired_task_rate: np.ndarray, weights: ControlWeights
+    ) -> ActiveSystem:
+        """:meth:`active_system` at the ``q`` of ``solution``, a solve of eq. 25 there (its ``X`` and ``J``, not
+        computed again)."""
+        return self._active_system(solution.task, solution.full_jacobian, desired_task, desired_task_rate, weights)
+
+    def _active_system(
+        self, task: np.ndarray, full_jacobian: np.ndarray, desired_task, desired_task_rate, weights: ControlWeights
+    ) -> ActiveSystem:
         rhs = self._rhs(task, desired_task, desired_task_rate, weights.gains)
         active = weights.active_rows
         if active is None:
@@ -429,7 +446,7 @@ class ConfigurationControlLaw:
         full_jacobian, jacobian, rhs, task_weights, task = self.active_system(
             q, desired_task, desired_task_rate, weights
         )
-        values = None
+        values = normal_factor = None
         damping = 0.0
         if robustness is not None:
             values = singular_values(jacobian)
@@ -452,10 +469,12 @@ class ConfigurationControlLaw:
             normal_matrix = np.dot(weighted_transpose, jacobian) + weights.velocity_diagonal
             if damping:
                 normal_matrix += damping * np.eye(len(q))
-            _, rates, info = lapack.dposv(normal_matrix, np.dot(weighted_transpose, rhs))
+            normal_factor, rates, info = lapack.dposv(normal_matrix, np.dot(weighted_transpose, rhs))
             if info != 0:
                 raise SingularJacobianError(self._singular_message(q, jacobian))
-        return RateSolution(rates, full_jacobian, jacobian, damping, values, task, self.layout.constraint_rows)
+        return RateSolution(
+            rates, full_jacobian, jacobian, damping, values, task, self.layout.constraint_rows, normal_factor
+        )
 
     def jacobian_any_scalar(self, q: np.ndarray) -> np.ndarray:
         """The stacked ``J`` at ``q`` of any scalar type (object arrays of ``AutoDiffXd``), from the
