@@ -82,6 +82,13 @@ def obstacle_metrics(result: SimulationResult) -> dict:
     }
 
 
+def smallest_signed_distance(result: SimulationResult) -> float | None:
+    """The smallest logged signed distance between the robot and any obstacle (m), None without a logged
+    sample."""
+    table = _table(result)
+    return float(table[:, :, 0].min()) if table.size else None
+
+
 def collision(result: SimulationResult) -> str | None:
     """A collision, when a logged signed distance fell below zero: the pair, where and when it first did,
     and the deepest; None otherwise."""

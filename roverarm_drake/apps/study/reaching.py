@@ -14,6 +14,10 @@ Two modes (``reaching.mode``):
   and the redundancy goes to the default soft tasks of
   :mod:`roverarm_drake.model.reaching_tasks` (:func:`tip_only_scenario_yaml`,
   :func:`random_tip_only_task`).
+
+In either mode ``reaching.obstacles`` adds upright cylinders near the straight line of the tip's motion
+(:func:`draw_obstacles`), drawn after the task from the task's own generator: the same for every variant
+of a sample. Each scenario then has ``avoidance: {enabled: false}``; a variant turns it on.
 """
 
 from __future__ import annotations
@@ -26,9 +30,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from roverarm_drake.apps.study.parsed import parse_scenario_once
+from roverarm_drake.model.collision import Obstacle, nearest_pair_at
 from roverarm_drake.model.kinematics import RoverArmGeometry, end_effector_position
 from roverarm_drake.model.reaching_tasks import TIP_ONLY_WEIGHTS, tip_only_soft_tasks
 from roverarm_drake.run.plan import make_control_plan
+from roverarm_drake.scenario.obstacles_config import AvoidanceConfig, Cylinder, ObstaclePose, to_obstacle
 from roverarm_drake.scenario.schema import ScenarioError, parse_scenario
 
 #: Ranges of the random draws (closed intervals).
@@ -47,6 +53,11 @@ MIN_TARGET_DISTANCE = 0.05
 #: Draws in a row that may be refused before a task is given up (a refused draw is drawn again): a
 #: singular start is rare, so only settings that refuse every draw reach it.
 MAX_DRAWS = 100
+#: ``reaching.obstacles``: each cylinder's height (m), standing on the ground: above the arm's plane
+#: (``avoidance.arm_height``, 9 cm by default).
+OBSTACLE_HEIGHT = 0.3
+#: ... and the draws of one cylinder that may be refused before the task is drawn again.
+MAX_OBSTACLE_DRAWS = 20
 
 _TEMPLATE = """
 robot: {{rover_length: {rover_length!r}, link_lengths: {links}}}
@@ -76,6 +87,7 @@ class ReachingTask:
         end_effector_offset: target tip position minus the initial one (m).
         tip_target: ``tip_only``: the tip's target ``[x, y]`` in the world (m); None for ``fixed_tasks``
             (whose heading and elbow offsets the ``tip_only`` mode leaves at 0).
+        obstacles: upright cylinders, each ``(x, y, radius)`` of its axis and radius (m); empty: none.
     """
 
     rover_length: float
@@ -85,6 +97,7 @@ class ReachingTask:
     elbow_offsets: tuple[float, ...]
     end_effector_offset: tuple[float, float]
     tip_target: tuple[float, float] | None = None
+    obstacles: tuple[tuple[float, float, float], ...] = ()
 
 
 def _floats(values: Sequence[float]) -> str:
@@ -135,6 +148,7 @@ def reaching_scenario_yaml(
         time_scaling=time_scaling,
         log_period=float(log_period),
     )
+    text += obstacles_yaml(task)
     if sample_period is not None:
         text += f"controller: {{sample_period: {float(sample_period)!r}}}\n"
     return text
@@ -198,9 +212,83 @@ def tip_only_scenario_yaml(
         simulation_duration=float(simulation_duration),
         log_period=float(log_period),
     )
+    text += obstacles_yaml(task)
     if sample_period is not None:
         text += f"controller: {{sample_period: {float(sample_period)!r}}}\n"
     return text
+
+
+def obstacles_yaml(task: ReachingTask) -> str:
+    """The scenario's ``obstacles:`` of ``task`` (cylinders ``obstacle_<k>``) and ``avoidance: {enabled: false}``;
+    "" without obstacles."""
+    if not task.obstacles:
+        return ""
+    lines = ["obstacles:"]
+    for k, (x, y, radius) in enumerate(task.obstacles):
+        pose = _floats([x, y, 0.5 * OBSTACLE_HEIGHT])
+        lines.append(
+            f"  - !Cylinder {{name: obstacle_{k}, radius: {float(radius)!r}, length: {OBSTACLE_HEIGHT!r}, "
+            f"pose: {{xyz: {pose}}}}}"
+        )
+    return "\n".join([*lines, "avoidance: {enabled: false}", ""])
+
+
+def task_tip_target(task: ReachingTask) -> np.ndarray:
+    """The tip's target of ``task`` in the world (m): ``tip_target``, or the start tip plus the offset."""
+    if task.tip_target is not None:
+        return np.asarray(task.tip_target, float)
+    geometry = RoverArmGeometry(task.rover_length, task.link_lengths)
+    start = end_effector_position(np.asarray(task.initial_configuration, float), geometry)
+    return start + np.asarray(task.end_effector_offset, float)
+
+
+def _cylinder(name: str, x: float, y: float, radius: float) -> Obstacle:
+    config = Cylinder(radius=radius, length=OBSTACLE_HEIGHT, pose=ObstaclePose(xyz=[x, y, 0.5 * OBSTACLE_HEIGHT]))
+    return dataclasses.replace(to_obstacle(config, 0), name=name)
+
+
+def draw_obstacles(
+    rng: random.Random, task: ReachingTask, draw: tuple
+) -> tuple[tuple[tuple[float, float, float], ...] | None, str]:
+    """Upright cylinders for ``task`` from ``rng`` (``draw``: the setting's
+    :func:`~roverarm_drake.apps.study.obstacle_options.obstacle_draw_key`), or None and why when one of
+    them found no place.
+
+    Each cylinder's radius is uniform in its range, its centre on the straight line from the start tip to
+    the target at a uniform fraction of ``along``, moved across the line by a uniform offset within
+    ``lateral``. A draw is refused, and drawn again (at most :data:`MAX_OBSTACLE_DRAWS` times a cylinder), when the
+    cylinder comes closer than ``clearance`` to the robot at its start (the signed distance of a
+    ``SceneGraph``: :func:`~roverarm_drake.model.collision.nearest_pair_at`, with the scenario's default
+    collision geometry) or than ``clearance`` plus a link's radius to the target point. Cylinders may
+    overlap each other.
+    """
+    count, radius_range, along_range, lateral, clearance = draw
+    geometry = AvoidanceConfig().collision_geometry()
+    robot = RoverArmGeometry(task.rover_length, task.link_lengths)
+    q0 = np.asarray(task.initial_configuration, float)
+    start = end_effector_position(q0, robot)
+    target = task_tip_target(task)
+    line = target - start
+    length = float(np.hypot(*line))
+    across = np.array([-line[1], line[0]]) / length if length > 0 else np.zeros(2)
+    placed: list[tuple[float, float, float]] = []
+    for k in range(count):
+        for _ in range(MAX_OBSTACLE_DRAWS):
+            radius = rng.uniform(*radius_range)
+            centre = start + rng.uniform(*along_range) * line + rng.uniform(-lateral, lateral) * across
+            if np.hypot(*(centre - target)) - radius < clearance + geometry.link_radius:
+                continue
+            cylinder = _cylinder(f"obstacle_{k}", float(centre[0]), float(centre[1]), radius)
+            if nearest_pair_at(robot, geometry, [cylinder], q0)[0] < clearance:
+                continue
+            placed.append((float(centre[0]), float(centre[1]), float(radius)))
+            break
+        else:
+            return None, (
+                f"reaching.obstacles: obstacle_{k} found no place {clearance:g} m clear of the start and the target "
+                f"in {MAX_OBSTACLE_DRAWS} draws"
+            )
+    return tuple(placed), ""
 
 
 def random_tip_only_task(rng: random.Random, target_radius: float) -> ReachingTask:
@@ -281,6 +369,7 @@ def reaching_task_at(
     simulation_duration: float = 3.0,
     mode: str = "fixed_tasks",
     target_radius: float = 1.0,
+    obstacles: tuple | None = None,
     **options: object,
 ) -> tuple[ReachingTask, str]:
     """Task ``index`` of the study seeded ``seed``, and its scenario YAML: the same for the same pair, anywhere.
@@ -300,15 +389,23 @@ def reaching_task_at(
         mode: ``fixed_tasks`` or ``tip_only`` (:data:`MODES`); task ``index`` of both has the same rover and
             start (the same draws), unless a draw was refused.
         target_radius: ``tip_only``: the radius of the targets' disc around P (m).
+        obstacles: cylinders drawn after the task from its generator (:func:`draw_obstacles`; the setting's
+            :func:`~roverarm_drake.apps.study.obstacle_options.obstacle_draw_key`), None: none. A task
+            whose cylinders find no place is drawn again.
         **options: further keyword arguments of :func:`reaching_scenario_yaml`.
     """
     rng = random.Random(f"reaching/{seed}/{index}")
     for _ in range(MAX_DRAWS):
+        task = random_tip_only_task(rng, target_radius) if mode == "tip_only" else random_reaching_task(rng)
+        if obstacles is not None:
+            placed, why = draw_obstacles(rng, task, obstacles)
+            if placed is None:
+                refusal = ScenarioError(why)
+                continue
+            task = dataclasses.replace(task, obstacles=placed)
         if mode == "tip_only":
-            task = random_tip_only_task(rng, target_radius)
             text = tip_only_scenario_yaml(task, simulation_duration, **options)
         else:
-            task = random_reaching_task(rng)
             text = reaching_scenario_yaml(task, simulation_duration, **options)
         try:
             make_control_plan(parse_scenario_once(text))  # the plan refuses a singular start
@@ -319,9 +416,32 @@ def reaching_task_at(
     raise ScenarioError(f"{refusal} (each of the {MAX_DRAWS} draws of reaching task {index} was refused)")
 
 
+def obstacle_gap(task: ReachingTask) -> float:
+    """The smallest gap between the straight line from the start tip to the target and an obstacle's
+    surface (m; negative where the line crosses one)."""
+    start = end_effector_position(
+        np.asarray(task.initial_configuration, float), RoverArmGeometry(task.rover_length, task.link_lengths)
+    )
+    line = task_tip_target(task) - start
+    gaps = []
+    for x, y, radius in task.obstacles:
+        offset = np.array([x, y]) - start
+        along = float(np.clip(offset @ line / max(float(line @ line), 1e-300), 0.0, 1.0))
+        gaps.append(float(np.hypot(*(offset - along * line))) - radius)
+    return min(gaps)
+
+
 def reaching_parameters(task: ReachingTask) -> dict[str, float | int]:
     """The draws of ``task`` a study bins its success rate by: links, offsets (m, rad); for a ``tip_only``
-    task the target's distance from P and its bearing from the rover's axis, ``|bearing|`` (rad)."""
+    task the target's distance from P and its bearing from the rover's axis, ``|bearing|`` (rad); with
+    obstacles their smallest gap to the tip's straight line (m, :func:`obstacle_gap`)."""
+    parameters = _task_parameters(task)
+    if task.obstacles:
+        parameters["reaching.obstacle_gap"] = obstacle_gap(task)
+    return parameters
+
+
+def _task_parameters(task: ReachingTask) -> dict[str, float | int]:
     if task.tip_target is not None:
         x, y, heading = task.initial_configuration[:3]
         dx, dy = task.tip_target[0] - x, task.tip_target[1] - y

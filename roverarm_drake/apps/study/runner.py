@@ -32,6 +32,7 @@ from roverarm_drake.apps.study.spec import SpecError, SweepSpec
 from roverarm_drake.model.arm import tip_task_of
 from roverarm_drake.multibody.diagram import make_multibody_diagram
 from roverarm_drake.multibody.plant import check_multibody_scenario
+from roverarm_drake.run.obstacle_results import COLLISION, collision, smallest_signed_distance
 from roverarm_drake.run.plan import make_control_plan
 from roverarm_drake.run.results import multibody_metrics
 from roverarm_drake.run.simulation import SimulationResult, simulate
@@ -66,6 +67,7 @@ ROW_FIELDS = (
     "joint_limit_violations",
     "control_step_median",
     "control_step_p99",
+    "min_signed_distance",
 )
 #: The columns that are timings (s): they differ run to run, the rest of a row is the same anywhere.
 TIMING_FIELDS = ("wall_time", "control_step_median", "control_step_p99")
@@ -163,6 +165,10 @@ def _row_from_result(result: SimulationResult, spec: SweepSpec, watch: ReachWatc
             message = f"{result.stop_reason}; {message}"
     else:
         kind, message = None, None
+    obstacles = "obstacle_distances" in signals
+    collided = collision(result) if obstacles else None
+    if collided is not None:  # a run that touched an obstacle failed, whatever its end
+        reached, kind, message = False, COLLISION, collided
     slip = None
     if "rear_axle_forward_speed" in signals:
         slip = multibody_metrics(result)["max_rear_axle_lateral_slip_ratio"]
@@ -185,9 +191,11 @@ def _row_from_result(result: SimulationResult, spec: SweepSpec, watch: ReachWatc
         "final_time": result.final_time,
         "wall_time": result.wall_time,
         "num_steps": result.num_steps,
-        "strict_success": None if strict is None else within(strict),
+        "strict_success": None if strict is None else within(strict) and collided is None,
         "strict_time_to_target": (
-            time_to_target(result.times, logged, strict) if strict is not None and within(strict) else None
+            time_to_target(result.times, logged, strict)
+            if strict is not None and within(strict) and collided is None
+            else None
         ),
         "early_end": None if watch is None else watch.ended,
         "base_path_length": base_path_length(result),
@@ -195,6 +203,7 @@ def _row_from_result(result: SimulationResult, spec: SweepSpec, watch: ReachWatc
         "joint_limit_violations": joint_limit_violations(result),
         "control_step_median": float(np.median(steps)) if steps.size else None,
         "control_step_p99": float(np.percentile(steps, 99)) if steps.size else None,
+        "min_signed_distance": smallest_signed_distance(result) if obstacles else None,
     }
 
 

@@ -15,6 +15,7 @@ import typing
 
 from pydrake.common.yaml import yaml_dump
 
+from roverarm_drake.apps.study.obstacle_options import obstacle_draw_key
 from roverarm_drake.apps.study.reaching import reaching_parameters, reaching_task_at
 from roverarm_drake.apps.study.spatial_reaching import spatial_parameters, spatial_task_at
 from roverarm_drake.apps.study.spec import SweepSpec, path_annotation
@@ -153,6 +154,7 @@ def run_scenario_text(
                 spec.simulation_duration or 3.0,
                 mode=options.mode,
                 target_radius=options.target_radius,
+                obstacles=obstacle_draw_key(options.obstacles),
                 motion_duration=options.motion_duration,
                 time_scaling=options.time_scaling,
                 feedback_gain=options.feedback_gain,

@@ -21,6 +21,7 @@ import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
+from roverarm_drake.apps.study.obstacle_options import ReachingObstacles, obstacle_options_error
 from roverarm_drake.run.simulation import STALL_BLOCKS, STALL_FACTOR, STALL_WINDOW
 from roverarm_drake.scenario.safe_yaml import YamlInputError, check_yaml_text, read_text_file
 from roverarm_drake.scenario.schema import Scenario
@@ -49,7 +50,9 @@ class ReachingOptions:
     ``feedback_gain`` is every entry of ``K`` but the non-holonomic row's (1/s; in ``tip_only`` the
     tip rows', the soft tasks have their own); ``sample_period`` (s) samples the controller, None for a
     continuous one. ``mode`` is ``fixed_tasks`` (heading and elbow angles prescribed, ``J`` square) or
-    ``tip_only`` (the tip's target alone, anywhere within ``target_radius`` (m) of P).
+    ``tip_only`` (the tip's target alone, anywhere within ``target_radius`` (m) of P). ``obstacles``
+    draws upright cylinders near each task's tip line
+    (:class:`~roverarm_drake.apps.study.obstacle_options.ReachingObstacles`), None: none.
     """
 
     motion_duration: float = 1.0
@@ -59,6 +62,7 @@ class ReachingOptions:
     sample_period: float | None = None
     mode: str = "fixed_tasks"
     target_radius: float = 1.0
+    obstacles: ReachingObstacles | None = None
 
 
 @dataclass
@@ -386,6 +390,8 @@ def _check_generator_setting(path: str, value: object, where: str, generator: st
         raise SpecError(f"{where}: {path} is a setting of the reaching generator; needs generator: reaching")
     if key not in options:
         raise SpecError(f"{where}: {path!r} is not a reaching setting (allowed: {', '.join(options)})")
+    if key == "obstacles":
+        raise SpecError(f"{where}: reaching.obstacles is the same for every variant; set it under reaching")
     if key == "mode" and value not in MODES:
         raise SpecError(f"{where}: reaching.mode takes one of {', '.join(MODES)}, got {value!r}")
     if key in ("mode", "time_scaling") and not isinstance(value, str):
@@ -509,6 +515,10 @@ def parse_spec(text: str, folder: Path | None = None) -> SweepSpec:
             for key in fixed_raw[name]:
                 if key not in options:
                     raise SpecError(f"{name}.{key}: unknown key (allowed: {', '.join(options)})")
+    if isinstance(fixed_raw.get("reaching"), dict):
+        error = obstacle_options_error(fixed_raw["reaching"].get("obstacles"))
+        if error is not None:
+            raise SpecError(error)
     try:
         fixed = yaml_load_typed(schema=_FixedKeys, data=yaml.safe_dump(fixed_raw))
     except (RuntimeError, TypeError, ValueError) as error:

@@ -57,6 +57,7 @@ _COLUMNS = {
     "joint_limit_violations": "INTEGER",
     "control_step_median": "REAL",
     "control_step_p99": "REAL",
+    "min_signed_distance": "REAL",
 }
 
 
@@ -136,8 +137,16 @@ def _tables(connection: sqlite3.Connection) -> dict[str, list[str]]:
 
 
 def _check_schema(connection: sqlite3.Connection, path: Path) -> None:
-    """Refuse a database whose tables are not this version's (an older sweep's, or another program's)."""
+    """Refuse a database whose tables are not this version's (an older sweep's, or another program's); one
+    whose runs table lacks only this version's last columns (``min_signed_distance``) gets them."""
     tables = _tables(connection)
+    runs = tables.get("runs", [])
+    if runs and len(runs) < len(_COLUMNS) and runs == list(_COLUMNS)[: len(runs)]:
+        # A database of a version before this one's last columns: they are added, null in its rows.
+        with _writing(path), connection:
+            for name in list(_COLUMNS)[len(runs) :]:
+                connection.execute(f"ALTER TABLE runs ADD COLUMN {name} {_COLUMNS[name]}")
+        tables = _tables(connection)
     for table, columns in (("runs", list(_COLUMNS)), ("sessions", list(_SESSION_COLUMNS)), ("meta", ["key", "value"])):
         if tables.get(table) != columns:
             have = f"columns {', '.join(tables[table])}" if table in tables else "none"
