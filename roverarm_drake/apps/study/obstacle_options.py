@@ -8,7 +8,6 @@ start and from the target point (:func:`~roverarm_drake.apps.study.reaching.draw
 keys are checked here, before the fixed keys are read, so that a refusal names the field.
 """
 
-
 import math
 from dataclasses import dataclass, field
 

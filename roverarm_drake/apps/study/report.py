@@ -2,7 +2,8 @@
 
 Per variant: the success rate with its 95 % Wilson interval (``scipy.stats``),
 the median and 95th percentile of the time to target over the runs that
-reached, and the failure kinds with their counts. Plots: the success rate
+reached, and the failure kinds with their counts; with obstacles, the collisions and
+the smallest signed distance, beside NEO's reported success rate. Plots: the success rate
 against each varied (or generated) parameter, binned, and a paired scatter of
 the time to target of two variants.
 """
@@ -179,6 +180,87 @@ def metrics_table(spec: SweepSpec, metrics: list[VariantMetrics]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: NEO's reported success rate (Haviland and Corke 2021) and its problems: another benchmark, not a sweep's
+#: tasks; the obstacle table sets it beside each success rate as a reference only.
+NEO_SUCCESS_RATE = 0.742
+NEO_PROBLEMS = 198
+
+
+@dataclass(frozen=True)
+class ObstacleSummary:
+    """The obstacle measures of one variant's stored runs.
+
+    Attributes:
+        variant: its name.
+        runs: its stored runs; ``successes``, ``wilson``: as in :class:`VariantSummary`.
+        collisions: runs of failure kind ``collision`` (a signed distance below zero).
+        min_signed_distance: the smallest signed distance of any of its runs (m; below zero: the deepest
+            overlap), None without a run that logged one.
+        median_min_signed_distance: the median over its runs of each run's smallest (m).
+    """
+
+    variant: str
+    runs: int
+    successes: int
+    wilson: tuple[float, float]
+    collisions: int
+    min_signed_distance: float | None
+    median_min_signed_distance: float | None
+
+
+def obstacle_summaries(spec: SweepSpec, rows: list[dict]) -> list[ObstacleSummary] | None:
+    """One :class:`ObstacleSummary` per variant, in spec order, over the spec's samples; None when no run
+    logged a signed distance (a study without obstacles)."""
+    mine = [r for r in rows if r["sample"] < spec.num_samples]
+    if not any(r.get("min_signed_distance") is not None for r in mine):
+        return None
+    summaries = []
+    for variant in spec.variants:
+        runs = [r for r in mine if r["variant"] == variant]
+        distances = [float(r["min_signed_distance"]) for r in runs if r.get("min_signed_distance") is not None]
+        successes = sum(bool(r["success"]) for r in runs)
+        summaries.append(
+            ObstacleSummary(
+                variant=variant,
+                runs=len(runs),
+                successes=successes,
+                wilson=wilson_interval(successes, len(runs)),
+                collisions=sum(1 for r in runs if r["failure_kind"] == "collision"),
+                min_signed_distance=min(distances) if distances else None,
+                median_min_signed_distance=_median_of(distances),
+            )
+        )
+    return summaries
+
+
+def _metres(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.4f}"
+
+
+def obstacle_table(summaries: list[ObstacleSummary]) -> str:
+    """The obstacle measures per variant in markdown, NEO's success rate beside each, and a line on them."""
+    lines = [
+        "| variant | success rate (95 % Wilson) | NEO, reference only | collisions "
+        "| smallest signed distance (m) | median smallest signed distance (m) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for s in summaries:
+        rate = s.successes / s.runs if s.runs else 0.0
+        lines.append(
+            f"| {s.variant} | {s.successes} of {s.runs}: {rate:.1%} ({s.wilson[0]:.1%}-{s.wilson[1]:.1%}) "
+            f"| {NEO_SUCCESS_RATE:.1%} | {s.collisions} of {s.runs} | {_metres(s.min_signed_distance)} "
+            f"| {_metres(s.median_min_signed_distance)} |"
+        )
+    lines += [
+        "",
+        "Signed distance: the smallest logged distance between the robot's collision primitives and any obstacle "
+        "over a run (below zero: a collision, the run's failure kind). NEO: the success rate Haviland and Corke "
+        f"(2021) report on {NEO_PROBLEMS} problems of another benchmark, not these tasks: a reference only, "
+        "no comparison.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def wilson_interval(successes: int, runs: int, confidence: float = 0.95) -> tuple[float, float]:
     """The Wilson score interval of ``successes`` in ``runs`` ((0, 1) without runs)."""
     if runs == 0:
@@ -230,11 +312,13 @@ def write_csv(
     planned: int,
     partial: bool = False,
     metrics: list[VariantMetrics] | None = None,
+    obstacles: list[ObstacleSummary] | None = None,
 ) -> Path:
     """``summary.csv``: one row per variant (rates as fractions, times in s), with the runs ``planned`` for
-    each variant, whether the summary is ``partial`` (a stopped sweep, or one that lost runs) and the
-    further measures of ``metrics`` (:func:`variant_metrics`; m, m^2, s)."""
-    replace_atomically(path, lambda stream: _write_csv_rows(summaries, stream, planned, partial, metrics))
+    each variant, whether the summary is ``partial`` (a stopped sweep, or one that lost runs), the
+    further measures of ``metrics`` (:func:`variant_metrics`; m, m^2, s) and, with ``obstacles``
+    (:func:`obstacle_summaries`), the collisions and signed distances (m)."""
+    replace_atomically(path, lambda stream: _write_csv_rows(summaries, stream, planned, partial, metrics, obstacles))
     return path
 
 
@@ -271,7 +355,18 @@ def _metric_cells(m: VariantMetrics) -> list[str]:
     ]
 
 
-def _write_csv_rows(summaries: list[VariantSummary], stream, planned: int, partial: bool, metrics=None) -> None:
+_OBSTACLE_COLUMNS = ("collisions", "min_signed_distance", "median_min_signed_distance")
+
+
+def _obstacle_cells(o: ObstacleSummary) -> list[str]:
+    return [str(o.collisions)] + [
+        "" if v is None else f"{v:.6g}" for v in (o.min_signed_distance, o.median_min_signed_distance)
+    ]
+
+
+def _write_csv_rows(
+    summaries: list[VariantSummary], stream, planned: int, partial: bool, metrics=None, obstacles=None
+) -> None:
     writer = csv.writer(stream)
     writer.writerow(
         [
@@ -288,15 +383,18 @@ def _write_csv_rows(summaries: list[VariantSummary], stream, planned: int, parti
             "planned_runs",
             "partial",
             *(_METRIC_COLUMNS if metrics is not None else ()),
+            *(_OBSTACLE_COLUMNS if obstacles is not None else ()),
         ]
     )
     by_variant = {m.variant: m for m in metrics or []}
+    obstacles_of = {o.variant: o for o in obstacles or []}
     for s in summaries:
         writer.writerow(
             [s.variant, s.runs, s.successes, f"{s.rate:.6f}", f"{s.wilson[0]:.6f}", f"{s.wilson[1]:.6f}"]
             + ["" if t is None else f"{t:.6f}" for t in (s.median_time, s.p95_time)]
             + [s.untimed, _failures(s.failures), planned, "true" if partial else "false"]
             + (_metric_cells(by_variant[s.variant]) if metrics is not None else [])
+            + (_obstacle_cells(obstacles_of[s.variant]) if obstacles is not None else [])
         )
 
 
@@ -541,6 +639,11 @@ def summary_markdown(
         "",
         markdown_table(summaries),
         metrics_table(spec, variant_metrics(spec, rows)),
+    ]
+    obstacles = obstacle_summaries(spec, rows)
+    if obstacles is not None:
+        lines.append(obstacle_table(obstacles))
+    lines += [
         _wall_time_line(sessions),
     ]
     untimed = {s.variant: s.untimed for s in summaries if s.untimed}
@@ -580,7 +683,10 @@ def write_reports(
     """
     summaries = summarize_variants(spec, rows)
     metrics = variant_metrics(spec, rows)
-    written = {"csv": write_csv(summaries, folder / CSV_NAME, spec.num_samples, partial is not None, metrics)}
+    obstacles = obstacle_summaries(spec, rows)
+    written = {
+        "csv": write_csv(summaries, folder / CSV_NAME, spec.num_samples, partial is not None, metrics, obstacles)
+    }
     plots = {
         "success by parameter": plot_success_by_parameter(spec, rows, folder / PARAMETERS_PLOT),
         "paired time to target": plot_paired_times(spec, rows, folder / PAIRED_PLOT),
