@@ -29,6 +29,7 @@ import roverarm_drake
 from roverarm_drake.apps.study.cli import add_sweep_parser, run_sweep_command
 from roverarm_drake.multibody.bases import has_multibody_rover
 from roverarm_drake.multibody.diagram import make_multibody_diagram
+from roverarm_drake.multibody.obstacles import check_multibody_obstacles
 from roverarm_drake.multibody.plant import check_multibody_scenario, make_multibody_plant
 from roverarm_drake.run.graphs import export_diagram_graph
 from roverarm_drake.run.output_set import MANIFEST_NAME, OutputError, OutputSet, write_text_atomically
@@ -285,9 +286,8 @@ def _command_simulate(arguments: argparse.Namespace, control: RunControl) -> int
         own = inside.as_posix()
         raise UsageError(f"--html: {shown(str(html))} is the run's own {own}, a file of the run's own set in --out")
     if plant == "multibody":
+        check_multibody_obstacles(scenario)
         check_multibody_scenario(scenario)
-        if scenario.obstacles:
-            raise ScenarioError("obstacles: run on the kinematic plant only (--plant kinematic)")
     with OutputSet(arguments.out) as output:
         if control.stop_requested:
             return _interrupted(control, None)
@@ -319,6 +319,7 @@ def _command_compare(arguments: argparse.Namespace, control: RunControl) -> int:
 
     scenario, name = _load(arguments.scenario)
     _check_duration(arguments.duration, scenario)
+    check_multibody_obstacles(scenario)
     check_multibody_scenario(scenario)
     with OutputSet(arguments.out) as output:
         _note_unsampled_controller(scenario)  # once every input is known to be good
