@@ -37,7 +37,7 @@ from .test_sweep_tip_only import _markdown_tables, _rows, _sweep
 SHIPPED = (REPO / "sims" / "sweeps" / "reaching_obstacles.yaml").read_text()
 # The shipped study's settings on 8 tasks, each run at most 6 s simulated.
 SMALL = SHIPPED.replace("samples: 300", "samples: 8").replace("simulation_duration: 10.0", "simulation_duration: 6.0")
-VARIANTS = ("tip_only", "tip_only_avoiding", "tip_only_qp_limits_avoiding", "holistic_avoiding")
+VARIANTS = ("tip_only", "tip_only_avoiding", "tip_only_qp_limits_avoiding", "holistic_limits_avoiding")
 OPTIONS = ReachingObstacles(count=2, radius=[0.02, 0.05], along=[0.3, 0.9], lateral=0.3, clearance=0.05)
 
 
