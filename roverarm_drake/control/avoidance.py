@@ -2,17 +2,18 @@
 
 A robot-obstacle pair closer than the influence distance ``d_i`` gives one row: its signed
 distance ``d`` and its Jacobian ``n^T J_C`` (``d dot = n^T J_C q dot``, the witness point's
-Jacobian along the normal). The damped least squares of eq. 25 takes each row as a weighted
-task (:func:`solve_with_distance_rows`):
+Jacobian along the normal). The damped least squares of eq. 25 takes each row as a one-sided
+weighted task (:func:`solve_with_distance_rows`):
 
 - its weight ``w(d) = w_max s(u)``, ``u = (d_i - d) / (d_i - d_s)`` clipped to ``[0, 1]``,
   ``s(u) = 3 u^2 - 2 u^3``: 0 at ``d_i`` with zero slope, ``w_max`` from ``d_s`` down
   (:meth:`AvoidanceSettings.weight`), so a row enters and leaves without a jump in the command;
-- its target is the safety distance, approached no faster than ``d dot = -k (d - d_s)``: the row
-  asks for ``max(-k (d - d_s), n^T J_C q dot_0)``, ``q dot_0`` the solve without the rows. A pair
-  the free motion leaves, or approaches slowly enough, asks for what that motion does already,
-  which leaves it the optimum; a pair approached too fast is slowed down to the rate that reaches
-  ``d_s`` only asymptotically. Both terms are continuous in ``q``, so is the command.
+- it costs only an approach faster than ``d dot = -k (d - d_s)``, the rate that reaches ``d_s``
+  asymptotically: ``w max(0, -k (d - d_s) - n^T J_C q dot)^2``. A pair that the motion leaves, or
+  approaches slowly enough, costs nothing and leaves the solve as it is; one approached too fast is
+  slowed down towards that rate. The rates minimize eq. 25's cost plus these terms, a strictly convex
+  function of ``q dot`` with a continuous gradient (:func:`one_sided_least_squares`), so they are
+  continuous in ``q``, and so is the command.
 """
 
 from __future__ import annotations
@@ -81,6 +82,75 @@ class AvoidanceSettings:
         return -self.gain * (np.asarray(distances, float) - self.safety_distance)
 
 
+#: Most Newton steps of :func:`one_sided_least_squares` (each one a Cholesky solve).
+MAX_NEWTON_STEPS = 50
+
+
+def _line_minimum(
+    slope: float, curvature: float, shortfalls: np.ndarray, changes: np.ndarray, weights: np.ndarray
+) -> float:
+    """The ``alpha >= 0`` where ``phi'(alpha) = slope + alpha curvature - sum w max(0, r - alpha c) c`` is zero
+    (``slope`` and ``curvature`` those of the quadratic part along the step, ``r`` the rows' ``shortfalls``,
+    ``c`` their ``changes`` along it): the minimum of the convex, piecewise quadratic cost along the step.
+    ``phi'`` is continuous, nondecreasing and linear between the breakpoints ``r / c``; ``phi'(0) < 0``."""
+
+    def derivative(alpha: float) -> float:
+        short = np.maximum(shortfalls - alpha * changes, 0.0)
+        return slope + alpha * curvature - float(np.sum(weights * short * changes))
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        breaks = shortfalls / changes
+    breaks = np.sort(breaks[np.isfinite(breaks) & (breaks > 0.0)])
+    low, low_value = 0.0, derivative(0.0)
+    for alpha in breaks:
+        value = derivative(float(alpha))
+        if value >= 0.0:
+            return low + (float(alpha) - low) * (-low_value) / (value - low_value)
+        low, low_value = float(alpha), value
+    # Past the last breakpoint phi' is linear: its slope from one more point.
+    value = derivative(low + 1.0)
+    return low + (-low_value) / max(value - low_value, 1e-300)
+
+
+def one_sided_least_squares(
+    hessian: np.ndarray,
+    gradient_offset: np.ndarray,
+    rows: np.ndarray,
+    weights: np.ndarray,
+    targets: np.ndarray,
+    start: np.ndarray,
+) -> np.ndarray:
+    """The ``x`` that minimizes ``1/2 x^T H x - b^T x + 1/2 sum_i w_i max(0, t_i - a_i x)^2``.
+
+    ``H`` (``hessian``) symmetric positive definite, ``b`` the ``gradient_offset``, ``a_i`` the ``rows``,
+    ``w_i >= 0`` the ``weights``, ``t_i`` the ``targets``. The function is strictly convex with a continuous,
+    piecewise linear gradient, so its minimizer is unique and continuous in the data. Newton's method on
+    it from ``start``: each step solves the quadratic of the rows short of their targets at the current
+    ``x``, then goes to the minimum of the function on the line towards that solution (exact: the line's
+    function is a convex piecewise quadratic), until the rows short of their targets are those the step
+    assumed (then the step's solution is the minimizer), at most :data:`MAX_NEWTON_STEPS` steps.
+
+    Raises:
+        SingularJacobianError: a step's matrix is not positive definite.
+    """
+    x = np.asarray(start, float)
+    for _ in range(MAX_NEWTON_STEPS):
+        short = (targets - rows @ x > 0.0) & (weights > 0.0)
+        weighted = rows[short].T * weights[short]
+        _, newton, info = lapack.dposv(hessian + weighted @ rows[short], gradient_offset + weighted @ targets[short])
+        if info != 0:
+            raise SingularJacobianError("the normal matrix with the distance rows is not positive definite")
+        if np.array_equal((targets - rows @ newton > 0.0) & (weights > 0.0), short):
+            return newton
+        step = newton - x
+        shortfalls, changes = targets - rows @ x, rows @ step
+        slope = float(step @ (hessian @ x - gradient_offset))
+        if slope - float(np.sum(weights * np.maximum(shortfalls, 0.0) * changes)) >= 0.0:
+            return x  # no descent left: x is the minimizer to round-off
+        x = x + _line_minimum(slope, float(step @ hessian @ step), shortfalls, changes, weights) * step
+    return x
+
+
 def solve_with_distance_rows(
     system: ActiveSystem,
     velocity_weights: np.ndarray,
@@ -88,9 +158,11 @@ def solve_with_distance_rows(
     rows: DistanceRows,
     settings: AvoidanceSettings,
 ) -> RateSolution:
-    """Eq. 25 with the distance rows as weighted tasks (the module's schedule): the normal equations
-    ``(J^T W_t J + W_v + lambda^2 I + J_d^T W_d J_d) qdot = J^T W_t rhs + J_d^T W_d rhs_d``, ``free`` the
-    solve without them (its damping ``lambda^2`` kept). ``free`` itself when no row has a weight.
+    """Eq. 25 with the distance rows as one-sided weighted tasks (the module's schedule): the rates minimize
+    ``|J qdot - rhs|^2_{W_t} + qdot^T (W_v + lambda^2 I) qdot + sum_i w(d_i) max(0, -k (d_i - d_s) - a_i qdot)^2``
+    (:func:`one_sided_least_squares`), ``a_i`` a row's Jacobian, ``free`` the solve without the rows (its
+    damping ``lambda^2`` kept, and the start). ``free`` itself when no row has a weight or none is
+    approached faster than its rate.
 
     Raises:
         SingularJacobianError: the normal matrix is not positive definite.
@@ -99,16 +171,17 @@ def solve_with_distance_rows(
     if not np.any(weights):
         return free
     free_rates = free.configuration_rate
-    targets = np.maximum(settings.slowest_approach(rows.distances), rows.jacobian @ free_rates)
+    targets = settings.slowest_approach(rows.distances)
+    if not np.any((targets - rows.jacobian @ free_rates > 0.0) & (weights > 0.0)):
+        return free
     jacobian = system.jacobian
     weighted_transpose = jacobian.T * system.task_weights
-    rows_transpose = rows.jacobian.T * weights
-    normal_matrix = weighted_transpose @ jacobian + rows_transpose @ rows.jacobian + np.diag(velocity_weights)
+    hessian = weighted_transpose @ jacobian + np.diag(velocity_weights)
     if free.damping:
-        normal_matrix += free.damping * np.eye(len(free_rates))
-    _, rates, info = lapack.dposv(normal_matrix, weighted_transpose @ system.rhs + rows_transpose @ targets)
-    if info != 0:
-        raise SingularJacobianError("the normal matrix with the distance rows is not positive definite")
+        hessian += free.damping * np.eye(len(free_rates))
+    rates = one_sided_least_squares(
+        hessian, weighted_transpose @ system.rhs, rows.jacobian, weights, targets, free_rates
+    )
     return RateSolution(rates, system.full_jacobian, jacobian, free.damping, None, system.task, free.constraint_rows)
 
 
