@@ -215,7 +215,12 @@ def test_collision_geometry_sizes():
 
 # The distance rows in the damped least squares.
 
-from roverarm_drake.control.avoidance import AvoidanceSettings, DistanceRows, solve_with_distance_rows  # noqa: E402
+from roverarm_drake.control.avoidance import (  # noqa: E402
+    AvoidanceSettings,
+    DistanceRows,
+    one_sided_least_squares,
+    solve_with_distance_rows,
+)
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights  # noqa: E402
 from roverarm_drake.model.tasks import ElbowAngle, RoverHeading  # noqa: E402
 
@@ -272,6 +277,49 @@ def test_a_row_approached_too_fast_is_slowed_to_its_rate_near_the_safety_distanc
         # The row's weight (1e3) against the task weights (1) holds the approach to within 1 % of the task's pull.
         assert allowed - 1e-3 * abs((row @ free.configuration_rate)[0]) * 10 <= approach
         assert approach > (row @ free.configuration_rate)[0]
+
+
+def _one_sided_cost(x, hessian, offset, rows, weights, targets):
+    short = np.maximum(targets - rows @ x, 0.0)
+    return 0.5 * x @ hessian @ x - offset @ x + 0.5 * np.sum(weights * short**2)
+
+
+def test_the_one_sided_solve_is_the_minimizer():
+    """On random problems the rates zero the gradient of the one-sided cost (to 1e-9 of its terms' scale) and
+    no nearby point costs less."""
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        n, m = rng.integers(2, 8), rng.integers(1, 12)
+        root = rng.normal(size=(n, n))
+        hessian = root @ root.T + 1e-3 * np.eye(n)
+        offset, rows = rng.normal(size=n), rng.normal(size=(m, n))
+        weights = rng.uniform(0.0, 1e3, size=m) * (rng.uniform(size=m) > 0.2)
+        problem = (hessian, offset, rows, weights, rng.normal(size=m))
+        x = one_sided_least_squares(*problem, np.linalg.solve(hessian, offset))
+        gradient = hessian @ x - offset - rows.T @ (weights * np.maximum(problem[4] - rows @ x, 0.0))
+        scale = np.abs(hessian @ x).max() + np.abs(offset).max() + np.abs(rows.T * weights).sum(axis=1).max()
+        assert np.abs(gradient).max() <= 1e-9 * scale
+        least = _one_sided_cost(x, *problem)
+        for step in rng.normal(size=(20, n)) * 1e-4:
+            assert _one_sided_cost(x + step, *problem) >= least - 1e-12 * abs(least)
+
+
+def test_a_row_the_solve_leaves_does_not_pull_towards_its_obstacle():
+    """Two pairs the free motion approaches (x ahead): the first faster than its slowest approach allows, the
+    second inside the safety distance, which asks for x to fall. The second's push leaves the first pair,
+    whose row then costs nothing: it does not hold its pair at its slowest approach (which would pull x
+    ahead against the second) and the second gets its rate to within 1 % of the task's pull."""
+    law, weights, desired, rate = _paper_law()
+    free = law.solve(Q, desired, rate, weights)
+    system = law.active_system(Q, desired, rate, weights)
+    row = np.array([-1.0, 0.0, 0.0, 0.0, 0.0])  # d grows as x falls
+    rows = DistanceRows(np.array([0.05, 0.015]), np.array([row, row]), (("body", "a"), ("link_2", "b")))
+    approaches = rows.jacobian @ free.configuration_rate
+    allowed = -SETTINGS.gain * (rows.distances - 0.02)  # -0.03 m/s and +0.005 m/s
+    assert approaches[0] < allowed[0] and approaches[1] < allowed[1]
+    solved = rows.jacobian @ solve_with_distance_rows(system, weights.velocity, free, rows, SETTINGS).configuration_rate
+    assert solved[0] > allowed[0]  # the first pair is left: its row is inactive
+    assert solved[1] >= allowed[1] - 1e-2 * abs(approaches[1] - allowed[1])
 
 
 def test_the_solve_is_continuous_as_a_row_enters():
