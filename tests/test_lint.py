@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 
 import pytest
 
-from .conftest import REPO
+from .conftest import REPO, environment_command
 
 
 @pytest.mark.parametrize("command", [["check", "."], ["format", "--check", "."]])
 def test_ruff(command):
-    ruff = shutil.which("ruff")
+    ruff = environment_command("ruff")
     assert ruff, "ruff is a test dependency: pip install -e '.[test]'"
     completed = subprocess.run([ruff, *command], cwd=REPO, capture_output=True, text=True)
     assert completed.returncode == 0, completed.stdout + completed.stderr

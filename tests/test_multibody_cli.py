@@ -17,7 +17,7 @@ import pytest
 
 from roverarm_drake.run.results import read_trajectory_csv
 
-from .conftest import SCENARIOS, assert_one_line_error
+from .conftest import SCENARIOS, assert_one_line_error, run_cli_in_process
 from .test_cli import PAPER_COLUMNS, run_cli
 
 MULTIBODY_YAML = (SCENARIOS / "paper_multibody.yaml").read_text()
@@ -199,13 +199,14 @@ def test_bad_diff_drive_multibody_input_is_one_line_and_loses_nothing(tmp_path, 
 
 
 def _assert_refused_and_nothing_lost(tmp_path, text: str, command: str, field: str) -> None:
-    """``command`` on the scenario ``text`` is one line naming ``field``, and a file already in ``--out`` stays."""
+    """``command`` on the scenario ``text`` is one line naming ``field``, and a file already in ``--out`` stays
+    (the command line's ``main`` in this process: the refusals above run it in its own)."""
     scenario = write_scenario(tmp_path, text)
     out = tmp_path / "out"
     out.mkdir()
     (out / "notes.txt").write_text("keep me\n")
     target = ["--out", str(out / "model.sdf")] if command == "model" else ["--out", str(out)]
-    completed = run_cli(command, str(scenario), *target)
+    completed = run_cli_in_process(command, str(scenario), *target)
     assert_one_line_error(completed, field)
     assert sorted(path.name for path in out.iterdir()) == ["notes.txt"]
 

@@ -21,7 +21,7 @@ from roverarm_drake.apps.study.engine import MAX_SUBMISSIONS, THREADS_PER_WORKER
 from roverarm_drake.apps.study.runner import TIMING_FIELDS, run_sample
 from roverarm_drake.apps.study.spec import parse_spec
 
-from .conftest import REPO, assert_one_line_error
+from .conftest import REPO, assert_one_line_error, environment_command, run_cli_in_process
 
 ENVIRONMENT = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
 # Four samples under two variants; a steering limit of 2 rad is not allowed: those runs are rows of kind invalid.
@@ -68,6 +68,12 @@ def _sweep(*arguments: str, timeout: float = 120) -> subprocess.CompletedProcess
         timeout=timeout,
         env=ENVIRONMENT,
     )
+
+
+def _sweep_refused(*arguments: str) -> subprocess.CompletedProcess:
+    """``roverarm-drake sweep ARGS`` by the command line's ``main`` in this process: for the refusals of options
+    and spec values, which happen before anything runs (a bad spec file's refusals run it in its own process)."""
+    return run_cli_in_process("sweep", *arguments)
 
 
 def _rows(folder: Path) -> list[dict]:
@@ -288,7 +294,7 @@ def test_a_run_process_ends_with_its_worker_and_the_run_is_stored_once(tiny_spec
 
 @pytest.mark.parametrize("value", ["0", "-200", "lots", "nan"])
 def test_a_bad_worker_memory_is_refused_with_one_line(value, tiny_spec, tmp_path):
-    completed = _sweep(str(tiny_spec), "--out", str(tmp_path / "out"), "--worker-memory", value, timeout=60)
+    completed = _sweep_refused(str(tiny_spec), "--out", str(tmp_path / "out"), "--worker-memory", value)
     assert_one_line_error(completed, "--worker-memory")
     assert not (tmp_path / "out").exists()
 
@@ -298,14 +304,14 @@ def test_a_bad_worker_memory_is_refused_with_one_line(value, tiny_spec, tmp_path
 def test_a_page_that_is_no_file_s_path_is_refused_with_one_line(option, page, tiny_spec, tmp_path):
     (tmp_path / "folder").mkdir()
     path = str(tmp_path / page) if page else page
-    completed = _sweep(str(tiny_spec), "--out", str(tmp_path / "out"), option, path, timeout=60)
+    completed = _sweep_refused(str(tiny_spec), "--out", str(tmp_path / "out"), option, path)
     assert_one_line_error(completed, option)
     assert not (tmp_path / "out").exists()
 
 
 def test_one_page_for_both_markdown_and_table_is_refused_with_one_line(tiny_spec, tmp_path):
     page = str(tmp_path / "page.md")
-    completed = _sweep(str(tiny_spec), "--out", str(tmp_path / "out"), "--markdown", page, "--table", page, timeout=60)
+    completed = _sweep_refused(str(tiny_spec), "--out", str(tmp_path / "out"), "--markdown", page, "--table", page)
     assert_one_line_error(completed, "--table")
     assert not (tmp_path / "out").exists() and not (tmp_path / "page.md").exists()
 
@@ -322,7 +328,7 @@ def test_one_page_for_both_markdown_and_table_is_refused_with_one_line(tiny_spec
 def test_bad_specs_exit_2_with_one_line_and_write_nothing(replace, by, field, tmp_path):
     spec = tmp_path / "bad.yaml"
     spec.write_text(TINY.replace(replace, by))
-    completed = _sweep(str(spec), "--out", str(tmp_path / "out"))
+    completed = _sweep_refused(str(spec), "--out", str(tmp_path / "out"))
     assert_one_line_error(completed, field)
     assert not (tmp_path / "out").exists()
 
@@ -389,12 +395,14 @@ def test_an_unreachable_scheduler_is_refused(tiny_spec, tmp_path):
 @pytest.fixture()
 def dask_scheduler(tmp_path):
     """A ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, stopped at teardown."""
+    dask = environment_command("dask")
+    assert dask, "dask's console script comes with the package's dependencies (distributed)"
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     log = open(tmp_path / "dask.log", "w")  # noqa: SIM115 - closed at teardown
     processes = [
         subprocess.Popen(
-            ["dask", "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
             env=ENVIRONMENT,
             stdout=log,
             stderr=subprocess.STDOUT,
@@ -404,7 +412,7 @@ def dask_scheduler(tmp_path):
         for _ in range(2):
             processes.append(
                 subprocess.Popen(
-                    ["dask", "worker", address, "--nthreads", "2", "--nworkers", "1", "--no-dashboard"],
+                    [dask, "worker", address, "--nthreads", "2", "--nworkers", "1", "--no-dashboard"],
                     env=ENVIRONMENT,
                     stdout=log,
                     stderr=subprocess.STDOUT,

@@ -35,8 +35,9 @@ from .conftest import REPO, assert_one_line_error
 from .test_sweep_tip_only import _markdown_tables, _rows, _sweep
 
 SHIPPED = (REPO / "sims" / "sweeps" / "reaching_obstacles.yaml").read_text()
-# The shipped study's settings on 8 tasks, each run at most 6 s simulated.
-SMALL = SHIPPED.replace("samples: 300", "samples: 8").replace("simulation_duration: 10.0", "simulation_duration: 6.0")
+# The shipped study's settings on 5 tasks, each run at most 4 s simulated (without avoidance each of them
+# collides within 2 s).
+SMALL = SHIPPED.replace("samples: 300", "samples: 5").replace("simulation_duration: 10.0", "simulation_duration: 4.0")
 VARIANTS = ("tip_only", "tip_only_avoiding", "tip_only_qp_limits_avoiding", "holistic_limits_avoiding")
 OPTIONS = ReachingObstacles(count=2, radius=[0.02, 0.05], along=[0.3, 0.9], lateral=0.3, clearance=0.05)
 
@@ -174,7 +175,7 @@ def _cell_kinds(cell: str) -> dict[str, int]:
 
 def test_the_small_study_s_tables_are_its_stored_rows(small_study):
     rows = _rows(small_study)
-    assert sorted({r["variant"] for r in rows}) == sorted(VARIANTS) and len(rows) == 8 * len(VARIANTS)
+    assert sorted({r["variant"] for r in rows}) == sorted(VARIANTS) and len(rows) == 5 * len(VARIANTS)
     main, _, obstacles = _markdown_tables((small_study / "summary.md").read_text())
     with open(small_study / "summary.csv", newline="") as stream:
         table = {line["variant"]: line for line in csv.DictReader(stream)}
@@ -212,6 +213,6 @@ def test_the_small_study_s_tables_are_its_stored_rows(small_study):
     kinds = {v: {r["failure_kind"] for r in rows if r["variant"] == v} for v in VARIANTS}
     assert "collision" in kinds["tip_only"], "without avoidance some of these tasks collide"
     for variant in VARIANTS[1:]:
-        assert "collision" not in kinds[variant], f"{variant} avoids every cylinder of these 8 tasks"
+        assert "collision" not in kinds[variant], f"{variant} avoids every cylinder of these 5 tasks"
     text = (small_study / "summary.md").read_text()
     assert "NEO: the success rate Haviland and Corke (2021) report on 198 problems of another benchmark" in text

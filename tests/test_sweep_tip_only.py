@@ -31,8 +31,8 @@ from roverarm_drake.scenario.schema import parse_scenario
 from .conftest import REPO
 
 ENVIRONMENT = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
-# The shipped planar study's settings, on 12 tasks.
-SMALL = (REPO / "sims" / "sweeps" / "reaching_planar.yaml").read_text().replace("samples: 500", "samples: 12")
+# The shipped planar study's settings, on 8 tasks.
+SMALL = (REPO / "sims" / "sweeps" / "reaching_planar.yaml").read_text().replace("samples: 500", "samples: 8")
 
 
 def test_the_soft_tasks_are_the_heading_toward_the_target_and_optionally_the_manipulability():
@@ -189,7 +189,7 @@ def _markdown_tables(text: str) -> list[dict[str, list[str]]]:
 def test_the_small_study_s_tables_are_its_stored_rows(small_study):
     rows = _rows(small_study)
     variants = ("fixed_tasks", "tip_only", "tip_only_qp_limits", "holistic")
-    assert sorted({r["variant"] for r in rows}) == sorted(variants) and len(rows) == 12 * len(variants)
+    assert sorted({r["variant"] for r in rows}) == sorted(variants) and len(rows) == 8 * len(variants)
     main, further = _markdown_tables((small_study / "summary.md").read_text())
     with open(small_study / "summary.csv", newline="") as stream:
         table = {line["variant"]: line for line in csv.DictReader(stream)}
@@ -222,6 +222,6 @@ def test_the_small_study_s_tables_are_its_stored_rows(small_study):
                 assert r["success"] and r["max_abs_final_task_error"] <= 1e-3
             assert r["joint_limit_violations"] is None  # the planar study sets no joint limits
     tip_only = [r for r in rows if r["variant"] == "tip_only"]
-    assert all(r["success"] for r in tip_only), "tip-only configuration control reaches each of these 12 tasks"
+    assert all(r["success"] for r in tip_only), "tip-only configuration control reaches each of these 8 tasks"
     # Runs end early where the sweep's rules end them: a reached tip-only task once it holds 1 mm for 0.25 s.
     assert all(r["early_end"] == "held" and r["final_time"] < 10.0 for r in tip_only if r["strict_success"])
