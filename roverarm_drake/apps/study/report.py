@@ -590,8 +590,9 @@ def paired_times_figure(spec: SweepSpec, rows: list[dict]):
         if len(reached) > len(both)
         else ""
     )
+    # One clause a line: two long variant names do not fit on one line of the figure.
     axis.set_title(
-        f"{len(reached)} samples reached by both; only {first}: {only[0]}, only {second}: {only[1]}{untimed}",
+        f"{len(reached)} samples reached by both\nonly {first}: {only[0]}\nonly {second}: {only[1]}{untimed}",
         fontsize=8,
     )
     axis.grid(True, alpha=0.3)
