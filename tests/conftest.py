@@ -42,8 +42,8 @@ def run_cli_in_process(*args: str) -> subprocess.CompletedProcess:
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
             status = main(list(args))
-        except SystemExit as stop:  # argparse's refusals
-            status = stop.code if isinstance(stop.code, int) else 2
+        except SystemExit as stop:  # argparse's refusals (2) and --help (0), as the interpreter maps them
+            status = 0 if stop.code is None else stop.code if isinstance(stop.code, int) else 1
     return subprocess.CompletedProcess(["roverarm-drake", *args], status, out.getvalue(), err.getvalue())
 
 
