@@ -7,11 +7,8 @@ its ``pytest11`` entry point; from a checkout that is not installed, it is regis
 
 from __future__ import annotations
 
-import contextlib
-import io
 import re
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -31,20 +28,6 @@ def environment_command(name: str) -> str | None:
     need not be on ``PATH``: ``venv/bin/python -m pytest``), else the one on ``PATH``, else None."""
     beside = Path(sys.executable).parent / name
     return str(beside) if beside.is_file() else shutil.which(name)
-
-
-def run_cli_in_process(*args: str) -> subprocess.CompletedProcess:
-    """``roverarm-drake ARGS`` run by its ``main`` in this process (what a refusal prints, without the start of
-    a new interpreter): the exit status and what it printed, as ``subprocess.run`` gives them."""
-    from roverarm_drake.apps.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            status = main(list(args))
-        except SystemExit as stop:  # argparse's refusals (2) and --help (0), as the interpreter maps them
-            status = 0 if stop.code is None else stop.code if isinstance(stop.code, int) else 1
-    return subprocess.CompletedProcess(["roverarm-drake", *args], status, out.getvalue(), err.getvalue())
 
 
 def missing_model_packages(path: Path) -> list[str]:

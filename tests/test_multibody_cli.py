@@ -17,7 +17,8 @@ import pytest
 
 from roverarm_drake.run.results import read_trajectory_csv
 
-from .conftest import SCENARIOS, assert_one_line_error, run_cli_in_process
+from .conftest import SCENARIOS, assert_one_line_error
+from .test_bad_input import assert_refused, run_main
 from .test_cli import PAPER_COLUMNS, run_cli
 
 MULTIBODY_YAML = (SCENARIOS / "paper_multibody.yaml").read_text()
@@ -193,12 +194,12 @@ DIFF_DRIVE_YAML = (SCENARIOS / "diff_drive_multibody.yaml").read_text()
     ],
 )
 @pytest.mark.parametrize("command", ["simulate", "model", "compare"])
-def test_bad_diff_drive_multibody_input_is_one_line_and_loses_nothing(tmp_path, old, new, field, command):
+def test_bad_diff_drive_multibody_input_is_one_line_and_loses_nothing(tmp_path, capsys, old, new, field, command):
     assert old in DIFF_DRIVE_YAML, old
-    _assert_refused_and_nothing_lost(tmp_path, DIFF_DRIVE_YAML.replace(old, new, 1), command, field)
+    _assert_refused_and_nothing_lost(tmp_path, capsys, DIFF_DRIVE_YAML.replace(old, new, 1), command, field)
 
 
-def _assert_refused_and_nothing_lost(tmp_path, text: str, command: str, field: str) -> None:
+def _assert_refused_and_nothing_lost(tmp_path, capsys, text: str, command: str, field: str) -> None:
     """``command`` on the scenario ``text`` is one line naming ``field``, and a file already in ``--out`` stays
     (the command line's ``main`` in this process: the refusals above run it in its own)."""
     scenario = write_scenario(tmp_path, text)
@@ -206,8 +207,8 @@ def _assert_refused_and_nothing_lost(tmp_path, text: str, command: str, field: s
     out.mkdir()
     (out / "notes.txt").write_text("keep me\n")
     target = ["--out", str(out / "model.sdf")] if command == "model" else ["--out", str(out)]
-    completed = run_cli_in_process(command, str(scenario), *target)
-    assert_one_line_error(completed, field)
+    status, _, err = run_main([command, str(scenario), *target], capsys)
+    assert_refused(status, err, field)
     assert sorted(path.name for path in out.iterdir()) == ["notes.txt"]
 
 
@@ -226,12 +227,12 @@ def _assert_refused_and_nothing_lost(tmp_path, text: str, command: str, field: s
         ("car", "caster_radius: 0.01", "multibody.caster_radius: does not apply to the Ackermann rover", "simulate"),
     ],
 )
-def test_a_multibody_key_of_another_drives_rover_is_refused(tmp_path, drive, key, field, command):
+def test_a_multibody_key_of_another_drives_rover_is_refused(tmp_path, capsys, drive, key, field, command):
     """A key the scenario's rover does not use is refused at load, even at its value of the other rover."""
     text = DIFF_DRIVE_YAML if drive == "diff_drive" else MULTIBODY_YAML
     anchor = "\n  time_step: 0.001"
     assert anchor in text
-    _assert_refused_and_nothing_lost(tmp_path, text.replace(anchor, f"\n  {key}{anchor}", 1), command, field)
+    _assert_refused_and_nothing_lost(tmp_path, capsys, text.replace(anchor, f"\n  {key}{anchor}", 1), command, field)
 
 
 def test_model_prints_either_rover():

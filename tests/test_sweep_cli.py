@@ -21,7 +21,8 @@ from roverarm_drake.apps.study.engine import MAX_SUBMISSIONS, THREADS_PER_WORKER
 from roverarm_drake.apps.study.runner import TIMING_FIELDS, run_sample
 from roverarm_drake.apps.study.spec import parse_spec
 
-from .conftest import REPO, assert_one_line_error, environment_command, run_cli_in_process
+from .conftest import REPO, assert_one_line_error, environment_command
+from .test_bad_input import assert_refused, run_main
 
 ENVIRONMENT = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
 # Four samples under two variants; a steering limit of 2 rad is not allowed: those runs are rows of kind invalid.
@@ -68,12 +69,6 @@ def _sweep(*arguments: str, timeout: float = 120) -> subprocess.CompletedProcess
         timeout=timeout,
         env=ENVIRONMENT,
     )
-
-
-def _sweep_refused(*arguments: str) -> subprocess.CompletedProcess:
-    """``roverarm-drake sweep ARGS`` by the command line's ``main`` in this process: for the refusals of options
-    and spec values, which happen before anything runs (a bad spec file's refusals run it in its own process)."""
-    return run_cli_in_process("sweep", *arguments)
 
 
 def _rows(folder: Path) -> list[dict]:
@@ -293,26 +288,30 @@ def test_a_run_process_ends_with_its_worker_and_the_run_is_stored_once(tiny_spec
 
 
 @pytest.mark.parametrize("value", ["0", "-200", "lots", "nan"])
-def test_a_bad_worker_memory_is_refused_with_one_line(value, tiny_spec, tmp_path):
-    completed = _sweep_refused(str(tiny_spec), "--out", str(tmp_path / "out"), "--worker-memory", value)
-    assert_one_line_error(completed, "--worker-memory")
+def test_a_bad_worker_memory_is_refused_with_one_line(value, tiny_spec, tmp_path, capsys):
+    # The refusals of options and spec values happen before anything runs: the command line's main in this
+    # process (a bad spec file's refusals run it in its own).
+    arguments = ["sweep", str(tiny_spec), "--out", str(tmp_path / "out"), "--worker-memory", value]
+    status, _, err = run_main(arguments, capsys)
+    assert_refused(status, err, "--worker-memory")
     assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.parametrize("option", ["--markdown", "--table"])
 @pytest.mark.parametrize("page", ["", "folder"])
-def test_a_page_that_is_no_file_s_path_is_refused_with_one_line(option, page, tiny_spec, tmp_path):
+def test_a_page_that_is_no_file_s_path_is_refused_with_one_line(option, page, tiny_spec, tmp_path, capsys):
     (tmp_path / "folder").mkdir()
     path = str(tmp_path / page) if page else page
-    completed = _sweep_refused(str(tiny_spec), "--out", str(tmp_path / "out"), option, path)
-    assert_one_line_error(completed, option)
+    status, _, err = run_main(["sweep", str(tiny_spec), "--out", str(tmp_path / "out"), option, path], capsys)
+    assert_refused(status, err, option)
     assert not (tmp_path / "out").exists()
 
 
-def test_one_page_for_both_markdown_and_table_is_refused_with_one_line(tiny_spec, tmp_path):
+def test_one_page_for_both_markdown_and_table_is_refused_with_one_line(tiny_spec, tmp_path, capsys):
     page = str(tmp_path / "page.md")
-    completed = _sweep_refused(str(tiny_spec), "--out", str(tmp_path / "out"), "--markdown", page, "--table", page)
-    assert_one_line_error(completed, "--table")
+    arguments = ["sweep", str(tiny_spec), "--out", str(tmp_path / "out"), "--markdown", page, "--table", page]
+    status, _, err = run_main(arguments, capsys)
+    assert_refused(status, err, "--table")
     assert not (tmp_path / "out").exists() and not (tmp_path / "page.md").exists()
 
 
@@ -325,11 +324,11 @@ def test_one_page_for_both_markdown_and_table_is_refused_with_one_line(tiny_spec
         ("samples: 4", "samples: 0", "samples"),
     ],
 )
-def test_bad_specs_exit_2_with_one_line_and_write_nothing(replace, by, field, tmp_path):
+def test_bad_specs_exit_2_with_one_line_and_write_nothing(replace, by, field, tmp_path, capsys):
     spec = tmp_path / "bad.yaml"
     spec.write_text(TINY.replace(replace, by))
-    completed = _sweep_refused(str(spec), "--out", str(tmp_path / "out"))
-    assert_one_line_error(completed, field)
+    status, _, err = run_main(["sweep", str(spec), "--out", str(tmp_path / "out")], capsys)
+    assert_refused(status, err, field)
     assert not (tmp_path / "out").exists()
 
 
