@@ -10,6 +10,8 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
+from roverarm_drake.apps.study.runner import run_sample
+from roverarm_drake.apps.study.spec import load_spec
 from roverarm_drake.control.law import ConfigurationControlLaw, ControlWeights, SingularityRobustness
 from roverarm_drake.control.qp import solve_limited_rates
 from roverarm_drake.model.drives.ackermann import AckermannLimits, limit_command
@@ -20,6 +22,8 @@ from roverarm_drake.run.builders import make_kinematic_diagram
 from roverarm_drake.run.results import speed_sign_changes, summarize
 from roverarm_drake.scenario.schema import load_scenario
 from roverarm_drake.testing import assert_reaches, assert_within_limits
+
+from .conftest import REPO
 
 
 @pytest.fixture(scope="module")
@@ -190,6 +194,35 @@ def test_reverse_driving_reaches_a_target_behind_without_chattering(run, solver)
     assert np.max(np.abs(steering[moving & (speed < -0.05)])) > 0.09 - 1e-6  # the limit binds in reverse
     assert speed_sign_changes(speed) <= 1
     assert summary["at_final_time"]["end_effector_error"] < 2e-3
+
+
+@pytest.mark.parametrize("solver", ["qp", "holistic"])
+def test_a_limited_qp_reverses_only_at_the_memory_update(solver):
+    # reverse.yaml's target lies behind the rover: reversing is far cheaper than driving on. The evaluations
+    # between two memory updates solve the remembered direction alone (forward, at the start: P's forward
+    # speed >= 0); the update at the start of the first step solves both and takes the reverse.
+    scenario = load_scenario("reverse")
+    scenario = dataclasses.replace(scenario, controller=dataclasses.replace(scenario.controller, solver=solver))
+    built = make_kinematic_diagram(scenario)
+    controller = built.controller
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    simulator.Initialize()
+    command = controller.GetOutputPort("command")
+    before = command.Eval(controller.GetMyContextFromRoot(simulator.get_context()))[0]
+    simulator.AdvanceTo(1e-3)
+    after = command.Eval(controller.GetMyContextFromRoot(simulator.get_context()))[0]
+    assert before >= -1e-9 and after < -0.01, (before, after)  # held forward before the update, then reversing
+
+
+def test_a_planar_task_where_the_stage_by_stage_direction_choice_stalled_now_reaches():
+    # Task 4 of the planar study under the QP with steering and speed limits: while the driving direction was
+    # chosen at every evaluation, the two costs met within the integrator's stages, its steps shrank to
+    # 0.5 ms at the switch and the run stalled at t = 1.23 s. Decided at the memory updates, it reaches.
+    spec = load_spec(REPO / "sims" / "sweeps" / "reaching_planar.yaml")
+    row = run_sample(spec, 4, "tip_only_qp_limits")
+    assert row["success"], row["failure_message"]
+    assert row["early_end"] != "stalled" and row["num_steps"] < 1000, (row["early_end"], row["num_steps"])
 
 
 def test_shipped_manipulability_scenario_climbs_to_the_maximum(run):

@@ -309,12 +309,14 @@ def _choose(
     previous_direction: int,
     weights: ControlWeights,
     solve,
+    switch_direction: bool = True,
 ) -> tuple[RateSolution, int]:
-    """The solve in the previous driving direction, and in the other one when the drive's feasible rates are
-    two cones, ``solve(direction) -> (qdot, cost) | None``; the other taken as the limited QP takes it."""
+    """The solve in the previous driving direction, and with ``switch_direction`` in the other one when the
+    drive's feasible rates are two cones, ``solve(direction) -> (qdot, cost) | None``; the other taken as the
+    limited QP takes it (:func:`~roverarm_drake.control.qp.solve_limited_rates`)."""
     direction = previous_direction
     chosen = solve(direction)
-    if law.robot.drive.solves_both_directions(limits):
+    if switch_direction and law.robot.drive.solves_both_directions(limits):
         other = solve(-direction)
         if takes_other_direction(chosen, other, float(q[law.layout.heading]), law.layout):
             chosen, direction = other, -direction
@@ -367,10 +369,13 @@ def solve_holistic_plain(
     parameters: HolisticParameters | None = None,
     options: SolverOptions | None = None,
     inequalities: tuple[np.ndarray, np.ndarray] | None = None,
+    *,
+    switch_direction: bool = True,
 ) -> tuple[RateSolution, int]:
     """The holistic QP as a Drake ``MathematicalProgram`` per solve (Drake's default solver, ``options`` to
     ``Solve``): the plain form of :class:`HolisticQP`. ``inequalities`` ``(A, b)`` adds ``A qdot >= b``, the
-    velocity dampers of obstacles (:func:`~roverarm_drake.control.avoidance.neo_velocity_dampers`).
+    velocity dampers of obstacles (:func:`~roverarm_drake.control.avoidance.neo_velocity_dampers`);
+    ``switch_direction`` as in :func:`~roverarm_drake.control.qp.solve_limited_rates`.
 
     Returns:
         The solution (``qdot = S u``) and the driving direction.
@@ -386,7 +391,7 @@ def solve_holistic_plain(
     def solve(direction: int) -> tuple[np.ndarray, float] | None:
         return _plain_direction(law, data, q, limits, direction, options, inequalities)
 
-    return _choose(law, limits, q, data, previous_direction, weights, solve)
+    return _choose(law, limits, q, data, previous_direction, weights, solve, switch_direction)
 
 
 class HolisticQP:
@@ -424,9 +429,11 @@ class HolisticQP:
         weights: ControlWeights,
         previous_direction: int = 1,
         inequalities: tuple[np.ndarray, np.ndarray] | None = None,
+        *,
+        switch_direction: bool = True,
     ) -> tuple[RateSolution, int]:
         """The solution and the driving direction, as :func:`solve_holistic_plain` gives them (``inequalities``
-        as there).
+        and ``switch_direction`` as there).
 
         Raises:
             InfeasibleRatesError: no rates satisfy the limits and dampers.
@@ -464,4 +471,4 @@ class HolisticQP:
             # Another exit (an iteration limit): the plain form solves this direction.
             return _plain_direction(law, data, q, limits, direction, inequalities=inequalities)
 
-        return _choose(law, limits, q, data, previous_direction, weights, solve)
+        return _choose(law, limits, q, data, previous_direction, weights, solve, switch_direction)

@@ -121,12 +121,16 @@ def solve_limited_rates(
     robustness: SingularityRobustness | None = None,
     options: SolverOptions | None = None,
     inequalities: tuple[np.ndarray, np.ndarray] | None = None,
+    *,
+    switch_direction: bool = True,
 ) -> tuple[RateSolution, int]:
     """The constrained counterpart of :meth:`ConfigurationControlLaw.solve`: the plain form.
 
-    With a steering limit both driving directions are solved; the other one
+    With a steering limit and ``switch_direction`` both driving directions are solved; the other one
     is taken only when it costs at least ``DIRECTION_HYSTERESIS`` less and
-    moves P faster than ``DIRECTION_SWITCH_SPEED``. With ``robustness``, the
+    moves P faster than ``DIRECTION_SWITCH_SPEED``. Without ``switch_direction`` only
+    ``previous_direction`` is solved (the controller's continuous evaluations: it decides the direction at
+    its discrete updates, so that the rates are smooth within an integrator step). With ``robustness``, the
     singularity-robust ``lambda^2`` of the active ``J``'s smallest singular value
     is added to ``W_v``, as in the damped least squares. ``options`` go to Drake's ``Solve``
     (for example tighter tolerances of its default solver). ``inequalities`` ``(A, b)`` adds ``A qdot >= b``
@@ -150,7 +154,7 @@ def solve_limited_rates(
     arguments = (system, velocity_weights, phi, q[layout.arm], limits)
     direction = previous_direction
     chosen = _solve_direction(*arguments, direction, drive, layout, options, inequalities)
-    if drive.solves_both_directions(limits):
+    if switch_direction and drive.solves_both_directions(limits):
         other = _solve_direction(*arguments, -direction, drive, layout, options, inequalities)
         if takes_other_direction(chosen, other, phi, layout):
             chosen, direction = other, -direction
@@ -256,9 +260,12 @@ class LimitedRatesQP:
         weights: ControlWeights,
         previous_direction: int = 1,
         inequalities: tuple[np.ndarray, np.ndarray] | None = None,
+        *,
+        switch_direction: bool = True,
     ) -> tuple[RateSolution, int]:
-        """The solution and the driving direction, as :func:`solve_limited_rates` gives them; ``inequalities``
-        ``(A, b)`` adds ``A qdot >= b`` (the velocity dampers of obstacles) after the drive's rows.
+        """The solution and the driving direction, as :func:`solve_limited_rates` gives them (``switch_direction``
+        as there); ``inequalities`` ``(A, b)`` adds ``A qdot >= b`` (the velocity dampers of obstacles) after the
+        drive's rows.
 
         Raises:
             InfeasibleRatesError: no direction admits rates inside the limits.
@@ -318,7 +325,7 @@ class LimitedRatesQP:
 
         direction = previous_direction
         chosen, active = solve(direction)
-        if self._both and active:
+        if switch_direction and self._both and active:
             other, _ = solve(-direction)
             if takes_other_direction(chosen, other, phi, layout):
                 chosen, direction = other, -direction

@@ -44,6 +44,8 @@ class RateProblem(NamedTuple):
         robustness: singularity-robust damping, or None.
         limits: the rover and arm limits.
         previous_direction: the driving direction of the last step (+1 forward, -1 reverse).
+        switch_direction: whether a solver that reads the direction may choose the other one (the controller
+            decides it at its discrete updates and holds it in between: False in its continuous evaluations).
     """
 
     law: ConfigurationControlLaw
@@ -54,12 +56,14 @@ class RateProblem(NamedTuple):
     robustness: SingularityRobustness | None
     limits: RateLimits
     previous_direction: int
+    switch_direction: bool = True
 
 
 #: A solver: the rates of one problem and the driving direction it chose.
 RateSolver = Callable[[RateProblem], tuple[RateSolution, int]]
 #: A solver with the law and its settings bound: ``(q, X_d, Xdot_d, weights, previous direction) ->
-#: (solution, direction)``, what the controller calls at every evaluation.
+#: (solution, direction)``, what the controller calls at every evaluation; one that reads the direction also
+#: takes the keyword ``switch_direction`` (:class:`RateProblem`).
 BoundRateSolver = Callable[[np.ndarray, np.ndarray, np.ndarray, ControlWeights, int], tuple[RateSolution, int]]
 #: Prepares a solver once for a law, its singularity-robust damping and its limits.
 PreparedRateSolver = Callable[[ConfigurationControlLaw, SingularityRobustness | None, RateLimits], BoundRateSolver]
@@ -182,6 +186,7 @@ def solve_quadratic_program(problem: RateProblem) -> tuple[RateSolution, int]:
         problem.limits,
         problem.previous_direction,
         problem.robustness,
+        switch_direction=problem.switch_direction,
     )
 
 
@@ -218,6 +223,7 @@ def solve_holistic(problem: RateProblem) -> tuple[RateSolution, int]:
         problem.weights,
         problem.limits,
         problem.previous_direction,
+        switch_direction=problem.switch_direction,
     )
 
 

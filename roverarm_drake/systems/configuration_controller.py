@@ -116,8 +116,8 @@ def rate_solver(entry: SolverEntry, law: ConfigurationControlLaw, robustness, li
 def rate_solver_plain(entry: SolverEntry, law: ConfigurationControlLaw, robustness, limits: RateLimits):
     """The plain form of :func:`rate_solver`: every solver through its :class:`RateProblem`."""
     solve = entry.solve
-    return lambda q, desired, desired_rate, weights, direction: solve(
-        RateProblem(law, q, desired, desired_rate, weights, robustness, limits, direction)
+    return lambda q, desired, desired_rate, weights, direction, switch_direction=True: solve(
+        RateProblem(law, q, desired, desired_rate, weights, robustness, limits, direction, switch_direction)
     )
 
 
@@ -171,7 +171,10 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
         :meth:`set_weights`. Phases start at the times of ``weight_schedule``; a
         task whose weight is zero in a phase is switched off there. Discrete
         state holds the active phase, the last steering angle (kept while the
-        rover is at rest) and the driving direction (for the QP's hysteresis).
+        rover is at rest) and the driving direction. With a steering limit the ``qp`` and ``holistic``
+        solvers may reverse it only at the memory update (once per step, or per ``sample_period``): there
+        both directions are solved and the other is taken with the QP's hysteresis; the evaluations in
+        between solve the remembered direction alone, so the rates are smooth within a step.
 
         Input ports:
             configuration: ``q = [x_f, y_f, phi, theta_1..n]`` (m, rad), size n + 3.
@@ -266,6 +269,11 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 solver_settings = SolverSettings(*settings)
             entry = solver_settings.entry
             self._solver_uses_direction = entry.uses_direction
+            # A solver that reads the driving direction, on a drive whose feasible rates are two cones (the
+            # car-like rover with a steering limit), may reverse: the memory update decides it.
+            self._decides_direction = (
+                self._is_float and entry.uses_direction and self._drive.solves_both_directions(self._limits)
+            )
             self._solve_rates = rate_solver(entry, law, robustness, self._limits)
             # The dls entry's eq. 25 call itself, for the hot path (rate_solver's dls form without its tuple).
             clamps = self._limits.clamp_joints
@@ -537,7 +545,10 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 if solve_eq25 is not None:  # dls: eq. 25, the driving direction as it is
                     held[:] = solve_eq25(q, desired, desired_rate, weights, robustness), direction, arguments, q
                     return
-                solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
+                if uses_direction:  # the direction the last discrete update decided, held within the step
+                    solution, chosen = solve_rates(q, desired, desired_rate, weights, direction, switch_direction=False)
+                else:
+                    solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
                 held[:] = solution, chosen, arguments, q
 
             return calc
@@ -563,7 +574,9 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                     desired_rate = self._desired_task_rate_port.Eval(context)
                     direction = int(context.get_discrete_state(memory_index).GetAtIndex(1))
                     dampers = dampers_of(rows_of(context), settings)
-                    solution, chosen = solve_rates(q, desired, desired_rate, weights, direction, inequalities=dampers)
+                    solution, chosen = solve_rates(
+                        q, desired, desired_rate, weights, direction, inequalities=dampers, switch_direction=False
+                    )
                     value.set_value((solution, chosen, None, q))
 
                 return calc_qp
@@ -673,6 +686,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             command = self._command_port.Eval(context)
             memory = discrete_state.get_mutable_vector(self._memory_index)
             remembered = self._drive.remembered(command, memory.CopyToVector())
+            if self._decides_direction:
+                remembered = (remembered[0], float(self._decide_direction(context)))
             if not self._is_float:
                 memory.SetFromVector([T(0.0) + v for v in remembered])
                 return EventStatus.Succeeded()
@@ -682,6 +697,24 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 return EventStatus.DidNothing()
             memory.SetFromVector(remembered)
             return EventStatus.Succeeded()
+
+        def _decide_direction(self, context: Context) -> int:
+            """The driving direction for the steps from this update on: the solver's choice at this state with
+            switching allowed (both directions solved, the other taken with the hysteresis of
+            :func:`~roverarm_drake.control.qp.takes_other_direction`). The continuous evaluations in between solve
+            only the remembered direction, so the rates are smooth within an integrator step: a choice made
+            inside the step's stages would switch between stages, and an error-controlled integrator would
+            shrink its steps at the switch without ever stepping across it."""
+            phases = self._weights_cache.EvalAbstract(context).get_value()
+            weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
+            direction = int(context.get_discrete_state(self._memory_index).GetAtIndex(1))
+            q = self._configuration_port.Eval(context)
+            desired, desired_rate = self._desired_task_port.Eval(context), self._desired_task_rate_port.Eval(context)
+            extra = {}
+            if self._avoidance is not None:
+                dampers_of = velocity_dampers if self._solver == "qp" else neo_velocity_dampers
+                extra["inequalities"] = dampers_of(self._distance_rows_port.Eval(context), self._avoidance)
+            return self._solve_rates(q, desired, desired_rate, weights, direction, switch_direction=True, **extra)[1]
 
         def _make_phase_switch(self, phase: int):
             def switch(context: Context, discrete_state: DiscreteValues) -> EventStatus:
