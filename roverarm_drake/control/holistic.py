@@ -16,7 +16,8 @@ base less, so that the tip converges and the arm does the last of the motion. Th
 velocity damper on each limited joint (``thetadot <= xi (rho - rho_s) / (rho_i - rho_s)`` within ``rho_i`` of a
 limit, ``rho`` the distance to it), the joint rate limits, ``|delta| <= slack_bound``, and the drive's rate
 constraints on ``S u`` (:meth:`~roverarm_drake.model.DriveModel.rate_constraints`; with a steering limit both
-driving directions are solved and the cheaper is taken, with the hysteresis of the limited QP).
+driving directions are solved and the cheaper is taken, with the hysteresis of the limited QP, where
+``switch_direction`` allows it: the controller's memory update).
 
 Two forms of the same QP: :class:`HolisticQP`, prepared once per controller and solved by DAQP, and
 :func:`solve_holistic_plain`, a Drake ``MathematicalProgram`` per solve; a test holds the two equal.

@@ -8,7 +8,9 @@ Minimise ``|J qdot - rhs|^2_{W_t} + |qdot|^2_{W_v}`` subject to
   speed ``s`` and lateral speed ``w``, with the driving direction ``d = +1`` (forward) or
   ``-1`` (reverse): the set of feasible rover rates is two convex cones, so
   the QP is solved once per direction and the cheaper one is taken, with
-  hysteresis so the rover does not chatter between the two near ``v = 0``; and
+  hysteresis so the rover does not chatter between the two near ``v = 0`` (the controller
+  asks for the choice at its memory update and solves the remembered direction alone in
+  between: ``switch_direction``); and
   the speed limit as a polygon around the arc of feasible headings. For the
   differential drive: bounds on ``v``, ``omega`` and both wheel speeds,
 - joint rate bounds from the rate and position limits (see :mod:`roverarm_drake.model.limits`).
