@@ -279,16 +279,15 @@ def test_a_slow_block_is_a_pace_that_needs_over_100_times_the_steps_left():
 
 
 def test_a_run_whose_step_size_collapses_stops_as_stalled_and_the_table_says_so():
-    # Reaching task 2 under the QP with limits: its steps collapse to 7e-7 s at t = 0.165 s from step 50
-    # on; it stops at step 200, where without the stall rule it takes all 1000 steps (10 s here) to stop
-    # at the same place.
+    # Reaching task 2 under the QP: its square J turns singular at once, the steps collapse to about 1e-6 s
+    # by t = 0.012 s, and the run stops at step 200 (three slow blocks of 50), far short of max_steps.
     spec = parse_spec(
         "generator: reaching\nsamples: 3\nmax_steps: 1000\nvariants:\n"
-        "  qp_limits: {controller.solver: qp, limits: {max_steering_angle: 0.6, max_speed: 0.3}}\n"
+        "  qp: {controller.solver: qp}\n"
         "  dls_robust: {controller.singularity_robust: {threshold: 0.02, max_damping: 1.0e-3}}\n"
         "  dls: {}\n"
     )
-    stalled = run_sample(spec, 2, "qp_limits")
+    stalled = run_sample(spec, 2, "qp")
     assert stalled["failure_kind"] == "stalled" and not stalled["success"]
     assert stalled["num_steps"] == 200 and stalled["final_time"] < 0.2
     assert re.search(r"the last one advanced [0-9.e-]+ s: at that pace", stalled["failure_message"])
