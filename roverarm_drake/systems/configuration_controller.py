@@ -563,21 +563,12 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             law, settings, rows_of = self._law, self._avoidance, self._distance_rows_port.Eval
             solve_rates, weights_of = self._solve_rates, self._weights_cache.EvalAbstract
             if self._solver in ("qp", "holistic"):
-                memory_index = self._memory_index
-                dampers_of = velocity_dampers if self._solver == "qp" else neo_velocity_dampers
+                arguments_of = self._direction_solver_arguments
 
                 def calc_qp(context: Context, value) -> None:
-                    phases = weights_of(context).get_value()
-                    weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
-                    q = self._configuration_port.Eval(context)
-                    desired = self._desired_task_port.Eval(context)
-                    desired_rate = self._desired_task_rate_port.Eval(context)
-                    direction = int(context.get_discrete_state(memory_index).GetAtIndex(1))
-                    dampers = dampers_of(rows_of(context), settings)
-                    solution, chosen = solve_rates(
-                        q, desired, desired_rate, weights, direction, inequalities=dampers, switch_direction=False
-                    )
-                    value.set_value((solution, chosen, None, q))
+                    arguments, extra = arguments_of(context)
+                    solution, chosen = solve_rates(*arguments, switch_direction=False, **extra)
+                    value.set_value((solution, chosen, None, arguments[0]))
 
                 return calc_qp
 
@@ -705,6 +696,14 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             only the remembered direction, so the rates are smooth within an integrator step: a choice made
             inside the step's stages would switch between stages, and an error-controlled integrator would
             shrink its steps at the switch without ever stepping across it."""
+            arguments, extra = self._direction_solver_arguments(context)
+            return self._solve_rates(*arguments, switch_direction=True, **extra)[1]
+
+        def _direction_solver_arguments(self, context: Context) -> tuple[tuple, dict]:
+            """What a solver that reads the driving direction is called with at ``context``: ``(q, X_d, Xdot_d,
+            weights, remembered direction)``, and with ``avoidance`` the keyword ``inequalities``: the distance
+            rows' velocity dampers (``qp``: :func:`~roverarm_drake.control.avoidance.velocity_dampers`,
+            ``holistic``: NEO's, :func:`~roverarm_drake.control.avoidance.neo_velocity_dampers`)."""
             phases = self._weights_cache.EvalAbstract(context).get_value()
             weights = phases[0] if self._single_phase else phases[self._active_phase(context)]
             direction = int(context.get_discrete_state(self._memory_index).GetAtIndex(1))
@@ -714,7 +713,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
             if self._avoidance is not None:
                 dampers_of = velocity_dampers if self._solver == "qp" else neo_velocity_dampers
                 extra["inequalities"] = dampers_of(self._distance_rows_port.Eval(context), self._avoidance)
-            return self._solve_rates(q, desired, desired_rate, weights, direction, switch_direction=True, **extra)[1]
+            return (q, desired, desired_rate, weights, direction), extra
 
         def _make_phase_switch(self, phase: int):
             def switch(context: Context, discrete_state: DiscreteValues) -> EventStatus:
