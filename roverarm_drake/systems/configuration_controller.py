@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import itertools
 import sys
 from collections.abc import Sequence
@@ -525,6 +526,8 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 self._weights_cache.EvalAbstract,
                 (self._solver_uses_direction),
             )
+            if uses_direction:  # the direction the last memory update decided, held within the step
+                solve_rates = functools.partial(solve_rates, switch_direction=False)
             single_phase, active_phase, memory_index = self._single_phase, self._active_phase, self._memory_index
             same_arguments, solve_eq25, robustness = _same_arguments, self._solve_eq25, self._robustness
 
@@ -545,10 +548,7 @@ def ConfigurationController_(T):  # noqa: N803 - Drake's template naming
                 if solve_eq25 is not None:  # dls: eq. 25, the driving direction as it is
                     held[:] = solve_eq25(q, desired, desired_rate, weights, robustness), direction, arguments, q
                     return
-                if uses_direction:  # the direction the last discrete update decided, held within the step
-                    solution, chosen = solve_rates(q, desired, desired_rate, weights, direction, switch_direction=False)
-                else:
-                    solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
+                solution, chosen = solve_rates(q, desired, desired_rate, weights, direction)
                 held[:] = solution, chosen, arguments, q
 
             return calc
